@@ -1,0 +1,5 @@
+import sys
+
+from bmo3d.cli import main
+
+sys.exit(main())
