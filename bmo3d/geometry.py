@@ -1,0 +1,95 @@
+"""Where Bflies live: a box-bounded Euclidean space or the surface of a sphere.
+
+A space knows how to sample initial positions, keep points inside itself after a move, measure
+distances, and take the movement step of the paper (straight in a box, geodesic on a sphere).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from bmo3d import bmo
+from bmo3d.errors import BmoInputError
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box ``[lo, hi]`` in D dimensions; ``mode`` keeps moved points inside.
+
+    ``clip`` stops a Bfly at the wall; ``reflect`` mirrors the part of the step that crossed it.
+    """
+
+    lo: np.ndarray
+    hi: np.ndarray
+    mode: Literal["clip", "reflect", "none"] = "clip"
+
+    def __post_init__(self):
+        lo = np.atleast_1d(np.asarray(self.lo, dtype=float))
+        hi = np.atleast_1d(np.asarray(self.hi, dtype=float))
+        if lo.shape != hi.shape or lo.ndim != 1:
+            raise BmoInputError(f"bounds: lo and hi must be equal-length vectors, got {lo.shape} and {hi.shape}")
+        if not np.all(hi > lo):
+            raise BmoInputError(f"bounds: every upper bound must exceed its lower bound, got lo={lo}, hi={hi}")
+        if self.mode not in ("clip", "reflect", "none"):
+            raise BmoInputError(f"bounds.mode: expected 'clip', 'reflect' or 'none', got {self.mode!r}")
+        object.__setattr__(self, "lo", lo)
+        object.__setattr__(self, "hi", hi)
+
+    @property
+    def dim(self) -> int:
+        return self.lo.shape[0]
+
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``n`` points uniformly in the box, ``(n, D)``."""
+        return rng.uniform(self.lo, self.hi, size=(n, self.dim))
+
+    def contain(self, points: np.ndarray) -> np.ndarray:
+        """Points brought back inside the box by the box's mode."""
+        if self.mode == "none":
+            return points
+        if self.mode == "clip":
+            return np.clip(points, self.lo, self.hi)
+        span = self.hi - self.lo
+        u = np.mod(points - self.lo, 2 * span)  # unfold: reflect at both walls
+        return self.lo + np.where(u > span, 2 * span - u, u)
+
+    def step(self, positions, lmates, step_size):
+        return self.contain(bmo.move(positions, lmates, step_size))
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Euclidean distance between matching rows (or broadcast) of ``a`` and ``b``."""
+        return np.linalg.norm(np.asarray(a) - np.asarray(b), axis=-1)
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """The surface of a sphere of ``radius`` centred at the origin in 3-D; steps are geodesic."""
+
+    radius: float = 1.0
+
+    def __post_init__(self):
+        if not (np.isfinite(self.radius) and self.radius > 0):
+            raise BmoInputError(f"sphere.radius: expected a number > 0, got {self.radius!r}")
+
+    dim = 3
+
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``n`` points uniformly on the sphere."""
+        v = rng.normal(size=(n, 3))
+        return self.radius * v / np.linalg.norm(v, axis=1)[:, None]
+
+    def contain(self, points: np.ndarray) -> np.ndarray:
+        return self.radius * points / np.linalg.norm(points, axis=1)[:, None]
+
+    def step(self, positions, lmates, step_size):
+        return bmo.move_on_sphere(positions, lmates, step_size, radius=self.radius)
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Great-circle distance (arc length on this sphere)."""
+        a = np.asarray(a, dtype=float)
+        b = np.asarray(b, dtype=float)
+        cos = np.sum(a * b, axis=-1) / (np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1))
+        return self.radius * np.arccos(np.clip(cos, -1.0, 1.0))
