@@ -17,7 +17,7 @@ cell size, times sqrt(2) on diagonals). A burning cell is burnt after ``burn_ste
 
 One addition, not in the paper: fuel moisture m (fraction) scales p_burn by ``max(0, 1 - m / m_x)``
 with a moisture of extinction ``m_x`` (Rothermel's idea; default 0.3, so m = 0 leaves the model
-unchanged). The CA step lasts ``step_seconds`` (default 30 s of simulated time; the paper calibrates
+unchanged). The CA step lasts ``step_seconds`` (default 60 s of simulated time; the paper calibrates
 the step against the observed fire, so it is a parameter here).
 
 Grids are (H, W) arrays, row i along +y (north), column j along +x (east); cell (i, j) has its
@@ -73,7 +73,7 @@ class AlexandridisModel:
     c2: float = 0.131  # s/m
     a: float = 0.078  # 1/degree
     moisture_extinction: float = 0.3  # addition: fuel moisture fraction at which nothing burns
-    step_seconds: float = 30.0  # duration of one CA step
+    step_seconds: float = 60.0  # duration of one CA step
     burn_steps: int = 1  # CA steps a cell burns before it is burnt out
 
 
@@ -207,13 +207,25 @@ class Wildfire:
         """(H, W) bool: the cells on fire at time ``t``."""
         return self.state(t) == BURNING
 
-    def clusters(self, t: float) -> tuple[np.ndarray, int]:
-        """Connected burning clusters (8-connectivity): ``(labels (H, W), count)``."""
-        return ndimage.label(self.burning(t), structure=np.ones((3, 3)))
+    def clusters(self, t: float, gap: float = 0.0) -> tuple[np.ndarray, int]:
+        """Burning clusters at ``t``: ``(labels (H, W), count)``, label 0 where nothing burns.
 
-    def cluster_centroids(self, t: float) -> np.ndarray:
-        """Ground centroids (P, 2) in metres of the burning clusters at time ``t``."""
-        labels, n = self.clusters(t)
+        Cells are in one cluster when 8-connected, or, with ``gap`` metres, when chains of burning
+        cells less than ``gap`` apart join them (a ragged front is one front).
+        """
+        burning = self.burning(t)
+        reach = int(np.ceil(_number("fire.cluster_gap", gap, 0) / self.cell))
+        joined = ndimage.binary_dilation(burning, np.ones((3, 3)), iterations=reach // 2) if reach > 1 else burning
+        labels, n = ndimage.label(joined, structure=np.ones((3, 3)))
+        labels = np.where(burning, labels, 0)
+        present = np.unique(labels[labels > 0])  # dilation can merge, never split: relabel 1..n
+        lookup = np.zeros(labels.max() + 1, int)
+        lookup[present] = np.arange(1, len(present) + 1)
+        return lookup[labels], len(present)
+
+    def cluster_centroids(self, t: float, gap: float = 0.0) -> np.ndarray:
+        """Ground centroids (P, 2) in metres of the burning clusters at time ``t`` (see :meth:`clusters`)."""
+        labels, n = self.clusters(t, gap)
         if n == 0:
             return np.zeros((0, 2))
         rc = np.array(ndimage.center_of_mass(np.ones(self.shape), labels, np.arange(1, n + 1)))

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
+from scipy.spatial import cKDTree
 
 from bmo3d.errors import BmoInputError
 from bmo3d.fields._polygons import cluster_agents
@@ -52,7 +53,8 @@ def _gauss_blur(grid: np.ndarray, sigma_cells: float) -> np.ndarray:
 class FireHeatField(Field):
     """Heat intensity (dimensionless; one isolated burning cell gives ~1 at ground) over a wildfire.
 
-    ``peaks(t)``: the centroids of the connected burning clusters, carried downwind by the plume
+    ``peaks(t)``: the centroids of the burning clusters (cells joined by chains less than
+    ``cluster_gap`` m apart, see :meth:`Wildfire.clusters`), carried downwind by the plume
     drift at ``survey_altitude`` and placed at that altitude: where a survey at that height finds
     each cluster's heat maximum.
     """
@@ -60,8 +62,10 @@ class FireHeatField(Field):
     dim = 3
     name = "fire"
 
-    def __init__(self, fire: Wildfire, plume: Plume | None = None, survey_altitude: float = 30.0):
+    def __init__(self, fire: Wildfire, plume: Plume | None = None, survey_altitude: float = 30.0,
+                 cluster_gap: float = 30.0):
         self.fire = fire
+        self.cluster_gap = _number("fire.cluster_gap", cluster_gap, 0)
         self.plume = plume or Plume()
         pl = self.plume
         _number("fire.plume.sigma0", pl.sigma0, 0, strict=True)
@@ -98,21 +102,23 @@ class FireHeatField(Field):
         stack = self._stack(t)
         lv = self.levels
         z = np.clip(p[:, 2], 0.0, lv[-1])
-        hi = np.clip(np.searchsorted(lv, z, side="right"), 1, max(len(lv) - 1, 1))
-        lo = hi - 1 if len(lv) > 1 else np.zeros_like(hi)
-        span = np.where(len(lv) > 1, lv[np.minimum(hi, len(lv) - 1)] - lv[lo], 1.0)
-        frac = np.where(span > 0, (z - lv[lo]) / np.where(span > 0, span, 1.0), 0.0)
+        if len(lv) == 1:
+            lo = hi = np.zeros(len(p), int)
+            frac = np.zeros(len(p))
+        else:
+            lo = np.clip(np.searchsorted(lv, z, side="right") - 1, 0, len(lv) - 2)
+            hi = lo + 1
+            frac = (z - lv[lo]) / (lv[hi] - lv[lo])
         samples = np.empty((len(lv), len(p)))
         for li, zl in enumerate(lv):  # a handful of heights, each vectorised over all points
             xy = p[:, :2] - zl * self._drift - self.fire.origin
             coords = [xy[:, 1] / self.fire.cell - 0.5, xy[:, 0] / self.fire.cell - 0.5]
             samples[li] = ndimage.map_coordinates(stack[li], coords, order=1, mode="constant", cval=0.0)
         idx = np.arange(len(p))
-        hi = np.minimum(hi, len(lv) - 1)
         return (1 - frac) * samples[lo, idx] + frac * samples[hi, idx]
 
     def peaks(self, t: float = 0.0) -> np.ndarray:
-        c = self.fire.cluster_centroids(t) + self.survey_altitude * self._drift
+        c = self.fire.cluster_centroids(t, self.cluster_gap) + self.survey_altitude * self._drift
         return np.column_stack([c, np.full(len(c), self.survey_altitude)])
 
 
@@ -152,7 +158,7 @@ def time_to_detection(field: FireHeatField, times, positions, radius: float) -> 
     for k, t in enumerate(times):  # over time steps; everything inside is vectorised
         state = fire.state(t)
         scar, _ = ndimage.label((state == BURNING) | (state == BURNT), structure=np.ones((3, 3)))
-        labels, n = fire.clusters(t)
+        labels, n = fire.clusters(t, field.cluster_gap)
         if n == 0:
             continue
         hit = clusters_with_drone(field, positions[k], t, radius)  # (P,)
@@ -167,14 +173,16 @@ def time_to_detection(field: FireHeatField, times, positions, radius: float) -> 
 def false_detections(field: FireHeatField, positions, t: float, radius: float,
                      link: float | None = None, min_agents: int = 3) -> int:
     """Groups of ``min_agents`` or more drones (single linkage at ``link`` m, default ``radius``)
-    whose horizontal centroid is farther than ``radius`` m from every burning cluster at ``t``."""
+    whose horizontal centroid is farther than ``radius`` m from every burning cell at ``t``
+    (after the plume drift at the survey altitude)."""
     positions = np.asarray(positions, float)
     groups = cluster_agents(positions[:, :2], radius if link is None else link, min_agents)
     if not groups:
         return 0
-    centres = np.array([positions[g, :2].mean(axis=0) for g in groups])
-    peaks = field.peaks(t)
-    if len(peaks) == 0:
+    centres = np.array([positions[g, :2].mean(axis=0) for g in groups])  # (G, 2)
+    rows, cols = np.nonzero(field.fire.burning(t))
+    if len(rows) == 0:
         return len(groups)
-    d = np.linalg.norm(centres[:, None] - peaks[None, :, :2], axis=2).min(axis=1)
+    cells = field.fire.cell_centres(rows, cols) + field.survey_altitude * field._drift  # (M, 2)
+    d = cKDTree(cells).query(centres)[0]
     return int((d > radius).sum())
