@@ -116,10 +116,13 @@ def distribute_uv(uv: np.ndarray, positions: np.ndarray, radius: float | None = 
     positions = np.asarray(positions, dtype=float)
     n = positions.shape[0]
     inv = _inverse_distances(positions, slice(0, n), radius, np.empty((n, n)))
-    s = inv.sum(axis=1)
+    return inv * _received_weights(uv, inv.sum(axis=1))[None, :]
+
+
+def _received_weights(uv: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``w_j = UV_j / S_j``, so that the UV i receives from j is ``w_j / d_ij`` (0 when S_j is 0)."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        w = np.where(s > 0, uv / s, 0.0)
-    return inv * w[None, :]
+        return np.where(s > 0, uv / s, 0.0)
 
 
 def select_lmates(
@@ -142,14 +145,10 @@ def select_lmates(
     fitness = np.asarray(fitness, dtype=float)
     positions = np.asarray(positions, dtype=float)
     n = positions.shape[0]
-    s = share_normalisers(positions, radius, chunk)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        w = np.where(s > 0, uv / s, 0.0)  # received UV = w_j * inv_ij
     lmates = np.arange(n)
     heard = None if heard is None else np.asarray(heard, dtype=bool)
 
-    def choose(rows, buf):
-        inv = _inverse_distances(positions, rows, radius, buf)
+    def choose(rows, inv, w):
         # Not heard: the diagonal and beyond the radius (inverse distance zero), or not received.
         ok = (uv[None, :] > uv[rows, None]) & (fitness[None, :] > fitness[rows, None]) & (inv > 0.0)
         if heard is not None:
@@ -160,7 +159,13 @@ def select_lmates(
         found = score[np.arange(rows.stop - rows.start), best] >= 0.0
         lmates[rows] = np.where(found, best, lmates[rows])
 
-    _map_chunks(choose, n, chunk)
+    if len(_chunks(n, chunk)) == 1:  # small swarm: one pass over the whole matrix
+        everyone = slice(0, n)
+        inv = _inverse_distances(positions, everyone, radius, np.empty((n, n)))
+        choose(everyone, inv, _received_weights(uv, inv.sum(axis=1)))
+        return lmates
+    w = _received_weights(uv, share_normalisers(positions, radius, chunk))
+    _map_chunks(lambda rows, buf: choose(rows, _inverse_distances(positions, rows, radius, buf), w), n, chunk)
     return lmates
 
 
@@ -199,40 +204,3 @@ def move_on_sphere(
     new = np.cos(theta)[:, None] * u + np.sin(theta)[:, None] * tangent
     new /= np.linalg.norm(new, axis=1)[:, None]
     return new * r[:, None]
-
-
-def received_uv_loop(uv, fitness, positions):
-    """The paper's rule written as plain loops: a reference for tests and the speed benchmark.
-
-    Returns the l-mates. O(N^2 log N) Python work: use only for small N.
-    """
-    uv = [float(v) for v in uv]
-    fitness = [float(v) for v in fitness]
-    pts = [list(map(float, p)) for p in positions]
-    n = len(pts)
-
-    def dist(a, b):
-        s = 0.0
-        for c in range(len(a)):
-            s += (a[c] - b[c]) * (a[c] - b[c])
-        return max(s**0.5, MIN_DISTANCE)
-
-    norm = []
-    for j in range(n):
-        row = np.array([0.0 if k == j else 1.0 / dist(pts[j], pts[k]) for k in range(n)])
-        norm.append(float(row.sum()))
-    lmates = []
-    for i in range(n):
-        received = []
-        for j in range(n):
-            if j != i:
-                share = uv[j] / norm[j] if norm[j] > 0 else 0.0
-                received.append((share * (1.0 / dist(pts[i], pts[j])), j))
-        received.sort(key=lambda r: (-r[0], r[1]))  # largest first, ties to the lower index
-        mate = i
-        for _, j in received:
-            if uv[i] < uv[j] and fitness[i] < fitness[j]:
-                mate = j
-                break
-        lmates.append(mate)
-    return np.array(lmates)

@@ -1,0 +1,35 @@
+"""``bmo3d bench TARGET``: speed measurements, as a table or (``--json``) one object."""
+
+from __future__ import annotations
+
+import importlib
+import json
+
+from bmo3d.errors import BmoInputError
+
+#: target -> (module, bench function, table formatter)
+TARGETS = {
+    "algorithm": ("bmo3d.bench_algorithm", "bench_algorithm", "format_bench"),
+    "physics": ("bmo3d.sim.bench", "bench_physics", "format_table"),
+    "viewer": ("bmo3d.viewer.bench", "bench_viewer", "format_table"),
+    "mavlink": ("bmo3d.mavlink.bench", "bench_mavlink", "format_table"),
+    "sweep": ("bmo3d.sweep.bench", "bench_sweep", "format_table"),
+}
+
+
+def register(sub) -> None:
+    p = sub.add_parser("bench", help="measure speed: algorithm, physics, viewer, mavlink, sweep")
+    p.add_argument("target", choices=list(TARGETS), help="what to measure")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    module_name, fn, fmt = TARGETS[args.target]
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        raise BmoInputError(f"bench {args.target}: not available in this build ({exc.name})") from None
+    result = getattr(module, fn)()
+    print(json.dumps(result) if args.json else getattr(module, fmt)(result))
+    return 0
