@@ -1,0 +1,20 @@
+"""MAVLink both ways: simulated vehicles that speak it, and a bridge that flies BMO on real ones.
+
+- :class:`Emulator` runs a :class:`VehicleBackend` (the MuJoCo world) as N MAVLink 2 systems that
+  behave like PX4 or ArduPilot where an off-board planner can tell.
+- :class:`Bridge` flies the BMO planner on vehicles over MAVLink, with the safety layer of
+  :mod:`bmo3d.mavlink.safety` between the planner and the wire.
+
+Importing this package sets ``MAVLINK20=1`` (unless pymavlink's mavutil is already loaded).
+"""
+
+from bmo3d.mavlink._pymavlink import mavlink
+from bmo3d.mavlink.backend import KinematicBackend, VehicleBackend, WorldBackend
+from bmo3d.mavlink.emulator import DEFAULT_ORIGIN, Emulator, EmulatorConfig
+from bmo3d.mavlink.link import Endpoint, Link, load_signing_key
+from bmo3d.mavlink.profiles import Mode, Profile
+
+__all__ = [
+    "DEFAULT_ORIGIN", "Emulator", "EmulatorConfig", "Endpoint", "KinematicBackend", "Link", "Mode",
+    "Profile", "VehicleBackend", "WorldBackend", "load_signing_key", "mavlink",
+]

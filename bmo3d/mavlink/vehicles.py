@@ -1,0 +1,256 @@
+"""The autopilot logic of a simulated swarm: arming, modes, commands and setpoints, as arrays.
+
+:class:`SwarmAutopilot` holds one row per vehicle (armed, mode, goal, last setpoint time...) and
+answers commands the way PX4 or ArduPilot would where it matters to an off-board planner. It knows
+nothing of sockets: :mod:`bmo3d.mavlink.emulator` feeds it decoded messages and reads its goals.
+All positions here are world ENU metres; NED appears only in the message handlers' conversions.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from bmo3d.mavlink import frames
+from bmo3d.mavlink._pymavlink import mavlink
+from bmo3d.mavlink.profiles import Mode, Profile
+
+R = mavlink  # MAV_RESULT_* and MAV_CMD_* live on the dialect module
+_ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
+_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+_DENIED = mavlink.MAV_RESULT_DENIED
+_UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
+_FAILED = mavlink.MAV_RESULT_FAILED
+_FORCE = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 magic that forces a disarm in the air
+
+IN_AIR_M = 0.25  # a quadrotor higher than this above its start is flying
+REACHED_M = 0.3
+
+
+def default_params(autopilot: str) -> dict[str, float]:
+    """The parameters the emulator honours (readable and writable over PARAM_*)."""
+    if autopilot == "px4":
+        return {"COM_OF_LOSS_T": 1.0, "COM_OBL_RC_ACT": 0.0, "MIS_TAKEOFF_ALT": 2.5, "RTL_RETURN_ALT": 5.0,
+                "NAV_DLL_ACT": 0.0, "COM_DISARM_LAND": 2.0}
+    return {"RTL_ALT": 500.0, "FS_GCS_ENABLE": 0.0, "PILOT_TKOFF_ALT": 0.0, "WPNAV_SPEED": 500.0}
+
+
+class SwarmAutopilot:
+    """Autopilot state of N vehicles of one kind under one autopilot."""
+
+    def __init__(self, profile: Profile, start_w: np.ndarray, origin, params: dict | None = None):
+        self.profile = profile
+        self.n = len(start_w)
+        self.home_w = np.array(start_w, dtype=float)  # (N, 3) ENU: each vehicle's local origin and home
+        self.ground_z = self.home_w[:, 2].copy()  # (N,)
+        self.swarm_origin = tuple(float(v) for v in origin)  # geodetic of world (0, 0, 0)
+        lat, lon, alt = frames.ned_to_geodetic(frames.enu_to_ned(self.home_w), self.swarm_origin)
+        self.origin_geo = np.stack([lat, lon, alt], axis=1)  # (N, 3) lat deg, lon deg, alt m AMSL
+        self.params = dict(default_params(profile.autopilot), **(params or {}))
+        self.armed = np.zeros(self.n, dtype=bool)
+        self.mode = np.full(self.n, int(Mode.MANUAL if profile.autopilot == "ardupilot" else Mode.HOLD))
+        self.goal_w = self.home_w.copy()  # (N, 3) where each vehicle is trying to be
+        self.last_sp = np.full(self.n, -math.inf)  # (N,) wall time of the last valid setpoint
+        self.sp_w = np.full((self.n, 3), np.nan)  # (N, 3) the last setpoint, ENU
+        self.rtl_descending = np.zeros(self.n, dtype=bool)
+        self.pos_w = self.home_w.copy()  # latest state, refreshed by update()
+        self.events: list[tuple[int, str]] = []  # (vehicle, what) for tests and logs
+
+    # --- geometry helpers -------------------------------------------------------------
+    def local_ned(self, i, p_w):
+        return frames.enu_to_ned(np.asarray(p_w) - self.home_w[i])
+
+    def world_from_ned(self, i, p_ned):
+        return frames.ned_to_enu(np.asarray(p_ned, dtype=float)) + self.home_w[i]
+
+    def in_air(self) -> np.ndarray:
+        if not self.profile.flies:
+            return np.zeros(self.n, dtype=bool)
+        return self.pos_w[:, 2] - self.ground_z > IN_AIR_M
+
+    def landed_state(self) -> np.ndarray:
+        """MAV_LANDED_STATE per vehicle."""
+        s = np.where(self.in_air(), mavlink.MAV_LANDED_STATE_IN_AIR, mavlink.MAV_LANDED_STATE_ON_GROUND)
+        if self.profile.flies:
+            s = np.where(self.armed & (self.mode == Mode.TAKEOFF), mavlink.MAV_LANDED_STATE_TAKEOFF, s)
+            landing = (self.mode == Mode.LAND) | self.rtl_descending
+            s = np.where(self.in_air() & landing, mavlink.MAV_LANDED_STATE_LANDING, s)
+        return s
+
+    def _set_mode(self, i: int, mode: Mode) -> None:
+        self.mode[i] = int(mode)
+        self.rtl_descending[i] = False
+        p = self.pos_w[i]
+        if mode in (Mode.HOLD, Mode.MANUAL):
+            self.goal_w[i] = p
+        elif mode == Mode.OFFBOARD:
+            ok = self.profile.autopilot == "px4" and np.isfinite(self.sp_w[i]).all()
+            self.goal_w[i] = self.sp_w[i] if ok else p
+        elif mode == Mode.LAND:
+            self.goal_w[i] = (p[0], p[1], self.ground_z[i] - 0.05)
+        elif mode == Mode.RTL:
+            z = max(p[2], self.ground_z[i] + self.rtl_alt) if self.profile.flies else self.ground_z[i]
+            self.goal_w[i] = (self.home_w[i, 0], self.home_w[i, 1], z)
+        self.events.append((i, f"mode {mode.name}"))
+
+    @property
+    def rtl_alt(self) -> float:
+        if self.profile.autopilot == "px4":
+            return float(self.params["RTL_RETURN_ALT"])
+        return float(self.params["RTL_ALT"]) / 100.0
+
+    def _takeoff(self, i: int, height: float) -> None:
+        p = self.pos_w[i]
+        self.mode[i] = int(Mode.TAKEOFF)
+        self.goal_w[i] = (p[0], p[1], self.ground_z[i] + max(1.0, height))
+        self.events.append((i, f"takeoff {height:.1f}"))
+
+    # --- commands -----------------------------------------------------------------------
+    def command(self, i: int, cmd: int, p: tuple, now: float) -> int:
+        """Handle one COMMAND_LONG/COMMAND_INT (params p1..p7) for vehicle i; returns MAV_RESULT."""
+        prof = self.profile
+        px4 = prof.autopilot == "px4"
+        mode = Mode(int(self.mode[i]))
+        if cmd == R.MAV_CMD_COMPONENT_ARM_DISARM:
+            if p[0] >= 0.5:
+                if self.armed[i]:
+                    return _ACCEPTED
+                if mode in (Mode.LAND, Mode.RTL):
+                    return _DENIED
+                self.armed[i] = True
+                self.goal_w[i] = self.goal_w[i] if mode in (Mode.OFFBOARD, Mode.TAKEOFF) else self.pos_w[i]
+                if mode == Mode.OFFBOARD and not (px4 and np.isfinite(self.sp_w[i]).all()):
+                    self.goal_w[i] = self.pos_w[i]
+                self.events.append((i, "armed"))
+                return _ACCEPTED
+            if self.in_air()[i] and int(p[1]) != _FORCE:
+                return _DENIED
+            self.armed[i] = False
+            self.events.append((i, "disarmed"))
+            return _ACCEPTED
+        if cmd == R.MAV_CMD_NAV_TAKEOFF:
+            if not prof.flies:
+                return _UNSUPPORTED
+            if px4:  # param 7 is AMSL; NaN means MIS_TAKEOFF_ALT above home
+                if math.isfinite(p[6]):
+                    height = p[6] - self.origin_geo[i, 2]
+                else:
+                    height = self.params["MIS_TAKEOFF_ALT"]
+                self._takeoff(i, height)
+                return _ACCEPTED
+            if not self.armed[i] or mode != Mode.OFFBOARD or self.in_air()[i]:
+                return _FAILED  # ArduPilot: armed, in GUIDED, on the ground
+            self._takeoff(i, p[6] if math.isfinite(p[6]) and p[6] > 0 else 2.5)
+            return _ACCEPTED
+        if cmd == R.MAV_CMD_NAV_LAND:
+            if not prof.supports(Mode.LAND):
+                return _UNSUPPORTED
+            self._set_mode(i, Mode.LAND)
+            return _ACCEPTED
+        if cmd == R.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            self._set_mode(i, Mode.RTL)
+            return _ACCEPTED
+        if cmd == R.MAV_CMD_DO_SET_MODE:
+            if not int(p[0]) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+                return _DENIED
+            want = prof.decode(int(p[1]), int(p[2]) if px4 else None)
+            if want is None:
+                return _DENIED
+            if want == Mode.OFFBOARD and px4 and now - self.last_sp[i] > self.params["COM_OF_LOSS_T"]:
+                return _REJECTED  # PX4: no offboard until setpoints stream
+            if want == Mode.TAKEOFF:
+                return self.command(i, R.MAV_CMD_NAV_TAKEOFF, (0,) * 6 + (math.nan,), now)
+            if want == mode and want != Mode.HOLD:
+                return _ACCEPTED
+            self._set_mode(i, want)
+            return _ACCEPTED
+        return _UNSUPPORTED
+
+    # --- setpoints ----------------------------------------------------------------------
+    def setpoint_local(self, i: int, msg, now: float) -> bool:
+        """SET_POSITION_TARGET_LOCAL_NED: True when accepted as a position setpoint."""
+        if not frames.mask_uses_position(msg.type_mask):
+            return False
+        ned = np.array([msg.x, msg.y, msg.z], dtype=float)
+        if not np.isfinite(ned).all():
+            return False
+        if msg.coordinate_frame == mavlink.MAV_FRAME_LOCAL_NED:
+            p_w = self.world_from_ned(i, ned)
+        elif msg.coordinate_frame == mavlink.MAV_FRAME_LOCAL_OFFSET_NED and self.profile.autopilot == "ardupilot":
+            p_w = self.pos_w[i] + frames.ned_to_enu(ned)
+        else:
+            return False
+        return self._accept_setpoint(i, p_w, now)
+
+    def setpoint_global(self, i: int, msg, now: float) -> bool:
+        """SET_POSITION_TARGET_GLOBAL_INT (AMSL, relative or terrain altitude)."""
+        if not frames.mask_uses_position(msg.type_mask):
+            return False
+        lat, lon, alt = msg.lat_int / 1e7, msg.lon_int / 1e7, float(msg.alt)
+        if not all(math.isfinite(v) for v in (lat, lon, alt)) or abs(lat) > 90 or abs(lon) > 180:
+            return False
+        frame = msg.coordinate_frame
+        if frame in (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+                     mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT):
+            alt = alt + self.origin_geo[i, 2]
+        elif frame not in (mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_FRAME_GLOBAL):
+            return False
+        ned = frames.geodetic_to_ned(lat, lon, alt, self.origin_geo[i])
+        return self._accept_setpoint(i, self.world_from_ned(i, ned), now)
+
+    def _accept_setpoint(self, i: int, p_w: np.ndarray, now: float) -> bool:
+        if not self.profile.flies:
+            p_w = np.array([p_w[0], p_w[1], self.ground_z[i]])
+        px4 = self.profile.autopilot == "px4"
+        if px4:  # PX4 listens to the stream in any mode: it is what permits OFFBOARD
+            self.sp_w[i] = p_w
+            self.last_sp[i] = now
+        if self.mode[i] != Mode.OFFBOARD:
+            return px4
+        if not px4:
+            if self.profile.flies and not self.in_air()[i]:
+                return False  # ArduCopter: take off (command 22) before GUIDED setpoints move it
+            self.sp_w[i] = p_w
+            self.last_sp[i] = now
+        self.goal_w[i] = p_w
+        return True
+
+    # --- the per-tick update, vectorised ------------------------------------------------
+    def update(self, pos_w: np.ndarray, vel_w: np.ndarray, now: float) -> np.ndarray:
+        """Advance the state machine with the latest positions; returns the goals ``(N, 3)``."""
+        self.pos_w = np.asarray(pos_w, dtype=float)
+        mode = self.mode
+        if self.profile.autopilot == "px4":  # offboard loss: COM_OF_LOSS_T without setpoints -> HOLD
+            lost = (mode == Mode.OFFBOARD) & (now - self.last_sp > self.params["COM_OF_LOSS_T"])
+            for i in np.flatnonzero(lost):
+                self._set_mode(int(i), Mode.HOLD)
+                self.events.append((int(i), "offboard lost"))
+        d = self.goal_w - self.pos_w
+        reached = np.linalg.norm(d, axis=1) < REACHED_M
+        flat = np.linalg.norm(d[:, :2], axis=1) < REACHED_M
+        if self.profile.flies:
+            done = (mode == Mode.TAKEOFF) & self.armed & reached
+            for i in np.flatnonzero(done):
+                if self.profile.autopilot == "px4":
+                    self._set_mode(int(i), Mode.HOLD)
+                else:
+                    self.mode[i] = int(Mode.OFFBOARD)  # ArduCopter stays in GUIDED at the takeoff point
+            descend = (mode == Mode.RTL) & ~self.rtl_descending & flat
+            self.goal_w[descend, 2] = self.ground_z[descend] - 0.05
+            self.rtl_descending |= descend
+            touchdown = self.armed & ((mode == Mode.LAND) | self.rtl_descending) & ~self.in_air()
+            touchdown &= np.abs(vel_w[:, 2]) < 0.2
+            for i in np.flatnonzero(touchdown):
+                self.armed[i] = False
+                self.events.append((int(i), "landed, disarmed"))
+        else:
+            home = (mode == Mode.RTL) & flat
+            for i in np.flatnonzero(home):
+                self._set_mode(int(i), Mode.HOLD)
+        goals = self.goal_w.copy()
+        goals[~self.armed] = self.pos_w[~self.armed]  # unpowered: nowhere to go
+        if self.profile.flies:
+            idle = self.armed & ~self.in_air() & ~np.isin(mode, (Mode.TAKEOFF, Mode.OFFBOARD))
+            goals[idle] = self.pos_w[idle]
+        return goals
