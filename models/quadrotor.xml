@@ -12,7 +12,8 @@
   Rotor order (body x forward, y left, z up): 0 front-right CCW, 1 rear-left CCW, 2 front-left CW, 3 rear-right CW.
   Thrust and torques are NOT actuators: bmo3d.sim writes the summed wrench into data.xfrc_applied
   (per-rotor site actuators make each step cost grow with the square of the swarm size).
-  Only the hub box and the landing skids collide; arms and rotor disks are visual only.
+  One flat collision box (the hull: 0.6 x 0.6 x 0.18 m, props and skids inside it) keeps collision
+  detection to one geom per vehicle; hub, arms, rotor disks and skids are visual only.
   The skids' bottom is 0.12 m below the body origin: a quadrotor on the ground has its origin at z = 0.12.
 -->
 <mujoco model="quadrotor">
@@ -29,17 +30,16 @@
     <body name="quadrotor" pos="0 0 0.12">
       <freejoint name="root"/>
       <inertial pos="0 0 0" mass="2.0" diaginertia="0.0216667 0.0216667 0.04"/>
-      <geom name="hub" class="collision" type="box" size="0.075 0.075 0.035" rgba="0.15 0.15 0.18 1"/>
-      <geom name="arm_fr" class="visual" type="capsule" fromto="0 0 0.02  0.174 -0.174 0.05" size="0.012" rgba="0.1 0.1 0.1 1"/>
-      <geom name="arm_rl" class="visual" type="capsule" fromto="0 0 0.02 -0.174  0.174 0.05" size="0.012" rgba="0.1 0.1 0.1 1"/>
-      <geom name="arm_fl" class="visual" type="capsule" fromto="0 0 0.02  0.174  0.174 0.05" size="0.012" rgba="0.1 0.1 0.1 1"/>
-      <geom name="arm_rr" class="visual" type="capsule" fromto="0 0 0.02 -0.174 -0.174 0.05" size="0.012" rgba="0.1 0.1 0.1 1"/>
+      <geom name="hull" class="collision" type="box" pos="0 0 -0.03" size="0.3 0.3 0.09" rgba="0.5 0.5 0.5 0.1"/>
+      <geom name="hub" class="visual" type="box" size="0.075 0.075 0.035" rgba="0.15 0.15 0.18 1"/>
+      <geom name="arm_a" class="visual" type="capsule" fromto=" 0.174 -0.174 0.05 -0.174  0.174 0.05" size="0.012" rgba="0.1 0.1 0.1 1"/>
+      <geom name="arm_b" class="visual" type="capsule" fromto=" 0.174  0.174 0.05 -0.174 -0.174 0.05" size="0.012" rgba="0.1 0.1 0.1 1"/>
       <geom name="prop_fr" class="visual" type="cylinder" pos=" 0.174 -0.174 0.06" size="0.127 0.004" rgba="0.9 0.3 0.2 0.5"/>
       <geom name="prop_rl" class="visual" type="cylinder" pos="-0.174  0.174 0.06" size="0.127 0.004" rgba="0.3 0.3 0.3 0.5"/>
       <geom name="prop_fl" class="visual" type="cylinder" pos=" 0.174  0.174 0.06" size="0.127 0.004" rgba="0.9 0.3 0.2 0.5"/>
       <geom name="prop_rr" class="visual" type="cylinder" pos="-0.174 -0.174 0.06" size="0.127 0.004" rgba="0.3 0.3 0.3 0.5"/>
-      <geom name="skid_l" class="collision" type="capsule" fromto="-0.12  0.11 -0.11  0.12  0.11 -0.11" size="0.01" rgba="0.2 0.2 0.2 1"/>
-      <geom name="skid_r" class="collision" type="capsule" fromto="-0.12 -0.11 -0.11  0.12 -0.11 -0.11" size="0.01" rgba="0.2 0.2 0.2 1"/>
+      <geom name="skid_l" class="visual" type="capsule" fromto="-0.12  0.11 -0.11  0.12  0.11 -0.11" size="0.01" rgba="0.2 0.2 0.2 1"/>
+      <geom name="skid_r" class="visual" type="capsule" fromto="-0.12 -0.11 -0.11  0.12 -0.11 -0.11" size="0.01" rgba="0.2 0.2 0.2 1"/>
       <site name="rotor0" pos=" 0.174 -0.174 0.06" size="0.01"/>
       <site name="rotor1" pos="-0.174  0.174 0.06" size="0.01"/>
       <site name="rotor2" pos=" 0.174  0.174 0.06" size="0.01"/>

@@ -43,3 +43,19 @@ def to_body(rot_wb: np.ndarray, v_w: np.ndarray) -> np.ndarray:
 def to_world(rot_wb: np.ndarray, v_b: np.ndarray) -> np.ndarray:
     """Body vectors (N, 3) into the world frame: R v."""
     return np.einsum("nij,nj->ni", rot_wb, v_b)
+
+
+def mat_from_quat(q: np.ndarray) -> np.ndarray:
+    """(N, 4) w-first unit quaternions -> (N, 3, 3) body-to-world rotation matrices."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    r = np.empty((q.shape[0], 3, 3))
+    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    r[:, 0, 1] = 2 * (x * y - w * z)
+    r[:, 0, 2] = 2 * (x * z + w * y)
+    r[:, 1, 0] = 2 * (x * y + w * z)
+    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    r[:, 1, 2] = 2 * (y * z - w * x)
+    r[:, 2, 0] = 2 * (x * z - w * y)
+    r[:, 2, 1] = 2 * (y * z + w * x)
+    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return r

@@ -1,0 +1,183 @@
+"""X quadrotor (PX4 X500 class): cascaded position -> velocity -> attitude (geometric, Lee et al.) ->
+torque controller, motor mixing with saturation, first-order motor lag and linear rotor drag.
+
+The summed rotor wrench is written into ``data.xfrc_applied`` from vectorised numpy (per-rotor site
+actuators make MuJoCo's step cost grow with the square of the swarm). Pure kernels take and return
+arrays with the batch axis first; ``QuadrotorDriver`` is the thin stateful shell.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bmo3d.sim.state import RootState
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class QuadParams:
+    """Physical constants (PX4 Gazebo x500, see models/quadrotor.xml) and controller gains."""
+
+    mass: float = 2.0  # kg
+    inertia: tuple[float, float, float] = (0.0216667, 0.0216667, 0.04)  # kg m^2
+    rotor_xy: tuple = ((0.174, -0.174), (-0.174, 0.174), (0.174, 0.174), (-0.174, -0.174))  # m, body
+    spin: tuple = (1.0, 1.0, -1.0, -1.0)  # +1 counter-clockwise seen from above
+    kf: float = 8.54858e-06  # N / (rad/s)^2
+    km_over_kf: float = 0.016  # m: yaw reaction torque per newton of thrust
+    omega_max: float = 1000.0  # rad/s
+    tau_up: float = 0.0125  # s, motor time constant spinning up
+    tau_down: float = 0.025  # s, spinning down
+    drag_b: tuple[float, float, float] = (0.25, 0.25, 0.10)  # N / (m/s), linear rotor drag, body axes
+    rest_height: float = 0.12  # m, body origin above the ground when standing on the skids
+    # controller
+    kp_pos: float = 1.2  # 1/s
+    kp_vel: float = 4.0  # 1/s
+    v_max_xy: float = 3.0  # m/s
+    v_max_z: float = 1.5  # m/s
+    tilt_max: float = 0.5  # rad
+    att_wn: float = 14.0  # rad/s, attitude loop natural frequency
+    att_zeta: float = 0.8
+    yaw_wn: float = 4.0  # rad/s
+    outer_every: int = 5  # physics steps per position/velocity update (50 Hz at dt = 4 ms, as in PX4)
+
+    @property
+    def k_r(self) -> np.ndarray:
+        return np.array([self.att_wn**2, self.att_wn**2, self.yaw_wn**2])
+
+    @property
+    def k_w(self) -> np.ndarray:
+        return 2.0 * self.att_zeta * np.array([self.att_wn, self.att_wn, self.yaw_wn])
+
+    @property
+    def thrust_max(self) -> float:
+        return self.kf * self.omega_max**2  # N per rotor
+
+    def allocation(self) -> np.ndarray:
+        """(4, 4) matrix mapping rotor thrusts to [T, tau_x, tau_y, tau_z] (body frame)."""
+        xy = np.asarray(self.rotor_xy)
+        return np.stack([np.ones(4), xy[:, 1], -xy[:, 0], -np.asarray(self.spin) * self.km_over_kf])
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (N, 3) arrays (np.cross is several times slower on small batches)."""
+    return a[:, _C1] * b[:, _C2] - a[:, _C2] * b[:, _C1]
+
+
+_C1, _C2 = [1, 2, 0], [2, 0, 1]
+
+
+def outer_loop(p: QuadParams, mass: np.ndarray, st: RootState, target_w: np.ndarray, yaw_d: np.ndarray,
+               v_extra_w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Position -> velocity -> desired force: (f_w (N, 3) newtons, rot_d (N, 3, 3) desired attitude)."""
+    v_cmd = p.kp_pos * (target_w - st.pos_w) + v_extra_w  # (N, 3)
+    sp = np.sqrt(v_cmd[:, 0] ** 2 + v_cmd[:, 1] ** 2)
+    v_cmd[:, :2] *= np.minimum(1.0, p.v_max_xy / np.maximum(sp, 1e-9))[:, None]
+    np.clip(v_cmd[:, 2], -p.v_max_z, p.v_max_z, out=v_cmd[:, 2])
+    a_cmd = p.kp_vel * (v_cmd - st.vel_w)  # (N, 3)
+    an = np.sqrt(a_cmd[:, 0] ** 2 + a_cmd[:, 1] ** 2)
+    a_cmd[:, :2] *= np.minimum(1.0, GRAVITY * np.tan(p.tilt_max) / np.maximum(an, 1e-9))[:, None]
+    a_cmd[:, 2] = np.maximum(a_cmd[:, 2], -0.8 * GRAVITY) + GRAVITY
+    f_w = mass[:, None] * a_cmd  # (N, 3) desired force
+    b3 = f_w / np.linalg.norm(f_w, axis=1, keepdims=True)
+    b1c = np.stack([np.cos(yaw_d), np.sin(yaw_d), np.zeros_like(yaw_d)], axis=1)
+    b2 = _cross(b3, b1c)
+    b2 /= np.linalg.norm(b2, axis=1, keepdims=True)
+    rot_d = np.stack([_cross(b2, b3), b2, b3], axis=2)  # (N, 3, 3) columns b1 b2 b3
+    return f_w, rot_d
+
+
+def attitude_loop(p: QuadParams, st: RootState, f_w: np.ndarray, rot_d: np.ndarray) -> np.ndarray:
+    """Geometric attitude control (Lee et al. 2010) -> (N, 4) [T, tau_b] with T = f_w . body z."""
+    rot = st.rot_wb
+    err = np.matmul(rot_d.transpose(0, 2, 1), rot).reshape(-1, 9)
+    e_r = 0.5 * (err[:, [7, 2, 3]] - err[:, [5, 6, 1]])  # vee(Rd^T R - R^T Rd)
+    inertia = np.asarray(p.inertia)
+    w = st.omega_b
+    u = np.empty((len(w), 4))
+    u[:, 0] = (f_w * rot[:, :, 2]).sum(axis=1)
+    u[:, 1:] = -(inertia * p.k_r) * e_r - (inertia * p.k_w) * w + _cross(w, inertia * w)
+    return u
+
+
+def mix(alloc_inv: np.ndarray, u: np.ndarray, f_max: float) -> np.ndarray:
+    """[T, tau] (N, 4) -> (N, 4) rotor thrusts, clipped to [0, f_max]."""
+    return np.clip(u @ alloc_inv.T, 0.0, f_max)
+
+
+def motor_lag(omega: np.ndarray, omega_cmd: np.ndarray, a_up: float, a_down: float) -> np.ndarray:
+    """Exact first-order step of the rotor speeds (N, 4) towards their commands."""
+    return omega + np.where(omega_cmd > omega, a_up, a_down) * (omega_cmd - omega)
+
+
+def body_wrench_w(alloc: np.ndarray, f_rot: np.ndarray, st: RootState, drag_b: np.ndarray) -> np.ndarray:
+    """(N, 6) [force_w, torque_w] at the centre of mass from rotor thrusts and linear drag."""
+    u = f_rot @ alloc.T  # (N, 4): T, tau_b
+    rot = st.rot_wb
+    ft_b = np.empty((len(u), 3, 2))
+    ft_b[:, :, 0] = -drag_b * np.matmul(st.vel_w[:, None, :], rot)[:, 0, :]  # drag on v_b
+    ft_b[:, 2, 0] += u[:, 0]
+    ft_b[:, :, 1] = u[:, 1:]
+    return np.matmul(rot, ft_b).transpose(0, 2, 1).reshape(-1, 6)
+
+
+class QuadrotorDriver:
+    """Per-swarm quadrotor state (rotor speeds, yaw setpoints) and the control step."""
+
+    kind = "quadrotor"
+
+    def __init__(self, scene, dt: float, params: QuadParams | None = None):
+        self.p = params or QuadParams()
+        self.scene = scene
+        self.n = scene.n
+        self.mass = scene.model.body_subtreemass[scene.root_body_ids].copy()  # (N,)
+        self.alloc = self.p.allocation()
+        self.alloc_inv = np.linalg.inv(self.alloc)
+        self.a_up = 1.0 - np.exp(-dt / self.p.tau_up)
+        self.a_down = 1.0 - np.exp(-dt / self.p.tau_down)
+        self.drag_b = np.asarray(self.p.drag_b)
+        self.omega = np.zeros((self.n, 4))  # rotor speeds, rad/s
+        self.yaw_d = np.zeros(self.n)
+        self.ground_z = 0.0
+        self.f_w = np.zeros((self.n, 3))  # outer-loop force setpoint, world
+        self.rot_d = np.tile(np.eye(3), (self.n, 1, 1))
+        self.on = np.zeros(self.n, dtype=bool)
+
+    def reset(self, st: RootState, yaw: np.ndarray) -> None:
+        self.yaw_d = np.asarray(yaw, dtype=float).copy()
+        airborne = st.pos_w[:, 2] > self.ground_z + self.p.rest_height + 0.05
+        hover_omega = np.sqrt(self.mass * GRAVITY / 4.0 / self.p.kf)
+        self.omega = np.where(airborne[:, None], hover_omega[:, None], 0.0) * np.ones((1, 4))
+
+    def powered(self, st: RootState, targets_w: np.ndarray, enabled: np.ndarray) -> np.ndarray:
+        """Motors spin when enabled and either the target or the vehicle is above the ground."""
+        z_rest = self.ground_z + self.p.rest_height + 0.05
+        return enabled & ((targets_w[:, 2] > z_rest) | (st.pos_w[:, 2] > z_rest))
+
+    def control(self, data, st: RootState, targets_w, enabled, v_sep_w, step: int) -> None:
+        if step % self.p.outer_every == 0:
+            self.f_w, self.rot_d = outer_loop(self.p, self.mass, st, targets_w, self.yaw_d, v_sep_w)
+            self.on = self.powered(st, targets_w, enabled)
+        f_cmd = mix(self.alloc_inv, attitude_loop(self.p, st, self.f_w, self.rot_d), self.p.thrust_max)
+        f_cmd *= self.on[:, None]
+        self.omega = motor_lag(self.omega, np.sqrt(f_cmd / self.p.kf), self.a_up, self.a_down)
+        data.xfrc_applied[self.scene.root_body_ids] = body_wrench_w(self.alloc, self.rotor_thrust(), st,
+                                                                    self.drag_b)
+
+    def rotor_thrust(self) -> np.ndarray:
+        """(N, 4) current rotor thrusts, N."""
+        return self.p.kf * self.omega**2
+
+    def arrived(self, st: RootState, targets_w, tol: float) -> np.ndarray:
+        near = np.linalg.norm(st.pos_w - targets_w, axis=1) < tol
+        return near & (np.linalg.norm(st.vel_w, axis=1) < 0.1)
+
+    @staticmethod
+    def frame_z(z: np.ndarray) -> np.ndarray:
+        """Attachment-frame height for a requested root height (the MJCF puts the root 0.12 m up)."""
+        return np.maximum(np.asarray(z, dtype=float) - QuadParams.rest_height, 0.0)
+
+    def on_targets(self, st: RootState, targets_w: np.ndarray) -> None:
+        pass

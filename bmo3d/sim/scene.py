@@ -1,0 +1,113 @@
+"""Scene assembly: one robot MJCF loaded as a spec, N copies attached into frames with name prefixes,
+compiled once, ids resolved once."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from bmo3d.sim._rot import quat_from_yaw
+from bmo3d.sim.arena import ArenaSpec, SourceMarker, add_arena, add_sources
+
+KINDS = ("quadrotor", "waterbot", "bflybot")
+
+#: Physics timestep per kind, seconds. Quadrotors: 250 Hz is the rate of a typical PX4 attitude loop and
+#: resolves the 12.5 ms motor lag (integrated exactly); waterbots are slow; Bflybots' wheel contacts
+#: and velocity servos want a finer step.
+DEFAULT_DT = {"quadrotor": 0.004, "waterbot": 0.004, "bflybot": 0.002}
+#: Integrator per kind: free bodies driven by xfrc_applied need nothing implicit (Euler is the cheapest);
+#: the Bflybot's velocity servos are integrated implicitly.
+INTEGRATOR = {"quadrotor": mujoco.mjtIntegrator.mjINT_EULER, "waterbot": mujoco.mjtIntegrator.mjINT_EULER,
+              "bflybot": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+
+
+def models_dir() -> Path:
+    """The folder that holds the robot MJCF files (the repository's ``models/`` or ``bmo3d.models``)."""
+    repo = Path(__file__).resolve().parents[2] / "models"
+    if (repo / "quadrotor.xml").exists():
+        return repo
+    import importlib.resources
+
+    return Path(str(importlib.resources.files("bmo3d.models")))
+
+
+def model_path(kind: str) -> Path:
+    if kind not in KINDS:
+        raise ValueError(f"unknown robot kind {kind!r}; known: {', '.join(KINDS)}")
+    return models_dir() / f"{kind}.xml"
+
+
+_GROUP = 32  # robots per intermediate spec: attaching into one big spec costs O(N^2), groups keep it fast
+
+
+def robot_prefix(i: int) -> str:
+    """Name prefix of robot ``i``: its root body is ``robot_prefix(i) + kind``, e.g. ``"g0/r3/bflybot"``."""
+    return f"g{i // _GROUP}/r{i}/"
+
+
+@dataclass
+class Scene:
+    """A compiled scene and the ids resolved once after compiling."""
+
+    model: mujoco.MjModel
+    kind: str
+    n: int
+    root_body_ids: np.ndarray  # (N,) int
+    qpos_adr: np.ndarray  # (N,) first qpos index of each root free joint (7 values: pos, quat wxyz)
+    dof_adr: np.ndarray  # (N,) first dof index of each root free joint (6 values: v_w, omega_b)
+    geom_robot: np.ndarray  # (ngeom,) robot index owning each geom, -1 for the world
+    source_mocap_ids: np.ndarray  # (K,) mocap ids of the source markers
+
+    def name_ids(self, objtype: mujoco.mjtObj, local_name: str) -> np.ndarray:
+        """(N,) ids of the element ``local_name`` (as named in the robot MJCF) in every robot."""
+        return np.array([mujoco.mj_name2id(self.model, objtype, robot_prefix(i) + local_name)
+                         for i in range(self.n)], dtype=int)
+
+
+def build_scene(kind: str, n: int, frame_pos_w: np.ndarray, yaw: np.ndarray, arena: ArenaSpec,
+                sources=(), dt: float | None = None) -> Scene:
+    """Assemble and compile a scene of ``n`` robots of one kind.
+
+    ``frame_pos_w`` (N, 3) places each robot's attachment frame (the robot's own MJCF ``pos`` is added on
+    top: for ground robots a frame at z = 0 stands the robot on the floor); ``yaw`` (N,) turns it.
+    """
+    frame_pos_w = np.asarray(frame_pos_w, dtype=float).reshape(n, 3)
+    quats = quat_from_yaw(np.asarray(yaw, dtype=float).reshape(n))
+    spec = mujoco.MjSpec()
+    spec.modelname = f"bmo3d_{kind}_{n}"
+    spec.copy_during_attach = True
+    spec.option.timestep = DEFAULT_DT[kind] if dt is None else float(dt)
+    spec.option.integrator = INTEGRATOR[kind]
+    add_arena(spec, arena, kind)
+    source_names = add_sources(spec, list(sources))
+    robot = mujoco.MjSpec.from_file(str(model_path(kind)))
+    for g0 in range(0, n, _GROUP):
+        group = mujoco.MjSpec()
+        group.copy_during_attach = True
+        for i in range(g0, min(n, g0 + _GROUP)):
+            frame = group.worldbody.add_frame(pos=frame_pos_w[i].tolist(), quat=quats[i].tolist())
+            frame.attach_body(robot.body(kind), f"r{i}/", "")
+        group_frame = spec.worldbody.add_frame()
+        spec.attach(group, prefix=f"g{g0 // _GROUP}/", frame=group_frame)
+    model = spec.compile()
+    root = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot_prefix(i) + kind)
+                     for i in range(n)], dtype=int)
+    jnt = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, robot_prefix(i) + "root")
+                    for i in range(n)], dtype=int)
+    if n and (root.min() < 0 or jnt.min() < 0):
+        raise RuntimeError(f"{kind}.xml must define a body {kind!r} with a free joint 'root'")
+    body_robot = np.full(model.nbody, -1, dtype=int)
+    body_robot[root] = np.arange(n)
+    for b in range(model.nbody):  # bodies are few per robot: one pass at build time
+        r = model.body_rootid[b]
+        if body_robot[b] < 0 and b != 0 and body_robot[r] >= 0:
+            body_robot[b] = body_robot[r]
+    mocap = np.array([model.body_mocapid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, s)]
+                      for s in source_names], dtype=int)
+    return Scene(model=model, kind=kind, n=n, root_body_ids=root,
+                 qpos_adr=model.jnt_qposadr[jnt].astype(int) if n else np.zeros(0, int),
+                 dof_adr=model.jnt_dofadr[jnt].astype(int) if n else np.zeros(0, int),
+                 geom_robot=body_robot[model.geom_bodyid], source_mocap_ids=mocap)

@@ -1,0 +1,166 @@
+"""The World: one compiled scene of N robots of one kind, its controllers, and the narrow interface the
+runner, the viewer and the MAVLink layer use. The kind's driver is chosen once, at construction."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from bmo3d.sim._rot import yaw_from_quat
+from bmo3d.sim.arena import ArenaSpec, SourceMarker
+from bmo3d.sim.scene import KINDS, Scene, build_scene
+from bmo3d.sim.separation import contact_pairs, repulsion_w, spread_targets
+from bmo3d.sim.state import RootIndex, RootState
+
+
+def _driver_class(kind: str):
+    if kind == "quadrotor":
+        from bmo3d.sim.quadrotor import QuadrotorDriver as cls
+    elif kind == "waterbot":
+        from bmo3d.sim.waterbot import WaterbotDriver as cls
+    elif kind == "bflybot":
+        from bmo3d.sim.bflybot import BflybotDriver as cls
+    else:
+        raise ValueError(f"unknown robot kind {kind!r}; known: {', '.join(KINDS)}")
+    return cls
+
+
+#: Minimum separation (m) kept between robots' targets, and robots in transit, per kind.
+MIN_SEPARATION = {"quadrotor": 1.0, "waterbot": 0.8, "bflybot": 0.22}
+_SEP_GAIN = {"quadrotor": 1.5, "waterbot": 0.3, "bflybot": 0.0}  # m/s at full overlap
+_SEP_EVERY = 5  # physics steps between repulsion updates (a k-d tree query)
+
+
+class World:
+    """N robots of one kind in one MuJoCo scene. Build it with :func:`build_world`."""
+
+    def __init__(self, scene: Scene, yaw0: np.ndarray, seed: int = 0, min_separation: float | None = None):
+        self.scene = scene
+        self.model = scene.model
+        self.data = mujoco.MjData(self.model)
+        self.kind = scene.kind
+        self.n = scene.n
+        self.dt = float(self.model.opt.timestep)
+        self.rng = np.random.default_rng(seed)  # reserved for sensor noise; nothing random yet
+        self.robot_body_ids = scene.root_body_ids.copy()  # (N,)
+        self.min_separation = MIN_SEPARATION[self.kind] if min_separation is None else float(min_separation)
+        self._idx = RootIndex(scene.root_body_ids, scene.qpos_adr, scene.dof_adr)
+        mujoco.mj_forward(self.model, self.data)
+        self.driver = _driver_class(self.kind)(scene, self.dt)
+        self.planar = self.kind != "quadrotor"
+        st = self.state()
+        self.driver.reset(st, yaw0)
+        self._enabled = np.ones(self.n, dtype=bool)
+        self.targets = st.pos_w.copy()  # (N, 3) as asked
+        self.targets_adjusted = st.pos_w.copy()  # (N, 3) after separation
+        self._v_sep = np.zeros((self.n, 3))
+        self._steps = 0
+        self._pairs = np.zeros(0, dtype=np.int64)
+        self.collision_events = 0  # cumulative count of robot pairs coming into contact
+        self.hover_altitude = 2.0  # m, used by takeoff()
+
+    # --- state -------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def enabled(self) -> np.ndarray:
+        return self._enabled
+
+    @enabled.setter
+    def enabled(self, mask) -> None:
+        mask = np.asarray(mask, dtype=bool)
+        self._enabled = np.broadcast_to(mask, (self.n,)).copy()
+
+    def state(self) -> RootState:
+        """Root state of every robot now (from qpos, valid between steps)."""
+        return self._idx.read_qpos(self.data)
+
+    def positions(self) -> np.ndarray:
+        """(N, 3) true positions of the robots' root bodies, world ENU metres."""
+        return self.data.qpos[self._idx.pos]
+
+    def velocities(self) -> np.ndarray:
+        """(N, 3) world-frame velocities of the root bodies."""
+        return self.data.qvel[self._idx.vel]
+
+    def yaws(self) -> np.ndarray:
+        """(N,) yaw of each robot's body x axis about world z, radians."""
+        return yaw_from_quat(self.data.qpos[self._idx.quat])
+
+    # --- commands ------------------------------------------------------------------------------
+    def set_targets(self, targets) -> None:
+        """(N, 3) world waypoints; z is ignored for ground and water robots. Targets closer than
+        ``min_separation`` are spread apart (see ``targets_adjusted``)."""
+        t = np.array(targets, dtype=float).reshape(self.n, 3)
+        st = self.state()
+        if self.planar:
+            t[:, 2] = st.pos_w[:, 2]
+        self.targets = t
+        self.targets_adjusted = spread_targets(t, st.pos_w, self.min_separation, self.planar)
+        self.driver.on_targets(st, self.targets_adjusted)
+
+    def takeoff(self, altitude: float | None = None) -> None:
+        """Quadrotors: target straight above the current position at ``altitude`` (``hover_altitude``)."""
+        t = self.positions().copy()
+        t[:, 2] = self.hover_altitude if altitude is None else altitude
+        self.set_targets(t)
+
+    def set_source_positions(self, positions) -> None:
+        """(K, 3) new positions of the source markers (mocap bodies)."""
+        p = np.asarray(positions, dtype=float).reshape(-1, 3)
+        self.data.mocap_pos[self.scene.source_mocap_ids] = p
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` physics steps, running the controllers before each one."""
+        gain = _SEP_GAIN[self.kind]
+        m, d, idx = self.model, self.data, self._idx
+        for _ in range(int(n)):
+            mujoco.mj_step1(m, d)  # kinematics of the current state: xpos / xmat are now current
+            st = idx.read(d)
+            if gain > 0.0 and self._steps % _SEP_EVERY == 0:
+                self._v_sep = repulsion_w(st.pos_w, self.min_separation, gain, self.planar)
+            self.driver.control(d, st, self.targets_adjusted, self._enabled, self._v_sep, self._steps)
+            mujoco.mj_step2(m, d)
+            self._steps += 1
+            self._update_collisions()
+
+    # --- observations --------------------------------------------------------------------------
+    def arrived(self, tol: float) -> np.ndarray:
+        """(N,) within ``tol`` of the (adjusted) target and nearly at rest; Bflybots: drive finished."""
+        return self.driver.arrived(self.state(), self.targets_adjusted, float(tol))
+
+    def _update_collisions(self) -> None:
+        pairs = contact_pairs(self.data, self.scene.geom_robot, self.n)
+        if len(pairs):
+            self.collision_events += int(np.count_nonzero(~np.isin(pairs, self._pairs)))
+        self._pairs = pairs
+
+    def count_collisions(self) -> int:
+        """Robot pairs in contact after the latest step (``collision_events`` counts onsets cumulatively)."""
+        return int(len(self._pairs))
+
+    def thrust(self) -> np.ndarray:
+        """(N,) total rotor thrust of each quadrotor, newtons."""
+        if self.kind != "quadrotor":
+            raise AttributeError("thrust() is defined for quadrotors only")
+        return self.driver.rotor_thrust().sum(axis=1)
+
+
+def build_world(kind: str, n: int, initial_positions, arena: ArenaSpec | None = None,
+                sources=(), seed: int = 0, yaws=None, dt: float | None = None,
+                min_separation: float | None = None) -> World:
+    """Build a world of ``n`` robots of ``kind`` at ``initial_positions`` (N, 3), world ENU metres.
+
+    Ground and water robots ignore the given z (they stand on the floor / float at their waterline);
+    a quadrotor given a z below its resting height stands on the ground, above it starts hovering.
+    """
+    cls = _driver_class(kind)
+    pos = np.asarray(initial_positions, dtype=float).reshape(n, 3)
+    yaw0 = np.zeros(n) if yaws is None else np.asarray(yaws, dtype=float).reshape(n)
+    frame = pos.copy()
+    frame[:, 2] = cls.frame_z(pos[:, 2])
+    scene = build_scene(kind, n, frame, yaw0, arena or ArenaSpec(), [
+        s if isinstance(s, SourceMarker) else SourceMarker(**s) for s in sources], dt=dt)
+    return World(scene, yaw0, seed=seed, min_separation=min_separation)
