@@ -64,7 +64,7 @@ def _inverse_distances(positions: np.ndarray, rows: slice, radius: float | None,
     return inv
 
 
-def _map_chunks(fn, n: int, chunk: int | None) -> None:
+def map_row_chunks(fn, n: int, chunk: int | None) -> None:
     """Run ``fn(rows, buffer)`` over row chunks on two threads (numpy and cdist release the GIL)."""
     chunks = _chunks(n, chunk)
     rows = chunks[0].stop - chunks[0].start
@@ -101,7 +101,7 @@ def share_normalisers(positions: np.ndarray, radius: float | None = None, chunk:
     def rows_sum(rows, buf):
         s[rows] = _inverse_distances(positions, rows, radius, buf).sum(axis=1)
 
-    _map_chunks(rows_sum, positions.shape[0], chunk)
+    map_row_chunks(rows_sum, positions.shape[0], chunk)
     return s
 
 
@@ -165,7 +165,7 @@ def select_lmates(
         choose(everyone, inv, _received_weights(uv, inv.sum(axis=1)))
         return lmates
     w = _received_weights(uv, share_normalisers(positions, radius, chunk))
-    _map_chunks(lambda rows, buf: choose(rows, _inverse_distances(positions, rows, radius, buf), w), n, chunk)
+    map_row_chunks(lambda rows, buf: choose(rows, _inverse_distances(positions, rows, radius, buf), w), n, chunk)
     return lmates
 
 
@@ -204,3 +204,42 @@ def move_on_sphere(
     new = np.cos(theta)[:, None] * u + np.sin(theta)[:, None] * tangent
     new /= np.linalg.norm(new, axis=1)[:, None]
     return new * r[:, None]
+
+
+def received_share_normalisers(own_positions: np.ndarray, rx_positions: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """``S_j`` as robot j computes it from the positions it received: ``sum_k valid[j, k] / d_jk``.
+
+    ``own_positions`` (N, D) each robot's own estimate; ``rx_positions`` (N, D) the positions as
+    broadcast; ``valid`` (N, N) who received whom. Equals :func:`share_normalisers` when every
+    message arrives and the estimates are the broadcast positions.
+    """
+    n = own_positions.shape[0]
+    inv = np.divide(1.0, _row_distances_between(own_positions, rx_positions, np.empty((n, n))))
+    return (inv * valid).sum(axis=1)
+
+
+def _row_distances_between(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
+    cdist(a, b, "euclidean", out=out)
+    return np.maximum(out, MIN_DISTANCE, out=out)
+
+
+def select_lmates_received(uv: np.ndarray, fitness: np.ndarray, positions: np.ndarray, rx_uv: np.ndarray,
+                           rx_fitness: np.ndarray, rx_positions: np.ndarray, rx_norms: np.ndarray,
+                           valid: np.ndarray) -> np.ndarray:
+    """l-mates chosen from received messages only (robots): ``(N,)``, i itself when none qualifies.
+
+    Robot i knows its own ``uv[i]``, ``fitness[i]`` and estimated ``positions[i]``; from sender j it
+    has, when ``valid[i, j]``, the broadcast ``rx_uv[j]``, ``rx_fitness[j]``, ``rx_positions[j]`` and
+    ``rx_norms[j]`` (j's ``S_j``). The rule is the paper's: largest received UV
+    ``rx_uv[j] / rx_norms[j] / d_ij`` among the j with ``UV_i < UV_j`` and ``f_i < f_j``, ties to the
+    lower index. O(N^2) memory: for robot swarms, not for the 10^4-Bfly benchmarks.
+    """
+    n = positions.shape[0]
+    inv = np.divide(1.0, _row_distances_between(positions, rx_positions, np.empty((n, n))))
+    w = _received_weights(np.asarray(rx_uv, dtype=float), np.asarray(rx_norms, dtype=float))
+    score = inv * w[None, :]
+    ok = valid & (rx_uv[None, :] > uv[:, None]) & (rx_fitness[None, :] > fitness[:, None])
+    np.copyto(score, -1.0, where=~ok)
+    best = np.argmax(score, axis=1)
+    found = score[np.arange(n), best] >= 0.0
+    return np.where(found, best, np.arange(n))

@@ -150,7 +150,7 @@ def select_neighbours(
             pick[over] = n - 1 - np.argmax(near[over, ::-1], axis=1)
         chosen[rows] = np.where(counts[rows] > 0, pick, chosen[rows])
 
-    bmo._map_chunks(rows_choose, n, chunk)
+    bmo.map_row_chunks(rows_choose, n, chunk)
     return chosen, counts
 
 

@@ -28,7 +28,8 @@ class BMOConfig:
         comm_radius: a Bfly hears (and shares UV with) only Bflies within this distance; ``None``
             is the paper's global communication.
         adaptive_step: shrink a Bfly's step when it is its own l-mate or reverses direction.
-        step_shrink, step_grow: factors applied per iteration when adaptive (0.5, 1.0).
+        step_shrink, step_grow: factors applied per iteration when adaptive (0.7, 1.5: tuned in
+            docs/adaptive_step.md; growth lets a step that shrank after an early turn recover).
         min_step: the floor of the adaptive step (``step_size / 20`` when ``None``).
     """
 
@@ -38,8 +39,8 @@ class BMOConfig:
     step_size: float = 0.005
     comm_radius: float | None = None
     adaptive_step: bool = False
-    step_shrink: float = 0.5
-    step_grow: float = 1.0
+    step_shrink: float = 0.7
+    step_grow: float = 1.5
     min_step: float | None = None
 
     def __post_init__(self):

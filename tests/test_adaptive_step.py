@@ -4,7 +4,7 @@ from bmo3d.studies.adaptive_step import VARIANTS, adaptive_step_study, format_ta
 
 
 def test_adaptive_step_is_accurate_and_fast():
-    variants = [v for v in VARIANTS if v.name != "adaptive, default factors"]
+    variants = [v for v in VARIANTS if v.name != "adaptive, shrink 0.5, no growth"]
     result = adaptive_step_study(seeds=range(10), iterations=500, variants=variants)
     rows = result["rows"]
     fixed = {k: r for k, r in rows.items() if not r["adaptive"]}

@@ -14,7 +14,7 @@ Run ``python -m bmo3d.studies.adaptive_step [--seeds 10 --first-seed 0 --iterati
 
 The adaptive variant's factors (shrink 0.7, grow 1.5, not the BMOConfig defaults 0.5 and 1.0):
 with ``step_grow = 1`` a step lost to one early change of l-mate never comes back, so a Bfly crawls
-the rest of the way to a far peak at the floor step (the ``adaptive, default factors`` row); a
+the rest of the way to a far peak at the floor step (the ``adaptive, shrink 0.5, no growth`` row); a
 growth of 1.5 per straight step restores the full step in ~7 steps, and a gentler shrink of 0.7
 takes ~8 reversals to reach the floor, so a couple of early l-mate switches do not stall a Bfly.
 Around a peak a Bfly reverses nearly every step and still falls to the floor within ~10 iterations.
@@ -47,7 +47,8 @@ VARIANTS = (
     Variant("fixed 0.005", BMOConfig(step_size=0.005)),
     Variant("fixed 0.02", BMOConfig(step_size=0.02)),
     Variant("fixed 0.05", BMOConfig(step_size=0.05)),
-    Variant("adaptive, default factors", BMOConfig(step_size=0.05, adaptive_step=True, min_step=0.0025)),
+    Variant("adaptive, shrink 0.5, no growth", BMOConfig(step_size=0.05, adaptive_step=True, min_step=0.0025,
+                                                         step_shrink=0.5, step_grow=1.0)),
     Variant("adaptive", ADAPTIVE),
 )
 
