@@ -1,0 +1,113 @@
+"""Bflybot: turn in place to the bearing of the waypoint on IMU yaw (the paper's MPU6050), then drive
+the distance (the paper's 10 cm step) on the two wheel velocity servos. One small state machine per
+robot, held as arrays of modes and stepped for the whole swarm at once."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from bmo3d.sim._rot import wrap_angle, yaw_from_quat
+from bmo3d.sim.state import RootState
+
+IDLE, TURN, DRIVE = 0, 1, 2  # modes
+
+
+@dataclass(frozen=True)
+class BflybotParams:
+    """Constants of models/bflybot.xml and the turn-then-drive controller."""
+
+    wheel_radius: float = 0.033  # m
+    track: float = 0.14  # m, wheel to wheel
+    v_max: float = 0.15  # m/s driving
+    turn_rate_max: float = 1.5  # rad/s turning in place
+    k_turn: float = 4.0  # 1/s, yaw error -> turn rate
+    k_drive: float = 3.0  # 1/s, remaining distance -> speed
+    k_heading: float = 4.0  # 1/s, heading correction while driving
+    turn_tol: float = np.radians(0.5)  # rad, turn finished below this error ...
+    turn_rate_tol: float = 0.05  # rad/s ... and this yaw rate
+    drive_tol: float = 0.001  # m, drive finished below this remaining distance
+    min_move: float = 0.002  # m, waypoints closer than this are not driven to
+
+
+def turn_drive_step(p: BflybotParams, mode, yaw, yaw_rate, pos_xy, start_xy, bearing, dist):
+    """One step of the swarm's state machines -> (new mode (N,), wheel speeds (N, 2) rad/s [left, right])."""
+    mode = mode.copy()
+    e_yaw = wrap_angle(bearing - yaw)
+    turned = (mode == TURN) & (np.abs(e_yaw) < p.turn_tol) & (np.abs(yaw_rate) < p.turn_rate_tol)
+    mode[turned] = DRIVE
+    u = np.stack([np.cos(bearing), np.sin(bearing)], axis=1)
+    remaining = dist - ((pos_xy - start_xy) * u).sum(axis=1)
+    mode[(mode == DRIVE) & (remaining < p.drive_tol)] = IDLE
+    turning, driving = mode == TURN, mode == DRIVE
+    v = np.where(driving, np.clip(p.k_drive * remaining, 0.0, p.v_max), 0.0)
+    k = np.where(driving, p.k_heading, p.k_turn)
+    w = np.where(turning | driving, np.clip(k * e_yaw, -p.turn_rate_max, p.turn_rate_max), 0.0)
+    half = 0.5 * p.track
+    wheels = np.stack([v - w * half, v + w * half], axis=1) / p.wheel_radius
+    return mode, wheels
+
+
+class BflybotDriver:
+    """Arrays of modes, bearings and drive lengths; IMU read from the MuJoCo sensors."""
+
+    kind = "bflybot"
+
+    def __init__(self, scene, dt: float, params: BflybotParams | None = None):
+        self.p = params or BflybotParams()
+        self.scene = scene
+        m, n = scene.model, scene.n
+        sensor = lambda name: m.sensor_adr[scene.name_ids(mujoco.mjtObj.mjOBJ_SENSOR, name)]  # noqa: E731
+        self.quat_idx = sensor("imu_quat")[:, None] + np.arange(4)  # (N, 4) into sensordata
+        self.gyro_z_idx = sensor("imu_gyro") + 2  # (N,)
+        self.turret_angle_idx = sensor("turret_angle")  # (N,)
+        self.act_wheels = np.stack([scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "wheel_l"),
+                                    scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "wheel_r")], axis=1)
+        self.act_turret = scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "turret")
+        jl = scene.name_ids(mujoco.mjtObj.mjOBJ_JOINT, "wheel_l")
+        jr = scene.name_ids(mujoco.mjtObj.mjOBJ_JOINT, "wheel_r")
+        self.wheel_dof = np.stack([m.jnt_dofadr[jl], m.jnt_dofadr[jr]], axis=1)  # (N, 2)
+        self.mode = np.full(n, IDLE)
+        self.bearing = np.zeros(n)
+        self.dist = np.zeros(n)
+        self.start_xy = np.zeros((n, 2))
+        self.turret_cmd = np.zeros(n)  # rad, the stepper's target angle (relative to the chassis)
+
+    @staticmethod
+    def frame_z(z: np.ndarray) -> np.ndarray:
+        return np.zeros(np.shape(z))  # stands on the floor whatever z is asked
+
+    def imu_yaw(self, data) -> np.ndarray:
+        return yaw_from_quat(data.sensordata[self.quat_idx])
+
+    def turret_angles(self, data) -> np.ndarray:
+        return data.sensordata[self.turret_angle_idx]
+
+    def reset(self, st: RootState, yaw) -> None:
+        self.bearing = np.asarray(yaw, dtype=float).copy()
+
+    def on_targets(self, st: RootState, targets_w) -> None:
+        d = targets_w[:, :2] - st.pos_w[:, :2]
+        dist = np.linalg.norm(d, axis=1)
+        move = dist > self.p.min_move
+        self.bearing = np.where(move, np.arctan2(d[:, 1], d[:, 0]), self.bearing)
+        self.dist = np.where(move, dist, 0.0)
+        self.start_xy = st.pos_w[:, :2].copy()
+        self.mode = np.where(move, TURN, IDLE)
+
+    def control(self, data, st: RootState, targets_w, enabled, v_sep_w, step: int) -> None:
+        # sensordata is from the previous step's mj_step2: the IMU reads one step (2 ms) late, like a real one
+        yaw = self.imu_yaw(data)
+        rate = data.sensordata[self.gyro_z_idx]
+        self.mode, wheels = turn_drive_step(self.p, self.mode, yaw, rate, st.pos_w[:, :2], self.start_xy,
+                                            self.bearing, self.dist)
+        # a disabled robot's servos track the wheels' own speed: no torque, it coasts
+        wheels = np.where(enabled[:, None], wheels, data.qvel[self.wheel_dof])
+        data.ctrl[self.act_wheels] = wheels
+        data.ctrl[self.act_turret] = self.turret_cmd
+
+    def arrived(self, st: RootState, targets_w, tol: float) -> np.ndarray:
+        near = np.linalg.norm(st.pos_w[:, :2] - targets_w[:, :2], axis=1) < tol
+        return near & (self.mode == IDLE) & (np.linalg.norm(st.vel_w[:, :2], axis=1) < 0.01)

@@ -1,0 +1,176 @@
+"""Waterbot: hydrostatics (buoyancy of the submerged pipe segments), hydrodynamic damping, and thrust
+allocation over four horizontal propellers to reach a 2-D waypoint while holding a heading.
+
+MuJoCo has no volume-dependent buoyancy, so it is computed here: each pipe is cut into a few slices;
+a slice whose axis is at depth d below the surface has the submerged circle-segment area A(r + d) and
+gets the upward force rho g A L_slice at its axis point. The second pipe's slices skip the crossing
+(|s| < r), where the first pipe already holds the volume. Everything goes into ``xfrc_applied``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from bmo3d.sim._rot import wrap_angle, yaw_from_mat
+from bmo3d.sim.state import RootState
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class WaterbotParams:
+    """Constants of models/waterbot.xml, the water and the controller."""
+
+    pipe_radius: float = 0.03  # m
+    pipe_length: float = 0.6  # m
+    slices: int = 6  # per pipe (the crossed pipe gets slices // 2 on each side of the crossing)
+    rho: float = 1000.0  # kg/m^3, fresh water
+    water_z: float = 0.0  # m, surface height
+    prop_arm: float = 0.3  # m, propeller distance from the centre
+    thrust_max: float = 1.5  # N per propeller, either direction
+    damp_lin: tuple = (2.0, 2.0, 40.0)  # N/(m/s), surge, sway, heave (body)
+    damp_quad: tuple = (8.0, 8.0, 30.0)  # N/(m/s)^2
+    damp_rot_lin: tuple = (0.4, 0.4, 0.15)  # N m/(rad/s)
+    damp_rot_quad: tuple = (0.1, 0.1, 0.05)  # N m/(rad/s)^2
+    kp: float = 1.0  # 1/s^2, position loop
+    kd: float = 1.0  # 1/s
+    v_max: float = 0.5  # m/s, speed the position loop asks for at most
+    yaw_wn: float = 2.0  # rad/s, heading hold
+    yaw_zeta: float = 0.9
+
+    def slice_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """((P, 3) slice centres in the body frame, (P,) slice lengths)."""
+        half, r, k = 0.5 * self.pipe_length, self.pipe_radius, self.slices
+        edges = np.linspace(-half, half, k + 1)
+        sx, lx = 0.5 * (edges[1:] + edges[:-1]), np.diff(edges)
+        side = np.linspace(r, half, k // 2 + 1)
+        sy_pos = 0.5 * (side[1:] + side[:-1])
+        sy, ly = np.concatenate([-sy_pos[::-1], sy_pos]), np.concatenate([np.diff(side)] * 2)
+        pts = np.concatenate([np.stack([sx, 0 * sx, 0 * sx], 1), np.stack([0 * sy, sy, 0 * sy], 1)])
+        return pts, np.concatenate([lx, ly])
+
+    def allocation(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(positions (4, 3), directions (4, 3) body frame, B (3, 4): thrusts -> [Fx, Fy, Mz])."""
+        a = self.prop_arm
+        pos = np.array([[a, 0, 0], [0, a, 0], [-a, 0, 0], [0, -a, 0]], dtype=float)
+        dirs = np.array([[0, 1, 0], [-1, 0, 0], [0, -1, 0], [1, 0, 0]], dtype=float)
+        moment = pos[:, 0] * dirs[:, 1] - pos[:, 1] * dirs[:, 0]
+        return pos, dirs, np.stack([dirs[:, 0], dirs[:, 1], moment])
+
+
+def segment_area(r: float, h: np.ndarray) -> np.ndarray:
+    """Area of a circle of radius r submerged to height h (0 <= h <= 2r, clipped)."""
+    h = np.clip(h, 0.0, 2.0 * r)
+    c = r - h
+    return r * r * np.arccos(np.clip(c / r, -1.0, 1.0)) - c * np.sqrt(np.maximum(2.0 * r * h - h * h, 0.0))
+
+
+def waterline_z(p: WaterbotParams, mass: float) -> float:
+    """Analytic floating height of the body origin (the pipes' axis plane) for a level waterbot."""
+    _, lengths = p.slice_points()
+    need = mass / p.rho  # m^3 of displaced water
+    if need >= np.pi * p.pipe_radius**2 * lengths.sum():
+        raise ValueError(f"a {mass} kg waterbot sinks: the pipes displace too little water")
+    h = brentq(lambda h: segment_area(p.pipe_radius, h) * lengths.sum() - need, 0.0, 2.0 * p.pipe_radius,
+               xtol=1e-14)
+    return p.water_z + p.pipe_radius - h
+
+
+def hydro_wrench_w(p: WaterbotParams, st: RootState, com_w: np.ndarray, pts_b: np.ndarray,
+                   lengths: np.ndarray) -> np.ndarray:
+    """(N, 6) buoyancy + damping [force_w, torque_w] about each centre of mass."""
+    rot = st.rot_wb
+    pts_w = st.pos_w[:, None, :] + np.einsum("nij,pj->npi", rot, pts_b)  # (N, P, 3)
+    h = p.pipe_radius + (p.water_z - pts_w[:, :, 2])  # submerged height of each slice
+    area = segment_area(p.pipe_radius, h)  # (N, P)
+    fz = p.rho * GRAVITY * area * lengths  # (N, P) upward
+    arm = pts_w - com_w[:, None, :]
+    out = np.zeros((len(rot), 6))
+    out[:, 2] = fz.sum(axis=1)
+    out[:, 3] = (arm[:, :, 1] * fz).sum(axis=1)  # r x (0, 0, fz)
+    out[:, 4] = -(arm[:, :, 0] * fz).sum(axis=1)
+    wet = np.clip(area.sum(axis=1) / (np.pi * p.pipe_radius**2 * len(lengths)), 0.0, 1.0)[:, None] * 2.0
+    wet = np.minimum(wet, 1.0)  # damping fades in as the pipes submerge (full at half depth)
+    v_b = np.matmul(st.vel_w[:, None, :], rot)[:, 0, :]
+    w_b = st.omega_b
+    f_b = -wet * (np.asarray(p.damp_lin) * v_b + np.asarray(p.damp_quad) * np.abs(v_b) * v_b)
+    t_b = -wet * (np.asarray(p.damp_rot_lin) * w_b + np.asarray(p.damp_rot_quad) * np.abs(w_b) * w_b)
+    out[:, :3] += np.matmul(rot, f_b[:, :, None])[:, :, 0]
+    out[:, 3:] += np.matmul(rot, t_b[:, :, None])[:, :, 0]
+    return out
+
+
+def waypoint_wrench_b(p: WaterbotParams, mass: np.ndarray, izz: np.ndarray, st: RootState, target_w,
+                      yaw_d, v_extra_w) -> np.ndarray:
+    """(N, 3) desired [Fx, Fy, Mz] in the body frame: PD to the 2-D waypoint, heading hold."""
+    v_des = p.kp / p.kd * (target_w[:, :2] - st.pos_w[:, :2]) + v_extra_w[:, :2]
+    sp = np.linalg.norm(v_des, axis=1, keepdims=True)
+    v_des *= np.minimum(1.0, p.v_max / np.maximum(sp, 1e-9))
+    f_w = mass[:, None] * p.kd * (v_des - st.vel_w[:, :2])  # (N, 2)
+    yaw = yaw_from_mat(st.rot_wb)
+    c, s = np.cos(yaw), np.sin(yaw)
+    mz = izz * (p.yaw_wn**2 * wrap_angle(yaw_d - yaw) - 2 * p.yaw_zeta * p.yaw_wn * st.omega_b[:, 2])
+    return np.stack([c * f_w[:, 0] + s * f_w[:, 1], -s * f_w[:, 0] + c * f_w[:, 1], mz], axis=1)
+
+
+def allocate(b_pinv: np.ndarray, wrench_b: np.ndarray, f_max: float) -> np.ndarray:
+    """(N, 4) propeller thrusts for (N, 3) body wrenches, scaled down together to respect f_max."""
+    f = wrench_b @ b_pinv.T
+    scale = np.maximum(1.0, np.abs(f).max(axis=1, keepdims=True) / f_max)
+    return f / scale
+
+
+class WaterbotDriver:
+    """Hydrostatics, damping and the waypoint controller for N waterbots."""
+
+    kind = "waterbot"
+    params = WaterbotParams()
+
+    def __init__(self, scene, dt: float, params: WaterbotParams | None = None):
+        self.p = params or WaterbotParams()
+        self.scene = scene
+        ids = scene.root_body_ids
+        self.mass = scene.model.body_subtreemass[ids].copy()  # (N,)
+        self.izz = scene.model.body_inertia[ids, 2].copy()
+        self.pts_b, self.lengths = self.p.slice_points()
+        self.prop_pos_b, self.prop_dir_b, b = self.p.allocation()
+        self.b_pinv = np.linalg.pinv(b)
+        self.yaw_d = np.zeros(scene.n)
+        self.prop_thrust = np.zeros((scene.n, 4))  # (N, 4) N, for viewers and tests
+
+    @staticmethod
+    def frame_z(z: np.ndarray) -> np.ndarray:
+        """Waterbots start level at their analytic waterline whatever z is asked."""
+        from bmo3d.sim.scene import model_path  # noqa: PLC0415
+        import mujoco  # noqa: PLC0415
+
+        mass = float(mujoco.MjModel.from_xml_path(str(model_path("waterbot"))).body_subtreemass[1])
+        return np.full(np.shape(z), waterline_z(WaterbotDriver.params, mass))
+
+    def reset(self, st: RootState, yaw) -> None:
+        self.yaw_d = np.asarray(yaw, dtype=float).copy()
+
+    def on_targets(self, st: RootState, targets_w) -> None:
+        pass
+
+    def control(self, data, st: RootState, targets_w, enabled, v_sep_w, step: int) -> None:
+        ids = self.scene.root_body_ids
+        com_w = data.xipos[ids]
+        wrench = hydro_wrench_w(self.p, st, com_w, self.pts_b, self.lengths)
+        want_b = waypoint_wrench_b(self.p, self.mass, self.izz, st, targets_w, self.yaw_d, v_sep_w)
+        f = allocate(self.b_pinv, want_b, self.p.thrust_max) * enabled[:, None]  # (N, 4)
+        self.prop_thrust = f
+        rot = st.rot_wb
+        f_b = f[:, :, None] * self.prop_dir_b  # (N, 4, 3)
+        f_w = np.einsum("nij,nkj->nki", rot, f_b)
+        arm_w = st.pos_w[:, None, :] + np.einsum("nij,kj->nki", rot, self.prop_pos_b) - com_w[:, None, :]
+        wrench[:, :3] += f_w.sum(axis=1)
+        wrench[:, 3:] += np.cross(arm_w, f_w).sum(axis=1)
+        data.xfrc_applied[ids] = wrench
+
+    def arrived(self, st: RootState, targets_w, tol: float) -> np.ndarray:
+        near = np.linalg.norm(st.pos_w[:, :2] - targets_w[:, :2], axis=1) < tol
+        return near & (np.linalg.norm(st.vel_w[:, :2], axis=1) < 0.03)
