@@ -1,0 +1,146 @@
+"""Missions over MAVLink: the world a mission's vehicles live in, and a whole bridge flight with its summary.
+
+:func:`mission_world` builds the MuJoCo world of a mission (placement as the simulator does it);
+:func:`fly` connects a :class:`~bmo3d.mavlink.bridge.Bridge`, engages, runs the BMO iterations
+and always ends with the exit policy (hold, land or return), on success, Ctrl-C or a planner
+error alike. Its summary has the ``sources`` metrics of ``bmo3d run``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from bmo3d import metrics
+from bmo3d.mavlink.bridge import Bridge, BridgeError, BridgeOptions
+from bmo3d.mavlink.safety import Fence
+from bmo3d.mavlink.settings import MavlinkCfg, mavlink_settings
+
+_DEFAULT_SEPARATION = {"quadrotor": 1.0, "waterbot": 0.8, "bflybot": 0.22}
+
+
+def mission_field(mission):
+    from bmo3d.fields.factory import build_field
+
+    return build_field(mission)
+
+
+def start_positions(mission) -> np.ndarray:
+    """(N, 3) initial ENU positions of the mission's vehicles on the ground (z = 0)."""
+    from bmo3d.sim.placement import place
+
+    a, v = mission.arena, mission.vehicles
+    lo = np.asarray(a.origin, dtype=float)
+    hi = lo + np.asarray(a.size, dtype=float)
+    sep = v.min_separation or _DEFAULT_SEPARATION.get(v.type, 0.2)
+    xy = place(v, lo, hi, sep, np.random.default_rng(mission.seed))
+    return np.column_stack([xy, np.zeros(len(xy))])
+
+
+def mission_world(mission):
+    """The MuJoCo world of the mission's vehicles (quadrotors start on the ground)."""
+    from bmo3d.sim import ArenaSpec, build_world
+
+    a = mission.arena
+    spec = ArenaSpec(size=float(max(a.size)) + 2 * float(max(np.abs(a.origin))) + 1.0)
+    return build_world(mission.vehicles.type, mission.vehicles.count, start_positions(mission), arena=spec,
+                       seed=mission.seed, min_separation=mission.vehicles.min_separation)
+
+
+def resolve_fence(mission, cfg: MavlinkCfg) -> Fence:
+    """The geofence: the ``[mavlink.geofence]`` table, unset parts from the arena."""
+    g, a = cfg.geofence, mission.arena
+    lo = np.asarray(g.min if g.min is not None else a.origin, dtype=float)
+    hi = np.asarray(g.max if g.max is not None else np.add(a.origin, a.size), dtype=float)
+    center = np.asarray(g.center if g.center is not None else (lo + hi) / 2, dtype=float)
+    radius = g.radius if g.radius is not None else float(np.min(hi - lo) / 2)
+    ceiling = g.ceiling if g.ceiling is not None else float(getattr(a, "ceiling", 120.0))
+    m = g.margin
+    return Fence(g.shape, lo + m, hi - m, center, max(radius - m, 0.0), g.floor, ceiling)
+
+
+def make_bridge(mission, endpoints, options: BridgeOptions, field=None) -> Bridge:
+    cfg = mavlink_settings(mission)
+    step = mission.bmo.step_size
+    v = mission.vehicles
+    alt = cfg.altitude if cfg.altitude is not None else v.altitude
+    fence = resolve_fence(mission, cfg)
+    if v.type == "quadrotor":
+        alt = min(max(alt, fence.floor), fence.ceiling)
+    sep = cfg.min_separation if cfg.min_separation is not None else (v.min_separation or _DEFAULT_SEPARATION[v.type])
+    return Bridge(mission, cfg, endpoints, options, fence, field=field, altitude=alt,
+                  max_step=cfg.max_step if cfg.max_step is not None else 2.0 * step, min_separation=sep)
+
+
+def fly(bridge: Bridge, iterations: int, progress=None) -> dict:
+    """Connect, engage and run ``iterations`` BMO iterations; always ends with the exit policy."""
+    m = bridge.mission
+    cfg = bridge.cfg
+    tol = cfg.arrive_tol if cfg.arrive_tol is not None else max(0.05, 0.3 * m.bmo.step_size)
+    n = len(bridge.vehicles)
+    uv = np.full(n, float(m.bmo.uv0))
+    frames_t, frames_p = [], []
+    status = "ok"
+    t0 = time.monotonic()
+    try:
+        bridge.connect()
+        bridge.engage()
+        t0 = time.monotonic()
+        for it in range(iterations):
+            uv = bridge.iterate(uv, time.monotonic() - t0)
+            if bridge.opt.dry_run:  # nothing moves: one iteration per second of listening
+                bridge.pump(1.0)
+            else:
+                bridge.pump(m.bmo.move_timeout_s, until=lambda: bridge.arrived(tol))
+                bridge.pump(0.1)
+            frames_t.append(time.monotonic() - t0)
+            frames_p.append(bridge.positions_w())
+            if progress:
+                progress(it, bridge)
+    except KeyboardInterrupt:
+        status = "interrupted"
+        bridge.stop()
+        raise
+    except BridgeError as exc:
+        status = f"error: {exc}"
+        bridge.stop()
+    except Exception:
+        status = "planner error"
+        bridge.stop()
+        raise
+    else:
+        bridge.stop()
+    finally:
+        bridge.close()
+    return summary(bridge, frames_t, frames_p, status)
+
+
+def summary(bridge: Bridge, times, positions, status: str) -> dict:
+    m = bridge.mission
+    radius = m.success.detection_radius
+    out = {"mission": m.name, "status": status, "dry_run": bridge.opt.dry_run, "iterations": len(times),
+           "elapsed_s": round(times[-1], 3) if times else 0.0, "vehicles": [], "sources": [],
+           "events": [{"t": round(t, 3), "vehicle": k + 1, "event": e} for t, k, e in bridge.events]}
+    for v in bridge.vehicles:
+        p = positions[-1][v.k] if positions else [math.nan] * 3
+        out["vehicles"].append({"index": v.k, "system_id": v.sysid, "lost": v.lost, "retired": v.retired,
+                                "setpoints_sent": v.setpoints_sent, "final_position": [round(float(x), 3) for x in p]})
+    peaks = bridge.field.peaks(times[-1] if times else 0.0) if bridge.field is not None else None
+    if peaks is not None and positions:
+        d = np.asarray(peaks).shape[1]
+        final = np.nan_to_num(positions[-1][:, :d], nan=1e9)
+        within = metrics.agents_per_peak(final, np.asarray(peaks), radius)
+        for j in range(len(peaks)):
+            first = None
+            for t, p in zip(times, positions):
+                pk = np.asarray(bridge.field.peaks(t))
+                if (np.linalg.norm(np.nan_to_num(p[:, :d], nan=1e9) - pk[j], axis=1) <= radius).any():
+                    first = round(t, 3)
+                    break
+            out["sources"].append({"position": [round(float(x), 3) for x in peaks[j]],
+                                   "robots_within": int(within[j]), "detected": bool(within[j] > 0),
+                                   "first_detection_s": first})
+    out["detected"] = sum(s["detected"] for s in out["sources"])
+    return out

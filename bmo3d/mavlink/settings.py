@@ -1,0 +1,95 @@
+"""The ``[mavlink]`` table of a mission: origin, geofence, safety policies, rates, as typed dataclasses.
+
+Every key has a default drawn from the rest of the mission (arena, vehicles, BMO step), so a mission
+without a ``[mavlink]`` table still flies safely in simulation. Errors name the key, e.g.
+``mavlink.geofence.ceiling: expected a number > floor``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from bmo3d.config import build
+
+#: The PX4 SITL default location (Zurich): the geodetic position of the swarm frame's (0, 0, 0).
+DEFAULT_ORIGIN = [47.397742, 8.545594, 488.0]
+
+
+@dataclass(frozen=True)
+class GeofenceCfg:
+    """Where setpoints may go, in the swarm's ENU frame (m). ``box``: ``min``..``max`` [x, y];
+    ``cylinder``: ``center`` [x, y] and ``radius``. ``floor``/``ceiling``: height above the origin
+    (flying vehicles). ``margin`` shrinks the fence inwards. Unset fields come from the arena."""
+
+    shape: Literal["box", "cylinder"] = "box"
+    min: list[float] | None = None
+    max: list[float] | None = None
+    center: list[float] | None = None
+    radius: float | None = None
+    floor: float = 1.0
+    ceiling: float | None = None
+    margin: float = 0.0
+
+    def __post_init__(self):
+        for key in ("min", "max", "center"):
+            v = getattr(self, key)
+            if v is not None and len(v) != 2:
+                raise ValueError(f"{key}: expected [x, y], got {v!r}")
+        if self.radius is not None and self.radius <= 0:
+            raise ValueError(f"radius: expected a number > 0, got {self.radius!r}")
+        if self.ceiling is not None and self.ceiling <= self.floor:
+            raise ValueError(f"ceiling: expected a number > floor ({self.floor}), got {self.ceiling!r}")
+        if self.margin < 0:
+            raise ValueError(f"margin: expected a number >= 0, got {self.margin!r}")
+
+
+@dataclass(frozen=True)
+class MavlinkCfg:
+    """Bridge and emulator settings.
+
+    ``origin``: [lat, lon, alt AMSL] of the swarm frame's origin (vehicles' positions are aligned
+    through their own GPS_GLOBAL_ORIGIN). ``altitude``: flying height (m, default the mission's
+    ``vehicles.altitude``). ``max_step``: largest horizontal distance of a setpoint from the
+    vehicle (m, default 2 x ``bmo.step_size``). ``min_separation``: between commanded targets (m,
+    default the simulator's per kind). ``lost_after_s``: heartbeat silence that marks a vehicle
+    lost. ``on_return``: what a lost vehicle that comes back is told (``hold`` or ``rtl``); it does
+    not rejoin. ``on_exit``: what every vehicle is told on Ctrl-C, a planner error or the end
+    (``hold``, ``land`` or ``rtl``).
+    """
+
+    origin: list[float] = field(default_factory=lambda: list(DEFAULT_ORIGIN))
+    autopilot: Literal["px4", "ardupilot"] = "px4"
+    geofence: GeofenceCfg = field(default_factory=GeofenceCfg)
+    altitude: float | None = None
+    max_step: float | None = None
+    min_separation: float | None = None
+    setpoint_rate_hz: float = 20.0
+    lost_after_s: float = 3.0
+    on_return: Literal["hold", "rtl"] = "hold"
+    on_exit: Literal["hold", "land", "rtl"] = "hold"
+    arrive_tol: float | None = None
+    connect_timeout_s: float = 30.0
+    takeoff_timeout_s: float = 30.0
+    gcs_system_id: int = 255
+    offboard_loss_s: float = 1.0
+
+    def __post_init__(self):
+        if len(self.origin) != 3 or not (-90 <= self.origin[0] <= 90 and -180 <= self.origin[1] <= 180):
+            raise ValueError(f"origin: expected [lat, lon, alt] in degrees and metres, got {self.origin!r}")
+        if not 10.0 <= self.setpoint_rate_hz <= 100.0:
+            raise ValueError(f"setpoint_rate_hz: expected a number in [10, 100], got {self.setpoint_rate_hz!r}")
+        if self.lost_after_s <= 0:
+            raise ValueError(f"lost_after_s: expected a number > 0, got {self.lost_after_s!r}")
+        for key in ("altitude", "max_step", "min_separation", "arrive_tol"):
+            v = getattr(self, key)
+            if v is not None and v <= 0 and key != "min_separation":
+                raise ValueError(f"{key}: expected a number > 0, got {v!r}")
+        if not 1 <= self.gcs_system_id <= 255:
+            raise ValueError(f"gcs_system_id: expected 1-255, got {self.gcs_system_id!r}")
+
+
+def mavlink_settings(mission) -> MavlinkCfg:
+    """The mission's ``[mavlink]`` table (or defaults) as a :class:`MavlinkCfg`."""
+    data = getattr(mission, "mavlink", None) or {}
+    return build(MavlinkCfg, dict(data), "mavlink")
