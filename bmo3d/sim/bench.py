@@ -1,0 +1,76 @@
+"""Physics benchmark: simulated seconds per wall-clock second, one thread, robots under their controllers.
+
+Quadrotors hover at their start points; waterbots head for a waypoint 1 m away; Bflybots run a 10 cm
+turn-and-drive step. Each figure is the best of ``repeats`` timed chunks (the machine is shared).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from bmo3d.sim.world import MIN_SEPARATION, build_world
+
+DEFAULT_COUNTS = {"quadrotor": (10, 100, 1000), "waterbot": (100,), "bflybot": (100,)}
+
+
+def _grid(n: int, spacing: float, z: float) -> np.ndarray:
+    side = int(np.ceil(np.sqrt(n)))
+    ij = np.stack(np.meshgrid(np.arange(side), np.arange(side), indexing="ij"), -1).reshape(-1, 2)[:n]
+    xy = (ij - 0.5 * (side - 1)) * spacing
+    return np.column_stack([xy, np.full(n, z)])
+
+
+def _world(kind: str, n: int):
+    spacing = 1.5 * MIN_SEPARATION[kind]
+    pos = _grid(n, spacing, 2.0 if kind == "quadrotor" else 0.0)
+    world = build_world(kind, n, pos)
+    targets = pos.copy()
+    if kind == "waterbot":
+        targets[:, 0] += 1.0
+    elif kind == "bflybot":
+        targets[:, 1] += 0.1
+    world.set_targets(targets)
+    return world
+
+
+def real_time_factor(kind: str, n: int, sim_seconds: float | None = None, repeats: int = 3) -> float:
+    """Best-of-``repeats`` simulated seconds per wall second for ``n`` robots of ``kind``."""
+    world = _world(kind, n)
+    if sim_seconds is None:
+        sim_seconds = 0.2 if n >= 500 else 0.5
+    steps = max(1, int(round(sim_seconds / world.dt)))
+    world.step(max(1, steps // 5))  # warm-up
+    best = 0.0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        world.step(steps)
+        wall = time.perf_counter() - t0
+        best = max(best, steps * world.dt / wall)
+    return best
+
+
+def bench_physics(counts: dict | None = None, sim_seconds: float | None = None, repeats: int = 3) -> dict:
+    """``{"real_time_factor": {kind: {str(n): x}}, "dt": {kind: s}}`` for the requested swarm sizes."""
+    counts = DEFAULT_COUNTS if counts is None else counts
+    out: dict = {"real_time_factor": {}, "dt": {}}
+    for kind, ns in counts.items():
+        ns = (ns,) if isinstance(ns, int) else tuple(ns)
+        out["real_time_factor"][kind] = {str(n): real_time_factor(kind, n, sim_seconds, repeats) for n in ns}
+        out["dt"][kind] = _world(kind, 1).dt
+    return out
+
+
+def format_table(result: dict) -> str:
+    """A plain-text table of a :func:`bench_physics` result."""
+    lines = [f"{'robot':<10} {'N':>6} {'dt (s)':>8} {'x real time':>12}"]
+    for kind, by_n in result["real_time_factor"].items():
+        dt = result.get("dt", {}).get(kind, float("nan"))
+        for n, x in by_n.items():
+            lines.append(f"{kind:<10} {n:>6} {dt:>8.4f} {x:>12.1f}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(format_table(bench_physics()))
