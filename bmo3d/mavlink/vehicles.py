@@ -206,6 +206,8 @@ class SwarmAutopilot:
         if px4:  # PX4 listens to the stream in any mode: it is what permits OFFBOARD
             self.sp_w[i] = p_w
             self.last_sp[i] = now
+        if not px4 and self.mode[i] == Mode.TAKEOFF and self.in_air()[i]:
+            self.mode[i] = int(Mode.OFFBOARD)  # ArduCopter: a GUIDED target ends the takeoff climb
         if self.mode[i] != Mode.OFFBOARD:
             return px4
         if not px4:

@@ -1,0 +1,309 @@
+"""MAVLink layer: frames, masks, safety, and the simulated vehicles' modes, arming, loss, signing, logs.
+
+Loopback only; every wait is a bounded loop. Vehicles fly the real MuJoCo world where they fly.
+"""
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from bmo3d.mavlink import Emulator, EmulatorConfig, Endpoint, KinematicBackend, Link, Mode, Profile, WorldBackend
+from bmo3d.mavlink import frames
+from bmo3d.mavlink._pymavlink import mavlink as M
+from bmo3d.mavlink.safety import Fence, SafetyFilter, clamp_to_fence, min_pairwise_distance, separate
+from bmo3d.mavlink.tlog import TlogWriter
+
+_PORT = [17000]
+
+
+def _port(n):
+    _PORT[0] += 20
+    return _PORT[0]
+
+
+class Peer:
+    """A test ground station: one udpin Link per vehicle, pumping the emulator in the same thread."""
+
+    def __init__(self, em, key=None, tlog=None):
+        from bmo3d.mavlink.link import setup_signing
+
+        self.em = em
+        self.links = [Link.open(Endpoint("udpin", "127.0.0.1", em.cfg.base_port + i), 255, 190, tlog=tlog)
+                      for i in range(em.backend.n)]
+        for link in self.links:
+            setup_signing(link.mav, key)
+        self.got = []
+
+    def pump(self, seconds, until=None):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.em.poll(0.002)
+            for k, link in enumerate(self.links):
+                for m in link.receive():
+                    self.got.append((k, m))
+            if until is not None and until():
+                return True
+        return until is None
+
+    def cmd(self, k, command, *p, target=None):
+        p = list(p) + [0.0] * (7 - len(p))
+        link = self.links[k]
+        link.send(link.mav.command_long_encode(k + 1 if target is None else target, 1, command, 0, *p))
+
+    def ack(self, k, command, seconds=1.0):
+        self.got = [g for g in self.got if not (g[0] == k and g[1].get_type() == "COMMAND_ACK" and g[1].command == command)]
+        self.pump(seconds, until=lambda: any(kk == k and m.get_type() == "COMMAND_ACK" and m.command == command
+                                             for kk, m in self.got))
+        for kk, m in reversed(self.got):
+            if kk == k and m.get_type() == "COMMAND_ACK" and m.command == command:
+                return m.result
+        return None
+
+    def setpoint(self, k, ned, target=None):
+        link = self.links[k]
+        link.send(link.mav.set_position_target_local_ned_encode(
+            0, k + 1 if target is None else target, 1, M.MAV_FRAME_LOCAL_NED, frames.POSITION_ONLY, *ned,
+            0, 0, 0, 0, 0, 0, 0, 0))
+
+    def stream(self, k, ned, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.setpoint(k, ned)
+            self.pump(0.05)
+
+    def last(self, k, mtype):
+        for kk, m in reversed(self.got):
+            if kk == k and m.get_type() == mtype:
+                return m
+        return None
+
+    def close(self):
+        for link in self.links:
+            link.close()
+        self.em.close()
+
+
+def quad_world(n=2):
+    from bmo3d.sim import build_world
+
+    pos = np.array([[2.0 * i, 0.0, 0.0] for i in range(n)])
+    return WorldBackend(build_world("quadrotor", n, pos))
+
+
+@pytest.fixture
+def px4():
+    em = Emulator(quad_world(2), EmulatorConfig(autopilot="px4", base_port=_port(2)))
+    peer = Peer(em)
+    yield peer
+    peer.close()
+
+
+# --- pure functions -------------------------------------------------------------------------
+def test_frames_enu_ned_and_yaw():
+    p = np.array([[1.0, 2.0, 3.0]])
+    assert np.allclose(frames.enu_to_ned(p), [[2.0, 1.0, -3.0]])
+    assert np.allclose(frames.ned_to_enu(frames.enu_to_ned(p)), p)
+    assert math.isclose(float(frames.yaw_enu_to_ned(0.0)), math.pi / 2)  # facing east
+    assert math.isclose(float(frames.yaw_enu_to_ned(math.pi / 2)), 0.0, abs_tol=1e-12)  # facing north
+    assert math.isclose(float(frames.yaw_ned_to_enu(frames.yaw_enu_to_ned(2.0))), 2.0)
+
+
+def test_geodetic_round_trip_and_offset():
+    o = (47.0, 8.0, 400.0)
+    ned = np.array([[100.0, -50.0, -10.0]])
+    lat, lon, alt = frames.ned_to_geodetic(ned, o)
+    assert lat[0] > 47.0 and lon[0] < 8.0 and math.isclose(alt[0], 410.0)
+    assert np.allclose(frames.geodetic_to_ned(lat, lon, alt, o), ned, atol=1e-6)
+    assert np.allclose(frames.origin_offset_enu((lat[0], lon[0], alt[0]), o), [-50.0, 100.0, 10.0], atol=1e-6)
+
+
+def test_type_masks():
+    assert frames.POSITION_ONLY == 3576 and frames.position_mask(True) == 2552
+    assert frames.mask_uses_position(3576) and not frames.mask_uses_position(3576 | 1)
+    assert not frames.mask_uses_yaw(3576) and frames.mask_uses_yaw(2552)
+
+
+def test_px4_and_ardupilot_mode_encoding():
+    px = Profile("px4", "quadrotor")
+    assert px.custom_mode(Mode.OFFBOARD) == 6 << 16
+    assert px.decode(6 << 16) == Mode.OFFBOARD and px.decode(px.custom_mode(Mode.HOLD)) == Mode.HOLD
+    assert px.set_mode_params(Mode.OFFBOARD) == (1.0, 6.0, 0.0)
+    assert Profile("ardupilot", "quadrotor").custom_mode(Mode.OFFBOARD) == 4
+    assert Profile("ardupilot", "bflybot").custom_mode(Mode.OFFBOARD) == 15
+    assert Profile("ardupilot", "waterbot").mav_type == M.MAV_TYPE_SURFACE_BOAT
+    assert Profile("px4", "bflybot").mav_type == M.MAV_TYPE_GROUND_ROVER
+
+
+def test_safety_filter_fence_step_separation_nan():
+    fence = Fence("box", np.array([0.0, 0.0]), np.array([10.0, 10.0]), np.array([5.0, 5.0]), 5.0, 1.0, 8.0)
+    f = SafetyFilter(fence, max_step=1.0, min_separation=1.0, flies=True)
+    cur = np.array([[0.5, 0.5, 2.0], [9.5, 9.5, 2.0], [5.0, 5.0, 2.0], [5.2, 5.0, 2.0]])
+    want = np.array([[-5.0, 0.5, 50.0], [9.5, 9.5, -3.0], [5.1, 5.0, 2.0], [np.nan, 0.0, 2.0]])
+    out = f(want, cur)
+    assert np.isfinite(out).all() and fence.contains(out).all()
+    assert np.all(np.linalg.norm(out[:, :2] - cur[:, :2], axis=1) <= 1.0 + 0.6)  # step, plus separation
+    assert min_pairwise_distance(out) >= 1.0 - 1e-6
+    assert f.replaced == 1
+    cyl = Fence("cylinder", None, None, np.array([0.0, 0.0]), 3.0, 0.5, 5.0)
+    c = clamp_to_fence(np.array([[10.0, 0.0, 9.0]]), cyl)
+    assert np.allclose(c, [[3.0, 0.0, 5.0]])
+    s = separate(np.zeros((5, 3)), 0.5)
+    assert min_pairwise_distance(s) >= 0.5 - 1e-6
+
+
+def test_tlog_replays_with_pymavlink(tmp_path):
+    from pymavlink import mavutil
+
+    path = tmp_path / "v.tlog"
+    w = TlogWriter(path)
+    mav = M.MAVLink(None, 1, 1)
+    for i in range(3):
+        w.write(mav.heartbeat_encode(2, 12, 0, 0, 3).pack(mav), t=1000.0 + i)
+    w.close()
+    conn = mavutil.mavlink_connection(str(path))
+    msgs = [conn.recv_match(blocking=False) for _ in range(4)]
+    assert [m.get_type() for m in msgs if m] == ["HEARTBEAT"] * 3
+
+
+# --- simulated vehicles ---------------------------------------------------------------------
+def test_px4_heartbeat_telemetry_and_requests(px4):
+    assert px4.pump(3.0, until=lambda: all(px4.last(k, "HEARTBEAT") and px4.last(k, "LOCAL_POSITION_NED")
+                                           for k in range(2)))
+    hb = px4.last(1, "HEARTBEAT")
+    assert hb.get_srcSystem() == 2 and hb.get_srcComponent() == 1
+    assert hb.type == M.MAV_TYPE_QUADROTOR and hb.autopilot == M.MAV_AUTOPILOT_PX4
+    assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    px4.cmd(0, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+    assert px4.ack(0, M.MAV_CMD_REQUEST_MESSAGE) == M.MAV_RESULT_ACCEPTED
+    assert px4.pump(1.0, until=lambda: px4.last(0, "AUTOPILOT_VERSION") is not None)
+    px4.cmd(0, M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 1e6 / 40)
+    assert px4.ack(0, M.MAV_CMD_SET_MESSAGE_INTERVAL) == M.MAV_RESULT_ACCEPTED
+    assert px4.em.rates[0, 4] == pytest.approx(40.0)
+    px4.cmd(0, 12345)
+    assert px4.ack(0, 12345) == M.MAV_RESULT_UNSUPPORTED
+    want = ("GLOBAL_POSITION_INT", "GPS_GLOBAL_ORIGIN", "HOME_POSITION", "SYS_STATUS", "EXTENDED_SYS_STATE", "ATTITUDE")
+    assert px4.pump(4.0, until=lambda: all(px4.last(k, t) for k in range(2) for t in want))
+    # vehicle 2 starts 2 m east of vehicle 1: its own origin (and home) sit east of vehicle 1's
+    assert px4.last(1, "GPS_GLOBAL_ORIGIN").longitude > px4.last(0, "GPS_GLOBAL_ORIGIN").longitude
+    assert px4.last(1, "GLOBAL_POSITION_INT").relative_alt < 100  # on the ground, mm
+
+
+def test_px4_offboard_needs_stream_then_arms_flies_and_drops_to_hold(px4):
+    px4.pump(0.3)
+    px4.cmd(0, M.MAV_CMD_DO_SET_MODE, 1, 6, 0)
+    assert px4.ack(0, M.MAV_CMD_DO_SET_MODE) == M.MAV_RESULT_TEMPORARILY_REJECTED
+    px4.stream(0, (1.0, 0.5, -2.0), 0.4)  # NED: 1 m north, 0.5 m east, 2 m up
+    px4.cmd(0, M.MAV_CMD_DO_SET_MODE, 1, 6, 0)
+    assert px4.ack(0, M.MAV_CMD_DO_SET_MODE) == M.MAV_RESULT_ACCEPTED
+    px4.cmd(0, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert px4.ack(0, M.MAV_CMD_COMPONENT_ARM_DISARM) == M.MAV_RESULT_ACCEPTED
+    px4.stream(0, (1.0, 0.5, -2.0), 5.0)
+    p = px4.em.backend.positions()[0]
+    assert np.allclose(p, [0.5, 1.0, 0.12 + 2.0], atol=0.25)  # ENU, in the MuJoCo world
+    assert px4.pump(1.5, until=lambda: (px4.last(0, "HEARTBEAT").custom_mode == 6 << 16
+                                        and px4.last(0, "HEARTBEAT").base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED))
+    assert not px4.em.ap.armed[1]  # the other vehicle was never touched
+    # stop streaming: after COM_OF_LOSS_T it leaves offboard for HOLD (AUTO.LOITER)
+    hold = px4.em.profile.custom_mode(Mode.HOLD)
+    assert px4.pump(3.0, until=lambda: px4.last(0, "HEARTBEAT").custom_mode == hold)
+    # land: it descends and disarms itself
+    px4.cmd(0, M.MAV_CMD_NAV_LAND)
+    assert px4.ack(0, M.MAV_CMD_NAV_LAND) == M.MAV_RESULT_ACCEPTED
+    assert px4.pump(12.0, until=lambda: not px4.em.ap.armed[0])
+    assert px4.em.backend.positions()[0, 2] < 0.3
+
+
+def test_px4_takeoff_command_and_rtl(px4):
+    px4.pump(0.3)
+    px4.cmd(1, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert px4.ack(1, M.MAV_CMD_COMPONENT_ARM_DISARM) == M.MAV_RESULT_ACCEPTED
+    amsl = px4.em.ap.origin_geo[1, 2] + 1.5
+    px4.cmd(1, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, amsl)
+    assert px4.ack(1, M.MAV_CMD_NAV_TAKEOFF) == M.MAV_RESULT_ACCEPTED
+    assert px4.pump(8.0, until=lambda: px4.em.ap.mode[1] == Mode.HOLD)  # AUTO.TAKEOFF ends in LOITER
+    assert px4.em.backend.positions()[1, 2] == pytest.approx(0.12 + 1.5, abs=0.3)
+    assert px4.last(1, "EXTENDED_SYS_STATE") is None or px4.pump(1.5, lambda: px4.last(1, "EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_IN_AIR)
+    px4.cmd(1, M.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+    assert px4.ack(1, M.MAV_CMD_NAV_RETURN_TO_LAUNCH) == M.MAV_RESULT_ACCEPTED
+    assert px4.pump(15.0, until=lambda: not px4.em.ap.armed[1])
+    assert np.allclose(px4.em.backend.positions()[1, :2], [2.0, 0.0], atol=0.3)
+
+
+def test_ardupilot_guided_arm_takeoff_and_requested_streams():
+    em = Emulator(quad_world(1), EmulatorConfig(autopilot="ardupilot", base_port=_port(1)))
+    peer = Peer(em)
+    try:
+        peer.pump(1.5, until=lambda: peer.last(0, "HEARTBEAT"))
+        hb = peer.last(0, "HEARTBEAT")
+        assert hb.autopilot == M.MAV_AUTOPILOT_ARDUPILOTMEGA
+        peer.pump(1.0)
+        assert peer.last(0, "LOCAL_POSITION_NED") is None  # nothing streamed until asked
+        peer.cmd(0, M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 1e5)
+        assert peer.ack(0, M.MAV_CMD_SET_MESSAGE_INTERVAL) == M.MAV_RESULT_ACCEPTED
+        assert peer.pump(1.0, until=lambda: peer.last(0, "LOCAL_POSITION_NED"))
+        peer.cmd(0, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 2.0)
+        assert peer.ack(0, M.MAV_CMD_NAV_TAKEOFF) == M.MAV_RESULT_FAILED  # disarmed, not GUIDED
+        peer.cmd(0, M.MAV_CMD_DO_SET_MODE, 1, 4)
+        assert peer.ack(0, M.MAV_CMD_DO_SET_MODE) == M.MAV_RESULT_ACCEPTED
+        peer.cmd(0, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        assert peer.ack(0, M.MAV_CMD_COMPONENT_ARM_DISARM) == M.MAV_RESULT_ACCEPTED
+        peer.setpoint(0, (1.0, 1.0, -2.0))
+        peer.pump(1.0)
+        assert em.backend.positions()[0, 2] < 0.3  # ArduCopter: GUIDED setpoints wait for a takeoff
+        peer.cmd(0, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 2.0)
+        assert peer.ack(0, M.MAV_CMD_NAV_TAKEOFF) == M.MAV_RESULT_ACCEPTED
+        assert peer.pump(8.0, until=lambda: em.backend.positions()[0, 2] > 1.8)
+        assert peer.last(0, "HEARTBEAT").custom_mode == 4
+        peer.setpoint(0, (1.0, -1.0, -2.0))  # GUIDED obeys without a stream
+        assert peer.pump(6.0, until=lambda: np.allclose(em.backend.positions()[0], [-1.0, 1.0, 2.12], atol=0.3))
+    finally:
+        peer.close()
+
+
+def test_foreign_and_malformed_packets_are_ignored(px4):
+    px4.pump(0.3)
+    px4.cmd(0, M.MAV_CMD_COMPONENT_ARM_DISARM, 1, target=7)  # for system 7, not 1
+    px4.pump(0.3)
+    assert not any(m.get_type() == "COMMAND_ACK" for _, m in px4.got) and not px4.em.ap.armed[0]
+    assert px4.em.ignored[0] >= 1
+    link = px4.links[0]
+    good = link.mav.command_long_encode(1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0).pack(link.mav)
+    sock, addr = link.sock, link.remote
+    for junk in (b"", b"\xfd", b"\x00" * 300, good[:-3], good[:-1] + bytes([good[-1] ^ 0xFF]), bytes(range(256))):
+        sock.sendto(junk, addr)
+    px4.pump(0.3)
+    assert not px4.em.ap.armed[0] and px4.em.links[0].bad_packets >= 3
+    px4.cmd(0, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)  # still alive and answering
+    assert px4.ack(0, M.MAV_CMD_COMPONENT_ARM_DISARM) == M.MAV_RESULT_ACCEPTED
+
+
+@pytest.mark.parametrize("vehicle_key,peer_key,works", [(b"k" * 32, b"k" * 32, True), (None, None, True),
+                                                        (b"k" * 32, None, False), (b"k" * 32, b"x" * 32, False)])
+def test_signing(vehicle_key, peer_key, works):
+    em = Emulator(KinematicBackend("bflybot", [[0, 0, 0]]), EmulatorConfig(base_port=_port(1), signing_key=vehicle_key))
+    peer = Peer(em, key=peer_key)
+    try:
+        peer.pump(0.3)
+        peer.cmd(0, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        result = peer.ack(0, M.MAV_CMD_COMPONENT_ARM_DISARM, seconds=0.6)
+        assert bool(em.ap.armed[0]) == works
+        assert (result == M.MAV_RESULT_ACCEPTED) == works
+        if works and vehicle_key:
+            hb = peer.last(0, "HEARTBEAT")
+            assert hb.get_signed()
+    finally:
+        peer.close()
+
+
+def test_ground_vehicles_types_and_no_takeoff():
+    em = Emulator(KinematicBackend("waterbot", [[0, 0, 0], [1, 0, 0]]), EmulatorConfig(base_port=_port(2)))
+    peer = Peer(em)
+    try:
+        assert peer.pump(1.5, until=lambda: peer.last(1, "HEARTBEAT"))
+        assert peer.last(1, "HEARTBEAT").type == M.MAV_TYPE_SURFACE_BOAT
+        peer.cmd(1, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5)
+        assert peer.ack(1, M.MAV_CMD_NAV_TAKEOFF) == M.MAV_RESULT_UNSUPPORTED
+    finally:
+        peer.close()
