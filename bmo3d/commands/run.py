@@ -1,0 +1,94 @@
+"""``bmo3d run [MISSION]``: run a mission headless, measure it, and optionally save or show it."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from bmo3d.errors import BmoInputError
+
+DEFAULT_MISSION = "bflybot_one_lamp"
+
+
+def register(sub) -> None:
+    p = sub.add_parser("run", help="run a mission and measure it",
+                       description="Run a mission file (or a built-in mission by name; default "
+                                   f"{DEFAULT_MISSION}) and print a summary.")
+    p.add_argument("mission", nargs="?", default=DEFAULT_MISSION, metavar="MISSION",
+                   help=f"a mission .toml file or a built-in name (default {DEFAULT_MISSION})")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a mission value, e.g. --set bmo.step_size=0.05 (repeatable)")
+    p.add_argument("--seed", type=int, default=None, help="random seed (default: the mission's)")
+    p.add_argument("--iterations", type=int, default=None, help="BMO iterations (default: the mission's)")
+    p.add_argument("--out", default=None, metavar="DIR", help="write trajectories, metrics and plots here")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--view", action="store_true", help="watch it live in the browser")
+    p.add_argument("--host", default="127.0.0.1", help="viewer host (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8080, help="viewer port (default 8080)")
+    p.add_argument("--record", default=None, metavar="PATH.viser", help="save a replayable recording")
+    p.add_argument("--html", default=None, metavar="PATH.html", help="save a self-contained replay page")
+    p.set_defaults(func=run)
+
+
+def summary_table(s: dict) -> str:
+    from bmo3d.table import format_table
+
+    head = format_table(["quantity", "value"], [
+        ("mission", s["mission"]), ("vehicle", s["vehicle"]), ("robots", s["robots"]), ("seed", s["seed"]),
+        ("iterations", s["iterations"]), ("simulated time (s)", s["sim_time_s"]), ("wall time (s)", s["wall_s"]),
+        ("collisions", s["collisions"]), ("robots working", s.get("robots_alive")),
+        ("sources detected", f"{s.get('sources_detected', '-')}/{len(s['sources'])}"),
+        ("success", s.get("success")),
+    ])
+    rows = [(src["name"], src["position"], src["robots_within"], src["detected"], src["first_detection_s"])
+            for src in s["sources"]]
+    body = format_table(["source", "position", "robots within", "detected", "first detection (s)"], rows)
+    extra = ""
+    if "tracking_error_m" in s:
+        te = s["tracking_error_m"]
+        extra = (f"\ntracking error (m): final {te['final']}, mean over the second half {te['mean_second_half']}, "
+                 f"max {te['max_second_half']}")
+    return head + "\n\n" + body + extra
+
+
+def run(args) -> int:
+    from bmo3d.mission import load_mission
+    from bmo3d.output import prepare_out_dir, write_run
+    from bmo3d.progress import Progress
+    from bmo3d.sim.runner import Simulation
+
+    if args.iterations is not None and args.iterations < 1:
+        raise BmoInputError(f"--iterations: expected an integer >= 1, got {args.iterations}")
+    for flag, path, ending in (("--record", args.record, ".viser"), ("--html", args.html, ".html")):
+        if path and not str(path).endswith(ending):
+            raise BmoInputError(f"{flag}: expected a path ending in {ending}, got {path!r}")
+    overrides = list(args.overrides)
+    if args.iterations is not None:
+        overrides.append(f"iterations={args.iterations}")
+    mission = load_mission(args.mission, overrides)
+    out = prepare_out_dir(args.out) if args.out else None
+    sim = Simulation(mission, seed=args.seed)
+    if args.view:
+        from bmo3d.viewer import serve_live
+
+        serve_live(sim, host=args.host, port=args.port, block=True)
+        return 0
+    if args.record or args.html:
+        from bmo3d.viewer import record_run
+
+        record_run(sim, mission.iterations, path_viser=args.record, path_html=args.html)
+    else:
+        with Progress(mission.iterations, mission.name, enabled=None if not args.json else False) as bar:
+            while not sim.done:
+                sim.step_iteration()
+                bar.update(sim.iteration)
+    summary = sim.summary()
+    if out is not None:
+        summary["outputs"] = [str(p) for p in write_run(sim, summary, out)]
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(summary_table(summary))
+        if out is not None:
+            print(f"\nwrote {len(summary['outputs'])} files to {out}", file=sys.stderr)
+    return 0

@@ -1,0 +1,350 @@
+"""The mission loop: robots sense, update UV, broadcast, choose l-mates from what they heard, move.
+
+:class:`Simulation` runs one mission iteration by iteration (the viewer and the MAVLink layer drive
+it the same way); :func:`run_mission` runs it to the end and returns the summary that
+``bmo3d run --json`` prints. Positions outside this module are in the mission's frame (the paper's:
+origin at the arena's lower-left corner); the MuJoCo world is centred on the arena.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from bmo3d import bmo
+from bmo3d.fields.factory import build_field
+from bmo3d.geometry import Sphere
+from bmo3d.mission import Mission
+from bmo3d.sim.comms import Channel
+from bmo3d.sim.localisation import Localisation
+from bmo3d.sim.placement import place
+from bmo3d.sim.point import PointWorld
+from bmo3d.sim.sensing import Sensors
+
+#: Physics time between checks that every robot has finished its move (s).
+MOVE_CHECK_S = 0.05
+
+
+@dataclass
+class IterationRecord:
+    """One iteration: true ``positions`` and ``estimates`` (N, 3), ``uv``, ``fitness``, ``lmates``
+    (N,), ``alive`` (N,) bool, ``sources`` (P, D) true source positions, ``t`` (s) at its end."""
+
+    iteration: int
+    t: float
+    positions: np.ndarray
+    estimates: np.ndarray
+    uv: np.ndarray
+    fitness: np.ndarray
+    lmates: np.ndarray
+    alive: np.ndarray
+    sources: np.ndarray | None
+
+
+class Simulation:
+    """One mission in motion. ``field`` may be given to use a field built in Python."""
+
+    def __init__(self, mission: Mission, seed: int | None = None, field=None):
+        self.mission = mission
+        self._custom_field = field
+        self.reset(seed)
+
+    # --- set-up -----------------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> None:
+        """Start over (with a new seed if given); picks up changes made to ``self.mission``."""
+        m = self.mission
+        self.seed = m.seed if seed is None else int(seed)
+        root = np.random.default_rng(self.seed)
+        rng_place, rng_sense, rng_comms, rng_loc = root.spawn(4)
+        self.field = self._custom_field if self._custom_field is not None else build_field(m)
+        self.sphere = Sphere(m.arena.radius) if m.arena.shape == "sphere" else None
+        v = m.vehicles
+        self.kind = v.type
+        n = v.count
+        lo = np.asarray(m.arena.origin, dtype=float)
+        hi = lo + np.asarray(m.arena.size, dtype=float)
+        self.offset = np.zeros(3)
+        if self.sphere is None:
+            self.offset[:2] = (lo + hi) / 2
+        start = self._initial_positions(rng_place, lo, hi)  # (N, 3) mission frame
+        self.world = self._build_world(start)
+        self.iteration = 0
+        self.records: list[IterationRecord] = []
+        self.uv = np.full(n, float(m.bmo.uv0))
+        self.fitness = np.zeros(n)
+        self.lmates = np.arange(n)
+        self.steps = np.full(n, m.bmo.step_size)
+        self._last_move = np.zeros((n, 3))
+        self.alive = np.ones(n, dtype=bool)
+        self.sensors = Sensors(self.field, m.sensing, n, rng_sense)
+        self.channel = Channel(n, m.comms, rng_comms)
+        self._faults_done = [False] * len(m.faults)
+        if self.kind == "quadrotor":
+            self._take_off()
+        self.loc = Localisation(m.sensing if self.kind != "point" else replace(m.sensing, position="truth"),
+                                self.positions(), rng_loc)
+        self.first_detection = {}
+        self.tracking = []
+        self.wall_s = 0.0
+        self._update_sources()
+
+    def _initial_positions(self, rng, lo, hi) -> np.ndarray:
+        v = self.mission.vehicles
+        if self.sphere is not None:
+            if v.placement == "explicit":
+                p = np.asarray(v.positions, dtype=float)
+                return self.sphere.contain(p)
+            return self.sphere.sample(v.count, rng)
+        from bmo3d.sim.world import MIN_SEPARATION
+
+        sep = v.min_separation if v.min_separation is not None else MIN_SEPARATION.get(v.type, 0.0)
+        within = None
+        outer = [c for c in self.mission.arena.circles]
+        if outer:
+            big = max(outer, key=lambda c: c.radius)
+            within = (np.asarray(big.center, dtype=float), big.radius - v.margin)
+        xy = place(v, lo, hi, sep, rng, within)
+        z = np.zeros((v.count, 1))
+        if v.placement == "explicit":
+            z = np.asarray([p[2] if len(p) == 3 else 0.0 for p in v.positions])[:, None]
+        return np.hstack([xy, z])
+
+    def _build_world(self, start: np.ndarray):
+        m = self.mission
+        if self.kind == "point":
+            return PointWorld(start - self.offset, dt=1.0, sphere_radius=m.arena.radius if self.sphere else None)
+        from bmo3d.sim import ArenaSpec, Circle, SourceMarker, build_world
+
+        circles = tuple(Circle(tuple(np.asarray(c.center) - self.offset[:2]), c.radius, tuple(c.rgba))
+                        for c in m.arena.circles)
+        size = float(max(m.arena.size)) * 1.25
+        arena = ArenaSpec(size=size, circles=circles, surface="auto" if m.arena.surface == "none" else m.arena.surface)
+        markers = [SourceMarker(tuple(p), rgba, radius) for p, rgba, radius in self._marker_specs(0.0)]
+        return build_world(self.kind, m.vehicles.count, start - self.offset, arena=arena, sources=markers,
+                           seed=self.seed, min_separation=m.vehicles.min_separation)
+
+    def _marker_specs(self, t):
+        """(world position, rgba, radius) of every source marker at ``t``."""
+        peaks = self.field.peaks(t)
+        if peaks is None:
+            return []
+        cfgs = getattr(self.field, "source_cfgs", None)
+        centres = self.field.centres(t) if hasattr(self.field, "centres") else peaks
+        out = []
+        size = 0.04 * float(max(self.mission.arena.size))
+        for k, c in enumerate(np.atleast_2d(centres)):
+            p = np.zeros(3)
+            p[: min(3, len(c))] = c[:3]
+            rgba = cfgs[k].rgba if cfgs else (1.0, 0.85, 0.2, 1.0)
+            out.append((p - self.offset, rgba, size))
+        return out
+
+    def _take_off(self) -> None:
+        alt = self.mission.vehicles.altitude
+        self.world.takeoff(alt)
+        for _ in range(int(20.0 / MOVE_CHECK_S)):
+            self.world.step(max(1, int(MOVE_CHECK_S / self.world.dt)))
+            if self.world.arrived(0.3).all():
+                break
+
+    # --- state ------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self.world.time
+
+    @property
+    def done(self) -> bool:
+        m = self.mission
+        return self.iteration >= m.iterations or (m.max_time_s is not None and self.time >= m.max_time_s)
+
+    def positions(self) -> np.ndarray:
+        """True positions ``(N, 3)`` in the mission frame."""
+        return self.world.positions() + self.offset
+
+    def sources(self) -> np.ndarray | None:
+        """True source positions now, ``(P, D)`` in the mission frame."""
+        return self.field.peaks(self.time)
+
+    def _sense_points(self, pos: np.ndarray) -> np.ndarray:
+        return pos
+
+    def _update_sources(self) -> None:
+        specs = self._marker_specs(self.time)
+        if specs:
+            self.world.set_source_positions(np.array([s[0] for s in specs]))
+
+    # --- the loop ---------------------------------------------------------------------------
+    def _apply_faults(self) -> None:
+        for k, f in enumerate(self.mission.faults):
+            if f.type == "comms" and f.until_s is not None and self.time >= f.until_s and self._faults_done[k]:
+                self.channel.extra_loss = 0.0
+            if self._faults_done[k] or self.time < f.at_s:
+                continue
+            self._faults_done[k] = True
+            if f.type == "stop":
+                self.alive[f.robot] = False
+                enabled = self.world.enabled.copy()
+                enabled[f.robot] = False
+                self.world.enabled = enabled
+            elif f.type == "sensor":
+                self.sensors.failed[f.robot] = True
+            elif f.type == "comms":
+                self.channel.extra_loss = f.loss
+
+    def step_iteration(self) -> IterationRecord:
+        """One BMO iteration of the whole swarm, physics included."""
+        start = time.perf_counter()
+        m = self.mission
+        w = self.world
+        self._apply_faults()
+        if m.bmo.sense_time_s > 0 and self.kind != "point":
+            w.step(int(round(m.bmo.sense_time_s / w.dt)))
+        t = self.time
+        self._update_sources()
+        true = self.positions()
+        fitness = self.sensors.read(true, w.yaws(), t, w)
+        est = self.loc.estimates
+        alive = self.alive
+        self.uv = np.where(alive, bmo.update_uv(self.uv, fitness, m.bmo.b1, m.bmo.b2), self.uv)
+        self.fitness = fitness
+        # Two broadcast rounds: positions first (each robot's S_j needs its neighbours' positions),
+        # then UV, fitness and S_j. A robot decides from what reached it.
+        dim = 3 if (self.kind == "quadrotor" or self.sphere is not None) else 2
+        beacon = self.channel.broadcast(alive, true, pos=est[:, :dim])
+        norms = bmo.received_share_normalisers(est[:, :dim], beacon["pos"][0], beacon.valid)
+        inbox = self.channel.broadcast(alive, true, pos=est[:, :dim], uv=self.uv, fit=fitness, norm=norms)
+        lmates = bmo.select_lmates_received(self.uv, fitness, est[:, :dim], inbox["uv"][0], inbox["fit"][0],
+                                            inbox["pos"][0], inbox["norm"][0], inbox.valid)
+        lmates = np.where(alive, lmates, np.arange(len(lmates)))
+        self.lmates = lmates
+        self._move(est, inbox["pos"][0], lmates, dim)
+        self.loc.update(self.positions())
+        self.iteration += 1
+        rec = IterationRecord(self.iteration, self.time, self.positions().copy(), self.loc.estimates.copy(),
+                              self.uv.copy(), fitness.copy(), lmates.copy(), alive.copy(), self._peaks_now())
+        self.records.append(rec)
+        self._track(rec)
+        self.wall_s += time.perf_counter() - start
+        return rec
+
+    def _peaks_now(self):
+        p = self.field.peaks(self.time)
+        return None if p is None else np.array(p, dtype=float)
+
+    def _move(self, est: np.ndarray, rx_pos: np.ndarray, lmates: np.ndarray, dim: int) -> None:
+        m = self.mission
+        w = self.world
+        n = len(lmates)
+        own = lmates == np.arange(n)
+        mate_pos = est.copy()
+        mate_pos[:, :dim] = np.where(own[:, None], est[:, :dim], rx_pos[lmates])
+        if self.sphere is not None:
+            goal = self.sphere.contain(est)
+            mates = np.vstack([goal, self.sphere.contain(mate_pos)])
+            idx = np.where(own, np.arange(n), n + np.arange(n))
+            target_est = bmo.move_on_sphere(mates, idx, np.concatenate([self.steps, self.steps]),
+                                            radius=self.sphere.radius)[:n]
+        else:
+            target_est = est.copy()
+            target_est[:, :dim] = bmo.move(np.vstack([est[:, :dim], mate_pos[:, :dim]]),
+                                           np.concatenate([np.where(own, np.arange(n), n + np.arange(n)),
+                                                           np.arange(n, 2 * n)]),
+                                           np.concatenate([self.steps, self.steps]))[:n]
+        delta = target_est - est  # the robot drives this displacement from where it truly is
+        true = self.positions()
+        target = true + delta
+        if self.sphere is None:
+            lo = np.asarray(m.arena.origin) + 0.02
+            hi = lo + np.asarray(m.arena.size) - 0.04
+            target[:, :2] = np.clip(target[:, :2], lo, hi)
+            if self.kind == "quadrotor":
+                target[:, 2] = m.vehicles.altitude
+        if m.bmo.adaptive_step:
+            from bmo3d.swarm import BMOConfig, adapt_steps
+
+            cfg = BMOConfig(step_size=m.bmo.step_size, adaptive_step=True, min_step=m.bmo.min_step,
+                            step_shrink=m.bmo.step_shrink, step_grow=m.bmo.step_grow)
+            self.steps = adapt_steps(self.steps, own, self._last_move, delta, cfg)
+        self._last_move = delta
+        w.set_targets(target - self.offset)
+        tol = max(0.01, 0.25 * m.bmo.step_size)
+        checks = max(1, int(round(MOVE_CHECK_S / w.dt)))
+        for _ in range(max(1, int(np.ceil(m.bmo.move_timeout_s / MOVE_CHECK_S)))):
+            w.step(checks)
+            moving = self.alive & ~own
+            if w.arrived(tol)[moving].all():
+                break
+
+    # --- metrics ----------------------------------------------------------------------------
+    def _distances(self, positions: np.ndarray, sources: np.ndarray) -> np.ndarray:
+        """(N, P) distance from robots to sources: great-circle on a sphere, else horizontal."""
+        if self.sphere is not None:
+            return self.sphere.distance(positions[:, None, :], sources[None, :, :3])
+        d = min(2, sources.shape[1])
+        return np.linalg.norm(positions[:, None, :d] - sources[None, :, :d], axis=2)
+
+    def _track(self, rec: IterationRecord) -> None:
+        if rec.sources is None:
+            return
+        d = self._distances(rec.positions[rec.alive], rec.sources)
+        r = self.mission.success.detection_radius
+        for k in np.nonzero((d <= r).any(axis=0))[0]:
+            self.first_detection.setdefault(int(k), round(rec.t, 3))
+        self.tracking.append(float(d.min(axis=0).mean()))
+
+    def metrics(self) -> dict:
+        """Sources detected, robots within the detection radius of each, collisions, tracking error."""
+        m = self.mission
+        pos = self.positions()
+        sources = self._peaks_now()
+        out = {"sources": [], "collisions": int(getattr(self.world, "collision_events", 0))}
+        if sources is not None:
+            r = m.success.detection_radius
+            d = self._distances(pos[self.alive], sources)
+            cfgs = getattr(self.field, "source_cfgs", None)
+            for k in range(len(sources)):
+                within = int((d[:, k] <= r).sum())
+                out["sources"].append({
+                    "name": (cfgs[k].name if cfgs and cfgs[k].name else f"source {k}"),
+                    "position": [round(float(v), 4) for v in sources[k]],
+                    "robots_within": within,
+                    "detected": within > 0,
+                    "first_detection_s": self.first_detection.get(k),
+                })
+            detected = sum(s["detected"] for s in out["sources"])
+            need = len(sources) if m.success.sources_detected == "all" else int(m.success.sources_detected)
+            ok = detected >= need
+            if m.success.all_robots_within:
+                ok = ok and bool((d.min(axis=1) <= r).all())
+            out["sources_detected"] = detected
+            out["success"] = ok
+            if self.tracking:
+                half = self.tracking[len(self.tracking) // 2:]
+                out["tracking_error_m"] = {"final": round(self.tracking[-1], 4),
+                                           "mean_second_half": round(float(np.mean(half)), 4),
+                                           "max_second_half": round(float(np.max(half)), 4)}
+        out["messages"] = {"sent": self.channel.sent, "delivered": self.channel.delivered}
+        out["robots_alive"] = int(self.alive.sum())
+        return out
+
+    def summary(self) -> dict:
+        """The ``bmo3d run --json`` object."""
+        m = self.mission
+        return {"mission": m.name, "vehicle": self.kind, "robots": m.vehicles.count, "seed": self.seed,
+                "iterations": self.iteration, "sim_time_s": round(self.time, 3), "wall_s": round(self.wall_s, 3),
+                **self.metrics()}
+
+
+def run_mission(mission: Mission, seed: int | None = None, iterations: int | None = None, field=None,
+                progress=None) -> Simulation:
+    """Run ``mission`` to its end (or ``iterations``); returns the finished :class:`Simulation`."""
+    if iterations is not None:
+        mission = replace(mission, iterations=int(iterations))
+    sim = Simulation(mission, seed=seed, field=field)
+    while not sim.done:
+        sim.step_iteration()
+        if progress is not None:
+            progress.update(sim.iteration)
+    return sim
