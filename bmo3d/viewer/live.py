@@ -1,0 +1,237 @@
+"""The live viewer: a viser server, the simulation in its own thread, the scene pushed at a capped rate.
+
+Two threads besides viser's own:
+
+- the **sim thread** steps ``sim.step_iteration()`` as fast as it can (or at a chosen multiple of
+  real time), whether or not a browser is connected, and applies Play / Pause / Step / Reset;
+- the **push thread** copies the current state into the scene at most ``fps`` times a second, only
+  while at least one browser is connected, as one atomic batch per frame. Every connected browser
+  gets the same broadcast, so several can watch at once.
+
+The push thread reads ``sim.world.data`` without stopping the simulation: a frame may mix poses of
+two consecutive physics steps, which cannot be seen. Reset runs in the sim thread; when it gives the
+simulation a new world (another swarm size), the push thread rebuilds the scene.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from bmo3d.viewer._server import make_server, stop_server
+from bmo3d.viewer.panel import History, Panel, detected_of
+from bmo3d.viewer.scene import SceneOptions, SceneSync
+
+
+class LiveViewer:
+    """``LiveViewer(sim, host, port).start()``; ``url``; ``stop()``. Safe to drive from tests."""
+
+    def __init__(self, sim, host: str = "127.0.0.1", port: int = 8080, fps: float = 30.0,
+                 label: str = "bmo3d", seed: int = 0, options: SceneOptions | None = None,
+                 push_without_clients: bool = False):
+        self.sim, self.fps = sim, float(fps)
+        self.push_without_clients = push_without_clients
+        self.server = make_server(host, port, label)
+        self.options = options or SceneOptions()
+        self.scene = SceneSync(self.server.scene, sim, self.options)
+        self._frame_camera()
+        self.history = History()
+        self.record = None
+        self.metrics: dict = {}
+        self.playing = True
+        self._speed: float | None = None
+        self._steps = 0
+        self._pending_reset: tuple | None = None
+        self._generation = 0  # bumped by every reset
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self.rates = {"iterations_per_s": 0.0, "push_hz": 0.0, "push_ms": 0.0}
+        self.error: BaseException | None = None
+        mission = getattr(sim, "mission", None)
+        self.panel = Panel(
+            self.server.gui, self, seed=seed,
+            step_size=float(getattr(getattr(mission, "bmo", None), "step_size", 0.0) or 0.0),
+            count=int(getattr(getattr(mission, "vehicles", None), "count", 0) or sim.world.n),
+            trails=self.options.trails, arrows=self.options.arrows, show_field=self.options.field)
+        self._threads = [threading.Thread(target=self._guard(self._sim_loop), name="bmo3d-sim", daemon=True),
+                         threading.Thread(target=self._guard(self._push_loop), name="bmo3d-push", daemon=True)]
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    @property
+    def url(self) -> str:
+        host = self.server.get_host()
+        return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.server.get_port()}"
+
+    def start(self) -> LiveViewer:
+        for t in self._threads:
+            t.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._wake.set()
+        for t in self._threads:
+            if t.is_alive() and t is not threading.current_thread():
+                t.join(timeout=5)
+        stop_server(self.server)
+
+    def wait(self) -> None:
+        """Block until interrupted (Ctrl-C) or a thread fails; re-raise a thread's failure."""
+        try:
+            while not self._stop.wait(0.5):
+                pass
+        finally:
+            self.stop()
+        if self.error is not None:
+            raise self.error
+
+    def _guard(self, fn):
+        def run():
+            try:
+                fn()
+            except BaseException as exc:  # surface a crash to wait(), do not die silently
+                self.error = exc
+                self._stop.set()
+        return run
+
+    def _frame_camera(self) -> None:
+        p = self.sim.world.positions()
+        f = getattr(self.sim, "field", None)
+        if f is not None and f.bounds is not None and f.dim == 2:
+            lo, hi = (np.asarray(b, float) for b in f.bounds)
+            c = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, float(p[:, 2].mean())])
+            span = float(np.max(hi - lo))
+        else:
+            c = p.mean(axis=0)
+            span = float(np.max(p.max(0) - p.min(0))) + 1.0
+        self.server.initial_camera.look_at = tuple(c)
+        self.server.initial_camera.position = tuple(c + np.array([0.0, -0.9, 0.75]) * span)
+
+    # -- controller (called from GUI callbacks) ----------------------------------------------
+    def play(self) -> None:
+        self.playing = True
+        self._anchor = None
+        self._wake.set()
+
+    def pause(self) -> None:
+        self.playing = False
+
+    def step(self) -> None:
+        self.playing = False
+        self._steps += 1
+        self._wake.set()
+
+    def set_speed(self, factor: float | None) -> None:
+        self._speed = factor
+        self._anchor = None
+
+    def reset(self, seed: int | None = None, step_size: float | None = None, count: int | None = None) -> None:
+        self._pending_reset = (seed, step_size, count)
+        self._wake.set()
+
+    def set_trails(self, on: bool) -> None:
+        self.scene.set_trails(on)
+
+    def set_arrows(self, on: bool) -> None:
+        self.scene.set_arrows(on)
+
+    def set_field(self, on: bool) -> None:
+        self.scene.set_field(on)
+
+    # -- the sim thread ----------------------------------------------------------------------
+    _anchor: tuple[float, float] | None = None  # (wall, sim time) when real-time pacing started
+
+    def _apply_reset(self) -> None:
+        seed, step_size, count = self._pending_reset
+        self._pending_reset = None
+        m = getattr(self.sim, "mission", None)
+        if step_size is not None and m is not None:
+            m.bmo.step_size = float(step_size)
+        if count is not None and m is not None and int(count) > 0:
+            m.vehicles.count = int(count)
+        self.sim.reset(seed=seed)
+        self.record = None
+        self.history.clear()
+        self._anchor = None
+        self._generation += 1
+
+    def _sim_loop(self) -> None:
+        last_metrics = 0.0
+        window_start, window_iters = time.monotonic(), 0
+        while not self._stop.is_set():
+            if self._pending_reset is not None:
+                self._apply_reset()
+            if not (self.playing and not self.sim.done) and self._steps == 0:
+                self._wake.wait(0.05)
+                self._wake.clear()
+                continue
+            if self._steps:
+                self._steps -= 1
+            rec = self.sim.step_iteration()
+            self.record = rec
+            window_iters += 1
+            now = time.monotonic()
+            if now - last_metrics > 0.25 or not self.playing:
+                self.metrics = dict(self.sim.metrics())
+                last_metrics = now
+            self.history.add(self.sim.iteration, rec.uv, detected_of(self.metrics))
+            if now - window_start > 1.0:
+                self.rates["iterations_per_s"] = window_iters / (now - window_start)
+                window_start, window_iters = now, 0
+            self._pace()
+
+    def _pace(self) -> None:
+        if self._speed is None or not self.playing:
+            return
+        now, t = time.monotonic(), float(self.sim.time)
+        if self._anchor is None:
+            self._anchor = (now, t)
+        ahead = (t - self._anchor[1]) / self._speed - (now - self._anchor[0])
+        if ahead > 0:
+            self._stop.wait(min(ahead, 1.0))
+
+    # -- the push thread ---------------------------------------------------------------------
+    def _push_loop(self) -> None:
+        period = 1.0 / self.fps
+        generation = self._generation
+        last_panel, pushes, window_start = 0.0, 0, time.monotonic()
+        while not self._stop.is_set():
+            t0 = time.monotonic()
+            if self._generation != generation:
+                generation = self._generation
+                if self.sim.world.model is not self.scene.model:
+                    self.scene.remove()
+                    self.scene = SceneSync(self.server.scene, self.sim, self.options)
+                else:
+                    self.scene.overlay.reset()
+            if self.push_without_clients or self.server.get_clients():
+                with self.server.atomic():
+                    self.scene.update(self.record)
+                self.server.flush()
+                pushes += 1
+                self.rates["push_ms"] = 1e3 * (time.monotonic() - t0)
+            if t0 - last_panel > 0.5:
+                last_panel = t0
+                self.panel.refresh(iteration=int(self.sim.iteration), sim_time=float(self.sim.time),
+                                   playing=self.playing, metrics=self.metrics, history=self.history,
+                                   rates=self.rates)
+            if t0 - window_start > 1.0:
+                self.rates["push_hz"] = pushes / (t0 - window_start)
+                pushes, window_start = 0, t0
+            self._stop.wait(max(0.0, period - (time.monotonic() - t0)))
+
+
+def serve_live(sim, host: str = "127.0.0.1", port: int = 8080, block: bool = True, fps: float = 30.0,
+               seed: int = 0) -> LiveViewer:
+    """Serve ``sim`` live in the browser; print the URL. ``block=False`` returns the running viewer.
+
+    ``host`` defaults to 127.0.0.1 (viser's own default would be every interface); ``port=0`` picks
+    a free port. With ``block=True`` this returns only after Ctrl-C (KeyboardInterrupt propagates).
+    """
+    viewer = LiveViewer(sim, host=host, port=port, fps=fps, seed=seed).start()
+    print(f"bmo3d viewer: {viewer.url}", flush=True)
+    if block:
+        viewer.wait()
+    return viewer

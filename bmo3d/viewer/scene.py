@@ -1,0 +1,152 @@
+"""Scene synchronisation: the simulation's MuJoCo world, field and swarm as viser scene nodes.
+
+:class:`SceneSync` builds the nodes once from ``sim.world.model`` and, on every :meth:`update`,
+copies the poses of ``sim.world.data`` into them. It works on any ``viser.SceneApi``: a live
+server's, or a recording server's (see :mod:`bmo3d.viewer.record`).
+
+Node names (stable, for tests and for anyone reading a recording):
+
+- ``/robots/geom_{k}``: the k-th visible geom of every robot, one batched mesh with one instance per
+  robot (instance i is robot i). So a swarm of 1 000 three-geom robots costs three nodes.
+- ``/world/geom_{g}``: every other visible geom (ground, walls, lamps), by MuJoCo geom id.
+- ``/agents/uv``, ``/agents/lmates``, ``/agents/trails``: see :mod:`bmo3d.viewer.swarmviz`.
+- ``/field/heatmap`` | ``/field/cloud`` | ``/field/globe``, ``/sources/markers``, ``/sources/rings``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from bmo3d.viewer import geoms
+from bmo3d.viewer.fieldviz import FieldView
+from bmo3d.viewer.swarmviz import SwarmOverlay
+
+
+@dataclass
+class SceneOptions:
+    trails: bool = True
+    arrows: bool = True
+    field: bool = True
+
+
+def _rgb(rgba: np.ndarray) -> tuple[int, int, int]:
+    return tuple(int(c) for c in np.clip(np.round(rgba[:3] * 255), 0, 255))
+
+
+class SceneSync:
+    """Scene nodes for one simulation; call :meth:`update` to push the current state."""
+
+    def __init__(self, scene: viser.SceneApi, sim, options: SceneOptions | None = None):
+        self.scene, self.sim = scene, sim
+        self.options = options or SceneOptions()
+        self.handles: list = []
+        self.build()
+
+    # -- building ----------------------------------------------------------------------------
+    def build(self) -> None:
+        world = self.sim.world
+        self.model = model = world.model
+        self.layout = geoms.layout(model, world.robot_body_ids)
+        self.n = int(len(world.robot_body_ids))
+        extent = self._plane_extent()
+        ground_z = 0.0
+        self.static_nodes, self.moving_nodes = [], []
+        for g in self.layout.static + self.layout.moving:
+            mesh = geoms.geom_mesh(model, g, plane_extent=extent)
+            rgba = geoms.geom_rgba(model, g)
+            if model.geom_type[g] == geoms.G.mjGEOM_PLANE:
+                ground_z = max(ground_z, float(model.geom_pos[g][2])) if model.geom_bodyid[g] == 0 else ground_z
+            h = self.scene.add_mesh_simple(
+                f"/world/geom_{g}", mesh[0], mesh[1], color=_rgb(rgba),
+                opacity=float(rgba[3]) if rgba[3] < 1 else None, side="double",
+                position=self.sim.world.data.geom_xpos[g], wxyz=geoms.mat_to_wxyz(world.data.geom_xmat[g])[0],
+                cast_shadow=False)
+            (self.moving_nodes if g in self.layout.moving else self.static_nodes).append((g, h))
+        # One batched node per robot geom; names are unique even when robots differ.
+        self.robot_nodes = []
+        used: dict[int, int] = {}
+        ids = [grp.geom_ids for grp in self.layout.robot_groups]
+        self._all_ids = np.concatenate(ids) if ids else np.zeros(0, int)
+        self._splits = np.cumsum([len(i) for i in ids])[:-1]
+        pos, quat = self._robot_poses()
+        for grp, p, q in zip(self.layout.robot_groups, pos, quat, strict=True):
+            g0 = int(grp.geom_ids[0])
+            v, f = geoms.geom_mesh(model, g0)
+            rgba = geoms.geom_rgba(model, g0)
+            j = used.get(grp.index, 0)
+            used[grp.index] = j + 1
+            name = f"/robots/geom_{grp.index}" + (f"_{j}" if j else "")
+            h = self.scene.add_batched_meshes_simple(
+                name, v, f, q, p, batched_colors=_rgb(rgba),
+                opacity=float(rgba[3]) if rgba[3] < 1 else None, lod="off",
+                cast_shadow=self.n <= 200, receive_shadow=False)
+            self.robot_nodes.append((name, h))
+        self.robot_size = float(np.max(model.geom_rbound[self._all_ids])) if len(self._all_ids) else 0.1
+        self.robot_size = max(self.robot_size, 1e-3)
+        self.overlay = SwarmOverlay(self.scene, self.n, self.robot_size, self.options.trails, self.options.arrows)
+        self.field = FieldView(self.scene, self.sim, ground_z=ground_z) if getattr(self.sim, "field", None) else None
+        if self.field is not None:
+            self.field.set_visible(self.options.field)
+
+    def _plane_extent(self) -> float:
+        f = getattr(self.sim, "field", None)
+        span = 2.0 * float(self.model.stat.extent)
+        if f is not None and f.bounds is not None:
+            lo, hi = f.bounds
+            span = max(span, 0.75 * float(np.max(np.abs(np.concatenate([lo, hi])))) * 2)
+        return span
+
+    def remove(self) -> None:
+        """Remove every node this object made (before rebuilding for a new world)."""
+        for _, h in self.robot_nodes + self.static_nodes + self.moving_nodes:
+            h.remove()
+        for h in (self.overlay.uv, self.overlay.lmates, self.overlay.trails):
+            h.remove()
+        if self.field is not None:
+            for h in (self.field.node, self.field._sources, self.field._rings):
+                if h is not None:
+                    h.remove()
+
+    # -- per frame ---------------------------------------------------------------------------
+    def _robot_poses(self, data=None) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        data = self.sim.world.data if data is None else data
+        pos = data.geom_xpos[self._all_ids].astype(np.float32)  # (K, 3)
+        quat = geoms.mat_to_wxyz(data.geom_xmat[self._all_ids]).astype(np.float32)  # (K, 4)
+        return np.split(pos, self._splits), np.split(quat, self._splits)
+
+    def update(self, record=None) -> None:
+        """Push the current state into the scene nodes (call inside ``server.atomic()``).
+
+        ``record`` is the last ``IterationRecord`` (UV, l-mates), or None before the first iteration.
+        """
+        world = self.sim.world  # read once: a reset may swap it while we draw
+        if world.model is not self.model:
+            return  # a new world: the driver rebuilds this SceneSync
+        data = world.data
+        pos, quat = self._robot_poses(data)
+        for (_, h), p, q in zip(self.robot_nodes, pos, quat, strict=True):
+            h.batched_positions = p
+            h.batched_wxyzs = q
+        for g, h in self.moving_nodes:
+            h.position = data.geom_xpos[g]
+            h.wxyz = geoms.mat_to_wxyz(data.geom_xmat[g])[0]
+        self.overlay.update(world.positions(), record, int(self.sim.iteration))
+        if self.field is not None:
+            self.field.update()
+
+    # -- toggles -----------------------------------------------------------------------------
+    def set_trails(self, on: bool) -> None:
+        self.options.trails = on
+        self.overlay.set_trails(on)
+
+    def set_arrows(self, on: bool) -> None:
+        self.options.arrows = on
+        self.overlay.set_arrows(on)
+
+    def set_field(self, on: bool) -> None:
+        self.options.field = on
+        if self.field is not None:
+            self.field.set_visible(on)

@@ -1,0 +1,160 @@
+"""The viewer in a real browser: headless Chromium (Debian's ``chromium``) driven by playwright.
+
+Robots are read back from the browser's own scene: ``window.__viserMutable.nodeRefFromName[name]``
+is the three.js object of a scene node, and a batched node ``/robots/geom_k`` holds an
+``InstancedMesh2`` with one instance per robot (``instancesCount``, ``getPositionAt(i)``).
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+CHROMIUM = "/usr/bin/chromium"
+ARGS = ["--no-sandbox", "--disable-background-networking", "--disable-component-update", "--disable-sync",
+        "--no-first-run", "--disable-gpu"]
+
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(not Path(CHROMIUM).exists(), reason=f"no Chromium at {CHROMIUM} (apt-get install chromium)"),
+]
+
+INSTANCES_JS = """(name) => {
+  const root = window.__viserMutable && window.__viserMutable.nodeRefFromName[name];
+  if (!root) return null;
+  let mesh = null;
+  root.traverse((o) => { if (mesh === null && o.instancesCount !== undefined) mesh = o; });
+  if (mesh === null) return null;
+  const out = [];
+  for (let i = 0; i < mesh.instancesCount; i++) { const p = mesh.getPositionAt(i); out.push([p.x, p.y, p.z]); }
+  return out;
+}"""
+
+
+@pytest.fixture(scope="module")
+def context(tmp_path_factory):
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as p:
+        ctx = p.chromium.launch_persistent_context(
+            str(tmp_path_factory.mktemp("chromium-profile")), executable_path=CHROMIUM, args=ARGS,
+            headless=True, viewport={"width": 960, "height": 640})
+        yield ctx
+        ctx.close()
+
+
+def positions(page, name="/robots/geom_0"):
+    p = page.evaluate(INSTANCES_JS, name)
+    return None if p is None else np.asarray(p)
+
+
+def wait_for(predicate, timeout=30.0, every=0.1):
+    """Poll ``predicate`` until it gives a value; a page still navigating counts as not yet."""
+    from playwright.sync_api import Error as PlaywrightError
+
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            value = predicate()
+        except PlaywrightError:  # e.g. "Execution context was destroyed" while a frame loads
+            value = None
+        if value is not None and value is not False:
+            return value
+        time.sleep(every)
+    raise AssertionError("timed out waiting")
+
+
+def pixel_std(page) -> float:
+    from PIL import Image
+    import io
+
+    img = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("L"), dtype=float)
+    return float(img.std())
+
+
+def test_live_viewer(context):
+    from bmo3d.viewer.live import LiveViewer
+    from bmo3d.viewer.testing import StandInSimulation
+
+    n = 12
+    sim = StandInSimulation(count=n, step_size=0.02, seed=3)
+    start = sim.world.positions()
+    viewer = LiveViewer(sim, port=0, fps=20, seed=3).start()
+    try:
+        page = context.new_page()
+        page.goto(viewer.url)
+        names = [name for name, _ in viewer.scene.robot_nodes]
+        assert len(names) == 3  # box, sphere, cylinder: one batched node each, whatever n is
+        for name in names:  # a node per robot geom, with one instance per robot
+            got = wait_for(lambda: positions(page, name) if positions(page, name) is not None
+                           and len(positions(page, name)) == n else None)
+            assert got.shape == (n, 3)
+        assert pixel_std(page) > 5.0  # not a blank page
+
+        page.get_by_role("button", name="Pause").click()
+        wait_for(lambda: not viewer.playing)
+        time.sleep(0.5)  # let the last iteration land in the browser
+        a = positions(page)
+        time.sleep(0.5)  # ~10 frames at 20 Hz
+        b = positions(page)
+        assert np.array_equal(a, b), "robots moved while paused"
+        np.testing.assert_allclose(a, sim.world.positions(), atol=1e-4)  # the browser shows the sim
+        assert np.abs(a - start).max() > 1e-3  # and they had moved before the pause
+
+        page.get_by_role("button", name="Reset").click()
+        back = wait_for(lambda: (lambda p: p if np.abs(p - start).max() < 1e-4 else None)(positions(page)))
+        np.testing.assert_allclose(back, start, atol=1e-4)
+        assert sim.iteration == 0 and not viewer.playing
+        page.close()
+    finally:
+        viewer.stop()
+    assert viewer.error is None
+
+
+def test_recorded_html_replays_from_disk(context, tmp_path):
+    from bmo3d.viewer.record import record_run
+    from bmo3d.viewer.testing import StandInSimulation
+
+    n = 8
+    out = record_run(StandInSimulation(count=n, seed=1), 20, path_html=tmp_path / "run.html")
+    assert out["frames"] == 20
+    page = context.new_page()
+    page.goto((tmp_path / "run.html").as_uri())
+    got = wait_for(lambda: (lambda p: p if p is not None and len(p) == n else None)(positions(page)))
+    assert got.shape == (n, 3)
+    assert pixel_std(page) > 5.0
+    page.close()
+
+
+def test_web_page_plays_a_listed_run(context, tmp_path):
+    import http.server
+    import threading
+    from functools import partial
+
+    from bmo3d.viewer.record import record_run
+    from bmo3d.viewer.testing import StandInSimulation
+    from bmo3d.viewer.web import add_run, prepare_web
+
+    web = tmp_path / "web"
+    shutil.copytree(Path(__file__).resolve().parents[1] / "web", web, ignore=shutil.ignore_patterns("viser"))
+    (web / "runs").mkdir(exist_ok=True)
+    record_run(StandInSimulation(count=5, seed=2), 10, path_viser=web / "runs" / "tiny.viser")
+    add_run(web, web / "runs" / "tiny.viser", title="tiny", agents=5)
+    prepare_web(web)
+    handler = partial(http.server.SimpleHTTPRequestHandler, directory=str(web))
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=httpd.serve_forever, daemon=True).start()
+    try:
+        page = context.new_page()
+        page.goto(f"http://127.0.0.1:{httpd.server_address[1]}/index.html")
+        assert page.get_by_text("tiny").first.is_visible()
+        frame = wait_for(lambda: page.main_frame.child_frames and page.main_frame.child_frames[0])
+        assert "playbackPath=" in page.url  # the page names the run it plays
+        got = wait_for(lambda: (lambda p: p if p is not None and len(p) == 5 else None)(positions(frame)))
+        assert got.shape == (5, 3)
+        page.close()
+    finally:
+        httpd.shutdown()
