@@ -6,6 +6,7 @@
     chassis         0.16 x 0.12 x 0.05 m box, 0.5 kg; wheels radius 0.033 m, 0.04 kg each, track 0.14 m
     wheel actuators velocity servos (kv = 0.05 N m s, |torque| <= 0.3 N m, |speed| <= 12 rad/s)
     turret          hinge about z with a position servo (the stepper); LDR site 0.02 m off its axis
+    wheel contact   a sphere of the wheel's radius (one contact point per wheel; the cylinder is visual)
     caster          frictionless sphere, radius 0.013 m, 0.06 m behind the axle
   The body origin is on the wheel axle, 0.033 m above the floor.
 -->
@@ -25,11 +26,13 @@
       <site name="imu" pos="0 0 0.03" size="0.01"/>
       <body name="wheel_l" pos="0 0.07 0">
         <joint name="wheel_l" type="hinge" axis="0 1 0"/>
-        <geom name="wheel_l" type="cylinder" zaxis="0 1 0" size="0.033 0.01" mass="0.04" friction="1.2 0.01 0.001" rgba="0.1 0.1 0.1 1"/>
+        <geom name="wheel_l" type="sphere" size="0.033" mass="0.04" friction="1.2 0.01 0.001" group="3" rgba="0.1 0.1 0.1 0"/>
+        <geom name="wheel_l_vis" class="visual" type="cylinder" zaxis="0 1 0" size="0.033 0.01" rgba="0.1 0.1 0.1 1"/>
       </body>
       <body name="wheel_r" pos="0 -0.07 0">
         <joint name="wheel_r" type="hinge" axis="0 1 0"/>
-        <geom name="wheel_r" type="cylinder" zaxis="0 1 0" size="0.033 0.01" mass="0.04" friction="1.2 0.01 0.001" rgba="0.1 0.1 0.1 1"/>
+        <geom name="wheel_r" type="sphere" size="0.033" mass="0.04" friction="1.2 0.01 0.001" group="3" rgba="0.1 0.1 0.1 0"/>
+        <geom name="wheel_r_vis" class="visual" type="cylinder" zaxis="0 1 0" size="0.033 0.01" rgba="0.1 0.1 0.1 1"/>
       </body>
       <body name="turret" pos="0 0 0.06">
         <joint name="turret" type="hinge" axis="0 0 1" damping="0.002"/>

@@ -98,7 +98,7 @@ class BflybotDriver:
         self.mode = np.where(move, TURN, IDLE)
 
     def control(self, data, st: RootState, targets_w, enabled, v_sep_w, step: int) -> None:
-        # sensordata is from the previous step's mj_step2: the IMU reads one step (2 ms) late, like a real one
+        # sensordata is from the previous step's mj_step2: the IMU reads one physics step late, like a real one
         yaw = self.imu_yaw(data)
         rate = data.sensordata[self.gyro_z_idx]
         self.mode, wheels = turn_drive_step(self.p, self.mode, yaw, rate, st.pos_w[:, :2], self.start_xy,

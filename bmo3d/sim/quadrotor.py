@@ -63,10 +63,11 @@ class QuadParams:
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product of (N, 3) arrays (np.cross is several times slower on small batches)."""
-    return a[:, _C1] * b[:, _C2] - a[:, _C2] * b[:, _C1]
+    return a.take(_C1, 1) * b.take(_C2, 1) - a.take(_C2, 1) * b.take(_C1, 1)
 
 
-_C1, _C2 = [1, 2, 0], [2, 0, 1]
+_C1, _C2 = np.array([1, 2, 0]), np.array([2, 0, 1])
+_VEE_P, _VEE_M = np.array([7, 2, 3]), np.array([5, 6, 1])  # vee(E - E^T) from a flattened 3 x 3 E
 
 
 def outer_loop(p: QuadParams, mass: np.ndarray, st: RootState, target_w: np.ndarray, yaw_d: np.ndarray,
@@ -93,7 +94,7 @@ def attitude_loop(p: QuadParams, st: RootState, f_w: np.ndarray, rot_d: np.ndarr
     """Geometric attitude control (Lee et al. 2010) -> (N, 4) [T, tau_b] with T = f_w . body z."""
     rot = st.rot_wb
     err = np.matmul(rot_d.transpose(0, 2, 1), rot).reshape(-1, 9)
-    e_r = 0.5 * (err[:, [7, 2, 3]] - err[:, [5, 6, 1]])  # vee(Rd^T R - R^T Rd)
+    e_r = 0.5 * (err.take(_VEE_P, 1) - err.take(_VEE_M, 1))  # vee(Rd^T R - R^T Rd)
     inertia = np.asarray(p.inertia)
     w = st.omega_b
     u = np.empty((len(w), 4))

@@ -14,10 +14,11 @@ from bmo3d.sim.arena import ArenaSpec, SourceMarker, add_arena, add_sources
 
 KINDS = ("quadrotor", "waterbot", "bflybot")
 
-#: Physics timestep per kind, seconds. Quadrotors: 250 Hz is the rate of a typical PX4 attitude loop and
-#: resolves the 12.5 ms motor lag (integrated exactly); waterbots are slow; Bflybots' wheel contacts
-#: and velocity servos want a finer step.
-DEFAULT_DT = {"quadrotor": 0.004, "waterbot": 0.004, "bflybot": 0.002}
+#: Physics timestep per kind, seconds: 4 ms (250 Hz) for all. For quadrotors that is the rate of a
+#: typical PX4 attitude loop and resolves the 12.5 ms motor lag (integrated exactly, not by Euler);
+#: waterbots are slow; the Bflybot's wheel velocity servos are integrated implicitly (implicitfast),
+#: so 4 ms is stable for them too (its behaviour tests also pass at 2 ms).
+DEFAULT_DT = {"quadrotor": 0.004, "waterbot": 0.004, "bflybot": 0.004}
 #: Integrator per kind: free bodies driven by xfrc_applied need nothing implicit (Euler is the cheapest);
 #: the Bflybot's velocity servos are integrated implicitly.
 INTEGRATOR = {"quadrotor": mujoco.mjtIntegrator.mjINT_EULER, "waterbot": mujoco.mjtIntegrator.mjINT_EULER,
