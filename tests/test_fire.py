@@ -93,6 +93,9 @@ def test_heat_maximum_lies_over_active_fire():
     # Heat falls with height and the plume leans downwind (+y here).
     above = np.column_stack([np.tile(best, (3, 1)), [0.0, 40.0, 80.0]])
     assert np.all(np.diff(field.value(above, t)) < 0)
+    lean = 80.0 * 3.0 / field.plume.updraft  # metres downwind at 80 m
+    north, south = field.value([[best[0], best[1] + lean, 80.0], [best[0], best[1] - lean, 80.0]], t)
+    assert north > 2 * south
 
 
 def test_bad_parameters_name_the_key():
@@ -101,7 +104,9 @@ def test_bad_parameters_name_the_key():
     with pytest.raises(BmoInputError, match="fire.ignitions"):
         Wildfire(Landscape.flat(100, 100), [[500, 0]])
     with pytest.raises(BmoInputError, match="fire.p_den"):
-        Landscape.flat(100, 100, p_den=2.0) and Wildfire(Landscape.flat(100, 100, p_den=2.0), [[5, 5]])
+        Wildfire(Landscape.flat(100, 100, p_den=2.0), [[5, 5]])
+    with pytest.raises(BmoInputError, match="fire.burn_steps"):
+        Wildfire(Landscape.flat(100, 100), [[5, 5]], model=AlexandridisModel(burn_steps=0))
 
 
 def _swarm_over_two_fires(seed):
