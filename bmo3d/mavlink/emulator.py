@@ -85,6 +85,7 @@ class Emulator:
         self.t0 = None
         self.steps = 0
         self.ignored = np.zeros(n, dtype=int)  # messages for another system
+        self.link_down = np.zeros(n, dtype=bool)  # (N,) radio out: nothing sent or heard (tests, faults)
         self.sp_times: list[list[float]] = [[] for _ in range(n)]  # arrival of valid setpoints
         self.closed = False
 
@@ -114,7 +115,8 @@ class Emulator:
         for key, _ in self.selector.select(wait):
             i = key.data
             for msg in self.links[i].receive():
-                self._handle(i, msg, time.monotonic())
+                if not self.link_down[i]:
+                    self._handle(i, msg, time.monotonic())
         now = time.monotonic()
         self._physics(now)
         self._telemetry(now)
@@ -179,6 +181,8 @@ class Emulator:
             follow_up = want if ok else None
         else:
             result = self.ap.command(i, cmd, p, now)
+        if self.link_down[i]:
+            return
         link.send(link.mav.command_ack_encode(cmd, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
         if follow_up is not None:
             self._send(i, follow_up, self._snapshot(now))
@@ -247,6 +251,8 @@ class Emulator:
             self._send(int(i), STREAMS[col], snap)
 
     def _send(self, i: int, msg_id: int, s: dict) -> None:
+        if self.link_down[i]:
+            return
         link, mav, ap, prof = self.links[i], self.links[i].mav, self.ap, self.profile
         o = ap.origin_geo[i]
         if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:

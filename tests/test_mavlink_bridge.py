@@ -1,0 +1,175 @@
+"""The bridge against simulated vehicles: arming policy, dry run, link loss and return, exit policy, logs,
+and the two-process end-to-end flight."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bmo3d.mavlink import Emulator, EmulatorConfig, Endpoint, Mode, WorldBackend
+from bmo3d.mavlink.bridge import BridgeOptions
+from bmo3d.mavlink.flight import fly, make_bridge, mission_field, mission_world
+
+MISSION = """
+name = "quad3"
+iterations = 4
+seed = 1
+[vehicles]
+type = "quadrotor"
+count = 3
+placement = "explicit"
+positions = [[1.0, 1.0], [3.0, 1.0], [1.0, 3.0]]
+altitude = 2.0
+[arena]
+size = [6.0, 6.0]
+[bmo]
+step_size = 0.6
+move_timeout_s = 3.0
+[success]
+detection_radius = 1.5
+[field]
+type = "gaussian"
+[[field.sources]]
+position = [4.5, 4.5]
+width = 3.0
+[mavlink]
+lost_after_s = 1.5
+geofence = { floor = 1.0, ceiling = 3.0, min = [0.5, 0.5], max = [5.0, 5.0] }
+"""
+
+_PORT = [19000]
+
+
+@pytest.fixture
+def mission(tmp_path):
+    from bmo3d.mission import load_mission
+
+    path = tmp_path / "quad3.toml"
+    path.write_text(MISSION)
+    return load_mission(path)
+
+
+class Sim:
+    def __init__(self, mission):
+        _PORT[0] += 10
+        self.port = _PORT[0]
+        self.world = mission_world(mission)
+        self.em = Emulator(WorldBackend(self.world), EmulatorConfig(base_port=self.port), field=mission_field(mission))
+        self.stop = threading.Event()
+        self.th = threading.Thread(target=self.em.run, kwargs={"stop": self.stop, "duration": 120.0}, daemon=True)
+        self.th.start()
+
+    def endpoints(self):
+        return [Endpoint("udpin", "127.0.0.1", self.port + i) for i in range(self.world.n)]
+
+    def close(self):
+        self.stop.set()
+        self.th.join(5.0)
+        self.em.close()
+
+
+@pytest.fixture
+def sim(mission):
+    s = Sim(mission)
+    yield s
+    s.close()
+
+
+def test_nothing_armed_without_arm_and_dry_run_sends_no_setpoints(mission, sim):
+    b = make_bridge(mission, sim.endpoints(), BridgeOptions(dry_run=True), field=mission_field(mission))
+    out = fly(b, 2)
+    assert out["status"] == "ok" and out["iterations"] == 2
+    assert not sim.em.ap.armed.any() and all(len(t) == 0 for t in sim.em.sp_times)
+    assert all(v["setpoints_sent"] == 0 for v in out["vehicles"])
+    mission2 = mission.__class__(**{**mission.__dict__, "mavlink": {**mission.mavlink, "takeoff_timeout_s": 1.0}})
+    b = make_bridge(mission2, sim.endpoints(), BridgeOptions(arm=False), field=mission_field(mission))
+    out = fly(b, 1)
+    assert out["status"].startswith("error") and "--arm" in out["status"]
+    assert not sim.em.ap.armed.any()
+
+
+def test_flight_geofence_link_loss_return_and_tlog(mission, sim, tmp_path):
+    from pymavlink import mavutil
+
+    b = make_bridge(mission, sim.endpoints(), BridgeOptions(arm=True, log_dir=str(tmp_path / "logs")),
+                    field=mission_field(mission))
+    seen = {"lost": False, "back": False}
+
+    def progress(it, br):
+        assert b.safety.fence.contains(br.targets_w[np.isfinite(br.targets_w).all(axis=1)]).all()
+        if it == 0:
+            sim.em.link_down[2] = True  # vehicle 3 goes silent
+            br.pump(2.5)
+            seen["lost"] = br.vehicles[2].lost and len(br.active()) == 2
+        if it == 2:
+            sim.em.link_down[2] = False
+            br.pump(1.5, until=lambda: br.vehicles[2].retired)
+            seen["back"] = br.vehicles[2].retired
+
+    out = fly(b, 4, progress)
+    assert out["status"] == "ok", out
+    assert seen == {"lost": True, "back": True}
+    assert sim.em.ap.mode[2] == Mode.HOLD  # told to hold when it came back, and not replanned
+    assert (sim.em.ap.mode == Mode.HOLD).all()  # exit policy: hold
+    assert (sim.world.positions()[:, 2] > 1.5).all()  # armed with --arm, flying at the mission altitude
+    assert [s.keys() >= {"robots_within", "detected", "first_detection_s"} for s in out["sources"]] == [True]
+    log = tmp_path / "logs" / "vehicle1.tlog"
+    conn = mavutil.mavlink_connection(str(log))
+    types = set()
+    while (m := conn.recv_match(blocking=False)) is not None:
+        types.add(m.get_type())
+    assert {"HEARTBEAT", "LOCAL_POSITION_NED", "SET_POSITION_TARGET_LOCAL_NED", "COMMAND_LONG", "COMMAND_ACK"} <= types
+
+
+def test_planner_error_holds_every_vehicle(mission, sim):
+    class Broken:
+        dim = 2
+
+        def value(self, points, t):
+            raise RuntimeError("sensor model exploded")
+
+        def peaks(self, t=0.0):
+            return None
+
+    b = make_bridge(mission, sim.endpoints(), BridgeOptions(arm=True, dry_run=False), field=Broken())
+    for v in b.vehicles:
+        v.fit = float("nan")  # no published readings: the broken model is asked
+    sim.em.field = None  # the vehicles publish nothing
+    with pytest.raises(RuntimeError):
+        fly(b, 2)
+    assert (sim.em.ap.mode == Mode.HOLD).all()
+
+
+@pytest.mark.slow
+def test_two_processes_sim_and_bridge_fly_the_swarm(tmp_path):
+    path = tmp_path / "quad3.toml"
+    path.write_text(MISSION)
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    port = 19500
+    cmd = [sys.executable, "-m", "bmo3d"]
+    sim = subprocess.Popen(cmd + ["sim", str(path), "--mavlink", "--base-port", str(port), "--duration", "80"],
+                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        bridge = subprocess.run(cmd + ["bridge", str(path), "--base-port", str(port), "--arm", "--json",
+                                       "--iterations", "4", "--log", str(tmp_path / "logs")],
+                                env=env, capture_output=True, text=True, timeout=70)
+        assert bridge.returncode == 0, bridge.stderr[-2000:]
+        out = json.loads(bridge.stdout)
+        assert out["status"] == "ok" and out["iterations"] == 4
+        assert all(v["setpoints_sent"] > 40 and not v["lost"] for v in out["vehicles"])
+        assert all(1.5 < v["final_position"][2] < 3.0 for v in out["vehicles"])
+        assert len(out["sources"]) == 1 and {"robots_within", "detected", "first_detection_s"} <= out["sources"][0].keys()
+        assert len(list((tmp_path / "logs").glob("*.tlog"))) == 3
+    finally:
+        sim.send_signal(signal.SIGINT)
+        try:
+            sim.wait(10)
+        except subprocess.TimeoutExpired:
+            sim.kill()
