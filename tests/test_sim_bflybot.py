@@ -40,3 +40,13 @@ def test_disabled_bflybot_stays():
     _settle(world, 2.0)
     assert world.positions()[0, 0] > 0.09
     assert abs(world.positions()[1, 0] - 1.0) < 0.002
+
+
+def test_turret_turns_the_ldr():
+    world = build_world("bflybot", 1, [[0.0, 0.0, 0.0]])
+    world.set_turret([np.pi / 2])
+    world.step(int(1.5 / world.dt))
+    assert world.driver.turret_angles(world.data)[0] == pytest.approx(np.pi / 2, abs=0.02)
+    pos, view = world.ldr_poses()
+    assert view[0] == pytest.approx([0.0, 1.0, 0.0], abs=0.03)
+    assert pos[0, 1] == pytest.approx(0.02, abs=0.003)

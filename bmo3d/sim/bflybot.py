@@ -66,6 +66,7 @@ class BflybotDriver:
         self.act_wheels = np.stack([scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "wheel_l"),
                                     scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "wheel_r")], axis=1)
         self.act_turret = scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "turret")
+        self.ldr_site = scene.name_ids(mujoco.mjtObj.mjOBJ_SITE, "ldr")
         jl = scene.name_ids(mujoco.mjtObj.mjOBJ_JOINT, "wheel_l")
         jr = scene.name_ids(mujoco.mjtObj.mjOBJ_JOINT, "wheel_r")
         self.wheel_dof = np.stack([m.jnt_dofadr[jl], m.jnt_dofadr[jr]], axis=1)  # (N, 2)
@@ -81,6 +82,10 @@ class BflybotDriver:
 
     def imu_yaw(self, data) -> np.ndarray:
         return yaw_from_quat(data.sensordata[self.quat_idx])
+
+    def ldr_pose_w(self, data) -> tuple[np.ndarray, np.ndarray]:
+        """((N, 3) positions, (N, 3) viewing directions = the site's x axis) of the LDRs."""
+        return data.site_xpos[self.ldr_site].copy(), data.site_xmat[self.ldr_site][:, [0, 3, 6]].copy()
 
     def turret_angles(self, data) -> np.ndarray:
         return data.sensordata[self.turret_angle_idx]

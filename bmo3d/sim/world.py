@@ -107,6 +107,26 @@ class World:
         t[:, 2] = self.hover_altitude if altitude is None else altitude
         self.set_targets(t)
 
+    def set_yaw_targets(self, yaws) -> None:
+        """(N,) headings (rad) quadrotors and waterbots hold; they start holding their initial yaw."""
+        if self.kind == "bflybot":
+            raise AttributeError("Bflybots face their waypoint; they hold no separate heading")
+        self.driver.yaw_d = np.broadcast_to(np.asarray(yaws, dtype=float), (self.n,)).copy()
+
+    def set_turret(self, angles) -> None:
+        """Bflybots: (N,) stepper angles (rad, relative to the chassis) for the LDR turret."""
+        self._need("bflybot")
+        self.driver.turret_cmd = np.broadcast_to(np.asarray(angles, dtype=float), (self.n,)).copy()
+
+    def ldr_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bflybots: ((N, 3) LDR positions, (N, 3) unit viewing directions), world frame, as of the last step."""
+        self._need("bflybot")
+        return self.driver.ldr_pose_w(self.data)
+
+    def _need(self, kind: str) -> None:
+        if self.kind != kind:
+            raise AttributeError(f"defined for {kind}s only, this world holds {self.kind}s")
+
     def set_source_positions(self, positions) -> None:
         """(K, 3) new positions of the source markers (mocap bodies)."""
         p = np.asarray(positions, dtype=float).reshape(-1, 3)
@@ -143,8 +163,7 @@ class World:
 
     def thrust(self) -> np.ndarray:
         """(N,) total rotor thrust of each quadrotor, newtons."""
-        if self.kind != "quadrotor":
-            raise AttributeError("thrust() is defined for quadrotors only")
+        self._need("quadrotor")
         return self.driver.rotor_thrust().sum(axis=1)
 
 
