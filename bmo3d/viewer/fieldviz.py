@@ -3,7 +3,11 @@
 A 2-D field is a heat map (an image) lying on the ground or sea plane; a 3-D field is a coloured point
 cloud of its strongest samples; a field on a sphere (one with ``center`` and ``radius`` attributes, or
 ``geometry == "sphere"``) is a coloured globe. Sources are small spheres with a detection circle each,
-following ``sim.sources()`` as they move. Field coordinates are world metres (x, y[, z]).
+following ``sim.sources()`` as they move.
+
+Fields and sources live in the mission's frame; the MuJoCo world is that frame shifted by
+``-sim.offset`` (the runner centres the world on the arena), so everything is drawn at ``p - offset``.
+A field without ``bounds`` is drawn over the mission's arena.
 """
 
 from __future__ import annotations
@@ -41,10 +45,27 @@ def _fibonacci_sphere(n: int) -> np.ndarray:
     return np.column_stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)])
 
 
-def _sphere_of(field) -> tuple[np.ndarray, float] | None:
-    if getattr(field, "geometry", None) == "sphere" or hasattr(field, "radius") and hasattr(field, "center"):
-        return np.asarray(getattr(field, "center", np.zeros(3)), dtype=float), float(getattr(field, "radius", 1.0))
+def _sphere_of(sim) -> tuple[np.ndarray, float] | None:
+    """(centre, radius) in the mission frame when the agents live on a sphere, else None."""
+    sphere = getattr(sim, "sphere", None)
+    if sphere is not None:
+        return np.zeros(3), float(sphere.radius)
+    f = sim.field
+    if getattr(f, "geometry", None) == "sphere" or hasattr(f, "radius") and hasattr(f, "center"):
+        return np.asarray(getattr(f, "center", np.zeros(3)), dtype=float), float(getattr(f, "radius", 1.0))
     return None
+
+
+def field_domain(sim) -> tuple[np.ndarray, np.ndarray] | None:
+    """The box to draw the field over, mission frame: its ``bounds``, else the mission's arena."""
+    f = sim.field
+    if f.bounds is not None:
+        return tuple(np.asarray(b, dtype=float) for b in f.bounds)
+    arena = getattr(getattr(sim, "mission", None), "arena", None)
+    if arena is None or f.dim != 2:
+        return None
+    lo = np.asarray(arena.origin, dtype=float)
+    return lo, lo + np.asarray(arena.size, dtype=float)
 
 
 class FieldView:
@@ -59,6 +80,9 @@ class FieldView:
         self.scene, self.sim, self.ground_z = scene, sim, ground_z
         self.resolution, self.refresh_s = resolution, refresh_s
         self.field = sim.field
+        self.offset = np.asarray(getattr(sim, "offset", np.zeros(3)), dtype=float)  # world = mission - offset
+        self.sphere = _sphere_of(sim)
+        self.domain = None if self.sphere is not None else field_domain(sim)
         self.node = None
         self._last_t: float | None = None
         self._last_wall = 0.0
@@ -72,28 +96,25 @@ class FieldView:
     # -- the field ---------------------------------------------------------------------------
     def _samples(self, t: float):
         f = self.field
-        sphere = _sphere_of(f)
-        if sphere is not None:
-            c, r = sphere
-            dirs = _fibonacci_sphere(20000)
-            pts = c + r * dirs
-            return "globe", pts, f.value(pts if f.dim == 3 else dirs[:, :f.dim], t)
-        lo, hi = (np.asarray(b, dtype=float) for b in f.bounds)
+        if self.sphere is not None:
+            c, r = self.sphere
+            pts = c + r * _fibonacci_sphere(20000)
+            return "globe", pts - self.offset, f.value(pts, t)
+        lo, hi = self.domain
         if f.dim == 2:
             n = self.resolution
             xs, ys = np.linspace(lo[0], hi[0], n), np.linspace(lo[1], hi[1], n)
             gx, gy = np.meshgrid(xs, ys)  # (n, n), rows along y
             vals = f.value(np.column_stack([gx.ravel(), gy.ravel()]), t).reshape(n, n)
-            return "heatmap", (lo, hi), vals
+            return "heatmap", (lo - self.offset[:2], hi - self.offset[:2]), vals
         n = 24
         axes = [np.linspace(lo[k], hi[k], n) for k in range(3)]
         pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-        return "cloud", pts, f.value(pts, t)
+        return "cloud", pts - self.offset, f.value(pts, t)
 
     def _build(self) -> None:
-        if self.field is None or (self.field.bounds is None and _sphere_of(self.field) is None):
-            return
-        self._draw(self.sim.time)
+        if self.field is not None and (self.domain is not None or self.sphere is not None):
+            self._draw(self.sim.time)
         self._build_sources()
 
     def _draw(self, t: float) -> None:
@@ -143,7 +164,10 @@ class FieldView:
             return None
         p = np.asarray(p, dtype=float)
         if p.shape[1] == 2:
-            p = np.column_stack([p, np.full(len(p), self.ground_z)])
+            p = np.column_stack([p, np.zeros(len(p))])
+        p = p[:, :3] - self.offset
+        if self.sphere is None and self.field.dim == 2:
+            p[:, 2] = self.ground_z  # a 2-D source is a point on the floor (a lamp's height is its model's)
         return p
 
     def _build_sources(self) -> None:
@@ -155,25 +179,31 @@ class FieldView:
         self._sources = self.scene.add_batched_meshes_simple(
             "/sources/markers", v, f, np.tile([1.0, 0, 0, 0], (len(p), 1)), p.astype(np.float32),
             batched_colors=(255, 60, 40), lod="off", cast_shadow=False)
-        self._rings = self.scene.add_line_segments("/sources/rings", _rings(p, r), (255, 90, 60),
-                                                   thickness=0.01 * max(r, 0.1) * 2)
+        self._rings = self.scene.add_line_segments("/sources/rings", self._ring_points(p), (255, 90, 60),
+                                                   thickness=0.04 * r)
         self._src_pos = p
 
     def update(self) -> None:
         """Per frame: move the sources, and redraw a time-varying field now and then."""
-        if self.node is None:
-            return
         t = self.sim.time
         if self._sources is not None:
             p = self._source_positions()
             if p is not None and p.shape == self._src_pos.shape and not np.array_equal(p, self._src_pos):
                 self._sources.batched_positions = p.astype(np.float32)
-                self._rings.points = _rings(p, self.detection_radius)
+                self._rings.points = self._ring_points(p)
                 self._src_pos = p
-        if self.visible and t != self._last_t and time.monotonic() - self._last_wall > self.refresh_s:
+        if self.node is not None and self.visible and t != self._last_t and time.monotonic() - self._last_wall > self.refresh_s:
             if getattr(self.field, "static", False):
                 return
             self._draw(t)
+
+
+    def _ring_points(self, p: np.ndarray) -> np.ndarray:
+        """Detection circles: on the floor under each source (detection is horizontal distance)."""
+        q = p.copy()
+        if self.sphere is None:
+            q[:, 2] = self.ground_z
+        return _rings(q, self.detection_radius)
 
 
 def _rings(p: np.ndarray, r: float, n: int = 48) -> np.ndarray:
@@ -186,14 +216,11 @@ def _rings(p: np.ndarray, r: float, n: int = 48) -> np.ndarray:
 
 def _detection_radius(sim) -> float:
     """``mission.metrics.detection_radius`` when the mission has one, else 5% of the field's span."""
-    for path in (("mission", "metrics", "detection_radius"), ("mission", "metrics", "capture_radius")):
+    for path in (("mission", "success", "detection_radius"), ("mission", "metrics", "detection_radius")):
         obj = sim
         for name in path:
             obj = getattr(obj, name, None)
         if isinstance(obj, (int, float)) and obj > 0:
             return float(obj)
-    f = getattr(sim, "field", None)
-    if f is not None and f.bounds is not None:
-        lo, hi = f.bounds
-        return 0.05 * float(np.max(np.asarray(hi) - np.asarray(lo)))
-    return 0.2
+    box = field_domain(sim) if getattr(sim, "field", None) is not None else None
+    return 0.05 * float(np.max(box[1] - box[0])) if box is not None else 0.2

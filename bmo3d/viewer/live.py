@@ -15,6 +15,7 @@ simulation a new world (another swarm size), the push thread rebuilds the scene.
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 
@@ -97,17 +98,7 @@ class LiveViewer:
         return run
 
     def _frame_camera(self) -> None:
-        p = self.sim.world.positions()
-        f = getattr(self.sim, "field", None)
-        if f is not None and f.bounds is not None and f.dim == 2:
-            lo, hi = (np.asarray(b, float) for b in f.bounds)
-            c = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, float(p[:, 2].mean())])
-            span = float(np.max(hi - lo))
-        else:
-            c = p.mean(axis=0)
-            span = float(np.max(p.max(0) - p.min(0))) + 1.0
-        self.server.initial_camera.look_at = tuple(c)
-        self.server.initial_camera.position = tuple(c + np.array([0.0, -0.9, 0.75]) * span)
+        frame_camera(self.server, self.sim, self.scene)
 
     # -- controller (called from GUI callbacks) ----------------------------------------------
     def play(self) -> None:
@@ -147,11 +138,15 @@ class LiveViewer:
         seed, step_size, count = self._pending_reset
         self._pending_reset = None
         m = getattr(self.sim, "mission", None)
-        if step_size is not None and m is not None:
-            m.bmo.step_size = float(step_size)
-        if count is not None and m is not None and int(count) > 0:
-            m.vehicles.count = int(count)
-        self.sim.reset(seed=seed)
+        if m is not None:
+            self.sim.mission = with_values(m, step_size, count)
+        try:
+            self.sim.reset(seed=seed)
+        except ValueError as exc:  # BmoInputError included: say so, and go back to what worked
+            for client in self.server.get_clients().values():
+                client.add_notification("Reset failed", str(exc), color="red", auto_close_seconds=8.0)
+            self.sim.mission = m
+            self.sim.reset(seed=seed)
         self.record = None
         self.history.clear()
         self._anchor = None
@@ -221,6 +216,38 @@ class LiveViewer:
                 self.rates["push_hz"] = pushes / (t0 - window_start)
                 pushes, window_start = 0, t0
             self._stop.wait(max(0.0, period - (time.monotonic() - t0)))
+
+
+def with_values(mission, step_size: float | None, count: int | None):
+    """``mission`` with a new step size and swarm size (its parts may be frozen dataclasses)."""
+    def put(obj, name, value):
+        if dataclasses.is_dataclass(obj) and obj.__dataclass_params__.frozen:
+            return dataclasses.replace(obj, **{name: value})
+        setattr(obj, name, value)
+        return obj
+
+    if step_size is not None and float(step_size) > 0:
+        mission = put(mission, "bmo", put(mission.bmo, "step_size", float(step_size)))
+    if count is not None and int(count) > 0:
+        mission = put(mission, "vehicles", put(mission.vehicles, "count", int(count)))
+    return mission
+
+
+def frame_camera(server, sim, scene: SceneSync) -> None:
+    """Point the initial camera at the swarm's arena from the south, above."""
+    from bmo3d.viewer.fieldviz import field_domain
+
+    p = sim.world.positions()
+    box = field_domain(sim) if getattr(sim, "field", None) is not None else None
+    offset = np.asarray(getattr(sim, "offset", np.zeros(3)), dtype=float)
+    if box is not None and getattr(sim, "sphere", None) is None:
+        c = np.array([*((box[0] + box[1]) / 2 - offset[:2]), float(p[:, 2].mean())])
+        span = float(np.max(box[1] - box[0]))
+    else:
+        c = p.mean(axis=0)
+        span = float(np.max(p.max(0) - p.min(0))) + 4 * scene.robot_size
+    server.initial_camera.look_at = tuple(float(x) for x in c)
+    server.initial_camera.position = tuple(float(x) for x in c + np.array([0.0, -0.9, 0.75]) * span)
 
 
 def serve_live(sim, host: str = "127.0.0.1", port: int = 8080, block: bool = True, fps: float = 30.0,

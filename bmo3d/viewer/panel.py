@@ -112,11 +112,25 @@ class Panel:
             f"**{'running' if playing else 'paused'}** · iteration **{iteration}** · t = **{sim_time:.2f} s**",
             f"{rates.get('iterations_per_s', 0):.1f} it/s · {rates.get('push_hz', 0):.0f} scene updates/s",
         ]
-        lines += [f"{k}: {_fmt(v)}" for k, v in metrics.items()]
+        lines += [f"{k}: {v}" for k, v in metric_lines(metrics)]
         self.status.content = "  \n".join(lines)
         it, uv_mean, uv_max, det = history.arrays()
         self.uv_plot.data = (it, uv_mean, uv_max)
         self.det_plot.data = (it, det)
+
+
+def metric_lines(metrics: dict) -> list[tuple[str, str]]:
+    """Scalars as they are, nested dicts one level deep, a list of sources as "k of P detected"."""
+    out = []
+    for k, v in metrics.items():
+        if isinstance(v, dict):
+            out += [(f"{k}.{k2}", _fmt(v2)) for k2, v2 in v.items() if not isinstance(v2, (dict, list))]
+        elif isinstance(v, list) and v and isinstance(v[0], dict):
+            if "detected" in v[0]:
+                out.append((k, f"{sum(bool(s.get('detected')) for s in v)} of {len(v)} detected"))
+        elif not isinstance(v, list):
+            out.append((k, _fmt(v)))
+    return out
 
 
 def _fmt(v) -> str:

@@ -49,29 +49,49 @@ class SceneSync:
     def build(self) -> None:
         world = self.sim.world
         self.model = model = world.model
-        self.layout = geoms.layout(model, world.robot_body_ids)
-        self.n = int(len(world.robot_body_ids))
-        extent = self._plane_extent()
+        self.n = int(world.n)
+        self.static_nodes, self.moving_nodes, self.robot_nodes = [], [], []
         ground_z = 0.0
-        self.static_nodes, self.moving_nodes = [], []
+        if model is None:  # point agents (no MuJoCo world): one batched sphere per agent
+            self.layout, self._all_ids = geoms.GeomLayout(), np.zeros(0, int)
+            self.robot_size = 0.01 * self._span()
+            v, f = geoms._uv_sphere(self.robot_size, self.robot_size, self.robot_size, 6, 10)
+            p = world.positions().astype(np.float32)
+            h = self.scene.add_batched_meshes_simple(
+                "/robots/geom_0", v, f, np.tile(np.array([1.0, 0, 0, 0], np.float32), (self.n, 1)), p,
+                batched_colors=(230, 190, 60), lod="off", cast_shadow=False, receive_shadow=False)
+            self.robot_nodes.append(("/robots/geom_0", h))
+        else:
+            ground_z = self._build_mujoco(world)
+        self.overlay = SwarmOverlay(self.scene, self.n, self.robot_size, self.options.trails, self.options.arrows)
+        self.field = FieldView(self.scene, self.sim, ground_z=ground_z) if getattr(self.sim, "field", None) else None
+        if self.field is not None:
+            self.field.set_visible(self.options.field)
+
+    def _build_mujoco(self, world) -> float:
+        """Nodes for the geoms of a MuJoCo world; returns the height of the floor."""
+        model, data = world.model, world.data
+        self.layout = geoms.layout(model, world.robot_body_ids)
+        extent = 2.0 * float(model.stat.extent)
+        ground_z = None
         for g in self.layout.static + self.layout.moving:
             mesh = geoms.geom_mesh(model, g, plane_extent=extent)
             rgba = geoms.geom_rgba(model, g)
-            if model.geom_type[g] == geoms.G.mjGEOM_PLANE:
-                ground_z = max(ground_z, float(model.geom_pos[g][2])) if model.geom_bodyid[g] == 0 else ground_z
+            if model.geom_type[g] == geoms.G.mjGEOM_PLANE and model.geom_bodyid[g] == 0:
+                z = float(data.geom_xpos[g][2])
+                ground_z = z if ground_z is None else max(ground_z, z)
             h = self.scene.add_mesh_simple(
                 f"/world/geom_{g}", mesh[0], mesh[1], color=_rgb(rgba),
                 opacity=float(rgba[3]) if rgba[3] < 1 else None, side="double",
-                position=self.sim.world.data.geom_xpos[g], wxyz=geoms.mat_to_wxyz(world.data.geom_xmat[g])[0],
+                position=data.geom_xpos[g], wxyz=geoms.mat_to_wxyz(data.geom_xmat[g])[0],
                 cast_shadow=False)
             (self.moving_nodes if g in self.layout.moving else self.static_nodes).append((g, h))
         # One batched node per robot geom; names are unique even when robots differ.
-        self.robot_nodes = []
         used: dict[int, int] = {}
         ids = [grp.geom_ids for grp in self.layout.robot_groups]
         self._all_ids = np.concatenate(ids) if ids else np.zeros(0, int)
         self._splits = np.cumsum([len(i) for i in ids])[:-1]
-        pos, quat = self._robot_poses()
+        pos, quat = self._robot_poses(data)
         for grp, p, q in zip(self.layout.robot_groups, pos, quat, strict=True):
             g0 = int(grp.geom_ids[0])
             v, f = geoms.geom_mesh(model, g0)
@@ -84,20 +104,18 @@ class SceneSync:
                 opacity=float(rgba[3]) if rgba[3] < 1 else None, lod="off",
                 cast_shadow=self.n <= 200, receive_shadow=False)
             self.robot_nodes.append((name, h))
-        self.robot_size = float(np.max(model.geom_rbound[self._all_ids])) if len(self._all_ids) else 0.1
-        self.robot_size = max(self.robot_size, 1e-3)
-        self.overlay = SwarmOverlay(self.scene, self.n, self.robot_size, self.options.trails, self.options.arrows)
-        self.field = FieldView(self.scene, self.sim, ground_z=ground_z) if getattr(self.sim, "field", None) else None
-        if self.field is not None:
-            self.field.set_visible(self.options.field)
+        size = float(np.max(model.geom_rbound[self._all_ids])) if len(self._all_ids) else 0.1
+        self.robot_size = max(size, 1e-3)
+        return 0.0 if ground_z is None else ground_z
 
-    def _plane_extent(self) -> float:
-        f = getattr(self.sim, "field", None)
-        span = 2.0 * float(self.model.stat.extent)
-        if f is not None and f.bounds is not None:
-            lo, hi = f.bounds
-            span = max(span, 0.75 * float(np.max(np.abs(np.concatenate([lo, hi])))) * 2)
-        return span
+    def _span(self) -> float:
+        from bmo3d.viewer.fieldviz import field_domain
+
+        box = field_domain(self.sim) if getattr(self.sim, "field", None) is not None else None
+        if box is not None:
+            return float(np.max(box[1] - box[0]))
+        p = self.sim.world.positions()
+        return float(np.max(p.max(0) - p.min(0))) or 1.0
 
     def remove(self) -> None:
         """Remove every node this object made (before rebuilding for a new world)."""
@@ -126,10 +144,13 @@ class SceneSync:
         if world.model is not self.model:
             return  # a new world: the driver rebuilds this SceneSync
         data = world.data
-        pos, quat = self._robot_poses(data)
-        for (_, h), p, q in zip(self.robot_nodes, pos, quat, strict=True):
-            h.batched_positions = p
-            h.batched_wxyzs = q
+        if self.model is None:
+            self.robot_nodes[0][1].batched_positions = world.positions().astype(np.float32)
+        else:
+            pos, quat = self._robot_poses(data)
+            for (_, h), p, q in zip(self.robot_nodes, pos, quat, strict=True):
+                h.batched_positions = p
+                h.batched_wxyzs = q
         for g, h in self.moving_nodes:
             h.position = data.geom_xpos[g]
             h.wxyz = geoms.mat_to_wxyz(data.geom_xmat[g])[0]
