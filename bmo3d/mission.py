@@ -66,12 +66,14 @@ class CircleCfg:
 @dataclass(frozen=True)
 class ArenaCfg:
     """The workspace: a box ``size`` [x, y] (m) with the origin at its lower-left corner, as in the
-    paper (or ``origin`` to move it), a floor ``surface``, and circles drawn on it. ``shape =
-    "sphere"`` is a sphere of ``radius`` (satellites)."""
+    paper (or ``origin`` to move it), a floor ``surface``, and circles drawn on it. ``boundary =
+    "circle"`` keeps robots inside the circle inscribed in the box (the paper's round arenas).
+    ``shape = "sphere"`` is a sphere of ``radius`` (satellites)."""
 
     size: list[float] = field(default_factory=lambda: [1.8, 1.8])
     origin: list[float] = field(default_factory=lambda: [0.0, 0.0])
     shape: Literal["box", "sphere"] = "box"
+    boundary: Literal["box", "circle"] = "box"
     radius: float = 1.0
     surface: Literal["ground", "water", "none"] = "ground"
     circles: list[CircleCfg] = field(default_factory=list)

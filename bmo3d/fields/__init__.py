@@ -1,5 +1,25 @@
-"""Signal fields: ``value(points (N, D), t) -> (N,)``; see :class:`bmo3d.fields.base.Field`."""
+"""Signal fields: ``value(points (N, D), t) -> (N,)``; see :class:`bmo3d.fields.base.Field`.
+
+Benchmarks (3-peaks, Rastrigin, Schwefel), point sources (Gaussians, lamps), moving fields, and the
+paper's applications: a spreading forest fire, the seismic sphere, ships in sea images and
+drifting patches on water.
+"""
 
 from bmo3d.fields.base import Field
+from bmo3d.fields.benchmarks import Rastrigin, Schwefel, ThreePeaks
+from bmo3d.fields.drift import DriftingPatches
+from bmo3d.fields.fire import AlexandridisModel, Landscape, Wildfire
+from bmo3d.fields.fire_heat import FireHeatField, Plume
+from bmo3d.fields.image import ImageField, SeaNormalisation
+from bmo3d.fields.moving import MovingField, shifting_three_peaks
+from bmo3d.fields.seismic import EARTH_RADIUS_KM, NorthPoleField, SeismicField, load_earthquakes
+from bmo3d.fields.ships import RotatedBox, SceneConfig, SeaScene, make_sea_scene
+from bmo3d.fields.ships_detect import evaluate_ship_detection
+from bmo3d.fields.sources import GaussianSources, Lamps
 
-__all__ = ["Field"]
+__all__ = [
+    "Field", "ThreePeaks", "Rastrigin", "Schwefel", "GaussianSources", "Lamps", "MovingField",
+    "shifting_three_peaks", "Wildfire", "Landscape", "AlexandridisModel", "FireHeatField", "Plume",
+    "NorthPoleField", "SeismicField", "load_earthquakes", "EARTH_RADIUS_KM", "ImageField", "SeaNormalisation",
+    "SceneConfig", "make_sea_scene", "SeaScene", "RotatedBox", "evaluate_ship_detection", "DriftingPatches",
+]

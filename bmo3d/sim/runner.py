@@ -100,16 +100,21 @@ class Simulation:
         from bmo3d.sim.world import MIN_SEPARATION
 
         sep = v.min_separation if v.min_separation is not None else MIN_SEPARATION.get(v.type, 0.0)
-        within = None
-        outer = [c for c in self.mission.arena.circles]
-        if outer:
-            big = max(outer, key=lambda c: c.radius)
-            within = (np.asarray(big.center, dtype=float), big.radius - v.margin)
+        within = self._circle_boundary()
+        if within is not None:
+            within = (within[0], within[1] - v.margin)
         xy = place(v, lo, hi, sep, rng, within)
         z = np.zeros((v.count, 1))
         if v.placement == "explicit":
             z = np.asarray([p[2] if len(p) == 3 else 0.0 for p in v.positions])[:, None]
         return np.hstack([xy, z])
+
+    def _circle_boundary(self):
+        """(centre (2,), radius) of a round arena, or ``None``."""
+        a = self.mission.arena
+        if a.boundary != "circle":
+            return None
+        return np.asarray(a.origin) + np.asarray(a.size) / 2, float(min(a.size)) / 2
 
     def _build_world(self, start: np.ndarray):
         m = self.mission
@@ -259,6 +264,12 @@ class Simulation:
             lo = np.asarray(m.arena.origin) + 0.02
             hi = lo + np.asarray(m.arena.size) - 0.04
             target[:, :2] = np.clip(target[:, :2], lo, hi)
+            circle = self._circle_boundary()
+            if circle is not None:  # keep inside the round arena
+                off = target[:, :2] - circle[0]
+                r = np.linalg.norm(off, axis=1)
+                scale = np.minimum(1.0, (circle[1] - 0.02) / np.maximum(r, 1e-12))
+                target[:, :2] = circle[0] + off * scale[:, None]
             if self.kind == "quadrotor":
                 target[:, 2] = m.vehicles.altitude
         if m.bmo.adaptive_step:
@@ -325,6 +336,9 @@ class Simulation:
                 out["tracking_error_m"] = {"final": round(self.tracking[-1], 4),
                                            "mean_second_half": round(float(np.mean(half)), 4),
                                            "max_second_half": round(float(np.max(half)), 4)}
+        hook = getattr(self.field, "mission_metrics", None)
+        if hook is not None:  # application fields add their own figures (fire, ships, seismic)
+            out.update(hook(self))
         out["messages"] = {"sent": self.channel.sent, "delivered": self.channel.delivered}
         out["robots_alive"] = int(self.alive.sum())
         return out
