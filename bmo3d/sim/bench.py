@@ -35,7 +35,7 @@ def _world(kind: str, n: int):
     return world
 
 
-def real_time_factor(kind: str, n: int, sim_seconds: float | None = None, repeats: int = 3) -> float:
+def real_time_factor(kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5) -> float:
     """Best-of-``repeats`` simulated seconds per wall second for ``n`` robots of ``kind``."""
     world = _world(kind, n)
     if sim_seconds is None:
@@ -51,7 +51,7 @@ def real_time_factor(kind: str, n: int, sim_seconds: float | None = None, repeat
     return best
 
 
-def bench_physics(counts: dict | None = None, sim_seconds: float | None = None, repeats: int = 3) -> dict:
+def bench_physics(counts: dict | None = None, sim_seconds: float | None = None, repeats: int = 5) -> dict:
     """``{"real_time_factor": {kind: {str(n): x}}, "dt": {kind: s}}`` for the requested swarm sizes."""
     counts = DEFAULT_COUNTS if counts is None else counts
     out: dict = {"real_time_factor": {}, "dt": {}}

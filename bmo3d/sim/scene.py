@@ -93,6 +93,7 @@ def build_scene(kind: str, n: int, frame_pos_w: np.ndarray, yaw: np.ndarray, are
             frame.attach_body(robot.body(kind), f"r{i}/", "")
         group_frame = spec.worldbody.add_frame()
         spec.attach(group, prefix=f"g{g0 // _GROUP}/", frame=group_frame)
+    spec.dedup_assets()  # one copy of each robot mesh, not one per robot
     model = spec.compile()
     root = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot_prefix(i) + kind)
                      for i in range(n)], dtype=int)
