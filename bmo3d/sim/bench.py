@@ -2,6 +2,11 @@
 
 Quadrotors hover at their start points; waterbots head for a waypoint 1 m away; Bflybots run a 10 cm
 turn-and-drive step. Each figure is the best of ``repeats`` timed chunks (the machine is shared).
+
+``bench_actuation`` is the measurement behind writing rotor wrenches into ``xfrc_applied``: bare
+``mj_step`` with four per-rotor site actuators per quadrotor against the summed wrench. On the 2-core
+development machine (MuJoCo 4.0.1): 100 quadrotors 1.9k steps/s with site actuators vs 13.9k with
+xfrc_applied; 500 quadrotors 47 steps/s vs 2.0k (the actuator cost grows with the square of N).
 """
 
 from __future__ import annotations
@@ -59,6 +64,45 @@ def bench_physics(counts: dict | None = None, sim_seconds: float | None = None, 
         ns = (ns,) if isinstance(ns, int) else tuple(ns)
         out["real_time_factor"][kind] = {str(n): real_time_factor(kind, n, sim_seconds, repeats) for n in ns}
         out["dt"][kind] = _world(kind, 1).dt
+    return out
+
+
+def bench_actuation(counts=(100, 500), repeats: int = 3) -> dict:
+    """Bare mj_step rate (steps/s) for hovering quadrotors: ``{"site_actuators": {n: x}, "xfrc_applied": ...}``."""
+    import mujoco  # noqa: PLC0415
+
+    from bmo3d.sim.scene import model_path  # noqa: PLC0415
+
+    out: dict = {"site_actuators": {}, "xfrc_applied": {}}
+    for n in counts:
+        for mode in out:
+            spec = mujoco.MjSpec()
+            spec.copy_during_attach = True
+            spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+            spec.option.timestep = 0.004
+            spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[50, 50, 0.1])
+            robot = mujoco.MjSpec.from_file(str(model_path("quadrotor")))
+            pos = _grid(n, 1.5, 1.88)
+            for i in range(n):
+                spec.worldbody.add_frame(pos=pos[i].tolist()).attach_body(robot.body("quadrotor"), f"r{i}/", "")
+                for k in range(4 if mode == "site_actuators" else 0):
+                    spec.add_actuator(name=f"r{i}/m{k}", trntype=mujoco.mjtTrn.mjTRN_SITE, target=f"r{i}/rotor{k}",
+                                      gear=[0, 0, 1, 0, 0, 0.016 * (1 if k < 2 else -1)])
+            spec.dedup_assets()
+            m = spec.compile()
+            d = mujoco.MjData(m)
+            if mode == "site_actuators":
+                d.ctrl[:] = 2.0 * 9.81 / 4
+            else:
+                d.xfrc_applied[1:, 2] = 2.0 * 9.81
+            k = max(5, 20000 // (n * (20 if mode == "site_actuators" else 1)))
+            best = 0.0
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                for _ in range(k):
+                    mujoco.mj_step(m, d)
+                best = max(best, k / (time.perf_counter() - t0))
+            out[mode][str(n)] = best
     return out
 
 
