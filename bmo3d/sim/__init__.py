@@ -1,8 +1,28 @@
-"""MuJoCo simulation of the swarm's robots: scenes, dynamics, controllers and the World interface."""
+"""MuJoCo simulation of the swarm's robots: scenes, dynamics, controllers and the World interface.
+
+    world = build_world("quadrotor", n, initial_positions, arena=ArenaSpec.paper(...),
+                        sources=[SourceMarker(pos=(x, y, z))], seed=0)
+    world.set_targets(targets)          # (N, 3) world waypoints
+    world.step(k)                       # k physics steps of world.dt (4 ms), controllers before each
+
+Conventions: world ENU, +z up, SI units, quaternions w first, arrays batch-first ``(N, ...)``.
+Robot ``i``'s elements are named ``robot_prefix(i) + name_in_its_MJCF`` (``"g0/r3/quadrotor"``; robots
+are attached in groups of 32, which keeps building 1000 robots under a second).
+
+- Quadrotors start on the ground unless given a z above their resting height (0.12 m); a target above
+  the ground powers the motors (``takeoff(alt)`` targets straight up). Disabled: motors off, it falls.
+- Waterbots and Bflybots ignore z: they float at ``waterbot.waterline_z`` / stand on the floor.
+- Targets closer than ``MIN_SEPARATION[kind]`` are spread apart (``world.targets_adjusted``);
+  quadrotors and waterbots also get a repulsive velocity in transit.
+- ``count_collisions()`` is the number of robot pairs whose geoms touch after the latest step (MuJoCo
+  contacts); ``collision_events`` counts pairs coming into contact, cumulatively.
+- Deterministic: no wall clock, no unseeded randomness; the same inputs give the same run bit for bit.
+"""
 
 from bmo3d.sim.arena import ArenaSpec, Circle, SourceMarker
-from bmo3d.sim.scene import DEFAULT_DT, KINDS, build_scene, model_path
+from bmo3d.sim.bench import bench_physics, format_table
+from bmo3d.sim.scene import DEFAULT_DT, KINDS, build_scene, model_path, robot_prefix
 from bmo3d.sim.world import MIN_SEPARATION, World, build_world
 
 __all__ = ["ArenaSpec", "Circle", "SourceMarker", "DEFAULT_DT", "KINDS", "build_scene", "model_path",
-           "MIN_SEPARATION", "World", "build_world"]
+           "robot_prefix", "MIN_SEPARATION", "World", "build_world", "bench_physics", "format_table"]
