@@ -27,9 +27,12 @@ def make_swarm(algorithm: str, field, agents: int, *, step_size: float, b1: floa
         cfg = BMOConfig(b1=b1, b2=b2, step_size=step_size, adaptive_step=adaptive_step)
         return Swarm(field, agents, cfg, space=space, seed=seed, record=record)
     if algorithm == "gso":
+        from bmo3d.geometry import Box
         from bmo3d.gso import GSOConfig, GSOSwarm
 
-        return GSOSwarm(field, agents, GSOConfig(step_size=step_size), space=space, seed=seed, record=record)
+        box = space if space is not None else Box(*field.bounds)
+        cfg = GSOConfig.for_space(box) if step_size is None else GSOConfig(step_size=step_size)
+        return GSOSwarm(field, agents, cfg, space=space, seed=seed, record=record)
     raise BmoInputError(f"--algorithm: expected 'bmo' or 'gso', got {algorithm!r}")
 
 
@@ -45,7 +48,9 @@ def optimize(field_name: str, *, agents: int = 50, iterations: int = 500, step_s
     if not (isinstance(iterations, int) and iterations >= 0):
         raise BmoInputError(f"--iterations: expected an integer >= 0, got {iterations}")
     step = entry.step_size if step_size is None else step_size
-    if not step > 0:
+    if algorithm == "gso" and step_size is None:
+        step = None  # GSO's own default: 0.03 on the 6-wide 3-peaks domain, scaled with the domain
+    if step is not None and not step > 0:
         raise BmoInputError(f"--step-size: expected a number > 0, got {step}")
     radius = entry.capture_radius if capture_radius is None else capture_radius
     space = Sphere(1.0) if entry.space == "sphere" else None
@@ -65,6 +70,7 @@ def optimize(field_name: str, *, agents: int = 50, iterations: int = 500, step_s
             progress.update(s.iteration)
 
     swarm.run(iterations, callback=watch)
+    step = swarm.config.step_size
     wall = time.perf_counter() - start
     peaks = field.peaks(swarm.t)
     summary = {
