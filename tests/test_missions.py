@@ -1,0 +1,155 @@
+"""Missions end to end in MuJoCo: the paper's Bflybot experiments, faults, determinism."""
+
+import json
+import runpy
+import subprocess
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bmo3d.errors import BmoInputError
+from bmo3d.mission import builtin_missions, load_mission, mission_from_dict
+from bmo3d.sim.runner import Simulation, run_mission
+
+MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+
+
+def _summary(args):
+    name, seed, overrides, iterations = args
+    return run_mission(load_mission(name, overrides), seed=seed, iterations=iterations).summary()
+
+
+def run_seeds(name, seeds, overrides=(), iterations=None):
+    """Independent runs on two processes (the machine has two cores)."""
+    with ProcessPoolExecutor(2) as pool:
+        return list(pool.map(_summary, [(name, s, list(overrides), iterations) for s in seeds]))
+
+
+def test_every_builtin_mission_loads_and_validates():
+    names = builtin_missions()
+    for required in ("bflybot_one_lamp", "bflybot_two_lamps", "bflybot_red_blue", "bflybot_lamps_linear",
+                     "bflybot_lamp_circle", "bflybot_lamps_updown", "waterbot_sources", "quadrotor_sources"):
+        assert required in names
+    for name, path in names.items():
+        m = load_mission(path)
+        assert m.name == name and m.vehicles.count >= 2
+
+
+@pytest.mark.parametrize("name", ["bflybot_one_lamp", "waterbot_sources", "quadrotor_sources"])
+def test_each_vehicle_kind_runs_iterations_with_finite_state(name):
+    sim = run_mission(load_mission(name), seed=0, iterations=2)
+    rec = sim.records[-1]
+    assert np.isfinite(rec.positions).all() and np.isfinite(rec.uv).all()
+    assert sim.iteration == 2 and sim.time > 0
+    if name == "quadrotor_sources":  # flying at survey altitude
+        assert rec.positions[:, 2] == pytest.approx(10.0, abs=1.0)
+    moved = np.linalg.norm(sim.records[-1].positions - sim.records[0].positions, axis=1)
+    assert moved.max() > 0
+
+
+def test_same_mission_and_seed_give_the_same_run_bit_for_bit():
+    a = run_mission(load_mission("bflybot_one_lamp"), seed=3, iterations=4)
+    b = run_mission(load_mission("bflybot_one_lamp"), seed=3, iterations=4)
+    for ra, rb in zip(a.records, b.records):
+        assert np.array_equal(ra.positions, rb.positions)
+        assert np.array_equal(ra.uv, rb.uv) and np.array_equal(ra.lmates, rb.lmates)
+    c = run_mission(load_mission("bflybot_one_lamp"), seed=4, iterations=1)
+    assert not np.array_equal(c.records[0].positions, a.records[0].positions)
+
+
+def test_quadrant_placement_puts_an_equal_share_in_each_quadrant():
+    sim = Simulation(load_mission("bflybot_two_lamps"), seed=1)
+    p = sim.positions()[:, :2] - 1.15
+    quadrant = (p[:, 0] > 0).astype(int) * 2 + (p[:, 1] > 0)
+    assert sorted(np.bincount(quadrant, minlength=4)) == [2, 2, 2, 2]
+
+
+def test_overrides_change_the_mission():
+    m = load_mission("bflybot_one_lamp", ["bmo.step_size=0.05", "vehicles.count=6", "faults=[]"])
+    assert m.bmo.step_size == 0.05 and m.vehicles.count == 6
+    with pytest.raises(BmoInputError, match="unknown key"):
+        load_mission("bflybot_one_lamp", ["bmo.nope=1"])
+
+
+def test_out_dir_holds_trajectories_metrics_and_plots(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "bmo3d", "run", "bflybot_one_lamp", "--iterations", "3", "--out",
+                        str(tmp_path), "--json"], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout)
+    for key in ("mission", "vehicle", "robots", "iterations", "sim_time_s", "wall_s", "collisions", "sources"):
+        assert key in s
+    assert set(s["sources"][0]) >= {"robots_within", "detected", "first_detection_s"}
+    data = np.load(tmp_path / "trajectories.npz")
+    assert data["positions_true"].shape == (3, 4, 3) and data["positions_estimated"].shape == (3, 4, 3)
+    assert data["uv"].shape == data["lmates"].shape == (3, 4)
+    assert json.loads((tmp_path / "metrics.json").read_text())["iterations"] == 3
+    assert (tmp_path / "trajectories.png").stat().st_size > 5000
+
+
+def test_odometry_drifts_from_the_truth():
+    sim = run_mission(load_mission("bflybot_one_lamp"), seed=0, iterations=8)
+    err = np.linalg.norm(sim.records[-1].estimates[:, :2] - sim.records[-1].positions[:, :2], axis=1)
+    assert err.max() > 1e-3  # estimates are not the truth...
+    assert err.max() < 0.2  # ...but close after a metre or so of driving
+
+
+def test_python_mission_script_defines_its_own_field():
+    module = runpy.run_path(str(MISSIONS / "custom_field.py"))
+    summary = module["main"](["--iterations", "3"])
+    assert summary["mission"] == "custom_blinking_lamps" and summary["iterations"] == 3
+    assert len(summary["sources"]) == 2
+
+
+def test_a_robot_only_hears_robots_within_range():
+    data = {"name": "range", "iterations": 2, "vehicles": {"type": "point", "count": 6, "placement": "explicit",
+            "positions": [[0, 0], [0.5, 0], [1, 0], [10, 0], [10.5, 0], [11, 0]]},
+            "arena": {"size": [12, 2], "origin": [-0.5, -1]}, "comms": {"range": 2.0},
+            "field": {"type": "gaussian", "sources": [{"position": [11.0, 0.0], "width": 4.0}]},
+            "bmo": {"step_size": 0.1}}
+    sim = Simulation(mission_from_dict(data), seed=0)
+    sim.step_iteration()
+    lm = sim.lmates
+    assert (lm[:3] < 3).all() and (lm[3:] >= 3).all()  # no one follows a robot beyond radio range
+
+
+@pytest.mark.slow
+def test_single_lamp_all_four_bflybots_end_inside_the_inner_circle_for_seeds_0_to_4():
+    for s in run_seeds("bflybot_one_lamp", range(5)):
+        assert s["sources"][0]["robots_within"] == 4, s
+        assert s["success"] is True
+
+
+@pytest.mark.slow
+def test_two_equal_lamps_both_detected_in_at_least_four_of_five_seeds():
+    runs = run_seeds("bflybot_two_lamps", range(5))
+    both = [all(src["detected"] for src in s["sources"]) for s in runs]
+    assert sum(both) >= 4, [[src["robots_within"] for src in s["sources"]] for s in runs]
+
+
+@pytest.mark.slow
+def test_the_swarm_follows_a_lamp_moving_on_a_circle():
+    (s,) = run_seeds("bflybot_lamp_circle", [0])
+    te = s["tracking_error_m"]
+    assert te["mean_second_half"] < 0.25 and te["max_second_half"] < 0.4, te
+    assert s["sources"][0]["detected"]
+
+
+@pytest.mark.slow
+def test_a_failed_robot_and_30_percent_message_loss_still_detect_the_lamp():
+    overrides = ['faults=[{type = "stop", robot = 1, at_s = 15.0}, {type = "comms", at_s = 0.0, loss = 0.3}]']
+    runs = run_seeds("bflybot_one_lamp", [0, 1], overrides)
+    for s in runs:
+        assert s["robots_alive"] == 3
+        assert s["sources"][0]["detected"] and s["sources"][0]["robots_within"] >= 2, s
+        lost = 1 - s["messages"]["delivered"] / s["messages"]["sent"]
+        assert 0.2 < lost < 0.4
+
+
+@pytest.mark.slow
+def test_a_robot_whose_sensor_fails_keeps_following_the_swarm():
+    (s,) = run_seeds("bflybot_one_lamp", [2], ['faults=[{type = "sensor", robot = 0, at_s = 0.0}]'])
+    assert s["robots_alive"] == 4 and s["sources"][0]["detected"]
+    assert s["sources"][0]["robots_within"] >= 3
