@@ -46,6 +46,10 @@ class LiveViewer:
         self._steps = 0
         self._pending_reset: tuple | None = None
         self._generation = 0  # bumped by every reset
+        self._drawn_generation = 0
+        self._push_lock = threading.Lock()
+        self._last_push = 0.0
+        self._pushes = 0
         self._wake = threading.Event()
         self._stop = threading.Event()
         self.rates = {"iterations_per_s": 0.0, "push_hz": 0.0, "push_ms": 0.0}
@@ -172,6 +176,8 @@ class LiveViewer:
                 self.metrics = dict(self.sim.metrics())
                 last_metrics = now
             self.history.add(self.sim.iteration, rec.uv, detected_of(self.metrics))
+            if self._frame_due():
+                self._push_frame()
             if now - window_start > 1.0:
                 self.rates["iterations_per_s"] = window_iters / (now - window_start)
                 window_start, window_iters = now, 0
@@ -187,16 +193,18 @@ class LiveViewer:
         if ahead > 0:
             self._stop.wait(min(ahead, 1.0))
 
-    # -- the push thread ---------------------------------------------------------------------
-    def _push_loop(self) -> None:
-        period = 1.0 / self.fps
-        generation = self._generation
-        last_panel, pushes, window_start = 0.0, 0, time.monotonic()
-        while not self._stop.is_set():
+    # -- pushing frames ----------------------------------------------------------------------
+    # A frame is pushed by whichever thread is free: the sim thread between two iterations when
+    # iterations are short (so drawing never competes with the simulation for the interpreter),
+    # the push thread when the sim is paused or inside a long iteration (physics releases the GIL).
+    def _push_frame(self) -> bool:
+        if not self._push_lock.acquire(blocking=False):
+            return False
+        try:
             t0 = time.monotonic()
-            if self._generation != generation:
-                generation = self._generation
-                if self.sim.world.model is not self.scene.model:
+            if self._generation != self._drawn_generation:
+                self._drawn_generation = self._generation
+                if self.sim.world.model is not self.scene.model or self.sim.world.n != self.scene.n:
                     self.scene.remove()
                     self.scene = SceneSync(self.server.scene, self.sim, self.options)
                 else:
@@ -205,17 +213,32 @@ class LiveViewer:
                 with self.server.atomic():
                     self.scene.update(self.record)
                 self.server.flush()
-                pushes += 1
+                self._pushes += 1
                 self.rates["push_ms"] = 1e3 * (time.monotonic() - t0)
+            self._last_push = t0
+            return True
+        finally:
+            self._push_lock.release()
+
+    def _frame_due(self, slack: float = 1.0) -> bool:
+        return time.monotonic() - self._last_push >= slack / self.fps
+
+    def _push_loop(self) -> None:
+        period = 1.0 / self.fps
+        last_panel, window_start = 0.0, time.monotonic()
+        while not self._stop.is_set():
+            t0 = time.monotonic()
+            if self._frame_due(1.5):  # the sim thread has not drawn lately: paused, or a long iteration
+                self._push_frame()
             if t0 - last_panel > 0.5:
                 last_panel = t0
                 self.panel.refresh(iteration=int(self.sim.iteration), sim_time=float(self.sim.time),
                                    playing=self.playing, metrics=self.metrics, history=self.history,
                                    rates=self.rates)
             if t0 - window_start > 1.0:
-                self.rates["push_hz"] = pushes / (t0 - window_start)
-                pushes, window_start = 0, t0
-            self._stop.wait(max(0.0, period - (time.monotonic() - t0)))
+                self.rates["push_hz"] = self._pushes / (t0 - window_start)
+                self._pushes, window_start = 0, t0
+            self._stop.wait(max(0.0, period / 2 - (time.monotonic() - t0)))
 
 
 def with_values(mission, step_size: float | None, count: int | None):

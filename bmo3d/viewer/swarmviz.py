@@ -9,6 +9,8 @@ Bfly and dark at its l-mate; Bflies that are their own l-mate draw nothing) and 
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import viser
 
@@ -16,7 +18,10 @@ from bmo3d.viewer.fieldviz import PLASMA, colormap
 from bmo3d.viewer.geoms import _uv_sphere
 
 #: Trails cost N * (length - 1) segments per update: keep their total under this.
-MAX_TRAIL_SEGMENTS = 20_000
+MAX_TRAIL_SEGMENTS = 8_000
+
+#: Trails are re-sent at most this often (s of wall time): they are the largest message.
+TRAIL_PERIOD_S = 0.2
 
 
 class SwarmOverlay:
@@ -41,6 +46,7 @@ class SwarmOverlay:
                                               (120, 200, 255), thickness=0.08 * robot_size,
                                               visible=trails)
         self._last_iteration = -1
+        self._last_trail = 0.0
 
     def reset(self) -> None:
         self.filled = 0
@@ -70,7 +76,9 @@ class SwarmOverlay:
             self.history = np.roll(self.history, -1, axis=0)
             self.history[-1] = p
             self.filled = min(self.filled + 1, self.trail_len)
-            if self.trails_on and self.filled >= 2:
+            now = time.monotonic()
+            if self.trails_on and self.filled >= 2 and now - self._last_trail >= TRAIL_PERIOD_S:
+                self._last_trail = now
                 h = self.history[-self.filled:]  # (K, N, 3)
                 self.trails.points = np.stack([h[:-1], h[1:]], axis=2).reshape(-1, 2, 3)
 

@@ -38,6 +38,7 @@ def swarm_mjcf(n: int, size: float = 0.05, extent: float = 3.5) -> str:
     )
     return f"""<mujoco model="standin">
   <option timestep="0.01" gravity="0 0 0"/>
+  <size memory="{max(16, n // 20)}M"/>
   <default><geom contype="0" conaffinity="0"/></default>
   <worldbody>
     <light pos="0 0 5" dir="0 0 -1"/>

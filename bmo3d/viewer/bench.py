@@ -1,0 +1,146 @@
+"""``bmo3d bench viewer``: what drawing costs.
+
+Two measurements:
+
+1. **Per frame**, for swarms of 100, 1 000 and 5 000 real robots (MuJoCo worlds from
+   ``bmo3d.sim.build_world``, every visible geom drawn): the Python time of one scene update
+   (poses of every robot geom, UV colours, l-mate segments, trails; ``atomic()`` + ``flush()``),
+   and the updates per second that cost allows under the 30 Hz cap.
+2. **The simulation's own speed** in the live viewer, without a browser and with a headless
+   Chromium connected (the sim thread and the push thread share the interpreter). The simulation
+   here is the viewer's stand-in (:mod:`bmo3d.viewer.testing`, BMO + ``mj_step`` on free bodies),
+   whose short iterations make it the worst case for contention.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import mujoco
+import numpy as np
+
+from bmo3d.viewer._server import make_server, stop_server
+from bmo3d.viewer.scene import SceneOptions, SceneSync
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-background-networking", "--disable-component-update",
+                 "--disable-sync", "--no-first-run", "--disable-gpu"]
+
+
+def _robot_world(kind: str, n: int):
+    from bmo3d.sim import build_world
+
+    side = max(2.0, 0.5 * np.sqrt(n))
+    g = np.linspace(-side / 2, side / 2, int(np.ceil(np.sqrt(n))))
+    xy = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)[:n]
+    return build_world(kind, n, np.column_stack([xy, np.zeros(n)]))
+
+
+def frame_cost(n: int, kind: str = "bflybot", frames: int = 40, fps_cap: float = 30.0) -> dict:
+    """Python ms per scene update for ``n`` robots of ``kind``; no browser connected."""
+    try:
+        world = _robot_world(kind, n)
+    except (ValueError, MemoryError):  # MuJoCo cannot compile that many: the stand-in's free bodies
+        from bmo3d.viewer.testing import StandInWorld
+
+        world, kind = StandInWorld(n), "stand-in"
+    sim = SimpleNamespace(world=world, field=None, iteration=0, time=0.0)
+    rng = np.random.default_rng(0)
+    server = make_server("127.0.0.1", 0)
+    try:
+        scene = SceneSync(server.scene, sim, SceneOptions(trails=True, arrows=True))
+        record = SimpleNamespace(uv=rng.uniform(0, 100, n), lmates=rng.integers(0, n, n))
+        base = world.data.qpos.copy()
+        times = []
+        for k in range(frames):
+            world.data.qpos[:] = base + rng.normal(0, 1e-3, base.shape)  # every pose changes
+            mujoco.mj_kinematics(world.model, world.data)
+            sim.iteration = k
+            record.uv = record.uv * 0.99 + 1.0
+            t0 = time.perf_counter()
+            with server.atomic():
+                scene.update(record)
+            server.flush()
+            times.append(time.perf_counter() - t0)
+        ms = 1e3 * float(np.median(times[3:]))
+        return {"agents": n, "kind": kind, "geoms_per_robot": len(scene.robot_nodes),
+                "scene_nodes": len(scene.robot_nodes) + len(scene.static_nodes) + len(scene.moving_nodes) + 3,
+                "ms_per_frame": round(ms, 3), "updates_per_s": round(min(fps_cap, 1e3 / ms), 1)}
+    finally:
+        stop_server(server)
+
+
+def sim_speed(n: int = 1000, seconds: float = 6.0, browser: bool = True) -> dict:
+    """Iterations/s of the stand-in simulation in a LiveViewer, without and with a browser."""
+    from bmo3d.viewer.live import LiveViewer
+    from bmo3d.viewer.testing import StandInSimulation
+
+    def measure(viewer) -> tuple[float, float]:
+        time.sleep(1.0)  # settle
+        i0, t0 = viewer.sim.iteration, time.monotonic()
+        time.sleep(seconds)
+        return (viewer.sim.iteration - i0) / (time.monotonic() - t0), viewer.rates["push_hz"]
+
+    out = {"agents": n}
+    viewer = LiveViewer(StandInSimulation(count=n, step_size=0.01), port=0).start()
+    try:
+        out["iterations_per_s_no_browser"], _ = measure(viewer)
+        viewer.push_without_clients = True  # the Python side of drawing, without a browser's CPU
+        out["iterations_per_s_pushing"], out["push_hz_pushing"] = measure(viewer)
+        viewer.push_without_clients = False
+        if browser and Path(CHROMIUM).exists():
+            import tempfile
+
+            from playwright.sync_api import sync_playwright
+
+            with sync_playwright() as p, tempfile.TemporaryDirectory() as profile:
+                ctx = p.chromium.launch_persistent_context(profile, executable_path=CHROMIUM, args=CHROMIUM_ARGS,
+                                                           headless=True, viewport={"width": 800, "height": 600})
+                page = ctx.new_page()
+                page.goto(viewer.url)
+                page.wait_for_function("() => window.__viserMutable && "
+                                       "window.__viserMutable.nodeRefFromName['/robots/geom_0']", timeout=60_000)
+                out["iterations_per_s_browser"], out["push_hz_browser"] = measure(viewer)
+                ctx.close()
+        else:
+            out["iterations_per_s_browser"] = None
+    finally:
+        viewer.stop()
+    a, b = out["iterations_per_s_no_browser"], out.get("iterations_per_s_browser")
+    out["slowdown_pct"] = None if not b else round(100 * (1 - b / a), 1)
+    out["slowdown_pushing_pct"] = round(100 * (1 - out["iterations_per_s_pushing"] / a), 1)
+    for k in ("iterations_per_s_no_browser", "iterations_per_s_pushing", "push_hz_pushing",
+              "iterations_per_s_browser", "push_hz_browser"):
+        if out.get(k) is not None:
+            out[k] = round(out[k], 1)
+    return out
+
+
+def bench_viewer(counts=(100, 1000, 5000), kind: str = "bflybot", sim_agents: int = 1000,
+                 browser: bool = True) -> dict:
+    """``{"frames": [per-count dicts], "sim": {...}}``; see the module docstring."""
+    return {"frames": [frame_cost(int(n), kind) for n in counts],
+            "sim": sim_speed(sim_agents, browser=browser)}
+
+
+def format_table(result: dict) -> str:
+    rows = [("agents", "geoms/robot", "scene nodes", "Python ms/frame", "updates/s (cap 30)")]
+    rows += [(f"{r['agents']:,}", r["geoms_per_robot"], r["scene_nodes"], f"{r['ms_per_frame']:.2f}",
+              f"{r['updates_per_s']:.0f}") for r in result["frames"]]
+    w = [max(len(str(r[i])) for r in rows) for i in range(len(rows[0]))]
+    lines = ["  ".join(str(c).rjust(w[i]) for i, c in enumerate(r)) for r in rows]
+    lines.insert(1, "  ".join("-" * x for x in w))
+    s = result["sim"]
+    b = s.get("iterations_per_s_browser")
+    lines += ["", f"simulation, {s['agents']:,} agents (stand-in), iterations/s:",
+              f"  not drawing                       {s['iterations_per_s_no_browser']}",
+              f"  drawing at {s['push_hz_pushing']:.0f} Hz, no browser        {s['iterations_per_s_pushing']}"
+              f"  ({s['slowdown_pushing_pct']}% slower)",
+              f"  headless Chromium on this machine {b} ({s['slowdown_pct']}% slower, {s.get('push_hz_browser')} updates/s)"
+              if b else "  (no Chromium: browser not measured)"]
+    return "\n".join(lines)
+
+
+format_bench = format_table
