@@ -24,7 +24,7 @@
       <geom contype="0" conaffinity="0" group="1" density="0"/>
     </default>
     <default class="collision">
-      <geom contype="1" conaffinity="1" group="3" density="0" friction="0.8 0.01 0.001"/>
+      <geom contype="1" conaffinity="1" group="3" density="0" friction="0.3 0.005 0.0001"/>
     </default>
   </default>
   <asset>

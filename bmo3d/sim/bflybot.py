@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 
 from bmo3d.sim._rot import wrap_angle, yaw_from_quat
+from bmo3d.sim.separation import blocked_ahead
 from bmo3d.sim.state import RootState
 
 IDLE, TURN, DRIVE = 0, 1, 2  # modes
@@ -30,10 +31,13 @@ class BflybotParams:
     turn_rate_tol: float = 0.05  # rad/s ... and this yaw rate
     drive_tol: float = 0.001  # m, drive finished below this remaining distance
     min_move: float = 0.002  # m, waypoints closer than this are not driven to
+    block_radius: float = 0.2  # m, centre distance at which a robot ahead stops the drive
 
 
-def turn_drive_step(p: BflybotParams, mode, yaw, yaw_rate, pos_xy, start_xy, bearing, dist):
-    """One step of the swarm's state machines -> (new mode (N,), wheel speeds (N, 2) rad/s [left, right])."""
+def turn_drive_step(p: BflybotParams, mode, yaw, yaw_rate, pos_xy, start_xy, bearing, dist, blocked):
+    """One step of the swarm's state machines -> (new mode (N,), wheel speeds (N, 2) rad/s [left, right]).
+
+    A driving robot with another one close ahead (``blocked``) waits, wheels stopped, until it clears."""
     mode = mode.copy()
     e_yaw = wrap_angle(bearing - yaw)
     turned = (mode == TURN) & (np.abs(e_yaw) < p.turn_tol) & (np.abs(yaw_rate) < p.turn_rate_tol)
@@ -42,7 +46,7 @@ def turn_drive_step(p: BflybotParams, mode, yaw, yaw_rate, pos_xy, start_xy, bea
     remaining = dist - ((pos_xy - start_xy) * u).sum(axis=1)
     mode[(mode == DRIVE) & (remaining < p.drive_tol)] = IDLE
     turning, driving = mode == TURN, mode == DRIVE
-    v = np.where(driving, np.clip(p.k_drive * remaining, 0.0, p.v_max), 0.0)
+    v = np.where(driving & ~blocked, np.clip(p.k_drive * remaining, 0.0, p.v_max), 0.0)
     k = np.where(driving, p.k_heading, p.k_turn)
     w = np.where(turning | driving, np.clip(k * e_yaw, -p.turn_rate_max, p.turn_rate_max), 0.0)
     half = 0.5 * p.track
@@ -75,6 +79,7 @@ class BflybotDriver:
         self.dist = np.zeros(n)
         self.start_xy = np.zeros((n, 2))
         self.turret_cmd = np.zeros(n)  # rad, the stepper's target angle (relative to the chassis)
+        self.blocked = np.zeros(n, dtype=bool)  # (N,) another robot close ahead: the drive waits
 
     @staticmethod
     def frame_z(z: np.ndarray) -> np.ndarray:
@@ -106,8 +111,10 @@ class BflybotDriver:
         # sensordata is from the previous step's mj_step2: the IMU reads one physics step late, like a real one
         yaw = self.imu_yaw(data)
         rate = data.sensordata[self.gyro_z_idx]
+        if step % 5 == 0:
+            self.blocked = blocked_ahead(st.pos_w[:, :2], yaw, self.p.block_radius) & enabled
         self.mode, wheels = turn_drive_step(self.p, self.mode, yaw, rate, st.pos_w[:, :2], self.start_xy,
-                                            self.bearing, self.dist)
+                                            self.bearing, self.dist, self.blocked)
         # a disabled robot's servos track the wheels' own speed: no torque, it coasts
         wheels = np.where(enabled[:, None], wheels, data.qvel[self.wheel_dof])
         data.ctrl[self.act_wheels] = wheels

@@ -35,7 +35,7 @@ class QuadParams:
     # controller
     kp_pos: float = 1.2  # 1/s
     kp_vel: float = 4.0  # 1/s
-    v_max_xy: float = 3.0  # m/s
+    v_max_xy: float = 2.0  # m/s
     v_max_z: float = 1.5  # m/s
     tilt_max: float = 0.5  # rad
     att_wn: float = 14.0  # rad/s, attitude loop natural frequency

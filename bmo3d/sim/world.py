@@ -25,9 +25,12 @@ def _driver_class(kind: str):
     return cls
 
 
-#: Minimum separation (m) kept between robots' targets, and robots in transit, per kind.
-MIN_SEPARATION = {"quadrotor": 1.0, "waterbot": 0.8, "bflybot": 0.22}
-_SEP_GAIN = {"quadrotor": 1.5, "waterbot": 0.3, "bflybot": 0.0}  # m/s at full overlap
+#: Minimum separation (m) kept between robots' targets, and robots in transit, per kind: about two
+#: vehicle spans (X500 0.75 m, waterbot 0.6 m) or a Bflybot's width plus 2 cm. Chosen with converging-swarm
+#: runs (100 quadrotors / 30 waterbots / 30 Bflybots stepping towards one point five times): no contacts.
+MIN_SEPARATION = {"quadrotor": 1.5, "waterbot": 1.0, "bflybot": 0.22}
+_SEP_GAIN = {"quadrotor": 1.0, "waterbot": 0.25, "bflybot": 0.0}  # m/s at half the separation
+_EVENT_GAP_S = 0.5  # a pair touching again within this time of its last contact is the same collision
 _SEP_EVERY = 5  # physics steps between repulsion updates (a k-d tree query)
 
 
@@ -55,8 +58,10 @@ class World:
         self.targets_adjusted = st.pos_w.copy()  # (N, 3) after separation
         self._v_sep = np.zeros((self.n, 3))
         self._steps = 0
-        self._pairs = np.zeros(0, dtype=np.int64)
-        self.collision_events = 0  # cumulative count of robot pairs coming into contact
+        self._pairs = np.zeros(0, dtype=np.int64)  # pairs in contact after the latest step
+        self._seen = np.zeros(0, dtype=np.int64)  # sorted pair codes ever in contact ...
+        self._seen_step = np.zeros(0, dtype=np.int64)  # ... and the step they last were
+        self.collision_events = 0  # cumulative count of collisions (see _update_collisions)
         self.hover_altitude = 2.0  # m, used by takeoff()
 
     # --- state -------------------------------------------------------------------------------
@@ -140,7 +145,7 @@ class World:
             mujoco.mj_step1(m, d)  # kinematics of the current state: xpos / xmat are now current
             st = idx.read(d)
             if gain > 0.0 and self._steps % _SEP_EVERY == 0:
-                self._v_sep = repulsion_w(st.pos_w, self.min_separation, gain, self.planar)
+                self._v_sep = repulsion_w(st.pos_w, self.min_separation, gain, self.planar, st.vel_w)
             self.driver.control(d, st, self.targets_adjusted, self._enabled, self._v_sep, self._steps)
             mujoco.mj_step2(m, d)
             self._steps += 1
@@ -152,13 +157,28 @@ class World:
         return self.driver.arrived(self.state(), self.targets_adjusted, float(tol))
 
     def _update_collisions(self) -> None:
+        """A collision event is a pair coming into contact after more than ``_EVENT_GAP_S`` apart."""
         pairs = contact_pairs(self.data, self.scene.geom_robot, self.n)
-        if len(pairs):
-            self.collision_events += int(np.count_nonzero(~np.isin(pairs, self._pairs)))
         self._pairs = pairs
+        if len(pairs) == 0:
+            return
+        k = np.searchsorted(self._seen, pairs)
+        if len(self._seen):
+            known = (k < len(self._seen)) & (self._seen[np.minimum(k, len(self._seen) - 1)] == pairs)
+        else:
+            known = np.zeros(len(pairs), dtype=bool)
+        gap = self._steps - self._seen_step[k[known]]
+        self.collision_events += int(np.count_nonzero(~known) + np.count_nonzero(gap * self.dt > _EVENT_GAP_S))
+        self._seen_step[k[known]] = self._steps
+        if not known.all():
+            codes = np.concatenate([self._seen, pairs[~known]])
+            steps = np.concatenate([self._seen_step, np.full(np.count_nonzero(~known), self._steps)])
+            order = np.argsort(codes)
+            self._seen, self._seen_step = codes[order], steps[order]
 
     def count_collisions(self) -> int:
-        """Robot pairs in contact after the latest step (``collision_events`` counts onsets cumulatively)."""
+        """Robot pairs in contact after the latest step. ``collision_events`` counts collisions
+        cumulatively: a pair coming into contact, or touching again after more than 0.5 s apart."""
         return int(len(self._pairs))
 
     def thrust(self) -> np.ndarray:
