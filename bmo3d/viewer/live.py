@@ -30,7 +30,7 @@ class LiveViewer:
     """``LiveViewer(sim, host, port).start()``; ``url``; ``stop()``. Safe to drive from tests."""
 
     def __init__(self, sim, host: str = "127.0.0.1", port: int = 8080, fps: float = 30.0,
-                 label: str = "bmo3d", seed: int = 0, options: SceneOptions | None = None,
+                 label: str = "bmo3d", seed: int | None = None, options: SceneOptions | None = None,
                  push_without_clients: bool = False):
         self.sim, self.fps = sim, float(fps)
         self.push_without_clients = push_without_clients
@@ -56,7 +56,7 @@ class LiveViewer:
         self.error: BaseException | None = None
         mission = getattr(sim, "mission", None)
         self.panel = Panel(
-            self.server.gui, self, seed=seed,
+            self.server.gui, self, seed=int(getattr(sim, "seed", 0) or 0) if seed is None else seed,
             step_size=float(getattr(getattr(mission, "bmo", None), "step_size", 0.0) or 0.0),
             count=int(getattr(getattr(mission, "vehicles", None), "count", 0) or sim.world.n),
             trails=self.options.trails, arrows=self.options.arrows, show_field=self.options.field)
@@ -142,9 +142,9 @@ class LiveViewer:
         seed, step_size, count = self._pending_reset
         self._pending_reset = None
         m = getattr(self.sim, "mission", None)
-        if m is not None:
-            self.sim.mission = with_values(m, step_size, count)
         try:
+            if m is not None:
+                self.sim.mission = with_values(m, step_size, count)
             self.sim.reset(seed=seed)
         except ValueError as exc:  # BmoInputError included: say so, and go back to what worked
             for client in self.server.get_clients().values():
@@ -270,15 +270,16 @@ def frame_camera(server, sim, scene: SceneSync) -> None:
         c = p.mean(axis=0)
         span = float(np.max(p.max(0) - p.min(0))) + 4 * scene.robot_size
     server.initial_camera.look_at = tuple(float(x) for x in c)
-    server.initial_camera.position = tuple(float(x) for x in c + np.array([0.0, -0.9, 0.75]) * span)
+    server.initial_camera.position = tuple(float(x) for x in c + np.array([0.0, -0.62, 0.5]) * span)
 
 
 def serve_live(sim, host: str = "127.0.0.1", port: int = 8080, block: bool = True, fps: float = 30.0,
-               seed: int = 0) -> LiveViewer:
+               seed: int | None = None) -> LiveViewer:
     """Serve ``sim`` live in the browser; print the URL. ``block=False`` returns the running viewer.
 
     ``host`` defaults to 127.0.0.1 (viser's own default would be every interface); ``port=0`` picks
-    a free port. With ``block=True`` this returns only after Ctrl-C (KeyboardInterrupt propagates).
+    a free port. ``seed`` is what the panel's Reset uses first (default ``sim.seed``). With
+    ``block=True`` this returns only after Ctrl-C (KeyboardInterrupt propagates).
     """
     viewer = LiveViewer(sim, host=host, port=port, fps=fps, seed=seed).start()
     print(f"bmo3d viewer: {viewer.url}", flush=True)
