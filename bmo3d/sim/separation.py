@@ -53,8 +53,9 @@ def spread_targets(targets_w: np.ndarray, pos_w: np.ndarray, r_min: float, plana
         i, j = pairs[:, 0], pairs[:, 1]
         ang = _GOLDEN * (i + 1)
         fb = np.stack([np.cos(ang), np.sin(ang)], axis=1)
-        fb2, _ = _unit_diff(pos_w[i, :2], pos_w[j, :2], fb)
-        u, _ = _unit_diff(t[i, :2], t[j, :2], fb2)
+        # push along targets' difference plus robots' difference: targets keep the robots' order, so
+        # fewer paths cross on the way (crossings in a packed swarm are where contacts happen)
+        u, _ = _unit_diff(t[i, :2] - t[j, :2] + pos_w[i, :2] - pos_w[j, :2], np.zeros((len(i), 2)), fb)
         dz2 = (t[i, 2] - t[j, 2]) ** 2 if dim == 3 else 0.0
         need = np.sqrt(np.maximum(r_min**2 - dz2, 0.0))  # horizontal distance that restores r_min
         have = np.linalg.norm(t[i, :2] - t[j, :2], axis=1)
