@@ -1,7 +1,8 @@
 """The signal field and its sources in the scene.
 
-A 2-D field is a heat map (an image) lying on the ground or sea plane; a 3-D field is a coloured point
-cloud of its strongest samples; a field on a sphere (one with ``center`` and ``radius`` attributes, or
+A 2-D field is a heat map (an image) lying on the ground or sea plane; a 3-D field searched at one
+altitude (``mission.vehicles.altitude``, quadrotors) is a heat map of that horizontal slice, also
+drawn on the ground; any other 3-D field is a coloured point cloud of its strongest samples; a field on a sphere (one with ``center`` and ``radius`` attributes, or
 ``geometry == "sphere"``) is a coloured globe. Sources are small spheres with a detection circle each,
 following ``sim.sources()`` as they move.
 
@@ -83,6 +84,9 @@ class FieldView:
         self.offset = np.asarray(getattr(sim, "offset", np.zeros(3)), dtype=float)  # world = mission - offset
         self.sphere = _sphere_of(sim)
         self.domain = None if self.sphere is not None else field_domain(sim)
+        # A 3-D field searched at one altitude (quadrotors): a heat map of that slice, on the ground.
+        alt = getattr(getattr(getattr(sim, "mission", None), "vehicles", None), "altitude", None)
+        self.slice_z = float(alt) if self.field.dim == 3 and self.sphere is None and alt else None
         self.node = None
         self._last_t: float | None = None
         self._last_wall = 0.0
@@ -101,12 +105,15 @@ class FieldView:
             pts = c + r * _fibonacci_sphere(20000)
             return "globe", pts - self.offset, f.value(pts, t)
         lo, hi = self.domain
-        if f.dim == 2:
+        if f.dim == 2 or self.slice_z is not None:
             n = self.resolution
             xs, ys = np.linspace(lo[0], hi[0], n), np.linspace(lo[1], hi[1], n)
             gx, gy = np.meshgrid(xs, ys)  # (n, n), rows along y
-            vals = f.value(np.column_stack([gx.ravel(), gy.ravel()]), t).reshape(n, n)
-            return "heatmap", (lo - self.offset[:2], hi - self.offset[:2]), vals
+            pts = np.column_stack([gx.ravel(), gy.ravel()])
+            if f.dim == 3:  # the slice the swarm flies through
+                pts = np.column_stack([pts, np.full(len(pts), self.slice_z)])
+            vals = f.value(pts, t).reshape(n, n)
+            return "heatmap", (lo[:2] - self.offset[:2], hi[:2] - self.offset[:2]), vals
         n = 24
         axes = [np.linspace(lo[k], hi[k], n) for k in range(3)]
         pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
@@ -131,12 +138,19 @@ class FieldView:
             else:
                 self.node.image = img
         elif kind == "cloud":
-            keep = vals >= np.quantile(vals, 0.8)  # the strongest fifth of the samples
-            pts, cols = where[keep].astype(np.float32), colormap(vals[keep], lo=float(vals.min()))
+            lo_v, hi_v = float(vals.min()), float(vals.max())
+            # Samples above a fifth of the range (and in the top fifth): the plume, not empty air.
+            keep = (vals > lo_v + 0.2 * (hi_v - lo_v)) & (vals >= np.quantile(vals, 0.8))
+            if not keep.any():
+                keep = np.zeros(len(vals), bool)
+                keep[int(np.argmax(vals))] = True
+            pts = where[keep].astype(np.float32)
+            cols = colormap(vals[keep], lo=lo_v + 0.2 * (hi_v - lo_v), hi=hi_v)
             span = float(np.max(where.max(0) - where.min(0)))
             if self.node is None:
-                self.node = self.scene.add_point_cloud("/field/cloud", pts, cols, point_size=span / 40,
-                                                       point_shape="circle", visible=self.visible)
+                self.node = self.scene.add_point_cloud("/field/cloud", pts, cols, point_size=span / 100,
+                                                       point_shape="circle", point_shading="flat",
+                                                       visible=self.visible)
             else:
                 self.node.points, self.node.colors = pts, cols
         else:

@@ -264,8 +264,8 @@ def frame_camera(server, sim, scene: SceneSync) -> None:
     box = field_domain(sim) if getattr(sim, "field", None) is not None else None
     offset = np.asarray(getattr(sim, "offset", np.zeros(3)), dtype=float)
     if box is not None and getattr(sim, "sphere", None) is None:
-        c = np.array([*((box[0] + box[1]) / 2 - offset[:2]), float(p[:, 2].mean())])
-        span = float(np.max(box[1] - box[0]))
+        c = np.array([*((box[0][:2] + box[1][:2]) / 2 - offset[:2]), float(p[:, 2].mean())])
+        span = float(np.max(box[1][:2] - box[0][:2]))
     else:
         c = p.mean(axis=0)
         span = float(np.max(p.max(0) - p.min(0))) + 4 * scene.robot_size

@@ -63,7 +63,9 @@ class SceneSync:
             self.robot_nodes.append(("/robots/geom_0", h))
         else:
             ground_z = self._build_mujoco(world)
-        self.overlay = SwarmOverlay(self.scene, self.n, self.robot_size, self.options.trails, self.options.arrows)
+        # Overlays stay visible when robots are specks in a big arena (drones over a 600 m fire).
+        marker = max(self.robot_size, 0.012 * self._span())
+        self.overlay = SwarmOverlay(self.scene, self.n, marker, self.options.trails, self.options.arrows)
         self.field = FieldView(self.scene, self.sim, ground_z=ground_z) if getattr(self.sim, "field", None) else None
         if self.field is not None:
             self.field.set_visible(self.options.field)
