@@ -31,7 +31,11 @@ class BflybotParams:
     turn_rate_tol: float = 0.05  # rad/s ... and this yaw rate
     drive_tol: float = 0.001  # m, drive finished below this remaining distance
     min_move: float = 0.002  # m, waypoints closer than this are not driven to
-    block_radius: float = 0.2  # m, centre distance at which a robot ahead stops the drive
+    # m, centre distance at which a robot ahead makes a driving robot wait; 0 = off (the default, like the
+    # paper's robots, which bump). 0.2 removes contacts in converging swarms but leaves robots short of
+    # the lamp behind their neighbours: in the two-lamp mission both lamps were found in 3 of 5 seeds
+    # instead of 5 of 5.
+    block_radius: float = 0.0
 
 
 def turn_drive_step(p: BflybotParams, mode, yaw, yaw_rate, pos_xy, start_xy, bearing, dist, blocked):
@@ -111,7 +115,7 @@ class BflybotDriver:
         # sensordata is from the previous step's mj_step2: the IMU reads one physics step late, like a real one
         yaw = self.imu_yaw(data)
         rate = data.sensordata[self.gyro_z_idx]
-        if step % 5 == 0:
+        if self.p.block_radius > 0.0 and step % 5 == 0:
             self.blocked = blocked_ahead(st.pos_w[:, :2], yaw, self.p.block_radius) & enabled
         self.mode, wheels = turn_drive_step(self.p, self.mode, yaw, rate, st.pos_w[:, :2], self.start_xy,
                                             self.bearing, self.dist, self.blocked)

@@ -27,7 +27,8 @@ def _driver_class(kind: str):
 
 #: Minimum separation (m) kept between robots' targets, and robots in transit, per kind: about two
 #: vehicle spans (X500 0.75 m, waterbot 0.6 m) or a Bflybot's width plus 2 cm. Chosen with converging-swarm
-#: runs (100 quadrotors / 30 waterbots / 30 Bflybots stepping towards one point five times): no contacts.
+#: runs (100 quadrotors / 30 waterbots stepping towards one point five times): no contacts. Bflybots
+#: only get target spreading (they drive straight); see BflybotParams.block_radius for waiting.
 MIN_SEPARATION = {"quadrotor": 1.5, "waterbot": 1.0, "bflybot": 0.22}
 _SEP_GAIN = {"quadrotor": 1.0, "waterbot": 0.25, "bflybot": 0.0}  # m/s at half the separation
 _EVENT_GAP_S = 0.5  # a pair touching again within this time of its last contact is the same collision
