@@ -96,6 +96,7 @@ def test_live_viewer(context):
 
         page.get_by_role("button", name="Pause").click()
         wait_for(lambda: not viewer.playing)
+        assert viewer.error is None, viewer.error
         time.sleep(0.5)  # let the last iteration land in the browser
         a = positions(page)
         time.sleep(0.5)  # ~10 frames at 20 Hz

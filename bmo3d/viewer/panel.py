@@ -8,6 +8,7 @@ Button labels are stable (``Play``, ``Pause``, ``Step``, ``Reset``, ``New seed``
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,8 +18,9 @@ import viser.uplot as uplot
 #: Speed choices: a factor of real time, or "max" (as fast as the machine goes).
 SPEEDS = {"max": None, "16x": 16.0, "4x": 4.0, "1x": 1.0, "0.25x": 0.25}
 
-#: Plots keep at most this many points (older history is thinned).
+#: Plots show at most this many points; the history keeps at most MAX_HISTORY (then thins itself).
 PLOT_POINTS = 400
+MAX_HISTORY = 20_000
 
 
 @dataclass
@@ -30,20 +32,31 @@ class History:
     uv_max: list[float] = field(default_factory=list)
     detected: list[float] = field(default_factory=list)
 
+    _lock: threading.Lock = field(default_factory=threading.Lock)  # the sim thread adds, the panel reads
+
     def add(self, iteration: int, uv: np.ndarray, detected: float) -> None:
-        self.iteration.append(float(iteration))
-        self.uv_mean.append(float(np.mean(uv)))
-        self.uv_max.append(float(np.max(uv)))
-        self.detected.append(float(detected))
+        row = (float(iteration), float(np.mean(uv)), float(np.max(uv)), float(detected))
+        with self._lock:
+            for series, v in zip(self._series(), row, strict=True):
+                series.append(v)
+            if len(self.iteration) > MAX_HISTORY:  # keep every other point of a long run
+                for series in self._series():
+                    del series[::2]
+
+    def _series(self) -> tuple[list[float], ...]:
+        return self.iteration, self.uv_mean, self.uv_max, self.detected
 
     def clear(self) -> None:
-        for v in (self.iteration, self.uv_mean, self.uv_max, self.detected):
-            v.clear()
+        with self._lock:
+            for v in self._series():
+                v.clear()
 
     def arrays(self) -> tuple[np.ndarray, ...]:
-        n = len(self.iteration)
+        with self._lock:
+            data = [np.asarray(v) for v in self._series()]
+        n = len(data[0])
         idx = np.unique(np.linspace(0, n - 1, min(n, PLOT_POINTS)).astype(int)) if n else np.zeros(0, int)
-        return tuple(np.asarray(v)[idx] for v in (self.iteration, self.uv_mean, self.uv_max, self.detected))
+        return tuple(d[idx] for d in data)
 
 
 def detected_of(metrics: dict) -> float:
