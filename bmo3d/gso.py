@@ -37,7 +37,7 @@ from bmo3d import bmo
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.base import Field
 from bmo3d.geometry import Box, Sphere
-from bmo3d.swarm import History
+from bmo3d.swarm import History, IterativeSwarm
 
 
 @dataclass(frozen=True)
@@ -159,7 +159,7 @@ def update_ranges(ranges: np.ndarray, counts: np.ndarray, r_s: float, beta: floa
     return np.minimum(r_s, np.maximum(0.0, np.asarray(ranges, dtype=float) + beta * (n_t - np.asarray(counts))))
 
 
-class GSOSwarm:
+class GSOSwarm(IterativeSwarm):
     """N glowworms running GSO on ``field`` inside ``space``; the interface of :class:`~bmo3d.swarm.Swarm`.
 
     ``history.uv`` holds the luciferin and ``history.lmates`` the chosen neighbour (i itself when
@@ -200,15 +200,6 @@ class GSOSwarm:
     def luciferin(self) -> np.ndarray:
         return self.uv
 
-    @property
-    def n(self) -> int:
-        return self.positions.shape[0]
-
-    @property
-    def t(self) -> float:
-        """Field time of the next sensing."""
-        return self.iteration * self.dt
-
     def step(self) -> None:
         """One GSO iteration: sense, update luciferin, choose neighbours, move, update ranges."""
         cfg = self.config
@@ -220,19 +211,6 @@ class GSOSwarm:
         new = self.space.step(self.positions, self.lmates, cfg.step_size)
         self.ranges = update_ranges(self.ranges, counts, self.r_s, cfg.beta, cfg.n_t)
         if self.history is not None:
-            h = self.history
-            h.uv.append(self.uv.copy())
-            h.fitness.append(self.fitness.copy())
-            h.lmates.append(self.lmates.copy())
-            h.times.append(t)
-            h.positions.append(new.copy())
+            self.history.record(t, self.uv, self.fitness, self.lmates, new)
         self.positions = new
         self.iteration += 1
-
-    def run(self, iterations: int, callback=None) -> "GSOSwarm":
-        """Run ``iterations`` steps; ``callback(swarm)`` after each."""
-        for _ in range(int(iterations)):
-            self.step()
-            if callback is not None:
-                callback(self)
-        return self

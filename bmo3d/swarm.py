@@ -89,8 +89,44 @@ class History:
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(v) for k, v in self.__dict__.items()}
 
+    def record(self, t: float, uv, fitness, lmates, new_positions) -> None:
+        """Append one iteration (copies)."""
+        self.uv.append(uv.copy())
+        self.fitness.append(fitness.copy())
+        self.lmates.append(lmates.copy())
+        self.times.append(t)
+        self.positions.append(new_positions.copy())
 
-class Swarm:
+
+class IterativeSwarm:
+    """What BMO and GSO swarms share: ``positions``, ``iteration``, ``dt``, ``step()`` and ``run()``."""
+
+    positions: np.ndarray
+    iteration: int
+    dt: float
+
+    @property
+    def n(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def t(self) -> float:
+        """Field time of the next sensing."""
+        return self.iteration * self.dt
+
+    def step(self) -> None:
+        raise NotImplementedError
+
+    def run(self, iterations: int, callback=None):
+        """Run ``iterations`` steps; ``callback(swarm)`` after each."""
+        for _ in range(int(iterations)):
+            self.step()
+            if callback is not None:
+                callback(self)
+        return self
+
+
+class Swarm(IterativeSwarm):
     """N Bflies running BMO on ``field`` inside ``space`` (a :class:`Box` or :class:`Sphere`).
 
     Args:
@@ -134,15 +170,6 @@ class Swarm:
         if record:
             self.history.positions.append(self.positions.copy())
 
-    @property
-    def n(self) -> int:
-        return self.positions.shape[0]
-
-    @property
-    def t(self) -> float:
-        """Field time of the next sensing."""
-        return self.iteration * self.dt
-
     def step(self) -> None:
         """One BMO iteration: sense, update UV, choose l-mates, move."""
         cfg = self.config
@@ -157,19 +184,6 @@ class Swarm:
             self.steps = adapt_steps(self.steps, own, self._last_move, move_now, cfg)
         self._last_move = move_now
         if self.history is not None:
-            h = self.history
-            h.uv.append(self.uv.copy())
-            h.fitness.append(self.fitness.copy())
-            h.lmates.append(self.lmates.copy())
-            h.times.append(t)
-            h.positions.append(new.copy())
+            self.history.record(t, self.uv, self.fitness, self.lmates, new)
         self.positions = new
         self.iteration += 1
-
-    def run(self, iterations: int, callback=None) -> "Swarm":
-        """Run ``iterations`` steps; ``callback(swarm)`` after each."""
-        for _ in range(int(iterations)):
-            self.step()
-            if callback is not None:
-                callback(self)
-        return self
