@@ -20,7 +20,7 @@ TRAILS_UP_TO = 100
 
 
 def record_run(sim, iterations: int, path_viser: str | Path | None = None, path_html: str | Path | None = None,
-               *, every: int = 1, speed: float = 1.0, min_frame_s: float = 1 / 30,
+               *, every: int = 1, frame_s: float | None = 0.1, speed: float = 1.0,
                options: SceneOptions | None = None, dark_mode: bool = False) -> dict:
     """Run ``iterations`` iterations of ``sim`` and save what the viewer shows.
 
@@ -30,8 +30,8 @@ def record_run(sim, iterations: int, path_viser: str | Path | None = None, path_
         path_viser: where to write the ``.viser`` recording, or None.
         path_html: where to write the self-contained ``.html`` replay, or None.
         every: record one frame every this many iterations (smaller files for long runs).
-        speed: replay speed as a multiple of simulated time; each frame lasts at least
-            ``min_frame_s`` of replay.
+        frame_s: how long each frame lasts in the replay (s); None replays in simulated time
+            divided by ``speed`` (an iteration of ground robots can last several seconds).
         options: which overlays to draw; by default trails only for swarms of up to 100.
 
     Returns:
@@ -42,8 +42,8 @@ def record_run(sim, iterations: int, path_viser: str | Path | None = None, path_
         raise BmoInputError("record: give a .viser path, an .html path, or both")
     if int(iterations) < 1 or int(every) < 1:
         raise BmoInputError(f"record: iterations and every must be >= 1, got {iterations} and {every}")
-    if speed <= 0:
-        raise BmoInputError(f"record: speed must be > 0, got {speed}")
+    if speed <= 0 or (frame_s is not None and frame_s <= 0):
+        raise BmoInputError(f"record: speed and frame_s must be > 0, got {speed} and {frame_s}")
     paths = {k: Path(p) for k, p in (("viser", path_viser), ("html", path_html)) if p is not None}
     for p in paths.values():
         if not p.parent.exists():
@@ -68,7 +68,7 @@ def record_run(sim, iterations: int, path_viser: str | Path | None = None, path_
                 scene.update(record)
             t = float(sim.time)
             for s in serializers.values():
-                s.insert_sleep(max(min_frame_s, (t - last_t) / speed))
+                s.insert_sleep(frame_s if frame_s is not None else max(1 / 60, (t - last_t) / speed))
             last_t = t
             frames += 1
         out = {"frames": frames, "iterations": done, "viser": None, "html": None, "bytes_viser": 0, "bytes_html": 0}
