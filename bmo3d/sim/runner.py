@@ -49,6 +49,8 @@ class Simulation:
     def __init__(self, mission: Mission, seed: int | None = None, field=None):
         self.mission = mission
         self._custom_field = field
+        #: Called as ``on_physics(sim)`` every MOVE_CHECK_S of physics inside an iteration (viewers).
+        self.on_physics = None
         self.reset(seed)
 
     # --- set-up -----------------------------------------------------------------------------
@@ -284,6 +286,8 @@ class Simulation:
         checks = max(1, int(round(MOVE_CHECK_S / w.dt)))
         for _ in range(max(1, int(np.ceil(m.bmo.move_timeout_s / MOVE_CHECK_S)))):
             w.step(checks)
+            if self.on_physics is not None:
+                self.on_physics(self)
             moving = self.alive & ~own
             if w.arrived(tol)[moving].all():
                 break
