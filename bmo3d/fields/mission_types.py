@@ -311,11 +311,14 @@ def _seismic(table, mission, where, mode=None):
     try:
         quakes = load_earthquakes(cfg.catalog)
         if cfg.events is not None:
-            quakes = quakes.select(cfg.events)
+            try:
+                quakes = quakes.select(cfg.events)
+            except BmoInputError as exc:
+                raise BmoInputError(f"{where}.events: {str(exc).removeprefix('earthquakes: ')}") from None
         return HotspotMissionField(quakes.name, cfg, lat=quakes.latitude, lon=quakes.longitude,
                                    magnitudes=quakes.magnitude, radius=radius, width_deg=cfg.width_deg)
     except BmoInputError as exc:
-        raise _renamed(exc, where, ("seismic.", "earthquakes: ")) from None
+        raise _renamed(exc, where, ("seismic.",)) if not str(exc).startswith(where) else exc from None
 
 
 # --- ships ---------------------------------------------------------------------------------------
