@@ -169,14 +169,14 @@ def select_lmates(
     return lmates
 
 
-def move(positions: np.ndarray, lmates: np.ndarray, step_size: float | np.ndarray) -> np.ndarray:
-    """Phase 4: ``x_i + Bs (x_m - x_i) / ||x_m - x_i||``; a Bfly that is its own l-mate stays.
+def move_toward(positions: np.ndarray, targets: np.ndarray, step_size: float | np.ndarray) -> np.ndarray:
+    """A step of ``step_size`` from each position toward its target, ``(N, D)``.
 
-    ``step_size`` is a scalar or one per Bfly ``(N,)``. A Bfly whose l-mate sits on top of it
-    (distance below :data:`MIN_DISTANCE`) stays too: it has no direction to go.
+    ``step_size`` is a scalar or one per Bfly ``(N,)``. A Bfly whose target sits on top of it
+    (distance below :data:`MIN_DISTANCE`) stays: it has no direction to go.
     """
     positions = np.asarray(positions, dtype=float)
-    delta = positions[lmates] - positions  # (N, D)
+    delta = np.asarray(targets, dtype=float) - positions  # (N, D)
     dist = np.linalg.norm(delta, axis=1)  # (N,)
     moving = dist > MIN_DISTANCE
     scale = np.zeros_like(dist)
@@ -184,18 +184,24 @@ def move(positions: np.ndarray, lmates: np.ndarray, step_size: float | np.ndarra
     return positions + delta * scale[:, None]
 
 
-def move_on_sphere(
-    positions: np.ndarray, lmates: np.ndarray, step_size: float | np.ndarray, radius: float | None = None
-) -> np.ndarray:
-    """Phase 4 on a sphere centred at the origin: a geodesic step of arc length ``step_size``.
+def move(positions: np.ndarray, lmates: np.ndarray, step_size: float | np.ndarray) -> np.ndarray:
+    """Phase 4: ``x_i + Bs (x_m - x_i) / ||x_m - x_i||``; a Bfly that is its own l-mate stays."""
+    positions = np.asarray(positions, dtype=float)
+    return move_toward(positions, positions[lmates], step_size)
 
-    Each Bfly turns along the great circle toward its l-mate; the result lies on the sphere of
-    ``radius`` (default: each Bfly's own distance from the centre).
+
+def move_toward_on_sphere(positions: np.ndarray, targets: np.ndarray, step_size: float | np.ndarray,
+                          radius: float | None = None) -> np.ndarray:
+    """A geodesic step of arc ``step_size`` from each position toward its target on a sphere.
+
+    The sphere is centred at the origin; the result lies on the sphere of ``radius`` (default: each
+    Bfly's own distance from the centre).
     """
     positions = np.asarray(positions, dtype=float)
     r = np.linalg.norm(positions, axis=1) if radius is None else np.full(len(positions), float(radius))
     u = positions / np.linalg.norm(positions, axis=1)[:, None]  # (N, D) unit
-    m = u[lmates]
+    m = np.asarray(targets, dtype=float)
+    m = m / np.linalg.norm(m, axis=1)[:, None]
     tangent = m - np.sum(m * u, axis=1)[:, None] * u  # direction of the great circle at u
     tn = np.linalg.norm(tangent, axis=1)
     moving = tn > MIN_DISTANCE
@@ -204,6 +210,13 @@ def move_on_sphere(
     new = np.cos(theta)[:, None] * u + np.sin(theta)[:, None] * tangent
     new /= np.linalg.norm(new, axis=1)[:, None]
     return new * r[:, None]
+
+
+def move_on_sphere(positions: np.ndarray, lmates: np.ndarray, step_size: float | np.ndarray,
+                   radius: float | None = None) -> np.ndarray:
+    """Phase 4 on a sphere centred at the origin: a geodesic step of arc ``step_size`` toward the l-mate."""
+    positions = np.asarray(positions, dtype=float)
+    return move_toward_on_sphere(positions, positions[lmates], step_size, radius)
 
 
 def received_share_normalisers(own_positions: np.ndarray, rx_positions: np.ndarray, valid: np.ndarray) -> np.ndarray:

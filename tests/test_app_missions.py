@@ -19,10 +19,6 @@ from bmo3d.sim.runner import run_mission
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 
-# The runner's sphere move passes N l-mates for 2N positions to bmo.move_on_sphere (runner.py,
-# Simulation._move): every sphere mission fails with a broadcast error until that is fixed.
-SPHERE_BUG = pytest.mark.xfail(raises=ValueError, strict=True,
-                               reason="runner: sphere arenas give move_on_sphere N l-mates for 2N positions")
 
 
 def _table(name: str) -> dict:
@@ -84,7 +80,6 @@ def test_cli_bad_value_is_one_line_and_exit_2(tmp_path):
 
 
 # --- sphere ----------------------------------------------------------------------------------------
-@SPHERE_BUG
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_north_pole_mission_converges_to_the_pole(seed):
     s = _summary("sphere_north_pole", seed)
@@ -94,7 +89,6 @@ def test_north_pole_mission_converges_to_the_pole(seed):
     assert s["success"]
 
 
-@SPHERE_BUG
 @pytest.mark.parametrize("seed", range(4))
 def test_satellites_capture_hotspots_and_stay_on_the_sphere(seed):
     s = _summary("satellites_earthquake", seed)

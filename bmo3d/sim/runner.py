@@ -60,7 +60,8 @@ class Simulation:
         self.seed = m.seed if seed is None else int(seed)
         root = np.random.default_rng(self.seed)
         rng_place, rng_sense, rng_comms, rng_loc = root.spawn(4)
-        self.field = self._custom_field if self._custom_field is not None else build_field(m)
+        # The run's seed also seeds a field that draws its own scenario (fire, sea scene).
+        self.field = self._custom_field if self._custom_field is not None else build_field(replace(m, seed=self.seed))
         self.sphere = Sphere(m.arena.radius) if m.arena.shape == "sphere" else None
         v = m.vehicles
         self.kind = v.type
@@ -248,17 +249,11 @@ class Simulation:
         mate_pos = est.copy()
         mate_pos[:, :dim] = np.where(own[:, None], est[:, :dim], rx_pos[lmates])
         if self.sphere is not None:
-            goal = self.sphere.contain(est)
-            mates = np.vstack([goal, self.sphere.contain(mate_pos)])
-            idx = np.where(own, np.arange(n), n + np.arange(n))
-            target_est = bmo.move_on_sphere(mates, idx, np.concatenate([self.steps, self.steps]),
-                                            radius=self.sphere.radius)[:n]
+            target_est = bmo.move_toward_on_sphere(self.sphere.contain(est), self.sphere.contain(mate_pos),
+                                                   self.steps, radius=self.sphere.radius)
         else:
             target_est = est.copy()
-            target_est[:, :dim] = bmo.move(np.vstack([est[:, :dim], mate_pos[:, :dim]]),
-                                           np.concatenate([np.where(own, np.arange(n), n + np.arange(n)),
-                                                           np.arange(n, 2 * n)]),
-                                           np.concatenate([self.steps, self.steps]))[:n]
+            target_est[:, :dim] = bmo.move_toward(est[:, :dim], mate_pos[:, :dim], self.steps)
         delta = target_est - est  # the robot drives this displacement from where it truly is
         true = self.positions()
         target = true + delta
