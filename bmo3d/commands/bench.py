@@ -12,7 +12,7 @@ TARGETS = {
     "algorithm": ("bmo3d.bench_algorithm", "bench_algorithm", "format_bench"),
     "physics": ("bmo3d.sim.bench", "bench_physics", "format_table"),
     "viewer": ("bmo3d.viewer.bench", "bench_viewer", "format_table"),
-    "mavlink": ("bmo3d.mavlink.bench", "bench_mavlink", "format_table"),
+    "mavlink": ("bmo3d.mavlink.bench", "bench_mavlink", "format_bench"),
     "sweep": ("bmo3d.sweep.bench", "bench_sweep", "format_table"),
 }
 
