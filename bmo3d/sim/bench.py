@@ -3,10 +3,14 @@
 Quadrotors hover at their start points; waterbots head for a waypoint 1 m away; Bflybots run a 10 cm
 turn-and-drive step. Each figure is the best of ``repeats`` timed chunks (the machine is shared).
 
+Measured 2026-12-13 on the shared 2-core development machine (load average 4-6 from other work),
+MuJoCo 4.0.1, dt = 4 ms, one thread: quadrotors 10 / 100 / 1000: ~35-58x / ~21x / ~3.2x real time;
+waterbots 100: ~7.7x; Bflybots 100: ~6.2x.
+
 ``bench_actuation`` is the measurement behind writing rotor wrenches into ``xfrc_applied``: bare
-``mj_step`` with four per-rotor site actuators per quadrotor against the summed wrench. On the 2-core
-development machine (MuJoCo 4.0.1): 100 quadrotors 1.9k steps/s with site actuators vs 13.9k with
-xfrc_applied; 500 quadrotors 47 steps/s vs 2.0k (the actuator cost grows with the square of N).
+``mj_step`` with four per-rotor site actuators per quadrotor against the summed wrench. Same machine:
+100 quadrotors 2.8k steps/s with site actuators vs 19.6k with xfrc_applied; 500 quadrotors 75 steps/s
+vs 3.3k (the actuator cost grows with the square of N, the wrench cost linearly).
 """
 
 from __future__ import annotations
