@@ -34,6 +34,9 @@ def register(sub) -> None:
     p.add_argument("--out", default=None, metavar="DIR", help="results folder (default sweeps/<mission>-<time>)")
     p.add_argument("--resume", action="store_true", help="finish an interrupted sweep in DIR")
     p.add_argument("--retry-failed", action="store_true", help="with --resume, run failed runs again too")
+    p.add_argument("--reuse-workers", action="store_true",
+                   help="run many runs per worker process (faster for tiny runs; by default each run gets "
+                        "a fresh process, so results do not depend on scheduling)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_sweep_command)
 
@@ -72,7 +75,7 @@ def run_sweep_command(args) -> int:
     spec = SweepSpec(args.mission, parse_grid(args.grid), args.seeds, args.iterations)
     result = run_sweep(spec, args.out, workers=args.workers, engine=args.engine, address=args.address,
                        resume=args.resume, retry_failed=args.retry_failed,
-                       progress=None if not args.json else False)
+                       progress=None if not args.json else False, fresh=not args.reuse_workers)
     print(json.dumps(result.summary()) if args.json else _table(result))
     return 0
 

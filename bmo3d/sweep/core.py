@@ -52,9 +52,11 @@ def _check_engine(engine: str) -> None:
 
 def run_sweep(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None = None,
               engine: str = "local", address: str | None = None, resume: bool = False,
-              retry_failed: bool = False, progress: bool | None = None, fn=execute) -> SweepResult:
+              retry_failed: bool = False, progress: bool | None = None, fresh: bool = True,
+              fn=execute) -> SweepResult:
     """Run every run of ``spec`` not yet recorded in ``out``; ``fn`` is the per-run function
-    (picklable, module level; :func:`~bmo3d.sweep.task.execute` unless testing)."""
+    (picklable, module level; :func:`~bmo3d.sweep.task.execute` unless testing). ``fresh``: a new
+    worker process for every run (results independent of scheduling); False reuses workers."""
     _check_engine(engine)
     if workers is not None and workers < 1:
         raise BmoInputError(f"--workers: expected an integer >= 1, got {workers}")
@@ -77,7 +79,7 @@ def run_sweep(spec: SweepSpec, out: str | Path | None = None, *, workers: int | 
         todo = [r for r in runs if r.key not in records or (retry_failed and records[r.key]["status"] != "ok")]
         n_workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
         store.write_spec(out, {"spec": spec.to_dict(), "engine": engine, "workers": n_workers,
-                               "address": address, "runs": len(runs),
+                               "address": address, "fresh_process_per_run": fresh, "runs": len(runs),
                                "started": (previous or {}).get("started", time.strftime("%Y-%m-%dT%H:%M:%S"))})
         stems = {r.key: r.stem for r in runs}
         failed_now = 0
@@ -85,7 +87,7 @@ def run_sweep(spec: SweepSpec, out: str | Path | None = None, *, workers: int | 
             with Progress(len(todo), f"sweep {spec.label}", enabled=progress) as bar:
                 bar.update(0, f"failed 0, remaining {len(todo)}")
                 for done, (task, record) in enumerate(
-                        run_engine(engine, [r.as_task() for r in todo], n_workers, address, fn), 1):
+                        run_engine(engine, [r.as_task() for r in todo], n_workers, address, fn, fresh), 1):
                     store.write_record(out, stems[task["key"]], record)
                     records[task["key"]] = record
                     failed_now += record["status"] != "ok"

@@ -4,6 +4,10 @@ on a Ray started for the sweep or an existing cluster).
 Both are generators of ``(task, record)`` pairs in completion order, calling the same ``fn`` (by default
 :func:`bmo3d.sweep.task.execute`) on each task. A worker that dies mid-run (a crash, ``os._exit``,
 a signal, a lost Ray worker) yields a failed record naming the exit, and the other runs go on.
+
+With ``fresh`` (the default) every run gets a new worker process, so a run's result cannot depend on
+what its worker ran before (the simulator's chaotic contacts amplify the last-digit effects of a
+process's history); ``fresh=False`` reuses workers, which is faster for runs of milliseconds.
 """
 
 from __future__ import annotations
@@ -72,7 +76,7 @@ class _Worker:
         self.conn.close()
 
 
-def run_local(tasks: list[dict], workers: int, fn=execute):
+def run_local(tasks: list[dict], workers: int, fn=execute, fresh: bool = True):
     """Run ``tasks`` on ``workers`` spawned processes; yields ``(task, record)`` as runs finish."""
     import multiprocessing as mp
 
@@ -97,10 +101,11 @@ def run_local(tasks: list[dict], workers: int, fn=execute):
                     record = w.conn.recv() if w.conn.poll() else None
                 except (EOFError, OSError):
                     record = None
-                if record is None:  # the worker died mid-run: record it and replace the worker
-                    w.proc.join(timeout=5)
-                    record = died_record(task, f"worker process died ({_exit_text(w.proc.exitcode)})")
-                    w.stop(force=True)
+                if record is None or fresh:  # died mid-run (record it), or one run per process: replace it
+                    if record is None:
+                        w.proc.join(timeout=5)
+                        record = died_record(task, f"worker process died ({_exit_text(w.proc.exitcode)})")
+                    w.stop(force=record["status"] == "failed" and record["worker"] is None)
                     pool.remove(w)
                     if pending:
                         w = _Worker(ctx, fn)
@@ -119,7 +124,7 @@ def _package_root() -> str:
     return str(Path(__file__).resolve().parents[2])
 
 
-def run_ray(tasks: list[dict], workers: int, address: str | None = None, fn=execute):
+def run_ray(tasks: list[dict], workers: int, address: str | None = None, fn=execute, fresh: bool = True):
     """Run ``tasks`` as Ray tasks (one CPU each); yields ``(task, record)`` as runs finish.
 
     Without ``address`` a local Ray is started with ``num_cpus=workers`` and shut down afterwards;
@@ -144,7 +149,7 @@ def run_ray(tasks: list[dict], workers: int, address: str | None = None, fn=exec
         except (ConnectionError, RuntimeError, ValueError) as exc:
             raise BmoInputError(f"--address {address}: cannot connect to Ray: {exc}".replace("\n", " ")) from None
         started = True
-    remote = ray.remote(num_cpus=1, max_retries=0)(fn)
+    remote = ray.remote(num_cpus=1, max_retries=0, max_calls=1 if fresh else 0)(fn)
     refs = {remote.remote(t): t for t in tasks}
     clean = False
     try:
@@ -167,11 +172,12 @@ def run_ray(tasks: list[dict], workers: int, address: str | None = None, fn=exec
             ray.shutdown()
 
 
-def run_engine(engine: str, tasks: list[dict], workers: int, address: str | None = None, fn=execute):
+def run_engine(engine: str, tasks: list[dict], workers: int, address: str | None = None, fn=execute,
+               fresh: bool = True):
     if engine == "local":
         if address:
             raise BmoInputError("--address: only for --engine ray")
-        return run_local(tasks, workers, fn)
+        return run_local(tasks, workers, fn, fresh)
     if engine == "ray":
-        return run_ray(tasks, workers, address, fn)
+        return run_ray(tasks, workers, address, fn, fresh)
     raise BmoInputError(f"--engine: expected one of {', '.join(ENGINES)}, got {engine!r}")

@@ -151,8 +151,9 @@ def report_data(folder: str | Path, metrics: list[str] | None = None) -> dict:
     if unknown:
         raise BmoInputError(f"--metrics {unknown[0]}: not a column of {folder}; columns: {', '.join(columns)}")
     failed = [{"run_key": r["run_key"], "error": r["error"]} for r in rows if r["status"] != "ok"]
+    codes = sorted({r.get("code") for r in rows if r.get("code")})
     return {"folder": str(folder), "spec": info["spec"], "runs": len(rows), "expected": info.get("runs"),
-            "failed": failed, "metrics": {m: aggregate(rows, grid, m) for m in chosen}, "_rows": rows}
+            "failed": failed, "code": codes, "metrics": {m: aggregate(rows, grid, m) for m in chosen}, "_rows": rows}
 
 
 def make_report(folder: str | Path, out: str | Path | None = None, *, png_dir: str | Path | None = None,
@@ -169,6 +170,9 @@ def make_report(folder: str | Path, out: str | Path | None = None, *, png_dir: s
              f"<p>grid: {html.escape(str(grid))}; seeds 0..{spec['seeds'] - 1}; iterations "
              f"{spec['iterations'] or 'the default'}; {data['runs']} of {data['expected']} runs recorded, "
              f"{len(data['failed'])} failed.</p>"]
+    if len(data["code"]) > 1:
+        parts.append(f"<p><b>Warning:</b> the runs were made with {len(data['code'])} versions of the code "
+                     f"({', '.join(data['code'])}; column <code>code</code>): compare with care.</p>")
     if data["failed"]:
         parts.append("<h2>Failed runs</h2>" + _html_table(data["failed"]))
     for metric, agg in data["metrics"].items():

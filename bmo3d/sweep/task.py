@@ -15,7 +15,28 @@ import traceback
 from bmo3d.sweep.grid import OPTIMIZE_KEYS, OPTIMIZE_PREFIX, parse_value
 
 #: Columns of every row before the parameters and the metrics.
-META_COLUMNS = ["run_id", "run_key", "seed", "status", "error", "run_wall_s"]
+META_COLUMNS = ["run_id", "run_key", "seed", "status", "error", "run_wall_s", "code"]
+
+_CODE: str | None = None
+
+
+def code_digest() -> str:
+    """A short hash of the bmo3d sources and shipped missions this process runs: runs made with
+    different code (a shared working tree edited during a sweep) show different digests."""
+    global _CODE
+    if _CODE is None:
+        import hashlib
+        from pathlib import Path
+
+        pkg = Path(__file__).resolve().parents[1]
+        h = hashlib.sha1()
+        files = sorted(p for p in pkg.rglob("*.py") if "sweep" not in p.relative_to(pkg).parts)
+        files += sorted((pkg.parent / "missions").glob("*.toml"))
+        for path in files:
+            h.update(path.name.encode())
+            h.update(path.read_bytes())
+        _CODE = h.hexdigest()[:10]
+    return _CODE
 
 
 def _typed(key: str, text: str):
@@ -87,6 +108,7 @@ def execute(task: dict) -> dict:
     """Run ``task`` (see :meth:`RunSpec.as_task`) and return its record; failures are recorded, not raised."""
     start = time.perf_counter()
     record = {k: task[k] for k in ("run_id", "key", "params", "seed")}
+    record["code"] = code_digest()
     try:
         result, status, error, tb = run_once(task), "ok", "", ""
     except Exception as exc:  # noqa: BLE001 - any failure of a run is data for the sweep
@@ -125,7 +147,8 @@ def flatten(obj, prefix: str = "") -> dict:
 def record_row(record: dict) -> dict:
     """One table row: run id and key, seed, status, error, wall time, ``set.<key>`` parameters, metrics."""
     row = {"run_id": record["run_id"], "run_key": record["key"], "seed": record["seed"],
-           "status": record["status"], "error": record["error"], "run_wall_s": record["run_wall_s"]}
+           "status": record["status"], "error": record["error"], "run_wall_s": record["run_wall_s"],
+           "code": record.get("code")}
     for k, v in record["params"].items():
         row[f"set.{k}"] = parse_value(v)
     for k, v in flatten(record["result"] or {}).items():
