@@ -93,8 +93,17 @@ def _plot(rows, grid, metric) -> bytes:
 
     from bmo3d.sweep.grid import parse_value
 
-    keys = list(grid) or ["(none)"]
-    fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 3.1), squeeze=False)
+    keys = list(grid)
+    fig, axes = plt.subplots(1, max(1, len(keys)), figsize=(4.2 * max(1, len(keys)), 3.1), squeeze=False)
+    if not keys:  # seeds only: one bar per seed and the mean
+        ok = [(r["seed"], _num(r.get(metric))) for r in rows if r["status"] == "ok" and _num(r.get(metric)) is not None]
+        ax = axes[0][0]
+        if ok:
+            ax.bar([s for s, _ in ok], [v for _, v in ok], color="tab:blue", alpha=0.7)
+            ax.axhline(sum(v for _, v in ok) / len(ok), color="k", lw=1, ls="--", label="mean")
+            ax.legend(fontsize=7)
+        ax.set_xlabel("seed")
+        ax.set_ylabel(metric)
     for ax, p in zip(axes[0], keys):
         xs = [parse_value(v) for v in grid.get(p, [""])]
         numeric = all(_num(x) is not None and not isinstance(x, bool) for x in xs)
