@@ -17,8 +17,7 @@ from bmo3d import metrics
 from bmo3d.mavlink.bridge import Bridge, BridgeError, BridgeOptions
 from bmo3d.mavlink.safety import Fence
 from bmo3d.mavlink.settings import MavlinkCfg, mavlink_settings
-
-_DEFAULT_SEPARATION = {"quadrotor": 1.0, "waterbot": 0.8, "bflybot": 0.22}
+from bmo3d.sim.world import MIN_SEPARATION
 
 
 def mission_field(mission):
@@ -28,15 +27,13 @@ def mission_field(mission):
 
 
 def start_positions(mission) -> np.ndarray:
-    """(N, 3) initial ENU positions of the mission's vehicles on the ground (z = 0)."""
-    from bmo3d.sim.placement import place
+    """(N, 3) initial ENU positions of the mission's vehicles on the ground (z = 0): the same
+    placement as ``bmo3d run`` with the mission's seed."""
+    from bmo3d.sim.placement import initial_positions, run_rngs
 
-    a, v = mission.arena, mission.vehicles
-    lo = np.asarray(a.origin, dtype=float)
-    hi = lo + np.asarray(a.size, dtype=float)
-    sep = v.min_separation or _DEFAULT_SEPARATION.get(v.type, 0.2)
-    xy = place(v, lo, hi, sep, np.random.default_rng(mission.seed))
-    return np.column_stack([xy, np.zeros(len(xy))])
+    start = initial_positions(mission, run_rngs(mission.seed)[0])
+    start[:, 2] = 0.0
+    return start
 
 
 def mission_world(mission):
@@ -69,7 +66,7 @@ def make_bridge(mission, endpoints, options: BridgeOptions, field=None) -> Bridg
     fence = resolve_fence(mission, cfg)
     if v.type == "quadrotor":
         alt = min(max(alt, fence.floor), fence.ceiling)
-    sep = cfg.min_separation if cfg.min_separation is not None else (v.min_separation or _DEFAULT_SEPARATION[v.type])
+    sep = cfg.min_separation if cfg.min_separation is not None else (v.min_separation or MIN_SEPARATION[v.type])
     return Bridge(mission, cfg, endpoints, options, fence, field=field, altitude=alt,
                   max_step=cfg.max_step if cfg.max_step is not None else 2.0 * step, min_separation=sep)
 

@@ -47,3 +47,43 @@ def place(vehicles, lo: np.ndarray, hi: np.ndarray, min_separation: float, rng: 
             raise BmoInputError(f"vehicles.count: cannot place {n} robots {min_separation} m apart in the arena")
         out[i] = p
     return out
+
+
+def run_rngs(seed: int) -> list[np.random.Generator]:
+    """The independent generators of one run: placement, sensing, radio, localisation."""
+    return np.random.default_rng(seed).spawn(4)
+
+
+def circle_boundary(arena):
+    """(centre (2,), radius) of a round arena (``boundary = "circle"``), or ``None``."""
+    if arena.boundary != "circle":
+        return None
+    return np.asarray(arena.origin) + np.asarray(arena.size) / 2, float(min(arena.size)) / 2
+
+
+def initial_positions(mission, rng: np.random.Generator) -> np.ndarray:
+    """``(N, 3)`` start positions of a mission's vehicles in the mission frame.
+
+    On a sphere arena: uniform on the sphere (or the explicit positions projected onto it).
+    Otherwise :func:`place` in the arena box (inside a round arena's circle), z = 0 unless given.
+    """
+    from bmo3d.sim.world import MIN_SEPARATION
+
+    v, a = mission.vehicles, mission.arena
+    if a.shape == "sphere":
+        from bmo3d.geometry import Sphere
+
+        sphere = Sphere(a.radius)
+        if v.placement == "explicit":
+            return sphere.contain(np.asarray(v.positions, dtype=float))
+        return sphere.sample(v.count, rng)
+    sep = v.min_separation if v.min_separation is not None else MIN_SEPARATION.get(v.type, 0.0)
+    within = circle_boundary(a)
+    if within is not None:
+        within = (within[0], within[1] - v.margin)
+    lo = np.asarray(a.origin, dtype=float)
+    xy = place(v, lo, lo + np.asarray(a.size, dtype=float), sep, rng, within)
+    z = np.zeros(v.count)
+    if v.placement == "explicit":
+        z = np.asarray([p[2] if len(p) == 3 else 0.0 for p in v.positions])
+    return np.column_stack([xy, z])

@@ -19,7 +19,7 @@ from bmo3d.geometry import Sphere
 from bmo3d.mission import Mission
 from bmo3d.sim.comms import Channel
 from bmo3d.sim.localisation import Localisation
-from bmo3d.sim.placement import place
+from bmo3d.sim.placement import circle_boundary, initial_positions, run_rngs
 from bmo3d.sim.point import PointWorld
 from bmo3d.sim.sensing import Sensors
 
@@ -58,8 +58,7 @@ class Simulation:
         """Start over (with a new seed if given); picks up changes made to ``self.mission``."""
         m = self.mission
         self.seed = m.seed if seed is None else int(seed)
-        root = np.random.default_rng(self.seed)
-        rng_place, rng_sense, rng_comms, rng_loc = root.spawn(4)
+        rng_place, rng_sense, rng_comms, rng_loc = run_rngs(self.seed)
         # The run's seed also seeds a field that draws its own scenario (fire, sea scene).
         self.field = self._custom_field if self._custom_field is not None else build_field(replace(m, seed=self.seed))
         self.sphere = Sphere(m.arena.radius) if m.arena.shape == "sphere" else None
@@ -71,7 +70,7 @@ class Simulation:
         self.offset = np.zeros(3)
         if self.sphere is None:
             self.offset[:2] = (lo + hi) / 2
-        start = self._initial_positions(rng_place, lo, hi)  # (N, 3) mission frame
+        start = initial_positions(m, rng_place)  # (N, 3) mission frame
         self.world = self._build_world(start)
         self.iteration = 0
         self.records: list[IterationRecord] = []
@@ -92,32 +91,6 @@ class Simulation:
         self.tracking = []
         self.wall_s = 0.0
         self._update_sources()
-
-    def _initial_positions(self, rng, lo, hi) -> np.ndarray:
-        v = self.mission.vehicles
-        if self.sphere is not None:
-            if v.placement == "explicit":
-                p = np.asarray(v.positions, dtype=float)
-                return self.sphere.contain(p)
-            return self.sphere.sample(v.count, rng)
-        from bmo3d.sim.world import MIN_SEPARATION
-
-        sep = v.min_separation if v.min_separation is not None else MIN_SEPARATION.get(v.type, 0.0)
-        within = self._circle_boundary()
-        if within is not None:
-            within = (within[0], within[1] - v.margin)
-        xy = place(v, lo, hi, sep, rng, within)
-        z = np.zeros((v.count, 1))
-        if v.placement == "explicit":
-            z = np.asarray([p[2] if len(p) == 3 else 0.0 for p in v.positions])[:, None]
-        return np.hstack([xy, z])
-
-    def _circle_boundary(self):
-        """(centre (2,), radius) of a round arena, or ``None``."""
-        a = self.mission.arena
-        if a.boundary != "circle":
-            return None
-        return np.asarray(a.origin) + np.asarray(a.size) / 2, float(min(a.size)) / 2
 
     def _build_world(self, start: np.ndarray):
         m = self.mission
@@ -261,7 +234,7 @@ class Simulation:
             lo = np.asarray(m.arena.origin) + 0.02
             hi = lo + np.asarray(m.arena.size) - 0.04
             target[:, :2] = np.clip(target[:, :2], lo, hi)
-            circle = self._circle_boundary()
+            circle = circle_boundary(m.arena)
             if circle is not None:  # keep inside the round arena
                 off = target[:, :2] - circle[0]
                 r = np.linalg.norm(off, axis=1)
