@@ -174,3 +174,19 @@ def test_local_and_ray_give_the_same_table(tmp_path, local_ray):
         ray = run_sweep(spec, tmp_path / f"{name}-ray", workers=2, engine="ray", progress=False)
         assert local.ok == ray.ok == len(spec.runs())
         assert _comparable(tmp_path / f"{name}-local") == _comparable(tmp_path / f"{name}-ray")
+
+
+def test_report_of_a_seeds_only_sweep(tmp_path):
+    out = tmp_path / "s"
+    run_sweep(SweepSpec("optimize:three-peaks", {}, 3, 50), out, workers=2, progress=False, fresh=False)
+    assert "<img src='data:image/png;base64," in make_report(out).read_text()
+
+
+def test_bench_table_format():
+    from bmo3d.sweep.bench import format_table
+
+    text = format_table({"mission": "m", "throughput": [{"workers": 1, "runs": 8, "wall_s": 1.0, "mean_run_s": 0.1,
+                                                         "runs_per_min": 480.0}],
+                         "overhead": [{"engine": "local", "workers": "reused", "startup_s": 0.3,
+                                       "overhead_per_run_ms": 2.0}]})
+    assert "runs/min" in text and "480" in text and "overhead per run (ms)" in text
