@@ -149,14 +149,18 @@ def select_lmates(
     heard = None if heard is None else np.asarray(heard, dtype=bool)
 
     def choose(rows, inv, w):
-        # Not heard: the diagonal and beyond the radius (inverse distance zero), or not received.
-        ok = (uv[None, :] > uv[rows, None]) & (fitness[None, :] > fitness[rows, None]) & (inv > 0.0)
+        # The strict UV test already excludes i itself; beyond the radius inv is 0 (not heard).
+        ok = np.greater(uv[None, :], uv[rows, None])
+        ok &= np.greater(fitness[None, :], fitness[rows, None])
+        if radius is not None:
+            ok &= inv > 0.0
         if heard is not None:
             ok &= heard[rows]
-        score = np.multiply(inv, w[None, :], out=inv)  # (rows, N) received UV, >= 0
-        np.copyto(score, -1.0, where=~ok)
+        score = np.multiply(inv, w[None, :], out=inv)  # (rows, N) received UV
+        # A qualifying j has UV_j > UV_i >= 0, so its received UV is > 0; zero marks the rest.
+        np.multiply(score, ok, out=score)
         best = np.argmax(score, axis=1)  # first maximum: ties go to the lower index
-        found = score[np.arange(rows.stop - rows.start), best] >= 0.0
+        found = score[np.arange(rows.stop - rows.start), best] > 0.0
         lmates[rows] = np.where(found, best, lmates[rows])
 
     if len(_chunks(n, chunk)) == 1:  # small swarm: one pass over the whole matrix
