@@ -32,7 +32,7 @@ def _driver_class(kind: str):
 MIN_SEPARATION = {"quadrotor": 1.5, "waterbot": 1.0, "bflybot": 0.22}
 _SEP_GAIN = {"quadrotor": 1.0, "waterbot": 0.25, "bflybot": 0.0}  # m/s at half the separation
 _EVENT_GAP_S = 0.5  # a pair touching again within this time of its last contact is the same collision
-_SEP_EVERY = 5  # physics steps between repulsion updates (a k-d tree query)
+_SEP_EVERY = 10  # physics steps between repulsion updates (a k-d tree query; 25 Hz at dt = 4 ms)
 
 
 class World:
