@@ -135,7 +135,7 @@ class SweepSpec:
         return cls(d["target"], {k: list(v) for k, v in d["grid"].items()}, int(d["seeds"]), d.get("iterations"))
 
     def resolved(self) -> "SweepSpec":
-        """Checked and with the mission as an absolute path (workers may run elsewhere); raises
+        """Checked, with a mission file as an absolute path (workers may run elsewhere); raises
         :class:`BmoInputError` for a bad target, seed count or grid key (a key none of whose values load)."""
         if self.seeds < 1:
             raise BmoInputError(f"--seeds: expected an integer >= 1, got {self.seeds}")
@@ -153,7 +153,9 @@ class SweepSpec:
             return SweepSpec(self.target, self.grid, self.seeds, self.iterations)
         from bmo3d.mission import load_mission, resolve_mission_path
 
-        path = str(resolve_mission_path(self.target).resolve())
+        # A mission file becomes an absolute path; a built-in mission stays a name, which every
+        # worker resolves in its own install (a source tree and a wheel hold it in different places).
+        path = str(resolve_mission_path(self.target).resolve()) if Path(self.target).exists() else self.target
         load_mission(path)
         for k, values in self.grid.items():
             errors = []

@@ -28,10 +28,14 @@ def code_digest() -> str:
         import hashlib
         from pathlib import Path
 
+        from bmo3d.shipped import shipped_dir
+
         pkg = Path(__file__).resolve().parents[1]
         h = hashlib.sha1()
-        files = sorted(p for p in pkg.rglob("*.py") if "sweep" not in p.relative_to(pkg).parts)
-        files += sorted((pkg.parent / "missions").glob("*.toml"))
+        # The same digest from a source tree and from a wheel: package code, then the shipped data.
+        skip = {"sweep", "missions", "models", "web"}
+        files = sorted(p for p in pkg.rglob("*.py") if not skip & set(p.relative_to(pkg).parts))
+        files += sorted(shipped_dir("missions").glob("*.toml")) + sorted(shipped_dir("models").glob("*.xml"))
         for path in files:
             h.update(path.name.encode())
             h.update(path.read_bytes())
