@@ -153,3 +153,12 @@ def test_a_robot_whose_sensor_fails_keeps_following_the_swarm():
     (s,) = run_seeds("bflybot_one_lamp", [2], ['faults=[{type = "sensor", robot = 0, at_s = 0.0}]'])
     assert s["robots_alive"] == 4 and s["sources"][0]["detected"]
     assert s["sources"][0]["robots_within"] >= 3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["quadrotor_sources", "waterbot_sources"])
+def test_quadrotors_and_waterbots_find_both_sources(name):
+    runs = run_seeds(name, range(2))
+    for s in runs:
+        assert all(src["detected"] for src in s["sources"]), s["sources"]
+        assert s["collisions"] == 0
