@@ -114,6 +114,25 @@ class IterativeSwarm:
         """Field time of the next sensing."""
         return self.iteration * self.dt
 
+    def _place(self, field: Field, n: int, space, seed, positions, dt: float) -> None:
+        """Check the swarm's size and space, and place it (uniformly, or at ``positions``)."""
+        if not (isinstance(n, (int, np.integer)) and n >= 2):
+            raise BmoInputError(f"agents: expected an integer >= 2, got {n!r}")
+        self.field = field
+        if space is None:
+            if field.bounds is None:
+                raise BmoInputError(f"{field.name}: the field has no bounds; give a space")
+            space = Box(*field.bounds)
+        if space.dim != field.dim:
+            raise BmoInputError(f"dim: the field {field.name!r} is {field.dim}-D but the space is {space.dim}-D")
+        self.space = space
+        self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        self.dt = dt
+        if positions is None:
+            self.positions = space.sample(n, self.rng)  # (N, D)
+        else:
+            self.positions = space.contain(np.array(positions, dtype=float).reshape(n, space.dim))
+
     def step(self) -> None:
         raise NotImplementedError
 
@@ -143,23 +162,8 @@ class Swarm(IterativeSwarm):
     def __init__(self, field: Field, n: int, config: BMOConfig | None = None, *, space=None,
                  seed: int | np.random.Generator | None = 0, positions=None, record: bool = False,
                  dt: float = 1.0):
-        if not (isinstance(n, (int, np.integer)) and n >= 2):
-            raise BmoInputError(f"agents: expected an integer >= 2, got {n!r}")
-        self.field = field
         self.config = config or BMOConfig()
-        if space is None:
-            if field.bounds is None:
-                raise BmoInputError(f"{field.name}: the field has no bounds; give a space")
-            space = Box(*field.bounds)
-        if space.dim != field.dim:
-            raise BmoInputError(f"dim: the field {field.name!r} is {field.dim}-D but the space is {space.dim}-D")
-        self.space = space
-        self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-        self.dt = dt
-        if positions is None:
-            self.positions = space.sample(n, self.rng)  # (N, D)
-        else:
-            self.positions = space.contain(np.array(positions, dtype=float).reshape(n, space.dim))
+        self._place(field, n, space, seed, positions, dt)
         self.uv = np.full(n, float(self.config.uv0))  # (N,)
         self.fitness = np.full(n, np.nan)  # (N,) last sensed
         self.lmates = np.arange(n)  # (N,)
