@@ -173,3 +173,29 @@ def test_two_processes_sim_and_bridge_fly_the_swarm(tmp_path):
             sim.wait(10)
         except subprocess.TimeoutExpired:
             sim.kill()
+
+
+@pytest.mark.parametrize("kind, autopilot", [("waterbot", "ardupilot"), ("bflybot", "px4")])
+def test_ground_and_water_robots_in_mujoco_follow_the_bridge(tmp_path, kind, autopilot):
+    from bmo3d.mission import load_mission
+
+    text = (MISSION.replace('type = "quadrotor"', f'type = "{kind}"').replace("step_size = 0.6", "step_size = 0.3")
+            .replace("move_timeout_s = 3.0", "move_timeout_s = 6.0"))
+    if kind == "bflybot":
+        text = text.replace("step_size = 0.3", "step_size = 0.1").replace("detection_radius = 1.5", "detection_radius = 0.3")
+    path = tmp_path / f"{kind}.toml"
+    path.write_text(text)
+    mission = load_mission(path, [f'mavlink.autopilot="{autopilot}"'])
+    s = Sim(mission)
+    try:
+        start = s.world.positions().copy()
+        b = make_bridge(mission, s.endpoints(), BridgeOptions(arm=True), field=mission_field(mission))
+        out = fly(b, 3)
+        assert out["status"] == "ok", out
+        moved = np.linalg.norm(s.world.positions()[:, :2] - start[:, :2], axis=1)
+        assert moved.max() > 0.5 * mission.bmo.step_size  # the MuJoCo robots drove the setpoints
+        assert np.isfinite(s.world.positions()).all()
+        if kind == "waterbot":  # still afloat near its waterline
+            assert np.abs(s.world.positions()[:, 2] - start[:, 2]).max() < 0.05
+    finally:
+        s.close()
