@@ -38,7 +38,7 @@ def summary_table(s: dict) -> str:
         ("iterations", s["iterations"]), ("simulated time (s)", s["sim_time_s"]), ("wall time (s)", s["wall_s"]),
         ("collisions", s["collisions"]), ("robots working", s.get("robots_alive")),
         ("sources detected", f"{s.get('sources_detected', '-')}/{len(s['sources'])}"),
-        ("success", s.get("success")),
+        ("success", s.get("success")), ("success first held (s)", s.get("converged_s")),
     ])
     rows = [(src["name"], src["position"], src["robots_within"], src["detected"], src["first_detection_s"])
             for src in s["sources"]]

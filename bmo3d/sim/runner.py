@@ -88,7 +88,9 @@ class Simulation:
         self.loc = Localisation(m.sensing if self.kind != "point" else replace(m.sensing, position="truth"),
                                 self.positions(), rng_loc)
         self.first_detection = {}
-        self.tracking = []
+        self.tracking = []  # per iteration: mean over sources of the distance to the nearest robot
+        self.robot_distance = []  # per iteration: mean over robots of the distance to the nearest source
+        self.converged = None  # (t, iteration) when the success test first held
         self.wall_s = 0.0
         self._update_sources()
 
@@ -276,6 +278,20 @@ class Simulation:
         for k in np.nonzero((d <= r).any(axis=0))[0]:
             self.first_detection.setdefault(int(k), round(rec.t, 3))
         self.tracking.append(float(d.min(axis=0).mean()))
+        if len(d):
+            self.robot_distance.append(float(d.min(axis=1).mean()))
+        if self.converged is None and self._succeeded(d):
+            self.converged = (round(rec.t, 3), rec.iteration)
+
+    def _succeeded(self, d: np.ndarray) -> bool:
+        """The mission's success test on robot-to-source distances ``d`` (N_alive, P)."""
+        s = self.mission.success
+        detected = int((d <= s.detection_radius).any(axis=0).sum()) if len(d) else 0
+        need = d.shape[1] if s.sources_detected == "all" else int(s.sources_detected)
+        ok = detected >= need
+        if s.all_robots_within:
+            ok = ok and len(d) > 0 and bool((d.min(axis=1) <= s.detection_radius).all())
+        return ok
 
     def metrics(self) -> dict:
         """Sources detected, robots within the detection radius of each, collisions, tracking error."""
@@ -296,18 +312,14 @@ class Simulation:
                     "detected": within > 0,
                     "first_detection_s": self.first_detection.get(k),
                 })
-            detected = sum(s["detected"] for s in out["sources"])
-            need = len(sources) if m.success.sources_detected == "all" else int(m.success.sources_detected)
-            ok = detected >= need
-            if m.success.all_robots_within:
-                ok = ok and bool((d.min(axis=1) <= r).all())
-            out["sources_detected"] = detected
-            out["success"] = ok
+            out["sources_detected"] = sum(s["detected"] for s in out["sources"])
+            out["success"] = self._succeeded(d)
+            out["converged_s"] = self.converged and self.converged[0]
+            out["converged_iteration"] = self.converged and self.converged[1]
             if self.tracking:
-                half = self.tracking[len(self.tracking) // 2:]
-                out["tracking_error_m"] = {"final": round(self.tracking[-1], 4),
-                                           "mean_second_half": round(float(np.mean(half)), 4),
-                                           "max_second_half": round(float(np.max(half)), 4)}
+                out["tracking_error_m"] = _series_summary(self.tracking, with_max=True)
+            if self.robot_distance:
+                out["robot_distance_m"] = _series_summary(self.robot_distance)
         hook = getattr(self.field, "mission_metrics", None)
         if hook is not None:  # application fields add their own figures (fire, ships, seismic)
             out.update(hook(self))
@@ -321,6 +333,14 @@ class Simulation:
         return {"mission": m.name, "vehicle": self.kind, "robots": m.vehicles.count, "seed": self.seed,
                 "iterations": self.iteration, "sim_time_s": round(self.time, 3), "wall_s": round(self.wall_s, 3),
                 **self.metrics()}
+
+
+def _series_summary(values: list[float], with_max: bool = False) -> dict:
+    half = values[len(values) // 2:]
+    out = {"final": round(values[-1], 4), "mean_second_half": round(float(np.mean(half)), 4)}
+    if with_max:
+        out["max_second_half"] = round(float(np.max(half)), 4)
+    return out
 
 
 def run_mission(mission: Mission, seed: int | None = None, iterations: int | None = None, field=None,

@@ -64,48 +64,15 @@ def run_once(task: dict) -> dict:
             kwargs.setdefault("iterations", int(task["iterations"]))
         return optimize(target[len(OPTIMIZE_PREFIX):], seed=seed, **kwargs).summary
     from bmo3d.mission import load_mission
-    from bmo3d.sim.runner import Simulation
+    from bmo3d.sim.runner import run_mission
 
     overrides = [f"{k}={v}" for k, v in params.items()]
     if task.get("iterations") is not None:
         overrides.append(f"iterations={int(task['iterations'])}")
-    sim = Simulation(load_mission(target, overrides), seed=seed)
-    watch = _Convergence()
-    while not sim.done:  # as run_mission does, watching the swarm after every iteration
-        sim.step_iteration()
-        watch.update(sim)
-    return {**sim.summary(), "sweep": watch.result()}
-
-
-class _Convergence:
-    """Figures ``bmo3d run --json`` does not give, measured after every iteration (the ``sweep.*`` columns):
-    ``converged_s`` / ``converged_iteration``, when the mission's success test (sources detected, and all
-    robots within the detection radius if the mission asks) first held, None if never; and the mean
-    distance of the working robots to their nearest source (accuracy), final and over the second half."""
-
-    def __init__(self):
-        self.converged = None
-        self.dist: list[float] = []
-
-    def update(self, sim) -> None:
-        import numpy as np
-
-        m = sim.metrics()
-        if self.converged is None and m.get("success"):
-            self.converged = (round(float(sim.time), 3), int(sim.iteration))
-        src = sim.sources()  # (P, D) or None
-        if src is not None and len(src):
-            src = np.asarray(src, dtype=float)
-            pos = np.asarray(sim.positions())[np.asarray(sim.alive)][:, :src.shape[1]]  # (N, D)
-            d = np.linalg.norm(pos[:, None, :] - src[None, :, :], axis=-1).min(axis=1)  # (N,)
-            self.dist.append(float(d.mean()) if len(d) else float("nan"))
-
-    def result(self) -> dict:
-        half = self.dist[len(self.dist) // 2:]
-        return {"converged_s": self.converged and self.converged[0],
-                "converged_iteration": self.converged and self.converged[1],
-                "robot_distance_m": {"final": round(self.dist[-1], 4) if self.dist else None,
-                                     "mean_second_half": round(sum(half) / len(half), 4) if half else None}}
+    summary = run_mission(load_mission(target, overrides), seed=seed).summary()
+    # The sweep.* columns of earlier studies: the runner now measures them itself.
+    sweep = {k: summary.get(k) for k in ("converged_s", "converged_iteration", "robot_distance_m")}
+    return {**summary, "sweep": sweep}
 
 
 def execute(task: dict) -> dict:
