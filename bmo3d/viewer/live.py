@@ -60,6 +60,8 @@ class LiveViewer:
             step_size=float(getattr(getattr(mission, "bmo", None), "step_size", 0.0) or 0.0),
             count=int(getattr(getattr(mission, "vehicles", None), "count", 0) or sim.world.n),
             trails=self.options.trails, arrows=self.options.arrows, show_field=self.options.field)
+        if hasattr(sim, "on_physics"):  # draw and pace inside long iterations, from the sim thread
+            sim.on_physics = self._on_physics
         self._threads = [threading.Thread(target=self._guard(self._sim_loop), name="bmo3d-sim", daemon=True),
                          threading.Thread(target=self._guard(self._push_loop), name="bmo3d-push", daemon=True)]
 
@@ -182,6 +184,12 @@ class LiveViewer:
                 self.rates["iterations_per_s"] = window_iters / (now - window_start)
                 window_start, window_iters = now, 0
             self._pace()
+
+    def _on_physics(self, sim) -> None:
+        """Called by the simulation every few physics steps inside an iteration."""
+        if self.record is not None and self._frame_due():
+            self._push_frame()
+        self._pace()
 
     def _pace(self) -> None:
         if self._speed is None or not self.playing:
