@@ -14,7 +14,7 @@ import copy
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
 from bmo3d.config import build, check
 from bmo3d.errors import BmoInputError

@@ -5,7 +5,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-import numpy as np
 
 from bmo3d import metrics
 from bmo3d.errors import BmoInputError

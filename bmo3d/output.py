@@ -61,7 +61,6 @@ def write_plots(sim, arrays: dict, out: Path) -> list[Path]:
         lo = np.asarray(m.arena.origin, dtype=float)
         hi = lo + np.asarray(m.arena.size, dtype=float)
         field = sim.field if sim.field.dim == 2 else None
-        start = sim.records[0].positions[None, :, :2] if sim.records else None
         traj = arrays["positions_true"][:, :, :2]
         circles = [(c.center, c.radius) for c in m.arena.circles]
         peaks = arrays["sources"][-1][:, :2] if "sources" in arrays else None

@@ -13,7 +13,7 @@ import numpy as np
 from bmo3d import bmo
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.base import Field
-from bmo3d.geometry import Box, Sphere
+from bmo3d.geometry import Box
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ uses (seconds in missions, iterations in ``bmo3d optimize``); speeds are per tha
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 

@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 
 from bmo3d.sim._rot import quat_from_yaw
-from bmo3d.sim.arena import ArenaSpec, SourceMarker, add_arena, add_sources
+from bmo3d.sim.arena import ArenaSpec, add_arena, add_sources
 
 KINDS = ("quadrotor", "waterbot", "bflybot")
 
