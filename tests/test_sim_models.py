@@ -84,3 +84,10 @@ def test_same_inputs_same_run_bit_for_bit():
         return w.data.qpos.copy()
 
     assert np.array_equal(run(), run())
+
+
+def test_arena_memory_grows_with_the_swarm_so_large_scenes_compile():
+    from bmo3d.sim.scene import arena_bytes
+
+    assert arena_bytes(5000) >= 32 * 5000**2  # MuJoCo's broad phase stack for 5 000 robots
+    assert arena_bytes(4) < 32 * 2**20  # small scenes stay small

@@ -68,6 +68,13 @@ class Scene:
                          for i in range(self.n)], dtype=int)
 
 
+def arena_bytes(n: int) -> int:
+    """MuJoCo's arena for ``n`` robots: its broad phase asks ~32 n^2 bytes of stack, contacts and
+    constraints ~50 kB per Bflybot (three wheel contacts each). MuJoCo's own default grows faster
+    (1.2 MB per robot at 200 Bflybots) and fails to allocate for a few thousand robots."""
+    return 16 * 2**20 + 48 * n * n + 96 * 1024 * n
+
+
 def build_scene(kind: str, n: int, frame_pos_w: np.ndarray, yaw: np.ndarray, arena: ArenaSpec,
                 sources=(), dt: float | None = None) -> Scene:
     """Assemble and compile a scene of ``n`` robots of one kind.
@@ -94,6 +101,7 @@ def build_scene(kind: str, n: int, frame_pos_w: np.ndarray, yaw: np.ndarray, are
         group_frame = spec.worldbody.add_frame()
         spec.attach(group, prefix=f"g{g0 // _GROUP}/", frame=group_frame)
     spec.dedup_assets()  # one copy of each robot mesh, not one per robot
+    spec.memory = arena_bytes(n)
     model = spec.compile()
     root = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot_prefix(i) + kind)
                      for i in range(n)], dtype=int)
