@@ -7,7 +7,7 @@ row i holds what robot i received from each j this iteration, with ``valid[i, j]
 
 from __future__ import annotations
 
-from collections import deque
+from collections import defaultdict, deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,21 +32,23 @@ class Channel:
         self.cfg = cfg
         self.rng = rng
         self.extra_loss = 0.0  # faults add loss on top of cfg.loss
-        self._queue: deque = deque()
+        self._queues: defaultdict[str, deque] = defaultdict(deque)  # one per kind of message
         self.sent = 0
         self.delivered = 0
 
-    def broadcast(self, senders_alive: np.ndarray, positions_w: np.ndarray, **fields) -> Inbox:
-        """One round: every alive robot sends ``fields`` (each (N, ...)); returns the inbox.
+    def broadcast(self, senders_alive: np.ndarray, positions_w: np.ndarray, kind: str = "message",
+                  **fields) -> Inbox:
+        """Every alive robot sends a message of ``kind`` with ``fields`` (each (N, ...)); the inbox.
 
         Range is checked on true positions ``positions_w`` (radio physics). With latency L, the
-        messages delivered now are those sent L rounds ago.
+        messages of a kind delivered now are those of that kind sent L iterations (calls) ago.
         """
         n = self.n
-        self._queue.append((senders_alive.copy(), {k: np.asarray(v).copy() for k, v in fields.items()}))
-        if len(self._queue) <= self.cfg.latency:
+        queue = self._queues[kind]
+        queue.append((senders_alive.copy(), {k: np.asarray(v).copy() for k, v in fields.items()}))
+        if len(queue) <= self.cfg.latency:
             return Inbox(np.zeros((n, n), dtype=bool), {k: _table(np.asarray(v), n) for k, v in fields.items()})
-        alive, sent = self._queue.popleft()
+        alive, sent = queue.popleft()
         valid = np.broadcast_to(alive[None, :], (n, n)).copy()
         np.fill_diagonal(valid, False)
         if self.cfg.range is not None:

@@ -160,10 +160,9 @@ class Simulation:
 
     # --- the loop ---------------------------------------------------------------------------
     def _apply_faults(self) -> None:
+        now = self.time
         for k, f in enumerate(self.mission.faults):
-            if f.type == "comms" and f.until_s is not None and self.time >= f.until_s and self._faults_done[k]:
-                self.channel.extra_loss = 0.0
-            if self._faults_done[k] or self.time < f.at_s:
+            if f.type == "comms" or self._faults_done[k] or now < f.at_s:
                 continue
             self._faults_done[k] = True
             if f.type == "stop":
@@ -173,8 +172,12 @@ class Simulation:
                 self.world.enabled = enabled
             elif f.type == "sensor":
                 self.sensors.failed[f.robot] = True
-            elif f.type == "comms":
-                self.channel.extra_loss = f.loss
+        # Channel faults hold between at_s and until_s; several at once compound.
+        keep = 1.0
+        for f in self.mission.faults:
+            if f.type == "comms" and f.at_s <= now and (f.until_s is None or now < f.until_s):
+                keep *= 1.0 - f.loss
+        self.channel.extra_loss = 1.0 - keep
 
     def step_iteration(self) -> IterationRecord:
         """One BMO iteration of the whole swarm, physics included."""
@@ -187,7 +190,7 @@ class Simulation:
         t = self.time
         self._update_sources()
         true = self.positions()
-        fitness = self.sensors.read(true, w.yaws(), t, w)
+        fitness = self.sensors.read(true, w.yaws(), t, w, self.offset)
         est = self.loc.estimates
         alive = self.alive
         self.uv = np.where(alive, bmo.update_uv(self.uv, fitness, m.bmo.b1, m.bmo.b2), self.uv)
@@ -195,9 +198,9 @@ class Simulation:
         # Two broadcast rounds: positions first (each robot's S_j needs its neighbours' positions),
         # then UV, fitness and S_j. A robot decides from what reached it.
         dim = 3 if (self.kind == "quadrotor" or self.sphere is not None) else 2
-        beacon = self.channel.broadcast(alive, true, pos=est[:, :dim])
+        beacon = self.channel.broadcast(alive, true, "beacon", pos=est[:, :dim])
         norms = bmo.received_share_normalisers(est[:, :dim], beacon["pos"][0], beacon.valid)
-        inbox = self.channel.broadcast(alive, true, pos=est[:, :dim], uv=self.uv, fit=fitness, norm=norms)
+        inbox = self.channel.broadcast(alive, true, "uv", pos=est[:, :dim], uv=self.uv, fit=fitness, norm=norms)
         lmates = bmo.select_lmates_received(self.uv, fitness, est[:, :dim], inbox["uv"][0], inbox["fit"][0],
                                             inbox["pos"][0], inbox["norm"][0], inbox.valid)
         lmates = np.where(alive, lmates, np.arange(len(lmates)))
@@ -214,7 +217,10 @@ class Simulation:
 
     def _peaks_now(self):
         p = self.field.peaks(self.time)
-        return None if p is None else np.array(p, dtype=float)
+        if p is None:
+            return None
+        p = np.asarray(p, dtype=float)
+        return np.zeros((0, self.field.dim)) if p.size == 0 else p.reshape(len(p), -1)
 
     def _move(self, est: np.ndarray, rx_pos: np.ndarray, lmates: np.ndarray, dim: int) -> None:
         m = self.mission
@@ -245,11 +251,9 @@ class Simulation:
             if self.kind == "quadrotor":
                 target[:, 2] = m.vehicles.altitude
         if m.bmo.adaptive_step:
-            from bmo3d.swarm import BMOConfig, adapt_steps
+            from bmo3d.swarm import adapt_steps
 
-            cfg = BMOConfig(step_size=m.bmo.step_size, adaptive_step=True, min_step=m.bmo.min_step,
-                            step_shrink=m.bmo.step_shrink, step_grow=m.bmo.step_grow)
-            self.steps = adapt_steps(self.steps, own, self._last_move, delta, cfg)
+            self.steps = adapt_steps(self.steps, own, self._last_move, delta, m.bmo.swarm_config())
         self._last_move = delta
         w.set_targets(target - self.offset)
         tol = max(0.01, 0.25 * m.bmo.step_size)
@@ -274,18 +278,21 @@ class Simulation:
         if rec.sources is None:
             return
         d = self._distances(rec.positions[rec.alive], rec.sources)
+        if d.size == 0:  # no working robot, or no source right now (a fire that burned out)
+            return
         r = self.mission.success.detection_radius
         for k in np.nonzero((d <= r).any(axis=0))[0]:
             self.first_detection.setdefault(int(k), round(rec.t, 3))
         self.tracking.append(float(d.min(axis=0).mean()))
-        if len(d):
-            self.robot_distance.append(float(d.min(axis=1).mean()))
+        self.robot_distance.append(float(d.min(axis=1).mean()))
         if self.converged is None and self._succeeded(d):
             self.converged = (round(rec.t, 3), rec.iteration)
 
     def _succeeded(self, d: np.ndarray) -> bool:
         """The mission's success test on robot-to-source distances ``d`` (N_alive, P)."""
         s = self.mission.success
+        if d.shape[1] == 0:  # nothing to find is not a success
+            return False
         detected = int((d <= s.detection_radius).any(axis=0).sum()) if len(d) else 0
         need = d.shape[1] if s.sources_detected == "all" else int(s.sources_detected)
         ok = detected >= need

@@ -46,12 +46,13 @@ def ldr_scan(lamps: Lamps, sensors_w: np.ndarray, yaws: np.ndarray, t: float, st
 def line_of_sight(model, data, sensors_w: np.ndarray, targets_w: np.ndarray, exclude_bodies: np.ndarray) -> np.ndarray:
     """(N, P) True where a MuJoCo ray from sensor i reaches target p without hitting geometry.
 
-    Rays skip the robot's own body; only collision-enabled geoms (group 0-2) block.
+    Rays skip the robot's own body; geoms in groups 0, 1 and 3 (robot bodies, their visuals and
+    collision shapes, the floor) block; group 2 (the drawn circles and source markers) does not.
     """
     n, p = sensors_w.shape[0], targets_w.shape[0]
     out = np.ones((n, p), dtype=bool)
     geomid = np.zeros(1, dtype=np.int32)
-    groups = np.array([1, 1, 1, 0, 0, 0], dtype=np.uint8)
+    groups = np.array([1, 1, 0, 1, 0, 0], dtype=np.uint8)
     for i in range(n):  # a handful of robots; MuJoCo's ray caster has no batched form across origins
         for k in range(p):
             vec = targets_w[k] - sensors_w[i]
@@ -71,18 +72,23 @@ class Sensors:
         self.failed = np.zeros(n, dtype=bool)  # (N,) a failed sensor reads 0
         self.ldr = cfg.model == "ldr" and isinstance(field, Lamps)
 
-    def read(self, positions_w: np.ndarray, yaws: np.ndarray, t: float, world=None) -> np.ndarray:
-        """Readings ``(N,)`` at the robots' true poses."""
+    def read(self, positions: np.ndarray, yaws: np.ndarray, t: float, world=None, offset=None) -> np.ndarray:
+        """Readings ``(N,)`` at the robots' true poses ``positions`` (the field's frame).
+
+        ``offset`` (3,) is where the field's origin sits in the MuJoCo ``world`` (rays are cast there).
+        """
         cfg = self.cfg
         if self.ldr:
-            sensors = positions_w.copy()
+            sensors = positions.copy()
             sensors[:, 2] = cfg.height
             visible = None
-            if cfg.occlusion and world is not None and hasattr(world, "model"):
-                visible = line_of_sight(world.model, world.data, sensors, self.field.centres(t), world.robot_body_ids)
+            if cfg.occlusion and world is not None and world.model is not None:
+                shift = np.zeros(3) if offset is None else np.asarray(offset, dtype=float)
+                visible = line_of_sight(world.model, world.data, sensors - shift, self.field.centres(t) - shift,
+                                        world.robot_body_ids)
             value = ldr_scan(self.field, sensors, yaws, t, cfg.scan_steps, cfg.directional_exponent, visible)
         else:
-            value = point_reading(self.field, positions_w, t)
+            value = point_reading(self.field, positions, t)
         if cfg.noise > 0:
             value = value * (1.0 + cfg.noise * self.rng.standard_normal(value.shape))
         return np.where(self.failed, 0.0, value)
