@@ -198,3 +198,55 @@ def test_ground_and_water_robots_in_mujoco_follow_the_bridge(tmp_path, kind, aut
             assert np.abs(s.world.positions()[:, 2] - start[:, 2]).max() < 0.05
     finally:
         s.close()
+
+
+def test_a_dry_run_commands_nothing_even_to_a_vehicle_that_comes_back(mission, sim, tmp_path):
+    from pymavlink import mavutil
+
+    b = make_bridge(mission, sim.endpoints(), BridgeOptions(dry_run=True, log_dir=str(tmp_path / "logs")),
+                    field=mission_field(mission))
+
+    def progress(it, br):
+        if it == 0:
+            sim.em.link_down[2] = True
+            br.pump(2.5)
+        if it == 1:
+            sim.em.link_down[2] = False
+            br.pump(1.5, until=lambda: br.vehicles[2].retired)
+
+    out = fly(b, 3, progress)
+    assert out["status"] == "ok", out
+    conn = mavutil.mavlink_connection(str(tmp_path / "logs" / "vehicle3.tlog"))
+    sent, requests = [], 0
+    while (m := conn.recv_match(blocking=False)) is not None:
+        if m.get_srcSystem() != 255:
+            continue
+        if m.get_type() in ("COMMAND_LONG", "COMMAND_INT") and m.command in (511, 512):
+            requests += 1  # stream rates and message requests: allowed in a dry run
+        elif m.get_type() in ("COMMAND_LONG", "COMMAND_INT", "SET_MODE", "SET_POSITION_TARGET_LOCAL_NED"):
+            sent.append((m.get_type(), getattr(m, "command", None)))
+    assert sent == [] and requests > 0
+    assert not sim.em.ap.armed.any()
+
+
+@pytest.mark.parametrize("fence, needle", [
+    ("geofence = { min = [5.0, 5.0], max = [1.0, 1.0] }", "mavlink.geofence"),
+    ('geofence = { shape = "cylinder", radius = 3.0, margin = 4.0 }', "mavlink.geofence.margin"),
+])
+def test_a_fence_with_no_room_is_refused(tmp_path, fence, needle):
+    from bmo3d.errors import BmoInputError
+    from bmo3d.mavlink.flight import resolve_fence
+    from bmo3d.mavlink.settings import mavlink_settings
+    from bmo3d.mission import load_mission
+
+    path = tmp_path / "bad_fence.toml"
+    path.write_text(MISSION.replace("geofence = { floor = 1.0, ceiling = 3.0, min = [0.5, 0.5], max = [5.0, 5.0] }",
+                                    fence))
+    m = load_mission(path)
+    with pytest.raises(BmoInputError, match=needle):
+        resolve_fence(m, mavlink_settings(m))
+
+
+def test_an_endpoint_without_a_host_listens_on_loopback_only():
+    assert Endpoint.parse("udpin:14540").host == "127.0.0.1"
+    assert Endpoint.parse("udpin:0.0.0.0:14540").host == "0.0.0.0"

@@ -167,8 +167,11 @@ class Bridge:
                 v.lost = False
                 if not v.retired:
                     v.retired = True
-                    self._event(v, f"back after loss: told to {self.cfg.on_return}")
-                    self._send_mode(v, Mode.RTL if self.cfg.on_return == "rtl" else Mode.HOLD)
+                    if self.opt.dry_run:  # a dry run commands nothing, not even a returning vehicle
+                        self._event(v, f"back after loss: would be told to {self.cfg.on_return} (dry run)")
+                    else:
+                        self._event(v, f"back after loss: told to {self.cfg.on_return}")
+                        self._send_mode(v, Mode.RTL if self.cfg.on_return == "rtl" else Mode.HOLD)
         elif t == "LOCAL_POSITION_NED":
             v.local_ned = np.array([msg.x, msg.y, msg.z])
         elif t == "GPS_GLOBAL_ORIGIN":

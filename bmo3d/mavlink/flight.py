@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from bmo3d import metrics
+from bmo3d.errors import BmoInputError
 from bmo3d.mavlink.bridge import Bridge, BridgeError, BridgeOptions
 from bmo3d.mavlink.safety import Fence
 from bmo3d.mavlink.settings import MavlinkCfg, mavlink_settings
@@ -55,7 +56,15 @@ def resolve_fence(mission, cfg: MavlinkCfg) -> Fence:
     radius = g.radius if g.radius is not None else float(np.min(hi - lo) / 2)
     ceiling = g.ceiling if g.ceiling is not None else float(getattr(a, "ceiling", 120.0))
     m = g.margin
-    return Fence(g.shape, lo + m, hi - m, center, max(radius - m, 0.0), g.floor, ceiling)
+    if g.shape == "cylinder":
+        if radius - m <= 0:
+            raise BmoInputError(f"mavlink.geofence.margin: {m} m leaves no room in a fence of radius {radius} m")
+    elif np.any(hi - lo - 2 * m <= 0):
+        raise BmoInputError(f"mavlink.geofence: expected max > min with room for the margin {m} m, "
+                            f"got min {lo.tolist()} and max {hi.tolist()}")
+    if ceiling <= g.floor:
+        raise BmoInputError(f"mavlink.geofence.ceiling: expected a height above the floor {g.floor} m, got {ceiling}")
+    return Fence(g.shape, lo + m, hi - m, center, radius - m, g.floor, ceiling)
 
 
 def make_bridge(mission, endpoints, options: BridgeOptions, field=None) -> Bridge:

@@ -80,7 +80,8 @@ class Endpoint:
             raise BmoInputError(f"--vehicles {text!r}: the port must be a number") from None
         if not 0 < port_n < 65536:
             raise BmoInputError(f"--vehicles {text!r}: the port must be 1-65535")
-        return cls("udpout" if mode == "udpout" else "udpin", host or "0.0.0.0", port_n)
+        # No host means this machine only; listening on every interface must be asked for (0.0.0.0).
+        return cls("udpout" if mode == "udpout" else "udpin", host or "127.0.0.1", port_n)
 
     def __str__(self) -> str:
         return f"{self.mode}:{self.host}:{self.port}"
@@ -121,7 +122,9 @@ class Link:
                 raise BmoInputError(f"{endpoint}: cannot listen there ({exc.strerror})") from None
             remote, follow = None, True
         else:
-            sock.bind(("0.0.0.0", 0))
+            # A vehicle on this machine is answered on loopback only; a remote one on any interface.
+            local = endpoint.host.startswith("127.") or endpoint.host == "localhost"
+            sock.bind(("127.0.0.1" if local else "0.0.0.0", 0))
             remote, follow = (endpoint.host, endpoint.port), False
         sock.setblocking(False)
         return cls(sock, system_id, component_id, remote=remote, tlog=tlog, follow_sender=follow)
