@@ -99,8 +99,8 @@ class BMOCfg:
     step_size: float = 0.10
     adaptive_step: bool = False
     min_step: float | None = None
-    step_shrink: float = 0.5
-    step_grow: float = 1.0
+    step_shrink: float = 0.7
+    step_grow: float = 1.5
     move_timeout_s: float = 8.0
     sense_time_s: float = 0.0
 
@@ -110,6 +110,15 @@ class BMOCfg:
         check(self.step_size > 0, "step_size", "a number > 0", self.step_size)
         check(self.move_timeout_s > 0, "move_timeout_s", "a number > 0", self.move_timeout_s)
         check(self.sense_time_s >= 0, "sense_time_s", "a number >= 0", self.sense_time_s)
+        self.swarm_config()  # the adaptive-step factors are checked on load, not mid-run
+
+    def swarm_config(self):
+        """These parameters as a :class:`bmo3d.swarm.BMOConfig`."""
+        from bmo3d.swarm import BMOConfig
+
+        return BMOConfig(b1=self.b1, b2=self.b2, uv0=self.uv0, step_size=self.step_size,
+                         adaptive_step=self.adaptive_step, min_step=self.min_step,
+                         step_shrink=self.step_shrink, step_grow=self.step_grow)
 
 
 @dataclass(frozen=True)
@@ -213,6 +222,11 @@ class Mission:
 
     def __post_init__(self):
         check(self.iterations >= 1, "iterations", "an integer >= 1", self.iterations)
+        check(self.seed >= 0, "seed", "an integer >= 0", self.seed)
+        sphere = self.arena.shape == "sphere"
+        if sphere and self.vehicles.type != "point":
+            raise ValueError(f"vehicles.type: a sphere arena holds point agents (satellites); "
+                             f"expected 'point', got {self.vehicles.type!r}")
         for k, f in enumerate(self.faults):
             if f.robot is not None and f.robot >= self.vehicles.count:
                 raise ValueError(f"faults[{k}].robot: expected an index below vehicles.count "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from bmo3d.commands import seed_arg
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.registry import FIELDS
 from bmo3d.progress import Progress
@@ -21,7 +22,7 @@ def register(sub) -> None:
     p.add_argument("--b1", type=float, default=0.3, help="UV memory in [0, 1] (default 0.3)")
     p.add_argument("--b2", type=float, default=25.0, help="fitness weight > 1 (default 25)")
     p.add_argument("--dim", type=int, default=None, help="dimension D (gaussian: any; others fixed)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=seed_arg, default=0, help="random seed (default 0)")
     p.add_argument("--algorithm", choices=["bmo", "gso"], default="bmo")
     p.add_argument("--adaptive-step", action="store_true", help="shrink steps near peaks (beyond the paper)")
     p.add_argument("--capture-radius", type=float, default=None, help="capture radius (default: the field's)")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
+from bmo3d.commands import seed_arg
 from bmo3d.errors import BmoInputError
 
 DEFAULT_MISSION = "bflybot_one_lamp"
@@ -18,7 +19,7 @@ def register(sub) -> None:
                    help=f"a mission .toml file or a built-in name (default {DEFAULT_MISSION})")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a mission value, e.g. --set bmo.step_size=0.05 (repeatable)")
-    p.add_argument("--seed", type=int, default=None, help="random seed (default: the mission's)")
+    p.add_argument("--seed", type=seed_arg, default=None, help="random seed (default: the mission's)")
     p.add_argument("--iterations", type=int, default=None, help="BMO iterations (default: the mission's)")
     p.add_argument("--out", default=None, metavar="DIR", help="write trajectories, metrics and plots here")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -181,5 +181,8 @@ def build_field(mission) -> Field:
 
 
 def validate_field(mission) -> None:
-    """Raise :class:`BmoInputError` unless the mission's field table builds."""
-    build_field(mission)
+    """Raise :class:`BmoInputError` unless the mission's field table builds and suits the arena."""
+    field = build_field(mission)
+    if mission.arena.shape == "sphere" and field.dim != 3:
+        raise BmoInputError(f"field.type: a sphere arena needs a field on the sphere (seismic, north_pole), "
+                            f"got the {field.dim}-D {mission.field.get('type')!r}")

@@ -23,9 +23,7 @@ def place(vehicles, lo: np.ndarray, hi: np.ndarray, min_separation: float, rng: 
     if np.any(hi <= lo):
         raise BmoInputError("vehicles.margin: leaves no room in the arena")
     if vehicles.placement == "grid":
-        side = int(np.ceil(np.sqrt(n)))
-        gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], side), np.linspace(lo[1], hi[1], side))
-        return np.stack([gx.ravel(), gy.ravel()], axis=1)[:n]
+        return _grid(n, lo, hi, min_separation, within)
     mid = (lo + hi) / 2
     if vehicles.placement == "quadrants":
         boxes = [(np.array([mid[0], mid[1]]), hi), (np.array([lo[0], mid[1]]), np.array([mid[0], hi[1]])),
@@ -47,6 +45,21 @@ def place(vehicles, lo: np.ndarray, hi: np.ndarray, min_separation: float, rng: 
             raise BmoInputError(f"vehicles.count: cannot place {n} robots {min_separation} m apart in the arena")
         out[i] = p
     return out
+
+
+def _grid(n: int, lo: np.ndarray, hi: np.ndarray, min_separation: float, within) -> np.ndarray:
+    """The first ``n`` points of the finest square grid (inside ``within``, if given) that holds them."""
+    for side in range(int(np.ceil(np.sqrt(n))), 4 * int(np.ceil(np.sqrt(n))) + 8):
+        gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], side), np.linspace(lo[1], hi[1], side))
+        pts = np.stack([gx.ravel(), gy.ravel()], axis=1)
+        if within is not None:
+            pts = pts[np.linalg.norm(pts - within[0], axis=1) <= within[1]]
+        if len(pts) >= n:
+            spacing = float(np.min((hi - lo) / max(side - 1, 1)))
+            if spacing < min_separation:
+                break
+            return pts[:n]
+    raise BmoInputError(f"vehicles.count: a grid of {n} robots {min_separation} m apart does not fit in the arena")
 
 
 def run_rngs(seed: int) -> list[np.random.Generator]:

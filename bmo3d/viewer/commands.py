@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from bmo3d.commands import seed_arg
 from bmo3d.errors import BmoInputError
 
 
@@ -15,7 +16,7 @@ def register(sub) -> None:
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a mission value, e.g. --set bmo.step_size=0.05 (repeatable)")
-    p.add_argument("--seed", type=int, default=None, help="random seed (default: the mission's)")
+    p.add_argument("--seed", type=seed_arg, default=None, help="random seed (default: the mission's)")
     p.add_argument("--fps", type=float, default=30.0, help="scene updates per second at most (default 30)")
     p.set_defaults(func=view)
 
