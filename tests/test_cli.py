@@ -52,6 +52,11 @@ def test_optimize_table_output(capsys):
     (["run", "--set", "bmo.step_size=-1"], "bmo.step_size"),
     (["run", "--set", "vehicles.count=many"], "vehicles.count: expected an integer"),
     (["run", "--iterations", "0"], "--iterations"),
+    (["run", "--seed", "-1"], "--seed"),
+    (["optimize", "three-peaks", "--seed", "-1"], "--seed"),
+    (["run", "--set", "arena.shape=sphere"], "sphere arena holds point agents"),
+    (["run", "--set", "bmo.adaptive_step=true", "--set", "bmo.min_step=1.0"], "bmo.min_step"),
+    (["run", "--set", 'vehicles.placement="grid"', "--set", "vehicles.count=100"], "does not fit"),
 ])
 def test_bad_input_is_one_line_and_exit_2(args, needle):
     p = run_cli(*args)

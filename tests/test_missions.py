@@ -67,6 +67,12 @@ def test_quadrant_placement_puts_an_equal_share_in_each_quadrant():
     assert sorted(np.bincount(quadrant, minlength=4)) == [2, 2, 2, 2]
 
 
+def test_grid_placement_stays_inside_a_round_arena():
+    sim = Simulation(load_mission("bflybot_two_lamps", ['vehicles.placement="grid"']), seed=0)
+    r = np.linalg.norm(sim.positions()[:, :2] - 1.15, axis=1)
+    assert (r <= 1.15 - 0.15 + 1e-9).all()
+
+
 def test_overrides_change_the_mission():
     m = load_mission("bflybot_one_lamp", ["bmo.step_size=0.05", "vehicles.count=6", "faults=[]"])
     assert m.bmo.step_size == 0.05 and m.vehicles.count == 6
