@@ -1,0 +1,14 @@
+"""Mission-file types for the application fields: ``fire``, ``seismic`` (and ``north_pole``), ``ships``, ``drift``.
+
+Importing this module registers the types with :mod:`bmo3d.fields.factory`. Each ``[field]`` table
+maps onto a typed ``*Cfg`` dataclass (unknown keys and wrong types are one error naming the key),
+the field's own validators check the values (their ``fire.`` / ``ships.`` / ``image.`` / ``drift.``
+prefixes are rewritten to the mission key, e.g. ``field.wind_speed``), and the field returned
+carries a ``mission_metrics(sim)`` method whose figures the runner adds to ``bmo3d run --json``.
+
+Coordinates are the mission frame: the arena's lower-left corner is ``arena.origin``, and every
+position in a field table (ignitions, patches) is in that frame. On a sphere arena the field lives
+on the sphere of ``arena.radius`` (any unit; the km figures always use the earth's radius).
+"""
+
+from bmo3d.fields.mission_types import drift, fire, seismic, ships  # noqa: F401  (they register)

@@ -1,0 +1,65 @@
+"""``type = "drift"``: floating patches that drift with a current and spread."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from bmo3d.config import build, check
+from bmo3d.errors import BmoInputError
+from bmo3d.fields.drift import DriftingPatches
+from bmo3d.fields.factory import register_field_type
+from bmo3d.fields.mission_types._common import _frame, _need_box, _renamed
+
+
+@dataclass(frozen=True)
+class PatchCfg:
+    """One floating patch: ``position`` [x, y] m at t = 0, ``mass``, ``sigma0`` m, a ``name``."""
+
+    position: list[float]
+    mass: float = 1.0
+    sigma0: float = 3.0
+    name: str = ""
+
+    def __post_init__(self):
+        check(len(self.position) == 2, "position", "[x, y]", self.position)
+        check(self.mass > 0, "mass", "a number > 0", self.mass)
+        check(self.sigma0 > 0, "sigma0", "a number > 0", self.sigma0)
+
+
+@dataclass(frozen=True)
+class DriftCfg:
+    """``type = "drift"``: ``[[field.patches]]`` carried by a uniform ``current`` [u, v] m/s and spreading
+    with ``diffusivity`` m^2/s (exact advection-diffusion of Gaussian patches)."""
+
+    type: str
+    patches: list[PatchCfg]
+    current: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    diffusivity: float = 0.01
+
+    def __post_init__(self):
+        check(len(self.patches) >= 1, "patches", "at least one [[field.patches]] table", self.patches)
+        check(len(self.current) == 2, "current", "[u, v] in m/s", self.current)
+        check(self.diffusivity >= 0, "diffusivity", "a number >= 0", self.diffusivity)
+
+
+@dataclass(frozen=True)
+class _Named:
+    name: str
+    rgba: tuple = (0.1, 0.8, 0.3, 1.0)
+
+
+def _drift(table, mission, where):
+    _need_box(mission, where, "drift")
+    cfg = build(DriftCfg, table, where)
+    lo, hi = _frame(mission)
+    try:
+        f = DriftingPatches([p.position for p in cfg.patches], masses=[p.mass for p in cfg.patches],
+                            sigma0=[p.sigma0 for p in cfg.patches], current=cfg.current,
+                            diffusivity=cfg.diffusivity, bounds=(lo, hi))
+    except BmoInputError as exc:
+        raise _renamed(exc, where, ("drift.",)) from None
+    f.source_cfgs = [_Named(p.name or f"patch {k}") for k, p in enumerate(cfg.patches)]
+    return f
+
+
+register_field_type("drift", _drift)

@@ -1,0 +1,112 @@
+"""``type = "seismic"`` and ``"north_pole"``: fields on a sphere arena (satellites)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from bmo3d.config import build, check
+from bmo3d.errors import BmoInputError
+from bmo3d.fields.factory import register_field_type
+from bmo3d.fields.seismic import (
+    EARTH_RADIUS_KM,
+    NorthPoleField,
+    SeismicField,
+    capture_errors_km,
+    central_angle,
+    load_earthquakes,
+)
+from bmo3d.fields.mission_types._common import _r, _renamed
+
+
+@dataclass(frozen=True)
+class SeismicCfg:
+    """``type = "seismic"``: ``mode = "hotspots"`` (vMF kernels of ``width_deg`` at the epicentres of
+    ``events``, name prefixes in ``catalog``, default all of bmo3d's USGS table) or
+    ``"north_pole"`` (the paper's case: fitness is the height on the sphere). ``capture_km``: a
+    hotspot is captured with a satellite that close (great circle on the earth of ``earth_radius_km``)."""
+
+    type: str
+    mode: str = "hotspots"
+    events: list[str] | None = None
+    catalog: str | None = None
+    width_deg: float = 15.0
+    capture_km: float = 150.0
+    earth_radius_km: float = EARTH_RADIUS_KM
+
+    def __post_init__(self):
+        check(self.mode in ("hotspots", "north_pole"), "mode", "'hotspots' or 'north_pole'", self.mode)
+        check(self.capture_km > 0, "capture_km", "a number > 0", self.capture_km)
+        check(self.earth_radius_km > 0, "earth_radius_km", "a number > 0", self.earth_radius_km)
+
+
+def _sphere_metrics(sim) -> dict:
+    """Largest relative departure of any agent from the sphere over the whole run."""
+    rad = sim.mission.arena.radius
+    err = max((float(np.abs(np.linalg.norm(r.positions, axis=1) / rad - 1).max()) for r in sim.records), default=0.0)
+    return {"sphere_radius_error_rel": err}
+
+
+class HotspotMissionField(SeismicField):
+    """Seismic hotspots with event names; metrics: great-circle capture errors in km."""
+
+    def __init__(self, names, cfg: SeismicCfg, **kw):
+        super().__init__(**kw)
+        self.names = list(names)
+        self.cfg = cfg
+
+    def mission_metrics(self, sim) -> dict:
+        pos = sim.positions()[sim.alive]
+        err = capture_errors_km(pos, self.peaks(), self.cfg.earth_radius_km)
+        hot = [{"name": n, "lat": float(la), "lon": float(lo), "great_circle_error_km": _r(e, 1),
+                "captured": bool(e <= self.cfg.capture_km)}
+               for n, la, lo, e in zip(self.names, self.lat, self.lon, err)]
+        return {"seismic": {"capture_km": self.cfg.capture_km, "hotspots": hot,
+                            "hotspots_captured": int((err <= self.cfg.capture_km).sum()),
+                            "mean_error_captured_km": _r(err[err <= self.cfg.capture_km].mean(), 1)
+                            if (err <= self.cfg.capture_km).any() else None,
+                            **_sphere_metrics(sim)}}
+
+
+class PoleMissionField(NorthPoleField):
+    """The paper's north-pole case; metrics: how far the agents are from the pole."""
+
+    def __init__(self, cfg: SeismicCfg, **kw):
+        super().__init__(**kw)
+        self.cfg = cfg
+
+    def mission_metrics(self, sim) -> dict:
+        deg = np.degrees(central_angle(sim.positions()[sim.alive], self.peaks())).ravel()
+        return {"north_pole": {"max_angle_deg": _r(deg.max(), 4), "mean_angle_deg": _r(deg.mean(), 4),
+                               "max_error_km": _r(np.radians(deg.max()) * self.cfg.earth_radius_km, 1),
+                               **_sphere_metrics(sim)}}
+
+
+def _seismic(table, mission, where, mode=None):
+    if mission.arena.shape != "sphere":
+        raise BmoInputError(f"arena.shape: expected 'sphere' for field type {table.get('type')!r}, "
+                            f"got {mission.arena.shape!r}")
+    cfg = build(SeismicCfg, table, where)
+    if mode is not None:
+        if "mode" in table and table["mode"] != mode:
+            raise BmoInputError(f"{where}.mode: expected {mode!r} for type {cfg.type!r}, got {table['mode']!r}")
+        cfg = replace(cfg, mode=mode)
+    radius = mission.arena.radius
+    if cfg.mode == "north_pole":
+        return PoleMissionField(cfg, radius=radius)
+    try:
+        quakes = load_earthquakes(cfg.catalog)
+        if cfg.events is not None:
+            try:
+                quakes = quakes.select(cfg.events)
+            except BmoInputError as exc:
+                raise BmoInputError(f"{where}.events: {str(exc).removeprefix('earthquakes: ')}") from None
+        return HotspotMissionField(quakes.name, cfg, lat=quakes.latitude, lon=quakes.longitude,
+                                   magnitudes=quakes.magnitude, radius=radius, width_deg=cfg.width_deg)
+    except BmoInputError as exc:
+        raise _renamed(exc, where, ("seismic.",)) if not str(exc).startswith(where) else exc from None
+
+
+register_field_type("seismic", _seismic)
+register_field_type("north_pole", lambda table, mission, where: _seismic(table, mission, where, "north_pole"))
