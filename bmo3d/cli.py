@@ -30,7 +30,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="bmo3d", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="bmo3d", description="bmo3d: a 3-D swarm simulator for Butterfly Mating Optimization.",
+                     epilog="Start with `bmo3d run` (the paper's single-lamp mission); `bmo3d COMMAND --help` for each.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         try:
