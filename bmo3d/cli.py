@@ -24,6 +24,15 @@ COMMAND_MODULES = [
 ]
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("bmo3d")
+    except PackageNotFoundError:  # a source tree that was never installed
+        return "source"
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse's own errors: one line, exit 2
         self.exit(2, f"{self.prog}: {message}\n")
@@ -32,6 +41,7 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="bmo3d", description="bmo3d: a 3-D swarm simulator for Butterfly Mating Optimization.",
                      epilog="Start with `bmo3d run` (the paper's single-lamp mission); `bmo3d COMMAND --help` for each.")
+    parser.add_argument("--version", action="version", version=f"bmo3d {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         try:
