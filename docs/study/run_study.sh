@@ -1,6 +1,6 @@
 #!/bin/sh
 # The study in docs/study/README.md, made with `bmo3d sweep` and `bmo3d report`.
-# Run from the repository root:  PYTHONPATH=. sh docs/study/run_study.sh   (about 15 min on 2 cores)
+# Run from the repository root:  PYTHONPATH=. sh docs/study/run_study.sh   (about 6 min on 2 cores)
 # Extra arguments go to every sweep (e.g. --resume after an interruption). S and P pick the folders.
 # Run it on a frozen checkout (git archive HEAD | tar -x -C /tmp/snap): in a shared working tree
 # the simulator may change during the sweeps (the code column of the tables shows it).
@@ -9,6 +9,7 @@ PY=${PY:-python}
 S=${S:-docs/study/sweeps}
 P=${P:-docs/study/png}
 W=${WORKERS:-2}
+T=${T:-$(mktemp -d)}  # every plot of every report
 
 # 1. Step size vs convergence time and accuracy, single lamp (paper: 5, 10, 20 cm)
 $PY -m bmo3d sweep bflybot_one_lamp --grid bmo.step_size=0.05,0.10,0.20 --seeds 5 --workers $W --out $S/step_size "$@"
@@ -25,5 +26,16 @@ $PY -m bmo3d sweep optimize:three-peaks --grid algorithm=bmo,gso --grid agents=1
 $PY -m bmo3d sweep optimize:rastrigin --grid algorithm=bmo,gso --grid agents=25,50,100,200 --seeds 5 --workers $W --reuse-workers --out $S/bmo_gso_rastrigin "$@"
 
 for d in step_size placement two_lamps bflybot_lamps_linear bflybot_lamp_circle bflybot_lamps_updown bmo_gso_three_peaks bmo_gso_rastrigin; do
-  $PY -m bmo3d report $S/$d --png-dir $P/$d
+  $PY -m bmo3d report $S/$d --png-dir $T/$d --out $T/$d.html
+done
+# The plots the README shows, as $P/<sweep>--<metric>.png (every plot stays in $T/<sweep>/)
+mkdir -p $P
+for f in step_size/sweep.converged_s step_size/success step_size/sweep.robot_distance_m.mean_second_half \
+         step_size/sources.0.robots_within placement/sweep.converged_s \
+         two_lamps/sources.0.robots_within two_lamps/sources.1.robots_within \
+         bflybot_lamps_linear/tracking_error_m.mean_second_half bflybot_lamp_circle/tracking_error_m.mean_second_half \
+         bflybot_lamps_updown/tracking_error_m.mean_second_half \
+         bmo_gso_three_peaks/peaks_captured bmo_gso_three_peaks/mean_distance_to_peak \
+         bmo_gso_rastrigin/peaks_captured bmo_gso_rastrigin/mean_distance_to_peak; do
+  cp "$T/$f.png" "$P/$(dirname $f)--$(basename $f).png"
 done
