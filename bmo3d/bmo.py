@@ -35,15 +35,14 @@ def update_uv(uv: np.ndarray, fitness: np.ndarray, b1: float, b2: float) -> np.n
     return np.maximum(0.0, b1 * np.asarray(uv, dtype=float) + b2 * np.asarray(fitness, dtype=float))
 
 
-def _row_distances(positions: np.ndarray, rows: slice, out: np.ndarray) -> np.ndarray:
-    """Distances from the Bflies in ``rows`` to all Bflies, into ``out`` (rows, N), floored.
+def _distances(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Distances from every point of ``a`` to every point of ``b``, into ``out``, floored.
 
     scipy's cdist sums the squared coordinate differences in index order, so a plain loop over
     the same formula gives the same bits (the reference tests rely on it).
     """
-    cdist(positions[rows], positions, "euclidean", out=out)
-    np.maximum(out, MIN_DISTANCE, out=out)
-    return out
+    cdist(a, b, "euclidean", out=out)
+    return np.maximum(out, MIN_DISTANCE, out=out)
 
 
 def _chunks(n: int, chunk: int | None) -> list[slice]:
@@ -53,7 +52,7 @@ def _chunks(n: int, chunk: int | None) -> list[slice]:
 
 def _inverse_distances(positions: np.ndarray, rows: slice, radius: float | None, out: np.ndarray) -> np.ndarray:
     """``out[r, j] = 1 / d_rj`` for the Bflies in ``rows``; zero on the diagonal and beyond ``radius``."""
-    d = _row_distances(positions, rows, out)
+    d = _distances(positions[rows], positions, out)
     if radius is not None:
         far = d > radius
     inv = np.divide(1.0, d, out=d)
@@ -231,13 +230,8 @@ def received_share_normalisers(own_positions: np.ndarray, rx_positions: np.ndarr
     message arrives and the estimates are the broadcast positions.
     """
     n = own_positions.shape[0]
-    inv = np.divide(1.0, _row_distances_between(own_positions, rx_positions, np.empty((n, n))))
+    inv = np.divide(1.0, _distances(own_positions, rx_positions, np.empty((n, n))))
     return (inv * valid).sum(axis=1)
-
-
-def _row_distances_between(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
-    cdist(a, b, "euclidean", out=out)
-    return np.maximum(out, MIN_DISTANCE, out=out)
 
 
 def select_lmates_received(uv: np.ndarray, fitness: np.ndarray, positions: np.ndarray, rx_uv: np.ndarray,
@@ -252,7 +246,7 @@ def select_lmates_received(uv: np.ndarray, fitness: np.ndarray, positions: np.nd
     lower index. O(N^2) memory: for robot swarms, not for the 10^4-Bfly benchmarks.
     """
     n = positions.shape[0]
-    inv = np.divide(1.0, _row_distances_between(positions, rx_positions, np.empty((n, n))))
+    inv = np.divide(1.0, _distances(positions, rx_positions, np.empty((n, n))))
     w = _received_weights(np.asarray(rx_uv, dtype=float), np.asarray(rx_norms, dtype=float))
     score = inv * w[None, :]
     ok = valid & (rx_uv[None, :] > uv[:, None]) & (rx_fitness[None, :] > fitness[:, None])

@@ -105,12 +105,9 @@ class BMOCfg:
     sense_time_s: float = 0.0
 
     def __post_init__(self):
-        check(0 <= self.b1 <= 1, "b1", "a number in [0, 1]", self.b1)
-        check(self.b2 > 1, "b2", "a number > 1", self.b2)
-        check(self.step_size > 0, "step_size", "a number > 0", self.step_size)
         check(self.move_timeout_s > 0, "move_timeout_s", "a number > 0", self.move_timeout_s)
         check(self.sense_time_s >= 0, "sense_time_s", "a number >= 0", self.sense_time_s)
-        self.swarm_config()  # the adaptive-step factors are checked on load, not mid-run
+        self.swarm_config()  # b1, b2, step size and the adaptive-step factors: one set of checks
 
     def swarm_config(self):
         """These parameters as a :class:`bmo3d.swarm.BMOConfig`."""

@@ -65,11 +65,9 @@ class Simulation:
         v = m.vehicles
         self.kind = v.type
         n = v.count
-        lo = np.asarray(m.arena.origin, dtype=float)
-        hi = lo + np.asarray(m.arena.size, dtype=float)
-        self.offset = np.zeros(3)
+        self.offset = np.zeros(3)  # where the mission frame's origin sits in the centred MuJoCo world
         if self.sphere is None:
-            self.offset[:2] = (lo + hi) / 2
+            self.offset[:2] = np.asarray(m.arena.origin, dtype=float) + np.asarray(m.arena.size, dtype=float) / 2
         start = initial_positions(m, rng_place)  # (N, 3) mission frame
         self.world = self._build_world(start)
         self.iteration = 0
@@ -149,9 +147,6 @@ class Simulation:
     def sources(self) -> np.ndarray | None:
         """True source positions now, ``(P, D)`` in the mission frame."""
         return self.field.peaks(self.time)
-
-    def _sense_points(self, pos: np.ndarray) -> np.ndarray:
-        return pos
 
     def _update_sources(self) -> None:
         specs = self._marker_specs(self.time)
