@@ -57,10 +57,37 @@ class Box:
         return self.lo + np.where(u > span, 2 * span - u, u)
 
     def step(self, positions, lmates, step_size):
-        return self.contain(bmo.move(positions, lmates, step_size))
+        return self.toward(positions, np.asarray(positions)[lmates], step_size)
+
+    def toward(self, positions, mates, step_size):
+        """A straight step of ``step_size`` from each position toward its mate, kept inside."""
+        return self.contain(bmo.move_toward(positions, mates, step_size))
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Euclidean distance between matching rows (or broadcast) of ``a`` and ``b``."""
+        return np.linalg.norm(np.asarray(a) - np.asarray(b), axis=-1)
+
+
+@dataclass(frozen=True)
+class Disc:
+    """A round arena: points kept within ``radius`` of ``center`` in x, y (any further axes free)."""
+
+    center: np.ndarray
+    radius: float
+    dim: int = 2
+
+    def contain(self, points: np.ndarray) -> np.ndarray:
+        p = np.array(points, dtype=float)
+        off = p[:, :2] - np.asarray(self.center, dtype=float)
+        r = np.linalg.norm(off, axis=1)
+        scale = np.minimum(1.0, self.radius / np.maximum(r, 1e-12))
+        p[:, :2] = np.asarray(self.center, dtype=float) + off * scale[:, None]
+        return p
+
+    def toward(self, positions, mates, step_size):
+        return self.contain(bmo.move_toward(positions, mates, step_size))
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.linalg.norm(np.asarray(a) - np.asarray(b), axis=-1)
 
 
@@ -87,9 +114,35 @@ class Sphere:
     def step(self, positions, lmates, step_size):
         return bmo.move_on_sphere(positions, lmates, step_size, radius=self.radius)
 
+    def toward(self, positions, mates, step_size):
+        """A geodesic step of arc ``step_size`` from each position toward its mate."""
+        return bmo.move_toward_on_sphere(self.contain(np.asarray(positions, dtype=float)),
+                                         self.contain(np.asarray(mates, dtype=float)), step_size, radius=self.radius)
+
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Great-circle distance (arc length on this sphere)."""
         a = np.asarray(a, dtype=float)
         b = np.asarray(b, dtype=float)
         cos = np.sum(a * b, axis=-1) / (np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1))
         return self.radius * np.arccos(np.clip(cos, -1.0, 1.0))
+
+
+#: Targets stay this far (m) inside a mission arena's walls.
+ARENA_INSET = 0.02
+
+
+def mission_space(mission) -> tuple[Box | Disc | Sphere, int]:
+    """(space, planning dimension) of a mission's robots: a sphere, the round arena or the arena box
+    (inset by :data:`ARENA_INSET`); quadrotors plan in 3-D, everything else on the plane."""
+    a = mission.arena
+    if a.shape == "sphere":
+        return Sphere(a.radius), 3
+    dim = 3 if mission.vehicles.type == "quadrotor" else 2
+    lo = np.asarray(a.origin, dtype=float) + ARENA_INSET
+    hi = np.asarray(a.origin, dtype=float) + np.asarray(a.size, dtype=float) - ARENA_INSET
+    if a.boundary == "circle":
+        center = np.asarray(a.origin, dtype=float) + np.asarray(a.size, dtype=float) / 2
+        return Disc(center, float(min(a.size)) / 2 - ARENA_INSET, dim), dim
+    if dim == 3:
+        lo, hi = np.append(lo, -np.inf), np.append(hi, np.inf)
+    return Box(lo, hi), dim

@@ -18,6 +18,7 @@ from typing import Literal
 
 from bmo3d.config import build, check
 from bmo3d.errors import BmoInputError
+from bmo3d.planner import BMOConfig
 
 VehicleType = Literal["bflybot", "waterbot", "quadrotor", "point"]
 
@@ -86,36 +87,25 @@ class ArenaCfg:
 
 
 @dataclass(frozen=True)
-class BMOCfg:
-    """BMO parameters (see :class:`bmo3d.swarm.BMOConfig`) plus the robots' timing.
+class BMOCfg(BMOConfig):
+    """The ``[bmo]`` table: the planner's :class:`bmo3d.planner.BMOConfig` (declared there, once) plus
+    the robots' timing.
 
-    ``step_size`` is in metres for robots (the paper's 10 cm). ``move_timeout_s`` caps the physics
-    time one movement may take; ``sense_time_s`` is the time of the LDR's 360-degree scan.
+    ``step_size`` is in metres for robots (default the paper's 10 cm). ``move_timeout_s`` caps the
+    physics time one movement may take; ``sense_time_s`` is the time of the LDR's 360-degree scan.
+    Robots share UV over their radio: its range is ``comms.range``, not ``bmo.comm_radius``.
     """
 
-    b1: float = 0.3
-    b2: float = 25.0
-    uv0: float = 10.0
     step_size: float = 0.10
-    adaptive_step: bool = False
-    min_step: float | None = None
-    step_shrink: float = 0.7
-    step_grow: float = 1.5
     move_timeout_s: float = 8.0
     sense_time_s: float = 0.0
 
     def __post_init__(self):
+        super().__post_init__()
+        check(self.comm_radius is None, "comm_radius", "no value: a mission's radio range is comms.range",
+              self.comm_radius)
         check(self.move_timeout_s > 0, "move_timeout_s", "a number > 0", self.move_timeout_s)
         check(self.sense_time_s >= 0, "sense_time_s", "a number >= 0", self.sense_time_s)
-        self.swarm_config()  # b1, b2, step size and the adaptive-step factors: one set of checks
-
-    def swarm_config(self):
-        """These parameters as a :class:`bmo3d.swarm.BMOConfig`."""
-        from bmo3d.swarm import BMOConfig
-
-        return BMOConfig(b1=self.b1, b2=self.b2, uv0=self.uv0, step_size=self.step_size,
-                         adaptive_step=self.adaptive_step, min_step=self.min_step,
-                         step_shrink=self.step_shrink, step_grow=self.step_grow)
 
 
 @dataclass(frozen=True)

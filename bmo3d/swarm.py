@@ -1,7 +1,7 @@
 """A small stateful swarm: BMO iterations against a field, with optional history.
 
-The state is a handful of arrays; each :meth:`Swarm.step` is the paper's iteration
-``sense -> update UV -> choose l-mates -> move`` built from the pure functions of :mod:`bmo3d.bmo`.
+The state is a handful of arrays; each :meth:`Swarm.step` senses the field and runs the one
+planner iteration, :func:`bmo3d.planner.iterate`.
 """
 
 from __future__ import annotations
@@ -10,70 +10,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bmo3d import bmo
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.base import Field
 from bmo3d.geometry import Box
+from bmo3d.planner import BMOConfig, PlanState, adapt_steps, iterate
 
-
-@dataclass(frozen=True)
-class BMOConfig:
-    """BMO parameters. Defaults are those the authors' group used on the 3-peaks benchmark.
-
-    Attributes:
-        b1: UV memory, ``0 <= b1 <= 1`` (0.3).
-        b2: weight of the current fitness, ``> 1`` (25).
-        uv0: every Bfly's initial UV (10).
-        step_size: ``Bs``, the step toward the l-mate, in field units (0.005 on ``[-3, 3]^2``).
-        comm_radius: a Bfly hears (and shares UV with) only Bflies within this distance; ``None``
-            is the paper's global communication.
-        adaptive_step: shrink a Bfly's step when it is its own l-mate or reverses direction.
-        step_shrink, step_grow: factors applied per iteration when adaptive (0.7, 1.5: tuned in
-            docs/adaptive_step.md; growth lets a step that shrank after an early turn recover).
-        min_step: the floor of the adaptive step (``step_size / 20`` when ``None``).
-    """
-
-    b1: float = 0.3
-    b2: float = 25.0
-    uv0: float = 10.0
-    step_size: float = 0.005
-    comm_radius: float | None = None
-    adaptive_step: bool = False
-    step_shrink: float = 0.7
-    step_grow: float = 1.5
-    min_step: float | None = None
-
-    def __post_init__(self):
-        if not (0.0 <= self.b1 <= 1.0):
-            raise BmoInputError(f"b1: expected a number in [0, 1], got {self.b1}")
-        if not self.b2 > 1.0:
-            raise BmoInputError(f"b2: expected a number > 1, got {self.b2}")
-        if not (np.isfinite(self.step_size) and self.step_size > 0):
-            raise BmoInputError(f"step_size: expected a number > 0, got {self.step_size}")
-        if self.comm_radius is not None and not self.comm_radius > 0:
-            raise BmoInputError(f"comm_radius: expected a number > 0, got {self.comm_radius}")
-        if not (0 < self.step_shrink <= 1):
-            raise BmoInputError(f"step_shrink: expected a number in (0, 1], got {self.step_shrink}")
-        if not self.step_grow >= 1:
-            raise BmoInputError(f"step_grow: expected a number >= 1, got {self.step_grow}")
-        if self.min_step is not None and not (0 < self.min_step <= self.step_size):
-            raise BmoInputError(f"min_step: expected a number in (0, step_size], got {self.min_step}")
-
-    @property
-    def step_floor(self) -> float:
-        return self.min_step if self.min_step is not None else self.step_size / 20
-
-
-def adapt_steps(steps, own_mate, move_prev, move_now, cfg: BMOConfig) -> np.ndarray:
-    """Per-Bfly step sizes for the next iteration (pure).
-
-    Shrink by ``step_shrink`` when a Bfly is its own l-mate or turned back (its move points against
-    its previous move); otherwise grow by ``step_grow``; always within ``[step_floor, step_size]``.
-    """
-    reversed_ = np.sum(move_prev * move_now, axis=1) < 0.0
-    shrink = own_mate | reversed_
-    new = np.where(shrink, steps * cfg.step_shrink, steps * cfg.step_grow)
-    return np.clip(new, cfg.step_floor, cfg.step_size)
+__all__ = ["BMOConfig", "Swarm", "History", "IterativeSwarm", "adapt_steps"]
 
 
 @dataclass
@@ -164,30 +106,29 @@ class Swarm(IterativeSwarm):
                  dt: float = 1.0):
         self.config = config or BMOConfig()
         self._place(field, n, space, seed, positions, dt)
-        self.uv = np.full(n, float(self.config.uv0))  # (N,)
+        self.state = PlanState.initial(n, self.space.dim, self.config)
         self.fitness = np.full(n, np.nan)  # (N,) last sensed
         self.lmates = np.arange(n)  # (N,)
-        self.steps = np.full(n, self.config.step_size)  # (N,) current step sizes
-        self._last_move = np.zeros_like(self.positions)
         self.iteration = 0
         self.history = History() if record else None
         if record:
             self.history.positions.append(self.positions.copy())
 
+    @property
+    def uv(self) -> np.ndarray:
+        return self.state.uv
+
+    @property
+    def steps(self) -> np.ndarray:
+        """(N,) current step sizes."""
+        return self.state.steps
+
     def step(self) -> None:
-        """One BMO iteration: sense, update UV, choose l-mates, move."""
-        cfg = self.config
+        """One BMO iteration: sense the field, then the planner's iteration."""
         t = self.t
-        self.fitness = self.field.value(self.positions, t)
-        self.uv = bmo.update_uv(self.uv, self.fitness, cfg.b1, cfg.b2)
-        self.lmates = bmo.select_lmates(self.uv, self.fitness, self.positions, radius=cfg.comm_radius)
-        new = self.space.step(self.positions, self.lmates, self.steps)
-        move_now = new - self.positions
-        if cfg.adaptive_step:
-            own = self.lmates == np.arange(self.n)
-            self.steps = adapt_steps(self.steps, own, self._last_move, move_now, cfg)
-        self._last_move = move_now
+        plan = iterate(self.config, self.space, self.state, self.positions, self.field.value(self.positions, t))
+        self.state, self.fitness, self.lmates = plan.state, plan.fitness, plan.lmates
         if self.history is not None:
-            self.history.record(t, self.uv, self.fitness, self.lmates, new)
-        self.positions = new
+            self.history.record(t, self.uv, self.fitness, self.lmates, plan.targets)
+        self.positions = plan.targets
         self.iteration += 1

@@ -13,13 +13,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from bmo3d import bmo
 from bmo3d.fields.factory import build_field
 from bmo3d.geometry import Sphere
 from bmo3d.mission import Mission
-from bmo3d.sim.comms import Channel
 from bmo3d.sim.localisation import Localisation
-from bmo3d.sim.placement import circle_boundary, initial_positions, run_rngs
+from bmo3d.planner import mission_planner
+from bmo3d.sim.placement import initial_positions, run_rngs
 from bmo3d.sim.point import PointWorld
 from bmo3d.sim.sensing import Sensors
 
@@ -72,14 +71,11 @@ class Simulation:
         self.world = self._build_world(start)
         self.iteration = 0
         self.records: list[IterationRecord] = []
-        self.uv = np.full(n, float(m.bmo.uv0))
         self.fitness = np.zeros(n)
         self.lmates = np.arange(n)
-        self.steps = np.full(n, m.bmo.step_size)
-        self._last_move = np.zeros((n, 3))
         self.alive = np.ones(n, dtype=bool)
         self.sensors = Sensors(self.field, m.sensing, n, rng_sense)
-        self.channel = Channel(n, m.comms, rng_comms)
+        self.planner = mission_planner(m, rng_comms)
         self._faults_done = [False] * len(m.faults)
         if self.kind == "quadrotor":
             self._take_off()
@@ -131,6 +127,15 @@ class Simulation:
                 break
 
     # --- state ------------------------------------------------------------------------------
+    @property
+    def uv(self) -> np.ndarray:
+        return self.planner.state.uv
+
+    @property
+    def channel(self):
+        """The robots' radio (:class:`bmo3d.sim.comms.Channel`)."""
+        return self.planner.radio
+
     @property
     def time(self) -> float:
         return self.world.time
@@ -186,25 +191,14 @@ class Simulation:
         self._update_sources()
         true = self.positions()
         fitness = self.sensors.read(true, w.yaws(), t, w, self.offset)
-        est = self.loc.estimates
-        alive = self.alive
-        self.uv = np.where(alive, bmo.update_uv(self.uv, fitness, m.bmo.b1, m.bmo.b2), self.uv)
-        self.fitness = fitness
-        # Two broadcast rounds: positions first (each robot's S_j needs its neighbours' positions),
-        # then UV, fitness and S_j. A robot decides from what reached it.
-        dim = 3 if (self.kind == "quadrotor" or self.sphere is not None) else 2
-        beacon = self.channel.broadcast(alive, true, "beacon", pos=est[:, :dim])
-        norms = bmo.received_share_normalisers(est[:, :dim], beacon["pos"][0], beacon.valid)
-        inbox = self.channel.broadcast(alive, true, "uv", pos=est[:, :dim], uv=self.uv, fit=fitness, norm=norms)
-        lmates = bmo.select_lmates_received(self.uv, fitness, est[:, :dim], inbox["uv"][0], inbox["fit"][0],
-                                            inbox["pos"][0], inbox["norm"][0], inbox.valid)
-        lmates = np.where(alive, lmates, np.arange(len(lmates)))
-        self.lmates = lmates
-        self._move(est, inbox["pos"][0], lmates, dim)
+        plan = self.planner.plan(self.loc.estimates, fitness, self.alive, true)
+        self.fitness, self.lmates = fitness, plan.lmates
+        self._move(true, plan)
         self.loc.update(self.positions())
         self.iteration += 1
         rec = IterationRecord(self.iteration, self.time, self.positions().copy(), self.loc.estimates.copy(),
-                              self.uv.copy(), fitness.copy(), lmates.copy(), alive.copy(), self._peaks_now())
+                              self.uv.copy(), fitness.copy(), plan.lmates.copy(), self.alive.copy(),
+                              self._peaks_now())
         self.records.append(rec)
         self._track(rec)
         self.wall_s += time.perf_counter() - start
@@ -217,39 +211,16 @@ class Simulation:
         p = np.asarray(p, dtype=float)
         return np.zeros((0, self.field.dim)) if p.size == 0 else p.reshape(len(p), -1)
 
-    def _move(self, est: np.ndarray, rx_pos: np.ndarray, lmates: np.ndarray, dim: int) -> None:
+    def _move(self, true: np.ndarray, plan) -> None:
+        """Drive every robot by its planned move from where it truly is; wait until they arrive."""
         m = self.mission
         w = self.world
-        n = len(lmates)
-        own = lmates == np.arange(n)
-        mate_pos = est.copy()
-        mate_pos[:, :dim] = np.where(own[:, None], est[:, :dim], rx_pos[lmates])
-        if self.sphere is not None:
-            target_est = bmo.move_toward_on_sphere(self.sphere.contain(est), self.sphere.contain(mate_pos),
-                                                   self.steps, radius=self.sphere.radius)
-        else:
-            target_est = est.copy()
-            target_est[:, :dim] = bmo.move_toward(est[:, :dim], mate_pos[:, :dim], self.steps)
-        delta = target_est - est  # the robot drives this displacement from where it truly is
-        true = self.positions()
-        target = true + delta
-        if self.sphere is None:
-            lo = np.asarray(m.arena.origin) + 0.02
-            hi = lo + np.asarray(m.arena.size) - 0.04
-            target[:, :2] = np.clip(target[:, :2], lo, hi)
-            circle = circle_boundary(m.arena)
-            if circle is not None:  # keep inside the round arena
-                off = target[:, :2] - circle[0]
-                r = np.linalg.norm(off, axis=1)
-                scale = np.minimum(1.0, (circle[1] - 0.02) / np.maximum(r, 1e-12))
-                target[:, :2] = circle[0] + off * scale[:, None]
-            if self.kind == "quadrotor":
-                target[:, 2] = m.vehicles.altitude
-        if m.bmo.adaptive_step:
-            from bmo3d.swarm import adapt_steps
-
-            self.steps = adapt_steps(self.steps, own, self._last_move, delta, m.bmo.swarm_config())
-        self._last_move = delta
+        own = plan.lmates == np.arange(len(plan.lmates))
+        target = true.copy()
+        d = self.planner.dim
+        target[:, :d] = self.planner.space.contain(true[:, :d] + plan.moves)
+        if self.kind == "quadrotor":
+            target[:, 2] = m.vehicles.altitude
         w.set_targets(target - self.offset)
         tol = max(0.01, 0.25 * m.bmo.step_size)
         checks = max(1, int(round(MOVE_CHECK_S / w.dt)))

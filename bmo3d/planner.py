@@ -1,0 +1,212 @@
+"""The one BMO planner: sense -> update UV -> share -> choose l-mates -> step -> targets.
+
+:func:`iterate` is one BMO iteration as a pure function of arrays; every caller runs it, so the
+swarm of ``bmo3d optimize`` (:class:`bmo3d.swarm.Swarm`), the robots of ``bmo3d run``
+(:class:`bmo3d.sim.runner.Simulation`), the vehicles of ``bmo3d bridge`` and the ship detector
+plan with the same code. :class:`MissionPlanner` is its small stateful shell for a mission's
+robots: the BMO state and the radio that shares UV between them.
+
+Sharing (phase 2 and 3) is one of:
+
+- global (the paper): every Bfly hears every other;
+- within ``BMOConfig.comm_radius``: a Bfly hears the Bflies within that distance;
+- through a radio (anything with :meth:`bmo3d.sim.comms.Channel.broadcast`): two broadcast rounds,
+  positions first (each robot's ``S_j`` needs its neighbours' positions), then UV, fitness and
+  ``S_j``; a robot chooses only among the messages that reached it (range, loss, latency).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bmo3d import bmo
+from bmo3d.errors import BmoInputError
+
+
+@dataclass(frozen=True)
+class BMOConfig:
+    """BMO parameters, declared once for every caller. Defaults are those the authors' group used on
+    the 3-peaks benchmark.
+
+    Attributes:
+        b1: UV memory, ``0 <= b1 <= 1`` (0.3).
+        b2: weight of the current fitness, ``> 1`` (25).
+        uv0: every Bfly's initial UV (10).
+        step_size: ``Bs``, the step toward the l-mate, in field units (0.005 on ``[-3, 3]^2``).
+        comm_radius: a Bfly hears (and shares UV with) only Bflies within this distance; ``None``
+            is the paper's global communication. Robots use their radio instead (mission ``comms``).
+        adaptive_step: shrink a Bfly's step when it is its own l-mate or reverses direction.
+        step_shrink, step_grow: factors applied per iteration when adaptive (0.7, 1.5: tuned in
+            docs/adaptive_step.md; growth lets a step that shrank after an early turn recover).
+        min_step: the floor of the adaptive step (``step_size / 20`` when ``None``).
+    """
+
+    b1: float = 0.3
+    b2: float = 25.0
+    uv0: float = 10.0
+    step_size: float = 0.005
+    comm_radius: float | None = None
+    adaptive_step: bool = False
+    step_shrink: float = 0.7
+    step_grow: float = 1.5
+    min_step: float | None = None
+
+    def __post_init__(self):
+        def need(ok, key, expected, got):
+            if not ok:
+                raise BmoInputError(f"{key}: expected {expected}, got {got!r}")
+
+        finite = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)  # noqa: E731
+        need(finite(self.b1) and 0.0 <= self.b1 <= 1.0, "b1", "a number in [0, 1]", self.b1)
+        need(finite(self.b2) and self.b2 > 1.0, "b2", "a finite number > 1", self.b2)
+        need(finite(self.uv0) and self.uv0 >= 0.0, "uv0", "a finite number >= 0", self.uv0)
+        need(finite(self.step_size) and self.step_size > 0, "step_size", "a finite number > 0", self.step_size)
+        need(self.comm_radius is None or (finite(self.comm_radius) and self.comm_radius > 0), "comm_radius",
+             "a finite number > 0", self.comm_radius)
+        need(isinstance(self.adaptive_step, bool), "adaptive_step", "true or false", self.adaptive_step)
+        need(finite(self.step_shrink) and 0 < self.step_shrink <= 1, "step_shrink", "a number in (0, 1]",
+             self.step_shrink)
+        need(finite(self.step_grow) and self.step_grow >= 1, "step_grow", "a finite number >= 1", self.step_grow)
+        need(self.min_step is None or (finite(self.min_step) and 0 < self.min_step <= self.step_size), "min_step",
+             "a number in (0, step_size]", self.min_step)
+
+    @property
+    def step_floor(self) -> float:
+        return self.min_step if self.min_step is not None else self.step_size / 20
+
+
+def adapt_steps(steps, own_mate, move_prev, move_now, cfg: BMOConfig) -> np.ndarray:
+    """Per-Bfly step sizes for the next iteration (pure).
+
+    Shrink by ``step_shrink`` when a Bfly is its own l-mate or turned back (its move points against
+    its previous move); otherwise grow by ``step_grow``; always within ``[step_floor, step_size]``.
+    """
+    reversed_ = np.sum(move_prev * move_now, axis=1) < 0.0
+    shrink = own_mate | reversed_
+    new = np.where(shrink, steps * cfg.step_shrink, steps * cfg.step_grow)
+    return np.clip(new, cfg.step_floor, cfg.step_size)
+
+
+@dataclass(frozen=True)
+class PlanState:
+    """What BMO carries from one iteration to the next: ``uv`` (N,), ``steps`` (N,) and each Bfly's
+    last move ``last_move`` (N, D) (for the adaptive step)."""
+
+    uv: np.ndarray
+    steps: np.ndarray
+    last_move: np.ndarray
+
+    @classmethod
+    def initial(cls, n: int, dim: int, cfg: BMOConfig) -> "PlanState":
+        return cls(np.full(n, float(cfg.uv0)), np.full(n, float(cfg.step_size)), np.zeros((n, dim)))
+
+
+@dataclass(frozen=True)
+class Plan:
+    """One iteration's outcome: the next ``state``, the ``fitness`` used, ``lmates`` (N,), the
+    ``targets`` (N, D) inside the space and the ``moves`` (N, D) = targets - positions."""
+
+    state: PlanState
+    fitness: np.ndarray
+    lmates: np.ndarray
+    targets: np.ndarray
+    moves: np.ndarray
+
+
+def _choose_direct(cfg: BMOConfig, uv, fitness, positions, alive) -> tuple[np.ndarray, np.ndarray]:
+    """l-mates and their positions with global or in-range sharing among the ``alive`` Bflies."""
+    n = len(uv)
+    lmates = np.arange(n)
+    live = np.flatnonzero(alive)
+    if len(live) >= 2:
+        sub = bmo.select_lmates(uv[live], fitness[live], positions[live], radius=cfg.comm_radius)
+        lmates[live] = live[sub]
+    return lmates, positions[lmates]
+
+
+def _choose_received(radio, uv, fitness, positions, alive, radio_positions) -> tuple[np.ndarray, np.ndarray]:
+    """l-mates chosen from the messages each robot received, and the mates' positions as received."""
+    n = len(uv)
+    beacon = radio.broadcast(alive, radio_positions, "beacon", pos=positions)
+    norms = bmo.received_share_normalisers(positions, beacon["pos"][0], beacon.valid)
+    inbox = radio.broadcast(alive, radio_positions, "uv", pos=positions, uv=uv, fit=fitness, norm=norms)
+    rx_pos = inbox["pos"][0]
+    lmates = bmo.select_lmates_received(uv, fitness, positions, inbox["uv"][0], inbox["fit"][0], rx_pos,
+                                        inbox["norm"][0], inbox.valid)
+    lmates = np.where(alive, lmates, np.arange(n))
+    own = lmates == np.arange(n)
+    mates = np.where(own[:, None], positions, rx_pos[lmates])
+    return lmates, mates
+
+
+def iterate(cfg: BMOConfig, space, state: PlanState, positions: np.ndarray, fitness: np.ndarray, *,
+            alive: np.ndarray | None = None, radio=None, radio_positions: np.ndarray | None = None) -> Plan:
+    """One BMO iteration (pure but for the radio's own randomness).
+
+    Args:
+        cfg: the BMO parameters.
+        space: where the Bflies live (:class:`bmo3d.geometry.Box`, ``Disc`` or ``Sphere``): it takes
+            the step (straight or geodesic) and keeps targets inside.
+        state: UV, step sizes and last moves from the previous iteration.
+        positions: (N, D) where each Bfly believes it is.
+        fitness: (N,) what each Bfly sensed there.
+        alive: (N,) bool; a Bfly that is not alive keeps its UV, sends nothing and stays.
+        radio: share through this channel (see the module docstring); ``None`` shares globally or
+            within ``cfg.comm_radius``.
+        radio_positions: (N, D') true positions for the radio's range test (default ``positions``).
+    """
+    positions = np.asarray(positions, dtype=float)
+    fitness = np.asarray(fitness, dtype=float)
+    n = positions.shape[0]
+    alive = np.ones(n, dtype=bool) if alive is None else np.asarray(alive, dtype=bool)
+    uv = np.where(alive, bmo.update_uv(state.uv, fitness, cfg.b1, cfg.b2), state.uv)
+    if radio is None:
+        lmates, mates = _choose_direct(cfg, uv, fitness, positions, alive)
+    else:
+        rp = positions if radio_positions is None else radio_positions
+        lmates, mates = _choose_received(radio, uv, fitness, positions, alive, rp)
+    targets = space.toward(positions, mates, state.steps)
+    moves = targets - positions
+    steps = state.steps
+    if cfg.adaptive_step:
+        steps = adapt_steps(steps, lmates == np.arange(n), state.last_move, moves, cfg)
+    return Plan(PlanState(uv, steps, moves), fitness, lmates, targets, moves)
+
+
+class MissionPlanner:
+    """The planner of a mission's robots: the BMO state and the radio, one :func:`iterate` per call.
+
+    The simulator and the bridge each hold one, built by :func:`mission_planner`; fed the same
+    positions and readings they give the same targets.
+    """
+
+    def __init__(self, cfg: BMOConfig, space, dim: int, n: int, radio=None):
+        self.cfg, self.space, self.dim, self.radio = cfg, space, dim, radio
+        self.state = PlanState.initial(n, dim, cfg)
+
+    def plan(self, estimates: np.ndarray, fitness: np.ndarray, alive: np.ndarray | None = None,
+             true_positions: np.ndarray | None = None) -> Plan:
+        """One iteration from the robots' position ``estimates`` (N, >= dim) and readings ``fitness``.
+
+        ``true_positions`` (N, >= 3) decide who is in radio range (radio physics); default: the
+        estimates. Returns the :class:`Plan`; targets and moves are (N, dim).
+        """
+        d = self.dim
+        est = np.asarray(estimates, dtype=float)[:, :d]
+        true = est if true_positions is None else np.asarray(true_positions, dtype=float)
+        plan = iterate(self.cfg, self.space, self.state, est, fitness, alive=alive, radio=self.radio,
+                       radio_positions=true)
+        self.state = plan.state
+        return plan
+
+
+def mission_planner(mission, rng_comms: np.random.Generator, n: int | None = None) -> MissionPlanner:
+    """The planner for ``mission``'s robots: its ``[bmo]`` table, its arena and its radio (``[comms]``)."""
+    from bmo3d.geometry import mission_space
+    from bmo3d.sim.comms import Channel
+
+    n = mission.vehicles.count if n is None else int(n)
+    space, dim = mission_space(mission)
+    return MissionPlanner(mission.bmo, space, dim, n, Channel(n, mission.comms, rng_comms))
