@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -19,43 +20,52 @@ class OptimizeResult:
     swarm: object
 
 
-def make_swarm(algorithm: str, field, agents: int, *, step_size: float, b1: float, b2: float, seed: int,
-               adaptive_step: bool, space=None, record: bool = False):
-    """A BMO or GSO swarm on ``field`` with the given parameters."""
+#: The BMO parameters ``optimize`` takes as keywords: the fields of the one :class:`BMOConfig`.
+BMO_KEYS = tuple(f.name for f in dataclasses.fields(BMOConfig))
+
+
+def make_swarm(algorithm: str, field, agents: int, *, bmo: BMOConfig, seed: int, space=None,
+               record: bool = False, gso_step: float | None = None):
+    """A BMO swarm (parameters ``bmo``) or a GSO swarm (step ``gso_step``, its own default when None)."""
     if algorithm == "bmo":
-        cfg = BMOConfig(b1=b1, b2=b2, step_size=step_size, adaptive_step=adaptive_step)
-        return Swarm(field, agents, cfg, space=space, seed=seed, record=record)
+        return Swarm(field, agents, bmo, space=space, seed=seed, record=record)
     if algorithm == "gso":
         from bmo3d.geometry import Box
         from bmo3d.gso import GSOConfig, GSOSwarm
 
         box = space if space is not None else Box(*field.bounds)
-        cfg = GSOConfig.for_space(box) if step_size is None else GSOConfig(step_size=step_size)
+        cfg = GSOConfig.for_space(box) if gso_step is None else GSOConfig(step_size=gso_step)
         return GSOSwarm(field, agents, cfg, space=space, seed=seed, record=record)
     raise BmoInputError(f"--algorithm: expected 'bmo' or 'gso', got {algorithm!r}")
 
 
-def optimize(field_name: str, *, agents: int = 50, iterations: int = 500, step_size: float | None = None,
-             b1: float = 0.3, b2: float = 25.0, dim: int | None = None, seed: int = 0, algorithm: str = "bmo",
-             adaptive_step: bool = False, capture_radius: float | None = None, record: bool = False,
-             progress=None) -> OptimizeResult:
-    """Run ``iterations`` of ``algorithm`` on the field ``field_name`` and measure the peaks captured."""
+def optimize(field_name: str, *, agents: int = 50, iterations: int = 500, dim: int | None = None, seed: int = 0,
+             algorithm: str = "bmo", capture_radius: float | None = None, record: bool = False, progress=None,
+             bmo: BMOConfig | None = None, **bmo_params) -> OptimizeResult:
+    """Run ``iterations`` of ``algorithm`` on the field ``field_name`` and measure the peaks captured.
+
+    The BMO parameters are ``bmo`` or keywords named as :class:`BMOConfig`'s fields (``b1=0.5``);
+    ``step_size`` defaults to the field's own. For GSO only ``step_size`` applies.
+    """
     entry = get_entry(field_name)
     field = get_field(field_name, dim)
     if not (isinstance(agents, int) and agents >= 2):
         raise BmoInputError(f"--agents: expected an integer >= 2, got {agents}")
     if not (isinstance(iterations, int) and iterations >= 0):
         raise BmoInputError(f"--iterations: expected an integer >= 0, got {iterations}")
-    step = entry.step_size if step_size is None else step_size
-    if algorithm == "gso" and step_size is None:
-        step = None  # GSO's own default: 0.03 on the 6-wide 3-peaks domain, scaled with the domain
-    if step is not None and not step > 0:
-        raise BmoInputError(f"--step-size: expected a number > 0, got {step}")
+    unknown = sorted(set(bmo_params) - set(BMO_KEYS))
+    if unknown:
+        raise BmoInputError(f"{unknown[0]}: not a parameter of optimize; BMO's are {', '.join(BMO_KEYS)}")
+    given = {k: v for k, v in bmo_params.items() if v is not None}
+    gso_step = given.get("step_size")
+    if bmo is None:
+        bmo = BMOConfig(**{"step_size": entry.step_size, **given})
+    elif given:
+        bmo = dataclasses.replace(bmo, **given)
     radius = entry.capture_radius if capture_radius is None else capture_radius
     space = Sphere(1.0) if entry.space == "sphere" else None
     distance = space.distance if space is not None else metrics._euclid
-    swarm = make_swarm(algorithm, field, agents, step_size=step, b1=b1, b2=b2, seed=seed,
-                       adaptive_step=adaptive_step, space=space, record=record)
+    swarm = make_swarm(algorithm, field, agents, bmo=bmo, seed=seed, space=space, record=record, gso_step=gso_step)
 
     first_all = None
     start = time.perf_counter()
@@ -80,7 +90,7 @@ def optimize(field_name: str, *, agents: int = 50, iterations: int = 500, step_s
         "dim": field.dim,
         "seed": seed,
         "step_size": step,
-        "adaptive_step": adaptive_step,
+        "adaptive_step": bmo.adaptive_step if algorithm == "bmo" else False,
         "capture_radius": radius,
         "peaks_total": 0 if peaks is None else int(len(peaks)),
         "peaks_captured": None,
@@ -90,7 +100,7 @@ def optimize(field_name: str, *, agents: int = 50, iterations: int = 500, step_s
         "wall_s": round(wall, 4),
     }
     if algorithm == "bmo":
-        summary.update(b1=b1, b2=b2)
+        summary.update(b1=bmo.b1, b2=bmo.b2)
     if peaks is not None:
         per = metrics.agents_per_peak(swarm.positions, peaks, radius, distance)
         summary["peaks_captured"] = int((per > 0).sum())

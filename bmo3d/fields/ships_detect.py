@@ -18,11 +18,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from bmo3d.bmo import move, select_lmates, update_uv
 from bmo3d.errors import BmoInputError
 from bmo3d.fields._polygons import RotatedBox, convex_hull, match_boxes, min_area_rect
 from bmo3d.fields.image import ImageField, SeaNormalisation
 from bmo3d.fields.ships import SeaScene
+from bmo3d.geometry import Box
+from bmo3d.planner import BMOConfig
+from bmo3d.swarm import Swarm
 
 
 #: The normalisation for ship search: the paper's sharpening plus a 60 m capture basin.
@@ -30,34 +32,21 @@ SHIP_NORMALISATION = SeaNormalisation(basin_m=60.0)
 
 
 @dataclass(frozen=True)
-class SwarmConfig:
-    """A point-swarm BMO run over an image: defaults suit ~2 m/pixel scenes of a few hundred metres."""
+class ShipSwarmCfg:
+    """A point-swarm BMO run over an image: defaults suit ~2 m/pixel scenes of a few hundred metres.
+    ``bmo`` is the planner's configuration (a step of 1 m per iteration; ``comm_radius`` in m)."""
 
     n_bflies: int = 300
     iterations: int = 300
-    step: float = 1.0  # m per iteration
-    b1: float = 0.3
-    b2: float = 25.0
-    uv0: float = 10.0
-    radius: float | None = None  # m: Bflies hear only those this close (None: everyone)
+    bmo: BMOConfig = BMOConfig(step_size=1.0)
 
 
-def run_swarm(field: ImageField, cfg: SwarmConfig | None = None, seed: int = 0) -> np.ndarray:
-    """Final Bfly positions (N, 2) after a BMO run from uniform random positions over the image."""
-    cfg = cfg or SwarmConfig()
+def run_swarm(field: ImageField, cfg: ShipSwarmCfg | None = None, seed: int = 0) -> np.ndarray:
+    """Final Bfly positions (N, 2) after a BMO run (the one planner) from uniform random positions."""
+    cfg = cfg or ShipSwarmCfg()
     if int(cfg.n_bflies) != cfg.n_bflies or cfg.n_bflies < 2:
         raise BmoInputError(f"ships.n_bflies: expected an integer >= 2, got {cfg.n_bflies!r}")
-    if not cfg.step > 0:
-        raise BmoInputError(f"ships.step: expected a number > 0, got {cfg.step!r}")
-    rng = np.random.default_rng(seed)
-    lo, hi = field.bounds
-    x = rng.uniform(lo, hi, (int(cfg.n_bflies), 2))
-    uv = np.full(len(x), float(cfg.uv0))
-    for _ in range(int(cfg.iterations)):
-        f = field.value(x)
-        uv = update_uv(uv, f, cfg.b1, cfg.b2)
-        x = move(x, select_lmates(uv, f, x, radius=cfg.radius), cfg.step)
-    return x
+    return Swarm(field, int(cfg.n_bflies), cfg.bmo, space=Box(*field.bounds), seed=seed).run(cfg.iterations).positions
 
 
 def _plateaus(field: ImageField, min_fitness: float, min_area: float) -> np.ndarray:
@@ -151,7 +140,7 @@ def score_detections(pred: list[RotatedBox], truth: list[RotatedBox], iou_thresh
     return {key: m[key] for key in ("precision", "recall", "mean_iou")}
 
 
-def evaluate_ship_detection(scene: SeaScene, *, swarm: SwarmConfig | None = None, seed: int = 0,
+def evaluate_ship_detection(scene: SeaScene, *, swarm: ShipSwarmCfg | None = None, seed: int = 0,
                             positions: np.ndarray | None = None, iou_threshold: float = 0.3,
                             outline: str = "agents", normalisation: SeaNormalisation = SHIP_NORMALISATION) -> dict:
     """BMO detection and the CFAR baseline on one scene, scored against its ground truth.

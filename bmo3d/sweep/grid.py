@@ -7,9 +7,11 @@ the keys were given, with the seeds ``0 .. seeds-1`` innermost. Each run has a s
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import tomllib
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,9 +20,17 @@ from bmo3d.errors import BmoInputError
 OPTIMIZE_PREFIX = "optimize:"
 
 #: Grid keys of an ``optimize:FIELD`` sweep: the keyword arguments of :func:`bmo3d.optimize.optimize`.
+def _bmo_keys() -> dict[str, type]:
+    """The BMO parameters, as declared by :class:`bmo3d.planner.BMOConfig` (``float | None`` -> float)."""
+    from bmo3d.planner import BMOConfig
+
+    hints = typing.get_type_hints(BMOConfig)
+    return {f.name: next(a for a in typing.get_args(hints[f.name]) or (hints[f.name],) if a is not type(None))
+            for f in dataclasses.fields(BMOConfig)}
+
+
 OPTIMIZE_KEYS: dict[str, type] = {
-    "agents": int, "iterations": int, "step_size": float, "b1": float, "b2": float, "dim": int,
-    "algorithm": str, "adaptive_step": bool, "capture_radius": float,
+    "agents": int, "iterations": int, "dim": int, "algorithm": str, "capture_radius": float, **_bmo_keys(),
 }
 
 
