@@ -4,17 +4,124 @@
 and missing required fields each raise one :class:`BmoInputError` such as
 ``missions/x.toml: bmo.step_size: expected a number > 0, got -1``. Dataclasses may validate
 further in ``__post_init__`` by raising ``ValueError`` with ``"key: message"``; the path is added.
+
+Types are strict: a bool is not a number (``true`` is not 1), a string is not a bool (``"no"`` is
+not true), an integer field takes no ``1.5``. Every number is finite and at most
+:data:`MAX_MAGNITUDE` in size; a field declared with :func:`num` also checks its range (for a list
+of numbers, every element), so ranges are stated once, next to the field.
+
+:func:`check_budget` is the one resource gate: an estimate of the memory and time a run needs,
+refused with one line when it cannot fit this machine unless large runs are allowed
+(``--allow-large`` or ``BMO3D_ALLOW_LARGE=1``). :func:`number_arg` is the same number checker
+for command-line flags.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
+import os
 import types
 import typing
 from typing import Any, Literal, Union
 
 from bmo3d.errors import BmoInputError
+
+#: The largest magnitude of any number in a configuration. No mission quantity (metres, seconds,
+#: watts) comes near it, and squares and products of such numbers stay far from overflow.
+MAX_MAGNITUDE = 1e12
+#: The largest magnitude of an integer (counts, seeds, indices): what numpy's int64 holds.
+MAX_INTEGER = 2**63 - 1
+#: How deeply tables and lists may nest in a configuration.
+MAX_DEPTH = 32
+
+
+@dataclasses.dataclass(frozen=True)
+class Range:
+    """Bounds of a number: ``gt``/``ge`` below, ``lt``/``le`` above (``None``: unbounded)."""
+
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+    integer: bool = False
+
+    def holds(self, x) -> bool:
+        return ((self.gt is None or x > self.gt) and (self.ge is None or x >= self.ge)
+                and (self.lt is None or x < self.lt) and (self.le is None or x <= self.le))
+
+    def describe(self) -> str:
+        what = "an integer" if self.integer else "a number"
+        lo = (f"({_g(self.gt)}" if self.gt is not None else f"[{_g(self.ge)}") if (self.gt, self.ge) != (None, None) else None
+        hi = (f"{_g(self.lt)})" if self.lt is not None else f"{_g(self.le)}]") if (self.lt, self.le) != (None, None) else None
+        if lo and hi:
+            return f"{what} in {lo}, {hi}"
+        if lo:
+            return f"{what} {'>' if self.gt is not None else '>='} {lo[1:]}"
+        if hi:
+            return f"{what} {'<' if self.lt is not None else '<='} {hi[:-1]}"
+        return what
+
+
+def _g(x) -> str:
+    return f"{x:g}" if isinstance(x, float) else str(x)
+
+
+def num(default=dataclasses.MISSING, *, gt=None, ge=None, lt=None, le=None, default_factory=dataclasses.MISSING):
+    """A dataclass field whose number (or every number of whose list) must lie in the given range."""
+    meta = {"range": Range(gt, ge, lt, le)}
+    if default_factory is not dataclasses.MISSING:
+        return dataclasses.field(default_factory=default_factory, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def check_range(value, rng: Range, where: str):
+    """``value`` (a number, a list of them, or ``None``) if every number lies in ``rng``."""
+    if value is None or isinstance(value, (str, bool)):
+        return value
+    if isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            check_range(v, rng, f"{where}[{i}]")
+        return value
+    if isinstance(value, (int, float)) and not rng.holds(value):
+        raise BmoInputError(f"{where}: expected {rng.describe()}, got {value!r}")
+    return value
+
+
+def finite_number(value, where: str, integer: bool = False):
+    """``value`` as a float (or an int): refuses bools, strings, NaN, inf and huge magnitudes."""
+    if integer:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise BmoInputError(f"{where}: expected an integer, got {value!r}")
+        if abs(value) > MAX_INTEGER:
+            raise BmoInputError(f"{where}: expected an integer of magnitude at most 2**63 - 1, got {value!r}")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise BmoInputError(f"{where}: expected a number, got {value!r}")
+    if isinstance(value, int) and abs(value) > MAX_MAGNITUDE:
+        raise BmoInputError(f"{where}: expected a number of magnitude at most {MAX_MAGNITUDE:g}, got {value!r}")
+    if not math.isfinite(value):
+        raise BmoInputError(f"{where}: expected a finite number, got {value!r}")
+    if abs(value) > MAX_MAGNITUDE:
+        raise BmoInputError(f"{where}: expected a number of magnitude at most {MAX_MAGNITUDE:g}, got {value!r}")
+    return float(value)
+
+
+def check_tree(data, where: str, depth: int = 0) -> None:
+    """Refuse non-finite or huge numbers and too-deep nesting anywhere in ``data`` (free-form tables too)."""
+    if depth > MAX_DEPTH:
+        raise BmoInputError(f"{where}: nested more than {MAX_DEPTH} deep")
+    if isinstance(data, dict):
+        for k, v in data.items():
+            check_tree(v, f"{where}.{k}" if where else str(k), depth + 1)
+    elif isinstance(data, (list, tuple)):
+        for i, v in enumerate(data):
+            check_tree(v, f"{where}[{i}]", depth + 1)
+    elif isinstance(data, float):
+        finite_number(data, where)
+    elif isinstance(data, int) and not isinstance(data, bool):
+        finite_number(data, where, integer=True)
 
 
 def _describe(tp) -> str:
@@ -44,27 +151,24 @@ def _convert(tp, value, where: str):
     origin = typing.get_origin(tp)
     args = typing.get_args(tp)
     if tp is Any:
+        check_tree(value, where)
         return value
     if origin in (Union, types.UnionType):
         if value is None and type(None) in args:
             return None
-        errors = []
         for a in args:
             if a is type(None):
                 continue
             try:
                 return _convert(a, value, where)
             except BmoInputError as exc:
-                errors.append(exc)
+                if len([b for b in args if b is not type(None)]) == 1:
+                    raise exc from None
         raise BmoInputError(f"{where}: expected {_describe(tp)}, got {value!r}")
     if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise BmoInputError(f"{where}: expected a finite number, got {value!r}")
-        return float(value)
+        return finite_number(value, where)
     if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise BmoInputError(f"{where}: expected an integer, got {value!r}")
-        return value
+        return finite_number(value, where, integer=True)
     if tp is bool:
         if not isinstance(value, bool):
             raise BmoInputError(f"{where}: expected true or false, got {value!r}")
@@ -74,17 +178,22 @@ def _convert(tp, value, where: str):
             raise BmoInputError(f"{where}: expected a string, got {value!r}")
         return value
     if origin is Literal:
-        if value not in args:
+        if isinstance(value, bool) or value not in args:
             raise BmoInputError(f"{where}: expected {_describe(tp)}, got {value!r}")
         return value
     if origin in (list, tuple):
         if not isinstance(value, (list, tuple)):
             raise BmoInputError(f"{where}: expected a list, got {value!r}")
+        if origin is tuple and args and Ellipsis not in args:
+            if len(value) != len(args):
+                raise BmoInputError(f"{where}: expected a list of {len(args)}, got {value!r}")
+            return tuple(_convert(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
         item = args[0] if args else Any
         return [_convert(item, v, f"{where}[{i}]") for i, v in enumerate(value)]
     if tp is dict or origin is dict:
         if not isinstance(value, dict):
             raise BmoInputError(f"{where}: expected a table, got {value!r}")
+        check_tree(value, where)
         return dict(value)
     if dataclasses.is_dataclass(tp):
         return build(tp, value, where)
@@ -105,6 +214,8 @@ def build(cls, data: Any, where: str = ""):
     for name, f in fields.items():
         if name in data:
             kwargs[name] = _convert(hints[name], data[name], f"{prefix}{name}")
+            if "range" in f.metadata:
+                check_range(kwargs[name], f.metadata["range"], f"{prefix}{name}")
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
             raise BmoInputError(f"{prefix}{name}: missing; expected {_describe(hints[name])}")
     try:
@@ -119,3 +230,76 @@ def check(condition: bool, key: str, expected: str, got) -> None:
     """Raise ``ValueError("key: expected ..., got ...")`` unless ``condition`` (for ``__post_init__``)."""
     if not condition:
         raise ValueError(f"{key}: expected {expected}, got {got!r}")
+
+
+# --- resources -----------------------------------------------------------------------------------
+#: Set by ``--allow-large`` (or ``BMO3D_ALLOW_LARGE=1``): run what the estimates say will not fit.
+ALLOW_LARGE = False
+#: The longest one iteration may be estimated to take (s) before a run is refused.
+MAX_ITERATION_S = 600.0
+#: The longest a whole run may be estimated to take (s) before it is refused.
+MAX_RUN_S = 24 * 3600.0
+
+
+def memory_bytes() -> int:
+    """Physical memory of this machine (bytes); 8 GiB when it cannot be read."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return 8 * 2**30
+
+
+def large_allowed() -> bool:
+    return ALLOW_LARGE or os.environ.get("BMO3D_ALLOW_LARGE", "") not in ("", "0")
+
+
+def _size(b: float) -> str:
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20)):
+        if b >= scale:
+            return f"{b / scale:.3g} {unit}"
+    return f"{b / 1024:.3g} KiB"
+
+
+def _duration(s: float) -> str:
+    for unit, scale in (("days", 86400), ("h", 3600), ("min", 60)):
+        if s >= scale:
+            return f"{s / scale:.3g} {unit}"
+    return f"{s:.3g} s"
+
+
+def check_budget(key: str, what: str, *, bytes_needed: float = 0.0, iteration_s: float = 0.0,
+                 total_s: float = 0.0) -> None:
+    """Refuse (one :class:`BmoInputError` naming ``key``) a run estimated to need more memory than
+    80% of this machine's, more than :data:`MAX_ITERATION_S` per iteration or :data:`MAX_RUN_S`
+    in all, unless large runs are allowed."""
+    if large_allowed():
+        return
+    have = 0.8 * memory_bytes()
+    hint = "; pass --allow-large (or set BMO3D_ALLOW_LARGE=1) to run it anyway"
+    if not bytes_needed <= have:  # NaN-safe
+        raise BmoInputError(f"{key}: {what} would need about {_size(bytes_needed)} of memory; this machine "
+                            f"has {_size(memory_bytes())}{hint}")
+    if not iteration_s <= MAX_ITERATION_S:
+        raise BmoInputError(f"{key}: {what} would take about {_duration(iteration_s)} per iteration on this "
+                            f"machine (at most {_duration(MAX_ITERATION_S)} allowed){hint}")
+    if not total_s <= MAX_RUN_S:
+        raise BmoInputError(f"{key}: {what} would take about {_duration(total_s)} in all on this machine "
+                            f"(at most {_duration(MAX_RUN_S)} allowed){hint}")
+
+
+# --- command-line flags --------------------------------------------------------------------------
+def number_arg(*, gt=None, ge=None, lt=None, le=None, integer: bool = False):
+    """An argparse ``type``: a finite number (or an integer) in the range; argparse names the flag."""
+    rng = Range(gt, ge, lt, le, integer=integer)
+
+    def parse(text: str):
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {rng.describe()}, got {text!r}") from None
+        if not math.isfinite(value) or abs(value) > (MAX_INTEGER if integer else MAX_MAGNITUDE) or not rng.holds(value):
+            raise argparse.ArgumentTypeError(f"expected {rng.describe()}, got {text!r}")
+        return value
+
+    parse.__name__ = "integer" if integer else "number"
+    return parse

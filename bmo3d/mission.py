@@ -16,11 +16,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from bmo3d.config import build, check
+from bmo3d.config import MAX_DEPTH, build, check, check_budget, check_tree, num
 from bmo3d.errors import BmoInputError
 from bmo3d.planner import BMOConfig
 
 VehicleType = Literal["bflybot", "waterbot", "quadrotor", "point"]
+
+#: The smallest length MuJoCo can draw or collide (m): a drawn circle, an arena radius.
+MIN_LENGTH = 1e-3
+#: Bounds of an arena's side and of its origin (m; km on a sphere arena): from a tabletop to a
+#: continent. Beyond them MuJoCo's planes and float32 geometry lose the robots' centimetres.
+MIN_ARENA, MAX_ARENA = 0.05, 1e7
+#: The largest mission file read (bytes).
+MAX_MISSION_BYTES = 16 * 2**20
+#: The most physics time one iteration may take (s): the sensing scan plus the move's time-out.
+MAX_PHYSICS_PER_ITERATION_S = 3600.0
 
 
 @dataclass(frozen=True)
@@ -37,9 +47,9 @@ class VehiclesCfg:
     count: int
     placement: Literal["quadrants", "random", "grid", "explicit"] = "quadrants"
     positions: list[list[float]] | None = None
-    altitude: float = 10.0
-    margin: float = 0.1
-    min_separation: float | None = None
+    altitude: float = num(10.0, gt=0)
+    margin: float = num(0.1, ge=0)
+    min_separation: float | None = num(None, ge=0)
 
     def __post_init__(self):
         check(self.count >= 2, "count", "an integer >= 2", self.count)
@@ -47,8 +57,8 @@ class VehiclesCfg:
             check(self.positions is not None and len(self.positions) == self.count, "positions",
                   f"{self.count} positions for placement 'explicit'", self.positions)
             check(all(len(p) in (2, 3) for p in self.positions), "positions", "[x, y] or [x, y, z] each", self.positions)
-        check(self.altitude > 0, "altitude", "a number > 0", self.altitude)
-        check(self.margin >= 0, "margin", "a number >= 0", self.margin)
+        elif self.positions is not None:
+            raise ValueError(f"positions: expected only with placement 'explicit', got placement {self.placement!r}")
 
 
 @dataclass(frozen=True)
@@ -56,12 +66,14 @@ class CircleCfg:
     """A circle drawn on the arena floor (the paper's inner and outer circles)."""
 
     center: list[float]
-    radius: float
-    rgba: list[float] = field(default_factory=lambda: [0.2, 0.2, 0.2, 1.0])
+    radius: float = num(ge=MIN_LENGTH)
+    rgba: list[float] = num(ge=0, le=1, default_factory=lambda: [0.2, 0.2, 0.2, 1.0])
 
     def __post_init__(self):
         check(len(self.center) == 2, "center", "[x, y]", self.center)
-        check(self.radius > 0, "radius", "a number > 0", self.radius)
+        check(len(self.rgba) in (3, 4), "rgba", "[r, g, b] or [r, g, b, a] in [0, 1]", self.rgba)
+        if len(self.rgba) == 3:
+            object.__setattr__(self, "rgba", [*self.rgba, 1.0])
 
 
 @dataclass(frozen=True)
@@ -71,19 +83,18 @@ class ArenaCfg:
     "circle"`` keeps robots inside the circle inscribed in the box (the paper's round arenas).
     ``shape = "sphere"`` is a sphere of ``radius`` (satellites)."""
 
-    size: list[float] = field(default_factory=lambda: [1.8, 1.8])
-    origin: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    size: list[float] = num(ge=MIN_ARENA, le=MAX_ARENA, default_factory=lambda: [1.8, 1.8])
+    origin: list[float] = num(ge=-MAX_ARENA, le=MAX_ARENA, default_factory=lambda: [0.0, 0.0])
     shape: Literal["box", "sphere"] = "box"
     boundary: Literal["box", "circle"] = "box"
-    radius: float = 1.0
+    radius: float = num(1.0, ge=MIN_LENGTH, le=MAX_ARENA)
     surface: Literal["ground", "water", "none"] = "ground"
     circles: list[CircleCfg] = field(default_factory=list)
-    ceiling: float = 120.0
+    ceiling: float = num(120.0, gt=0)
 
     def __post_init__(self):
-        check(len(self.size) == 2 and all(s > 0 for s in self.size), "size", "[x, y] with both > 0", self.size)
+        check(len(self.size) == 2, "size", "[x, y] with both > 0", self.size)
         check(len(self.origin) == 2, "origin", "[x, y]", self.origin)
-        check(self.radius > 0, "radius", "a number > 0", self.radius)
 
 
 @dataclass(frozen=True)
@@ -121,21 +132,15 @@ class SensingCfg:
     """
 
     model: Literal["point", "ldr"] = "point"
-    noise: float = 0.0
-    scan_steps: int = 16
-    directional_exponent: float = 1.0
+    noise: float = num(0.0, ge=0)
+    scan_steps: int = num(16, ge=1)
+    directional_exponent: float = num(1.0, ge=0, le=100)
     occlusion: bool = False
-    height: float = 0.08
+    height: float = num(0.08, ge=0)
     position: Literal["truth", "odometry", "gps"] = "truth"
-    odometry_drift: float = 0.02
-    odometry_noise: float = 0.005
-    gps_noise: float = 0.5
-
-    def __post_init__(self):
-        check(self.noise >= 0, "noise", "a number >= 0", self.noise)
-        check(self.scan_steps >= 1, "scan_steps", "an integer >= 1", self.scan_steps)
-        check(self.odometry_drift >= 0 and self.odometry_noise >= 0 and self.gps_noise >= 0,
-              "position noise", "numbers >= 0", (self.odometry_drift, self.odometry_noise, self.gps_noise))
+    odometry_drift: float = num(0.02, ge=0)
+    odometry_noise: float = num(0.005, ge=0)
+    gps_noise: float = num(0.5, ge=0)
 
 
 @dataclass(frozen=True)
@@ -143,14 +148,9 @@ class CommsCfg:
     """The broadcast channel (the paper's ZigBee): global unless ``range`` (m); ``loss`` is the
     probability that one message is lost on one link; ``latency`` is in iterations."""
 
-    range: float | None = None
-    loss: float = 0.0
-    latency: int = 0
-
-    def __post_init__(self):
-        check(self.range is None or self.range > 0, "range", "a number > 0", self.range)
-        check(0 <= self.loss < 1, "loss", "a probability in [0, 1)", self.loss)
-        check(self.latency >= 0, "latency", "an integer >= 0", self.latency)
+    range: float | None = num(None, gt=0)
+    loss: float = num(0.0, ge=0, lt=1)
+    latency: int = num(0, ge=0)
 
 
 @dataclass(frozen=True)
@@ -160,16 +160,19 @@ class FaultCfg:
     ``until_s``)."""
 
     type: Literal["stop", "sensor", "comms"]
-    at_s: float = 0.0
-    robot: int | None = None
-    loss: float = 0.3
+    at_s: float = num(0.0, ge=0)
+    robot: int | None = num(None, ge=0)
+    loss: float = num(0.3, ge=0, le=1)
     until_s: float | None = None
 
     def __post_init__(self):
-        check(self.at_s >= 0, "at_s", "a number >= 0", self.at_s)
         if self.type in ("stop", "sensor"):
-            check(self.robot is not None and self.robot >= 0, "robot", f"a robot index for a {self.type} fault", self.robot)
-        check(0 <= self.loss <= 1, "loss", "a probability in [0, 1]", self.loss)
+            check(self.robot is not None, "robot", f"a robot index for a {self.type} fault", self.robot)
+            check(self.until_s is None, "until_s", f"no end for a {self.type} fault (it lasts)", self.until_s)
+        else:
+            check(self.robot is None, "robot", "no robot for a comms fault (it hits the whole channel)", self.robot)
+        check(self.until_s is None or self.until_s > self.at_s, "until_s", f"a time after at_s ({self.at_s:g})",
+              self.until_s)
 
 
 @dataclass(frozen=True)
@@ -178,12 +181,9 @@ class SuccessCfg:
     ``detection_radius`` (m) at the end; with ``all_robots_within``, every working robot must be
     within that radius of some source too."""
 
-    detection_radius: float = 0.25
-    sources_detected: int | Literal["all"] = "all"
+    detection_radius: float = num(0.25, gt=0)
+    sources_detected: int | Literal["all"] = num("all", ge=1)
     all_robots_within: bool = False
-
-    def __post_init__(self):
-        check(self.detection_radius > 0, "detection_radius", "a number > 0", self.detection_radius)
 
 
 @dataclass(frozen=True)
@@ -195,9 +195,9 @@ class Mission:
     vehicles: VehiclesCfg
     field: dict
     description: str = ""
-    seed: int = 0
-    iterations: int = 60
-    max_time_s: float | None = None
+    seed: int = num(0, ge=0)
+    iterations: int = num(60, ge=1)
+    max_time_s: float | None = num(None, gt=0)
     arena: ArenaCfg = field(default_factory=ArenaCfg)
     bmo: BMOCfg = field(default_factory=BMOCfg)
     sensing: SensingCfg = field(default_factory=SensingCfg)
@@ -208,8 +208,6 @@ class Mission:
     source: str = ""  # the file it came from
 
     def __post_init__(self):
-        check(self.iterations >= 1, "iterations", "an integer >= 1", self.iterations)
-        check(self.seed >= 0, "seed", "an integer >= 0", self.seed)
         sphere = self.arena.shape == "sphere"
         if sphere and self.vehicles.type != "point":
             raise ValueError(f"vehicles.type: a sphere arena holds point agents (satellites); "
@@ -218,13 +216,43 @@ class Mission:
             if f.robot is not None and f.robot >= self.vehicles.count:
                 raise ValueError(f"faults[{k}].robot: expected an index below vehicles.count "
                                  f"({self.vehicles.count}), got {f.robot}")
+        physics = self.bmo.sense_time_s + self.bmo.move_timeout_s
+        if self.vehicles.type != "point" and physics > MAX_PHYSICS_PER_ITERATION_S:
+            key = "sense_time_s" if self.bmo.sense_time_s >= self.bmo.move_timeout_s else "move_timeout_s"
+            raise ValueError(f"bmo.{key}: expected at most {MAX_PHYSICS_PER_ITERATION_S:g} s of physics per "
+                             f"iteration (sense_time_s + move_timeout_s), got {physics:g} s")
+        if self.vehicles.type == "quadrotor" and self.vehicles.altitude > self.arena.ceiling:
+            raise ValueError(f"vehicles.altitude: expected at most arena.ceiling ({self.arena.ceiling:g} m), "
+                             f"got {self.vehicles.altitude:g}")
+        if not sphere:
+            lo, hi = self.arena.origin, [o + s for o, s in zip(self.arena.origin, self.arena.size)]
+            for i, p in enumerate(self.vehicles.positions or []):
+                if not all(a <= x <= b for a, x, b in zip(lo, p[:2], hi)):
+                    raise ValueError(f"vehicles.positions[{i}]: expected a point inside the arena "
+                                     f"{_fmt(lo)}..{_fmt(hi)}, got {p}")
+                if len(p) == 3 and not 0 <= p[2] <= self.arena.ceiling:
+                    raise ValueError(f"vehicles.positions[{i}]: expected a height in [0, arena.ceiling "
+                                     f"({self.arena.ceiling:g})], got {p}")
+            for k, c in enumerate(self.arena.circles):
+                if not all(a - s <= x <= b + s for a, x, b, s in zip(lo, c.center, hi, self.arena.size)):
+                    raise ValueError(f"arena.circles[{k}].center: expected a point near the arena "
+                                     f"{_fmt(lo)}..{_fmt(hi)}, got {c.center}")
+                if c.radius > 2 * max(self.arena.size):
+                    raise ValueError(f"arena.circles[{k}].radius: expected at most twice the arena's size "
+                                     f"({2 * max(self.arena.size):g}), got {c.radius:g}")
 
 
-def _parse_value(text: str):
+def _fmt(v) -> str:
+    return "[" + ", ".join(f"{x:g}" for x in v) + "]"
+
+
+def _parse_value(text: str, key: str = ""):
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise BmoInputError(f"--set {key}: nested too deeply (at most {MAX_DEPTH} levels)") from None
 
 
 def apply_overrides(data: dict, overrides: list[str]) -> dict:
@@ -249,20 +277,75 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
         if isinstance(node, list):
             if not last.isdigit() or int(last) >= len(node):
                 raise BmoInputError(f"--set {key}: {last} is not an index of the list")
-            node[int(last)] = _parse_value(text.strip())
+            node[int(last)] = _parse_value(text.strip(), key)
         else:
-            node[last] = _parse_value(text.strip())
+            node[last] = _parse_value(text.strip(), key)
     return data
 
 
+#: Cost model of a run on this kind of machine (2 cores), measured at a few thousand robots:
+#: the radio's (N, N) tables (bytes and seconds per robot pair and iteration), MuJoCo's physics
+#: (seconds per robot and physics step) and what every iteration records per robot (bytes).
+PAIR_BYTES, PAIR_S = 70.0, 300e-9
+ROBOT_STEP_S = 20e-6
+RECORD_BYTES = 100.0
+ITERATION_OVERHEAD_S = 1e-4
+
+
+def estimate_resources(mission: Mission) -> dict:
+    """What a run of ``mission`` would need, as upper estimates: ``bytes``, ``iteration_s`` and
+    ``total_s``, and the mission key that drives each (``bytes_key``, ``time_key``)."""
+    v, b, s = mission.vehicles, mission.bmo, mission.sensing
+    n = v.count
+    physics_s = 0.0 if v.type == "point" else b.sense_time_s + b.move_timeout_s
+    iterations = mission.iterations
+    if mission.max_time_s is not None:  # an iteration lasts at least 1 (points) or the scan and one check
+        per = 1.0 if v.type == "point" else b.sense_time_s + 0.05
+        iterations = min(iterations, int(mission.max_time_s / per) + 1)
+    sources = mission.field.get("sources")
+    scan = n * s.scan_steps * max(1, len(sources) if isinstance(sources, list) else 1) if s.model == "ldr" else 0
+    mujoco = 0.0 if v.type == "point" else _arena_bytes(n) + 100e3 * n
+    memory = {"vehicles.count": PAIR_BYTES * n * n + mujoco, "sensing.scan_steps": 64.0 * scan,
+              "iterations": RECORD_BYTES * n * iterations}
+    physics_key = "bmo.sense_time_s" if b.sense_time_s > b.move_timeout_s else "bmo.move_timeout_s"
+    times = {"vehicles.count": ITERATION_OVERHEAD_S + PAIR_S * n * n, "sensing.scan_steps": 10e-9 * scan,
+             physics_key: ROBOT_STEP_S * n * physics_s / 0.004}
+    iteration_s = sum(times.values())
+    total_s = iteration_s * iterations
+    time_key = max(times, key=times.get)
+    if total_s > 10 * iteration_s and iterations > 1000:
+        time_key = "iterations"
+    return {"bytes": sum(memory.values()), "iteration_s": iteration_s, "total_s": total_s,
+            "bytes_key": max(memory, key=memory.get), "time_key": time_key}
+
+
+def _arena_bytes(n: int) -> float:
+    from bmo3d.sim.scene import arena_bytes
+
+    return float(arena_bytes(n))
+
+
+def check_resources(mission: Mission) -> None:
+    """Refuse a mission that cannot fit this machine (see :func:`bmo3d.config.check_budget`)."""
+    e = estimate_resources(mission)
+    what = f"{mission.vehicles.count} {mission.vehicles.type} robots for {mission.iterations} iterations"
+    check_budget(e["bytes_key"], what, bytes_needed=e["bytes"])
+    check_budget(e["time_key"], what, iteration_s=e["iteration_s"], total_s=e["total_s"])
+
+
 def mission_from_dict(data: dict, where: str = "mission", overrides: list[str] | None = None) -> Mission:
-    """Validate a mission table (as read from TOML) into a :class:`Mission`."""
+    """Validate a mission table (as read from TOML) into a :class:`Mission`: every key, the field, the
+    ``[mavlink]`` table and the resources the run would need."""
     from bmo3d.fields.factory import validate_field
+    from bmo3d.mavlink.settings import mavlink_settings
 
     data = apply_overrides(data, overrides or [])
     data.setdefault("source", where)
+    check_tree(data, "")  # NaN, inf and absurd magnitudes anywhere, free-form tables included
     mission = build(Mission, data, "")
+    check_resources(mission)
     validate_field(mission)
+    mavlink_settings(mission)
     return mission
 
 
@@ -290,9 +373,16 @@ def load_mission(path: str | Path, overrides: list[str] | None = None) -> Missio
     """Load and validate a mission file (or a built-in mission by name); errors name file and key."""
     path = resolve_mission_path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        if path.stat().st_size > MAX_MISSION_BYTES:
+            raise BmoInputError(f"{path}: expected a mission file of at most {MAX_MISSION_BYTES // 2**20} MiB, "
+                                f"got {path.stat().st_size} bytes")
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise BmoInputError(f"{path}: not UTF-8 text (byte {exc.start}): a mission file is TOML, UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         raise BmoInputError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise BmoInputError(f"{path}: not valid TOML: nested too deeply (at most {MAX_DEPTH} levels)") from None
     except OSError as exc:
         raise BmoInputError(f"{path}: cannot read: {exc.strerror}") from None
     data.setdefault("name", path.stem)
