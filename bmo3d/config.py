@@ -85,6 +85,8 @@ def check_range(value, rng: Range, where: str):
             check_range(v, rng, f"{where}[{i}]")
         return value
     if isinstance(value, (int, float)) and not rng.holds(value):
+        if isinstance(value, int):
+            rng = dataclasses.replace(rng, integer=True)
         raise BmoInputError(f"{where}: expected {rng.describe()}, got {value!r}")
     return value
 

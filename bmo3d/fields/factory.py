@@ -7,11 +7,11 @@ Each builder takes the table and the mission (for the arena) and returns a
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Literal
 
 import numpy as np
 
-from bmo3d.config import build, check
+from bmo3d.config import build, check, num
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.base import Field
 from bmo3d.fields.motion import make_motion
@@ -35,20 +35,19 @@ class SourceCfg:
     m) and an optional ``motion`` table (``type`` = static, linear, circle, updown, drift)."""
 
     position: list[float]
-    intensity: float = 1.0
+    intensity: float = num(1.0, gt=0)
     name: str = ""
-    color: str | list[float] = "yellow"
-    width: float = 1.0
-    response: float | None = None
+    color: str | list[float] = num("yellow", ge=0, le=1)
+    width: float = num(1.0, gt=0)
+    response: float | None = num(None, ge=0)
     motion: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        check(self.intensity > 0, "intensity", "a number > 0", self.intensity)
-        check(self.width > 0, "width", "a number > 0", self.width)
+        check(len(self.position) >= 1, "position", "a list of coordinates", self.position)
         if isinstance(self.color, str):
             check(self.color in COLOURS, "color", f"one of {', '.join(COLOURS)} or [r, g, b, a]", self.color)
         else:
-            check(len(self.color) in (3, 4), "color", "[r, g, b] or [r, g, b, a]", self.color)
+            check(len(self.color) in (3, 4), "color", "[r, g, b] or [r, g, b, a] in [0, 1]", self.color)
 
     @property
     def rgba(self) -> tuple[float, ...]:
@@ -64,39 +63,132 @@ class SourceCfg:
         return COLOURS[self.color][1] if isinstance(self.color, str) else 1.0
 
 
+# --- motions: one typed table per ``motion.type`` (unknown keys, wrong types, ranges: one line) ----
+@dataclass(frozen=True)
+class StaticMotionCfg:
+    """``type = "static"`` (the default): the source stays at its ``position``."""
+
+    type: Literal["static"] = "static"
+
+
+@dataclass(frozen=True)
+class LinearMotionCfg:
+    """``type = "linear"``: to ``end`` and back at ``speed`` (per second); ``bounce = false`` stops there."""
+
+    type: Literal["linear"]
+    end: list[float]
+    speed: float = num(ge=0)
+    bounce: bool = True
+
+
+@dataclass(frozen=True)
+class CircleMotionCfg:
+    """``type = "circle"``: around ``center`` (default the position) with ``radius`` at ``speed``,
+    starting at angle ``phase`` (radians)."""
+
+    type: Literal["circle"]
+    radius: float = num(gt=0)
+    speed: float = num(ge=0)
+    center: list[float] | None = None
+    phase: float = 0.0
+
+
+@dataclass(frozen=True)
+class UpDownMotionCfg:
+    """``type = "updown"``: back and forth along ``axis`` (0 = x, 1 = y, 2 = z) by ``amplitude``."""
+
+    type: Literal["updown"]
+    amplitude: float = num(ge=0)
+    speed: float = num(ge=0)
+    axis: int = num(1, ge=0, le=2)
+
+
+@dataclass(frozen=True)
+class DriftMotionCfg:
+    """``type = "drift"``: forever at constant ``velocity``."""
+
+    type: Literal["drift"]
+    velocity: list[float]
+
+
+MOTION_CFGS = {"static": StaticMotionCfg, "linear": LinearMotionCfg, "circle": CircleMotionCfg,
+               "updown": UpDownMotionCfg, "drift": DriftMotionCfg}
+
+
+def motion_cfg(spec: dict, where: str):
+    """The typed motion table of a source (``where`` is the source's key)."""
+    kind = spec.get("type", "static")
+    if kind not in MOTION_CFGS:
+        raise BmoInputError(f"{where}.motion.type: expected one of {', '.join(MOTION_CFGS)}, got {kind!r}")
+    return build(MOTION_CFGS[kind], {"type": kind, **spec}, f"{where}.motion")
+
+
 def _motion(src: SourceCfg, where: str):
-    spec = dict(src.motion)
-    kind = spec.pop("type", "static")
+    cfg = motion_cfg(src.motion, where)
     start = np.asarray(src.position, dtype=float)
     d = len(start)
 
     def full(v, key):
         v = np.asarray(v, dtype=float)
+        if v.ndim != 1 or not 1 <= v.shape[0] <= d:
+            raise BmoInputError(f"{where}.motion.{key}: expected {d} values, got {np.asarray(v).tolist()}")
         if v.shape[0] < d:  # e.g. [x, y] for a lamp: keep the lamp's height
             v = np.concatenate([v, start[v.shape[0]:]])
-        if v.shape != (d,):
-            raise BmoInputError(f"{where}.motion.{key}: expected {d} values, got {v.tolist()}")
         return v
 
     try:
-        if kind == "static":
+        if cfg.type == "static":
             return make_motion("static", start=start)
-        if kind == "linear":
-            return make_motion("linear", start=start, end=full(spec.pop("end"), "end"), speed=spec.pop("speed"),
-                               **spec)
-        if kind == "circle":
-            centre = full(spec.pop("center", start[:2]), "center")
-            return make_motion("circle", center=centre, radius=spec.pop("radius"), speed=spec.pop("speed"), **spec)
-        if kind == "updown":
-            return make_motion("updown", center=start, amplitude=spec.pop("amplitude"), speed=spec.pop("speed"),
-                               **spec)
-        if kind == "drift":
-            return make_motion("drift", start=start, velocity=full(spec.pop("velocity"), "velocity"))
-    except KeyError as exc:
-        raise BmoInputError(f"{where}.motion.{exc.args[0]}: missing for motion type {kind!r}") from None
+        if cfg.type == "linear":
+            return make_motion("linear", start=start, end=full(cfg.end, "end"), speed=cfg.speed, bounce=cfg.bounce)
+        if cfg.type == "circle":
+            centre = full(start[:2] if cfg.center is None else cfg.center, "center")
+            if d < 2:
+                raise BmoInputError("motion.center: a circle needs a position of at least 2 values")
+            return make_motion("circle", center=centre, radius=cfg.radius, speed=cfg.speed, phase=cfg.phase)
+        if cfg.type == "updown":
+            if cfg.axis >= d:
+                raise BmoInputError(f"motion.axis: expected 0..{d - 1} for a position of {d} values, got {cfg.axis}")
+            return make_motion("updown", center=start, amplitude=cfg.amplitude, speed=cfg.speed, axis=cfg.axis)
+        return make_motion("drift", start=start, velocity=full(cfg.velocity, "velocity"))
     except BmoInputError as exc:
-        raise BmoInputError(f"{where}.{exc}") from None
-    return make_motion(kind)  # unknown type: make_motion names the known ones
+        msg = str(exc)
+        raise BmoInputError(msg if msg.startswith(where) else f"{where}.{msg}") from None
+
+
+def motion_extent(src: SourceCfg, where: str) -> list[tuple[str, np.ndarray]]:
+    """The points a source's motion reaches at its extremes, each with the key that places it."""
+    cfg = motion_cfg(src.motion, where)
+    p = np.asarray(src.position, dtype=float)
+    out = [(f"{where}.position", p)]
+    if cfg.type == "linear":
+        end = np.asarray(cfg.end, float)
+        out.append((f"{where}.motion.end", np.concatenate([end, p[len(end):]])[: len(p)]))
+    elif cfg.type == "circle" and len(p) >= 2:
+        c = np.asarray(p[:2] if cfg.center is None else cfg.center[:2], float)
+        for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            q = p.copy()
+            q[:2] = c + cfg.radius * np.array([dx, dy])
+            out.append((f"{where}.motion.radius", q))
+    elif cfg.type == "updown" and cfg.axis < len(p):
+        for sign in (1, -1):
+            q = p.copy()
+            q[cfg.axis] += sign * cfg.amplitude
+            out.append((f"{where}.motion.amplitude", q))
+    return out
+
+
+def check_inside_arena(points, mission, what: str = "a point") -> None:
+    """Refuse (key, point) pairs whose (x, y) lie outside a box arena (sources, patches, ignitions)."""
+    if mission.arena.shape != "box":
+        return
+    lo = np.asarray(mission.arena.origin, float)
+    hi = lo + np.asarray(mission.arena.size, float)
+    for key, p in points:
+        p = np.asarray(p, float)
+        if len(p) >= 2 and not ((lo <= p[:2]) & (p[:2] <= hi)).all():
+            raise BmoInputError(f"{key}: expected {what} inside the arena [{lo[0]:g}, {lo[1]:g}].."
+                                f"[{hi[0]:g}, {hi[1]:g}], got {np.round(p, 6).tolist()}")
 
 
 def _sources(table: dict, where: str) -> list[SourceCfg]:
@@ -114,6 +206,12 @@ def _lamps(table, mission, where):
     for i, s in enumerate(srcs):
         if len(s.position) != 3:
             raise BmoInputError(f"{where}.sources[{i}].position: expected [x, y, height], got {s.position}")
+        reach = motion_extent(s, f"{where}.sources[{i}]")
+        check_inside_arena(reach, mission, "a lamp")
+        for key, p in reach:
+            if not 0 <= p[2] <= mission.arena.ceiling:
+                raise BmoInputError(f"{key}: expected a lamp height in [0, arena.ceiling ({mission.arena.ceiling:g})], "
+                                    f"got {np.round(p, 6).tolist()}")
     motions = [_motion(s, f"{where}.sources[{i}]") for i, s in enumerate(srcs)]
     powers = [s.intensity * s.sensor_response for s in srcs]
     f = Lamps(motions, powers)
@@ -129,6 +227,8 @@ def _gaussian(table, mission, where):
     dims = {len(s.position) for s in srcs}
     if len(dims) != 1:
         raise BmoInputError(f"{where}.sources: every position needs the same length, got {sorted(dims)}")
+    for i, s in enumerate(srcs):
+        check_inside_arena(motion_extent(s, f"{where}.sources[{i}]"), mission, "a source")
     motions = [_motion(s, f"{where}.sources[{i}]") for i, s in enumerate(srcs)]
     f = GaussianSources(motions=motions, amplitudes=[s.intensity for s in srcs], widths=[s.width for s in srcs])
     f.source_cfgs = srcs
@@ -186,3 +286,15 @@ def validate_field(mission) -> None:
     if mission.arena.shape == "sphere" and field.dim != 3:
         raise BmoInputError(f"field.type: a sphere arena needs a field on the sphere (seismic, north_pole), "
                             f"got the {field.dim}-D {mission.field.get('type')!r}")
+    need = mission.success.sources_detected
+    if need != "all":
+        have = source_count(field)
+        if have is not None and need > have:
+            raise BmoInputError(f"success.sources_detected: expected at most the field's {have} sources "
+                                f"(or 'all'), got {need}")
+
+
+def source_count(field) -> int | None:
+    """How many sources a field has to find (its markers), or ``None`` when it does not know."""
+    centres = field.centres(0.0) if hasattr(field, "centres") else field.peaks(0.0)
+    return None if centres is None else len(np.atleast_2d(centres)) if np.size(centres) else 0
