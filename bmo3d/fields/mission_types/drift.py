@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from bmo3d.config import build, check
+from bmo3d.config import build, check, num
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.drift import DriftingPatches
-from bmo3d.fields.factory import register_field_type
+from bmo3d.fields.factory import check_inside_arena, register_field_type
 from bmo3d.fields.mission_types._common import _frame, _need_box, _renamed
 
 
@@ -16,14 +16,12 @@ class PatchCfg:
     """One floating patch: ``position`` [x, y] m at t = 0, ``mass``, ``sigma0`` m, a ``name``."""
 
     position: list[float]
-    mass: float = 1.0
-    sigma0: float = 3.0
+    mass: float = num(1.0, gt=0)
+    sigma0: float = num(3.0, gt=0)
     name: str = ""
 
     def __post_init__(self):
         check(len(self.position) == 2, "position", "[x, y]", self.position)
-        check(self.mass > 0, "mass", "a number > 0", self.mass)
-        check(self.sigma0 > 0, "sigma0", "a number > 0", self.sigma0)
 
 
 @dataclass(frozen=True)
@@ -34,12 +32,11 @@ class DriftCfg:
     type: str
     patches: list[PatchCfg]
     current: list[float] = field(default_factory=lambda: [0.0, 0.0])
-    diffusivity: float = 0.01
+    diffusivity: float = num(0.01, ge=0)
 
     def __post_init__(self):
         check(len(self.patches) >= 1, "patches", "at least one [[field.patches]] table", self.patches)
         check(len(self.current) == 2, "current", "[u, v] in m/s", self.current)
-        check(self.diffusivity >= 0, "diffusivity", "a number >= 0", self.diffusivity)
 
 
 @dataclass(frozen=True)
@@ -51,6 +48,8 @@ class _Named:
 def _drift(table, mission, where):
     _need_box(mission, where, "drift")
     cfg = build(DriftCfg, table, where)
+    check_inside_arena([(f"{where}.patches[{k}].position", p.position) for k, p in enumerate(cfg.patches)],
+                       mission, "a patch")
     lo, hi = _frame(mission)
     try:
         f = DriftingPatches([p.position for p in cfg.patches], masses=[p.mass for p in cfg.patches],

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bmo3d.config import build, check
+from bmo3d.config import build, check, check_budget, num
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.factory import register_field_type
 from bmo3d.fields.fire import AlexandridisModel, Landscape, Wildfire
@@ -21,21 +21,20 @@ class FirebreakCfg:
 
     start: list[float]
     end: list[float]
-    width: float = 20.0
+    width: float = num(20.0, gt=0)
     name: str = ""
 
     def __post_init__(self):
         check(len(self.start) == 2 and len(self.end) == 2, "start/end", "[x, y] each", (self.start, self.end))
-        check(self.width > 0, "width", "a number > 0", self.width)
 
 
 @dataclass(frozen=True)
 class PlumeCfg:
     """:class:`~bmo3d.fields.fire_heat.Plume`: kernel ``sigma0`` (m), ``spread`` (m per m of height), ``updraft`` (m/s)."""
 
-    sigma0: float = 15.0
-    spread: float = 0.5
-    updraft: float = 3.0
+    sigma0: float = num(15.0, gt=0)
+    spread: float = num(0.5, ge=0)
+    updraft: float = num(3.0, gt=0)
 
 
 @dataclass(frozen=True)
@@ -54,33 +53,29 @@ class FireCfg:
 
     type: str
     ignitions: list[list[float]]
-    cell_size: float = 10.0
-    seed: int | None = None
-    wind_speed: float = 0.0
+    cell_size: float = num(10.0, gt=0)
+    seed: int | None = num(None, ge=0)
+    wind_speed: float = num(0.0, ge=0, le=100)
     wind_direction_deg: float = 0.0
-    slope_deg: float = 0.0
+    slope_deg: float = num(0.0, ge=0, lt=60)
     uphill_deg: float = 0.0
-    p_veg: float = 0.0
-    p_den: float = 0.0
-    moisture: float = 0.0
+    p_veg: float = num(0.0, ge=-1, le=1)
+    p_den: float = num(0.0, ge=-1, le=1)
+    moisture: float = num(0.0, ge=0, le=1)
     firebreaks: list[FirebreakCfg] = field(default_factory=list)
-    step_seconds: float = 60.0
-    burn_steps: int = 1
-    moisture_extinction: float = 0.3
-    burning_for_s: float = 0.0
-    survey_altitude: float | None = None
-    cluster_gap: float = 30.0
+    step_seconds: float = num(60.0, gt=0)
+    burn_steps: int = num(1, ge=1)
+    moisture_extinction: float = num(0.3, gt=0)
+    burning_for_s: float = num(0.0, ge=0)
+    survey_altitude: float | None = num(None, gt=0)
+    cluster_gap: float = num(30.0, ge=0)
     plume: PlumeCfg = field(default_factory=PlumeCfg)
-    series_every_s: float = 30.0
-    false_min_drones: int = 3
+    series_every_s: float = num(30.0, gt=0)
+    false_min_drones: int = num(3, ge=1)
 
     def __post_init__(self):
         check(len(self.ignitions) >= 1 and all(len(p) == 2 for p in self.ignitions), "ignitions",
               "a list of [x, y]", self.ignitions)
-        check(0 <= self.slope_deg < 60, "slope_deg", "a number in [0, 60)", self.slope_deg)
-        check(self.burning_for_s >= 0, "burning_for_s", "a number >= 0", self.burning_for_s)
-        check(self.series_every_s > 0, "series_every_s", "a number > 0", self.series_every_s)
-        check(self.false_min_drones >= 1, "false_min_drones", "an integer >= 1", self.false_min_drones)
 
 
 class ReportedWildfire(Wildfire):
@@ -140,13 +135,37 @@ class FireMissionField(FireHeatField):
         }}
 
 
+#: Bytes per cell the fire holds (8 spread probabilities, the terrain, the set-up's temporaries) and
+#: per cell and CA step (the kept states); seconds per cell and CA step.
+FIRE_CELL_BYTES, FIRE_STATE_BYTES, FIRE_CELL_STEP_S = 200, 1, 40e-9
+
+
+def mission_duration_s(mission) -> float:
+    """An upper bound of a mission's simulated time (s): ``max_time_s``, or every iteration's longest
+    physics (the sensing scan, the move's time-out, the quadrotors' 20 s take-off)."""
+    b = mission.bmo
+    longest = mission.iterations * (b.sense_time_s + b.move_timeout_s) + 20.0
+    if mission.vehicles.type == "point":
+        longest = float(mission.iterations)
+    return longest if mission.max_time_s is None else min(longest, mission.max_time_s)
+
+
+def _check_fire_size(cfg: FireCfg, mission, where: str, w: int, h: int) -> None:
+    """Refuse a fire whose grid or CA history cannot fit, before anything is allocated."""
+    cells = float(w) * float(h)
+    steps = (cfg.burning_for_s + mission_duration_s(mission)) / cfg.step_seconds + 1
+    key = f"{where}.burning_for_s" if cfg.burning_for_s > mission_duration_s(mission) else f"{where}.step_seconds"
+    check_budget(f"{where}.cell_size", f"a fire of {w} x {h} cells", bytes_needed=FIRE_CELL_BYTES * cells)
+    check_budget(key, f"{steps:.3g} fire steps of {w} x {h} cells", bytes_needed=FIRE_STATE_BYTES * cells * steps,
+                 total_s=FIRE_CELL_STEP_S * cells * steps)
+
+
 def _landscape(cfg: FireCfg, mission, where: str) -> Landscape:
     lo, hi = _frame(mission)
-    if cfg.cell_size <= 0:
-        raise BmoInputError(f"{where}.cell_size: expected a number > 0, got {cfg.cell_size!r}")
     w, h = (int(round(v / cfg.cell_size)) for v in hi - lo)
     if min(w, h) < 3:
         raise BmoInputError(f"{where}.cell_size: expected at most a third of the arena, got {cfg.cell_size!r}")
+    _check_fire_size(cfg, mission, where, w, h)
     xs = lo[0] + (np.arange(w) + 0.5) * cfg.cell_size
     ys = lo[1] + (np.arange(h) + 0.5) * cfg.cell_size
     gx, gy = np.meshgrid(xs, ys)  # (H, W): row i along +y

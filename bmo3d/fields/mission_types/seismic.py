@@ -6,7 +6,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from bmo3d.config import build, check
+from bmo3d.config import build, check, num
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.factory import register_field_type
 from bmo3d.fields.seismic import (
@@ -31,14 +31,12 @@ class SeismicCfg:
     mode: str = "hotspots"
     events: list[str] | None = None
     catalog: str | None = None
-    width_deg: float = 15.0
-    capture_km: float = 150.0
-    earth_radius_km: float = EARTH_RADIUS_KM
+    width_deg: float = num(15.0, gt=0, le=180)
+    capture_km: float = num(150.0, gt=0)
+    earth_radius_km: float = num(EARTH_RADIUS_KM, gt=0)
 
     def __post_init__(self):
         check(self.mode in ("hotspots", "north_pole"), "mode", "'hotspots' or 'north_pole'", self.mode)
-        check(self.capture_km > 0, "capture_km", "a number > 0", self.capture_km)
-        check(self.earth_radius_km > 0, "earth_radius_km", "a number > 0", self.earth_radius_km)
 
 
 def _sphere_metrics(sim) -> dict:

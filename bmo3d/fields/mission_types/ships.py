@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bmo3d.config import build, check
+from bmo3d.config import Range, build, check, check_budget, num
 from bmo3d.errors import BmoInputError
 from bmo3d.fields._polygons import RotatedBox
 from bmo3d.fields.factory import register_field_type
@@ -23,13 +23,12 @@ class ShipBoxCfg:
     """A ground-truth ship for an image file: centre (m, mission frame), length, beam, heading (deg)."""
 
     center: list[float]
-    length: float
-    width: float
+    length: float = num(gt=0)
+    width: float = num(gt=0)
     heading_deg: float = 0.0
 
     def __post_init__(self):
         check(len(self.center) == 2, "center", "[x, y]", self.center)
-        check(self.length > 0 and self.width > 0, "length/width", "numbers > 0", (self.length, self.width))
 
 
 @dataclass(frozen=True)
@@ -45,17 +44,15 @@ class ShipsCfg:
     seed: int | None = None
     scene: dict = field(default_factory=dict)
     image: str | None = None
-    resolution: float | None = None
+    resolution: float | None = num(None, gt=0)
     truth: list[ShipBoxCfg] | None = None
     normalisation: dict = field(default_factory=dict)
     outline: str = "agents"
-    min_agents: int = 3
-    iou_threshold: float = 0.3
+    min_agents: int = num(3, ge=1)
+    iou_threshold: float = num(0.3, gt=0, le=1)
 
     def __post_init__(self):
         check(self.outline in ("agents", "plateau"), "outline", "'agents' or 'plateau'", self.outline)
-        check(self.min_agents >= 1, "min_agents", "an integer >= 1", self.min_agents)
-        check(0 < self.iou_threshold <= 1, "iou_threshold", "a number in (0, 1]", self.iou_threshold)
         check(self.image is None or not self.scene, "scene", "no scene table with an image file", self.scene)
         check(self.image is None or self.resolution is not None, "resolution",
               "metres per pixel with an image file", self.resolution)
@@ -103,14 +100,55 @@ def _box(b: RotatedBox) -> dict:
             "heading_deg": _r(np.degrees(b.heading) % 180, 1)}
 
 
+#: Ranges of the ``[field.scene]`` keys (the generator checks the rest: margins, cloud fractions).
+SCENE_RANGES = {"size_px": Range(ge=16), "resolution": Range(gt=0), "n_ships": Range(ge=0, le=1000),
+                "beam_ratio": Range(gt=0, le=1), "min_gap": Range(ge=0), "close_pairs": Range(ge=0),
+                "sea_level": Range(ge=0, le=1), "wave_amplitude": Range(ge=0, le=1), "noise": Range(ge=0, le=1)}
+#: Ranges of the ``[field.normalisation]`` keys.
+NORMALISATION_RANGES = {"background_m": Range(gt=0), "smooth_px": Range(ge=0, le=100), "plateau_sigmas": Range(gt=0),
+                        "power": Range(gt=0, le=100), "basin_m": Range(ge=0), "basin_level": Range(ge=0, le=1),
+                        "min_area": Range(ge=0)}
+#: Bytes per pixel the generator and the normaliser hold at once (coordinates, masks, filters).
+SCENE_PIXEL_BYTES = 200
+
+
+def _check_scene_size(scfg: SceneConfig, where: str) -> None:
+    """Refuse a scene that cannot fit (memory per pixel) or whose filters span more than the image."""
+    h, w = scfg.size_px
+    check_budget(f"{where}.size_px", f"a {h} x {w} pixel scene", bytes_needed=SCENE_PIXEL_BYTES * h * w,
+                 total_s=5e-8 * h * w * (12 + scfg.n_ships))
+    extent = max(h, w) * scfg.resolution
+    if scfg.cloud_scale > extent:
+        raise BmoInputError(f"{where}.cloud_scale: expected at most the scene's {extent:g} m, got {scfg.cloud_scale:g}")
+
+
+def _check_image_size(path: Path, where: str) -> None:
+    """Read only the image's header and refuse one too large to load (or not an image)."""
+    from PIL import Image
+
+    try:
+        with Image.open(path) as im:
+            w, h = im.size
+    except (OSError, Image.DecompressionBombError, ValueError) as exc:
+        raise BmoInputError(f"{where}: cannot read {str(path)!r} as an image: {exc}") from None
+    check_budget(where, f"a {h} x {w} pixel image", bytes_needed=SCENE_PIXEL_BYTES * h * w)
+
+
 def _ships(table, mission, where):
     _need_box(mission, where, "ships")
     cfg = build(ShipsCfg, table, where)
     lo, hi = _frame(mission)
-    norm = _dataclass_from(SeaNormalisation, cfg.normalisation, f"{where}.normalisation", SHIP_NORMALISATION)
+    norm = _dataclass_from(SeaNormalisation, cfg.normalisation, f"{where}.normalisation", SHIP_NORMALISATION,
+                           NORMALISATION_RANGES)
+    size = float(max(hi - lo))
+    for key in ("background_m", "basin_m"):
+        if getattr(norm, key) > size:
+            raise BmoInputError(f"{where}.normalisation.{key}: expected at most the arena's {size:g} m, "
+                                f"got {getattr(norm, key):g}")
     try:
         if cfg.image is None:
-            scfg = _dataclass_from(SceneConfig, cfg.scene, f"{where}.scene")
+            scfg = _dataclass_from(SceneConfig, cfg.scene, f"{where}.scene", ranges=SCENE_RANGES)
+            _check_scene_size(scfg, f"{where}.scene")
             try:
                 scene: SeaScene = make_sea_scene(scfg, mission.seed if cfg.seed is None else cfg.seed)
             except BmoInputError as exc:
@@ -125,6 +163,7 @@ def _ships(table, mission, where):
                 raise BmoInputError(f"{where}.image: no such file {str(path)!r}")
             from bmo3d.fields.image import load_grayscale
 
+            _check_image_size(path, f"{where}.image")
             raw, res = load_grayscale(path), cfg.resolution
             truth = None if cfg.truth is None else [
                 RotatedBox(b.center[0], b.center[1], b.length, b.width, np.radians(b.heading_deg)) for b in cfg.truth]
