@@ -124,11 +124,33 @@ def _package_root() -> str:
     return str(Path(__file__).resolve().parents[2])
 
 
+def _init_local_ray(ray, **kwargs) -> None:
+    """Start a Ray for this sweep that listens on 127.0.0.1 only (Ray's servers are unauthenticated).
+
+    Ray's GCS, raylet and workers bind to loopback only when the node address is exactly 127.0.0.1,
+    but ``ray.init`` turns a loopback ``_node_ip_address`` into the machine's address unless Ray
+    clusters are disabled (``ray_constants.ENABLE_RAY_CLUSTER``, what ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``
+    sets): disable them for the start only, so a later ``ray.init(address=...)`` still reaches a cluster.
+    """
+    from ray._private import ray_constants
+
+    before = getattr(ray_constants, "ENABLE_RAY_CLUSTER", None)
+    ray_constants.ENABLE_RAY_CLUSTER = False
+    try:
+        ray.init(_node_ip_address="127.0.0.1", include_dashboard=False, **kwargs)
+    finally:
+        if before is None:
+            del ray_constants.ENABLE_RAY_CLUSTER
+        else:
+            ray_constants.ENABLE_RAY_CLUSTER = before
+
+
 def run_ray(tasks: list[dict], workers: int, address: str | None = None, fn=execute, fresh: bool = True):
     """Run ``tasks`` as Ray tasks (one CPU each); yields ``(task, record)`` as runs finish.
 
-    Without ``address`` a local Ray is started with ``num_cpus=workers`` and shut down afterwards;
-    with one (``auto``, ``ray://host:10001``, ``host:6379``) the cluster's nodes need bmo3d installed.
+    Without ``address`` a local Ray is started with ``num_cpus=workers``, listening on 127.0.0.1 only,
+    and shut down afterwards; with one (``auto``, ``ray://host:10001``, ``host:6379``) the cluster's
+    nodes need bmo3d installed.
     """
     try:
         import ray
@@ -144,10 +166,11 @@ def run_ray(tasks: list[dict], workers: int, address: str | None = None, fn=exec
             if address:
                 ray.init(address=address, runtime_env=runtime_env, log_to_driver=False, logging_level="ERROR")
             else:
-                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, logging_level="ERROR",
-                         object_store_memory=128 * 1024 ** 2, runtime_env=runtime_env)
+                _init_local_ray(ray, num_cpus=workers, log_to_driver=False, logging_level="ERROR",
+                                object_store_memory=128 * 1024 ** 2, runtime_env=runtime_env)
         except (ConnectionError, RuntimeError, ValueError) as exc:
-            raise BmoInputError(f"--address {address}: cannot connect to Ray: {exc}".replace("\n", " ")) from None
+            where = f"--address {address}: cannot connect to Ray" if address else "--engine ray: cannot start Ray"
+            raise BmoInputError(f"{where}: {exc}".replace("\n", " ")) from None
         started = True
     remote = ray.remote(num_cpus=1, max_retries=0, max_calls=1 if fresh else 0)(fn)
     refs = {remote.remote(t): t for t in tasks}
