@@ -2,15 +2,19 @@
 
 Each area of the package registers its own subcommands through a ``register(subparsers)``
 function; this module only assembles them and turns :class:`~bmo3d.errors.BmoInputError` into one
-line on stderr and exit status 2.
+line on stderr and exit status 2. It also adds ``--allow-large`` to every command that runs a
+mission or the optimizer: without it a run estimated not to fit this machine is refused (see
+:func:`bmo3d.config.check_budget`).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
+from bmo3d import config
 from bmo3d.errors import BmoInputError
 
 #: Modules that provide ``register(subparsers)``; each adds its subcommands with ``set_defaults(func=...)``.
@@ -22,6 +26,9 @@ COMMAND_MODULES = [
     "bmo3d.mavlink.commands",
     "bmo3d.sweep.commands",
 ]
+
+#: Commands that run missions or the optimizer: they take ``--allow-large``.
+LARGE_COMMANDS = ("run", "optimize", "view", "sim", "bridge", "sweep")
 
 
 def _version() -> str:
@@ -51,7 +58,17 @@ def build_parser() -> argparse.ArgumentParser:
                 continue  # that area is not built yet
             raise
         module.register(sub)
+    for name in LARGE_COMMANDS:
+        if name in sub.choices:
+            sub.choices[name].add_argument(
+                "--allow-large", action="store_true",
+                help="run even when the estimated memory or time does not fit this machine")
     return parser
+
+
+def one_line(message: str) -> str:
+    """``message`` on a single line (library messages, MuJoCo's, may hold newlines)."""
+    return " ".join(str(message).split())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,14 +77,37 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    allow = bool(getattr(args, "allow_large", False))
+    saved = config.ALLOW_LARGE, os.environ.get("BMO3D_ALLOW_LARGE")
+    config.ALLOW_LARGE = allow
+    if allow:  # worker processes (sweeps) read the environment
+        os.environ["BMO3D_ALLOW_LARGE"] = "1"
     try:
         return int(args.func(args) or 0)
     except BmoInputError as exc:
-        print(f"bmo3d: {exc}", file=sys.stderr)
+        print(f"bmo3d: {one_line(exc)}", file=sys.stderr)
         return 2
+    except (FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError, FileExistsError) as exc:
+        # a path given on the command line (an output file, a folder) that cannot be used
+        where = exc.filename if exc.filename is not None else "file"
+        print(f"bmo3d: {where}: {one_line(exc.strerror or exc)}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # the reader went away (| head): nothing more to say
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:
+            pass
+        return 141
     except KeyboardInterrupt:
         print("bmo3d: interrupted", file=sys.stderr)
         return 130
+    finally:
+        config.ALLOW_LARGE = saved[0]
+        if allow:
+            if saved[1] is None:
+                os.environ.pop("BMO3D_ALLOW_LARGE", None)
+            else:
+                os.environ["BMO3D_ALLOW_LARGE"] = saved[1]
 
 
 if __name__ == "__main__":

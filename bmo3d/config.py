@@ -305,3 +305,26 @@ def number_arg(*, gt=None, ge=None, lt=None, le=None, integer: bool = False):
 
     parse.__name__ = "integer" if integer else "number"
     return parse
+
+
+def output_path(flag: str, path, ending: str | None = None, directory: bool = False):
+    """Check before a run that ``path`` can be written (so a long run loses nothing at the end): the
+    right ending, not a folder (or, with ``directory``, not a file), and an existing parent folder."""
+    from pathlib import Path
+
+    if path is None:
+        return None
+    p = Path(path)
+    if ending and not str(path).endswith(ending):
+        raise BmoInputError(f"{flag}: expected a path ending in {ending}, got {str(path)!r}")
+    if directory:
+        if p.exists() and not p.is_dir():
+            raise BmoInputError(f"{flag}: {str(path)!r} is a file; expected a folder")
+    elif p.is_dir():
+        raise BmoInputError(f"{flag}: {str(path)!r} is a folder; expected a file path ending in {ending or 'a name'}")
+    parent = p.absolute().parent
+    if not parent.is_dir():
+        raise BmoInputError(f"{flag}: the folder {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise BmoInputError(f"{flag}: the folder {str(parent)!r} is not writable")
+    return path

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from bmo3d.commands import seed_arg
-from bmo3d.errors import BmoInputError
+from bmo3d.config import check_budget, number_arg, output_path
 from bmo3d.fields.registry import FIELDS
 from bmo3d.progress import Progress
 from bmo3d.table import format_table
@@ -16,32 +16,46 @@ def register(sub) -> None:
                        description="Run BMO (or GSO) on a benchmark field and report the peaks captured. "
                                    f"Fields: {', '.join(FIELDS)}.")
     p.add_argument("field", metavar="FIELD", help=f"one of: {', '.join(FIELDS)}")
-    p.add_argument("--agents", type=int, default=50, help="number of Bflies (default 50)")
-    p.add_argument("--iterations", type=int, default=500, help="iterations (default 500)")
-    p.add_argument("--step-size", type=float, default=None, help="Bs (default: the field's, 0.005 on 3-peaks)")
-    p.add_argument("--b1", type=float, default=0.3, help="UV memory in [0, 1] (default 0.3)")
-    p.add_argument("--b2", type=float, default=25.0, help="fitness weight > 1 (default 25)")
-    p.add_argument("--dim", type=int, default=None, help="dimension D (gaussian: any; others fixed)")
+    p.add_argument("--agents", type=number_arg(ge=2, integer=True), default=50, help="number of Bflies (default 50)")
+    p.add_argument("--iterations", type=number_arg(ge=0, integer=True), default=500, help="iterations (default 500)")
+    p.add_argument("--step-size", type=number_arg(gt=0), default=None,
+                   help="Bs (default: the field's, 0.005 on 3-peaks)")
+    p.add_argument("--b1", type=number_arg(ge=0, le=1), default=0.3, help="UV memory in [0, 1] (default 0.3)")
+    p.add_argument("--b2", type=number_arg(gt=1), default=25.0, help="fitness weight > 1 (default 25)")
+    p.add_argument("--dim", type=number_arg(ge=1, le=MAX_DIM, integer=True), default=None,
+                   help="dimension D (gaussian: any; others fixed)")
     p.add_argument("--seed", type=seed_arg, default=0, help="random seed (default 0)")
     p.add_argument("--algorithm", choices=["bmo", "gso"], default="bmo")
     p.add_argument("--adaptive-step", action="store_true", help="shrink steps near peaks (beyond the paper)")
-    p.add_argument("--capture-radius", type=float, default=None, help="capture radius (default: the field's)")
+    p.add_argument("--capture-radius", type=number_arg(gt=0), default=None,
+                   help="capture radius (default: the field's)")
     p.add_argument("--plot", metavar="PATH", default=None, help="write an emergence plot (PNG)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
+#: The largest dimension ``--dim`` takes (the fields' grids and the plots have no use for more).
+MAX_DIM = 1000
+#: Seconds per pair of Bflies and iteration (BMO's selection is O(N^2) in time, chunked in memory),
+#: and bytes per Bfly, dimension and iteration of the recorded history (``--plot``).
+PAIR_S, HISTORY_BYTES = 15e-9, 8.0
+
+
+def check_optimize_budget(agents: int, iterations: int, dim: int | None, plot: bool) -> None:
+    """Refuse a run whose O(N^2) iterations or recorded history cannot fit this machine."""
+    d = dim or 3
+    what = f"{agents} agents for {iterations} iterations"
+    check_budget("--agents", what, bytes_needed=agents * d * 8.0 * 64 + 64e6 * 2,
+                 iteration_s=PAIR_S * agents * agents)
+    check_budget("--iterations", what, bytes_needed=HISTORY_BYTES * agents * d * iterations if plot else 0.0,
+                 total_s=PAIR_S * agents * agents * iterations)
+
+
 def run(args) -> int:
     from bmo3d.optimize import optimize
 
-    if args.b1 < 0 or args.b1 > 1:
-        raise BmoInputError(f"--b1: expected a number in [0, 1], got {args.b1}")
-    if args.b2 <= 1:
-        raise BmoInputError(f"--b2: expected a number > 1, got {args.b2}")
-    if args.step_size is not None and not args.step_size > 0:
-        raise BmoInputError(f"--step-size: expected a number > 0, got {args.step_size}")
-    if args.plot and not str(args.plot).lower().endswith(".png"):
-        raise BmoInputError(f"--plot: expected a path ending in .png, got {args.plot!r}")
+    output_path("--plot", args.plot, ".png")
+    check_optimize_budget(args.agents, args.iterations, args.dim, bool(args.plot))
     bar = Progress(args.iterations, f"{args.algorithm} {args.field}", enabled=None if not args.json else False)
     if args.iterations * args.agents < 200_000:
         bar.enabled = False

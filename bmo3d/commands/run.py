@@ -6,7 +6,7 @@ import json
 import sys
 
 from bmo3d.commands import seed_arg
-from bmo3d.errors import BmoInputError
+from bmo3d.config import number_arg, output_path
 
 DEFAULT_MISSION = "bflybot_one_lamp"
 
@@ -20,12 +20,14 @@ def register(sub) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a mission value, e.g. --set bmo.step_size=0.05 (repeatable)")
     p.add_argument("--seed", type=seed_arg, default=None, help="random seed (default: the mission's)")
-    p.add_argument("--iterations", type=int, default=None, help="BMO iterations (default: the mission's)")
+    p.add_argument("--iterations", type=number_arg(ge=1, integer=True), default=None,
+                   help="BMO iterations (default: the mission's)")
     p.add_argument("--out", default=None, metavar="DIR", help="write trajectories, metrics and plots here")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--view", action="store_true", help="watch it live in the browser")
     p.add_argument("--host", default="127.0.0.1", help="viewer host (default 127.0.0.1)")
-    p.add_argument("--port", type=int, default=8080, help="viewer port (default 8080)")
+    p.add_argument("--port", type=number_arg(ge=0, le=65535, integer=True), default=8080,
+                   help="viewer port (default 8080)")
     p.add_argument("--record", default=None, metavar="PATH.viser", help="save a replayable recording")
     p.add_argument("--html", default=None, metavar="PATH.html", help="save a self-contained replay page")
     p.set_defaults(func=run)
@@ -58,11 +60,9 @@ def run(args) -> int:
     from bmo3d.progress import Progress
     from bmo3d.sim.runner import Simulation
 
-    if args.iterations is not None and args.iterations < 1:
-        raise BmoInputError(f"--iterations: expected an integer >= 1, got {args.iterations}")
-    for flag, path, ending in (("--record", args.record, ".viser"), ("--html", args.html, ".html")):
-        if path and not str(path).endswith(ending):
-            raise BmoInputError(f"{flag}: expected a path ending in {ending}, got {path!r}")
+    output_path("--record", args.record, ".viser")
+    output_path("--html", args.html, ".html")
+    output_path("--out", args.out, directory=True)
     overrides = list(args.overrides)
     if args.iterations is not None:
         overrides.append(f"iterations={args.iterations}")
