@@ -12,6 +12,8 @@ import mujoco
 import numpy as np
 
 _SEGMENTS = 64  # straight capsules per drawn circle
+#: The smallest circle drawn (m): its 64 segments stay well above MuJoCo's minimum geom length.
+MIN_CIRCLE_RADIUS = 1e-3
 
 
 @dataclass(frozen=True)
@@ -43,6 +45,13 @@ class ArenaSpec:
             raise ValueError(f"ArenaSpec.size must be > 0, got {self.size}")
         if self.surface not in ("auto", "ground", "water"):
             raise ValueError(f"ArenaSpec.surface must be auto, ground or water, got {self.surface!r}")
+        if not np.isfinite(self.size):
+            raise ValueError(f"ArenaSpec.size must be finite, got {self.size}")
+        for k, c in enumerate(fixed):  # what MuJoCo can compile: segments longer than its epsilon, RGBA
+            if not (np.isfinite(c.radius) and c.radius >= MIN_CIRCLE_RADIUS):
+                raise ValueError(f"ArenaSpec.circles[{k}].radius must be >= {MIN_CIRCLE_RADIUS} m, got {c.radius}")
+            if len(c.rgba) != 4 or not all(0.0 <= v <= 1.0 for v in c.rgba):
+                raise ValueError(f"ArenaSpec.circles[{k}].rgba must be 4 numbers in [0, 1], got {c.rgba}")
 
     @classmethod
     def paper(cls, inner_centres=((0.0, 0.0),), outer_radius: float = 1.15, inner_radius: float = 0.25,

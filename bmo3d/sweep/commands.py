@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
+from bmo3d.config import number_arg
 from bmo3d.errors import BmoInputError
 
 SWEEP_EPILOG = """\
@@ -24,9 +25,9 @@ def register(sub) -> None:
     p.add_argument("mission", metavar="MISSION", help="a mission .toml, a built-in name, or optimize:FIELD")
     p.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
                    help="a swept key and its values (repeatable; the product of all is run)")
-    p.add_argument("--seeds", type=int, default=3, metavar="N", help="seeds 0..N-1 per grid point (default 3)")
-    p.add_argument("--iterations", type=int, default=None, help="iterations of every run (default: the mission's)")
-    p.add_argument("--workers", type=int, default=None, metavar="K", help="parallel runs (default: CPU count)")
+    p.add_argument("--seeds", type=number_arg(ge=1, integer=True), default=3, metavar="N", help="seeds 0..N-1 per grid point (default 3)")
+    p.add_argument("--iterations", type=number_arg(ge=1, integer=True), default=None, help="iterations of every run (default: the mission's)")
+    p.add_argument("--workers", type=number_arg(ge=1, le=1024, integer=True), default=None, metavar="K", help="parallel runs (default: CPU count)")
     p.add_argument("--engine", choices=["local", "ray"], default="local",
                    help="local process pool (default) or Ray tasks (pip install 'bmo3d[ray]')")
     p.add_argument("--address", default=None, metavar="ADDR",

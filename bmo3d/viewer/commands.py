@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from bmo3d.commands import seed_arg
+from bmo3d.config import number_arg
 from bmo3d.errors import BmoInputError
 
 
@@ -13,11 +14,11 @@ def register(sub) -> None:
     p.add_argument("mission", metavar="MISSION", help="a mission .toml file or a built-in name")
     p.add_argument("--host", default="127.0.0.1",
                    help="interface to serve on (default 127.0.0.1; 0.0.0.0 shares it on the network)")
-    p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)")
+    p.add_argument("--port", type=number_arg(ge=0, le=65535, integer=True), default=8080, help="port (default 8080; 0 picks a free one)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a mission value, e.g. --set bmo.step_size=0.05 (repeatable)")
     p.add_argument("--seed", type=seed_arg, default=None, help="random seed (default: the mission's)")
-    p.add_argument("--fps", type=float, default=30.0, help="scene updates per second at most (default 30)")
+    p.add_argument("--fps", type=number_arg(gt=0, le=1000), default=30.0, help="scene updates per second at most (default 30)")
     p.set_defaults(func=view)
 
 
