@@ -195,6 +195,9 @@ def test_px4_offboard_needs_stream_then_arms_flies_and_drops_to_hold(px4):
     px4.cmd(0, M.MAV_CMD_DO_SET_MODE, 1, 6, 0)
     assert px4.ack(0, M.MAV_CMD_DO_SET_MODE) == M.MAV_RESULT_TEMPORARILY_REJECTED
     px4.stream(0, (1.0, 0.5, -2.0), 0.4)  # NED: 1 m north, 0.5 m east, 2 m up
+    px4.cmd(0, M.MAV_CMD_DO_SET_MODE, 1, 6, 0)  # streaming, but not for 1 s yet (PX4's rule)
+    assert px4.ack(0, M.MAV_CMD_DO_SET_MODE) == M.MAV_RESULT_TEMPORARILY_REJECTED
+    px4.stream(0, (1.0, 0.5, -2.0), 0.8)
     px4.cmd(0, M.MAV_CMD_DO_SET_MODE, 1, 6, 0)
     assert px4.ack(0, M.MAV_CMD_DO_SET_MODE) == M.MAV_RESULT_ACCEPTED
     px4.cmd(0, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)

@@ -20,6 +20,16 @@ def _wait(cond, seconds):
     return False
 
 
+def _started(off) -> bool:
+    from mavsdk.plugins.offboard import OffboardError
+
+    try:
+        off.start()
+        return True
+    except OffboardError:  # COMMAND_DENIED: TEMPORARILY_REJECTED, try again
+        return False
+
+
 def test_mavsdk_arms_takes_off_and_flies_offboard():
     from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.action import Action
@@ -45,8 +55,8 @@ def test_mavsdk_arms_takes_off_and_flies_offboard():
         act.takeoff()
         assert _wait(lambda: -tel.position_velocity_ned().position.down_m > 2.0, 15.0)
         assert world.positions()[0, 2] > 2.0  # the MuJoCo vehicle really climbed
-        off.set_position_ned(PositionNedYaw(3.0, 1.0, -3.0, 0.0))  # 3 m north, 1 m east, 3 m up
-        off.start()
+        off.set_position_ned(PositionNedYaw(3.0, 1.0, -3.0, 0.0))  # 3 m north, 1 m east, 3 m up (streamed)
+        assert _wait(lambda: _started(off), 5.0)  # PX4 refuses OFFBOARD until the stream has lasted 1 s
         assert _wait(lambda: np.allclose(world.positions()[0], [1.0, 3.0, 3.0 + 0.12], atol=0.3), 20.0)
         assert em.profile.decode(em.profile.custom_mode(int(em.ap.mode[0]))).name == "OFFBOARD"
         p = tel.position_velocity_ned().position

@@ -41,11 +41,16 @@ def cmd_sim(args) -> int:
     check_ports(args.base_port, mission.vehicles.count)
     if mission.vehicles.type not in ("quadrotor", "waterbot", "bflybot"):
         raise BmoInputError(f"vehicles.type: {mission.vehicles.type!r} has no MAVLink vehicle")
+    autopilot = args.autopilot or cfg.autopilot
+    params = {"COM_OF_LOSS_T": cfg.offboard_loss_s} if autopilot == "px4" else {}
+    for name, value in cfg.vehicle_fence.items():
+        if (name.startswith("GF_")) != (autopilot == "px4"):
+            raise BmoInputError(f"mavlink.vehicle_fence.{name}: not a {autopilot} parameter (the vehicles run {autopilot})")
+        params[name] = value
     world = mission_world(mission)
     em = Emulator(WorldBackend(world), EmulatorConfig(
-        autopilot=args.autopilot or cfg.autopilot, base_port=args.base_port, origin=tuple(cfg.origin),
-        signing_key=_key(args), params={"COM_OF_LOSS_T": cfg.offboard_loss_s} if (args.autopilot or cfg.autopilot) == "px4" else {},
-        seed=mission.seed), field=mission_field(mission))
+        autopilot=autopilot, base_port=args.base_port, origin=tuple(cfg.origin), signing_key=_key(args),
+        params=params, seed=mission.seed, gcs_system_id=cfg.gcs_system_id), field=mission_field(mission))
     print(f"bmo3d sim: {world.n} {world.kind} vehicles as {em.cfg.autopilot} systems 1..{world.n}, sending to "
           f"127.0.0.1:{args.base_port}..{args.base_port + world.n - 1}", file=sys.stderr, flush=True)
     _sigterm_as_interrupt()

@@ -4,6 +4,9 @@ One thread, one ``selectors`` loop for the whole swarm: vehicle i (system id i+1
 sends to ``host:(base_port + i)`` the way PX4 SITL does, and answers whoever writes back. Physics
 runs in real time; telemetry goes out at the autopilot's rates (PX4) or only as requested
 (ArduPilot, SET_MESSAGE_INTERVAL); state per vehicle lives in arrays (:mod:`bmo3d.mavlink.vehicles`).
+A vehicle follows only its ground station (``gcs_system_id``, and signed frames when signing is on),
+and every command parameter is read through :class:`~bmo3d.mavlink.vehicles.CommandParams`: a NaN,
+inf or out-of-range one is DENIED, never a crash of the swarm.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from bmo3d.mavlink._pymavlink import mavlink
 from bmo3d.mavlink.backend import VehicleBackend
 from bmo3d.mavlink.link import Link, setup_signing
 from bmo3d.mavlink.profiles import Mode, Profile
-from bmo3d.mavlink.vehicles import SwarmAutopilot
+from bmo3d.mavlink.vehicles import BadParam, CommandParams, SwarmAutopilot, param_problem
 
 #: The PX4 SITL default location (Zurich), the geodetic position of world (0, 0, 0).
 DEFAULT_ORIGIN = (47.397742, 8.545594, 488.0)
@@ -37,6 +40,8 @@ STREAMS = (M.MAVLINK_MSG_ID_HEARTBEAT, M.MAVLINK_MSG_ID_SYS_STATUS, M.MAVLINK_MS
 PX4_RATES = (1.0, 1.0, 1.0, 10.0, 10.0, 5.0, 0.5, 0.5, 5.0)
 ARDUPILOT_RATES = (1.0, 0, 0, 0, 0, 0, 0, 0, 0)
 _ONE_SHOT = {M.MAVLINK_MSG_ID_AUTOPILOT_VERSION}
+MAX_RATE_HZ = 100.0
+MAX_MSG_ID = 2 ** 24 - 1  # MAVLink 2 message ids are 24-bit
 
 
 @dataclass
@@ -49,6 +54,7 @@ class EmulatorConfig:
     params: dict = dc_field(default_factory=dict)  # autopilot parameters, e.g. {"COM_OF_LOSS_T": 1.0}
     realtime: float = 1.0  # simulated seconds per wall second
     seed: int = 0
+    gcs_system_id: int | None = 255  # the vehicles follow this system only (None: the first heartbeat's)
 
 
 class Emulator:
@@ -78,7 +84,7 @@ class Emulator:
             sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             sock.bind((cfg.host, 0))
             sock.setblocking(False)
-            link = Link(sock, i + 1, 1, remote=(cfg.host, cfg.base_port + i))
+            link = Link(sock, i + 1, 1, remote=(cfg.host, cfg.base_port + i), peer_system=cfg.gcs_system_id)
             setup_signing(link.mav, cfg.signing_key, link_id=i)
             self.links.append(link)
             self.selector.register(sock, selectors.EVENT_READ, i)
@@ -171,16 +177,23 @@ class Emulator:
     def _command(self, i: int, msg, cmd: int, p: tuple, now: float) -> None:
         link = self.links[i]
         follow_up = None
-        if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
-            result = self._set_interval(i, int(p[0]), p[1], now)
-        elif cmd in (M.MAV_CMD_REQUEST_MESSAGE, M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, M.MAV_CMD_GET_HOME_POSITION):
-            want = {M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
-                    M.MAV_CMD_GET_HOME_POSITION: M.MAVLINK_MSG_ID_HOME_POSITION}.get(cmd, int(p[0]))
-            ok = want in STREAMS or want in _ONE_SHOT
-            result = M.MAV_RESULT_ACCEPTED if ok else M.MAV_RESULT_UNSUPPORTED
-            follow_up = want if ok else None
-        else:
-            result = self.ap.command(i, cmd, p, now)
+        params = CommandParams(p)
+        try:
+            if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
+                result = self._set_interval(i, params.integer(1, 0, MAX_MSG_ID), params.number(2), now)
+            elif cmd in (M.MAV_CMD_REQUEST_MESSAGE, M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+                         M.MAV_CMD_GET_HOME_POSITION):
+                want = {M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
+                        M.MAV_CMD_GET_HOME_POSITION: M.MAVLINK_MSG_ID_HOME_POSITION}.get(cmd)
+                want = params.integer(1, 0, MAX_MSG_ID) if want is None else want
+                ok = want in STREAMS or want in _ONE_SHOT
+                result = M.MAV_RESULT_ACCEPTED if ok else M.MAV_RESULT_UNSUPPORTED
+                follow_up = want if ok else None
+            else:
+                result = self.ap.command(i, cmd, params, now)
+        except BadParam as exc:
+            self.ap.events.append((i, f"command {cmd} denied: {exc}"))
+            result = M.MAV_RESULT_DENIED
         if self.link_down[i]:
             return
         link.send(link.mav.command_ack_encode(cmd, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
@@ -188,16 +201,19 @@ class Emulator:
             self._send(i, follow_up, self._snapshot(now))
 
     def _set_interval(self, i: int, msg_id: int, interval_us: float, now: float) -> int:
+        """MAV_CMD_SET_MESSAGE_INTERVAL: 0 = the default rate, -1 = off, else microseconds (at most 100 Hz)."""
         if msg_id not in STREAMS:
             return M.MAV_RESULT_UNSUPPORTED
         col = STREAMS.index(msg_id)
         defaults = PX4_RATES if self.cfg.autopilot == "px4" else ARDUPILOT_RATES
         if interval_us == 0:
             rate = defaults[col]
-        elif interval_us < 0:
+        elif interval_us == -1:
             rate = 0.0
+        elif interval_us > 0:
+            rate = min(1e6 / interval_us, MAX_RATE_HZ)
         else:
-            rate = min(1e6 / interval_us, 100.0)
+            return M.MAV_RESULT_DENIED
         self.rates[i, col] = rate
         self.next_due[i, col] = now if rate > 0 else math.inf
         return M.MAV_RESULT_ACCEPTED
@@ -213,8 +229,8 @@ class Emulator:
                 pid = names[msg.param_index]
             if pid not in params:
                 return
-            if t == "PARAM_SET" and math.isfinite(msg.param_value):
-                params[pid] = float(msg.param_value)
+            if t == "PARAM_SET" and param_problem(self.cfg.autopilot, pid, msg.param_value) is None:
+                params[pid] = float(msg.param_value)  # out of range or NaN: refused, the old value is echoed
             chosen = [pid]
         for name in chosen:
             link.send(link.mav.param_value_encode(name.encode(), params[name], M.MAV_PARAM_TYPE_REAL32,

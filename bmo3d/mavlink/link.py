@@ -2,11 +2,13 @@
 
 Both sides use it: each simulated vehicle owns one :class:`Link`, and the bridge owns one per vehicle.
 A datagram is parsed on its own (UDP keeps frames whole), so a malformed or truncated packet is
-counted and dropped without disturbing the next one.
+counted and dropped without disturbing the next one. A link that follows its peer follows one identity
+(system and component id, and a valid signature when signing is on), never whoever wrote last.
 """
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import socket
 import time
@@ -93,41 +95,70 @@ class Link:
     Args:
         sock: a bound, non-blocking UDP socket.
         system_id, component_id: who this side is.
-        remote: where to send; ``None`` until a peer writes (then replies go to the latest writer).
+        remote: where to send; ``None`` until the peer writes.
         tlog: optional writer that gets every frame, both directions.
+        follow_sender: send to the address the peer last wrote from (only frames that pass the checks).
+        peer_system, peer_component: the peer's ids. Unknown (``None``) ones are learnt from the first
+            frame that passes (the first HEARTBEAT when the system is unknown), then required.
     """
 
     def __init__(self, sock: socket.socket, system_id: int, component_id: int, remote=None,
-                 tlog: TlogWriter | None = None, follow_sender: bool = True):
+                 tlog: TlogWriter | None = None, follow_sender: bool = True,
+                 peer_system: int | None = None, peer_component: int | None = None):
         self.sock = sock
         self.mav = mavlink.MAVLink(self, srcSystem=system_id, srcComponent=component_id)
         self.mav.robust_parsing = True
         self.remote = remote
         self.follow_sender = follow_sender
+        self.peer_system, self.peer_component = peer_system, peer_component
         self.tlog = tlog
         self.bad_packets = 0
         self.sent = 0
         self.received = 0
+        self.refused_senders = 0  # decodable frames from someone else: not followed
 
     @classmethod
     def open(cls, endpoint: Endpoint, system_id: int, component_id: int, tlog=None) -> "Link":
+        """A link at ``endpoint``; ``udpin`` binds the port exclusively and follows the vehicle (component 1)."""
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
         if endpoint.mode == "udpin":
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            # No SO_REUSEADDR/SO_REUSEPORT: a second process on this port must fail, not share the traffic.
             try:
                 sock.bind((endpoint.host, endpoint.port))
             except OSError as exc:
                 sock.close()
+                if exc.errno == errno.EADDRINUSE:
+                    raise BmoInputError(f"{endpoint}: UDP port {endpoint.port} is already in use by another "
+                                        "program (a bridge, simulator or ground station)") from None
                 raise BmoInputError(f"{endpoint}: cannot listen there ({exc.strerror})") from None
-            remote, follow = None, True
+            remote, follow, peer_comp = None, True, mavlink.MAV_COMP_ID_AUTOPILOT1
         else:
             # A vehicle on this machine is answered on loopback only; a remote one on any interface.
             local = endpoint.host.startswith("127.") or endpoint.host == "localhost"
             sock.bind(("127.0.0.1" if local else "0.0.0.0", 0))
-            remote, follow = (endpoint.host, endpoint.port), False
+            remote, follow, peer_comp = (endpoint.host, endpoint.port), False, None
         sock.setblocking(False)
-        return cls(sock, system_id, component_id, remote=remote, tlog=tlog, follow_sender=follow)
+        return cls(sock, system_id, component_id, remote=remote, tlog=tlog, follow_sender=follow,
+                   peer_component=peer_comp)
+
+    def trusted(self, msg) -> bool:
+        """Whether ``msg`` comes from this link's peer (learning the peer's ids from its first frame)."""
+        src, comp = msg.get_srcSystem(), msg.get_srcComponent()
+        if src == 0 or comp == 0:  # 0 is "everyone", never a sender
+            return False
+        if self.mav.signing.secret_key is not None and not msg.get_signed():
+            return False
+        if self.peer_component is not None and comp != self.peer_component:
+            return False
+        if self.peer_system is None:
+            if msg.get_type() != "HEARTBEAT":
+                return False
+            self.peer_system = src
+        elif src != self.peer_system:
+            return False
+        self.peer_component = comp
+        return True
 
     # pymavlink calls write() from MAVLink.send
     def write(self, frame: bytes) -> None:
@@ -155,8 +186,12 @@ class Link:
             except OSError:  # e.g. ICMP port unreachable reported on the next call
                 continue
             msgs = self._decode(data)
-            if msgs and self.follow_sender:
-                self.remote = addr
+            if self.follow_sender:
+                for m in msgs:
+                    if self.trusted(m):
+                        self.remote = addr
+                    else:
+                        self.refused_senders += 1
             out.extend(msgs)
         return out
 

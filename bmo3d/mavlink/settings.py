@@ -55,7 +55,10 @@ class MavlinkCfg:
     default the simulator's per kind). ``lost_after_s``: heartbeat silence that marks a vehicle
     lost. ``on_return``: what a lost vehicle that comes back is told (``hold`` or ``rtl``); it does
     not rejoin. ``on_exit``: what every vehicle is told on Ctrl-C, a planner error or the end
-    (``hold``, ``land`` or ``rtl``).
+    (``hold``, ``land`` or ``rtl``). ``vehicle_fence``: the simulated vehicles' own geofence
+    (``bmo3d sim``), as autopilot parameters: PX4 ``GF_ACTION``/``GF_MAX_HOR_DIST``/``GF_MAX_VER_DIST``,
+    ArduPilot ``FENCE_ENABLE``/``FENCE_TYPE``/``FENCE_ACTION``/``FENCE_RADIUS``/``FENCE_ALT_MAX``/
+    ``FENCE_ALT_MIN``; off unless set, as on a fresh autopilot.
     """
 
     origin: list[float] = field(default_factory=lambda: list(DEFAULT_ORIGIN))
@@ -73,6 +76,7 @@ class MavlinkCfg:
     takeoff_timeout_s: float = 30.0
     gcs_system_id: int = 255
     offboard_loss_s: float = 1.0
+    vehicle_fence: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self):
         if len(self.origin) != 3 or not (-90 <= self.origin[0] <= 90 and -180 <= self.origin[1] <= 180):
@@ -87,6 +91,10 @@ class MavlinkCfg:
                 raise ValueError(f"{key}: expected a number > 0, got {v!r}")
         if not 1 <= self.gcs_system_id <= 255:
             raise ValueError(f"gcs_system_id: expected 1-255, got {self.gcs_system_id!r}")
+        if self.vehicle_fence:
+            from bmo3d.mavlink.vehicles import check_fence_params
+
+            check_fence_params(self.vehicle_fence)
 
 
 def mavlink_settings(mission) -> MavlinkCfg:

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from bmo3d.errors import BmoInputError
 from bmo3d.mavlink import frames
 from bmo3d.mavlink._pymavlink import mavlink
 from bmo3d.mavlink.profiles import Mode, Profile
@@ -26,14 +27,83 @@ _FORCE = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 magic that forces a disarm
 
 IN_AIR_M = 0.25  # a quadrotor higher than this above its start is flying
 REACHED_M = 0.3
+STREAM_GAP_S = 0.5  # PX4 offboard: setpoints must come faster than 2 Hz...
+STREAM_MIN_S = 1.0  # ...for at least 1 s before OFFBOARD is accepted
+
+#: The parameters the emulator honours: name -> (default, min, max), from each autopilot's parameter
+#: reference. The geofence is off by default, as on a fresh autopilot (PX4: distances 0; ArduPilot:
+#: FENCE_ENABLE 0). FENCE_TYPE bits: 1 max altitude, 2 circle, 8 min altitude.
+PARAMS = {
+    "px4": {"COM_OF_LOSS_T": (1.0, 0.0, 60.0), "COM_OBL_RC_ACT": (0.0, 0.0, 7.0), "MIS_TAKEOFF_ALT": (2.5, 0.0, 1e4),
+            "RTL_RETURN_ALT": (5.0, 0.0, 1e4), "NAV_DLL_ACT": (0.0, 0.0, 6.0), "COM_DISARM_LAND": (2.0, -1.0, 20.0),
+            "GF_ACTION": (2.0, 0.0, 5.0), "GF_MAX_HOR_DIST": (0.0, 0.0, 1e4), "GF_MAX_VER_DIST": (0.0, 0.0, 1e4)},
+    "ardupilot": {"RTL_ALT": (500.0, 30.0, 3e5), "FS_GCS_ENABLE": (0.0, 0.0, 7.0), "PILOT_TKOFF_ALT": (0.0, 0.0, 1e5),
+                  "WPNAV_SPEED": (500.0, 20.0, 2000.0), "FENCE_ENABLE": (0.0, 0.0, 1.0), "FENCE_TYPE": (7.0, 0.0, 15.0),
+                  "FENCE_ACTION": (1.0, 0.0, 5.0), "FENCE_RADIUS": (300.0, 30.0, 1e4),
+                  "FENCE_ALT_MAX": (100.0, 10.0, 1e3), "FENCE_ALT_MIN": (-10.0, -100.0, 100.0)},
+}
+FENCE_PARAMS = ("GF_ACTION", "GF_MAX_HOR_DIST", "GF_MAX_VER_DIST", "FENCE_ENABLE", "FENCE_TYPE", "FENCE_ACTION",
+                "FENCE_RADIUS", "FENCE_ALT_MAX", "FENCE_ALT_MIN")
+#: Fence action -> what the vehicle does (None: report only; "disarm": PX4 flight termination).
+_PX4_FENCE_ACTIONS = {0: None, 1: None, 2: Mode.HOLD, 3: Mode.RTL, 4: "disarm", 5: Mode.LAND}
+_COPTER_FENCE_ACTIONS = {0: None, 1: Mode.RTL, 2: Mode.LAND, 3: Mode.RTL, 4: Mode.HOLD, 5: Mode.RTL}
+_ROVER_FENCE_ACTIONS = {0: None, 1: Mode.RTL, 2: Mode.HOLD, 3: Mode.RTL, 4: Mode.RTL, 5: Mode.HOLD}
 
 
 def default_params(autopilot: str) -> dict[str, float]:
     """The parameters the emulator honours (readable and writable over PARAM_*)."""
-    if autopilot == "px4":
-        return {"COM_OF_LOSS_T": 1.0, "COM_OBL_RC_ACT": 0.0, "MIS_TAKEOFF_ALT": 2.5, "RTL_RETURN_ALT": 5.0,
-                "NAV_DLL_ACT": 0.0, "COM_DISARM_LAND": 2.0}
-    return {"RTL_ALT": 500.0, "FS_GCS_ENABLE": 0.0, "PILOT_TKOFF_ALT": 0.0, "WPNAV_SPEED": 500.0}
+    return {name: d for name, (d, _, _) in PARAMS[autopilot].items()}
+
+
+def param_problem(autopilot: str, name: str, value) -> str | None:
+    """Why ``value`` cannot be parameter ``name`` of ``autopilot`` (None when it can)."""
+    table = PARAMS[autopilot]
+    if name not in table:
+        return f"not a {autopilot} parameter of the simulated vehicles (known: {', '.join(table)})"
+    _, lo, hi = table[name]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
+        return f"expected a number in [{lo:g}, {hi:g}], got {value!r}"
+    return None
+
+
+def check_fence_params(params: dict) -> None:
+    """Raise ``ValueError("vehicle_fence.NAME: ...")`` unless every entry is a fence parameter in range."""
+    for name, value in params.items():
+        if name not in FENCE_PARAMS:
+            raise ValueError(f"vehicle_fence.{name}: unknown key; expected one of {', '.join(FENCE_PARAMS)}")
+        problem = param_problem("px4" if name.startswith("GF_") else "ardupilot", name, value)
+        if problem:
+            raise ValueError(f"vehicle_fence.{name}: {problem}")
+
+
+class BadParam(ValueError):
+    """A command parameter that is missing, non-finite, out of range or not an integer (-> DENIED)."""
+
+
+class CommandParams:
+    """The seven parameters of one COMMAND_LONG/COMMAND_INT, read only through checks.
+
+    ``number(k)`` and ``integer(k)`` take MAVLink's 1-based index and raise :class:`BadParam` on NaN,
+    inf, a value out of ``[lo, hi]`` or (``integer``) a fraction; NaN gives ``default`` where MAVLink
+    lets NaN mean "unset" (then ``default`` must be given).
+    """
+
+    def __init__(self, p):
+        self.p = tuple(float(v) for v in p)
+
+    def number(self, k: int, lo: float = -math.inf, hi: float = math.inf, default: float | None = None) -> float:
+        v = self.p[k - 1]
+        if math.isnan(v) and default is not None:
+            return default
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise BadParam(f"param{k} = {v!r}: expected a finite number in [{lo:g}, {hi:g}]")
+        return v
+
+    def integer(self, k: int, lo: int, hi: int, default: int | None = None) -> int:
+        v = self.number(k, lo, hi, default)
+        if v != round(v):
+            raise BadParam(f"param{k} = {v!r}: expected an integer")
+        return int(v)
 
 
 class SwarmAutopilot:
@@ -47,11 +117,17 @@ class SwarmAutopilot:
         self.swarm_origin = tuple(float(v) for v in origin)  # geodetic of world (0, 0, 0)
         lat, lon, alt = frames.ned_to_geodetic(frames.enu_to_ned(self.home_w), self.swarm_origin)
         self.origin_geo = np.stack([lat, lon, alt], axis=1)  # (N, 3) lat deg, lon deg, alt m AMSL
-        self.params = dict(default_params(profile.autopilot), **(params or {}))
+        for name, value in (params or {}).items():
+            problem = param_problem(profile.autopilot, name, value)
+            if problem:
+                raise BmoInputError(f"autopilot parameter {name}: {problem}")
+        self.params = dict(default_params(profile.autopilot), **{k: float(v) for k, v in (params or {}).items()})
         self.armed = np.zeros(self.n, dtype=bool)
         self.mode = np.full(self.n, int(Mode.MANUAL if profile.autopilot == "ardupilot" else Mode.HOLD))
         self.goal_w = self.home_w.copy()  # (N, 3) where each vehicle is trying to be
         self.last_sp = np.full(self.n, -math.inf)  # (N,) wall time of the last valid setpoint
+        self.sp_start = np.full(self.n, math.inf)  # (N,) when the current unbroken setpoint stream began
+        self.breached = np.zeros(self.n, dtype=bool)  # (N,) outside the vehicle's own geofence
         self.sp_w = np.full((self.n, 3), np.nan)  # (N, 3) the last setpoint, ENU
         self.rtl_descending = np.zeros(self.n, dtype=bool)
         self.pos_w = self.home_w.copy()  # latest state, refreshed by update()
@@ -68,6 +144,31 @@ class SwarmAutopilot:
         if not self.profile.flies:
             return np.zeros(self.n, dtype=bool)
         return self.pos_w[:, 2] - self.ground_z > IN_AIR_M
+
+    def fence_limits(self) -> tuple[float, float, float]:
+        """The vehicles' own geofence around home: (max horizontal m, max height m, min height m); inf = none."""
+        q = self.params
+        if self.profile.autopilot == "px4":
+            hor, ver = q["GF_MAX_HOR_DIST"], q["GF_MAX_VER_DIST"]
+            return (hor if hor > 0 else math.inf), (ver if ver > 0 else math.inf), -math.inf
+        if q["FENCE_ENABLE"] < 0.5:
+            return math.inf, math.inf, -math.inf
+        kind = int(q["FENCE_TYPE"])
+        return (q["FENCE_RADIUS"] if kind & 2 else math.inf, q["FENCE_ALT_MAX"] if kind & 1 else math.inf,
+                q["FENCE_ALT_MIN"] if kind & 8 else -math.inf)
+
+    def inside_fence(self, p_w, i: int | None = None):
+        """Whether points lie inside the vehicles' own geofence: ``p_w`` (N, 3) for all, or (3,) for vehicle ``i``."""
+        hor, top, bottom = self.fence_limits()
+        d = np.asarray(p_w, dtype=float) - (self.home_w if i is None else self.home_w[i])
+        ok = np.linalg.norm(d[..., :2], axis=-1) <= hor
+        if self.profile.flies:
+            ok &= (d[..., 2] <= top) & (d[..., 2] >= bottom)
+        return ok
+
+    def offboard_ready(self, i: int, now: float) -> bool:
+        """PX4: a setpoint stream faster than 2 Hz has lasted at least 1 s (and is still coming)."""
+        return now - self.last_sp[i] < STREAM_GAP_S and now - self.sp_start[i] >= STREAM_MIN_S
 
     def landed_state(self) -> np.ndarray:
         """MAV_LANDED_STATE per vehicle."""
@@ -107,13 +208,25 @@ class SwarmAutopilot:
         self.events.append((i, f"takeoff {height:.1f}"))
 
     # --- commands -----------------------------------------------------------------------
-    def command(self, i: int, cmd: int, p: tuple, now: float) -> int:
-        """Handle one COMMAND_LONG/COMMAND_INT (params p1..p7) for vehicle i; returns MAV_RESULT."""
+    def command(self, i: int, cmd: int, p, now: float) -> int:
+        """Handle one COMMAND_LONG/COMMAND_INT (params p1..p7) for vehicle i; returns MAV_RESULT.
+
+        A parameter the command needs that is NaN, inf, out of range or not an integer is DENIED,
+        as PX4 and ArduPilot answer; parameters a command does not use are never read.
+        """
+        try:
+            return self._command(i, cmd, p if isinstance(p, CommandParams) else CommandParams(p), now)
+        except BadParam as exc:
+            self.events.append((i, f"command {cmd} denied: {exc}"))
+            return _DENIED
+
+    def _command(self, i: int, cmd: int, p: CommandParams, now: float) -> int:
         prof = self.profile
         px4 = prof.autopilot == "px4"
         mode = Mode(int(self.mode[i]))
         if cmd == R.MAV_CMD_COMPONENT_ARM_DISARM:
-            if p[0] >= 0.5:
+            arm = p.integer(1, 0, 1)
+            if arm:
                 if self.armed[i]:
                     return _ACCEPTED
                 if mode in (Mode.LAND, Mode.RTL):
@@ -124,7 +237,7 @@ class SwarmAutopilot:
                     self.goal_w[i] = self.pos_w[i]
                 self.events.append((i, "armed"))
                 return _ACCEPTED
-            if self.in_air()[i] and int(p[1]) != _FORCE:
+            if self.in_air()[i] and p.number(2, default=0.0) != _FORCE:
                 return _DENIED
             self.armed[i] = False
             self.events.append((i, "disarmed"))
@@ -133,15 +246,18 @@ class SwarmAutopilot:
             if not prof.flies:
                 return _UNSUPPORTED
             if px4:  # param 7 is AMSL; NaN means MIS_TAKEOFF_ALT above home
-                if math.isfinite(p[6]):
-                    height = p[6] - self.origin_geo[i, 2]
-                else:
+                height = p.number(7, -1e4, 1e5, default=math.nan) - self.origin_geo[i, 2]
+                if math.isnan(height):
                     height = self.params["MIS_TAKEOFF_ALT"]
-                self._takeoff(i, height)
-                return _ACCEPTED
-            if not self.armed[i] or mode != Mode.OFFBOARD or self.in_air()[i]:
-                return _FAILED  # ArduPilot: armed, in GUIDED, on the ground
-            self._takeoff(i, p[6] if math.isfinite(p[6]) and p[6] > 0 else 2.5)
+            else:
+                if not self.armed[i] or mode != Mode.OFFBOARD or self.in_air()[i]:
+                    return _FAILED  # ArduPilot: armed, in GUIDED, on the ground
+                height = p.number(7, -1e4, 1e5, default=0.0)
+                height = height if height > 0 else 2.5
+            height = max(1.0, height)
+            if not self.inside_fence(self.home_w[i] + (0.0, 0.0, height), i):
+                return _DENIED  # both autopilots refuse a takeoff above their fence
+            self._takeoff(i, height)
             return _ACCEPTED
         if cmd == R.MAV_CMD_NAV_LAND:
             if not prof.supports(Mode.LAND):
@@ -152,15 +268,16 @@ class SwarmAutopilot:
             self._set_mode(i, Mode.RTL)
             return _ACCEPTED
         if cmd == R.MAV_CMD_DO_SET_MODE:
-            if not int(p[0]) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            if not p.integer(1, 0, 255) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
                 return _DENIED
-            want = prof.decode(int(p[1]), int(p[2]) if px4 else None)
+            want = (prof.decode(p.integer(2, 0, 255), p.integer(3, 0, 255)) if px4
+                    else prof.decode(p.integer(2, 0, 2 ** 32 - 1)))
             if want is None:
                 return _DENIED
-            if want == Mode.OFFBOARD and px4 and now - self.last_sp[i] > self.params["COM_OF_LOSS_T"]:
-                return _REJECTED  # PX4: no offboard until setpoints stream
+            if want == Mode.OFFBOARD and px4 and not self.offboard_ready(i, now):
+                return _REJECTED  # PX4: no offboard until setpoints have streamed > 2 Hz for 1 s
             if want == Mode.TAKEOFF:
-                return self.command(i, R.MAV_CMD_NAV_TAKEOFF, (0,) * 6 + (math.nan,), now)
+                return self._command(i, R.MAV_CMD_NAV_TAKEOFF, CommandParams((0,) * 6 + (math.nan,)), now)
             if want == mode and want != Mode.HOLD:
                 return _ACCEPTED
             self._set_mode(i, want)
@@ -202,8 +319,15 @@ class SwarmAutopilot:
     def _accept_setpoint(self, i: int, p_w: np.ndarray, now: float) -> bool:
         if not self.profile.flies:
             p_w = np.array([p_w[0], p_w[1], self.ground_z[i]])
+        if not np.isfinite(p_w).all():
+            return False
+        if not self.inside_fence(p_w, i):  # the autopilot's own fence: a target beyond it is ignored
+            self.events.append((i, "setpoint outside the geofence ignored"))
+            return False
         px4 = self.profile.autopilot == "px4"
         if px4:  # PX4 listens to the stream in any mode: it is what permits OFFBOARD
+            if now - self.last_sp[i] >= STREAM_GAP_S:
+                self.sp_start[i] = now  # a gap: the stream starts again
             self.sp_w[i] = p_w
             self.last_sp[i] = now
         if not px4 and self.mode[i] == Mode.TAKEOFF and self.in_air()[i]:
@@ -218,6 +342,30 @@ class SwarmAutopilot:
         self.goal_w[i] = p_w
         return True
 
+    def _check_fence(self) -> None:
+        """A vehicle that has just left its own geofence takes the fence action of its parameters."""
+        outside = self.armed & ~self.inside_fence(self.pos_w)
+        if self.profile.flies:
+            outside &= self.in_air()
+        new = outside & ~self.breached
+        self.breached = outside
+        if not new.any():
+            return
+        if self.profile.autopilot == "px4":
+            table, action = _PX4_FENCE_ACTIONS, int(self.params["GF_ACTION"])
+        else:
+            table = _COPTER_FENCE_ACTIONS if self.profile.flies else _ROVER_FENCE_ACTIONS
+            action = int(self.params["FENCE_ACTION"])
+        what = table.get(action)
+        for i in np.flatnonzero(new):
+            i = int(i)
+            self.events.append((i, "geofence breached"))
+            if what == "disarm":
+                self.armed[i] = False
+                self.events.append((i, "flight termination"))
+            elif what is not None and Mode(int(self.mode[i])) not in (Mode.LAND, Mode.RTL):
+                self._set_mode(i, what if self.profile.supports(what) else Mode.HOLD)
+
     # --- the per-tick update, vectorised ------------------------------------------------
     def update(self, pos_w: np.ndarray, vel_w: np.ndarray, now: float) -> np.ndarray:
         """Advance the state machine with the latest positions; returns the goals ``(N, 3)``."""
@@ -228,6 +376,7 @@ class SwarmAutopilot:
             for i in np.flatnonzero(lost):
                 self._set_mode(int(i), Mode.HOLD)
                 self.events.append((int(i), "offboard lost"))
+        self._check_fence()
         d = self.goal_w - self.pos_w
         reached = np.linalg.norm(d, axis=1) < REACHED_M
         flat = np.linalg.norm(d[:, :2], axis=1) < REACHED_M

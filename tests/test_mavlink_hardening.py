@@ -1,0 +1,505 @@
+"""The simulated vehicles under hostile or careless input: fuzzed commands, spoofed senders, a taken
+port, the autopilot's own geofence, PX4's offboard entry rule; and a sweep's Ray kept on loopback.
+
+Real pymavlink peers on 127.0.0.1 only; every wait is a bounded loop.
+"""
+
+import math
+import socket
+import time
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from bmo3d.config import build
+from bmo3d.errors import BmoInputError
+from bmo3d.mavlink import Emulator, EmulatorConfig, Endpoint, KinematicBackend, Link, Mode, Profile
+from bmo3d.mavlink import frames
+from bmo3d.mavlink._pymavlink import mavlink as M
+from bmo3d.mavlink.settings import MavlinkCfg
+from bmo3d.mavlink.vehicles import BadParam, CommandParams, SwarmAutopilot
+
+_PORT = [19000]
+
+
+def _port(n=1):
+    _PORT[0] += 10
+    return _PORT[0]
+
+
+class Gcs:
+    """A ground station on loopback: one udpin Link per vehicle, pumping the emulator in this thread."""
+
+    def __init__(self, em, key=None):
+        from bmo3d.mavlink.link import setup_signing
+
+        self.em = em
+        self.links = [Link.open(Endpoint("udpin", "127.0.0.1", em.cfg.base_port + i), 255, 190)
+                      for i in range(em.backend.n)]
+        for link in self.links:
+            setup_signing(link.mav, key)
+        self.got = []
+        self.pump(1.5, until=lambda: all(link.remote for link in self.links))  # each vehicle's first heartbeat
+
+    def pump(self, seconds, until=None):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.em.poll(0.002)
+            for k, link in enumerate(self.links):
+                self.got.extend((k, m) for m in link.receive())
+            if until is not None and until():
+                return True
+        return until is None
+
+    def send(self, k, msg):
+        self.links[k].send(msg)
+
+    def cmd(self, k, command, *p):
+        p = list(p) + [0.0] * (7 - len(p))
+        self.send(k, self.links[k].mav.command_long_encode(k + 1, 1, command, 0, *p))
+
+    def ack(self, k, command, seconds=1.0):
+        self.got = [g for g in self.got if not (g[1].get_type() == "COMMAND_ACK" and g[1].command == command)]
+        found = lambda: next((m for kk, m in self.got if kk == k and m.get_type() == "COMMAND_ACK"  # noqa: E731
+                              and m.command == command), None)
+        self.pump(seconds, until=lambda: found() is not None)
+        m = found()
+        return None if m is None else m.result
+
+    def count(self, k, mtype):
+        return sum(1 for kk, m in self.got if kk == k and m.get_type() == mtype)
+
+    def last(self, k, mtype):
+        return next((m for kk, m in reversed(self.got) if kk == k and m.get_type() == mtype), None)
+
+    def close(self):
+        for link in self.links:
+            link.close()
+        self.em.close()
+
+
+def _emulator(autopilot="px4", kind="quadrotor", n=1, **kw):
+    pos = [[2.0 * i, 0.0, 0.0] for i in range(n)]
+    return Emulator(KinematicBackend(kind, pos), EmulatorConfig(autopilot=autopilot, base_port=_port(n), **kw))
+
+
+def _sp_local(ned, frame=M.MAV_FRAME_LOCAL_NED, target=1):
+    mav = M.MAVLink(None, 255, 190)
+    return mav.set_position_target_local_ned_encode(0, target, 1, frame, frames.POSITION_ONLY, *ned,
+                                                    0, 0, 0, 0, 0, 0, 0, 0)
+
+
+def _autopilot(autopilot="px4", kind="quadrotor", params=None, n=1):
+    start = np.array([[2.0 * i, 0.0, 0.0] for i in range(n)])
+    return SwarmAutopilot(Profile(autopilot, kind), start, (47.0, 8.0, 400.0), params)
+
+
+# --- 1. command parameters ------------------------------------------------------------------
+def test_command_params_refuse_nan_inf_range_and_fractions():
+    p = CommandParams((1.0, math.nan, math.inf, 2.5, -1e30, 3.0, math.nan))
+    assert p.number(1) == 1.0 and p.integer(6, 0, 10) == 3
+    assert p.number(2, default=7.0) == 7.0 and p.number(7, default=0.0) == 0.0  # NaN = "unset" where allowed
+    for bad in (lambda: p.number(2), lambda: p.number(3), lambda: p.number(3, default=0.0),
+                lambda: p.integer(4, 0, 10), lambda: p.number(5, lo=-1e6), lambda: p.integer(6, 0, 2)):
+        with pytest.raises(BadParam):
+            bad()
+
+
+#: Every command the simulated vehicles handle, and a few they do not.
+HANDLED = (M.MAV_CMD_NAV_RETURN_TO_LAUNCH, M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_TAKEOFF, M.MAV_CMD_DO_SET_MODE,
+           M.MAV_CMD_COMPONENT_ARM_DISARM, M.MAV_CMD_GET_HOME_POSITION, M.MAV_CMD_SET_MESSAGE_INTERVAL,
+           M.MAV_CMD_REQUEST_MESSAGE, M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES)
+#: Commands whose param1 is always read: non-finite there must be DENIED.
+PARAM1_READ = (M.MAV_CMD_DO_SET_MODE, M.MAV_CMD_COMPONENT_ARM_DISARM, M.MAV_CMD_SET_MESSAGE_INTERVAL,
+               M.MAV_CMD_REQUEST_MESSAGE)
+_SPECIAL = [math.nan, math.inf, -math.inf, 0.0, -1.0, 1.0, 0.5, 6.0, 4.0, 32.0, 49.0, 2.0 ** 24, 21196.0,
+            1e30, -1e30, 3.4e38]
+_PARAM = st.one_of(st.sampled_from(_SPECIAL), st.floats(width=32))
+_COUNT = {"cases": 0}
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_fuzzed_commands_never_crash_and_nonfinite_is_denied(autopilot):
+    em = _emulator(autopilot, n=1)
+    gcs = Gcs(em)
+    gcs.pump(0.2, until=lambda: gcs.last(0, "HEARTBEAT"))
+    results = {M.MAV_RESULT_ACCEPTED, M.MAV_RESULT_TEMPORARILY_REJECTED, M.MAV_RESULT_DENIED,
+               M.MAV_RESULT_UNSUPPORTED, M.MAV_RESULT_FAILED}
+
+    @settings(max_examples=300, deadline=None, database=None,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+    @given(cmd=st.sampled_from(HANDLED + (0, 12345, 65535)), p=st.lists(_PARAM, min_size=7, max_size=7),
+           as_int=st.booleans(), xy=st.tuples(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(-2 ** 31, 2 ** 31 - 1)))
+    def one(cmd, p, as_int, xy):
+        _COUNT["cases"] += 1
+        link = gcs.links[0]
+        if as_int:
+            link.send(link.mav.command_int_encode(1, 1, M.MAV_FRAME_GLOBAL, cmd, 0, 0, *p[:4], xy[0], xy[1], p[6]))
+        else:
+            link.send(link.mav.command_long_encode(1, 1, cmd, 0, *p))
+        result = gcs.ack(0, cmd)
+        assert result in results  # answered: the swarm is still running
+        if cmd in PARAM1_READ and not math.isfinite(p[0]):
+            assert result == M.MAV_RESULT_DENIED
+        assert np.isfinite(em.ap.goal_w).all() and np.isfinite(em.backend.positions()).all()
+        assert not np.isnan(em.rates).any() and not np.isnan(em.next_due).any()
+        assert np.all(em.rates <= 100.0)
+
+    one()
+    try:  # still flying normally: set mode, arm, the heartbeat says so
+        gcs.cmd(0, M.MAV_CMD_NAV_LAND)
+        gcs.pump(0.1)
+        gcs.cmd(0, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196)
+        assert gcs.ack(0, M.MAV_CMD_COMPONENT_ARM_DISARM) == M.MAV_RESULT_ACCEPTED
+        gcs.cmd(0, M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_HEARTBEAT, 0)
+        assert gcs.ack(0, M.MAV_CMD_SET_MESSAGE_INTERVAL) == M.MAV_RESULT_ACCEPTED
+        n = gcs.count(0, "HEARTBEAT")
+        assert gcs.pump(2.5, until=lambda: gcs.count(0, "HEARTBEAT") > n)
+    finally:
+        gcs.close()
+    print(f"fuzzed {_COUNT['cases']} commands so far")
+
+
+@pytest.mark.parametrize("cmd", [176, 400, 410, 511, 512, 520])
+def test_the_reported_nan_commands_are_answered(cmd):
+    em = _emulator("px4")
+    gcs = Gcs(em)
+    try:
+        gcs.pump(0.1)
+        for v in (math.nan, math.inf, -math.inf):
+            gcs.cmd(0, cmd, v, v, v, v, v, v, v)
+            result = gcs.ack(0, cmd)
+            # 410 and 520 read no parameter: accepted as PX4 does; the others need param1
+            assert result == (M.MAV_RESULT_ACCEPTED if cmd in (410, 520) else M.MAV_RESULT_DENIED)
+    finally:
+        gcs.close()
+
+
+def test_set_message_interval_bounds():
+    em = _emulator("ardupilot")
+    gcs = Gcs(em)
+    lpn = M.MAVLINK_MSG_ID_LOCAL_POSITION_NED
+    try:
+        for interval, result in ((1.0, M.MAV_RESULT_ACCEPTED), (-5.0, M.MAV_RESULT_DENIED),
+                                 (1e12, M.MAV_RESULT_ACCEPTED), (-1.0, M.MAV_RESULT_ACCEPTED)):
+            gcs.cmd(0, M.MAV_CMD_SET_MESSAGE_INTERVAL, lpn, interval)
+            assert gcs.ack(0, M.MAV_CMD_SET_MESSAGE_INTERVAL) == result
+            if interval == 1.0:
+                assert em.rates[0, 4] == 100.0  # capped
+        assert em.rates[0, 4] == 0.0 and em.next_due[0, 4] == math.inf  # -1: off
+        gcs.cmd(0, M.MAV_CMD_SET_MESSAGE_INTERVAL, 33.5, 1e5)  # not a message id
+        assert gcs.ack(0, M.MAV_CMD_SET_MESSAGE_INTERVAL) == M.MAV_RESULT_DENIED
+        gcs.cmd(0, M.MAV_CMD_SET_MESSAGE_INTERVAL, 2.0 ** 24, 1e5)
+        assert gcs.ack(0, M.MAV_CMD_SET_MESSAGE_INTERVAL) == M.MAV_RESULT_DENIED
+    finally:
+        gcs.close()
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_gps_global_origin_answers_request_message(autopilot):
+    em = _emulator(autopilot)
+    gcs = Gcs(em)
+    try:
+        gcs.pump(0.1)
+        gcs.got.clear()
+        gcs.cmd(0, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
+        assert gcs.ack(0, M.MAV_CMD_REQUEST_MESSAGE) == M.MAV_RESULT_ACCEPTED
+        assert gcs.pump(1.0, until=lambda: gcs.last(0, "GPS_GLOBAL_ORIGIN"))
+        o = gcs.last(0, "GPS_GLOBAL_ORIGIN")
+        assert (o.latitude, o.longitude) == (int(round(em.ap.origin_geo[0, 0] * 1e7)),
+                                             int(round(em.ap.origin_geo[0, 1] * 1e7)))
+    finally:
+        gcs.close()
+
+
+# --- 2. who a link follows -----------------------------------------------------------------
+def _attacker(system=42, component=1):
+    from pymavlink import mavutil
+
+    return mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=system, source_component=component)
+
+
+def _raw_count(conn, seconds=0.3):
+    """Frames that arrive on a pymavlink connection within ``seconds``."""
+    n, end = 0, time.monotonic() + seconds
+    while time.monotonic() < end:
+        if conn.recv_match(blocking=True, timeout=0.05) is not None:
+            n += 1
+    return n
+
+
+def _spoof(conn, to, msg):
+    conn.port.sendto(msg.pack(conn.mav), to)
+
+
+def test_a_foreign_heartbeat_does_not_redirect_a_vehicle():
+    em = _emulator("px4", n=1)
+    gcs = Gcs(em)
+    bad = _attacker(42, 190)
+    spoof = _attacker(255, 1)  # the GCS's system id, another component
+    vehicle = em.links[0].sock.getsockname()
+    try:
+        gcs.send(0, gcs.links[0].mav.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 4))
+        gcs.pump(0.3)
+        for conn in (bad, spoof):
+            for _ in range(20):  # a flood
+                _spoof(conn, vehicle, conn.mav.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 4))
+        n = gcs.count(0, "LOCAL_POSITION_NED")
+        gcs.pump(0.6)
+        assert gcs.count(0, "LOCAL_POSITION_NED") > n  # telemetry still comes to the ground station
+        assert _raw_count(bad) == 0 and _raw_count(spoof) == 0  # and never to the spoofers
+        assert em.links[0].refused_senders >= 40
+        # the real ground station restarts on another port: the vehicle follows it there
+        moved = _attacker(255, 190)
+        _spoof(moved, vehicle, moved.mav.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 4))
+        gcs.pump(0.3)
+        assert _raw_count(moved, 0.5) > 0
+        moved.close()
+    finally:
+        bad.close()
+        spoof.close()
+        gcs.close()
+
+
+def test_under_signing_an_unsigned_spoof_of_the_gcs_is_not_followed():
+    key = b"s" * 32
+    em = _emulator("px4", signing_key=key)
+    gcs = Gcs(em, key=key)
+    spoof = _attacker(255, 190)  # the right ids, no key
+    try:
+        gcs.send(0, gcs.links[0].mav.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 4))
+        gcs.pump(0.3)
+        for _ in range(10):
+            _spoof(spoof, em.links[0].sock.getsockname(),
+                   spoof.mav.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 4))
+        n = gcs.count(0, "LOCAL_POSITION_NED")
+        gcs.pump(0.5)
+        assert gcs.count(0, "LOCAL_POSITION_NED") > n and _raw_count(spoof) == 0
+    finally:
+        spoof.close()
+        gcs.close()
+
+
+def test_a_listening_link_locks_onto_its_vehicle_not_a_heartbeat_flood():
+    """The bridge's kind of link (udpin): a flood from system 42 does not divert what it sends."""
+    em = _emulator("px4", n=1)
+    gcs = Gcs(em)
+    flood = _attacker(42, 1)
+    link = gcs.links[0]
+    try:
+        assert gcs.pump(1.0, until=lambda: gcs.last(0, "HEARTBEAT"))
+        vehicle = link.remote
+        assert link.peer_system == 1 and vehicle == em.links[0].sock.getsockname()
+        for _ in range(50):
+            _spoof(flood, ("127.0.0.1", em.cfg.base_port),
+                   flood.mav.heartbeat_encode(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, 0, 0, 4))
+        gcs.pump(0.2)
+        assert link.remote == vehicle
+        gcs.cmd(0, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)  # the command still reaches the vehicle
+        assert gcs.ack(0, M.MAV_CMD_COMPONENT_ARM_DISARM) == M.MAV_RESULT_ACCEPTED and em.ap.armed[0]
+        assert _raw_count(flood, 0.2) == 0
+    finally:
+        flood.close()
+        gcs.close()
+
+
+# --- 3. exclusive ports --------------------------------------------------------------------
+def test_a_second_bind_on_a_vehicle_port_fails_in_one_line():
+    port = _port()
+    first = Link.open(Endpoint("udpin", "127.0.0.1", port), 255, 190)
+    try:
+        with pytest.raises(BmoInputError) as err:
+            Link.open(Endpoint("udpin", "127.0.0.1", port), 255, 190)
+        text = str(err.value)
+        assert str(port) in text and "in use" in text and "\n" not in text
+        for opt in (socket.SO_REUSEADDR, socket.SO_REUSEPORT):  # even a process that asks to share
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            s.setsockopt(socket.SOL_SOCKET, opt, 1)
+            with pytest.raises(OSError):
+                s.bind(("127.0.0.1", port))
+            s.close()
+    finally:
+        first.close()
+
+
+# --- 4. the vehicles' own geofence ----------------------------------------------------------
+def test_geofence_is_off_by_default_and_nonfinite_setpoints_are_refused():
+    for ap in (_autopilot("px4"), _autopilot("ardupilot")):
+        assert ap.fence_limits() == (math.inf, math.inf, -math.inf)
+        assert ap.inside_fence(np.array([[1e6, 0.0, 1e6]])).all()
+    ap = _autopilot("px4")
+    assert ap.setpoint_local(0, _sp_local((0.0, 0.0, -1e6)), 0.0)  # finite and no fence: followed, as PX4
+    for bad in ((math.nan, 0.0, -2.0), (0.0, math.inf, -2.0), (0.0, 0.0, -math.inf)):
+        assert not ap.setpoint_local(0, _sp_local(bad), 0.1)
+    mav = M.MAVLink(None, 255, 190)
+    for alt in (math.nan, math.inf):
+        msg = mav.set_position_target_global_int_encode(0, 1, 1, M.MAV_FRAME_GLOBAL_INT, frames.POSITION_ONLY,
+                                                        470000000, 80000000, alt, 0, 0, 0, 0, 0, 0, 0, 0)
+        assert not ap.setpoint_global(0, msg, 0.2)
+    assert np.isfinite(ap.sp_w[0]).all()
+
+
+@pytest.mark.parametrize("autopilot,params", [
+    ("px4", {"GF_MAX_HOR_DIST": 10.0, "GF_MAX_VER_DIST": 20.0}),
+    ("ardupilot", {"FENCE_ENABLE": 1.0, "FENCE_RADIUS": 30.0, "FENCE_ALT_MAX": 20.0, "FENCE_TYPE": 15.0}),
+])
+def test_geofence_refuses_setpoints_and_takeoffs_beyond_it(autopilot, params):
+    ap = _autopilot(autopilot, params=params)
+    hor = params.get("GF_MAX_HOR_DIST", params.get("FENCE_RADIUS"))
+    ap.mode[0] = int(Mode.OFFBOARD)
+    ap.armed[0] = True
+    ap.pos_w[0] = (0.0, 0.0, 5.0)  # flying
+    assert ap.setpoint_local(0, _sp_local((hor - 1.0, 0.0, -10.0)), 0.0)
+    assert ap.goal_w[0] == pytest.approx((0.0, hor - 1.0, 10.0))
+    for ned in ((hor + 1.0, 0.0, -10.0), (0.0, 0.0, -21.0), (0.0, 0.0, -1e30)):
+        assert not ap.setpoint_local(0, _sp_local(ned), 0.1)
+        assert ap.goal_w[0] == pytest.approx((0.0, hor - 1.0, 10.0))  # still the last good one
+    if autopilot == "ardupilot":  # FENCE_TYPE bit 8: a floor (FENCE_ALT_MIN, -10 m)
+        assert not ap.setpoint_local(0, _sp_local((0.0, 0.0, 50.0)), 0.2)
+    ground = _autopilot(autopilot, params=params)
+    ground.armed[0] = True
+    ground.mode[0] = int(Mode.OFFBOARD)
+    amsl = ground.origin_geo[0, 2] + 25.0
+    assert ground.command(0, M.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, math.nan, math.nan, math.nan,
+                                                     amsl if autopilot == "px4" else 25.0), 0.0) == M.MAV_RESULT_DENIED
+
+
+@pytest.mark.parametrize("autopilot,kind,name,value,expect", [
+    ("px4", "quadrotor", "GF_ACTION", 0, "OFFBOARD"), ("px4", "quadrotor", "GF_ACTION", 1, "OFFBOARD"),
+    ("px4", "quadrotor", "GF_ACTION", 2, "HOLD"), ("px4", "quadrotor", "GF_ACTION", 3, "RTL"),
+    ("px4", "quadrotor", "GF_ACTION", 4, "disarmed"), ("px4", "quadrotor", "GF_ACTION", 5, "LAND"),
+    ("ardupilot", "quadrotor", "FENCE_ACTION", 0, "OFFBOARD"), ("ardupilot", "quadrotor", "FENCE_ACTION", 1, "RTL"),
+    ("ardupilot", "quadrotor", "FENCE_ACTION", 2, "LAND"), ("ardupilot", "quadrotor", "FENCE_ACTION", 4, "HOLD"),
+    ("ardupilot", "waterbot", "FENCE_ACTION", 1, "RTL"), ("ardupilot", "waterbot", "FENCE_ACTION", 2, "HOLD"),
+    ("px4", "bflybot", "GF_ACTION", 5, "HOLD"),  # a rover cannot land: it holds
+])
+def test_a_breach_takes_the_fence_action(autopilot, kind, name, value, expect):
+    fence = {"GF_MAX_HOR_DIST": 30.0} if autopilot == "px4" else {"FENCE_ENABLE": 1.0, "FENCE_RADIUS": 30.0}
+    ap = _autopilot(autopilot, kind, params=dict(fence, **{name: value}))
+    ap.armed[0], ap.mode[0], ap.last_sp[0] = True, int(Mode.OFFBOARD), 0.0  # a fresh setpoint stream
+    z = 5.0 if kind == "quadrotor" else 0.0
+    vel = np.zeros((1, 3))
+    ap.update(np.array([[29.0, 0.0, z]]), vel, 0.0)
+    assert Mode(int(ap.mode[0])).name == "OFFBOARD" and not ap.breached[0]
+    ap.update(np.array([[31.0, 0.0, z]]), vel, 0.1)
+    assert ap.breached[0] and (0, "geofence breached") in ap.events
+    if expect == "disarmed":
+        assert not ap.armed[0]
+    else:
+        assert Mode(int(ap.mode[0])).name == expect and ap.armed[0]
+    if expect == "RTL":
+        assert np.allclose(ap.goal_w[0, :2], ap.home_w[0, :2])
+
+
+def test_geofence_set_over_param_set_makes_a_flying_vehicle_return():
+    em = _emulator("px4")
+    gcs = Gcs(em)
+    ap, link = em.ap, gcs.links[0]
+    try:
+        gcs.pump(0.1)
+        for name, value in (("GF_MAX_HOR_DIST", -5.0), ("GF_MAX_HOR_DIST", math.nan), ("GF_ACTION", 9.0)):
+            link.send(link.mav.param_set_encode(1, 1, name.encode(), value, M.MAV_PARAM_TYPE_REAL32))
+            assert gcs.pump(1.0, until=lambda: gcs.last(0, "PARAM_VALUE"))
+            assert gcs.last(0, "PARAM_VALUE").param_value == ap.params[name] != value or math.isnan(value)
+            gcs.got.clear()
+        assert ap.fence_limits()[0] == math.inf  # refused: still off
+        end = time.monotonic() + 1.3
+        while time.monotonic() < end:  # stream > 1 s, then offboard, arm
+            link.send(_sp_local((0.0, 6.0, -3.0)))
+            gcs.pump(0.05)
+        gcs.cmd(0, M.MAV_CMD_DO_SET_MODE, 1, 6, 0)
+        assert gcs.ack(0, M.MAV_CMD_DO_SET_MODE) == M.MAV_RESULT_ACCEPTED
+        gcs.cmd(0, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        assert gcs.ack(0, M.MAV_CMD_COMPONENT_ARM_DISARM) == M.MAV_RESULT_ACCEPTED
+
+        def fly(until, seconds):
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                link.send(_sp_local((0.0, 6.0, -3.0)))
+                if gcs.pump(0.05, until=until):
+                    return True
+            return False
+
+        assert fly(lambda: em.backend.positions()[0, 0] > 5.0, 8.0)  # 6 m east of home
+        for name, value in (("GF_ACTION", 3.0), ("GF_MAX_HOR_DIST", 4.0)):  # RTL beyond 4 m
+            link.send(link.mav.param_set_encode(1, 1, name.encode(), value, M.MAV_PARAM_TYPE_REAL32))
+        rtl = em.profile.custom_mode(Mode.RTL)
+        assert fly(lambda: gcs.last(0, "HEARTBEAT") is not None and gcs.last(0, "HEARTBEAT").custom_mode == rtl, 3.0)
+        assert ap.params["GF_MAX_HOR_DIST"] == 4.0 and (0, "geofence breached") in ap.events
+        assert not ap.setpoint_local(0, _sp_local((0.0, 6.0, -3.0)), time.monotonic())  # beyond: ignored
+    finally:
+        gcs.close()
+
+
+def test_vehicle_fence_settings_are_checked():
+    cfg = build(MavlinkCfg, {"vehicle_fence": {"GF_MAX_HOR_DIST": 50, "GF_ACTION": 3}}, "mavlink")
+    assert cfg.vehicle_fence == {"GF_MAX_HOR_DIST": 50, "GF_ACTION": 3}
+    for bad, key in (({"GF_BOGUS": 1}, "GF_BOGUS"), ({"GF_MAX_HOR_DIST": -1}, "GF_MAX_HOR_DIST"),
+                     ({"FENCE_RADIUS": "far"}, "FENCE_RADIUS"), ({"GF_ACTION": True}, "GF_ACTION")):
+        with pytest.raises(BmoInputError, match=rf"^mavlink\.vehicle_fence\.{key}: ") as err:
+            build(MavlinkCfg, {"vehicle_fence": bad}, "mavlink")
+        assert "\n" not in str(err.value)
+    with pytest.raises(BmoInputError, match="autopilot parameter GF_MAX_HOR_DIST"):
+        _autopilot("ardupilot", params={"GF_MAX_HOR_DIST": 5.0})
+
+
+# --- 5. PX4 offboard entry (issue 10) -------------------------------------------------------
+def _set_offboard(ap, t):
+    return ap.command(0, M.MAV_CMD_DO_SET_MODE, (1, 6, 0, 0, 0, 0, 0), t)
+
+
+def _stream(ap, t0, seconds, hz, ned=(1.0, 0.0, -2.0)):
+    t = t0
+    while t < t0 + seconds + 1e-9:
+        ap.setpoint_local(0, _sp_local(ned), t)
+        t += 1.0 / hz
+    return t - 1.0 / hz  # time of the last setpoint
+
+
+def test_px4_refuses_offboard_until_the_stream_lasted_1s_above_2hz():
+    ap = _autopilot("px4")
+    assert _set_offboard(ap, 0.0) == M.MAV_RESULT_TEMPORARILY_REJECTED  # no stream
+    last = _stream(ap, 10.0, 0.9, 10.0)
+    assert _set_offboard(ap, last) == M.MAV_RESULT_TEMPORARILY_REJECTED  # 0.9 s: too short
+    last = _stream(ap, last + 0.1, 0.1, 10.0)
+    assert _set_offboard(ap, last) == M.MAV_RESULT_ACCEPTED and ap.mode[0] == Mode.OFFBOARD
+
+    slow = _autopilot("px4")
+    last = _stream(slow, 0.0, 3.0, 1.5)  # 1.5 Hz for 3 s: not a stream
+    assert _set_offboard(slow, last) == M.MAV_RESULT_TEMPORARILY_REJECTED
+
+    broken = _autopilot("px4")
+    last = _stream(broken, 0.0, 1.5, 10.0)
+    assert _set_offboard(broken, last + 0.6) == M.MAV_RESULT_TEMPORARILY_REJECTED  # it stopped
+    last = _stream(broken, last + 0.6, 0.5, 10.0)  # a gap restarts the clock
+    assert _set_offboard(broken, last) == M.MAV_RESULT_TEMPORARILY_REJECTED
+
+    fenced = _autopilot("px4", params={"GF_MAX_VER_DIST": 5.0})
+    last = _stream(fenced, 0.0, 2.0, 10.0, ned=(0.0, 0.0, -10.0))  # beyond the fence: not valid
+    assert _set_offboard(fenced, last) == M.MAV_RESULT_TEMPORARILY_REJECTED
+
+
+def test_ardupilot_guided_needs_no_stream():
+    ap = _autopilot("ardupilot")
+    assert ap.command(0, M.MAV_CMD_DO_SET_MODE, (1, 4, 0, 0, 0, 0, 0), 0.0) == M.MAV_RESULT_ACCEPTED
+
+
+# --- 6. a sweep's Ray listens on loopback ---------------------------------------------------
+def test_a_ray_started_for_a_sweep_listens_on_loopback_only():
+    ray = pytest.importorskip("ray", reason="ray is not installed (pip install 'bmo3d[ray]')")
+    if ray.is_initialized():
+        pytest.skip("a Ray is already running in this process")
+    import psutil  # vendored by Ray
+    from bmo3d.sweep.engines import run_ray
+
+    listening = []
+    for _task, record in run_ray([{"x": 1}, {"x": 2}], workers=1, fn=lambda t: {"x": t["x"] + 1}, fresh=False):
+        assert record["x"] in (2, 3)
+        if not listening:
+            mine = {p.pid for p in psutil.Process().children(recursive=True)} | {psutil.Process().pid}
+            listening = [c.laddr.ip for c in psutil.net_connections("inet")
+                         if c.status == psutil.CONN_LISTEN and c.pid in mine]
+    assert listening, "Ray started no listening socket?"
+    assert all(ip in ("127.0.0.1", "::1", "::ffff:127.0.0.1") for ip in listening), listening
+    assert not ray.is_initialized()
