@@ -5,8 +5,12 @@ Real pymavlink peers on 127.0.0.1 only; every wait is a bounded loop.
 """
 
 import math
+import os
 import socket
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,12 +24,25 @@ from bmo3d.mavlink._pymavlink import mavlink as M
 from bmo3d.mavlink.settings import MavlinkCfg
 from bmo3d.mavlink.vehicles import BadParam, CommandParams, SwarmAutopilot
 
-_PORT = [19000]
+_PORT = [24000 + (os.getpid() % 40) * 100]  # away from the other MAVLink tests' ports
 
 
 def _port(n=1):
-    _PORT[0] += 10
-    return _PORT[0]
+    """A base port with ``n`` free UDP ports on loopback (other test runs may share this machine)."""
+    while True:
+        _PORT[0] += 10
+        socks = []
+        try:
+            for k in range(n):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(s)
+                s.bind(("127.0.0.1", _PORT[0] + k))
+            return _PORT[0]
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
 
 
 class Gcs:
@@ -321,6 +338,14 @@ def test_a_second_bind_on_a_vehicle_port_fails_in_one_line():
             s.close()
     finally:
         first.close()
+    sharer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # and the other way round
+    sharer.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sharer.bind(("127.0.0.1", port))
+    try:
+        with pytest.raises(BmoInputError, match=f"UDP port {port} is already in use"):
+            Link.open(Endpoint("udpin", "127.0.0.1", port), 255, 190)
+    finally:
+        sharer.close()
 
 
 # --- 4. the vehicles' own geofence ----------------------------------------------------------
@@ -503,3 +528,98 @@ def test_a_ray_started_for_a_sweep_listens_on_loopback_only():
     assert listening, "Ray started no listening socket?"
     assert all(ip in ("127.0.0.1", "::1", "::ffff:127.0.0.1") for ip in listening), listening
     assert not ray.is_initialized()
+
+
+# --- the command line: bmo3d sim survives, bmo3d bridge refuses a taken port ------------------
+MISSION = """
+name = "quad2"
+iterations = 2
+seed = 1
+[vehicles]
+type = "quadrotor"
+count = 2
+placement = "explicit"
+positions = [[1.0, 1.0], [3.0, 1.0]]
+altitude = 2.0
+[arena]
+size = [6.0, 6.0]
+[field]
+type = "gaussian"
+[[field.sources]]
+position = [4.5, 4.5]
+width = 3.0
+"""
+_ENV = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+
+
+def _bmo3d(*args):
+    return [sys.executable, "-m", "bmo3d", *map(str, args)]
+
+
+def test_bmo3d_sim_answers_nan_commands_and_keeps_running(tmp_path):
+    path = tmp_path / "quad2.toml"
+    path.write_text(MISSION)
+    port = _port(2)
+    gcs = [Link.open(Endpoint("udpin", "127.0.0.1", port + k), 255, 190) for k in range(2)]
+    sim = subprocess.Popen(_bmo3d("sim", path, "--mavlink", "--base-port", port, "--duration", 60), env=_ENV,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+    def wait(link, what, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            for m in link.receive():
+                if what(m):
+                    return m
+            time.sleep(0.005)
+        return None
+
+    try:
+        assert wait(gcs[0], lambda m: m.get_type() == "HEARTBEAT", 30.0), "bmo3d sim sent no heartbeat"
+        link = gcs[0]
+        for cmd in (176, 400, 410, 511, 512, 520, 22):
+            for v in (math.nan, math.inf):
+                link.send(link.mav.command_long_encode(1, 1, cmd, 0, v, v, v, v, v, v, v))
+                ack = wait(link, lambda m: m.get_type() == "COMMAND_ACK" and m.command == cmd, 3.0)
+                assert ack is not None and ack.result in (M.MAV_RESULT_DENIED, M.MAV_RESULT_ACCEPTED), (cmd, v)
+        assert sim.poll() is None  # still running...
+        assert wait(gcs[1], lambda m: m.get_type() == "HEARTBEAT", 3.0)  # ...for every vehicle
+        link.send(link.mav.command_long_encode(1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
+        ack = wait(link, lambda m: m.get_type() == "COMMAND_ACK" and m.command == 400, 3.0)
+        assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
+    finally:
+        sim.terminate()
+        _, err = sim.communicate(timeout=20)
+        for g in gcs:
+            g.close()
+    assert "Traceback" not in err
+
+
+def test_bmo3d_bridge_on_a_taken_port_is_one_line(tmp_path):
+    path = tmp_path / "quad2.toml"
+    path.write_text(MISSION)
+    port = _port(2)
+    holder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # a process that binds asking to share
+    holder.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    holder.bind(("127.0.0.1", port + 1))
+    try:
+        out = subprocess.run(_bmo3d("bridge", path, "--base-port", port, "--dry-run", "--iterations", 1), env=_ENV,
+                             capture_output=True, text=True, timeout=60)
+    finally:
+        holder.close()
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(port + 1) in lines[0] and "in use" in lines[0], out.stderr
+
+
+@pytest.mark.parametrize("sets,expect", [
+    (["mavlink.vehicle_fence.GF_MAX_HOR_DIST=-5"], "mavlink.vehicle_fence.GF_MAX_HOR_DIST: expected a number in"),
+    (["mavlink.vehicle_fence.GF_MAX_HOR_DIST=50", "mavlink.autopilot=ardupilot"],
+     "mavlink.vehicle_fence.GF_MAX_HOR_DIST: a px4 parameter, but the vehicles run ardupilot"),
+])
+def test_bmo3d_sim_vehicle_fence_errors_are_one_line(tmp_path, sets, expect):
+    path = tmp_path / "quad2.toml"
+    path.write_text(MISSION)
+    args = [a for s in sets for a in ("--set", s)]
+    out = subprocess.run(_bmo3d("sim", path, "--mavlink", "--base-port", _port(2), "--duration", 0.1, *args),
+                         env=_ENV, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1 and expect in out.stderr, out.stderr

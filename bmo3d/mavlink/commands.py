@@ -44,8 +44,9 @@ def cmd_sim(args) -> int:
     autopilot = args.autopilot or cfg.autopilot
     params = {"COM_OF_LOSS_T": cfg.offboard_loss_s} if autopilot == "px4" else {}
     for name, value in cfg.vehicle_fence.items():
-        if (name.startswith("GF_")) != (autopilot == "px4"):
-            raise BmoInputError(f"mavlink.vehicle_fence.{name}: not a {autopilot} parameter (the vehicles run {autopilot})")
+        owner = "px4" if name.startswith("GF_") else "ardupilot"
+        if owner != autopilot:
+            raise BmoInputError(f"mavlink.vehicle_fence.{name}: a {owner} parameter, but the vehicles run {autopilot}")
         params[name] = value
     world = mission_world(mission)
     em = Emulator(WorldBackend(world), EmulatorConfig(
