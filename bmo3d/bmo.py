@@ -13,21 +13,344 @@ The phases (paper, section 2):
 
 Ordering by received UV and taking the first that passes both tests is the same as taking, among
 the j that pass both tests, the largest received UV; ties go to the lower index. So selection needs
-no sort and no N x N matrix: rows are processed in chunks and memory stays O(N x chunk).
+no sort and no N x N matrix.
+
+Exact arithmetic (the plain loops of :mod:`bmo3d.reference` give the same bits, so the same
+l-mates): ``d_ij = max(sqrt(sum_c (x_ic - x_jc)^2), MIN_DISTANCE)`` with the squares summed in
+coordinate order; ``S_j = sum_{k != j} 1 / d_jk`` summed one term at a time in index order k
+(terms beyond a radio range are 0, which changes no sum); the received UV is
+``(1 / d_ij) * (UV_j / S_j)``.
+
+How it runs (numba kernels, compiled on first use and cached on disk; float64, no fast-math):
+
+* ``S_j`` for all j, global or with a dense radius test: the pairs are visited once each
+  (``1/d_jk = 1/d_kj`` bit for bit) in tiles ordered by anti-diagonal, so every running sum still
+  receives its terms in index order while the tiles of one anti-diagonal run on all cores.
+* The choice: candidates sorted by UV (only j with ``UV_j > UV_i`` qualify, so i scans a prefix);
+  a squared-distance bound skips the candidates that cannot beat the best so far by a wide margin,
+  the rest get the exact score.
+* With a radio range and few neighbours: k-d tree (``scipy.spatial.cKDTree``) neighbour lists in
+  CSR form, ``O(N k)`` time and memory; the same bits as the dense kernel.
 """
 
 from __future__ import annotations
 
+import math
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
 #: Distances below this count as this (coincident Bflies would otherwise divide by zero).
 MIN_DISTANCE = 1e-9
 
-#: Elements per chunk of the pairwise work (rows x N): about 16 MB per float64 buffer.
+#: Elements per chunk of the row-chunked numpy work (rows x N), see :func:`map_row_chunks`.
 CHUNK_ELEMENTS = 1 << 21
+
+#: ``S_j`` is summed in blocks of this many consecutive indices k: one term at a time within a
+#: block, then the block sums one after another (the kernels' tiles; :mod:`bmo3d.reference` too).
+SUM_BLOCK = 256
+
+#: Candidates per block of the choice kernel's vectorised pass (``chunk=``; the same bits for any).
+CANDIDATE_BLOCK = 256
+
+#: With a radio range, neighbour lists are used when they hold at most this many entries (about
+#: 24 bytes each) and the mean neighbour count is below N / 8; otherwise the dense kernel.
+SPARSE_MAX_ENTRIES = 10_000_000
+
+#: "auto", "always" (neighbour lists whenever there is a radius) or "never" (always dense).
+NEIGHBOUR_LISTS = "auto"
+
+
+# --- compiled kernels ---------------------------------------------------------------------------
+# Plain functions here, compiled by _compile() on first use (importing bmo3d.bmo does not import
+# numba). cache=True keeps the machine code on disk, so later runs start without compiling.
+# No fast-math: every operation is the IEEE one in the order written, which the exactness above needs.
+
+_prange = range  # numba.prange once compiled
+
+
+def _inverse_distance(xt, j, k, radius):
+    """``1 / d_jk`` (0 beyond ``radius``), ``xt`` (D, N): the formula of the module docstring."""
+    d2 = 0.0
+    for c in range(xt.shape[0]):
+        t = xt[c, j] - xt[c, k]
+        d2 += t * t
+    d = math.sqrt(d2)
+    if d < MIN_DISTANCE:
+        d = MIN_DISTANCE
+    if d > radius:
+        return 0.0
+    return 1.0 / d
+
+
+def _tile_diagonal(xt, j0, j1, radius, acc):
+    """``acc[j - j0]``: the sum over k in [j0, j1), k != j, in index order; each pair computed once."""
+    for q in range(j1 - j0):
+        acc[q] = 0.0
+    for j in range(j0, j1):
+        total = acc[j - j0]  # already holds every k < j of the block (added while row k ran)
+        for k in range(j + 1, j1):
+            v = _inverse_distance(xt, j, k, radius)
+            total += v
+            acc[k - j0] += v
+        acc[j - j0] = total
+
+
+def _tile_offdiagonal(xt, j0, j1, k0, k1, radius, rows, cols, vbuf, d2buf):
+    """The pairs (j, k), j in [j0, j1), k in [k0, k1): ``rows[j - j0]`` sums the k in order,
+    ``cols[k - k0]`` the j in order; each pair computed once.
+
+    Four rows at a time: their 1/d over the tile's columns are computed in vectorised loops into
+    ``vbuf``; the column sums gain row after row; the four row sums run as four independent chains.
+    """
+    nd = xt.shape[0]
+    nk = k1 - k0
+    for q in range(nk):
+        cols[q] = 0.0
+    j = j0
+    while j < j1:
+        nr = min(4, j1 - j)
+        for r in range(nr):
+            vr = vbuf[r]
+            for q in range(nk):
+                d2buf[q] = 0.0
+            for c in range(nd):
+                a = xt[c, j + r]
+                col = xt[c, k0:k1]
+                for q in range(nk):
+                    t = a - col[q]
+                    d2buf[q] += t * t
+            for q in range(nk):
+                d = max(math.sqrt(d2buf[q]), MIN_DISTANCE)
+                v = 1.0 / d
+                vr[q] = v if d <= radius else 0.0
+        for r in range(nr):
+            vr = vbuf[r]
+            for q in range(nk):
+                cols[q] += vr[q]
+        if nr == 4:
+            v0 = vbuf[0]
+            v1 = vbuf[1]
+            v2 = vbuf[2]
+            v3 = vbuf[3]
+            s0 = 0.0
+            s1 = 0.0
+            s2 = 0.0
+            s3 = 0.0
+            for q in range(nk):
+                s0 += v0[q]
+                s1 += v1[q]
+                s2 += v2[q]
+                s3 += v3[q]
+            rows[j - j0] = s0
+            rows[j - j0 + 1] = s1
+            rows[j - j0 + 2] = s2
+            rows[j - j0 + 3] = s3
+        else:
+            for r in range(nr):
+                vr = vbuf[r]
+                total = 0.0
+                for q in range(nk):
+                    total += vr[q]
+                rows[j - j0 + r] = total
+        j += nr
+
+
+def _normalisers_dense(xt, radius, block, tile_rows, tile_cols, partial, s):
+    """``s[j] = S_j`` over all pairs (within ``radius``; ``inf`` for global), O(N^2 / block) memory.
+
+    ``partial[j, b]`` is the sum over the k of block b (:data:`SUM_BLOCK`). Tile (J, K), J <= K,
+    gives ``partial[j, K]`` for its rows and ``partial[k, J]`` for its columns, so each pair is
+    computed once and the tiles are independent: one parallel loop, no ordering between threads.
+    """
+    n = xt.shape[1]
+    for t in _prange(tile_rows.shape[0]):
+        jb = tile_rows[t]
+        kb = tile_cols[t]
+        j0 = jb * block
+        j1 = min(n, j0 + block)
+        rows = np.empty(block)
+        if jb == kb:
+            _tile_diagonal(xt, j0, j1, radius, rows)
+        else:
+            k0 = kb * block
+            k1 = min(n, k0 + block)
+            cols = np.empty(block)
+            _tile_offdiagonal(xt, j0, j1, k0, k1, radius, rows, cols, np.empty((4, block)), np.empty(block))
+            for q in range(k1 - k0):
+                partial[k0 + q, jb] = cols[q]
+        for q in range(j1 - j0):
+            partial[j0 + q, kb] = rows[q]
+    for j in _prange(n):
+        total = 0.0
+        for b in range(partial.shape[1]):
+            total += partial[j, b]
+        s[j] = total
+
+
+def _choose_dense(xt, f, xs, ws, ws2, fs, ids, count, radius, heard, block, out):
+    """Row i's l-mate among the sorted candidates ``[0, count[i])`` (all with UV above UV_i).
+
+    ``xs`` (D, N), ``ws`` (UV_j / S_j), ``ws2`` (its square), ``fs``, ``ids`` are in descending-UV
+    order. Per block of candidates, a vectorised pass computes d^2 and flags the ones worth an
+    exact score: f_j > f_i, maybe within ``radius``, and not certainly below the best so far
+    (``w^2 < b^2 d^2 (1 - 1e-10)`` means ``w / d < b`` by far more than the few roundings of the
+    score, so skipping them changes nothing). ``heard`` (N, N) bool, or (1, 1) for "everyone".
+    """
+    nd, n = xt.shape
+    r2 = radius * radius * (1.0 + 1e-12)  # d^2 above this: certainly d > radius
+    min2 = MIN_DISTANCE * MIN_DISTANCE
+    use_heard = heard.shape[0] > 1
+    for i in _prange(n):
+        m = count[i]
+        fi = f[i]
+        best = 0.0
+        mate = -1
+        d2b = np.empty(block)
+        keep = np.empty(block, dtype=np.uint8)
+        for p0 in range(0, m, block):
+            p1 = min(m, p0 + block)
+            nq = p1 - p0
+            bound = 0.0
+            if mate >= 0 and best > 1e-100 and best < 1e100:
+                bound = best * best * (1.0 - 1e-10)
+            fb = fs[p0:p1]
+            wb2 = ws2[p0:p1]
+            flagged = 0
+            if nd == 3:  # the common case, fused: one pass, about 1.5 cycles a candidate
+                a0 = xt[0, i]
+                a1 = xt[1, i]
+                a2 = xt[2, i]
+                c0 = xs[0, p0:p1]
+                c1 = xs[1, p0:p1]
+                c2 = xs[2, p0:p1]
+                for q in range(nq):
+                    t0 = a0 - c0[q]
+                    t1 = a1 - c1[q]
+                    t2 = a2 - c2[q]
+                    dq = t0 * t0 + t1 * t1 + t2 * t2
+                    d2b[q] = dq
+                    k = (fb[q] > fi) & (dq <= r2) & (wb2[q] >= bound * (dq if dq > min2 else min2))
+                    keep[q] = k
+                    flagged += k
+            else:
+                for q in range(nq):
+                    d2b[q] = 0.0
+                for c in range(nd):
+                    a = xt[c, i]
+                    col = xs[c, p0:p1]
+                    for q in range(nq):
+                        t = a - col[q]
+                        d2b[q] += t * t
+                for q in range(nq):
+                    dq = d2b[q]
+                    k = (fb[q] > fi) & (dq <= r2) & (wb2[q] >= bound * (dq if dq > min2 else min2))
+                    keep[q] = k
+                    flagged += k
+            if flagged == 0:
+                continue
+            for q in range(nq):
+                if keep[q] == 0:
+                    continue
+                k = ids[p0 + q]
+                if use_heard and not heard[i, k]:
+                    continue
+                d = max(math.sqrt(d2b[q]), MIN_DISTANCE)
+                if d > radius:
+                    continue
+                score = (1.0 / d) * ws[p0 + q]
+                if mate < 0 or score > best or (score == best and k < mate):
+                    best = score
+                    mate = k
+        out[i] = mate if mate >= 0 else i
+
+
+def _csr_from_pairs(pairs, n, indptr, indices):
+    """Both directions of the (P, 2) pairs as per-row neighbour lists, each sorted by index."""
+    for r in range(n + 1):
+        indptr[r] = 0
+    for p in range(pairs.shape[0]):
+        indptr[pairs[p, 0] + 1] += 1
+        indptr[pairs[p, 1] + 1] += 1
+    for r in range(n):
+        indptr[r + 1] += indptr[r]
+    fill = indptr[:n].copy()
+    for p in range(pairs.shape[0]):
+        a = pairs[p, 0]
+        b = pairs[p, 1]
+        indices[fill[a]] = b
+        fill[a] += 1
+        indices[fill[b]] = a
+        fill[b] += 1
+    for r in _prange(n):
+        indices[indptr[r]:indptr[r + 1]].sort()
+
+
+def _normalisers_sparse(xt, indptr, indices, radius, block, inv, s):
+    """``inv[e] = 1 / d`` of every list entry (0 beyond ``radius``) and ``s[j] = S_j``, summed as
+    the dense kernel does: in index order within each block of ``block`` indices, then block after
+    block (a block with no neighbour adds 0, which changes nothing)."""
+    n = xt.shape[1]
+    for j in _prange(n):
+        total = 0.0
+        part = 0.0
+        current = -1
+        for e in range(indptr[j], indptr[j + 1]):
+            k = indices[e]
+            if k // block != current:
+                total += part
+                part = 0.0
+                current = k // block
+            v = _inverse_distance(xt, j, k, radius)
+            inv[e] = v
+            part += v
+        s[j] = total + part
+
+
+def _choose_sparse(indptr, indices, inv, uv, f, w, heard, out):
+    """Row i's l-mate among its listed neighbours within range: the largest ``inv * w``, lower index on ties."""
+    n = uv.shape[0]
+    use_heard = heard.shape[0] > 1
+    for i in _prange(n):
+        best = 0.0
+        mate = -1
+        for e in range(indptr[i], indptr[i + 1]):
+            k = indices[e]
+            if not (uv[k] > uv[i] and f[k] > f[i] and inv[e] > 0.0):
+                continue
+            if use_heard and not heard[i, k]:
+                continue
+            score = inv[e] * w[k]
+            if mate < 0 or score > best or (score == best and k < mate):
+                best = score
+                mate = k
+        out[i] = mate if mate >= 0 else i
+
+
+_HELPERS = ("_inverse_distance", "_tile_diagonal", "_tile_offdiagonal")
+_PARALLEL = ("_normalisers_dense", "_choose_dense", "_csr_from_pairs", "_normalisers_sparse", "_choose_sparse")
+_COMPILE_LOCK = threading.Lock()
+_COMPILED = False
+
+
+def _compile() -> None:
+    """Turn the kernels above into numba functions (once; cached on disk by numba)."""
+    global _COMPILED
+    with _COMPILE_LOCK:
+        if _COMPILED:
+            return
+        import numba
+
+        g = globals()
+        g["_prange"] = numba.prange
+        for name in _HELPERS:
+            g[name] = numba.njit(cache=True, fastmath=False)(g[name])
+        for name in _PARALLEL:
+            g[name] = numba.njit(cache=True, parallel=True, fastmath=False)(g[name])
+        _COMPILED = True
 
 
 def update_uv(uv: np.ndarray, fitness: np.ndarray, b1: float, b2: float) -> np.ndarray:
@@ -63,6 +386,18 @@ def _inverse_distances(positions: np.ndarray, rows: slice, radius: float | None,
     return inv
 
 
+def _row_sums_in_order(a: np.ndarray) -> np.ndarray:
+    """Each row of ``a`` summed as :data:`SUM_BLOCK` describes (``sum`` would add pairwise)."""
+    n, m = a.shape
+    nb = -(-m // SUM_BLOCK)
+    if nb == 0:
+        return np.zeros(n)
+    padded = np.zeros((n, nb * SUM_BLOCK))  # trailing zeros change no sum
+    padded[:, :m] = a
+    parts = np.cumsum(padded.reshape(n, nb, SUM_BLOCK), axis=2)[:, :, -1]  # one term at a time
+    return np.cumsum(parts, axis=1)[:, -1].copy()
+
+
 def map_row_chunks(fn, n: int, chunk: int | None) -> None:
     """Run ``fn(rows, buffer)`` over row chunks on two threads (numpy and cdist release the GIL)."""
     chunks = _chunks(n, chunk)
@@ -92,16 +427,64 @@ def _pool() -> ThreadPoolExecutor:
     return _POOL
 
 
-def share_normalisers(positions: np.ndarray, radius: float | None = None, chunk: int | None = None) -> np.ndarray:
-    """``S_j = sum_{k != j} 1 / d_jk`` for every Bfly (only over k within ``radius`` when given)."""
+def _neighbour_lists(positions: np.ndarray, radius: float | None):
+    """``(indptr, indices)``: who is near whom (CSR, sorted by index), or None for the dense kernel.
+
+    The k-d tree is asked for a slightly larger range, so the lists hold every pair within
+    ``radius`` whatever the tree's own rounding; the kernels then apply ``d <= radius`` exactly.
+    Which way is taken depends only on the positions, and both give the same bits.
+    """
+    n = positions.shape[0]
+    if radius is None or NEIGHBOUR_LISTS == "never" or n < 2 or positions.shape[1] == 0:
+        return None
+    tree = cKDTree(positions)
+    reach = float(radius) * (1.0 + 1e-9) + 1e-300
+    if NEIGHBOUR_LISTS == "auto":
+        sample = positions[:: max(1, n // 256)]
+        mean = float(np.mean(tree.query_ball_point(sample, reach, return_length=True)))
+        if mean * n > SPARSE_MAX_ENTRIES or mean > n / 8:
+            return None
+    pairs = tree.query_pairs(reach, output_type="ndarray")
+    indptr = np.empty(n + 1, dtype=np.int64)
+    indices = np.empty(2 * pairs.shape[0], dtype=np.int64)
+    _csr_from_pairs(pairs, n, indptr, indices)
+    return indptr, indices
+
+
+def _normalisers(xt: np.ndarray, radius: float, lists):
+    """``(S, inv)``: S_j for every Bfly and, with neighbour lists, ``1/d`` of every list entry."""
+    n = xt.shape[1]
+    s = np.empty(n)
+    if lists is None:
+        nb = -(-n // SUM_BLOCK)
+        tile_rows, tile_cols = np.triu_indices(nb)
+        partial = np.empty((n, nb))
+        _normalisers_dense(xt, radius, SUM_BLOCK, tile_rows.astype(np.int64), tile_cols.astype(np.int64),
+                           partial, s)
+        return s, None
+    indptr, indices = lists
+    inv = np.empty(indices.shape[0])
+    _normalisers_sparse(xt, indptr, indices, radius, SUM_BLOCK, inv, s)
+    return s, inv
+
+
+def _prepare(positions: np.ndarray, radius: float | None):
     positions = np.asarray(positions, dtype=float)
-    s = np.empty(positions.shape[0])
+    if positions.ndim != 2:
+        raise ValueError(f"positions must be (N, D), got shape {positions.shape}")
+    _compile()
+    xt = np.ascontiguousarray(positions.T)  # (D, N): each coordinate contiguous for the kernels
+    return positions, xt, (math.inf if radius is None else float(radius))
 
-    def rows_sum(rows, buf):
-        s[rows] = _inverse_distances(positions, rows, radius, buf).sum(axis=1)
 
-    map_row_chunks(rows_sum, positions.shape[0], chunk)
-    return s
+def share_normalisers(positions: np.ndarray, radius: float | None = None, chunk: int | None = None) -> np.ndarray:
+    """``S_j = sum_{k != j} 1 / d_jk`` for every Bfly (only over k within ``radius`` when given).
+
+    Summed in index order k as :data:`SUM_BLOCK` describes. ``chunk`` is accepted for
+    compatibility and changes nothing.
+    """
+    positions, xt, r = _prepare(positions, radius)
+    return _normalisers(xt, r, _neighbour_lists(positions, radius))[0]
 
 
 def distribute_uv(uv: np.ndarray, positions: np.ndarray, radius: float | None = None) -> np.ndarray:
@@ -115,7 +498,7 @@ def distribute_uv(uv: np.ndarray, positions: np.ndarray, radius: float | None = 
     positions = np.asarray(positions, dtype=float)
     n = positions.shape[0]
     inv = _inverse_distances(positions, slice(0, n), radius, np.empty((n, n)))
-    return inv * _received_weights(uv, inv.sum(axis=1))[None, :]
+    return inv * _received_weights(uv, share_normalisers(positions, radius))[None, :]
 
 
 def _received_weights(uv: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -136,39 +519,38 @@ def select_lmates(
     """Phase 3: the index of every Bfly's l-mate, ``(N,)`` int; i itself when none qualifies.
 
     Among the j that i can hear with ``UV_i < UV_j`` and ``f_i < f_j``, the l-mate is the one whose
-    received UV ``UV_j d_ij^-1 / S_j`` is largest, ties to the lower index. Works in row chunks:
-    memory is O(N x chunk), never N x N (unless ``heard``, an optional (N, N) bool mask of who
-    received whose message, is given: that is for small robot swarms).
+    received UV ``(1 / d_ij) (UV_j / S_j)`` is largest, ties to the lower index. ``radius``: j
+    counts for i only if ``d_ij <= radius`` and ``S_j`` sums only over the k within it; then
+    neighbour lists make it O(N k). ``heard``: an optional (N, N) bool mask of who received whose
+    message (for small robot swarms). ``chunk``: candidates per block of the choice kernel (the
+    same bits for any).
+    Memory is O(N) without a radius and O(N k) with one, never N x N (unless ``heard``).
     """
-    uv = np.asarray(uv, dtype=float)
-    fitness = np.asarray(fitness, dtype=float)
-    positions = np.asarray(positions, dtype=float)
+    positions, xt, r = _prepare(positions, radius)
     n = positions.shape[0]
-    lmates = np.arange(n)
-    heard = None if heard is None else np.asarray(heard, dtype=bool)
-
-    def choose(rows, inv, w):
-        # The strict UV test already excludes i itself; beyond the radius inv is 0 (not heard).
-        ok = np.greater(uv[None, :], uv[rows, None])
-        ok &= np.greater(fitness[None, :], fitness[rows, None])
-        if radius is not None:
-            ok &= inv > 0.0
-        if heard is not None:
-            ok &= heard[rows]
-        score = np.multiply(inv, w[None, :], out=inv)  # (rows, N) received UV
-        # A qualifying j has UV_j > UV_i >= 0, so its received UV is > 0; zero marks the rest.
-        np.multiply(score, ok, out=score)
-        best = np.argmax(score, axis=1)  # first maximum: ties go to the lower index
-        found = score[np.arange(rows.stop - rows.start), best] > 0.0
-        lmates[rows] = np.where(found, best, lmates[rows])
-
-    if len(_chunks(n, chunk)) == 1:  # small swarm: one pass over the whole matrix
-        everyone = slice(0, n)
-        inv = _inverse_distances(positions, everyone, radius, np.empty((n, n)))
-        choose(everyone, inv, _received_weights(uv, inv.sum(axis=1)))
-        return lmates
-    w = _received_weights(uv, share_normalisers(positions, radius, chunk))
-    map_row_chunks(lambda rows, buf: choose(rows, _inverse_distances(positions, rows, radius, buf), w), n, chunk)
+    uv = np.ascontiguousarray(uv, dtype=float)
+    fitness = np.ascontiguousarray(fitness, dtype=float)
+    if uv.shape != (n,) or fitness.shape != (n,):
+        raise ValueError(f"uv and fitness must be ({n},), got {uv.shape} and {fitness.shape}")
+    if heard is None:
+        heard = np.ones((1, 1), dtype=bool)  # the kernels read (1, 1) as "everyone hears everyone"
+    else:
+        heard = np.ascontiguousarray(heard, dtype=bool)
+        if heard.shape != (n, n):
+            raise ValueError(f"heard must be ({n}, {n}), got {heard.shape}")
+    lists = _neighbour_lists(positions, radius)
+    s, inv = _normalisers(xt, r, lists)
+    w = _received_weights(uv, s)
+    lmates = np.empty(n, dtype=np.int64)
+    if lists is None:
+        order = np.argsort(-uv, kind="stable")  # descending UV: row i scans the prefix above UV_i
+        count = (n - np.searchsorted(np.sort(uv), uv, side="right")).astype(np.int64)
+        xs = np.ascontiguousarray(xt[:, order])
+        ws = w[order]
+        _choose_dense(xt, fitness, xs, ws, ws * ws, fitness[order], order.astype(np.int64), count, r, heard,
+                      int(chunk or CANDIDATE_BLOCK), lmates)
+    else:
+        _choose_sparse(lists[0], lists[1], inv, uv, fitness, w, heard, lmates)
     return lmates
 
 
@@ -226,12 +608,12 @@ def received_share_normalisers(own_positions: np.ndarray, rx_positions: np.ndarr
     """``S_j`` as robot j computes it from the positions it received: ``sum_k valid[j, k] / d_jk``.
 
     ``own_positions`` (N, D) each robot's own estimate; ``rx_positions`` (N, D) the positions as
-    broadcast; ``valid`` (N, N) who received whom. Equals :func:`share_normalisers` when every
-    message arrives and the estimates are the broadcast positions.
+    broadcast; ``valid`` (N, N) who received whom. Equals :func:`share_normalisers` bit for bit when
+    every message arrives and the estimates are the broadcast positions.
     """
     n = own_positions.shape[0]
     inv = np.divide(1.0, _distances(own_positions, rx_positions, np.empty((n, n))))
-    return (inv * valid).sum(axis=1)
+    return _row_sums_in_order(inv * valid)  # in index order, like share_normalisers
 
 
 def select_lmates_received(uv: np.ndarray, fitness: np.ndarray, positions: np.ndarray, rx_uv: np.ndarray,

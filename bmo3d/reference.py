@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from bmo3d import bmo
 from bmo3d.bmo import MIN_DISTANCE
 
 
@@ -20,23 +21,36 @@ def _dist(a, b):
     return max(math.sqrt(s), MIN_DISTANCE)
 
 
-def lmates_loop(uv, fitness, positions) -> np.ndarray:
+def lmates_loop(uv, fitness, positions, radius=None, heard=None) -> np.ndarray:
     """l-mate selection by the paper's rule: sort by received UV (descending), take the first j
-    with ``UV_i < UV_j`` and ``f_i < f_j``; ties in the order go to the lower index."""
+    with ``UV_i < UV_j`` and ``f_i < f_j``; ties in the order go to the lower index.
+
+    ``radius``: only Bflies within it share UV and count as candidates; ``heard[i][j]``: i received j.
+    """
     uv = [float(v) for v in uv]
     fitness = [float(v) for v in fitness]
     pts = [list(map(float, p)) for p in positions]
     n = len(pts)
+
+    def near(j, k):
+        return radius is None or _dist(pts[j], pts[k]) <= radius
+
+    block = bmo.SUM_BLOCK  # read now: the tests vary it
     norm = []
     for j in range(n):
-        # Summed with numpy in index order, like the vectorised code, so ties resolve the same.
-        row = np.array([0.0 if k == j else 1.0 / _dist(pts[j], pts[k]) for k in range(n)])
-        norm.append(float(row.sum()))
+        s = 0.0
+        for b0 in range(0, n, block):  # block sums in order, each one term at a time in index order
+            part = 0.0
+            for k in range(b0, min(n, b0 + block)):
+                if k != j and near(j, k):
+                    part += 1.0 / _dist(pts[j], pts[k])
+            s += part
+        norm.append(s)
     lmates = []
     for i in range(n):
         received = []
         for j in range(n):
-            if j != i:
+            if j != i and near(i, j) and (heard is None or heard[i][j]):
                 share = uv[j] / norm[j] if norm[j] > 0 else 0.0
                 received.append((share * (1.0 / _dist(pts[i], pts[j])), j))
         received.sort(key=lambda r: (-r[0], r[1]))
