@@ -134,6 +134,7 @@ _SPECIAL = [math.nan, math.inf, -math.inf, 0.0, -1.0, 1.0, 0.5, 6.0, 4.0, 32.0, 
             1e30, -1e30, 3.4e38]
 _PARAM = st.one_of(st.sampled_from(_SPECIAL), st.floats(width=32))
 _COUNT = {"cases": 0}
+_EXAMPLES = int(os.environ.get("BMO3D_FUZZ_EXAMPLES", "300"))  # per autopilot; a longer run: 5000
 
 
 @pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
@@ -144,7 +145,7 @@ def test_fuzzed_commands_never_crash_and_nonfinite_is_denied(autopilot):
     results = {M.MAV_RESULT_ACCEPTED, M.MAV_RESULT_TEMPORARILY_REJECTED, M.MAV_RESULT_DENIED,
                M.MAV_RESULT_UNSUPPORTED, M.MAV_RESULT_FAILED}
 
-    @settings(max_examples=300, deadline=None, database=None,
+    @settings(max_examples=_EXAMPLES, deadline=None, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
     @given(cmd=st.sampled_from(HANDLED + (0, 12345, 65535)), p=st.lists(_PARAM, min_size=7, max_size=7),
            as_int=st.booleans(), xy=st.tuples(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(-2 ** 31, 2 ** 31 - 1)))
