@@ -10,6 +10,7 @@ validates all of it on load: an unknown key, a wrong type or a missing field is 
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import tomllib
 from dataclasses import dataclass, field
@@ -221,6 +222,9 @@ class Mission:
             key = "sense_time_s" if self.bmo.sense_time_s >= self.bmo.move_timeout_s else "move_timeout_s"
             raise ValueError(f"bmo.{key}: expected at most {MAX_PHYSICS_PER_ITERATION_S:g} s of physics per "
                              f"iteration (sense_time_s + move_timeout_s), got {physics:g} s")
+        if not sphere and self.vehicles.placement != "explicit" and 2 * self.vehicles.margin >= min(self.arena.size):
+            raise ValueError(f"vehicles.margin: expected less than half the arena's side "
+                             f"({min(self.arena.size) / 2:g}), got {self.vehicles.margin:g}")
         if self.vehicles.type == "quadrotor" and self.vehicles.altitude > self.arena.ceiling:
             raise ValueError(f"vehicles.altitude: expected at most arena.ceiling ({self.arena.ceiling:g} m), "
                              f"got {self.vehicles.altitude:g}")
@@ -347,6 +351,19 @@ def mission_from_dict(data: dict, where: str = "mission", overrides: list[str] |
     validate_field(mission)
     mavlink_settings(mission)
     return mission
+
+
+@contextlib.contextmanager
+def naming_the_file(mission: Mission):
+    """Prefix input errors raised while a loaded mission is set up or run (placement, the field's
+    own checks) with its file, as load errors are: ``missions/x.toml: vehicles.count: ...``."""
+    try:
+        yield
+    except BmoInputError as exc:
+        msg = str(exc)
+        if mission.source and not msg.startswith(f"{mission.source}:"):
+            raise BmoInputError(f"{mission.source}: {msg}") from None
+        raise
 
 
 def builtin_missions() -> dict[str, Path]:

@@ -55,10 +55,7 @@ def summary_table(s: dict) -> str:
 
 
 def run(args) -> int:
-    from bmo3d.mission import load_mission
-    from bmo3d.output import prepare_out_dir, write_run
-    from bmo3d.progress import Progress
-    from bmo3d.sim.runner import Simulation
+    from bmo3d.mission import load_mission, naming_the_file
 
     output_path("--record", args.record, ".viser")
     output_path("--html", args.html, ".html")
@@ -67,6 +64,15 @@ def run(args) -> int:
     if args.iterations is not None:
         overrides.append(f"iterations={args.iterations}")
     mission = load_mission(args.mission, overrides)
+    with naming_the_file(mission):
+        return _run(args, mission)
+
+
+def _run(args, mission) -> int:
+    from bmo3d.output import prepare_out_dir, write_run
+    from bmo3d.progress import Progress
+    from bmo3d.sim.runner import Simulation
+
     out = prepare_out_dir(args.out) if args.out else None
     sim = Simulation(mission, seed=args.seed)
     if args.view:

@@ -270,7 +270,7 @@ def build_field(mission) -> Field:
     _load_plugins()
     table = dict(mission.field)
     kind = table.get("type")
-    if kind not in BUILDERS:
+    if not isinstance(kind, str) or kind not in BUILDERS:
         raise BmoInputError(f"field.type: expected one of {', '.join(BUILDERS)}, got {kind!r}")
     try:
         return BUILDERS[kind](table, mission, "field")

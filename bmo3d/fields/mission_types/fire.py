@@ -25,7 +25,8 @@ class FirebreakCfg:
     name: str = ""
 
     def __post_init__(self):
-        check(len(self.start) == 2 and len(self.end) == 2, "start/end", "[x, y] each", (self.start, self.end))
+        check(len(self.start) == 2, "start", "[x, y]", self.start)
+        check(len(self.end) == 2, "end", "[x, y]", self.end)
 
 
 @dataclass(frozen=True)
