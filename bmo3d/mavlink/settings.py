@@ -89,6 +89,11 @@ class MavlinkCfg:
             v = getattr(self, key)
             if v is not None and v <= 0 and key != "min_separation":
                 raise ValueError(f"{key}: expected a number > 0, got {v!r}")
+        if self.min_separation is not None and self.min_separation < 0:
+            raise ValueError(f"min_separation: expected a number >= 0, got {self.min_separation!r}")
+        for key in ("connect_timeout_s", "takeoff_timeout_s", "offboard_loss_s"):
+            if not getattr(self, key) > 0:
+                raise ValueError(f"{key}: expected a number > 0, got {getattr(self, key)!r}")
         if not 1 <= self.gcs_system_id <= 255:
             raise ValueError(f"gcs_system_id: expected 1-255, got {self.gcs_system_id!r}")
         if self.vehicle_fence:
