@@ -44,20 +44,3 @@ def test_bench_reports_a_factor_per_kind_and_count():
     assert set(result["real_time_factor"]) == {"quadrotor", "bflybot"}
     assert result["real_time_factor"]["quadrotor"]["2"] > 0.0
     assert "quadrotor" in format_table(result)
-
-
-def test_converging_bflybots_that_wait_for_the_robot_ahead_do_not_collide():
-    import dataclasses
-
-    n = 12
-    pos = np.column_stack([np.arange(n) % 4, np.arange(n) // 4, np.zeros(n)]) * 0.3
-    world = build_world("bflybot", n, pos)
-    world.driver.p = dataclasses.replace(world.driver.p, block_radius=0.2)
-    centre = pos.mean(axis=0)
-    for _ in range(3):
-        p = world.positions()
-        d = centre - p
-        d[:, 2] = 0.0
-        world.set_targets(p + 0.1 * d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9))
-        world.step(int(3.0 / world.dt))
-    assert world.collision_events == 0

@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 
 from bmo3d.sim._rot import wrap_angle, yaw_from_quat
-from bmo3d.sim.separation import blocked_ahead
+from bmo3d.safety import point_to_unicycle, unicycle_point, unicycle_to_point
 from bmo3d.sim.state import RootState
 
 IDLE, TURN, DRIVE = 0, 1, 2  # modes
@@ -31,17 +31,14 @@ class BflybotParams:
     turn_rate_tol: float = 0.05  # rad/s ... and this yaw rate
     drive_tol: float = 0.001  # m, drive finished below this remaining distance
     min_move: float = 0.002  # m, waypoints closer than this are not driven to
-    # m, centre distance at which a robot ahead makes a driving robot wait; 0 = off (the default, like the
-    # paper's robots, which bump). 0.2 removes contacts in converging swarms but leaves robots short of
-    # the lamp behind their neighbours: in the two-lamp mission both lamps were found in 3 of 5 seeds
-    # instead of 5 of 5.
-    block_radius: float = 0.0
+    # m, the safety layer's control point along the heading from the axle (near-identity diffeomorphism,
+    # its velocity maps to (v, omega) exactly): 2 cm behind, the centre of the footprint, so a disc of
+    # 0.1 m about it holds the whole robot whatever its heading
+    control_offset: float = -0.02
 
 
-def turn_drive_step(p: BflybotParams, mode, yaw, yaw_rate, pos_xy, start_xy, bearing, dist, blocked):
-    """One step of the swarm's state machines -> (new mode (N,), wheel speeds (N, 2) rad/s [left, right]).
-
-    A driving robot with another one close ahead (``blocked``) waits, wheels stopped, until it clears."""
+def turn_drive_step(p: BflybotParams, mode, yaw, yaw_rate, pos_xy, start_xy, bearing, dist):
+    """One step of the swarm's state machines -> (new mode (N,), forward speed v (N,), turn rate (N,))."""
     mode = mode.copy()
     e_yaw = wrap_angle(bearing - yaw)
     turned = (mode == TURN) & (np.abs(e_yaw) < p.turn_tol) & (np.abs(yaw_rate) < p.turn_rate_tol)
@@ -50,12 +47,16 @@ def turn_drive_step(p: BflybotParams, mode, yaw, yaw_rate, pos_xy, start_xy, bea
     remaining = dist - ((pos_xy - start_xy) * u).sum(axis=1)
     mode[(mode == DRIVE) & (remaining < p.drive_tol)] = IDLE
     turning, driving = mode == TURN, mode == DRIVE
-    v = np.where(driving & ~blocked, np.clip(p.k_drive * remaining, 0.0, p.v_max), 0.0)
+    v = np.where(driving, np.clip(p.k_drive * remaining, 0.0, p.v_max), 0.0)
     k = np.where(driving, p.k_heading, p.k_turn)
     w = np.where(turning | driving, np.clip(k * e_yaw, -p.turn_rate_max, p.turn_rate_max), 0.0)
+    return mode, v, w
+
+
+def wheel_speeds(p: BflybotParams, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """(N, 2) wheel speeds, rad/s [left, right], for forward speed ``v`` and turn rate ``w``."""
     half = 0.5 * p.track
-    wheels = np.stack([v - w * half, v + w * half], axis=1) / p.wheel_radius
-    return mode, wheels
+    return np.stack([v - w * half, v + w * half], axis=1) / p.wheel_radius
 
 
 class BflybotDriver:
@@ -83,7 +84,6 @@ class BflybotDriver:
         self.dist = np.zeros(n)
         self.start_xy = np.zeros((n, 2))
         self.turret_cmd = np.zeros(n)  # rad, the stepper's target angle (relative to the chassis)
-        self.blocked = np.zeros(n, dtype=bool)  # (N,) another robot close ahead: the drive waits
 
     @staticmethod
     def frame_z(z: np.ndarray) -> np.ndarray:
@@ -111,14 +111,34 @@ class BflybotDriver:
         self.start_xy = st.pos_w[:, :2].copy()
         self.mode = np.where(move, TURN, IDLE)
 
-    def control(self, data, st: RootState, targets_w, enabled, v_sep_w, step: int) -> None:
+    def control_points(self, st: RootState) -> np.ndarray:
+        """(N, 2) the safety layer's control points: the centres of the robots' footprints."""
+        return unicycle_point(st.pos_w[:, :2], yaw_from_quat(st.quat_wb), self.p.control_offset)
+
+    def point_speed_limit(self) -> float:
+        """Per-axis bound on a control point's velocity that (v, omega) can always realise."""
+        return min(self.p.v_max, abs(self.p.control_offset) * self.p.turn_rate_max) / np.sqrt(2.0)
+
+    def nominal_velocity(self, data, st: RootState, targets_w) -> np.ndarray:
+        """(N, 3) the control points' velocities under the turn-then-drive state machines (z = 0)."""
+        yaw = self.imu_yaw(data)
+        _, v, w = turn_drive_step(self.p, self.mode, yaw, data.sensordata[self.gyro_z_idx], st.pos_w[:, :2],
+                                  self.start_xy, self.bearing, self.dist)
+        out = np.zeros((len(v), 3))
+        out[:, :2] = unicycle_to_point(v, w, yaw, self.p.control_offset)
+        return out
+
+    def control(self, data, st: RootState, targets_w, enabled, guard, v_safe_w, step: int) -> None:
+        """One physics step; robots in ``guard`` drive their control point at the safety layer's ``v_safe_w``."""
         # sensordata is from the previous step's mj_step2: the IMU reads one physics step late, like a real one
         yaw = self.imu_yaw(data)
         rate = data.sensordata[self.gyro_z_idx]
-        if self.p.block_radius > 0.0 and step % 5 == 0:
-            self.blocked = blocked_ahead(st.pos_w[:, :2], yaw, self.p.block_radius) & enabled
-        self.mode, wheels = turn_drive_step(self.p, self.mode, yaw, rate, st.pos_w[:, :2], self.start_xy,
-                                            self.bearing, self.dist, self.blocked)
+        self.mode, v, w = turn_drive_step(self.p, self.mode, yaw, rate, st.pos_w[:, :2], self.start_xy,
+                                          self.bearing, self.dist)
+        if guard.any():
+            v_s, w_s = point_to_unicycle(v_safe_w[:, :2], yaw, self.p.control_offset)
+            v, w = np.where(guard, v_s, v), np.where(guard, w_s, w)
+        wheels = wheel_speeds(self.p, v, w)
         # a disabled robot's servos track the wheels' own speed: no torque, it coasts
         wheels = np.where(enabled[:, None], wheels, data.qvel[self.wheel_dof])
         data.ctrl[self.act_wheels] = wheels

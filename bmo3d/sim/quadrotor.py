@@ -70,13 +70,18 @@ _C1, _C2 = np.array([1, 2, 0]), np.array([2, 0, 1])
 _VEE_P, _VEE_M = np.array([7, 2, 3]), np.array([5, 6, 1])  # vee(E - E^T) from a flattened 3 x 3 E
 
 
-def outer_loop(p: QuadParams, mass: np.ndarray, st: RootState, target_w: np.ndarray, yaw_d: np.ndarray,
-               v_extra_w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Position -> velocity -> desired force: (f_w (N, 3) newtons, rot_d (N, 3, 3) desired attitude)."""
-    v_cmd = p.kp_pos * (target_w - st.pos_w) + v_extra_w  # (N, 3)
+def velocity_command(p: QuadParams, st: RootState, target_w: np.ndarray) -> np.ndarray:
+    """(N, 3) the position loop's velocity toward the waypoint, within the speed limits."""
+    v_cmd = p.kp_pos * (target_w - st.pos_w)  # (N, 3)
     sp = np.sqrt(v_cmd[:, 0] ** 2 + v_cmd[:, 1] ** 2)
     v_cmd[:, :2] *= np.minimum(1.0, p.v_max_xy / np.maximum(sp, 1e-9))[:, None]
     np.clip(v_cmd[:, 2], -p.v_max_z, p.v_max_z, out=v_cmd[:, 2])
+    return v_cmd
+
+
+def outer_loop(p: QuadParams, mass: np.ndarray, st: RootState, v_cmd: np.ndarray,
+               yaw_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity -> desired force: (f_w (N, 3) newtons, rot_d (N, 3, 3) desired attitude)."""
     a_cmd = p.kp_vel * (v_cmd - st.vel_w)  # (N, 3)
     an = np.sqrt(a_cmd[:, 0] ** 2 + a_cmd[:, 1] ** 2)
     a_cmd[:, :2] *= np.minimum(1.0, GRAVITY * np.tan(p.tilt_max) / np.maximum(an, 1e-9))[:, None]
@@ -157,9 +162,24 @@ class QuadrotorDriver:
         z_rest = self.ground_z + self.p.rest_height + 0.05
         return enabled & ((targets_w[:, 2] > z_rest) | (st.pos_w[:, 2] > z_rest))
 
-    def control(self, data, st: RootState, targets_w, enabled, v_sep_w, step: int) -> None:
+    def control_points(self, st: RootState) -> np.ndarray:
+        """(N, 3) the points the safety layer keeps apart: the vehicles' centres."""
+        return st.pos_w
+
+    def point_speed_limit(self) -> float:
+        """Per-axis velocity bound the position loop can always fly."""
+        return min(self.p.v_max_xy / np.sqrt(2.0), self.p.v_max_z)
+
+    def nominal_velocity(self, data, st: RootState, targets_w) -> np.ndarray:
+        """(N, 3) the velocity each vehicle would fly toward its waypoint."""
+        return velocity_command(self.p, st, targets_w)
+
+    def control(self, data, st: RootState, targets_w, enabled, guard, v_safe_w, step: int) -> None:
+        """One physics step of control; robots in ``guard`` fly the safety layer's ``v_safe_w``."""
         if step % self.p.outer_every == 0:
-            self.f_w, self.rot_d = outer_loop(self.p, self.mass, st, targets_w, self.yaw_d, v_sep_w)
+            v_cmd = velocity_command(self.p, st, targets_w)
+            v_cmd[guard] = v_safe_w[guard]
+            self.f_w, self.rot_d = outer_loop(self.p, self.mass, st, v_cmd, self.yaw_d)
             self.on = self.powered(st, targets_w, enabled)
         f_cmd = mix(self.alloc_inv, attitude_loop(self.p, st, self.f_w, self.rot_d), self.p.thrust_max)
         f_cmd *= self.on[:, None]

@@ -18,6 +18,7 @@ from bmo3d.geometry import Sphere
 from bmo3d.mission import Mission
 from bmo3d.sim.localisation import Localisation
 from bmo3d.planner import mission_planner
+from bmo3d.safety import Fence
 from bmo3d.sim.placement import initial_positions, run_rngs
 from bmo3d.sim.point import PointWorld
 from bmo3d.sim.sensing import Sensors
@@ -40,6 +41,16 @@ class IterationRecord:
     lmates: np.ndarray
     alive: np.ndarray
     sources: np.ndarray | None
+
+
+def arena_fence(mission) -> Fence:
+    """The fence the safety layer keeps robots in: the arena (its circle when round), floor to ceiling."""
+    a = mission.arena
+    lo = np.asarray(a.origin, dtype=float)
+    hi = lo + np.asarray(a.size, dtype=float)
+    if a.boundary == "circle":
+        return Fence.cylinder((lo + hi) / 2, float(min(a.size)) / 2, 0.0, a.ceiling)
+    return Fence.box(lo, hi, 0.0, a.ceiling)
 
 
 class Simulation:
@@ -100,7 +111,8 @@ class Simulation:
         arena = ArenaSpec(size=size, circles=circles, surface="auto" if m.arena.surface == "none" else m.arena.surface)
         markers = [SourceMarker(tuple(p), rgba, radius) for p, rgba, radius in self._marker_specs(0.0)]
         return build_world(self.kind, m.vehicles.count, start - self.offset, arena=arena, sources=markers,
-                           seed=self.seed, min_separation=m.vehicles.min_separation)
+                           seed=self.seed, min_separation=m.vehicles.min_separation,
+                           fence=arena_fence(m).shifted(-self.offset[:2]))
 
     def _marker_specs(self, t):
         """(world position, rgba, radius) of every source marker at ``t``."""
@@ -271,7 +283,8 @@ class Simulation:
         m = self.mission
         pos = self.positions()
         sources = self._peaks_now()
-        out = {"sources": [], "collisions": int(getattr(self.world, "collision_events", 0))}
+        out = {"sources": [], "collisions": int(getattr(self.world, "collision_events", 0)),
+               "min_separation_m": _finite_or_none(getattr(self.world, "min_distance", None))}
         if sources is not None:
             r = m.success.detection_radius
             d = self._distances(pos[self.alive], sources)
@@ -306,6 +319,10 @@ class Simulation:
         return {"mission": m.name, "vehicle": self.kind, "robots": m.vehicles.count, "seed": self.seed,
                 "iterations": self.iteration, "sim_time_s": round(self.time, 3), "wall_s": round(self.wall_s, 3),
                 **self.metrics()}
+
+
+def _finite_or_none(x) -> float | None:
+    return round(float(x), 4) if x is not None and np.isfinite(x) else None
 
 
 def _series_summary(values: list[float], with_max: bool = False) -> dict:

@@ -103,12 +103,16 @@ def hydro_wrench_w(p: WaterbotParams, st: RootState, com_w: np.ndarray, pts_b: n
     return out
 
 
-def waypoint_wrench_b(p: WaterbotParams, mass: np.ndarray, izz: np.ndarray, st: RootState, target_w,
-                      yaw_d, v_extra_w) -> np.ndarray:
-    """(N, 3) desired [Fx, Fy, Mz] in the body frame: PD to the 2-D waypoint, heading hold."""
-    v_des = p.kp / p.kd * (target_w[:, :2] - st.pos_w[:, :2]) + v_extra_w[:, :2]
+def velocity_command(p: WaterbotParams, st: RootState, target_w) -> np.ndarray:
+    """(N, 2) the position loop's velocity toward the 2-D waypoint, within ``v_max``."""
+    v_des = p.kp / p.kd * (target_w[:, :2] - st.pos_w[:, :2])
     sp = np.linalg.norm(v_des, axis=1, keepdims=True)
-    v_des *= np.minimum(1.0, p.v_max / np.maximum(sp, 1e-9))
+    return v_des * np.minimum(1.0, p.v_max / np.maximum(sp, 1e-9))
+
+
+def waypoint_wrench_b(p: WaterbotParams, mass: np.ndarray, izz: np.ndarray, st: RootState, v_des,
+                      yaw_d) -> np.ndarray:
+    """(N, 3) desired [Fx, Fy, Mz] in the body frame: velocity ``v_des`` (N, 2), heading hold."""
     f_w = mass[:, None] * p.kd * (v_des - st.vel_w[:, :2])  # (N, 2)
     yaw = yaw_from_mat(st.rot_wb)
     c, s = np.cos(yaw), np.sin(yaw)
@@ -156,11 +160,27 @@ class WaterbotDriver:
     def on_targets(self, st: RootState, targets_w) -> None:
         pass
 
-    def control(self, data, st: RootState, targets_w, enabled, v_sep_w, step: int) -> None:
+    def control_points(self, st: RootState) -> np.ndarray:
+        """(N, 2) the points the safety layer keeps apart: the hulls' centres."""
+        return st.pos_w[:, :2]
+
+    def point_speed_limit(self) -> float:
+        return self.p.v_max / np.sqrt(2.0)
+
+    def nominal_velocity(self, data, st: RootState, targets_w) -> np.ndarray:
+        """(N, 3) the velocity each waterbot would sail toward its waypoint (z = 0)."""
+        v = np.zeros((len(targets_w), 3))
+        v[:, :2] = velocity_command(self.p, st, targets_w)
+        return v
+
+    def control(self, data, st: RootState, targets_w, enabled, guard, v_safe_w, step: int) -> None:
+        """One physics step; waterbots in ``guard`` sail the safety layer's ``v_safe_w``."""
         ids = self.scene.root_body_ids
         com_w = data.xipos[ids]
         wrench = hydro_wrench_w(self.p, st, com_w, self.pts_b, self.lengths)
-        want_b = waypoint_wrench_b(self.p, self.mass, self.izz, st, targets_w, self.yaw_d, v_sep_w)
+        v_des = velocity_command(self.p, st, targets_w)
+        v_des[guard] = v_safe_w[guard, :2]
+        want_b = waypoint_wrench_b(self.p, self.mass, self.izz, st, v_des, self.yaw_d)
         f = allocate(self.b_pinv, want_b, self.p.thrust_max) * enabled[:, None]  # (N, 4)
         self.prop_thrust = f
         rot = st.rot_wb

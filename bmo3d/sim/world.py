@@ -3,13 +3,16 @@ runner, the viewer and the MAVLink layer use. The kind's driver is chosen once, 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
 
 from bmo3d.sim._rot import yaw_from_quat
 from bmo3d.sim.arena import ArenaSpec, SourceMarker
 from bmo3d.sim.scene import KINDS, Scene, build_scene
-from bmo3d.sim.separation import contact_pairs, repulsion_w, spread_targets
+from bmo3d.safety import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
+from bmo3d.sim.separation import contact_pairs, spread_targets
 from bmo3d.sim.state import RootIndex, RootState
 
 
@@ -25,20 +28,36 @@ def _driver_class(kind: str):
     return cls
 
 
-#: Minimum separation (m) kept between robots' targets, and robots in transit, per kind: about two
-#: vehicle spans (X500 0.75 m, waterbot 0.6 m) or a Bflybot's width plus 2 cm. Chosen with converging-swarm
-#: runs (100 quadrotors / 30 waterbots stepping towards one point five times): no contacts. Bflybots
-#: only get target spreading (they drive straight); see BflybotParams.block_radius for waiting.
-MIN_SEPARATION = {"quadrotor": 1.5, "waterbot": 1.0, "bflybot": 0.22}
-_SEP_GAIN = {"quadrotor": 1.0, "waterbot": 0.25, "bflybot": 0.0}  # m/s at half the separation
+@dataclass(frozen=True)
+class SafetySpec:
+    """How the safety layer (:mod:`bmo3d.safety`) guards one kind of robot.
+
+    ``min_separation``: the default safety radius, the smallest centre distance kept (m): about two
+    vehicle spans for an X500 (0.75 m) and a waterbot (0.6 m); for Bflybots, twice the 0.1 m disc
+    about the footprint's centre that holds the whole robot, plus 2 cm.
+    ``gamma``: how fast a pair may close in on it (1/s), low enough that the vehicle brakes in time.
+    ``every``: physics steps per filter update (the control period over which a command is held).
+    """
+
+    min_separation: float
+    gamma: float
+    every: int
+
+
+SAFETY = {
+    "quadrotor": SafetySpec(1.5, gamma=2.0, every=10),  # 25 Hz at dt = 4 ms
+    "waterbot": SafetySpec(1.0, gamma=1.0, every=10),
+    "bflybot": SafetySpec(0.22, gamma=1.0, every=10),
+}
+MIN_SEPARATION = {kind: spec.min_separation for kind, spec in SAFETY.items()}
 _EVENT_GAP_S = 0.5  # a pair touching again within this time of its last contact is the same collision
-_SEP_EVERY = 10  # physics steps between repulsion updates (a k-d tree query; 25 Hz at dt = 4 ms)
 
 
 class World:
     """N robots of one kind in one MuJoCo scene. Build it with :func:`build_world`."""
 
-    def __init__(self, scene: Scene, yaw0: np.ndarray, seed: int = 0, min_separation: float | None = None):
+    def __init__(self, scene: Scene, yaw0: np.ndarray, seed: int = 0, min_separation: float | None = None,
+                 safety: bool = True, fence: Fence | None = None):
         self.scene = scene
         self.model = scene.model
         self.data = mujoco.MjData(self.model)
@@ -57,7 +76,18 @@ class World:
         self._enabled = np.ones(self.n, dtype=bool)
         self.targets = st.pos_w.copy()  # (N, 3) as asked
         self.targets_adjusted = st.pos_w.copy()  # (N, 3) after separation
-        self._v_sep = np.zeros((self.n, 3))
+        self.safety = bool(safety)  # the safety layer between targets and controllers
+        spec = SAFETY[self.kind]
+        self._every = spec.every
+        # keep the robots inside the fence too (world frame); a unicycle's control point off its axle
+        # may stand that much beyond it while its robot is inside
+        offset = abs(getattr(self.driver.p, "control_offset", 0.0))
+        self.fence = None if fence is None else fence.grown(2 * offset)
+        self.barrier = BarrierCfg(radius=self.min_separation, gamma=spec.gamma, dt=spec.every * self.dt,
+                                  v_max=self.driver.point_speed_limit())
+        self._guard = np.zeros(self.n, dtype=bool)  # robots flying the safety layer's command
+        self._v_safe = np.zeros((self.n, 3))
+        self.min_distance = np.inf  # smallest centre distance between two enabled robots seen (m)
         self._steps = 0
         self._pairs = np.zeros(0, dtype=np.int64)  # pairs in contact after the latest step
         self._seen = np.zeros(0, dtype=np.int64)  # sorted pair codes ever in contact ...
@@ -104,7 +134,8 @@ class World:
         if self.planar:
             t[:, 2] = st.pos_w[:, 2]
         self.targets = t
-        self.targets_adjusted = spread_targets(t, st.pos_w, self.min_separation, self.planar)
+        # targets a little farther apart than the safety radius, so that robots can reach them
+        self.targets_adjusted = spread_targets(t, st.pos_w, self.barrier.radius * 1.1, self.planar)
         self.driver.on_targets(st, self.targets_adjusted)
 
     def takeoff(self, altitude: float | None = None) -> None:
@@ -140,17 +171,33 @@ class World:
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps, running the controllers before each one."""
-        gain = _SEP_GAIN[self.kind]
         m, d, idx = self.model, self.data, self._idx
         for _ in range(int(n)):
             mujoco.mj_step1(m, d)  # kinematics of the current state: xpos / xmat are now current
             st = idx.read(d)
-            if gain > 0.0 and self._steps % _SEP_EVERY == 0:
-                self._v_sep = repulsion_w(st.pos_w, self.min_separation, gain, self.planar, st.vel_w)
-            self.driver.control(d, st, self.targets_adjusted, self._enabled, self._v_sep, self._steps)
+            if self._steps % self._every == 0:
+                self._guard_step(st)
+            self.driver.control(d, st, self.targets_adjusted, self._enabled, self._guard, self._v_safe, self._steps)
             mujoco.mj_step2(m, d)
             self._steps += 1
             self._update_collisions()
+
+    def _guard_step(self, st: RootState) -> None:
+        """The safety layer: robots whose nominal velocity is at risk fly its safe one for a period."""
+        on = self._enabled
+        pts = self.driver.control_points(st)
+        if not self.safety:
+            if on.sum() >= 2:
+                self.min_distance = min(self.min_distance, min_pairwise_distance(pts[on]))
+            return
+        v_nom = self.driver.nominal_velocity(self.data, st, self.targets_adjusted)
+        out = barrier_filter(pts, v_nom[:, : pts.shape[1]], self.barrier, self.fence, active=on)
+        self._guard = out.changed
+        self._v_safe[:, : pts.shape[1]] = out.u
+        if on.all():
+            self.min_distance = min(self.min_distance, out.min_distance)
+        elif on.sum() >= 2:
+            self.min_distance = min(self.min_distance, min_pairwise_distance(pts[on]))
 
     # --- observations --------------------------------------------------------------------------
     def arrived(self, tol: float) -> np.ndarray:
@@ -190,7 +237,7 @@ class World:
 
 def build_world(kind: str, n: int, initial_positions, arena: ArenaSpec | None = None,
                 sources=(), seed: int = 0, yaws=None, dt: float | None = None,
-                min_separation: float | None = None) -> World:
+                min_separation: float | None = None, safety: bool = True, fence: Fence | None = None) -> World:
     """Build a world of ``n`` robots of ``kind`` at ``initial_positions`` (N, 3), world ENU metres.
 
     Ground and water robots ignore the given z (they stand on the floor / float at their waterline);
@@ -203,4 +250,4 @@ def build_world(kind: str, n: int, initial_positions, arena: ArenaSpec | None = 
     frame[:, 2] = cls.frame_z(pos[:, 2])
     scene = build_scene(kind, n, frame, yaw0, arena or ArenaSpec(), [
         s if isinstance(s, SourceMarker) else SourceMarker(**s) for s in sources], dt=dt)
-    return World(scene, yaw0, seed=seed, min_separation=min_separation)
+    return World(scene, yaw0, seed=seed, min_separation=min_separation, safety=safety, fence=fence)

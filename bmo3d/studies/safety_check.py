@@ -1,0 +1,69 @@
+"""Collisions and success of every built-in physical mission over several seeds.
+
+    python -m bmo3d.studies.safety_check --seeds 5 [--workers 2] [--missions a,b] [--json]
+
+Prints one row per (mission, seed): robot-robot contacts, the smallest centre distance between two
+working robots, sources detected, success and tracking error; exits 1 if any run had a contact.
+The test suite runs a few seeds of this (tests/test_safety_missions.py); this runs them all.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+#: The built-in missions whose robots have bodies that can touch.
+PHYSICAL_MISSIONS = (
+    "bflybot_one_lamp", "bflybot_two_lamps", "bflybot_red_blue", "bflybot_lamp_circle", "bflybot_lamps_linear",
+    "bflybot_lamps_updown", "waterbot_sources", "waterbot_drift", "quadrotor_sources", "quadrotor_forest_fire",
+)
+
+
+def run_one(args: tuple[str, int]) -> dict:
+    from bmo3d.mission import load_mission
+    from bmo3d.sim.runner import run_mission
+
+    name, seed = args
+    s = run_mission(load_mission(name), seed=seed).summary()
+    track = s.get("tracking_error_m") or {}
+    return {"mission": name, "seed": seed, "collisions": s["collisions"], "min_separation_m": s["min_separation_m"],
+            "min_separation_required": _required(name), "detected": s.get("sources_detected"),
+            "sources": len(s["sources"]), "success": s.get("success"),
+            "tracking_mean_second_half": track.get("mean_second_half"), "wall_s": s["wall_s"], **_extra(s)}
+
+
+def _required(name: str) -> float:
+    from bmo3d.mission import load_mission
+    from bmo3d.sim.world import MIN_SEPARATION
+
+    v = load_mission(name).vehicles
+    return v.min_separation if v.min_separation is not None else MIN_SEPARATION[v.type]
+
+
+def _extra(summary: dict) -> dict:
+    fire = summary.get("fire") or {}
+    return {"ignitions_found": fire.get("ignitions_detected")} if fire else {}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--seeds", type=int, default=5)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--missions", default=",".join(PHYSICAL_MISSIONS))
+    p.add_argument("--json", action="store_true")
+    a = p.parse_args(argv)
+    jobs = [(m, s) for m in a.missions.split(",") for s in range(a.seeds)]
+    with ProcessPoolExecutor(a.workers) as pool:
+        rows = list(pool.map(run_one, jobs))
+    if a.json:
+        print(json.dumps(rows))
+    else:
+        for r in rows:
+            print(" ".join(f"{k}={v}" for k, v in r.items()), flush=True)
+    return 1 if any(r["collisions"] for r in rows) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,129 @@
+"""The safety layer: barrier certificates keep robots apart along their paths and inside the fence."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from bmo3d.safety import (BarrierCfg, Fence, barrier_filter, min_pairwise_distance, point_to_unicycle,
+                          unicycle_to_point)
+from bmo3d.sim import MIN_SEPARATION, build_world
+
+
+def _safe_swarm(rng, n, dims, radius, side):
+    """Up to ``n`` points in [0, side]^dims, no two closer than ``radius`` (rejection sampling)."""
+    pts = []
+    for _ in range(50 * n):
+        p = rng.uniform(0, side, dims)
+        if all(np.linalg.norm(p - q) >= radius for q in pts):
+            pts.append(p)
+        if len(pts) == n:
+            break
+    return np.array(pts)
+
+
+def _path_min_distance(x, u, dt):
+    """Smallest pairwise distance over t in [0, dt] of points moving at u (exact: a quadratic per pair)."""
+    i, j = np.triu_indices(len(x), 1)
+    r, du = x[i] - x[j], u[i] - u[j]
+    a, b, c = (du * du).sum(1), 2 * (r * du).sum(1), (r * r).sum(1)
+    t = np.clip(np.where(a > 0, -b / (2 * np.where(a > 0, a, 1)), 0.0), 0.0, dt)
+    return float(np.sqrt(np.min(a * t * t + b * t + c)))
+
+
+@settings(max_examples=120, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 25), dims=st.sampled_from([2, 3]),
+       gamma=st.floats(0.5, 10.0), crowd=st.booleans(), cylinder=st.booleans())
+def test_no_pair_closer_than_the_radius_over_a_step_and_every_robot_inside_the_fence(seed, n, dims, gamma, crowd,
+                                                                                      cylinder):
+    rng = np.random.default_rng(seed)
+    radius, side, dt = 1.0, 8.0, 0.1
+    x = _safe_swarm(rng, n, dims, radius, side)
+    fence = Fence.cylinder([side / 2] * 2, side * 0.72, 0.0, side) if cylinder else Fence.box([0, 0], [side, side],
+                                                                                               0.0, side)
+    x = x[fence.contains(x)]
+    if len(x) < 2:
+        return
+    cfg = BarrierCfg(radius=radius, gamma=gamma, dt=dt, v_max=2.0)
+    # random wishes, or everyone rushing at one corner of the fence (the crowding case)
+    v = (np.zeros(dims) - x) * 3.0 if crowd else rng.normal(0, 3, x.shape)
+    u = barrier_filter(x, v, cfg, fence).u
+    assert np.all(np.abs(u) <= cfg.v_max + 1e-12)
+    assert _path_min_distance(x, u, dt) >= radius * (1 - 1e-9)
+    for t in np.linspace(0, dt, 11):
+        assert fence.contains(x + t * u, tol=1e-9).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 30), dims=st.sampled_from([2, 3]))
+def test_nothing_changes_when_nothing_is_at_risk(seed, n, dims):
+    rng = np.random.default_rng(seed)
+    cfg = BarrierCfg(radius=1.0, gamma=2.0, dt=0.04, v_max=2.0)
+    spacing = 2 * cfg.reach(dims)
+    x = np.stack([np.arange(n) * spacing] + [np.zeros(n)] * (dims - 1), axis=1) + rng.uniform(-0.1, 0.1, (n, dims))
+    fence = Fence.box([-100, -100], [n * spacing + 100, 100], -100.0, 100.0)
+    v = rng.uniform(-cfg.v_max, cfg.v_max, (n, dims))
+    out = barrier_filter(x, v, cfg, fence)
+    assert np.array_equal(out.u, v) and not out.changed.any()
+
+
+def test_six_robots_crowding_a_fence_corner_stay_apart_inside_it():
+    cfg = BarrierCfg(radius=1.5, gamma=2.0, dt=0.1, v_max=2.0)
+    fence = Fence.box([0, 0], [10, 10], 0.0, 10.0)
+    x = np.array([[2.0, 2.0], [4.0, 2.0], [2.0, 4.0], [4.0, 4.0], [6.0, 3.0], [3.0, 6.0]])
+    for _ in range(400):  # everyone flies at the corner (0, 0) for 40 s
+        u = barrier_filter(x, -x, cfg, fence).u
+        x = x + cfg.dt * u
+    assert min_pairwise_distance(x) >= 1.5 * (1 - 1e-9)
+    assert fence.contains(x).all()
+    assert len(np.unique(np.round(x, 6), axis=0)) == 6  # no two collapsed onto the corner
+
+
+def test_robots_held_still_are_kept_clear_of():
+    cfg = BarrierCfg(radius=1.0, gamma=2.0, dt=0.1, v_max=2.0)
+    x = np.array([[0.0, 0.0], [1.5, 0.0]])
+    out = barrier_filter(x, np.array([[2.0, 0.0], [0.0, 0.0]]), cfg, active=np.array([True, False]))
+    assert out.u[1].tolist() == [0.0, 0.0] and out.u[0, 0] < 2.0
+    assert _path_min_distance(x, out.u, cfg.dt) >= 1.0
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), offset=st.sampled_from([-0.02, 0.05]))
+def test_the_unicycle_maps_are_each_others_inverse(seed, offset):
+    rng = np.random.default_rng(seed)
+    v, w, yaw = rng.normal(size=20), rng.normal(size=20), rng.uniform(-np.pi, np.pi, 20)
+    v2, w2 = point_to_unicycle(unicycle_to_point(v, w, yaw, offset), yaw, offset)
+    assert np.allclose(v, v2) and np.allclose(w, w2)
+
+
+def _converge(kind: str, safety: bool, n: int = 12, rounds: int = 3) -> tuple[int, float]:
+    """``n`` robots on a grid sent toward their centre ``rounds`` times; (collisions, min distance)."""
+    sep = MIN_SEPARATION[kind]
+    pos = np.column_stack([np.arange(n) % 4, np.arange(n) // 4, np.zeros(n)]) * 1.3 * sep
+    world = build_world(kind, n, pos, safety=safety)
+    if kind == "quadrotor":
+        world.takeoff(3.0)
+        world.step(int(3.0 / world.dt))
+    centre = world.positions().mean(axis=0)
+    for _ in range(rounds):
+        p = world.positions()
+        d = centre - p
+        d[:, 2] = 0.0
+        world.set_targets(p + 0.6 * d)  # most of the way in at once: paths cross and crowd
+        world.targets_adjusted = world.targets  # no target spreading: the safety layer alone
+        world.driver.on_targets(world.state(), world.targets)
+        world.step(int(4.0 / world.dt))
+    return world.collision_events, world.min_distance
+
+
+@pytest.mark.parametrize("kind", ["quadrotor", "waterbot", "bflybot"])
+def test_converging_robots_never_touch_with_the_safety_layer(kind):
+    collisions, closest = _converge(kind, safety=True)
+    assert collisions == 0
+    assert closest >= 0.9 * MIN_SEPARATION[kind]
+
+
+@pytest.mark.parametrize("kind", ["quadrotor", "bflybot"])
+def test_without_the_safety_layer_the_same_robots_collide(kind):
+    collisions, closest = _converge(kind, safety=False)
+    assert collisions > 0 and closest < 0.9 * MIN_SEPARATION[kind]
