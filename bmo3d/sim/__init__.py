@@ -12,8 +12,10 @@ are attached in groups of 32, which keeps building 1000 robots under a second).
 - Quadrotors start on the ground unless given a z above their resting height (0.12 m); a target above
   the ground powers the motors (``takeoff(alt)`` targets straight up). Disabled: motors off, it falls.
 - Waterbots and Bflybots ignore z: they float at ``waterbot.waterline_z`` / stand on the floor.
-- Targets closer than ``MIN_SEPARATION[kind]`` are spread apart (``world.targets_adjusted``);
-  quadrotors and waterbots also get a repulsive velocity in transit.
+- Targets closer than ``MIN_SEPARATION[kind]`` are spread apart (``world.targets_adjusted``), and the
+  safety layer (:mod:`bmo3d.safety`, barrier certificates) sits between the targets and every
+  controller: robots never come closer than that separation and stay inside the ``fence``
+  (``build_world(..., safety=False)`` flies without it, as an autopilot in offboard mode does).
 - ``count_collisions()`` is the number of robot pairs whose geoms touch after the latest step (MuJoCo
   contacts); ``collision_events`` counts pairs coming into contact, cumulatively.
 - Deterministic: no wall clock, no unseeded randomness; the same inputs give the same run bit for bit.

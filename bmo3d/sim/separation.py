@@ -1,17 +1,12 @@
-"""Keeping robots apart and counting when they touch.
+"""Targets robots can reach without crowding, and counting when robots touch.
 
-Two mechanisms, both vectorised with a k-d tree (no N x N matrix). Closeness is measured in 3-D for
-quadrotors (``planar=False``) and in the plane otherwise. Targets are always pushed apart horizontally:
-spreading quadrotor targets vertically sends some into the ground and makes vehicles swap heights
-through each other (a deadlock of repulsion against the waypoint pull). The transit repulsion of
-quadrotors is 3-D, so that one settling onto another climbs off it instead of sticking.
 - ``spread_targets``: targets closer than the minimum separation are pushed apart (a few relaxation
-  sweeps), so two robots sent to the same point end up ``r_min`` apart instead of fighting for it.
-- ``repulsion_w``: a velocity offset pushing apart robots that come closer than ``r_min`` in transit,
-  growing like ``r_min / d - 1`` (a potential field), so it beats the waypoint pull near contact.
-- ``blocked_ahead``: for robots that cannot sidestep (Bflybots drive straight), which ones have another
-  robot close in front of them and should wait.
-Collisions are read from MuJoCo contacts whose two geoms belong to different robots.
+  sweeps, a k-d tree, no N x N matrix), so two robots sent to the same point end up ``r_min`` apart
+  instead of fighting for it. Closeness is measured in 3-D for quadrotors (``planar=False``) and in the
+  plane otherwise; targets are always pushed apart horizontally (spreading quadrotor targets vertically
+  sends some into the ground). Keeping robots apart in transit is the safety layer's job
+  (:mod:`bmo3d.safety`).
+- ``contact_pairs``: collisions, read from MuJoCo contacts whose two geoms belong to different robots.
 """
 
 from __future__ import annotations
@@ -63,51 +58,6 @@ def spread_targets(targets_w: np.ndarray, pos_w: np.ndarray, r_min: float, plana
         for k in range(2):
             t[:, k] += np.bincount(i, push[:, k], len(t)) - np.bincount(j, push[:, k], len(t))
     return t
-
-
-def repulsion_w(pos_w: np.ndarray, r_min: float, gain: float, planar: bool,
-                vel_w: np.ndarray | None = None, reach: float = 1.6) -> np.ndarray:
-    """(N, 3) velocity offsets keeping robots apart.
-
-    Inside ``r_min`` a pair is pushed apart by ``gain * (r_min / d - 1)`` m/s each (at most ``4 gain``);
-    inside ``reach * r_min`` the speed at which the pair is closing is also taken away (shared between the
-    two, fading out towards ``reach * r_min``), so fast vehicles brake before they get close.
-    """
-    dim = 2 if planar else 3
-    n = len(pos_w)
-    out = np.zeros((n, 3))
-    pairs = _close_pairs(pos_w[:, :dim], reach * r_min)
-    if len(pairs) == 0:
-        return out
-    i, j = pairs[:, 0], pairs[:, 1]
-    ang = _GOLDEN * (i + 1)
-    fb = np.stack([np.cos(ang), np.sin(ang), np.zeros_like(ang)], axis=1)[:, :dim]
-    u, dist = _unit_diff(pos_w[i, :dim], pos_w[j, :dim], fb)
-    mag = np.clip(gain * (r_min / np.maximum(dist, 1e-9) - 1.0), 0.0, 4.0 * gain)
-    if vel_w is not None:
-        closing = np.maximum(-((vel_w[i, :dim] - vel_w[j, :dim]) * u).sum(axis=1), 0.0)
-        fade = np.clip((reach * r_min - dist) / ((reach - 1.0) * r_min), 0.0, 1.0)
-        mag = mag + 0.5 * closing * fade
-    push = mag[:, None] * u
-    for k in range(dim):
-        out[:, k] = np.bincount(i, push[:, k], n) - np.bincount(j, push[:, k], n)
-    return out
-
-
-def blocked_ahead(pos_xy: np.ndarray, heading: np.ndarray, r: float, cos_half: float = 0.5) -> np.ndarray:
-    """(N,) True where another robot is within ``r`` and within the +-60 degree cone ahead of ``heading``."""
-    n = len(pos_xy)
-    out = np.zeros(n, dtype=bool)
-    pairs = _close_pairs(pos_xy, r)
-    if len(pairs) == 0:
-        return out
-    i, j = pairs[:, 0], pairs[:, 1]
-    d = pos_xy[j] - pos_xy[i]
-    dist = np.maximum(np.linalg.norm(d, axis=1), 1e-9)
-    u = np.stack([np.cos(heading), np.sin(heading)], axis=1)
-    out[i[(d * u[i]).sum(axis=1) > cos_half * dist]] = True
-    out[j[(-d * u[j]).sum(axis=1) > cos_half * dist]] = True
-    return out
 
 
 def contact_pairs(data, geom_robot: np.ndarray, n: int) -> np.ndarray:
