@@ -334,6 +334,16 @@ _HELPERS = ("_inverse_distance", "_tile_diagonal", "_tile_offdiagonal")
 _PARALLEL = ("_normalisers_dense", "_choose_dense", "_csr_from_pairs", "_normalisers_sparse", "_choose_sparse")
 _COMPILE_LOCK = threading.Lock()
 _COMPILED = False
+_SERIAL = {}  # name -> the same kernel compiled without threads
+
+#: Below this many Bflies the kernels run on the calling thread only: starting threads would cost
+#: more than it saves, and small robot swarms then leave the other cores to the simulation.
+SERIAL_BELOW = 1000
+
+#: Loop iterations handed to a thread at a time (dynamic scheduling: a thread slowed down by other
+#: work on the machine takes fewer, instead of holding up the others).
+_PARALLEL_CHUNK = {"_normalisers_dense": 1, "_choose_dense": 16, "_csr_from_pairs": 256,
+                   "_normalisers_sparse": 256, "_choose_sparse": 256}
 
 
 def _compile() -> None:
@@ -349,8 +359,23 @@ def _compile() -> None:
         for name in _HELPERS:
             g[name] = numba.njit(cache=True, fastmath=False)(g[name])
         for name in _PARALLEL:
+            _SERIAL[name] = numba.njit(cache=True, fastmath=False)(g[name])
             g[name] = numba.njit(cache=True, parallel=True, fastmath=False)(g[name])
         _COMPILED = True
+
+
+def _run(name: str, n: int, *args) -> None:
+    """Kernel ``name`` on all cores with dynamic scheduling, or on this thread when N is small."""
+    if n < SERIAL_BELOW:
+        _SERIAL[name](*args)
+        return
+    import numba
+
+    previous = numba.set_parallel_chunksize(_PARALLEL_CHUNK[name])
+    try:
+        globals()[name](*args)
+    finally:
+        numba.set_parallel_chunksize(previous)
 
 
 def update_uv(uv: np.ndarray, fitness: np.ndarray, b1: float, b2: float) -> np.ndarray:
@@ -447,7 +472,7 @@ def _neighbour_lists(positions: np.ndarray, radius: float | None):
     pairs = tree.query_pairs(reach, output_type="ndarray")
     indptr = np.empty(n + 1, dtype=np.int64)
     indices = np.empty(2 * pairs.shape[0], dtype=np.int64)
-    _csr_from_pairs(pairs, n, indptr, indices)
+    _run("_csr_from_pairs", n, pairs, n, indptr, indices)
     return indptr, indices
 
 
@@ -459,12 +484,12 @@ def _normalisers(xt: np.ndarray, radius: float, lists):
         nb = -(-n // SUM_BLOCK)
         tile_rows, tile_cols = np.triu_indices(nb)
         partial = np.empty((n, nb))
-        _normalisers_dense(xt, radius, SUM_BLOCK, tile_rows.astype(np.int64), tile_cols.astype(np.int64),
-                           partial, s)
+        _run("_normalisers_dense", n, xt, radius, SUM_BLOCK, tile_rows.astype(np.int64),
+             tile_cols.astype(np.int64), partial, s)
         return s, None
     indptr, indices = lists
     inv = np.empty(indices.shape[0])
-    _normalisers_sparse(xt, indptr, indices, radius, SUM_BLOCK, inv, s)
+    _run("_normalisers_sparse", n, xt, indptr, indices, radius, SUM_BLOCK, inv, s)
     return s, inv
 
 
@@ -547,10 +572,10 @@ def select_lmates(
         count = (n - np.searchsorted(np.sort(uv), uv, side="right")).astype(np.int64)
         xs = np.ascontiguousarray(xt[:, order])
         ws = w[order]
-        _choose_dense(xt, fitness, xs, ws, ws * ws, fitness[order], order.astype(np.int64), count, r, heard,
-                      int(chunk or CANDIDATE_BLOCK), lmates)
+        _run("_choose_dense", n, xt, fitness, xs, ws, ws * ws, fitness[order], order.astype(np.int64), count, r,
+             heard, int(chunk or CANDIDATE_BLOCK), lmates)
     else:
-        _choose_sparse(lists[0], lists[1], inv, uv, fitness, w, heard, lmates)
+        _run("_choose_sparse", n, lists[0], lists[1], inv, uv, fitness, w, heard, lmates)
     return lmates
 
 
