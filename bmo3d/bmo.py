@@ -286,7 +286,18 @@ def _csr_from_pairs(pairs, n, indptr, indices):
         indices[fill[b]] = a
         fill[b] += 1
     for r in _prange(n):
-        indices[indptr[r]:indptr[r + 1]].sort()
+        lo = indptr[r]
+        hi = indptr[r + 1]
+        if hi - lo > 48:
+            indices[lo:hi].sort()
+            continue
+        for e in range(lo + 1, hi):  # insertion sort: the lists are short
+            v = indices[e]
+            q = e - 1
+            while q >= lo and indices[q] > v:
+                indices[q + 1] = indices[q]
+                q -= 1
+            indices[q + 1] = v
 
 
 def _normalisers_sparse(xt, indptr, indices, radius, block, inv, s):
