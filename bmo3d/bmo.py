@@ -17,15 +17,16 @@ no sort and no N x N matrix.
 
 Exact arithmetic (the plain loops of :mod:`bmo3d.reference` give the same bits, so the same
 l-mates): ``d_ij = max(sqrt(sum_c (x_ic - x_jc)^2), MIN_DISTANCE)`` with the squares summed in
-coordinate order; ``S_j = sum_{k != j} 1 / d_jk`` summed one term at a time in index order k
-(terms beyond a radio range are 0, which changes no sum); the received UV is
-``(1 / d_ij) * (UV_j / S_j)``.
+coordinate order; ``S_j = sum_{k != j} 1 / d_jk`` summed in blocks of :data:`SUM_BLOCK`
+consecutive k, one term at a time in index order within a block, then the block sums one after
+another (terms beyond a radio range are 0, which changes no sum); the received UV is
+``(1 / d_ij) * (UV_j / S_j)``. The order never depends on the number of threads.
 
 How it runs (numba kernels, compiled on first use and cached on disk; float64, no fast-math):
 
-* ``S_j`` for all j, global or with a dense radius test: the pairs are visited once each
-  (``1/d_jk = 1/d_kj`` bit for bit) in tiles ordered by anti-diagonal, so every running sum still
-  receives its terms in index order while the tiles of one anti-diagonal run on all cores.
+* ``S_j``, global or with a dense radius test: tile (J, K), J <= K, of SUM_BLOCK x SUM_BLOCK
+  pairs computes each 1/d once (``1/d_jk = 1/d_kj`` bit for bit) and yields the block sums of its
+  rows and of its columns; the tiles are independent, so they run on all cores in one loop.
 * The choice: candidates sorted by UV (only j with ``UV_j > UV_i`` qualify, so i scans a prefix);
   a squared-distance bound skips the candidates that cannot beat the best so far by a wide margin,
   the rest get the exact score.
@@ -560,7 +561,8 @@ def select_lmates(
     neighbour lists make it O(N k). ``heard``: an optional (N, N) bool mask of who received whose
     message (for small robot swarms). ``chunk``: candidates per block of the choice kernel (the
     same bits for any).
-    Memory is O(N) without a radius and O(N k) with one, never N x N (unless ``heard``).
+    Memory: the N x N / SUM_BLOCK block sums of S_j without neighbour lists (13 MB at N = 20 000),
+    O(N k) with them; never N x N (unless ``heard``).
     """
     positions, xt, r = _prepare(positions, radius)
     n = positions.shape[0]
