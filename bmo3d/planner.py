@@ -201,6 +201,16 @@ class MissionPlanner:
         self.state = plan.state
         return plan
 
+    def goals(self, true_positions: np.ndarray, plan: Plan, altitude: float | None = None) -> np.ndarray:
+        """(N, 3) where each robot is sent: its planned move taken from where it truly is, kept inside
+        the space; at ``altitude`` when given (robots that fly at a survey height)."""
+        g = np.array(true_positions, dtype=float)
+        d = self.dim
+        g[:, :d] = self.space.contain(g[:, :d] + plan.moves)
+        if altitude is not None:
+            g[:, 2] = altitude
+        return g
+
 
 def mission_planner(mission, rng_comms: np.random.Generator, n: int | None = None) -> MissionPlanner:
     """The planner for ``mission``'s robots: its ``[bmo]`` table, its arena and its radio (``[comms]``)."""

@@ -81,6 +81,11 @@ class Fence:
         return Fence(self.shape, self.lo - by, self.hi + by, self.center, self.radius + by, self.floor - by,
                      self.ceiling + by)
 
+    def describe(self) -> str:
+        if self.shape == "box":
+            return f"x {self.lo[0]:g}..{self.hi[0]:g}, y {self.lo[1]:g}..{self.hi[1]:g} m"
+        return f"radius {self.radius:g} m about ({self.center[0]:g}, {self.center[1]:g})"
+
     def contains(self, p: np.ndarray, tol: float = 1e-9, vertical: bool = True) -> np.ndarray:
         """(N,) whether each point lies inside (z checked only when ``vertical``)."""
         p = np.asarray(p, dtype=float)

@@ -12,7 +12,6 @@ import pytest
 from bmo3d.mavlink import Emulator, EmulatorConfig, Endpoint, KinematicBackend, Link, Mode, Profile, WorldBackend
 from bmo3d.mavlink import frames
 from bmo3d.mavlink._pymavlink import mavlink as M
-from bmo3d.mavlink.safety import Fence, SafetyFilter, clamp_to_fence, min_pairwise_distance, separate
 from bmo3d.mavlink.tlog import TlogWriter
 
 _PORT = [17000]
@@ -134,23 +133,6 @@ def test_px4_and_ardupilot_mode_encoding():
     assert Profile("ardupilot", "bflybot").custom_mode(Mode.OFFBOARD) == 15
     assert Profile("ardupilot", "waterbot").mav_type == M.MAV_TYPE_SURFACE_BOAT
     assert Profile("px4", "bflybot").mav_type == M.MAV_TYPE_GROUND_ROVER
-
-
-def test_safety_filter_fence_step_separation_nan():
-    fence = Fence("box", np.array([0.0, 0.0]), np.array([10.0, 10.0]), np.array([5.0, 5.0]), 5.0, 1.0, 8.0)
-    f = SafetyFilter(fence, max_step=1.0, min_separation=1.0, flies=True)
-    cur = np.array([[0.5, 0.5, 2.0], [9.5, 9.5, 2.0], [5.0, 5.0, 2.0], [5.2, 5.0, 2.0]])
-    want = np.array([[-5.0, 0.5, 50.0], [9.5, 9.5, -3.0], [5.1, 5.0, 2.0], [np.nan, 0.0, 2.0]])
-    out = f(want, cur)
-    assert np.isfinite(out).all() and fence.contains(out).all()
-    assert np.all(np.linalg.norm(out[:, :2] - cur[:, :2], axis=1) <= 1.0 + 0.6)  # step, plus separation
-    assert min_pairwise_distance(out) >= 1.0 - 1e-6
-    assert f.replaced == 1
-    cyl = Fence("cylinder", None, None, np.array([0.0, 0.0]), 3.0, 0.5, 5.0)
-    c = clamp_to_fence(np.array([[10.0, 0.0, 9.0]]), cyl)
-    assert np.allclose(c, [[3.0, 0.0, 5.0]])
-    s = separate(np.zeros((5, 3)), 0.5)
-    assert min_pairwise_distance(s) >= 0.5 - 1e-6
 
 
 def test_tlog_replays_with_pymavlink(tmp_path):

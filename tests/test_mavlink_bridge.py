@@ -102,7 +102,7 @@ def test_flight_geofence_link_loss_return_and_tlog(mission, sim, tmp_path):
     seen = {"lost": False, "back": False}
 
     def progress(it, br):
-        assert b.safety.fence.contains(br.targets_w[np.isfinite(br.targets_w).all(axis=1)]).all()
+        assert b.fence.contains(br.targets_w[np.isfinite(br.targets_w).all(axis=1)]).all()
         if it == 0:
             sim.em.link_down[2] = True  # vehicle 3 goes silent
             br.pump(2.5)
@@ -113,7 +113,7 @@ def test_flight_geofence_link_loss_return_and_tlog(mission, sim, tmp_path):
             seen["back"] = br.vehicles[2].retired
 
     out = fly(b, 4, progress)
-    assert out["status"] == "ok", out
+    assert out["status"] == "degraded: vehicle 3 lost", out  # finished, and says which vehicle it lost
     assert seen == {"lost": True, "back": True}
     assert sim.em.ap.mode[2] == Mode.HOLD  # told to hold when it came back, and not replanned
     assert (sim.em.ap.mode == Mode.HOLD).all()  # exit policy: hold
@@ -215,7 +215,7 @@ def test_a_dry_run_commands_nothing_even_to_a_vehicle_that_comes_back(mission, s
             br.pump(1.5, until=lambda: br.vehicles[2].retired)
 
     out = fly(b, 3, progress)
-    assert out["status"] == "ok", out
+    assert out["status"] == "degraded: vehicle 3 lost", out
     conn = mavutil.mavlink_connection(str(tmp_path / "logs" / "vehicle3.tlog"))
     sent, requests = [], 0
     while (m := conn.recv_match(blocking=False)) is not None:
@@ -250,3 +250,108 @@ def test_a_fence_with_no_room_is_refused(tmp_path, fence, needle):
 def test_an_endpoint_without_a_host_listens_on_loopback_only():
     assert Endpoint.parse("udpin:14540").host == "127.0.0.1"
     assert Endpoint.parse("udpin:0.0.0.0:14540").host == "0.0.0.0"
+
+
+CROWD = MISSION.replace("count = 3", "count = 6").replace(
+    "positions = [[1.0, 1.0], [3.0, 1.0], [1.0, 3.0]]",
+    "positions = [[2.0, 2.0], [5.0, 2.0], [8.0, 2.0], [2.0, 5.0], [5.0, 5.0], [8.0, 5.0]]").replace(
+    "size = [6.0, 6.0]", "size = [10.0, 8.0]").replace(
+    "geofence = { floor = 1.0, ceiling = 3.0, min = [0.5, 0.5], max = [5.0, 5.0] }",
+    "geofence = { floor = 1.0, ceiling = 3.0, min = [1.0, 1.0], max = [9.0, 7.0] }")
+
+
+def _watch_setpoints(bridge, box):
+    """Wrap the bridge's sender: every setpoint it streams is checked against the fence box."""
+    outside = []
+    send = bridge._send_setpoint
+
+    def checked(v, target_w):
+        if v.armed and not box.contains(target_w[None, :], tol=1e-6)[0]:
+            outside.append((v.k, target_w.copy()))
+        send(v, target_w)
+
+    bridge._send_setpoint = checked
+    return outside
+
+
+def test_a_crowd_sent_to_one_corner_and_a_swap_keep_apart_inside_the_fence(tmp_path):
+    """Six PX4 quadrotors in MuJoCo (no avoidance of their own) are all sent to one corner of a tight
+    fence, then two of them swap places: from their own position reports, no two are ever closer than
+    the mission's min_separation, and no setpoint (hold, climb, carrot) leaves the fence."""
+    from bmo3d.mission import load_mission
+
+    path = tmp_path / "crowd.toml"
+    path.write_text(CROWD)
+    mission = load_mission(path, ["vehicles.min_separation=1.5"])
+    s = Sim(mission)
+    try:
+        b = make_bridge(mission, s.endpoints(), BridgeOptions(arm=True), field=mission_field(mission))
+        outside = _watch_setpoints(b, b.fence)
+        b.connect()
+        b.engage()
+        b.goals_w[:, :2] = [1.0, 1.0]  # everyone to the corner
+        b.pump(8.0)
+        corner = b.positions_w()
+        a, c = 0, 5
+        b.goals_w[a, :2], b.goals_w[c, :2] = corner[c, :2], corner[a, :2]  # two swap places
+        b.pump(10.0)
+        b.stop()
+        assert not outside
+        assert b.min_distance >= 1.5, b.min_distance
+        assert np.linalg.norm(b.positions_w()[a, :2] - corner[c, :2]) < 2.5  # the swap did happen
+        assert np.isfinite(b.positions_w()).all() and len(b.active()) == 6
+    finally:
+        b.close()
+        s.close()
+
+
+def test_a_vehicle_outside_the_fence_is_refused(mission, tmp_path):
+    from bmo3d.mission import load_mission
+
+    path = tmp_path / "out.toml"
+    path.write_text(MISSION.replace("[0.5, 0.5], max = [5.0, 5.0]", "[2.0, 0.5], max = [5.0, 5.0]"))
+    m = load_mission(path)
+    s = Sim(m)
+    try:
+        out = fly(make_bridge(m, s.endpoints(), BridgeOptions(arm=True), field=mission_field(m)), 1)
+        assert out["status"].startswith("error: vehicle 1") and "outside the geofence" in out["status"]
+        assert not s.em.ap.armed.any()
+    finally:
+        s.close()
+
+
+def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
+    """The same state fed to the simulator's planner and to the bridge's gives the same goals, with the
+    adaptive step, a radio range and message loss on."""
+    from bmo3d.mavlink.bridge import Bridge
+    from bmo3d.mavlink.flight import resolve_fence
+    from bmo3d.mavlink.settings import mavlink_settings
+    from bmo3d.mission import load_mission
+    from bmo3d.sim.runner import Simulation
+
+    m = load_mission("bflybot_two_lamps", ["bmo.adaptive_step=true", "comms.range=0.9", "comms.loss=0.3", "sensing.position=truth",
+                                           "bmo.sense_time_s=0",
+                                           "iterations=4"])
+    sim = Simulation(m)
+    inputs, goals = [], []
+    original = sim.planner.plan
+
+    def spy(est, fitness, alive, true):
+        inputs.append((est.copy(), fitness.copy(), alive.copy(), true.copy()))
+        return original(est, fitness, alive, true)
+
+    sim.planner.plan = spy
+    while not sim.done:
+        sim.step_iteration()
+        goals.append(sim.goals.copy())
+    cfg = mavlink_settings(m)
+    b = Bridge(m, cfg, [Endpoint("udpin", "127.0.0.1", 0) for _ in range(m.vehicles.count)],
+               BridgeOptions(dry_run=True), resolve_fence(m, cfg))
+    try:
+        for (est, f, alive, true), want in zip(inputs, goals):
+            assert np.array_equal(est, true)  # no odometry and no sensing pause: estimates are the truth
+            assert np.array_equal(b.plan(true, f, alive), want)
+    finally:
+        b.close()
+    assert len(goals) == 4 and sim.channel.delivered < sim.channel.sent  # messages were lost
+    assert not np.all(sim.planner.state.steps == m.bmo.step_size)  # the adaptive step acted

@@ -2,8 +2,8 @@
 
 - :class:`Emulator` runs a :class:`VehicleBackend` (the MuJoCo world) as N MAVLink 2 systems that
   behave like PX4 or ArduPilot where an off-board planner can tell.
-- :class:`Bridge` flies the BMO planner on vehicles over MAVLink, with the safety layer of
-  :mod:`bmo3d.mavlink.safety` between the planner and the wire.
+- :class:`Bridge` flies the BMO planner (:mod:`bmo3d.planner`) on vehicles over MAVLink, with the
+  safety layer (:mod:`bmo3d.safety`) between the planner and the wire.
 
 Importing this package sets ``MAVLINK20=1`` (unless pymavlink's mavutil is already loaded).
 """

@@ -28,20 +28,19 @@ def _serve(n: int, port: int, seconds: float) -> None:
 
 def bench_mavlink(n: int = 50, rate_hz: float = 20.0, seconds: float = 10.0, base_port: int = 24540) -> dict:
     """Stream position setpoints to ``n`` vehicles at ``rate_hz`` each for ``seconds``; returns the figures."""
-    from types import SimpleNamespace
-
     from bmo3d.mavlink.bridge import Bridge, BridgeOptions
     from bmo3d.mavlink.link import Endpoint
-    from bmo3d.mavlink.safety import Fence
     from bmo3d.mavlink.settings import MavlinkCfg
+    from bmo3d.mission import load_mission
+    from bmo3d.safety import Fence
 
     child = subprocess.Popen([sys.executable, "-c", f"from bmo3d.mavlink.bench import _serve; _serve({n}, {base_port}, {seconds + 8.0})"],
                              stdout=subprocess.PIPE, text=True)
-    mission = SimpleNamespace(vehicles=SimpleNamespace(type="quadrotor"))
+    mission = load_mission("quadrotor_sources", [f"vehicles.count={n}", "vehicles.placement=random"])
     cfg = MavlinkCfg(setpoint_rate_hz=rate_hz)
-    fence = Fence("box", np.array([-1e3, -1e3]), np.array([1e3, 1e3]), np.zeros(2), 1e3, 0.0, 1e3)
+    fence = Fence.box([-1e3, -1e3], [1e3, 1e3], 0.0, 1e3)
     endpoints = [Endpoint("udpin", "127.0.0.1", base_port + i) for i in range(n)]
-    b = Bridge(mission, cfg, endpoints, BridgeOptions(), fence, altitude=2.0, max_step=1.0, min_separation=0.5)
+    b = Bridge(mission, cfg, endpoints, BridgeOptions(), fence, altitude=2.0, min_separation=0.5)
     try:
         b.connect(timeout=15.0)
         b.hold_here()

@@ -1,11 +1,15 @@
-"""The bridge: one BMO planner flying vehicles over MAVLink, through the safety layer.
+"""The bridge: the one BMO planner flying vehicles over MAVLink, through the one safety layer.
 
 :class:`Bridge` opens one :class:`~bmo3d.mavlink.link.Link` per vehicle, waits for heartbeats,
 aligns every vehicle's local NED frame to the swarm's ENU frame through its GPS_GLOBAL_ORIGIN,
-then loops: read positions and fitness, run one BMO iteration (:mod:`bmo3d.bmo`, the same
-equations as the simulator), filter the targets (:class:`~bmo3d.mavlink.safety.SafetyFilter`) and
-stream them as position setpoints at ``setpoint_rate_hz`` per vehicle. Everything waits inside
-:meth:`Bridge.pump`, so setpoints and heartbeats never stop while the bridge waits for an ACK.
+then loops: read positions and fitness, run one BMO iteration (:class:`bmo3d.planner.MissionPlanner`,
+the very planner of ``bmo3d run``, radio model included) to get each vehicle's goal, and fly the
+vehicles there by *carrots*: at ``setpoint_rate_hz`` the nominal velocity toward each goal goes
+through the barrier-certificate filter (:func:`bmo3d.safety.barrier_filter`) and each vehicle is sent
+the point ``carrot_s`` ahead along its safe velocity. Straight lines from the vehicles to their
+carrots never come closer than the safety radius and never leave the fence, so a PX4 that flies
+straight at its setpoint keeps clear. Everything waits inside :meth:`Bridge.pump`, so setpoints and
+heartbeats never stop while the bridge waits for an ACK.
 """
 
 from __future__ import annotations
@@ -17,14 +21,18 @@ from pathlib import Path
 
 import numpy as np
 
-from bmo3d import bmo
 from bmo3d.errors import BmoInputError
 from bmo3d.mavlink import frames
 from bmo3d.mavlink._pymavlink import mavlink as M
 from bmo3d.mavlink.link import Endpoint, Link, setup_signing
 from bmo3d.mavlink.profiles import MAV_TYPES, Mode, Profile
-from bmo3d.mavlink.safety import SafetyFilter
 from bmo3d.mavlink.tlog import TlogWriter
+from bmo3d.planner import mission_planner
+from bmo3d.safety import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
+from bmo3d.sim.separation import spread_targets
+
+#: Positions farther than this from the swarm origin (m) are taken for junk, not for a vehicle.
+ABSURD_M = 1e6
 
 _KIND_OF_TYPE = {v: k for k, v in MAV_TYPES.items()}
 _STREAMS = {M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 1.0,
@@ -43,6 +51,7 @@ class BridgeOptions:
     dry_run: bool = False
     log_dir: str | None = None
     signing_key: bytes | None = None
+    seed: int | None = None  # the planner's radio seed (default the mission's)
 
 
 class Vehicle:
@@ -63,7 +72,9 @@ class Vehicle:
         self.acks: dict[int, int] = {}
         self.lost = False
         self.retired = False  # came back after being lost: told to hold/return, no longer planned
+        self.excluded: str | None = None  # why the bridge stopped planning for it (junk position, ...)
         self.setpoints_sent = 0
+        self.setpoints_outside = 0  # setpoints sent outside the fence (only the documented pre-arm ones)
 
 
 class Bridge:
@@ -75,14 +86,17 @@ class Bridge:
         field: the mission's field (fitness for a dry run, and the sources for the metrics).
     """
 
-    def __init__(self, mission, settings, endpoints: list[Endpoint], options: BridgeOptions, fence, field=None,
-                 altitude: float | None = None, max_step: float = 0.2, min_separation: float = 0.2):
+    def __init__(self, mission, settings, endpoints: list[Endpoint], options: BridgeOptions, fence: Fence,
+                 field=None, altitude: float | None = None, barrier: BarrierCfg | None = None,
+                 min_separation: float = 1.5):
         self.mission, self.cfg, self.opt, self.field = mission, settings, options, field
         self.kind = mission.vehicles.type
         self.profile = Profile(options.autopilot, self.kind)
         self.flies = self.profile.flies
         self.altitude = altitude
-        self.safety = SafetyFilter(fence, max_step, min_separation, self.flies)
+        self.fence = fence
+        self.min_separation = float(min_separation)  # what the vehicles must keep (centre distance, m)
+        self.barrier = barrier or carrot_barrier(settings, min_separation, self.kind)
         self.vehicles: list[Vehicle] = []
         log = Path(options.log_dir) if options.log_dir else None
         for k, ep in enumerate(endpoints):
@@ -95,15 +109,21 @@ class Bridge:
         self.selector = selectors.DefaultSelector()
         for v in self.vehicles:
             self.selector.register(v.link.sock, selectors.EVENT_READ, v)
+        from bmo3d.sim.placement import run_rngs
+
+        seed = mission.seed if options.seed is None else int(options.seed)
+        self.planner = mission_planner(mission, run_rngs(seed)[2], n)
         self.offset_w = np.zeros((n, 3))  # (N, 3) each vehicle's local origin in the swarm frame
-        self.targets_w = np.full((n, 3), np.nan)  # (N, 3) what is streamed (after safety)
-        self.streaming = np.zeros(n, dtype=bool)
-        period = 1.0 / settings.setpoint_rate_hz
-        self.period = period
-        self.next_sp = time.monotonic() + period * np.arange(n) / max(n, 1)  # staggered
+        self.goals_w = np.full((n, 3), np.nan)  # (N, 3) where each vehicle is being flown
+        self.targets_w = np.full((n, 3), np.nan)  # (N, 3) the carrots streamed (after safety)
+        self.prearm = np.zeros(n, dtype=bool)  # streaming the vehicle's own position on the ground
+        self.streaming = False
+        self.period = 1.0 / settings.setpoint_rate_hz
+        self.next_sp = time.monotonic()
         self.next_hb = time.monotonic()
         self.events: list[tuple[float, int, str]] = []
         self.t_start = time.monotonic()
+        self.min_distance = math.inf  # smallest centre distance between two flying vehicles reported (m)
 
     # --- the wait loop ------------------------------------------------------------------
     def pump(self, seconds: float = 0.0, until=None) -> bool:
@@ -115,7 +135,7 @@ class Bridge:
             now = time.monotonic()
             if now >= end:
                 return until is None
-            wait = min(end - now, max(0.0, float(self.next_sp.min()) - now) if self.streaming.any() else 0.02, 0.02)
+            wait = min(end - now, max(0.0, self.next_sp - now) if self.streaming else 0.02, 0.02)
             for key, _ in self.selector.select(wait):
                 v = key.data
                 for msg in v.link.receive():
@@ -131,17 +151,44 @@ class Bridge:
             if v.sysid is not None and not v.lost and now - v.last_hb > self.cfg.lost_after_s:
                 v.lost = True
                 self._event(v, "lost (no heartbeat)")
-        due = np.flatnonzero(self.streaming & (self.next_sp <= now))
-        for k in due:
-            self.next_sp[k] = max(self.next_sp[k] + self.period, now)
-            v = self.vehicles[k]
-            if not v.lost and not v.retired:
-                self._send_setpoint(v, self.targets_w[k])
+        if self.streaming and now >= self.next_sp:
+            self.next_sp = max(self.next_sp + self.period, now)
+            self._control()
+            for v in self.active():
+                self._send_setpoint(v, self.targets_w[v.k])
+
+    def _control(self) -> None:
+        """One control period: safe velocities toward the goals, and the carrots along them."""
+        p = self.positions_w()
+        act = np.zeros(len(self.vehicles), dtype=bool)
+        act[[v.k for v in self.active()]] = True
+        act &= np.isfinite(p).all(axis=1)
+        if not act.any():
+            return
+        dims = 3 if self.flies else 2
+        if act.sum() >= 2:
+            self.min_distance = min(self.min_distance, min_pairwise_distance(p[act, :dims]))
+        goal = np.where(np.isfinite(self.goals_w), self.goals_w, p)
+        horizon = self.barrier.dt
+        v_nom = (goal - p)[:, :dims] / horizon
+        speed = np.linalg.norm(v_nom, axis=1, keepdims=True)
+        v_nom *= np.minimum(1.0, self.barrier.v_max / np.maximum(speed, 1e-12))
+        idx = np.flatnonzero(act)
+        out = barrier_filter(p[idx, :dims], np.nan_to_num(v_nom[idx]), self.barrier, self.fence, active=~self.prearm[idx])
+        carrot = p[idx].copy()
+        carrot[:, :dims] += out.u * horizon
+        carrot[:, :dims] = np.where(self.fence.contains(carrot, vertical=self.flies)[:, None], carrot[:, :dims],
+                                    self.fence.clamp(carrot, vertical=self.flies)[:, :dims])
+        # the one documented exception: before arming, a vehicle on the ground streams where it stands
+        carrot[self.prearm[idx]] = p[idx][self.prearm[idx]]
+        self.targets_w[idx] = carrot
 
     def _send_setpoint(self, v: Vehicle, target_w: np.ndarray) -> None:
         ned = frames.enu_to_ned(target_w - self.offset_w[v.k])
         if not np.isfinite(ned).all() or self.opt.dry_run:
             return  # never NaN on the wire; a dry run sends no setpoints
+        if not self.fence.contains(target_w[None, :], tol=1e-6, vertical=self.flies)[0]:
+            v.setpoints_outside += 1
         ms = int((time.monotonic() - self.t_start) * 1000) & 0xFFFFFFFF
         v.link.send(v.link.mav.set_position_target_local_ned_encode(
             ms, v.sysid, 1, M.MAV_FRAME_LOCAL_NED, frames.POSITION_ONLY,
@@ -173,10 +220,20 @@ class Bridge:
                         self._event(v, f"back after loss: told to {self.cfg.on_return}")
                         self._send_mode(v, Mode.RTL if self.cfg.on_return == "rtl" else Mode.HOLD)
         elif t == "LOCAL_POSITION_NED":
-            v.local_ned = np.array([msg.x, msg.y, msg.z])
+            ned = np.array([msg.x, msg.y, msg.z], dtype=float)
+            if not (np.isfinite(ned).all() and np.abs(ned).max() < ABSURD_M):
+                self._exclude(v, f"reported an impossible position {_fmt(ned)}")
+            else:
+                v.local_ned = ned
         elif t == "GPS_GLOBAL_ORIGIN":
-            v.origin = (msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0)
-            self.offset_w[v.k] = frames.origin_offset_enu(v.origin, self.cfg.origin)
+            origin = (msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0)
+            offset = frames.origin_offset_enu(origin, self.cfg.origin) if abs(origin[0]) <= 90 and \
+                abs(origin[1]) <= 180 and abs(origin[2]) < 1e5 else np.full(3, np.inf)
+            if not (np.isfinite(offset).all() and np.abs(offset).max() < ABSURD_M):
+                self._exclude(v, f"reported a GPS origin {_fmt(origin)} that is not near the swarm's")
+            else:
+                v.origin = origin
+                self.offset_w[v.k] = offset
         elif t == "NAMED_VALUE_FLOAT":
             name = msg.name if isinstance(msg.name, str) else msg.name.decode(errors="ignore")
             if name.rstrip("\x00") == "bmo_fit" and math.isfinite(msg.value):
@@ -188,6 +245,12 @@ class Bridge:
 
     def _event(self, v: Vehicle, what: str) -> None:
         self.events.append((time.monotonic() - self.t_start, v.k, what))
+
+    def _exclude(self, v: Vehicle, why: str) -> None:
+        """Stop planning for ``v`` (it keeps its heartbeats, it is told nothing more)."""
+        if v.excluded is None:
+            v.excluded = why
+            self._event(v, f"excluded: {why}")
 
     # --- commands -----------------------------------------------------------------------
     def _send_command(self, v: Vehicle, cmd: int, *p: float) -> None:
@@ -231,13 +294,13 @@ class Bridge:
 
     # --- state --------------------------------------------------------------------------
     def active(self) -> list[Vehicle]:
-        return [v for v in self.vehicles if v.sysid is not None and not v.lost and not v.retired]
+        return [v for v in self.vehicles if v.sysid is not None and not v.lost and not v.retired and not v.excluded]
 
     def positions_w(self) -> np.ndarray:
         """(N, 3) every vehicle's position in the swarm ENU frame (NaN where unknown)."""
         out = np.full((len(self.vehicles), 3), np.nan)
         for v in self.vehicles:
-            if v.local_ned is not None and v.origin is not None:
+            if v.local_ned is not None and v.origin is not None and not v.excluded:
                 out[v.k] = frames.ned_to_enu(v.local_ned) + self.offset_w[v.k]
         return out
 
@@ -257,17 +320,57 @@ class Bridge:
                 raise BridgeError(f"{v.endpoint}: system {v.sysid} is a {kind or v.mav_type}, the mission flies {self.kind}")
         for msg_id, hz in _STREAMS.items():
             self.command_all(self.vehicles, M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz, timeout=1.5)
-        self.command_all(self.vehicles, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, timeout=1.5)
-        ready = lambda: all(v.local_ned is not None and v.origin is not None for v in self.vehicles)  # noqa: E731
-        if not self.pump(timeout, until=ready):
-            missing = [str(v.endpoint) for v in self.vehicles if v.local_ned is None or v.origin is None]
+        # PX4 sends GPS_GLOBAL_ORIGIN when it changes or when asked: ask again until each vehicle answers
+        ready = lambda: all(v.local_ned is not None and v.origin is not None  # noqa: E731
+                            for v in self.vehicles if not v.excluded)
+        end = time.monotonic() + timeout
+        while not ready() and time.monotonic() < end:
+            asking = [v for v in self.vehicles if v.origin is None and not v.excluded]
+            for v in asking:
+                self._send_command(v, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
+            self.pump(min(1.0, max(0.0, end - time.monotonic())), until=ready)
+        if not ready():
+            missing = [str(v.endpoint) for v in self.vehicles
+                       if not v.excluded and (v.local_ned is None or v.origin is None)]
             raise BridgeError(f"no LOCAL_POSITION_NED and GPS_GLOBAL_ORIGIN from {', '.join(missing)}")
+        if not self.active():
+            raise BridgeError("no vehicle left to fly: " + "; ".join(f"vehicle {v.k + 1} {v.excluded}"
+                                                                     for v in self.vehicles if v.excluded))
+        p = self.positions_w()
+        outside = [v for v in self.active() if not self.fence.contains(p[v.k:v.k + 1], vertical=False)[0]]
+        if outside:
+            v = outside[0]
+            raise BridgeError(f"vehicle {v.k + 1} ({v.endpoint}) is at {_fmt(p[v.k, :2])} m, outside the geofence "
+                              f"{self.fence.describe()}: move it inside or widen [mavlink.geofence]")
 
     def hold_here(self) -> None:
-        """Stream each vehicle's current position (at flying height for a flying vehicle in the air)."""
+        """Fly every vehicle to where it is now (through the safety layer); on the ground, before arming,
+        stream its own position (the pre-arm stream PX4 needs before OFFBOARD)."""
         p = self.positions_w()
-        self.targets_w = self.safety(p, p) if not self.flies else p.copy()
-        self.streaming[:] = True
+        self.goals_w = p.copy()
+        self.prearm[:] = False
+        if self.flies:
+            self.prearm[:] = [not v.armed and (not np.isfinite(p[v.k, 2]) or p[v.k, 2] < self.fence.floor)
+                              for v in self.vehicles]
+        self._control()
+        self.streaming = True
+
+    def _enter_offboard(self, vs) -> None:
+        """OFFBOARD (PX4) or GUIDED (ArduPilot), as PX4's documentation asks: after more than 1 s of
+        setpoints at more than 2 Hz, and again while the vehicle answers TEMPORARILY_REJECTED."""
+        self.pump(1.2)  # > 1 s of setpoints at setpoint_rate_hz >= 10 Hz
+        end = time.monotonic() + self.cfg.offboard_timeout_s
+        pending, res = list(vs), {}
+        while pending:
+            res.update(self.set_mode_all(pending, Mode.OFFBOARD))
+            pending = [v for v in pending if res[v.k] != M.MAV_RESULT_ACCEPTED]
+            final = [v for v in pending if res[v.k] not in (M.MAV_RESULT_TEMPORARILY_REJECTED, None)]
+            if final or (pending and time.monotonic() >= end):
+                name = "OFFBOARD" if self.opt.autopilot == "px4" else "GUIDED"
+                raise BridgeError(f"vehicles {[v.k + 1 for v in pending]} refused {name} "
+                                  f"(MAV_RESULT {[res[v.k] for v in pending]})")
+            if pending:
+                self.pump(0.5)
 
     def engage(self) -> None:
         """Stream first, then the mode, then arm (only with ``--arm``) and climb where it flies."""
@@ -275,11 +378,7 @@ class Bridge:
             return
         vs = self.active()
         self.hold_here()
-        self.pump(0.6)  # PX4 wants a setpoint stream before OFFBOARD
-        res = self.set_mode_all(vs, Mode.OFFBOARD)
-        refused = [v.k for v in vs if res[v.k] != M.MAV_RESULT_ACCEPTED]
-        if refused:
-            raise BridgeError(f"vehicles {[k + 1 for k in refused]} refused {'OFFBOARD' if self.opt.autopilot == 'px4' else 'GUIDED'}")
+        self._enter_offboard(vs)
         if self.opt.arm:
             res = self.command_all(vs, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
             refused = [v.k for v in vs if res[v.k] != M.MAV_RESULT_ACCEPTED]
@@ -297,9 +396,11 @@ class Bridge:
                                    float(alt - 0.0), timeout=3.0)
             if any(res[v.k] != M.MAV_RESULT_ACCEPTED for v in vs):
                 raise BridgeError("takeoff refused")
-        t = self.positions_w()
-        t[:, 2] = alt  # PX4: the offboard setpoint above the vehicle is the takeoff
-        self.targets_w = np.where(np.isfinite(t), t, self.targets_w)
+        p = self.positions_w()
+        goals = np.where(np.isfinite(p), p, self.goals_w)
+        goals[:, 2] = alt  # PX4: the offboard setpoint above the vehicle is the takeoff
+        self.goals_w = goals
+        self.prearm[:] = False  # armed: from now on every setpoint goes through the safety layer
         climbed = lambda: all(self.positions_w()[v.k, 2] > alt - 0.5 for v in self.active())  # noqa: E731
         if not self.pump(self.cfg.takeoff_timeout_s, until=climbed):
             raise BridgeError(f"vehicles did not reach {alt} m")
@@ -319,38 +420,41 @@ class Bridge:
                 f = model if self.opt.dry_run else np.where(np.isfinite(f), f, model)
         return np.where(np.isfinite(f), f, -np.inf)[:n]
 
-    def iterate(self, uv: np.ndarray, t: float) -> np.ndarray:
-        """One BMO iteration over the active vehicles; updates the streamed targets; returns the new UV."""
-        b = self.mission.bmo
-        act = np.array([v.k for v in self.active()], dtype=int)
-        if len(act) == 0:
-            return uv
+    def plan(self, positions_w: np.ndarray, fitness: np.ndarray, alive: np.ndarray) -> np.ndarray:
+        """One iteration of the mission's planner -> (N, 3) goals, spread to the safety radius.
+
+        The same :class:`~bmo3d.planner.MissionPlanner` as ``bmo3d run``: fed the same positions and
+        readings, it gives the same goals (radio range, message loss and adaptive steps included).
+        """
+        x = np.where(np.isfinite(positions_w), positions_w, 0.0)
+        f = np.where(np.isfinite(fitness), fitness, 0.0)
+        plan = self.planner.plan(x, f, alive, x)
+        return self.planner.goals(x, plan, self.altitude if self.flies else None)
+
+    def iterate(self, t: float) -> None:
+        """One BMO iteration over the active vehicles: their new goals (streamed as safe carrots)."""
+        act = np.zeros(len(self.vehicles), dtype=bool)
+        act[[v.k for v in self.active()]] = True
         p = self.positions_w()
-        d = getattr(self.field, "dim", 2) if self.field is not None else 2
-        f = self.fitness(p, t)
-        uv = uv.copy()
-        uv[act] = bmo.update_uv(uv[act], np.where(np.isfinite(f[act]), f[act], 0.0), b.b1, b.b2)
-        x = p[act, :d]
-        lm = bmo.select_lmates(uv[act], f[act], x)
-        new = bmo.move(x, lm, b.step_size)
-        t_w = p[act].copy()
-        t_w[:, :d] = new
-        if self.flies and d == 2:
-            t_w[:, 2] = self.altitude
-        safe = self.safety(t_w, p[act])
-        self.targets_w[act] = np.where(np.isfinite(safe), safe, self.targets_w[act])
-        return uv
+        act &= np.isfinite(p).all(axis=1)
+        if not act.any():
+            return
+        goals = self.plan(p, self.fitness(p, t), act)
+        planar = not self.flies or self.planner.dim == 2
+        goals[act] = spread_targets(goals[act], p[act], self.barrier.radius * 1.1, planar)
+        self.goals_w[act] = goals[act]
 
     def arrived(self, tol: float) -> bool:
+        """Whether every active vehicle is within ``tol`` (horizontally) of its goal."""
         p = self.positions_w()
         act = [v.k for v in self.active()]
-        d = np.linalg.norm((p[act] - self.targets_w[act])[:, :2], axis=1)
+        d = np.linalg.norm((p[act] - self.goals_w[act])[:, :2], axis=1)
         return bool(np.all(d[np.isfinite(d)] < tol))
 
     def stop(self, policy: str | None = None) -> dict:
         """Hold, land or return every vehicle still answering (the exit policy); stop streaming."""
         policy = policy or self.cfg.on_exit
-        self.streaming[:] = False
+        self.streaming = False
         if self.opt.dry_run:
             return {}
         mode = {"hold": Mode.HOLD, "land": Mode.LAND, "rtl": Mode.RTL}[policy]
@@ -366,8 +470,34 @@ class Bridge:
             v.link.close()
 
 
+def carrot_barrier(settings, min_separation: float, kind: str) -> BarrierCfg:
+    """The safety layer's constants for carrots ``carrot_s`` ahead: the safety radius is
+    ``min_separation`` plus room for a vehicle's tracking error over one report period."""
+    from bmo3d.sim.world import SAFETY
+
+    horizon = settings.carrot_s
+    v_max = settings.max_speed if settings.max_speed is not None else DEFAULT_SPEED[kind]
+    gamma = min(SAFETY[kind].gamma, 1.0 / horizon)
+    return BarrierCfg(radius=min_separation * (1.0 + settings.separation_margin), gamma=gamma, dt=horizon,
+                      v_max=v_max)
+
+
+#: m/s per axis the bridge asks of each kind at most (well inside what each autopilot flies).
+DEFAULT_SPEED = {"quadrotor": 1.5, "waterbot": 0.35, "bflybot": 0.1}
+
+
+def _fmt(values) -> str:
+    return "(" + ", ".join(f"{float(x):.6g}" for x in values) + ")"
+
+
 def parse_endpoints(text: str) -> list[Endpoint]:
-    items = [s for s in text.split(",") if s.strip()]
+    items = [s.strip() for s in text.split(",") if s.strip()]
     if not items:
         raise BmoInputError("--vehicles: expected ENDPOINT[,ENDPOINT...]")
-    return [Endpoint.parse(s) for s in items]
+    endpoints = [Endpoint.parse(s) for s in items]
+    seen = {}
+    for text_, ep in zip(items, endpoints):
+        if str(ep) in seen:
+            raise BmoInputError(f"--vehicles: {text_} is given twice (as {seen[str(ep)]}); one endpoint per vehicle")
+        seen[str(ep)] = text_
+    return endpoints

@@ -16,7 +16,7 @@ import numpy as np
 from bmo3d import metrics
 from bmo3d.errors import BmoInputError
 from bmo3d.mavlink.bridge import Bridge, BridgeError, BridgeOptions
-from bmo3d.mavlink.safety import Fence
+from bmo3d.safety import Fence
 from bmo3d.mavlink.settings import MavlinkCfg, mavlink_settings
 from bmo3d.sim.world import MIN_SEPARATION
 
@@ -43,8 +43,10 @@ def mission_world(mission):
 
     a = mission.arena
     spec = ArenaSpec(size=float(max(a.size)) + 2 * float(max(np.abs(a.origin))) + 1.0)
+    # no safety layer in the vehicles: an autopilot in offboard mode flies straight at its setpoint,
+    # so keeping clear is the bridge's job, as it is on real vehicles
     return build_world(mission.vehicles.type, mission.vehicles.count, start_positions(mission), arena=spec,
-                       seed=mission.seed, min_separation=mission.vehicles.min_separation)
+                       seed=mission.seed, min_separation=mission.vehicles.min_separation, safety=False)
 
 
 def resolve_fence(mission, cfg: MavlinkCfg) -> Fence:
@@ -64,20 +66,20 @@ def resolve_fence(mission, cfg: MavlinkCfg) -> Fence:
                             f"got min {lo.tolist()} and max {hi.tolist()}")
     if ceiling <= g.floor:
         raise BmoInputError(f"mavlink.geofence.ceiling: expected a height above the floor {g.floor} m, got {ceiling}")
-    return Fence(g.shape, lo + m, hi - m, center, radius - m, g.floor, ceiling)
+    if g.shape == "cylinder":
+        return Fence.cylinder(center, radius - m, g.floor, ceiling)
+    return Fence.box(lo + m, hi - m, g.floor, ceiling)
 
 
 def make_bridge(mission, endpoints, options: BridgeOptions, field=None) -> Bridge:
     cfg = mavlink_settings(mission)
-    step = mission.bmo.step_size
     v = mission.vehicles
     alt = cfg.altitude if cfg.altitude is not None else v.altitude
     fence = resolve_fence(mission, cfg)
     if v.type == "quadrotor":
         alt = min(max(alt, fence.floor), fence.ceiling)
     sep = cfg.min_separation if cfg.min_separation is not None else (v.min_separation or MIN_SEPARATION[v.type])
-    return Bridge(mission, cfg, endpoints, options, fence, field=field, altitude=alt,
-                  max_step=cfg.max_step if cfg.max_step is not None else 2.0 * step, min_separation=sep)
+    return Bridge(mission, cfg, endpoints, options, fence, field=field, altitude=alt, min_separation=sep)
 
 
 def fly(bridge: Bridge, iterations: int, progress=None) -> dict:
@@ -85,8 +87,6 @@ def fly(bridge: Bridge, iterations: int, progress=None) -> dict:
     m = bridge.mission
     cfg = bridge.cfg
     tol = cfg.arrive_tol if cfg.arrive_tol is not None else max(0.05, 0.3 * m.bmo.step_size)
-    n = len(bridge.vehicles)
-    uv = np.full(n, float(m.bmo.uv0))
     frames_t, frames_p = [], []
     status = "ok"
     t0 = time.monotonic()
@@ -95,7 +95,7 @@ def fly(bridge: Bridge, iterations: int, progress=None) -> dict:
         bridge.engage()
         t0 = time.monotonic()
         for it in range(iterations):
-            uv = bridge.iterate(uv, time.monotonic() - t0)
+            bridge.iterate(time.monotonic() - t0)
             if bridge.opt.dry_run:  # nothing moves: one iteration per second of listening
                 bridge.pump(1.0)
             else:
@@ -126,13 +126,21 @@ def fly(bridge: Bridge, iterations: int, progress=None) -> dict:
 def summary(bridge: Bridge, times, positions, status: str) -> dict:
     m = bridge.mission
     radius = m.success.detection_radius
+    if status == "ok":  # finished, but not with every vehicle
+        gone = [f"vehicle {v.k + 1} {'lost' if v.lost or v.retired else v.excluded}" for v in bridge.vehicles
+                if v.lost or v.retired or v.excluded]
+        status = "degraded: " + "; ".join(gone) if gone else status
     out = {"mission": m.name, "status": status, "dry_run": bridge.opt.dry_run, "iterations": len(times),
-           "elapsed_s": round(times[-1], 3) if times else 0.0, "vehicles": [], "sources": [],
+           "elapsed_s": round(times[-1], 3) if times else 0.0,
+           "min_separation_m": round(bridge.min_distance, 4) if math.isfinite(bridge.min_distance) else None,
+           "min_separation_required_m": bridge.min_separation, "vehicles": [], "sources": [],
            "events": [{"t": round(t, 3), "vehicle": k + 1, "event": e} for t, k, e in bridge.events]}
     for v in bridge.vehicles:
         p = positions[-1][v.k] if positions else [math.nan] * 3
         out["vehicles"].append({"index": v.k, "system_id": v.sysid, "lost": v.lost, "retired": v.retired,
-                                "setpoints_sent": v.setpoints_sent, "final_position": [round(float(x), 3) for x in p]})
+                                "excluded": v.excluded, "setpoints_sent": v.setpoints_sent,
+                                "setpoints_outside_fence": v.setpoints_outside,
+                                "final_position": [round(float(x), 3) if math.isfinite(x) else None for x in p]})
     peaks = bridge.field.peaks(times[-1] if times else 0.0) if bridge.field is not None else None
     if peaks is not None and positions:
         d = np.asarray(peaks).shape[1]

@@ -50,9 +50,12 @@ class MavlinkCfg:
 
     ``origin``: [lat, lon, alt AMSL] of the swarm frame's origin (vehicles' positions are aligned
     through their own GPS_GLOBAL_ORIGIN). ``altitude``: flying height (m, default the mission's
-    ``vehicles.altitude``). ``max_step``: largest horizontal distance of a setpoint from the
-    vehicle (m, default 2 x ``bmo.step_size``). ``min_separation``: between commanded targets (m,
-    default the simulator's per kind). ``lost_after_s``: heartbeat silence that marks a vehicle
+    ``vehicles.altitude``). ``min_separation``: the smallest centre distance kept between two
+    vehicles (m, default the mission's ``vehicles.min_separation``, else the simulator's per kind);
+    the safety layer keeps ``separation_margin`` (a fraction) more, for tracking errors.
+    ``carrot_s``: how far ahead along its safe velocity each setpoint is (s); ``max_speed``: the
+    speed per axis the bridge asks at most (m/s, default per kind); ``offboard_timeout_s``: how long
+    a refused OFFBOARD/GUIDED is retried. ``lost_after_s``: heartbeat silence that marks a vehicle
     lost. ``on_return``: what a lost vehicle that comes back is told (``hold`` or ``rtl``); it does
     not rejoin. ``on_exit``: what every vehicle is told on Ctrl-C, a planner error or the end
     (``hold``, ``land`` or ``rtl``). ``vehicle_fence``: the simulated vehicles' own geofence
@@ -65,8 +68,11 @@ class MavlinkCfg:
     autopilot: Literal["px4", "ardupilot"] = "px4"
     geofence: GeofenceCfg = field(default_factory=GeofenceCfg)
     altitude: float | None = None
-    max_step: float | None = None
     min_separation: float | None = None
+    separation_margin: float = 0.25
+    carrot_s: float = 1.0
+    max_speed: float | None = None
+    offboard_timeout_s: float = 10.0
     setpoint_rate_hz: float = 20.0
     lost_after_s: float = 3.0
     on_return: Literal["hold", "rtl"] = "hold"
@@ -85,13 +91,17 @@ class MavlinkCfg:
             raise ValueError(f"setpoint_rate_hz: expected a number in [10, 100], got {self.setpoint_rate_hz!r}")
         if self.lost_after_s <= 0:
             raise ValueError(f"lost_after_s: expected a number > 0, got {self.lost_after_s!r}")
-        for key in ("altitude", "max_step", "min_separation", "arrive_tol"):
+        for key in ("altitude", "max_speed", "min_separation", "arrive_tol"):
             v = getattr(self, key)
             if v is not None and v <= 0 and key != "min_separation":
                 raise ValueError(f"{key}: expected a number > 0, got {v!r}")
         if self.min_separation is not None and self.min_separation < 0:
             raise ValueError(f"min_separation: expected a number >= 0, got {self.min_separation!r}")
-        for key in ("connect_timeout_s", "takeoff_timeout_s", "offboard_loss_s"):
+        if not 0 <= self.separation_margin <= 2:
+            raise ValueError(f"separation_margin: expected a fraction in [0, 2], got {self.separation_margin!r}")
+        if not 0.2 <= self.carrot_s <= 10:
+            raise ValueError(f"carrot_s: expected a number of seconds in [0.2, 10], got {self.carrot_s!r}")
+        for key in ("connect_timeout_s", "takeoff_timeout_s", "offboard_loss_s", "offboard_timeout_s"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"{key}: expected a number > 0, got {getattr(self, key)!r}")
         if not 1 <= self.gcs_system_id <= 255:

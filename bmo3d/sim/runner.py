@@ -87,6 +87,7 @@ class Simulation:
         self.alive = np.ones(n, dtype=bool)
         self.sensors = Sensors(self.field, m.sensing, n, rng_sense)
         self.planner = mission_planner(m, rng_comms)
+        self.goals = None  # (N, 3) where the planner last sent the robots, mission frame
         self._faults_done = [False] * len(m.faults)
         if self.kind == "quadrotor":
             self._take_off()
@@ -228,12 +229,8 @@ class Simulation:
         m = self.mission
         w = self.world
         own = plan.lmates == np.arange(len(plan.lmates))
-        target = true.copy()
-        d = self.planner.dim
-        target[:, :d] = self.planner.space.contain(true[:, :d] + plan.moves)
-        if self.kind == "quadrotor":
-            target[:, 2] = m.vehicles.altitude
-        w.set_targets(target - self.offset)
+        self.goals = self.planner.goals(true, plan, m.vehicles.altitude if self.kind == "quadrotor" else None)
+        w.set_targets(self.goals - self.offset)
         tol = max(0.01, 0.25 * m.bmo.step_size)
         checks = max(1, int(round(MOVE_CHECK_S / w.dt)))
         for _ in range(max(1, int(np.ceil(m.bmo.move_timeout_s / MOVE_CHECK_S)))):
