@@ -46,7 +46,7 @@ def test_optimize_table_output(capsys):
     (["optimize", "three-peaks", "--b1", "1.5"], "--b1"),
     (["optimize", "three-peaks", "--b2", "1"], "--b2"),
     (["optimize", "three-peaks", "--dim", "3"], "--dim"),
-    (["optimize", "three-peaks", "--agents", "x"], "invalid int"),
+    (["optimize", "three-peaks", "--agents", "x"], "--agents: expected an integer"),
     (["run", "nosuch_mission"], "no such mission"),
     (["run", "--set", "bmo.stepsize=3"], "bmo.stepsize: unknown key"),
     (["run", "--set", "bmo.step_size=-1"], "bmo.step_size"),
@@ -88,3 +88,62 @@ def test_bench_algorithm_small(monkeypatch):
     c = r["loop_comparison"]
     assert c["identical_lmates"] is True and c["agents"] == 200
     assert "ms/iteration" in format_bench(r)
+
+
+# --- issue 11: flags go through one number checker; paths are checked before the run -----------
+def _one_line(argv, capsys):
+    code = None
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    return err
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["optimize", "three-peaks", "--b2", "inf"], "--b2: expected a number > 1"),
+    (["optimize", "three-peaks", "--b2", "nan"], "--b2: expected a number > 1"),
+    (["optimize", "three-peaks", "--b1", "nan"], "--b1: expected a number in [0, 1]"),
+    (["optimize", "three-peaks", "--capture-radius", "nan"], "--capture-radius: expected a number > 0"),
+    (["optimize", "three-peaks", "--capture-radius", "0"], "--capture-radius: expected a number > 0"),
+    (["optimize", "three-peaks", "--capture-radius", "-1"], "--capture-radius: expected a number > 0"),
+    (["optimize", "three-peaks", "--step-size", "inf"], "--step-size: expected a number > 0"),
+    (["optimize", "three-peaks", "--agents", "1"], "--agents: expected an integer >= 2"),
+    (["optimize", "three-peaks", "--dim", "100000000"], "--dim: expected an integer in [1, 1000]"),
+    (["run", "--iterations", "0"], "--iterations: expected an integer >= 1"),
+    (["run", "--port", "70000"], "--port: expected an integer in [0, 65535]"),
+    (["sweep", "bflybot_one_lamp", "--seeds", "0"], "--seeds: expected an integer >= 1"),
+    (["view", "bflybot_one_lamp", "--fps", "nan"], "--fps: expected a number in (0, 1000]"),
+])
+def test_bad_flags_are_one_line(argv, expected, capsys):
+    assert expected in _one_line(argv, capsys)
+
+
+def test_output_paths_are_checked_before_the_run(tmp_path, capsys):
+    assert "--plot: " in _one_line(["optimize", "three-peaks", "--plot", str(tmp_path)], capsys)
+    folder = tmp_path / "e.png"
+    folder.mkdir()
+    assert "is a folder" in _one_line(["optimize", "three-peaks", "--plot", str(folder)], capsys)
+    assert "does not exist" in _one_line(["optimize", "three-peaks", "--plot", str(tmp_path / "no" / "e.png")], capsys)
+    afile = tmp_path / "f.txt"
+    afile.write_text("x")
+    assert "is a file" in _one_line(["run", "--out", str(afile)], capsys)
+    assert "does not exist" in _one_line(["run", "--html", str(tmp_path / "no" / "r.html")], capsys)
+
+
+def test_optimize_refuses_what_would_run_for_days_unless_allowed(capsys):
+    err = _one_line(["optimize", "three-peaks", "--agents", "10000000"], capsys)
+    assert "--agents: " in err and "per iteration" in err and "--allow-large" in err
+    # allowed, and with no iteration to run, it completes
+    assert main(["optimize", "three-peaks", "--agents", "10000000", "--iterations", "0", "--allow-large",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["agents"] == 10_000_000
+
+
+def test_a_closed_pipe_is_not_a_traceback():
+    p = subprocess.run(f"{sys.executable} -m bmo3d optimize three-peaks --iterations 2 --json | head -c 1",
+                       shell=True, capture_output=True, text=True, timeout=300)
+    assert "Traceback" not in p.stderr, p.stderr
