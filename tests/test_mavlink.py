@@ -4,6 +4,7 @@ Loopback only; every wait is a bounded loop. Vehicles fly the real MuJoCo world 
 """
 
 import math
+import socket
 import time
 
 import numpy as np
@@ -18,8 +19,19 @@ _PORT = [17000]
 
 
 def _port(n):
-    _PORT[0] += 20
-    return _PORT[0]
+    """A base port with ``n`` free loopback UDP ports: binds are exclusive, and other runs share the machine."""
+    while True:
+        _PORT[0] += 20
+        socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
+        try:
+            for k, s in enumerate(socks):
+                s.bind(("127.0.0.1", _PORT[0] + k))
+            return _PORT[0]
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
 
 
 class Peer:
