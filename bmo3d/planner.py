@@ -23,6 +23,7 @@ import numpy as np
 
 from bmo3d import bmo
 from bmo3d.errors import BmoInputError
+from bmo3d.geometry import Sphere
 
 
 @dataclass(frozen=True)
@@ -106,13 +107,15 @@ class PlanState:
 @dataclass(frozen=True)
 class Plan:
     """One iteration's outcome: the next ``state``, the ``fitness`` used, ``lmates`` (N,), the
-    ``targets`` (N, D) inside the space and the ``moves`` (N, D) = targets - positions."""
+    ``targets`` (N, D) inside the space, the ``moves`` (N, D) = targets - positions, and ``mates``
+    (N, D), where each Bfly believed its l-mate to be."""
 
     state: PlanState
     fitness: np.ndarray
     lmates: np.ndarray
     targets: np.ndarray
     moves: np.ndarray
+    mates: np.ndarray
 
 
 def _choose_direct(cfg: BMOConfig, uv, fitness, positions, alive) -> tuple[np.ndarray, np.ndarray]:
@@ -172,7 +175,7 @@ def iterate(cfg: BMOConfig, space, state: PlanState, positions: np.ndarray, fitn
     steps = state.steps
     if cfg.adaptive_step:
         steps = adapt_steps(steps, lmates == np.arange(n), state.last_move, moves, cfg)
-    return Plan(PlanState(uv, steps, moves), fitness, lmates, targets, moves)
+    return Plan(PlanState(uv, steps, moves), fitness, lmates, targets, moves, mates)
 
 
 class MissionPlanner:
@@ -201,12 +204,23 @@ class MissionPlanner:
         self.state = plan.state
         return plan
 
-    def goals(self, true_positions: np.ndarray, plan: Plan, altitude: float | None = None) -> np.ndarray:
+    def goals(self, true_positions: np.ndarray, plan: Plan, altitude: float | None = None,
+              spacing: float = 0.0) -> np.ndarray:
         """(N, 3) where each robot is sent: its planned move taken from where it truly is, kept inside
-        the space; at ``altitude`` when given (robots that fly at a survey height)."""
+        the space; at ``altitude`` when given (robots that fly at a survey height).
+
+        A robot does not step into its l-mate: the move stops ``spacing`` short of where it believes
+        the mate is (two bodies cannot share the point the paper's step would reach)."""
         g = np.array(true_positions, dtype=float)
         d = self.dim
-        g[:, :d] = self.space.contain(g[:, :d] + plan.moves)
+        moves = plan.moves
+        if spacing > 0 and not isinstance(self.space, Sphere):
+            gap = np.linalg.norm(plan.mates - (plan.targets - plan.moves), axis=1)
+            length = np.linalg.norm(moves, axis=1)
+            room = np.maximum(gap - spacing, 0.0)
+            scale = np.where(length > room, room / np.maximum(length, 1e-12), 1.0)
+            moves = moves * scale[:, None]
+        g[:, :d] = self.space.contain(g[:, :d] + moves)
         if altitude is not None:
             g[:, 2] = altitude
         return g

@@ -144,9 +144,10 @@ class BarrierCfg:
     def fence_rate(self) -> float:
         return self.gamma if self.fence_gamma is None else self.fence_gamma
 
-    def reach(self, dims: int) -> float:
-        """Centre distance beyond which a pair can never violate its constraint (k-d tree query)."""
-        v = 2.0 * self.v_max * np.sqrt(dims)  # the largest closing speed |u_i - u_j|
+    def reach(self, dims: int, speed: float | None = None) -> float:
+        """Centre distance beyond which a pair of robots moving at most at ``speed`` (m/s, default
+        the box's corner, ``v_max sqrt(dims)``) can never violate its constraint."""
+        v = 2.0 * (self.v_max * np.sqrt(dims) if speed is None else speed)  # the largest closing speed
         g, r = self.gamma, self.radius
         return float((2 * v + np.sqrt(4 * v * v + g * g * r * r)) / g) * (1 + 1e-9) + 1e-9
 
@@ -171,19 +172,19 @@ class _Constraints:
     a_j: np.ndarray  # (M, D)
     b: np.ndarray  # (M,)
 
-    def residual(self, u: np.ndarray) -> np.ndarray:
-        lhs = (self.a_i * u[self.i]).sum(axis=1)
-        pair = self.j >= 0
-        lhs[pair] += (self.a_j[pair] * u[self.j[pair]]).sum(axis=1)
-        return lhs - self.b
+    def residual(self, u: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """``lhs - b`` of every row (or of ``rows``): positive where ``u`` violates it."""
+        if rows is None:
+            rows = slice(None)
+        i, j, a_i, a_j = self.i[rows], self.j[rows], self.a_i[rows], self.a_j[rows]
+        lhs = np.einsum("md,md->m", a_i, u[i]) + np.einsum("md,md->m", a_j, u[np.maximum(j, 0)])
+        return lhs - self.b[rows]
 
 
-def _pairs(pos: np.ndarray, cfg: BarrierCfg, dims: int):
-    """Close pairs (i, j), their difference r = x_i - x_j and ||r||^2; coincident pairs get a tiny
-    difference along a direction fixed by the index (deterministic)."""
-    if len(pos) < 2:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros((0, dims)), np.zeros(0)
-    pairs = cKDTree(pos).query_pairs(cfg.reach(dims), output_type="ndarray")
+def _pairs(tree: cKDTree, pos: np.ndarray, reach: float, dims: int):
+    """Pairs (i, j) closer than ``reach``, their difference r = x_i - x_j and ||r||^2; coincident pairs
+    get a tiny difference along a direction fixed by the index (deterministic)."""
+    pairs = tree.query_pairs(reach, output_type="ndarray")
     i, j = pairs[:, 0], pairs[:, 1]
     r = pos[i] - pos[j]
     d2 = np.einsum("ij,ij->i", r, r)
@@ -201,32 +202,35 @@ def _fence_slack(pos: np.ndarray, fence: Fence | None, cfg: BarrierCfg, dims: in
     if fence is None:
         return np.zeros((n, 0, dims)), np.zeros((n, 0))
     g = cfg.fence_rate
-    normals, bounds = [], []
+    eye = np.eye(dims)
+    walls_lo, walls_hi, axes = [], [], []
     if fence.shape == "box":
-        for k in range(2):
-            normals += [-np.eye(dims)[k], np.eye(dims)[k]]
-            bounds += [pos[:, k] - fence.lo[k], fence.hi[k] - pos[:, k]]
-    else:
+        walls_lo += [fence.lo[0], fence.lo[1]]
+        walls_hi += [fence.hi[0], fence.hi[1]]
+        axes += [0, 1]
+    if dims == 3 and np.isfinite(fence.floor):
+        walls_lo.append(fence.floor), walls_hi.append(np.inf), axes.append(2)
+    if dims == 3 and np.isfinite(fence.ceiling):
+        walls_lo.append(-np.inf), walls_hi.append(fence.ceiling), axes.append(2)
+    ax = np.array(axes, dtype=int)
+    lo, hi = np.array(walls_lo, dtype=float), np.array(walls_hi, dtype=float)
+    keep_lo, keep_hi = np.isfinite(lo), np.isfinite(hi)
+    normals = np.concatenate([-eye[ax[keep_lo]], eye[ax[keep_hi]]]) if len(ax) else np.zeros((0, dims))
+    b = np.concatenate([pos[:, ax[keep_lo]] - lo[keep_lo], hi[keep_hi] - pos[:, ax[keep_hi]]], axis=1) if len(ax) \
+        else np.zeros((n, 0))
+    nrm = np.broadcast_to(normals[None], (n,) + normals.shape)
+    if fence.shape == "cylinder":
         q = pos[:, :2] - fence.center
-        r = np.linalg.norm(q, axis=1)
+        rad = np.linalg.norm(q, axis=1)
         unit = np.zeros((n, dims))
-        unit[:, :2] = q / np.maximum(r, 1e-12)[:, None]
-        unit[r < 1e-12, 0] = 1.0
+        unit[:, :2] = q / np.maximum(rad, 1e-12)[:, None]
+        unit[rad < 1e-12, 0] = 1.0
         # the tangential excursion over one period is at most v_max sqrt(dims) dt: stop short of it
         excursion = cfg.v_max * np.sqrt(dims) * cfg.dt
         r_eff = np.sqrt(max(fence.radius**2 - excursion**2, 0.0))
-    if dims == 3:
-        for sign, wall in ((-1.0, fence.floor), (1.0, fence.ceiling)):
-            if np.isfinite(wall):
-                normals.append(sign * np.eye(3)[2])
-                bounds.append(sign * (wall - pos[:, 2]))
-    nrm = np.broadcast_to(np.array(normals).reshape(1, -1, dims), (n, len(normals), dims)) if normals else \
-        np.zeros((n, 0, dims))
-    b = g * np.stack(bounds, axis=1) if bounds else np.zeros((n, 0))
-    if fence.shape == "cylinder":
         nrm = np.concatenate([unit[:, None, :], nrm], axis=1)
-        b = np.concatenate([(g * (r_eff - r))[:, None], b], axis=1)
-    return nrm, b
+        b = np.concatenate([(r_eff - rad)[:, None], b], axis=1)
+    return nrm, g * b
 
 
 def _constraints(i, j, r, d2, fence_n, fence_b, cfg: BarrierCfg, active) -> _Constraints:
@@ -323,51 +327,85 @@ def barrier_filter(positions: np.ndarray, v_nom: np.ndarray, cfg: BarrierCfg, fe
     active = active & (np.einsum("ij,ij->i", v_nom, v_nom) >= cfg.rest_speed**2)
     u_nom = np.where(active[:, None], v_nom, 0.0)
     u0 = np.clip(u_nom, -cfg.v_max, cfg.v_max)
-    i, j, r, d2 = _pairs(pos, cfg, dims)
-    min_d = float(np.sqrt(d2.min())) if len(d2) else np.inf
     fence_n, fence_b = _fence_slack(pos, fence, cfg, dims)
-    # the fast path: is any constraint violated by the nominal velocities?
-    pair_res = -2.0 * np.einsum("ij,ij->i", r, u0[i] - u0[j]) - cfg.gamma * (d2 - cfg.radius**2)
-    fence_res = np.einsum("nfd,nd->nf", fence_n, u0) - fence_b
-    changed = np.zeros(n, dtype=bool)
-    if not ((pair_res > _TOL).any() or ((fence_res > _TOL) & active[:, None]).any()):
-        return Filtered(u0, changed, min_d)
-    c = _constraints(i, j, r, d2, fence_n, fence_b, cfg, active)
-    bad = c.residual(u0) > _TOL
-    both = (c.j >= 0)
-    graph = sp.coo_matrix((np.ones(int(both.sum())), (c.i[both], c.j[both])), shape=(n, n))
-    _, label = connected_components(graph, directed=False)
+    tree = cKDTree(pos) if n >= 2 else None
+    # pairs that can break at the speeds in play; re-asked if the answer ends up faster (exact)
+    speed = float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0
+    u = u0
+    for attempt in range(3):
+        reach = cfg.reach(dims, None if attempt == 2 else min(speed, cfg.v_max * np.sqrt(dims)))
+        i, j, r, d2 = _pairs(tree, pos, reach, dims) if tree is not None else (np.zeros(0, int),) * 2 + (
+            np.zeros((0, dims)), np.zeros(0))
+        if not _violated(i, j, r, d2, fence_n, fence_b, u0, cfg, active):
+            u = u0
+        else:
+            c = _constraints(i, j, r, d2, fence_n, fence_b, cfg, active)
+            u = _solve_growing(c, u_nom, u0, cfg.v_max, n)
+        fastest = float(np.sqrt(np.einsum("ij,ij->i", u, u).max())) if n else 0.0
+        if fastest <= speed * (1 + 1e-12) or speed >= cfg.v_max * np.sqrt(dims):
+            break
+        speed = fastest
+    min_d = float(tree.query(pos, k=2)[0][:, 1].min()) if tree is not None else np.inf
+    return Filtered(u, np.any(u != u0, axis=1), min_d)
+
+
+def _violated(i, j, r, d2, fence_n, fence_b, u0, cfg: BarrierCfg, active) -> bool:
+    """Whether the nominal velocities ``u0`` break any constraint (the fast path's question)."""
+    pair = -2.0 * np.einsum("ij,ij->i", r, u0[i] - u0[j]) - cfg.gamma * (d2 - cfg.radius**2) > _TOL
+    if (pair & (active[i] | active[j])).any():
+        return True
+    return bool(((np.einsum("nfd,nd->nf", fence_n, u0) - fence_b > _TOL) & active[:, None]).any())
+
+
+def _solve_growing(c: _Constraints, u_nom, u0, v_max: float, n: int) -> np.ndarray:
+    """The QP over every row of ``c``, solved on the violated rows only, growing that set until the
+    answer satisfies every row: a relaxation's optimum that is feasible is the optimum, so this is
+    exact, and each solve couples only the robots that are really at risk."""
     u = u0.copy()
-    for comp in np.unique(label[c.i[bad]]):
-        robots = np.flatnonzero((label == comp) & active)
-        rows = np.flatnonzero(label[c.i] == comp)
-        u[robots] = _solve_component(robots, c, rows, u_nom, u0, cfg.v_max, bad)
-        changed[robots] = np.any(u[robots] != u0[robots], axis=1)
-    return Filtered(u, changed, min_d)
+    working = c.residual(u0) > _TOL
+    solved: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}  # a component's rows -> (robots, velocities)
+    for _ in range(len(c.b) + 1):
+        pair = working & (c.j >= 0)
+        graph = sp.coo_matrix((np.ones(int(pair.sum())), (c.i[pair], c.j[pair])), shape=(n, n))
+        _, label = connected_components(graph, directed=False)
+        rows_w = np.flatnonzero(working)
+        u = u0.copy()
+        for comp in np.unique(label[c.i[rows_w]]):
+            rows = rows_w[label[c.i[rows_w]] == comp]
+            key = rows.tobytes()
+            if key not in solved:  # components the new rows did not touch keep their answer
+                robots = np.unique(np.concatenate([c.i[rows], c.j[rows][c.j[rows] >= 0]]))
+                solved[key] = robots, _solve_component(robots, c, rows, u_nom, u0, v_max)
+            robots, sol = solved[key]
+            u[robots] = sol
+        new = (c.residual(u) > 1e-6) & ~working
+        if not new.any():
+            return u
+        working |= new
+    return u
 
 
-def _solve_component(robots, c: _Constraints, rows, u_nom, u0, v_max, bad) -> np.ndarray:
-    """Exact safe velocities of one component: closed form when one constraint binds, else OSQP."""
-    viol = rows[bad[rows]]
+def _solve_component(robots, c: _Constraints, rows, u_nom, u0, v_max) -> np.ndarray:
+    """Exact safe velocities of ``robots`` under constraint ``rows``: closed form for one row, else a QP."""
     unclipped = np.array_equal(u_nom[robots], u0[robots])
-    if len(viol) == 1 and unclipped:
-        k = viol[0]
+    if len(rows) == 1 and unclipped:
+        k = rows[0]
         trial = u0.copy()
-        excess = c.residual(u0)[k]
+        excess = c.residual(u0, rows)[0]
         norm2 = (c.a_i[k] ** 2).sum() + ((c.a_j[k] ** 2).sum() if c.j[k] >= 0 else 0.0)
         if norm2 > 0:
             step = excess * (1 + 1e-9) / norm2 + 1e-12
             trial[c.i[k]] -= step * c.a_i[k]
             if c.j[k] >= 0:
                 trial[c.j[k]] -= step * c.a_j[k]
-            if np.all(c.residual(trial)[rows] <= _TOL) and np.all(np.abs(trial[robots]) <= v_max):
+            if np.all(c.residual(trial, rows) <= _TOL) and np.all(np.abs(trial[robots]) <= v_max):
                 return trial[robots]
     for relax in (False, True):
         sol = _solve_qp(robots, c, rows, u_nom, v_max, relax)
         if sol is not None:
             trial = u0.copy()
             trial[robots] = sol
-            if np.all(c.residual(trial)[rows] <= 1e-6):
+            if np.all(c.residual(trial, rows) <= 1e-6):
                 return sol
     return np.zeros((len(robots), u0.shape[1]))  # u = 0 keeps every safe state safe
 

@@ -11,6 +11,7 @@ from bmo3d.errors import BmoInputError
 TARGETS = {
     "algorithm": ("bmo3d.bench_algorithm", "bench_algorithm", "format_bench"),
     "physics": ("bmo3d.sim.bench", "bench_physics", "format_table"),
+    "mission": ("bmo3d.bench_mission", "bench_mission", "format_table"),
     "viewer": ("bmo3d.viewer.bench", "bench_viewer", "format_table"),
     "mavlink": ("bmo3d.mavlink.bench", "bench_mavlink", "format_bench"),
     "sweep": ("bmo3d.sweep.bench", "bench_sweep", "format_table"),
@@ -18,7 +19,7 @@ TARGETS = {
 
 
 def register(sub) -> None:
-    p = sub.add_parser("bench", help="measure speed: algorithm, physics, viewer, mavlink, sweep")
+    p = sub.add_parser("bench", help="measure speed: algorithm, physics, mission, viewer, mavlink, sweep")
     p.add_argument("target", choices=list(TARGETS), help="what to measure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)

@@ -24,7 +24,6 @@ from bmo3d.fields.image import ImageField, SeaNormalisation
 from bmo3d.fields.ships import SeaScene
 from bmo3d.geometry import Box
 from bmo3d.planner import BMOConfig
-from bmo3d.swarm import Swarm
 
 
 #: The normalisation for ship search: the paper's sharpening plus a 60 m capture basin.
@@ -43,6 +42,8 @@ class ShipSwarmCfg:
 
 def run_swarm(field: ImageField, cfg: ShipSwarmCfg | None = None, seed: int = 0) -> np.ndarray:
     """Final Bfly positions (N, 2) after a BMO run (the one planner) from uniform random positions."""
+    from bmo3d.swarm import Swarm  # bmo3d.swarm imports the fields package
+
     cfg = cfg or ShipSwarmCfg()
     if int(cfg.n_bflies) != cfg.n_bflies or cfg.n_bflies < 2:
         raise BmoInputError(f"ships.n_bflies: expected an integer >= 2, got {cfg.n_bflies!r}")

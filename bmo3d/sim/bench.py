@@ -31,10 +31,10 @@ def _grid(n: int, spacing: float, z: float) -> np.ndarray:
     return np.column_stack([xy, np.full(n, z)])
 
 
-def _world(kind: str, n: int):
+def _world(kind: str, n: int, safety: bool = True):
     spacing = 1.5 * MIN_SEPARATION[kind]
     pos = _grid(n, spacing, 2.0 if kind == "quadrotor" else 0.0)
-    world = build_world(kind, n, pos)
+    world = build_world(kind, n, pos, safety=safety)
     targets = pos.copy()
     if kind == "waterbot":
         targets[:, 0] += 1.0
@@ -44,9 +44,10 @@ def _world(kind: str, n: int):
     return world
 
 
-def real_time_factor(kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5) -> float:
+def real_time_factor(kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5,
+                     safety: bool = True) -> float:
     """Best-of-``repeats`` simulated seconds per wall second for ``n`` robots of ``kind``."""
-    world = _world(kind, n)
+    world = _world(kind, n, safety)
     if sim_seconds is None:
         sim_seconds = 0.2 if n >= 500 else 0.5
     steps = max(1, int(round(sim_seconds / world.dt)))
@@ -61,12 +62,15 @@ def real_time_factor(kind: str, n: int, sim_seconds: float | None = None, repeat
 
 
 def bench_physics(counts: dict | None = None, sim_seconds: float | None = None, repeats: int = 5) -> dict:
-    """``{"real_time_factor": {kind: {str(n): x}}, "dt": {kind: s}}`` for the requested swarm sizes."""
+    """``{"real_time_factor": {kind: {str(n): x}}, "without_safety": {...}, "dt": {kind: s}}``: robots
+    under their controllers with the safety layer (the default) and without it."""
     counts = DEFAULT_COUNTS if counts is None else counts
-    out: dict = {"real_time_factor": {}, "dt": {}}
+    out: dict = {"real_time_factor": {}, "without_safety": {}, "dt": {}}
     for kind, ns in counts.items():
         ns = (ns,) if isinstance(ns, int) else tuple(ns)
         out["real_time_factor"][kind] = {str(n): real_time_factor(kind, n, sim_seconds, repeats) for n in ns}
+        out["without_safety"][kind] = {str(n): real_time_factor(kind, n, sim_seconds, repeats, safety=False)
+                                       for n in ns}
         out["dt"][kind] = _world(kind, 1).dt
     return out
 
@@ -112,11 +116,12 @@ def bench_actuation(counts=(100, 500), repeats: int = 3) -> dict:
 
 def format_table(result: dict) -> str:
     """A plain-text table of a :func:`bench_physics` result."""
-    lines = [f"{'robot':<10} {'N':>6} {'dt (s)':>8} {'x real time':>12}"]
+    lines = [f"{'robot':<10} {'N':>6} {'dt (s)':>8} {'x real time':>12} {'without safety':>15}"]
     for kind, by_n in result["real_time_factor"].items():
         dt = result.get("dt", {}).get(kind, float("nan"))
         for n, x in by_n.items():
-            lines.append(f"{kind:<10} {n:>6} {dt:>8.4f} {x:>12.1f}")
+            bare = result.get("without_safety", {}).get(kind, {}).get(n, float("nan"))
+            lines.append(f"{kind:<10} {n:>6} {dt:>8.4f} {x:>12.1f} {bare:>15.1f}")
     return "\n".join(lines)
 
 

@@ -47,9 +47,11 @@ class SafetySpec:
 SAFETY = {
     "quadrotor": SafetySpec(1.5, gamma=2.0, every=10),  # 25 Hz at dt = 4 ms
     "waterbot": SafetySpec(1.0, gamma=1.0, every=10),
-    "bflybot": SafetySpec(0.22, gamma=1.0, every=10),
+    "bflybot": SafetySpec(0.21, gamma=1.0, every=10),
 }
 MIN_SEPARATION = {kind: spec.min_separation for kind, spec in SAFETY.items()}
+#: A robot the safety layer has held still this long (s) is as close to its target as it can get.
+HELD_AS_ARRIVED_S = 1.0
 _EVENT_GAP_S = 0.5  # a pair touching again within this time of its last contact is the same collision
 
 
@@ -86,6 +88,7 @@ class World:
         self.barrier = BarrierCfg(radius=self.min_separation, gamma=spec.gamma, dt=spec.every * self.dt,
                                   v_max=self.driver.point_speed_limit())
         self._guard = np.zeros(self.n, dtype=bool)  # robots flying the safety layer's command
+        self._held_s = np.zeros(self.n)  # how long each robot has been held still by the safety layer
         self._v_safe = np.zeros((self.n, 3))
         self.min_distance = np.inf  # smallest centre distance between two enabled robots seen (m)
         self._steps = 0
@@ -194,6 +197,8 @@ class World:
         out = barrier_filter(pts, v_nom[:, : pts.shape[1]], self.barrier, self.fence, active=on)
         self._guard = out.changed
         self._v_safe[:, : pts.shape[1]] = out.u
+        held = out.changed & (np.linalg.norm(out.u, axis=1) < self.barrier.rest_speed)
+        self._held_s = np.where(held, self._held_s + self.barrier.dt, 0.0)
         if on.all():
             self.min_distance = min(self.min_distance, out.min_distance)
         elif on.sum() >= 2:
@@ -201,8 +206,10 @@ class World:
 
     # --- observations --------------------------------------------------------------------------
     def arrived(self, tol: float) -> np.ndarray:
-        """(N,) within ``tol`` of the (adjusted) target and nearly at rest; Bflybots: drive finished."""
-        return self.driver.arrived(self.state(), self.targets_adjusted, float(tol))
+        """(N,) within ``tol`` of the (adjusted) target and nearly at rest (Bflybots: drive finished),
+        or held still by the safety layer for :data:`HELD_AS_ARRIVED_S` (it cannot get closer)."""
+        return (self.driver.arrived(self.state(), self.targets_adjusted, float(tol))
+                | (self._held_s >= HELD_AS_ARRIVED_S))
 
     def _update_collisions(self) -> None:
         """A collision event is a pair coming into contact after more than ``_EVENT_GAP_S`` apart."""
