@@ -23,7 +23,6 @@ import numpy as np
 
 from bmo3d import bmo
 from bmo3d.errors import BmoInputError
-from bmo3d.geometry import Sphere
 
 
 @dataclass(frozen=True)
@@ -204,23 +203,12 @@ class MissionPlanner:
         self.state = plan.state
         return plan
 
-    def goals(self, true_positions: np.ndarray, plan: Plan, altitude: float | None = None,
-              spacing: float = 0.0) -> np.ndarray:
+    def goals(self, true_positions: np.ndarray, plan: Plan, altitude: float | None = None) -> np.ndarray:
         """(N, 3) where each robot is sent: its planned move taken from where it truly is, kept inside
-        the space; at ``altitude`` when given (robots that fly at a survey height).
-
-        A robot does not step into its l-mate: the move stops ``spacing`` short of where it believes
-        the mate is (two bodies cannot share the point the paper's step would reach)."""
+        the space; at ``altitude`` when given (robots that fly at a survey height)."""
         g = np.array(true_positions, dtype=float)
         d = self.dim
-        moves = plan.moves
-        if spacing > 0 and not isinstance(self.space, Sphere):
-            gap = np.linalg.norm(plan.mates - (plan.targets - plan.moves), axis=1)
-            length = np.linalg.norm(moves, axis=1)
-            room = np.maximum(gap - spacing, 0.0)
-            scale = np.where(length > room, room / np.maximum(length, 1e-12), 1.0)
-            moves = moves * scale[:, None]
-        g[:, :d] = self.space.contain(g[:, :d] + moves)
+        g[:, :d] = self.space.contain(g[:, :d] + plan.moves)
         if altitude is not None:
             g[:, 2] = altitude
         return g

@@ -429,7 +429,7 @@ class Bridge:
         x = np.where(np.isfinite(positions_w), positions_w, 0.0)
         f = np.where(np.isfinite(fitness), fitness, 0.0)
         plan = self.planner.plan(x, f, alive, x)
-        return self.planner.goals(x, plan, self.altitude if self.flies else None, self.min_separation)
+        return self.planner.goals(x, plan, self.altitude if self.flies else None)
 
     def iterate(self, t: float) -> None:
         """One BMO iteration over the active vehicles: their new goals (streamed as safe carrots)."""

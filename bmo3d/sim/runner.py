@@ -229,8 +229,7 @@ class Simulation:
         m = self.mission
         w = self.world
         own = plan.lmates == np.arange(len(plan.lmates))
-        spacing = getattr(w, "min_separation", 0.0)
-        self.goals = self.planner.goals(true, plan, m.vehicles.altitude if self.kind == "quadrotor" else None, spacing)
+        self.goals = self.planner.goals(true, plan, m.vehicles.altitude if self.kind == "quadrotor" else None)
         w.set_targets(self.goals - self.offset)
         tol = max(0.01, 0.25 * m.bmo.step_size)
         checks = max(1, int(round(MOVE_CHECK_S / w.dt)))
