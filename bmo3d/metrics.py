@@ -85,3 +85,34 @@ def clusters(positions, link_radius: float, min_size: int = 1):
     labels = remap[raw]
     centres = np.array([x[labels == k].mean(axis=0) for k in range(len(keep))]).reshape(-1, x.shape[1])
     return labels, centres, sizes[keep]
+
+
+#: The accuracies of the CEC niching competition's peak ratio.
+PEAK_RATIO_ACCURACIES = (1e-1, 1e-2, 1e-3, 1e-4)
+
+
+def peaks_found(positions, fitness, peaks, peak_values, radius, accuracy, distance=_euclid) -> np.ndarray:
+    """``(P,)`` bool: some Bfly lies within ``radius`` of the peak with a fitness within ``accuracy``
+    of the peak's value (``peak_value - fitness <= accuracy``; a reading above the listed value counts).
+    """
+    fitness = np.asarray(fitness, dtype=float)
+    peak_values = np.asarray(peak_values, dtype=float)
+    near = distances_to_peaks(positions, peaks, distance) <= radius  # (N, P)
+    close = (peak_values[None, :] - fitness[:, None]) <= accuracy  # (N, P)
+    return (near & close).any(axis=0)
+
+
+def peak_ratio(positions, fitness, peaks, peak_values, radius, accuracies=PEAK_RATIO_ACCURACIES,
+               distance=_euclid) -> dict[str, float]:
+    """The CEC niching competition's peak ratio at each accuracy: the fraction of the known peaks
+    found (:func:`peaks_found`). Keys are the accuracies as strings (``"0.1"``, ``"0.01"``, ...).
+
+    With ``radius`` below half the smallest distance between peaks no Bfly counts for two of them.
+    Every listed peak counts, each against its own value (CEC lists only the global ones; on fields
+    whose peaks are all equal the two agree). ``fitness`` is what each Bfly reads where it is.
+    """
+    pk = np.asarray(peaks, dtype=float)
+    if len(pk) == 0:
+        return {str(a): float("nan") for a in accuracies}
+    return {str(a): float(peaks_found(positions, fitness, pk, peak_values, radius, a, distance).mean())
+            for a in accuracies}

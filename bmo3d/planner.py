@@ -25,6 +25,10 @@ from bmo3d import bmo
 from bmo3d.errors import BmoInputError
 
 
+#: The BMO variants: the paper's rule and the niching variant of :mod:`bmo3d.niching`.
+VARIANTS = ("paper", "niching")
+
+
 @dataclass(frozen=True)
 class BMOConfig:
     """BMO parameters, declared once for every caller. Defaults are those the authors' group used on
@@ -41,6 +45,17 @@ class BMOConfig:
         step_shrink, step_grow: factors applied per iteration when adaptive (0.7, 1.5: tuned in
             docs/adaptive_step.md; growth lets a step that shrank after an early turn recover).
         min_step: the floor of the adaptive step (``step_size / 20`` when ``None``).
+        variant: ``"paper"`` (the paper's rule, the default) or ``"niching"`` (:mod:`bmo3d.niching`:
+            niches, polish, quota and release; docs/niching.md). The fields below are the variant's.
+        niche_radius: a Bfly chooses its l-mate among the Bflies within this distance; ``None``:
+            ``niche_fraction`` of the space's extent (its largest side).
+        niche_fraction: see ``niche_radius`` (0.05).
+        polish: a Bfly that is its own l-mate hill-climbs on its own readings (true).
+        probe_grow, probe_shrink: its probe step's factors after a better or a worse reading (1.5, 0.7).
+        probe_min: the floor of the probe step (``step_size / 100`` when ``None``).
+        quota: Bflies kept per marked source; the others are released to unexplored space (4; 0: off).
+        settle_iterations: iterations as its own l-mate after which a Bfly marks a source (20).
+        niche_seed: seed of the variant's probe directions and release points (0).
     """
 
     b1: float = 0.3
@@ -52,6 +67,16 @@ class BMOConfig:
     step_shrink: float = 0.7
     step_grow: float = 1.5
     min_step: float | None = None
+    variant: str = "paper"
+    niche_radius: float | None = None
+    niche_fraction: float = 0.05
+    polish: bool = True
+    probe_grow: float = 1.5
+    probe_shrink: float = 0.7
+    probe_min: float | None = None
+    quota: int = 4
+    settle_iterations: int = 20
+    niche_seed: int = 0
 
     def __post_init__(self):
         def need(ok, key, expected, got):
@@ -71,10 +96,30 @@ class BMOConfig:
         need(finite(self.step_grow) and self.step_grow >= 1, "step_grow", "a finite number >= 1", self.step_grow)
         need(self.min_step is None or (finite(self.min_step) and 0 < self.min_step <= self.step_size), "min_step",
              "a number in (0, step_size]", self.min_step)
+        integer = lambda v: isinstance(v, (int, np.integer)) and not isinstance(v, bool)  # noqa: E731
+        need(self.variant in VARIANTS, "variant", f"one of {', '.join(map(repr, VARIANTS))}", self.variant)
+        need(self.niche_radius is None or (finite(self.niche_radius) and self.niche_radius > 0), "niche_radius",
+             "a finite number > 0", self.niche_radius)
+        need(finite(self.niche_fraction) and 0 < self.niche_fraction <= 1, "niche_fraction", "a number in (0, 1]",
+             self.niche_fraction)
+        need(isinstance(self.polish, bool), "polish", "true or false", self.polish)
+        need(finite(self.probe_grow) and self.probe_grow >= 1, "probe_grow", "a finite number >= 1", self.probe_grow)
+        need(finite(self.probe_shrink) and 0 < self.probe_shrink <= 1, "probe_shrink", "a number in (0, 1]",
+             self.probe_shrink)
+        need(self.probe_min is None or (finite(self.probe_min) and 0 < self.probe_min <= self.step_size),
+             "probe_min", "a number in (0, step_size]", self.probe_min)
+        need(integer(self.quota) and self.quota >= 0, "quota", "an integer >= 0", self.quota)
+        need(integer(self.settle_iterations) and self.settle_iterations >= 1, "settle_iterations",
+             "an integer >= 1", self.settle_iterations)
+        need(integer(self.niche_seed) and self.niche_seed >= 0, "niche_seed", "an integer >= 0", self.niche_seed)
 
     @property
     def step_floor(self) -> float:
         return self.min_step if self.min_step is not None else self.step_size / 20
+
+    @property
+    def probe_floor(self) -> float:
+        return self.probe_min if self.probe_min is not None else self.step_size / 100
 
 
 def adapt_steps(steps, own_mate, move_prev, move_now, cfg: BMOConfig) -> np.ndarray:
@@ -164,6 +209,10 @@ def iterate(cfg: BMOConfig, space, state: PlanState, positions: np.ndarray, fitn
     n = positions.shape[0]
     alive = np.ones(n, dtype=bool) if alive is None else np.asarray(alive, dtype=bool)
     uv = np.where(alive, bmo.update_uv(state.uv, fitness, cfg.b1, cfg.b2), state.uv)
+    if cfg.variant == "niching":  # the one dispatch: bmo3d.niching (docs/niching.md)
+        from bmo3d import niching
+
+        return niching.iterate(cfg, space, state, positions, fitness, uv, alive, radio, radio_positions)
     if radio is None:
         lmates, mates = _choose_direct(cfg, uv, fitness, positions, alive)
     else:

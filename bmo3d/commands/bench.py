@@ -15,6 +15,7 @@ TARGETS = {
     "viewer": ("bmo3d.viewer.bench", "bench_viewer", "format_table"),
     "mavlink": ("bmo3d.mavlink.bench", "bench_mavlink", "format_bench"),
     "sweep": ("bmo3d.sweep.bench", "bench_sweep", "format_table"),
+    "coverage": ("bmo3d.bench_coverage", "bench_coverage", "format_table"),
 }
 
 
