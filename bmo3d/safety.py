@@ -320,10 +320,14 @@ def barrier_filter(positions: np.ndarray, v_nom: np.ndarray, cfg: BarrierCfg, fe
     below ``cfg.rest_speed``) do not move and are kept clear of. The answer equals
     ``clip(v_nom, -v_max, v_max)`` for every robot that nothing puts at risk.
     """
-    pos = np.asarray(positions, dtype=float)
+    pos = np.ascontiguousarray(positions, dtype=float)
     n, dims = pos.shape
-    v_nom = np.asarray(v_nom, dtype=float)
+    v_nom = np.ascontiguousarray(v_nom, dtype=float)
     active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+    if 2 <= n <= SCREEN_MAX:  # the fast path: every pair and every face in one compiled loop
+        bad, min_d, u0, active = _screen()(pos, v_nom, active, *_screen_args(cfg, fence, dims))
+        if not bad:
+            return Filtered(u0, np.zeros(n, dtype=bool), float(min_d))
     active = active & (np.einsum("ij,ij->i", v_nom, v_nom) >= cfg.rest_speed**2)
     u_nom = np.where(active[:, None], v_nom, 0.0)
     u0 = np.clip(u_nom, -cfg.v_max, cfg.v_max)
@@ -347,6 +351,83 @@ def barrier_filter(positions: np.ndarray, v_nom: np.ndarray, cfg: BarrierCfg, fe
         speed = fastest
     min_d = float(tree.query(pos, k=2)[0][:, 1].min()) if tree is not None else np.inf
     return Filtered(u, np.any(u != u0, axis=1), min_d)
+
+
+#: Up to this many robots the fast path checks every pair in a compiled loop (cheaper than a tree).
+SCREEN_MAX = 1500
+_SCREEN = None
+
+
+def _screen_args(cfg: BarrierCfg, fence: Fence | None, dims: int) -> tuple:
+    """The constants of the compiled check: radius^2, rates, speed bounds and the fence's faces."""
+    inf = np.inf
+    if fence is None:
+        kind, lo, hi, center, r_eff, floor, ceiling = 0, np.full(2, -inf), np.full(2, inf), np.zeros(2), inf, -inf, inf
+    else:
+        excursion = cfg.v_max * np.sqrt(dims) * cfg.dt
+        kind = 1 if fence.shape == "box" else 2
+        lo, hi = np.asarray(fence.lo, dtype=float), np.asarray(fence.hi, dtype=float)
+        center = np.asarray(fence.center, dtype=float)
+        r_eff = float(np.sqrt(max(fence.radius**2 - excursion**2, 0.0)))
+        floor, ceiling = float(fence.floor), float(fence.ceiling)
+    return (cfg.radius**2, cfg.gamma, cfg.fence_rate, cfg.v_max, cfg.rest_speed**2, kind, lo, hi, center, r_eff,
+            floor, ceiling)
+
+
+def _screen():
+    """The compiled fast path: ``(any constraint broken, smallest centre distance, u0, moving)`` where
+    ``u0`` is the clipped nominal velocity of the robots that are active and not at rest. The same
+    rows as :func:`_constraints` builds, checked in one pass. Compiled on first use, cached on disk."""
+    global _SCREEN
+    if _SCREEN is None:
+        import numba
+
+        @numba.njit(cache=True, fastmath=False)
+        def screen(pos, v, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling):
+            n, d = pos.shape
+            u = np.zeros((n, d))
+            moving = np.zeros(n, dtype=np.bool_)
+            bad = False
+            for i in range(n):
+                s2 = 0.0
+                for k in range(d):
+                    s2 += v[i, k] * v[i, k]
+                moving[i] = active[i] and s2 >= rest2
+                if moving[i]:
+                    for k in range(d):
+                        u[i, k] = min(max(v[i, k], -v_max), v_max)
+                    if kind == 1:
+                        for k in range(2):
+                            if -u[i, k] - gf * (pos[i, k] - lo[k]) > 1e-9 or u[i, k] - gf * (hi[k] - pos[i, k]) > 1e-9:
+                                bad = True
+                    elif kind == 2:
+                        qx, qy = pos[i, 0] - center[0], pos[i, 1] - center[1]
+                        rad = np.sqrt(qx * qx + qy * qy)
+                        nx, ny = (qx / rad, qy / rad) if rad > 1e-12 else (1.0, 0.0)
+                        if nx * u[i, 0] + ny * u[i, 1] - gf * (r_eff - rad) > 1e-9:
+                            bad = True
+                    if d == 3 and kind > 0:
+                        if floor > -np.inf and -u[i, 2] - gf * (pos[i, 2] - floor) > 1e-9:
+                            bad = True
+                        if ceiling < np.inf and u[i, 2] - gf * (ceiling - pos[i, 2]) > 1e-9:
+                            bad = True
+            best = np.inf
+            for i in range(n):
+                for j in range(i + 1, n):
+                    d2 = 0.0
+                    rdu = 0.0
+                    for k in range(d):
+                        rk = pos[i, k] - pos[j, k]
+                        d2 += rk * rk
+                        rdu += rk * (u[i, k] - u[j, k])
+                    if d2 < best:
+                        best = d2
+                    if not bad and (moving[i] or moving[j]) and -2.0 * rdu - gamma * (d2 - r2) > 1e-9:
+                        bad = True
+            return bad, np.sqrt(best), u, moving
+
+        _SCREEN = screen
+    return _SCREEN
 
 
 def _violated(i, j, r, d2, fence_n, fence_b, u0, cfg: BarrierCfg, active) -> bool:

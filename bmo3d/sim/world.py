@@ -47,7 +47,7 @@ class SafetySpec:
 SAFETY = {
     "quadrotor": SafetySpec(1.5, gamma=2.0, every=10),  # 25 Hz at dt = 4 ms
     "waterbot": SafetySpec(1.0, gamma=1.0, every=10),
-    "bflybot": SafetySpec(0.21, gamma=1.0, every=10),
+    "bflybot": SafetySpec(0.22, gamma=1.0, every=10),
 }
 MIN_SEPARATION = {kind: spec.min_separation for kind, spec in SAFETY.items()}
 #: A robot the safety layer has held still this long (s) is as close to its target as it can get.
@@ -89,6 +89,7 @@ class World:
                                   v_max=self.driver.point_speed_limit())
         self._guard = np.zeros(self.n, dtype=bool)  # robots flying the safety layer's command
         self._held_s = np.zeros(self.n)  # how long each robot has been held still by the safety layer
+        self._refilter = True
         self._v_safe = np.zeros((self.n, 3))
         self.min_distance = np.inf  # smallest centre distance between two enabled robots seen (m)
         self._steps = 0
@@ -140,6 +141,7 @@ class World:
         # targets a little farther apart than the safety radius, so that robots can reach them
         self.targets_adjusted = spread_targets(t, st.pos_w, self.barrier.radius * 1.1, self.planar)
         self.driver.on_targets(st, self.targets_adjusted)
+        self._refilter = True  # new targets, new nominal velocities: check them before the first step
 
     def takeoff(self, altitude: float | None = None) -> None:
         """Quadrotors: target straight above the current position at ``altitude`` (``hover_altitude``)."""
@@ -178,7 +180,8 @@ class World:
         for _ in range(int(n)):
             mujoco.mj_step1(m, d)  # kinematics of the current state: xpos / xmat are now current
             st = idx.read(d)
-            if self._steps % self._every == 0:
+            if self._refilter or self._steps % self._every == 0:
+                self._refilter = False
                 self._guard_step(st)
             self.driver.control(d, st, self.targets_adjusted, self._enabled, self._guard, self._v_safe, self._steps)
             mujoco.mj_step2(m, d)
