@@ -91,12 +91,14 @@ def optimize(field_name: str, *, agents: int = 50, iterations: int = 500, dim: i
         "seed": seed,
         "step_size": step,
         "adaptive_step": bmo.adaptive_step if algorithm == "bmo" else False,
+        "variant": bmo.variant if algorithm == "bmo" else None,
         "capture_radius": radius,
         "peaks_total": 0 if peaks is None else int(len(peaks)),
         "peaks_captured": None,
         "iterations_to_capture_all": first_all,
         "mean_distance_to_peak": None,
         "agents_per_peak": None,
+        "peak_ratio": None,
         "wall_s": round(wall, 4),
     }
     if algorithm == "bmo":
@@ -106,4 +108,8 @@ def optimize(field_name: str, *, agents: int = 50, iterations: int = 500, dim: i
         summary["peaks_captured"] = int((per > 0).sum())
         summary["agents_per_peak"] = per.tolist()
         summary["mean_distance_to_peak"] = metrics.mean_distance_to_nearest_peak(swarm.positions, peaks, distance)
+        if len(peaks):  # CEC's peak ratio: a Bfly within the capture radius, its reading within each accuracy
+            here = field.value(swarm.positions, swarm.t)
+            summary["peak_ratio"] = metrics.peak_ratio(swarm.positions, here, peaks, field.value(peaks, swarm.t),
+                                                       radius, distance=distance)
     return OptimizeResult(summary, swarm)

@@ -27,6 +27,11 @@ def register(sub) -> None:
     p.add_argument("--seed", type=seed_arg, default=0, help="random seed (default 0)")
     p.add_argument("--algorithm", choices=["bmo", "gso"], default="bmo")
     p.add_argument("--adaptive-step", action="store_true", help="shrink steps near peaks (beyond the paper)")
+    p.add_argument("--variant", choices=["paper", "niching"], default="paper",
+                   help="BMO's rule: the paper's (default) or the niching variant that holds every source "
+                        "(docs/niching.md)")
+    p.add_argument("--niche-radius", type=number_arg(gt=0), default=None,
+                   help="niching: l-mates within this distance (default: 5%% of the space's largest side)")
     p.add_argument("--capture-radius", type=number_arg(gt=0), default=None,
                    help="capture radius (default: the field's)")
     p.add_argument("--plot", metavar="PATH", default=None, help="write an emergence plot (PNG)")
@@ -62,7 +67,8 @@ def run(args) -> int:
     with bar:
         result = optimize(args.field, agents=args.agents, iterations=args.iterations, step_size=args.step_size,
                           b1=args.b1, b2=args.b2, dim=args.dim, seed=args.seed, algorithm=args.algorithm,
-                          adaptive_step=args.adaptive_step, capture_radius=args.capture_radius,
+                          adaptive_step=args.adaptive_step, variant=args.variant, niche_radius=args.niche_radius,
+                          capture_radius=args.capture_radius,
                           record=bool(args.plot), progress=bar)
     s = result.summary
     if args.plot:
@@ -75,6 +81,7 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(s))
     else:
-        rows = [(k, v) for k, v in s.items() if k != "agents_per_peak"]
+        rows = [(k, v) for k, v in s.items() if k not in ("agents_per_peak", "peak_ratio")]
+        rows += [(f"peak_ratio@{a}", f"{v:.3f}") for a, v in (s["peak_ratio"] or {}).items()]
         print(format_table(["quantity", "value"], rows))
     return 0
