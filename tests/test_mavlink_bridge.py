@@ -355,3 +355,24 @@ def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
         b.close()
     assert len(goals) == 4 and sim.channel.delivered < sim.channel.sent  # messages were lost
     assert not np.all(sim.planner.state.steps == m.bmo.step_size)  # the adaptive step acted
+
+
+@pytest.mark.slow
+def test_the_bridge_flies_quadrotor_sources_apart_and_inside_the_fence():
+    """The built-in mission's twelve PX4 quadrotors, simulated in MuJoCo with no avoidance of their
+    own, flown by the bridge: never closer than min_separation (3 m) in their own reports, no
+    setpoint outside the fence once armed."""
+    from bmo3d.mission import load_mission
+
+    mission = load_mission("quadrotor_sources", ["bmo.move_timeout_s=4.0"])
+    s = Sim(mission)
+    try:
+        b = make_bridge(mission, s.endpoints(), BridgeOptions(arm=True), field=mission_field(mission))
+        outside = _watch_setpoints(b, b.fence)
+        out = fly(b, 3)
+        assert out["status"] == "ok", out["status"]
+        assert not outside
+        assert out["min_separation_m"] >= 3.0, out["min_separation_m"]
+        assert (s.world.positions()[:, 2] > 8.0).all()  # at the survey altitude
+    finally:
+        s.close()
