@@ -1,0 +1,176 @@
+"""The niching variant (bmo3d.niching), the peak ratio and ``bench coverage``."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bmo3d import metrics
+from bmo3d.bench_coverage import Himmelblau, bench_coverage, cases, run_case
+from bmo3d.errors import BmoInputError
+from bmo3d.fields.registry import get_field
+from bmo3d.niching import NichingState
+from bmo3d.optimize import optimize
+from bmo3d.planner import BMOConfig, PlanState, iterate
+from bmo3d.reference import iteration_loop
+from bmo3d.swarm import Swarm
+
+
+# --- the default stays the paper's rule ----------------------------------------------------------
+
+def test_default_config_is_the_paper_rule_bit_for_bit():
+    assert BMOConfig().variant == "paper"
+    field = get_field("three-peaks")
+    swarm = Swarm(field, 25, BMOConfig(step_size=0.01), seed=3)
+    x, uv = swarm.positions.copy(), swarm.uv.copy()
+    for _ in range(5):
+        f = field.value(x)
+        uv, _, x = iteration_loop(uv, f, x, 0.3, 25.0, 0.01)
+        swarm.step()
+        assert np.array_equal(swarm.uv, uv)
+        assert np.allclose(swarm.positions, x, rtol=0, atol=1e-15)
+    assert type(swarm.state) is PlanState
+
+
+# --- the variant ---------------------------------------------------------------------------------
+
+def _run(seed, n=40, iters=60, **kw):
+    s = Swarm(Himmelblau(), n, BMOConfig(step_size=0.01, variant="niching", **kw), seed=seed)
+    s.run(iters)
+    return s
+
+
+def test_variant_is_deterministic_for_a_seed_and_differs_across_seeds():
+    a, b, c = _run(1), _run(1), _run(2)
+    assert isinstance(a.state, NichingState)
+    assert np.array_equal(a.positions, b.positions) and np.array_equal(a.uv, b.uv)
+    assert not np.array_equal(a.positions, c.positions)
+    d = _run(1, niche_seed=5)
+    assert not np.array_equal(a.positions, d.positions)
+
+
+def test_variant_beats_the_paper_rule_on_himmelblau_at_1e_3():
+    case = [c for c in cases() if c.name == "himmelblau"][0]
+    field = case.make()
+    paper = [run_case(case, "paper", s, field=field)["peak_ratio"]["0.001"] for s in range(3)]
+    nich = [run_case(case, "niching", s, field=field)["peak_ratio"]["0.001"] for s in range(3)]
+    assert np.mean(nich) > np.mean(paper)
+    assert min(nich) == 1.0
+
+
+def test_an_isolated_bfly_climbs_on_its_own_readings():
+    # Two Bflies far apart (beyond the niche radius): the paper's rule leaves the better one still;
+    # the variant's polish takes both up their own hills.
+    field = Himmelblau()
+    start = np.array([[2.0, 1.0], [-3.0, -3.0]])
+    s = Swarm(field, 2, BMOConfig(step_size=0.05, variant="niching", quota=0), positions=start)
+    s.run(300)
+    assert metrics.peaks_found(s.positions, field.value(s.positions), field.peaks(), field.value(field.peaks()),
+                               0.2, 1e-3).sum() == 2
+
+
+def test_variant_through_the_radio_path_hears_only_received_messages():
+    from bmo3d.geometry import Box
+
+    class Deaf:  # a radio on which nothing arrives
+        def broadcast(self, alive, positions, kind, **fields):
+            from bmo3d.sim.comms import Inbox, _table
+
+            n = len(alive)
+            return Inbox(np.zeros((n, n), dtype=bool), {k: _table(np.asarray(v), n) for k, v in fields.items()})
+
+    cfg = BMOConfig(step_size=0.05, variant="niching", polish=False)
+    x = np.array([[0.0, 0.0], [0.01, 0.0], [0.02, 0.0]])
+    f = np.array([1.0, 2.0, 3.0])
+    box = Box(np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
+    plan = iterate(cfg, box, PlanState.initial(3, 2, cfg), x, f, radio=Deaf())
+    assert np.array_equal(plan.lmates, [0, 1, 2]) and np.array_equal(plan.targets, x)
+    direct = iterate(cfg, box, PlanState.initial(3, 2, cfg), x, f)
+    assert direct.lmates[0] != 0 and direct.lmates[1] == 2 and direct.lmates[2] == 2
+
+
+def test_a_mission_with_the_variant_loads_and_runs():
+    from bmo3d.mission import load_mission, mission_from_dict
+    from bmo3d.sim.runner import run_mission
+
+    m = load_mission("bflybot_one_lamp", ["bmo.variant=niching", "bmo.niche_radius=0.5"])
+    assert m.bmo.variant == "niching" and m.bmo.niche_radius == 0.5
+    sim = run_mission(m, seed=0, iterations=2)
+    assert "sources_detected" in sim.summary()
+    with pytest.raises(BmoInputError, match="quota"):
+        load_mission("bflybot_one_lamp", ["bmo.variant=niching", "bmo.quota=-1"])
+    assert mission_from_dict is not None
+
+
+@pytest.mark.parametrize("kw, key", [
+    (dict(variant="nich"), "variant"), (dict(niche_radius=0.0), "niche_radius"),
+    (dict(niche_fraction=2.0), "niche_fraction"), (dict(quota=1.5), "quota"), (dict(polish=1), "polish"),
+    (dict(settle_iterations=0), "settle_iterations"), (dict(probe_shrink=0.0), "probe_shrink"),
+    (dict(probe_grow=0.5), "probe_grow"), (dict(probe_min=1.0), "probe_min"), (dict(niche_seed=-1), "niche_seed"),
+])
+def test_bad_variant_parameters_are_one_clear_error(kw, key):
+    with pytest.raises(BmoInputError, match=f"^{key}: expected"):
+        BMOConfig(**kw)
+
+
+def test_cli_variant_flag_and_bad_values():
+    bad = subprocess.run([sys.executable, "-m", "bmo3d", "optimize", "three-peaks", "--variant", "nich"],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "--variant" in bad.stderr and "Traceback" not in bad.stderr
+    neg = subprocess.run([sys.executable, "-m", "bmo3d", "optimize", "three-peaks", "--niche-radius", "-1"],
+                         capture_output=True, text=True)
+    assert neg.returncode == 2 and "--niche-radius" in neg.stderr and "Traceback" not in neg.stderr
+
+
+def test_optimize_reports_peak_ratio_for_the_variant():
+    s = optimize("three-peaks", agents=30, iterations=150, variant="niching", seed=0).summary
+    assert s["variant"] == "niching"
+    assert set(s["peak_ratio"]) == {"0.1", "0.01", "0.001", "0.0001"}
+    assert 0.0 <= s["peak_ratio"]["0.0001"] <= s["peak_ratio"]["0.1"] <= 1.0
+    assert optimize("three-peaks", agents=10, iterations=2).summary["variant"] == "paper"
+
+
+# --- the peak ratio ------------------------------------------------------------------------------
+
+def test_peak_ratio_on_hand_made_cases():
+    peaks = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    values = np.array([1.0, 1.0, 1.0, 0.5])
+    pos = np.array([[0.0, 0.01],  # at peak 0, within every accuracy
+                    [1.02, 0.0],  # at peak 1, 0.05 short
+                    [0.0, 1.5],  # out of peak 2's radius, though its reading is perfect
+                    [1.0, 1.0]])  # at peak 3, its own value (0.5) counts, not the highest
+    fit = np.array([1.0, 0.95, 1.0, 0.5 - 5e-4])
+    r = metrics.peak_ratio(pos, fit, peaks, values, radius=0.1)
+    assert r == {"0.1": 0.75, "0.01": 0.5, "0.001": 0.5, "0.0001": 0.25}
+    assert metrics.peak_ratio(pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"] != metrics.peak_ratio(
+        pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"]  # nan: no peaks to find
+    # two Bflies on one peak find one peak
+    assert metrics.peak_ratio(np.zeros((2, 2)), [1.0, 1.0], peaks, values, 0.1, accuracies=(0.1,)) == {"0.1": 0.25}
+
+
+# --- bench coverage --------------------------------------------------------------------------------
+
+def test_bench_coverage_fields_know_their_peaks():
+    for case in cases():
+        f = case.make()
+        p = f.peaks()
+        assert len(p) > 0
+        gap = np.min([np.linalg.norm(a - b) for i, a in enumerate(p) for b in p[i + 1:]]) if len(p) > 1 else np.inf
+        assert case.radius < gap / 2, case.name
+    h = Himmelblau()
+    assert np.allclose(h.value(h.peaks()), 200.0, atol=1e-9)
+
+
+def test_bench_coverage_quick_runs_every_function_and_algorithm():
+    r = bench_coverage(quick=True, algorithms=("paper", "niching"))
+    assert {row["function"] for row in r["rows"]} == {c.name for c in cases()}
+    assert set(r["mean"]) == {"paper", "niching"}
+    for row in r["rows"]:
+        assert row["evaluations"] == row["agents"] * (cases_by_name()[row["function"]].budget // 10 // row["agents"] + 1)
+
+
+def cases_by_name():
+    return {c.name: c for c in cases()}
