@@ -174,3 +174,25 @@ def format_table(result: dict) -> str:
             for r in result["rows"]]
     body += [("mean", "", "", alg, *[f"{m[a]:.3f}" for a in accs]) for alg, m in result["mean"].items()]
     return table(head, body) + f"\n{result['seeds']} seeds each; {result['wall_s']} s"
+
+
+def main(argv=None) -> int:
+    """``python -m bmo3d.bench_coverage [--quick] [--seeds N] [--json]`` (``bmo3d bench coverage``
+    runs the default: 5 seeds, the full budgets)."""
+    import argparse
+    import json
+
+    p = argparse.ArgumentParser(prog="python -m bmo3d.bench_coverage", description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="2 seeds, a tenth of the budget (a smoke test)")
+    p.add_argument("--seeds", type=int, default=5, help="seeds per function and algorithm (default 5)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    args = p.parse_args(argv)
+    if args.seeds < 1:
+        p.error(f"--seeds: expected an integer >= 1, got {args.seeds}")
+    result = bench_coverage(seeds=args.seeds, quick=args.quick)
+    print(json.dumps(result) if args.json else format_table(result))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
