@@ -241,6 +241,8 @@ ALLOW_LARGE = False
 MAX_ITERATION_S = 600.0
 #: The longest a whole run may be estimated to take (s) before it is refused.
 MAX_RUN_S = 24 * 3600.0
+#: The most memory a run may be estimated to need (bytes); ``None``: 80% of this machine's.
+MEMORY_LIMIT: float | None = None
 
 
 def memory_bytes() -> int:
@@ -276,11 +278,11 @@ def check_budget(key: str, what: str, *, bytes_needed: float = 0.0, iteration_s:
     in all, unless large runs are allowed."""
     if large_allowed():
         return
-    have = 0.8 * memory_bytes()
+    have = 0.8 * memory_bytes() if MEMORY_LIMIT is None else MEMORY_LIMIT
     hint = "; pass --allow-large (or set BMO3D_ALLOW_LARGE=1) to run it anyway"
     if not bytes_needed <= have:  # NaN-safe
-        raise BmoInputError(f"{key}: {what} would need about {_size(bytes_needed)} of memory; this machine "
-                            f"has {_size(memory_bytes())}{hint}")
+        raise BmoInputError(f"{key}: {what} would need about {_size(bytes_needed)} of memory; at most "
+                            f"{_size(have)} allowed on this machine of {_size(memory_bytes())}{hint}")
     if not iteration_s <= MAX_ITERATION_S:
         raise BmoInputError(f"{key}: {what} would take about {_duration(iteration_s)} per iteration on this "
                             f"machine (at most {_duration(MAX_ITERATION_S)} allowed){hint}")

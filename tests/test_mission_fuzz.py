@@ -27,6 +27,7 @@ import json
 import math
 import os
 import re
+import sys
 import tomllib
 from collections import Counter
 from datetime import timedelta
@@ -39,6 +40,7 @@ from bmo3d.cli import main
 from bmo3d.mission import builtin_missions
 
 EXAMPLES = int(os.environ.get("BMO3D_FUZZ_EXAMPLES", "40"))
+VERBOSE = os.environ.get("BMO3D_FUZZ_VERBOSE", "") not in ("", "0")
 MISSIONS = {name: tomllib.loads(path.read_text()) for name, path in builtin_missions().items()}
 OUTCOMES: Counter = Counter()
 FINDINGS: list[str] = []
@@ -171,16 +173,27 @@ def test_mutated_missions_run_or_are_refused_in_one_line(case, tmp_path_factory)
         path.write_text(dumps(data), encoding="utf-8")
     except UnicodeEncodeError:  # a lone surrogate from st.text(): not a file anyone can write
         return
+    if VERBOSE:  # BMO3D_FUZZ_VERBOSE=1: each case before it runs (to find one that hangs)
+        print(f"mission fuzz case: {name} {notes}", file=sys.__stderr__, flush=True)
     code, out, err = _run(["run", str(path), "--iterations", "1", "--json"])
     outcome = check_outcome(str(path), code, out, err, (name, notes))
     OUTCOMES[outcome] += 1
     if outcome == "refused":
         FINDINGS.append(err.strip())
+    if EXAMPLES > 100 and sum(OUTCOMES.values()) % 100 == 0:  # a long run shows where it is (with -s)
+        print(f"mission fuzz: {dict(OUTCOMES)}", file=sys.__stderr__, flush=True)
 
 
 @pytest.fixture(scope="module", autouse=True)
 def _report():
+    """A tight budget for the fuzz: what is estimated to take more than 10 s an iteration or 2 GiB
+    is refused in one line, and the deadline catches an estimate that is too low."""
+    from bmo3d import config
+
+    saved = config.MAX_ITERATION_S, config.MAX_RUN_S, config.MEMORY_LIMIT
+    config.MAX_ITERATION_S, config.MAX_RUN_S, config.MEMORY_LIMIT = 10.0, 60.0, 2.0 * 2**30
     yield
+    config.MAX_ITERATION_S, config.MAX_RUN_S, config.MEMORY_LIMIT = saved
     if OUTCOMES:
         print(f"\nmission fuzz: {sum(OUTCOMES.values())} cases, {OUTCOMES['ran']} ran (exit 0, finite JSON), "
               f"{OUTCOMES['refused']} refused in one line (exit 2)")

@@ -110,13 +110,16 @@ NORMALISATION_RANGES = {"background_m": Range(gt=0), "smooth_px": Range(ge=0, le
                         "min_area": Range(ge=0)}
 #: Bytes per pixel the generator and the normaliser hold at once (coordinates, masks, filters).
 SCENE_PIXEL_BYTES = 200
+#: Seconds per pixel to set a scene up and score it (generated and normalised twice: on load and
+#: by the run; the CFAR baseline), measured at 1024 x 1024 on two cores.
+SCENE_PIXEL_S = 5e-6
 
 
 def _check_scene_size(scfg: SceneConfig, where: str) -> None:
     """Refuse a scene that cannot fit (memory per pixel) or whose filters span more than the image."""
     h, w = scfg.size_px
     check_budget(f"{where}.size_px", f"a {h} x {w} pixel scene", bytes_needed=SCENE_PIXEL_BYTES * h * w,
-                 total_s=5e-8 * h * w * (12 + scfg.n_ships))
+                 iteration_s=SCENE_PIXEL_S * h * w * (1 + scfg.n_ships / 10))
     extent = max(h, w) * scfg.resolution
     if scfg.cloud_scale > extent:
         raise BmoInputError(f"{where}.cloud_scale: expected at most the scene's {extent:g} m, got {scfg.cloud_scale:g}")
