@@ -49,7 +49,7 @@ class BMOConfig:
             niches, polish, quota and release; docs/niching.md). The fields below are the variant's.
         niche_radius: a Bfly chooses its l-mate among the Bflies within this distance; ``None``:
             ``niche_fraction`` of the space's extent (its largest side).
-        niche_fraction: see ``niche_radius`` (0.05).
+        niche_fraction: see ``niche_radius`` (0.025).
         polish: a Bfly that is its own l-mate hill-climbs on its own readings (true).
         probe_grow, probe_shrink: its probe step's factors after a better or a worse reading (1.5, 0.7).
         probe_min: the floor of the probe step (``step_size / 100`` when ``None``).
@@ -69,7 +69,7 @@ class BMOConfig:
     min_step: float | None = None
     variant: str = "paper"
     niche_radius: float | None = None
-    niche_fraction: float = 0.05
+    niche_fraction: float = 0.025
     polish: bool = True
     probe_grow: float = 1.5
     probe_shrink: float = 0.7

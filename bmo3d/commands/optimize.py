@@ -31,7 +31,7 @@ def register(sub) -> None:
                    help="BMO's rule: the paper's (default) or the niching variant that holds every source "
                         "(docs/niching.md)")
     p.add_argument("--niche-radius", type=number_arg(gt=0), default=None,
-                   help="niching: l-mates within this distance (default: 5%% of the space's largest side)")
+                   help="niching: l-mates within this distance (default: 2.5%% of the space's largest side)")
     p.add_argument("--capture-radius", type=number_arg(gt=0), default=None,
                    help="capture radius (default: the field's)")
     p.add_argument("--plot", metavar="PATH", default=None, help="write an emergence plot (PNG)")
