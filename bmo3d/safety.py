@@ -317,8 +317,8 @@ def barrier_filter(positions: np.ndarray, v_nom: np.ndarray, cfg: BarrierCfg, fe
     """Safe velocities for robots at ``positions`` (N, D) wanting ``v_nom`` (N, D); D is 2 or 3.
 
     Robots that are not ``active`` (failed, landed, not ours) and robots at rest (nominal speed
-    below ``cfg.rest_speed``) do not move and are kept clear of. The answer equals
-    ``clip(v_nom, -v_max, v_max)`` for every robot that nothing puts at risk.
+    below ``cfg.rest_speed``) are held still (``u = 0``) and kept clear of. The answer equals
+    ``clip(v_nom, -v_max, v_max)`` for every moving robot that nothing puts at risk.
     """
     pos = np.ascontiguousarray(positions, dtype=float)
     n, dims = pos.shape

@@ -62,7 +62,7 @@ def test_nothing_changes_when_nothing_is_at_risk(seed, n, dims):
     spacing = 2 * cfg.reach(dims)
     x = np.stack([np.arange(n) * spacing] + [np.zeros(n)] * (dims - 1), axis=1) + rng.uniform(-0.1, 0.1, (n, dims))
     fence = Fence.box([-100, -100], [n * spacing + 100, 100], -100.0, 100.0)
-    v = rng.uniform(-cfg.v_max, cfg.v_max, (n, dims))
+    v = rng.uniform(0.05, cfg.v_max, (n, dims)) * rng.choice([-1.0, 1.0], (n, dims))  # all moving
     out = barrier_filter(x, v, cfg, fence)
     assert np.array_equal(out.u, v) and not out.changed.any()
 
