@@ -233,9 +233,9 @@ def _fence_slack(pos: np.ndarray, fence: Fence | None, cfg: BarrierCfg, dims: in
     return nrm, g * b
 
 
-def _constraints(i, j, r, d2, fence_n, fence_b, cfg: BarrierCfg, active) -> _Constraints:
-    """Every constraint row: pairs between controlled robots, pairs with a robot held still (its
-    partner alone must keep clear), and the fence faces of the controlled robots."""
+def _constraints(i, j, r, d2, fence_n, fence_b, cfg: BarrierCfg, active, drift) -> _Constraints:
+    """Every constraint row: pairs between controlled robots, pairs with a robot not commanded (its
+    partner alone must keep clear of it as it drifts), and the fence faces of the controlled robots."""
     a = -2.0 * r
     b = cfg.gamma * (d2 - cfg.radius**2)
     ai, aj = active[i], active[j]
@@ -245,6 +245,8 @@ def _constraints(i, j, r, d2, fence_n, fence_b, cfg: BarrierCfg, active) -> _Con
     keep = ai | aj
     second = np.where(ai & aj, second, -1)[keep]
     a_second = np.where((ai & aj)[:, None], -a_first, 0.0)[keep]
+    # a_first . u_f - a_first . u_s <= b: a partner's own drift moves to the right-hand side
+    b = np.where(ai & aj, b, b + np.einsum("md,md->m", a_first, drift[np.where(swap, i, j)]))
     rob = np.flatnonzero(active)
     nf = fence_b.shape[1]
     return _Constraints(np.concatenate([first[keep], np.repeat(rob, nf)]),
@@ -313,42 +315,35 @@ def _solve_qp(robots: np.ndarray, c: _Constraints, rows: np.ndarray, u_nom: np.n
 
 
 def barrier_filter(positions: np.ndarray, v_nom: np.ndarray, cfg: BarrierCfg, fence: Fence | None = None,
-                   active: np.ndarray | None = None) -> Filtered:
+                   active: np.ndarray | None = None, drift: np.ndarray | None = None) -> Filtered:
     """Safe velocities for robots at ``positions`` (N, D) wanting ``v_nom`` (N, D); D is 2 or 3.
 
     Robots that are not ``active`` (failed, landed, not ours) and robots at rest (nominal speed
-    below ``cfg.rest_speed``) are held still (``u = 0``) and kept clear of. The answer equals
-    ``clip(v_nom, -v_max, v_max)`` for every moving robot that nothing puts at risk.
+    below ``cfg.rest_speed``) are not commanded: they keep the velocity ``drift`` (N, D) they have
+    on their own (default 0: held still), and the others keep clear of them. The answer is ``v_nom``
+    itself for every moving robot that nothing puts at risk; the robots at risk get the velocities,
+    within ``v_max`` per axis, that change theirs least while every constraint holds.
     """
     pos = np.ascontiguousarray(positions, dtype=float)
     n, dims = pos.shape
     v_nom = np.ascontiguousarray(v_nom, dtype=float)
+    drift = np.zeros((n, dims)) if drift is None else np.ascontiguousarray(drift, dtype=float)
     active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
     if 2 <= n <= SCREEN_MAX:  # the fast path: every pair and every face in one compiled loop
-        bad, min_d, u0, active = _screen()(pos, v_nom, active, *_screen_args(cfg, fence, dims))
+        bad, min_d, u0, active = _screen()(pos, v_nom, drift, active, *_screen_args(cfg, fence, dims))
         if not bad:
             return Filtered(u0, np.zeros(n, dtype=bool), float(min_d))
     active = active & (np.einsum("ij,ij->i", v_nom, v_nom) >= cfg.rest_speed**2)
-    u_nom = np.where(active[:, None], v_nom, 0.0)
-    u0 = np.clip(u_nom, -cfg.v_max, cfg.v_max)
+    u_nom = u0 = np.where(active[:, None], v_nom, drift)
     fence_n, fence_b = _fence_slack(pos, fence, cfg, dims)
     tree = cKDTree(pos) if n >= 2 else None
-    # pairs that can break at the speeds in play; re-asked if the answer ends up faster (exact)
-    speed = float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0
+    # the pairs that can break: closing at most at twice the fastest of the nominal speeds and the box
+    speed = max(float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))
+    i, j, r, d2 = _pairs(tree, pos, cfg.reach(dims, speed), dims) if tree is not None else (
+        np.zeros(0, int), np.zeros(0, int), np.zeros((0, dims)), np.zeros(0))
     u = u0
-    for attempt in range(3):
-        reach = cfg.reach(dims, None if attempt == 2 else min(speed, cfg.v_max * np.sqrt(dims)))
-        i, j, r, d2 = _pairs(tree, pos, reach, dims) if tree is not None else (np.zeros(0, int),) * 2 + (
-            np.zeros((0, dims)), np.zeros(0))
-        if not _violated(i, j, r, d2, fence_n, fence_b, u0, cfg, active):
-            u = u0
-        else:
-            c = _constraints(i, j, r, d2, fence_n, fence_b, cfg, active)
-            u = _solve_growing(c, u_nom, u0, cfg.v_max, n)
-        fastest = float(np.sqrt(np.einsum("ij,ij->i", u, u).max())) if n else 0.0
-        if fastest <= speed * (1 + 1e-12) or speed >= cfg.v_max * np.sqrt(dims):
-            break
-        speed = fastest
+    if _violated(i, j, r, d2, fence_n, fence_b, u0, cfg, active):
+        u = _solve_growing(_constraints(i, j, r, d2, fence_n, fence_b, cfg, active, drift), u_nom, u0, cfg.v_max, n)
     min_d = float(tree.query(pos, k=2)[0][:, 1].min()) if tree is not None else np.inf
     return Filtered(u, np.any(u != u0, axis=1), min_d)
 
@@ -376,16 +371,18 @@ def _screen_args(cfg: BarrierCfg, fence: Fence | None, dims: int) -> tuple:
 
 def _screen():
     """The compiled fast path: ``(any constraint broken, smallest centre distance, u0, moving)`` where
-    ``u0`` is the clipped nominal velocity of the robots that are active and not at rest. The same
+    ``u0`` is the nominal velocity of the robots that are active and not at rest, and the others'
+    drift. The same
     rows as :func:`_constraints` builds, checked in one pass. Compiled on first use, cached on disk."""
     global _SCREEN
     if _SCREEN is None:
         import numba
 
         @numba.njit(cache=True, fastmath=False)
-        def screen(pos, v, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling):
+        def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor,
+                   ceiling):
             n, d = pos.shape
-            u = np.zeros((n, d))
+            u = drift.copy()
             moving = np.zeros(n, dtype=np.bool_)
             bad = False
             for i in range(n):
@@ -395,7 +392,7 @@ def _screen():
                 moving[i] = active[i] and s2 >= rest2
                 if moving[i]:
                     for k in range(d):
-                        u[i, k] = min(max(v[i, k], -v_max), v_max)
+                        u[i, k] = v[i, k]
                     if kind == 1:
                         for k in range(2):
                             if -u[i, k] - gf * (pos[i, k] - lo[k]) > 1e-9 or u[i, k] - gf * (hi[k] - pos[i, k]) > 1e-9:

@@ -47,8 +47,10 @@ def test_no_pair_closer_than_the_radius_over_a_step_and_every_robot_inside_the_f
     cfg = BarrierCfg(radius=radius, gamma=gamma, dt=dt, v_max=2.0)
     # random wishes, or everyone rushing at one corner of the fence (the crowding case)
     v = (np.zeros(dims) - x) * 3.0 if crowd else rng.normal(0, 3, x.shape)
-    u = barrier_filter(x, v, cfg, fence).u
-    assert np.all(np.abs(u) <= cfg.v_max + 1e-12)
+    out = barrier_filter(x, v, cfg, fence)
+    u = out.u
+    assert np.all(np.abs(u[out.changed]) <= cfg.v_max + 1e-12)  # a changed velocity is within the box
+    assert np.array_equal(u[~out.changed], v[~out.changed])  # the others fly what they asked for
     assert _path_min_distance(x, u, dt) >= radius * (1 - 1e-9)
     for t in np.linspace(0, dt, 11):
         assert fence.contains(x + t * u, tol=1e-9).all()

@@ -23,6 +23,7 @@ class BflybotParams:
     wheel_radius: float = 0.033  # m
     track: float = 0.14  # m, wheel to wheel
     v_max: float = 0.15  # m/s driving
+    wheel_speed_max: float = 12.0  # rad/s, the wheel servos' ctrlrange (models/bflybot.xml)
     turn_rate_max: float = 1.5  # rad/s turning in place
     k_turn: float = 4.0  # 1/s, yaw error -> turn rate
     k_drive: float = 3.0  # 1/s, remaining distance -> speed
@@ -116,8 +117,10 @@ class BflybotDriver:
         return unicycle_point(st.pos_w[:, :2], yaw_from_quat(st.quat_wb), self.p.control_offset)
 
     def point_speed_limit(self) -> float:
-        """Per-axis bound on a control point's velocity that (v, omega) can always realise."""
-        return min(self.p.v_max, abs(self.p.control_offset) * self.p.turn_rate_max) / np.sqrt(2.0)
+        """Per-axis bound on a control point's velocity that the wheels can always realise: a point
+        speed U asks at most U (1 + track / 2 / |offset|) of a wheel's rim."""
+        rim = self.p.wheel_speed_max * self.p.wheel_radius
+        return rim / (1.0 + 0.5 * self.p.track / abs(self.p.control_offset)) / np.sqrt(2.0)
 
     def nominal_velocity(self, data, st: RootState, targets_w) -> np.ndarray:
         """(N, 3) the control points' velocities under the turn-then-drive state machines (z = 0)."""

@@ -47,7 +47,7 @@ class SafetySpec:
 SAFETY = {
     "quadrotor": SafetySpec(1.5, gamma=2.0, every=10),  # 25 Hz at dt = 4 ms
     "waterbot": SafetySpec(1.0, gamma=1.0, every=10),
-    "bflybot": SafetySpec(0.22, gamma=1.0, every=10),
+    "bflybot": SafetySpec(0.22, gamma=1.0, every=2),  # 125 Hz: the wheel servos lag
 }
 MIN_SEPARATION = {kind: spec.min_separation for kind, spec in SAFETY.items()}
 #: A robot the safety layer has held still this long (s) is as close to its target as it can get.
@@ -90,6 +90,7 @@ class World:
         self._guard = np.zeros(self.n, dtype=bool)  # robots flying the safety layer's command
         self._held_s = np.zeros(self.n)  # how long each robot has been held still by the safety layer
         self._refilter = True
+        self._pts_prev, self._pts_t = None, 0.0  # control points at the last filter update
         self._v_safe = np.zeros((self.n, 3))
         self.min_distance = np.inf  # smallest centre distance between two enabled robots seen (m)
         self._steps = 0
@@ -197,7 +198,12 @@ class World:
                 self.min_distance = min(self.min_distance, min_pairwise_distance(pts[on]))
             return
         v_nom = self.driver.nominal_velocity(self.data, st, self.targets_adjusted)
-        out = barrier_filter(pts, v_nom[:, : pts.shape[1]], self.barrier, self.fence, active=on)
+        # how each control point is moving on its own (robots not commanded still coast or turn)
+        t = self.time
+        drift = (pts - self._pts_prev) / (t - self._pts_t) if self._pts_prev is not None and t > self._pts_t \
+            else np.zeros_like(pts)
+        self._pts_prev, self._pts_t = pts.copy(), t
+        out = barrier_filter(pts, v_nom[:, : pts.shape[1]], self.barrier, self.fence, active=on, drift=drift)
         self._guard = out.changed
         self._v_safe[:, : pts.shape[1]] = out.u
         held = out.changed & (np.linalg.norm(out.u, axis=1) < self.barrier.rest_speed)
