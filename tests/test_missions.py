@@ -28,6 +28,18 @@ def run_seeds(name, seeds, overrides=(), iterations=None):
         return list(pool.map(_summary, [(name, s, list(overrides), iterations) for s in seeds]))
 
 
+def assert_no_contacts(name, runs):
+    """The safety layer: no robot touched another, and none came much closer than min_separation
+    (the controllers' tracking error; the bodies touch only well inside it)."""
+    from bmo3d.sim.world import MIN_SEPARATION
+
+    v = load_mission(name).vehicles
+    required = v.min_separation if v.min_separation is not None else MIN_SEPARATION[v.type]
+    for s in runs:
+        assert s["collisions"] == 0, (s["seed"], s["collisions"])
+        assert s["min_separation_m"] >= 0.9 * required, (s["seed"], s["min_separation_m"])
+
+
 def test_every_builtin_mission_loads_and_validates():
     names = builtin_missions()
     for required in ("bflybot_one_lamp", "bflybot_two_lamps", "bflybot_red_blue", "bflybot_lamps_linear",
@@ -123,9 +135,11 @@ def test_a_robot_only_hears_robots_within_range():
 
 @pytest.mark.slow
 def test_single_lamp_all_four_bflybots_end_inside_the_inner_circle_for_seeds_0_to_4():
-    for s in run_seeds("bflybot_one_lamp", range(5)):
+    runs = run_seeds("bflybot_one_lamp", range(5))
+    for s in runs:
         assert s["sources"][0]["robots_within"] == 4, s
         assert s["success"] is True
+    assert_no_contacts("bflybot_one_lamp", runs)
 
 
 @pytest.mark.slow
@@ -133,6 +147,7 @@ def test_two_equal_lamps_both_detected_in_at_least_four_of_five_seeds():
     runs = run_seeds("bflybot_two_lamps", range(5))
     both = [all(src["detected"] for src in s["sources"]) for s in runs]
     assert sum(both) >= 4, [[src["robots_within"] for src in s["sources"]] for s in runs]
+    assert_no_contacts("bflybot_two_lamps", runs)
 
 
 @pytest.mark.slow
@@ -141,6 +156,7 @@ def test_the_swarm_follows_a_lamp_moving_on_a_circle():
     te = s["tracking_error_m"]
     assert te["mean_second_half"] < 0.25 and te["max_second_half"] < 0.4, te
     assert s["sources"][0]["detected"]
+    assert_no_contacts("bflybot_lamp_circle", [s])
 
 
 @pytest.mark.slow
@@ -167,7 +183,7 @@ def test_quadrotors_and_waterbots_find_both_sources(name):
     runs = run_seeds(name, range(2))
     for s in runs:
         assert all(src["detected"] for src in s["sources"]), s["sources"]
-        assert s["collisions"] == 0
+    assert_no_contacts(name, runs)
 
 
 # --- issue 11: every class of bad mission input is one line naming the file and the key ----------

@@ -4,7 +4,8 @@
 
 Prints one row per (mission, seed): robot-robot contacts, the smallest centre distance between two
 working robots, sources detected, success and tracking error; exits 1 if any run had a contact.
-The test suite runs a few seeds of this (tests/test_safety_missions.py); this runs them all.
+The test suite asserts it on the runs it makes anyway (tests/test_missions.py, tests/test_app_missions.py);
+this runs every physical mission.
 """
 
 from __future__ import annotations
