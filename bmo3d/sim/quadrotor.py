@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from bmo3d.sim.state import RootState
@@ -129,10 +130,79 @@ def body_wrench_w(alloc: np.ndarray, f_rot: np.ndarray, st: RootState, drag_b: n
     return np.matmul(rot, ft_b).transpose(0, 2, 1).reshape(-1, 6)
 
 
+# packed constants of the compiled inner loop (one float64 array: fewer arguments, cheaper calls)
+_P_IKR, _P_IKW, _P_I, _P_ALLOC, _P_AINV, _P_DRAG = 0, 3, 6, 9, 25, 41
+_P_FMAX, _P_KF, _P_AUP, _P_ADOWN, _P_LEN = 44, 45, 46, 47, 48
+
+
+@numba.njit(cache=True, fastmath=False)
+def inner_step_kernel(xmat, qvel, xfrc, body, dof, f_w, rot_d, on, omega, prm):  # pragma: no cover
+    """One physics step of the inner loop for every vehicle, in place: :func:`attitude_loop`,
+    :func:`mix`, the ``on`` mask, :func:`motor_lag` (updates ``omega``) and :func:`body_wrench_w`
+    written into ``xfrc`` rows ``body``. Same maths as the numpy functions, in the same order."""
+    e = np.empty(9)
+    u = np.empty(4)
+    fr = np.empty(4)
+    for i in range(body.shape[0]):
+        b = body[i]
+        a = dof[i]
+        r = xmat[b]  # row-major body-to-world matrix
+        w0, w1, w2 = qvel[a + 3], qvel[a + 4], qvel[a + 5]
+        # E = Rd^T R (flattened row-major)
+        for rr in range(3):
+            for cc in range(3):
+                e[3 * rr + cc] = (rot_d[i, 0, rr] * r[cc] + rot_d[i, 1, rr] * r[3 + cc]) + rot_d[i, 2, rr] * r[6 + cc]
+        er0 = 0.5 * (e[7] - e[5])
+        er1 = 0.5 * (e[2] - e[6])
+        er2 = 0.5 * (e[3] - e[1])
+        iw0, iw1, iw2 = prm[_P_I] * w0, prm[_P_I + 1] * w1, prm[_P_I + 2] * w2
+        u[0] = (f_w[i, 0] * r[2] + f_w[i, 1] * r[5]) + f_w[i, 2] * r[8]
+        u[1] = (-prm[_P_IKR] * er0 - prm[_P_IKW] * w0) + (w1 * iw2 - w2 * iw1)
+        u[2] = (-prm[_P_IKR + 1] * er1 - prm[_P_IKW + 1] * w1) + (w2 * iw0 - w0 * iw2)
+        u[3] = (-prm[_P_IKR + 2] * er2 - prm[_P_IKW + 2] * w2) + (w0 * iw1 - w1 * iw0)
+        onf = 1.0 if on[i] else 0.0
+        for k in range(4):
+            f = ((u[0] * prm[_P_AINV + 4 * k] + u[1] * prm[_P_AINV + 4 * k + 1])
+                 + u[2] * prm[_P_AINV + 4 * k + 2]) + u[3] * prm[_P_AINV + 4 * k + 3]
+            f = min(max(f, 0.0), prm[_P_FMAX]) * onf
+            cmd = np.sqrt(f / prm[_P_KF])
+            om = omega[i, k]
+            gain = prm[_P_AUP] if cmd > om else prm[_P_ADOWN]
+            om = om + gain * (cmd - om)
+            omega[i, k] = om
+            fr[k] = prm[_P_KF] * (om * om)
+        for k in range(4):
+            u[k] = ((fr[0] * prm[_P_ALLOC + 4 * k] + fr[1] * prm[_P_ALLOC + 4 * k + 1])
+                    + fr[2] * prm[_P_ALLOC + 4 * k + 2]) + fr[3] * prm[_P_ALLOC + 4 * k + 3]
+        v0, v1, v2 = qvel[a], qvel[a + 1], qvel[a + 2]
+        fb0 = -prm[_P_DRAG] * ((v0 * r[0] + v1 * r[3]) + v2 * r[6])
+        fb1 = -prm[_P_DRAG + 1] * ((v0 * r[1] + v1 * r[4]) + v2 * r[7])
+        fb2 = -prm[_P_DRAG + 2] * ((v0 * r[2] + v1 * r[5]) + v2 * r[8]) + u[0]
+        for rr in range(3):
+            xfrc[b, rr] = (r[3 * rr] * fb0 + r[3 * rr + 1] * fb1) + r[3 * rr + 2] * fb2
+            xfrc[b, 3 + rr] = (r[3 * rr] * u[1] + r[3 * rr + 1] * u[2]) + r[3 * rr + 2] * u[3]
+
+
+def pack_inner_params(p: QuadParams, alloc: np.ndarray, alloc_inv: np.ndarray, a_up: float,
+                      a_down: float) -> np.ndarray:
+    """The constants :func:`inner_step_kernel` reads, packed into one array."""
+    inertia = np.asarray(p.inertia, dtype=float)
+    prm = np.zeros(_P_LEN)
+    prm[_P_IKR:_P_IKR + 3] = inertia * p.k_r
+    prm[_P_IKW:_P_IKW + 3] = inertia * p.k_w
+    prm[_P_I:_P_I + 3] = inertia
+    prm[_P_ALLOC:_P_ALLOC + 16] = np.asarray(alloc, dtype=float).ravel()
+    prm[_P_AINV:_P_AINV + 16] = np.asarray(alloc_inv, dtype=float).ravel()
+    prm[_P_DRAG:_P_DRAG + 3] = p.drag_b
+    prm[_P_FMAX], prm[_P_KF], prm[_P_AUP], prm[_P_ADOWN] = p.thrust_max, p.kf, a_up, a_down
+    return prm
+
+
 class QuadrotorDriver:
     """Per-swarm quadrotor state (rotor speeds, yaw setpoints) and the control step."""
 
     kind = "quadrotor"
+    use_kernel = True  # the compiled inner loop; False runs the numpy reference (same maths)
 
     def __init__(self, scene, dt: float, params: QuadParams | None = None):
         self.p = params or QuadParams()
@@ -150,6 +220,9 @@ class QuadrotorDriver:
         self.f_w = np.zeros((self.n, 3))  # outer-loop force setpoint, world
         self.rot_d = np.tile(np.eye(3), (self.n, 1, 1))
         self.on = np.zeros(self.n, dtype=bool)
+        self._body = np.asarray(scene.root_body_ids, dtype=np.int64)
+        self._dof = np.asarray(scene.dof_adr, dtype=np.int64)
+        self._prm = pack_inner_params(self.p, self.alloc, self.alloc_inv, self.a_up, self.a_down)
 
     def reset(self, st: RootState, yaw: np.ndarray) -> None:
         self.yaw_d = np.asarray(yaw, dtype=float).copy()
@@ -181,6 +254,16 @@ class QuadrotorDriver:
             v_cmd[guard] = v_safe_w[guard]
             self.f_w, self.rot_d = outer_loop(self.p, self.mass, st, v_cmd, self.yaw_d)
             self.on = self.powered(st, targets_w, enabled)
+        xmat, qvel, xfrc = data.xmat, data.qvel, data.xfrc_applied
+        if self.use_kernel and self.omega.flags.c_contiguous and self.f_w.flags.c_contiguous \
+                and self.rot_d.flags.c_contiguous:
+            inner_step_kernel(xmat, qvel, xfrc, self._body, self._dof, self.f_w, self.rot_d, self.on,
+                              self.omega, self._prm)
+        else:
+            self.control_inner_numpy(data, st)
+
+    def control_inner_numpy(self, data, st: RootState) -> None:
+        """The inner loop (attitude, mixing, motor lag, wrench) as numpy: the kernel's reference."""
         f_cmd = mix(self.alloc_inv, attitude_loop(self.p, st, self.f_w, self.rot_d), self.p.thrust_max)
         f_cmd *= self.on[:, None]
         self.omega = motor_lag(self.omega, np.sqrt(f_cmd / self.p.kf), self.a_up, self.a_down)

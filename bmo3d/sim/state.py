@@ -25,6 +25,51 @@ class RootState:
     omega_b: np.ndarray  # (N, 3) angular velocity, body frame
 
 
+class LazyRootState:
+    """The same fields as :class:`RootState`, each gathered from ``data`` the first time it is read.
+
+    The World's step hands one to the drivers between ``mj_step1`` and ``mj_step2``: a quadrotor's inner
+    loop reads the state in its compiled kernel and most steps need none of these gathers. Read it
+    before ``mj_step2`` (which advances qvel); fields already read keep their values.
+    """
+
+    __slots__ = ("_data", "_idx", "_pos_w", "_quat_wb", "_rot_wb", "_vel_w", "_omega_b")
+
+    def __init__(self, data, idx: "RootIndex"):
+        self._data, self._idx = data, idx
+        self._pos_w = self._quat_wb = self._rot_wb = self._vel_w = self._omega_b = None
+
+    @property
+    def pos_w(self) -> np.ndarray:
+        if self._pos_w is None:
+            self._pos_w = self._data.xpos[self._idx.body]
+        return self._pos_w
+
+    @property
+    def quat_wb(self) -> np.ndarray:
+        if self._quat_wb is None:
+            self._quat_wb = self._data.xquat[self._idx.body]
+        return self._quat_wb
+
+    @property
+    def rot_wb(self) -> np.ndarray:
+        if self._rot_wb is None:
+            self._rot_wb = self._data.xmat[self._idx.body].reshape(-1, 3, 3)
+        return self._rot_wb
+
+    @property
+    def vel_w(self) -> np.ndarray:
+        if self._vel_w is None:
+            self._vel_w = self._data.qvel[self._idx.vel]
+        return self._vel_w
+
+    @property
+    def omega_b(self) -> np.ndarray:
+        if self._omega_b is None:
+            self._omega_b = self._data.qvel[self._idx.omega]
+        return self._omega_b
+
+
 class RootIndex:
     """Index arrays into qpos / qvel for the N root free joints, and their body ids."""
 
@@ -42,6 +87,10 @@ class RootIndex:
         return RootState(pos_w=data.xpos[self.body], quat_wb=data.xquat[self.body],
                          rot_wb=data.xmat[self.body].reshape(-1, 3, 3),
                          vel_w=data.qvel[self.vel], omega_b=data.qvel[self.omega])
+
+    def read_lazy(self, data) -> LazyRootState:
+        """Like :meth:`read`, each field gathered only when first used (read it before ``mj_step2``)."""
+        return LazyRootState(data, self)
 
     def read_qpos(self, data) -> RootState:
         """Current state straight from qpos (valid at any time; costs a quaternion-to-matrix)."""

@@ -178,16 +178,18 @@ class World:
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps, running the controllers before each one."""
         m, d, idx = self.model, self.data, self._idx
+        step1, step2, control, every = mujoco.mj_step1, mujoco.mj_step2, self.driver.control, self._every
         for _ in range(int(n)):
-            mujoco.mj_step1(m, d)  # kinematics of the current state: xpos / xmat are now current
-            st = idx.read(d)
-            if self._refilter or self._steps % self._every == 0:
+            step1(m, d)  # kinematics of the current state: xpos / xmat are now current
+            st = idx.read_lazy(d)  # fields gathered when first used, all before mj_step2
+            if self._refilter or self._steps % every == 0:
                 self._refilter = False
                 self._guard_step(st)
-            self.driver.control(d, st, self.targets_adjusted, self._enabled, self._guard, self._v_safe, self._steps)
-            mujoco.mj_step2(m, d)
+            control(d, st, self.targets_adjusted, self._enabled, self._guard, self._v_safe, self._steps)
+            step2(m, d)
             self._steps += 1
-            self._update_collisions()
+            if d.ncon or len(self._pairs):
+                self._update_collisions()
 
     def _guard_step(self, st: RootState) -> None:
         """The safety layer: robots whose nominal velocity is at risk fly its safe one for a period."""

@@ -1,0 +1,71 @@
+"""The compiled per-step kernels compute the same maths as the numpy reference (issue 13)."""
+
+import numpy as np
+
+from bmo3d.sim._rot import mat_from_quat
+from bmo3d.sim.quadrotor import (QuadParams, attitude_loop, body_wrench_w, inner_step_kernel, mix,
+                                 motor_lag, outer_loop, pack_inner_params)
+from bmo3d.sim.state import RootState
+from bmo3d.sim.world import build_world
+
+
+def _random_state(rng, n):
+    quat = rng.normal(size=(n, 4))
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    rot = mat_from_quat(quat)
+    st = RootState(pos_w=rng.normal(size=(n, 3)) * 5, quat_wb=quat, rot_wb=rot,
+                   vel_w=rng.normal(size=(n, 3)) * 2, omega_b=rng.normal(size=(n, 3)))
+    return st
+
+
+def test_quadrotor_inner_kernel_matches_numpy():
+    rng = np.random.default_rng(3)
+    p = QuadParams()
+    n = 64
+    st = _random_state(rng, n)
+    mass = np.full(n, p.mass)
+    v_cmd = rng.normal(size=(n, 3))
+    f_w, rot_d = outer_loop(p, mass, st, v_cmd, rng.uniform(-np.pi, np.pi, n))
+    on = rng.random(n) < 0.8
+    omega = rng.uniform(0, p.omega_max, (n, 4))
+    alloc = p.allocation()
+    alloc_inv = np.linalg.inv(alloc)
+    a_up, a_down = 1 - np.exp(-0.004 / p.tau_up), 1 - np.exp(-0.004 / p.tau_down)
+    # numpy reference
+    f_cmd = mix(alloc_inv, attitude_loop(p, st, f_w, rot_d), p.thrust_max) * on[:, None]
+    omega_ref = motor_lag(omega, np.sqrt(f_cmd / p.kf), a_up, a_down)
+    wrench_ref = body_wrench_w(alloc, p.kf * omega_ref**2, st, np.asarray(p.drag_b))
+    # kernel on MuJoCo-shaped arrays (body 0 is the world, robots in shuffled bodies and dofs)
+    body = rng.permutation(n) + 1
+    dof = rng.permutation(n) * 6
+    xmat = np.zeros((n + 1, 9))
+    xmat[body] = st.rot_wb.reshape(n, 9)
+    qvel = np.zeros(6 * n)
+    qvel[dof[:, None] + np.arange(3)] = st.vel_w
+    qvel[dof[:, None] + 3 + np.arange(3)] = st.omega_b
+    xfrc = np.full((n + 1, 6), np.nan)
+    om = omega.copy()
+    inner_step_kernel(xmat, qvel, xfrc, body.astype(np.int64), dof.astype(np.int64), f_w, rot_d, on, om,
+                      pack_inner_params(p, alloc, alloc_inv, a_up, a_down))
+    np.testing.assert_allclose(om, omega_ref, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(xfrc[body], wrench_ref, rtol=1e-10, atol=1e-9)
+    assert np.isnan(xfrc[0]).all()  # rows of other bodies untouched
+
+
+def _fly(n_steps=300):
+    pos = np.column_stack([np.arange(4) * 2.0, np.zeros(4), np.full(4, 2.0)])
+    w = build_world("quadrotor", 4, pos)
+    w.set_targets(pos + np.array([1.0, -0.5, 0.5]))
+    w.step(n_steps)
+    return w
+
+
+def test_quadrotor_kernel_flies_like_numpy_and_is_deterministic():
+    a, b = _fly(), _fly()
+    assert np.array_equal(a.data.qpos, b.data.qpos) and np.array_equal(a.data.qvel, b.data.qvel)
+    # the same flight with the numpy inner loop
+    ref = build_world("quadrotor", 4, np.column_stack([np.arange(4) * 2.0, np.zeros(4), np.full(4, 2.0)]))
+    ref.set_targets(ref.positions() + np.array([1.0, -0.5, 0.5]))
+    ref.driver.use_kernel = False
+    ref.step(300)
+    np.testing.assert_allclose(a.data.qpos, ref.data.qpos, atol=1e-9)
