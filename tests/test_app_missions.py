@@ -5,6 +5,7 @@ Each field type's parameters are validated with one line naming the key, through
 """
 
 import copy
+import re
 import subprocess
 import sys
 import tomllib
@@ -34,9 +35,9 @@ def _summary(name: str, seed: int, *overrides: str) -> dict:
 
 # --- validation ------------------------------------------------------------------------------------
 BAD = [
-    ("quadrotor_forest_fire", ("wind_speed",), -3.0, "field.wind_speed: expected a number >= 0"),
+    ("quadrotor_forest_fire", ("wind_speed",), -3.0, "field.wind_speed: expected a number in [0, 100], got -3.0"),
     ("quadrotor_forest_fire", ("ignitions",), [[900.0, 10.0]], "field.ignitions"),
-    ("satellites_earthquake", ("width_deg",), -1.0, "field.width_deg: expected a number > 0"),
+    ("satellites_earthquake", ("width_deg",), -1.0, "field.width_deg: expected a number in (0, 180], got -1.0"),
     ("satellites_earthquake", ("events",), ["Atlantis"], "field.events"),
     ("sphere_north_pole", ("mode",), "hotspots", "field.mode"),
     ("ship_detection", ("scene", "cloud_cover"), 2.0, "field.scene.cloud_cover: expected a number in"),
@@ -53,7 +54,7 @@ def test_bad_field_value_names_the_key(name, key, value, message):
     for k in key[:-1]:
         node = node[k]
     node[key[-1]] = value
-    with pytest.raises(BmoInputError, match=message.replace("[", r"\[").replace("]", r"\]")) as exc:
+    with pytest.raises(BmoInputError, match=re.escape(message)) as exc:
         mission_from_dict(data, name)
     assert "\n" not in str(exc.value)
 
