@@ -4,7 +4,8 @@ import numpy as np
 
 from bmo3d.sim._rot import mat_from_quat
 from bmo3d.sim.quadrotor import (QuadParams, attitude_loop, body_wrench_w, inner_step_kernel, mix,
-                                 motor_lag, outer_loop, pack_inner_params)
+                                 motor_lag, outer_loop, outer_step_kernel, pack_inner_params,
+                                 velocity_command)
 from bmo3d.sim.state import RootState
 from bmo3d.sim.world import build_world
 
@@ -50,6 +51,36 @@ def test_quadrotor_inner_kernel_matches_numpy():
     np.testing.assert_allclose(om, omega_ref, rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(xfrc[body], wrench_ref, rtol=1e-10, atol=1e-9)
     assert np.isnan(xfrc[0]).all()  # rows of other bodies untouched
+
+
+def test_quadrotor_outer_kernel_matches_numpy():
+    rng = np.random.default_rng(5)
+    p = QuadParams()
+    n = 64
+    st = _random_state(rng, n)
+    st.pos_w[:, 2] = rng.uniform(-0.5, 3.0, n)
+    targets = st.pos_w + rng.normal(size=(n, 3)) * rng.choice([0.1, 3.0], (n, 1))
+    targets[::7, 2] = 0.0
+    guard = rng.random(n) < 0.3
+    v_safe = rng.normal(size=(n, 3))
+    enabled = rng.random(n) < 0.9
+    mass = rng.uniform(1.5, 2.5, n)
+    yaw_d = rng.uniform(-np.pi, np.pi, n)
+    v_cmd = velocity_command(p, st, targets)
+    v_cmd[guard] = v_safe[guard]
+    f_ref, rot_ref = outer_loop(p, mass, st, v_cmd, yaw_d)
+    z_rest = p.rest_height + 0.05
+    on_ref = enabled & ((targets[:, 2] > z_rest) | (st.pos_w[:, 2] > z_rest))
+    body, dof = np.arange(n) + 1, np.arange(n) * 6
+    xpos = np.vstack([np.zeros((1, 3)), st.pos_w])
+    qvel = np.zeros(6 * n)
+    qvel[dof[:, None] + np.arange(3)] = st.vel_w
+    f_w, rot_d, on = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty(n, dtype=bool)
+    prm = np.array([p.kp_pos, p.v_max_xy, p.v_max_z, p.kp_vel, 9.81 * np.tan(p.tilt_max), z_rest])
+    outer_step_kernel(xpos, qvel, body, dof, targets, guard, v_safe, mass, yaw_d, enabled, prm, f_w, rot_d, on)
+    np.testing.assert_allclose(f_w, f_ref, rtol=1e-13, atol=1e-12)
+    np.testing.assert_allclose(rot_d, rot_ref, rtol=1e-12, atol=1e-12)
+    assert np.array_equal(on, on_ref)
 
 
 def _fly(n_steps=300):

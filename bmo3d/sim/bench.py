@@ -44,33 +44,61 @@ def _world(kind: str, n: int, safety: bool = True):
     return world
 
 
+def _timed(world, steps: int, repeats: int, bare: bool) -> float:
+    """Best-of-``repeats`` simulated seconds per wall second of ``steps`` steps: the World's step (robots
+    under their controllers) or, with ``bare``, plain ``mj_step`` of the same scene with the wrench
+    (``xfrc_applied``) and any actuator controls held fixed."""
+    import mujoco  # noqa: PLC0415
+
+    m, d, best = world.model, world.data, 0.0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        if bare:
+            for _ in range(steps):
+                mujoco.mj_step(m, d)
+        else:
+            world.step(steps)
+        best = max(best, steps * world.dt / (time.perf_counter() - t0))
+    return best
+
+
+def _steps(world, n: int, sim_seconds: float | None) -> int:
+    if sim_seconds is None:
+        sim_seconds = 0.2 if n >= 500 else 0.5
+    return max(1, int(round(sim_seconds / world.dt)))
+
+
 def real_time_factor(kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5,
                      safety: bool = True) -> float:
     """Best-of-``repeats`` simulated seconds per wall second for ``n`` robots of ``kind``."""
     world = _world(kind, n, safety)
-    if sim_seconds is None:
-        sim_seconds = 0.2 if n >= 500 else 0.5
-    steps = max(1, int(round(sim_seconds / world.dt)))
+    steps = _steps(world, n, sim_seconds)
     world.step(max(1, steps // 5))  # warm-up
-    best = 0.0
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        world.step(steps)
-        wall = time.perf_counter() - t0
-        best = max(best, steps * world.dt / wall)
-    return best
+    return _timed(world, steps, repeats, bare=False)
+
+
+def bare_mujoco_factor(kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5) -> float:
+    """Best-of-``repeats`` real-time factor of bare ``mj_step`` on the same scene as
+    :func:`real_time_factor`, its wrench fixed at what the controllers last wrote: the cost inside
+    MuJoCo alone (the rest of the World's step is the overhead outside it)."""
+    world = _world(kind, n, True)
+    steps = _steps(world, n, sim_seconds)
+    world.step(max(1, steps // 5))  # warm-up under the controllers: realistic wrench and contacts
+    return _timed(world, steps, repeats, bare=True)
 
 
 def bench_physics(counts: dict | None = None, sim_seconds: float | None = None, repeats: int = 5) -> dict:
-    """``{"real_time_factor": {kind: {str(n): x}}, "without_safety": {...}, "dt": {kind: s}}``: robots
-    under their controllers with the safety layer (the default) and without it."""
+    """``{"real_time_factor": {kind: {str(n): x}}, "without_safety": {...}, "bare_mujoco": {...},
+    "dt": {kind: s}}``: robots under their controllers with the safety layer (the default), without it,
+    and bare ``mj_step`` of the same scene with the wrench fixed (MuJoCo's share of the time)."""
     counts = DEFAULT_COUNTS if counts is None else counts
-    out: dict = {"real_time_factor": {}, "without_safety": {}, "dt": {}}
+    out: dict = {"real_time_factor": {}, "without_safety": {}, "bare_mujoco": {}, "dt": {}}
     for kind, ns in counts.items():
         ns = (ns,) if isinstance(ns, int) else tuple(ns)
         out["real_time_factor"][kind] = {str(n): real_time_factor(kind, n, sim_seconds, repeats) for n in ns}
         out["without_safety"][kind] = {str(n): real_time_factor(kind, n, sim_seconds, repeats, safety=False)
                                        for n in ns}
+        out["bare_mujoco"][kind] = {str(n): bare_mujoco_factor(kind, n, sim_seconds, repeats) for n in ns}
         out["dt"][kind] = _world(kind, 1).dt
     return out
 
@@ -116,12 +144,14 @@ def bench_actuation(counts=(100, 500), repeats: int = 3) -> dict:
 
 def format_table(result: dict) -> str:
     """A plain-text table of a :func:`bench_physics` result."""
-    lines = [f"{'robot':<10} {'N':>6} {'dt (s)':>8} {'x real time':>12} {'without safety':>15}"]
+    lines = [f"{'robot':<10} {'N':>6} {'dt (s)':>8} {'x real time':>12} {'without safety':>15}"
+             f" {'bare MuJoCo':>12}"]
     for kind, by_n in result["real_time_factor"].items():
         dt = result.get("dt", {}).get(kind, float("nan"))
         for n, x in by_n.items():
-            bare = result.get("without_safety", {}).get(kind, {}).get(n, float("nan"))
-            lines.append(f"{kind:<10} {n:>6} {dt:>8.4f} {x:>12.1f} {bare:>15.1f}")
+            unsafe = result.get("without_safety", {}).get(kind, {}).get(n, float("nan"))
+            bare = result.get("bare_mujoco", {}).get(kind, {}).get(n, float("nan"))
+            lines.append(f"{kind:<10} {n:>6} {dt:>8.4f} {x:>12.1f} {unsafe:>15.1f} {bare:>12.1f}")
     return "\n".join(lines)
 
 

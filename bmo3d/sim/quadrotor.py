@@ -183,6 +183,51 @@ def inner_step_kernel(xmat, qvel, xfrc, body, dof, f_w, rot_d, on, omega, prm): 
             xfrc[b, 3 + rr] = (r[3 * rr] * u[1] + r[3 * rr + 1] * u[2]) + r[3 * rr + 2] * u[3]
 
 
+@numba.njit(cache=True, fastmath=False)
+def outer_step_kernel(xpos, qvel, body, dof, targets_w, guard, v_safe_w, mass, yaw_d, enabled, prm,
+                      f_w, rot_d, on):  # pragma: no cover
+    """The 50 Hz loop for every vehicle, in place: :func:`velocity_command` (or ``v_safe_w`` for robots
+    in ``guard``), :func:`outer_loop` into ``f_w`` / ``rot_d`` and :meth:`QuadrotorDriver.powered` into
+    ``on``. ``prm`` = (kp_pos, v_max_xy, v_max_z, kp_vel, g tan(tilt_max), z_rest)."""
+    kp_pos, vxy, vz, kp_vel, a_max, z_rest = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5]
+    for i in range(body.shape[0]):
+        b = body[i]
+        a = dof[i]
+        if guard[i]:
+            c0, c1, c2 = v_safe_w[i, 0], v_safe_w[i, 1], v_safe_w[i, 2]
+        else:
+            c0 = kp_pos * (targets_w[i, 0] - xpos[b, 0])
+            c1 = kp_pos * (targets_w[i, 1] - xpos[b, 1])
+            c2 = kp_pos * (targets_w[i, 2] - xpos[b, 2])
+            sc = min(1.0, vxy / max(np.sqrt(c0 * c0 + c1 * c1), 1e-9))
+            c0 *= sc
+            c1 *= sc
+            c2 = min(max(c2, -vz), vz)
+        a0 = kp_vel * (c0 - qvel[a])
+        a1 = kp_vel * (c1 - qvel[a + 1])
+        a2 = kp_vel * (c2 - qvel[a + 2])
+        sc = min(1.0, a_max / max(np.sqrt(a0 * a0 + a1 * a1), 1e-9))
+        a0 *= sc
+        a1 *= sc
+        a2 = max(a2, -0.8 * GRAVITY) + GRAVITY
+        f0, f1, f2 = mass[i] * a0, mass[i] * a1, mass[i] * a2
+        f_w[i, 0], f_w[i, 1], f_w[i, 2] = f0, f1, f2
+        nf = np.sqrt((f0 * f0 + f1 * f1) + f2 * f2)
+        b30, b31, b32 = f0 / nf, f1 / nf, f2 / nf
+        y0, y1 = np.cos(yaw_d[i]), np.sin(yaw_d[i])
+        b20 = b31 * 0.0 - b32 * y1  # cross(b3, (cos, sin, 0))
+        b21 = b32 * y0 - b30 * 0.0
+        b22 = b30 * y1 - b31 * y0
+        nb = np.sqrt((b20 * b20 + b21 * b21) + b22 * b22)
+        b20, b21, b22 = b20 / nb, b21 / nb, b22 / nb
+        rot_d[i, 0, 0] = b21 * b32 - b22 * b31  # b1 = cross(b2, b3)
+        rot_d[i, 1, 0] = b22 * b30 - b20 * b32
+        rot_d[i, 2, 0] = b20 * b31 - b21 * b30
+        rot_d[i, 0, 1], rot_d[i, 1, 1], rot_d[i, 2, 1] = b20, b21, b22
+        rot_d[i, 0, 2], rot_d[i, 1, 2], rot_d[i, 2, 2] = b30, b31, b32
+        on[i] = enabled[i] and (targets_w[i, 2] > z_rest or xpos[b, 2] > z_rest)
+
+
 def pack_inner_params(p: QuadParams, alloc: np.ndarray, alloc_inv: np.ndarray, a_up: float,
                       a_down: float) -> np.ndarray:
     """The constants :func:`inner_step_kernel` reads, packed into one array."""
@@ -223,6 +268,8 @@ class QuadrotorDriver:
         self._body = np.asarray(scene.root_body_ids, dtype=np.int64)
         self._dof = np.asarray(scene.dof_adr, dtype=np.int64)
         self._prm = pack_inner_params(self.p, self.alloc, self.alloc_inv, self.a_up, self.a_down)
+        self._prm_outer = np.array([self.p.kp_pos, self.p.v_max_xy, self.p.v_max_z, self.p.kp_vel,
+                                    GRAVITY * np.tan(self.p.tilt_max), self.ground_z + self.p.rest_height + 0.05])
 
     def reset(self, st: RootState, yaw: np.ndarray) -> None:
         self.yaw_d = np.asarray(yaw, dtype=float).copy()
@@ -249,16 +296,24 @@ class QuadrotorDriver:
 
     def control(self, data, st: RootState, targets_w, enabled, guard, v_safe_w, step: int) -> None:
         """One physics step of control; robots in ``guard`` fly the safety layer's ``v_safe_w``."""
+        fast = self.use_kernel and self.omega.flags.c_contiguous and self.omega.dtype == np.float64
         if step % self.p.outer_every == 0:
-            v_cmd = velocity_command(self.p, st, targets_w)
-            v_cmd[guard] = v_safe_w[guard]
-            self.f_w, self.rot_d = outer_loop(self.p, self.mass, st, v_cmd, self.yaw_d)
-            self.on = self.powered(st, targets_w, enabled)
-        xmat, qvel, xfrc = data.xmat, data.qvel, data.xfrc_applied
-        if self.use_kernel and self.omega.flags.c_contiguous and self.f_w.flags.c_contiguous \
-                and self.rot_d.flags.c_contiguous:
-            inner_step_kernel(xmat, qvel, xfrc, self._body, self._dof, self.f_w, self.rot_d, self.on,
-                              self.omega, self._prm)
+            if fast:
+                self._prm_outer[5] = self.ground_z + self.p.rest_height + 0.05
+                self.f_w, self.rot_d, self.on = np.empty((self.n, 3)), np.empty((self.n, 3, 3)), \
+                    np.empty(self.n, dtype=bool)
+                outer_step_kernel(data.xpos, data.qvel, self._body, self._dof, np.asarray(targets_w, dtype=float),
+                                  np.asarray(guard, dtype=bool), np.asarray(v_safe_w, dtype=float), self.mass,
+                                  np.asarray(self.yaw_d, dtype=float), np.asarray(enabled, dtype=bool),
+                                  self._prm_outer, self.f_w, self.rot_d, self.on)
+            else:
+                v_cmd = velocity_command(self.p, st, targets_w)
+                v_cmd[guard] = v_safe_w[guard]
+                self.f_w, self.rot_d = outer_loop(self.p, self.mass, st, v_cmd, self.yaw_d)
+                self.on = self.powered(st, targets_w, enabled)
+        if fast and self.f_w.flags.c_contiguous and self.rot_d.flags.c_contiguous:
+            inner_step_kernel(data.xmat, data.qvel, data.xfrc_applied, self._body, self._dof, self.f_w,
+                              self.rot_d, self.on, self.omega, self._prm)
         else:
             self.control_inner_numpy(data, st)
 
