@@ -100,3 +100,29 @@ def test_quadrotor_kernel_flies_like_numpy_and_is_deterministic():
     ref.driver.use_kernel = False
     ref.step(300)
     np.testing.assert_allclose(a.data.qpos, ref.data.qpos, atol=1e-9)
+
+
+def _crowd(filtered: bool):
+    # two head-on pairs without the safety layer, two landing, two hovering far away
+    pos = np.array([[0, 0, 2.0], [3, 0, 2.0], [0, 4, 2.0], [3, 4.3, 2.0], [10, 0, 1.0], [12, 0, 0.5],
+                    [20, 20, 3.0], [30, 20, 3.0]])
+    w = build_world("quadrotor", len(pos), pos, safety=False)
+    if not filtered:
+        w._contact_filter = None
+    tgt = pos.copy()
+    tgt[0, 0], tgt[1, 0], tgt[2, 0], tgt[3, 0] = 3.0, 0.0, 3.0, 0.0
+    tgt[4, 2] = tgt[5, 2] = 0.0
+    w.set_targets(tgt)
+    w.step(500)
+    w.data.qvel[w._idx.vel[6]] = [0.0, 0.0, -30.0]  # a hand-made dive: refreshes the filter
+    w.step(150)
+    return w
+
+
+def test_contact_filter_changes_nothing_but_the_work():
+    a, b = _crowd(True), _crowd(False)
+    cf = a._contact_filter
+    assert cf is not None and cf.active and b._contact_filter is None
+    assert a.collision_events == b.collision_events and a.collision_events >= 1
+    assert np.array_equal(a.data.qpos, b.data.qpos) and np.array_equal(a.data.qvel, b.data.qvel)
+    assert not cf.live.all()  # the far hover was skipped by the broad phase

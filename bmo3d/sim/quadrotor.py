@@ -290,6 +290,12 @@ class QuadrotorDriver:
         """Per-axis velocity bound the position loop can always fly."""
         return min(self.p.v_max_xy / np.sqrt(2.0), self.p.v_max_z)
 
+    def accel_bound(self) -> float:
+        """m/s^2, twice a bound on any vehicle's acceleration without contacts (full thrust, gravity,
+        rotor drag up to 10 m/s): the contact filter's motion bound."""
+        m = float(self.mass.min()) if self.n else self.p.mass
+        return 2.0 * ((4.0 * self.p.thrust_max + 10.0 * max(self.p.drag_b)) / m + GRAVITY)
+
     def nominal_velocity(self, data, st: RootState, targets_w) -> np.ndarray:
         """(N, 3) the velocity each vehicle would fly toward its waypoint."""
         return velocity_command(self.p, st, targets_w)

@@ -71,3 +71,114 @@ def contact_pairs(data, geom_robot: np.ndarray, n: int) -> np.ndarray:
         return np.zeros(0, dtype=np.int64)
     rob = np.sort(rob[keep], axis=1).astype(np.int64)
     return np.unique(rob[:, 0] * n + rob[:, 1])
+
+
+class ContactFilter:
+    """Collision filtering for MuJoCo's broad phase: only robots that can touch something are tested.
+
+    Every ``horizon`` physics steps, a robot whose collision geoms cannot reach the floor or another
+    robot within the next ``horizon`` steps (bounding spheres grown by ``|v| T + a_max T^2``, which
+    bounds the motion of a semi-implicit Euler step under any acceleration up to ``a_max``) has its
+    geoms' and body's ``contype`` / ``conaffinity`` set to 0; the others keep their compiled values. A
+    robot so filtered could not have made a contact (zero margins), so the motion and the contacts are
+    exactly those of the unfiltered scene. It only switches on when robots' collision geoms all sit on
+    their root bodies and the world's only collision geoms are flat planes (the arena's floor);
+    otherwise :attr:`active` is False and :meth:`update` does nothing.
+    """
+
+    def __init__(self, model, geom_robot: np.ndarray, body_ids: np.ndarray, qpos_adr: np.ndarray,
+                 dof_adr: np.ndarray, a_max: float, horizon: int = 10):
+        import mujoco  # noqa: PLC0415
+
+        self.model = model
+        self.n = len(body_ids)
+        self.horizon = int(horizon)
+        self.a_max = float(a_max)
+        geom_robot = np.asarray(geom_robot)
+        coll = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+        world = np.flatnonzero(coll & (geom_robot < 0))
+        self.geoms = np.flatnonzero(coll & (geom_robot >= 0))
+        self.owner = geom_robot[self.geoms]
+        body_ids = np.asarray(body_ids, dtype=int)
+        planes = all(model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE and model.geom_bodyid[g] == 0
+                     and np.allclose(model.geom_quat[g], [1, 0, 0, 0]) and model.geom_margin[g] == 0
+                     for g in world)
+        on_root = bool(np.all(model.geom_bodyid[self.geoms] == body_ids[self.owner]))
+        margins = bool(np.all(model.geom_margin[self.geoms] == 0))
+        self.active = bool(self.n >= 1 and len(self.geoms) and planes and on_root and margins
+                           and model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER)
+        self.floor_z = float(np.max(model.geom_pos[world, 2])) if len(world) else -np.inf
+        reach = np.linalg.norm(model.geom_pos[self.geoms], axis=1) + model.geom_rbound[self.geoms]
+        self.radius = np.zeros(self.n)
+        np.maximum.at(self.radius, self.owner, reach)  # (N,) body origin to the farthest collision point
+        self.bodies = body_ids
+        self.ct0, self.ca0 = model.geom_contype[self.geoms].copy(), model.geom_conaffinity[self.geoms].copy()
+        self.bt0, self.ba0 = model.body_contype[body_ids].copy(), model.body_conaffinity[body_ids].copy()
+        self.pos_idx = np.asarray(qpos_adr, dtype=int)[:, None] + np.arange(3)
+        self.vel_idx = np.asarray(dof_adr, dtype=int)[:, None] + np.arange(3)
+        self.live = np.ones(self.n, dtype=bool)  # robots tested by the broad phase now
+        self._countdown = 0
+        self._qpos = self._qvel = None
+
+    def live_mask(self, pos: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
+        """(N,) robots that may touch the floor or another robot within ``horizon`` steps of ``dt``.
+
+        First the robots whose grown spheres reach the floor or each other; those may collide and be
+        pushed, at most to the sum of their speed and twice the fastest such robot's speed (soft,
+        damped contacts do not bounce faster than the bodies met), so their spheres grow by that too
+        and any robot they reach is tested as well."""
+        t = self.horizon * dt
+        speed = np.linalg.norm(vel, axis=1)
+        grow = self.a_max * t * t
+        reach = self.radius + speed * t + grow
+        live = pos[:, 2] - self.floor_z <= reach * (1.0 + 1e-9) + 1e-9
+        if self.n < 2:
+            return live
+        pairs = _close_pairs(pos, 2.0 * float(reach.max()) * (1.0 + 1e-9) + 1e-9)
+        if len(pairs):
+            i, j = pairs[:, 0], pairs[:, 1]
+            near = np.linalg.norm(pos[i] - pos[j], axis=1) <= (reach[i] + reach[j]) * (1.0 + 1e-9) + 1e-9
+            live[i[near]] = True
+            live[j[near]] = True
+        if live.any() and not live.all():
+            kick = 2.0 * float(speed[live].max()) + self.a_max * t
+            pushed = np.where(live, reach + kick * t, reach)
+            pairs = _close_pairs(pos, 2.0 * float(pushed.max()) * (1.0 + 1e-9) + 1e-9)
+            if len(pairs):
+                i, j = pairs[:, 0], pairs[:, 1]
+                near = (np.linalg.norm(pos[i] - pos[j], axis=1) <= (pushed[i] + pushed[j]) * (1.0 + 1e-9) + 1e-9) \
+                    & (live[i] | live[j])
+                live[i[near]] = True
+                live[j[near]] = True
+        return live
+
+    def apply(self, live: np.ndarray) -> None:
+        m, on = self.model, live[self.owner]
+        m.geom_contype[self.geoms] = np.where(on, self.ct0, 0)
+        m.geom_conaffinity[self.geoms] = np.where(on, self.ca0, 0)
+        m.body_contype[self.bodies] = np.where(live, self.bt0, 0)
+        m.body_conaffinity[self.bodies] = np.where(live, self.ba0, 0)
+        self.live = live
+
+    def restore(self) -> None:
+        """Every robot tested again (the compiled filtering)."""
+        self.apply(np.ones(self.n, dtype=bool))
+
+    def begin(self, data) -> None:
+        """Call at the start of a batch of steps: a state changed from outside since :meth:`end`
+        (robots moved or given velocities by hand) refreshes the filter at the next step."""
+        if self._qpos is None or not (np.array_equal(self._qpos, data.qpos) and np.array_equal(self._qvel, data.qvel)):
+            self._countdown = 0
+
+    def end(self, data) -> None:
+        if self.active:
+            self._qpos, self._qvel = data.qpos.copy(), data.qvel.copy()
+
+    def before_step(self, data, dt: float) -> None:
+        """Call before each ``mj_step1``: refreshes the filter every ``horizon`` steps."""
+        if not self.active:
+            return
+        if self._countdown <= 0:
+            self.apply(self.live_mask(data.qpos[self.pos_idx], data.qvel[self.vel_idx], dt))
+            self._countdown = self.horizon
+        self._countdown -= 1

@@ -179,7 +179,19 @@ class World:
         """Advance ``n`` physics steps, running the controllers before each one."""
         m, d, idx = self.model, self.data, self._idx
         step1, step2, control, every = mujoco.mj_step1, mujoco.mj_step2, self.driver.control, self._every
+        cf = self.__dict__.get("_contact_filter", False)  # broad-phase filtering, built at the first step
+        if cf is False:
+            from bmo3d.sim.separation import ContactFilter  # noqa: PLC0415
+
+            bound = getattr(self.driver, "accel_bound", None)
+            cf = None if bound is None else ContactFilter(m, self.scene.geom_robot, self.scene.root_body_ids,
+                                                          self.scene.qpos_adr, self.scene.dof_adr, bound())
+            self._contact_filter = cf = cf if cf is not None and cf.active else None
+        if cf is not None:
+            cf.begin(d)
         for _ in range(int(n)):
+            if cf is not None:
+                cf.before_step(d, self.dt)
             step1(m, d)  # kinematics of the current state: xpos / xmat are now current
             st = idx.read_lazy(d)  # fields gathered when first used, all before mj_step2
             if self._refilter or self._steps % every == 0:
@@ -190,6 +202,8 @@ class World:
             self._steps += 1
             if d.ncon or len(self._pairs):
                 self._update_collisions()
+        if cf is not None:
+            cf.end(d)
 
     def _guard_step(self, st: RootState) -> None:
         """The safety layer: robots whose nominal velocity is at risk fly its safe one for a period."""
