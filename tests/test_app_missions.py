@@ -124,6 +124,7 @@ def test_forest_fire_quadrotors_detect_both_ignitions(seed):
     assert all(i["first_detection_s"] is not None for i in fire["ignitions"])
     assert len(fire["series"]["t_s"]) == len(fire["series"]["clusters_with_drone"]) >= 3
     assert s["sources"] and all(len(src["position"]) == 3 for src in s["sources"])
+    assert s["collisions"] == 0 and s["min_separation_m"] >= 0.9 * 4.0  # the mission's min_separation
 
 
 # --- drift -----------------------------------------------------------------------------------------
@@ -133,3 +134,4 @@ def test_waterbots_follow_both_drifting_patches():
     assert s["sources_detected"] == 2, s["sources"]
     te = s["tracking_error_m"]
     assert te["mean_second_half"] < 2.5 and te["final"] < 2.0, te  # patches sigma0 5 m, drifting 0.02 m/s
+    assert s["collisions"] == 0 and s["min_separation_m"] >= 0.9 * 1.0
