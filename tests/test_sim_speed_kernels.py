@@ -126,3 +126,21 @@ def test_contact_filter_changes_nothing_but_the_work():
     assert a.collision_events == b.collision_events and a.collision_events >= 1
     assert np.array_equal(a.data.qpos, b.data.qpos) and np.array_equal(a.data.qvel, b.data.qvel)
     assert not cf.live.all()  # the far hover was skipped by the broad phase
+
+
+def _sail(use_kernel: bool):
+    pos = np.column_stack([np.arange(5) * 1.5, np.zeros(5), np.zeros(5)])
+    w = build_world("waterbot", 5, pos, yaws=np.linspace(-2, 2, 5))
+    w.driver.use_kernel = use_kernel
+    w.data.qvel[w._idx.omega[1]] = [0.5, -0.3, 0.2]  # a rocking start: pipes in and out of the water
+    w.set_targets(pos + np.array([1.0, 0.7, 0.0]))
+    w.step(400)
+    return w
+
+
+def test_waterbot_kernel_sails_like_numpy_and_is_deterministic():
+    a, b, ref = _sail(True), _sail(True), _sail(False)
+    assert np.array_equal(a.data.qpos, b.data.qpos) and np.array_equal(a.data.qvel, b.data.qvel)
+    np.testing.assert_allclose(a.data.qpos, ref.data.qpos, atol=1e-9)
+    np.testing.assert_allclose(a.driver.prop_thrust, ref.driver.prop_thrust, atol=1e-7)
+    assert np.abs(a.driver.prop_thrust).max() > 0.0

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy.optimize import brentq
 
@@ -127,11 +128,126 @@ def allocate(b_pinv: np.ndarray, wrench_b: np.ndarray, f_max: float) -> np.ndarr
     return f / scale
 
 
+@numba.njit(cache=True, fastmath=False)
+def _segment_area1(r, h):  # pragma: no cover
+    h = min(max(h, 0.0), 2.0 * r)
+    c = r - h
+    return r * r * np.arccos(min(max(c / r, -1.0), 1.0)) - c * np.sqrt(max(2.0 * r * h - h * h, 0.0))
+
+
+@numba.njit(cache=True, fastmath=False)
+def control_kernel(xpos, xmat, xipos, qvel, xfrc, body, dof, targets_w, guard, v_safe_w, enabled, mass, izz,
+                   yaw_d, pts_b, lengths, prop_pos_b, prop_dir_b, b_pinv, prm, prop_thrust):  # pragma: no cover
+    """One physics step for every waterbot, in place: :func:`hydro_wrench_w`, :func:`velocity_command`
+    (``v_safe_w`` for robots in ``guard``), :func:`waypoint_wrench_b`, :func:`allocate`, the
+    propeller wrench, written into ``xfrc`` rows ``body`` and ``prop_thrust``. ``prm`` = (r, water_z,
+    rho g, kp / kd, v_max, kd, yaw_wn^2, 2 zeta wn, thrust_max, damp_lin (3), damp_quad (3),
+    damp_rot_lin (3), damp_rot_quad (3))."""
+    r_pipe, wz, rho_g, kpkd, v_max, kd, wn2, zw, f_max = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], \
+        prm[6], prm[7], prm[8]
+    npts = pts_b.shape[0]
+    full = np.pi * r_pipe ** 2 * npts
+    f = np.empty(4)
+    out = np.empty(6)
+    for i in range(body.shape[0]):
+        b = body[i]
+        a = dof[i]
+        rm = xmat[b]
+        px, py, pz = xpos[b, 0], xpos[b, 1], xpos[b, 2]
+        cx, cy, cz = xipos[b, 0], xipos[b, 1], xipos[b, 2]
+        # hydrostatics
+        fzs = 0.0
+        mx = 0.0
+        my = 0.0
+        asum = 0.0
+        for k in range(npts):
+            q0, q1, q2 = pts_b[k, 0], pts_b[k, 1], pts_b[k, 2]
+            wx = px + ((rm[0] * q0 + rm[1] * q1) + rm[2] * q2)
+            wy = py + ((rm[3] * q0 + rm[4] * q1) + rm[5] * q2)
+            wzp = pz + ((rm[6] * q0 + rm[7] * q1) + rm[8] * q2)
+            area = _segment_area1(r_pipe, r_pipe + (wz - wzp))
+            fz = rho_g * area * lengths[k]
+            fzs += fz
+            mx += (wy - cy) * fz
+            my += (wx - cx) * fz
+            asum += area
+        wet = min(max(asum / full, 0.0), 1.0) * 2.0
+        wet = min(wet, 1.0)
+        v0, v1, v2 = qvel[a], qvel[a + 1], qvel[a + 2]
+        w0, w1, w2 = qvel[a + 3], qvel[a + 4], qvel[a + 5]
+        vb0 = (v0 * rm[0] + v1 * rm[3]) + v2 * rm[6]
+        vb1 = (v0 * rm[1] + v1 * rm[4]) + v2 * rm[7]
+        vb2 = (v0 * rm[2] + v1 * rm[5]) + v2 * rm[8]
+        fb0 = -wet * (prm[9] * vb0 + prm[12] * abs(vb0) * vb0)
+        fb1 = -wet * (prm[10] * vb1 + prm[13] * abs(vb1) * vb1)
+        fb2 = -wet * (prm[11] * vb2 + prm[14] * abs(vb2) * vb2)
+        tb0 = -wet * (prm[15] * w0 + prm[18] * abs(w0) * w0)
+        tb1 = -wet * (prm[16] * w1 + prm[19] * abs(w1) * w1)
+        tb2 = -wet * (prm[17] * w2 + prm[20] * abs(w2) * w2)
+        out[0] = 0.0 + ((rm[0] * fb0 + rm[1] * fb1) + rm[2] * fb2)
+        out[1] = 0.0 + ((rm[3] * fb0 + rm[4] * fb1) + rm[5] * fb2)
+        out[2] = fzs + ((rm[6] * fb0 + rm[7] * fb1) + rm[8] * fb2)
+        out[3] = mx + ((rm[0] * tb0 + rm[1] * tb1) + rm[2] * tb2)
+        out[4] = -my + ((rm[3] * tb0 + rm[4] * tb1) + rm[5] * tb2)
+        out[5] = 0.0 + ((rm[6] * tb0 + rm[7] * tb1) + rm[8] * tb2)
+        # waypoint controller
+        if guard[i]:
+            d0, d1 = v_safe_w[i, 0], v_safe_w[i, 1]
+        else:
+            d0 = kpkd * (targets_w[i, 0] - px)
+            d1 = kpkd * (targets_w[i, 1] - py)
+            sc = min(1.0, v_max / max(np.sqrt(d0 * d0 + d1 * d1), 1e-9))
+            d0 *= sc
+            d1 *= sc
+        g0 = mass[i] * kd * (d0 - v0)
+        g1 = mass[i] * kd * (d1 - v1)
+        yaw = np.arctan2(rm[3], rm[0])
+        c, s = np.cos(yaw), np.sin(yaw)
+        mz = izz[i] * (wn2 * (((yaw_d[i] - yaw) + np.pi) % (2.0 * np.pi) - np.pi) - zw * w2)
+        u0, u1, u2 = c * g0 + s * g1, -s * g0 + c * g1, mz
+        fmax_abs = 0.0
+        for k in range(4):
+            f[k] = (u0 * b_pinv[k, 0] + u1 * b_pinv[k, 1]) + u2 * b_pinv[k, 2]
+            fmax_abs = max(fmax_abs, abs(f[k]))
+        scale = max(1.0, fmax_abs / f_max)
+        en = 1.0 if enabled[i] else 0.0
+        sf0 = 0.0
+        sf1 = 0.0
+        sf2 = 0.0
+        st0 = 0.0
+        st1 = 0.0
+        st2 = 0.0
+        for k in range(4):
+            fk = f[k] / scale * en
+            prop_thrust[i, k] = fk
+            e0, e1, e2 = fk * prop_dir_b[k, 0], fk * prop_dir_b[k, 1], fk * prop_dir_b[k, 2]
+            fw0 = (rm[0] * e0 + rm[1] * e1) + rm[2] * e2
+            fw1 = (rm[3] * e0 + rm[4] * e1) + rm[5] * e2
+            fw2 = (rm[6] * e0 + rm[7] * e1) + rm[8] * e2
+            q0, q1, q2 = prop_pos_b[k, 0], prop_pos_b[k, 1], prop_pos_b[k, 2]
+            ax = px + ((rm[0] * q0 + rm[1] * q1) + rm[2] * q2) - cx
+            ay = py + ((rm[3] * q0 + rm[4] * q1) + rm[5] * q2) - cy
+            az = pz + ((rm[6] * q0 + rm[7] * q1) + rm[8] * q2) - cz
+            sf0 += fw0
+            sf1 += fw1
+            sf2 += fw2
+            st0 += ay * fw2 - az * fw1
+            st1 += az * fw0 - ax * fw2
+            st2 += ax * fw1 - ay * fw0
+        xfrc[b, 0] = out[0] + sf0
+        xfrc[b, 1] = out[1] + sf1
+        xfrc[b, 2] = out[2] + sf2
+        xfrc[b, 3] = out[3] + st0
+        xfrc[b, 4] = out[4] + st1
+        xfrc[b, 5] = out[5] + st2
+
+
 class WaterbotDriver:
     """Hydrostatics, damping and the waypoint controller for N waterbots."""
 
     kind = "waterbot"
     params = WaterbotParams()
+    use_kernel = True  # the compiled step; False runs the numpy reference (same maths)
 
     def __init__(self, scene, dt: float, params: WaterbotParams | None = None):
         self.p = params or WaterbotParams()
@@ -144,6 +260,12 @@ class WaterbotDriver:
         self.b_pinv = np.linalg.pinv(b)
         self.yaw_d = np.zeros(scene.n)
         self.prop_thrust = np.zeros((scene.n, 4))  # (N, 4) N, for viewers and tests
+        self._body = np.asarray(ids, dtype=np.int64)
+        self._dof = np.asarray(scene.dof_adr, dtype=np.int64)
+        p = self.p
+        self._prm = np.array([p.pipe_radius, p.water_z, p.rho * GRAVITY, p.kp / p.kd, p.v_max, p.kd,
+                              p.yaw_wn**2, 2 * p.yaw_zeta * p.yaw_wn, p.thrust_max, *p.damp_lin, *p.damp_quad,
+                              *p.damp_rot_lin, *p.damp_rot_quad], dtype=float)
 
     @staticmethod
     def frame_z(z: np.ndarray) -> np.ndarray:
@@ -175,6 +297,14 @@ class WaterbotDriver:
 
     def control(self, data, st: RootState, targets_w, enabled, guard, v_safe_w, step: int) -> None:
         """One physics step; waterbots in ``guard`` sail the safety layer's ``v_safe_w``."""
+        if self.use_kernel:
+            self.prop_thrust = np.empty((len(self._body), 4))
+            control_kernel(data.xpos, data.xmat, data.xipos, data.qvel, data.xfrc_applied, self._body, self._dof,
+                           np.asarray(targets_w, dtype=float), np.asarray(guard, dtype=bool),
+                           np.asarray(v_safe_w, dtype=float), np.asarray(enabled, dtype=bool), self.mass,
+                           self.izz, np.asarray(self.yaw_d, dtype=float), self.pts_b, self.lengths,
+                           self.prop_pos_b, self.prop_dir_b, self.b_pinv, self._prm, self.prop_thrust)
+            return
         ids = self.scene.root_body_ids
         com_w = data.xipos[ids]
         wrench = hydro_wrench_w(self.p, st, com_w, self.pts_b, self.lengths)
