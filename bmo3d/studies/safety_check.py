@@ -56,13 +56,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     jobs = [(m, s) for m in a.missions.split(",") for s in range(a.seeds)]
+    rows = []
     with ProcessPoolExecutor(a.workers) as pool:
-        rows = list(pool.map(run_one, jobs))
+        for r in pool.map(run_one, jobs):  # in order, each as soon as it and those before it are done
+            rows.append(r)
+            if not a.json:
+                print(" ".join(f"{k}={v}" for k, v in r.items()), flush=True)
     if a.json:
         print(json.dumps(rows))
-    else:
-        for r in rows:
-            print(" ".join(f"{k}={v}" for k, v in r.items()), flush=True)
     return 1 if any(r["collisions"] for r in rows) else 0
 
 
