@@ -3,9 +3,13 @@
 Quadrotors hover at their start points; waterbots head for a waypoint 1 m away; Bflybots run a 10 cm
 turn-and-drive step. Each figure is the best of ``repeats`` timed chunks (the machine is shared).
 
-Measured 2026-12-13 on the shared 2-core development machine (load average 4-6 from other work),
-MuJoCo 4.0.1, dt = 4 ms, one thread: quadrotors 10 / 100 / 1000: ~35-58x / ~21x / ~3.2x real time;
-waterbots 100: ~7.7x; Bflybots 100: ~6.2x.
+Measured 2026-12-15 on the shared 2-core development machine (load average ~3 from other work),
+MuJoCo 4.0.1, dt = 4 ms, one thread (numba kernels for the quadrotor and waterbot controllers, the
+contact filter for quadrotors): quadrotors 10 / 100 / 1000: ~250x / ~70x / ~3.7-5.5x real time (bare
+MuJoCo on the same scenes ~540-830x / ~110x / ~10x); waterbots 100: ~32-36x (bare ~51x); Bflybots 100:
+~5.5-5.8x (bare ~7.9x: MuJoCo's contacts and solver are most of it). Before the kernels (2026-12-13,
+load 4-6): ~35-58x / ~21x / ~3.2x, waterbots ~7.7x, Bflybots ~6.2x. ``bare MuJoCo`` is ``mj_step`` of
+the same scene after the warm-up, its wrench and controls held: the gap to it is the work outside MuJoCo.
 
 ``bench_actuation`` is the measurement behind writing rotor wrenches into ``xfrc_applied``: bare
 ``mj_step`` with four per-rotor site actuators per quadrotor against the summed wrench. Same machine:
