@@ -47,7 +47,7 @@ class SafetySpec:
 SAFETY = {
     "quadrotor": SafetySpec(1.5, gamma=2.0, every=10),  # 25 Hz at dt = 4 ms
     "waterbot": SafetySpec(1.0, gamma=1.0, every=10),
-    "bflybot": SafetySpec(0.22, gamma=1.0, every=2),  # 125 Hz: the wheel servos lag
+    "bflybot": SafetySpec(0.22, gamma=1.0, every=10),
 }
 MIN_SEPARATION = {kind: spec.min_separation for kind, spec in SAFETY.items()}
 #: A robot the safety layer has held still this long (s) is as close to its target as it can get.
