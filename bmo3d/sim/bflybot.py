@@ -34,7 +34,7 @@ class BflybotParams:
     min_move: float = 0.002  # m, waypoints closer than this are not driven to
     # m, the safety layer's control point along the heading from the axle (near-identity diffeomorphism,
     # its velocity maps to (v, omega) exactly): 2 cm behind, the centre of the footprint, so a disc of
-    # 0.1 m about it holds the whole robot whatever its heading
+    # 0.106 m about it holds the whole robot, wheels included, whatever its heading
     control_offset: float = -0.02
 
 

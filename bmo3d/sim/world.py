@@ -33,8 +33,10 @@ class SafetySpec:
     """How the safety layer (:mod:`bmo3d.safety`) guards one kind of robot.
 
     ``min_separation``: the default safety radius, the smallest centre distance kept (m): about two
-    vehicle spans for an X500 (0.75 m) and a waterbot (0.6 m); for Bflybots, twice the 0.1 m disc
-    about the footprint's centre that holds the whole robot, plus 2 cm.
+    vehicle spans for an X500 (0.75 m) and a waterbot (0.6 m); for Bflybots, twice the 0.106 m disc
+    about the footprint's centre that holds the whole robot (wheels included), plus 8 mm, with the
+    filter at 125 Hz so that the wheel servos' lag stays inside that (at 25 Hz, one run of fifty
+    had a contact).
     ``gamma``: how fast a pair may close in on it (1/s), low enough that the vehicle brakes in time.
     ``every``: physics steps per filter update (the control period over which a command is held).
     """
@@ -47,7 +49,7 @@ class SafetySpec:
 SAFETY = {
     "quadrotor": SafetySpec(1.5, gamma=2.0, every=10),  # 25 Hz at dt = 4 ms
     "waterbot": SafetySpec(1.0, gamma=1.0, every=10),
-    "bflybot": SafetySpec(0.22, gamma=1.0, every=10),
+    "bflybot": SafetySpec(0.22, gamma=1.0, every=2),  # 125 Hz: the wheel servos lag
 }
 MIN_SEPARATION = {kind: spec.min_separation for kind, spec in SAFETY.items()}
 #: A robot the safety layer has held still this long (s) is as close to its target as it can get.
