@@ -435,6 +435,26 @@ def _violated(i, j, r, d2, fence_n, fence_b, u0, cfg: BarrierCfg, active) -> boo
     return bool(((np.einsum("nfd,nd->nf", fence_n, u0) - fence_b > _TOL) & active[:, None]).any())
 
 
+def _components(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(N,) a component label per robot for the edges (i, j): a small union-find for the few edges
+    of a typical step (scipy's graph routines cost ~0.3 ms to set up), scipy's for many."""
+    if len(i) > 64:
+        return connected_components(sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)), directed=False)[1]
+    parent = list(range(n))
+
+    def root(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for a, b in zip(i.tolist(), j.tolist()):
+        ra, rb = root(a), root(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    return np.array([root(a) for a in range(n)])
+
+
 def _solve_growing(c: _Constraints, u_nom, u0, v_max: float, n: int) -> np.ndarray:
     """The QP over every row of ``c``, solved on the violated rows only, growing that set until the
     answer satisfies every row: a relaxation's optimum that is feasible is the optimum, so this is
@@ -444,8 +464,7 @@ def _solve_growing(c: _Constraints, u_nom, u0, v_max: float, n: int) -> np.ndarr
     solved: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}  # a component's rows -> (robots, velocities)
     for _ in range(len(c.b) + 1):
         pair = working & (c.j >= 0)
-        graph = sp.coo_matrix((np.ones(int(pair.sum())), (c.i[pair], c.j[pair])), shape=(n, n))
-        _, label = connected_components(graph, directed=False)
+        label = _components(n, c.i[pair], c.j[pair])
         rows_w = np.flatnonzero(working)
         u = u0.copy()
         for comp in np.unique(label[c.i[rows_w]]):
