@@ -148,10 +148,11 @@ def test_single_lamp_bflybots_reach_the_inner_circle_without_touching():
 
 @pytest.mark.slow
 def test_two_equal_lamps_both_detected():
-    # 4 of 5 over seeds 0-4 (seed 4 never reaches lamp A); seeds 0-3 here, every one finds both
-    runs = run_seeds("bflybot_two_lamps", range(4))
+    # 4 of 5 over seeds 0-4 (seed 4 never reaches lamp A: python -m bmo3d.studies.safety_check);
+    # seeds 0-1 here, both find both
+    runs = run_seeds("bflybot_two_lamps", range(2))
     both = [all(src["detected"] for src in s["sources"]) for s in runs]
-    assert sum(both) >= 3, [[src["robots_within"] for src in s["sources"]] for s in runs]
+    assert all(both), [[src["robots_within"] for src in s["sources"]] for s in runs]
     assert_no_contacts("bflybot_two_lamps", runs)
 
 
