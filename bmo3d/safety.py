@@ -329,7 +329,8 @@ def barrier_filter(positions: np.ndarray, v_nom: np.ndarray, cfg: BarrierCfg, fe
     v_nom = np.ascontiguousarray(v_nom, dtype=float)
     drift = np.zeros((n, dims)) if drift is None else np.ascontiguousarray(drift, dtype=float)
     active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
-    if 2 <= n <= SCREEN_MAX:  # the fast path: every pair and every face in one compiled loop
+    screened = 2 <= n <= SCREEN_MAX
+    if screened:  # the fast path: every pair and every face in one compiled loop
         bad, min_d, u0, active = _screen()(pos, v_nom, drift, active, *_screen_args(cfg, fence, dims))
         if not bad:
             return Filtered(u0, np.zeros(n, dtype=bool), float(min_d))
@@ -342,10 +343,11 @@ def barrier_filter(positions: np.ndarray, v_nom: np.ndarray, cfg: BarrierCfg, fe
     i, j, r, d2 = _pairs(tree, pos, cfg.reach(dims, speed), dims) if tree is not None else (
         np.zeros(0, int), np.zeros(0, int), np.zeros((0, dims)), np.zeros(0))
     u = u0
-    if _violated(i, j, r, d2, fence_n, fence_b, u0, cfg, active):
+    if screened or _violated(i, j, r, d2, fence_n, fence_b, u0, cfg, active):  # the screen found a break
         u = _solve_growing(_constraints(i, j, r, d2, fence_n, fence_b, cfg, active, drift), u_nom, u0, cfg.v_max, n)
-    min_d = float(tree.query(pos, k=2)[0][:, 1].min()) if tree is not None else np.inf
-    return Filtered(u, np.any(u != u0, axis=1), min_d)
+    if not screened:
+        min_d = float(tree.query(pos, k=2)[0][:, 1].min()) if tree is not None else np.inf
+    return Filtered(u, np.any(u != u0, axis=1), float(min_d))
 
 
 #: Up to this many robots the fast path checks every pair in a compiled loop (cheaper than a tree).

@@ -4,7 +4,6 @@ Loopback only; every wait is a bounded loop. Vehicles fly the real MuJoCo world 
 """
 
 import math
-import socket
 import time
 
 import numpy as np
@@ -15,23 +14,13 @@ from bmo3d.mavlink import frames
 from bmo3d.mavlink._pymavlink import mavlink as M
 from bmo3d.mavlink.tlog import TlogWriter
 
+from _ports import free_udp_base
+
 _PORT = [17000]
 
 
 def _port(n):
-    """A base port with ``n`` free loopback UDP ports: binds are exclusive, and other runs share the machine."""
-    while True:
-        _PORT[0] += 20
-        socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
-        try:
-            for k, s in enumerate(socks):
-                s.bind(("127.0.0.1", _PORT[0] + k))
-            return _PORT[0]
-        except OSError:
-            continue
-        finally:
-            for s in socks:
-                s.close()
+    return free_udp_base(_PORT, n, 20)
 
 
 class Peer:

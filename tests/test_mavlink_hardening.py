@@ -24,25 +24,13 @@ from bmo3d.mavlink._pymavlink import mavlink as M
 from bmo3d.mavlink.settings import MavlinkCfg
 from bmo3d.mavlink.vehicles import BadParam, CommandParams, SwarmAutopilot
 
+from _ports import free_udp_base
+
 _PORT = [24000 + (os.getpid() % 40) * 100]  # away from the other MAVLink tests' ports
 
 
 def _port(n=1):
-    """A base port with ``n`` free UDP ports on loopback (other test runs may share this machine)."""
-    while True:
-        _PORT[0] += 10
-        socks = []
-        try:
-            for k in range(n):
-                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                socks.append(s)
-                s.bind(("127.0.0.1", _PORT[0] + k))
-            return _PORT[0]
-        except OSError:
-            continue
-        finally:
-            for s in socks:
-                s.close()
+    return free_udp_base(_PORT, n, 10)
 
 
 class Gcs:
