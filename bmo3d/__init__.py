@@ -15,10 +15,17 @@ from __future__ import annotations
 import importlib
 
 _EXPORTS = {
-    "BMOConfig": "bmo3d.planner", "MissionPlanner": "bmo3d.planner", "iterate": "bmo3d.planner",
-    "Swarm": "bmo3d.swarm", "load_mission": "bmo3d.mission", "Mission": "bmo3d.mission",
-    "run_mission": "bmo3d.sim.runner", "Simulation": "bmo3d.sim.runner",
-    "barrier_filter": "bmo3d.safety", "BarrierCfg": "bmo3d.safety", "Fence": "bmo3d.safety",
+    "BMOConfig": "bmo3d.planner",
+    "MissionPlanner": "bmo3d.planner",
+    "iterate": "bmo3d.planner",
+    "Swarm": "bmo3d.swarm",
+    "load_mission": "bmo3d.mission",
+    "Mission": "bmo3d.mission",
+    "run_mission": "bmo3d.sim.runner",
+    "Simulation": "bmo3d.sim.runner",
+    "barrier_filter": "bmo3d.safety",
+    "BarrierCfg": "bmo3d.safety",
+    "Fence": "bmo3d.safety",
 }
 
 __all__ = [*_EXPORTS, "__version__"]

@@ -28,8 +28,9 @@ def vectorised_iteration(uv, f, x, b1=0.3, b2=25.0, step=0.005, radius=None):
     return uv, m, bmo.move(x, m, step)
 
 
-def time_iteration(n: int, dim: int = 3, repeats: int | None = None, seed: int = 0, radius: float | None = None,
-                   traced: bool = True) -> dict:
+def time_iteration(
+    n: int, dim: int = 3, repeats: int | None = None, seed: int = 0, radius: float | None = None, traced: bool = True
+) -> dict:
     """Median ms per iteration (with the spread of the repeats) and peak traced memory (MB) of one.
 
     Traced memory counts numpy's allocations, not the compiled kernels' own buffers: see
@@ -43,8 +44,15 @@ def time_iteration(n: int, dim: int = 3, repeats: int | None = None, seed: int =
         t0 = time.perf_counter()
         vectorised_iteration(uv, f, x, radius=radius)
         times.append(time.perf_counter() - t0)
-    row = {"agents": n, "dim": dim, "radius": radius, "ms_per_iteration": 1000 * float(np.median(times)),
-           "ms_min": 1000 * float(np.min(times)), "ms_max": 1000 * float(np.max(times)), "repeats": repeats}
+    row = {
+        "agents": n,
+        "dim": dim,
+        "radius": radius,
+        "ms_per_iteration": 1000 * float(np.median(times)),
+        "ms_min": 1000 * float(np.min(times)),
+        "ms_max": 1000 * float(np.max(times)),
+        "repeats": repeats,
+    }
     if radius is not None:
         lists = bmo._neighbour_lists(np.asarray(x, dtype=float), radius)
         row["mean_neighbours"] = None if lists is None else lists[1].shape[0] / n
@@ -92,8 +100,13 @@ def loop_ratio(n: int = 200, dim: int = 3, seed: int = 0) -> dict:
         _, m_vec, x_vec = vectorised_iteration(uv, f, x)
         vec.append(time.perf_counter() - t0)
     vec_s = float(np.median(vec))
-    return {"agents": n, "loop_ms": 1000 * loop_s, "vectorised_ms": 1000 * vec_s, "speedup": loop_s / vec_s,
-            "identical_lmates": bool(np.array_equal(m_loop, m_vec))}
+    return {
+        "agents": n,
+        "loop_ms": 1000 * loop_s,
+        "vectorised_ms": 1000 * vec_s,
+        "speedup": loop_s / vec_s,
+        "identical_lmates": bool(np.array_equal(m_loop, m_vec)),
+    }
 
 
 def bench_algorithm(counts=(100, 1000, 10_000, 20_000), radius_rows=((100_000, 0.25),), rss_agents=20_000) -> dict:
@@ -101,9 +114,12 @@ def bench_algorithm(counts=(100, 1000, 10_000, 20_000), radius_rows=((100_000, 0
     [-3, 3]^3 gives about 29 neighbours at N = 100 000); peak RSS of a fresh process at ``rss_agents``."""
     import numba
 
-    result = {"iterations": [time_iteration(n) for n in counts],
-              "radius_iterations": [time_iteration(n, radius=r, traced=False) for n, r in radius_rows],
-              "loop_comparison": loop_ratio(), "threads": numba.get_num_threads()}
+    result = {
+        "iterations": [time_iteration(n) for n in counts],
+        "radius_iterations": [time_iteration(n, radius=r, traced=False) for n, r in radius_rows],
+        "loop_comparison": loop_ratio(),
+        "threads": numba.get_num_threads(),
+    }
     if rss_agents:
         result["memory"] = peak_rss(rss_agents)
     return result
@@ -112,18 +128,34 @@ def bench_algorithm(counts=(100, 1000, 10_000, 20_000), radius_rows=((100_000, 0
 def format_bench(result: dict) -> str:
     from bmo3d.table import format_table
 
-    rows = [(r["agents"], r["dim"], "global", r["ms_per_iteration"], f"{r['ms_min']:.4g}-{r['ms_max']:.4g}",
-             r["peak_mb"]) for r in result["iterations"]]
-    rows += [(r["agents"], r["dim"], f"{r['radius']:g} (~{r['mean_neighbours'] or 0:.0f} neighbours)",
-              r["ms_per_iteration"], f"{r['ms_min']:.4g}-{r['ms_max']:.4g}", "")
-             for r in result.get("radius_iterations", [])]
+    rows = [
+        (r["agents"], r["dim"], "global", r["ms_per_iteration"], f"{r['ms_min']:.4g}-{r['ms_max']:.4g}", r["peak_mb"])
+        for r in result["iterations"]
+    ]
+    rows += [
+        (
+            r["agents"],
+            r["dim"],
+            f"{r['radius']:g} (~{r['mean_neighbours'] or 0:.0f} neighbours)",
+            r["ms_per_iteration"],
+            f"{r['ms_min']:.4g}-{r['ms_max']:.4g}",
+            "",
+        )
+        for r in result.get("radius_iterations", [])
+    ]
     text = format_table(["agents", "D", "radius", "ms/iteration", "min-max", "peak traced MB"], rows)
     if "memory" in result:
         m = result["memory"]
-        text += (f"\n\npeak RSS, one iteration at N = {m['agents']} in a fresh process: {m['peak_rss_mb']:.0f} MB"
-                 f" ({m['rss_before_mb']:.0f} MB after imports)")
+        text += (
+            f"\n\npeak RSS, one iteration at N = {m['agents']} in a fresh process: {m['peak_rss_mb']:.0f} MB"
+            f" ({m['rss_before_mb']:.0f} MB after imports)"
+        )
     c = result["loop_comparison"]
-    return (text + f"\n({result.get('threads', '?')} kernel threads)\n\n"
-            + format_table(["loop vs vectorised", "agents", "loop ms", "vectorised ms", "speedup", "same l-mates"],
-                           [("one iteration", c["agents"], c["loop_ms"], c["vectorised_ms"], c["speedup"],
-                             c["identical_lmates"])]))
+    return (
+        text
+        + f"\n({result.get('threads', '?')} kernel threads)\n\n"
+        + format_table(
+            ["loop vs vectorised", "agents", "loop ms", "vectorised ms", "speedup", "same l-mates"],
+            [("one iteration", c["agents"], c["loop_ms"], c["vectorised_ms"], c["speedup"], c["identical_lmates"])],
+        )
+    )

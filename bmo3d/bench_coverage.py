@@ -31,8 +31,14 @@ class Himmelblau(Field):
     dim = 2
     name = "himmelblau"
     bounds = (np.array([-6.0, -6.0]), np.array([6.0, 6.0]))
-    _PEAKS = np.array([[3.0, 2.0], [-2.805118086952745, 3.131312518250573],
-                       [-3.779310253377747, -3.283185991286170], [3.584428340330492, -1.848126526964404]])
+    _PEAKS = np.array(
+        [
+            [3.0, 2.0],
+            [-2.805118086952745, 3.131312518250573],
+            [-3.779310253377747, -3.283185991286170],
+            [3.584428340330492, -1.848126526964404],
+        ]
+    )
 
     def value(self, points, t=0.0):
         p = self._points(points)
@@ -55,8 +61,17 @@ class _OneD(Field):
         g = self._f(x)
         i = np.flatnonzero((g[1:-1] > g[:-2]) & (g[1:-1] >= g[2:])) + 1
         h = x[1] - x[0]
-        self._peaks = np.array([minimize_scalar(lambda v: -self._f(np.array([v]))[0], bounds=(x[k] - h, x[k] + h),
-                                                method="bounded", options={"xatol": 1e-13}).x for k in i])[:, None]
+        self._peaks = np.array(
+            [
+                minimize_scalar(
+                    lambda v: -self._f(np.array([v]))[0],
+                    bounds=(x[k] - h, x[k] + h),
+                    method="bounded",
+                    options={"xatol": 1e-13},
+                ).x
+                for k in i
+            ]
+        )[:, None]
 
     def value(self, points, t=0.0):
         return self._f(self._points(points)[:, 0])
@@ -154,15 +169,29 @@ def bench_coverage(seeds: int = 5, quick: bool = False, algorithms=ALGORITHMS) -
         for alg in algorithms:
             runs = [run_case(case, alg, s, field=field) for s in range(seeds)]
             mean = {a: float(np.mean([r["peak_ratio"][a] for r in runs])) for a in runs[0]["peak_ratio"]}
-            rows.append({"function": case.name, "algorithm": alg, "peaks": int(len(field.peaks())),
-                         "agents": case.agents, "evaluations": runs[0]["evaluations"], "seeds": seeds,
-                         "peak_ratio": mean, "per_seed": [r["peak_ratio"] for r in runs]})
+            rows.append(
+                {
+                    "function": case.name,
+                    "algorithm": alg,
+                    "peaks": int(len(field.peaks())),
+                    "agents": case.agents,
+                    "evaluations": runs[0]["evaluations"],
+                    "seeds": seeds,
+                    "peak_ratio": mean,
+                    "per_seed": [r["peak_ratio"] for r in runs],
+                }
+            )
     summary = {}
     for alg in algorithms:
         mine = [r for r in rows if r["algorithm"] == alg]
         summary[alg] = {a: float(np.mean([r["peak_ratio"][a] for r in mine])) for a in mine[0]["peak_ratio"]}
-    return {"rows": rows, "mean": summary, "seeds": seeds, "quick": quick,
-            "wall_s": round(time.perf_counter() - start, 2)}
+    return {
+        "rows": rows,
+        "mean": summary,
+        "seeds": seeds,
+        "quick": quick,
+        "wall_s": round(time.perf_counter() - start, 2),
+    }
 
 
 def format_table(result: dict) -> str:
@@ -170,8 +199,10 @@ def format_table(result: dict) -> str:
 
     accs = list(result["mean"][next(iter(result["mean"]))])
     head = ["function", "peaks", "readings", "algorithm"] + [f"PR@{a}" for a in accs]
-    body = [(r["function"], r["peaks"], r["evaluations"], r["algorithm"], *[f"{r['peak_ratio'][a]:.3f}" for a in accs])
-            for r in result["rows"]]
+    body = [
+        (r["function"], r["peaks"], r["evaluations"], r["algorithm"], *[f"{r['peak_ratio'][a]:.3f}" for a in accs])
+        for r in result["rows"]
+    ]
     body += [("mean", "", "", alg, *[f"{m[a]:.3f}" for a in accs]) for alg, m in result["mean"].items()]
     return table(head, body) + f"\n{result['seeds']} seeds each; {result['wall_s']} s"
 

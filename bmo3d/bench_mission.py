@@ -10,8 +10,9 @@ from __future__ import annotations
 import time
 
 
-def mission_rate(n: int = 100, iterations: int = 6, seed: int = 0, safety: bool = True,
-                 mission: str = "quadrotor_sources") -> dict:
+def mission_rate(
+    n: int = 100, iterations: int = 6, seed: int = 0, safety: bool = True, mission: str = "quadrotor_sources"
+) -> dict:
     """One timed run: ``{"real_time_factor", "sim_s", "wall_s", "collisions", "min_separation_m"}``."""
     from bmo3d.mission import load_mission
     from bmo3d.sim.runner import Simulation
@@ -23,23 +24,36 @@ def mission_rate(n: int = 100, iterations: int = 6, seed: int = 0, safety: bool 
         sim.step_iteration()
     wall = time.perf_counter() - t0
     s = sim.summary()
-    return {"real_time_factor": (sim.time - t_sim) / wall, "sim_s": round(sim.time - t_sim, 2),
-            "wall_s": round(wall, 2), "collisions": s["collisions"], "min_separation_m": s["min_separation_m"]}
+    return {
+        "real_time_factor": (sim.time - t_sim) / wall,
+        "sim_s": round(sim.time - t_sim, 2),
+        "wall_s": round(wall, 2),
+        "collisions": s["collisions"],
+        "min_separation_m": s["min_separation_m"],
+    }
 
 
 def bench_mission(n: int = 100, iterations: int = 6) -> dict:
     """The mission row with the safety layer and without it, and what the layer costs."""
     on = mission_rate(n, iterations, safety=True)
     off = mission_rate(n, iterations, safety=False)
-    return {"mission": "quadrotor_sources", "robots": n, "iterations": iterations, "with_safety": on,
-            "without_safety": off, "safety_cost": 1.0 - on["real_time_factor"] / off["real_time_factor"]}
+    return {
+        "mission": "quadrotor_sources",
+        "robots": n,
+        "iterations": iterations,
+        "with_safety": on,
+        "without_safety": off,
+        "safety_cost": 1.0 - on["real_time_factor"] / off["real_time_factor"],
+    }
 
 
 def format_table(r: dict) -> str:
     lines = [f"{'':<16} {'x real time':>12} {'sim s':>7} {'wall s':>7} {'collisions':>11} {'min sep (m)':>12}"]
     for key in ("with_safety", "without_safety"):
         x = r[key]
-        lines.append(f"{key.replace('_', ' '):<16} {x['real_time_factor']:>12.1f} {x['sim_s']:>7.1f} {x['wall_s']:>7.2f} "
-                     f"{x['collisions']:>11d} {x['min_separation_m'] or float('nan'):>12.2f}")
+        lines.append(
+            f"{key.replace('_', ' '):<16} {x['real_time_factor']:>12.1f} {x['sim_s']:>7.1f} {x['wall_s']:>7.2f} "
+            f"{x['collisions']:>11d} {x['min_separation_m'] or float('nan'):>12.2f}"
+        )
     lines.append(f"{r['robots']} quadrotors, {r['mission']}: the safety layer costs {100 * r['safety_cost']:.0f}%")
     return "\n".join(lines)

@@ -354,8 +354,13 @@ SERIAL_BELOW = 1000
 
 #: Loop iterations handed to a thread at a time (dynamic scheduling: a thread slowed down by other
 #: work on the machine takes fewer, instead of holding up the others).
-_PARALLEL_CHUNK = {"_normalisers_dense": 1, "_choose_dense": 16, "_csr_from_pairs": 256,
-                   "_normalisers_sparse": 256, "_choose_sparse": 256}
+_PARALLEL_CHUNK = {
+    "_normalisers_dense": 1,
+    "_choose_dense": 16,
+    "_csr_from_pairs": 256,
+    "_normalisers_sparse": 256,
+    "_choose_sparse": 256,
+}
 
 
 def _compile() -> None:
@@ -496,8 +501,17 @@ def _normalisers(xt: np.ndarray, radius: float, lists):
         nb = -(-n // SUM_BLOCK)
         tile_rows, tile_cols = np.triu_indices(nb)
         partial = np.empty((n, nb))
-        _run("_normalisers_dense", n, xt, radius, SUM_BLOCK, tile_rows.astype(np.int64),
-             tile_cols.astype(np.int64), partial, s)
+        _run(
+            "_normalisers_dense",
+            n,
+            xt,
+            radius,
+            SUM_BLOCK,
+            tile_rows.astype(np.int64),
+            tile_cols.astype(np.int64),
+            partial,
+            s,
+        )
         return s, None
     indptr, indices = lists
     inv = np.empty(indices.shape[0])
@@ -585,8 +599,22 @@ def select_lmates(
         count = (n - np.searchsorted(np.sort(uv), uv, side="right")).astype(np.int64)
         xs = np.ascontiguousarray(xt[:, order])
         ws = w[order]
-        _run("_choose_dense", n, xt, fitness, xs, ws, ws * ws, fitness[order], order.astype(np.int64), count, r,
-             heard, int(chunk or CANDIDATE_BLOCK), lmates)
+        _run(
+            "_choose_dense",
+            n,
+            xt,
+            fitness,
+            xs,
+            ws,
+            ws * ws,
+            fitness[order],
+            order.astype(np.int64),
+            count,
+            r,
+            heard,
+            int(chunk or CANDIDATE_BLOCK),
+            lmates,
+        )
     else:
         _run("_choose_sparse", n, lists[0], lists[1], inv, uv, fitness, w, heard, lmates)
     return lmates
@@ -613,8 +641,9 @@ def move(positions: np.ndarray, lmates: np.ndarray, step_size: float | np.ndarra
     return move_toward(positions, positions[lmates], step_size)
 
 
-def move_toward_on_sphere(positions: np.ndarray, targets: np.ndarray, step_size: float | np.ndarray,
-                          radius: float | None = None) -> np.ndarray:
+def move_toward_on_sphere(
+    positions: np.ndarray, targets: np.ndarray, step_size: float | np.ndarray, radius: float | None = None
+) -> np.ndarray:
     """A geodesic step of arc ``step_size`` from each position toward its target on a sphere.
 
     The sphere is centred at the origin; the result lies on the sphere of ``radius`` (default: each
@@ -635,8 +664,9 @@ def move_toward_on_sphere(positions: np.ndarray, targets: np.ndarray, step_size:
     return new * r[:, None]
 
 
-def move_on_sphere(positions: np.ndarray, lmates: np.ndarray, step_size: float | np.ndarray,
-                   radius: float | None = None) -> np.ndarray:
+def move_on_sphere(
+    positions: np.ndarray, lmates: np.ndarray, step_size: float | np.ndarray, radius: float | None = None
+) -> np.ndarray:
     """Phase 4 on a sphere centred at the origin: a geodesic step of arc ``step_size`` toward the l-mate."""
     positions = np.asarray(positions, dtype=float)
     return move_toward_on_sphere(positions, positions[lmates], step_size, radius)
@@ -654,9 +684,16 @@ def received_share_normalisers(own_positions: np.ndarray, rx_positions: np.ndarr
     return _row_sums_in_order(inv * valid)  # in index order, like share_normalisers
 
 
-def select_lmates_received(uv: np.ndarray, fitness: np.ndarray, positions: np.ndarray, rx_uv: np.ndarray,
-                           rx_fitness: np.ndarray, rx_positions: np.ndarray, rx_norms: np.ndarray,
-                           valid: np.ndarray) -> np.ndarray:
+def select_lmates_received(
+    uv: np.ndarray,
+    fitness: np.ndarray,
+    positions: np.ndarray,
+    rx_uv: np.ndarray,
+    rx_fitness: np.ndarray,
+    rx_positions: np.ndarray,
+    rx_norms: np.ndarray,
+    valid: np.ndarray,
+) -> np.ndarray:
     """l-mates chosen from received messages only (robots): ``(N,)``, i itself when none qualifies.
 
     Robot i knows its own ``uv[i]``, ``fitness[i]`` and estimated ``positions[i]``; from sender j it

@@ -46,8 +46,11 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="bmo3d", description="bmo3d: a 3-D swarm simulator for Butterfly Mating Optimization.",
-                     epilog="Start with `bmo3d run` (the paper's single-lamp mission); `bmo3d COMMAND --help` for each.")
+    parser = _Parser(
+        prog="bmo3d",
+        description="bmo3d: a 3-D swarm simulator for Butterfly Mating Optimization.",
+        epilog="Start with `bmo3d run` (the paper's single-lamp mission); `bmo3d COMMAND --help` for each.",
+    )
     parser.add_argument("--version", action="version", version=f"bmo3d {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
@@ -61,8 +64,10 @@ def build_parser() -> argparse.ArgumentParser:
     for name in LARGE_COMMANDS:
         if name in sub.choices:
             sub.choices[name].add_argument(
-                "--allow-large", action="store_true",
-                help="run even when the estimated memory or time does not fit this machine")
+                "--allow-large",
+                action="store_true",
+                help="run even when the estimated memory or time does not fit this machine",
+            )
     return parser
 
 

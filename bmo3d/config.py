@@ -48,13 +48,25 @@ class Range:
     integer: bool = False
 
     def holds(self, x) -> bool:
-        return ((self.gt is None or x > self.gt) and (self.ge is None or x >= self.ge)
-                and (self.lt is None or x < self.lt) and (self.le is None or x <= self.le))
+        return (
+            (self.gt is None or x > self.gt)
+            and (self.ge is None or x >= self.ge)
+            and (self.lt is None or x < self.lt)
+            and (self.le is None or x <= self.le)
+        )
 
     def describe(self) -> str:
         what = "an integer" if self.integer else "a number"
-        lo = (f"({_g(self.gt)}" if self.gt is not None else f"[{_g(self.ge)}") if (self.gt, self.ge) != (None, None) else None
-        hi = (f"{_g(self.lt)})" if self.lt is not None else f"{_g(self.le)}]") if (self.lt, self.le) != (None, None) else None
+        lo = (
+            (f"({_g(self.gt)}" if self.gt is not None else f"[{_g(self.ge)}")
+            if (self.gt, self.ge) != (None, None)
+            else None
+        )
+        hi = (
+            (f"{_g(self.lt)})" if self.lt is not None else f"{_g(self.le)}]")
+            if (self.lt, self.le) != (None, None)
+            else None
+        )
         if lo and hi:
             return f"{what} in {lo}, {hi}"
         if lo:
@@ -189,7 +201,7 @@ def _convert(tp, value, where: str):
         if origin is tuple and args and Ellipsis not in args:
             if len(value) != len(args):
                 raise BmoInputError(f"{where}: expected a list of {len(args)}, got {value!r}")
-            return tuple(_convert(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+            return tuple(_convert(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
         item = args[0] if args else Any
         return [_convert(item, v, f"{where}[{i}]") for i, v in enumerate(value)]
     if tp is dict or origin is dict:
@@ -271,8 +283,9 @@ def _duration(s: float) -> str:
     return f"{s:.3g} s"
 
 
-def check_budget(key: str, what: str, *, bytes_needed: float = 0.0, iteration_s: float = 0.0,
-                 total_s: float = 0.0) -> None:
+def check_budget(
+    key: str, what: str, *, bytes_needed: float = 0.0, iteration_s: float = 0.0, total_s: float = 0.0
+) -> None:
     """Refuse (one :class:`BmoInputError` naming ``key``) a run estimated to need more memory than
     80% of this machine's, more than :data:`MAX_ITERATION_S` per iteration or :data:`MAX_RUN_S`
     in all, unless large runs are allowed."""
@@ -281,14 +294,20 @@ def check_budget(key: str, what: str, *, bytes_needed: float = 0.0, iteration_s:
     have = 0.8 * memory_bytes() if MEMORY_LIMIT is None else MEMORY_LIMIT
     hint = "; pass --allow-large (or set BMO3D_ALLOW_LARGE=1) to run it anyway"
     if not bytes_needed <= have:  # NaN-safe
-        raise BmoInputError(f"{key}: {what} would need about {_size(bytes_needed)} of memory; at most "
-                            f"{_size(have)} allowed on this machine of {_size(memory_bytes())}{hint}")
+        raise BmoInputError(
+            f"{key}: {what} would need about {_size(bytes_needed)} of memory; at most "
+            f"{_size(have)} allowed on this machine of {_size(memory_bytes())}{hint}"
+        )
     if not iteration_s <= MAX_ITERATION_S:
-        raise BmoInputError(f"{key}: {what} would take about {_duration(iteration_s)} per iteration on this "
-                            f"machine (at most {_duration(MAX_ITERATION_S)} allowed){hint}")
+        raise BmoInputError(
+            f"{key}: {what} would take about {_duration(iteration_s)} per iteration on this "
+            f"machine (at most {_duration(MAX_ITERATION_S)} allowed){hint}"
+        )
     if not total_s <= MAX_RUN_S:
-        raise BmoInputError(f"{key}: {what} would take about {_duration(total_s)} in all on this machine "
-                            f"(at most {_duration(MAX_RUN_S)} allowed){hint}")
+        raise BmoInputError(
+            f"{key}: {what} would take about {_duration(total_s)} in all on this machine "
+            f"(at most {_duration(MAX_RUN_S)} allowed){hint}"
+        )
 
 
 # --- command-line flags --------------------------------------------------------------------------

@@ -116,8 +116,12 @@ class Sphere:
 
     def toward(self, positions, mates, step_size):
         """A geodesic step of arc ``step_size`` from each position toward its mate."""
-        return bmo.move_toward_on_sphere(self.contain(np.asarray(positions, dtype=float)),
-                                         self.contain(np.asarray(mates, dtype=float)), step_size, radius=self.radius)
+        return bmo.move_toward_on_sphere(
+            self.contain(np.asarray(positions, dtype=float)),
+            self.contain(np.asarray(mates, dtype=float)),
+            step_size,
+            radius=self.radius,
+        )
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Great-circle distance (arc length on this sphere)."""

@@ -87,7 +87,9 @@ class GSOConfig:
         if self.initial_range is not None:
             top = self.sensor_range if self.sensor_range is not None else np.inf
             if not (finite(self.initial_range) and 0 <= self.initial_range <= top):
-                raise BmoInputError(f"initial_range: expected a number in [0, sensor_range], got {self.initial_range!r}")
+                raise BmoInputError(
+                    f"initial_range: expected a number in [0, sensor_range], got {self.initial_range!r}"
+                )
         if not (finite(self.range_fraction) and 0 < self.range_fraction <= 1):
             raise BmoInputError(f"range_fraction: expected a number in (0, 1], got {self.range_fraction!r}")
 
@@ -100,7 +102,7 @@ class GSOConfig:
         return float(r_s), float(r_d0)
 
     @classmethod
-    def for_space(cls, space, **overrides) -> "GSOConfig":
+    def for_space(cls, space, **overrides) -> GSOConfig:
         """K&G's constants with the step scaled to ``space``: ``s = 0.005 x`` its extent (0.03 on a side of 6)."""
         return replace(cls(), step_size=0.005 * _extent(space), **overrides)
 
@@ -166,9 +168,18 @@ class GSOSwarm(IterativeSwarm):
     it had none). The current decision ranges are in :attr:`ranges` ``(N,)``.
     """
 
-    def __init__(self, field: Field, n: int, config: GSOConfig | None = None, *, space=None,
-                 seed: int | np.random.Generator | None = 0, positions=None, record: bool = False,
-                 dt: float = 1.0):
+    def __init__(
+        self,
+        field: Field,
+        n: int,
+        config: GSOConfig | None = None,
+        *,
+        space=None,
+        seed: int | np.random.Generator | None = 0,
+        positions=None,
+        record: bool = False,
+        dt: float = 1.0,
+    ):
         self.config = config or GSOConfig()
         self._place(field, n, space, seed, positions, dt)
         self.r_s, r_d0 = self.config.ranges(self.space)

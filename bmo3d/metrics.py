@@ -50,7 +50,7 @@ def first_capture(positions_over_time, peaks_over_time, radius, distance=_euclid
     pk = np.asarray(peaks_over_time)
     if pk.ndim == 2:
         pk = np.broadcast_to(pk, (pos.shape[0],) + pk.shape)
-    hit = np.stack([peaks_captured(p, q, radius, distance) for p, q in zip(pos, pk)])  # (T, P)
+    hit = np.stack([peaks_captured(p, q, radius, distance) for p, q in zip(pos, pk, strict=True)])  # (T, P)
     return np.where(hit.any(axis=0), hit.argmax(axis=0), -1)
 
 
@@ -102,8 +102,9 @@ def peaks_found(positions, fitness, peaks, peak_values, radius, accuracy, distan
     return (near & close).any(axis=0)
 
 
-def peak_ratio(positions, fitness, peaks, peak_values, radius, accuracies=PEAK_RATIO_ACCURACIES,
-               distance=_euclid) -> dict[str, float]:
+def peak_ratio(
+    positions, fitness, peaks, peak_values, radius, accuracies=PEAK_RATIO_ACCURACIES, distance=_euclid
+) -> dict[str, float]:
     """The CEC niching competition's peak ratio at each accuracy: the fraction of the known peaks
     found (:func:`peaks_found`). Keys are the accuracies as strings (``"0.1"``, ``"0.01"``, ...).
 
@@ -114,5 +115,6 @@ def peak_ratio(positions, fitness, peaks, peak_values, radius, accuracies=PEAK_R
     pk = np.asarray(peaks, dtype=float)
     if len(pk) == 0:
         return {str(a): float("nan") for a in accuracies}
-    return {str(a): float(peaks_found(positions, fitness, pk, peak_values, radius, a, distance).mean())
-            for a in accuracies}
+    return {
+        str(a): float(peaks_found(positions, fitness, pk, peak_values, radius, a, distance).mean()) for a in accuracies
+    }

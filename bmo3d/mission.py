@@ -55,9 +55,15 @@ class VehiclesCfg:
     def __post_init__(self):
         check(self.count >= 2, "count", "an integer >= 2", self.count)
         if self.placement == "explicit":
-            check(self.positions is not None and len(self.positions) == self.count, "positions",
-                  f"{self.count} positions for placement 'explicit'", self.positions)
-            check(all(len(p) in (2, 3) for p in self.positions), "positions", "[x, y] or [x, y, z] each", self.positions)
+            check(
+                self.positions is not None and len(self.positions) == self.count,
+                "positions",
+                f"{self.count} positions for placement 'explicit'",
+                self.positions,
+            )
+            check(
+                all(len(p) in (2, 3) for p in self.positions), "positions", "[x, y] or [x, y, z] each", self.positions
+            )
         elif self.positions is not None:
             raise ValueError(f"positions: expected only with placement 'explicit', got placement {self.placement!r}")
 
@@ -114,8 +120,12 @@ class BMOCfg(BMOConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        check(self.comm_radius is None, "comm_radius", "no value: a mission's radio range is comms.range",
-              self.comm_radius)
+        check(
+            self.comm_radius is None,
+            "comm_radius",
+            "no value: a mission's radio range is comms.range",
+            self.comm_radius,
+        )
         check(self.move_timeout_s > 0, "move_timeout_s", "a number > 0", self.move_timeout_s)
         check(self.sense_time_s >= 0, "sense_time_s", "a number >= 0", self.sense_time_s)
 
@@ -172,8 +182,12 @@ class FaultCfg:
             check(self.until_s is None, "until_s", f"no end for a {self.type} fault (it lasts)", self.until_s)
         else:
             check(self.robot is None, "robot", "no robot for a comms fault (it hits the whole channel)", self.robot)
-        check(self.until_s is None or self.until_s > self.at_s, "until_s", f"a time after at_s ({self.at_s:g})",
-              self.until_s)
+        check(
+            self.until_s is None or self.until_s > self.at_s,
+            "until_s",
+            f"a time after at_s ({self.at_s:g})",
+            self.until_s,
+        )
 
 
 @dataclass(frozen=True)
@@ -211,39 +225,55 @@ class Mission:
     def __post_init__(self):
         sphere = self.arena.shape == "sphere"
         if sphere and self.vehicles.type != "point":
-            raise ValueError(f"vehicles.type: a sphere arena holds point agents (satellites); "
-                             f"expected 'point', got {self.vehicles.type!r}")
+            raise ValueError(
+                f"vehicles.type: a sphere arena holds point agents (satellites); "
+                f"expected 'point', got {self.vehicles.type!r}"
+            )
         for k, f in enumerate(self.faults):
             if f.robot is not None and f.robot >= self.vehicles.count:
-                raise ValueError(f"faults[{k}].robot: expected an index below vehicles.count "
-                                 f"({self.vehicles.count}), got {f.robot}")
+                raise ValueError(
+                    f"faults[{k}].robot: expected an index below vehicles.count ({self.vehicles.count}), got {f.robot}"
+                )
         physics = self.bmo.sense_time_s + self.bmo.move_timeout_s
         if self.vehicles.type != "point" and physics > MAX_PHYSICS_PER_ITERATION_S:
             key = "sense_time_s" if self.bmo.sense_time_s >= self.bmo.move_timeout_s else "move_timeout_s"
-            raise ValueError(f"bmo.{key}: expected at most {MAX_PHYSICS_PER_ITERATION_S:g} s of physics per "
-                             f"iteration (sense_time_s + move_timeout_s), got {physics:g} s")
+            raise ValueError(
+                f"bmo.{key}: expected at most {MAX_PHYSICS_PER_ITERATION_S:g} s of physics per "
+                f"iteration (sense_time_s + move_timeout_s), got {physics:g} s"
+            )
         if not sphere and self.vehicles.placement != "explicit" and 2 * self.vehicles.margin >= min(self.arena.size):
-            raise ValueError(f"vehicles.margin: expected less than half the arena's side "
-                             f"({min(self.arena.size) / 2:g}), got {self.vehicles.margin:g}")
+            raise ValueError(
+                f"vehicles.margin: expected less than half the arena's side "
+                f"({min(self.arena.size) / 2:g}), got {self.vehicles.margin:g}"
+            )
         if self.vehicles.type == "quadrotor" and self.vehicles.altitude > self.arena.ceiling:
-            raise ValueError(f"vehicles.altitude: expected at most arena.ceiling ({self.arena.ceiling:g} m), "
-                             f"got {self.vehicles.altitude:g}")
+            raise ValueError(
+                f"vehicles.altitude: expected at most arena.ceiling ({self.arena.ceiling:g} m), "
+                f"got {self.vehicles.altitude:g}"
+            )
         if not sphere:
-            lo, hi = self.arena.origin, [o + s for o, s in zip(self.arena.origin, self.arena.size)]
+            lo, hi = self.arena.origin, [o + s for o, s in zip(self.arena.origin, self.arena.size, strict=True)]
             for i, p in enumerate(self.vehicles.positions or []):
-                if not all(a <= x <= b for a, x, b in zip(lo, p[:2], hi)):
-                    raise ValueError(f"vehicles.positions[{i}]: expected a point inside the arena "
-                                     f"{_fmt(lo)}..{_fmt(hi)}, got {p}")
+                if not all(a <= x <= b for a, x, b in zip(lo, p[:2], hi, strict=True)):
+                    raise ValueError(
+                        f"vehicles.positions[{i}]: expected a point inside the arena {_fmt(lo)}..{_fmt(hi)}, got {p}"
+                    )
                 if len(p) == 3 and not 0 <= p[2] <= self.arena.ceiling:
-                    raise ValueError(f"vehicles.positions[{i}]: expected a height in [0, arena.ceiling "
-                                     f"({self.arena.ceiling:g})], got {p}")
+                    raise ValueError(
+                        f"vehicles.positions[{i}]: expected a height in [0, arena.ceiling "
+                        f"({self.arena.ceiling:g})], got {p}"
+                    )
             for k, c in enumerate(self.arena.circles):
-                if not all(a - s <= x <= b + s for a, x, b, s in zip(lo, c.center, hi, self.arena.size)):
-                    raise ValueError(f"arena.circles[{k}].center: expected a point near the arena "
-                                     f"{_fmt(lo)}..{_fmt(hi)}, got {c.center}")
+                if not all(a - s <= x <= b + s for a, x, b, s in zip(lo, c.center, hi, self.arena.size, strict=True)):
+                    raise ValueError(
+                        f"arena.circles[{k}].center: expected a point near the arena "
+                        f"{_fmt(lo)}..{_fmt(hi)}, got {c.center}"
+                    )
                 if c.radius > 2 * max(self.arena.size):
-                    raise ValueError(f"arena.circles[{k}].radius: expected at most twice the arena's size "
-                                     f"({2 * max(self.arena.size):g}), got {c.radius:g}")
+                    raise ValueError(
+                        f"arena.circles[{k}].radius: expected at most twice the arena's size "
+                        f"({2 * max(self.arena.size):g}), got {c.radius:g}"
+                    )
 
 
 def _fmt(v) -> str:
@@ -271,12 +301,12 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
         for depth, part in enumerate(parts[:-1]):
             if isinstance(node, list):
                 if not part.isdigit() or int(part) >= len(node):
-                    raise BmoInputError(f"--set {key}: {'.'.join(parts[:depth + 1])} is not an index of the list")
+                    raise BmoInputError(f"--set {key}: {'.'.join(parts[: depth + 1])} is not an index of the list")
                 node = node[int(part)]
             else:
                 node = node.setdefault(part, {})
             if not isinstance(node, (dict, list)):
-                raise BmoInputError(f"--set {key}: {'.'.join(parts[:depth + 1])} is not a table")
+                raise BmoInputError(f"--set {key}: {'.'.join(parts[: depth + 1])} is not a table")
         last = parts[-1]
         if isinstance(node, list):
             if not last.isdigit() or int(last) >= len(node):
@@ -309,18 +339,29 @@ def estimate_resources(mission: Mission) -> dict:
     sources = mission.field.get("sources")
     scan = n * s.scan_steps * max(1, len(sources) if isinstance(sources, list) else 1) if s.model == "ldr" else 0
     mujoco = 0.0 if v.type == "point" else _arena_bytes(n) + 100e3 * n
-    memory = {"vehicles.count": PAIR_BYTES * n * n + mujoco, "sensing.scan_steps": 64.0 * scan,
-              "iterations": RECORD_BYTES * n * iterations}
+    memory = {
+        "vehicles.count": PAIR_BYTES * n * n + mujoco,
+        "sensing.scan_steps": 64.0 * scan,
+        "iterations": RECORD_BYTES * n * iterations,
+    }
     physics_key = "bmo.sense_time_s" if b.sense_time_s > b.move_timeout_s else "bmo.move_timeout_s"
-    times = {"vehicles.count": ITERATION_OVERHEAD_S + PAIR_S * n * n, "sensing.scan_steps": 10e-9 * scan,
-             physics_key: ROBOT_STEP_S * n * physics_s / 0.004}
+    times = {
+        "vehicles.count": ITERATION_OVERHEAD_S + PAIR_S * n * n,
+        "sensing.scan_steps": 10e-9 * scan,
+        physics_key: ROBOT_STEP_S * n * physics_s / 0.004,
+    }
     iteration_s = sum(times.values())
     total_s = iteration_s * iterations
     time_key = max(times, key=times.get)
     if total_s > 10 * iteration_s and iterations > 1000:
         time_key = "iterations"
-    return {"bytes": sum(memory.values()), "iteration_s": iteration_s, "total_s": total_s,
-            "bytes_key": max(memory, key=memory.get), "time_key": time_key}
+    return {
+        "bytes": sum(memory.values()),
+        "iteration_s": iteration_s,
+        "total_s": total_s,
+        "bytes_key": max(memory, key=memory.get),
+        "time_key": time_key,
+    }
 
 
 def _arena_bytes(n: int) -> float:
@@ -391,8 +432,10 @@ def load_mission(path: str | Path, overrides: list[str] | None = None) -> Missio
     path = resolve_mission_path(path)
     try:
         if path.stat().st_size > MAX_MISSION_BYTES:
-            raise BmoInputError(f"{path}: expected a mission file of at most {MAX_MISSION_BYTES // 2**20} MiB, "
-                                f"got {path.stat().st_size} bytes")
+            raise BmoInputError(
+                f"{path}: expected a mission file of at most {MAX_MISSION_BYTES // 2**20} MiB, "
+                f"got {path.stat().st_size} bytes"
+            )
         data = tomllib.loads(path.read_bytes().decode("utf-8"))
     except UnicodeDecodeError as exc:
         raise BmoInputError(f"{path}: not UTF-8 text (byte {exc.start}): a mission file is TOML, UTF-8") from None

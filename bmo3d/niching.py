@@ -59,12 +59,20 @@ class NichingState:
     t: int = 0
 
     @classmethod
-    def from_plan_state(cls, state, positions: np.ndarray, fitness: np.ndarray) -> "NichingState":
+    def from_plan_state(cls, state, positions: np.ndarray, fitness: np.ndarray) -> NichingState:
         if isinstance(state, NichingState):
             return state
         n = positions.shape[0]
-        return cls(state.uv, state.steps, state.last_move, positions.copy(), fitness.copy(), state.steps.copy(),
-                   np.zeros(n, dtype=np.int64), 0)
+        return cls(
+            state.uv,
+            state.steps,
+            state.last_move,
+            positions.copy(),
+            fitness.copy(),
+            state.steps.copy(),
+            np.zeros(n, dtype=np.int64),
+            0,
+        )
 
 
 def extent(space) -> float:
@@ -155,8 +163,9 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio, radio_posit
         heard = inbox.valid
         rx_pos, rx_fit, rx_mark = inbox["pos"][0], inbox["fit"][0], inbox["mark"][0]
         d = _pairwise(space, positions, rx_pos)
-        lmates = bmo.select_lmates_received(uv, fitness, positions, inbox["uv"][0], rx_fit, rx_pos,
-                                            inbox["norm"][0], heard & (d <= r))
+        lmates = bmo.select_lmates_received(
+            uv, fitness, positions, inbox["uv"][0], rx_fit, rx_pos, inbox["norm"][0], heard & (d <= r)
+        )
         lmates = np.where(alive, lmates, idx)
         own = lmates == idx
         mates = np.where(own[:, None], positions, rx_pos[lmates])
@@ -173,8 +182,11 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio, radio_posit
         home_fit = np.where(fresh | better, raw, home_fit)
         probe = np.where(fresh, st.steps, np.where(better, probe * cfg.probe_grow, probe * cfg.probe_shrink))
         probe = np.clip(probe, cfg.probe_floor, max(cfg.step_size, r / 2))
-        probe_to = space.contain(home + probe[:, None] * _unit(rng, n, dim)) if hasattr(space, "lo") or \
-            hasattr(space, "center") else space.toward(home, home + _unit(rng, n, dim), probe)
+        probe_to = (
+            space.contain(home + probe[:, None] * _unit(rng, n, dim))
+            if hasattr(space, "lo") or hasattr(space, "center")
+            else space.toward(home, home + _unit(rng, n, dim), probe)
+        )
     targets = space.toward(positions, mates, st.steps)
     if cfg.polish:
         targets = np.where(own[:, None], probe_to, targets)

@@ -6,7 +6,6 @@ import dataclasses
 import time
 from dataclasses import dataclass
 
-
 from bmo3d import metrics
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.registry import get_entry, get_field
@@ -24,8 +23,17 @@ class OptimizeResult:
 BMO_KEYS = tuple(f.name for f in dataclasses.fields(BMOConfig))
 
 
-def make_swarm(algorithm: str, field, agents: int, *, bmo: BMOConfig, seed: int, space=None,
-               record: bool = False, gso_step: float | None = None):
+def make_swarm(
+    algorithm: str,
+    field,
+    agents: int,
+    *,
+    bmo: BMOConfig,
+    seed: int,
+    space=None,
+    record: bool = False,
+    gso_step: float | None = None,
+):
     """A BMO swarm (parameters ``bmo``) or a GSO swarm (step ``gso_step``, its own default when None)."""
     if algorithm == "bmo":
         return Swarm(field, agents, bmo, space=space, seed=seed, record=record)
@@ -39,9 +47,20 @@ def make_swarm(algorithm: str, field, agents: int, *, bmo: BMOConfig, seed: int,
     raise BmoInputError(f"--algorithm: expected 'bmo' or 'gso', got {algorithm!r}")
 
 
-def optimize(field_name: str, *, agents: int = 50, iterations: int = 500, dim: int | None = None, seed: int = 0,
-             algorithm: str = "bmo", capture_radius: float | None = None, record: bool = False, progress=None,
-             bmo: BMOConfig | None = None, **bmo_params) -> OptimizeResult:
+def optimize(
+    field_name: str,
+    *,
+    agents: int = 50,
+    iterations: int = 500,
+    dim: int | None = None,
+    seed: int = 0,
+    algorithm: str = "bmo",
+    capture_radius: float | None = None,
+    record: bool = False,
+    progress=None,
+    bmo: BMOConfig | None = None,
+    **bmo_params,
+) -> OptimizeResult:
     """Run ``iterations`` of ``algorithm`` on the field ``field_name`` and measure the peaks captured.
 
     The BMO parameters are ``bmo`` or keywords named as :class:`BMOConfig`'s fields (``b1=0.5``);
@@ -73,7 +92,11 @@ def optimize(field_name: str, *, agents: int = 50, iterations: int = 500, dim: i
     def watch(s):
         nonlocal first_all
         peaks = field.peaks(s.t)
-        if first_all is None and peaks is not None and metrics.peaks_captured(s.positions, peaks, radius, distance).all():
+        if (
+            first_all is None
+            and peaks is not None
+            and metrics.peaks_captured(s.positions, peaks, radius, distance).all()
+        ):
             first_all = s.iteration
         if progress is not None:
             progress.update(s.iteration)
@@ -110,6 +133,7 @@ def optimize(field_name: str, *, agents: int = 50, iterations: int = 500, dim: i
         summary["mean_distance_to_peak"] = metrics.mean_distance_to_nearest_peak(swarm.positions, peaks, distance)
         if len(peaks):  # CEC's peak ratio: a Bfly within the capture radius, its reading within each accuracy
             here = field.value(swarm.positions, swarm.t)
-            summary["peak_ratio"] = metrics.peak_ratio(swarm.positions, here, peaks, field.value(peaks, swarm.t),
-                                                       radius, distance=distance)
+            summary["peak_ratio"] = metrics.peak_ratio(
+                swarm.positions, here, peaks, field.value(peaks, swarm.t), radius, distance=distance
+            )
     return OptimizeResult(summary, swarm)

@@ -64,7 +64,16 @@ def write_plots(sim, arrays: dict, out: Path) -> list[Path]:
         traj = arrays["positions_true"][:, :, :2]
         circles = [(c.center, c.radius) for c in m.arena.circles]
         peaks = arrays["sources"][-1][:, :2] if "sources" in arrays else None
-        written.append(plots.plot_run(field, traj, out / "trajectories.png", t=float(arrays["t"][-1]),
-                                      circles=circles, peaks=peaks, bounds=(lo, hi),
-                                      title=f"{m.name}: {m.vehicles.count} {m.vehicles.type}s, seed {sim.seed}"))
+        written.append(
+            plots.plot_run(
+                field,
+                traj,
+                out / "trajectories.png",
+                t=float(arrays["t"][-1]),
+                circles=circles,
+                peaks=peaks,
+                bounds=(lo, hi),
+                title=f"{m.name}: {m.vehicles.count} {m.vehicles.type}s, seed {sim.seed}",
+            )
+        )
     return written

@@ -24,7 +24,6 @@ import numpy as np
 from bmo3d import bmo
 from bmo3d.errors import BmoInputError
 
-
 #: The BMO variants: the paper's rule and the niching variant of :mod:`bmo3d.niching`.
 VARIANTS = ("paper", "niching")
 
@@ -88,29 +87,61 @@ class BMOConfig:
         need(finite(self.b2) and self.b2 > 1.0, "b2", "a finite number > 1", self.b2)
         need(finite(self.uv0) and self.uv0 >= 0.0, "uv0", "a finite number >= 0", self.uv0)
         need(finite(self.step_size) and self.step_size > 0, "step_size", "a finite number > 0", self.step_size)
-        need(self.comm_radius is None or (finite(self.comm_radius) and self.comm_radius > 0), "comm_radius",
-             "a finite number > 0", self.comm_radius)
+        need(
+            self.comm_radius is None or (finite(self.comm_radius) and self.comm_radius > 0),
+            "comm_radius",
+            "a finite number > 0",
+            self.comm_radius,
+        )
         need(isinstance(self.adaptive_step, bool), "adaptive_step", "true or false", self.adaptive_step)
-        need(finite(self.step_shrink) and 0 < self.step_shrink <= 1, "step_shrink", "a number in (0, 1]",
-             self.step_shrink)
+        need(
+            finite(self.step_shrink) and 0 < self.step_shrink <= 1,
+            "step_shrink",
+            "a number in (0, 1]",
+            self.step_shrink,
+        )
         need(finite(self.step_grow) and self.step_grow >= 1, "step_grow", "a finite number >= 1", self.step_grow)
-        need(self.min_step is None or (finite(self.min_step) and 0 < self.min_step <= self.step_size), "min_step",
-             "a number in (0, step_size]", self.min_step)
+        need(
+            self.min_step is None or (finite(self.min_step) and 0 < self.min_step <= self.step_size),
+            "min_step",
+            "a number in (0, step_size]",
+            self.min_step,
+        )
         integer = lambda v: isinstance(v, (int, np.integer)) and not isinstance(v, bool)  # noqa: E731
         need(self.variant in VARIANTS, "variant", f"one of {', '.join(map(repr, VARIANTS))}", self.variant)
-        need(self.niche_radius is None or (finite(self.niche_radius) and self.niche_radius > 0), "niche_radius",
-             "a finite number > 0", self.niche_radius)
-        need(finite(self.niche_fraction) and 0 < self.niche_fraction <= 1, "niche_fraction", "a number in (0, 1]",
-             self.niche_fraction)
+        need(
+            self.niche_radius is None or (finite(self.niche_radius) and self.niche_radius > 0),
+            "niche_radius",
+            "a finite number > 0",
+            self.niche_radius,
+        )
+        need(
+            finite(self.niche_fraction) and 0 < self.niche_fraction <= 1,
+            "niche_fraction",
+            "a number in (0, 1]",
+            self.niche_fraction,
+        )
         need(isinstance(self.polish, bool), "polish", "true or false", self.polish)
         need(finite(self.probe_grow) and self.probe_grow >= 1, "probe_grow", "a finite number >= 1", self.probe_grow)
-        need(finite(self.probe_shrink) and 0 < self.probe_shrink <= 1, "probe_shrink", "a number in (0, 1]",
-             self.probe_shrink)
-        need(self.probe_min is None or (finite(self.probe_min) and 0 < self.probe_min <= self.step_size),
-             "probe_min", "a number in (0, step_size]", self.probe_min)
+        need(
+            finite(self.probe_shrink) and 0 < self.probe_shrink <= 1,
+            "probe_shrink",
+            "a number in (0, 1]",
+            self.probe_shrink,
+        )
+        need(
+            self.probe_min is None or (finite(self.probe_min) and 0 < self.probe_min <= self.step_size),
+            "probe_min",
+            "a number in (0, step_size]",
+            self.probe_min,
+        )
         need(integer(self.quota) and self.quota >= 0, "quota", "an integer >= 0", self.quota)
-        need(integer(self.settle_iterations) and self.settle_iterations >= 1, "settle_iterations",
-             "an integer >= 1", self.settle_iterations)
+        need(
+            integer(self.settle_iterations) and self.settle_iterations >= 1,
+            "settle_iterations",
+            "an integer >= 1",
+            self.settle_iterations,
+        )
         need(integer(self.niche_seed) and self.niche_seed >= 0, "niche_seed", "an integer >= 0", self.niche_seed)
 
     @property
@@ -144,7 +175,7 @@ class PlanState:
     last_move: np.ndarray
 
     @classmethod
-    def initial(cls, n: int, dim: int, cfg: BMOConfig) -> "PlanState":
+    def initial(cls, n: int, dim: int, cfg: BMOConfig) -> PlanState:
         return cls(np.full(n, float(cfg.uv0)), np.full(n, float(cfg.step_size)), np.zeros((n, dim)))
 
 
@@ -180,16 +211,26 @@ def _choose_received(radio, uv, fitness, positions, alive, radio_positions) -> t
     norms = bmo.received_share_normalisers(positions, beacon["pos"][0], beacon.valid)
     inbox = radio.broadcast(alive, radio_positions, "uv", pos=positions, uv=uv, fit=fitness, norm=norms)
     rx_pos = inbox["pos"][0]
-    lmates = bmo.select_lmates_received(uv, fitness, positions, inbox["uv"][0], inbox["fit"][0], rx_pos,
-                                        inbox["norm"][0], inbox.valid)
+    lmates = bmo.select_lmates_received(
+        uv, fitness, positions, inbox["uv"][0], inbox["fit"][0], rx_pos, inbox["norm"][0], inbox.valid
+    )
     lmates = np.where(alive, lmates, np.arange(n))
     own = lmates == np.arange(n)
     mates = np.where(own[:, None], positions, rx_pos[lmates])
     return lmates, mates
 
 
-def iterate(cfg: BMOConfig, space, state: PlanState, positions: np.ndarray, fitness: np.ndarray, *,
-            alive: np.ndarray | None = None, radio=None, radio_positions: np.ndarray | None = None) -> Plan:
+def iterate(
+    cfg: BMOConfig,
+    space,
+    state: PlanState,
+    positions: np.ndarray,
+    fitness: np.ndarray,
+    *,
+    alive: np.ndarray | None = None,
+    radio=None,
+    radio_positions: np.ndarray | None = None,
+) -> Plan:
     """One BMO iteration (pure but for the radio's own randomness).
 
     Args:
@@ -237,8 +278,13 @@ class MissionPlanner:
         self.cfg, self.space, self.dim, self.radio = cfg, space, dim, radio
         self.state = PlanState.initial(n, dim, cfg)
 
-    def plan(self, estimates: np.ndarray, fitness: np.ndarray, alive: np.ndarray | None = None,
-             true_positions: np.ndarray | None = None) -> Plan:
+    def plan(
+        self,
+        estimates: np.ndarray,
+        fitness: np.ndarray,
+        alive: np.ndarray | None = None,
+        true_positions: np.ndarray | None = None,
+    ) -> Plan:
         """One iteration from the robots' position ``estimates`` (N, >= dim) and readings ``fitness``.
 
         ``true_positions`` (N, >= 3) decide who is in radio range (radio physics); default: the
@@ -247,8 +293,9 @@ class MissionPlanner:
         d = self.dim
         est = np.asarray(estimates, dtype=float)[:, :d]
         true = est if true_positions is None else np.asarray(true_positions, dtype=float)
-        plan = iterate(self.cfg, self.space, self.state, est, fitness, alive=alive, radio=self.radio,
-                       radio_positions=true)
+        plan = iterate(
+            self.cfg, self.space, self.state, est, fitness, alive=alive, radio=self.radio, radio_positions=true
+        )
         self.state = plan.state
         return plan
 

@@ -108,14 +108,30 @@ def _draw_panel(ax, field, traj, t, lo, hi, peaks, circles, resolution, tail=Tru
         ax.add_collection(LineCollection(segs, colors=ink, linewidths=0.6, alpha=0.7))
         ax.scatter(traj[0, :, 0], traj[0, :, 1], s=6, c=ink, edgecolors="none", label="start")
     size = 30 if n <= 200 else 10
-    ax.scatter(traj[-1, :, 0], traj[-1, :, 1], s=size, c="red", edgecolors="black", linewidths=0.4,
-               label="end" if tail else "agents", zorder=3)
+    ax.scatter(
+        traj[-1, :, 0],
+        traj[-1, :, 1],
+        s=size,
+        c="red",
+        edgecolors="black",
+        linewidths=0.4,
+        label="end" if tail else "agents",
+        zorder=3,
+    )
     if peaks is not None and np.size(peaks):
         pk = np.asarray(peaks, dtype=float).reshape(-1, np.shape(peaks)[-1])[:, :2]
         ax.scatter(pk[:, 0], pk[:, 1], marker="x", s=50, c="yellow", linewidths=1.5, label="peaks", zorder=4)
     for centre, radius in circles:
-        ax.add_patch(Circle(tuple(np.asarray(centre, dtype=float)[:2]), float(radius), fill=False,
-                            edgecolor="orange", linewidth=1.0, zorder=2))
+        ax.add_patch(
+            Circle(
+                tuple(np.asarray(centre, dtype=float)[:2]),
+                float(radius),
+                fill=False,
+                edgecolor="orange",
+                linewidth=1.0,
+                zorder=2,
+            )
+        )
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
@@ -127,8 +143,9 @@ def _peaks_or_default(field, peaks, t):
     return field.peaks(t)
 
 
-def plot_run(field, trajectories, path, *, t: float = 0.0, circles=(), peaks=None, title=None,
-             bounds=None, resolution: int = 120) -> Path:
+def plot_run(
+    field, trajectories, path, *, t: float = 0.0, circles=(), peaks=None, title=None, bounds=None, resolution: int = 120
+) -> Path:
     """Trajectories ``(T, N, 2)`` (or ``(N, 2)``) over ``field`` at time ``t``, circles drawn.
 
     ``field`` may be ``None`` (paths only). ``circles`` is a sequence of ``(centre, radius)``;
@@ -158,8 +175,14 @@ def plot_emergence(field, history, path, peaks=None, title=None) -> Path:
     a = _arrays(history)
     traj = _trajectories(a)
     t = _frame_time(a, traj.shape[0] - 1)
-    return plot_run(field, traj, path, t=t, peaks=peaks,
-                    title=title or f"Emergence: {getattr(field, 'name', 'field')}, {traj.shape[1]} agents")
+    return plot_run(
+        field,
+        traj,
+        path,
+        t=t,
+        peaks=peaks,
+        title=title or f"Emergence: {getattr(field, 'name', 'field')}, {traj.shape[1]} agents",
+    )
 
 
 def plot_uv_convergence(history, path, *, ylabel: str = "UV", title=None) -> Path:
@@ -214,7 +237,7 @@ def plot_moving_snapshots(field, history, path, iterations=None, *, resolution: 
         raise BmoInputError(f"iterations: expected frame indices in [0, {last}], got {list(np.atleast_1d(frames))}")
     lo, hi = _bounds(field, [traj])
     fig, axes = _figure(width=2.6 * len(frames), height=2.9, ncols=len(frames))
-    for ax, k in zip(axes, frames):
+    for ax, k in zip(axes, frames, strict=True):
         t = _frame_time(a, int(k))
         _draw_panel(ax, field, traj[int(k) : int(k) + 1], t, lo, hi, field.peaks(t), (), resolution, tail=False)
         ax.set_title(f"iteration {int(k)}", fontsize=9)

@@ -62,24 +62,25 @@ class Fence:
     ceiling: float = np.inf  # highest z
 
     @classmethod
-    def box(cls, lo, hi, floor: float = -np.inf, ceiling: float = np.inf) -> "Fence":
+    def box(cls, lo, hi, floor: float = -np.inf, ceiling: float = np.inf) -> Fence:
         lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
         return cls("box", lo, hi, (lo + hi) / 2, float(np.min(hi - lo)) / 2, floor, ceiling)
 
     @classmethod
-    def cylinder(cls, center, radius: float, floor: float = -np.inf, ceiling: float = np.inf) -> "Fence":
+    def cylinder(cls, center, radius: float, floor: float = -np.inf, ceiling: float = np.inf) -> Fence:
         c = np.asarray(center, dtype=float)
         return cls("cylinder", c - radius, c + radius, c, float(radius), floor, ceiling)
 
-    def shifted(self, dxy) -> "Fence":
+    def shifted(self, dxy) -> Fence:
         """The same fence moved by ``dxy`` (2,) in x, y."""
         d = np.asarray(dxy, dtype=float)[:2]
         return Fence(self.shape, self.lo + d, self.hi + d, self.center + d, self.radius, self.floor, self.ceiling)
 
-    def grown(self, by: float) -> "Fence":
+    def grown(self, by: float) -> Fence:
         """The same fence ``by`` metres larger on every side (smaller when negative)."""
-        return Fence(self.shape, self.lo - by, self.hi + by, self.center, self.radius + by, self.floor - by,
-                     self.ceiling + by)
+        return Fence(
+            self.shape, self.lo - by, self.hi + by, self.center, self.radius + by, self.floor - by, self.ceiling + by
+        )
 
     def describe(self) -> str:
         if self.shape == "box":
@@ -216,8 +217,11 @@ def _fence_slack(pos: np.ndarray, fence: Fence | None, cfg: BarrierCfg, dims: in
     lo, hi = np.array(walls_lo, dtype=float), np.array(walls_hi, dtype=float)
     keep_lo, keep_hi = np.isfinite(lo), np.isfinite(hi)
     normals = np.concatenate([-eye[ax[keep_lo]], eye[ax[keep_hi]]]) if len(ax) else np.zeros((0, dims))
-    b = np.concatenate([pos[:, ax[keep_lo]] - lo[keep_lo], hi[keep_hi] - pos[:, ax[keep_hi]]], axis=1) if len(ax) \
+    b = (
+        np.concatenate([pos[:, ax[keep_lo]] - lo[keep_lo], hi[keep_hi] - pos[:, ax[keep_hi]]], axis=1)
+        if len(ax)
         else np.zeros((n, 0))
+    )
     nrm = np.broadcast_to(normals[None], (n,) + normals.shape)
     if fence.shape == "cylinder":
         q = pos[:, :2] - fence.center
@@ -249,11 +253,13 @@ def _constraints(i, j, r, d2, fence_n, fence_b, cfg: BarrierCfg, active, drift) 
     b = np.where(ai & aj, b, b + np.einsum("md,md->m", a_first, drift[np.where(swap, i, j)]))
     rob = np.flatnonzero(active)
     nf = fence_b.shape[1]
-    return _Constraints(np.concatenate([first[keep], np.repeat(rob, nf)]),
-                        np.concatenate([second, np.full(len(rob) * nf, -1)]),
-                        np.concatenate([a_first[keep], fence_n[rob].reshape(-1, r.shape[1])]),
-                        np.concatenate([a_second, np.zeros((len(rob) * nf, r.shape[1]))]),
-                        np.concatenate([b[keep], fence_b[rob].ravel()]))
+    return _Constraints(
+        np.concatenate([first[keep], np.repeat(rob, nf)]),
+        np.concatenate([second, np.full(len(rob) * nf, -1)]),
+        np.concatenate([a_first[keep], fence_n[rob].reshape(-1, r.shape[1])]),
+        np.concatenate([a_second, np.zeros((len(rob) * nf, r.shape[1]))]),
+        np.concatenate([b[keep], fence_b[rob].ravel()]),
+    )
 
 
 #: Components with more velocity components than this go to the sparse solver (OSQP).
@@ -268,14 +274,19 @@ def _qp_matrix(robots: np.ndarray, c: _Constraints, rows: np.ndarray, dims: int,
     ri, rj = c.i[rows], c.j[rows]
     pair = rj >= 0
     r_idx = np.concatenate([np.repeat(np.arange(m), dims), np.repeat(np.flatnonzero(pair), dims)])
-    c_idx = np.concatenate([(slot[ri][:, None] * dims + np.arange(dims)).ravel(),
-                            (slot[rj[pair]][:, None] * dims + np.arange(dims)).ravel()])
+    c_idx = np.concatenate(
+        [
+            (slot[ri][:, None] * dims + np.arange(dims)).ravel(),
+            (slot[rj[pair]][:, None] * dims + np.arange(dims)).ravel(),
+        ]
+    )
     data = np.concatenate([c.a_i[rows].ravel(), c.a_j[rows][pair].ravel()])
     return r_idx, c_idx, data
 
 
-def _solve_qp(robots: np.ndarray, c: _Constraints, rows: np.ndarray, u_nom: np.ndarray, v_max: float,
-              relax: bool) -> np.ndarray | None:
+def _solve_qp(
+    robots: np.ndarray, c: _Constraints, rows: np.ndarray, u_nom: np.ndarray, v_max: float, relax: bool
+) -> np.ndarray | None:
     """The component's QP, exactly: quadprog (dense Goldfarb-Idnani) when small, OSQP (sparse,
     polished) when large; None when it has no solution (an unsafe state with no way out)."""
     dims = u_nom.shape[1]
@@ -297,13 +308,27 @@ def _solve_qp(robots: np.ndarray, c: _Constraints, rows: np.ndarray, u_nom: np.n
         except ValueError:  # "constraints are inconsistent, no solution"
             return None
     else:
-        A = sp.csc_matrix((np.concatenate([data, np.ones(nv)]),
-                           (np.concatenate([r_idx, m + np.arange(nv)]), np.concatenate([c_idx, np.arange(nv)]))),
-                          shape=(m + nv, nv))
+        A = sp.csc_matrix(
+            (
+                np.concatenate([data, np.ones(nv)]),
+                (np.concatenate([r_idx, m + np.arange(nv)]), np.concatenate([c_idx, np.arange(nv)])),
+            ),
+            shape=(m + nv, nv),
+        )
         solver = osqp.OSQP()
-        solver.setup(sp.eye(nv, format="csc"), -target, A, np.concatenate([np.full(m, -np.inf), np.full(nv, -v_max)]),
-                     np.concatenate([b, np.full(nv, v_max)]), verbose=False, polishing=True, eps_abs=1e-9,
-                     eps_rel=1e-9, max_iter=20000, warm_starting=True)
+        solver.setup(
+            sp.eye(nv, format="csc"),
+            -target,
+            A,
+            np.concatenate([np.full(m, -np.inf), np.full(nv, -v_max)]),
+            np.concatenate([b, np.full(nv, v_max)]),
+            verbose=False,
+            polishing=True,
+            eps_abs=1e-9,
+            eps_rel=1e-9,
+            max_iter=20000,
+            warm_starting=True,
+        )
         solver.warm_start(x=np.clip(target, -v_max, v_max))
         res = solver.solve()
         if res.x is None or res.info.status_val not in (1, 2):
@@ -314,8 +339,14 @@ def _solve_qp(robots: np.ndarray, c: _Constraints, rows: np.ndarray, u_nom: np.n
     return np.clip(x.reshape(len(robots), dims), -v_max, v_max)
 
 
-def barrier_filter(positions: np.ndarray, v_nom: np.ndarray, cfg: BarrierCfg, fence: Fence | None = None,
-                   active: np.ndarray | None = None, drift: np.ndarray | None = None) -> Filtered:
+def barrier_filter(
+    positions: np.ndarray,
+    v_nom: np.ndarray,
+    cfg: BarrierCfg,
+    fence: Fence | None = None,
+    active: np.ndarray | None = None,
+    drift: np.ndarray | None = None,
+) -> Filtered:
     """Safe velocities for robots at ``positions`` (N, D) wanting ``v_nom`` (N, D); D is 2 or 3.
 
     Robots that are not ``active`` (failed, landed, not ours) and robots at rest (nominal speed
@@ -340,8 +371,11 @@ def barrier_filter(positions: np.ndarray, v_nom: np.ndarray, cfg: BarrierCfg, fe
     tree = cKDTree(pos) if n >= 2 else None
     # the pairs that can break: closing at most at twice the fastest of the nominal speeds and the box
     speed = max(float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))
-    i, j, r, d2 = _pairs(tree, pos, cfg.reach(dims, speed), dims) if tree is not None else (
-        np.zeros(0, int), np.zeros(0, int), np.zeros((0, dims)), np.zeros(0))
+    i, j, r, d2 = (
+        _pairs(tree, pos, cfg.reach(dims, speed), dims)
+        if tree is not None
+        else (np.zeros(0, int), np.zeros(0, int), np.zeros((0, dims)), np.zeros(0))
+    )
     u = u0
     if screened or _violated(i, j, r, d2, fence_n, fence_b, u0, cfg, active):  # the screen found a break
         u = _solve_growing(_constraints(i, j, r, d2, fence_n, fence_b, cfg, active, drift), u_nom, u0, cfg.v_max, n)
@@ -367,8 +401,20 @@ def _screen_args(cfg: BarrierCfg, fence: Fence | None, dims: int) -> tuple:
         center = np.asarray(fence.center, dtype=float)
         r_eff = float(np.sqrt(max(fence.radius**2 - excursion**2, 0.0)))
         floor, ceiling = float(fence.floor), float(fence.ceiling)
-    return (cfg.radius**2, cfg.gamma, cfg.fence_rate, cfg.v_max, cfg.rest_speed**2, kind, lo, hi, center, r_eff,
-            floor, ceiling)
+    return (
+        cfg.radius**2,
+        cfg.gamma,
+        cfg.fence_rate,
+        cfg.v_max,
+        cfg.rest_speed**2,
+        kind,
+        lo,
+        hi,
+        center,
+        r_eff,
+        floor,
+        ceiling,
+    )
 
 
 def _screen():
@@ -381,8 +427,7 @@ def _screen():
         import numba
 
         @numba.njit(cache=True, fastmath=False)
-        def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor,
-                   ceiling):
+        def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling):
             n, d = pos.shape
             u = drift.copy()
             moving = np.zeros(n, dtype=np.bool_)
@@ -450,7 +495,7 @@ def _components(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
             a = parent[a]
         return a
 
-    for a, b in zip(i.tolist(), j.tolist()):
+    for a, b in zip(i.tolist(), j.tolist(), strict=True):
         ra, rb = root(a), root(b)
         if ra != rb:
             parent[max(ra, rb)] = min(ra, rb)

@@ -101,9 +101,18 @@ class Swarm(IterativeSwarm):
         dt: field time advanced per iteration (moving fields).
     """
 
-    def __init__(self, field: Field, n: int, config: BMOConfig | None = None, *, space=None,
-                 seed: int | np.random.Generator | None = 0, positions=None, record: bool = False,
-                 dt: float = 1.0):
+    def __init__(
+        self,
+        field: Field,
+        n: int,
+        config: BMOConfig | None = None,
+        *,
+        space=None,
+        seed: int | np.random.Generator | None = 0,
+        positions=None,
+        record: bool = False,
+        dt: float = 1.0,
+    ):
         self.config = config or BMOConfig()
         self._place(field, n, space, seed, positions, dt)
         self.state = PlanState.initial(n, self.space.dim, self.config)

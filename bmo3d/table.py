@@ -13,6 +13,6 @@ def format_table(headers, rows) -> str:
     """Left-aligned columns separated by two spaces, with a rule under the header."""
     cells = [[_fmt(h) for h in headers]] + [[_fmt(v) for v in r] for r in rows]
     widths = [max(len(r[c]) for r in cells) for c in range(len(headers))]
-    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in cells]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in cells]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)

@@ -46,9 +46,15 @@ MISSION = {
     "description": "Eight Bflybots and two lamps that blink out of phase (a field written in Python)",
     "iterations": 40,
     "vehicles": {"type": "bflybot", "count": 8, "placement": "quadrants", "margin": 0.15},
-    "arena": {"size": [2.3, 2.3], "boundary": "circle",
-              "circles": [{"center": [1.15, 1.15], "radius": 1.15},
-                          {"center": [0.65, 1.15], "radius": 0.25}, {"center": [1.65, 1.15], "radius": 0.25}]},
+    "arena": {
+        "size": [2.3, 2.3],
+        "boundary": "circle",
+        "circles": [
+            {"center": [1.15, 1.15], "radius": 1.15},
+            {"center": [0.65, 1.15], "radius": 0.25},
+            {"center": [1.65, 1.15], "radius": 0.25},
+        ],
+    },
     # The [field] table is still validated; the Python field below replaces it at run time.
     "field": {"type": "lamps", "sources": [{"position": [0.65, 1.15, 0.6]}, {"position": [1.65, 1.15, 0.6]}]},
     "bmo": {"step_size": 0.10},

@@ -21,7 +21,6 @@ from bmo3d.sim.runner import run_mission
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 
 
-
 def _table(name: str) -> dict:
     data = tomllib.loads((MISSIONS / f"{name}.toml").read_text())
     data.setdefault("name", name)
@@ -60,8 +59,13 @@ def test_bad_field_value_names_the_key(name, key, value, message):
 
 
 def test_every_application_mission_loads():
-    for name in ("quadrotor_forest_fire", "satellites_earthquake", "sphere_north_pole", "ship_detection",
-                 "waterbot_drift"):
+    for name in (
+        "quadrotor_forest_fire",
+        "satellites_earthquake",
+        "sphere_north_pole",
+        "ship_detection",
+        "waterbot_drift",
+    ):
         assert load_mission(MISSIONS / f"{name}.toml").name == name
     with pytest.raises(BmoInputError, match="field.wind_speed"):
         load_mission(MISSIONS / "quadrotor_forest_fire.toml", ["field.wind_speed=-3"])
@@ -73,8 +77,13 @@ def test_cli_bad_value_is_one_line_and_exit_2(tmp_path):
     text = (MISSIONS / "waterbot_drift.toml").read_text().replace("diffusivity = 0.005", "diffusivity = -1.0")
     path = tmp_path / "bad_drift.toml"
     path.write_text(text)
-    r = subprocess.run([sys.executable, "-m", "bmo3d", "run", str(path)], capture_output=True, text=True,
-                       cwd=MISSIONS.parent, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "bmo3d", "run", str(path)],
+        capture_output=True,
+        text=True,
+        cwd=MISSIONS.parent,
+        timeout=120,
+    )
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "field.diffusivity: expected a number >= 0" in lines[0], r.stderr

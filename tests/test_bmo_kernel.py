@@ -69,8 +69,13 @@ def states(draw):
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(states(), st.sampled_from([1, 3, 7, 256]), st.sampled_from([None, 1, 5]),
-       st.sampled_from(["auto", "always", "never"]), st.sampled_from([0, 10**9]))
+@given(
+    states(),
+    st.sampled_from([1, 3, 7, 256]),
+    st.sampled_from([None, 1, 5]),
+    st.sampled_from(["auto", "always", "never"]),
+    st.sampled_from([0, 10**9]),
+)
 def test_kernel_matches_the_plain_loop(state, sum_block, chunk, lists, serial_below):
     uv, f, x, radius, heard = state
     with knobs(SUM_BLOCK=sum_block, NEIGHBOUR_LISTS=lists, SERIAL_BELOW=serial_below):
@@ -93,7 +98,7 @@ def test_threaded_serial_dense_and_lists_agree_bit_for_bit_across_blocks(radius)
     uv, f, x = _bench_state(2500)
     results = []
     for serial_below in (0, 10**9):
-        for lists in (["never", "always"] if radius else ["never"]):
+        for lists in ["never", "always"] if radius else ["never"]:
             with knobs(SERIAL_BELOW=serial_below, NEIGHBOUR_LISTS=lists):
                 results.append((bmo.select_lmates(uv, f, x, radius=radius), bmo.share_normalisers(x, radius)))
     for lm, s in results[1:]:
@@ -165,5 +170,7 @@ def test_pruned_choice_equals_every_score_computed(chunk):
     fq = np.round(f, 1)
     sq = bmo.share_normalisers(q)
     assert np.array_equal(bmo.select_lmates(uq, fq, q, chunk=chunk), lmates_numpy(uq, fq, q, sq))
-    assert np.array_equal(bmo.select_lmates(uq, fq, q, radius=1.0, chunk=chunk),
-                          lmates_numpy(uq, fq, q, bmo.share_normalisers(q, 1.0), radius=1.0))
+    assert np.array_equal(
+        bmo.select_lmates(uq, fq, q, radius=1.0, chunk=chunk),
+        lmates_numpy(uq, fq, q, bmo.share_normalisers(q, 1.0), radius=1.0),
+    )

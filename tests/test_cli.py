@@ -17,8 +17,17 @@ def test_optimize_json_has_the_contract_keys():
     p = run_cli("optimize", "three-peaks", "--agents", "50", "--iterations", "500", "--seed", "1", "--json")
     assert p.returncode == 0, p.stderr
     s = json.loads(p.stdout)
-    for key in ("field", "algorithm", "agents", "iterations", "peaks_total", "peaks_captured",
-                "iterations_to_capture_all", "mean_distance_to_peak", "wall_s"):
+    for key in (
+        "field",
+        "algorithm",
+        "agents",
+        "iterations",
+        "peaks_total",
+        "peaks_captured",
+        "iterations_to_capture_all",
+        "mean_distance_to_peak",
+        "wall_s",
+    ):
         assert key in s
     assert s["peaks_total"] == 3 and s["peaks_captured"] == 3
     assert isinstance(s["iterations_to_capture_all"], int)
@@ -26,8 +35,24 @@ def test_optimize_json_has_the_contract_keys():
 
 def test_optimize_gso_and_plot(tmp_path, capsys):
     png = tmp_path / "e.png"
-    assert main(["optimize", "three-peaks", "--algorithm", "gso", "--agents", "100", "--iterations", "200",
-                 "--plot", str(png), "--json"]) == 0
+    assert (
+        main(
+            [
+                "optimize",
+                "three-peaks",
+                "--algorithm",
+                "gso",
+                "--agents",
+                "100",
+                "--iterations",
+                "200",
+                "--plot",
+                str(png),
+                "--json",
+            ]
+        )
+        == 0
+    )
     s = json.loads(capsys.readouterr().out)
     assert s["algorithm"] == "gso" and s["peaks_captured"] == 3
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -39,25 +64,28 @@ def test_optimize_table_output(capsys):
     assert "peaks_total" in out and "100" in out
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["optimize", "nosuch"], "unknown field"),
-    (["optimize", "three-peaks", "--agents", "1"], "--agents"),
-    (["optimize", "three-peaks", "--step-size", "0"], "--step-size"),
-    (["optimize", "three-peaks", "--b1", "1.5"], "--b1"),
-    (["optimize", "three-peaks", "--b2", "1"], "--b2"),
-    (["optimize", "three-peaks", "--dim", "3"], "--dim"),
-    (["optimize", "three-peaks", "--agents", "x"], "--agents: expected an integer"),
-    (["run", "nosuch_mission"], "no such mission"),
-    (["run", "--set", "bmo.stepsize=3"], "bmo.stepsize: unknown key"),
-    (["run", "--set", "bmo.step_size=-1"], "bmo.step_size"),
-    (["run", "--set", "vehicles.count=many"], "vehicles.count: expected an integer"),
-    (["run", "--iterations", "0"], "--iterations"),
-    (["run", "--seed", "-1"], "--seed"),
-    (["optimize", "three-peaks", "--seed", "-1"], "--seed"),
-    (["run", "--set", "arena.shape=sphere"], "sphere arena holds point agents"),
-    (["run", "--set", "bmo.adaptive_step=true", "--set", "bmo.min_step=1.0"], "bmo.min_step"),
-    (["run", "--set", 'vehicles.placement="grid"', "--set", "vehicles.count=100"], "does not fit"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["optimize", "nosuch"], "unknown field"),
+        (["optimize", "three-peaks", "--agents", "1"], "--agents"),
+        (["optimize", "three-peaks", "--step-size", "0"], "--step-size"),
+        (["optimize", "three-peaks", "--b1", "1.5"], "--b1"),
+        (["optimize", "three-peaks", "--b2", "1"], "--b2"),
+        (["optimize", "three-peaks", "--dim", "3"], "--dim"),
+        (["optimize", "three-peaks", "--agents", "x"], "--agents: expected an integer"),
+        (["run", "nosuch_mission"], "no such mission"),
+        (["run", "--set", "bmo.stepsize=3"], "bmo.stepsize: unknown key"),
+        (["run", "--set", "bmo.step_size=-1"], "bmo.step_size"),
+        (["run", "--set", "vehicles.count=many"], "vehicles.count: expected an integer"),
+        (["run", "--iterations", "0"], "--iterations"),
+        (["run", "--seed", "-1"], "--seed"),
+        (["optimize", "three-peaks", "--seed", "-1"], "--seed"),
+        (["run", "--set", "arena.shape=sphere"], "sphere arena holds point agents"),
+        (["run", "--set", "bmo.adaptive_step=true", "--set", "bmo.min_step=1.0"], "bmo.min_step"),
+        (["run", "--set", 'vehicles.placement="grid"', "--set", "vehicles.count=100"], "does not fit"),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_2(args, needle):
     p = run_cli(*args)
     assert p.returncode == 2
@@ -103,21 +131,24 @@ def _one_line(argv, capsys):
     return err
 
 
-@pytest.mark.parametrize("argv, expected", [
-    (["optimize", "three-peaks", "--b2", "inf"], "--b2: expected a number > 1"),
-    (["optimize", "three-peaks", "--b2", "nan"], "--b2: expected a number > 1"),
-    (["optimize", "three-peaks", "--b1", "nan"], "--b1: expected a number in [0, 1]"),
-    (["optimize", "three-peaks", "--capture-radius", "nan"], "--capture-radius: expected a number > 0"),
-    (["optimize", "three-peaks", "--capture-radius", "0"], "--capture-radius: expected a number > 0"),
-    (["optimize", "three-peaks", "--capture-radius", "-1"], "--capture-radius: expected a number > 0"),
-    (["optimize", "three-peaks", "--step-size", "inf"], "--step-size: expected a number > 0"),
-    (["optimize", "three-peaks", "--agents", "1"], "--agents: expected an integer >= 2"),
-    (["optimize", "three-peaks", "--dim", "100000000"], "--dim: expected an integer in [1, 1000]"),
-    (["run", "--iterations", "0"], "--iterations: expected an integer >= 1"),
-    (["run", "--port", "70000"], "--port: expected an integer in [0, 65535]"),
-    (["sweep", "bflybot_one_lamp", "--seeds", "0"], "--seeds: expected an integer >= 1"),
-    (["view", "bflybot_one_lamp", "--fps", "nan"], "--fps: expected a number in (0, 1000]"),
-])
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["optimize", "three-peaks", "--b2", "inf"], "--b2: expected a number > 1"),
+        (["optimize", "three-peaks", "--b2", "nan"], "--b2: expected a number > 1"),
+        (["optimize", "three-peaks", "--b1", "nan"], "--b1: expected a number in [0, 1]"),
+        (["optimize", "three-peaks", "--capture-radius", "nan"], "--capture-radius: expected a number > 0"),
+        (["optimize", "three-peaks", "--capture-radius", "0"], "--capture-radius: expected a number > 0"),
+        (["optimize", "three-peaks", "--capture-radius", "-1"], "--capture-radius: expected a number > 0"),
+        (["optimize", "three-peaks", "--step-size", "inf"], "--step-size: expected a number > 0"),
+        (["optimize", "three-peaks", "--agents", "1"], "--agents: expected an integer >= 2"),
+        (["optimize", "three-peaks", "--dim", "100000000"], "--dim: expected an integer in [1, 1000]"),
+        (["run", "--iterations", "0"], "--iterations: expected an integer >= 1"),
+        (["run", "--port", "70000"], "--port: expected an integer in [0, 65535]"),
+        (["sweep", "bflybot_one_lamp", "--seeds", "0"], "--seeds: expected an integer >= 1"),
+        (["view", "bflybot_one_lamp", "--fps", "nan"], "--fps: expected a number in (0, 1000]"),
+    ],
+)
 def test_bad_flags_are_one_line(argv, expected, capsys):
     assert expected in _one_line(argv, capsys)
 
@@ -138,12 +169,18 @@ def test_optimize_refuses_what_would_run_for_days_unless_allowed(capsys):
     err = _one_line(["optimize", "three-peaks", "--agents", "10000000"], capsys)
     assert "--agents: " in err and "per iteration" in err and "--allow-large" in err
     # allowed, and with no iteration to run, it completes
-    assert main(["optimize", "three-peaks", "--agents", "10000000", "--iterations", "0", "--allow-large",
-                 "--json"]) == 0
+    assert (
+        main(["optimize", "three-peaks", "--agents", "10000000", "--iterations", "0", "--allow-large", "--json"]) == 0
+    )
     assert json.loads(capsys.readouterr().out)["agents"] == 10_000_000
 
 
 def test_a_closed_pipe_is_not_a_traceback():
-    p = subprocess.run(f"{sys.executable} -m bmo3d optimize three-peaks --iterations 2 --json | head -c 1",
-                       shell=True, capture_output=True, text=True, timeout=300)
+    p = subprocess.run(
+        f"{sys.executable} -m bmo3d optimize three-peaks --iterations 2 --json | head -c 1",
+        shell=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert "Traceback" not in p.stderr, p.stderr

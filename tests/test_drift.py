@@ -9,8 +9,9 @@ from bmo3d.fields.drift import DriftingPatches
 
 
 def _field():
-    return DriftingPatches([[0.0, 0.0], [80.0, 20.0]], masses=[2.0, 1.0], sigma0=[5.0, 8.0],
-                           current=(0.3, -0.1), diffusivity=0.2)
+    return DriftingPatches(
+        [[0.0, 0.0], [80.0, 20.0]], masses=[2.0, 1.0], sigma0=[5.0, 8.0], current=(0.3, -0.1), diffusivity=0.2
+    )
 
 
 def _grid(lo, hi, h):

@@ -19,7 +19,7 @@ def count_interior_maxima(field, n):
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
             if dx or dy:
-                is_max &= c > z[1 + dx:n - 1 + dx, 1 + dy:n - 1 + dy]
+                is_max &= c > z[1 + dx : n - 1 + dx, 1 + dy : n - 1 + dy]
     return int(is_max.sum())
 
 
@@ -88,7 +88,9 @@ def test_motions_linear_circle_updown():
 def test_moving_field_carries_every_peak():
     f = MovingField(ThreePeaks(), Linear([0.0, 0.0], [1.0, 1.0], speed=0.01))
     p0, p1 = f.peaks(0.0), f.peaks(50.0)
-    assert p1 - p0 == pytest.approx(np.full((3, 2), 0.5 / np.sqrt(2) * np.sqrt(2) / np.sqrt(2) * np.sqrt(2) / 2 * 2 / np.sqrt(2)))
+    assert p1 - p0 == pytest.approx(
+        np.full((3, 2), 0.5 / np.sqrt(2) * np.sqrt(2) / np.sqrt(2) * np.sqrt(2) / 2 * 2 / np.sqrt(2))
+    )
     assert f.value(p1, 50.0) == pytest.approx(ThreePeaks().value(p0))
 
 

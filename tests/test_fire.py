@@ -111,8 +111,14 @@ def test_bad_parameters_name_the_key():
 
 def _swarm_over_two_fires(seed):
     ls = Landscape.flat(500, 500, 10.0, p_den=-0.4)
-    fire = Wildfire(ls, [[120, 130], [380, 360]], wind_speed=3.0, wind_direction=np.pi / 4, seed=seed,
-                    model=AlexandridisModel(burn_steps=3))
+    fire = Wildfire(
+        ls,
+        [[120, 130], [380, 360]],
+        wind_speed=3.0,
+        wind_direction=np.pi / 4,
+        seed=seed,
+        model=AlexandridisModel(burn_steps=3),
+    )
     field = FireHeatField(fire, survey_altitude=30.0)
     rng = np.random.default_rng(seed)
     n = 40

@@ -21,12 +21,22 @@ def test_defaults_are_krishnanand_ghose_and_ranges_scale_with_the_domain():
     assert GSOConfig.for_space(Box([0, 0], [600, 600])).step_size == pytest.approx(3.0)
 
 
-@pytest.mark.parametrize("kw, name", [
-    ({"rho": 1.5}, "rho"), ({"gamma": 0}, "gamma"), ({"beta": -1}, "beta"), ({"n_t": 0}, "n_t"),
-    ({"n_t": 2.5}, "n_t"), ({"step_size": 0}, "step_size"), ({"step_size": float("nan")}, "step_size"),
-    ({"l0": float("inf")}, "l0"), ({"sensor_range": -1}, "sensor_range"),
-    ({"sensor_range": 1, "initial_range": 2}, "initial_range"), ({"range_fraction": 0}, "range_fraction"),
-])
+@pytest.mark.parametrize(
+    "kw, name",
+    [
+        ({"rho": 1.5}, "rho"),
+        ({"gamma": 0}, "gamma"),
+        ({"beta": -1}, "beta"),
+        ({"n_t": 0}, "n_t"),
+        ({"n_t": 2.5}, "n_t"),
+        ({"step_size": 0}, "step_size"),
+        ({"step_size": float("nan")}, "step_size"),
+        ({"l0": float("inf")}, "l0"),
+        ({"sensor_range": -1}, "sensor_range"),
+        ({"sensor_range": 1, "initial_range": 2}, "initial_range"),
+        ({"range_fraction": 0}, "range_fraction"),
+    ],
+)
 def test_bad_parameters_name_the_parameter(kw, name):
     with pytest.raises(BmoInputError, match=f"^{name}:"):
         GSOConfig(**kw)
@@ -108,6 +118,5 @@ def test_runs_on_a_sphere():
 
 def test_captures_the_three_peaks_with_100_glowworms_in_most_seeds():
     f = ThreePeaks()
-    ok = [metrics.peaks_captured(GSOSwarm(f, 100, seed=s).run(200).positions, f.peaks(), 0.1).all()
-          for s in range(10)]
+    ok = [metrics.peaks_captured(GSOSwarm(f, 100, seed=s).run(200).positions, f.peaks(), 0.1).all() for s in range(10)]
     assert sum(ok) >= 8  # measured: 20 of 20 seeds (0-19)

@@ -8,13 +8,21 @@ import time
 
 import numpy as np
 import pytest
+from _ports import free_udp_base
 
-from bmo3d.mavlink import Emulator, EmulatorConfig, Endpoint, KinematicBackend, Link, Mode, Profile, WorldBackend
-from bmo3d.mavlink import frames
+from bmo3d.mavlink import (
+    Emulator,
+    EmulatorConfig,
+    Endpoint,
+    KinematicBackend,
+    Link,
+    Mode,
+    Profile,
+    WorldBackend,
+    frames,
+)
 from bmo3d.mavlink._pymavlink import mavlink as M
 from bmo3d.mavlink.tlog import TlogWriter
-
-from _ports import free_udp_base
 
 _PORT = [17000]
 
@@ -30,8 +38,10 @@ class Peer:
         from bmo3d.mavlink.link import setup_signing
 
         self.em = em
-        self.links = [Link.open(Endpoint("udpin", "127.0.0.1", em.cfg.base_port + i), 255, 190, tlog=tlog)
-                      for i in range(em.backend.n)]
+        self.links = [
+            Link.open(Endpoint("udpin", "127.0.0.1", em.cfg.base_port + i), 255, 190, tlog=tlog)
+            for i in range(em.backend.n)
+        ]
         for link in self.links:
             setup_signing(link.mav, key)
         self.got = []
@@ -53,9 +63,13 @@ class Peer:
         link.send(link.mav.command_long_encode(k + 1 if target is None else target, 1, command, 0, *p))
 
     def ack(self, k, command, seconds=1.0):
-        self.got = [g for g in self.got if not (g[0] == k and g[1].get_type() == "COMMAND_ACK" and g[1].command == command)]
-        self.pump(seconds, until=lambda: any(kk == k and m.get_type() == "COMMAND_ACK" and m.command == command
-                                             for kk, m in self.got))
+        self.got = [
+            g for g in self.got if not (g[0] == k and g[1].get_type() == "COMMAND_ACK" and g[1].command == command)
+        ]
+        self.pump(
+            seconds,
+            until=lambda: any(kk == k and m.get_type() == "COMMAND_ACK" and m.command == command for kk, m in self.got),
+        )
         for kk, m in reversed(self.got):
             if kk == k and m.get_type() == "COMMAND_ACK" and m.command == command:
                 return m.result
@@ -63,9 +77,24 @@ class Peer:
 
     def setpoint(self, k, ned, target=None):
         link = self.links[k]
-        link.send(link.mav.set_position_target_local_ned_encode(
-            0, k + 1 if target is None else target, 1, M.MAV_FRAME_LOCAL_NED, frames.POSITION_ONLY, *ned,
-            0, 0, 0, 0, 0, 0, 0, 0))
+        link.send(
+            link.mav.set_position_target_local_ned_encode(
+                0,
+                k + 1 if target is None else target,
+                1,
+                M.MAV_FRAME_LOCAL_NED,
+                frames.POSITION_ONLY,
+                *ned,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+            )
+        )
 
     def stream(self, k, ned, seconds):
         end = time.monotonic() + seconds
@@ -152,8 +181,9 @@ def test_tlog_replays_with_pymavlink(tmp_path):
 
 # --- simulated vehicles ---------------------------------------------------------------------
 def test_px4_heartbeat_telemetry_and_requests(px4):
-    assert px4.pump(3.0, until=lambda: all(px4.last(k, "HEARTBEAT") and px4.last(k, "LOCAL_POSITION_NED")
-                                           for k in range(2)))
+    assert px4.pump(
+        3.0, until=lambda: all(px4.last(k, "HEARTBEAT") and px4.last(k, "LOCAL_POSITION_NED") for k in range(2))
+    )
     hb = px4.last(1, "HEARTBEAT")
     assert hb.get_srcSystem() == 2 and hb.get_srcComponent() == 1
     assert hb.type == M.MAV_TYPE_QUADROTOR and hb.autopilot == M.MAV_AUTOPILOT_PX4
@@ -188,8 +218,13 @@ def test_px4_offboard_needs_stream_then_arms_flies_and_drops_to_hold(px4):
     px4.stream(0, (1.0, 0.5, -2.0), 5.0)
     p = px4.em.backend.positions()[0]
     assert np.allclose(p, [0.5, 1.0, 0.12 + 2.0], atol=0.25)  # ENU, in the MuJoCo world
-    assert px4.pump(1.5, until=lambda: (px4.last(0, "HEARTBEAT").custom_mode == 6 << 16
-                                        and px4.last(0, "HEARTBEAT").base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED))
+    assert px4.pump(
+        1.5,
+        until=lambda: (
+            px4.last(0, "HEARTBEAT").custom_mode == 6 << 16
+            and px4.last(0, "HEARTBEAT").base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+        ),
+    )
     assert not px4.em.ap.armed[1]  # the other vehicle was never touched
     # stop streaming: after COM_OF_LOSS_T it leaves offboard for HOLD (AUTO.LOITER)
     hold = px4.em.profile.custom_mode(Mode.HOLD)
@@ -210,7 +245,9 @@ def test_px4_takeoff_command_and_rtl(px4):
     assert px4.ack(1, M.MAV_CMD_NAV_TAKEOFF) == M.MAV_RESULT_ACCEPTED
     assert px4.pump(8.0, until=lambda: px4.em.ap.mode[1] == Mode.HOLD)  # AUTO.TAKEOFF ends in LOITER
     assert px4.em.backend.positions()[1, 2] == pytest.approx(0.12 + 1.5, abs=0.3)
-    assert px4.last(1, "EXTENDED_SYS_STATE") is None or px4.pump(1.5, lambda: px4.last(1, "EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_IN_AIR)
+    assert px4.last(1, "EXTENDED_SYS_STATE") is None or px4.pump(
+        1.5, lambda: px4.last(1, "EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_IN_AIR
+    )
     px4.cmd(1, M.MAV_CMD_NAV_RETURN_TO_LAUNCH)
     assert px4.ack(1, M.MAV_CMD_NAV_RETURN_TO_LAUNCH) == M.MAV_RESULT_ACCEPTED
     assert px4.pump(15.0, until=lambda: not px4.em.ap.armed[1])
@@ -265,8 +302,10 @@ def test_foreign_and_malformed_packets_are_ignored(px4):
     assert px4.ack(0, M.MAV_CMD_COMPONENT_ARM_DISARM) == M.MAV_RESULT_ACCEPTED
 
 
-@pytest.mark.parametrize("vehicle_key,peer_key,works", [(b"k" * 32, b"k" * 32, True), (None, None, True),
-                                                        (b"k" * 32, None, False), (b"k" * 32, b"x" * 32, False)])
+@pytest.mark.parametrize(
+    "vehicle_key,peer_key,works",
+    [(b"k" * 32, b"k" * 32, True), (None, None, True), (b"k" * 32, None, False), (b"k" * 32, b"x" * 32, False)],
+)
 def test_signing(vehicle_key, peer_key, works):
     em = Emulator(KinematicBackend("bflybot", [[0, 0, 0]]), EmulatorConfig(base_port=_port(1), signing_key=vehicle_key))
     peer = Peer(em, key=peer_key)

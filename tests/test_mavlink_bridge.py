@@ -97,8 +97,9 @@ def test_nothing_armed_without_arm_and_dry_run_sends_no_setpoints(mission, sim):
 def test_flight_geofence_link_loss_return_and_tlog(mission, sim, tmp_path):
     from pymavlink import mavutil
 
-    b = make_bridge(mission, sim.endpoints(), BridgeOptions(arm=True, log_dir=str(tmp_path / "logs")),
-                    field=mission_field(mission))
+    b = make_bridge(
+        mission, sim.endpoints(), BridgeOptions(arm=True, log_dir=str(tmp_path / "logs")), field=mission_field(mission)
+    )
     seen = {"lost": False, "back": False}
 
     def progress(it, br):
@@ -153,18 +154,40 @@ def test_two_processes_sim_and_bridge_fly_the_swarm(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
     port = 19500
     cmd = [sys.executable, "-m", "bmo3d"]
-    sim = subprocess.Popen(cmd + ["sim", str(path), "--mavlink", "--base-port", str(port), "--duration", "80"],
-                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    sim = subprocess.Popen(
+        cmd + ["sim", str(path), "--mavlink", "--base-port", str(port), "--duration", "80"],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     try:
-        bridge = subprocess.run(cmd + ["bridge", str(path), "--base-port", str(port), "--arm", "--json",
-                                       "--iterations", "4", "--log", str(tmp_path / "logs")],
-                                env=env, capture_output=True, text=True, timeout=70)
+        bridge = subprocess.run(
+            cmd
+            + [
+                "bridge",
+                str(path),
+                "--base-port",
+                str(port),
+                "--arm",
+                "--json",
+                "--iterations",
+                "4",
+                "--log",
+                str(tmp_path / "logs"),
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=70,
+        )
         assert bridge.returncode == 0, bridge.stderr[-2000:]
         out = json.loads(bridge.stdout)
         assert out["status"] == "ok" and out["iterations"] == 4
         assert all(v["setpoints_sent"] > 40 and not v["lost"] for v in out["vehicles"])
         assert all(1.5 < v["final_position"][2] < 3.0 for v in out["vehicles"])
-        assert len(out["sources"]) == 1 and {"robots_within", "detected", "first_detection_s"} <= out["sources"][0].keys()
+        assert (
+            len(out["sources"]) == 1 and {"robots_within", "detected", "first_detection_s"} <= out["sources"][0].keys()
+        )
         assert len(list((tmp_path / "logs").glob("*.tlog"))) == 3
     finally:
         sim.send_signal(signal.SIGINT)
@@ -178,10 +201,15 @@ def test_two_processes_sim_and_bridge_fly_the_swarm(tmp_path):
 def test_ground_and_water_robots_in_mujoco_follow_the_bridge(tmp_path, kind, autopilot):
     from bmo3d.mission import load_mission
 
-    text = (MISSION.replace('type = "quadrotor"', f'type = "{kind}"').replace("step_size = 0.6", "step_size = 0.3")
-            .replace("move_timeout_s = 3.0", "move_timeout_s = 6.0"))
+    text = (
+        MISSION.replace('type = "quadrotor"', f'type = "{kind}"')
+        .replace("step_size = 0.6", "step_size = 0.3")
+        .replace("move_timeout_s = 3.0", "move_timeout_s = 6.0")
+    )
     if kind == "bflybot":
-        text = text.replace("step_size = 0.3", "step_size = 0.1").replace("detection_radius = 1.5", "detection_radius = 0.3")
+        text = text.replace("step_size = 0.3", "step_size = 0.1").replace(
+            "detection_radius = 1.5", "detection_radius = 0.3"
+        )
     path = tmp_path / f"{kind}.toml"
     path.write_text(text)
     mission = load_mission(path, [f'mavlink.autopilot="{autopilot}"'])
@@ -203,8 +231,12 @@ def test_ground_and_water_robots_in_mujoco_follow_the_bridge(tmp_path, kind, aut
 def test_a_dry_run_commands_nothing_even_to_a_vehicle_that_comes_back(mission, sim, tmp_path):
     from pymavlink import mavutil
 
-    b = make_bridge(mission, sim.endpoints(), BridgeOptions(dry_run=True, log_dir=str(tmp_path / "logs")),
-                    field=mission_field(mission))
+    b = make_bridge(
+        mission,
+        sim.endpoints(),
+        BridgeOptions(dry_run=True, log_dir=str(tmp_path / "logs")),
+        field=mission_field(mission),
+    )
 
     def progress(it, br):
         if it == 0:
@@ -229,10 +261,13 @@ def test_a_dry_run_commands_nothing_even_to_a_vehicle_that_comes_back(mission, s
     assert not sim.em.ap.armed.any()
 
 
-@pytest.mark.parametrize("fence, needle", [
-    ("geofence = { min = [5.0, 5.0], max = [1.0, 1.0] }", "mavlink.geofence"),
-    ('geofence = { shape = "cylinder", radius = 3.0, margin = 4.0 }', "mavlink.geofence.margin"),
-])
+@pytest.mark.parametrize(
+    "fence, needle",
+    [
+        ("geofence = { min = [5.0, 5.0], max = [1.0, 1.0] }", "mavlink.geofence"),
+        ('geofence = { shape = "cylinder", radius = 3.0, margin = 4.0 }', "mavlink.geofence.margin"),
+    ],
+)
 def test_a_fence_with_no_room_is_refused(tmp_path, fence, needle):
     from bmo3d.errors import BmoInputError
     from bmo3d.mavlink.flight import resolve_fence
@@ -240,8 +275,9 @@ def test_a_fence_with_no_room_is_refused(tmp_path, fence, needle):
     from bmo3d.mission import load_mission
 
     path = tmp_path / "bad_fence.toml"
-    path.write_text(MISSION.replace("geofence = { floor = 1.0, ceiling = 3.0, min = [0.5, 0.5], max = [5.0, 5.0] }",
-                                    fence))
+    path.write_text(
+        MISSION.replace("geofence = { floor = 1.0, ceiling = 3.0, min = [0.5, 0.5], max = [5.0, 5.0] }", fence)
+    )
     m = load_mission(path)
     with pytest.raises(BmoInputError, match=needle):
         resolve_fence(m, mavlink_settings(m))
@@ -252,12 +288,18 @@ def test_an_endpoint_without_a_host_listens_on_loopback_only():
     assert Endpoint.parse("udpin:0.0.0.0:14540").host == "0.0.0.0"
 
 
-CROWD = MISSION.replace("count = 3", "count = 6").replace(
-    "positions = [[1.0, 1.0], [3.0, 1.0], [1.0, 3.0]]",
-    "positions = [[2.0, 2.0], [5.0, 2.0], [8.0, 2.0], [2.0, 5.0], [5.0, 5.0], [8.0, 5.0]]").replace(
-    "size = [6.0, 6.0]", "size = [10.0, 8.0]").replace(
-    "geofence = { floor = 1.0, ceiling = 3.0, min = [0.5, 0.5], max = [5.0, 5.0] }",
-    "geofence = { floor = 1.0, ceiling = 3.0, min = [1.0, 1.0], max = [9.0, 7.0] }")
+CROWD = (
+    MISSION.replace("count = 3", "count = 6")
+    .replace(
+        "positions = [[1.0, 1.0], [3.0, 1.0], [1.0, 3.0]]",
+        "positions = [[2.0, 2.0], [5.0, 2.0], [8.0, 2.0], [2.0, 5.0], [5.0, 5.0], [8.0, 5.0]]",
+    )
+    .replace("size = [6.0, 6.0]", "size = [10.0, 8.0]")
+    .replace(
+        "geofence = { floor = 1.0, ceiling = 3.0, min = [0.5, 0.5], max = [5.0, 5.0] }",
+        "geofence = { floor = 1.0, ceiling = 3.0, min = [1.0, 1.0], max = [9.0, 7.0] }",
+    )
+)
 
 
 def _watch_setpoints(bridge, box):
@@ -329,9 +371,17 @@ def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
     from bmo3d.mission import load_mission
     from bmo3d.sim.runner import Simulation
 
-    m = load_mission("bflybot_two_lamps", ["bmo.adaptive_step=true", "comms.range=0.9", "comms.loss=0.3", "sensing.position=truth",
-                                           "bmo.sense_time_s=0",
-                                           "iterations=4"])
+    m = load_mission(
+        "bflybot_two_lamps",
+        [
+            "bmo.adaptive_step=true",
+            "comms.range=0.9",
+            "comms.loss=0.3",
+            "sensing.position=truth",
+            "bmo.sense_time_s=0",
+            "iterations=4",
+        ],
+    )
     sim = Simulation(m)
     inputs, goals = [], []
     original = sim.planner.plan
@@ -345,10 +395,15 @@ def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
         sim.step_iteration()
         goals.append(sim.goals.copy())
     cfg = mavlink_settings(m)
-    b = Bridge(m, cfg, [Endpoint("udpin", "127.0.0.1", 0) for _ in range(m.vehicles.count)],
-               BridgeOptions(dry_run=True), resolve_fence(m, cfg))
+    b = Bridge(
+        m,
+        cfg,
+        [Endpoint("udpin", "127.0.0.1", 0) for _ in range(m.vehicles.count)],
+        BridgeOptions(dry_run=True),
+        resolve_fence(m, cfg),
+    )
     try:
-        for (est, f, alive, true), want in zip(inputs, goals):
+        for (est, f, alive, true), want in zip(inputs, goals, strict=True):
             assert np.array_equal(est, true)  # no odometry and no sensing pause: estimates are the truth
             assert np.array_equal(b.plan(true, f, alive), want)
     finally:

@@ -65,33 +65,42 @@ def test_bridge_iterations_must_be_at_least_one(value, capsys):
     _refused(BRIDGE + [f"--iterations={value}"], capsys, "--iterations")
 
 
-@pytest.mark.parametrize("command", [["sim", "satellites_earthquake", "--mavlink"],
-                                     ["bridge", "satellites_earthquake", "--dry-run"],
-                                     ["bridge", "ship_detection"],
-                                     ["sim", "sphere_north_pole", "--mavlink"]])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["sim", "satellites_earthquake", "--mavlink"],
+        ["bridge", "satellites_earthquake", "--dry-run"],
+        ["bridge", "ship_detection"],
+        ["sim", "sphere_north_pole", "--mavlink"],
+    ],
+)
 def test_a_mission_without_mavlink_vehicles_is_refused(command, capsys):
     # the bridge used to raise KeyError: 'point' in make_bridge
     _refused(command, capsys, "vehicles.type", "'point'", "no MAVLink vehicle")
 
 
-@pytest.mark.parametrize("vehicles, named", [
-    ("", "--vehicles"),
-    (",", "--vehicles"),
-    ("tcp:127.0.0.1:5760", "--vehicles"),
-    ("udpin:127.0.0.1:0", "--vehicles"),
-    ("udpin:127.0.0.1:70000", "--vehicles"),
-    ("udpin:127.0.0.1:port", "--vehicles"),
-    ("udpin:127.0.0.1:47500,udpin::47500", "twice"),
-    ("udpout:nosuchhost.invalid:14540", "nosuchhost.invalid"),
-])
+@pytest.mark.parametrize(
+    "vehicles, named",
+    [
+        ("", "--vehicles"),
+        (",", "--vehicles"),
+        ("tcp:127.0.0.1:5760", "--vehicles"),
+        ("udpin:127.0.0.1:0", "--vehicles"),
+        ("udpin:127.0.0.1:70000", "--vehicles"),
+        ("udpin:127.0.0.1:port", "--vehicles"),
+        ("udpin:127.0.0.1:47500,udpin::47500", "twice"),
+        ("udpout:nosuchhost.invalid:14540", "nosuchhost.invalid"),
+    ],
+)
 def test_bad_vehicle_endpoints_are_refused_before_binding(vehicles, named, capsys):
     # an empty --vehicles used to fall back to the default ports silently; an unknown host to 30 s of silence
     _refused(BRIDGE + [f"--vehicles={vehicles}"], capsys, named)
 
 
 @pytest.mark.parametrize("command", [SIM, BRIDGE])
-@pytest.mark.parametrize("origin", ["[90,0,0]", "[-90,10,0]", "[89.99999,0,0]", "[0,180,0]", "[45,0,3e6]",
-                                    "[0,0,1e9]", "[0,0,-1e12]"])
+@pytest.mark.parametrize(
+    "origin", ["[90,0,0]", "[-90,10,0]", "[89.99999,0,0]", "[0,180,0]", "[45,0,3e6]", "[0,0,1e9]", "[0,0,-1e12]"]
+)
 def test_an_origin_where_the_arena_leaves_the_globe_is_refused(command, origin, capsys):
     # the simulator used to die in struct.pack (GLOBAL_POSITION_INT) at the first telemetry
     _refused(command + ["--set", f"mavlink.origin={origin}"], capsys, "mavlink.origin")
@@ -123,8 +132,10 @@ def test_good_flags_still_parse():
     assert args.iterations is None and args.base_port == 14540 and args.vehicles is None
 
 
-@pytest.mark.parametrize("argv", [["sim", "bflybot_one_lamp", "--mavlink", "--duration", "nan"],
-                                  ["bridge", "satellites_earthquake", "--dry-run"]])
+@pytest.mark.parametrize(
+    "argv",
+    [["sim", "bflybot_one_lamp", "--mavlink", "--duration", "nan"], ["bridge", "satellites_earthquake", "--dry-run"]],
+)
 def test_from_a_shell_one_line_and_exit_2(argv):
     p = subprocess.run([sys.executable, "-m", "bmo3d", *argv], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2, p.stderr

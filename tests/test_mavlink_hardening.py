@@ -14,17 +14,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from _ports import free_udp_base
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from bmo3d.config import build
 from bmo3d.errors import BmoInputError
-from bmo3d.mavlink import Emulator, EmulatorConfig, Endpoint, KinematicBackend, Link, Mode, Profile
-from bmo3d.mavlink import frames
+from bmo3d.mavlink import Emulator, EmulatorConfig, Endpoint, KinematicBackend, Link, Mode, Profile, frames
 from bmo3d.mavlink._pymavlink import mavlink as M
 from bmo3d.mavlink.settings import MavlinkCfg
 from bmo3d.mavlink.vehicles import BadParam, CommandParams, SwarmAutopilot
-
-from _ports import free_udp_base
 
 _PORT = [24000 + (os.getpid() % 40) * 100]  # away from the other MAVLink tests' ports
 
@@ -40,8 +39,9 @@ class Gcs:
         from bmo3d.mavlink.link import setup_signing
 
         self.em = em
-        self.links = [Link.open(Endpoint("udpin", "127.0.0.1", em.cfg.base_port + i), 255, 190)
-                      for i in range(em.backend.n)]
+        self.links = [
+            Link.open(Endpoint("udpin", "127.0.0.1", em.cfg.base_port + i), 255, 190) for i in range(em.backend.n)
+        ]
         for link in self.links:
             setup_signing(link.mav, key)
         self.got = []
@@ -66,8 +66,11 @@ class Gcs:
 
     def ack(self, k, command, seconds=1.0):
         self.got = [g for g in self.got if not (g[1].get_type() == "COMMAND_ACK" and g[1].command == command)]
-        found = lambda: next((m for kk, m in self.got if kk == k and m.get_type() == "COMMAND_ACK"  # noqa: E731
-                              and m.command == command), None)
+
+        def found():
+            acks = (m for kk, m in self.got if kk == k and m.get_type() == "COMMAND_ACK" and m.command == command)
+            return next(acks, None)
+
         self.pump(seconds, until=lambda: found() is not None)
         m = found()
         return None if m is None else m.result
@@ -91,8 +94,9 @@ def _emulator(autopilot="px4", kind="quadrotor", n=1, **kw):
 
 def _sp_local(ned, frame=M.MAV_FRAME_LOCAL_NED, target=1):
     mav = M.MAVLink(None, 255, 190)
-    return mav.set_position_target_local_ned_encode(0, target, 1, frame, frames.POSITION_ONLY, *ned,
-                                                    0, 0, 0, 0, 0, 0, 0, 0)
+    return mav.set_position_target_local_ned_encode(
+        0, target, 1, frame, frames.POSITION_ONLY, *ned, 0, 0, 0, 0, 0, 0, 0, 0
+    )
 
 
 def _autopilot(autopilot="px4", kind="quadrotor", params=None, n=1):
@@ -105,21 +109,55 @@ def test_command_params_refuse_nan_inf_range_and_fractions():
     p = CommandParams((1.0, math.nan, math.inf, 2.5, -1e30, 3.0, math.nan))
     assert p.number(1) == 1.0 and p.integer(6, 0, 10) == 3
     assert p.number(2, default=7.0) == 7.0 and p.number(7, default=0.0) == 0.0  # NaN = "unset" where allowed
-    for bad in (lambda: p.number(2), lambda: p.number(3), lambda: p.number(3, default=0.0),
-                lambda: p.integer(4, 0, 10), lambda: p.number(5, lo=-1e6), lambda: p.integer(6, 0, 2)):
+    for bad in (
+        lambda: p.number(2),
+        lambda: p.number(3),
+        lambda: p.number(3, default=0.0),
+        lambda: p.integer(4, 0, 10),
+        lambda: p.number(5, lo=-1e6),
+        lambda: p.integer(6, 0, 2),
+    ):
         with pytest.raises(BadParam):
             bad()
 
 
 #: Every command the simulated vehicles handle, and a few they do not.
-HANDLED = (M.MAV_CMD_NAV_RETURN_TO_LAUNCH, M.MAV_CMD_NAV_LAND, M.MAV_CMD_NAV_TAKEOFF, M.MAV_CMD_DO_SET_MODE,
-           M.MAV_CMD_COMPONENT_ARM_DISARM, M.MAV_CMD_GET_HOME_POSITION, M.MAV_CMD_SET_MESSAGE_INTERVAL,
-           M.MAV_CMD_REQUEST_MESSAGE, M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES)
+HANDLED = (
+    M.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+    M.MAV_CMD_NAV_LAND,
+    M.MAV_CMD_NAV_TAKEOFF,
+    M.MAV_CMD_DO_SET_MODE,
+    M.MAV_CMD_COMPONENT_ARM_DISARM,
+    M.MAV_CMD_GET_HOME_POSITION,
+    M.MAV_CMD_SET_MESSAGE_INTERVAL,
+    M.MAV_CMD_REQUEST_MESSAGE,
+    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+)
 #: Commands whose param1 is always read: non-finite there must be DENIED.
-PARAM1_READ = (M.MAV_CMD_DO_SET_MODE, M.MAV_CMD_COMPONENT_ARM_DISARM, M.MAV_CMD_SET_MESSAGE_INTERVAL,
-               M.MAV_CMD_REQUEST_MESSAGE)
-_SPECIAL = [math.nan, math.inf, -math.inf, 0.0, -1.0, 1.0, 0.5, 6.0, 4.0, 32.0, 49.0, 2.0 ** 24, 21196.0,
-            1e30, -1e30, 3.4e38]
+PARAM1_READ = (
+    M.MAV_CMD_DO_SET_MODE,
+    M.MAV_CMD_COMPONENT_ARM_DISARM,
+    M.MAV_CMD_SET_MESSAGE_INTERVAL,
+    M.MAV_CMD_REQUEST_MESSAGE,
+)
+_SPECIAL = [
+    math.nan,
+    math.inf,
+    -math.inf,
+    0.0,
+    -1.0,
+    1.0,
+    0.5,
+    6.0,
+    4.0,
+    32.0,
+    49.0,
+    2.0**24,
+    21196.0,
+    1e30,
+    -1e30,
+    3.4e38,
+]
 _PARAM = st.one_of(st.sampled_from(_SPECIAL), st.floats(width=32))
 _COUNT = {"cases": 0}
 _EXAMPLES = int(os.environ.get("BMO3D_FUZZ_EXAMPLES", "300"))  # per autopilot; a longer run: 5000
@@ -130,13 +168,26 @@ def test_fuzzed_commands_never_crash_and_nonfinite_is_denied(autopilot):
     em = _emulator(autopilot, n=1)
     gcs = Gcs(em)
     gcs.pump(0.2, until=lambda: gcs.last(0, "HEARTBEAT"))
-    results = {M.MAV_RESULT_ACCEPTED, M.MAV_RESULT_TEMPORARILY_REJECTED, M.MAV_RESULT_DENIED,
-               M.MAV_RESULT_UNSUPPORTED, M.MAV_RESULT_FAILED}
+    results = {
+        M.MAV_RESULT_ACCEPTED,
+        M.MAV_RESULT_TEMPORARILY_REJECTED,
+        M.MAV_RESULT_DENIED,
+        M.MAV_RESULT_UNSUPPORTED,
+        M.MAV_RESULT_FAILED,
+    }
 
-    @settings(max_examples=_EXAMPLES, deadline=None, database=None,
-              suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
-    @given(cmd=st.sampled_from(HANDLED + (0, 12345, 65535)), p=st.lists(_PARAM, min_size=7, max_size=7),
-           as_int=st.booleans(), xy=st.tuples(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(-2 ** 31, 2 ** 31 - 1)))
+    @settings(
+        max_examples=_EXAMPLES,
+        deadline=None,
+        database=None,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+    )
+    @given(
+        cmd=st.sampled_from(HANDLED + (0, 12345, 65535)),
+        p=st.lists(_PARAM, min_size=7, max_size=7),
+        as_int=st.booleans(),
+        xy=st.tuples(st.integers(-(2**31), 2**31 - 1), st.integers(-(2**31), 2**31 - 1)),
+    )
     def one(cmd, p, as_int, xy):
         _COUNT["cases"] += 1
         link = gcs.links[0]
@@ -187,8 +238,12 @@ def test_set_message_interval_bounds():
     gcs = Gcs(em)
     lpn = M.MAVLINK_MSG_ID_LOCAL_POSITION_NED
     try:
-        for interval, result in ((1.0, M.MAV_RESULT_ACCEPTED), (-5.0, M.MAV_RESULT_DENIED),
-                                 (1e12, M.MAV_RESULT_ACCEPTED), (-1.0, M.MAV_RESULT_ACCEPTED)):
+        for interval, result in (
+            (1.0, M.MAV_RESULT_ACCEPTED),
+            (-5.0, M.MAV_RESULT_DENIED),
+            (1e12, M.MAV_RESULT_ACCEPTED),
+            (-1.0, M.MAV_RESULT_ACCEPTED),
+        ):
             gcs.cmd(0, M.MAV_CMD_SET_MESSAGE_INTERVAL, lpn, interval)
             assert gcs.ack(0, M.MAV_CMD_SET_MESSAGE_INTERVAL) == result
             if interval == 1.0:
@@ -196,7 +251,7 @@ def test_set_message_interval_bounds():
         assert em.rates[0, 4] == 0.0 and em.next_due[0, 4] == math.inf  # -1: off
         gcs.cmd(0, M.MAV_CMD_SET_MESSAGE_INTERVAL, 33.5, 1e5)  # not a message id
         assert gcs.ack(0, M.MAV_CMD_SET_MESSAGE_INTERVAL) == M.MAV_RESULT_DENIED
-        gcs.cmd(0, M.MAV_CMD_SET_MESSAGE_INTERVAL, 2.0 ** 24, 1e5)
+        gcs.cmd(0, M.MAV_CMD_SET_MESSAGE_INTERVAL, 2.0**24, 1e5)
         assert gcs.ack(0, M.MAV_CMD_SET_MESSAGE_INTERVAL) == M.MAV_RESULT_DENIED
     finally:
         gcs.close()
@@ -213,8 +268,10 @@ def test_gps_global_origin_answers_request_message(autopilot):
         assert gcs.ack(0, M.MAV_CMD_REQUEST_MESSAGE) == M.MAV_RESULT_ACCEPTED
         assert gcs.pump(1.0, until=lambda: gcs.last(0, "GPS_GLOBAL_ORIGIN"))
         o = gcs.last(0, "GPS_GLOBAL_ORIGIN")
-        assert (o.latitude, o.longitude) == (int(round(em.ap.origin_geo[0, 0] * 1e7)),
-                                             int(round(em.ap.origin_geo[0, 1] * 1e7)))
+        assert (o.latitude, o.longitude) == (
+            int(round(em.ap.origin_geo[0, 0] * 1e7)),
+            int(round(em.ap.origin_geo[0, 1] * 1e7)),
+        )
     finally:
         gcs.close()
 
@@ -277,8 +334,11 @@ def test_under_signing_an_unsigned_spoof_of_the_gcs_is_not_followed():
         gcs.send(0, gcs.links[0].mav.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 4))
         gcs.pump(0.3)
         for _ in range(10):
-            _spoof(spoof, em.links[0].sock.getsockname(),
-                   spoof.mav.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 4))
+            _spoof(
+                spoof,
+                em.links[0].sock.getsockname(),
+                spoof.mav.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 4),
+            )
         n = gcs.count(0, "LOCAL_POSITION_NED")
         gcs.pump(0.5)
         assert gcs.count(0, "LOCAL_POSITION_NED") > n and _raw_count(spoof) == 0
@@ -298,8 +358,11 @@ def test_a_listening_link_locks_onto_its_vehicle_not_a_heartbeat_flood():
         vehicle = link.remote
         assert link.peer_system == 1 and vehicle == em.links[0].sock.getsockname()
         for _ in range(50):
-            _spoof(flood, ("127.0.0.1", em.cfg.base_port),
-                   flood.mav.heartbeat_encode(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, 0, 0, 4))
+            _spoof(
+                flood,
+                ("127.0.0.1", em.cfg.base_port),
+                flood.mav.heartbeat_encode(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, 0, 0, 4),
+            )
         gcs.pump(0.2)
         assert link.remote == vehicle
         gcs.cmd(0, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)  # the command still reaches the vehicle
@@ -348,16 +411,20 @@ def test_geofence_is_off_by_default_and_nonfinite_setpoints_are_refused():
         assert not ap.setpoint_local(0, _sp_local(bad), 0.1)
     mav = M.MAVLink(None, 255, 190)
     for alt in (math.nan, math.inf):
-        msg = mav.set_position_target_global_int_encode(0, 1, 1, M.MAV_FRAME_GLOBAL_INT, frames.POSITION_ONLY,
-                                                        470000000, 80000000, alt, 0, 0, 0, 0, 0, 0, 0, 0)
+        msg = mav.set_position_target_global_int_encode(
+            0, 1, 1, M.MAV_FRAME_GLOBAL_INT, frames.POSITION_ONLY, 470000000, 80000000, alt, 0, 0, 0, 0, 0, 0, 0, 0
+        )
         assert not ap.setpoint_global(0, msg, 0.2)
     assert np.isfinite(ap.sp_w[0]).all()
 
 
-@pytest.mark.parametrize("autopilot,params", [
-    ("px4", {"GF_MAX_HOR_DIST": 10.0, "GF_MAX_VER_DIST": 20.0}),
-    ("ardupilot", {"FENCE_ENABLE": 1.0, "FENCE_RADIUS": 30.0, "FENCE_ALT_MAX": 20.0, "FENCE_TYPE": 15.0}),
-])
+@pytest.mark.parametrize(
+    "autopilot,params",
+    [
+        ("px4", {"GF_MAX_HOR_DIST": 10.0, "GF_MAX_VER_DIST": 20.0}),
+        ("ardupilot", {"FENCE_ENABLE": 1.0, "FENCE_RADIUS": 30.0, "FENCE_ALT_MAX": 20.0, "FENCE_TYPE": 15.0}),
+    ],
+)
 def test_geofence_refuses_setpoints_and_takeoffs_beyond_it(autopilot, params):
     ap = _autopilot(autopilot, params=params)
     hor = params.get("GF_MAX_HOR_DIST", params.get("FENCE_RADIUS"))
@@ -375,19 +442,32 @@ def test_geofence_refuses_setpoints_and_takeoffs_beyond_it(autopilot, params):
     ground.armed[0] = True
     ground.mode[0] = int(Mode.OFFBOARD)
     amsl = ground.origin_geo[0, 2] + 25.0
-    assert ground.command(0, M.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, math.nan, math.nan, math.nan,
-                                                     amsl if autopilot == "px4" else 25.0), 0.0) == M.MAV_RESULT_DENIED
+    assert (
+        ground.command(
+            0, M.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, math.nan, math.nan, math.nan, amsl if autopilot == "px4" else 25.0), 0.0
+        )
+        == M.MAV_RESULT_DENIED
+    )
 
 
-@pytest.mark.parametrize("autopilot,kind,name,value,expect", [
-    ("px4", "quadrotor", "GF_ACTION", 0, "OFFBOARD"), ("px4", "quadrotor", "GF_ACTION", 1, "OFFBOARD"),
-    ("px4", "quadrotor", "GF_ACTION", 2, "HOLD"), ("px4", "quadrotor", "GF_ACTION", 3, "RTL"),
-    ("px4", "quadrotor", "GF_ACTION", 4, "disarmed"), ("px4", "quadrotor", "GF_ACTION", 5, "LAND"),
-    ("ardupilot", "quadrotor", "FENCE_ACTION", 0, "OFFBOARD"), ("ardupilot", "quadrotor", "FENCE_ACTION", 1, "RTL"),
-    ("ardupilot", "quadrotor", "FENCE_ACTION", 2, "LAND"), ("ardupilot", "quadrotor", "FENCE_ACTION", 4, "HOLD"),
-    ("ardupilot", "waterbot", "FENCE_ACTION", 1, "RTL"), ("ardupilot", "waterbot", "FENCE_ACTION", 2, "HOLD"),
-    ("px4", "bflybot", "GF_ACTION", 5, "HOLD"),  # a rover cannot land: it holds
-])
+@pytest.mark.parametrize(
+    "autopilot,kind,name,value,expect",
+    [
+        ("px4", "quadrotor", "GF_ACTION", 0, "OFFBOARD"),
+        ("px4", "quadrotor", "GF_ACTION", 1, "OFFBOARD"),
+        ("px4", "quadrotor", "GF_ACTION", 2, "HOLD"),
+        ("px4", "quadrotor", "GF_ACTION", 3, "RTL"),
+        ("px4", "quadrotor", "GF_ACTION", 4, "disarmed"),
+        ("px4", "quadrotor", "GF_ACTION", 5, "LAND"),
+        ("ardupilot", "quadrotor", "FENCE_ACTION", 0, "OFFBOARD"),
+        ("ardupilot", "quadrotor", "FENCE_ACTION", 1, "RTL"),
+        ("ardupilot", "quadrotor", "FENCE_ACTION", 2, "LAND"),
+        ("ardupilot", "quadrotor", "FENCE_ACTION", 4, "HOLD"),
+        ("ardupilot", "waterbot", "FENCE_ACTION", 1, "RTL"),
+        ("ardupilot", "waterbot", "FENCE_ACTION", 2, "HOLD"),
+        ("px4", "bflybot", "GF_ACTION", 5, "HOLD"),  # a rover cannot land: it holds
+    ],
+)
 def test_a_breach_takes_the_fence_action(autopilot, kind, name, value, expect):
     fence = {"GF_MAX_HOR_DIST": 30.0} if autopilot == "px4" else {"FENCE_ENABLE": 1.0, "FENCE_RADIUS": 30.0}
     ap = _autopilot(autopilot, kind, params=dict(fence, **{name: value}))
@@ -449,8 +529,12 @@ def test_geofence_set_over_param_set_makes_a_flying_vehicle_return():
 def test_vehicle_fence_settings_are_checked():
     cfg = build(MavlinkCfg, {"vehicle_fence": {"GF_MAX_HOR_DIST": 50, "GF_ACTION": 3}}, "mavlink")
     assert cfg.vehicle_fence == {"GF_MAX_HOR_DIST": 50, "GF_ACTION": 3}
-    for bad, key in (({"GF_BOGUS": 1}, "GF_BOGUS"), ({"GF_MAX_HOR_DIST": -1}, "GF_MAX_HOR_DIST"),
-                     ({"FENCE_RADIUS": "far"}, "FENCE_RADIUS"), ({"GF_ACTION": True}, "GF_ACTION")):
+    for bad, key in (
+        ({"GF_BOGUS": 1}, "GF_BOGUS"),
+        ({"GF_MAX_HOR_DIST": -1}, "GF_MAX_HOR_DIST"),
+        ({"FENCE_RADIUS": "far"}, "FENCE_RADIUS"),
+        ({"GF_ACTION": True}, "GF_ACTION"),
+    ):
         with pytest.raises(BmoInputError, match=rf"^mavlink\.vehicle_fence\.{key}: ") as err:
             build(MavlinkCfg, {"vehicle_fence": bad}, "mavlink")
         assert "\n" not in str(err.value)
@@ -505,6 +589,7 @@ def test_a_ray_started_for_a_sweep_listens_on_loopback_only():
     if ray.is_initialized():
         pytest.skip("a Ray is already running in this process")
     import psutil  # vendored by Ray
+
     from bmo3d.sweep.engines import run_ray
 
     listening = []
@@ -512,8 +597,9 @@ def test_a_ray_started_for_a_sweep_listens_on_loopback_only():
         assert record["x"] in (2, 3)
         if not listening:
             mine = {p.pid for p in psutil.Process().children(recursive=True)} | {psutil.Process().pid}
-            listening = [c.laddr.ip for c in psutil.net_connections("inet")
-                         if c.status == psutil.CONN_LISTEN and c.pid in mine]
+            listening = [
+                c.laddr.ip for c in psutil.net_connections("inet") if c.status == psutil.CONN_LISTEN and c.pid in mine
+            ]
     assert listening, "Ray started no listening socket?"
     assert all(ip in ("127.0.0.1", "::1", "::ffff:127.0.0.1") for ip in listening), listening
     assert not ray.is_initialized()
@@ -550,8 +636,13 @@ def test_bmo3d_sim_answers_nan_commands_and_keeps_running(tmp_path):
     path.write_text(MISSION)
     port = _port(2)
     gcs = [Link.open(Endpoint("udpin", "127.0.0.1", port + k), 255, 190) for k in range(2)]
-    sim = subprocess.Popen(_bmo3d("sim", path, "--mavlink", "--base-port", port, "--duration", 60), env=_ENV,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    sim = subprocess.Popen(
+        _bmo3d("sim", path, "--mavlink", "--base-port", port, "--duration", 60),
+        env=_ENV,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
     def wait(link, what, seconds):
         end = time.monotonic() + seconds
@@ -568,7 +659,7 @@ def test_bmo3d_sim_answers_nan_commands_and_keeps_running(tmp_path):
         for cmd in (176, 400, 410, 511, 512, 520, 22):
             for v in (math.nan, math.inf):
                 link.send(link.mav.command_long_encode(1, 1, cmd, 0, v, v, v, v, v, v, v))
-                ack = wait(link, lambda m: m.get_type() == "COMMAND_ACK" and m.command == cmd, 3.0)
+                ack = wait(link, lambda m, cmd=cmd: m.get_type() == "COMMAND_ACK" and m.command == cmd, 3.0)
                 assert ack is not None and ack.result in (M.MAV_RESULT_DENIED, M.MAV_RESULT_ACCEPTED), (cmd, v)
         assert sim.poll() is None  # still running...
         assert wait(gcs[1], lambda m: m.get_type() == "HEARTBEAT", 3.0)  # ...for every vehicle
@@ -591,8 +682,13 @@ def test_bmo3d_bridge_on_a_taken_port_is_one_line(tmp_path):
     holder.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     holder.bind(("127.0.0.1", port + 1))
     try:
-        out = subprocess.run(_bmo3d("bridge", path, "--base-port", port, "--dry-run", "--iterations", 1), env=_ENV,
-                             capture_output=True, text=True, timeout=60)
+        out = subprocess.run(
+            _bmo3d("bridge", path, "--base-port", port, "--dry-run", "--iterations", 1),
+            env=_ENV,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     finally:
         holder.close()
     assert out.returncode == 2 and "Traceback" not in out.stderr
@@ -600,15 +696,25 @@ def test_bmo3d_bridge_on_a_taken_port_is_one_line(tmp_path):
     assert len(lines) == 1 and str(port + 1) in lines[0] and "in use" in lines[0], out.stderr
 
 
-@pytest.mark.parametrize("sets,expect", [
-    (["mavlink.vehicle_fence.GF_MAX_HOR_DIST=-5"], "mavlink.vehicle_fence.GF_MAX_HOR_DIST: expected a number in"),
-    (["mavlink.vehicle_fence.GF_MAX_HOR_DIST=50", "mavlink.autopilot=ardupilot"],
-     "mavlink.vehicle_fence.GF_MAX_HOR_DIST: a px4 parameter, but the vehicles run ardupilot"),
-])
+@pytest.mark.parametrize(
+    "sets,expect",
+    [
+        (["mavlink.vehicle_fence.GF_MAX_HOR_DIST=-5"], "mavlink.vehicle_fence.GF_MAX_HOR_DIST: expected a number in"),
+        (
+            ["mavlink.vehicle_fence.GF_MAX_HOR_DIST=50", "mavlink.autopilot=ardupilot"],
+            "mavlink.vehicle_fence.GF_MAX_HOR_DIST: a px4 parameter, but the vehicles run ardupilot",
+        ),
+    ],
+)
 def test_bmo3d_sim_vehicle_fence_errors_are_one_line(tmp_path, sets, expect):
     path = tmp_path / "quad2.toml"
     path.write_text(MISSION)
     args = [a for s in sets for a in ("--set", s)]
-    out = subprocess.run(_bmo3d("sim", path, "--mavlink", "--base-port", _port(2), "--duration", 0.1, *args),
-                         env=_ENV, capture_output=True, text=True, timeout=60)
+    out = subprocess.run(
+        _bmo3d("sim", path, "--mavlink", "--base-port", _port(2), "--duration", 0.1, *args),
+        env=_ENV,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1 and expect in out.stderr, out.stderr

@@ -35,6 +35,7 @@ def test_mavsdk_arms_takes_off_and_flies_offboard():
     from mavsdk.plugins.action import Action
     from mavsdk.plugins.offboard import Offboard, PositionNedYaw
     from mavsdk.plugins.telemetry import Telemetry
+
     from bmo3d.sim import build_world
 
     port = 18540

@@ -47,9 +47,38 @@ FINDINGS: list[str] = []
 
 #: Values that replace a key's value: wrong types, non-finite, 0, negative, huge, empty and ragged.
 ODD_VALUES = [
-    0, -1, 1, 2, 0.0, -0.5, 0.5, 1e-320, 1e6, 1e300, -1e300, 2**63 - 1, float("nan"), float("inf"),
-    float("-inf"), True, False, "", "no", "true", "1", "\u00e9\u6f22\u5b57\U0001F98B", "a\u0000b",
-    [], [0], [1.0, 2.0], [[1.0], [1.0, 2.0]], [float("nan"), 1.0], ["x", 1], [[]], {}, {"bogus": 1},
+    0,
+    -1,
+    1,
+    2,
+    0.0,
+    -0.5,
+    0.5,
+    1e-320,
+    1e6,
+    1e300,
+    -1e300,
+    2**63 - 1,
+    float("nan"),
+    float("inf"),
+    float("-inf"),
+    True,
+    False,
+    "",
+    "no",
+    "true",
+    "1",
+    "\u00e9\u6f22\u5b57\U0001f98b",
+    "a\u0000b",
+    [],
+    [0],
+    [1.0, 2.0],
+    [[1.0], [1.0, 2.0]],
+    [float("nan"), 1.0],
+    ["x", 1],
+    [[]],
+    {},
+    {"bogus": 1},
 ]
 
 
@@ -156,15 +185,19 @@ def check_outcome(path: str, code: int, out: str, err: str, notes) -> str:
     assert len(lines) == 1, f"{notes}: expected one line on stderr, got {len(lines)}:\n{err[-2000:]}"
     line = lines[0]
     assert line.startswith(f"bmo3d: {path}: "), f"{notes}: the line does not name the file: {line}"
-    rest = line[len(f"bmo3d: {path}: "):]
-    assert re.match(KEY + ": ", rest) or rest.startswith("not valid TOML"), \
+    rest = line[len(f"bmo3d: {path}: ") :]
+    assert re.match(KEY + ": ", rest) or rest.startswith("not valid TOML"), (
         f"{notes}: the line does not name the key: {line}"
+    )
     return "refused"
 
 
-@settings(max_examples=EXAMPLES, deadline=timedelta(seconds=60), derandomize=EXAMPLES <= 100,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                                 HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=EXAMPLES,
+    deadline=timedelta(seconds=60),
+    derandomize=EXAMPLES <= 100,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
+)
 @given(case=mutated_missions())
 def test_mutated_missions_run_or_are_refused_in_one_line(case, tmp_path_factory):
     name, data, notes = case
@@ -195,17 +228,24 @@ def _report():
     yield
     config.MAX_ITERATION_S, config.MAX_RUN_S, config.MEMORY_LIMIT = saved
     if OUTCOMES:
-        print(f"\nmission fuzz: {sum(OUTCOMES.values())} cases, {OUTCOMES['ran']} ran (exit 0, finite JSON), "
-              f"{OUTCOMES['refused']} refused in one line (exit 2)")
+        print(
+            f"\nmission fuzz: {sum(OUTCOMES.values())} cases, {OUTCOMES['ran']} ran (exit 0, finite JSON), "
+            f"{OUTCOMES['refused']} refused in one line (exit 2)"
+        )
 
 
-@pytest.mark.parametrize("content, expected", [
-    (b"name = \"x\"\n\xff\xfe\x00garbage", "not UTF-8"),
-    (b"a = " + b"[" * 5000 + b"]" * 5000, "nested too deeply"),
-    (b"a = {" * 3000 + b"}" * 3000, "nested too deeply"),
-    (b"[vehicles]\ntype = \"point\"\ncount = 4\n[field]\ntype = \"lamps\"\nx = " + b"[" * 40 + b"]" * 40,
-     "nested more than 32 deep"),
-])
+@pytest.mark.parametrize(
+    "content, expected",
+    [
+        (b'name = "x"\n\xff\xfe\x00garbage', "not UTF-8"),
+        (b"a = " + b"[" * 5000 + b"]" * 5000, "nested too deeply"),
+        (b"a = {" * 3000 + b"}" * 3000, "nested too deeply"),
+        (
+            b'[vehicles]\ntype = "point"\ncount = 4\n[field]\ntype = "lamps"\nx = ' + b"[" * 40 + b"]" * 40,
+            "nested more than 32 deep",
+        ),
+    ],
+)
 def test_unreadable_mission_files_are_one_line(tmp_path, content, expected):
     path = tmp_path / "bad.toml"
     path.write_bytes(content)

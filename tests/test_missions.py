@@ -42,8 +42,16 @@ def assert_no_contacts(name, runs):
 
 def test_every_builtin_mission_loads_and_validates():
     names = builtin_missions()
-    for required in ("bflybot_one_lamp", "bflybot_two_lamps", "bflybot_red_blue", "bflybot_lamps_linear",
-                     "bflybot_lamp_circle", "bflybot_lamps_updown", "waterbot_sources", "quadrotor_sources"):
+    for required in (
+        "bflybot_one_lamp",
+        "bflybot_two_lamps",
+        "bflybot_red_blue",
+        "bflybot_lamps_linear",
+        "bflybot_lamp_circle",
+        "bflybot_lamps_updown",
+        "waterbot_sources",
+        "quadrotor_sources",
+    ):
         assert required in names
     for name, path in names.items():
         m = load_mission(path)
@@ -65,7 +73,7 @@ def test_each_vehicle_kind_runs_iterations_with_finite_state(name):
 def test_same_mission_and_seed_give_the_same_run_bit_for_bit():
     a = run_mission(load_mission("bflybot_one_lamp"), seed=3, iterations=4)
     b = run_mission(load_mission("bflybot_one_lamp"), seed=3, iterations=4)
-    for ra, rb in zip(a.records, b.records):
+    for ra, rb in zip(a.records, b.records, strict=True):
         assert np.array_equal(ra.positions, rb.positions)
         assert np.array_equal(ra.uv, rb.uv) and np.array_equal(ra.lmates, rb.lmates)
     c = run_mission(load_mission("bflybot_one_lamp"), seed=4, iterations=1)
@@ -93,8 +101,23 @@ def test_overrides_change_the_mission():
 
 
 def test_out_dir_holds_trajectories_metrics_and_plots(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "bmo3d", "run", "bflybot_one_lamp", "--iterations", "3", "--out",
-                        str(tmp_path), "--json"], capture_output=True, text=True, timeout=300)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bmo3d",
+            "run",
+            "bflybot_one_lamp",
+            "--iterations",
+            "3",
+            "--out",
+            str(tmp_path),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 0, p.stderr
     s = json.loads(p.stdout)
     for key in ("mission", "vehicle", "robots", "iterations", "sim_time_s", "wall_s", "collisions", "sources"):
@@ -122,11 +145,20 @@ def test_python_mission_script_defines_its_own_field():
 
 
 def test_a_robot_only_hears_robots_within_range():
-    data = {"name": "range", "iterations": 2, "vehicles": {"type": "point", "count": 6, "placement": "explicit",
-            "positions": [[0, 0], [0.5, 0], [1, 0], [10, 0], [10.5, 0], [11, 0]]},
-            "arena": {"size": [12, 2], "origin": [-0.5, -1]}, "comms": {"range": 2.0},
-            "field": {"type": "gaussian", "sources": [{"position": [11.0, 0.0], "width": 4.0}]},
-            "bmo": {"step_size": 0.1}}
+    data = {
+        "name": "range",
+        "iterations": 2,
+        "vehicles": {
+            "type": "point",
+            "count": 6,
+            "placement": "explicit",
+            "positions": [[0, 0], [0.5, 0], [1, 0], [10, 0], [10.5, 0], [11, 0]],
+        },
+        "arena": {"size": [12, 2], "origin": [-0.5, -1]},
+        "comms": {"range": 2.0},
+        "field": {"type": "gaussian", "sources": [{"position": [11.0, 0.0], "width": 4.0}]},
+        "bmo": {"step_size": 0.1},
+    }
     sim = Simulation(mission_from_dict(data), seed=0)
     sim.step_iteration()
     lm = sim.lmates
@@ -209,63 +241,75 @@ def _refused(name, overrides, key, capsys=None, expected=None):
     return lines[0]
 
 
-@pytest.mark.parametrize("name, overrides, key", [
-    # were tracebacks: an index that is not an integer, an empty array, degenerate sizes, overflow
-    ("bflybot_lamps_updown", ["field.sources.0.motion.axis=1.5"], "field.sources[0].motion.axis"),
-    ("bflybot_lamps_updown", ["field.sources.0.motion.axis=5"], "field.sources[0].motion.axis"),
-    ("bflybot_one_lamp", ["arena.circles.0.rgba=[]"], "arena.circles[0].rgba"),
-    ("bflybot_one_lamp", ["arena.circles.0.radius=1e-320"], "arena.circles[0].radius"),
-    ("bflybot_one_lamp", ["arena.size=[1e300, 1e300]"], "arena.size[0]"),
-    ("bflybot_one_lamp", ["bmo.sense_time_s=1e308"], "bmo.sense_time_s"),
-    ("ship_detection", ["field.scene.resolution=inf"], "field.scene.resolution"),
-    ("ship_detection", ["field.scene.resolution=1e11"], "arena.size"),
-    ("quadrotor_sources", ["field.type=[1]"], "field.type"),
-    # hangs: physics per iteration bounded, the fire's CA steps sized before they run
-    ("bflybot_one_lamp", ["bmo.sense_time_s=1e7"], "bmo.sense_time_s"),
-    ("quadrotor_forest_fire", ["field.burning_for_s=1e12"], "field.burning_for_s"),
-    # nonsense accepted silently before
-    ("bflybot_one_lamp", ["field.sources.0.position=[100.0, 0.9, 0.6]"], "field.sources[0].position"),
-    ("bflybot_lamps_linear", ["field.sources.0.motion.end=[50.0, 1.15]"], "field.sources[0].motion.end"),
-    ("quadrotor_sources", ["field.sources.0.position=[1000.0, 5.0]"], "field.sources[0].position"),
-    ("waterbot_drift", ["field.patches.0.position=[1e6, 0.0]"], "field.patches[0].position"),
-    ("bflybot_one_lamp", ["vehicles.placement=\"explicit\"",
-                          "vehicles.positions=[[0.1, 0.1], [0.2, 0.2], [0.3, 0.3], [90.0, 0.4]]"],
-     "vehicles.positions[3]"),
-    ("bflybot_one_lamp", ["max_time_s=0"], "max_time_s"),
-    ("bflybot_one_lamp", ["max_time_s=-5"], "max_time_s"),
-    ("bflybot_one_lamp", ["success.sources_detected=0"], "success.sources_detected"),
-    ("bflybot_one_lamp", ["success.sources_detected=-1"], "success.sources_detected"),
-    ("bflybot_two_lamps", ["success.sources_detected=3"], "success.sources_detected"),
-    ("bflybot_one_lamp", ["faults=[{type = \"comms\", at_s = 5.0, until_s = 1.0}]"], "faults[0].until_s"),
-    ("bflybot_lamp_circle", ["field.sources.0.motion.phase=nan"], "field.sources[0].motion.phase"),
-    ("ship_detection", ["field.normalisation.basin_m=nan"], "field.normalisation.basin_m"),
-    ("bflybot_lamps_linear", ["field.sources.0.motion.bounce=\"no\""], "field.sources[0].motion.bounce"),
-    ("bflybot_lamps_updown", ["field.sources.0.motion.axis=true"], "field.sources[0].motion.axis"),
-    ("bflybot_one_lamp", ["bmo.step_size=true"], "bmo.step_size"),
-    ("bflybot_one_lamp", ["vehicles.min_separation=-0.1"], "vehicles.min_separation"),
-    ("bflybot_one_lamp", ["sensing.height=-1"], "sensing.height"),
-    ("bflybot_one_lamp", ["bmo.uv0=-1"], "bmo.uv0"),
-    ("bflybot_one_lamp", ["arena.ceiling=-1"], "arena.ceiling"),
-    ("bflybot_one_lamp", ["field.sources.0.position=[0.9, 0.9, -0.5]"], "field.sources[0].position"),
-    ("bflybot_one_lamp", ["arena.circles.0.rgba=[1.5, 0.0, 0.0, 1.0]"], "arena.circles[0].rgba[0]"),
-    ("bflybot_red_blue", ["field.sources.0.color=[0.5, -0.1, 0.0]"], "field.sources[0].color[1]"),
-    # [mavlink] checked on load by bmo3d run
-    ("bflybot_one_lamp", ["mavlink.bogus=1"], "mavlink.bogus"),
-    ("bflybot_one_lamp", ["mavlink.geofence.radius=nan"], "mavlink.geofence.radius"),
-])
+@pytest.mark.parametrize(
+    "name, overrides, key",
+    [
+        # were tracebacks: an index that is not an integer, an empty array, degenerate sizes, overflow
+        ("bflybot_lamps_updown", ["field.sources.0.motion.axis=1.5"], "field.sources[0].motion.axis"),
+        ("bflybot_lamps_updown", ["field.sources.0.motion.axis=5"], "field.sources[0].motion.axis"),
+        ("bflybot_one_lamp", ["arena.circles.0.rgba=[]"], "arena.circles[0].rgba"),
+        ("bflybot_one_lamp", ["arena.circles.0.radius=1e-320"], "arena.circles[0].radius"),
+        ("bflybot_one_lamp", ["arena.size=[1e300, 1e300]"], "arena.size[0]"),
+        ("bflybot_one_lamp", ["bmo.sense_time_s=1e308"], "bmo.sense_time_s"),
+        ("ship_detection", ["field.scene.resolution=inf"], "field.scene.resolution"),
+        ("ship_detection", ["field.scene.resolution=1e11"], "arena.size"),
+        ("quadrotor_sources", ["field.type=[1]"], "field.type"),
+        # hangs: physics per iteration bounded, the fire's CA steps sized before they run
+        ("bflybot_one_lamp", ["bmo.sense_time_s=1e7"], "bmo.sense_time_s"),
+        ("quadrotor_forest_fire", ["field.burning_for_s=1e12"], "field.burning_for_s"),
+        # nonsense accepted silently before
+        ("bflybot_one_lamp", ["field.sources.0.position=[100.0, 0.9, 0.6]"], "field.sources[0].position"),
+        ("bflybot_lamps_linear", ["field.sources.0.motion.end=[50.0, 1.15]"], "field.sources[0].motion.end"),
+        ("quadrotor_sources", ["field.sources.0.position=[1000.0, 5.0]"], "field.sources[0].position"),
+        ("waterbot_drift", ["field.patches.0.position=[1e6, 0.0]"], "field.patches[0].position"),
+        (
+            "bflybot_one_lamp",
+            ['vehicles.placement="explicit"', "vehicles.positions=[[0.1, 0.1], [0.2, 0.2], [0.3, 0.3], [90.0, 0.4]]"],
+            "vehicles.positions[3]",
+        ),
+        ("bflybot_one_lamp", ["max_time_s=0"], "max_time_s"),
+        ("bflybot_one_lamp", ["max_time_s=-5"], "max_time_s"),
+        ("bflybot_one_lamp", ["success.sources_detected=0"], "success.sources_detected"),
+        ("bflybot_one_lamp", ["success.sources_detected=-1"], "success.sources_detected"),
+        ("bflybot_two_lamps", ["success.sources_detected=3"], "success.sources_detected"),
+        ("bflybot_one_lamp", ['faults=[{type = "comms", at_s = 5.0, until_s = 1.0}]'], "faults[0].until_s"),
+        ("bflybot_lamp_circle", ["field.sources.0.motion.phase=nan"], "field.sources[0].motion.phase"),
+        ("ship_detection", ["field.normalisation.basin_m=nan"], "field.normalisation.basin_m"),
+        ("bflybot_lamps_linear", ['field.sources.0.motion.bounce="no"'], "field.sources[0].motion.bounce"),
+        ("bflybot_lamps_updown", ["field.sources.0.motion.axis=true"], "field.sources[0].motion.axis"),
+        ("bflybot_one_lamp", ["bmo.step_size=true"], "bmo.step_size"),
+        ("bflybot_one_lamp", ["vehicles.min_separation=-0.1"], "vehicles.min_separation"),
+        ("bflybot_one_lamp", ["sensing.height=-1"], "sensing.height"),
+        ("bflybot_one_lamp", ["bmo.uv0=-1"], "bmo.uv0"),
+        ("bflybot_one_lamp", ["arena.ceiling=-1"], "arena.ceiling"),
+        ("bflybot_one_lamp", ["field.sources.0.position=[0.9, 0.9, -0.5]"], "field.sources[0].position"),
+        ("bflybot_one_lamp", ["arena.circles.0.rgba=[1.5, 0.0, 0.0, 1.0]"], "arena.circles[0].rgba[0]"),
+        ("bflybot_red_blue", ["field.sources.0.color=[0.5, -0.1, 0.0]"], "field.sources[0].color[1]"),
+        # [mavlink] checked on load by bmo3d run
+        ("bflybot_one_lamp", ["mavlink.bogus=1"], "mavlink.bogus"),
+        ("bflybot_one_lamp", ["mavlink.geofence.radius=nan"], "mavlink.geofence.radius"),
+    ],
+)
 def test_bad_mission_values_are_one_line_naming_file_and_key(name, overrides, key, capsys):
     _refused(name, overrides, key, capsys)
 
 
-@pytest.mark.parametrize("name, overrides, key, need", [
-    ("satellites_earthquake", ["vehicles.count=1000000"], "vehicles.count", "TiB of memory"),
-    ("quadrotor_forest_fire", ["field.cell_size=0.01"], "field.cell_size", "GiB of memory"),
-    ("bflybot_one_lamp", ["sensing.scan_steps=100000000", "sensing.model=\"ldr\""], "sensing.scan_steps",
-     "GiB of memory"),
-    ("bflybot_one_lamp", ["iterations=1000000000"], "iterations", "of memory"),
-    ("ship_detection", ["field.scene.size_px=[100000, 100000]"], "field.scene.size_px", "TiB of memory"),
-    ("bflybot_one_lamp", ["vehicles.count=20000", "arena.size=[100.0, 100.0]"], "vehicles.count", "GiB of memory"),
-])
+@pytest.mark.parametrize(
+    "name, overrides, key, need",
+    [
+        ("satellites_earthquake", ["vehicles.count=1000000"], "vehicles.count", "TiB of memory"),
+        ("quadrotor_forest_fire", ["field.cell_size=0.01"], "field.cell_size", "GiB of memory"),
+        (
+            "bflybot_one_lamp",
+            ["sensing.scan_steps=100000000", 'sensing.model="ldr"'],
+            "sensing.scan_steps",
+            "GiB of memory",
+        ),
+        ("bflybot_one_lamp", ["iterations=1000000000"], "iterations", "of memory"),
+        ("ship_detection", ["field.scene.size_px=[100000, 100000]"], "field.scene.size_px", "TiB of memory"),
+        ("bflybot_one_lamp", ["vehicles.count=20000", "arena.size=[100.0, 100.0]"], "vehicles.count", "GiB of memory"),
+    ],
+)
 def test_runs_that_cannot_fit_this_machine_are_refused_before_allocating(name, overrides, key, need, capsys):
     from bmo3d.mission import estimate_resources
 
@@ -294,7 +338,7 @@ def test_errors_while_a_mission_is_set_up_name_the_file(capsys):
 
 def test_mission_files_that_are_not_utf8_or_nested_too_deep_are_one_line(tmp_path):
     bad = tmp_path / "latin1.toml"
-    bad.write_bytes("name = \"caf\u00e9\"\n".encode("latin-1"))
+    bad.write_bytes('name = "caf\u00e9"\n'.encode("latin-1"))
     with pytest.raises(BmoInputError, match="not UTF-8"):
         load_mission(bad)
     deep = tmp_path / "deep.toml"

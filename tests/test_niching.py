@@ -18,8 +18,8 @@ from bmo3d.planner import BMOConfig, PlanState, iterate
 from bmo3d.reference import iteration_loop
 from bmo3d.swarm import Swarm
 
-
 # --- the default stays the paper's rule ----------------------------------------------------------
+
 
 def test_default_config_is_the_paper_rule_bit_for_bit():
     assert BMOConfig().variant == "paper"
@@ -36,6 +36,7 @@ def test_default_config_is_the_paper_rule_bit_for_bit():
 
 
 # --- the variant ---------------------------------------------------------------------------------
+
 
 def _run(seed, n=40, iters=60, **kw):
     s = Swarm(Himmelblau(), n, BMOConfig(step_size=0.01, variant="niching", **kw), seed=seed)
@@ -68,8 +69,12 @@ def test_an_isolated_bfly_climbs_on_its_own_readings():
     start = np.array([[2.0, 1.0], [-3.0, -3.0]])
     s = Swarm(field, 2, BMOConfig(step_size=0.05, variant="niching", quota=0), positions=start)
     s.run(300)
-    assert metrics.peaks_found(s.positions, field.value(s.positions), field.peaks(), field.value(field.peaks()),
-                               0.2, 1e-3).sum() == 2
+    assert (
+        metrics.peaks_found(
+            s.positions, field.value(s.positions), field.peaks(), field.value(field.peaks()), 0.2, 1e-3
+        ).sum()
+        == 2
+    )
 
 
 def test_variant_through_the_radio_path_hears_only_received_messages():
@@ -105,23 +110,36 @@ def test_a_mission_with_the_variant_loads_and_runs():
     assert mission_from_dict is not None
 
 
-@pytest.mark.parametrize("kw, key", [
-    (dict(variant="nich"), "variant"), (dict(niche_radius=0.0), "niche_radius"),
-    (dict(niche_fraction=2.0), "niche_fraction"), (dict(quota=1.5), "quota"), (dict(polish=1), "polish"),
-    (dict(settle_iterations=0), "settle_iterations"), (dict(probe_shrink=0.0), "probe_shrink"),
-    (dict(probe_grow=0.5), "probe_grow"), (dict(probe_min=1.0), "probe_min"), (dict(niche_seed=-1), "niche_seed"),
-])
+@pytest.mark.parametrize(
+    "kw, key",
+    [
+        (dict(variant="nich"), "variant"),
+        (dict(niche_radius=0.0), "niche_radius"),
+        (dict(niche_fraction=2.0), "niche_fraction"),
+        (dict(quota=1.5), "quota"),
+        (dict(polish=1), "polish"),
+        (dict(settle_iterations=0), "settle_iterations"),
+        (dict(probe_shrink=0.0), "probe_shrink"),
+        (dict(probe_grow=0.5), "probe_grow"),
+        (dict(probe_min=1.0), "probe_min"),
+        (dict(niche_seed=-1), "niche_seed"),
+    ],
+)
 def test_bad_variant_parameters_are_one_clear_error(kw, key):
     with pytest.raises(BmoInputError, match=f"^{key}: expected"):
         BMOConfig(**kw)
 
 
 def test_cli_variant_flag_and_bad_values():
-    bad = subprocess.run([sys.executable, "-m", "bmo3d", "optimize", "three-peaks", "--variant", "nich"],
-                         capture_output=True, text=True)
+    bad = subprocess.run(
+        [sys.executable, "-m", "bmo3d", "optimize", "three-peaks", "--variant", "nich"], capture_output=True, text=True
+    )
     assert bad.returncode == 2 and "--variant" in bad.stderr and "Traceback" not in bad.stderr
-    neg = subprocess.run([sys.executable, "-m", "bmo3d", "optimize", "three-peaks", "--niche-radius", "-1"],
-                         capture_output=True, text=True)
+    neg = subprocess.run(
+        [sys.executable, "-m", "bmo3d", "optimize", "three-peaks", "--niche-radius", "-1"],
+        capture_output=True,
+        text=True,
+    )
     assert neg.returncode == 2 and "--niche-radius" in neg.stderr and "Traceback" not in neg.stderr
 
 
@@ -135,30 +153,38 @@ def test_optimize_reports_peak_ratio_for_the_variant():
 
 # --- the peak ratio ------------------------------------------------------------------------------
 
+
 def test_peak_ratio_on_hand_made_cases():
     peaks = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
     values = np.array([1.0, 1.0, 1.0, 0.5])
-    pos = np.array([[0.0, 0.01],  # at peak 0, within every accuracy
-                    [1.02, 0.0],  # at peak 1, 0.05 short
-                    [0.0, 1.5],  # out of peak 2's radius, though its reading is perfect
-                    [1.0, 1.0]])  # at peak 3, its own value (0.5) counts, not the highest
+    pos = np.array(
+        [
+            [0.0, 0.01],  # at peak 0, within every accuracy
+            [1.02, 0.0],  # at peak 1, 0.05 short
+            [0.0, 1.5],  # out of peak 2's radius, though its reading is perfect
+            [1.0, 1.0],
+        ]
+    )  # at peak 3, its own value (0.5) counts, not the highest
     fit = np.array([1.0, 0.95, 1.0, 0.5 - 5e-4])
     r = metrics.peak_ratio(pos, fit, peaks, values, radius=0.1)
     assert r == {"0.1": 0.75, "0.01": 0.5, "0.001": 0.5, "0.0001": 0.25}
-    assert metrics.peak_ratio(pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"] != metrics.peak_ratio(
-        pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"]  # nan: no peaks to find
+    assert (
+        metrics.peak_ratio(pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"]
+        != metrics.peak_ratio(pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"]
+    )  # nan: no peaks to find
     # two Bflies on one peak find one peak
     assert metrics.peak_ratio(np.zeros((2, 2)), [1.0, 1.0], peaks, values, 0.1, accuracies=(0.1,)) == {"0.1": 0.25}
 
 
 # --- bench coverage --------------------------------------------------------------------------------
 
+
 def test_bench_coverage_fields_know_their_peaks():
     for case in cases():
         f = case.make()
         p = f.peaks()
         assert len(p) > 0
-        gap = np.min([np.linalg.norm(a - b) for i, a in enumerate(p) for b in p[i + 1:]]) if len(p) > 1 else np.inf
+        gap = np.min([np.linalg.norm(a - b) for i, a in enumerate(p) for b in p[i + 1 :]]) if len(p) > 1 else np.inf
         assert case.radius < gap / 2, case.name
     h = Himmelblau()
     assert np.allclose(h.value(h.peaks()), 200.0, atol=1e-9)
@@ -169,7 +195,9 @@ def test_bench_coverage_quick_runs_every_function_and_algorithm():
     assert {row["function"] for row in r["rows"]} == {c.name for c in cases()}
     assert set(r["mean"]) == {"paper", "niching"}
     for row in r["rows"]:
-        assert row["evaluations"] == row["agents"] * (cases_by_name()[row["function"]].budget // 10 // row["agents"] + 1)
+        assert row["evaluations"] == row["agents"] * (
+            cases_by_name()[row["function"]].budget // 10 // row["agents"] + 1
+        )
 
 
 def cases_by_name():

@@ -5,8 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bmo3d.safety import (BarrierCfg, Fence, barrier_filter, min_pairwise_distance, point_to_unicycle,
-                          unicycle_to_point)
+from bmo3d.safety import BarrierCfg, Fence, barrier_filter, min_pairwise_distance, point_to_unicycle, unicycle_to_point
 from bmo3d.sim import MIN_SEPARATION, build_world
 
 
@@ -32,15 +31,25 @@ def _path_min_distance(x, u, dt):
 
 
 @settings(max_examples=120, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 25), dims=st.sampled_from([2, 3]),
-       gamma=st.floats(0.5, 10.0), crowd=st.booleans(), cylinder=st.booleans())
-def test_no_pair_closer_than_the_radius_over_a_step_and_every_robot_inside_the_fence(seed, n, dims, gamma, crowd,
-                                                                                      cylinder):
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(2, 25),
+    dims=st.sampled_from([2, 3]),
+    gamma=st.floats(0.5, 10.0),
+    crowd=st.booleans(),
+    cylinder=st.booleans(),
+)
+def test_no_pair_closer_than_the_radius_over_a_step_and_every_robot_inside_the_fence(
+    seed, n, dims, gamma, crowd, cylinder
+):
     rng = np.random.default_rng(seed)
     radius, side, dt = 1.0, 8.0, 0.1
     x = _safe_swarm(rng, n, dims, radius, side)
-    fence = Fence.cylinder([side / 2] * 2, side * 0.72, 0.0, side) if cylinder else Fence.box([0, 0], [side, side],
-                                                                                               0.0, side)
+    fence = (
+        Fence.cylinder([side / 2] * 2, side * 0.72, 0.0, side)
+        if cylinder
+        else Fence.box([0, 0], [side, side], 0.0, side)
+    )
     x = x[fence.contains(x)]
     if len(x) < 2:
         return

@@ -74,9 +74,14 @@ def test_channel_loss_range_and_latency():
 def _point_mission(**extra):
     from bmo3d.mission import mission_from_dict
 
-    data = {"name": "edge", "iterations": 4, "vehicles": {"type": "point", "count": 3},
-            "arena": {"size": [10, 10]}, "bmo": {"step_size": 0.5},
-            "field": {"type": "gaussian", "sources": [{"position": [5.0, 5.0], "width": 3.0}]}}
+    data = {
+        "name": "edge",
+        "iterations": 4,
+        "vehicles": {"type": "point", "count": 3},
+        "arena": {"size": [10, 10]},
+        "bmo": {"step_size": 0.5},
+        "field": {"type": "gaussian", "sources": [{"position": [5.0, 5.0], "width": 3.0}]},
+    }
     data.update(extra)
     return mission_from_dict(data)
 
@@ -94,8 +99,7 @@ def test_latency_delays_both_broadcast_rounds_by_whole_iterations():
 def test_channel_faults_hold_between_their_times_and_compound():
     from bmo3d.sim.runner import Simulation
 
-    faults = [{"type": "comms", "at_s": 2.0, "until_s": 4.0, "loss": 1.0},
-              {"type": "comms", "at_s": 6.0, "loss": 1.0}]
+    faults = [{"type": "comms", "at_s": 2.0, "until_s": 4.0, "loss": 1.0}, {"type": "comms", "at_s": 6.0, "loss": 1.0}]
     sim = Simulation(_point_mission(iterations=10, faults=faults), seed=0)
     delivered = []
     for _ in range(9):
@@ -119,16 +123,32 @@ def test_occlusion_in_a_mission_uses_the_world_frame():
     from bmo3d.sim.runner import Simulation
 
     # Four Bflybots in a row toward a low lamp: each hides the lamp from the one behind it.
-    m = load_mission("bflybot_one_lamp", [
-        'vehicles.placement="explicit"', "vehicles.positions=[[0.3, 0.9], [0.55, 0.9], [1.5, 0.3], [1.5, 1.5]]",
-        "field.sources.0.position=[0.9, 0.9, 0.1]", "sensing.occlusion=true", "sensing.noise=0.0"])
+    m = load_mission(
+        "bflybot_one_lamp",
+        [
+            'vehicles.placement="explicit"',
+            "vehicles.positions=[[0.3, 0.9], [0.55, 0.9], [1.5, 0.3], [1.5, 1.5]]",
+            "field.sources.0.position=[0.9, 0.9, 0.1]",
+            "sensing.occlusion=true",
+            "sensing.noise=0.0",
+        ],
+    )
     sim = Simulation(m, seed=0)
     shifted = sim.positions()[:, :2] - sim.offset[:2]
     assert np.allclose(sim.world.positions()[:, :2], shifted)
     blocked = sim.sensors.read(sim.positions(), sim.world.yaws(), 0.0, sim.world, sim.offset)
-    clear = Simulation(load_mission("bflybot_one_lamp", [
-        'vehicles.placement="explicit"', "vehicles.positions=[[0.3, 0.9], [0.55, 0.9], [1.5, 0.3], [1.5, 1.5]]",
-        "field.sources.0.position=[0.9, 0.9, 0.1]", "sensing.noise=0.0"]), seed=0)
+    clear = Simulation(
+        load_mission(
+            "bflybot_one_lamp",
+            [
+                'vehicles.placement="explicit"',
+                "vehicles.positions=[[0.3, 0.9], [0.55, 0.9], [1.5, 0.3], [1.5, 1.5]]",
+                "field.sources.0.position=[0.9, 0.9, 0.1]",
+                "sensing.noise=0.0",
+            ],
+        ),
+        seed=0,
+    )
     seen = clear.sensors.read(clear.positions(), clear.world.yaws(), 0.0)
     assert blocked[0] < 0.5 * seen[0]  # robot 1 stands between robot 0 and the lamp
     assert blocked[1:] == pytest.approx(seen[1:])  # the others see it; the lamp's marker blocks nothing

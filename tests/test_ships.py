@@ -59,7 +59,7 @@ def test_scene_is_seeded_and_bad_config_is_named():
     assert np.array_equal(a.image, b.image) and a.ships == b.ships
     assert not np.array_equal(a.image, make_sea_scene(LIGHT, 8).image)
     close = make_sea_scene(SceneConfig(n_ships=4, close_pairs=2), 0)
-    gaps = [np.hypot(s.cx - t.cx, s.cy - t.cy) for s, t in zip(close.ships[:2], close.ships[2:])]
+    gaps = [np.hypot(s.cx - t.cx, s.cy - t.cy) for s, t in zip(close.ships[:2], close.ships[2:], strict=True)]
     assert len(close.ships) == 4 and max(gaps) < 40.0
     with pytest.raises(BmoInputError, match="ships.cloud_cover: expected a number in"):
         make_sea_scene(SceneConfig(cloud_cover=2.0))

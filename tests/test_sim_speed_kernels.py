@@ -3,9 +3,18 @@
 import numpy as np
 
 from bmo3d.sim._rot import mat_from_quat
-from bmo3d.sim.quadrotor import (QuadParams, attitude_loop, body_wrench_w, inner_step_kernel, mix,
-                                 motor_lag, outer_loop, outer_step_kernel, pack_inner_params,
-                                 velocity_command)
+from bmo3d.sim.quadrotor import (
+    QuadParams,
+    attitude_loop,
+    body_wrench_w,
+    inner_step_kernel,
+    mix,
+    motor_lag,
+    outer_loop,
+    outer_step_kernel,
+    pack_inner_params,
+    velocity_command,
+)
 from bmo3d.sim.state import RootState
 from bmo3d.sim.world import build_world
 
@@ -14,8 +23,13 @@ def _random_state(rng, n):
     quat = rng.normal(size=(n, 4))
     quat /= np.linalg.norm(quat, axis=1, keepdims=True)
     rot = mat_from_quat(quat)
-    st = RootState(pos_w=rng.normal(size=(n, 3)) * 5, quat_wb=quat, rot_wb=rot,
-                   vel_w=rng.normal(size=(n, 3)) * 2, omega_b=rng.normal(size=(n, 3)))
+    st = RootState(
+        pos_w=rng.normal(size=(n, 3)) * 5,
+        quat_wb=quat,
+        rot_wb=rot,
+        vel_w=rng.normal(size=(n, 3)) * 2,
+        omega_b=rng.normal(size=(n, 3)),
+    )
     return st
 
 
@@ -46,8 +60,18 @@ def test_quadrotor_inner_kernel_matches_numpy():
     qvel[dof[:, None] + 3 + np.arange(3)] = st.omega_b
     xfrc = np.full((n + 1, 6), np.nan)
     om = omega.copy()
-    inner_step_kernel(xmat, qvel, xfrc, body.astype(np.int64), dof.astype(np.int64), f_w, rot_d, on, om,
-                      pack_inner_params(p, alloc, alloc_inv, a_up, a_down))
+    inner_step_kernel(
+        xmat,
+        qvel,
+        xfrc,
+        body.astype(np.int64),
+        dof.astype(np.int64),
+        f_w,
+        rot_d,
+        on,
+        om,
+        pack_inner_params(p, alloc, alloc_inv, a_up, a_down),
+    )
     np.testing.assert_allclose(om, omega_ref, rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(xfrc[body], wrench_ref, rtol=1e-10, atol=1e-9)
     assert np.isnan(xfrc[0]).all()  # rows of other bodies untouched
@@ -104,8 +128,9 @@ def test_quadrotor_kernel_flies_like_numpy_and_is_deterministic():
 
 def _crowd(filtered: bool):
     # two head-on pairs without the safety layer, two landing, two hovering far away
-    pos = np.array([[0, 0, 2.0], [3, 0, 2.0], [0, 4, 2.0], [3, 4.3, 2.0], [10, 0, 1.0], [12, 0, 0.5],
-                    [20, 20, 3.0], [30, 20, 3.0]])
+    pos = np.array(
+        [[0, 0, 2.0], [3, 0, 2.0], [0, 4, 2.0], [3, 4.3, 2.0], [10, 0, 1.0], [12, 0, 0.5], [20, 20, 3.0], [30, 20, 3.0]]
+    )
     w = build_world("quadrotor", len(pos), pos, safety=False)
     if not filtered:
         w._contact_filter = None

@@ -9,7 +9,9 @@ from bmo3d.sim.waterbot import WaterbotParams, segment_area, waterline_z
 
 def test_segment_area_limits():
     r = 0.03
-    assert segment_area(r, np.array([0.0, r, 2 * r, 3 * r])) == pytest.approx([0.0, np.pi * r * r / 2, np.pi * r * r, np.pi * r * r])
+    assert segment_area(r, np.array([0.0, r, 2 * r, 3 * r])) == pytest.approx(
+        [0.0, np.pi * r * r / 2, np.pi * r * r, np.pi * r * r]
+    )
 
 
 def test_floats_at_analytic_waterline_after_a_drop():

@@ -6,8 +6,8 @@ import pytest
 from bmo3d import metrics
 from bmo3d.errors import BmoInputError
 from bmo3d.fields import GaussianSources, ThreePeaks
-from bmo3d.geometry import Box, Sphere
 from bmo3d.fields.seismic import NorthPoleField
+from bmo3d.geometry import Box, Sphere
 from bmo3d.swarm import BMOConfig, Swarm
 
 
@@ -95,8 +95,15 @@ def test_adaptive_step_reaches_closer_than_its_large_start_step():
     assert d_adapt < 0.5 * d_fixed
 
 
-@pytest.mark.parametrize("kw, key", [({"b1": 1.5}, "b1"), ({"b2": 1.0}, "b2"), ({"step_size": 0.0}, "step_size"),
-                                     ({"comm_radius": -1.0}, "comm_radius")])
+@pytest.mark.parametrize(
+    "kw, key",
+    [
+        ({"b1": 1.5}, "b1"),
+        ({"b2": 1.0}, "b2"),
+        ({"step_size": 0.0}, "step_size"),
+        ({"comm_radius": -1.0}, "comm_radius"),
+    ],
+)
 def test_bad_parameters_name_themselves(kw, key):
     with pytest.raises(BmoInputError, match=key):
         BMOConfig(**kw)

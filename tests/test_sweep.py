@@ -60,8 +60,23 @@ def test_ray_missing_is_one_line(monkeypatch, tmp_path):
 
 def test_failing_run_is_recorded_and_the_rest_finish(tmp_path, capsys):
     out = tmp_path / "s"
-    rc = main(["sweep", "optimize:three-peaks", "--grid", "agents=1,6", "--seeds", "2", "--iterations", "20",
-               "--workers", "2", "--out", str(out), "--json"])
+    rc = main(
+        [
+            "sweep",
+            "optimize:three-peaks",
+            "--grid",
+            "agents=1,6",
+            "--seeds",
+            "2",
+            "--iterations",
+            "20",
+            "--workers",
+            "2",
+            "--out",
+            str(out),
+            "--json",
+        ]
+    )
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)
     assert (summary["total"], summary["ok"], summary["failed"]) == (4, 2, 2)
@@ -108,8 +123,24 @@ def test_resume_after_a_partial_sweep_runs_only_the_missing(tmp_path):
 @pytest.mark.slow
 def test_resume_after_killing_the_sweep_process(tmp_path):
     out = tmp_path / "s"
-    cmd = [sys.executable, "-m", "bmo3d", "sweep", "bflybot_one_lamp", "--grid", "bmo.step_size=0.1",
-           "--seeds", "6", "--iterations", "2", "--workers", "1", "--out", str(out), "--json"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "bmo3d",
+        "sweep",
+        "bflybot_one_lamp",
+        "--grid",
+        "bmo.step_size=0.1",
+        "--seeds",
+        "6",
+        "--iterations",
+        "2",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+        "--json",
+    ]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
@@ -120,8 +151,9 @@ def test_resume_after_killing_the_sweep_process(tmp_path):
     done = len(list((out / "runs").glob("*.json")))
     assert 2 <= done < 6, "the sweep finished before it could be interrupted"
     assert (out / ".lock").exists()  # left behind by the killed sweep: stale, taken over
-    result = run_sweep(SweepSpec("bflybot_one_lamp", {"bmo.step_size": ["0.1"]}, 6, 2), out, workers=1,
-                       resume=True, progress=False)
+    result = run_sweep(
+        SweepSpec("bflybot_one_lamp", {"bmo.step_size": ["0.1"]}, 6, 2), out, workers=1, resume=True, progress=False
+    )
     assert (result.ran, result.skipped, result.ok) == (6 - done, done, 6)
     assert not (out / ".lock").exists()
 
@@ -145,8 +177,12 @@ def test_lock_refuses_a_second_sweep_and_stale_locks_are_taken_over(tmp_path, ca
 
 def test_report_has_plots_and_tables(tmp_path):
     out = tmp_path / "s"
-    run_sweep(SweepSpec("optimize:three-peaks", {"agents": ["6", "20"], "algorithm": ["bmo", "gso"]}, 2, 200),
-              out, workers=2, progress=False)
+    run_sweep(
+        SweepSpec("optimize:three-peaks", {"agents": ["6", "20"], "algorithm": ["bmo", "gso"]}, 2, 200),
+        out,
+        workers=2,
+        progress=False,
+    )
     path = make_report(out, png_dir=tmp_path / "png")
     text = path.read_text()
     assert text.count("<img src='data:image/png;base64,") >= 2
@@ -160,16 +196,23 @@ def local_ray():
     ray = pytest.importorskip("ray", reason="ray is not installed (pip install 'bmo3d[ray]')")
     from bmo3d.sweep.engines import _package_root
 
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="ERROR",
-             object_store_memory=128 * 1024 ** 2,
-             runtime_env={"env_vars": {"PYTHONPATH": _package_root(), "OMP_NUM_THREADS": "1"}})
+    ray.init(
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        logging_level="ERROR",
+        object_store_memory=128 * 1024**2,
+        runtime_env={"env_vars": {"PYTHONPATH": _package_root(), "OMP_NUM_THREADS": "1"}},
+    )
     yield ray
     ray.shutdown()
 
 
 def test_local_and_ray_give_the_same_table(tmp_path, local_ray):
-    for name, spec in [("opt", FAST),
-                       ("lamp", SweepSpec("bflybot_one_lamp", {"bmo.step_size": ["0.05", "0.2"]}, 2, 3))]:
+    for name, spec in [
+        ("opt", FAST),
+        ("lamp", SweepSpec("bflybot_one_lamp", {"bmo.step_size": ["0.05", "0.2"]}, 2, 3)),
+    ]:
         local = run_sweep(spec, tmp_path / f"{name}-local", workers=2, engine="local", progress=False)
         ray = run_sweep(spec, tmp_path / f"{name}-ray", workers=2, engine="ray", progress=False)
         assert local.ok == ray.ok == len(spec.runs())
@@ -185,8 +228,11 @@ def test_report_of_a_seeds_only_sweep(tmp_path):
 def test_bench_table_format():
     from bmo3d.sweep.bench import format_table
 
-    text = format_table({"mission": "m", "throughput": [{"workers": 1, "runs": 8, "wall_s": 1.0, "mean_run_s": 0.1,
-                                                         "runs_per_min": 480.0}],
-                         "overhead": [{"engine": "local", "workers": "reused", "startup_s": 0.3,
-                                       "overhead_per_run_ms": 2.0}]})
+    text = format_table(
+        {
+            "mission": "m",
+            "throughput": [{"workers": 1, "runs": 8, "wall_s": 1.0, "mean_run_s": 0.1, "runs_per_min": 480.0}],
+            "overhead": [{"engine": "local", "workers": "reused", "startup_s": 0.3, "overhead_per_run_ms": 2.0}],
+        }
+    )
     assert "runs/min" in text and "480" in text and "overhead per run (ms)" in text

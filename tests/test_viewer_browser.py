@@ -15,8 +15,14 @@ import numpy as np
 import pytest
 
 CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--no-sandbox", "--disable-background-networking", "--disable-component-update", "--disable-sync",
-        "--no-first-run", "--disable-gpu"]
+ARGS = [
+    "--no-sandbox",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-gpu",
+]
 
 pytestmark = [
     pytest.mark.slow,
@@ -40,8 +46,12 @@ def context(tmp_path_factory):
     sync_api = pytest.importorskip("playwright.sync_api")
     with sync_api.sync_playwright() as p:
         ctx = p.chromium.launch_persistent_context(
-            str(tmp_path_factory.mktemp("chromium-profile")), executable_path=CHROMIUM, args=ARGS,
-            headless=True, viewport={"width": 960, "height": 640})
+            str(tmp_path_factory.mktemp("chromium-profile")),
+            executable_path=CHROMIUM,
+            args=ARGS,
+            headless=True,
+            viewport={"width": 960, "height": 640},
+        )
         yield ctx
         ctx.close()
 
@@ -68,8 +78,9 @@ def wait_for(predicate, timeout=30.0, every=0.1):
 
 
 def pixel_std(page) -> float:
-    from PIL import Image
     import io
+
+    from PIL import Image
 
     img = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("L"), dtype=float)
     return float(img.std())
@@ -89,8 +100,13 @@ def test_live_viewer(context):
         names = [name for name, _ in viewer.scene.robot_nodes]
         assert len(names) == 3  # box, sphere, cylinder: one batched node each, whatever n is
         for name in names:  # a node per robot geom, with one instance per robot
-            got = wait_for(lambda: positions(page, name) if positions(page, name) is not None
-                           and len(positions(page, name)) == n else None)
+            got = wait_for(
+                lambda name=name: (
+                    positions(page, name)
+                    if positions(page, name) is not None and len(positions(page, name)) == n
+                    else None
+                )
+            )
             assert got.shape == (n, 3)
         assert pixel_std(page) > 5.0  # not a blank page
 

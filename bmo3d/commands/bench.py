@@ -20,7 +20,10 @@ TARGETS = {
 
 
 def register(sub) -> None:
-    p = sub.add_parser("bench", help="measure speed: algorithm, physics, mission, viewer, mavlink, sweep; coverage of multimodal functions")
+    p = sub.add_parser(
+        "bench",
+        help="measure speed: algorithm, physics, mission, viewer, mavlink, sweep; coverage of multimodal functions",
+    )
     p.add_argument("target", choices=list(TARGETS), help="what to measure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)

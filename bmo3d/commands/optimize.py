@@ -12,28 +12,44 @@ from bmo3d.table import format_table
 
 
 def register(sub) -> None:
-    p = sub.add_parser("optimize", help="run BMO or GSO alone on a benchmark field",
-                       description="Run BMO (or GSO) on a benchmark field and report the peaks captured. "
-                                   f"Fields: {', '.join(FIELDS)}.")
+    p = sub.add_parser(
+        "optimize",
+        help="run BMO or GSO alone on a benchmark field",
+        description="Run BMO (or GSO) on a benchmark field and report the peaks captured. "
+        f"Fields: {', '.join(FIELDS)}.",
+    )
     p.add_argument("field", metavar="FIELD", help=f"one of: {', '.join(FIELDS)}")
     p.add_argument("--agents", type=number_arg(ge=2, integer=True), default=50, help="number of Bflies (default 50)")
     p.add_argument("--iterations", type=number_arg(ge=0, integer=True), default=500, help="iterations (default 500)")
-    p.add_argument("--step-size", type=number_arg(gt=0), default=None,
-                   help="Bs (default: the field's, 0.005 on 3-peaks)")
+    p.add_argument(
+        "--step-size", type=number_arg(gt=0), default=None, help="Bs (default: the field's, 0.005 on 3-peaks)"
+    )
     p.add_argument("--b1", type=number_arg(ge=0, le=1), default=0.3, help="UV memory in [0, 1] (default 0.3)")
     p.add_argument("--b2", type=number_arg(gt=1), default=25.0, help="fitness weight > 1 (default 25)")
-    p.add_argument("--dim", type=number_arg(ge=1, le=MAX_DIM, integer=True), default=None,
-                   help="dimension D (gaussian: any; others fixed)")
+    p.add_argument(
+        "--dim",
+        type=number_arg(ge=1, le=MAX_DIM, integer=True),
+        default=None,
+        help="dimension D (gaussian: any; others fixed)",
+    )
     p.add_argument("--seed", type=seed_arg, default=0, help="random seed (default 0)")
     p.add_argument("--algorithm", choices=["bmo", "gso"], default="bmo")
     p.add_argument("--adaptive-step", action="store_true", help="shrink steps near peaks (beyond the paper)")
-    p.add_argument("--variant", choices=["paper", "niching"], default="paper",
-                   help="BMO's rule: the paper's (default) or the niching variant that holds every source "
-                        "(docs/niching.md)")
-    p.add_argument("--niche-radius", type=number_arg(gt=0), default=None,
-                   help="niching: l-mates within this distance (default: 2.5%% of the space's largest side)")
-    p.add_argument("--capture-radius", type=number_arg(gt=0), default=None,
-                   help="capture radius (default: the field's)")
+    p.add_argument(
+        "--variant",
+        choices=["paper", "niching"],
+        default="paper",
+        help="BMO's rule: the paper's (default) or the niching variant that holds every source (docs/niching.md)",
+    )
+    p.add_argument(
+        "--niche-radius",
+        type=number_arg(gt=0),
+        default=None,
+        help="niching: l-mates within this distance (default: 2.5%% of the space's largest side)",
+    )
+    p.add_argument(
+        "--capture-radius", type=number_arg(gt=0), default=None, help="capture radius (default: the field's)"
+    )
     p.add_argument("--plot", metavar="PATH", default=None, help="write an emergence plot (PNG)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
@@ -50,10 +66,13 @@ def check_optimize_budget(agents: int, iterations: int, dim: int | None, plot: b
     """Refuse a run whose O(N^2) iterations or recorded history cannot fit this machine."""
     d = dim or 3
     what = f"{agents} agents for {iterations} iterations"
-    check_budget("--agents", what, bytes_needed=agents * d * 8.0 * 64 + 64e6 * 2,
-                 iteration_s=PAIR_S * agents * agents)
-    check_budget("--iterations", what, bytes_needed=HISTORY_BYTES * agents * d * iterations if plot else 0.0,
-                 total_s=PAIR_S * agents * agents * iterations)
+    check_budget("--agents", what, bytes_needed=agents * d * 8.0 * 64 + 64e6 * 2, iteration_s=PAIR_S * agents * agents)
+    check_budget(
+        "--iterations",
+        what,
+        bytes_needed=HISTORY_BYTES * agents * d * iterations if plot else 0.0,
+        total_s=PAIR_S * agents * agents * iterations,
+    )
 
 
 def run(args) -> int:
@@ -65,18 +84,35 @@ def run(args) -> int:
     if args.iterations * args.agents < 200_000:
         bar.enabled = False
     with bar:
-        result = optimize(args.field, agents=args.agents, iterations=args.iterations, step_size=args.step_size,
-                          b1=args.b1, b2=args.b2, dim=args.dim, seed=args.seed, algorithm=args.algorithm,
-                          adaptive_step=args.adaptive_step, variant=args.variant, niche_radius=args.niche_radius,
-                          capture_radius=args.capture_radius,
-                          record=bool(args.plot), progress=bar)
+        result = optimize(
+            args.field,
+            agents=args.agents,
+            iterations=args.iterations,
+            step_size=args.step_size,
+            b1=args.b1,
+            b2=args.b2,
+            dim=args.dim,
+            seed=args.seed,
+            algorithm=args.algorithm,
+            adaptive_step=args.adaptive_step,
+            variant=args.variant,
+            niche_radius=args.niche_radius,
+            capture_radius=args.capture_radius,
+            record=bool(args.plot),
+            progress=bar,
+        )
     s = result.summary
     if args.plot:
         from bmo3d.plots import plot_emergence
 
         field = result.swarm.field
-        plot_emergence(field, result.swarm.history, args.plot, peaks=field.peaks(result.swarm.t),
-                       title=f"{args.algorithm.upper()} on {args.field}: {args.agents} agents, {args.iterations} iterations")
+        plot_emergence(
+            field,
+            result.swarm.history,
+            args.plot,
+            peaks=field.peaks(result.swarm.t),
+            title=f"{args.algorithm.upper()} on {args.field}: {args.agents} agents, {args.iterations} iterations",
+        )
         s["plot"] = str(args.plot)
     if args.json:
         print(json.dumps(s))

@@ -12,22 +12,41 @@ DEFAULT_MISSION = "bflybot_one_lamp"
 
 
 def register(sub) -> None:
-    p = sub.add_parser("run", help="run a mission and measure it",
-                       description="Run a mission file (or a built-in mission by name; default "
-                                   f"{DEFAULT_MISSION}) and print a summary.")
-    p.add_argument("mission", nargs="?", default=DEFAULT_MISSION, metavar="MISSION",
-                   help=f"a mission .toml file or a built-in name (default {DEFAULT_MISSION})")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a mission value, e.g. --set bmo.step_size=0.05 (repeatable)")
+    p = sub.add_parser(
+        "run",
+        help="run a mission and measure it",
+        description="Run a mission file (or a built-in mission by name; default "
+        f"{DEFAULT_MISSION}) and print a summary.",
+    )
+    p.add_argument(
+        "mission",
+        nargs="?",
+        default=DEFAULT_MISSION,
+        metavar="MISSION",
+        help=f"a mission .toml file or a built-in name (default {DEFAULT_MISSION})",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a mission value, e.g. --set bmo.step_size=0.05 (repeatable)",
+    )
     p.add_argument("--seed", type=seed_arg, default=None, help="random seed (default: the mission's)")
-    p.add_argument("--iterations", type=number_arg(ge=1, integer=True), default=None,
-                   help="BMO iterations (default: the mission's)")
+    p.add_argument(
+        "--iterations",
+        type=number_arg(ge=1, integer=True),
+        default=None,
+        help="BMO iterations (default: the mission's)",
+    )
     p.add_argument("--out", default=None, metavar="DIR", help="write trajectories, metrics and plots here")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--view", action="store_true", help="watch it live in the browser")
     p.add_argument("--host", default="127.0.0.1", help="viewer host (default 127.0.0.1)")
-    p.add_argument("--port", type=number_arg(ge=0, le=65535, integer=True), default=8080,
-                   help="viewer port (default 8080)")
+    p.add_argument(
+        "--port", type=number_arg(ge=0, le=65535, integer=True), default=8080, help="viewer port (default 8080)"
+    )
     p.add_argument("--record", default=None, metavar="PATH.viser", help="save a replayable recording")
     p.add_argument("--html", default=None, metavar="PATH.html", help="save a self-contained replay page")
     p.set_defaults(func=run)
@@ -36,21 +55,35 @@ def register(sub) -> None:
 def summary_table(s: dict) -> str:
     from bmo3d.table import format_table
 
-    head = format_table(["quantity", "value"], [
-        ("mission", s["mission"]), ("vehicle", s["vehicle"]), ("robots", s["robots"]), ("seed", s["seed"]),
-        ("iterations", s["iterations"]), ("simulated time (s)", s["sim_time_s"]), ("wall time (s)", s["wall_s"]),
-        ("collisions", s["collisions"]), ("robots working", s.get("robots_alive")),
-        ("sources detected", f"{s.get('sources_detected', '-')}/{len(s['sources'])}"),
-        ("success", s.get("success")), ("success first held (s)", s.get("converged_s")),
-    ])
-    rows = [(src["name"], src["position"], src["robots_within"], src["detected"], src["first_detection_s"])
-            for src in s["sources"]]
+    head = format_table(
+        ["quantity", "value"],
+        [
+            ("mission", s["mission"]),
+            ("vehicle", s["vehicle"]),
+            ("robots", s["robots"]),
+            ("seed", s["seed"]),
+            ("iterations", s["iterations"]),
+            ("simulated time (s)", s["sim_time_s"]),
+            ("wall time (s)", s["wall_s"]),
+            ("collisions", s["collisions"]),
+            ("robots working", s.get("robots_alive")),
+            ("sources detected", f"{s.get('sources_detected', '-')}/{len(s['sources'])}"),
+            ("success", s.get("success")),
+            ("success first held (s)", s.get("converged_s")),
+        ],
+    )
+    rows = [
+        (src["name"], src["position"], src["robots_within"], src["detected"], src["first_detection_s"])
+        for src in s["sources"]
+    ]
     body = format_table(["source", "position", "robots within", "detected", "first detection (s)"], rows)
     extra = ""
     if "tracking_error_m" in s:
         te = s["tracking_error_m"]
-        extra = (f"\ntracking error (m): final {te['final']}, mean over the second half {te['mean_second_half']}, "
-                 f"max {te['max_second_half']}")
+        extra = (
+            f"\ntracking error (m): final {te['final']}, mean over the second half {te['mean_second_half']}, "
+            f"max {te['max_second_half']}"
+        )
     return head + "\n\n" + body + extra
 
 

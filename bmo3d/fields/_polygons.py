@@ -112,7 +112,7 @@ def clip_polygon(subject: np.ndarray, clip: np.ndarray) -> np.ndarray:
     """Sutherland-Hodgman: the part of polygon ``subject`` inside the convex CCW polygon ``clip``."""
     out = [np.asarray(q, float) for q in subject]
     clip = np.asarray(clip, float)
-    for a, b in zip(clip, np.roll(clip, -1, axis=0)):
+    for a, b in zip(clip, np.roll(clip, -1, axis=0), strict=True):
         if not out:
             break
         e = b - a

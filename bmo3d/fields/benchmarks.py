@@ -38,8 +38,10 @@ class ThreePeaks(Field):
     _GUESSES = ((-0.009, 1.581), (-0.460, -0.629), (1.286, -0.005))
 
     def __init__(self):
-        refine = lambda g: minimize(lambda p: -three_peaks(p[0], p[1]), g, method="Nelder-Mead",
-                                    options={"xatol": 1e-10, "fatol": 1e-12}).x
+        def refine(g):
+            opts = {"xatol": 1e-10, "fatol": 1e-12}
+            return minimize(lambda p: -three_peaks(p[0], p[1]), g, method="Nelder-Mead", options=opts).x
+
         self._peaks = np.array([refine(g) for g in self._GUESSES])
 
     def value(self, points, t=0.0):
@@ -71,8 +73,12 @@ class Rastrigin(Field):
     bounds = (np.array([-5.0, -5.0]), np.array([5.0, 5.0]))
 
     def __init__(self):
-        d1 = lambda x: 2 * x + 20 * np.pi * np.sin(2 * np.pi * x)
-        d2 = lambda x: 2 + 40 * np.pi**2 * np.cos(2 * np.pi * x)
+        def d1(x):
+            return 2 * x + 20 * np.pi * np.sin(2 * np.pi * x)
+
+        def d2(x):
+            return 2 + 40 * np.pi**2 * np.cos(2 * np.pi * x)
+
         axis = _axis_maxima(d1, d2, -5.0, 5.0)
         self._peaks = _grid_peaks([axis, axis])
 

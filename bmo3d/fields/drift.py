@@ -39,8 +39,9 @@ class DriftingPatches(Field):
     dim = 2
     name = "drift"
 
-    def __init__(self, centres, masses=1.0, sigma0=5.0, current=(0.0, 0.0), diffusivity: float = 0.1,
-                 bounds: tuple | None = None):
+    def __init__(
+        self, centres, masses=1.0, sigma0=5.0, current=(0.0, 0.0), diffusivity: float = 0.1, bounds: tuple | None = None
+    ):
         c = np.asarray(centres, dtype=float)
         if c.ndim == 1:
             c = c[None, :]

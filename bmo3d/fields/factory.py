@@ -6,8 +6,9 @@ Each builder takes the table and the mission (for the arena) and returns a
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable, Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -111,8 +112,13 @@ class DriftMotionCfg:
     velocity: list[float]
 
 
-MOTION_CFGS = {"static": StaticMotionCfg, "linear": LinearMotionCfg, "circle": CircleMotionCfg,
-               "updown": UpDownMotionCfg, "drift": DriftMotionCfg}
+MOTION_CFGS = {
+    "static": StaticMotionCfg,
+    "linear": LinearMotionCfg,
+    "circle": CircleMotionCfg,
+    "updown": UpDownMotionCfg,
+    "drift": DriftMotionCfg,
+}
 
 
 def motion_cfg(spec: dict, where: str):
@@ -133,7 +139,7 @@ def _motion(src: SourceCfg, where: str):
         if v.ndim != 1 or not 1 <= v.shape[0] <= d:
             raise BmoInputError(f"{where}.motion.{key}: expected {d} values, got {np.asarray(v).tolist()}")
         if v.shape[0] < d:  # e.g. [x, y] for a lamp: keep the lamp's height
-            v = np.concatenate([v, start[v.shape[0]:]])
+            v = np.concatenate([v, start[v.shape[0] :]])
         return v
 
     try:
@@ -163,7 +169,7 @@ def motion_extent(src: SourceCfg, where: str) -> list[tuple[str, np.ndarray]]:
     out = [(f"{where}.position", p)]
     if cfg.type == "linear":
         end = np.asarray(cfg.end, float)
-        out.append((f"{where}.motion.end", np.concatenate([end, p[len(end):]])[: len(p)]))
+        out.append((f"{where}.motion.end", np.concatenate([end, p[len(end) :]])[: len(p)]))
     elif cfg.type == "circle" and len(p) >= 2:
         c = np.asarray(p[:2] if cfg.center is None else cfg.center[:2], float)
         for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
@@ -187,8 +193,10 @@ def check_inside_arena(points, mission, what: str = "a point") -> None:
     for key, p in points:
         p = np.asarray(p, float)
         if len(p) >= 2 and not ((lo <= p[:2]) & (p[:2] <= hi)).all():
-            raise BmoInputError(f"{key}: expected {what} inside the arena [{lo[0]:g}, {lo[1]:g}].."
-                                f"[{hi[0]:g}, {hi[1]:g}], got {np.round(p, 6).tolist()}")
+            raise BmoInputError(
+                f"{key}: expected {what} inside the arena [{lo[0]:g}, {lo[1]:g}].."
+                f"[{hi[0]:g}, {hi[1]:g}], got {np.round(p, 6).tolist()}"
+            )
 
 
 def _sources(table: dict, where: str) -> list[SourceCfg]:
@@ -210,8 +218,10 @@ def _lamps(table, mission, where):
         check_inside_arena(reach, mission, "a lamp")
         for key, p in reach:
             if not 0 <= p[2] <= mission.arena.ceiling:
-                raise BmoInputError(f"{key}: expected a lamp height in [0, arena.ceiling ({mission.arena.ceiling:g})], "
-                                    f"got {np.round(p, 6).tolist()}")
+                raise BmoInputError(
+                    f"{key}: expected a lamp height in [0, arena.ceiling ({mission.arena.ceiling:g})], "
+                    f"got {np.round(p, 6).tolist()}"
+                )
     motions = [_motion(s, f"{where}.sources[{i}]") for i, s in enumerate(srcs)]
     powers = [s.intensity * s.sensor_response for s in srcs]
     f = Lamps(motions, powers)
@@ -284,14 +294,17 @@ def validate_field(mission) -> None:
     """Raise :class:`BmoInputError` unless the mission's field table builds and suits the arena."""
     field = build_field(mission)
     if mission.arena.shape == "sphere" and field.dim != 3:
-        raise BmoInputError(f"field.type: a sphere arena needs a field on the sphere (seismic, north_pole), "
-                            f"got the {field.dim}-D {mission.field.get('type')!r}")
+        raise BmoInputError(
+            f"field.type: a sphere arena needs a field on the sphere (seismic, north_pole), "
+            f"got the {field.dim}-D {mission.field.get('type')!r}"
+        )
     need = mission.success.sources_detected
     if need != "all":
         have = source_count(field)
         if have is not None and need > have:
-            raise BmoInputError(f"success.sources_detected: expected at most the field's {have} sources "
-                                f"(or 'all'), got {need}")
+            raise BmoInputError(
+                f"success.sources_detected: expected at most the field's {have} sources (or 'all'), got {need}"
+            )
 
 
 def source_count(field) -> int | None:

@@ -110,8 +110,15 @@ class Wildfire:
     order the times are queried in.
     """
 
-    def __init__(self, landscape: Landscape, ignitions, wind_speed: float = 0.0, wind_direction: float = 0.0,
-                 model: AlexandridisModel | None = None, seed: int = 0):
+    def __init__(
+        self,
+        landscape: Landscape,
+        ignitions,
+        wind_speed: float = 0.0,
+        wind_direction: float = 0.0,
+        model: AlexandridisModel | None = None,
+        seed: int = 0,
+    ):
         self.model = model or AlexandridisModel()
         m = self.model
         _number("fire.step_seconds", m.step_seconds, 0, strict=True)
@@ -155,8 +162,9 @@ class Wildfire:
         p = np.zeros((8, h, w))
         for k, (di, dj) in enumerate(OFFSETS):  # 8 whole-grid shifts, not a per-cell loop
             src = np.full((h, w), np.nan)
-            src[max(di, 0): h + min(di, 0), max(dj, 0): w + min(dj, 0)] = \
-                elev[max(-di, 0): h + min(-di, 0), max(-dj, 0): w + min(-dj, 0)]
+            src[max(di, 0) : h + min(di, 0), max(dj, 0) : w + min(dj, 0)] = elev[
+                max(-di, 0) : h + min(-di, 0), max(-dj, 0) : w + min(-dj, 0)
+            ]
             dist = self.cell * np.hypot(di, dj)
             slope_deg = np.degrees(np.arctan((elev - np.nan_to_num(src)) / dist))
             theta = np.arctan2(di, dj) - self.wind_direction  # spread direction vs wind
@@ -185,8 +193,9 @@ class Wildfire:
         keep = np.ones((h, w))  # probability that no burning neighbour ignites the cell
         for k, (di, dj) in enumerate(OFFSETS):
             shifted = np.zeros((h, w), bool)
-            shifted[max(di, 0): h + min(di, 0), max(dj, 0): w + min(dj, 0)] = \
-                burning[max(-di, 0): h + min(-di, 0), max(-dj, 0): w + min(-dj, 0)]
+            shifted[max(di, 0) : h + min(di, 0), max(dj, 0) : w + min(dj, 0)] = burning[
+                max(-di, 0) : h + min(-di, 0), max(-dj, 0) : w + min(-dj, 0)
+            ]
             keep *= np.where(shifted, 1.0 - self._p[k], 1.0)
         ignite = (s == FUEL) & (self._rng.random((h, w)) >= keep)
         age = np.where(burning, self._age + 1, 0).astype(np.int16)

@@ -62,8 +62,9 @@ class FireHeatField(Field):
     dim = 3
     name = "fire"
 
-    def __init__(self, fire: Wildfire, plume: Plume | None = None, survey_altitude: float = 30.0,
-                 cluster_gap: float = 30.0):
+    def __init__(
+        self, fire: Wildfire, plume: Plume | None = None, survey_altitude: float = 30.0, cluster_gap: float = 30.0
+    ):
         self.fire = fire
         self.cluster_gap = _number("fire.cluster_gap", cluster_gap, 0)
         self.plume = plume or Plume()
@@ -170,8 +171,9 @@ def time_to_detection(field: FireHeatField, times, positions, radius: float) -> 
     return first
 
 
-def false_detections(field: FireHeatField, positions, t: float, radius: float,
-                     link: float | None = None, min_agents: int = 3) -> int:
+def false_detections(
+    field: FireHeatField, positions, t: float, radius: float, link: float | None = None, min_agents: int = 3
+) -> int:
     """Groups of ``min_agents`` or more drones (single linkage at ``link`` m, default ``radius``)
     whose horizontal centroid is farther than ``radius`` m from every burning cell at ``t``
     (after the plume drift at the survey altitude)."""

@@ -109,8 +109,13 @@ class ImageField(Field):
     dim = 2
     name = "image"
 
-    def __init__(self, image, resolution: float = 1.0, origin=(0.0, 0.0),
-                 normalisation: SeaNormalisation | None = SeaNormalisation()):
+    def __init__(
+        self,
+        image,
+        resolution: float = 1.0,
+        origin=(0.0, 0.0),
+        normalisation: SeaNormalisation | None = SeaNormalisation(),
+    ):
         try:
             res = float(resolution)
         except (TypeError, ValueError):

@@ -6,8 +6,8 @@ known ones.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -79,7 +79,9 @@ FIELDS: dict[str, FieldEntry] = {
     "moving-three-peaks": FieldEntry(_moving_three_peaks, "the paper's 3-peaks shifting along +x", (2,), 0.005, 0.15),
     "rastrigin": FieldEntry(_rastrigin, "Rastrigin on [-5, 5]^2: 100 maxima", (2,), 0.005, 0.1),
     "schwefel": FieldEntry(_schwefel, "Schwefel on [-50, 500] x [50, 500]: 15 maxima", (2,), 0.4, 8.0),
-    "sphere": FieldEntry(_sphere, "unit sphere surface, fitness = height: peak at the north pole", (3,), 0.005, 0.1, "sphere"),
+    "sphere": FieldEntry(
+        _sphere, "unit sphere surface, fitness = height: peak at the north pole", (3,), 0.005, 0.1, "sphere"
+    ),
     "gaussian": FieldEntry(_gaussian, "three Gaussian sources in [-3, 3]^D, any D", None, 0.02, 0.1),
 }
 

@@ -158,8 +158,13 @@ class Earthquakes:
         rows = [i for i, n in enumerate(self.name) if any(n.lower().startswith(k) for k in keys)]
         if not rows:
             raise BmoInputError(f"earthquakes: no event matches {list(names)}; known: {list(self.name)}")
-        return Earthquakes(tuple(self.name[i] for i in rows), tuple(self.date[i] for i in rows),
-                           self.latitude[rows], self.longitude[rows], self.magnitude[rows])
+        return Earthquakes(
+            tuple(self.name[i] for i in rows),
+            tuple(self.date[i] for i in rows),
+            self.latitude[rows],
+            self.longitude[rows],
+            self.magnitude[rows],
+        )
 
 
 def load_earthquakes(path: str | Path | None = None) -> Earthquakes:
@@ -175,12 +180,16 @@ def load_earthquakes(path: str | Path | None = None) -> Earthquakes:
     rows = list(csv.DictReader(lines))
     try:
         return Earthquakes(
-            tuple(r["name"] for r in rows), tuple(r["date"] for r in rows),
-            np.array([float(r["latitude"]) for r in rows]), np.array([float(r["longitude"]) for r in rows]),
+            tuple(r["name"] for r in rows),
+            tuple(r["date"] for r in rows),
+            np.array([float(r["latitude"]) for r in rows]),
+            np.array([float(r["longitude"]) for r in rows]),
             np.array([float(r["magnitude"]) for r in rows]),
         )
     except (KeyError, TypeError, ValueError) as e:
-        raise BmoInputError(f"earthquakes: {path}: expected columns name,date,latitude,longitude,magnitude ({e})") from None
+        raise BmoInputError(
+            f"earthquakes: {path}: expected columns name,date,latitude,longitude,magnitude ({e})"
+        ) from None
 
 
 def capture_errors_km(positions, hotspots, radius_km: float = EARTH_RADIUS_KM) -> np.ndarray:

@@ -69,7 +69,9 @@ def _check(cfg: SceneConfig) -> None:
         if not 0 <= getattr(cfg, key) <= 1:
             raise BmoInputError(f"ships.{key}: expected a number in [0, 1], got {getattr(cfg, key)!r}")
     if cfg.n_ships < 0 or not 0 <= cfg.close_pairs <= cfg.n_ships // 2:
-        raise BmoInputError(f"ships.close_pairs: expected 0..n_ships/2, got {cfg.close_pairs!r} for {cfg.n_ships} ships")
+        raise BmoInputError(
+            f"ships.close_pairs: expected 0..n_ships/2, got {cfg.close_pairs!r} for {cfg.n_ships} ships"
+        )
     lo, hi = cfg.ship_length
     if not 0 < lo <= hi:
         raise BmoInputError(f"ships.ship_length: expected 0 < min <= max, got {cfg.ship_length!r}")

@@ -25,7 +25,6 @@ from bmo3d.fields.ships import SeaScene
 from bmo3d.geometry import Box
 from bmo3d.planner import BMOConfig
 
-
 #: The normalisation for ship search: the paper's sharpening plus a 60 m capture basin.
 SHIP_NORMALISATION = SeaNormalisation(basin_m=60.0)
 
@@ -59,8 +58,9 @@ def _plateaus(field: ImageField, min_fitness: float, min_area: float) -> np.ndar
     return ndimage.grey_dilation(labels, size=(3, 3))
 
 
-def ship_groups(field: ImageField, positions: np.ndarray, min_agents: int = 3, min_fitness: float = 0.5,
-                min_area: float = 80.0) -> list[tuple[int, np.ndarray]]:
+def ship_groups(
+    field: ImageField, positions: np.ndarray, min_agents: int = 3, min_fitness: float = 0.5, min_area: float = 80.0
+) -> list[tuple[int, np.ndarray]]:
     """The Bflies co-located on each ship: ``[(plateau label, Bfly indices), ...]``, largest first.
 
     Bflies whose fitness is >= ``min_fitness`` are grouped by the plateau they sit on (see
@@ -76,16 +76,23 @@ def ship_groups(field: ImageField, positions: np.ndarray, min_agents: int = 3, m
     return sorted([g for g in groups if len(g[1]) >= min_agents], key=lambda g: (-len(g[1]), g[1][0]))
 
 
-def ship_outlines(field: ImageField, positions: np.ndarray, min_agents: int = 3, min_fitness: float = 0.5,
-                  min_area: float = 80.0) -> list[np.ndarray]:
+def ship_outlines(
+    field: ImageField, positions: np.ndarray, min_agents: int = 3, min_fitness: float = 0.5, min_area: float = 80.0
+) -> list[np.ndarray]:
     """Convex hulls (M, 2) of the groups of Bflies co-located on ships (see :func:`ship_groups`)."""
     positions = np.asarray(positions, float)
     groups = ship_groups(field, positions, min_agents, min_fitness, min_area)
     return [convex_hull(positions[g]) for _, g in groups]
 
 
-def detect_ships_bmo(field: ImageField, positions: np.ndarray, outline: str = "agents", min_agents: int = 3,
-                     min_fitness: float = 0.5, min_area: float = 80.0) -> list[RotatedBox]:
+def detect_ships_bmo(
+    field: ImageField,
+    positions: np.ndarray,
+    outline: str = "agents",
+    min_agents: int = 3,
+    min_fitness: float = 0.5,
+    min_area: float = 80.0,
+) -> list[RotatedBox]:
     """Rotated boxes (minimum-area rectangles) of the ships the Bflies found.
 
     ``outline="agents"``: the box around the Bflies of each group (the paper: their positions on
@@ -108,8 +115,14 @@ def detect_ships_bmo(field: ImageField, positions: np.ndarray, outline: str = "a
     return boxes
 
 
-def detect_ships_cfar(image: np.ndarray, resolution: float, k: float = 5.0, window_m: float = 240.0,
-                      guard_m: float = 130.0, min_area: float = 50.0) -> list[RotatedBox]:
+def detect_ships_cfar(
+    image: np.ndarray,
+    resolution: float,
+    k: float = 5.0,
+    window_m: float = 240.0,
+    guard_m: float = 130.0,
+    min_area: float = 50.0,
+) -> list[RotatedBox]:
     """CA-CFAR + connected components on a raw grayscale image (H, W) at ``resolution`` m/pixel."""
     if not guard_m < window_m:
         raise BmoInputError(f"ships.guard_m: expected less than window_m = {window_m}, got {guard_m!r}")
@@ -118,7 +131,10 @@ def detect_ships_cfar(image: np.ndarray, resolution: float, k: float = 5.0, wind
     win = max(3, int(round(window_m / resolution)) | 1)
     guard = max(1, int(round(guard_m / resolution)) | 1)
     s_w, s_g = ndimage.uniform_filter(img, win, mode="reflect"), ndimage.uniform_filter(img, guard, mode="reflect")
-    q_w, q_g = ndimage.uniform_filter(img**2, win, mode="reflect"), ndimage.uniform_filter(img**2, guard, mode="reflect")
+    q_w, q_g = (
+        ndimage.uniform_filter(img**2, win, mode="reflect"),
+        ndimage.uniform_filter(img**2, guard, mode="reflect"),
+    )
     n_ring = win**2 - guard**2
     mean = (s_w * win**2 - s_g * guard**2) / n_ring
     var = np.maximum((q_w * win**2 - q_g * guard**2) / n_ring - mean**2, 1e-12)
@@ -141,9 +157,16 @@ def score_detections(pred: list[RotatedBox], truth: list[RotatedBox], iou_thresh
     return {key: m[key] for key in ("precision", "recall", "mean_iou")}
 
 
-def evaluate_ship_detection(scene: SeaScene, *, swarm: ShipSwarmCfg | None = None, seed: int = 0,
-                            positions: np.ndarray | None = None, iou_threshold: float = 0.3,
-                            outline: str = "agents", normalisation: SeaNormalisation = SHIP_NORMALISATION) -> dict:
+def evaluate_ship_detection(
+    scene: SeaScene,
+    *,
+    swarm: ShipSwarmCfg | None = None,
+    seed: int = 0,
+    positions: np.ndarray | None = None,
+    iou_threshold: float = 0.3,
+    outline: str = "agents",
+    normalisation: SeaNormalisation = SHIP_NORMALISATION,
+) -> dict:
     """BMO detection and the CFAR baseline on one scene, scored against its ground truth.
 
     Runs a BMO point swarm (``swarm``, ``seed``) on the normalised image, unless the final

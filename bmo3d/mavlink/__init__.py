@@ -15,6 +15,16 @@ from bmo3d.mavlink.link import Endpoint, Link, load_signing_key
 from bmo3d.mavlink.profiles import Mode, Profile
 
 __all__ = [
-    "DEFAULT_ORIGIN", "Emulator", "EmulatorConfig", "Endpoint", "KinematicBackend", "Link", "Mode",
-    "Profile", "VehicleBackend", "WorldBackend", "load_signing_key", "mavlink",
+    "DEFAULT_ORIGIN",
+    "Emulator",
+    "EmulatorConfig",
+    "Endpoint",
+    "KinematicBackend",
+    "Link",
+    "Mode",
+    "Profile",
+    "VehicleBackend",
+    "WorldBackend",
+    "load_signing_key",
+    "mavlink",
 ]

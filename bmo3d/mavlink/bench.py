@@ -34,8 +34,11 @@ def bench_mavlink(n: int = 50, rate_hz: float = 20.0, seconds: float = 10.0, bas
     from bmo3d.mission import load_mission
     from bmo3d.safety import Fence
 
-    child = subprocess.Popen([sys.executable, "-c", f"from bmo3d.mavlink.bench import _serve; _serve({n}, {base_port}, {seconds + 8.0})"],
-                             stdout=subprocess.PIPE, text=True)
+    child = subprocess.Popen(
+        [sys.executable, "-c", f"from bmo3d.mavlink.bench import _serve; _serve({n}, {base_port}, {seconds + 8.0})"],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     mission = load_mission("quadrotor_sources", [f"vehicles.count={n}", "vehicles.placement=random"])
     cfg = MavlinkCfg(setpoint_rate_hz=rate_hz)
     fence = Fence.box([-1e3, -1e3], [1e3, 1e3], 0.0, 1e3)
@@ -53,21 +56,32 @@ def bench_mavlink(n: int = 50, rate_hz: float = 20.0, seconds: float = 10.0, bas
     out, _ = child.communicate(timeout=seconds + 30)
     stats = json.loads(out.strip().splitlines()[-1])
     rates = np.asarray(stats["rate_hz"])
-    return {"vehicles": n, "rate_hz": rate_hz, "seconds": round(wall, 2),
-            "sent_per_vehicle_hz": float(np.mean(sent) / wall),
-            "received_hz_min": float(rates.min()), "received_hz_mean": float(rates.mean()),
-            "received_hz_max": float(rates.max()),
-            "jitter_ms_mean": 1e3 * float(np.mean(stats["jitter_s"])),
-            "max_gap_ms": 1e3 * float(np.max(stats["max_gap_s"])),
-            "bridge_cpu_cores": cpu / wall,
-            "within_10pct": bool(np.all(np.abs(rates - rate_hz) <= 0.1 * rate_hz))}
+    return {
+        "vehicles": n,
+        "rate_hz": rate_hz,
+        "seconds": round(wall, 2),
+        "sent_per_vehicle_hz": float(np.mean(sent) / wall),
+        "received_hz_min": float(rates.min()),
+        "received_hz_mean": float(rates.mean()),
+        "received_hz_max": float(rates.max()),
+        "jitter_ms_mean": 1e3 * float(np.mean(stats["jitter_s"])),
+        "max_gap_ms": 1e3 * float(np.max(stats["max_gap_s"])),
+        "bridge_cpu_cores": cpu / wall,
+        "within_10pct": bool(np.all(np.abs(rates - rate_hz) <= 0.1 * rate_hz)),
+    }
 
 
 def format_bench(r: dict) -> str:
-    rows = [("vehicles", f"{r['vehicles']}"), ("target rate", f"{r['rate_hz']:.0f} Hz per vehicle"),
-            ("received rate", f"{r['received_hz_min']:.2f} / {r['received_hz_mean']:.2f} / {r['received_hz_max']:.2f} Hz (min/mean/max)"),
-            ("jitter", f"{r['jitter_ms_mean']:.2f} ms std of gaps (mean), worst gap {r['max_gap_ms']:.1f} ms"),
-            ("bridge CPU", f"{r['bridge_cpu_cores']:.2f} cores"),
-            ("every vehicle within 10%", "yes" if r["within_10pct"] else "NO")]
+    rows = [
+        ("vehicles", f"{r['vehicles']}"),
+        ("target rate", f"{r['rate_hz']:.0f} Hz per vehicle"),
+        (
+            "received rate",
+            f"{r['received_hz_min']:.2f} / {r['received_hz_mean']:.2f} / {r['received_hz_max']:.2f} Hz (min/mean/max)",
+        ),
+        ("jitter", f"{r['jitter_ms_mean']:.2f} ms std of gaps (mean), worst gap {r['max_gap_ms']:.1f} ms"),
+        ("bridge CPU", f"{r['bridge_cpu_cores']:.2f} cores"),
+        ("every vehicle within 10%", "yes" if r["within_10pct"] else "NO"),
+    ]
     w = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{w}}  {v}" for k, v in rows)

@@ -35,9 +35,14 @@ from bmo3d.sim.separation import spread_targets
 ABSURD_M = 1e6
 
 _KIND_OF_TYPE = {v: k for k, v in MAV_TYPES.items()}
-_STREAMS = {M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 1.0,
-            M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 5.0, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
-            M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 2.0, M.MAVLINK_MSG_ID_HOME_POSITION: 0.5}
+_STREAMS = {
+    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
+    M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 1.0,
+    M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 5.0,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
+    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 2.0,
+    M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+}
 
 
 class BridgeError(RuntimeError):
@@ -86,9 +91,18 @@ class Bridge:
         field: the mission's field (fitness for a dry run, and the sources for the metrics).
     """
 
-    def __init__(self, mission, settings, endpoints: list[Endpoint], options: BridgeOptions, fence: Fence,
-                 field=None, altitude: float | None = None, barrier: BarrierCfg | None = None,
-                 min_separation: float = 1.5):
+    def __init__(
+        self,
+        mission,
+        settings,
+        endpoints: list[Endpoint],
+        options: BridgeOptions,
+        fence: Fence,
+        field=None,
+        altitude: float | None = None,
+        barrier: BarrierCfg | None = None,
+        min_separation: float = 1.5,
+    ):
         self.mission, self.cfg, self.opt, self.field = mission, settings, options, field
         self.kind = mission.vehicles.type
         self.profile = Profile(options.autopilot, self.kind)
@@ -106,6 +120,7 @@ class Bridge:
             self.vehicles.append(Vehicle(k, link, ep))
         n = len(self.vehicles)
         import selectors
+
         self.selector = selectors.DefaultSelector()
         for v in self.vehicles:
             self.selector.register(v.link.sock, selectors.EVENT_READ, v)
@@ -146,7 +161,9 @@ class Bridge:
         if now >= self.next_hb:
             self.next_hb = now + 1.0
             for v in self.vehicles:
-                v.link.send(v.link.mav.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE))
+                v.link.send(
+                    v.link.mav.heartbeat_encode(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, M.MAV_STATE_ACTIVE)
+                )
         for v in self.vehicles:
             if v.sysid is not None and not v.lost and now - v.last_hb > self.cfg.lost_after_s:
                 v.lost = True
@@ -174,11 +191,16 @@ class Bridge:
         speed = np.linalg.norm(v_nom, axis=1, keepdims=True)
         v_nom *= np.minimum(1.0, self.barrier.v_max / np.maximum(speed, 1e-12))
         idx = np.flatnonzero(act)
-        out = barrier_filter(p[idx, :dims], np.nan_to_num(v_nom[idx]), self.barrier, self.fence, active=~self.prearm[idx])
+        out = barrier_filter(
+            p[idx, :dims], np.nan_to_num(v_nom[idx]), self.barrier, self.fence, active=~self.prearm[idx]
+        )
         carrot = p[idx].copy()
         carrot[:, :dims] += out.u * horizon
-        carrot[:, :dims] = np.where(self.fence.contains(carrot, vertical=self.flies)[:, None], carrot[:, :dims],
-                                    self.fence.clamp(carrot, vertical=self.flies)[:, :dims])
+        carrot[:, :dims] = np.where(
+            self.fence.contains(carrot, vertical=self.flies)[:, None],
+            carrot[:, :dims],
+            self.fence.clamp(carrot, vertical=self.flies)[:, :dims],
+        )
         # the one documented exception: before arming, a vehicle on the ground streams where it stands
         carrot[self.prearm[idx]] = p[idx][self.prearm[idx]]
         self.targets_w[idx] = carrot
@@ -190,9 +212,26 @@ class Bridge:
         if not self.fence.contains(target_w[None, :], tol=1e-6, vertical=self.flies)[0]:
             v.setpoints_outside += 1
         ms = int((time.monotonic() - self.t_start) * 1000) & 0xFFFFFFFF
-        v.link.send(v.link.mav.set_position_target_local_ned_encode(
-            ms, v.sysid, 1, M.MAV_FRAME_LOCAL_NED, frames.POSITION_ONLY,
-            float(ned[0]), float(ned[1]), float(ned[2]), 0, 0, 0, 0, 0, 0, 0, 0))
+        v.link.send(
+            v.link.mav.set_position_target_local_ned_encode(
+                ms,
+                v.sysid,
+                1,
+                M.MAV_FRAME_LOCAL_NED,
+                frames.POSITION_ONLY,
+                float(ned[0]),
+                float(ned[1]),
+                float(ned[2]),
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+            )
+        )
         v.setpoints_sent += 1
 
     def _handle(self, v: Vehicle, msg) -> None:
@@ -227,8 +266,11 @@ class Bridge:
                 v.local_ned = ned
         elif t == "GPS_GLOBAL_ORIGIN":
             origin = (msg.latitude / 1e7, msg.longitude / 1e7, msg.altitude / 1000.0)
-            offset = frames.origin_offset_enu(origin, self.cfg.origin) if abs(origin[0]) <= 90 and \
-                abs(origin[1]) <= 180 and abs(origin[2]) < 1e5 else np.full(3, np.inf)
+            offset = (
+                frames.origin_offset_enu(origin, self.cfg.origin)
+                if abs(origin[0]) <= 90 and abs(origin[1]) <= 180 and abs(origin[2]) < 1e5
+                else np.full(3, np.inf)
+            )
             if not (np.isfinite(offset).all() and np.abs(offset).max() < ABSURD_M):
                 self._exclude(v, f"reported a GPS origin {_fmt(origin)} that is not near the swarm's")
             else:
@@ -265,7 +307,7 @@ class Bridge:
         for _ in range(tries):
             for v in pending:
                 self._send_command(v, cmd, *p)
-            self.pump(timeout / tries, until=lambda: all(cmd in v.acks for v in pending))
+            self.pump(timeout / tries, until=lambda pending=pending: all(cmd in v.acks for v in pending))
             for v in pending:
                 if cmd in v.acks:
                     results[v.k] = v.acks[cmd]
@@ -286,8 +328,9 @@ class Bridge:
         if mode == Mode.RTL:
             return self.command_all(vehicles, M.MAV_CMD_NAV_RETURN_TO_LAUNCH, timeout=timeout)
         if mode == Mode.LAND and self.flies:
-            return self.command_all(vehicles, M.MAV_CMD_NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, math.nan,
-                                    timeout=timeout)
+            return self.command_all(
+                vehicles, M.MAV_CMD_NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, timeout=timeout
+            )
         if mode == Mode.LAND:
             mode = Mode.HOLD
         return self.command_all(vehicles, M.MAV_CMD_DO_SET_MODE, *self.profile.set_mode_params(mode), timeout=timeout)
@@ -317,12 +360,16 @@ class Bridge:
         for v in self.vehicles:
             kind = _KIND_OF_TYPE.get(v.mav_type)
             if kind != self.kind:
-                raise BridgeError(f"{v.endpoint}: system {v.sysid} is a {kind or v.mav_type}, the mission flies {self.kind}")
+                raise BridgeError(
+                    f"{v.endpoint}: system {v.sysid} is a {kind or v.mav_type}, the mission flies {self.kind}"
+                )
         for msg_id, hz in _STREAMS.items():
             self.command_all(self.vehicles, M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz, timeout=1.5)
+
         # PX4 sends GPS_GLOBAL_ORIGIN when it changes or when asked: ask again until each vehicle answers
-        ready = lambda: all(v.local_ned is not None and v.origin is not None  # noqa: E731
-                            for v in self.vehicles if not v.excluded)
+        def ready():
+            return all(v.local_ned is not None and v.origin is not None for v in self.vehicles if not v.excluded)
+
         end = time.monotonic() + timeout
         while not ready() and time.monotonic() < end:
             asking = [v for v in self.vehicles if v.origin is None and not v.excluded]
@@ -330,18 +377,23 @@ class Bridge:
                 self._send_command(v, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
             self.pump(min(1.0, max(0.0, end - time.monotonic())), until=ready)
         if not ready():
-            missing = [str(v.endpoint) for v in self.vehicles
-                       if not v.excluded and (v.local_ned is None or v.origin is None)]
+            missing = [
+                str(v.endpoint) for v in self.vehicles if not v.excluded and (v.local_ned is None or v.origin is None)
+            ]
             raise BridgeError(f"no LOCAL_POSITION_NED and GPS_GLOBAL_ORIGIN from {', '.join(missing)}")
         if not self.active():
-            raise BridgeError("no vehicle left to fly: " + "; ".join(f"vehicle {v.k + 1} {v.excluded}"
-                                                                     for v in self.vehicles if v.excluded))
+            raise BridgeError(
+                "no vehicle left to fly: "
+                + "; ".join(f"vehicle {v.k + 1} {v.excluded}" for v in self.vehicles if v.excluded)
+            )
         p = self.positions_w()
-        outside = [v for v in self.active() if not self.fence.contains(p[v.k:v.k + 1], vertical=False)[0]]
+        outside = [v for v in self.active() if not self.fence.contains(p[v.k : v.k + 1], vertical=False)[0]]
         if outside:
             v = outside[0]
-            raise BridgeError(f"vehicle {v.k + 1} ({v.endpoint}) is at {_fmt(p[v.k, :2])} m, outside the geofence "
-                              f"{self.fence.describe()}: move it inside or widen [mavlink.geofence]")
+            raise BridgeError(
+                f"vehicle {v.k + 1} ({v.endpoint}) is at {_fmt(p[v.k, :2])} m, outside the geofence "
+                f"{self.fence.describe()}: move it inside or widen [mavlink.geofence]"
+            )
 
     def hold_here(self) -> None:
         """Fly every vehicle to where it is now (through the safety layer); on the ground, before arming,
@@ -350,8 +402,9 @@ class Bridge:
         self.goals_w = p.copy()
         self.prearm[:] = False
         if self.flies:
-            self.prearm[:] = [not v.armed and (not np.isfinite(p[v.k, 2]) or p[v.k, 2] < self.fence.floor)
-                              for v in self.vehicles]
+            self.prearm[:] = [
+                not v.armed and (not np.isfinite(p[v.k, 2]) or p[v.k, 2] < self.fence.floor) for v in self.vehicles
+            ]
         self._control()
         self.streaming = True
 
@@ -367,8 +420,9 @@ class Bridge:
             final = [v for v in pending if res[v.k] not in (M.MAV_RESULT_TEMPORARILY_REJECTED, None)]
             if final or (pending and time.monotonic() >= end):
                 name = "OFFBOARD" if self.opt.autopilot == "px4" else "GUIDED"
-                raise BridgeError(f"vehicles {[v.k + 1 for v in pending]} refused {name} "
-                                  f"(MAV_RESULT {[res[v.k] for v in pending]})")
+                raise BridgeError(
+                    f"vehicles {[v.k + 1 for v in pending]} refused {name} (MAV_RESULT {[res[v.k] for v in pending]})"
+                )
             if pending:
                 self.pump(0.5)
 
@@ -392,8 +446,9 @@ class Bridge:
     def _climb(self, vs) -> None:
         alt = self.altitude
         if self.opt.autopilot == "ardupilot":
-            res = self.command_all(vs, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan,
-                                   float(alt - 0.0), timeout=3.0)
+            res = self.command_all(
+                vs, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, float(alt - 0.0), timeout=3.0
+            )
             if any(res[v.k] != M.MAV_RESULT_ACCEPTED for v in vs):
                 raise BridgeError("takeoff refused")
         p = self.positions_w()
@@ -478,8 +533,7 @@ def carrot_barrier(settings, min_separation: float, kind: str) -> BarrierCfg:
     horizon = settings.carrot_s
     v_max = settings.max_speed if settings.max_speed is not None else DEFAULT_SPEED[kind]
     gamma = min(SAFETY[kind].gamma, 1.0 / horizon)
-    return BarrierCfg(radius=min_separation * (1.0 + settings.separation_margin), gamma=gamma, dt=horizon,
-                      v_max=v_max)
+    return BarrierCfg(radius=min_separation * (1.0 + settings.separation_margin), gamma=gamma, dt=horizon, v_max=v_max)
 
 
 #: m/s per axis the bridge asks of each kind at most (well inside what each autopilot flies).
@@ -496,7 +550,7 @@ def parse_endpoints(text: str) -> list[Endpoint]:
         raise BmoInputError("--vehicles: expected ENDPOINT[,ENDPOINT...]")
     endpoints = [Endpoint.parse(s) for s in items]
     seen = {}
-    for text_, ep in zip(items, endpoints):
+    for text_, ep in zip(items, endpoints, strict=True):
         if str(ep) in seen:
             raise BmoInputError(f"--vehicles: {text_} is given twice (as {seen[str(ep)]}); one endpoint per vehicle")
         seen[str(ep)] = text_

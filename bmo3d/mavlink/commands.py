@@ -24,8 +24,10 @@ def _mavlink_mission(args):
     """The mission, refused in one line when its vehicles have no MAVLink counterpart."""
     mission = _mission(args)
     if mission.vehicles.type not in MAVLINK_TYPES:
-        raise BmoInputError(f"vehicles.type: {mission.vehicles.type!r} has no MAVLink vehicle "
-                            f"(expected one of {', '.join(MAVLINK_TYPES)})")
+        raise BmoInputError(
+            f"vehicles.type: {mission.vehicles.type!r} has no MAVLink vehicle "
+            f"(expected one of {', '.join(MAVLINK_TYPES)})"
+        )
     return mission
 
 
@@ -61,12 +63,16 @@ def _check_origin(mission, cfg) -> None:
         lat, lon, alt = frames.ned_to_geodetic(frames.enu_to_ned(corners_enu), cfg.origin)
     if not (np.isfinite(lat).all() and np.abs(lat).max() < 90 and np.isfinite(lon).all() and np.abs(lon).max() <= 180):
         worst = lambda v: float(v.flat[np.nanargmax(np.abs(v))]) if np.isfinite(v).any() else float("nan")  # noqa: E731
-        raise BmoInputError(f"mavlink.origin: {cfg.origin}: the arena placed there reaches latitude {worst(lat):.6g} "
-                            f"and longitude {worst(lon):.6g}; the vehicles need every point of it within latitude "
-                            "-90..90 and longitude -180..180")
+        raise BmoInputError(
+            f"mavlink.origin: {cfg.origin}: the arena placed there reaches latitude {worst(lat):.6g} "
+            f"and longitude {worst(lon):.6g}; the vehicles need every point of it within latitude "
+            "-90..90 and longitude -180..180"
+        )
     if not np.abs(alt).max() <= _MAX_ALT_M:
-        raise BmoInputError(f"mavlink.origin: altitude {cfg.origin[2]} m: the arena would reach {np.abs(alt).max():.6g} m; "
-                            f"MAVLink carries at most {_MAX_ALT_M:.0f} m")
+        raise BmoInputError(
+            f"mavlink.origin: altitude {cfg.origin[2]} m: the arena would reach {np.abs(alt).max():.6g} m; "
+            f"MAVLink carries at most {_MAX_ALT_M:.0f} m"
+        )
 
 
 def _key(args):
@@ -102,11 +108,25 @@ def cmd_sim(args) -> int:
             raise BmoInputError(f"mavlink.vehicle_fence.{name}: a {owner} parameter, but the vehicles run {autopilot}")
         params[name] = value
     world = mission_world(mission)
-    em = Emulator(WorldBackend(world), EmulatorConfig(
-        autopilot=autopilot, base_port=args.base_port, origin=tuple(cfg.origin), signing_key=_key(args),
-        params=params, seed=mission.seed, gcs_system_id=cfg.gcs_system_id), field=mission_field(mission))
-    print(f"bmo3d sim: {world.n} {world.kind} vehicles as {em.cfg.autopilot} systems 1..{world.n}, sending to "
-          f"127.0.0.1:{args.base_port}..{args.base_port + world.n - 1}", file=sys.stderr, flush=True)
+    em = Emulator(
+        WorldBackend(world),
+        EmulatorConfig(
+            autopilot=autopilot,
+            base_port=args.base_port,
+            origin=tuple(cfg.origin),
+            signing_key=_key(args),
+            params=params,
+            seed=mission.seed,
+            gcs_system_id=cfg.gcs_system_id,
+        ),
+        field=mission_field(mission),
+    )
+    print(
+        f"bmo3d sim: {world.n} {world.kind} vehicles as {em.cfg.autopilot} systems 1..{world.n}, sending to "
+        f"127.0.0.1:{args.base_port}..{args.base_port + world.n - 1}",
+        file=sys.stderr,
+        flush=True,
+    )
     _sigterm_as_interrupt()
     try:
         em.run(duration=args.duration)
@@ -133,8 +153,13 @@ def cmd_bridge(args) -> int:
     else:
         check_ports(args.base_port, mission.vehicles.count)
         endpoints = [Endpoint("udpin", "127.0.0.1", args.base_port + i) for i in range(mission.vehicles.count)]
-    opts = BridgeOptions(autopilot=args.autopilot or cfg.autopilot, arm=args.arm, dry_run=args.dry_run,
-                         log_dir=args.log, signing_key=_key(args))
+    opts = BridgeOptions(
+        autopilot=args.autopilot or cfg.autopilot,
+        arm=args.arm,
+        dry_run=args.dry_run,
+        log_dir=args.log,
+        signing_key=_key(args),
+    )
     field = mission_field(mission)
     bridge = make_bridge(mission, endpoints, opts, field=field)
     _sigterm_as_interrupt()
@@ -147,8 +172,10 @@ def cmd_bridge(args) -> int:
     if args.json:
         print(json.dumps(out, indent=2))
     else:
-        print(f"{out['mission']}: {out['status']}, {out['iterations']} iterations in {out['elapsed_s']} s, "
-              f"{out['detected']}/{len(out['sources'])} sources detected")
+        print(
+            f"{out['mission']}: {out['status']}, {out['iterations']} iterations in {out['elapsed_s']} s, "
+            f"{out['detected']}/{len(out['sources'])} sources detected"
+        )
         for s in out["sources"]:
             print(f"  source {s['position']}: {s['robots_within']} robots within, first at {s['first_detection_s']} s")
     return 0 if out["status"] == "ok" else 1
@@ -156,10 +183,18 @@ def cmd_bridge(args) -> int:
 
 def _common(p):
     p.add_argument("mission", help="mission file or built-in mission name")
-    p.add_argument("--autopilot", choices=("px4", "ardupilot"), default=None,
-                   help="autopilot personality (default: mission mavlink.autopilot, else px4)")
-    p.add_argument("--base-port", type=number_arg(ge=1024, le=65535, integer=True), default=14540,
-                   help="vehicle i uses UDP port P+i (default 14540; P+count-1 at most 65534)")
+    p.add_argument(
+        "--autopilot",
+        choices=("px4", "ardupilot"),
+        default=None,
+        help="autopilot personality (default: mission mavlink.autopilot, else px4)",
+    )
+    p.add_argument(
+        "--base-port",
+        type=number_arg(ge=1024, le=65535, integer=True),
+        default=14540,
+        help="vehicle i uses UDP port P+i (default 14540; P+count-1 at most 65534)",
+    )
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key (64 hex chars or a passphrase)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a mission key")
 
@@ -173,12 +208,21 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser("bridge", help="fly a mission's BMO planner on vehicles over MAVLink")
     _common(p)
-    p.add_argument("--vehicles", metavar="ENDPOINT[,ENDPOINT...]",
-                   help="udpin:HOST:PORT or udpout:HOST:PORT per vehicle (default udpin:127.0.0.1:P+i)")
+    p.add_argument(
+        "--vehicles",
+        metavar="ENDPOINT[,ENDPOINT...]",
+        help="udpin:HOST:PORT or udpout:HOST:PORT per vehicle (default udpin:127.0.0.1:P+i)",
+    )
     p.add_argument("--arm", action="store_true", help="arm the vehicles (never without this flag)")
-    p.add_argument("--dry-run", action="store_true", help="listen and plan, send no setpoints and no commands that move")
+    p.add_argument(
+        "--dry-run", action="store_true", help="listen and plan, send no setpoints and no commands that move"
+    )
     p.add_argument("--log", metavar="DIR", help="write a .tlog per vehicle (both directions) here")
-    p.add_argument("--iterations", type=number_arg(ge=1, integer=True), default=None,
-                   help="BMO iterations, >= 1 (default: the mission's)")
+    p.add_argument(
+        "--iterations",
+        type=number_arg(ge=1, integer=True),
+        default=None,
+        help="BMO iterations, >= 1 (default: the mission's)",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=cmd_bridge)

@@ -15,7 +15,8 @@ import math
 import selectors
 import socket
 import time
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass
+from dataclasses import field as dc_field
 
 import numpy as np
 
@@ -33,15 +34,23 @@ FIT_NAME = b"bmo_fit"
 
 M = mavlink
 #: Streamed messages, in column order of the rate table.
-STREAMS = (M.MAVLINK_MSG_ID_HEARTBEAT, M.MAVLINK_MSG_ID_SYS_STATUS, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
-           M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
-           M.MAVLINK_MSG_ID_HOME_POSITION, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT)
+STREAMS = (
+    M.MAVLINK_MSG_ID_HEARTBEAT,
+    M.MAVLINK_MSG_ID_SYS_STATUS,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
+    M.MAVLINK_MSG_ID_ATTITUDE,
+    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+    M.MAVLINK_MSG_ID_HOME_POSITION,
+    M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN,
+    M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
+)
 #: PX4's rates (Hz), close to its "normal" MAVLink mode; ArduPilot sends only HEARTBEAT unasked.
 PX4_RATES = (1.0, 1.0, 1.0, 10.0, 10.0, 5.0, 0.5, 0.5, 5.0)
 ARDUPILOT_RATES = (1.0, 0, 0, 0, 0, 0, 0, 0, 0)
 _ONE_SHOT = {M.MAVLINK_MSG_ID_AUTOPILOT_VERSION}
 MAX_RATE_HZ = 100.0
-MAX_MSG_ID = 2 ** 24 - 1  # MAVLink 2 message ids are 24-bit
+MAX_MSG_ID = 2**24 - 1  # MAVLink 2 message ids are 24-bit
 
 
 @dataclass
@@ -181,10 +190,15 @@ class Emulator:
         try:
             if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
                 result = self._set_interval(i, params.integer(1, 0, MAX_MSG_ID), params.number(2), now)
-            elif cmd in (M.MAV_CMD_REQUEST_MESSAGE, M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
-                         M.MAV_CMD_GET_HOME_POSITION):
-                want = {M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
-                        M.MAV_CMD_GET_HOME_POSITION: M.MAVLINK_MSG_ID_HOME_POSITION}.get(cmd)
+            elif cmd in (
+                M.MAV_CMD_REQUEST_MESSAGE,
+                M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+                M.MAV_CMD_GET_HOME_POSITION,
+            ):
+                want = {
+                    M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
+                    M.MAV_CMD_GET_HOME_POSITION: M.MAVLINK_MSG_ID_HOME_POSITION,
+                }.get(cmd)
                 want = params.integer(1, 0, MAX_MSG_ID) if want is None else want
                 ok = want in STREAMS or want in _ONE_SHOT
                 result = M.MAV_RESULT_ACCEPTED if ok else M.MAV_RESULT_UNSUPPORTED
@@ -233,8 +247,11 @@ class Emulator:
                 params[pid] = float(msg.param_value)  # out of range or NaN: refused, the old value is echoed
             chosen = [pid]
         for name in chosen:
-            link.send(link.mav.param_value_encode(name.encode(), params[name], M.MAV_PARAM_TYPE_REAL32,
-                                                  len(names), names.index(name)))
+            link.send(
+                link.mav.param_value_encode(
+                    name.encode(), params[name], M.MAV_PARAM_TYPE_REAL32, len(names), names.index(name)
+                )
+            )
 
     # --- outbound ---------------------------------------------------------------------
     def _snapshot(self, now: float) -> dict:
@@ -244,9 +261,18 @@ class Emulator:
         ned = frames.enu_to_ned(pos_w - ap.home_w)  # (N, 3) each vehicle's local frame
         vel_ned = frames.enu_to_ned(vel_w)
         lat, lon, alt = frames.ned_to_geodetic(frames.enu_to_ned(pos_w), self.cfg.origin)
-        snap = {"ms": int((now - self.t0) * 1000) & 0xFFFFFFFF, "ned": ned, "vel": vel_ned,
-                "yaw": frames.yaw_enu_to_ned(yaw_w), "lat": lat, "lon": lon, "alt": alt,
-                "landed": ap.landed_state(), "fit": None, "pos_w": pos_w}
+        snap = {
+            "ms": int((now - self.t0) * 1000) & 0xFFFFFFFF,
+            "ned": ned,
+            "vel": vel_ned,
+            "yaw": frames.yaw_enu_to_ned(yaw_w),
+            "lat": lat,
+            "lon": lon,
+            "alt": alt,
+            "landed": ap.landed_state(),
+            "fit": None,
+            "pos_w": pos_w,
+        }
         return snap
 
     def _fitness(self, snap: dict) -> np.ndarray:
@@ -275,8 +301,9 @@ class Emulator:
             mode = Mode(int(ap.mode[i]))
             armed = bool(ap.armed[i])
             state = M.MAV_STATE_ACTIVE if armed else M.MAV_STATE_STANDBY
-            m = mav.heartbeat_encode(prof.mav_type, prof.mav_autopilot, prof.base_mode(armed, mode),
-                                     prof.custom_mode(mode), state)
+            m = mav.heartbeat_encode(
+                prof.mav_type, prof.mav_autopilot, prof.base_mode(armed, mode), prof.custom_mode(mode), state
+            )
         elif msg_id == M.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
             p, v = s["ned"][i], s["vel"][i]
             m = mav.local_position_ned_encode(s["ms"], p[0], p[1], p[2], v[0], v[1], v[2])
@@ -285,34 +312,63 @@ class Emulator:
         elif msg_id == M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
             v = s["vel"][i]
             hdg = int(round(math.degrees(s["yaw"][i]) * 100)) % 36000
-            m = mav.global_position_int_encode(s["ms"], int(round(s["lat"][i] * 1e7)), int(round(s["lon"][i] * 1e7)),
-                                               int(round(s["alt"][i] * 1000)), int(round(-s["ned"][i][2] * 1000)),
-                                               int(v[0] * 100), int(v[1] * 100), int(v[2] * 100), hdg)
+            m = mav.global_position_int_encode(
+                s["ms"],
+                int(round(s["lat"][i] * 1e7)),
+                int(round(s["lon"][i] * 1e7)),
+                int(round(s["alt"][i] * 1000)),
+                int(round(-s["ned"][i][2] * 1000)),
+                int(v[0] * 100),
+                int(v[1] * 100),
+                int(v[2] * 100),
+                hdg,
+            )
         elif msg_id == M.MAVLINK_MSG_ID_SYS_STATUS:
-            sensors = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL | M.MAV_SYS_STATUS_SENSOR_GPS
-                       | M.MAV_SYS_STATUS_SENSOR_3D_MAG | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE)
+            sensors = (
+                M.MAV_SYS_STATUS_SENSOR_3D_GYRO
+                | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+                | M.MAV_SYS_STATUS_SENSOR_GPS
+                | M.MAV_SYS_STATUS_SENSOR_3D_MAG
+                | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+            )
             m = mav.sys_status_encode(sensors, sensors, sensors, 200, 16200, 500, 100, 0, 0, 0, 0, 0, 0)
         elif msg_id == M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
             m = mav.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, int(s["landed"][i]))
         elif msg_id == M.MAVLINK_MSG_ID_HOME_POSITION:
-            m = mav.home_position_encode(int(round(o[0] * 1e7)), int(round(o[1] * 1e7)), int(round(o[2] * 1000)),
-                                         0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0)
+            m = mav.home_position_encode(
+                int(round(o[0] * 1e7)),
+                int(round(o[1] * 1e7)),
+                int(round(o[2] * 1000)),
+                0.0,
+                0.0,
+                0.0,
+                [1.0, 0.0, 0.0, 0.0],
+                0.0,
+                0.0,
+                0.0,
+            )
         elif msg_id == M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN:
-            m = mav.gps_global_origin_encode(int(round(o[0] * 1e7)), int(round(o[1] * 1e7)), int(round(o[2] * 1000)),
-                                             int(time.time() * 1e6))
+            m = mav.gps_global_origin_encode(
+                int(round(o[0] * 1e7)), int(round(o[1] * 1e7)), int(round(o[2] * 1000)), int(time.time() * 1e6)
+            )
         elif msg_id == M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:
             if self.field is None:
                 return
             m = mav.named_value_float_encode(s["ms"], FIT_NAME, float(self._fitness(s)[i]))
         elif msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-            caps = (M.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-                    | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-                    | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT)
+            caps = (
+                M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+                | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+            )
             if self.cfg.signing_key is not None:
                 caps |= M.MAV_PROTOCOL_CAPABILITY_MAVLINK2  # signing rides on MAVLink 2
             version = (1 << 24) | (15 << 16) if self.cfg.autopilot == "px4" else (4 << 24) | (5 << 16)
-            m = mav.autopilot_version_encode(caps, version | 0xFF, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8,
-                                             0, 0, 0x0B3D0000 + i + 1)
+            m = mav.autopilot_version_encode(
+                caps, version | 0xFF, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0x0B3D0000 + i + 1
+            )
         else:
             return
         link.send(m)
@@ -341,4 +397,6 @@ class Emulator:
 
 def check_ports(base_port: int, n: int) -> None:
     if not (1024 <= base_port and base_port + n <= 65535):
-        raise BmoInputError(f"--base-port {base_port}: vehicles need ports {base_port}..{base_port + n - 1} in 1024-65535")
+        raise BmoInputError(
+            f"--base-port {base_port}: vehicles need ports {base_port}..{base_port + n - 1} in 1024-65535"
+        )

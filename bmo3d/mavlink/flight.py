@@ -16,8 +16,8 @@ import numpy as np
 from bmo3d import metrics
 from bmo3d.errors import BmoInputError
 from bmo3d.mavlink.bridge import Bridge, BridgeError, BridgeOptions
-from bmo3d.safety import Fence
 from bmo3d.mavlink.settings import MavlinkCfg, mavlink_settings
+from bmo3d.safety import Fence
 from bmo3d.sim.world import MIN_SEPARATION
 
 
@@ -45,8 +45,15 @@ def mission_world(mission):
     spec = ArenaSpec(size=float(max(a.size)) + 2 * float(max(np.abs(a.origin))) + 1.0)
     # no safety layer in the vehicles: an autopilot in offboard mode flies straight at its setpoint,
     # so keeping clear is the bridge's job, as it is on real vehicles
-    return build_world(mission.vehicles.type, mission.vehicles.count, start_positions(mission), arena=spec,
-                       seed=mission.seed, min_separation=mission.vehicles.min_separation, safety=False)
+    return build_world(
+        mission.vehicles.type,
+        mission.vehicles.count,
+        start_positions(mission),
+        arena=spec,
+        seed=mission.seed,
+        min_separation=mission.vehicles.min_separation,
+        safety=False,
+    )
 
 
 def resolve_fence(mission, cfg: MavlinkCfg) -> Fence:
@@ -62,8 +69,10 @@ def resolve_fence(mission, cfg: MavlinkCfg) -> Fence:
         if radius - m <= 0:
             raise BmoInputError(f"mavlink.geofence.margin: {m} m leaves no room in a fence of radius {radius} m")
     elif np.any(hi - lo - 2 * m <= 0):
-        raise BmoInputError(f"mavlink.geofence: expected max > min with room for the margin {m} m, "
-                            f"got min {lo.tolist()} and max {hi.tolist()}")
+        raise BmoInputError(
+            f"mavlink.geofence: expected max > min with room for the margin {m} m, "
+            f"got min {lo.tolist()} and max {hi.tolist()}"
+        )
     if ceiling <= g.floor:
         raise BmoInputError(f"mavlink.geofence.ceiling: expected a height above the floor {g.floor} m, got {ceiling}")
     if g.shape == "cylinder":
@@ -127,20 +136,38 @@ def summary(bridge: Bridge, times, positions, status: str) -> dict:
     m = bridge.mission
     radius = m.success.detection_radius
     if status == "ok":  # finished, but not with every vehicle
-        gone = [f"vehicle {v.k + 1} {'lost' if v.lost or v.retired else v.excluded}" for v in bridge.vehicles
-                if v.lost or v.retired or v.excluded]
+        gone = [
+            f"vehicle {v.k + 1} {'lost' if v.lost or v.retired else v.excluded}"
+            for v in bridge.vehicles
+            if v.lost or v.retired or v.excluded
+        ]
         status = "degraded: " + "; ".join(gone) if gone else status
-    out = {"mission": m.name, "status": status, "dry_run": bridge.opt.dry_run, "iterations": len(times),
-           "elapsed_s": round(times[-1], 3) if times else 0.0,
-           "min_separation_m": round(bridge.min_distance, 4) if math.isfinite(bridge.min_distance) else None,
-           "min_separation_required_m": bridge.min_separation, "vehicles": [], "sources": [],
-           "events": [{"t": round(t, 3), "vehicle": k + 1, "event": e} for t, k, e in bridge.events]}
+    out = {
+        "mission": m.name,
+        "status": status,
+        "dry_run": bridge.opt.dry_run,
+        "iterations": len(times),
+        "elapsed_s": round(times[-1], 3) if times else 0.0,
+        "min_separation_m": round(bridge.min_distance, 4) if math.isfinite(bridge.min_distance) else None,
+        "min_separation_required_m": bridge.min_separation,
+        "vehicles": [],
+        "sources": [],
+        "events": [{"t": round(t, 3), "vehicle": k + 1, "event": e} for t, k, e in bridge.events],
+    }
     for v in bridge.vehicles:
         p = positions[-1][v.k] if positions else [math.nan] * 3
-        out["vehicles"].append({"index": v.k, "system_id": v.sysid, "lost": v.lost, "retired": v.retired,
-                                "excluded": v.excluded, "setpoints_sent": v.setpoints_sent,
-                                "setpoints_outside_fence": v.setpoints_outside,
-                                "final_position": [round(float(x), 3) if math.isfinite(x) else None for x in p]})
+        out["vehicles"].append(
+            {
+                "index": v.k,
+                "system_id": v.sysid,
+                "lost": v.lost,
+                "retired": v.retired,
+                "excluded": v.excluded,
+                "setpoints_sent": v.setpoints_sent,
+                "setpoints_outside_fence": v.setpoints_outside,
+                "final_position": [round(float(x), 3) if math.isfinite(x) else None for x in p],
+            }
+        )
     peaks = bridge.field.peaks(times[-1] if times else 0.0) if bridge.field is not None else None
     if peaks is not None and positions:
         d = np.asarray(peaks).shape[1]
@@ -148,13 +175,18 @@ def summary(bridge: Bridge, times, positions, status: str) -> dict:
         within = metrics.agents_per_peak(final, np.asarray(peaks), radius)
         for j in range(len(peaks)):
             first = None
-            for t, p in zip(times, positions):
+            for t, p in zip(times, positions, strict=True):
                 pk = np.asarray(bridge.field.peaks(t))
                 if (np.linalg.norm(np.nan_to_num(p[:, :d], nan=1e9) - pk[j], axis=1) <= radius).any():
                     first = round(t, 3)
                     break
-            out["sources"].append({"position": [round(float(x), 3) for x in peaks[j]],
-                                   "robots_within": int(within[j]), "detected": bool(within[j] > 0),
-                                   "first_detection_s": first})
+            out["sources"].append(
+                {
+                    "position": [round(float(x), 3) for x in peaks[j]],
+                    "robots_within": int(within[j]),
+                    "detected": bool(within[j] > 0),
+                    "first_detection_s": first,
+                }
+            )
     out["detected"] = sum(s["detected"] for s in out["sources"])
     return out

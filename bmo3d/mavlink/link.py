@@ -66,12 +66,12 @@ class Endpoint:
     port: int
 
     @classmethod
-    def parse(cls, text: str) -> "Endpoint":
+    def parse(cls, text: str) -> Endpoint:
         s = text.strip()
         for prefix in ("udpin://", "udpout://", "udpin:", "udpout:", "udp://", "udp:"):
             if s.startswith(prefix):
                 mode = prefix.rstrip(":/")
-                rest = s[len(prefix):]
+                rest = s[len(prefix) :]
                 break
         else:
             raise BmoInputError(f"--vehicles {text!r}: expected udpin:HOST:PORT or udpout:HOST:PORT")
@@ -102,9 +102,17 @@ class Link:
             frame that passes (the first HEARTBEAT when the system is unknown), then required.
     """
 
-    def __init__(self, sock: socket.socket, system_id: int, component_id: int, remote=None,
-                 tlog: TlogWriter | None = None, follow_sender: bool = True,
-                 peer_system: int | None = None, peer_component: int | None = None):
+    def __init__(
+        self,
+        sock: socket.socket,
+        system_id: int,
+        component_id: int,
+        remote=None,
+        tlog: TlogWriter | None = None,
+        follow_sender: bool = True,
+        peer_system: int | None = None,
+        peer_component: int | None = None,
+    ):
         self.sock = sock
         self.mav = mavlink.MAVLink(self, srcSystem=system_id, srcComponent=component_id)
         self.mav.robust_parsing = True
@@ -118,7 +126,7 @@ class Link:
         self.refused_senders = 0  # decodable frames from someone else: not followed
 
     @classmethod
-    def open(cls, endpoint: Endpoint, system_id: int, component_id: int, tlog=None) -> "Link":
+    def open(cls, endpoint: Endpoint, system_id: int, component_id: int, tlog=None) -> Link:
         """A link at ``endpoint``; ``udpin`` binds the port exclusively and follows the vehicle (component 1)."""
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
@@ -129,8 +137,10 @@ class Link:
             except OSError as exc:
                 sock.close()
                 if exc.errno == errno.EADDRINUSE:
-                    raise BmoInputError(f"{endpoint}: UDP port {endpoint.port} is already in use by another "
-                                        "program (a bridge, simulator or ground station)") from None
+                    raise BmoInputError(
+                        f"{endpoint}: UDP port {endpoint.port} is already in use by another "
+                        "program (a bridge, simulator or ground station)"
+                    ) from None
                 raise BmoInputError(f"{endpoint}: cannot listen there ({exc.strerror})") from None
             remote, follow, peer_comp = None, True, mavlink.MAV_COMP_ID_AUTOPILOT1
         else:
@@ -139,8 +149,9 @@ class Link:
             sock.bind(("127.0.0.1" if local else "0.0.0.0", 0))
             remote, follow, peer_comp = (endpoint.host, endpoint.port), False, None
         sock.setblocking(False)
-        return cls(sock, system_id, component_id, remote=remote, tlog=tlog, follow_sender=follow,
-                   peer_component=peer_comp)
+        return cls(
+            sock, system_id, component_id, remote=remote, tlog=tlog, follow_sender=follow, peer_component=peer_comp
+        )
 
     def trusted(self, msg) -> bool:
         """Whether ``msg`` comes from this link's peer (learning the peer's ids from its first frame)."""

@@ -34,16 +34,41 @@ STREAM_MIN_S = 1.0  # ...for at least 1 s before OFFBOARD is accepted
 #: reference. The geofence is off by default, as on a fresh autopilot (PX4: distances 0; ArduPilot:
 #: FENCE_ENABLE 0). FENCE_TYPE bits: 1 max altitude, 2 circle, 8 min altitude.
 PARAMS = {
-    "px4": {"COM_OF_LOSS_T": (1.0, 0.0, 60.0), "COM_OBL_RC_ACT": (0.0, 0.0, 7.0), "MIS_TAKEOFF_ALT": (2.5, 0.0, 1e4),
-            "RTL_RETURN_ALT": (5.0, 0.0, 1e4), "NAV_DLL_ACT": (0.0, 0.0, 6.0), "COM_DISARM_LAND": (2.0, -1.0, 20.0),
-            "GF_ACTION": (2.0, 0.0, 5.0), "GF_MAX_HOR_DIST": (0.0, 0.0, 1e4), "GF_MAX_VER_DIST": (0.0, 0.0, 1e4)},
-    "ardupilot": {"RTL_ALT": (500.0, 30.0, 3e5), "FS_GCS_ENABLE": (0.0, 0.0, 7.0), "PILOT_TKOFF_ALT": (0.0, 0.0, 1e5),
-                  "WPNAV_SPEED": (500.0, 20.0, 2000.0), "FENCE_ENABLE": (0.0, 0.0, 1.0), "FENCE_TYPE": (7.0, 0.0, 15.0),
-                  "FENCE_ACTION": (1.0, 0.0, 5.0), "FENCE_RADIUS": (300.0, 30.0, 1e4),
-                  "FENCE_ALT_MAX": (100.0, 10.0, 1e3), "FENCE_ALT_MIN": (-10.0, -100.0, 100.0)},
+    "px4": {
+        "COM_OF_LOSS_T": (1.0, 0.0, 60.0),
+        "COM_OBL_RC_ACT": (0.0, 0.0, 7.0),
+        "MIS_TAKEOFF_ALT": (2.5, 0.0, 1e4),
+        "RTL_RETURN_ALT": (5.0, 0.0, 1e4),
+        "NAV_DLL_ACT": (0.0, 0.0, 6.0),
+        "COM_DISARM_LAND": (2.0, -1.0, 20.0),
+        "GF_ACTION": (2.0, 0.0, 5.0),
+        "GF_MAX_HOR_DIST": (0.0, 0.0, 1e4),
+        "GF_MAX_VER_DIST": (0.0, 0.0, 1e4),
+    },
+    "ardupilot": {
+        "RTL_ALT": (500.0, 30.0, 3e5),
+        "FS_GCS_ENABLE": (0.0, 0.0, 7.0),
+        "PILOT_TKOFF_ALT": (0.0, 0.0, 1e5),
+        "WPNAV_SPEED": (500.0, 20.0, 2000.0),
+        "FENCE_ENABLE": (0.0, 0.0, 1.0),
+        "FENCE_TYPE": (7.0, 0.0, 15.0),
+        "FENCE_ACTION": (1.0, 0.0, 5.0),
+        "FENCE_RADIUS": (300.0, 30.0, 1e4),
+        "FENCE_ALT_MAX": (100.0, 10.0, 1e3),
+        "FENCE_ALT_MIN": (-10.0, -100.0, 100.0),
+    },
 }
-FENCE_PARAMS = ("GF_ACTION", "GF_MAX_HOR_DIST", "GF_MAX_VER_DIST", "FENCE_ENABLE", "FENCE_TYPE", "FENCE_ACTION",
-                "FENCE_RADIUS", "FENCE_ALT_MAX", "FENCE_ALT_MIN")
+FENCE_PARAMS = (
+    "GF_ACTION",
+    "GF_MAX_HOR_DIST",
+    "GF_MAX_VER_DIST",
+    "FENCE_ENABLE",
+    "FENCE_TYPE",
+    "FENCE_ACTION",
+    "FENCE_RADIUS",
+    "FENCE_ALT_MAX",
+    "FENCE_ALT_MIN",
+)
 #: Fence action -> what the vehicle does (None: report only; "disarm": PX4 flight termination).
 _PX4_FENCE_ACTIONS = {0: None, 1: None, 2: Mode.HOLD, 3: Mode.RTL, 4: "disarm", 5: Mode.LAND}
 _COPTER_FENCE_ACTIONS = {0: None, 1: Mode.RTL, 2: Mode.LAND, 3: Mode.RTL, 4: Mode.HOLD, 5: Mode.RTL}
@@ -154,8 +179,11 @@ class SwarmAutopilot:
         if q["FENCE_ENABLE"] < 0.5:
             return math.inf, math.inf, -math.inf
         kind = int(q["FENCE_TYPE"])
-        return (q["FENCE_RADIUS"] if kind & 2 else math.inf, q["FENCE_ALT_MAX"] if kind & 1 else math.inf,
-                q["FENCE_ALT_MIN"] if kind & 8 else -math.inf)
+        return (
+            q["FENCE_RADIUS"] if kind & 2 else math.inf,
+            q["FENCE_ALT_MAX"] if kind & 1 else math.inf,
+            q["FENCE_ALT_MIN"] if kind & 8 else -math.inf,
+        )
 
     def inside_fence(self, p_w, i: int | None = None):
         """Whether points lie inside the vehicles' own geofence: ``p_w`` (N, 3) for all, or (3,) for vehicle ``i``."""
@@ -270,8 +298,11 @@ class SwarmAutopilot:
         if cmd == R.MAV_CMD_DO_SET_MODE:
             if not p.integer(1, 0, 255) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
                 return _DENIED
-            want = (prof.decode(p.integer(2, 0, 255), p.integer(3, 0, 255)) if px4
-                    else prof.decode(p.integer(2, 0, 2 ** 32 - 1)))
+            want = (
+                prof.decode(p.integer(2, 0, 255), p.integer(3, 0, 255))
+                if px4
+                else prof.decode(p.integer(2, 0, 2**32 - 1))
+            )
             if want is None:
                 return _DENIED
             if want == Mode.OFFBOARD and px4 and not self.offboard_ready(i, now):
@@ -308,8 +339,12 @@ class SwarmAutopilot:
         if not all(math.isfinite(v) for v in (lat, lon, alt)) or abs(lat) > 90 or abs(lon) > 180:
             return False
         frame = msg.coordinate_frame
-        if frame in (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-                     mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT):
+        if frame in (
+            mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+            mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+        ):
             alt = alt + self.origin_geo[i, 2]
         elif frame not in (mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_FRAME_GLOBAL):
             return False

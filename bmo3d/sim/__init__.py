@@ -26,5 +26,18 @@ from bmo3d.sim.bench import bench_physics, format_table
 from bmo3d.sim.scene import DEFAULT_DT, KINDS, build_scene, model_path, robot_prefix
 from bmo3d.sim.world import MIN_SEPARATION, World, build_world
 
-__all__ = ["ArenaSpec", "Circle", "SourceMarker", "DEFAULT_DT", "KINDS", "build_scene", "model_path",
-           "robot_prefix", "MIN_SEPARATION", "World", "build_world", "bench_physics", "format_table"]
+__all__ = [
+    "ArenaSpec",
+    "Circle",
+    "SourceMarker",
+    "DEFAULT_DT",
+    "KINDS",
+    "build_scene",
+    "model_path",
+    "robot_prefix",
+    "MIN_SEPARATION",
+    "World",
+    "build_world",
+    "bench_physics",
+    "format_table",
+]

@@ -54,8 +54,15 @@ class ArenaSpec:
                 raise ValueError(f"ArenaSpec.circles[{k}].rgba must be 4 numbers in [0, 1], got {c.rgba}")
 
     @classmethod
-    def paper(cls, inner_centres=((0.0, 0.0),), outer_radius: float = 1.15, inner_radius: float = 0.25,
-              centre=(0.0, 0.0), size: float | None = None, surface="auto") -> "ArenaSpec":
+    def paper(
+        cls,
+        inner_centres=((0.0, 0.0),),
+        outer_radius: float = 1.15,
+        inner_radius: float = 0.25,
+        centre=(0.0, 0.0),
+        size: float | None = None,
+        surface="auto",
+    ) -> ArenaSpec:
         """The paper's workspace: an outer circle (115 cm radius) and 25 cm inner circles at the sources."""
         outer = Circle(tuple(centre), outer_radius, (0.05, 0.05, 0.05, 1.0))
         inner = tuple(Circle(tuple(c), inner_radius, (0.8, 0.1, 0.1, 1.0)) for c in inner_centres)
@@ -87,25 +94,41 @@ def add_arena(spec: mujoco.MjSpec, arena: ArenaSpec, kind: str) -> None:
     half = 0.5 * arena.size
     surface = arena.surface_for(kind)
     if surface == "ground":
-        wb.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[half, half, 0.05],
-                    rgba=[0.92, 0.92, 0.9, 1.0], friction=[1.0, 0.005, 0.0001])
+        wb.add_geom(
+            name="floor",
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[half, half, 0.05],
+            rgba=[0.92, 0.92, 0.9, 1.0],
+            friction=[1.0, 0.005, 0.0001],
+        )
         z_line = 0.0005
     else:
-        wb.add_geom(name="water", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[half, half, 0.05],
-                    rgba=[0.2, 0.45, 0.7, 0.55], contype=0, conaffinity=0)
+        wb.add_geom(
+            name="water",
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[half, half, 0.05],
+            rgba=[0.2, 0.45, 0.7, 0.55],
+            contype=0,
+            conaffinity=0,
+        )
         z_line = 0.001
-    wb.add_light(name="sun", pos=[0.0, 0.0, 10.0], dir=[0.0, 0.0, -1.0],
-                 type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    wb.add_light(name="sun", pos=[0.0, 0.0, 10.0], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     angles = np.linspace(0.0, 2.0 * np.pi, _SEGMENTS + 1)
     for k, circle in enumerate(arena.circles):
         cx, cy = circle.centre
         xs = cx + circle.radius * np.cos(angles)
         ys = cy + circle.radius * np.sin(angles)
         for s in range(_SEGMENTS):
-            wb.add_geom(name=f"circle{k}_{s}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                        fromto=[xs[s], ys[s], z_line, xs[s + 1], ys[s + 1], z_line],
-                        size=[arena.line_width, 0.0, 0.0], rgba=list(circle.rgba),
-                        contype=0, conaffinity=0, group=2)
+            wb.add_geom(
+                name=f"circle{k}_{s}",
+                type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                fromto=[xs[s], ys[s], z_line, xs[s + 1], ys[s + 1], z_line],
+                size=[arena.line_width, 0.0, 0.0],
+                rgba=list(circle.rgba),
+                contype=0,
+                conaffinity=0,
+                group=2,
+            )
 
 
 def add_sources(spec: mujoco.MjSpec, sources) -> list[str]:
@@ -113,7 +136,14 @@ def add_sources(spec: mujoco.MjSpec, sources) -> list[str]:
     names = []
     for k, src in enumerate(sources):
         body = spec.worldbody.add_body(name=f"source{k}", pos=list(map(float, src.pos)), mocap=True)
-        body.add_geom(name=f"source{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[src.radius, 0.0, 0.0],
-                      rgba=list(src.rgba), contype=0, conaffinity=0, group=2)
+        body.add_geom(
+            name=f"source{k}",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[src.radius, 0.0, 0.0],
+            rgba=list(src.rgba),
+            contype=0,
+            conaffinity=0,
+            group=2,
+        )
         names.append(body.name)
     return names

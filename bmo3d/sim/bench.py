@@ -72,8 +72,9 @@ def _steps(world, n: int, sim_seconds: float | None) -> int:
     return max(1, int(round(sim_seconds / world.dt)))
 
 
-def real_time_factor(kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5,
-                     safety: bool = True) -> float:
+def real_time_factor(
+    kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5, safety: bool = True
+) -> float:
     """Best-of-``repeats`` simulated seconds per wall second for ``n`` robots of ``kind``."""
     world = _world(kind, n, safety)
     steps = _steps(world, n, sim_seconds)
@@ -100,8 +101,9 @@ def bench_physics(counts: dict | None = None, sim_seconds: float | None = None, 
     for kind, ns in counts.items():
         ns = (ns,) if isinstance(ns, int) else tuple(ns)
         out["real_time_factor"][kind] = {str(n): real_time_factor(kind, n, sim_seconds, repeats) for n in ns}
-        out["without_safety"][kind] = {str(n): real_time_factor(kind, n, sim_seconds, repeats, safety=False)
-                                       for n in ns}
+        out["without_safety"][kind] = {
+            str(n): real_time_factor(kind, n, sim_seconds, repeats, safety=False) for n in ns
+        }
         out["bare_mujoco"][kind] = {str(n): bare_mujoco_factor(kind, n, sim_seconds, repeats) for n in ns}
         out["dt"][kind] = _world(kind, 1).dt
     return out
@@ -126,8 +128,12 @@ def bench_actuation(counts=(100, 500), repeats: int = 3) -> dict:
             for i in range(n):
                 spec.worldbody.add_frame(pos=pos[i].tolist()).attach_body(robot.body("quadrotor"), f"r{i}/", "")
                 for k in range(4 if mode == "site_actuators" else 0):
-                    spec.add_actuator(name=f"r{i}/m{k}", trntype=mujoco.mjtTrn.mjTRN_SITE, target=f"r{i}/rotor{k}",
-                                      gear=[0, 0, 1, 0, 0, 0.016 * (1 if k < 2 else -1)])
+                    spec.add_actuator(
+                        name=f"r{i}/m{k}",
+                        trntype=mujoco.mjtTrn.mjTRN_SITE,
+                        target=f"r{i}/rotor{k}",
+                        gear=[0, 0, 1, 0, 0, 0.016 * (1 if k < 2 else -1)],
+                    )
             spec.dedup_assets()
             m = spec.compile()
             d = mujoco.MjData(m)
@@ -148,8 +154,7 @@ def bench_actuation(counts=(100, 500), repeats: int = 3) -> dict:
 
 def format_table(result: dict) -> str:
     """A plain-text table of a :func:`bench_physics` result."""
-    lines = [f"{'robot':<10} {'N':>6} {'dt (s)':>8} {'x real time':>12} {'without safety':>15}"
-             f" {'bare MuJoCo':>12}"]
+    lines = [f"{'robot':<10} {'N':>6} {'dt (s)':>8} {'x real time':>12} {'without safety':>15} {'bare MuJoCo':>12}"]
     for kind, by_n in result["real_time_factor"].items():
         dt = result.get("dt", {}).get(kind, float("nan"))
         for n, x in by_n.items():

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from bmo3d.sim._rot import wrap_angle, yaw_from_quat
 from bmo3d.safety import point_to_unicycle, unicycle_point, unicycle_to_point
+from bmo3d.sim._rot import wrap_angle, yaw_from_quat
 from bmo3d.sim.state import RootState
 
 IDLE, TURN, DRIVE = 0, 1, 2  # modes
@@ -73,8 +73,13 @@ class BflybotDriver:
         self.quat_idx = sensor("imu_quat")[:, None] + np.arange(4)  # (N, 4) into sensordata
         self.gyro_z_idx = sensor("imu_gyro") + 2  # (N,)
         self.turret_angle_idx = sensor("turret_angle")  # (N,)
-        self.act_wheels = np.stack([scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "wheel_l"),
-                                    scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "wheel_r")], axis=1)
+        self.act_wheels = np.stack(
+            [
+                scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "wheel_l"),
+                scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "wheel_r"),
+            ],
+            axis=1,
+        )
         self.act_turret = scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "turret")
         self.ldr_site = scene.name_ids(mujoco.mjtObj.mjOBJ_SITE, "ldr")
         jl = scene.name_ids(mujoco.mjtObj.mjOBJ_JOINT, "wheel_l")
@@ -125,8 +130,16 @@ class BflybotDriver:
     def nominal_velocity(self, data, st: RootState, targets_w) -> np.ndarray:
         """(N, 3) the control points' velocities under the turn-then-drive state machines (z = 0)."""
         yaw = self.imu_yaw(data)
-        _, v, w = turn_drive_step(self.p, self.mode, yaw, data.sensordata[self.gyro_z_idx], st.pos_w[:, :2],
-                                  self.start_xy, self.bearing, self.dist)
+        _, v, w = turn_drive_step(
+            self.p,
+            self.mode,
+            yaw,
+            data.sensordata[self.gyro_z_idx],
+            st.pos_w[:, :2],
+            self.start_xy,
+            self.bearing,
+            self.dist,
+        )
         out = np.zeros((len(v), 3))
         out[:, :2] = unicycle_to_point(v, w, yaw, self.p.control_offset)
         return out
@@ -136,8 +149,9 @@ class BflybotDriver:
         # sensordata is from the previous step's mj_step2: the IMU reads one physics step late, like a real one
         yaw = self.imu_yaw(data)
         rate = data.sensordata[self.gyro_z_idx]
-        self.mode, v, w = turn_drive_step(self.p, self.mode, yaw, rate, st.pos_w[:, :2], self.start_xy,
-                                          self.bearing, self.dist)
+        self.mode, v, w = turn_drive_step(
+            self.p, self.mode, yaw, rate, st.pos_w[:, :2], self.start_xy, self.bearing, self.dist
+        )
         if guard.any():
             v_s, w_s = point_to_unicycle(v_safe_w[:, :2], yaw, self.p.control_offset)
             v, w = np.where(guard, v_s, v), np.where(guard, w_s, w)

@@ -36,8 +36,7 @@ class Channel:
         self.sent = 0
         self.delivered = 0
 
-    def broadcast(self, senders_alive: np.ndarray, positions_w: np.ndarray, kind: str = "message",
-                  **fields) -> Inbox:
+    def broadcast(self, senders_alive: np.ndarray, positions_w: np.ndarray, kind: str = "message", **fields) -> Inbox:
         """Every alive robot sends a message of ``kind`` with ``fields`` (each (N, ...)); the inbox.
 
         Range is checked on true positions ``positions_w`` (radio physics). With latency L, the

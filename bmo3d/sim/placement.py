@@ -7,8 +7,14 @@ import numpy as np
 from bmo3d.errors import BmoInputError
 
 
-def place(vehicles, lo: np.ndarray, hi: np.ndarray, min_separation: float, rng: np.random.Generator,
-          within: tuple[np.ndarray, float] | None = None) -> np.ndarray:
+def place(
+    vehicles,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    min_separation: float,
+    rng: np.random.Generator,
+    within: tuple[np.ndarray, float] | None = None,
+) -> np.ndarray:
     """``(N, 2)`` initial (x, y) positions inside the box ``[lo, hi]`` (less the margin).
 
     ``quadrants`` gives each quadrant an equal share (the first ones get the remainder) placed at
@@ -26,8 +32,12 @@ def place(vehicles, lo: np.ndarray, hi: np.ndarray, min_separation: float, rng: 
         return _grid(n, lo, hi, min_separation, within)
     mid = (lo + hi) / 2
     if vehicles.placement == "quadrants":
-        boxes = [(np.array([mid[0], mid[1]]), hi), (np.array([lo[0], mid[1]]), np.array([mid[0], hi[1]])),
-                 (lo, mid), (np.array([mid[0], lo[1]]), np.array([hi[0], mid[1]]))]
+        boxes = [
+            (np.array([mid[0], mid[1]]), hi),
+            (np.array([lo[0], mid[1]]), np.array([mid[0], hi[1]])),
+            (lo, mid),
+            (np.array([mid[0], lo[1]]), np.array([hi[0], mid[1]])),
+        ]
         which = np.arange(n) % 4
     else:
         boxes = [(lo, hi)]

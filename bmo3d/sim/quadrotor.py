@@ -80,8 +80,9 @@ def velocity_command(p: QuadParams, st: RootState, target_w: np.ndarray) -> np.n
     return v_cmd
 
 
-def outer_loop(p: QuadParams, mass: np.ndarray, st: RootState, v_cmd: np.ndarray,
-               yaw_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def outer_loop(
+    p: QuadParams, mass: np.ndarray, st: RootState, v_cmd: np.ndarray, yaw_d: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Velocity -> desired force: (f_w (N, 3) newtons, rot_d (N, 3, 3) desired attitude)."""
     a_cmd = p.kp_vel * (v_cmd - st.vel_w)  # (N, 3)
     an = np.sqrt(a_cmd[:, 0] ** 2 + a_cmd[:, 1] ** 2)
@@ -162,8 +163,9 @@ def inner_step_kernel(xmat, qvel, xfrc, body, dof, f_w, rot_d, on, omega, prm): 
         u[3] = (-prm[_P_IKR + 2] * er2 - prm[_P_IKW + 2] * w2) + (w0 * iw1 - w1 * iw0)
         onf = 1.0 if on[i] else 0.0
         for k in range(4):
-            f = ((u[0] * prm[_P_AINV + 4 * k] + u[1] * prm[_P_AINV + 4 * k + 1])
-                 + u[2] * prm[_P_AINV + 4 * k + 2]) + u[3] * prm[_P_AINV + 4 * k + 3]
+            f = ((u[0] * prm[_P_AINV + 4 * k] + u[1] * prm[_P_AINV + 4 * k + 1]) + u[2] * prm[_P_AINV + 4 * k + 2]) + u[
+                3
+            ] * prm[_P_AINV + 4 * k + 3]
             f = min(max(f, 0.0), prm[_P_FMAX]) * onf
             cmd = np.sqrt(f / prm[_P_KF])
             om = omega[i, k]
@@ -172,8 +174,9 @@ def inner_step_kernel(xmat, qvel, xfrc, body, dof, f_w, rot_d, on, omega, prm): 
             omega[i, k] = om
             fr[k] = prm[_P_KF] * (om * om)
         for k in range(4):
-            u[k] = ((fr[0] * prm[_P_ALLOC + 4 * k] + fr[1] * prm[_P_ALLOC + 4 * k + 1])
-                    + fr[2] * prm[_P_ALLOC + 4 * k + 2]) + fr[3] * prm[_P_ALLOC + 4 * k + 3]
+            u[k] = (
+                (fr[0] * prm[_P_ALLOC + 4 * k] + fr[1] * prm[_P_ALLOC + 4 * k + 1]) + fr[2] * prm[_P_ALLOC + 4 * k + 2]
+            ) + fr[3] * prm[_P_ALLOC + 4 * k + 3]
         v0, v1, v2 = qvel[a], qvel[a + 1], qvel[a + 2]
         fb0 = -prm[_P_DRAG] * ((v0 * r[0] + v1 * r[3]) + v2 * r[6])
         fb1 = -prm[_P_DRAG + 1] * ((v0 * r[1] + v1 * r[4]) + v2 * r[7])
@@ -184,8 +187,9 @@ def inner_step_kernel(xmat, qvel, xfrc, body, dof, f_w, rot_d, on, omega, prm): 
 
 
 @numba.njit(cache=True, fastmath=False)
-def outer_step_kernel(xpos, qvel, body, dof, targets_w, guard, v_safe_w, mass, yaw_d, enabled, prm,
-                      f_w, rot_d, on):  # pragma: no cover
+def outer_step_kernel(
+    xpos, qvel, body, dof, targets_w, guard, v_safe_w, mass, yaw_d, enabled, prm, f_w, rot_d, on
+):  # pragma: no cover
     """The 50 Hz loop for every vehicle, in place: :func:`velocity_command` (or ``v_safe_w`` for robots
     in ``guard``), :func:`outer_loop` into ``f_w`` / ``rot_d`` and :meth:`QuadrotorDriver.powered` into
     ``on``. ``prm`` = (kp_pos, v_max_xy, v_max_z, kp_vel, g tan(tilt_max), z_rest)."""
@@ -228,17 +232,18 @@ def outer_step_kernel(xpos, qvel, body, dof, targets_w, guard, v_safe_w, mass, y
         on[i] = enabled[i] and (targets_w[i, 2] > z_rest or xpos[b, 2] > z_rest)
 
 
-def pack_inner_params(p: QuadParams, alloc: np.ndarray, alloc_inv: np.ndarray, a_up: float,
-                      a_down: float) -> np.ndarray:
+def pack_inner_params(
+    p: QuadParams, alloc: np.ndarray, alloc_inv: np.ndarray, a_up: float, a_down: float
+) -> np.ndarray:
     """The constants :func:`inner_step_kernel` reads, packed into one array."""
     inertia = np.asarray(p.inertia, dtype=float)
     prm = np.zeros(_P_LEN)
-    prm[_P_IKR:_P_IKR + 3] = inertia * p.k_r
-    prm[_P_IKW:_P_IKW + 3] = inertia * p.k_w
-    prm[_P_I:_P_I + 3] = inertia
-    prm[_P_ALLOC:_P_ALLOC + 16] = np.asarray(alloc, dtype=float).ravel()
-    prm[_P_AINV:_P_AINV + 16] = np.asarray(alloc_inv, dtype=float).ravel()
-    prm[_P_DRAG:_P_DRAG + 3] = p.drag_b
+    prm[_P_IKR : _P_IKR + 3] = inertia * p.k_r
+    prm[_P_IKW : _P_IKW + 3] = inertia * p.k_w
+    prm[_P_I : _P_I + 3] = inertia
+    prm[_P_ALLOC : _P_ALLOC + 16] = np.asarray(alloc, dtype=float).ravel()
+    prm[_P_AINV : _P_AINV + 16] = np.asarray(alloc_inv, dtype=float).ravel()
+    prm[_P_DRAG : _P_DRAG + 3] = p.drag_b
     prm[_P_FMAX], prm[_P_KF], prm[_P_AUP], prm[_P_ADOWN] = p.thrust_max, p.kf, a_up, a_down
     return prm
 
@@ -268,8 +273,16 @@ class QuadrotorDriver:
         self._body = np.asarray(scene.root_body_ids, dtype=np.int64)
         self._dof = np.asarray(scene.dof_adr, dtype=np.int64)
         self._prm = pack_inner_params(self.p, self.alloc, self.alloc_inv, self.a_up, self.a_down)
-        self._prm_outer = np.array([self.p.kp_pos, self.p.v_max_xy, self.p.v_max_z, self.p.kp_vel,
-                                    GRAVITY * np.tan(self.p.tilt_max), self.ground_z + self.p.rest_height + 0.05])
+        self._prm_outer = np.array(
+            [
+                self.p.kp_pos,
+                self.p.v_max_xy,
+                self.p.v_max_z,
+                self.p.kp_vel,
+                GRAVITY * np.tan(self.p.tilt_max),
+                self.ground_z + self.p.rest_height + 0.05,
+            ]
+        )
 
     def reset(self, st: RootState, yaw: np.ndarray) -> None:
         self.yaw_d = np.asarray(yaw, dtype=float).copy()
@@ -306,20 +319,45 @@ class QuadrotorDriver:
         if step % self.p.outer_every == 0:
             if fast:
                 self._prm_outer[5] = self.ground_z + self.p.rest_height + 0.05
-                self.f_w, self.rot_d, self.on = np.empty((self.n, 3)), np.empty((self.n, 3, 3)), \
-                    np.empty(self.n, dtype=bool)
-                outer_step_kernel(data.xpos, data.qvel, self._body, self._dof, np.asarray(targets_w, dtype=float),
-                                  np.asarray(guard, dtype=bool), np.asarray(v_safe_w, dtype=float), self.mass,
-                                  np.asarray(self.yaw_d, dtype=float), np.asarray(enabled, dtype=bool),
-                                  self._prm_outer, self.f_w, self.rot_d, self.on)
+                self.f_w, self.rot_d, self.on = (
+                    np.empty((self.n, 3)),
+                    np.empty((self.n, 3, 3)),
+                    np.empty(self.n, dtype=bool),
+                )
+                outer_step_kernel(
+                    data.xpos,
+                    data.qvel,
+                    self._body,
+                    self._dof,
+                    np.asarray(targets_w, dtype=float),
+                    np.asarray(guard, dtype=bool),
+                    np.asarray(v_safe_w, dtype=float),
+                    self.mass,
+                    np.asarray(self.yaw_d, dtype=float),
+                    np.asarray(enabled, dtype=bool),
+                    self._prm_outer,
+                    self.f_w,
+                    self.rot_d,
+                    self.on,
+                )
             else:
                 v_cmd = velocity_command(self.p, st, targets_w)
                 v_cmd[guard] = v_safe_w[guard]
                 self.f_w, self.rot_d = outer_loop(self.p, self.mass, st, v_cmd, self.yaw_d)
                 self.on = self.powered(st, targets_w, enabled)
         if fast and self.f_w.flags.c_contiguous and self.rot_d.flags.c_contiguous:
-            inner_step_kernel(data.xmat, data.qvel, data.xfrc_applied, self._body, self._dof, self.f_w,
-                              self.rot_d, self.on, self.omega, self._prm)
+            inner_step_kernel(
+                data.xmat,
+                data.qvel,
+                data.xfrc_applied,
+                self._body,
+                self._dof,
+                self.f_w,
+                self.rot_d,
+                self.on,
+                self.omega,
+                self._prm,
+            )
         else:
             self.control_inner_numpy(data, st)
 
@@ -328,8 +366,7 @@ class QuadrotorDriver:
         f_cmd = mix(self.alloc_inv, attitude_loop(self.p, st, self.f_w, self.rot_d), self.p.thrust_max)
         f_cmd *= self.on[:, None]
         self.omega = motor_lag(self.omega, np.sqrt(f_cmd / self.p.kf), self.a_up, self.a_down)
-        data.xfrc_applied[self.scene.root_body_ids] = body_wrench_w(self.alloc, self.rotor_thrust(), st,
-                                                                    self.drag_b)
+        data.xfrc_applied[self.scene.root_body_ids] = body_wrench_w(self.alloc, self.rotor_thrust(), st, self.drag_b)
 
     def rotor_thrust(self) -> np.ndarray:
         """(N, 4) current rotor thrusts, N."""

@@ -16,9 +16,9 @@ import numpy as np
 from bmo3d.fields.factory import build_field
 from bmo3d.geometry import Sphere
 from bmo3d.mission import Mission
-from bmo3d.sim.localisation import Localisation
 from bmo3d.planner import mission_planner
 from bmo3d.safety import Fence
+from bmo3d.sim.localisation import Localisation
 from bmo3d.sim.placement import initial_positions, run_rngs
 from bmo3d.sim.point import PointWorld
 from bmo3d.sim.sensing import Sensors
@@ -91,8 +91,9 @@ class Simulation:
         self._faults_done = [False] * len(m.faults)
         if self.kind == "quadrotor":
             self._take_off()
-        self.loc = Localisation(m.sensing if self.kind != "point" else replace(m.sensing, position="truth"),
-                                self.positions(), rng_loc)
+        self.loc = Localisation(
+            m.sensing if self.kind != "point" else replace(m.sensing, position="truth"), self.positions(), rng_loc
+        )
         self.first_detection = {}
         self.tracking = []  # per iteration: mean over sources of the distance to the nearest robot
         self.robot_distance = []  # per iteration: mean over robots of the distance to the nearest source
@@ -106,14 +107,22 @@ class Simulation:
             return PointWorld(start - self.offset, dt=1.0, sphere_radius=m.arena.radius if self.sphere else None)
         from bmo3d.sim import ArenaSpec, Circle, SourceMarker, build_world
 
-        circles = tuple(Circle(tuple(np.asarray(c.center) - self.offset[:2]), c.radius, tuple(c.rgba))
-                        for c in m.arena.circles)
+        circles = tuple(
+            Circle(tuple(np.asarray(c.center) - self.offset[:2]), c.radius, tuple(c.rgba)) for c in m.arena.circles
+        )
         size = float(max(m.arena.size)) * 1.25
         arena = ArenaSpec(size=size, circles=circles, surface="auto" if m.arena.surface == "none" else m.arena.surface)
         markers = [SourceMarker(tuple(p), rgba, radius) for p, rgba, radius in self._marker_specs(0.0)]
-        return build_world(self.kind, m.vehicles.count, start - self.offset, arena=arena, sources=markers,
-                           seed=self.seed, min_separation=m.vehicles.min_separation,
-                           fence=arena_fence(m).shifted(-self.offset[:2]))
+        return build_world(
+            self.kind,
+            m.vehicles.count,
+            start - self.offset,
+            arena=arena,
+            sources=markers,
+            seed=self.seed,
+            min_separation=m.vehicles.min_separation,
+            fence=arena_fence(m).shifted(-self.offset[:2]),
+        )
 
     def _marker_specs(self, t):
         """(world position, rgba, radius) of every source marker at ``t``."""
@@ -209,9 +218,17 @@ class Simulation:
         self._move(true, plan)
         self.loc.update(self.positions())
         self.iteration += 1
-        rec = IterationRecord(self.iteration, self.time, self.positions().copy(), self.loc.estimates.copy(),
-                              self.uv.copy(), fitness.copy(), plan.lmates.copy(), self.alive.copy(),
-                              self._peaks_now())
+        rec = IterationRecord(
+            self.iteration,
+            self.time,
+            self.positions().copy(),
+            self.loc.estimates.copy(),
+            self.uv.copy(),
+            fitness.copy(),
+            plan.lmates.copy(),
+            self.alive.copy(),
+            self._peaks_now(),
+        )
         self.records.append(rec)
         self._track(rec)
         self.wall_s += time.perf_counter() - start
@@ -280,21 +297,26 @@ class Simulation:
         m = self.mission
         pos = self.positions()
         sources = self._peaks_now()
-        out = {"sources": [], "collisions": int(getattr(self.world, "collision_events", 0)),
-               "min_separation_m": _finite_or_none(getattr(self.world, "min_distance", None))}
+        out = {
+            "sources": [],
+            "collisions": int(getattr(self.world, "collision_events", 0)),
+            "min_separation_m": _finite_or_none(getattr(self.world, "min_distance", None)),
+        }
         if sources is not None:
             r = m.success.detection_radius
             d = self._distances(pos[self.alive], sources)
             cfgs = getattr(self.field, "source_cfgs", None)
             for k in range(len(sources)):
                 within = int((d[:, k] <= r).sum())
-                out["sources"].append({
-                    "name": (cfgs[k].name if cfgs and cfgs[k].name else f"source {k}"),
-                    "position": [round(float(v), 4) for v in sources[k]],
-                    "robots_within": within,
-                    "detected": within > 0,
-                    "first_detection_s": self.first_detection.get(k),
-                })
+                out["sources"].append(
+                    {
+                        "name": (cfgs[k].name if cfgs and cfgs[k].name else f"source {k}"),
+                        "position": [round(float(v), 4) for v in sources[k]],
+                        "robots_within": within,
+                        "detected": within > 0,
+                        "first_detection_s": self.first_detection.get(k),
+                    }
+                )
             out["sources_detected"] = sum(s["detected"] for s in out["sources"])
             out["success"] = self._succeeded(d)
             out["converged_s"] = self.converged and self.converged[0]
@@ -313,9 +335,16 @@ class Simulation:
     def summary(self) -> dict:
         """The ``bmo3d run --json`` object."""
         m = self.mission
-        return {"mission": m.name, "vehicle": self.kind, "robots": m.vehicles.count, "seed": self.seed,
-                "iterations": self.iteration, "sim_time_s": round(self.time, 3), "wall_s": round(self.wall_s, 3),
-                **self.metrics()}
+        return {
+            "mission": m.name,
+            "vehicle": self.kind,
+            "robots": m.vehicles.count,
+            "seed": self.seed,
+            "iterations": self.iteration,
+            "sim_time_s": round(self.time, 3),
+            "wall_s": round(self.wall_s, 3),
+            **self.metrics(),
+        }
 
 
 def _finite_or_none(x) -> float | None:
@@ -323,15 +352,16 @@ def _finite_or_none(x) -> float | None:
 
 
 def _series_summary(values: list[float], with_max: bool = False) -> dict:
-    half = values[len(values) // 2:]
+    half = values[len(values) // 2 :]
     out = {"final": round(values[-1], 4), "mean_second_half": round(float(np.mean(half)), 4)}
     if with_max:
         out["max_second_half"] = round(float(np.max(half)), 4)
     return out
 
 
-def run_mission(mission: Mission, seed: int | None = None, iterations: int | None = None, field=None,
-                progress=None) -> Simulation:
+def run_mission(
+    mission: Mission, seed: int | None = None, iterations: int | None = None, field=None, progress=None
+) -> Simulation:
     """Run ``mission`` to its end (or ``iterations``); returns the finished :class:`Simulation`."""
     if iterations is not None:
         mission = replace(mission, iterations=int(iterations))

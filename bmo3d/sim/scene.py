@@ -21,8 +21,11 @@ KINDS = ("quadrotor", "waterbot", "bflybot")
 DEFAULT_DT = {"quadrotor": 0.004, "waterbot": 0.004, "bflybot": 0.004}
 #: Integrator per kind: free bodies driven by xfrc_applied need nothing implicit (Euler is the cheapest);
 #: the Bflybot's velocity servos are integrated implicitly.
-INTEGRATOR = {"quadrotor": mujoco.mjtIntegrator.mjINT_EULER, "waterbot": mujoco.mjtIntegrator.mjINT_EULER,
-              "bflybot": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+INTEGRATOR = {
+    "quadrotor": mujoco.mjtIntegrator.mjINT_EULER,
+    "waterbot": mujoco.mjtIntegrator.mjINT_EULER,
+    "bflybot": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
 
 
 def models_dir() -> Path:
@@ -64,8 +67,9 @@ class Scene:
 
     def name_ids(self, objtype: mujoco.mjtObj, local_name: str) -> np.ndarray:
         """(N,) ids of the element ``local_name`` (as named in the robot MJCF) in every robot."""
-        return np.array([mujoco.mj_name2id(self.model, objtype, robot_prefix(i) + local_name)
-                         for i in range(self.n)], dtype=int)
+        return np.array(
+            [mujoco.mj_name2id(self.model, objtype, robot_prefix(i) + local_name) for i in range(self.n)], dtype=int
+        )
 
 
 def arena_bytes(n: int) -> int:
@@ -75,8 +79,9 @@ def arena_bytes(n: int) -> int:
     return 16 * 2**20 + 48 * n * n + 96 * 1024 * n
 
 
-def build_scene(kind: str, n: int, frame_pos_w: np.ndarray, yaw: np.ndarray, arena: ArenaSpec,
-                sources=(), dt: float | None = None) -> Scene:
+def build_scene(
+    kind: str, n: int, frame_pos_w: np.ndarray, yaw: np.ndarray, arena: ArenaSpec, sources=(), dt: float | None = None
+) -> Scene:
     """Assemble and compile a scene of ``n`` robots of one kind.
 
     ``frame_pos_w`` (N, 3) places each robot's attachment frame (the robot's own MJCF ``pos`` is added on
@@ -103,10 +108,12 @@ def build_scene(kind: str, n: int, frame_pos_w: np.ndarray, yaw: np.ndarray, are
     spec.dedup_assets()  # one copy of each robot mesh, not one per robot
     spec.memory = arena_bytes(n)
     model = spec.compile()
-    root = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot_prefix(i) + kind)
-                     for i in range(n)], dtype=int)
-    jnt = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, robot_prefix(i) + "root")
-                    for i in range(n)], dtype=int)
+    root = np.array(
+        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot_prefix(i) + kind) for i in range(n)], dtype=int
+    )
+    jnt = np.array(
+        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, robot_prefix(i) + "root") for i in range(n)], dtype=int
+    )
     if n and (root.min() < 0 or jnt.min() < 0):
         raise RuntimeError(f"{kind}.xml must define a body {kind!r} with a free joint 'root'")
     body_robot = np.full(model.nbody, -1, dtype=int)
@@ -115,9 +122,16 @@ def build_scene(kind: str, n: int, frame_pos_w: np.ndarray, yaw: np.ndarray, are
         r = model.body_rootid[b]
         if body_robot[b] < 0 and b != 0 and body_robot[r] >= 0:
             body_robot[b] = body_robot[r]
-    mocap = np.array([model.body_mocapid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, s)]
-                      for s in source_names], dtype=int)
-    return Scene(model=model, kind=kind, n=n, root_body_ids=root,
-                 qpos_adr=model.jnt_qposadr[jnt].astype(int) if n else np.zeros(0, int),
-                 dof_adr=model.jnt_dofadr[jnt].astype(int) if n else np.zeros(0, int),
-                 geom_robot=body_robot[model.geom_bodyid], source_mocap_ids=mocap)
+    mocap = np.array(
+        [model.body_mocapid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, s)] for s in source_names], dtype=int
+    )
+    return Scene(
+        model=model,
+        kind=kind,
+        n=n,
+        root_body_ids=root,
+        qpos_adr=model.jnt_qposadr[jnt].astype(int) if n else np.zeros(0, int),
+        dof_adr=model.jnt_dofadr[jnt].astype(int) if n else np.zeros(0, int),
+        geom_robot=body_robot[model.geom_bodyid],
+        source_mocap_ids=mocap,
+    )

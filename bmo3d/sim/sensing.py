@@ -22,8 +22,15 @@ def point_reading(field, points_w: np.ndarray, t: float) -> np.ndarray:
     return field.value(points_w[:, : field.dim], t)
 
 
-def ldr_scan(lamps: Lamps, sensors_w: np.ndarray, yaws: np.ndarray, t: float, steps: int = 16,
-             exponent: float = 1.0, visible: np.ndarray | None = None) -> np.ndarray:
+def ldr_scan(
+    lamps: Lamps,
+    sensors_w: np.ndarray,
+    yaws: np.ndarray,
+    t: float,
+    steps: int = 16,
+    exponent: float = 1.0,
+    visible: np.ndarray | None = None,
+) -> np.ndarray:
     """The maximum over a 360-degree turret scan of the directional LDR reading, ``(N,)``.
 
     ``sensors_w`` (N, 3) sensor positions; ``visible`` (N, P) optional line-of-sight mask.
@@ -36,8 +43,10 @@ def ldr_scan(lamps: Lamps, sensors_w: np.ndarray, yaws: np.ndarray, t: float, st
     if visible is not None:
         irr = irr * visible
     theta = yaws[:, None] + np.linspace(0.0, 2 * np.pi, steps, endpoint=False)[None, :]  # (N, K)
-    axis = np.stack([np.cos(ELEVATION) * np.cos(theta), np.cos(ELEVATION) * np.sin(theta),
-                     np.full_like(theta, np.sin(ELEVATION))], axis=2)  # (N, K, 3)
+    axis = np.stack(
+        [np.cos(ELEVATION) * np.cos(theta), np.cos(ELEVATION) * np.sin(theta), np.full_like(theta, np.sin(ELEVATION))],
+        axis=2,
+    )  # (N, K, 3)
     cos = np.einsum("nkc,npc->nkp", axis, unit)
     response = np.maximum(cos, 0.0) ** exponent  # (N, K, P)
     return np.max(np.einsum("nkp,np->nk", response, irr), axis=1)
@@ -84,8 +93,9 @@ class Sensors:
             visible = None
             if cfg.occlusion and world is not None and world.model is not None:
                 shift = np.zeros(3) if offset is None else np.asarray(offset, dtype=float)
-                visible = line_of_sight(world.model, world.data, sensors - shift, self.field.centres(t) - shift,
-                                        world.robot_body_ids)
+                visible = line_of_sight(
+                    world.model, world.data, sensors - shift, self.field.centres(t) - shift, world.robot_body_ids
+                )
             value = ldr_scan(self.field, sensors, yaws, t, cfg.scan_steps, cfg.directional_exponent, visible)
         else:
             value = point_reading(self.field, positions, t)

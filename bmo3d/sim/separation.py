@@ -32,8 +32,9 @@ def _unit_diff(a: np.ndarray, b: np.ndarray, fallback: np.ndarray) -> tuple[np.n
     return d / np.linalg.norm(d, axis=1, keepdims=True), dist
 
 
-def spread_targets(targets_w: np.ndarray, pos_w: np.ndarray, r_min: float, planar: bool,
-                   sweeps: int = 60) -> np.ndarray:
+def spread_targets(
+    targets_w: np.ndarray, pos_w: np.ndarray, r_min: float, planar: bool, sweeps: int = 60
+) -> np.ndarray:
     """(N, 3) targets moved apart so that no two are closer than about ``r_min``.
 
     Coincident targets separate along the line between the robots' current positions (or, if those
@@ -86,8 +87,16 @@ class ContactFilter:
     otherwise :attr:`active` is False and :meth:`update` does nothing.
     """
 
-    def __init__(self, model, geom_robot: np.ndarray, body_ids: np.ndarray, qpos_adr: np.ndarray,
-                 dof_adr: np.ndarray, a_max: float, horizon: int = 10):
+    def __init__(
+        self,
+        model,
+        geom_robot: np.ndarray,
+        body_ids: np.ndarray,
+        qpos_adr: np.ndarray,
+        dof_adr: np.ndarray,
+        a_max: float,
+        horizon: int = 10,
+    ):
         import mujoco  # noqa: PLC0415
 
         self.model = model
@@ -100,13 +109,23 @@ class ContactFilter:
         self.geoms = np.flatnonzero(coll & (geom_robot >= 0))
         self.owner = geom_robot[self.geoms]
         body_ids = np.asarray(body_ids, dtype=int)
-        planes = all(model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE and model.geom_bodyid[g] == 0
-                     and np.allclose(model.geom_quat[g], [1, 0, 0, 0]) and model.geom_margin[g] == 0
-                     for g in world)
+        planes = all(
+            model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE
+            and model.geom_bodyid[g] == 0
+            and np.allclose(model.geom_quat[g], [1, 0, 0, 0])
+            and model.geom_margin[g] == 0
+            for g in world
+        )
         on_root = bool(np.all(model.geom_bodyid[self.geoms] == body_ids[self.owner]))
         margins = bool(np.all(model.geom_margin[self.geoms] == 0))
-        self.active = bool(self.n >= 1 and len(self.geoms) and planes and on_root and margins
-                           and model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER)
+        self.active = bool(
+            self.n >= 1
+            and len(self.geoms)
+            and planes
+            and on_root
+            and margins
+            and model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+        )
         self.floor_z = float(np.max(model.geom_pos[world, 2])) if len(world) else -np.inf
         reach = np.linalg.norm(model.geom_pos[self.geoms], axis=1) + model.geom_rbound[self.geoms]
         self.radius = np.zeros(self.n)
@@ -146,8 +165,9 @@ class ContactFilter:
             pairs = _close_pairs(pos, 2.0 * float(pushed.max()) * (1.0 + 1e-9) + 1e-9)
             if len(pairs):
                 i, j = pairs[:, 0], pairs[:, 1]
-                near = (np.linalg.norm(pos[i] - pos[j], axis=1) <= (pushed[i] + pushed[j]) * (1.0 + 1e-9) + 1e-9) \
-                    & (live[i] | live[j])
+                near = (np.linalg.norm(pos[i] - pos[j], axis=1) <= (pushed[i] + pushed[j]) * (1.0 + 1e-9) + 1e-9) & (
+                    live[i] | live[j]
+                )
                 live[i[near]] = True
                 live[j[near]] = True
         return live

@@ -35,7 +35,7 @@ class LazyRootState:
 
     __slots__ = ("_data", "_idx", "_pos_w", "_quat_wb", "_rot_wb", "_vel_w", "_omega_b")
 
-    def __init__(self, data, idx: "RootIndex"):
+    def __init__(self, data, idx: RootIndex):
         self._data, self._idx = data, idx
         self._pos_w = self._quat_wb = self._rot_wb = self._vel_w = self._omega_b = None
 
@@ -84,9 +84,13 @@ class RootIndex:
 
     def read(self, data) -> RootState:
         """Current state, valid after ``mj_step1`` (or ``mj_forward``)."""
-        return RootState(pos_w=data.xpos[self.body], quat_wb=data.xquat[self.body],
-                         rot_wb=data.xmat[self.body].reshape(-1, 3, 3),
-                         vel_w=data.qvel[self.vel], omega_b=data.qvel[self.omega])
+        return RootState(
+            pos_w=data.xpos[self.body],
+            quat_wb=data.xquat[self.body],
+            rot_wb=data.xmat[self.body].reshape(-1, 3, 3),
+            vel_w=data.qvel[self.vel],
+            omega_b=data.qvel[self.omega],
+        )
 
     def read_lazy(self, data) -> LazyRootState:
         """Like :meth:`read`, each field gathered only when first used (read it before ``mj_step2``)."""
@@ -96,5 +100,10 @@ class RootIndex:
         """Current state straight from qpos (valid at any time; costs a quaternion-to-matrix)."""
         quat = data.qpos[self.quat]
         quat = quat / np.linalg.norm(quat, axis=1, keepdims=True)
-        return RootState(pos_w=data.qpos[self.pos], quat_wb=quat, rot_wb=mat_from_quat(quat),
-                         vel_w=data.qvel[self.vel], omega_b=data.qvel[self.omega])
+        return RootState(
+            pos_w=data.qpos[self.pos],
+            quat_wb=quat,
+            rot_wb=mat_from_quat(quat),
+            vel_w=data.qvel[self.vel],
+            omega_b=data.qvel[self.omega],
+        )

@@ -75,13 +75,13 @@ def waterline_z(p: WaterbotParams, mass: float) -> float:
     need = mass / p.rho  # m^3 of displaced water
     if need >= np.pi * p.pipe_radius**2 * lengths.sum():
         raise ValueError(f"a {mass} kg waterbot sinks: the pipes displace too little water")
-    h = brentq(lambda h: segment_area(p.pipe_radius, h) * lengths.sum() - need, 0.0, 2.0 * p.pipe_radius,
-               xtol=1e-14)
+    h = brentq(lambda h: segment_area(p.pipe_radius, h) * lengths.sum() - need, 0.0, 2.0 * p.pipe_radius, xtol=1e-14)
     return p.water_z + p.pipe_radius - h
 
 
-def hydro_wrench_w(p: WaterbotParams, st: RootState, com_w: np.ndarray, pts_b: np.ndarray,
-                   lengths: np.ndarray) -> np.ndarray:
+def hydro_wrench_w(
+    p: WaterbotParams, st: RootState, com_w: np.ndarray, pts_b: np.ndarray, lengths: np.ndarray
+) -> np.ndarray:
     """(N, 6) buoyancy + damping [force_w, torque_w] about each centre of mass."""
     rot = st.rot_wb
     pts_w = st.pos_w[:, None, :] + np.einsum("nij,pj->npi", rot, pts_b)  # (N, P, 3)
@@ -111,8 +111,7 @@ def velocity_command(p: WaterbotParams, st: RootState, target_w) -> np.ndarray:
     return v_des * np.minimum(1.0, p.v_max / np.maximum(sp, 1e-9))
 
 
-def waypoint_wrench_b(p: WaterbotParams, mass: np.ndarray, izz: np.ndarray, st: RootState, v_des,
-                      yaw_d) -> np.ndarray:
+def waypoint_wrench_b(p: WaterbotParams, mass: np.ndarray, izz: np.ndarray, st: RootState, v_des, yaw_d) -> np.ndarray:
     """(N, 3) desired [Fx, Fy, Mz] in the body frame: velocity ``v_des`` (N, 2), heading hold."""
     f_w = mass[:, None] * p.kd * (v_des - st.vel_w[:, :2])  # (N, 2)
     yaw = yaw_from_mat(st.rot_wb)
@@ -136,17 +135,47 @@ def _segment_area1(r, h):  # pragma: no cover
 
 
 @numba.njit(cache=True, fastmath=False)
-def control_kernel(xpos, xmat, xipos, qvel, xfrc, body, dof, targets_w, guard, v_safe_w, enabled, mass, izz,
-                   yaw_d, pts_b, lengths, prop_pos_b, prop_dir_b, b_pinv, prm, prop_thrust):  # pragma: no cover
+def control_kernel(
+    xpos,
+    xmat,
+    xipos,
+    qvel,
+    xfrc,
+    body,
+    dof,
+    targets_w,
+    guard,
+    v_safe_w,
+    enabled,
+    mass,
+    izz,
+    yaw_d,
+    pts_b,
+    lengths,
+    prop_pos_b,
+    prop_dir_b,
+    b_pinv,
+    prm,
+    prop_thrust,
+):  # pragma: no cover
     """One physics step for every waterbot, in place: :func:`hydro_wrench_w`, :func:`velocity_command`
     (``v_safe_w`` for robots in ``guard``), :func:`waypoint_wrench_b`, :func:`allocate`, the
     propeller wrench, written into ``xfrc`` rows ``body`` and ``prop_thrust``. ``prm`` = (r, water_z,
     rho g, kp / kd, v_max, kd, yaw_wn^2, 2 zeta wn, thrust_max, damp_lin (3), damp_quad (3),
     damp_rot_lin (3), damp_rot_quad (3))."""
-    r_pipe, wz, rho_g, kpkd, v_max, kd, wn2, zw, f_max = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], \
-        prm[6], prm[7], prm[8]
+    r_pipe, wz, rho_g, kpkd, v_max, kd, wn2, zw, f_max = (
+        prm[0],
+        prm[1],
+        prm[2],
+        prm[3],
+        prm[4],
+        prm[5],
+        prm[6],
+        prm[7],
+        prm[8],
+    )
     npts = pts_b.shape[0]
-    full = np.pi * r_pipe ** 2 * npts
+    full = np.pi * r_pipe**2 * npts
     f = np.empty(4)
     out = np.empty(6)
     for i in range(body.shape[0]):
@@ -263,15 +292,31 @@ class WaterbotDriver:
         self._body = np.asarray(ids, dtype=np.int64)
         self._dof = np.asarray(scene.dof_adr, dtype=np.int64)
         p = self.p
-        self._prm = np.array([p.pipe_radius, p.water_z, p.rho * GRAVITY, p.kp / p.kd, p.v_max, p.kd,
-                              p.yaw_wn**2, 2 * p.yaw_zeta * p.yaw_wn, p.thrust_max, *p.damp_lin, *p.damp_quad,
-                              *p.damp_rot_lin, *p.damp_rot_quad], dtype=float)
+        self._prm = np.array(
+            [
+                p.pipe_radius,
+                p.water_z,
+                p.rho * GRAVITY,
+                p.kp / p.kd,
+                p.v_max,
+                p.kd,
+                p.yaw_wn**2,
+                2 * p.yaw_zeta * p.yaw_wn,
+                p.thrust_max,
+                *p.damp_lin,
+                *p.damp_quad,
+                *p.damp_rot_lin,
+                *p.damp_rot_quad,
+            ],
+            dtype=float,
+        )
 
     @staticmethod
     def frame_z(z: np.ndarray) -> np.ndarray:
         """Waterbots start level at their analytic waterline whatever z is asked."""
-        from bmo3d.sim.scene import model_path  # noqa: PLC0415
         import mujoco  # noqa: PLC0415
+
+        from bmo3d.sim.scene import model_path  # noqa: PLC0415
 
         mass = float(mujoco.MjModel.from_xml_path(str(model_path("waterbot"))).body_subtreemass[1])
         return np.full(np.shape(z), waterline_z(WaterbotDriver.params, mass))
@@ -299,11 +344,29 @@ class WaterbotDriver:
         """One physics step; waterbots in ``guard`` sail the safety layer's ``v_safe_w``."""
         if self.use_kernel:
             self.prop_thrust = np.empty((len(self._body), 4))
-            control_kernel(data.xpos, data.xmat, data.xipos, data.qvel, data.xfrc_applied, self._body, self._dof,
-                           np.asarray(targets_w, dtype=float), np.asarray(guard, dtype=bool),
-                           np.asarray(v_safe_w, dtype=float), np.asarray(enabled, dtype=bool), self.mass,
-                           self.izz, np.asarray(self.yaw_d, dtype=float), self.pts_b, self.lengths,
-                           self.prop_pos_b, self.prop_dir_b, self.b_pinv, self._prm, self.prop_thrust)
+            control_kernel(
+                data.xpos,
+                data.xmat,
+                data.xipos,
+                data.qvel,
+                data.xfrc_applied,
+                self._body,
+                self._dof,
+                np.asarray(targets_w, dtype=float),
+                np.asarray(guard, dtype=bool),
+                np.asarray(v_safe_w, dtype=float),
+                np.asarray(enabled, dtype=bool),
+                self.mass,
+                self.izz,
+                np.asarray(self.yaw_d, dtype=float),
+                self.pts_b,
+                self.lengths,
+                self.prop_pos_b,
+                self.prop_dir_b,
+                self.b_pinv,
+                self._prm,
+                self.prop_thrust,
+            )
             return
         ids = self.scene.root_body_ids
         com_w = data.xipos[ids]

@@ -8,10 +8,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from bmo3d.safety import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
 from bmo3d.sim._rot import yaw_from_quat
 from bmo3d.sim.arena import ArenaSpec, SourceMarker
 from bmo3d.sim.scene import KINDS, Scene, build_scene
-from bmo3d.safety import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
 from bmo3d.sim.separation import contact_pairs, spread_targets
 from bmo3d.sim.state import RootIndex, RootState
 
@@ -60,8 +60,15 @@ _EVENT_GAP_S = 0.5  # a pair touching again within this time of its last contact
 class World:
     """N robots of one kind in one MuJoCo scene. Build it with :func:`build_world`."""
 
-    def __init__(self, scene: Scene, yaw0: np.ndarray, seed: int = 0, min_separation: float | None = None,
-                 safety: bool = True, fence: Fence | None = None):
+    def __init__(
+        self,
+        scene: Scene,
+        yaw0: np.ndarray,
+        seed: int = 0,
+        min_separation: float | None = None,
+        safety: bool = True,
+        fence: Fence | None = None,
+    ):
         self.scene = scene
         self.model = scene.model
         self.data = mujoco.MjData(self.model)
@@ -87,8 +94,9 @@ class World:
         # may stand that much beyond it while its robot is inside
         offset = abs(getattr(self.driver.p, "control_offset", 0.0))
         self.fence = None if fence is None else fence.grown(2 * offset)
-        self.barrier = BarrierCfg(radius=self.min_separation, gamma=spec.gamma, dt=spec.every * self.dt,
-                                  v_max=self.driver.point_speed_limit())
+        self.barrier = BarrierCfg(
+            radius=self.min_separation, gamma=spec.gamma, dt=spec.every * self.dt, v_max=self.driver.point_speed_limit()
+        )
         self._guard = np.zeros(self.n, dtype=bool)  # robots flying the safety layer's command
         self._held_s = np.zeros(self.n)  # how long each robot has been held still by the safety layer
         self._refilter = True
@@ -186,8 +194,13 @@ class World:
             from bmo3d.sim.separation import ContactFilter  # noqa: PLC0415
 
             bound = getattr(self.driver, "accel_bound", None)
-            cf = None if bound is None else ContactFilter(m, self.scene.geom_robot, self.scene.root_body_ids,
-                                                          self.scene.qpos_adr, self.scene.dof_adr, bound())
+            cf = (
+                None
+                if bound is None
+                else ContactFilter(
+                    m, self.scene.geom_robot, self.scene.root_body_ids, self.scene.qpos_adr, self.scene.dof_adr, bound()
+                )
+            )
             self._contact_filter = cf = cf if cf is not None and cf.active else None
         if cf is not None:
             cf.begin(d)
@@ -218,8 +231,11 @@ class World:
         v_nom = self.driver.nominal_velocity(self.data, st, self.targets_adjusted)
         # how each control point is moving on its own (robots not commanded still coast or turn)
         t = self.time
-        drift = (pts - self._pts_prev) / (t - self._pts_t) if self._pts_prev is not None and t > self._pts_t \
+        drift = (
+            (pts - self._pts_prev) / (t - self._pts_t)
+            if self._pts_prev is not None and t > self._pts_t
             else np.zeros_like(pts)
+        )
         self._pts_prev, self._pts_t = pts.copy(), t
         out = barrier_filter(pts, v_nom[:, : pts.shape[1]], self.barrier, self.fence, active=on, drift=drift)
         self._guard = out.changed
@@ -235,8 +251,9 @@ class World:
     def arrived(self, tol: float) -> np.ndarray:
         """(N,) within ``tol`` of the (adjusted) target and nearly at rest (Bflybots: drive finished),
         or held still by the safety layer for :data:`HELD_AS_ARRIVED_S` (it cannot get closer)."""
-        return (self.driver.arrived(self.state(), self.targets_adjusted, float(tol))
-                | (self._held_s >= HELD_AS_ARRIVED_S))
+        return self.driver.arrived(self.state(), self.targets_adjusted, float(tol)) | (
+            self._held_s >= HELD_AS_ARRIVED_S
+        )
 
     def _update_collisions(self) -> None:
         """A collision event is a pair coming into contact after more than ``_EVENT_GAP_S`` apart."""
@@ -269,9 +286,19 @@ class World:
         return self.driver.rotor_thrust().sum(axis=1)
 
 
-def build_world(kind: str, n: int, initial_positions, arena: ArenaSpec | None = None,
-                sources=(), seed: int = 0, yaws=None, dt: float | None = None,
-                min_separation: float | None = None, safety: bool = True, fence: Fence | None = None) -> World:
+def build_world(
+    kind: str,
+    n: int,
+    initial_positions,
+    arena: ArenaSpec | None = None,
+    sources=(),
+    seed: int = 0,
+    yaws=None,
+    dt: float | None = None,
+    min_separation: float | None = None,
+    safety: bool = True,
+    fence: Fence | None = None,
+) -> World:
     """Build a world of ``n`` robots of ``kind`` at ``initial_positions`` (N, 3), world ENU metres.
 
     Ground and water robots ignore the given z (they stand on the floor / float at their waterline);
@@ -282,6 +309,13 @@ def build_world(kind: str, n: int, initial_positions, arena: ArenaSpec | None = 
     yaw0 = np.zeros(n) if yaws is None else np.asarray(yaws, dtype=float).reshape(n)
     frame = pos.copy()
     frame[:, 2] = cls.frame_z(pos[:, 2])
-    scene = build_scene(kind, n, frame, yaw0, arena or ArenaSpec(), [
-        s if isinstance(s, SourceMarker) else SourceMarker(**s) for s in sources], dt=dt)
+    scene = build_scene(
+        kind,
+        n,
+        frame,
+        yaw0,
+        arena or ArenaSpec(),
+        [s if isinstance(s, SourceMarker) else SourceMarker(**s) for s in sources],
+        dt=dt,
+    )
     return World(scene, yaw0, seed=seed, min_separation=min_separation, safety=safety, fence=fence)

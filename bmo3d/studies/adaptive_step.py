@@ -47,8 +47,10 @@ VARIANTS = (
     Variant("fixed 0.005", BMOConfig(step_size=0.005)),
     Variant("fixed 0.02", BMOConfig(step_size=0.02)),
     Variant("fixed 0.05", BMOConfig(step_size=0.05)),
-    Variant("adaptive, shrink 0.5, no growth", BMOConfig(step_size=0.05, adaptive_step=True, min_step=0.0025,
-                                                         step_shrink=0.5, step_grow=1.0)),
+    Variant(
+        "adaptive, shrink 0.5, no growth",
+        BMOConfig(step_size=0.05, adaptive_step=True, min_step=0.0025, step_shrink=0.5, step_grow=1.0),
+    ),
     Variant("adaptive", ADAPTIVE),
 )
 
@@ -72,8 +74,9 @@ def run_seed(config: BMOConfig, seed: int, iterations: int, n: int = 50, capture
     }
 
 
-def adaptive_step_study(seeds=range(10), iterations: int = 500, *, n: int = 50, capture_radius: float = 0.1,
-                        variants=VARIANTS) -> dict:
+def adaptive_step_study(
+    seeds=range(10), iterations: int = 500, *, n: int = 50, capture_radius: float = 0.1, variants=VARIANTS
+) -> dict:
     """Run every variant on every seed; returns the settings and one summary row per variant name."""
     seeds = [int(s) for s in seeds]
     rows = {}
@@ -90,8 +93,13 @@ def adaptive_step_study(seeds=range(10), iterations: int = 500, *, n: int = 50, 
             "peaks_captured": float(np.mean([r["peaks_captured"] for r in runs])),
             "per_seed": runs,
         }
-    return {"seeds": seeds, "iterations": int(iterations), "n": int(n), "capture_radius": float(capture_radius),
-            "rows": rows}
+    return {
+        "seeds": seeds,
+        "iterations": int(iterations),
+        "n": int(n),
+        "capture_radius": float(capture_radius),
+        "rows": rows,
+    }
 
 
 def format_table(result: dict) -> str:
@@ -103,8 +111,10 @@ def format_table(result: dict) -> str:
         "|---|---:|---:|---:|---:|",
     ]
     for name, r in result["rows"].items():
-        lines.append(f"| {name} | {r['final_distance']:.4f} | {r['capture_iterations']:.1f} "
-                     f"| {r['captured_all']} | {r['peaks_captured']:.1f} |")
+        lines.append(
+            f"| {name} | {r['final_distance']:.4f} | {r['capture_iterations']:.1f} "
+            f"| {r['captured_all']} | {r['peaks_captured']:.1f} |"
+        )
     return "\n".join(lines)
 
 

@@ -17,8 +17,16 @@ from concurrent.futures import ProcessPoolExecutor
 
 #: The built-in missions whose robots have bodies that can touch.
 PHYSICAL_MISSIONS = (
-    "bflybot_one_lamp", "bflybot_two_lamps", "bflybot_red_blue", "bflybot_lamp_circle", "bflybot_lamps_linear",
-    "bflybot_lamps_updown", "waterbot_sources", "waterbot_drift", "quadrotor_sources", "quadrotor_forest_fire",
+    "bflybot_one_lamp",
+    "bflybot_two_lamps",
+    "bflybot_red_blue",
+    "bflybot_lamp_circle",
+    "bflybot_lamps_linear",
+    "bflybot_lamps_updown",
+    "waterbot_sources",
+    "waterbot_drift",
+    "quadrotor_sources",
+    "quadrotor_forest_fire",
 )
 
 
@@ -29,10 +37,19 @@ def run_one(args: tuple[str, int]) -> dict:
     name, seed = args
     s = run_mission(load_mission(name), seed=seed).summary()
     track = s.get("tracking_error_m") or {}
-    return {"mission": name, "seed": seed, "collisions": s["collisions"], "min_separation_m": s["min_separation_m"],
-            "min_separation_required": _required(name), "detected": s.get("sources_detected"),
-            "sources": len(s["sources"]), "success": s.get("success"),
-            "tracking_mean_second_half": track.get("mean_second_half"), "wall_s": s["wall_s"], **_extra(s)}
+    return {
+        "mission": name,
+        "seed": seed,
+        "collisions": s["collisions"],
+        "min_separation_m": s["min_separation_m"],
+        "min_separation_required": _required(name),
+        "detected": s.get("sources_detected"),
+        "sources": len(s["sources"]),
+        "success": s.get("success"),
+        "tracking_mean_second_half": track.get("mean_second_half"),
+        "wall_s": s["wall_s"],
+        **_extra(s),
+    }
 
 
 def _required(name: str) -> float:

@@ -11,5 +11,14 @@ from bmo3d.sweep.core import SweepResult, run_sweep
 from bmo3d.sweep.grid import OPTIMIZE_KEYS, RunSpec, SweepSpec, parse_grid
 from bmo3d.sweep.report import aggregate, load_rows, make_report
 
-__all__ = ["OPTIMIZE_KEYS", "RunSpec", "SweepResult", "SweepSpec", "aggregate", "load_rows", "make_report",
-           "parse_grid", "run_sweep"]
+__all__ = [
+    "OPTIMIZE_KEYS",
+    "RunSpec",
+    "SweepResult",
+    "SweepSpec",
+    "aggregate",
+    "load_rows",
+    "make_report",
+    "parse_grid",
+    "run_sweep",
+]

@@ -37,8 +37,12 @@ def _overhead(engine: str, fresh: bool) -> dict:
     one, one_runs = _sweep(SweepSpec(TINY, {"agents": ["2"]}, 1, 1), 1, engine, fresh)
     many, many_runs = _sweep(SweepSpec(TINY, {"agents": ["2"]}, TINY_RUNS, 1), 1, engine, fresh)
     per_run = (many - one - (many_runs - one_runs)) / (TINY_RUNS - 1)
-    return {"engine": engine, "workers": "fresh per run" if fresh else "reused",
-            "startup_s": round(one - one_runs, 3), "overhead_per_run_ms": round(1000 * per_run, 2)}
+    return {
+        "engine": engine,
+        "workers": "fresh per run" if fresh else "reused",
+        "startup_s": round(one - one_runs, 3),
+        "overhead_per_run_ms": round(1000 * per_run, 2),
+    }
 
 
 def bench_sweep() -> dict:
@@ -47,25 +51,40 @@ def bench_sweep() -> dict:
     throughput = []
     for workers in (1, 2):
         wall, run_s = _sweep(spec, workers, "local")
-        throughput.append({"workers": workers, "runs": MISSION_RUNS, "wall_s": round(wall, 2),
-                           "mean_run_s": round(run_s / MISSION_RUNS, 3),
-                           "runs_per_min": round(60 * MISSION_RUNS / wall, 1)})
+        throughput.append(
+            {
+                "workers": workers,
+                "runs": MISSION_RUNS,
+                "wall_s": round(wall, 2),
+                "mean_run_s": round(run_s / MISSION_RUNS, 3),
+                "runs_per_min": round(60 * MISSION_RUNS / wall, 1),
+            }
+        )
     overhead = [_overhead("local", True), _overhead("local", False)]
     try:
         import ray  # noqa: F401
 
         overhead += [_overhead("ray", True), _overhead("ray", False)]
     except ImportError:
-        overhead.append({"engine": "ray", "workers": "-", "startup_s": None, "overhead_per_run_ms": None,
-                         "note": "ray not installed"})
-    return {"mission": f"{MISSION} --iterations {MISSION_ITERATIONS}", "throughput": throughput,
-            "overhead": overhead}
+        overhead.append(
+            {
+                "engine": "ray",
+                "workers": "-",
+                "startup_s": None,
+                "overhead_per_run_ms": None,
+                "note": "ray not installed",
+            }
+        )
+    return {"mission": f"{MISSION} --iterations {MISSION_ITERATIONS}", "throughput": throughput, "overhead": overhead}
 
 
 def format_table(result: dict) -> str:
-    a = _format(["workers", "runs", "wall (s)", "mean run (s)", "runs/min"],
-                [(t["workers"], t["runs"], t["wall_s"], t["mean_run_s"], t["runs_per_min"])
-                 for t in result["throughput"]])
-    b = _format(["engine", "workers", "start-up (s)", "overhead per run (ms)"],
-                [(o["engine"], o["workers"], o["startup_s"], o["overhead_per_run_ms"]) for o in result["overhead"]])
+    a = _format(
+        ["workers", "runs", "wall (s)", "mean run (s)", "runs/min"],
+        [(t["workers"], t["runs"], t["wall_s"], t["mean_run_s"], t["runs_per_min"]) for t in result["throughput"]],
+    )
+    b = _format(
+        ["engine", "workers", "start-up (s)", "overhead per run (ms)"],
+        [(o["engine"], o["workers"], o["startup_s"], o["overhead_per_run_ms"]) for o in result["overhead"]],
+    )
     return f"local engine, {result['mission']}:\n{a}\n\nengine overhead (near-empty runs, 1 worker):\n{b}"

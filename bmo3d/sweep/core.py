@@ -30,9 +30,17 @@ class SweepResult:
     errors: list[dict] = field(default_factory=list)  # [{key, error}] of the failed runs
 
     def summary(self) -> dict:
-        return {"out": str(self.out), "total": self.total, "ran": self.ran, "skipped": self.skipped,
-                "ok": self.ok, "failed": self.failed, "wall_s": round(self.wall_s, 3),
-                "tables": [str(p) for p in self.tables], "errors": self.errors}
+        return {
+            "out": str(self.out),
+            "total": self.total,
+            "ran": self.ran,
+            "skipped": self.skipped,
+            "ok": self.ok,
+            "failed": self.failed,
+            "wall_s": round(self.wall_s, 3),
+            "tables": [str(p) for p in self.tables],
+            "errors": self.errors,
+        }
 
 
 def default_out(spec: SweepSpec) -> Path:
@@ -46,14 +54,24 @@ def _check_engine(engine: str) -> None:
         try:
             import ray  # noqa: F401
         except ImportError:
-            raise BmoInputError("--engine ray: Ray is not installed; install it with "
-                                "pip install 'bmo3d[ray]'") from None
+            raise BmoInputError(
+                "--engine ray: Ray is not installed; install it with pip install 'bmo3d[ray]'"
+            ) from None
 
 
-def run_sweep(spec: SweepSpec, out: str | Path | None = None, *, workers: int | None = None,
-              engine: str = "local", address: str | None = None, resume: bool = False,
-              retry_failed: bool = False, progress: bool | None = None, fresh: bool = True,
-              fn=execute) -> SweepResult:
+def run_sweep(
+    spec: SweepSpec,
+    out: str | Path | None = None,
+    *,
+    workers: int | None = None,
+    engine: str = "local",
+    address: str | None = None,
+    resume: bool = False,
+    retry_failed: bool = False,
+    progress: bool | None = None,
+    fresh: bool = True,
+    fn=execute,
+) -> SweepResult:
     """Run every run of ``spec`` not yet recorded in ``out``; ``fn`` is the per-run function
     (picklable, module level; :func:`~bmo3d.sweep.task.execute` unless testing). ``fresh``: a new
     worker process for every run (results independent of scheduling); False reuses workers."""
@@ -67,27 +85,39 @@ def run_sweep(spec: SweepSpec, out: str | Path | None = None, *, workers: int | 
     with store.SweepLock(out):
         previous = store.read_spec(out)
         if previous is not None and not resume:
-            raise BmoInputError(f"--out {out}: already holds a sweep; add --resume to finish it, "
-                                "or choose another --out")
+            raise BmoInputError(
+                f"--out {out}: already holds a sweep; add --resume to finish it, or choose another --out"
+            )
         if previous is not None and SweepSpec.from_dict(previous["spec"]).to_dict() != spec.to_dict():
-            raise BmoInputError(f"--resume: {out} was swept with {previous['spec']}, not {spec.to_dict()}; "
-                                "use another --out")
+            raise BmoInputError(
+                f"--resume: {out} was swept with {previous['spec']}, not {spec.to_dict()}; use another --out"
+            )
         runs = spec.runs()
         records = store.read_records(out)
         known = {r.key for r in runs}
         records = {k: v for k, v in records.items() if k in known}
         todo = [r for r in runs if r.key not in records or (retry_failed and records[r.key]["status"] != "ok")]
         n_workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
-        store.write_spec(out, {"spec": spec.to_dict(), "engine": engine, "workers": n_workers,
-                               "address": address, "fresh_process_per_run": fresh, "runs": len(runs),
-                               "started": (previous or {}).get("started", time.strftime("%Y-%m-%dT%H:%M:%S"))})
+        store.write_spec(
+            out,
+            {
+                "spec": spec.to_dict(),
+                "engine": engine,
+                "workers": n_workers,
+                "address": address,
+                "fresh_process_per_run": fresh,
+                "runs": len(runs),
+                "started": (previous or {}).get("started", time.strftime("%Y-%m-%dT%H:%M:%S")),
+            },
+        )
         stems = {r.key: r.stem for r in runs}
         failed_now = 0
         try:
             with Progress(len(todo), f"sweep {spec.label}", enabled=progress) as bar:
                 bar.update(0, f"failed 0, remaining {len(todo)}")
                 for done, (task, record) in enumerate(
-                        run_engine(engine, [r.as_task() for r in todo], n_workers, address, fn, fresh), 1):
+                    run_engine(engine, [r.as_task() for r in todo], n_workers, address, fn, fresh), 1
+                ):
                     store.write_record(out, stems[task["key"]], record)
                     records[task["key"]] = record
                     failed_now += record["status"] != "ok"
@@ -95,6 +125,14 @@ def run_sweep(spec: SweepSpec, out: str | Path | None = None, *, workers: int | 
         finally:  # also on Ctrl-C: the table holds what is done, and --resume runs the rest
             tables = store.write_table(out, records.values())
     failed = [r for r in records.values() if r["status"] != "ok"]
-    return SweepResult(out, len(runs), len(todo), len(runs) - len(todo), len(records) - len(failed), len(failed),
-                       time.perf_counter() - start, tables,
-                       [{"key": r["key"], "error": r["error"]} for r in sorted(failed, key=lambda r: r["run_id"])])
+    return SweepResult(
+        out,
+        len(runs),
+        len(todo),
+        len(runs) - len(todo),
+        len(records) - len(failed),
+        len(failed),
+        time.perf_counter() - start,
+        tables,
+        [{"key": r["key"], "error": r["error"]} for r in sorted(failed, key=lambda r: r["run_id"])],
+    )

@@ -158,16 +158,26 @@ def run_ray(tasks: list[dict], workers: int, address: str | None = None, fn=exec
     except ImportError:
         raise BmoInputError("--engine ray: Ray is not installed; install it with pip install 'bmo3d[ray]'") from None
     # workers import bmo3d: make this checkout importable on a local Ray, and keep it for a cluster
-    runtime_env = {"env_vars": {"PYTHONPATH": _package_root() + os.pathsep + os.environ.get("PYTHONPATH", ""),
-                                "OMP_NUM_THREADS": "1"}}
+    runtime_env = {
+        "env_vars": {
+            "PYTHONPATH": _package_root() + os.pathsep + os.environ.get("PYTHONPATH", ""),
+            "OMP_NUM_THREADS": "1",
+        }
+    }
     started = False
     if not ray.is_initialized():
         try:
             if address:
                 ray.init(address=address, runtime_env=runtime_env, log_to_driver=False, logging_level="ERROR")
             else:
-                _init_local_ray(ray, num_cpus=workers, log_to_driver=False, logging_level="ERROR",
-                                object_store_memory=128 * 1024 ** 2, runtime_env=runtime_env)
+                _init_local_ray(
+                    ray,
+                    num_cpus=workers,
+                    log_to_driver=False,
+                    logging_level="ERROR",
+                    object_store_memory=128 * 1024**2,
+                    runtime_env=runtime_env,
+                )
         except (ConnectionError, RuntimeError, ValueError) as exc:
             where = f"--address {address}: cannot connect to Ray" if address else "--engine ray: cannot start Ray"
             raise BmoInputError(f"{where}: {exc}".replace("\n", " ")) from None
@@ -195,8 +205,9 @@ def run_ray(tasks: list[dict], workers: int, address: str | None = None, fn=exec
             ray.shutdown()
 
 
-def run_engine(engine: str, tasks: list[dict], workers: int, address: str | None = None, fn=execute,
-               fresh: bool = True):
+def run_engine(
+    engine: str, tasks: list[dict], workers: int, address: str | None = None, fn=execute, fresh: bool = True
+):
     if engine == "local":
         if address:
             raise BmoInputError("--address: only for --engine ray")

@@ -19,18 +19,26 @@ from bmo3d.errors import BmoInputError
 
 OPTIMIZE_PREFIX = "optimize:"
 
+
 #: Grid keys of an ``optimize:FIELD`` sweep: the keyword arguments of :func:`bmo3d.optimize.optimize`.
 def _bmo_keys() -> dict[str, type]:
     """The BMO parameters, as declared by :class:`bmo3d.planner.BMOConfig` (``float | None`` -> float)."""
     from bmo3d.planner import BMOConfig
 
     hints = typing.get_type_hints(BMOConfig)
-    return {f.name: next(a for a in typing.get_args(hints[f.name]) or (hints[f.name],) if a is not type(None))
-            for f in dataclasses.fields(BMOConfig)}
+    return {
+        f.name: next(a for a in typing.get_args(hints[f.name]) or (hints[f.name],) if a is not type(None))
+        for f in dataclasses.fields(BMOConfig)
+    }
 
 
 OPTIMIZE_KEYS: dict[str, type] = {
-    "agents": int, "iterations": int, "dim": int, "algorithm": str, "capture_radius": float, **_bmo_keys(),
+    "agents": int,
+    "iterations": int,
+    "dim": int,
+    "algorithm": str,
+    "capture_radius": float,
+    **_bmo_keys(),
 }
 
 
@@ -105,8 +113,14 @@ class RunSpec:
         return hashlib.sha1(self.key.encode()).hexdigest()[:16]
 
     def as_task(self) -> dict:
-        return {"run_id": self.run_id, "target": self.target, "params": dict(self.params), "seed": self.seed,
-                "iterations": self.iterations, "key": self.key}
+        return {
+            "run_id": self.run_id,
+            "target": self.target,
+            "params": dict(self.params),
+            "seed": self.seed,
+            "iterations": self.iterations,
+            "key": self.key,
+        }
 
 
 @dataclass
@@ -125,7 +139,7 @@ class SweepSpec:
     @property
     def label(self) -> str:
         if self.is_optimize:
-            return "optimize-" + self.target[len(OPTIMIZE_PREFIX):]
+            return "optimize-" + self.target[len(OPTIMIZE_PREFIX) :]
         return Path(self.target).stem
 
     def runs(self) -> list[RunSpec]:
@@ -134,17 +148,17 @@ class SweepSpec:
         out = []
         for combo in combos:
             for seed in range(self.seeds):
-                out.append(RunSpec(len(out), self.target, tuple(zip(keys, combo)), seed, self.iterations))
+                out.append(RunSpec(len(out), self.target, tuple(zip(keys, combo, strict=True)), seed, self.iterations))
         return out
 
     def to_dict(self) -> dict:
         return {"target": self.target, "grid": self.grid, "seeds": self.seeds, "iterations": self.iterations}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "SweepSpec":
+    def from_dict(cls, d: dict) -> SweepSpec:
         return cls(d["target"], {k: list(v) for k, v in d["grid"].items()}, int(d["seeds"]), d.get("iterations"))
 
-    def resolved(self) -> "SweepSpec":
+    def resolved(self) -> SweepSpec:
         """Checked, with a mission file as an absolute path (workers may run elsewhere); raises
         :class:`BmoInputError` for a bad target, seed count or grid key (a key none of whose values load)."""
         if self.seeds < 1:
@@ -154,12 +168,13 @@ class SweepSpec:
         if self.is_optimize:
             from bmo3d.fields.registry import get_entry
 
-            name = self.target[len(OPTIMIZE_PREFIX):]
+            name = self.target[len(OPTIMIZE_PREFIX) :]
             get_entry(name)  # unknown field -> BmoInputError listing the known ones
             for k in self.grid:
                 if k not in OPTIMIZE_KEYS:
-                    raise BmoInputError(f"--grid {k}: not a parameter of optimize; expected one of "
-                                        f"{', '.join(OPTIMIZE_KEYS)}")
+                    raise BmoInputError(
+                        f"--grid {k}: not a parameter of optimize; expected one of {', '.join(OPTIMIZE_KEYS)}"
+                    )
             return SweepSpec(self.target, self.grid, self.seeds, self.iterations)
         from bmo3d.mission import load_mission, resolve_mission_path
 

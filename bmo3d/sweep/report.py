@@ -78,10 +78,11 @@ def aggregate(rows: list[dict], grid: dict[str, list[str]], metric: str, by: lis
     keys = list(by if by is not None else grid)
     out = []
     for combo in itertools.product(*(grid[k] for k in keys)):
-        want = {f"set.{k}": parse_value(v) for k, v in zip(keys, combo)}
+        want = {f"set.{k}": parse_value(v) for k, v in zip(keys, combo, strict=True)}
         sel = [r for r in rows if r["status"] == "ok" and all(r.get(c) == v for c, v in want.items())]
         values = [x for x in (_num(r.get(metric)) for r in sel) if x is not None]
-        out.append({**dict(zip(keys, (parse_value(v) for v in combo))), **_stats(values), "runs": len(sel)})
+        row = dict(zip(keys, (parse_value(v) for v in combo), strict=True))
+        out.append({**row, **_stats(values), "runs": len(sel)})
     return out
 
 
@@ -104,7 +105,7 @@ def _plot(rows, grid, metric) -> bytes:
             ax.legend(fontsize=7)
         ax.set_xlabel("seed")
         ax.set_ylabel(metric)
-    for ax, p in zip(axes[0], keys):
+    for ax, p in zip(axes[0], keys, strict=False):  # no keys: one axis, no columns
         xs = [parse_value(v) for v in grid.get(p, [""])]
         numeric = all(_num(x) is not None and not isinstance(x, bool) for x in xs)
         pos = xs if numeric else list(range(len(xs)))
@@ -113,15 +114,24 @@ def _plot(rows, grid, metric) -> bytes:
         series = [()] if n_series > MAX_SERIES or not others else list(itertools.product(*(grid[k] for k in others)))
         for combo in series:
             by = [p] + (others if combo else [])
-            agg = [a for a in aggregate(rows, grid, metric, by) if all(str(a[k]) == str(parse_value(v))
-                                                                       for k, v in zip(others, combo))]
+            agg = [
+                a
+                for a in aggregate(rows, grid, metric, by)
+                if all(str(a[k]) == str(parse_value(v)) for k, v in zip(others, combo, strict=True))
+            ]
             ys = [a["mean"] for a in agg]
             es = [a["std"] or 0.0 for a in agg]
-            pts = [(x, y, e) for x, y, e in zip(pos, ys, es) if y is not None]
+            pts = [(x, y, e) for x, y, e in zip(pos, ys, es, strict=True) if y is not None]
             if pts:
-                label = ", ".join(f"{k}={v}" for k, v in zip(others, combo)) or None
-                ax.errorbar([q[0] for q in pts], [q[1] for q in pts], yerr=[q[2] for q in pts], marker="o",
-                            capsize=3, label=label)
+                label = ", ".join(f"{k}={v}" for k, v in zip(others, combo, strict=True)) or None
+                ax.errorbar(
+                    [q[0] for q in pts],
+                    [q[1] for q in pts],
+                    yerr=[q[2] for q in pts],
+                    marker="o",
+                    capsize=3,
+                    label=label,
+                )
         if not numeric:
             ax.set_xticks(pos, [str(x) for x in xs])
         ax.set_xlabel(p)
@@ -161,12 +171,25 @@ def report_data(folder: str | Path, metrics: list[str] | None = None) -> dict:
         raise BmoInputError(f"--metrics {unknown[0]}: not a column of {folder}; columns: {', '.join(columns)}")
     failed = [{"run_key": r["run_key"], "error": r["error"]} for r in rows if r["status"] != "ok"]
     codes = sorted({r.get("code") for r in rows if r.get("code")})
-    return {"folder": str(folder), "spec": info["spec"], "runs": len(rows), "expected": info.get("runs"),
-            "failed": failed, "code": codes, "metrics": {m: aggregate(rows, grid, m) for m in chosen}, "_rows": rows}
+    return {
+        "folder": str(folder),
+        "spec": info["spec"],
+        "runs": len(rows),
+        "expected": info.get("runs"),
+        "failed": failed,
+        "code": codes,
+        "metrics": {m: aggregate(rows, grid, m) for m in chosen},
+        "_rows": rows,
+    }
 
 
-def make_report(folder: str | Path, out: str | Path | None = None, *, png_dir: str | Path | None = None,
-                metrics: list[str] | None = None) -> Path:
+def make_report(
+    folder: str | Path,
+    out: str | Path | None = None,
+    *,
+    png_dir: str | Path | None = None,
+    metrics: list[str] | None = None,
+) -> Path:
     """Write the HTML report of the sweep in ``folder`` (default ``folder/report.html``); returns its path.
     With ``png_dir`` every plot is also saved there as ``<metric>.png``."""
     folder = Path(folder)
@@ -175,23 +198,33 @@ def make_report(folder: str | Path, out: str | Path | None = None, *, png_dir: s
     out = Path(out) if out is not None else folder / "report.html"
     if png_dir is not None:
         Path(png_dir).mkdir(parents=True, exist_ok=True)
-    parts = [f"<h1>Sweep of {html.escape(Path(spec['target']).name)}</h1>",
-             f"<p>grid: {html.escape(str(grid))}; seeds 0..{spec['seeds'] - 1}; iterations "
-             f"{spec['iterations'] or 'the default'}; {data['runs']} of {data['expected']} runs recorded, "
-             f"{len(data['failed'])} failed.</p>"]
+    parts = [
+        f"<h1>Sweep of {html.escape(Path(spec['target']).name)}</h1>",
+        f"<p>grid: {html.escape(str(grid))}; seeds 0..{spec['seeds'] - 1}; iterations "
+        f"{spec['iterations'] or 'the default'}; {data['runs']} of {data['expected']} runs recorded, "
+        f"{len(data['failed'])} failed.</p>",
+    ]
     if len(data["code"]) > 1:
-        parts.append(f"<p><b>Warning:</b> the runs were made with {len(data['code'])} versions of the code "
-                     f"({', '.join(data['code'])}; column <code>code</code>): compare with care.</p>")
+        parts.append(
+            f"<p><b>Warning:</b> the runs were made with {len(data['code'])} versions of the code "
+            f"({', '.join(data['code'])}; column <code>code</code>): compare with care.</p>"
+        )
     if data["failed"]:
         parts.append("<h2>Failed runs</h2>" + _html_table(data["failed"]))
     for metric, agg in data["metrics"].items():
         png = _plot(rows, grid, metric)
         if png_dir is not None:
             (Path(png_dir) / f"{metric}.png").write_bytes(png)
-        parts.append(f"<h2>{html.escape(metric)}</h2><img src='data:image/png;base64,"
-                     f"{base64.b64encode(png).decode()}' alt='{html.escape(metric)}'>" + _html_table(agg))
-    style = ("body{font-family:sans-serif;max-width:1200px;margin:2em auto}table{border-collapse:collapse;"
-             "margin:.5em 0 2em}td,th{border:1px solid #ccc;padding:2px 8px;font-size:13px;text-align:right}")
-    out.write_text(f"<!doctype html><html><head><meta charset='utf-8'><title>bmo3d sweep report</title>"
-                   f"<style>{style}</style></head><body>{''.join(parts)}</body></html>")
+        parts.append(
+            f"<h2>{html.escape(metric)}</h2><img src='data:image/png;base64,"
+            f"{base64.b64encode(png).decode()}' alt='{html.escape(metric)}'>" + _html_table(agg)
+        )
+    style = (
+        "body{font-family:sans-serif;max-width:1200px;margin:2em auto}table{border-collapse:collapse;"
+        "margin:.5em 0 2em}td,th{border:1px solid #ccc;padding:2px 8px;font-size:13px;text-align:right}"
+    )
+    out.write_text(
+        f"<!doctype html><html><head><meta charset='utf-8'><title>bmo3d sweep report</title>"
+        f"<style>{style}</style></head><body>{''.join(parts)}</body></html>"
+    )
     return out

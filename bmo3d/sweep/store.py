@@ -58,8 +58,10 @@ class SweepLock:
                 if host == socket.gethostname() and pid != os.getpid() and not _pid_alive(pid):
                     self.path.unlink(missing_ok=True)  # stale: its sweep is gone
                     continue
-                raise BmoInputError(f"--out {self.path.parent}: another sweep (PID {pid} on {host}) is writing "
-                                    f"here; wait for it to finish, or remove {self.path} if it is gone") from None
+                raise BmoInputError(
+                    f"--out {self.path.parent}: another sweep (PID {pid} on {host}) is writing "
+                    f"here; wait for it to finish, or remove {self.path} if it is gone"
+                ) from None
             with os.fdopen(fd, "w") as f:
                 f.write(me)
             self.held = True
@@ -142,8 +144,9 @@ def _parquet(path: Path, columns: list[str], rows: list[dict]) -> bool:
         try:
             arrays[c] = pa.array(values)
         except (pa.ArrowInvalid, pa.ArrowTypeError):  # mixed kinds in one column: keep them as text
-            arrays[c] = pa.array([None if v is None else json.dumps(v) if not isinstance(v, str) else v
-                                  for v in values])
+            arrays[c] = pa.array(
+                [None if v is None else json.dumps(v) if not isinstance(v, str) else v for v in values]
+            )
     pq.write_table(pa.table(arrays), path)
     return True
 
@@ -158,8 +161,9 @@ def write_table(folder: Path, records) -> list[Path]:
         w = csv.DictWriter(f, fieldnames=columns, restval="", extrasaction="ignore")
         w.writeheader()
         for r in rows:
-            w.writerow({k: ("" if v is None else json.dumps(v) if isinstance(v, (list, dict)) else v)
-                        for k, v in r.items()})
+            w.writerow(
+                {k: ("" if v is None else json.dumps(v) if isinstance(v, (list, dict)) else v) for k, v in r.items()}
+            )
     os.replace(tmp, csv_path)
     written = [csv_path]
     pq_path = folder / "results.parquet"

@@ -62,7 +62,7 @@ def run_once(task: dict) -> dict:
         kwargs = {k: _typed(k, v) for k, v in params.items()}
         if task.get("iterations") is not None:
             kwargs.setdefault("iterations", int(task["iterations"]))
-        return optimize(target[len(OPTIMIZE_PREFIX):], seed=seed, **kwargs).summary
+        return optimize(target[len(OPTIMIZE_PREFIX) :], seed=seed, **kwargs).summary
     from bmo3d.mission import load_mission
     from bmo3d.sim.runner import run_mission
 
@@ -86,8 +86,13 @@ def execute(task: dict) -> dict:
         result, status = None, "failed"
         error = f"{type(exc).__name__}: {exc}".replace("\n", " ")
         tb = traceback.format_exc(limit=-8)
-    record.update(status=status, error=error, run_wall_s=round(time.perf_counter() - start, 4),
-                  worker=f"{socket.gethostname()}:{os.getpid()}", result=result)
+    record.update(
+        status=status,
+        error=error,
+        run_wall_s=round(time.perf_counter() - start, 4),
+        worker=f"{socket.gethostname()}:{os.getpid()}",
+        result=result,
+    )
     if tb:
         record["traceback"] = tb
     return record
@@ -95,8 +100,14 @@ def execute(task: dict) -> dict:
 
 def died_record(task: dict, message: str) -> dict:
     """The record of a run whose worker process died (or whose Ray task was lost)."""
-    return {**{k: task[k] for k in ("run_id", "key", "params", "seed")}, "status": "failed",
-            "error": message, "run_wall_s": None, "worker": None, "result": None}
+    return {
+        **{k: task[k] for k in ("run_id", "key", "params", "seed")},
+        "status": "failed",
+        "error": message,
+        "run_wall_s": None,
+        "worker": None,
+        "result": None,
+    }
 
 
 def flatten(obj, prefix: str = "") -> dict:
@@ -117,9 +128,15 @@ def flatten(obj, prefix: str = "") -> dict:
 
 def record_row(record: dict) -> dict:
     """One table row: run id and key, seed, status, error, wall time, ``set.<key>`` parameters, metrics."""
-    row = {"run_id": record["run_id"], "run_key": record["key"], "seed": record["seed"],
-           "status": record["status"], "error": record["error"], "run_wall_s": record["run_wall_s"],
-           "code": record.get("code")}
+    row = {
+        "run_id": record["run_id"],
+        "run_key": record["key"],
+        "seed": record["seed"],
+        "status": record["status"],
+        "error": record["error"],
+        "run_wall_s": record["run_wall_s"],
+        "code": record.get("code"),
+    }
     for k, v in record["params"].items():
         row[f"set.{k}"] = parse_value(v)
     for k, v in flatten(record["result"] or {}).items():

@@ -25,8 +25,14 @@ from bmo3d.viewer._server import make_server, stop_server
 from bmo3d.viewer.scene import SceneOptions, SceneSync
 
 CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--no-sandbox", "--disable-background-networking", "--disable-component-update",
-                 "--disable-sync", "--no-first-run", "--disable-gpu"]
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-gpu",
+]
 
 
 def _robot_world(kind: str, n: int):
@@ -65,9 +71,14 @@ def frame_cost(n: int, kind: str = "bflybot", frames: int = 40, fps_cap: float =
             server.flush()
             times.append(time.perf_counter() - t0)
         ms = 1e3 * float(np.median(times[3:]))
-        return {"agents": n, "kind": kind, "geoms_per_robot": len(scene.robot_nodes),
-                "scene_nodes": len(scene.robot_nodes) + len(scene.static_nodes) + len(scene.moving_nodes) + 3,
-                "ms_per_frame": round(ms, 3), "updates_per_s": round(min(fps_cap, 1e3 / ms), 1)}
+        return {
+            "agents": n,
+            "kind": kind,
+            "geoms_per_robot": len(scene.robot_nodes),
+            "scene_nodes": len(scene.robot_nodes) + len(scene.static_nodes) + len(scene.moving_nodes) + 3,
+            "ms_per_frame": round(ms, 3),
+            "updates_per_s": round(min(fps_cap, 1e3 / ms), 1),
+        }
     finally:
         stop_server(server)
 
@@ -96,12 +107,19 @@ def sim_speed(n: int = 1000, seconds: float = 6.0, browser: bool = True) -> dict
             from playwright.sync_api import sync_playwright
 
             with sync_playwright() as p, tempfile.TemporaryDirectory() as profile:
-                ctx = p.chromium.launch_persistent_context(profile, executable_path=CHROMIUM, args=CHROMIUM_ARGS,
-                                                           headless=True, viewport={"width": 800, "height": 600})
+                ctx = p.chromium.launch_persistent_context(
+                    profile,
+                    executable_path=CHROMIUM,
+                    args=CHROMIUM_ARGS,
+                    headless=True,
+                    viewport={"width": 800, "height": 600},
+                )
                 page = ctx.new_page()
                 page.goto(viewer.url)
-                page.wait_for_function("() => window.__viserMutable && "
-                                       "window.__viserMutable.nodeRefFromName['/robots/geom_0']", timeout=60_000)
+                page.wait_for_function(
+                    "() => window.__viserMutable && window.__viserMutable.nodeRefFromName['/robots/geom_0']",
+                    timeout=60_000,
+                )
                 out["iterations_per_s_browser"], out["push_hz_browser"] = measure(viewer)
                 ctx.close()
         else:
@@ -111,35 +129,50 @@ def sim_speed(n: int = 1000, seconds: float = 6.0, browser: bool = True) -> dict
     a, b = out["iterations_per_s_no_browser"], out.get("iterations_per_s_browser")
     out["slowdown_pct"] = None if not b else round(100 * (1 - b / a), 1)
     out["slowdown_pushing_pct"] = round(100 * (1 - out["iterations_per_s_pushing"] / a), 1)
-    for k in ("iterations_per_s_no_browser", "iterations_per_s_pushing", "push_hz_pushing",
-              "iterations_per_s_browser", "push_hz_browser"):
+    for k in (
+        "iterations_per_s_no_browser",
+        "iterations_per_s_pushing",
+        "push_hz_pushing",
+        "iterations_per_s_browser",
+        "push_hz_browser",
+    ):
         if out.get(k) is not None:
             out[k] = round(out[k], 1)
     return out
 
 
-def bench_viewer(counts=(100, 1000, 5000), kind: str = "bflybot", sim_agents: int = 1000,
-                 browser: bool = True) -> dict:
+def bench_viewer(counts=(100, 1000, 5000), kind: str = "bflybot", sim_agents: int = 1000, browser: bool = True) -> dict:
     """``{"frames": [per-count dicts], "sim": {...}}``; see the module docstring."""
-    return {"frames": [frame_cost(int(n), kind) for n in counts],
-            "sim": sim_speed(sim_agents, browser=browser)}
+    return {"frames": [frame_cost(int(n), kind) for n in counts], "sim": sim_speed(sim_agents, browser=browser)}
 
 
 def format_table(result: dict) -> str:
     rows = [("agents", "geoms/robot", "scene nodes", "Python ms/frame", "updates/s (cap 30)")]
-    rows += [(f"{r['agents']:,}", r["geoms_per_robot"], r["scene_nodes"], f"{r['ms_per_frame']:.2f}",
-              f"{r['updates_per_s']:.0f}") for r in result["frames"]]
+    rows += [
+        (
+            f"{r['agents']:,}",
+            r["geoms_per_robot"],
+            r["scene_nodes"],
+            f"{r['ms_per_frame']:.2f}",
+            f"{r['updates_per_s']:.0f}",
+        )
+        for r in result["frames"]
+    ]
     w = [max(len(str(r[i])) for r in rows) for i in range(len(rows[0]))]
     lines = ["  ".join(str(c).rjust(w[i]) for i, c in enumerate(r)) for r in rows]
     lines.insert(1, "  ".join("-" * x for x in w))
     s = result["sim"]
     b = s.get("iterations_per_s_browser")
-    lines += ["", f"simulation, {s['agents']:,} agents (stand-in), iterations/s:",
-              f"  not drawing                       {s['iterations_per_s_no_browser']}",
-              f"  drawing at {s['push_hz_pushing']:.0f} Hz, no browser        {s['iterations_per_s_pushing']}"
-              f"  ({s['slowdown_pushing_pct']}% slower)",
-              f"  headless Chromium on this machine {b} ({s['slowdown_pct']}% slower, {s.get('push_hz_browser')} updates/s)"
-              if b else "  (no Chromium: browser not measured)"]
+    lines += [
+        "",
+        f"simulation, {s['agents']:,} agents (stand-in), iterations/s:",
+        f"  not drawing                       {s['iterations_per_s_no_browser']}",
+        f"  drawing at {s['push_hz_pushing']:.0f} Hz, no browser        {s['iterations_per_s_pushing']}"
+        f"  ({s['slowdown_pushing_pct']}% slower)",
+        f"  headless Chromium on this machine {b} ({s['slowdown_pct']}% slower, {s.get('push_hz_browser')} updates/s)"
+        if b
+        else "  (no Chromium: browser not measured)",
+    ]
     return "\n".join(lines)
 
 

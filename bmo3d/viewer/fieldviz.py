@@ -2,7 +2,8 @@
 
 A 2-D field is a heat map (an image) lying on the ground or sea plane; a 3-D field searched at one
 altitude (``mission.vehicles.altitude``, quadrotors) is a heat map of that horizontal slice, also
-drawn on the ground; any other 3-D field is a coloured point cloud of its strongest samples; a field on a sphere (one with ``center`` and ``radius`` attributes, or
+drawn on the ground; any other 3-D field is a coloured point cloud of its strongest samples; a
+field on a sphere (one with ``center`` and ``radius`` attributes, or
 ``geometry == "sphere"``) is a coloured globe. Sources are small spheres with a detection circle each,
 following ``sim.sources()`` as they move.
 
@@ -21,13 +22,26 @@ import viser
 from bmo3d.viewer.geoms import _uv_sphere
 
 # Colour maps as a few stops, linearly interpolated: viridis for the field, plasma for UV.
-VIRIDIS = np.array([(68, 1, 84), (71, 44, 122), (59, 81, 139), (44, 113, 142), (33, 144, 141),
-                    (39, 173, 129), (92, 200, 99), (170, 220, 50), (253, 231, 37)], dtype=float)
+VIRIDIS = np.array(
+    [
+        (68, 1, 84),
+        (71, 44, 122),
+        (59, 81, 139),
+        (44, 113, 142),
+        (33, 144, 141),
+        (39, 173, 129),
+        (92, 200, 99),
+        (170, 220, 50),
+        (253, 231, 37),
+    ],
+    dtype=float,
+)
 PLASMA = np.array([(13, 8, 135), (126, 3, 168), (204, 71, 120), (248, 149, 64), (240, 249, 33)], dtype=float)
 
 
-def colormap(values: np.ndarray, stops: np.ndarray = VIRIDIS, lo: float | None = None,
-             hi: float | None = None) -> np.ndarray:
+def colormap(
+    values: np.ndarray, stops: np.ndarray = VIRIDIS, lo: float | None = None, hi: float | None = None
+) -> np.ndarray:
     """``values`` (...,) to uint8 RGB (..., 3), scaled from ``lo`` to ``hi`` (default: their range)."""
     v = np.asarray(values, dtype=float)
     lo = float(np.nanmin(v)) if lo is None else lo
@@ -76,8 +90,9 @@ class FieldView:
     simulated time moves (a static field is drawn once).
     """
 
-    def __init__(self, scene: viser.SceneApi, sim, ground_z: float = 0.0, resolution: int = 128,
-                 refresh_s: float = 0.5):
+    def __init__(
+        self, scene: viser.SceneApi, sim, ground_z: float = 0.0, resolution: int = 128, refresh_s: float = 0.5
+    ):
         self.scene, self.sim, self.ground_z = scene, sim, ground_z
         self.resolution, self.refresh_s = resolution, refresh_s
         self.field = sim.field
@@ -132,9 +147,16 @@ class FieldView:
             img = colormap(vals)  # (n, n, 3); row i is y_i: viser's image plane puts row 0 at -y
             if self.node is None:
                 self.node = self.scene.add_image(
-                    "/field/heatmap", img, float(hi[0] - lo[0]), float(hi[1] - lo[1]), format="png",
+                    "/field/heatmap",
+                    img,
+                    float(hi[0] - lo[0]),
+                    float(hi[1] - lo[1]),
+                    format="png",
                     position=(float(lo[0] + hi[0]) / 2, float(lo[1] + hi[1]) / 2, self.ground_z + 0.002),
-                    cast_shadow=False, receive_shadow=False, visible=self.visible)
+                    cast_shadow=False,
+                    receive_shadow=False,
+                    visible=self.visible,
+                )
             else:
                 self.node.image = img
         elif kind == "cloud":
@@ -148,18 +170,30 @@ class FieldView:
             cols = colormap(vals[keep], lo=lo_v + 0.2 * (hi_v - lo_v), hi=hi_v)
             span = float(np.max(where.max(0) - where.min(0)))
             if self.node is None:
-                self.node = self.scene.add_point_cloud("/field/cloud", pts, cols, point_size=span / 100,
-                                                       point_shape="circle", point_shading="flat",
-                                                       visible=self.visible)
+                self.node = self.scene.add_point_cloud(
+                    "/field/cloud",
+                    pts,
+                    cols,
+                    point_size=span / 100,
+                    point_shape="circle",
+                    point_shading="flat",
+                    visible=self.visible,
+                )
             else:
                 self.node.points, self.node.colors = pts, cols
         else:
             cols = colormap(vals)
             r = float(np.linalg.norm(where[0] - where.mean(0))) if len(where) > 1 else 1.0
             if self.node is None:
-                self.node = self.scene.add_point_cloud("/field/globe", where.astype(np.float32), cols,
-                                                       point_size=r * 0.03, point_shape="circle",
-                                                       point_shading="flat", visible=self.visible)
+                self.node = self.scene.add_point_cloud(
+                    "/field/globe",
+                    where.astype(np.float32),
+                    cols,
+                    point_size=r * 0.03,
+                    point_shape="circle",
+                    point_shading="flat",
+                    visible=self.visible,
+                )
             else:
                 self.node.colors = cols
 
@@ -191,10 +225,18 @@ class FieldView:
         r = self.detection_radius
         v, f = _uv_sphere(0.15 * r, 0.15 * r, 0.15 * r)
         self._sources = self.scene.add_batched_meshes_simple(
-            "/sources/markers", v, f, np.tile([1.0, 0, 0, 0], (len(p), 1)), p.astype(np.float32),
-            batched_colors=(255, 60, 40), lod="off", cast_shadow=False)
-        self._rings = self.scene.add_line_segments("/sources/rings", self._ring_points(p), (255, 90, 60),
-                                                   thickness=0.04 * r)
+            "/sources/markers",
+            v,
+            f,
+            np.tile([1.0, 0, 0, 0], (len(p), 1)),
+            p.astype(np.float32),
+            batched_colors=(255, 60, 40),
+            lod="off",
+            cast_shadow=False,
+        )
+        self._rings = self.scene.add_line_segments(
+            "/sources/rings", self._ring_points(p), (255, 90, 60), thickness=0.04 * r
+        )
         self._src_pos = p
 
     def update(self) -> None:
@@ -206,11 +248,15 @@ class FieldView:
                 self._sources.batched_positions = p.astype(np.float32)
                 self._rings.points = self._ring_points(p)
                 self._src_pos = p
-        if self.node is not None and self.visible and t != self._last_t and time.monotonic() - self._last_wall > self.refresh_s:
+        if (
+            self.node is not None
+            and self.visible
+            and t != self._last_t
+            and time.monotonic() - self._last_wall > self.refresh_s
+        ):
             if getattr(self.field, "static", False):
                 return
             self._draw(t)
-
 
     def _ring_points(self, p: np.ndarray) -> np.ndarray:
         """Detection circles: on the floor under each source (detection is horizontal distance)."""

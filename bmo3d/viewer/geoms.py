@@ -20,8 +20,16 @@ DEFAULT_RGBA = np.array([0.5, 0.5, 0.5, 1.0], dtype=np.float32)
 #: Geom types drawn (SDF, flex and skin geoms are not).
 DRAWN_TYPES = {
     int(t)
-    for t in (G.mjGEOM_PLANE, G.mjGEOM_HFIELD, G.mjGEOM_SPHERE, G.mjGEOM_CAPSULE, G.mjGEOM_ELLIPSOID,
-              G.mjGEOM_CYLINDER, G.mjGEOM_BOX, G.mjGEOM_MESH)
+    for t in (
+        G.mjGEOM_PLANE,
+        G.mjGEOM_HFIELD,
+        G.mjGEOM_SPHERE,
+        G.mjGEOM_CAPSULE,
+        G.mjGEOM_ELLIPSOID,
+        G.mjGEOM_CYLINDER,
+        G.mjGEOM_BOX,
+        G.mjGEOM_MESH,
+    )
 }
 
 #: Geom groups drawn by default (MuJoCo's own viewer shows groups 0-2; 3+ are usually collision).

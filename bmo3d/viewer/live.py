@@ -29,9 +29,17 @@ from bmo3d.viewer.scene import SceneOptions, SceneSync
 class LiveViewer:
     """``LiveViewer(sim, host, port).start()``; ``url``; ``stop()``. Safe to drive from tests."""
 
-    def __init__(self, sim, host: str = "127.0.0.1", port: int = 8080, fps: float = 30.0,
-                 label: str = "bmo3d", seed: int | None = None, options: SceneOptions | None = None,
-                 push_without_clients: bool = False):
+    def __init__(
+        self,
+        sim,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        fps: float = 30.0,
+        label: str = "bmo3d",
+        seed: int | None = None,
+        options: SceneOptions | None = None,
+        push_without_clients: bool = False,
+    ):
         self.sim, self.fps = sim, float(fps)
         self.push_without_clients = push_without_clients
         self.server = make_server(host, port, label)
@@ -56,14 +64,21 @@ class LiveViewer:
         self.error: BaseException | None = None
         mission = getattr(sim, "mission", None)
         self.panel = Panel(
-            self.server.gui, self, seed=int(getattr(sim, "seed", 0) or 0) if seed is None else seed,
+            self.server.gui,
+            self,
+            seed=int(getattr(sim, "seed", 0) or 0) if seed is None else seed,
             step_size=float(getattr(getattr(mission, "bmo", None), "step_size", 0.0) or 0.0),
             count=int(getattr(getattr(mission, "vehicles", None), "count", 0) or sim.world.n),
-            trails=self.options.trails, arrows=self.options.arrows, show_field=self.options.field)
+            trails=self.options.trails,
+            arrows=self.options.arrows,
+            show_field=self.options.field,
+        )
         if hasattr(sim, "on_physics"):  # draw and pace inside long iterations, from the sim thread
             sim.on_physics = self._on_physics
-        self._threads = [threading.Thread(target=self._guard(self._sim_loop), name="bmo3d-sim", daemon=True),
-                         threading.Thread(target=self._guard(self._push_loop), name="bmo3d-push", daemon=True)]
+        self._threads = [
+            threading.Thread(target=self._guard(self._sim_loop), name="bmo3d-sim", daemon=True),
+            threading.Thread(target=self._guard(self._push_loop), name="bmo3d-push", daemon=True),
+        ]
 
     # -- lifecycle ---------------------------------------------------------------------------
     @property
@@ -101,6 +116,7 @@ class LiveViewer:
             except BaseException as exc:  # surface a crash to wait(), do not die silently
                 self.error = exc
                 self._stop.set()
+
         return run
 
     def _frame_camera(self) -> None:
@@ -240,9 +256,14 @@ class LiveViewer:
                 self._push_frame()
             if t0 - last_panel > 0.5:
                 last_panel = t0
-                self.panel.refresh(iteration=int(self.sim.iteration), sim_time=float(self.sim.time),
-                                   playing=self.playing, metrics=self.metrics, history=self.history,
-                                   rates=self.rates)
+                self.panel.refresh(
+                    iteration=int(self.sim.iteration),
+                    sim_time=float(self.sim.time),
+                    playing=self.playing,
+                    metrics=self.metrics,
+                    history=self.history,
+                    rates=self.rates,
+                )
             if t0 - window_start > 1.0:
                 self.rates["push_hz"] = self._pushes / (t0 - window_start)
                 self._pushes, window_start = 0, t0
@@ -251,6 +272,7 @@ class LiveViewer:
 
 def with_values(mission, step_size: float | None, count: int | None):
     """``mission`` with a new step size and swarm size (its parts may be frozen dataclasses)."""
+
     def put(obj, name, value):
         if dataclasses.is_dataclass(obj) and obj.__dataclass_params__.frozen:
             return dataclasses.replace(obj, **{name: value})
@@ -281,8 +303,9 @@ def frame_camera(server, sim, scene: SceneSync) -> None:
     server.initial_camera.position = tuple(float(x) for x in c + np.array([0.0, -0.62, 0.5]) * span)
 
 
-def serve_live(sim, host: str = "127.0.0.1", port: int = 8080, block: bool = True, fps: float = 30.0,
-               seed: int | None = None) -> LiveViewer:
+def serve_live(
+    sim, host: str = "127.0.0.1", port: int = 8080, block: bool = True, fps: float = 30.0, seed: int | None = None
+) -> LiveViewer:
     """Serve ``sim`` live in the browser; print the URL. ``block=False`` returns the running viewer.
 
     ``host`` defaults to 127.0.0.1 (viser's own default would be every interface); ``port=0`` picks

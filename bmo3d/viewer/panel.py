@@ -69,8 +69,18 @@ def detected_of(metrics: dict) -> float:
 
 
 class Panel:
-    def __init__(self, gui: viser.GuiApi, controller, *, seed: int, step_size: float, count: int,
-                 trails: bool = True, arrows: bool = True, show_field: bool = True):
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        controller,
+        *,
+        seed: int,
+        step_size: float,
+        count: int,
+        trails: bool = True,
+        arrows: bool = True,
+        show_field: bool = True,
+    ):
         self.c = controller
         with gui.add_folder("Run"):
             self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
@@ -91,13 +101,21 @@ class Panel:
             self.status = gui.add_markdown("starting")
             empty = tuple(np.zeros(0) for _ in range(3))
             self.uv_plot = gui.add_uplot(
-                empty, (uplot.Series(label="iteration"), uplot.Series(label="mean UV", stroke="#3b82f6", width=2),
-                        uplot.Series(label="max UV", stroke="#f59e0b", width=2)),
-                title="UV convergence", aspect=1.6)
+                empty,
+                (
+                    uplot.Series(label="iteration"),
+                    uplot.Series(label="mean UV", stroke="#3b82f6", width=2),
+                    uplot.Series(label="max UV", stroke="#f59e0b", width=2),
+                ),
+                title="UV convergence",
+                aspect=1.6,
+            )
             self.det_plot = gui.add_uplot(
                 (np.zeros(0), np.zeros(0)),
                 (uplot.Series(label="iteration"), uplot.Series(label="detected", stroke="#ef4444", width=2)),
-                title="Sources detected", aspect=1.6)
+                title="Sources detected",
+                aspect=1.6,
+            )
         self._wire()
 
     def _wire(self) -> None:
@@ -119,8 +137,9 @@ class Panel:
         self.seed.value = int(np.random.default_rng().integers(0, 2**31 - 1))
         self._reset()
 
-    def refresh(self, *, iteration: int, sim_time: float, playing: bool, metrics: dict, history: History,
-                rates: dict) -> None:
+    def refresh(
+        self, *, iteration: int, sim_time: float, playing: bool, metrics: dict, history: History, rates: dict
+    ) -> None:
         lines = [
             f"**{'running' if playing else 'paused'}** · iteration **{iteration}** · t = **{sim_time:.2f} s**",
             f"{rates.get('iterations_per_s', 0):.1f} it/s · {rates.get('push_hz', 0):.0f} scene updates/s",

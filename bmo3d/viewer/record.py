@@ -19,9 +19,18 @@ from bmo3d.viewer.scene import SceneOptions, SceneSync
 TRAILS_UP_TO = 100
 
 
-def record_run(sim, iterations: int, path_viser: str | Path | None = None, path_html: str | Path | None = None,
-               *, every: int = 1, frame_s: float | None = 0.1, speed: float = 1.0,
-               options: SceneOptions | None = None, dark_mode: bool = False) -> dict:
+def record_run(
+    sim,
+    iterations: int,
+    path_viser: str | Path | None = None,
+    path_html: str | Path | None = None,
+    *,
+    every: int = 1,
+    frame_s: float | None = 0.1,
+    speed: float = 1.0,
+    options: SceneOptions | None = None,
+    dark_mode: bool = False,
+) -> dict:
     """Run ``iterations`` iterations of ``sim`` and save what the viewer shows.
 
     Args:

@@ -58,8 +58,16 @@ class SceneSync:
             v, f = geoms._uv_sphere(self.robot_size, self.robot_size, self.robot_size, 6, 10)
             p = world.positions().astype(np.float32)
             h = self.scene.add_batched_meshes_simple(
-                "/robots/geom_0", v, f, np.tile(np.array([1.0, 0, 0, 0], np.float32), (self.n, 1)), p,
-                batched_colors=(230, 190, 60), lod="off", cast_shadow=False, receive_shadow=False)
+                "/robots/geom_0",
+                v,
+                f,
+                np.tile(np.array([1.0, 0, 0, 0], np.float32), (self.n, 1)),
+                p,
+                batched_colors=(230, 190, 60),
+                lod="off",
+                cast_shadow=False,
+                receive_shadow=False,
+            )
             self.robot_nodes.append(("/robots/geom_0", h))
         else:
             ground_z = self._build_mujoco(world)
@@ -83,10 +91,16 @@ class SceneSync:
                 z = float(data.geom_xpos[g][2])
                 ground_z = z if ground_z is None else max(ground_z, z)
             h = self.scene.add_mesh_simple(
-                f"/world/geom_{g}", mesh[0], mesh[1], color=_rgb(rgba),
-                opacity=float(rgba[3]) if rgba[3] < 1 else None, side="double",
-                position=data.geom_xpos[g], wxyz=geoms.mat_to_wxyz(data.geom_xmat[g])[0],
-                cast_shadow=False)
+                f"/world/geom_{g}",
+                mesh[0],
+                mesh[1],
+                color=_rgb(rgba),
+                opacity=float(rgba[3]) if rgba[3] < 1 else None,
+                side="double",
+                position=data.geom_xpos[g],
+                wxyz=geoms.mat_to_wxyz(data.geom_xmat[g])[0],
+                cast_shadow=False,
+            )
             (self.moving_nodes if g in self.layout.moving else self.static_nodes).append((g, h))
         # One batched node per robot geom; names are unique even when robots differ.
         used: dict[int, int] = {}
@@ -102,9 +116,17 @@ class SceneSync:
             used[grp.index] = j + 1
             name = f"/robots/geom_{grp.index}" + (f"_{j}" if j else "")
             h = self.scene.add_batched_meshes_simple(
-                name, v, f, q, p, batched_colors=_rgb(rgba),
-                opacity=float(rgba[3]) if rgba[3] < 1 else None, lod="off",
-                cast_shadow=self.n <= 200, receive_shadow=False)
+                name,
+                v,
+                f,
+                q,
+                p,
+                batched_colors=_rgb(rgba),
+                opacity=float(rgba[3]) if rgba[3] < 1 else None,
+                lod="off",
+                cast_shadow=self.n <= 200,
+                receive_shadow=False,
+            )
             self.robot_nodes.append((name, h))
         size = float(np.max(model.geom_rbound[self._all_ids])) if len(self._all_ids) else 0.1
         self.robot_size = max(size, 1e-3)

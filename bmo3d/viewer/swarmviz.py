@@ -25,26 +25,40 @@ TRAIL_PERIOD_S = 0.2
 
 
 class SwarmOverlay:
-    def __init__(self, scene: viser.SceneApi, n: int, robot_size: float, trails: bool = True,
-                 arrows: bool = True):
+    def __init__(self, scene: viser.SceneApi, n: int, robot_size: float, trails: bool = True, arrows: bool = True):
         self.scene, self.n, self.size = scene, n, robot_size
         r = 0.25 * robot_size
         v, f = _uv_sphere(r, r, r, 6, 8)
         self.lift = np.array([0.0, 0.0, 1.2 * robot_size], dtype=np.float32)
         self.uv = scene.add_batched_meshes_simple(
-            "/agents/uv", v, f, np.tile(np.array([1.0, 0, 0, 0], np.float32), (n, 1)),
-            np.zeros((n, 3), np.float32), batched_colors=np.tile(PLASMA[0].astype(np.uint8), (n, 1)),
-            lod="off", cast_shadow=False, receive_shadow=False)
+            "/agents/uv",
+            v,
+            f,
+            np.tile(np.array([1.0, 0, 0, 0], np.float32), (n, 1)),
+            np.zeros((n, 3), np.float32),
+            batched_colors=np.tile(PLASMA[0].astype(np.uint8), (n, 1)),
+            lod="off",
+            cast_shadow=False,
+            receive_shadow=False,
+        )
         self.arrows_on, self.trails_on = arrows, trails
-        self.lmates = scene.add_line_segments("/agents/lmates", np.zeros((1, 2, 3), np.float32),
-                                              (255, 255, 255), thickness=0.15 * robot_size,
-                                              visible=arrows)
+        self.lmates = scene.add_line_segments(
+            "/agents/lmates",
+            np.zeros((1, 2, 3), np.float32),
+            (255, 255, 255),
+            thickness=0.15 * robot_size,
+            visible=arrows,
+        )
         self.trail_len = int(np.clip(MAX_TRAIL_SEGMENTS // max(n, 1) + 1, 2, 40))
         self.history = np.zeros((self.trail_len, n, 3), np.float32)  # ring buffer, oldest first
         self.filled = 0
-        self.trails = scene.add_line_segments("/agents/trails", np.zeros((1, 2, 3), np.float32),
-                                              (120, 200, 255), thickness=0.08 * robot_size,
-                                              visible=trails)
+        self.trails = scene.add_line_segments(
+            "/agents/trails",
+            np.zeros((1, 2, 3), np.float32),
+            (120, 200, 255),
+            thickness=0.08 * robot_size,
+            visible=trails,
+        )
         self._last_iteration = -1
         self._last_trail = 0.0
 
@@ -69,8 +83,7 @@ class SwarmOverlay:
         if record is not None and len(record.uv) == self.n:
             self.uv.batched_colors = colormap(np.asarray(record.uv), PLASMA, lo=0.0)
             if self.arrows_on:
-                self.lmates.points, self.lmates.colors = _lmate_segments(p + 0.5 * self.lift,
-                                                                         np.asarray(record.lmates))
+                self.lmates.points, self.lmates.colors = _lmate_segments(p + 0.5 * self.lift, np.asarray(record.lmates))
         if iteration != self._last_iteration:  # trails grow once an iteration
             self._last_iteration = iteration
             self.history = np.roll(self.history, -1, axis=0)
@@ -79,7 +92,7 @@ class SwarmOverlay:
             now = time.monotonic()
             if self.trails_on and self.filled >= 2 and now - self._last_trail >= TRAIL_PERIOD_S:
                 self._last_trail = now
-                h = self.history[-self.filled:]  # (K, N, 3)
+                h = self.history[-self.filled :]  # (K, N, 3)
                 self.trails.points = np.stack([h[:-1], h[1:]], axis=2).reshape(-1, 2, 3)
 
 

@@ -103,8 +103,14 @@ class IterationRecord:
 class StandInSimulation:
     """BMO on the 3-peaks field with ``count`` free-body robots; ``substeps`` mj_steps an iteration."""
 
-    def __init__(self, count: int = 20, seed: int = 0, step_size: float = 0.1, substeps: int = 10,
-                 max_iterations: int | None = None):
+    def __init__(
+        self,
+        count: int = 20,
+        seed: int = 0,
+        step_size: float = 0.1,
+        substeps: int = 10,
+        max_iterations: int | None = None,
+    ):
         self.mission = SimpleNamespace(
             bmo=SimpleNamespace(step_size=step_size, b1=0.3, b2=25.0, uv0=10.0),
             vehicles=SimpleNamespace(count=count),

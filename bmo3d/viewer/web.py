@@ -70,8 +70,13 @@ def add_run(directory: str | Path, recording: str | Path, title: str | None = No
         raise BmoInputError(f"web: {recording} must be inside {directory} to be served from it") from None
     manifest = web / MANIFEST
     runs = json.loads(manifest.read_text())["runs"] if manifest.exists() else []
-    entry = {"title": title or rec.stem, "path": rel, "bytes": rec.stat().st_size,
-             "recorded": time.strftime("%Y-%m-%d", time.localtime(rec.stat().st_mtime)), **info}
+    entry = {
+        "title": title or rec.stem,
+        "path": rel,
+        "bytes": rec.stat().st_size,
+        "recorded": time.strftime("%Y-%m-%d", time.localtime(rec.stat().st_mtime)),
+        **info,
+    }
     runs = [r for r in runs if r.get("path") != rel] + [entry]
     manifest.write_text(json.dumps({"runs": runs}, indent=2) + "\n")
     return entry

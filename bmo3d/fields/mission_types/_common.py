@@ -17,7 +17,7 @@ def _renamed(exc: BmoInputError, where: str, prefixes: tuple[str, ...]) -> BmoIn
         return exc
     for p in prefixes:
         if msg.startswith(p):
-            return BmoInputError(f"{where}.{msg[len(p):]}")
+            return BmoInputError(f"{where}.{msg[len(p) :]}")
     return BmoInputError(f"{where}: {msg}")
 
 
@@ -52,7 +52,7 @@ def _dataclass_from(cls, table: dict, where: str, base=None, ranges: dict | None
         if isinstance(old, tuple):
             if not isinstance(v, list) or len(v) != len(old):
                 raise BmoInputError(f"{where}.{k}: expected a list of {len(old)} numbers, got {v!r}")
-            v = tuple(_typed(o, x, f"{where}.{k}[{i}]") for i, (o, x) in enumerate(zip(old, v)))
+            v = tuple(_typed(o, x, f"{where}.{k}[{i}]") for i, (o, x) in enumerate(zip(old, v, strict=True)))
         else:
             v = _typed(old, v, f"{where}.{k}")
         if ranges and k in ranges:

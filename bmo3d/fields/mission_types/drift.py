@@ -48,13 +48,19 @@ class _Named:
 def _drift(table, mission, where):
     _need_box(mission, where, "drift")
     cfg = build(DriftCfg, table, where)
-    check_inside_arena([(f"{where}.patches[{k}].position", p.position) for k, p in enumerate(cfg.patches)],
-                       mission, "a patch")
+    check_inside_arena(
+        [(f"{where}.patches[{k}].position", p.position) for k, p in enumerate(cfg.patches)], mission, "a patch"
+    )
     lo, hi = _frame(mission)
     try:
-        f = DriftingPatches([p.position for p in cfg.patches], masses=[p.mass for p in cfg.patches],
-                            sigma0=[p.sigma0 for p in cfg.patches], current=cfg.current,
-                            diffusivity=cfg.diffusivity, bounds=(lo, hi))
+        f = DriftingPatches(
+            [p.position for p in cfg.patches],
+            masses=[p.mass for p in cfg.patches],
+            sigma0=[p.sigma0 for p in cfg.patches],
+            current=cfg.current,
+            diffusivity=cfg.diffusivity,
+            bounds=(lo, hi),
+        )
     except BmoInputError as exc:
         raise _renamed(exc, where, ("drift.",)) from None
     f.source_cfgs = [_Named(p.name or f"patch {k}") for k, p in enumerate(cfg.patches)]

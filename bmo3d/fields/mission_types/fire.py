@@ -31,7 +31,8 @@ class FirebreakCfg:
 
 @dataclass(frozen=True)
 class PlumeCfg:
-    """:class:`~bmo3d.fields.fire_heat.Plume`: kernel ``sigma0`` (m), ``spread`` (m per m of height), ``updraft`` (m/s)."""
+    """:class:`~bmo3d.fields.fire_heat.Plume`: kernel ``sigma0`` (m), ``spread`` (m per m of height),
+    ``updraft`` (m/s)."""
 
     sigma0: float = num(15.0, gt=0)
     spread: float = num(0.5, ge=0)
@@ -44,7 +45,8 @@ class FireCfg:
 
     ``ignitions`` [[x, y], ...] m; ``wind_speed`` m/s blowing toward ``wind_direction_deg``
     (counter-clockwise from east); terrain a plane rising at ``slope_deg`` toward ``uphill_deg``;
-    ``p_veg``, ``p_den``, ``moisture`` the fuel; the fire was lit ``burning_for_s`` before launch; ``firebreaks`` strips without fuel; CA constants
+    ``p_veg``, ``p_den``, ``moisture`` the fuel; the fire was lit ``burning_for_s`` before launch;
+    ``firebreaks`` strips without fuel; CA constants
     ``step_seconds``, ``burn_steps``, ``moisture_extinction``; ``seed`` of the fire (default the
     mission's). ``survey_altitude`` (default ``vehicles.altitude``) places the peaks (the centroids of
     the burning clusters, cells joined across ``cluster_gap`` m); metrics use
@@ -75,8 +77,12 @@ class FireCfg:
     false_min_drones: int = num(3, ge=1)
 
     def __post_init__(self):
-        check(len(self.ignitions) >= 1 and all(len(p) == 2 for p in self.ignitions), "ignitions",
-              "a list of [x, y]", self.ignitions)
+        check(
+            len(self.ignitions) >= 1 and all(len(p) == 2 for p in self.ignitions),
+            "ignitions",
+            "a list of [x, y]",
+            self.ignitions,
+        )
 
 
 class ReportedWildfire(Wildfire):
@@ -113,27 +119,44 @@ class FireMissionField(FireHeatField):
         pos = np.array([rec.positions for rec in recs])  # (T, N, 3)
         alive = recs[-1].alive
         first = time_to_detection(self, times, pos, r)
-        every = np.array([0] + [k for k in range(1, len(times))
-                                if times[k] // self.cfg.series_every_s > times[k - 1] // self.cfg.series_every_s]
-                         + [len(times) - 1])
+        every = np.array(
+            [0]
+            + [
+                k
+                for k in range(1, len(times))
+                if times[k] // self.cfg.series_every_s > times[k - 1] // self.cfg.series_every_s
+            ]
+            + [len(times) - 1]
+        )
         every = np.unique(every)
         cov = coverage_over_time(self, times[every], pos[every], r)
-        false = [false_detections(self, pos[k][recs[k].alive], times[k], r, min_agents=self.cfg.false_min_drones)
-                 for k in every]
-        ignitions = [{"position": [_r(v, 1) for v in p], "first_detection_s": _r(f, 2)}
-                     for p, f in zip(self.fire.ignitions, first)]
-        return {"fire": {
-            "detection_radius_m": r,
-            "ignitions": ignitions,
-            "ignitions_detected": int(np.isfinite(first).sum()),
-            "series": {"t_s": [_r(t, 1) for t in times[every]], "clusters": cov["clusters"].tolist(),
-                       "clusters_with_drone": cov["covered"].tolist(), "false_detections": false},
-            "clusters_final": int(cov["clusters"][-1]),
-            "clusters_with_drone_final": int(cov["covered"][-1]),
-            "false_detections_final": int(false_detections(self, pos[-1][alive], times[-1], r,
-                                                           min_agents=self.cfg.false_min_drones)),
-            "burnt_area_ha": _r((self.fire.state(times[-1]) >= 2).sum() * self.fire.cell**2 / 1e4, 2),
-        }}
+        false = [
+            false_detections(self, pos[k][recs[k].alive], times[k], r, min_agents=self.cfg.false_min_drones)
+            for k in every
+        ]
+        ignitions = [
+            {"position": [_r(v, 1) for v in p], "first_detection_s": _r(f, 2)}
+            for p, f in zip(self.fire.ignitions, first, strict=True)
+        ]
+        return {
+            "fire": {
+                "detection_radius_m": r,
+                "ignitions": ignitions,
+                "ignitions_detected": int(np.isfinite(first).sum()),
+                "series": {
+                    "t_s": [_r(t, 1) for t in times[every]],
+                    "clusters": cov["clusters"].tolist(),
+                    "clusters_with_drone": cov["covered"].tolist(),
+                    "false_detections": false,
+                },
+                "clusters_final": int(cov["clusters"][-1]),
+                "clusters_with_drone_final": int(cov["covered"][-1]),
+                "false_detections_final": int(
+                    false_detections(self, pos[-1][alive], times[-1], r, min_agents=self.cfg.false_min_drones)
+                ),
+                "burnt_area_ha": _r((self.fire.state(times[-1]) >= 2).sum() * self.fire.cell**2 / 1e4, 2),
+            }
+        }
 
 
 #: Bytes per cell the fire holds (8 spread probabilities, the terrain, the set-up's temporaries) and
@@ -157,8 +180,12 @@ def _check_fire_size(cfg: FireCfg, mission, where: str, w: int, h: int) -> None:
     steps = (cfg.burning_for_s + mission_duration_s(mission)) / cfg.step_seconds + 1
     key = f"{where}.burning_for_s" if cfg.burning_for_s > mission_duration_s(mission) else f"{where}.step_seconds"
     check_budget(f"{where}.cell_size", f"a fire of {w} x {h} cells", bytes_needed=FIRE_CELL_BYTES * cells)
-    check_budget(key, f"{steps:.3g} fire steps of {w} x {h} cells", bytes_needed=FIRE_STATE_BYTES * cells * steps,
-                 total_s=FIRE_CELL_STEP_S * cells * steps)
+    check_budget(
+        key,
+        f"{steps:.3g} fire steps of {w} x {h} cells",
+        bytes_needed=FIRE_STATE_BYTES * cells * steps,
+        total_s=FIRE_CELL_STEP_S * cells * steps,
+    )
 
 
 def _landscape(cfg: FireCfg, mission, where: str) -> Landscape:
@@ -173,14 +200,15 @@ def _landscape(cfg: FireCfg, mission, where: str) -> Landscape:
     up = np.radians(cfg.uphill_deg)
     elevation = np.tan(np.radians(cfg.slope_deg)) * ((gx - lo[0]) * np.cos(up) + (gy - lo[1]) * np.sin(up))
     fuel = np.ones((h, w), bool)
-    for k, b in enumerate(cfg.firebreaks):
+    for b in cfg.firebreaks:
         a, e = np.asarray(b.start, float), np.asarray(b.end, float)
         seg = e - a
         u = np.clip(((gx - a[0]) * seg[0] + (gy - a[1]) * seg[1]) / max(seg @ seg, 1e-12), 0, 1)
         d = np.hypot(gx - a[0] - u * seg[0], gy - a[1] - u * seg[1])
         fuel &= d > b.width / 2
-    return Landscape(elevation, cfg.cell_size, fuel=fuel, p_veg=cfg.p_veg, p_den=cfg.p_den,
-                     moisture=cfg.moisture, origin=tuple(lo))
+    return Landscape(
+        elevation, cfg.cell_size, fuel=fuel, p_veg=cfg.p_veg, p_den=cfg.p_den, moisture=cfg.moisture, origin=tuple(lo)
+    )
 
 
 def _fire(table, mission, where):
@@ -190,13 +218,20 @@ def _fire(table, mission, where):
     for p in cfg.ignitions:
         if not (lo <= p).all() or not (np.asarray(p) < hi).all():
             raise BmoInputError(f"{where}.ignitions: {p} lies outside the arena {lo.tolist()}..{hi.tolist()}")
-    model = AlexandridisModel(step_seconds=cfg.step_seconds, burn_steps=cfg.burn_steps,
-                              moisture_extinction=cfg.moisture_extinction)
+    model = AlexandridisModel(
+        step_seconds=cfg.step_seconds, burn_steps=cfg.burn_steps, moisture_extinction=cfg.moisture_extinction
+    )
     alt = mission.vehicles.altitude if cfg.survey_altitude is None else cfg.survey_altitude
     try:
-        fire = ReportedWildfire(_landscape(cfg, mission, where), cfg.ignitions, wind_speed=cfg.wind_speed,
-                        wind_direction=np.radians(cfg.wind_direction_deg), model=model,
-                        seed=mission.seed if cfg.seed is None else cfg.seed, burning_for_s=cfg.burning_for_s)
+        fire = ReportedWildfire(
+            _landscape(cfg, mission, where),
+            cfg.ignitions,
+            wind_speed=cfg.wind_speed,
+            wind_direction=np.radians(cfg.wind_direction_deg),
+            model=model,
+            seed=mission.seed if cfg.seed is None else cfg.seed,
+            burning_for_s=cfg.burning_for_s,
+        )
         plume = Plume(cfg.plume.sigma0, cfg.plume.spread, cfg.plume.updraft)
         return FireMissionField(fire, cfg, plume=plume, survey_altitude=alt, cluster_gap=cfg.cluster_gap)
     except BmoInputError as exc:

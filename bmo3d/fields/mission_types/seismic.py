@@ -9,6 +9,7 @@ import numpy as np
 from bmo3d.config import build, check, num
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.factory import register_field_type
+from bmo3d.fields.mission_types._common import _r, _renamed
 from bmo3d.fields.seismic import (
     EARTH_RADIUS_KM,
     NorthPoleField,
@@ -17,7 +18,6 @@ from bmo3d.fields.seismic import (
     central_angle,
     load_earthquakes,
 )
-from bmo3d.fields.mission_types._common import _r, _renamed
 
 
 @dataclass(frozen=True)
@@ -57,14 +57,27 @@ class HotspotMissionField(SeismicField):
     def mission_metrics(self, sim) -> dict:
         pos = sim.positions()[sim.alive]
         err = capture_errors_km(pos, self.peaks(), self.cfg.earth_radius_km)
-        hot = [{"name": n, "lat": float(la), "lon": float(lo), "great_circle_error_km": _r(e, 1),
-                "captured": bool(e <= self.cfg.capture_km)}
-               for n, la, lo, e in zip(self.names, self.lat, self.lon, err)]
-        return {"seismic": {"capture_km": self.cfg.capture_km, "hotspots": hot,
-                            "hotspots_captured": int((err <= self.cfg.capture_km).sum()),
-                            "mean_error_captured_km": _r(err[err <= self.cfg.capture_km].mean(), 1)
-                            if (err <= self.cfg.capture_km).any() else None,
-                            **_sphere_metrics(sim)}}
+        hot = [
+            {
+                "name": n,
+                "lat": float(la),
+                "lon": float(lo),
+                "great_circle_error_km": _r(e, 1),
+                "captured": bool(e <= self.cfg.capture_km),
+            }
+            for n, la, lo, e in zip(self.names, self.lat, self.lon, err, strict=True)
+        ]
+        return {
+            "seismic": {
+                "capture_km": self.cfg.capture_km,
+                "hotspots": hot,
+                "hotspots_captured": int((err <= self.cfg.capture_km).sum()),
+                "mean_error_captured_km": _r(err[err <= self.cfg.capture_km].mean(), 1)
+                if (err <= self.cfg.capture_km).any()
+                else None,
+                **_sphere_metrics(sim),
+            }
+        }
 
 
 class PoleMissionField(NorthPoleField):
@@ -76,15 +89,21 @@ class PoleMissionField(NorthPoleField):
 
     def mission_metrics(self, sim) -> dict:
         deg = np.degrees(central_angle(sim.positions()[sim.alive], self.peaks())).ravel()
-        return {"north_pole": {"max_angle_deg": _r(deg.max(), 4), "mean_angle_deg": _r(deg.mean(), 4),
-                               "max_error_km": _r(np.radians(deg.max()) * self.cfg.earth_radius_km, 1),
-                               **_sphere_metrics(sim)}}
+        return {
+            "north_pole": {
+                "max_angle_deg": _r(deg.max(), 4),
+                "mean_angle_deg": _r(deg.mean(), 4),
+                "max_error_km": _r(np.radians(deg.max()) * self.cfg.earth_radius_km, 1),
+                **_sphere_metrics(sim),
+            }
+        }
 
 
 def _seismic(table, mission, where, mode=None):
     if mission.arena.shape != "sphere":
-        raise BmoInputError(f"arena.shape: expected 'sphere' for field type {table.get('type')!r}, "
-                            f"got {mission.arena.shape!r}")
+        raise BmoInputError(
+            f"arena.shape: expected 'sphere' for field type {table.get('type')!r}, got {mission.arena.shape!r}"
+        )
     cfg = build(SeismicCfg, table, where)
     if mode is not None:
         if "mode" in table and table["mode"] != mode:
@@ -100,8 +119,15 @@ def _seismic(table, mission, where, mode=None):
                 quakes = quakes.select(cfg.events)
             except BmoInputError as exc:
                 raise BmoInputError(f"{where}.events: {str(exc).removeprefix('earthquakes: ')}") from None
-        return HotspotMissionField(quakes.name, cfg, lat=quakes.latitude, lon=quakes.longitude,
-                                   magnitudes=quakes.magnitude, radius=radius, width_deg=cfg.width_deg)
+        return HotspotMissionField(
+            quakes.name,
+            cfg,
+            lat=quakes.latitude,
+            lon=quakes.longitude,
+            magnitudes=quakes.magnitude,
+            radius=radius,
+            width_deg=cfg.width_deg,
+        )
     except BmoInputError as exc:
         raise _renamed(exc, where, ("seismic.",)) if not str(exc).startswith(where) else exc from None
 

@@ -12,9 +12,9 @@ from bmo3d.errors import BmoInputError
 from bmo3d.fields._polygons import RotatedBox
 from bmo3d.fields.factory import register_field_type
 from bmo3d.fields.image import ImageField, SeaNormalisation
+from bmo3d.fields.mission_types._common import _dataclass_from, _frame, _need_box, _r, _renamed
 from bmo3d.fields.ships import SceneConfig, SeaScene, make_sea_scene
 from bmo3d.fields.ships_detect import SHIP_NORMALISATION, detect_ships_bmo, detect_ships_cfar, score_detections
-from bmo3d.fields.mission_types._common import _dataclass_from, _frame, _need_box, _r, _renamed
 
 
 # --- ships ---------------------------------------------------------------------------------------
@@ -54,17 +54,27 @@ class ShipsCfg:
     def __post_init__(self):
         check(self.outline in ("agents", "plateau"), "outline", "'agents' or 'plateau'", self.outline)
         check(self.image is None or not self.scene, "scene", "no scene table with an image file", self.scene)
-        check(self.image is None or self.resolution is not None, "resolution",
-              "metres per pixel with an image file", self.resolution)
-        check(self.image is not None or self.truth is None, "truth", "ground truth only with an image file",
-              self.truth)
+        check(
+            self.image is None or self.resolution is not None,
+            "resolution",
+            "metres per pixel with an image file",
+            self.resolution,
+        )
+        check(self.image is not None or self.truth is None, "truth", "ground truth only with an image file", self.truth)
 
 
 class ShipMissionField(ImageField):
     """An :class:`ImageField` with the scene's ground truth (peaks: ship centres) and detection metrics."""
 
-    def __init__(self, raw: np.ndarray, resolution: float, origin, cfg: ShipsCfg, norm: SeaNormalisation,
-                 truth: list[RotatedBox] | None):
+    def __init__(
+        self,
+        raw: np.ndarray,
+        resolution: float,
+        origin,
+        cfg: ShipsCfg,
+        norm: SeaNormalisation,
+        truth: list[RotatedBox] | None,
+    ):
         super().__init__(raw, resolution, origin, normalisation=norm)
         self.cfg = cfg
         self.truth = truth  # boxes in the mission frame, or None when unknown
@@ -78,14 +88,17 @@ class ShipMissionField(ImageField):
         cfg = self.cfg
         xy = sim.positions()[sim.alive][:, :2]
         bmo = detect_ships_bmo(self, xy, cfg.outline, cfg.min_agents)
-        base = [replace(b, cx=b.cx + self.origin[0], cy=b.cy + self.origin[1])
-                for b in detect_ships_cfar(self.raw, self.resolution)]
-        out = {"ships": len(self.truth) if self.truth is not None else None,
-               "detections": [_box(b) for b in bmo]}
+        base = [
+            replace(b, cx=b.cx + self.origin[0], cy=b.cy + self.origin[1])
+            for b in detect_ships_cfar(self.raw, self.resolution)
+        ]
+        out = {"ships": len(self.truth) if self.truth is not None else None, "detections": [_box(b) for b in bmo]}
         if self.truth is not None:
             out |= score_detections(bmo, self.truth, cfg.iou_threshold)
-            out["baseline"] = score_detections(base, self.truth, cfg.iou_threshold) | {"detector": "CA-CFAR",
-                                                                                      "detections": len(base)}
+            out["baseline"] = score_detections(base, self.truth, cfg.iou_threshold) | {
+                "detector": "CA-CFAR",
+                "detections": len(base),
+            }
         else:
             out["baseline"] = {"detector": "CA-CFAR", "detections": len(base)}
         for k in ("precision", "recall", "mean_iou"):
@@ -96,18 +109,36 @@ class ShipMissionField(ImageField):
 
 
 def _box(b: RotatedBox) -> dict:
-    return {"center": [_r(b.cx, 1), _r(b.cy, 1)], "length": _r(b.length, 1), "width": _r(b.width, 1),
-            "heading_deg": _r(np.degrees(b.heading) % 180, 1)}
+    return {
+        "center": [_r(b.cx, 1), _r(b.cy, 1)],
+        "length": _r(b.length, 1),
+        "width": _r(b.width, 1),
+        "heading_deg": _r(np.degrees(b.heading) % 180, 1),
+    }
 
 
 #: Ranges of the ``[field.scene]`` keys (the generator checks the rest: margins, cloud fractions).
-SCENE_RANGES = {"size_px": Range(ge=16), "resolution": Range(gt=0), "n_ships": Range(ge=0, le=1000),
-                "beam_ratio": Range(gt=0, le=1), "min_gap": Range(ge=0), "close_pairs": Range(ge=0),
-                "sea_level": Range(ge=0, le=1), "wave_amplitude": Range(ge=0, le=1), "noise": Range(ge=0, le=1)}
+SCENE_RANGES = {
+    "size_px": Range(ge=16),
+    "resolution": Range(gt=0),
+    "n_ships": Range(ge=0, le=1000),
+    "beam_ratio": Range(gt=0, le=1),
+    "min_gap": Range(ge=0),
+    "close_pairs": Range(ge=0),
+    "sea_level": Range(ge=0, le=1),
+    "wave_amplitude": Range(ge=0, le=1),
+    "noise": Range(ge=0, le=1),
+}
 #: Ranges of the ``[field.normalisation]`` keys.
-NORMALISATION_RANGES = {"background_m": Range(gt=0), "smooth_px": Range(ge=0, le=100), "plateau_sigmas": Range(gt=0),
-                        "power": Range(gt=0, le=100), "basin_m": Range(ge=0), "basin_level": Range(ge=0, le=1),
-                        "min_area": Range(ge=0)}
+NORMALISATION_RANGES = {
+    "background_m": Range(gt=0),
+    "smooth_px": Range(ge=0, le=100),
+    "plateau_sigmas": Range(gt=0),
+    "power": Range(gt=0, le=100),
+    "basin_m": Range(ge=0),
+    "basin_level": Range(ge=0, le=1),
+    "min_area": Range(ge=0),
+}
 #: Bytes per pixel the generator and the normaliser hold at once (coordinates, masks, filters).
 SCENE_PIXEL_BYTES = 200
 #: Seconds per pixel to set a scene up and score it (generated and normalised twice: on load and
@@ -118,8 +149,12 @@ SCENE_PIXEL_S = 5e-6
 def _check_scene_size(scfg: SceneConfig, where: str) -> None:
     """Refuse a scene that cannot fit (memory per pixel) or whose filters span more than the image."""
     h, w = scfg.size_px
-    check_budget(f"{where}.size_px", f"a {h} x {w} pixel scene", bytes_needed=SCENE_PIXEL_BYTES * h * w,
-                 iteration_s=SCENE_PIXEL_S * h * w * (1 + scfg.n_ships / 10))
+    check_budget(
+        f"{where}.size_px",
+        f"a {h} x {w} pixel scene",
+        bytes_needed=SCENE_PIXEL_BYTES * h * w,
+        iteration_s=SCENE_PIXEL_S * h * w * (1 + scfg.n_ships / 10),
+    )
     extent = max(h, w) * scfg.resolution
     if scfg.cloud_scale > extent:
         raise BmoInputError(f"{where}.cloud_scale: expected at most the scene's {extent:g} m, got {scfg.cloud_scale:g}")
@@ -141,13 +176,15 @@ def _ships(table, mission, where):
     _need_box(mission, where, "ships")
     cfg = build(ShipsCfg, table, where)
     lo, hi = _frame(mission)
-    norm = _dataclass_from(SeaNormalisation, cfg.normalisation, f"{where}.normalisation", SHIP_NORMALISATION,
-                           NORMALISATION_RANGES)
+    norm = _dataclass_from(
+        SeaNormalisation, cfg.normalisation, f"{where}.normalisation", SHIP_NORMALISATION, NORMALISATION_RANGES
+    )
     size = float(max(hi - lo))
     for key in ("background_m", "basin_m"):
         if getattr(norm, key) > size:
-            raise BmoInputError(f"{where}.normalisation.{key}: expected at most the arena's {size:g} m, "
-                                f"got {getattr(norm, key):g}")
+            raise BmoInputError(
+                f"{where}.normalisation.{key}: expected at most the arena's {size:g} m, got {getattr(norm, key):g}"
+            )
     try:
         if cfg.image is None:
             scfg = _dataclass_from(SceneConfig, cfg.scene, f"{where}.scene", ranges=SCENE_RANGES)
@@ -168,14 +205,21 @@ def _ships(table, mission, where):
 
             _check_image_size(path, f"{where}.image")
             raw, res = load_grayscale(path), cfg.resolution
-            truth = None if cfg.truth is None else [
-                RotatedBox(b.center[0], b.center[1], b.length, b.width, np.radians(b.heading_deg)) for b in cfg.truth]
+            truth = (
+                None
+                if cfg.truth is None
+                else [
+                    RotatedBox(b.center[0], b.center[1], b.length, b.width, np.radians(b.heading_deg))
+                    for b in cfg.truth
+                ]
+            )
         f = ShipMissionField(raw, res, lo, cfg, norm, truth)
     except BmoInputError as exc:
         raise _renamed(exc, where, ("image.", "ships.")) from None
     if np.any(f.bounds[1] > hi + 1e-6):
-        raise BmoInputError(f"arena.size: expected at least the image's {(f.bounds[1] - lo).tolist()} m, "
-                            f"got {mission.arena.size}")
+        raise BmoInputError(
+            f"arena.size: expected at least the image's {(f.bounds[1] - lo).tolist()} m, got {mission.arena.size}"
+        )
     return f
 
 
