@@ -29,6 +29,7 @@ from bmo3d.mavlink.profiles import MAV_TYPES, Mode, Profile
 from bmo3d.mavlink.tlog import TlogWriter
 from bmo3d.planner import mission_planner
 from bmo3d.safety import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
+from bmo3d.sim.kinds import MAVLINK_KINDS, kind_spec
 from bmo3d.sim.separation import spread_targets
 
 #: Positions farther than this from the swarm origin (m) are taken for junk, not for a vehicle.
@@ -528,16 +529,13 @@ class Bridge:
 def carrot_barrier(settings, min_separation: float, kind: str) -> BarrierCfg:
     """The safety layer's constants for carrots ``carrot_s`` ahead: the safety radius is
     ``min_separation`` plus room for a vehicle's tracking error over one report period."""
-    from bmo3d.sim.world import SAFETY
-
+    spec = kind_spec(kind)
+    if spec.safety is None or spec.mavlink_speed is None:
+        raise BmoInputError(f"vehicle kind {kind!r}: not a MAVLink vehicle; expected one of {', '.join(MAVLINK_KINDS)}")
     horizon = settings.carrot_s
-    v_max = settings.max_speed if settings.max_speed is not None else DEFAULT_SPEED[kind]
-    gamma = min(SAFETY[kind].gamma, 1.0 / horizon)
+    v_max = settings.max_speed if settings.max_speed is not None else spec.mavlink_speed
+    gamma = min(spec.safety.gamma, 1.0 / horizon)
     return BarrierCfg(radius=min_separation * (1.0 + settings.separation_margin), gamma=gamma, dt=horizon, v_max=v_max)
-
-
-#: m/s per axis the bridge asks of each kind at most (well inside what each autopilot flies).
-DEFAULT_SPEED = {"quadrotor": 1.5, "waterbot": 0.35, "bflybot": 0.1}
 
 
 def _fmt(values) -> str:

@@ -5,12 +5,15 @@ Everything here is visual only (contype = conaffinity = 0) except the floor plan
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import mujoco
 import numpy as np
 
+from bmo3d.sim.kinds import kind_spec
+
+Surface = Literal["auto", "ground", "water"]
 _SEGMENTS = 64  # straight capsules per drawn circle
 #: The smallest circle drawn (m): its 64 segments stay well above MuJoCo's minimum geom length.
 MIN_CIRCLE_RADIUS = 1e-3
@@ -35,7 +38,7 @@ class ArenaSpec:
 
     size: float = 4.0
     circles: tuple[Circle, ...] = ()
-    surface: Literal["auto", "ground", "water"] = "auto"
+    surface: Surface = "auto"
     line_width: float = 0.008
 
     def __post_init__(self) -> None:
@@ -61,7 +64,7 @@ class ArenaSpec:
         inner_radius: float = 0.25,
         centre=(0.0, 0.0),
         size: float | None = None,
-        surface="auto",
+        surface: Surface = "auto",
     ) -> ArenaSpec:
         """The paper's workspace: an outer circle (115 cm radius) and 25 cm inner circles at the sources."""
         outer = Circle(tuple(centre), outer_radius, (0.05, 0.05, 0.05, 1.0))
@@ -69,9 +72,10 @@ class ArenaSpec:
         return cls(size=size or 2.6 * outer_radius, circles=(outer, *inner), surface=surface)
 
     def surface_for(self, kind: str) -> str:
+        """The surface robots of ``kind`` get: the given one, or with ``auto`` the kind's own medium."""
         if self.surface != "auto":
             return self.surface
-        return "water" if kind == "waterbot" else "ground"
+        return kind_spec(kind).medium or "ground"
 
 
 @dataclass(frozen=True)
@@ -81,11 +85,6 @@ class SourceMarker:
     pos: tuple[float, float, float]
     rgba: tuple[float, float, float, float] = (1.0, 0.85, 0.2, 1.0)
     radius: float = 0.05
-
-
-@dataclass
-class ArenaIds:
-    source_mocap_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # (K,)
 
 
 def add_arena(spec: mujoco.MjSpec, arena: ArenaSpec, kind: str) -> None:

@@ -11,21 +11,12 @@ import numpy as np
 
 from bmo3d.sim._rot import quat_from_yaw
 from bmo3d.sim.arena import ArenaSpec, add_arena, add_sources
+from bmo3d.sim.kinds import PHYSICAL, Kind, kind_spec
 
-KINDS = ("quadrotor", "waterbot", "bflybot")
-
-#: Physics timestep per kind, seconds: 4 ms (250 Hz) for all. For quadrotors that is the rate of a
-#: typical PX4 attitude loop and resolves the 12.5 ms motor lag (integrated exactly, not by Euler);
-#: waterbots are slow; the Bflybot's wheel velocity servos are integrated implicitly (implicitfast),
-#: so 4 ms is stable for them too (its behaviour tests also pass at 2 ms).
-DEFAULT_DT = {"quadrotor": 0.004, "waterbot": 0.004, "bflybot": 0.004}
-#: Integrator per kind: free bodies driven by xfrc_applied need nothing implicit (Euler is the cheapest);
-#: the Bflybot's velocity servos are integrated implicitly.
-INTEGRATOR = {
-    "quadrotor": mujoco.mjtIntegrator.mjINT_EULER,
-    "waterbot": mujoco.mjtIntegrator.mjINT_EULER,
-    "bflybot": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-}
+#: The physical kinds (the records in :mod:`bmo3d.sim.kinds` say what each is).
+KINDS = PHYSICAL
+#: Physics timestep per kind, seconds (see :data:`bmo3d.sim.kinds.KINDS`).
+DEFAULT_DT = {name: kind_spec(name).dt for name in PHYSICAL}
 
 
 def models_dir() -> Path:
@@ -39,9 +30,15 @@ def models_dir() -> Path:
 
 
 def model_path(kind: str) -> Path:
-    if kind not in KINDS:
-        raise ValueError(f"unknown robot kind {kind!r}; known: {', '.join(KINDS)}")
-    return models_dir() / f"{kind}.xml"
+    """The MJCF file of a physical kind; ValueError naming the physical kinds otherwise."""
+    return models_dir() / _physical(kind).model_file
+
+
+def _physical(kind: str) -> Kind:
+    spec = kind_spec(kind)
+    if not spec.physics:
+        raise ValueError(f"robot kind {kind!r} has no MuJoCo model; physical kinds: {', '.join(PHYSICAL)}")
+    return spec
 
 
 _GROUP = 32  # robots per intermediate spec: attaching into one big spec costs O(N^2), groups keep it fast
@@ -89,11 +86,12 @@ def build_scene(
     """
     frame_pos_w = np.asarray(frame_pos_w, dtype=float).reshape(n, 3)
     quats = quat_from_yaw(np.asarray(yaw, dtype=float).reshape(n))
+    kind_rec = _physical(kind)
     spec = mujoco.MjSpec()
     spec.modelname = f"bmo3d_{kind}_{n}"
     spec.copy_during_attach = True
-    spec.option.timestep = DEFAULT_DT[kind] if dt is None else float(dt)
-    spec.option.integrator = INTEGRATOR[kind]
+    spec.option.timestep = kind_rec.dt if dt is None else float(dt)
+    spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{kind_rec.integrator}")
     add_arena(spec, arena, kind)
     source_names = add_sources(spec, list(sources))
     robot = mujoco.MjSpec.from_file(str(model_path(kind)))

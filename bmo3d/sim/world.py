@@ -3,55 +3,19 @@ runner, the viewer and the MAVLink layer use. The kind's driver is chosen once, 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import mujoco
 import numpy as np
 
 from bmo3d.safety import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
 from bmo3d.sim._rot import yaw_from_quat
 from bmo3d.sim.arena import ArenaSpec, SourceMarker
-from bmo3d.sim.scene import KINDS, Scene, build_scene
+from bmo3d.sim.kinds import KINDS, PHYSICAL, kind_spec
+from bmo3d.sim.scene import Scene, build_scene
 from bmo3d.sim.separation import contact_pairs, spread_targets
-from bmo3d.sim.state import RootIndex, RootState
+from bmo3d.sim.state import LazyRootState, RootIndex, RootState
 
-
-def _driver_class(kind: str):
-    if kind == "quadrotor":
-        from bmo3d.sim.quadrotor import QuadrotorDriver as cls
-    elif kind == "waterbot":
-        from bmo3d.sim.waterbot import WaterbotDriver as cls
-    elif kind == "bflybot":
-        from bmo3d.sim.bflybot import BflybotDriver as cls
-    else:
-        raise ValueError(f"unknown robot kind {kind!r}; known: {', '.join(KINDS)}")
-    return cls
-
-
-@dataclass(frozen=True)
-class SafetySpec:
-    """How the safety layer (:mod:`bmo3d.safety`) guards one kind of robot.
-
-    ``min_separation``: the default safety radius, the smallest centre distance kept (m): about two
-    vehicle spans for an X500 (0.75 m) and a waterbot (0.6 m); for Bflybots, twice the 0.106 m disc
-    about the footprint's centre that holds the whole robot (wheels included), plus 8 mm, with the
-    filter at 125 Hz so that the wheel servos' lag stays inside that (at 25 Hz, one run of fifty
-    had a contact).
-    ``gamma``: how fast a pair may close in on it (1/s), low enough that the vehicle brakes in time.
-    ``every``: physics steps per filter update (the control period over which a command is held).
-    """
-
-    min_separation: float
-    gamma: float
-    every: int
-
-
-SAFETY = {
-    "quadrotor": SafetySpec(1.5, gamma=2.0, every=10),  # 25 Hz at dt = 4 ms
-    "waterbot": SafetySpec(1.0, gamma=1.0, every=10),
-    "bflybot": SafetySpec(0.22, gamma=1.0, every=2),  # 125 Hz: the wheel servos lag
-}
-MIN_SEPARATION = {kind: spec.min_separation for kind, spec in SAFETY.items()}
+#: The default safety radius of each physical kind (m), from its record in :mod:`bmo3d.sim.kinds`.
+MIN_SEPARATION = {name: KINDS[name].min_separation for name in PHYSICAL}
 #: A robot the safety layer has held still this long (s) is as close to its target as it can get.
 HELD_AS_ARRIVED_S = 1.0
 _EVENT_GAP_S = 0.5  # a pair touching again within this time of its last contact is the same collision
@@ -64,7 +28,6 @@ class World:
         self,
         scene: Scene,
         yaw0: np.ndarray,
-        seed: int = 0,
         min_separation: float | None = None,
         safety: bool = True,
         fence: Fence | None = None,
@@ -73,29 +36,34 @@ class World:
         self.model = scene.model
         self.data = mujoco.MjData(self.model)
         self.kind = scene.kind
+        self.spec = spec = kind_spec(scene.kind)  # what this kind is: ask it, not the name
         self.n = scene.n
         self.dt = float(self.model.opt.timestep)
-        self.rng = np.random.default_rng(seed)  # reserved for sensor noise; nothing random yet
         self.robot_body_ids = scene.root_body_ids.copy()  # (N,)
-        self.min_separation = MIN_SEPARATION[self.kind] if min_separation is None else float(min_separation)
+        safety_spec = spec.safety
+        if safety_spec is None:
+            raise ValueError(f"a World holds robots of a physical kind ({', '.join(PHYSICAL)}), not {self.kind!r}")
+        self.min_separation = safety_spec.min_separation if min_separation is None else float(min_separation)
         self._idx = RootIndex(scene.root_body_ids, scene.qpos_adr, scene.dof_adr)
         mujoco.mj_forward(self.model, self.data)
-        self.driver = _driver_class(self.kind)(scene, self.dt)
-        self.planar = self.kind != "quadrotor"
+        self.driver = spec.driver_class()(scene, self.dt)
+        self.planar = spec.planar
         st = self.state()
         self.driver.reset(st, yaw0)
         self._enabled = np.ones(self.n, dtype=bool)
         self.targets = st.pos_w.copy()  # (N, 3) as asked
         self.targets_adjusted = st.pos_w.copy()  # (N, 3) after separation
         self.safety = bool(safety)  # the safety layer between targets and controllers
-        spec = SAFETY[self.kind]
-        self._every = spec.every
+        self._every = safety_spec.every
         # keep the robots inside the fence too (world frame); a unicycle's control point off its axle
         # may stand that much beyond it while its robot is inside
         offset = abs(getattr(self.driver.p, "control_offset", 0.0))
         self.fence = None if fence is None else fence.grown(2 * offset)
         self.barrier = BarrierCfg(
-            radius=self.min_separation, gamma=spec.gamma, dt=spec.every * self.dt, v_max=self.driver.point_speed_limit()
+            radius=self.min_separation,
+            gamma=safety_spec.gamma,
+            dt=safety_spec.every * self.dt,
+            v_max=self.driver.point_speed_limit(),
         )
         self._guard = np.zeros(self.n, dtype=bool)  # robots flying the safety layer's command
         self._held_s = np.zeros(self.n)  # how long each robot has been held still by the safety layer
@@ -108,7 +76,6 @@ class World:
         self._seen = np.zeros(0, dtype=np.int64)  # sorted pair codes ever in contact ...
         self._seen_step = np.zeros(0, dtype=np.int64)  # ... and the step they last were
         self.collision_events = 0  # cumulative count of collisions (see _update_collisions)
-        self.hover_altitude = 2.0  # m, used by takeoff()
 
     # --- state -------------------------------------------------------------------------------
     @property
@@ -155,16 +122,12 @@ class World:
         self._refilter = True  # new targets, new nominal velocities: check them before the first step
 
     def takeoff(self, altitude: float | None = None) -> None:
-        """Quadrotors: target straight above the current position at ``altitude`` (``hover_altitude``)."""
+        """Kinds that fly: target straight above the current position at ``altitude`` (``hover_altitude``)."""
+        if not self.spec.flies:
+            raise AttributeError(f"{self.kind}s do not fly; takeoff() is for kinds that do")
         t = self.positions().copy()
-        t[:, 2] = self.hover_altitude if altitude is None else altitude
+        t[:, 2] = self.spec.hover_altitude if altitude is None else altitude
         self.set_targets(t)
-
-    def set_yaw_targets(self, yaws) -> None:
-        """(N,) headings (rad) quadrotors and waterbots hold; they start holding their initial yaw."""
-        if self.kind == "bflybot":
-            raise AttributeError("Bflybots face their waypoint; they hold no separate heading")
-        self.driver.yaw_d = np.broadcast_to(np.asarray(yaws, dtype=float), (self.n,)).copy()
 
     def set_turret(self, angles) -> None:
         """Bflybots: (N,) stepper angles (rad, relative to the chassis) for the LDR turret."""
@@ -220,7 +183,7 @@ class World:
         if cf is not None:
             cf.end(d)
 
-    def _guard_step(self, st: RootState) -> None:
+    def _guard_step(self, st: RootState | LazyRootState) -> None:
         """The safety layer: robots whose nominal velocity is at risk fly its safe one for a period."""
         on = self._enabled
         pts = self.driver.control_points(st)
@@ -303,12 +266,13 @@ def build_world(
 
     Ground and water robots ignore the given z (they stand on the floor / float at their waterline);
     a quadrotor given a z below its resting height stands on the ground, above it starts hovering.
+    ``seed`` is not used (the world draws nothing random); it stays until its callers stop passing it.
     """
-    cls = _driver_class(kind)
+    spec = kind_spec(kind)
     pos = np.asarray(initial_positions, dtype=float).reshape(n, 3)
     yaw0 = np.zeros(n) if yaws is None else np.asarray(yaws, dtype=float).reshape(n)
     frame = pos.copy()
-    frame[:, 2] = cls.frame_z(pos[:, 2])
+    frame[:, 2] = spec.frame_z(pos[:, 2])
     scene = build_scene(
         kind,
         n,
@@ -318,4 +282,4 @@ def build_world(
         [s if isinstance(s, SourceMarker) else SourceMarker(**s) for s in sources],
         dt=dt,
     )
-    return World(scene, yaw0, seed=seed, min_separation=min_separation, safety=safety, fence=fence)
+    return World(scene, yaw0, min_separation=min_separation, safety=safety, fence=fence)
