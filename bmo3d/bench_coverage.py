@@ -6,7 +6,7 @@ Vincent's 1-D function with 6 peaks on a log scale) for the paper's BMO, the nic
 (:mod:`bmo3d.niching`) and GSO, several seeds each. Every run gets the same number of field
 readings per function (agents x iterations; every algorithm here reads the field once per agent
 and iteration) and is scored by the CEC niching competition's peak ratio
-(:func:`bmo3d.metrics.peak_ratio`) at accuracies 1e-1 ... 1e-4.
+(:func:`bmo3d.scoring.peak_ratio`) at accuracies 1e-1 ... 1e-4.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from bmo3d import metrics
+from bmo3d import scoring
 from bmo3d.fields.base import Field
 from bmo3d.fields.registry import get_field
 from bmo3d.planner import BMOConfig
@@ -150,7 +150,7 @@ def run_case(case: Case, algorithm: str, seed: int, field=None, bmo: BMOConfig |
     swarm.run(case.iterations)
     peaks = field.peaks(swarm.t)
     fit = field.value(swarm.positions, swarm.t)
-    ratio = metrics.peak_ratio(swarm.positions, fit, peaks, field.value(peaks, swarm.t), case.radius)
+    ratio = scoring.peak_ratio(swarm.positions, fit, peaks, field.value(peaks, swarm.t), case.radius)
     return {"peak_ratio": ratio, "evaluations": case.agents * (case.iterations + 1)}
 
 

@@ -6,7 +6,7 @@ import dataclasses
 import time
 from dataclasses import dataclass
 
-from bmo3d import metrics
+from bmo3d import scoring
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.registry import get_entry, get_field
 from bmo3d.geometry import Sphere
@@ -83,7 +83,7 @@ def optimize(
         bmo = dataclasses.replace(bmo, **given)
     radius = entry.capture_radius if capture_radius is None else capture_radius
     space = Sphere(1.0) if entry.space == "sphere" else None
-    distance = space.distance if space is not None else metrics._euclid
+    distance = space.distance if space is not None else scoring.euclidean
     swarm = make_swarm(algorithm, field, agents, bmo=bmo, seed=seed, space=space, record=record, gso_step=gso_step)
 
     first_all = None
@@ -95,7 +95,7 @@ def optimize(
         if (
             first_all is None
             and peaks is not None
-            and metrics.peaks_captured(s.positions, peaks, radius, distance).all()
+            and scoring.peaks_captured(s.positions, peaks, radius, distance).all()
         ):
             first_all = s.iteration
         if progress is not None:
@@ -127,13 +127,13 @@ def optimize(
     if algorithm == "bmo":
         summary.update(b1=bmo.b1, b2=bmo.b2)
     if peaks is not None:
-        per = metrics.agents_per_peak(swarm.positions, peaks, radius, distance)
+        per = scoring.agents_per_peak(swarm.positions, peaks, radius, distance)
         summary["peaks_captured"] = int((per > 0).sum())
         summary["agents_per_peak"] = per.tolist()
-        summary["mean_distance_to_peak"] = metrics.mean_distance_to_nearest_peak(swarm.positions, peaks, distance)
+        summary["mean_distance_to_peak"] = scoring.mean_distance_to_nearest_peak(swarm.positions, peaks, distance)
         if len(peaks):  # CEC's peak ratio: a Bfly within the capture radius, its reading within each accuracy
             here = field.value(swarm.positions, swarm.t)
-            summary["peak_ratio"] = metrics.peak_ratio(
+            summary["peak_ratio"] = scoring.peak_ratio(
                 swarm.positions, here, peaks, field.value(peaks, swarm.t), radius, distance=distance
             )
     return OptimizeResult(summary, swarm)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from bmo3d import gso, metrics
+from bmo3d import gso, scoring
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.benchmarks import ThreePeaks
 from bmo3d.geometry import Box, Sphere
@@ -118,5 +118,5 @@ def test_runs_on_a_sphere():
 
 def test_captures_the_three_peaks_with_100_glowworms_in_most_seeds():
     f = ThreePeaks()
-    ok = [metrics.peaks_captured(GSOSwarm(f, 100, seed=s).run(200).positions, f.peaks(), 0.1).all() for s in range(10)]
+    ok = [scoring.peaks_captured(GSOSwarm(f, 100, seed=s).run(200).positions, f.peaks(), 0.1).all() for s in range(10)]
     assert sum(ok) >= 8  # measured: 20 of 20 seeds (0-19)

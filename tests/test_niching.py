@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from bmo3d import metrics
+from bmo3d import scoring
 from bmo3d.bench_coverage import Himmelblau, bench_coverage, cases, run_case
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.registry import get_field
@@ -70,7 +70,7 @@ def test_an_isolated_bfly_climbs_on_its_own_readings():
     s = Swarm(field, 2, BMOConfig(step_size=0.05, variant="niching", quota=0), positions=start)
     s.run(300)
     assert (
-        metrics.peaks_found(
+        scoring.peaks_found(
             s.positions, field.value(s.positions), field.peaks(), field.value(field.peaks()), 0.2, 1e-3
         ).sum()
         == 2
@@ -166,14 +166,14 @@ def test_peak_ratio_on_hand_made_cases():
         ]
     )  # at peak 3, its own value (0.5) counts, not the highest
     fit = np.array([1.0, 0.95, 1.0, 0.5 - 5e-4])
-    r = metrics.peak_ratio(pos, fit, peaks, values, radius=0.1)
+    r = scoring.peak_ratio(pos, fit, peaks, values, radius=0.1)
     assert r == {"0.1": 0.75, "0.01": 0.5, "0.001": 0.5, "0.0001": 0.25}
     assert (
-        metrics.peak_ratio(pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"]
-        != metrics.peak_ratio(pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"]
+        scoring.peak_ratio(pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"]
+        != scoring.peak_ratio(pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"]
     )  # nan: no peaks to find
     # two Bflies on one peak find one peak
-    assert metrics.peak_ratio(np.zeros((2, 2)), [1.0, 1.0], peaks, values, 0.1, accuracies=(0.1,)) == {"0.1": 0.25}
+    assert scoring.peak_ratio(np.zeros((2, 2)), [1.0, 1.0], peaks, values, 0.1, accuracies=(0.1,)) == {"0.1": 0.25}
 
 
 # --- bench coverage --------------------------------------------------------------------------------

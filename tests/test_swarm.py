@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from bmo3d import metrics
+from bmo3d import scoring
 from bmo3d.errors import BmoInputError
 from bmo3d.fields import GaussianSources, ThreePeaks
 from bmo3d.fields.seismic import NorthPoleField
@@ -16,7 +16,7 @@ def test_three_peaks_all_captured_in_nine_of_ten_seeds_with_defaults():
     wins = 0
     for seed in range(10):
         s = Swarm(f, 50, seed=seed).run(500)
-        wins += bool(metrics.peaks_captured(s.positions, f.peaks(), 0.1).all())
+        wins += bool(scoring.peaks_captured(s.positions, f.peaks(), 0.1).all())
     assert wins >= 9
 
 
@@ -57,7 +57,7 @@ def test_any_dimension_finds_its_sources(dim):
     c[0, 0], c[1, 0] = -1.5, 1.5
     f = GaussianSources(c, amplitudes=[1.0, 0.9], widths=0.6, bounds=(np.full(dim, -3.0), np.full(dim, 3.0)))
     s = Swarm(f, 60, BMOConfig(step_size=0.02), seed=0).run(300)
-    assert metrics.peaks_captured(s.positions, f.peaks(), 0.3).all()
+    assert scoring.peaks_captured(s.positions, f.peaks(), 0.3).all()
 
 
 def test_six_dimensions_climb_to_the_source():
@@ -90,8 +90,8 @@ def test_adaptive_step_reaches_closer_than_its_large_start_step():
     f = ThreePeaks()
     fixed = Swarm(f, 50, BMOConfig(step_size=0.05), seed=2).run(300)
     adapt = Swarm(f, 50, BMOConfig(step_size=0.05, adaptive_step=True, min_step=0.0025), seed=2).run(300)
-    d_fixed = metrics.mean_distance_to_nearest_peak(fixed.positions, f.peaks())
-    d_adapt = metrics.mean_distance_to_nearest_peak(adapt.positions, f.peaks())
+    d_fixed = scoring.mean_distance_to_nearest_peak(fixed.positions, f.peaks())
+    d_adapt = scoring.mean_distance_to_nearest_peak(adapt.positions, f.peaks())
     assert d_adapt < 0.5 * d_fixed
 
 
@@ -119,7 +119,7 @@ def test_too_few_agents_and_dimension_mismatch():
 def test_clusters_find_groups_without_knowing_peaks():
     rng = np.random.default_rng(0)
     pts = np.vstack([rng.normal([0, 0], 0.01, (20, 2)), rng.normal([1, 1], 0.01, (10, 2)), [[5.0, 5.0]]])
-    labels, centres, sizes = metrics.clusters(pts, 0.1, min_size=2)
+    labels, centres, sizes = scoring.clusters(pts, 0.1, min_size=2)
     assert sizes.tolist() == [20, 10]
     assert centres[0] == pytest.approx([0, 0], abs=0.02)
     assert labels[-1] == -1

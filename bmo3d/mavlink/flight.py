@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from bmo3d import metrics
+from bmo3d import scoring
 from bmo3d.errors import BmoInputError
 from bmo3d.mavlink.bridge import Bridge, BridgeError, BridgeOptions
 from bmo3d.mavlink.settings import MavlinkCfg, mavlink_settings
@@ -172,7 +172,7 @@ def summary(bridge: Bridge, times, positions, status: str) -> dict:
     if peaks is not None and positions:
         d = np.asarray(peaks).shape[1]
         final = np.nan_to_num(positions[-1][:, :d], nan=1e9)
-        within = metrics.agents_per_peak(final, np.asarray(peaks), radius)
+        within = scoring.agents_per_peak(final, np.asarray(peaks), radius)
         for j in range(len(peaks)):
             first = None
             for t, p in zip(times, positions, strict=True):

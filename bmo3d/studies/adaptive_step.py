@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bmo3d import metrics
+from bmo3d import scoring
 from bmo3d.fields.benchmarks import ThreePeaks
 from bmo3d.swarm import BMOConfig, Swarm
 
@@ -60,17 +60,17 @@ def run_seed(config: BMOConfig, seed: int, iterations: int, n: int = 50, capture
     field = ThreePeaks()
     peaks = field.peaks()
     swarm = Swarm(field, n, config, seed=seed)
-    first = [0 if metrics.peaks_captured(swarm.positions, peaks, capture_radius).all() else None]
+    first = [0 if scoring.peaks_captured(swarm.positions, peaks, capture_radius).all() else None]
 
     def watch(s):
-        if first[0] is None and metrics.peaks_captured(s.positions, peaks, capture_radius).all():
+        if first[0] is None and scoring.peaks_captured(s.positions, peaks, capture_radius).all():
             first[0] = s.iteration
 
     swarm.run(iterations, callback=watch)
     return {
-        "final_distance": metrics.mean_distance_to_nearest_peak(swarm.positions, peaks),
+        "final_distance": scoring.mean_distance_to_nearest_peak(swarm.positions, peaks),
         "capture_iterations": first[0],
-        "peaks_captured": int(metrics.peaks_captured(swarm.positions, peaks, capture_radius).sum()),
+        "peaks_captured": int(scoring.peaks_captured(swarm.positions, peaks, capture_radius).sum()),
     }
 
 

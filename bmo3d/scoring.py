@@ -1,0 +1,146 @@
+"""How well a swarm did: sources detected, robots per source, the success test, tracking error, first
+detection, the CEC peak ratio, clusters. The one place that scores a run: the mission loop
+(``bmo3d run``), the bridge's flight summary and ``bmo3d optimize`` call it.
+
+Pure functions of positions ``(N, D)`` and known peaks (a mission's sources) ``(P, D)``; ``distance``
+is a function of two broadcastable point arrays: :func:`euclidean` by default, :func:`horizontal` for
+robots on or over a plane (a mission's sources are found by the ground distance), ``Sphere(...).distance``
+on a sphere (:func:`mission_distance` picks a mission's).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+
+def euclidean(a, b):
+    """Distance between matching points of ``a`` and ``b`` (broadcast), over all their coordinates."""
+    return np.linalg.norm(a - b, axis=-1)
+
+
+def horizontal(a, b):
+    """Ground distance: over x and y only (or fewer when ``b`` has fewer coordinates)."""
+    k = min(2, np.shape(b)[-1])
+    return np.linalg.norm(a[..., :k] - b[..., :k], axis=-1)
+
+
+def mission_distance(sphere=None) -> Callable:
+    """The distance a mission is scored by: great-circle on its ``sphere`` (a :class:`~bmo3d.geometry.Sphere`),
+    else :func:`horizontal`."""
+    return horizontal if sphere is None else sphere.distance
+
+
+def distances_to_peaks(positions, peaks, distance=euclidean) -> np.ndarray:
+    """``(N, P)`` distances from every Bfly to every peak."""
+    return distance(np.asarray(positions)[:, None, :], np.asarray(peaks)[None, :, :])
+
+
+def agents_per_peak(positions, peaks, radius, distance=euclidean) -> np.ndarray:
+    """``(P,)`` number of Bflies within ``radius`` of each peak."""
+    return (distances_to_peaks(positions, peaks, distance) <= radius).sum(axis=0)
+
+
+def peaks_captured(positions, peaks, radius, distance=euclidean) -> np.ndarray:
+    """``(P,)`` bool: at least one Bfly within ``radius`` of the peak (the source is detected)."""
+    return agents_per_peak(positions, peaks, radius, distance) > 0
+
+
+def mean_distance_to_nearest_peak(positions, peaks, distance=euclidean) -> float:
+    """Mean over Bflies of the distance to the nearest peak."""
+    return float(distances_to_peaks(positions, peaks, distance).min(axis=1).mean())
+
+
+def tracking_error(positions, peaks, distance=euclidean) -> float:
+    """Mean over peaks of the distance from the peak to the nearest Bfly (moving sources)."""
+    return float(distances_to_peaks(positions, peaks, distance).min(axis=0).mean())
+
+
+def success(
+    positions, peaks, radius, sources_detected: int | str = "all", all_robots_within: bool = False, distance=euclidean
+) -> bool:
+    """A mission's success test: at least ``sources_detected`` peaks (``"all"``: every one) have a
+    robot within ``radius``; with ``all_robots_within``, every robot is within ``radius`` of one.
+    ``positions`` are the working robots'; nothing to find is not a success."""
+    d = distances_to_peaks(positions, peaks, distance)
+    if d.shape[1] == 0:
+        return False
+    detected = int((d <= radius).any(axis=0).sum()) if len(d) else 0
+    need = d.shape[1] if sources_detected == "all" else int(sources_detected)
+    ok = detected >= need
+    if all_robots_within:
+        ok = ok and len(d) > 0 and bool((d.min(axis=1) <= radius).all())
+    return ok
+
+
+def first_capture(times: Iterable[float], positions, peaks, radius, distance=euclidean) -> dict[int, float]:
+    """When each peak was first captured: ``{k: t}``, ``t`` the first of ``times`` at which a Bfly was
+    within ``radius`` of peak ``k``; peaks never captured are left out.
+
+    ``positions`` and ``peaks`` hold one ``(N, D)`` and ``(P, D)`` array per time (``(T, N, D)`` and
+    ``(T, P, D)`` arrays, or lists when the counts change: a peak is its index at that time).
+    """
+    first: dict[int, float] = {}
+    for t, p, q in zip(times, positions, peaks, strict=True):
+        if len(p) and len(q):
+            for k in np.nonzero(peaks_captured(p, q, radius, distance))[0]:
+                first.setdefault(int(k), t)
+    return first
+
+
+def clusters(positions, link_radius: float, min_size: int = 1):
+    """Groups the swarm forms without knowing the peaks: single linkage at ``link_radius``.
+
+    Returns ``(labels (N,), centres (C, D), sizes (C,))``, clusters sorted by size, largest first;
+    Bflies in clusters smaller than ``min_size`` get label -1.
+    """
+    x = np.asarray(positions, dtype=float)
+    pairs = cKDTree(x).query_pairs(link_radius, output_type="ndarray")
+    n = len(x)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, raw = connected_components(graph, directed=False)
+    sizes = np.bincount(raw)
+    order = np.argsort(-sizes, kind="stable")
+    keep = order[sizes[order] >= min_size]
+    remap = np.full(len(sizes), -1)
+    remap[keep] = np.arange(len(keep))
+    labels = remap[raw]
+    centres = np.array([x[labels == k].mean(axis=0) for k in range(len(keep))]).reshape(-1, x.shape[1])
+    return labels, centres, sizes[keep]
+
+
+#: The accuracies of the CEC niching competition's peak ratio.
+PEAK_RATIO_ACCURACIES = (1e-1, 1e-2, 1e-3, 1e-4)
+
+
+def peaks_found(positions, fitness, peaks, peak_values, radius, accuracy, distance=euclidean) -> np.ndarray:
+    """``(P,)`` bool: some Bfly lies within ``radius`` of the peak with a fitness within ``accuracy``
+    of the peak's value (``peak_value - fitness <= accuracy``; a reading above the listed value counts).
+    """
+    fitness = np.asarray(fitness, dtype=float)
+    peak_values = np.asarray(peak_values, dtype=float)
+    near = distances_to_peaks(positions, peaks, distance) <= radius  # (N, P)
+    close = (peak_values[None, :] - fitness[:, None]) <= accuracy  # (N, P)
+    return (near & close).any(axis=0)
+
+
+def peak_ratio(
+    positions, fitness, peaks, peak_values, radius, accuracies=PEAK_RATIO_ACCURACIES, distance=euclidean
+) -> dict[str, float]:
+    """The CEC niching competition's peak ratio at each accuracy: the fraction of the known peaks
+    found (:func:`peaks_found`). Keys are the accuracies as strings (``"0.1"``, ``"0.01"``, ...).
+
+    With ``radius`` below half the smallest distance between peaks no Bfly counts for two of them.
+    Every listed peak counts, each against its own value (CEC lists only the global ones; on fields
+    whose peaks are all equal the two agree). ``fitness`` is what each Bfly reads where it is.
+    """
+    pk = np.asarray(peaks, dtype=float)
+    if len(pk) == 0:
+        return {str(a): float("nan") for a in accuracies}
+    return {
+        str(a): float(peaks_found(positions, fitness, pk, peak_values, radius, a, distance).mean()) for a in accuracies
+    }
