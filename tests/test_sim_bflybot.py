@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
+from bmo3d.conventions import wrap_angle
 from bmo3d.sim import build_world
-from bmo3d.sim._rot import wrap_angle
 
 
 def _settle(world, seconds):

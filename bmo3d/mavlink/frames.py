@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from bmo3d.conventions import wrap_angle
+
 #: WGS-84 equatorial radius (m), used by the tangent-plane conversions.
 EARTH_RADIUS = 6378137.0
 
@@ -54,18 +56,13 @@ def ned_to_enu(p_ned: np.ndarray) -> np.ndarray:
     return enu_to_ned(p_ned)
 
 
-def wrap_pi(a):
-    """Angles wrapped to ``[-pi, pi)``."""
-    return (np.asarray(a, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def yaw_enu_to_ned(yaw_enu):
     """ENU yaw (from +x east, counter-clockwise) -> NED yaw (from north, clockwise), wrapped."""
-    return wrap_pi(np.pi / 2.0 - np.asarray(yaw_enu, dtype=float))
+    return wrap_angle(np.pi / 2.0 - np.asarray(yaw_enu, dtype=float))
 
 
 def yaw_ned_to_enu(yaw_ned):
-    return wrap_pi(np.pi / 2.0 - np.asarray(yaw_ned, dtype=float))
+    return wrap_angle(np.pi / 2.0 - np.asarray(yaw_ned, dtype=float))
 
 
 def ned_to_geodetic(p_ned: np.ndarray, origin) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -5,11 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Angles wrapped into [-pi, pi)."""
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def yaw_from_quat(quat_wxyz: np.ndarray) -> np.ndarray:
     """(N, 4) w-first quaternions -> (N,) yaw about world z (ZYX convention)."""
     w, x, y, z = quat_wxyz[:, 0], quat_wxyz[:, 1], quat_wxyz[:, 2], quat_wxyz[:, 3]
@@ -28,21 +23,6 @@ def quat_from_yaw(yaw: np.ndarray) -> np.ndarray:
     q[:, 0] = np.cos(half)
     q[:, 3] = np.sin(half)
     return q
-
-
-def vee(m: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) skew-symmetric -> (N, 3)."""
-    return np.stack([m[:, 2, 1], m[:, 0, 2], m[:, 1, 0]], axis=1)
-
-
-def to_body(rot_wb: np.ndarray, v_w: np.ndarray) -> np.ndarray:
-    """World vectors (N, 3) into body frames: R^T v."""
-    return np.einsum("nji,nj->ni", rot_wb, v_w)
-
-
-def to_world(rot_wb: np.ndarray, v_b: np.ndarray) -> np.ndarray:
-    """Body vectors (N, 3) into the world frame: R v."""
-    return np.einsum("nij,nj->ni", rot_wb, v_b)
 
 
 def mat_from_quat(q: np.ndarray) -> np.ndarray:

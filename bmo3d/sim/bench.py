@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from bmo3d.conventions import GRAVITY
 from bmo3d.sim.world import MIN_SEPARATION, build_world
 
 DEFAULT_COUNTS = {"quadrotor": (10, 100, 1000), "waterbot": (100,), "bflybot": (100,)}
@@ -138,9 +139,9 @@ def bench_actuation(counts=(100, 500), repeats: int = 3) -> dict:
             m = spec.compile()
             d = mujoco.MjData(m)
             if mode == "site_actuators":
-                d.ctrl[:] = 2.0 * 9.81 / 4
+                d.ctrl[:] = 2.0 * GRAVITY / 4
             else:
-                d.xfrc_applied[1:, 2] = 2.0 * 9.81
+                d.xfrc_applied[1:, 2] = 2.0 * GRAVITY
             k = max(5, 20000 // (n * (20 if mode == "site_actuators" else 1)))
             best = 0.0
             for _ in range(repeats):

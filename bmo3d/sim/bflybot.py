@@ -9,8 +9,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from bmo3d.conventions import wrap_angle
 from bmo3d.safety import point_to_unicycle, unicycle_point, unicycle_to_point
-from bmo3d.sim._rot import wrap_angle, yaw_from_quat
+from bmo3d.sim._rot import yaw_from_quat
 from bmo3d.sim.state import RootState
 
 IDLE, TURN, DRIVE = 0, 1, 2  # modes

@@ -13,9 +13,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from bmo3d.conventions import GRAVITY
 from bmo3d.sim.state import RootState
-
-GRAVITY = 9.81
 
 
 @dataclass(frozen=True)

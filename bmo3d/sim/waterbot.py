@@ -15,10 +15,11 @@ import numba
 import numpy as np
 from scipy.optimize import brentq
 
-from bmo3d.sim._rot import wrap_angle, yaw_from_mat
+from bmo3d.conventions import GRAVITY, wrap_angle
+from bmo3d.sim._rot import yaw_from_mat
 from bmo3d.sim.state import RootState
 
-GRAVITY = 9.81
+_wrap_angle_nb = numba.njit(cache=True, fastmath=False)(wrap_angle)
 
 
 @dataclass(frozen=True)
@@ -232,7 +233,7 @@ def control_kernel(
         g1 = mass[i] * kd * (d1 - v1)
         yaw = np.arctan2(rm[3], rm[0])
         c, s = np.cos(yaw), np.sin(yaw)
-        mz = izz[i] * (wn2 * (((yaw_d[i] - yaw) + np.pi) % (2.0 * np.pi) - np.pi) - zw * w2)
+        mz = izz[i] * (wn2 * _wrap_angle_nb(yaw_d[i] - yaw) - zw * w2)
         u0, u1, u2 = c * g0 + s * g1, -s * g0 + c * g1, mz
         fmax_abs = 0.0
         for k in range(4):
