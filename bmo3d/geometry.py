@@ -124,11 +124,20 @@ class Sphere:
         )
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Great-circle distance (arc length on this sphere)."""
-        a = np.asarray(a, dtype=float)
-        b = np.asarray(b, dtype=float)
-        cos = np.sum(a * b, axis=-1) / (np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1))
-        return self.radius * np.arccos(np.clip(cos, -1.0, 1.0))
+        """Great-circle distance (arc length on this sphere) between the directions of ``a`` and ``b``."""
+        return self.radius * central_angle(a, b)
+
+
+def central_angle(a, b) -> np.ndarray:
+    """Great-circle angle (radians) between the directions of matching rows of ``a`` and ``b`` (``(..., 3)``,
+    broadcast: ``a[:, None]`` and ``b[None]`` for every pair); the points may have any length.
+
+    ``atan2(|a x b|, a . b)`` keeps full precision for tiny and near-antipodal angles, where the arccos of
+    a dot product near +-1 loses half the digits.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
 
 
 #: Targets stay this far (m) inside a mission arena's walls.

@@ -104,9 +104,7 @@ def _pairwise(space, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(len(a), len(b)) distances in the space (great-circle on a sphere)."""
     if hasattr(space, "lo") or hasattr(space, "center"):
         return cdist(a, b)
-    na = a / np.linalg.norm(a, axis=1)[:, None]
-    nb = b / np.linalg.norm(b, axis=1)[:, None]
-    return space.radius * np.arccos(np.clip(na @ nb.T, -1.0, 1.0))
+    return space.distance(a[:, None, :], b[None, :, :])
 
 
 def _unit(rng: np.random.Generator, n: int, dim: int) -> np.ndarray:

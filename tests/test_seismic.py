@@ -10,16 +10,25 @@ from bmo3d.fields.seismic import (
     NorthPoleField,
     SeismicField,
     capture_errors_km,
-    central_angle,
-    great_circle_km,
-    hotspots_captured,
     latlon_to_xyz,
     load_earthquakes,
-    random_on_sphere,
-    xyz_to_latlon,
 )
+from bmo3d.geometry import Sphere, central_angle
 
 R_M = EARTH_RADIUS_KM * 1000.0
+EARTH = Sphere(EARTH_RADIUS_KM)
+
+
+def great_circle_km(lat1, lon1, lat2, lon2):
+    return EARTH.distance(latlon_to_xyz(lat1, lon1), latlon_to_xyz(lat2, lon2))
+
+
+def random_on_sphere(n, rng, radius=1.0):
+    return Sphere(radius).sample(n, rng)
+
+
+def angles(x, peaks):
+    return central_angle(x[:, None], peaks[None])
 
 
 def _run(field, x, iterations, step, radius, lmate_radius=None):
@@ -31,10 +40,10 @@ def _run(field, x, iterations, step, radius, lmate_radius=None):
     return x
 
 
-def test_latlon_round_trip_and_distances():
-    lat, lon = np.array([0.0, 45.0, -38.143, 89.9]), np.array([0.0, -120.0, -73.407, 179.0])
-    la, lo = xyz_to_latlon(latlon_to_xyz(lat, lon, 7.0))
-    assert np.allclose(la, lat) and np.allclose(lo, lon)
+def test_latlon_and_great_circle_distances():
+    assert np.allclose(latlon_to_xyz([0.0, 0.0, 90.0], [0.0, 90.0, 0.0], 7.0), [[7, 0, 0], [0, 7, 0], [0, 0, 7]])
+    x = latlon_to_xyz(np.array([45.0, -38.143, 89.9]), np.array([-120.0, -73.407, 179.0]), 7.0)
+    assert np.allclose(np.linalg.norm(x, axis=1), 7.0)
     quarter = great_circle_km(0.0, 0.0, 0.0, 90.0)
     assert quarter == pytest.approx(np.pi / 2 * EARTH_RADIUS_KM)
     assert great_circle_km(10.0, 20.0, 10.0, 20.0) == pytest.approx(0.0, abs=1e-9)
@@ -42,7 +51,13 @@ def test_latlon_round_trip_and_distances():
     assert great_circle_km(0.0, 30.0, 1.0, 30.0) == pytest.approx(111.195, abs=0.01)
     assert 6000 < great_circle_km(3.316, 95.854, 38.297, 142.373) < 6200
     a = latlon_to_xyz([0.0], [0.0])
-    assert central_angle(a, -a)[0, 0] == pytest.approx(np.pi)
+    assert central_angle(a, -a)[0] == pytest.approx(np.pi)
+    # Full precision where the arccos of a dot product loses it: 1 mm and 1 mm short of antipodal.
+    tiny = 1e-3 / R_M
+    b = np.array([[np.cos(tiny), np.sin(tiny), 0.0]])
+    assert central_angle(a, b)[0] == pytest.approx(tiny, rel=1e-12)
+    assert central_angle(a, -b)[0] == pytest.approx(np.pi - tiny, rel=1e-15)
+    assert Sphere(R_M).distance(3 * a, 5 * b)[0] == pytest.approx(1e-3, rel=1e-12)  # any lengths
 
 
 def test_earthquake_table_loads_with_known_events():
@@ -71,9 +86,9 @@ def test_agents_stay_on_sphere(radius):
 def test_north_pole_case_converges_to_the_pole(seed):
     field = NorthPoleField(1.0)
     x = random_on_sphere(30, np.random.default_rng(seed))
-    assert np.degrees(central_angle(x, field.peaks())).max() > 60  # starts spread out
+    assert np.degrees(angles(x, field.peaks())).max() > 60  # starts spread out
     x = _run(field, x, 600, 0.01, 1.0)
-    deg = np.degrees(central_angle(x, field.peaks())).ravel()
+    deg = np.degrees(angles(x, field.peaks())).ravel()
     assert deg.max() < 1.5 and deg.min() < 0.1
     assert field.value(x).min() > np.cos(np.radians(1.5))
 
@@ -83,10 +98,10 @@ def test_hotspot_capture_with_24_satellites(seed):
     quakes = load_earthquakes().select(["Valdivia", "Great Alaska", "Sumatra", "Tohoku"])
     field = SeismicField.from_catalog(quakes, radius=R_M, width_deg=15.0)
     x = random_on_sphere(24, np.random.default_rng(seed), R_M)
-    before = hotspots_captured(x, field.peaks(), 150.0).sum()
+    before = (capture_errors_km(x, field.peaks()) <= 150.0).sum()
     x = _run(field, x, 300, 50e3, R_M, lmate_radius=6000e3)  # 50 km steps, links up to 6000 km
     err = capture_errors_km(x, field.peaks())
-    captured = hotspots_captured(x, field.peaks(), 150.0)
+    captured = err <= 150.0
     assert captured.sum() >= 3 > before, err
     assert err[captured].mean() < 60.0
 

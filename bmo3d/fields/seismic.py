@@ -2,7 +2,8 @@
 
 Points are (N, 3) Cartesian positions; a field looks only at their direction from the centre, so
 agents may sit on the sphere of any radius (the earth's surface, an orbit). Latitude and longitude
-are in degrees (north and east positive); x points to (0N, 0E), z to the north pole.
+are in degrees (north and east positive); x points to (0N, 0E), z to the north pole. Great-circle
+angles and distances are :func:`bmo3d.geometry.central_angle` and :class:`bmo3d.geometry.Sphere`.
 
 Hotspots are von Mises-Fisher kernels ``w exp(kappa (cos gamma - 1))`` of the great-circle angle
 gamma to the epicentre, with ``kappa = 1 / width^2`` (width in radians: near the centre this is a
@@ -20,6 +21,7 @@ import numpy as np
 
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.base import Field
+from bmo3d.geometry import central_angle
 
 #: IUGG mean earth radius, km.
 EARTH_RADIUS_KM = 6371.0088
@@ -31,37 +33,6 @@ def latlon_to_xyz(lat, lon, radius: float = 1.0) -> np.ndarray:
     """Degrees (N,), (N,) -> Cartesian points (N, 3) on the sphere of ``radius``."""
     la, lo = np.radians(np.asarray(lat, float)), np.radians(np.asarray(lon, float))
     return radius * np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], axis=-1)
-
-
-def xyz_to_latlon(points) -> tuple[np.ndarray, np.ndarray]:
-    """Cartesian points (N, 3) -> (lat (N,), lon (N,)) in degrees, lon in (-180, 180]."""
-    p = np.asarray(points, float)
-    r = np.linalg.norm(p, axis=-1)
-    return np.degrees(np.arcsin(np.clip(p[..., 2] / r, -1, 1))), np.degrees(np.arctan2(p[..., 1], p[..., 0]))
-
-
-def central_angle(a, b) -> np.ndarray:
-    """Great-circle angles (N, M) in radians between the directions of points a (N, 3) and b (M, 3)."""
-    a, b = np.atleast_2d(np.asarray(a, float)), np.atleast_2d(np.asarray(b, float))
-    ua = a / np.linalg.norm(a, axis=1, keepdims=True)
-    ub = b / np.linalg.norm(b, axis=1, keepdims=True)
-    # atan2(|u x v|, u . v) keeps full precision for tiny and near-antipodal angles.
-    cross = np.linalg.norm(np.cross(ua[:, None, :], ub[None, :, :]), axis=2)
-    return np.arctan2(cross, ua @ ub.T)
-
-
-def great_circle_km(lat1, lon1, lat2, lon2, radius_km: float = EARTH_RADIUS_KM) -> np.ndarray:
-    """Great-circle distance in km between matching (lat, lon) pairs in degrees (broadcast)."""
-    a = latlon_to_xyz(lat1, lon1)
-    b = latlon_to_xyz(lat2, lon2)
-    cross = np.linalg.norm(np.cross(a, b), axis=-1)
-    return radius_km * np.arctan2(cross, np.sum(a * b, axis=-1))
-
-
-def random_on_sphere(n: int, rng: np.random.Generator, radius: float = 1.0) -> np.ndarray:
-    """``n`` points (n, 3) uniformly distributed on the sphere of ``radius``."""
-    p = rng.standard_normal((n, 3))
-    return radius * p / np.linalg.norm(p, axis=1, keepdims=True)
 
 
 def _radius(name: str, radius) -> float:
@@ -199,9 +170,5 @@ def capture_errors_km(positions, hotspots, radius_km: float = EARTH_RADIUS_KM) -
     """
     if len(positions) == 0:
         return np.full(len(hotspots), np.inf)
-    return radius_km * central_angle(hotspots, positions).min(axis=1)
-
-
-def hotspots_captured(positions, hotspots, capture_km: float, radius_km: float = EARTH_RADIUS_KM) -> np.ndarray:
-    """(P,) bool: some agent within ``capture_km`` (great-circle) of each hotspot."""
-    return capture_errors_km(positions, hotspots, radius_km) <= capture_km
+    angles = central_angle(np.asarray(hotspots, float)[:, None, :], np.asarray(positions, float)[None, :, :])
+    return radius_km * angles.min(axis=1)
