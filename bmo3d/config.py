@@ -5,6 +5,10 @@ and missing required fields each raise one :class:`BmoInputError` such as
 ``missions/x.toml: bmo.step_size: expected a number > 0, got -1``. Dataclasses may validate
 further in ``__post_init__`` by raising ``ValueError`` with ``"key: message"``; the path is added.
 
+A :class:`Tagged` union (``class FieldCfg(Tagged)``) is a table whose ``type`` key picks one of
+its registered variant dataclasses (``fire``, ``lamps``, ...); an unknown ``type`` is one error
+listing the known ones.
+
 Types are strict: a bool is not a number (``true`` is not 1), a string is not a bool (``"no"`` is
 not true), an integer field takes no ``1.5``. Every number is finite and at most
 :data:`MAX_MAGNITUDE` in size; a field declared with :func:`num` also checks its range (for a list
@@ -13,7 +17,7 @@ of numbers, every element), so ranges are stated once, next to the field.
 :func:`check_budget` is the one resource gate: an estimate of the memory and time a run needs,
 refused with one line when it cannot fit this machine unless large runs are allowed
 (``--allow-large`` or ``BMO3D_ALLOW_LARGE=1``). :func:`number_arg` is the same number checker
-for command-line flags.
+for command-line flags; :func:`parse_value` reads a value given as text (``--set``, ``--grid``).
 """
 
 from __future__ import annotations
@@ -22,9 +26,10 @@ import argparse
 import dataclasses
 import math
 import os
+import tomllib
 import types
 import typing
-from typing import Any, Literal, Union
+from typing import Any, ClassVar, Literal, Union
 
 from bmo3d.errors import BmoInputError
 
@@ -74,6 +79,47 @@ class Range:
         if hi:
             return f"{what} {'<' if self.lt is not None else '<='} {hi[:-1]}"
         return what
+
+
+class Tagged:
+    """Base of a tagged union of config dataclasses: :func:`build` makes the variant its ``type`` names.
+
+    A union derives from ``Tagged`` (``class MotionCfg(Tagged)``); each variant is a dataclass that
+    derives from the union, declares ``type: Literal["name", ...]`` and is added with
+    :meth:`variant`. A table without ``type`` is the variant named by the union's ``default``.
+    """
+
+    variants: ClassVar[dict[str, type]]
+    default: ClassVar[str | None] = None
+    type: str
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if Tagged in cls.__bases__:
+            cls.variants = {}
+
+    @classmethod
+    def variant(cls, sub: type) -> type:
+        """Add the dataclass ``sub`` under each name of its ``type`` (a class decorator)."""
+        for tag in typing.get_args(typing.get_type_hints(sub)["type"]):
+            cls.variants[tag] = sub
+        return sub
+
+
+def _is_union(tp) -> bool:
+    return isinstance(tp, type) and issubclass(tp, Tagged) and Tagged in tp.__bases__
+
+
+def _tagged(tp, value, where: str):
+    if not isinstance(value, dict):
+        raise BmoInputError(f"{where}: expected a table, got {value!r}")
+    tag = value.get("type", tp.default)
+    if not isinstance(tag, str) or tag not in tp.variants:
+        known = ", ".join(repr(t) for t in tp.variants)
+        if "type" not in value:
+            raise BmoInputError(f"{where}.type: missing; expected one of {known}")
+        raise BmoInputError(f"{where}.type: expected one of {known}, got {tag!r}")
+    return build(tp.variants[tag], {"type": tag, **value}, where)
 
 
 def _g(x) -> str:
@@ -154,7 +200,7 @@ def _describe(tp) -> str:
         return "a list"
     if origin in (dict,) or tp is dict:
         return "a table"
-    if dataclasses.is_dataclass(tp):
+    if dataclasses.is_dataclass(tp) or _is_union(tp):
         return "a table"
     if origin in (Union, types.UnionType):
         return " or ".join(_describe(a) for a in typing.get_args(tp) if a is not type(None))
@@ -209,6 +255,8 @@ def _convert(tp, value, where: str):
             raise BmoInputError(f"{where}: expected a table, got {value!r}")
         check_tree(value, where)
         return dict(value)
+    if _is_union(tp):
+        return _tagged(tp, value, where)
     if dataclasses.is_dataclass(tp):
         return build(tp, value, where)
     raise TypeError(f"unsupported config type {tp!r}")
@@ -244,6 +292,17 @@ def check(condition: bool, key: str, expected: str, got) -> None:
     """Raise ``ValueError("key: expected ..., got ...")`` unless ``condition`` (for ``__post_init__``)."""
     if not condition:
         raise ValueError(f"{key}: expected {expected}, got {got!r}")
+
+
+def parse_value(text: str, where: str = "value"):
+    """A value given as text, read as TOML would read it (``0.05``, ``true``, ``[1, 2]``); anything
+    else (a bare word) stays text. ``where`` names it in the one error: nesting too deep."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+    except RecursionError:
+        raise BmoInputError(f"{where}: nested too deeply (at most {MAX_DEPTH} levels)") from None
 
 
 # --- resources -----------------------------------------------------------------------------------

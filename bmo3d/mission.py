@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from bmo3d.config import MAX_DEPTH, build, check, check_budget, check_tree, num
+from bmo3d.config import MAX_DEPTH, build, check, check_budget, check_tree, num, parse_value
 from bmo3d.errors import BmoInputError
 from bmo3d.planner import BMOConfig
 
@@ -280,15 +280,6 @@ def _fmt(v) -> str:
     return "[" + ", ".join(f"{x:g}" for x in v) + "]"
 
 
-def _parse_value(text: str, key: str = ""):
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
-    except RecursionError:
-        raise BmoInputError(f"--set {key}: nested too deeply (at most {MAX_DEPTH} levels)") from None
-
-
 def apply_overrides(data: dict, overrides: list[str]) -> dict:
     """A copy of ``data`` with every ``key.sub=value`` applied (lists indexed as ``faults.0.at_s``)."""
     data = copy.deepcopy(data)
@@ -311,9 +302,9 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
         if isinstance(node, list):
             if not last.isdigit() or int(last) >= len(node):
                 raise BmoInputError(f"--set {key}: {last} is not an index of the list")
-            node[int(last)] = _parse_value(text.strip(), key)
+            node[int(last)] = parse_value(text.strip(), f"--set {key}")
         else:
-            node[last] = _parse_value(text.strip(), key)
+            node[last] = parse_value(text.strip(), f"--set {key}")
     return data
 
 

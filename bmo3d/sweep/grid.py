@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import itertools
-import tomllib
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,14 +39,6 @@ OPTIMIZE_KEYS: dict[str, type] = {
     "capture_radius": float,
     **_bmo_keys(),
 }
-
-
-def parse_value(text: str):
-    """A grid value as TOML would read it (``0.05`` -> float, ``true`` -> bool); bare words stay text."""
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
 
 
 def _split_values(text: str) -> list[str]:

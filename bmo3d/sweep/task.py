@@ -12,7 +12,8 @@ import socket
 import time
 import traceback
 
-from bmo3d.sweep.grid import OPTIMIZE_KEYS, OPTIMIZE_PREFIX, parse_value
+from bmo3d.config import parse_value
+from bmo3d.sweep.grid import OPTIMIZE_KEYS, OPTIMIZE_PREFIX
 
 #: Columns of every row before the parameters and the metrics.
 META_COLUMNS = ["run_id", "run_key", "seed", "status", "error", "run_wall_s", "code"]
@@ -64,7 +65,7 @@ def run_once(task: dict) -> dict:
             kwargs.setdefault("iterations", int(task["iterations"]))
         return optimize(target[len(OPTIMIZE_PREFIX) :], seed=seed, **kwargs).summary
     from bmo3d.mission import load_mission
-    from bmo3d.sim.runner import run_mission
+    from bmo3d.mission_run import run_mission
 
     overrides = [f"{k}={v}" for k, v in params.items()]
     if task.get("iterations") is not None:
