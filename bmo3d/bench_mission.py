@@ -15,7 +15,7 @@ def mission_rate(
 ) -> dict:
     """One timed run: ``{"real_time_factor", "sim_s", "wall_s", "collisions", "min_separation_m"}``."""
     from bmo3d.mission import load_mission
-    from bmo3d.sim.runner import Simulation
+    from bmo3d.mission_run import Simulation
 
     sim = Simulation(load_mission(mission, [f"vehicles.count={n}", f"iterations={iterations}"]), seed=seed)
     sim.world.safety = safety

@@ -16,7 +16,7 @@ import pytest
 
 from bmo3d.errors import BmoInputError
 from bmo3d.mission import load_mission, mission_from_dict
-from bmo3d.sim.runner import run_mission
+from bmo3d.mission_run import run_mission
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 

@@ -369,7 +369,7 @@ def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
     from bmo3d.mavlink.flight import resolve_fence
     from bmo3d.mavlink.settings import mavlink_settings
     from bmo3d.mission import load_mission
-    from bmo3d.sim.runner import Simulation
+    from bmo3d.mission_run import Simulation
 
     m = load_mission(
         "bflybot_two_lamps",

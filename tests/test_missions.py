@@ -12,7 +12,7 @@ import pytest
 
 from bmo3d.errors import BmoInputError
 from bmo3d.mission import builtin_missions, load_mission, mission_from_dict
-from bmo3d.sim.runner import Simulation, run_mission
+from bmo3d.mission_run import Simulation, run_mission
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 

@@ -99,7 +99,7 @@ def test_variant_through_the_radio_path_hears_only_received_messages():
 
 def test_a_mission_with_the_variant_loads_and_runs():
     from bmo3d.mission import load_mission, mission_from_dict
-    from bmo3d.sim.runner import run_mission
+    from bmo3d.mission_run import run_mission
 
     m = load_mission("bflybot_one_lamp", ["bmo.variant=niching", "bmo.niche_radius=0.5"])
     assert m.bmo.variant == "niching" and m.bmo.niche_radius == 0.5

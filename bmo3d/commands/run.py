@@ -102,9 +102,9 @@ def run(args) -> int:
 
 
 def _run(args, mission) -> int:
+    from bmo3d.mission_run import Simulation
     from bmo3d.output import prepare_out_dir, write_run
     from bmo3d.progress import Progress
-    from bmo3d.sim.runner import Simulation
 
     out = prepare_out_dir(args.out) if args.out else None
     sim = Simulation(mission, seed=args.seed)

@@ -125,7 +125,7 @@ class Bridge:
         self.selector = selectors.DefaultSelector()
         for v in self.vehicles:
             self.selector.register(v.link.sock, selectors.EVENT_READ, v)
-        from bmo3d.sim.placement import run_rngs
+        from bmo3d.mission_world import run_rngs
 
         seed = mission.seed if options.seed is None else int(options.seed)
         self.planner = mission_planner(mission, run_rngs(seed)[2], n)

@@ -17,8 +17,9 @@ from bmo3d import scoring
 from bmo3d.errors import BmoInputError
 from bmo3d.mavlink.bridge import Bridge, BridgeError, BridgeOptions
 from bmo3d.mavlink.settings import MavlinkCfg, mavlink_settings
+from bmo3d.mission_world import initial_positions, run_rngs
 from bmo3d.safety import Fence
-from bmo3d.sim.world import MIN_SEPARATION
+from bmo3d.sim.kinds import kind_spec
 
 
 def mission_field(mission):
@@ -30,8 +31,6 @@ def mission_field(mission):
 def start_positions(mission) -> np.ndarray:
     """(N, 3) initial ENU positions of the mission's vehicles on the ground (z = 0): the same
     placement as ``bmo3d run`` with the mission's seed."""
-    from bmo3d.sim.placement import initial_positions, run_rngs
-
     start = initial_positions(mission, run_rngs(mission.seed)[0])
     start[:, 2] = 0.0
     return start
@@ -85,9 +84,11 @@ def make_bridge(mission, endpoints, options: BridgeOptions, field=None) -> Bridg
     v = mission.vehicles
     alt = cfg.altitude if cfg.altitude is not None else v.altitude
     fence = resolve_fence(mission, cfg)
-    if v.type == "quadrotor":
+    if kind_spec(v.type).flies:
         alt = min(max(alt, fence.floor), fence.ceiling)
-    sep = cfg.min_separation if cfg.min_separation is not None else (v.min_separation or MIN_SEPARATION[v.type])
+    sep = (
+        cfg.min_separation if cfg.min_separation is not None else (v.min_separation or kind_spec(v.type).min_separation)
+    )
     return Bridge(mission, cfg, endpoints, options, fence, field=field, altitude=alt, min_separation=sep)
 
 
@@ -170,22 +171,18 @@ def summary(bridge: Bridge, times, positions, status: str) -> dict:
         )
     peaks = bridge.field.peaks(times[-1] if times else 0.0) if bridge.field is not None else None
     if peaks is not None and positions:
-        d = np.asarray(peaks).shape[1]
-        final = np.nan_to_num(positions[-1][:, :d], nan=1e9)
-        within = scoring.agents_per_peak(final, np.asarray(peaks), radius)
+        # scored as `bmo3d run` scores: the ground distance to each source, vehicles not heard from left out
+        heard = [p[np.isfinite(p).all(axis=1)] for p in positions]
+        frames = [np.asarray(bridge.field.peaks(t)) for t in times]
+        first = scoring.first_capture([round(t, 3) for t in times], heard, frames, radius, scoring.horizontal)
+        within = scoring.agents_per_peak(heard[-1], np.asarray(peaks), radius, scoring.horizontal)
         for j in range(len(peaks)):
-            first = None
-            for t, p in zip(times, positions, strict=True):
-                pk = np.asarray(bridge.field.peaks(t))
-                if (np.linalg.norm(np.nan_to_num(p[:, :d], nan=1e9) - pk[j], axis=1) <= radius).any():
-                    first = round(t, 3)
-                    break
             out["sources"].append(
                 {
                     "position": [round(float(x), 3) for x in peaks[j]],
                     "robots_within": int(within[j]),
                     "detected": bool(within[j] > 0),
-                    "first_detection_s": first,
+                    "first_detection_s": first.get(j),
                 }
             )
     out["detected"] = sum(s["detected"] for s in out["sources"])

@@ -1,4 +1,4 @@
-"""Initial placement of the swarm in the arena: per quadrant (the paper), random, grid or explicit."""
+"""Initial placement of a swarm in a box: per quadrant (the paper), at random or on a grid."""
 
 from __future__ import annotations
 
@@ -8,30 +8,25 @@ from bmo3d.errors import BmoInputError
 
 
 def place(
-    vehicles,
+    n: int,
+    how: str,
     lo: np.ndarray,
     hi: np.ndarray,
     min_separation: float,
     rng: np.random.Generator,
     within: tuple[np.ndarray, float] | None = None,
 ) -> np.ndarray:
-    """``(N, 2)`` initial (x, y) positions inside the box ``[lo, hi]`` (less the margin).
+    """``(n, 2)`` initial (x, y) positions inside the box ``[lo, hi]``, placed ``how``.
 
-    ``quadrants`` gives each quadrant an equal share (the first ones get the remainder) placed at
-    random; random placements keep ``min_separation`` between robots (rejection sampling) and, with
-    ``within = (centre, radius)``, stay inside that circle.
+    ``"quadrants"`` gives each quadrant an equal share (the first ones get the remainder) placed at
+    random, ``"random"`` places anywhere in the box, both keeping ``min_separation`` between robots
+    (rejection sampling) and, with ``within = (centre, radius)``, inside that circle; ``"grid"``: the
+    finest square grid that holds them.
     """
-    n = vehicles.count
-    if vehicles.placement == "explicit":
-        return np.asarray([p[:2] for p in vehicles.positions], dtype=float)
-    lo = lo + vehicles.margin
-    hi = hi - vehicles.margin
-    if np.any(hi <= lo):
-        raise BmoInputError("vehicles.margin: leaves no room in the arena")
-    if vehicles.placement == "grid":
+    if how == "grid":
         return _grid(n, lo, hi, min_separation, within)
     mid = (lo + hi) / 2
-    if vehicles.placement == "quadrants":
+    if how == "quadrants":
         boxes = [
             (np.array([mid[0], mid[1]]), hi),
             (np.array([lo[0], mid[1]]), np.array([mid[0], hi[1]])),
@@ -70,43 +65,3 @@ def _grid(n: int, lo: np.ndarray, hi: np.ndarray, min_separation: float, within)
                 break
             return pts[:n]
     raise BmoInputError(f"vehicles.count: a grid of {n} robots {min_separation} m apart does not fit in the arena")
-
-
-def run_rngs(seed: int) -> list[np.random.Generator]:
-    """The independent generators of one run: placement, sensing, radio, localisation."""
-    return np.random.default_rng(seed).spawn(4)
-
-
-def circle_boundary(arena):
-    """(centre (2,), radius) of a round arena (``boundary = "circle"``), or ``None``."""
-    if arena.boundary != "circle":
-        return None
-    return np.asarray(arena.origin) + np.asarray(arena.size) / 2, float(min(arena.size)) / 2
-
-
-def initial_positions(mission, rng: np.random.Generator) -> np.ndarray:
-    """``(N, 3)`` start positions of a mission's vehicles in the mission frame.
-
-    On a sphere arena: uniform on the sphere (or the explicit positions projected onto it).
-    Otherwise :func:`place` in the arena box (inside a round arena's circle), z = 0 unless given.
-    """
-    from bmo3d.sim.world import MIN_SEPARATION
-
-    v, a = mission.vehicles, mission.arena
-    if a.shape == "sphere":
-        from bmo3d.geometry import Sphere
-
-        sphere = Sphere(a.radius)
-        if v.placement == "explicit":
-            return sphere.contain(np.asarray(v.positions, dtype=float))
-        return sphere.sample(v.count, rng)
-    sep = v.min_separation if v.min_separation is not None else MIN_SEPARATION.get(v.type, 0.0)
-    within = circle_boundary(a)
-    if within is not None:
-        within = (within[0], within[1] - v.margin)
-    lo = np.asarray(a.origin, dtype=float)
-    xy = place(v, lo, lo + np.asarray(a.size, dtype=float), sep, rng, within)
-    z = np.zeros(v.count)
-    if v.placement == "explicit":
-        z = np.asarray([p[2] if len(p) == 3 else 0.0 for p in v.positions])
-    return np.column_stack([xy, z])

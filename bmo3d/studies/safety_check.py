@@ -32,7 +32,7 @@ PHYSICAL_MISSIONS = (
 
 def run_one(args: tuple[str, int]) -> dict:
     from bmo3d.mission import load_mission
-    from bmo3d.sim.runner import run_mission
+    from bmo3d.mission_run import run_mission
 
     name, seed = args
     s = run_mission(load_mission(name), seed=seed).summary()

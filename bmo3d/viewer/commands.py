@@ -47,7 +47,7 @@ def view(args) -> int:
     if not args.fps > 0:
         raise BmoInputError(f"--fps: expected a number > 0, got {args.fps}")
     from bmo3d.mission import load_mission
-    from bmo3d.sim.runner import Simulation
+    from bmo3d.mission_run import Simulation
     from bmo3d.viewer.live import serve_live
 
     mission = load_mission(args.mission, list(args.overrides))

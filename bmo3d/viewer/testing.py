@@ -1,6 +1,6 @@
 """A small Simulation-shaped object built from real pieces, for viewer tests and benchmarks.
 
-:class:`StandInSimulation` has the shape of ``bmo3d.sim.runner.Simulation`` as the viewer uses it
+:class:`StandInSimulation` has the shape of ``bmo3d.mission_run.Simulation`` as the viewer uses it
 (``world``, ``field``, ``step_iteration()``, ``reset()``, ``sources()``, ``metrics()``, ``mission``)
 but it is not a copy of the runner: its robots are free MuJoCo bodies (a box, a sphere and a thin
 cylinder each) moved by real ``mj_step`` toward the targets that the real BMO phases of

@@ -110,11 +110,13 @@ class FireMissionField(FireHeatField):
         ign = self.fire.ignitions
         return np.column_stack([ign, np.zeros(len(ign))])
 
-    def mission_metrics(self, sim) -> dict:
-        recs = sim.records
+    def mission_metrics(self, records, positions, alive, detection_radius: float) -> dict:
+        """The fire figures of a run: when each ignition was first seen, the burning clusters with a
+        drone over them, false detections (series and final), the burnt area."""
+        recs = records
         if not recs:
             return {}
-        r = sim.mission.success.detection_radius
+        r = detection_radius
         times = np.array([rec.t for rec in recs])
         pos = np.array([rec.positions for rec in recs])  # (T, N, 3)
         alive = recs[-1].alive

@@ -39,10 +39,9 @@ class SeismicCfg:
         check(self.mode in ("hotspots", "north_pole"), "mode", "'hotspots' or 'north_pole'", self.mode)
 
 
-def _sphere_metrics(sim) -> dict:
-    """Largest relative departure of any agent from the sphere over the whole run."""
-    rad = sim.mission.arena.radius
-    err = max((float(np.abs(np.linalg.norm(r.positions, axis=1) / rad - 1).max()) for r in sim.records), default=0.0)
+def _sphere_metrics(records, rad: float) -> dict:
+    """Largest relative departure of any agent from the sphere of radius ``rad`` over the whole run."""
+    err = max((float(np.abs(np.linalg.norm(r.positions, axis=1) / rad - 1).max()) for r in records), default=0.0)
     return {"sphere_radius_error_rel": err}
 
 
@@ -54,8 +53,9 @@ class HotspotMissionField(SeismicField):
         self.names = list(names)
         self.cfg = cfg
 
-    def mission_metrics(self, sim) -> dict:
-        pos = sim.positions()[sim.alive]
+    def mission_metrics(self, records, positions, alive, detection_radius: float) -> dict:
+        """Each hotspot's great-circle error (km) from the nearest working satellite, and captured or not."""
+        pos = positions[alive]
         err = capture_errors_km(pos, self.peaks(), self.cfg.earth_radius_km)
         hot = [
             {
@@ -75,7 +75,7 @@ class HotspotMissionField(SeismicField):
                 "mean_error_captured_km": _r(err[err <= self.cfg.capture_km].mean(), 1)
                 if (err <= self.cfg.capture_km).any()
                 else None,
-                **_sphere_metrics(sim),
+                **_sphere_metrics(records, self.radius),
             }
         }
 
@@ -87,14 +87,15 @@ class PoleMissionField(NorthPoleField):
         super().__init__(**kw)
         self.cfg = cfg
 
-    def mission_metrics(self, sim) -> dict:
-        deg = np.degrees(central_angle(sim.positions()[sim.alive], self.peaks())).ravel()
+    def mission_metrics(self, records, positions, alive, detection_radius: float) -> dict:
+        """How far the working agents are from the pole (degrees and km)."""
+        deg = np.degrees(central_angle(positions[alive], self.peaks())).ravel()
         return {
             "north_pole": {
                 "max_angle_deg": _r(deg.max(), 4),
                 "mean_angle_deg": _r(deg.mean(), 4),
                 "max_error_km": _r(np.radians(deg.max()) * self.cfg.earth_radius_km, 1),
-                **_sphere_metrics(sim),
+                **_sphere_metrics(records, self.radius),
             }
         }
 

@@ -84,9 +84,10 @@ class ShipMissionField(ImageField):
             return None
         return np.array([[b.cx, b.cy] for b in self.truth])
 
-    def mission_metrics(self, sim) -> dict:
+    def mission_metrics(self, records, positions, alive, detection_radius: float) -> dict:
+        """The ships the working robots outline (and the CA-CFAR baseline's), scored against the truth."""
         cfg = self.cfg
-        xy = sim.positions()[sim.alive][:, :2]
+        xy = positions[alive][:, :2]
         bmo = detect_ships_bmo(self, xy, cfg.outline, cfg.min_agents)
         base = [
             replace(b, cx=b.cx + self.origin[0], cy=b.cy + self.origin[1])

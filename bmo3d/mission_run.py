@@ -13,14 +13,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from bmo3d import scoring
 from bmo3d.fields.factory import build_field
 from bmo3d.geometry import Sphere
 from bmo3d.mission import Mission
+from bmo3d.mission_world import initial_positions, run_rngs, run_world, world_offset
 from bmo3d.planner import mission_planner
-from bmo3d.safety import Fence
+from bmo3d.sim.kinds import kind_spec
 from bmo3d.sim.localisation import Localisation
-from bmo3d.sim.placement import initial_positions, run_rngs
-from bmo3d.sim.point import PointWorld
 from bmo3d.sim.sensing import Sensors
 
 #: Physics time between checks that every robot has finished its move (s).
@@ -41,16 +41,6 @@ class IterationRecord:
     lmates: np.ndarray
     alive: np.ndarray
     sources: np.ndarray | None
-
-
-def arena_fence(mission) -> Fence:
-    """The fence the safety layer keeps robots in: the arena (its circle when round), floor to ceiling."""
-    a = mission.arena
-    lo = np.asarray(a.origin, dtype=float)
-    hi = lo + np.asarray(a.size, dtype=float)
-    if a.boundary == "circle":
-        return Fence.cylinder((lo + hi) / 2, float(min(a.size)) / 2, 0.0, a.ceiling)
-    return Fence.box(lo, hi, 0.0, a.ceiling)
 
 
 class Simulation:
@@ -74,12 +64,11 @@ class Simulation:
         self.sphere = Sphere(m.arena.radius) if m.arena.shape == "sphere" else None
         v = m.vehicles
         self.kind = v.type
+        self._spec = kind_spec(v.type)
         n = v.count
-        self.offset = np.zeros(3)  # where the mission frame's origin sits in the centred MuJoCo world
-        if self.sphere is None:
-            self.offset[:2] = np.asarray(m.arena.origin, dtype=float) + np.asarray(m.arena.size, dtype=float) / 2
+        self.offset = world_offset(m)  # where the mission frame's origin sits in the centred MuJoCo world
         start = initial_positions(m, rng_place)  # (N, 3) mission frame
-        self.world = self._build_world(start)
+        self.world = run_world(m, start, self.seed, self._marker_specs(0.0) if self._spec.physics else ())
         self.iteration = 0
         self.records: list[IterationRecord] = []
         self.fitness = np.zeros(n)
@@ -89,40 +78,13 @@ class Simulation:
         self.planner = mission_planner(m, rng_comms)
         self.goals = None  # (N, 3) where the planner last sent the robots, mission frame
         self._faults_done = [False] * len(m.faults)
-        if self.kind == "quadrotor":
+        if self._spec.flies:
             self._take_off()
         self.loc = Localisation(
-            m.sensing if self.kind != "point" else replace(m.sensing, position="truth"), self.positions(), rng_loc
+            m.sensing if self._spec.physics else replace(m.sensing, position="truth"), self.positions(), rng_loc
         )
-        self.first_detection = {}
-        self.tracking = []  # per iteration: mean over sources of the distance to the nearest robot
-        self.robot_distance = []  # per iteration: mean over robots of the distance to the nearest source
-        self.converged = None  # (t, iteration) when the success test first held
         self.wall_s = 0.0
         self._update_sources()
-
-    def _build_world(self, start: np.ndarray):
-        m = self.mission
-        if self.kind == "point":
-            return PointWorld(start - self.offset, dt=1.0, sphere_radius=m.arena.radius if self.sphere else None)
-        from bmo3d.sim import ArenaSpec, Circle, SourceMarker, build_world
-
-        circles = tuple(
-            Circle(tuple(np.asarray(c.center) - self.offset[:2]), c.radius, tuple(c.rgba)) for c in m.arena.circles
-        )
-        size = float(max(m.arena.size)) * 1.25
-        arena = ArenaSpec(size=size, circles=circles, surface="auto" if m.arena.surface == "none" else m.arena.surface)
-        markers = [SourceMarker(tuple(p), rgba, radius) for p, rgba, radius in self._marker_specs(0.0)]
-        return build_world(
-            self.kind,
-            m.vehicles.count,
-            start - self.offset,
-            arena=arena,
-            sources=markers,
-            seed=self.seed,
-            min_separation=m.vehicles.min_separation,
-            fence=arena_fence(m).shifted(-self.offset[:2]),
-        )
 
     def _marker_specs(self, t):
         """(world position, rgba, radius) of every source marker at ``t``."""
@@ -207,7 +169,7 @@ class Simulation:
         m = self.mission
         w = self.world
         self._apply_faults()
-        if m.bmo.sense_time_s > 0 and self.kind != "point":
+        if m.bmo.sense_time_s > 0 and self._spec.physics:
             w.step(int(round(m.bmo.sense_time_s / w.dt)))
         t = self.time
         self._update_sources()
@@ -230,7 +192,6 @@ class Simulation:
             self._peaks_now(),
         )
         self.records.append(rec)
-        self._track(rec)
         self.wall_s += time.perf_counter() - start
         return rec
 
@@ -246,7 +207,7 @@ class Simulation:
         m = self.mission
         w = self.world
         own = plan.lmates == np.arange(len(plan.lmates))
-        self.goals = self.planner.goals(true, plan, m.vehicles.altitude if self.kind == "quadrotor" else None)
+        self.goals = self.planner.goals(true, plan, m.vehicles.altitude if self._spec.flies else None)
         w.set_targets(self.goals - self.offset)
         tol = max(0.01, 0.25 * m.bmo.step_size)
         checks = max(1, int(round(MOVE_CHECK_S / w.dt)))
@@ -259,75 +220,62 @@ class Simulation:
                 break
 
     # --- metrics ----------------------------------------------------------------------------
-    def _distances(self, positions: np.ndarray, sources: np.ndarray) -> np.ndarray:
-        """(N, P) distance from robots to sources: great-circle on a sphere, else horizontal."""
-        if self.sphere is not None:
-            return self.sphere.distance(positions[:, None, :], sources[None, :, :3])
-        d = min(2, sources.shape[1])
-        return np.linalg.norm(positions[:, None, :d] - sources[None, :, :d], axis=2)
-
-    def _track(self, rec: IterationRecord) -> None:
-        if rec.sources is None:
-            return
-        d = self._distances(rec.positions[rec.alive], rec.sources)
-        if d.size == 0:  # no working robot, or no source right now (a fire that burned out)
-            return
-        r = self.mission.success.detection_radius
-        for k in np.nonzero((d <= r).any(axis=0))[0]:
-            self.first_detection.setdefault(int(k), round(rec.t, 3))
-        self.tracking.append(float(d.min(axis=0).mean()))
-        self.robot_distance.append(float(d.min(axis=1).mean()))
-        if self.converged is None and self._succeeded(d):
-            self.converged = (round(rec.t, 3), rec.iteration)
-
-    def _succeeded(self, d: np.ndarray) -> bool:
-        """The mission's success test on robot-to-source distances ``d`` (N_alive, P)."""
-        s = self.mission.success
-        if d.shape[1] == 0:  # nothing to find is not a success
-            return False
-        detected = int((d <= s.detection_radius).any(axis=0).sum()) if len(d) else 0
-        need = d.shape[1] if s.sources_detected == "all" else int(s.sources_detected)
-        ok = detected >= need
-        if s.all_robots_within:
-            ok = ok and len(d) > 0 and bool((d.min(axis=1) <= s.detection_radius).all())
-        return ok
+    def _scored(self) -> tuple[list[IterationRecord], list[np.ndarray]]:
+        """The iterations with a working robot and a source, and each one's working robots' positions."""
+        recs = [r for r in self.records if r.sources is not None and r.alive.any() and len(r.sources)]
+        return recs, [r.positions[r.alive] for r in recs]
 
     def metrics(self) -> dict:
         """Sources detected, robots within the detection radius of each, collisions, tracking error."""
-        m = self.mission
+        s = self.mission.success
         pos = self.positions()
         sources = self._peaks_now()
+        distance = scoring.mission_distance(self.sphere)
         out = {
             "sources": [],
             "collisions": int(getattr(self.world, "collision_events", 0)),
             "min_separation_m": _finite_or_none(getattr(self.world, "min_distance", None)),
         }
         if sources is not None:
-            r = m.success.detection_radius
-            d = self._distances(pos[self.alive], sources)
+            r = s.detection_radius
+            recs, working = self._scored()
+            srcs = [rec.sources for rec in recs]
+            first = scoring.first_capture([round(rec.t, 3) for rec in recs], working, srcs, r, distance)
+            within = scoring.agents_per_peak(pos[self.alive], sources, r, distance)
             cfgs = getattr(self.field, "source_cfgs", None)
             for k in range(len(sources)):
-                within = int((d[:, k] <= r).sum())
                 out["sources"].append(
                     {
                         "name": (cfgs[k].name if cfgs and cfgs[k].name else f"source {k}"),
                         "position": [round(float(v), 4) for v in sources[k]],
-                        "robots_within": within,
-                        "detected": within > 0,
-                        "first_detection_s": self.first_detection.get(k),
+                        "robots_within": int(within[k]),
+                        "detected": bool(within[k] > 0),
+                        "first_detection_s": first.get(k),
                     }
                 )
-            out["sources_detected"] = sum(s["detected"] for s in out["sources"])
-            out["success"] = self._succeeded(d)
-            out["converged_s"] = self.converged and self.converged[0]
-            out["converged_iteration"] = self.converged and self.converged[1]
-            if self.tracking:
-                out["tracking_error_m"] = _series_summary(self.tracking, with_max=True)
-            if self.robot_distance:
-                out["robot_distance_m"] = _series_summary(self.robot_distance)
+            out["sources_detected"] = sum(src["detected"] for src in out["sources"])
+            test = (s.detection_radius, s.sources_detected, s.all_robots_within, distance)
+            out["success"] = scoring.success(pos[self.alive], sources, *test)
+            converged = next(
+                (
+                    (round(rec.t, 3), rec.iteration)
+                    for rec, p in zip(recs, working, strict=True)
+                    if scoring.success(p, rec.sources, *test)
+                ),
+                None,
+            )
+            out["converged_s"] = converged and converged[0]
+            out["converged_iteration"] = converged and converged[1]
+            if recs:
+                tracking = [scoring.tracking_error(p, q, distance) for p, q in zip(working, srcs, strict=True)]
+                nearest = [
+                    scoring.mean_distance_to_nearest_peak(p, q, distance) for p, q in zip(working, srcs, strict=True)
+                ]
+                out["tracking_error_m"] = _series_summary(tracking, with_max=True)
+                out["robot_distance_m"] = _series_summary(nearest)
         hook = getattr(self.field, "mission_metrics", None)
         if hook is not None:  # application fields add their own figures (fire, ships, seismic)
-            out.update(hook(self))
+            out.update(hook(self.records, pos, self.alive, s.detection_radius))
         out["messages"] = {"sent": self.channel.sent, "delivered": self.channel.delivered}
         out["robots_alive"] = int(self.alive.sum())
         return out
