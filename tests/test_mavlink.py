@@ -143,7 +143,7 @@ def test_geodetic_round_trip_and_offset():
     o = (47.0, 8.0, 400.0)
     ned = np.array([[100.0, -50.0, -10.0]])
     lat, lon, alt = frames.ned_to_geodetic(ned, o)
-    assert lat[0] > 47.0 and lon[0] < 8.0 and math.isclose(alt[0], 410.0)
+    assert lat[0] > 47.0 and lon[0] < 8.0 and math.isclose(alt[0], 410.0, abs_tol=2e-3)  # the tangent plane rises 1 mm
     assert np.allclose(frames.geodetic_to_ned(lat, lon, alt, o), ned, atol=1e-6)
     assert np.allclose(frames.origin_offset_enu((lat[0], lon[0], alt[0]), o), [-50.0, 100.0, 10.0], atol=1e-6)
 

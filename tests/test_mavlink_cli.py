@@ -98,11 +98,10 @@ def test_bad_vehicle_endpoints_are_refused_before_binding(vehicles, named, capsy
 
 
 @pytest.mark.parametrize("command", [SIM, BRIDGE])
-@pytest.mark.parametrize(
-    "origin", ["[90,0,0]", "[-90,10,0]", "[89.99999,0,0]", "[0,180,0]", "[45,0,3e6]", "[0,0,1e9]", "[0,0,-1e12]"]
-)
+@pytest.mark.parametrize("origin", ["[90,0,0]", "[-90,10,0]", "[45,0,3e6]", "[0,0,1e9]", "[0,0,-1e12]"])
 def test_an_origin_where_the_arena_leaves_the_globe_is_refused(command, origin, capsys):
-    # the simulator used to die in struct.pack (GLOBAL_POSITION_INT) at the first telemetry
+    # the simulator used to die in struct.pack (GLOBAL_POSITION_INT) at the first telemetry; near a pole
+    # or across the antimeridian the WGS-84 tangent plane stays on the globe (tests/test_geodesy.py)
     _refused(command + ["--set", f"mavlink.origin={origin}"], capsys, "mavlink.origin")
 
 

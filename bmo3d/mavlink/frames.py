@@ -2,18 +2,24 @@
 
 The world (MuJoCo, the planner) is ENU: x east, y north, z up. MAVLink local frames are NED. The
 conversion happens here and only here: ``(x, y, z)_ENU -> (y, x, -z)_NED`` and
-``yaw_NED = pi/2 - yaw_ENU``. Geodetic conversions use a local tangent plane (equirectangular) about
-an origin: metres-accurate over the few kilometres a swarm spans.
+``yaw_NED = pi/2 - yaw_ENU``.
+
+Geodetic conversions are on the WGS-84 ellipsoid (pymap3d): local NED is the tangent plane at the
+origin, so the flat simulated world is that plane and a point 1 km off the origin lands within
+millimetres of where a geodesic puts it (a sphere of the equatorial radius was off by 1.5 m per km).
+Altitudes are taken as heights over the ellipsoid; MAVLink's AMSL altitudes differ from those by the
+geoid's undulation, which is constant to centimetres across a launch field.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import pymap3d
 
 from bmo3d.conventions import wrap_angle
 
-#: WGS-84 equatorial radius (m), used by the tangent-plane conversions.
-EARTH_RADIUS = 6378137.0
+#: The ellipsoid of every geodetic conversion at the MAVLink boundary.
+WGS84 = pymap3d.Ellipsoid.from_name("wgs84")
 
 # SET_POSITION_TARGET_* type_mask bits (POSITION_TARGET_TYPEMASK).
 IGNORE_X, IGNORE_Y, IGNORE_Z = 1, 2, 4
@@ -66,20 +72,22 @@ def yaw_ned_to_enu(yaw_ned):
 
 
 def ned_to_geodetic(p_ned: np.ndarray, origin) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Local NED ``(..., 3)`` about ``origin = (lat_deg, lon_deg, alt_m AMSL)`` -> (lat, lon, alt)."""
+    """Local NED ``(..., 3)`` about ``origin = (lat_deg, lon_deg, alt_m)`` -> (lat, lon, alt) on WGS-84.
+
+    Longitudes come back in ``(-180, 180]``; the inverse is :func:`geodetic_to_ned` (round trip to nanometres).
+    """
     lat0, lon0, alt0 = (float(v) for v in origin)
     p = np.asarray(p_ned, dtype=float)
-    lat = lat0 + np.degrees(p[..., 0] / EARTH_RADIUS)
-    lon = lon0 + np.degrees(p[..., 1] / (EARTH_RADIUS * np.cos(np.radians(lat0))))
-    return lat, lon, alt0 - p[..., 2]
+    lat, lon, alt = pymap3d.ned2geodetic(p[..., 0], p[..., 1], p[..., 2], lat0, lon0, alt0, ell=WGS84)
+    return np.asarray(lat, dtype=float), np.asarray(lon, dtype=float), np.asarray(alt, dtype=float)
 
 
 def geodetic_to_ned(lat, lon, alt, origin) -> np.ndarray:
-    """(lat_deg, lon_deg, alt_m AMSL) -> local NED ``(..., 3)`` about ``origin``."""
+    """(lat_deg, lon_deg, alt_m) on WGS-84 -> local NED ``(..., 3)`` about ``origin`` (its tangent plane)."""
     lat0, lon0, alt0 = (float(v) for v in origin)
-    north = np.radians(np.asarray(lat, dtype=float) - lat0) * EARTH_RADIUS
-    east = np.radians(np.asarray(lon, dtype=float) - lon0) * EARTH_RADIUS * np.cos(np.radians(lat0))
-    return np.stack(np.broadcast_arrays(north, east, alt0 - np.asarray(alt, dtype=float)), axis=-1)
+    lat, lon, alt = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (lat, lon, alt)))
+    north, east, down = pymap3d.geodetic2ned(lat, lon, alt, lat0, lon0, alt0, ell=WGS84)
+    return np.stack(np.broadcast_arrays(north, east, down), axis=-1)
 
 
 def origin_offset_enu(origin, swarm_origin) -> np.ndarray:

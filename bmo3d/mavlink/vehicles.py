@@ -348,8 +348,9 @@ class SwarmAutopilot:
             alt = alt + self.origin_geo[i, 2]
         elif frame not in (mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_FRAME_GLOBAL):
             return False
-        ned = frames.geodetic_to_ned(lat, lon, alt, self.origin_geo[i])
-        return self._accept_setpoint(i, self.world_from_ned(i, ned), now)
+        # about the swarm origin, as the emulator reports positions: a lat/lon sent back lands where it was read
+        ned = frames.geodetic_to_ned(lat, lon, alt, self.swarm_origin)
+        return self._accept_setpoint(i, frames.ned_to_enu(ned), now)
 
     def _accept_setpoint(self, i: int, p_w: np.ndarray, now: float) -> bool:
         if not self.profile.flies:
