@@ -11,10 +11,12 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from bmo3d.sim.kinds import kind_spec
+
 
 @runtime_checkable
 class VehicleBackend(Protocol):
-    kind: str  # "quadrotor" | "waterbot" | "bflybot"
+    kind: str  # a kind of bmo3d.sim.kinds with a MAV_TYPE
     n: int
     dt: float  # seconds per step
 
@@ -65,6 +67,7 @@ class KinematicBackend:
 
     def __init__(self, kind: str, initial_positions, dt: float = 0.01, speed: float = 2.0, tau: float = 0.5):
         self.kind = kind
+        self._spec = kind_spec(kind)
         self._p = np.array(initial_positions, dtype=float).reshape(-1, 3)  # (N, 3) ENU
         self.n = len(self._p)
         self.dt = float(dt)
@@ -90,7 +93,7 @@ class KinematicBackend:
 
     def set_targets(self, targets_w):
         self._target = np.array(targets_w, dtype=float)
-        if self.kind != "quadrotor":
+        if not self._spec.flies:
             self._target[:, 2] = self._p[:, 2]
 
     def set_enabled(self, enabled):
@@ -102,7 +105,7 @@ class KinematicBackend:
             s = np.linalg.norm(v, axis=1, keepdims=True)
             v = np.where(s > self.speed, v * self.speed / np.maximum(s, 1e-12), v)
             v[~self._enabled] = 0.0
-            if self.kind == "quadrotor":  # unpowered drones fall to the ground
+            if self._spec.flies:  # unpowered drones fall to the ground
                 v[~self._enabled, 2] = np.where(self._p[~self._enabled, 2] > 0, -1.0, 0.0)
             self._v = v
             self._p = self._p + v * self.dt

@@ -70,8 +70,8 @@ class Vehicle:
         self.last_hb = -math.inf
         self.custom_mode = 0
         self.armed = False
-        self.local_ned = None  # (3,) latest LOCAL_POSITION_NED
-        self.origin = None  # (lat, lon, alt) GPS_GLOBAL_ORIGIN
+        self.local_ned: np.ndarray | None = None  # (3,) latest LOCAL_POSITION_NED
+        self.origin: tuple[float, float, float] | None = None  # (lat, lon, alt) GPS_GLOBAL_ORIGIN
         self.fit = math.nan
         self.fit_time = -math.inf
         self.landed_state = 0
@@ -81,6 +81,13 @@ class Vehicle:
         self.excluded: str | None = None  # why the bridge stopped planning for it (junk position, ...)
         self.setpoints_sent = 0
         self.setpoints_outside = 0  # setpoints sent outside the fence (only the documented pre-arm ones)
+
+    @property
+    def system(self) -> int:
+        """Its MAVLink system id (known once its first heartbeat came)."""
+        if self.sysid is None:
+            raise BridgeError(f"{self.endpoint}: no heartbeat yet")
+        return self.sysid
 
 
 class Bridge:
@@ -216,7 +223,7 @@ class Bridge:
         v.link.send(
             v.link.mav.set_position_target_local_ned_encode(
                 ms,
-                v.sysid,
+                v.system,
                 1,
                 M.MAV_FRAME_LOCAL_NED,
                 frames.POSITION_ONLY,
@@ -297,14 +304,14 @@ class Bridge:
 
     # --- commands -----------------------------------------------------------------------
     def _send_command(self, v: Vehicle, cmd: int, *p: float) -> None:
-        p = list(p) + [0.0] * (7 - len(p))
+        params = [*p, *[0.0] * (7 - len(p))]
         v.acks.pop(cmd, None)
-        v.link.send(v.link.mav.command_long_encode(v.sysid, 1, cmd, 0, *p))
+        v.link.send(v.link.mav.command_long_encode(v.system, 1, cmd, 0, *params))
 
     def command_all(self, vehicles: list[Vehicle], cmd: int, *p: float, timeout: float = 3.0, tries: int = 3) -> dict:
         """Send ``cmd`` to each vehicle, resending until it is ACKed; returns {k: MAV_RESULT or None}."""
         pending = [v for v in vehicles if v.sysid is not None]
-        results = {v.k: None for v in vehicles}
+        results: dict[int, int | None] = {v.k: None for v in vehicles}
         for _ in range(tries):
             for v in pending:
                 self._send_command(v, cmd, *p)
@@ -359,7 +366,7 @@ class Bridge:
             missing = [str(v.endpoint) for v in self.vehicles if v.sysid is None]
             raise BridgeError(f"no heartbeat from {', '.join(missing)} within {timeout:.0f} s")
         for v in self.vehicles:
-            kind = _KIND_OF_TYPE.get(v.mav_type)
+            kind = None if v.mav_type is None else _KIND_OF_TYPE.get(v.mav_type)
             if kind != self.kind:
                 raise BridgeError(
                     f"{v.endpoint}: system {v.sysid} is a {kind or v.mav_type}, the mission flies {self.kind}"
@@ -420,9 +427,9 @@ class Bridge:
             pending = [v for v in pending if res[v.k] != M.MAV_RESULT_ACCEPTED]
             final = [v for v in pending if res[v.k] not in (M.MAV_RESULT_TEMPORARILY_REJECTED, None)]
             if final or (pending and time.monotonic() >= end):
-                name = "OFFBOARD" if self.opt.autopilot == "px4" else "GUIDED"
                 raise BridgeError(
-                    f"vehicles {[v.k + 1 for v in pending]} refused {name} (MAV_RESULT {[res[v.k] for v in pending]})"
+                    f"vehicles {[v.k + 1 for v in pending]} refused {self.profile.offboard_name} "
+                    f"(MAV_RESULT {[res[v.k] for v in pending]})"
                 )
             if pending:
                 self.pump(0.5)
@@ -446,7 +453,9 @@ class Bridge:
 
     def _climb(self, vs) -> None:
         alt = self.altitude
-        if self.opt.autopilot == "ardupilot":
+        if alt is None:
+            raise BridgeError("no altitude to climb to: the bridge was made without one")
+        if self.profile.takeoff_in_guided:  # ArduCopter climbs on NAV_TAKEOFF, inside GUIDED
             res = self.command_all(
                 vs, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, float(alt - 0.0), timeout=3.0
             )
@@ -454,13 +463,13 @@ class Bridge:
                 raise BridgeError("takeoff refused")
         p = self.positions_w()
         goals = np.where(np.isfinite(p), p, self.goals_w)
-        goals[:, 2] = alt  # PX4: the offboard setpoint above the vehicle is the takeoff
+        goals[:, 2] = alt  # otherwise (PX4) the offboard setpoint above the vehicle is the takeoff
         self.goals_w = goals
         self.prearm[:] = False  # armed: from now on every setpoint goes through the safety layer
         climbed = lambda: all(self.positions_w()[v.k, 2] > alt - 0.5 for v in self.active())  # noqa: E731
         if not self.pump(self.cfg.takeoff_timeout_s, until=climbed):
             raise BridgeError(f"vehicles did not reach {alt} m")
-        if self.opt.autopilot == "px4":
+        if not self.profile.takeoff_in_guided:  # PX4 may have left OFFBOARD on the way up
             bad = [v for v in self.active() if self.mode_of(v) != Mode.OFFBOARD]
             if bad:
                 self.set_mode_all(bad, Mode.OFFBOARD)

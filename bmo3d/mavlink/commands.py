@@ -10,9 +10,6 @@ import sys
 from bmo3d.config import number_arg
 from bmo3d.errors import BmoInputError
 
-#: The vehicle types that have a simulated MAVLink vehicle (``bmo3d sim``) and that the bridge flies.
-MAVLINK_TYPES = ("quadrotor", "waterbot", "bflybot")
-
 
 def _mission(args):
     from bmo3d.mission import load_mission
@@ -22,11 +19,13 @@ def _mission(args):
 
 def _mavlink_mission(args):
     """The mission, refused in one line when its vehicles have no MAVLink counterpart."""
+    from bmo3d.sim.kinds import MAVLINK_KINDS
+
     mission = _mission(args)
-    if mission.vehicles.type not in MAVLINK_TYPES:
+    if mission.vehicles.type not in MAVLINK_KINDS:
         raise BmoInputError(
             f"vehicles.type: {mission.vehicles.type!r} has no MAVLink vehicle "
-            f"(expected one of {', '.join(MAVLINK_TYPES)})"
+            f"(expected one of {', '.join(MAVLINK_KINDS)})"
         )
     return mission
 
@@ -94,16 +93,19 @@ def cmd_sim(args) -> int:
     from bmo3d.mavlink.backend import WorldBackend
     from bmo3d.mavlink.emulator import Emulator, EmulatorConfig, check_ports
     from bmo3d.mavlink.flight import mission_field, mission_world
+    from bmo3d.mavlink.profiles import Profile
     from bmo3d.mavlink.settings import mavlink_settings
+    from bmo3d.mavlink.vehicles import param_owner
 
     mission = _mavlink_mission(args)
     cfg = mavlink_settings(mission)
     check_ports(args.base_port, mission.vehicles.count)
     _check_origin(mission, cfg)
     autopilot = args.autopilot or cfg.autopilot
-    params = {"COM_OF_LOSS_T": cfg.offboard_loss_s} if autopilot == "px4" else {}
+    loss = Profile(autopilot, mission.vehicles.type).offboard_loss_param
+    params = {} if loss is None else {loss: cfg.offboard_loss_s}
     for name, value in cfg.vehicle_fence.items():
-        owner = "px4" if name.startswith("GF_") else "ardupilot"
+        owner = param_owner(name)
         if owner != autopilot:
             raise BmoInputError(f"mavlink.vehicle_fence.{name}: a {owner} parameter, but the vehicles run {autopilot}")
         params[name] = value

@@ -33,7 +33,7 @@ DEFAULT_ORIGIN = (47.397742, 8.545594, 488.0)
 FIT_NAME = b"bmo_fit"
 
 M = mavlink
-#: Streamed messages, in column order of the rate table.
+#: Streamed messages, in column order of the rate table (default rates: ``Profile.stream_rates``).
 STREAMS = (
     M.MAVLINK_MSG_ID_HEARTBEAT,
     M.MAVLINK_MSG_ID_SYS_STATUS,
@@ -45,9 +45,6 @@ STREAMS = (
     M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN,
     M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
 )
-#: PX4's rates (Hz), close to its "normal" MAVLink mode; ArduPilot sends only HEARTBEAT unasked.
-PX4_RATES = (1.0, 1.0, 1.0, 10.0, 10.0, 5.0, 0.5, 0.5, 5.0)
-ARDUPILOT_RATES = (1.0, 0, 0, 0, 0, 0, 0, 0, 0)
 _ONE_SHOT = {M.MAVLINK_MSG_ID_AUTOPILOT_VERSION}
 MAX_RATE_HZ = 100.0
 MAX_MSG_ID = 2**24 - 1  # MAVLink 2 message ids are 24-bit
@@ -82,8 +79,8 @@ class Emulator:
         self.field = field
         n = backend.n
         self.ap = SwarmAutopilot(self.profile, backend.positions(), cfg.origin, cfg.params)
-        rates = PX4_RATES if cfg.autopilot == "px4" else ARDUPILOT_RATES
-        self.rates = np.tile(np.asarray(rates, dtype=float), (n, 1))  # (N, M) Hz, 0 = off
+        self.default_rates = np.array([self.profile.stream_rates.get(m, 0.0) for m in STREAMS])  # (M,) Hz
+        self.rates = np.tile(self.default_rates, (n, 1))  # (N, M) Hz, 0 = off
         rng = np.random.default_rng(cfg.seed)
         self._phase = rng.random((n, len(STREAMS)))  # spreads the vehicles' sends over each period
         self.next_due = np.full((n, len(STREAMS)), math.inf)
@@ -97,7 +94,7 @@ class Emulator:
             setup_signing(link.mav, cfg.signing_key, link_id=i)
             self.links.append(link)
             self.selector.register(sock, selectors.EVENT_READ, i)
-        self.t0 = None
+        self.t0: float | None = None  # wall time of start()
         self.steps = 0
         self.ignored = np.zeros(n, dtype=int)  # messages for another system
         self.link_down = np.zeros(n, dtype=bool)  # (N,) radio out: nothing sent or heard (tests, faults)
@@ -108,7 +105,6 @@ class Emulator:
     def start(self) -> None:
         now = time.monotonic()
         self.t0 = now
-        self._sim_t0 = self.backend.time
         self.next_due = np.where(self.rates > 0, now + self._phase / np.maximum(self.rates, 1e-9), math.inf)
         self.next_due[:, 0] = now + 0.05 * self._phase[:, 0]  # first heartbeat right away
 
@@ -136,9 +132,13 @@ class Emulator:
         self._physics(now)
         self._telemetry(now)
 
+    def _elapsed(self, now: float) -> float:
+        """Wall seconds since :meth:`start` (0 before it)."""
+        return 0.0 if self.t0 is None else now - self.t0
+
     def _physics(self, now: float) -> None:
         dt = self.backend.dt
-        due = int((now - self.t0) * self.cfg.realtime / dt) - self.steps
+        due = int(self._elapsed(now) * self.cfg.realtime / dt) - self.steps
         if due <= 0:
             return
         max_steps = max(1, int(0.1 / dt))
@@ -219,9 +219,8 @@ class Emulator:
         if msg_id not in STREAMS:
             return M.MAV_RESULT_UNSUPPORTED
         col = STREAMS.index(msg_id)
-        defaults = PX4_RATES if self.cfg.autopilot == "px4" else ARDUPILOT_RATES
         if interval_us == 0:
-            rate = defaults[col]
+            rate = float(self.default_rates[col])
         elif interval_us == -1:
             rate = 0.0
         elif interval_us > 0:
@@ -262,7 +261,7 @@ class Emulator:
         vel_ned = frames.enu_to_ned(vel_w)
         lat, lon, alt = frames.ned_to_geodetic(frames.enu_to_ned(pos_w), self.cfg.origin)
         snap = {
-            "ms": int((now - self.t0) * 1000) & 0xFFFFFFFF,
+            "ms": int(self._elapsed(now) * 1000) & 0xFFFFFFFF,
             "ned": ned,
             "vel": vel_ned,
             "yaw": frames.yaw_enu_to_ned(yaw_w),
@@ -275,10 +274,10 @@ class Emulator:
         }
         return snap
 
-    def _fitness(self, snap: dict) -> np.ndarray:
+    def _fitness(self, field, snap: dict) -> np.ndarray:
         if snap["fit"] is None:
-            d = getattr(self.field, "dim", 2)
-            snap["fit"] = np.asarray(self.field.value(snap["pos_w"][:, :d], self.backend.time), dtype=float)
+            d = getattr(field, "dim", 2)
+            snap["fit"] = np.asarray(field.value(snap["pos_w"][:, :d], self.backend.time), dtype=float)
         return snap["fit"]
 
     def _telemetry(self, now: float) -> None:
@@ -354,7 +353,7 @@ class Emulator:
         elif msg_id == M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:
             if self.field is None:
                 return
-            m = mav.named_value_float_encode(s["ms"], FIT_NAME, float(self._fitness(s)[i]))
+            m = mav.named_value_float_encode(s["ms"], FIT_NAME, float(self._fitness(self.field, s)[i]))
         elif msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             caps = (
                 M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
@@ -365,9 +364,8 @@ class Emulator:
             )
             if self.cfg.signing_key is not None:
                 caps |= M.MAV_PROTOCOL_CAPABILITY_MAVLINK2  # signing rides on MAVLink 2
-            version = (1 << 24) | (15 << 16) if self.cfg.autopilot == "px4" else (4 << 24) | (5 << 16)
             m = mav.autopilot_version_encode(
-                caps, version | 0xFF, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0x0B3D0000 + i + 1
+                caps, prof.firmware_version | 0xFF, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0x0B3D0000 + i + 1
             )
         else:
             return

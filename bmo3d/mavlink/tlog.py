@@ -22,7 +22,7 @@ class TlogWriter:
         self._f = open(self.path, "ab", buffering=64 * 1024)
         self.frames = 0
 
-    def write(self, frame: bytes, t: float | None = None) -> None:
+    def write(self, frame: bytes | bytearray, t: float | None = None) -> None:
         usec = int((time.time() if t is None else t) * 1e6)
         self._f.write(_STAMP.pack(usec) + bytes(frame))
         self.frames += 1

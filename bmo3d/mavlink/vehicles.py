@@ -69,10 +69,6 @@ FENCE_PARAMS = (
     "FENCE_ALT_MAX",
     "FENCE_ALT_MIN",
 )
-#: Fence action -> what the vehicle does (None: report only; "disarm": PX4 flight termination).
-_PX4_FENCE_ACTIONS = {0: None, 1: None, 2: Mode.HOLD, 3: Mode.RTL, 4: "disarm", 5: Mode.LAND}
-_COPTER_FENCE_ACTIONS = {0: None, 1: Mode.RTL, 2: Mode.LAND, 3: Mode.RTL, 4: Mode.HOLD, 5: Mode.RTL}
-_ROVER_FENCE_ACTIONS = {0: None, 1: Mode.RTL, 2: Mode.HOLD, 3: Mode.RTL, 4: Mode.RTL, 5: Mode.HOLD}
 
 
 def default_params(autopilot: str) -> dict[str, float]:
@@ -91,12 +87,17 @@ def param_problem(autopilot: str, name: str, value) -> str | None:
     return None
 
 
+def param_owner(name: str) -> str:
+    """The autopilot that has parameter ``name`` (the first in :data:`PARAMS` when none has it)."""
+    return next((autopilot for autopilot, table in PARAMS.items() if name in table), next(iter(PARAMS)))
+
+
 def check_fence_params(params: dict) -> None:
     """Raise ``ValueError("vehicle_fence.NAME: ...")`` unless every entry is a fence parameter in range."""
     for name, value in params.items():
         if name not in FENCE_PARAMS:
             raise ValueError(f"vehicle_fence.{name}: unknown key; expected one of {', '.join(FENCE_PARAMS)}")
-        problem = param_problem("px4" if name.startswith("GF_") else "ardupilot", name, value)
+        problem = param_problem(param_owner(name), name, value)
         if problem:
             raise ValueError(f"vehicle_fence.{name}: {problem}")
 
@@ -148,7 +149,7 @@ class SwarmAutopilot:
                 raise BmoInputError(f"autopilot parameter {name}: {problem}")
         self.params = dict(default_params(profile.autopilot), **{k: float(v) for k, v in (params or {}).items()})
         self.armed = np.zeros(self.n, dtype=bool)
-        self.mode = np.full(self.n, int(Mode.MANUAL if profile.autopilot == "ardupilot" else Mode.HOLD))
+        self.mode = np.full(self.n, int(profile.boot_mode))
         self.goal_w = self.home_w.copy()  # (N, 3) where each vehicle is trying to be
         self.last_sp = np.full(self.n, -math.inf)  # (N,) wall time of the last valid setpoint
         self.sp_start = np.full(self.n, math.inf)  # (N,) when the current unbroken setpoint stream began
@@ -172,18 +173,7 @@ class SwarmAutopilot:
 
     def fence_limits(self) -> tuple[float, float, float]:
         """The vehicles' own geofence around home: (max horizontal m, max height m, min height m); inf = none."""
-        q = self.params
-        if self.profile.autopilot == "px4":
-            hor, ver = q["GF_MAX_HOR_DIST"], q["GF_MAX_VER_DIST"]
-            return (hor if hor > 0 else math.inf), (ver if ver > 0 else math.inf), -math.inf
-        if q["FENCE_ENABLE"] < 0.5:
-            return math.inf, math.inf, -math.inf
-        kind = int(q["FENCE_TYPE"])
-        return (
-            q["FENCE_RADIUS"] if kind & 2 else math.inf,
-            q["FENCE_ALT_MAX"] if kind & 1 else math.inf,
-            q["FENCE_ALT_MIN"] if kind & 8 else -math.inf,
-        )
+        return self.profile.fence_limits(self.params)
 
     def inside_fence(self, p_w, i: int | None = None):
         """Whether points lie inside the vehicles' own geofence: ``p_w`` (N, 3) for all, or (3,) for vehicle ``i``."""
@@ -214,7 +204,7 @@ class SwarmAutopilot:
         if mode in (Mode.HOLD, Mode.MANUAL):
             self.goal_w[i] = p
         elif mode == Mode.OFFBOARD:
-            ok = self.profile.autopilot == "px4" and np.isfinite(self.sp_w[i]).all()
+            ok = self.profile.offboard_needs_stream and np.isfinite(self.sp_w[i]).all()
             self.goal_w[i] = self.sp_w[i] if ok else p
         elif mode == Mode.LAND:
             self.goal_w[i] = (p[0], p[1], self.ground_z[i] - 0.05)
@@ -225,9 +215,7 @@ class SwarmAutopilot:
 
     @property
     def rtl_alt(self) -> float:
-        if self.profile.autopilot == "px4":
-            return float(self.params["RTL_RETURN_ALT"])
-        return float(self.params["RTL_ALT"]) / 100.0
+        return self.profile.rtl_alt(self.params)
 
     def _takeoff(self, i: int, height: float) -> None:
         p = self.pos_w[i]
@@ -250,7 +238,6 @@ class SwarmAutopilot:
 
     def _command(self, i: int, cmd: int, p: CommandParams, now: float) -> int:
         prof = self.profile
-        px4 = prof.autopilot == "px4"
         mode = Mode(int(self.mode[i]))
         if cmd == R.MAV_CMD_COMPONENT_ARM_DISARM:
             arm = p.integer(1, 0, 1)
@@ -261,7 +248,7 @@ class SwarmAutopilot:
                     return _DENIED
                 self.armed[i] = True
                 self.goal_w[i] = self.goal_w[i] if mode in (Mode.OFFBOARD, Mode.TAKEOFF) else self.pos_w[i]
-                if mode == Mode.OFFBOARD and not (px4 and np.isfinite(self.sp_w[i]).all()):
+                if mode == Mode.OFFBOARD and not (prof.offboard_needs_stream and np.isfinite(self.sp_w[i]).all()):
                     self.goal_w[i] = self.pos_w[i]
                 self.events.append((i, "armed"))
                 return _ACCEPTED
@@ -273,16 +260,10 @@ class SwarmAutopilot:
         if cmd == R.MAV_CMD_NAV_TAKEOFF:
             if not prof.flies:
                 return _UNSUPPORTED
-            if px4:  # param 7 is AMSL; NaN means MIS_TAKEOFF_ALT above home
-                height = p.number(7, -1e4, 1e5, default=math.nan) - self.origin_geo[i, 2]
-                if math.isnan(height):
-                    height = self.params["MIS_TAKEOFF_ALT"]
-            else:
-                if not self.armed[i] or mode != Mode.OFFBOARD or self.in_air()[i]:
-                    return _FAILED  # ArduPilot: armed, in GUIDED, on the ground
-                height = p.number(7, -1e4, 1e5, default=0.0)
-                height = height if height > 0 else 2.5
-            height = max(1.0, height)
+            if prof.takeoff_in_guided and (not self.armed[i] or mode != Mode.OFFBOARD or self.in_air()[i]):
+                return _FAILED  # ArduPilot: armed, in GUIDED, on the ground
+            p7 = p.number(7, -1e4, 1e5, default=math.nan)
+            height = max(1.0, prof.takeoff_height(p7, float(self.origin_geo[i, 2]), self.params))
             if not self.inside_fence(self.home_w[i] + (0.0, 0.0, height), i):
                 return _DENIED  # both autopilots refuse a takeoff above their fence
             self._takeoff(i, height)
@@ -298,14 +279,10 @@ class SwarmAutopilot:
         if cmd == R.MAV_CMD_DO_SET_MODE:
             if not p.integer(1, 0, 255) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
                 return _DENIED
-            want = (
-                prof.decode(p.integer(2, 0, 255), p.integer(3, 0, 255))
-                if px4
-                else prof.decode(p.integer(2, 0, 2**32 - 1))
-            )
+            want = prof.decode_set_mode(p)
             if want is None:
                 return _DENIED
-            if want == Mode.OFFBOARD and px4 and not self.offboard_ready(i, now):
+            if want == Mode.OFFBOARD and prof.offboard_needs_stream and not self.offboard_ready(i, now):
                 return _REJECTED  # PX4: no offboard until setpoints have streamed > 2 Hz for 1 s
             if want == Mode.TAKEOFF:
                 return self._command(i, R.MAV_CMD_NAV_TAKEOFF, CommandParams((0,) * 6 + (math.nan,)), now)
@@ -325,7 +302,7 @@ class SwarmAutopilot:
             return False
         if msg.coordinate_frame == mavlink.MAV_FRAME_LOCAL_NED:
             p_w = self.world_from_ned(i, ned)
-        elif msg.coordinate_frame == mavlink.MAV_FRAME_LOCAL_OFFSET_NED and self.profile.autopilot == "ardupilot":
+        elif msg.coordinate_frame == mavlink.MAV_FRAME_LOCAL_OFFSET_NED and self.profile.accepts_offset_ned:
             p_w = self.pos_w[i] + frames.ned_to_enu(ned)
         else:
             return False
@@ -360,18 +337,18 @@ class SwarmAutopilot:
         if not self.inside_fence(p_w, i):  # the autopilot's own fence: a target beyond it is ignored
             self.events.append((i, "setpoint outside the geofence ignored"))
             return False
-        px4 = self.profile.autopilot == "px4"
-        if px4:  # PX4 listens to the stream in any mode: it is what permits OFFBOARD
+        prof = self.profile
+        if prof.offboard_needs_stream:  # PX4 listens to the stream in any mode: it is what permits OFFBOARD
             if now - self.last_sp[i] >= STREAM_GAP_S:
                 self.sp_start[i] = now  # a gap: the stream starts again
             self.sp_w[i] = p_w
             self.last_sp[i] = now
-        if not px4 and self.mode[i] == Mode.TAKEOFF and self.in_air()[i]:
+        if prof.takeoff_in_guided and self.mode[i] == Mode.TAKEOFF and self.in_air()[i]:
             self.mode[i] = int(Mode.OFFBOARD)  # ArduCopter: a GUIDED target ends the takeoff climb
         if self.mode[i] != Mode.OFFBOARD:
-            return px4
-        if not px4:
-            if self.profile.flies and not self.in_air()[i]:
+            return prof.offboard_needs_stream
+        if not prof.offboard_needs_stream:
+            if prof.takeoff_in_guided and prof.flies and not self.in_air()[i]:
                 return False  # ArduCopter: take off (command 22) before GUIDED setpoints move it
             self.sp_w[i] = p_w
             self.last_sp[i] = now
@@ -387,19 +364,14 @@ class SwarmAutopilot:
         self.breached = outside
         if not new.any():
             return
-        if self.profile.autopilot == "px4":
-            table, action = _PX4_FENCE_ACTIONS, int(self.params["GF_ACTION"])
-        else:
-            table = _COPTER_FENCE_ACTIONS if self.profile.flies else _ROVER_FENCE_ACTIONS
-            action = int(self.params["FENCE_ACTION"])
-        what = table.get(action)
+        what = self.profile.fence_action(self.params, self.profile.flies)
         for i in np.flatnonzero(new):
             i = int(i)
             self.events.append((i, "geofence breached"))
             if what == "disarm":
                 self.armed[i] = False
                 self.events.append((i, "flight termination"))
-            elif what is not None and Mode(int(self.mode[i])) not in (Mode.LAND, Mode.RTL):
+            elif isinstance(what, Mode) and Mode(int(self.mode[i])) not in (Mode.LAND, Mode.RTL):
                 self._set_mode(i, what if self.profile.supports(what) else Mode.HOLD)
 
     # --- the per-tick update, vectorised ------------------------------------------------
@@ -407,8 +379,9 @@ class SwarmAutopilot:
         """Advance the state machine with the latest positions; returns the goals ``(N, 3)``."""
         self.pos_w = np.asarray(pos_w, dtype=float)
         mode = self.mode
-        if self.profile.autopilot == "px4":  # offboard loss: COM_OF_LOSS_T without setpoints -> HOLD
-            lost = (mode == Mode.OFFBOARD) & (now - self.last_sp > self.params["COM_OF_LOSS_T"])
+        loss = self.profile.offboard_loss_param
+        if loss is not None:  # PX4 offboard loss: COM_OF_LOSS_T without setpoints -> HOLD
+            lost = (mode == Mode.OFFBOARD) & (now - self.last_sp > self.params[loss])
             for i in np.flatnonzero(lost):
                 self._set_mode(int(i), Mode.HOLD)
                 self.events.append((int(i), "offboard lost"))
@@ -419,10 +392,10 @@ class SwarmAutopilot:
         if self.profile.flies:
             done = (mode == Mode.TAKEOFF) & self.armed & reached
             for i in np.flatnonzero(done):
-                if self.profile.autopilot == "px4":
-                    self._set_mode(int(i), Mode.HOLD)
-                else:
+                if self.profile.takeoff_in_guided:
                     self.mode[i] = int(Mode.OFFBOARD)  # ArduCopter stays in GUIDED at the takeoff point
+                else:
+                    self._set_mode(int(i), Mode.HOLD)
             descend = (mode == Mode.RTL) & ~self.rtl_descending & flat
             self.goal_w[descend, 2] = self.ground_z[descend] - 0.05
             self.rtl_descending |= descend

@@ -1,8 +1,8 @@
 """The vehicle kinds: one :class:`Kind` record per kind, the one place that decides what a kind is.
 
 Callers ask the record (``kind_spec(name).flies``, ``.planar``, ``.safety``, ``.driver_class()``)
-instead of testing the kind's name. Importing this module costs nothing: no MuJoCo, no pymavlink;
-a kind's driver module is imported only when :meth:`Kind.driver_class` is called.
+instead of testing the kind's name. This module imports neither MuJoCo nor pymavlink (a kind's driver
+module is imported when :meth:`Kind.driver_class` is called), but the package ``bmo3d.sim`` does.
 """
 
 from __future__ import annotations
