@@ -19,9 +19,11 @@ from bmo3d.geometry import Sphere
 from bmo3d.mission import Mission
 from bmo3d.mission_world import initial_positions, run_rngs, run_world, world_offset
 from bmo3d.planner import mission_planner
+from bmo3d.sim.comms import Channel
 from bmo3d.sim.kinds import kind_spec
 from bmo3d.sim.localisation import Localisation
 from bmo3d.sim.sensing import Sensors
+from bmo3d.sim.world import World
 
 #: Physics time between checks that every robot has finished its move (s).
 MOVE_CHECK_S = 0.05
@@ -92,7 +94,8 @@ class Simulation:
         if peaks is None:
             return []
         cfgs = getattr(self.field, "source_cfgs", None)
-        centres = self.field.centres(t) if hasattr(self.field, "centres") else peaks
+        centres_at = getattr(self.field, "centres", None)  # fixed markers of a field whose peaks come and go
+        centres = centres_at(t) if centres_at is not None else peaks
         out = []
         size = 0.04 * float(max(self.mission.arena.size))
         for k, c in enumerate(np.atleast_2d(centres)):
@@ -103,11 +106,13 @@ class Simulation:
         return out
 
     def _take_off(self) -> None:
-        alt = self.mission.vehicles.altitude
-        self.world.takeoff(alt)
+        """Lift a flying swarm to ``vehicles.altitude`` (for at most 20 s) before the first iteration."""
+        w = self.world
+        assert isinstance(w, World)  # the kinds that fly have physics
+        w.takeoff(self.mission.vehicles.altitude)
         for _ in range(int(20.0 / MOVE_CHECK_S)):
-            self.world.step(max(1, int(MOVE_CHECK_S / self.world.dt)))
-            if self.world.arrived(0.3).all():
+            w.step(max(1, int(MOVE_CHECK_S / w.dt)))
+            if w.arrived(0.3).all():
                 break
 
     # --- state ------------------------------------------------------------------------------
@@ -116,9 +121,11 @@ class Simulation:
         return self.planner.state.uv
 
     @property
-    def channel(self):
-        """The robots' radio (:class:`bmo3d.sim.comms.Channel`)."""
-        return self.planner.radio
+    def channel(self) -> Channel:
+        """The robots' radio."""
+        radio = self.planner.radio
+        assert isinstance(radio, Channel)  # a mission's planner always has its radio (mission_planner)
+        return radio
 
     @property
     def time(self) -> float:
@@ -220,64 +227,64 @@ class Simulation:
                 break
 
     # --- metrics ----------------------------------------------------------------------------
-    def _scored(self) -> tuple[list[IterationRecord], list[np.ndarray]]:
-        """The iterations with a working robot and a source, and each one's working robots' positions."""
-        recs = [r for r in self.records if r.sources is not None and r.alive.any() and len(r.sources)]
-        return recs, [r.positions[r.alive] for r in recs]
-
     def metrics(self) -> dict:
         """Sources detected, robots within the detection radius of each, collisions, tracking error."""
-        s = self.mission.success
         pos = self.positions()
-        sources = self._peaks_now()
-        distance = scoring.mission_distance(self.sphere)
         out = {
             "sources": [],
             "collisions": int(getattr(self.world, "collision_events", 0)),
             "min_separation_m": _finite_or_none(getattr(self.world, "min_distance", None)),
         }
+        sources = self._peaks_now()
         if sources is not None:
-            r = s.detection_radius
-            recs, working = self._scored()
-            srcs = [rec.sources for rec in recs]
-            first = scoring.first_capture([round(rec.t, 3) for rec in recs], working, srcs, r, distance)
-            within = scoring.agents_per_peak(pos[self.alive], sources, r, distance)
-            cfgs = getattr(self.field, "source_cfgs", None)
-            for k in range(len(sources)):
-                out["sources"].append(
-                    {
-                        "name": (cfgs[k].name if cfgs and cfgs[k].name else f"source {k}"),
-                        "position": [round(float(v), 4) for v in sources[k]],
-                        "robots_within": int(within[k]),
-                        "detected": bool(within[k] > 0),
-                        "first_detection_s": first.get(k),
-                    }
-                )
-            out["sources_detected"] = sum(src["detected"] for src in out["sources"])
-            test = (s.detection_radius, s.sources_detected, s.all_robots_within, distance)
-            out["success"] = scoring.success(pos[self.alive], sources, *test)
-            converged = next(
-                (
-                    (round(rec.t, 3), rec.iteration)
-                    for rec, p in zip(recs, working, strict=True)
-                    if scoring.success(p, rec.sources, *test)
-                ),
-                None,
-            )
-            out["converged_s"] = converged and converged[0]
-            out["converged_iteration"] = converged and converged[1]
-            if recs:
-                tracking = [scoring.tracking_error(p, q, distance) for p, q in zip(working, srcs, strict=True)]
-                nearest = [
-                    scoring.mean_distance_to_nearest_peak(p, q, distance) for p, q in zip(working, srcs, strict=True)
-                ]
-                out["tracking_error_m"] = _series_summary(tracking, with_max=True)
-                out["robot_distance_m"] = _series_summary(nearest)
+            out.update(self._source_metrics(pos[self.alive], sources))
         hook = getattr(self.field, "mission_metrics", None)
         if hook is not None:  # application fields add their own figures (fire, ships, seismic)
-            out.update(hook(self.records, pos, self.alive, s.detection_radius))
+            out.update(hook(self.records, pos, self.alive, self.mission.success.detection_radius))
         out["messages"] = {"sent": self.channel.sent, "delivered": self.channel.delivered}
         out["robots_alive"] = int(self.alive.sum())
+        return out
+
+    def _source_metrics(self, working: np.ndarray, sources: np.ndarray) -> dict:
+        """The figures of the sources now (``working``: the working robots' positions) and over the
+        iterations so far that had a working robot and a source: first detections, when the success
+        test first held, the tracking error and the robots' distance to the nearest source."""
+        s = self.mission.success
+        distance = scoring.mission_distance(self.sphere)
+        test = (s.detection_radius, s.sources_detected, s.all_robots_within, distance)
+        recs = [r for r in self.records if r.sources is not None and r.alive.any() and len(r.sources)]
+        pos = [r.positions[r.alive] for r in recs]
+        src = [r.sources for r in recs]
+        first = scoring.first_capture([round(r.t, 3) for r in recs], pos, src, s.detection_radius, distance)
+        within = scoring.agents_per_peak(working, sources, s.detection_radius, distance)
+        cfgs = getattr(self.field, "source_cfgs", None)
+        out: dict = {
+            "sources": [
+                {
+                    "name": (cfgs[k].name if cfgs and cfgs[k].name else f"source {k}"),
+                    "position": [round(float(v), 4) for v in sources[k]],
+                    "robots_within": int(within[k]),
+                    "detected": bool(within[k] > 0),
+                    "first_detection_s": first.get(k),
+                }
+                for k in range(len(sources))
+            ],
+            "sources_detected": int((within > 0).sum()),
+            "success": scoring.success(working, sources, *test),
+        }
+        out["converged_s"], out["converged_iteration"] = next(
+            (
+                (round(r.t, 3), r.iteration)
+                for r, p in zip(recs, pos, strict=True)
+                if scoring.success(p, r.sources, *test)
+            ),
+            (None, None),
+        )
+        if recs:
+            tracking = [scoring.tracking_error(p, q, distance) for p, q in zip(pos, src, strict=True)]
+            nearest = [scoring.mean_distance_to_nearest_peak(p, q, distance) for p, q in zip(pos, src, strict=True)]
+            out["tracking_error_m"] = _series_summary(tracking, with_max=True)
+            out["robot_distance_m"] = _series_summary(nearest)
         return out
 
     def summary(self) -> dict:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from bmo3d import scoring
 from bmo3d.errors import BmoInputError
@@ -12,11 +13,16 @@ from bmo3d.fields.registry import get_entry, get_field
 from bmo3d.geometry import Sphere
 from bmo3d.swarm import BMOConfig, Swarm
 
+if TYPE_CHECKING:
+    from bmo3d.gso import GSOSwarm
+
 
 @dataclass
 class OptimizeResult:
+    """The ``bmo3d optimize --json`` summary and the swarm at the end of the run."""
+
     summary: dict
-    swarm: object
+    swarm: Swarm | GSOSwarm
 
 
 #: The BMO parameters ``optimize`` takes as keywords: the fields of the one :class:`BMOConfig`.

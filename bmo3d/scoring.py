@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterable
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
+from scipy.spatial import KDTree
 
 
 def euclidean(a, b):
@@ -99,7 +99,7 @@ def clusters(positions, link_radius: float, min_size: int = 1):
     Bflies in clusters smaller than ``min_size`` get label -1.
     """
     x = np.asarray(positions, dtype=float)
-    pairs = cKDTree(x).query_pairs(link_radius, output_type="ndarray")
+    pairs = KDTree(x).query_pairs(link_radius, output_type="ndarray")
     n = len(x)
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     _, raw = connected_components(graph, directed=False)

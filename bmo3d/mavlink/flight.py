@@ -169,11 +169,12 @@ def summary(bridge: Bridge, times, positions, status: str) -> dict:
                 "final_position": [round(float(x), 3) if math.isfinite(x) else None for x in p],
             }
         )
-    peaks = bridge.field.peaks(times[-1] if times else 0.0) if bridge.field is not None else None
-    if peaks is not None and positions:
+    field = bridge.field
+    peaks = field.peaks(times[-1] if times else 0.0) if field is not None else None
+    if field is not None and peaks is not None and positions:
         # scored as `bmo3d run` scores: the ground distance to each source, vehicles not heard from left out
         heard = [p[np.isfinite(p).all(axis=1)] for p in positions]
-        frames = [np.asarray(bridge.field.peaks(t)) for t in times]
+        frames = [np.asarray(field.peaks(t)) for t in times]
         first = scoring.first_capture([round(t, 3) for t in times], heard, frames, radius, scoring.horizontal)
         within = scoring.agents_per_peak(heard[-1], np.asarray(peaks), radius, scoring.horizontal)
         for j in range(len(peaks)):

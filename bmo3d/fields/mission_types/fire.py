@@ -133,7 +133,7 @@ class FireMissionField(FireHeatField):
         every = np.unique(every)
         cov = coverage_over_time(self, times[every], pos[every], r)
         false = [
-            false_detections(self, pos[k][recs[k].alive], times[k], r, min_agents=self.cfg.false_min_drones)
+            false_detections(self, pos[k][recs[k].alive], float(times[k]), r, min_agents=self.cfg.false_min_drones)
             for k in every
         ]
         ignitions = [
