@@ -54,13 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"bmo3d {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name and name.startswith(exc.name):
-                continue  # that area is not built yet
-            raise
-        module.register(sub)
+        importlib.import_module(name).register(sub)
     for name in LARGE_COMMANDS:
         if name in sub.choices:
             sub.choices[name].add_argument(
@@ -71,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def one_line(message: str) -> str:
+def one_line(message: object) -> str:
     """``message`` on a single line (library messages, MuJoCo's, may hold newlines)."""
     return " ".join(str(message).split())
 

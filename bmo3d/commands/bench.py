@@ -5,8 +5,6 @@ from __future__ import annotations
 import importlib
 import json
 
-from bmo3d.errors import BmoInputError
-
 #: target -> (module, bench function, table formatter)
 TARGETS = {
     "algorithm": ("bmo3d.bench_algorithm", "bench_algorithm", "format_bench"),
@@ -31,10 +29,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     module_name, fn, fmt = TARGETS[args.target]
-    try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        raise BmoInputError(f"bench {args.target}: not available in this build ({exc.name})") from None
+    module = importlib.import_module(module_name)
     result = getattr(module, fn)()
     print(json.dumps(result) if args.json else getattr(module, fmt)(result))
     return 0

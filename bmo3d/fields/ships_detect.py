@@ -19,7 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from bmo3d.errors import BmoInputError
-from bmo3d.fields._polygons import RotatedBox, convex_hull, match_boxes, min_area_rect
+from bmo3d.fields._polygons import RotatedBox, match_boxes, min_area_rect
 from bmo3d.fields.image import ImageField, SeaNormalisation
 from bmo3d.fields.ships import SeaScene
 from bmo3d.geometry import Box
@@ -46,13 +46,22 @@ def run_swarm(field: ImageField, cfg: ShipSwarmCfg | None = None, seed: int = 0)
     cfg = cfg or ShipSwarmCfg()
     if int(cfg.n_bflies) != cfg.n_bflies or cfg.n_bflies < 2:
         raise BmoInputError(f"ships.n_bflies: expected an integer >= 2, got {cfg.n_bflies!r}")
-    return Swarm(field, int(cfg.n_bflies), cfg.bmo, space=Box(*field.bounds), seed=seed).run(cfg.iterations).positions
+    assert field.bounds is not None  # an ImageField always has its image's extent
+    lo, hi = field.bounds
+    return Swarm(field, int(cfg.n_bflies), cfg.bmo, space=Box(lo, hi), seed=seed).run(cfg.iterations).positions
+
+
+def _components(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """(labels, count) of the 8-connected components of ``mask``."""
+    result = ndimage.label(mask, structure=np.ones((3, 3)))
+    assert isinstance(result, tuple)  # label() returns (labels, count) when given no output array
+    return result[0], int(result[1])
 
 
 def _plateaus(field: ImageField, min_fitness: float, min_area: float) -> np.ndarray:
     """Labels (H, W) of the connected plateaus (pixels >= ``min_fitness``) of at least ``min_area``
     m^2, each grown by one pixel so that Bflies on its edge count; 0 elsewhere."""
-    labels, n = ndimage.label(field.image >= min_fitness, structure=np.ones((3, 3)))
+    labels, n = _components(field.image >= min_fitness)
     area = np.bincount(labels.ravel(), minlength=n + 1) * field.resolution**2
     labels[~(area >= min_area)[labels] | (labels == 0)] = 0
     return ndimage.grey_dilation(labels, size=(3, 3))
@@ -76,15 +85,6 @@ def ship_groups(
     return sorted([g for g in groups if len(g[1]) >= min_agents], key=lambda g: (-len(g[1]), g[1][0]))
 
 
-def ship_outlines(
-    field: ImageField, positions: np.ndarray, min_agents: int = 3, min_fitness: float = 0.5, min_area: float = 80.0
-) -> list[np.ndarray]:
-    """Convex hulls (M, 2) of the groups of Bflies co-located on ships (see :func:`ship_groups`)."""
-    positions = np.asarray(positions, float)
-    groups = ship_groups(field, positions, min_agents, min_fitness, min_area)
-    return [convex_hull(positions[g]) for _, g in groups]
-
-
 def detect_ships_bmo(
     field: ImageField,
     positions: np.ndarray,
@@ -106,7 +106,7 @@ def detect_ships_bmo(
     if outline == "agents":
         positions = np.asarray(positions, float)
         return [min_area_rect(positions[g], pad) for _, g in groups]
-    labels, _ = ndimage.label(field.image >= min_fitness, structure=np.ones((3, 3)))
+    labels, _ = _components(field.image >= min_fitness)
     grown = _plateaus(field, min_fitness, min_area)
     boxes = []
     for k, _ in groups:
@@ -139,7 +139,7 @@ def detect_ships_cfar(
     mean = (s_w * win**2 - s_g * guard**2) / n_ring
     var = np.maximum((q_w * win**2 - q_g * guard**2) / n_ring - mean**2, 1e-12)
     hits = img > mean + k * np.sqrt(var)
-    labels, n = ndimage.label(hits, structure=np.ones((3, 3)))
+    labels, n = _components(hits)
     boxes = []
     for idx, sl in enumerate(ndimage.find_objects(labels), start=1):  # per component, not per pixel
         rr, cc = np.nonzero(labels[sl] == idx)
