@@ -169,3 +169,31 @@ def test_waterbot_kernel_sails_like_numpy_and_is_deterministic():
     np.testing.assert_allclose(a.data.qpos, ref.data.qpos, atol=1e-9)
     np.testing.assert_allclose(a.driver.prop_thrust, ref.driver.prop_thrust, atol=1e-7)
     assert np.abs(a.driver.prop_thrust).max() > 0.0
+
+
+def _drive(use_kernel: bool):
+    # six Bflybots in a tight ring sent across it: turns, drives, the safety layer steering some, one disabled
+    ang = np.linspace(0, 2 * np.pi, 6, endpoint=False)
+    pos = np.column_stack([0.35 * np.cos(ang), 0.35 * np.sin(ang), np.zeros(6)])
+    w = build_world("bflybot", 6, pos, yaws=ang)
+    w.driver.use_kernel = use_kernel
+    w.enabled = np.arange(6) != 4
+    w.set_targets(-pos)
+    guarded = 0
+    for _ in range(300):
+        w.step(5)
+        guarded += int(w._guard.sum())
+    return w, guarded
+
+
+def test_bflybot_kernel_drives_like_numpy_and_is_deterministic():
+    (a, guarded), (b, _), (ref, _) = _drive(True), _drive(True), _drive(False)
+    assert guarded > 0  # the safety layer's command went through the kernel too
+    assert np.array_equal(a.data.qpos, b.data.qpos) and np.array_equal(a.data.qvel, b.data.qvel)
+    np.testing.assert_allclose(a.data.qpos, ref.data.qpos, atol=1e-9)
+    np.testing.assert_allclose(a.data.ctrl, ref.data.ctrl, atol=1e-7)
+    assert np.array_equal(a.driver.mode, ref.driver.mode)
+    ang = np.linspace(0, 2 * np.pi, 6, endpoint=False)
+    start = np.column_stack([0.35 * np.cos(ang), 0.35 * np.sin(ang)])
+    moved = np.linalg.norm(a.positions()[:, :2] - start, axis=1)
+    assert np.delete(moved, 4).min() > 0.05 and moved[4] < 0.002  # they drove; the disabled one stayed

@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import mujoco
+import numba
 import numpy as np
 
 from bmo3d.conventions import wrap_angle
@@ -15,6 +16,8 @@ from bmo3d.sim._rot import yaw_from_quat
 from bmo3d.sim.state import RootState
 
 IDLE, TURN, DRIVE = 0, 1, 2  # modes
+_wrap_angle_nb = numba.njit(cache=True, fastmath=False)(wrap_angle)
+_OBJ = mujoco.mjtObj  # type: ignore[attr-defined]  # MuJoCo's stubs miss the enum the module has
 
 
 @dataclass(frozen=True)
@@ -61,36 +64,160 @@ def wheel_speeds(p: BflybotParams, v: np.ndarray, w: np.ndarray) -> np.ndarray:
     return np.stack([v - w * half, v + w * half], axis=1) / p.wheel_radius
 
 
+def pack_params(p: BflybotParams) -> np.ndarray:
+    """The constants :func:`control_kernel` and :func:`nominal_kernel` read, in their order."""
+    return np.array(
+        [
+            p.turn_tol,
+            p.turn_rate_tol,
+            p.drive_tol,
+            p.k_drive,
+            p.v_max,
+            p.k_heading,
+            p.k_turn,
+            p.turn_rate_max,
+            0.5 * p.track,
+            p.wheel_radius,
+            p.control_offset,
+        ]
+    )
+
+
+@numba.njit(cache=True, fastmath=False)
+def _turn_drive1(prm, mode, yaw, rate, px, py, sx, sy, bearing, dist):  # pragma: no cover
+    """:func:`turn_drive_step` for one robot -> (mode, v, w)."""
+    e_yaw = _wrap_angle_nb(bearing - yaw)
+    if mode == TURN and abs(e_yaw) < prm[0] and abs(rate) < prm[1]:
+        mode = DRIVE
+    remaining = dist - ((px - sx) * np.cos(bearing) + (py - sy) * np.sin(bearing))
+    if mode == DRIVE and remaining < prm[2]:
+        mode = IDLE
+    v = min(max(prm[3] * remaining, 0.0), prm[4]) if mode == DRIVE else 0.0
+    k = prm[5] if mode == DRIVE else prm[6]
+    w = min(max(k * e_yaw, -prm[7]), prm[7]) if mode != IDLE else 0.0
+    return mode, v, w
+
+
+@numba.njit(cache=True, fastmath=False)
+def _imu_yaw1(sensordata, q):  # pragma: no cover
+    w, x, y, z = sensordata[q], sensordata[q + 1], sensordata[q + 2], sensordata[q + 3]
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+@numba.njit(cache=True, fastmath=False)
+def control_kernel(
+    sensordata,
+    xpos,
+    qvel,
+    ctrl,
+    quat_adr,
+    gyro_z,
+    body,
+    wheel_dof,
+    act_wheels,
+    act_turret,
+    mode,
+    start_xy,
+    bearing,
+    dist,
+    turret_cmd,
+    guard,
+    v_safe_w,
+    enabled,
+    prm,
+):  # pragma: no cover
+    """One physics step of :meth:`BflybotDriver.control` for every robot, in place: ``mode`` advanced,
+    the wheel and turret servos' targets written into ``ctrl``."""
+    half, radius, offset = prm[8], prm[9], prm[10]
+    for i in range(body.shape[0]):
+        yaw = _imu_yaw1(sensordata, quat_adr[i])
+        b = body[i]
+        m, v, w = _turn_drive1(
+            prm, mode[i], yaw, sensordata[gyro_z[i]], xpos[b, 0], xpos[b, 1], start_xy[i, 0], start_xy[i, 1],
+            bearing[i], dist[i],
+        )  # fmt: skip
+        mode[i] = m
+        if guard[i]:
+            c, s = np.cos(yaw), np.sin(yaw)
+            u0, u1 = v_safe_w[i, 0], v_safe_w[i, 1]
+            v, w = u0 * c + u1 * s, (-u0 * s + u1 * c) / offset
+        if enabled[i]:
+            ctrl[act_wheels[i, 0]] = (v - w * half) / radius
+            ctrl[act_wheels[i, 1]] = (v + w * half) / radius
+        else:  # the servos track the wheels' own speed: no torque, it coasts
+            ctrl[act_wheels[i, 0]] = qvel[wheel_dof[i, 0]]
+            ctrl[act_wheels[i, 1]] = qvel[wheel_dof[i, 1]]
+        ctrl[act_turret[i]] = turret_cmd[i]
+
+
+@numba.njit(cache=True, fastmath=False)
+def nominal_kernel(
+    sensordata, xpos, quat_adr, gyro_z, body, mode, start_xy, bearing, dist, prm, out
+):  # pragma: no cover
+    """:meth:`BflybotDriver.nominal_velocity` into ``out`` (N, 3): the control points' velocities under
+    the state machines, ``mode`` left as it is."""
+    offset = prm[10]
+    for i in range(body.shape[0]):
+        yaw = _imu_yaw1(sensordata, quat_adr[i])
+        b = body[i]
+        _, v, w = _turn_drive1(
+            prm, mode[i], yaw, sensordata[gyro_z[i]], xpos[b, 0], xpos[b, 1], start_xy[i, 0], start_xy[i, 1],
+            bearing[i], dist[i],
+        )  # fmt: skip
+        c, s = np.cos(yaw), np.sin(yaw)
+        out[i, 0] = v * c - offset * w * s
+        out[i, 1] = v * s + offset * w * c
+        out[i, 2] = 0.0
+
+
+@numba.njit(cache=True, fastmath=False)
+def control_points_kernel(pos_w, quat_wb, offset, out):  # pragma: no cover
+    """:func:`bmo3d.safety.unicycle_point` of each robot's axle centre and yaw into ``out`` (N, 2)."""
+    for i in range(pos_w.shape[0]):
+        w, x, y, z = quat_wb[i, 0], quat_wb[i, 1], quat_wb[i, 2], quat_wb[i, 3]
+        yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        out[i, 0] = pos_w[i, 0] + offset * np.cos(yaw)
+        out[i, 1] = pos_w[i, 1] + offset * np.sin(yaw)
+
+
 class BflybotDriver:
     """Arrays of modes, bearings and drive lengths; IMU read from the MuJoCo sensors."""
 
     kind = "bflybot"
+    use_kernel = True  # the compiled step; False runs the numpy reference (same maths)
 
     def __init__(self, scene, dt: float, params: BflybotParams | None = None):
         self.p = params or BflybotParams()
         self.scene = scene
         m, n = scene.model, scene.n
-        sensor = lambda name: m.sensor_adr[scene.name_ids(mujoco.mjtObj.mjOBJ_SENSOR, name)]  # noqa: E731
+        sensor = lambda name: m.sensor_adr[scene.name_ids(_OBJ.mjOBJ_SENSOR, name)]  # noqa: E731
         self.quat_idx = sensor("imu_quat")[:, None] + np.arange(4)  # (N, 4) into sensordata
         self.gyro_z_idx = sensor("imu_gyro") + 2  # (N,)
         self.turret_angle_idx = sensor("turret_angle")  # (N,)
         self.act_wheels = np.stack(
             [
-                scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "wheel_l"),
-                scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "wheel_r"),
+                scene.name_ids(_OBJ.mjOBJ_ACTUATOR, "wheel_l"),
+                scene.name_ids(_OBJ.mjOBJ_ACTUATOR, "wheel_r"),
             ],
             axis=1,
         )
-        self.act_turret = scene.name_ids(mujoco.mjtObj.mjOBJ_ACTUATOR, "turret")
-        self.ldr_site = scene.name_ids(mujoco.mjtObj.mjOBJ_SITE, "ldr")
-        jl = scene.name_ids(mujoco.mjtObj.mjOBJ_JOINT, "wheel_l")
-        jr = scene.name_ids(mujoco.mjtObj.mjOBJ_JOINT, "wheel_r")
+        self.act_turret = scene.name_ids(_OBJ.mjOBJ_ACTUATOR, "turret")
+        self.ldr_site = scene.name_ids(_OBJ.mjOBJ_SITE, "ldr")
+        jl = scene.name_ids(_OBJ.mjOBJ_JOINT, "wheel_l")
+        jr = scene.name_ids(_OBJ.mjOBJ_JOINT, "wheel_r")
         self.wheel_dof = np.stack([m.jnt_dofadr[jl], m.jnt_dofadr[jr]], axis=1)  # (N, 2)
         self.mode = np.full(n, IDLE)
         self.bearing = np.zeros(n)
         self.dist = np.zeros(n)
         self.start_xy = np.zeros((n, 2))
         self.turret_cmd = np.zeros(n)  # rad, the stepper's target angle (relative to the chassis)
+        self._prm = pack_params(self.p)
+        self._k_body = np.asarray(scene.root_body_ids, dtype=np.int64)
+        self._k_quat = np.asarray(self.quat_idx[:, 0], dtype=np.int64)
+        self._k_gyro = np.asarray(self.gyro_z_idx, dtype=np.int64)
+        self._k_wheel_dof = np.ascontiguousarray(self.wheel_dof, dtype=np.int64)
+        self._k_act_wheels = np.ascontiguousarray(self.act_wheels, dtype=np.int64)
+        self._k_act_turret = np.asarray(self.act_turret, dtype=np.int64)
 
     @staticmethod
     def frame_z(z: np.ndarray) -> np.ndarray:
@@ -116,10 +243,14 @@ class BflybotDriver:
         self.bearing = np.where(move, np.arctan2(d[:, 1], d[:, 0]), self.bearing)
         self.dist = np.where(move, dist, 0.0)
         self.start_xy = st.pos_w[:, :2].copy()
-        self.mode = np.where(move, TURN, IDLE)
+        self.mode = np.where(move, TURN, IDLE).astype(np.int64)
 
     def control_points(self, st: RootState) -> np.ndarray:
         """(N, 2) the safety layer's control points: the centres of the robots' footprints."""
+        if self.use_kernel:
+            out = np.empty((len(st.pos_w), 2))
+            control_points_kernel(st.pos_w, st.quat_wb, self.p.control_offset, out)
+            return out
         return unicycle_point(st.pos_w[:, :2], yaw_from_quat(st.quat_wb), self.p.control_offset)
 
     def point_speed_limit(self) -> float:
@@ -129,7 +260,15 @@ class BflybotDriver:
         return rim / (1.0 + 0.5 * self.p.track / abs(self.p.control_offset)) / np.sqrt(2.0)
 
     def nominal_velocity(self, data, st: RootState, targets_w) -> np.ndarray:
-        """(N, 3) the control points' velocities under the turn-then-drive state machines (z = 0)."""
+        """(N, 3) the control points' velocities under the turn-then-drive state machines (z = 0).
+        ``st`` is the World's state between ``mj_step1`` and ``mj_step2`` (positions are ``data.xpos``)."""
+        if self.use_kernel:
+            out = np.empty((self.scene.n, 3))
+            nominal_kernel(
+                data.sensordata, data.xpos, self._k_quat, self._k_gyro, self._k_body, self.mode, self.start_xy,
+                self.bearing, self.dist, self._prm, out,
+            )  # fmt: skip
+            return out
         yaw = self.imu_yaw(data)
         _, v, w = turn_drive_step(
             self.p,
@@ -148,6 +287,13 @@ class BflybotDriver:
     def control(self, data, st: RootState, targets_w, enabled, guard, v_safe_w, step: int) -> None:
         """One physics step; robots in ``guard`` drive their control point at the safety layer's ``v_safe_w``."""
         # sensordata is from the previous step's mj_step2: the IMU reads one physics step late, like a real one
+        if self.use_kernel:
+            control_kernel(
+                data.sensordata, data.xpos, data.qvel, data.ctrl, self._k_quat, self._k_gyro, self._k_body,
+                self._k_wheel_dof, self._k_act_wheels, self._k_act_turret, self.mode, self.start_xy, self.bearing,
+                self.dist, self.turret_cmd, guard, v_safe_w, enabled, self._prm,
+            )  # fmt: skip
+            return
         yaw = self.imu_yaw(data)
         rate = data.sensordata[self.gyro_z_idx]
         self.mode, v, w = turn_drive_step(
