@@ -1,19 +1,36 @@
 """bmo3d: a 3-D swarm simulator for Butterfly Mating Optimization.
 
-The public API (imported on first use, so ``import bmo3d`` stays light)::
+The public API (each name is imported on first use, so ``import bmo3d`` stays light)::
 
     from bmo3d import BMOConfig, Swarm, load_mission, run_mission, Simulation
 
 - :class:`BMOConfig`, :class:`Swarm`: the algorithm alone on a field (``bmo3d optimize``).
-- :func:`load_mission`, :func:`run_mission`, :class:`Simulation`: missions in MuJoCo (``bmo3d run``).
-- :class:`MissionPlanner`, :func:`barrier_filter`: the one planner and the one safety layer, shared
-  by the simulator and the MAVLink bridge.
+- :func:`load_mission`, :class:`Mission`, :func:`run_mission`, :class:`Simulation`: missions in MuJoCo
+  (``bmo3d run``); :class:`BmoInputError` is what bad input raises (its message names the key).
+- :class:`MissionPlanner`, :func:`iterate`, :func:`barrier_filter`, :class:`BarrierCfg`, :class:`Fence`:
+  the one planner and the one safety layer, shared by the simulator and the MAVLink bridge.
+- ``__version__``: the installed package's version.
+
+Subpackages: :mod:`bmo3d.fields` (signal fields), :mod:`bmo3d.sim` (the robots in MuJoCo),
+:mod:`bmo3d.mavlink` (simulated vehicles and the bridge), :mod:`bmo3d.bmo` (the algorithm's phases).
 """
 
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING
 
+if TYPE_CHECKING:  # what type checkers see; at run time ``__getattr__`` imports each name when asked
+    from bmo3d.errors import BmoInputError
+    from bmo3d.mission import Mission, load_mission
+    from bmo3d.mission_run import Simulation, run_mission
+    from bmo3d.planner import BMOConfig, MissionPlanner, iterate
+    from bmo3d.safety import BarrierCfg, Fence, barrier_filter
+    from bmo3d.swarm import Swarm
+
+    __version__: str
+
+#: public name -> the module that defines it
 _EXPORTS = {
     "BMOConfig": "bmo3d.planner",
     "MissionPlanner": "bmo3d.planner",
@@ -26,19 +43,40 @@ _EXPORTS = {
     "barrier_filter": "bmo3d.safety",
     "BarrierCfg": "bmo3d.safety",
     "Fence": "bmo3d.safety",
+    "BmoInputError": "bmo3d.errors",
 }
 
-__all__ = [*_EXPORTS, "__version__"]
+__all__ = [
+    "BMOConfig",
+    "MissionPlanner",
+    "iterate",
+    "Swarm",
+    "load_mission",
+    "Mission",
+    "run_mission",
+    "Simulation",
+    "barrier_filter",
+    "BarrierCfg",
+    "Fence",
+    "BmoInputError",
+    "__version__",
+]
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("bmo3d")
+    except PackageNotFoundError:  # a source tree that was never installed
+        return "0+unknown"
 
 
 def __getattr__(name: str):
     if name == "__version__":
-        from importlib.metadata import PackageNotFoundError, version
-
-        try:
-            return version("bmo3d")
-        except PackageNotFoundError:
-            return "0+unknown"
+        return _version()
     if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value  # later lookups skip this function
+        return value
     raise AttributeError(f"module 'bmo3d' has no attribute {name!r}")

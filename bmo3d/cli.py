@@ -14,6 +14,7 @@ import importlib
 import os
 import sys
 
+import bmo3d
 from bmo3d import config
 from bmo3d.errors import BmoInputError
 
@@ -31,15 +32,6 @@ COMMAND_MODULES = [
 LARGE_COMMANDS = ("run", "optimize", "view", "sim", "bridge", "sweep")
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("bmo3d")
-    except PackageNotFoundError:  # a source tree that was never installed
-        return "source"
-
-
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse's own errors: one line, exit 2
         self.exit(2, f"{self.prog}: {message}\n")
@@ -51,7 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="bmo3d: a 3-D swarm simulator for Butterfly Mating Optimization.",
         epilog="Start with `bmo3d run` (the paper's single-lamp mission); `bmo3d COMMAND --help` for each.",
     )
-    parser.add_argument("--version", action="version", version=f"bmo3d {_version()}")
+    parser.add_argument("--version", action="version", version=f"bmo3d {bmo3d.__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)

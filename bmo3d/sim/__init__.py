@@ -19,10 +19,12 @@ are attached in groups of 32, which keeps building 1000 robots under a second).
 - ``count_collisions()`` is the number of robot pairs whose geoms touch after the latest step (MuJoCo
   contacts); ``collision_events`` counts pairs coming into contact, cumulatively.
 - Deterministic: no wall clock, no unseeded randomness; the same inputs give the same run bit for bit.
+- Each vehicle kind is one record (:class:`Kind`, ``kind_spec(name)``). Speed figures:
+  :mod:`bmo3d.sim.bench` (``bmo3d bench physics``).
 """
 
 from bmo3d.sim.arena import ArenaSpec, Circle, SourceMarker
-from bmo3d.sim.bench import bench_physics, format_table
+from bmo3d.sim.kinds import Kind, kind_spec
 from bmo3d.sim.scene import DEFAULT_DT, KINDS, build_scene, model_path, robot_prefix
 from bmo3d.sim.world import MIN_SEPARATION, World, build_world
 
@@ -30,6 +32,8 @@ __all__ = [
     "ArenaSpec",
     "Circle",
     "SourceMarker",
+    "Kind",
+    "kind_spec",
     "DEFAULT_DT",
     "KINDS",
     "build_scene",
@@ -38,6 +42,4 @@ __all__ = [
     "MIN_SEPARATION",
     "World",
     "build_world",
-    "bench_physics",
-    "format_table",
 ]
