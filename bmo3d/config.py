@@ -29,7 +29,7 @@ import os
 import tomllib
 import types
 import typing
-from typing import Any, ClassVar, Literal, Union
+from typing import Any, ClassVar, Literal, TypeVar, Union
 
 from bmo3d.errors import BmoInputError
 
@@ -81,6 +81,9 @@ class Range:
         return what
 
 
+_Variant = TypeVar("_Variant", bound=type)
+
+
 class Tagged:
     """Base of a tagged union of config dataclasses: :func:`build` makes the variant its ``type`` names.
 
@@ -91,7 +94,7 @@ class Tagged:
 
     variants: ClassVar[dict[str, type]]
     default: ClassVar[str | None] = None
-    type: str
+    type: Any  # each variant's Literal
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -99,7 +102,7 @@ class Tagged:
             cls.variants = {}
 
     @classmethod
-    def variant(cls, sub: type) -> type:
+    def variant(cls, sub: _Variant) -> _Variant:
         """Add the dataclass ``sub`` under each name of its ``type`` (a class decorator)."""
         for tag in typing.get_args(typing.get_type_hints(sub)["type"]):
             cls.variants[tag] = sub
@@ -126,8 +129,11 @@ def _g(x) -> str:
     return f"{x:g}" if isinstance(x, float) else str(x)
 
 
-def num(default=dataclasses.MISSING, *, gt=None, ge=None, lt=None, le=None, default_factory=dataclasses.MISSING):
-    """A dataclass field whose number (or every number of whose list) must lie in the given range."""
+def num(
+    default: Any = dataclasses.MISSING, *, gt=None, ge=None, lt=None, le=None, default_factory=dataclasses.MISSING
+) -> Any:
+    """A dataclass field whose number (or every number of whose list) must lie in the given range
+    (typed ``Any``, as :func:`dataclasses.field` is to a type checker, so it fits any annotation)."""
     meta = {"range": Range(gt, ge, lt, le)}
     if default_factory is not dataclasses.MISSING:
         return dataclasses.field(default_factory=default_factory, metadata=meta)

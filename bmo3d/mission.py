@@ -1,17 +1,20 @@
 """Mission files: what an experiment is, as typed dataclasses loaded from TOML.
 
 A mission names the vehicles, the arena, the field and its sources, the BMO parameters, sensing,
-communication, faults, the duration, the success criteria and the seed. :func:`load_mission`
-validates all of it on load: an unknown key, a wrong type or a missing field is one
-:class:`BmoInputError` naming the file and the key. ``overrides`` are ``key.sub=value`` strings
-(the CLI's ``--set``), applied before validation; values are read as TOML (``0.2``, ``true``,
-``[1, 2]``) and otherwise taken as strings.
+communication, faults, the duration, the success criteria, the MAVLink bridge's settings and the
+seed, each a typed config (the ``[field]`` table one of a tagged union on ``type``).
+:func:`load_mission` validates all of it on load, with :func:`bmo3d.config.build`: an unknown key,
+a wrong type or a missing field is one :class:`BmoInputError` naming the file and the key. The
+field is built then, once: the run takes that build (:func:`bmo3d.fields.factory.build_field`).
+``overrides`` are ``key.sub=value`` strings (the CLI's ``--set``), applied before validation;
+values are read as TOML (``0.2``, ``true``, ``[1, 2]``) and otherwise taken as strings.
 """
 
 from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +22,8 @@ from typing import Literal
 
 from bmo3d.config import MAX_DEPTH, build, check, check_budget, check_tree, num, parse_value
 from bmo3d.errors import BmoInputError
+from bmo3d.fields.factory import FieldCfg, load_field_types, validate_field
+from bmo3d.mavlink.settings import MavlinkCfg
 from bmo3d.planner import BMOConfig
 
 VehicleType = Literal["bflybot", "waterbot", "quadrotor", "point"]
@@ -61,9 +66,8 @@ class VehiclesCfg:
                 f"{self.count} positions for placement 'explicit'",
                 self.positions,
             )
-            check(
-                all(len(p) in (2, 3) for p in self.positions), "positions", "[x, y] or [x, y, z] each", self.positions
-            )
+            positions = self.positions or []
+            check(all(len(p) in (2, 3) for p in positions), "positions", "[x, y] or [x, y, z] each", positions)
         elif self.positions is not None:
             raise ValueError(f"positions: expected only with placement 'explicit', got placement {self.placement!r}")
 
@@ -203,23 +207,23 @@ class SuccessCfg:
 
 @dataclass(frozen=True)
 class Mission:
-    """A whole experiment. ``field`` is validated by :func:`bmo3d.fields.factory.build_field`;
-    ``mavlink`` holds the bridge's settings (see :mod:`bmo3d.mavlink`)."""
+    """A whole experiment. ``field`` is one of the :class:`~bmo3d.fields.factory.FieldCfg` union;
+    ``mavlink`` holds the bridge's settings (:class:`~bmo3d.mavlink.settings.MavlinkCfg`)."""
 
     name: str
     vehicles: VehiclesCfg
-    field: dict
+    field: FieldCfg
     description: str = ""
     seed: int = num(0, ge=0)
     iterations: int = num(60, ge=1)
     max_time_s: float | None = num(None, gt=0)
-    arena: ArenaCfg = field(default_factory=ArenaCfg)
-    bmo: BMOCfg = field(default_factory=BMOCfg)
-    sensing: SensingCfg = field(default_factory=SensingCfg)
-    comms: CommsCfg = field(default_factory=CommsCfg)
-    faults: list[FaultCfg] = field(default_factory=list)
-    success: SuccessCfg = field(default_factory=SuccessCfg)
-    mavlink: dict = field(default_factory=dict)
+    arena: ArenaCfg = dataclasses.field(default_factory=ArenaCfg)  # (``field`` is a key here)
+    bmo: BMOCfg = dataclasses.field(default_factory=BMOCfg)
+    sensing: SensingCfg = dataclasses.field(default_factory=SensingCfg)
+    comms: CommsCfg = dataclasses.field(default_factory=CommsCfg)
+    faults: list[FaultCfg] = dataclasses.field(default_factory=list)
+    success: SuccessCfg = dataclasses.field(default_factory=SuccessCfg)
+    mavlink: MavlinkCfg = dataclasses.field(default_factory=MavlinkCfg)
     source: str = ""  # the file it came from
 
     def __post_init__(self):
@@ -327,7 +331,7 @@ def estimate_resources(mission: Mission) -> dict:
     if mission.max_time_s is not None:  # an iteration lasts at least 1 (points) or the scan and one check
         per = 1.0 if v.type == "point" else b.sense_time_s + 0.05
         iterations = min(iterations, int(mission.max_time_s / per) + 1)
-    sources = mission.field.get("sources")
+    sources = getattr(mission.field, "sources", None)  # lamps and Gaussians: the sources an LDR scan sees
     scan = n * s.scan_steps * max(1, len(sources) if isinstance(sources, list) else 1) if s.model == "ldr" else 0
     mujoco = 0.0 if v.type == "point" else _arena_bytes(n) + 100e3 * n
     memory = {
@@ -343,14 +347,14 @@ def estimate_resources(mission: Mission) -> dict:
     }
     iteration_s = sum(times.values())
     total_s = iteration_s * iterations
-    time_key = max(times, key=times.get)
+    time_key = max(times, key=lambda k: times[k])
     if total_s > 10 * iteration_s and iterations > 1000:
         time_key = "iterations"
     return {
         "bytes": sum(memory.values()),
         "iteration_s": iteration_s,
         "total_s": total_s,
-        "bytes_key": max(memory, key=memory.get),
+        "bytes_key": max(memory, key=lambda k: memory[k]),
         "time_key": time_key,
     }
 
@@ -370,18 +374,15 @@ def check_resources(mission: Mission) -> None:
 
 
 def mission_from_dict(data: dict, where: str = "mission", overrides: list[str] | None = None) -> Mission:
-    """Validate a mission table (as read from TOML) into a :class:`Mission`: every key, the field, the
-    ``[mavlink]`` table and the resources the run would need."""
-    from bmo3d.fields.factory import validate_field
-    from bmo3d.mavlink.settings import mavlink_settings
-
+    """Validate a mission table (as read from TOML) into a :class:`Mission`: every key (the field and
+    ``[mavlink]`` tables too), the resources the run would need, and the field, built once."""
     data = apply_overrides(data, overrides or [])
     data.setdefault("source", where)
     check_tree(data, "")  # NaN, inf and absurd magnitudes anywhere, free-form tables included
+    load_field_types()
     mission = build(Mission, data, "")
     check_resources(mission)
     validate_field(mission)
-    mavlink_settings(mission)
     return mission
 
 

@@ -153,6 +153,30 @@ def test_bad_flags_are_one_line(argv, expected, capsys):
     assert expected in _one_line(argv, capsys)
 
 
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["run", "--set", "mavlink.carot_s=1"], "bflybot_one_lamp.toml: mavlink.carot_s: unknown key; expected one of"),
+        (
+            ["run", "--set", 'mavlink.geofence.shape="round"'],
+            "mavlink.geofence.shape: expected one of 'box', 'cylinder'",
+        ),
+        (["run", "--set", "mavlink.carrot_s=100"], "mavlink.carrot_s: expected a number in [0.2, 10], got 100"),
+        (["run", "--set", "field.sorces=[]"], "bflybot_one_lamp.toml: field.sorces: unknown key; expected one of type"),
+        (["run", "--set", 'field.type="lampz"'], "field.type: expected one of 'lamps', 'gaussian'"),
+        (["run", "--set", "field.sources.0.motion.sped=1"], "field.sources[0].motion.sped: unknown key"),
+        (
+            ["run", "bflybot_lamps_linear", "--set", 'field.sources.0.motion.type="spin"'],
+            "bflybot_lamps_linear.toml: field.sources[0].motion.type: expected one of 'static', 'linear'",
+        ),
+        (["run", "ship_detection", "--set", "field.scene.n_shipz=3"], "field.scene.n_shipz: unknown key"),
+    ],
+)
+def test_typed_tables_refuse_a_typo_on_load(argv, expected, capsys):
+    """The [field] (and its motions) and [mavlink] tables are typed configs, checked on load."""
+    assert expected in _one_line(argv, capsys)
+
+
 def test_output_paths_are_checked_before_the_run(tmp_path, capsys):
     assert "--plot: " in _one_line(["optimize", "three-peaks", "--plot", str(tmp_path)], capsys)
     folder = tmp_path / "e.png"

@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import threading
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -87,7 +88,7 @@ def test_nothing_armed_without_arm_and_dry_run_sends_no_setpoints(mission, sim):
     assert out["status"] == "ok" and out["iterations"] == 2
     assert not sim.em.ap.armed.any() and all(len(t) == 0 for t in sim.em.sp_times)
     assert all(v["setpoints_sent"] == 0 for v in out["vehicles"])
-    mission2 = mission.__class__(**{**mission.__dict__, "mavlink": {**mission.mavlink, "takeoff_timeout_s": 1.0}})
+    mission2 = replace(mission, mavlink=replace(mission.mavlink, takeoff_timeout_s=1.0))
     b = make_bridge(mission2, sim.endpoints(), BridgeOptions(arm=False), field=mission_field(mission))
     out = fly(b, 1)
     assert out["status"].startswith("error") and "--arm" in out["status"]

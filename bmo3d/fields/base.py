@@ -18,11 +18,13 @@ class Field:
         dim: dimension D of the points the field takes.
         bounds: suggested search domain ``(lo (D,), hi (D,))``, or ``None``.
         name: short name used in reports.
+        source_cfgs: a mission-built field's per-source configs (``name``, ``rgba``), or ``None``.
     """
 
     dim: int = 2
     bounds: tuple[np.ndarray, np.ndarray] | None = None
     name: str = "field"
+    source_cfgs: list | None = None
 
     def value(self, points: np.ndarray, t: float = 0.0) -> np.ndarray:
         """The field at ``points`` (N, D) and time ``t`` (s or iterations): ``(N,)`` float64."""

@@ -13,6 +13,7 @@ so each patch keeps its mass while it spreads. Positions are metres on the water
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.base import Field
@@ -40,7 +41,13 @@ class DriftingPatches(Field):
     name = "drift"
 
     def __init__(
-        self, centres, masses=1.0, sigma0=5.0, current=(0.0, 0.0), diffusivity: float = 0.1, bounds: tuple | None = None
+        self,
+        centres,
+        masses: ArrayLike = 1.0,
+        sigma0: ArrayLike = 5.0,
+        current=(0.0, 0.0),
+        diffusivity: float = 0.1,
+        bounds: tuple | None = None,
     ):
         c = np.asarray(centres, dtype=float)
         if c.ndim == 1:

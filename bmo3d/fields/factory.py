@@ -1,21 +1,25 @@
-"""Fields from mission files: the ``[field]`` table, by ``type``, validated with clear errors.
+"""Fields from mission files: the ``[field]`` table, a typed :class:`FieldCfg` chosen by ``type``.
 
-Each builder takes the table and the mission (for the arena) and returns a
-:class:`~bmo3d.fields.base.Field`. Register a new type in :data:`BUILDERS`.
+The mission loader builds the table into its config dataclass (unknown keys, wrong types, ranges:
+one error naming the key) and :func:`validate_field` builds the field from it once, checking what
+needs the arena; the run takes that field (:func:`build_field`). Each builder takes the config and
+the mission and returns a :class:`~bmo3d.fields.base.Field`; add a type with
+:func:`register_field_type`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 
-from bmo3d.config import build, check, num
+from bmo3d.config import Tagged, check, num
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.base import Field
-from bmo3d.fields.motion import make_motion
+from bmo3d.fields.motion import Circle, Drift, Linear, Static, UpDown
 
 #: Named colours: RGBA for the markers and the relative response of a CdS light-dependent resistor
 #: to a lamp of that colour (CdS peaks near 540 nm: green-yellow light reads highest).
@@ -41,7 +45,7 @@ class SourceCfg:
     color: str | list[float] = num("yellow", ge=0, le=1)
     width: float = num(1.0, gt=0)
     response: float | None = num(None, ge=0)
-    motion: dict = field(default_factory=dict)
+    motion: MotionCfg = field(default_factory=lambda: StaticMotionCfg())
 
     def __post_init__(self):
         check(len(self.position) >= 1, "position", "a list of coordinates", self.position)
@@ -65,15 +69,23 @@ class SourceCfg:
 
 
 # --- motions: one typed table per ``motion.type`` (unknown keys, wrong types, ranges: one line) ----
+class MotionCfg(Tagged):
+    """A source's ``motion`` table, by ``type`` (default ``static``)."""
+
+    default = "static"
+
+
+@MotionCfg.variant
 @dataclass(frozen=True)
-class StaticMotionCfg:
+class StaticMotionCfg(MotionCfg):
     """``type = "static"`` (the default): the source stays at its ``position``."""
 
     type: Literal["static"] = "static"
 
 
+@MotionCfg.variant
 @dataclass(frozen=True)
-class LinearMotionCfg:
+class LinearMotionCfg(MotionCfg):
     """``type = "linear"``: to ``end`` and back at ``speed`` (per second); ``bounce = false`` stops there."""
 
     type: Literal["linear"]
@@ -82,8 +94,9 @@ class LinearMotionCfg:
     bounce: bool = True
 
 
+@MotionCfg.variant
 @dataclass(frozen=True)
-class CircleMotionCfg:
+class CircleMotionCfg(MotionCfg):
     """``type = "circle"``: around ``center`` (default the position) with ``radius`` at ``speed``,
     starting at angle ``phase`` (radians)."""
 
@@ -94,8 +107,9 @@ class CircleMotionCfg:
     phase: float = 0.0
 
 
+@MotionCfg.variant
 @dataclass(frozen=True)
-class UpDownMotionCfg:
+class UpDownMotionCfg(MotionCfg):
     """``type = "updown"``: back and forth along ``axis`` (0 = x, 1 = y, 2 = z) by ``amplitude``."""
 
     type: Literal["updown"]
@@ -104,33 +118,17 @@ class UpDownMotionCfg:
     axis: int = num(1, ge=0, le=2)
 
 
+@MotionCfg.variant
 @dataclass(frozen=True)
-class DriftMotionCfg:
+class DriftMotionCfg(MotionCfg):
     """``type = "drift"``: forever at constant ``velocity``."""
 
     type: Literal["drift"]
     velocity: list[float]
 
 
-MOTION_CFGS = {
-    "static": StaticMotionCfg,
-    "linear": LinearMotionCfg,
-    "circle": CircleMotionCfg,
-    "updown": UpDownMotionCfg,
-    "drift": DriftMotionCfg,
-}
-
-
-def motion_cfg(spec: dict, where: str):
-    """The typed motion table of a source (``where`` is the source's key)."""
-    kind = spec.get("type", "static")
-    if kind not in MOTION_CFGS:
-        raise BmoInputError(f"{where}.motion.type: expected one of {', '.join(MOTION_CFGS)}, got {kind!r}")
-    return build(MOTION_CFGS[kind], {"type": kind, **spec}, f"{where}.motion")
-
-
 def _motion(src: SourceCfg, where: str):
-    cfg = motion_cfg(src.motion, where)
+    cfg = src.motion
     start = np.asarray(src.position, dtype=float)
     d = len(start)
 
@@ -143,20 +141,20 @@ def _motion(src: SourceCfg, where: str):
         return v
 
     try:
-        if cfg.type == "static":
-            return make_motion("static", start=start)
-        if cfg.type == "linear":
-            return make_motion("linear", start=start, end=full(cfg.end, "end"), speed=cfg.speed, bounce=cfg.bounce)
-        if cfg.type == "circle":
-            centre = full(start[:2] if cfg.center is None else cfg.center, "center")
+        if isinstance(cfg, LinearMotionCfg):
+            return Linear(start, full(cfg.end, "end"), cfg.speed, cfg.bounce)
+        if isinstance(cfg, CircleMotionCfg):
             if d < 2:
                 raise BmoInputError("motion.center: a circle needs a position of at least 2 values")
-            return make_motion("circle", center=centre, radius=cfg.radius, speed=cfg.speed, phase=cfg.phase)
-        if cfg.type == "updown":
+            centre = full(start[:2] if cfg.center is None else cfg.center, "center")
+            return Circle(centre, cfg.radius, cfg.speed, cfg.phase)
+        if isinstance(cfg, UpDownMotionCfg):
             if cfg.axis >= d:
                 raise BmoInputError(f"motion.axis: expected 0..{d - 1} for a position of {d} values, got {cfg.axis}")
-            return make_motion("updown", center=start, amplitude=cfg.amplitude, speed=cfg.speed, axis=cfg.axis)
-        return make_motion("drift", start=start, velocity=full(cfg.velocity, "velocity"))
+            return UpDown(start, cfg.amplitude, cfg.speed, cfg.axis)
+        if isinstance(cfg, DriftMotionCfg):
+            return Drift(start, full(cfg.velocity, "velocity"))
+        return Static(start)
     except BmoInputError as exc:
         msg = str(exc)
         raise BmoInputError(msg if msg.startswith(where) else f"{where}.{msg}") from None
@@ -164,19 +162,19 @@ def _motion(src: SourceCfg, where: str):
 
 def motion_extent(src: SourceCfg, where: str) -> list[tuple[str, np.ndarray]]:
     """The points a source's motion reaches at its extremes, each with the key that places it."""
-    cfg = motion_cfg(src.motion, where)
+    cfg = src.motion
     p = np.asarray(src.position, dtype=float)
     out = [(f"{where}.position", p)]
-    if cfg.type == "linear":
+    if isinstance(cfg, LinearMotionCfg):
         end = np.asarray(cfg.end, float)
         out.append((f"{where}.motion.end", np.concatenate([end, p[len(end) :]])[: len(p)]))
-    elif cfg.type == "circle" and len(p) >= 2:
+    elif isinstance(cfg, CircleMotionCfg) and len(p) >= 2:
         c = np.asarray(p[:2] if cfg.center is None else cfg.center[:2], float)
         for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
             q = p.copy()
             q[:2] = c + cfg.radius * np.array([dx, dy])
             out.append((f"{where}.motion.radius", q))
-    elif cfg.type == "updown" and cfg.axis < len(p):
+    elif isinstance(cfg, UpDownMotionCfg) and cfg.axis < len(p):
         for sign in (1, -1):
             q = p.copy()
             q[cfg.axis] += sign * cfg.amplitude
@@ -199,21 +197,42 @@ def check_inside_arena(points, mission, what: str = "a point") -> None:
             )
 
 
-def _sources(table: dict, where: str) -> list[SourceCfg]:
-    raw = table.get("sources")
-    if not isinstance(raw, list) or not raw:
-        raise BmoInputError(f"{where}.sources: expected a list of [[field.sources]] tables")
-    return [build(SourceCfg, s, f"{where}.sources[{i}]") for i, s in enumerate(raw)]
+# --- the [field] table: one typed config per ``type``, registered with its builder --------------
+class FieldCfg(Tagged):
+    """A mission's ``[field]`` table, by ``type``: ``lamps``, ``gaussian`` and the application types
+    (:mod:`bmo3d.fields.mission_types`) registered with :func:`register_field_type`."""
 
 
-def _lamps(table, mission, where):
+@dataclass(frozen=True)
+class LampsCfg(FieldCfg):
+    """``type = "lamps"``: lamps hung above the floor (``[[field.sources]]``, position [x, y, height])."""
+
+    type: Literal["lamps"]
+    sources: list[SourceCfg]
+
+    def __post_init__(self):
+        check(len(self.sources) >= 1, "sources", "a list of [[field.sources]] tables", self.sources)
+        for i, s in enumerate(self.sources):
+            check(len(s.position) == 3, f"sources[{i}].position", "[x, y, height]", s.position)
+
+
+@dataclass(frozen=True)
+class GaussianCfg(FieldCfg):
+    """``type = "gaussian"``: Gaussian bumps (``[[field.sources]]``, positions all of one length)."""
+
+    type: Literal["gaussian"]
+    sources: list[SourceCfg]
+
+    def __post_init__(self):
+        check(len(self.sources) >= 1, "sources", "a list of [[field.sources]] tables", self.sources)
+        dims = sorted({len(s.position) for s in self.sources})
+        check(len(dims) == 1, "sources", "every position of the same length", dims)
+
+
+def _lamps(cfg: LampsCfg, mission, where: str) -> Field:
     from bmo3d.fields.sources import Lamps
 
-    _only(table, {"type", "sources"}, where)
-    srcs = _sources(table, where)
-    for i, s in enumerate(srcs):
-        if len(s.position) != 3:
-            raise BmoInputError(f"{where}.sources[{i}].position: expected [x, y, height], got {s.position}")
+    for i, s in enumerate(cfg.sources):
         reach = motion_extent(s, f"{where}.sources[{i}]")
         check_inside_arena(reach, mission, "a lamp")
         for key, p in reach:
@@ -222,81 +241,83 @@ def _lamps(table, mission, where):
                     f"{key}: expected a lamp height in [0, arena.ceiling ({mission.arena.ceiling:g})], "
                     f"got {np.round(p, 6).tolist()}"
                 )
-    motions = [_motion(s, f"{where}.sources[{i}]") for i, s in enumerate(srcs)]
-    powers = [s.intensity * s.sensor_response for s in srcs]
-    f = Lamps(motions, powers)
-    f.source_cfgs = srcs
+    motions = [_motion(s, f"{where}.sources[{i}]") for i, s in enumerate(cfg.sources)]
+    f = Lamps(motions, [s.intensity * s.sensor_response for s in cfg.sources])
+    f.source_cfgs = cfg.sources
     return f
 
 
-def _gaussian(table, mission, where):
+def _gaussian(cfg: GaussianCfg, mission, where: str) -> Field:
     from bmo3d.fields.sources import GaussianSources
 
-    _only(table, {"type", "sources"}, where)
-    srcs = _sources(table, where)
-    dims = {len(s.position) for s in srcs}
-    if len(dims) != 1:
-        raise BmoInputError(f"{where}.sources: every position needs the same length, got {sorted(dims)}")
-    for i, s in enumerate(srcs):
+    for i, s in enumerate(cfg.sources):
         check_inside_arena(motion_extent(s, f"{where}.sources[{i}]"), mission, "a source")
-    motions = [_motion(s, f"{where}.sources[{i}]") for i, s in enumerate(srcs)]
-    f = GaussianSources(motions=motions, amplitudes=[s.intensity for s in srcs], widths=[s.width for s in srcs])
-    f.source_cfgs = srcs
+    motions = [_motion(s, f"{where}.sources[{i}]") for i, s in enumerate(cfg.sources)]
+    f = GaussianSources(
+        motions=motions, amplitudes=[s.intensity for s in cfg.sources], widths=[s.width for s in cfg.sources]
+    )
+    f.source_cfgs = cfg.sources
     return f
 
 
-def _only(table: dict, keys: set, where: str) -> None:
-    unknown = sorted(set(table) - keys)
-    if unknown:
-        raise BmoInputError(f"{where}.{unknown[0]}: unknown key; expected one of {', '.join(sorted(keys))}")
+#: field config class -> builder(cfg, mission, where) -> Field
+BUILDERS: dict[type, Callable[[Any, Any, str], Field]] = {}
 
 
-#: field type -> builder(table, mission, where) -> Field
-BUILDERS: dict[str, Callable[[dict, Any, str], Field]] = {
-    "lamps": _lamps,
-    "gaussian": _gaussian,
-}
+def register_field_type(cfg: type, builder: Callable[[Any, Any, str], Field]) -> None:
+    """Make ``[field] type = ...`` available in mission files: ``cfg`` is a :class:`FieldCfg`
+    dataclass whose ``type`` names it, ``builder(cfg, mission, where)`` makes the field."""
+    FieldCfg.variant(cfg)
+    BUILDERS[cfg] = builder
 
 
-def register_field_type(name: str, builder: Callable[[dict, Any, str], Field]) -> None:
-    """Make ``[field] type = name`` available in mission files."""
-    BUILDERS[name] = builder
+register_field_type(LampsCfg, _lamps)
+register_field_type(GaussianCfg, _gaussian)
 
 
-def _load_plugins() -> None:
-    # Application fields register their mission types on import.
-    import importlib
+def load_field_types() -> None:
+    """Register the application field types (they register on import): before a mission is built."""
+    import bmo3d.fields.mission_types  # noqa: F401
 
-    for module in ("bmo3d.fields.mission_types",):
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
+
+#: The field the last validation built, with its mission, until that mission's run takes it.
+_validated: tuple[Any, Field] | None = None
 
 
 def build_field(mission) -> Field:
-    """The field of a mission's ``[field]`` table."""
-    _load_plugins()
-    table = dict(mission.field)
-    kind = table.get("type")
-    if not isinstance(kind, str) or kind not in BUILDERS:
-        raise BmoInputError(f"field.type: expected one of {', '.join(BUILDERS)}, got {kind!r}")
+    """The field of a mission's ``[field]`` table. A mission just validated (by
+    :func:`validate_field`, on load) hands over the field its validation built, once; any other
+    mission, or a second run, gets a new one."""
+    global _validated
+    kept, _validated = _validated, None
+    if kept is not None and kept[0] == mission:
+        return kept[1]
+    return _build(mission)
+
+
+def _build(mission) -> Field:
+    cfg = mission.field
     try:
-        return BUILDERS[kind](table, mission, "field")
-    except BmoInputError:
-        raise
+        return BUILDERS[type(cfg)](cfg, mission, "field")
+    except BmoInputError as exc:
+        msg = str(exc)
+        table = msg.split(":", 1)[0].split(".", 1)[0].split("[", 1)[0]
+        if table in {f.name for f in dataclasses.fields(mission)}:
+            raise
+        raise BmoInputError(f"field: {msg}") from None  # a field module's own check
     except (ValueError, TypeError) as exc:
         raise BmoInputError(f"field: {exc}") from None
 
 
-def validate_field(mission) -> None:
-    """Raise :class:`BmoInputError` unless the mission's field table builds and suits the arena."""
-    field = build_field(mission)
+def validate_field(mission) -> Field:
+    """The mission's field, built once on load: raises :class:`BmoInputError` unless it builds and
+    suits the arena and the success criteria. It is kept for the mission's run (:func:`build_field`)."""
+    global _validated
+    field = _build(mission)
     if mission.arena.shape == "sphere" and field.dim != 3:
         raise BmoInputError(
             f"field.type: a sphere arena needs a field on the sphere (seismic, north_pole), "
-            f"got the {field.dim}-D {mission.field.get('type')!r}"
+            f"got the {field.dim}-D {mission.field.type!r}"
         )
     need = mission.success.sources_detected
     if need != "all":
@@ -305,6 +326,8 @@ def validate_field(mission) -> None:
             raise BmoInputError(
                 f"success.sources_detected: expected at most the field's {have} sources (or 'all'), got {need}"
             )
+    _validated = (mission, field)
+    return field
 
 
 def source_count(field) -> int | None:

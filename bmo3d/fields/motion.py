@@ -126,16 +126,3 @@ class UpDown:
             s = self.speed * t / (2 * self.amplitude)  # in half-periods of the full swing
             p[self.axis] += self.amplitude * (2 * (1.0 - abs(np.mod(s + 0.5, 2.0) - 1.0)) - 1.0)
         return p
-
-
-MOTIONS = {"static": Static, "linear": Linear, "circle": Circle, "updown": UpDown, "drift": Drift}
-
-
-def make_motion(kind: str, **params):
-    """A motion by name (``static``, ``linear``, ``circle``, ``updown``, ``drift``)."""
-    if kind not in MOTIONS:
-        raise BmoInputError(f"motion.type: expected one of {', '.join(MOTIONS)}, got {kind!r}")
-    try:
-        return MOTIONS[kind](**params)
-    except TypeError as exc:
-        raise BmoInputError(f"motion ({kind}): {exc}") from None

@@ -9,6 +9,7 @@ straight below the lamp. Both keep the true source positions for metrics (``peak
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.base import Field
@@ -35,7 +36,9 @@ class _MovingSources(Field):
 class GaussianSources(_MovingSources):
     """``f(x) = sum_p a_p exp(-|x - c_p(t)|^2 / (2 s_p^2))`` in D dimensions."""
 
-    def __init__(self, centres=None, amplitudes=1.0, widths=1.0, *, motions=None, bounds=None):
+    def __init__(
+        self, centres=None, amplitudes: ArrayLike = 1.0, widths: ArrayLike = 1.0, *, motions=None, bounds=None
+    ):
         if motions is None:
             motions = [Static(c) for c in np.atleast_2d(np.asarray(centres, dtype=float))]
         p = len(motions)

@@ -1,6 +1,8 @@
 """The ``[mavlink]`` table of a mission: origin, geofence, safety policies, rates, as typed dataclasses.
 
-Every key has a default drawn from the rest of the mission (arena, vehicles, BMO step), so a mission
+:class:`MavlinkCfg` is the type of ``Mission.mavlink``, built and checked when the mission is
+loaded (:func:`bmo3d.config.build`), so a typo in the table is refused before anything runs. Every
+key has a default drawn from the rest of the mission (arena, vehicles, BMO step), so a mission
 without a ``[mavlink]`` table still flies safely in simulation. Errors name the key, e.g.
 ``mavlink.geofence.ceiling: expected a number > floor``.
 """
@@ -10,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from bmo3d.config import build
+from bmo3d.config import num
 
 #: The PX4 SITL default location (Zurich): the geodetic position of the swarm frame's (0, 0, 0).
 DEFAULT_ORIGIN = [47.397742, 8.545594, 488.0]
@@ -26,22 +28,18 @@ class GeofenceCfg:
     min: list[float] | None = None
     max: list[float] | None = None
     center: list[float] | None = None
-    radius: float | None = None
+    radius: float | None = num(None, gt=0)
     floor: float = 1.0
     ceiling: float | None = None
-    margin: float = 0.0
+    margin: float = num(0.0, ge=0)
 
     def __post_init__(self):
         for key in ("min", "max", "center"):
             v = getattr(self, key)
             if v is not None and len(v) != 2:
                 raise ValueError(f"{key}: expected [x, y], got {v!r}")
-        if self.radius is not None and self.radius <= 0:
-            raise ValueError(f"radius: expected a number > 0, got {self.radius!r}")
         if self.ceiling is not None and self.ceiling <= self.floor:
             raise ValueError(f"ceiling: expected a number > floor ({self.floor}), got {self.ceiling!r}")
-        if self.margin < 0:
-            raise ValueError(f"margin: expected a number >= 0, got {self.margin!r}")
 
 
 @dataclass(frozen=True)
@@ -67,45 +65,26 @@ class MavlinkCfg:
     origin: list[float] = field(default_factory=lambda: list(DEFAULT_ORIGIN))
     autopilot: Literal["px4", "ardupilot"] = "px4"
     geofence: GeofenceCfg = field(default_factory=GeofenceCfg)
-    altitude: float | None = None
-    min_separation: float | None = None
-    separation_margin: float = 0.25
-    carrot_s: float = 1.0
-    max_speed: float | None = None
-    offboard_timeout_s: float = 10.0
-    setpoint_rate_hz: float = 20.0
-    lost_after_s: float = 3.0
+    altitude: float | None = num(None, gt=0)
+    min_separation: float | None = num(None, ge=0)
+    separation_margin: float = num(0.25, ge=0, le=2)
+    carrot_s: float = num(1.0, ge=0.2, le=10)
+    max_speed: float | None = num(None, gt=0)
+    offboard_timeout_s: float = num(10.0, gt=0)
+    setpoint_rate_hz: float = num(20.0, ge=10, le=100)
+    lost_after_s: float = num(3.0, gt=0)
     on_return: Literal["hold", "rtl"] = "hold"
     on_exit: Literal["hold", "land", "rtl"] = "hold"
-    arrive_tol: float | None = None
-    connect_timeout_s: float = 30.0
-    takeoff_timeout_s: float = 30.0
-    gcs_system_id: int = 255
-    offboard_loss_s: float = 1.0
+    arrive_tol: float | None = num(None, gt=0)
+    connect_timeout_s: float = num(30.0, gt=0)
+    takeoff_timeout_s: float = num(30.0, gt=0)
+    gcs_system_id: int = num(255, ge=1, le=255)
+    offboard_loss_s: float = num(1.0, gt=0)
     vehicle_fence: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self):
         if len(self.origin) != 3 or not (-90 <= self.origin[0] <= 90 and -180 <= self.origin[1] <= 180):
             raise ValueError(f"origin: expected [lat, lon, alt] in degrees and metres, got {self.origin!r}")
-        if not 10.0 <= self.setpoint_rate_hz <= 100.0:
-            raise ValueError(f"setpoint_rate_hz: expected a number in [10, 100], got {self.setpoint_rate_hz!r}")
-        if self.lost_after_s <= 0:
-            raise ValueError(f"lost_after_s: expected a number > 0, got {self.lost_after_s!r}")
-        for key in ("altitude", "max_speed", "min_separation", "arrive_tol"):
-            v = getattr(self, key)
-            if v is not None and v <= 0 and key != "min_separation":
-                raise ValueError(f"{key}: expected a number > 0, got {v!r}")
-        if self.min_separation is not None and self.min_separation < 0:
-            raise ValueError(f"min_separation: expected a number >= 0, got {self.min_separation!r}")
-        if not 0 <= self.separation_margin <= 2:
-            raise ValueError(f"separation_margin: expected a fraction in [0, 2], got {self.separation_margin!r}")
-        if not 0.2 <= self.carrot_s <= 10:
-            raise ValueError(f"carrot_s: expected a number of seconds in [0.2, 10], got {self.carrot_s!r}")
-        for key in ("connect_timeout_s", "takeoff_timeout_s", "offboard_loss_s", "offboard_timeout_s"):
-            if not getattr(self, key) > 0:
-                raise ValueError(f"{key}: expected a number > 0, got {getattr(self, key)!r}")
-        if not 1 <= self.gcs_system_id <= 255:
-            raise ValueError(f"gcs_system_id: expected 1-255, got {self.gcs_system_id!r}")
         if self.vehicle_fence:
             from bmo3d.mavlink.vehicles import check_fence_params
 
@@ -113,6 +92,5 @@ class MavlinkCfg:
 
 
 def mavlink_settings(mission) -> MavlinkCfg:
-    """The mission's ``[mavlink]`` table (or defaults) as a :class:`MavlinkCfg`."""
-    data = getattr(mission, "mavlink", None) or {}
-    return build(MavlinkCfg, dict(data), "mavlink")
+    """The mission's ``[mavlink]`` table (or its defaults), typed and checked on load."""
+    return mission.mavlink

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
-from bmo3d.config import build, check, num
-from bmo3d.errors import BmoInputError
+from bmo3d.config import check, num
 from bmo3d.fields.drift import DriftingPatches
-from bmo3d.fields.factory import check_inside_arena, register_field_type
-from bmo3d.fields.mission_types._common import _frame, _need_box, _renamed
+from bmo3d.fields.factory import FieldCfg, check_inside_arena, register_field_type
+from bmo3d.fields.mission_types._common import _frame, _need_box
 
 
 @dataclass(frozen=True)
@@ -25,11 +25,11 @@ class PatchCfg:
 
 
 @dataclass(frozen=True)
-class DriftCfg:
+class DriftCfg(FieldCfg):
     """``type = "drift"``: ``[[field.patches]]`` carried by a uniform ``current`` [u, v] m/s and spreading
     with ``diffusivity`` m^2/s (exact advection-diffusion of Gaussian patches)."""
 
-    type: str
+    type: Literal["drift"]
     patches: list[PatchCfg]
     current: list[float] = field(default_factory=lambda: [0.0, 0.0])
     diffusivity: float = num(0.01, ge=0)
@@ -45,26 +45,22 @@ class _Named:
     rgba: tuple = (0.1, 0.8, 0.3, 1.0)
 
 
-def _drift(table, mission, where):
+def _drift(cfg: DriftCfg, mission, where: str):
     _need_box(mission, where, "drift")
-    cfg = build(DriftCfg, table, where)
     check_inside_arena(
         [(f"{where}.patches[{k}].position", p.position) for k, p in enumerate(cfg.patches)], mission, "a patch"
     )
     lo, hi = _frame(mission)
-    try:
-        f = DriftingPatches(
-            [p.position for p in cfg.patches],
-            masses=[p.mass for p in cfg.patches],
-            sigma0=[p.sigma0 for p in cfg.patches],
-            current=cfg.current,
-            diffusivity=cfg.diffusivity,
-            bounds=(lo, hi),
-        )
-    except BmoInputError as exc:
-        raise _renamed(exc, where, ("drift.",)) from None
+    f = DriftingPatches(
+        [p.position for p in cfg.patches],
+        masses=[p.mass for p in cfg.patches],
+        sigma0=[p.sigma0 for p in cfg.patches],
+        current=cfg.current,
+        diffusivity=cfg.diffusivity,
+        bounds=(lo, hi),
+    )
     f.source_cfgs = [_Named(p.name or f"patch {k}") for k, p in enumerate(cfg.patches)]
     return f
 
 
-register_field_type("drift", _drift)
+register_field_type(DriftCfg, _drift)

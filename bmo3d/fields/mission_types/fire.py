@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
-from bmo3d.config import build, check, check_budget, num
+from bmo3d.config import check, check_budget, num
 from bmo3d.errors import BmoInputError
-from bmo3d.fields.factory import register_field_type
+from bmo3d.fields.factory import FieldCfg, register_field_type
 from bmo3d.fields.fire import AlexandridisModel, Landscape, Wildfire
 from bmo3d.fields.fire_heat import FireHeatField, Plume, coverage_over_time, false_detections, time_to_detection
-from bmo3d.fields.mission_types._common import _frame, _need_box, _r, _renamed
+from bmo3d.fields.mission_types._common import _frame, _need_box, _r
 
 
 # --- fire ----------------------------------------------------------------------------------------
@@ -40,7 +41,7 @@ class PlumeCfg:
 
 
 @dataclass(frozen=True)
-class FireCfg:
+class FireCfg(FieldCfg):
     """``type = "fire"``: a wildfire CA over the arena (the forest) and the heat above it.
 
     ``ignitions`` [[x, y], ...] m; ``wind_speed`` m/s blowing toward ``wind_direction_deg``
@@ -54,7 +55,7 @@ class FireCfg:
     ``false_min_drones`` drones for false detections.
     """
 
-    type: str
+    type: Literal["fire"]
     ignitions: list[list[float]]
     cell_size: float = num(10.0, gt=0)
     seed: int | None = num(None, ge=0)
@@ -213,9 +214,8 @@ def _landscape(cfg: FireCfg, mission, where: str) -> Landscape:
     )
 
 
-def _fire(table, mission, where):
+def _fire(cfg: FireCfg, mission, where: str):
     _need_box(mission, where, "fire")
-    cfg = build(FireCfg, table, where)
     lo, hi = _frame(mission)
     for p in cfg.ignitions:
         if not (lo <= p).all() or not (np.asarray(p) < hi).all():
@@ -224,23 +224,17 @@ def _fire(table, mission, where):
         step_seconds=cfg.step_seconds, burn_steps=cfg.burn_steps, moisture_extinction=cfg.moisture_extinction
     )
     alt = mission.vehicles.altitude if cfg.survey_altitude is None else cfg.survey_altitude
-    try:
-        fire = ReportedWildfire(
-            _landscape(cfg, mission, where),
-            cfg.ignitions,
-            wind_speed=cfg.wind_speed,
-            wind_direction=np.radians(cfg.wind_direction_deg),
-            model=model,
-            seed=mission.seed if cfg.seed is None else cfg.seed,
-            burning_for_s=cfg.burning_for_s,
-        )
-        plume = Plume(cfg.plume.sigma0, cfg.plume.spread, cfg.plume.updraft)
-        return FireMissionField(fire, cfg, plume=plume, survey_altitude=alt, cluster_gap=cfg.cluster_gap)
-    except BmoInputError as exc:
-        raise _renamed(exc, where, ("fire.",)) from None
+    fire = ReportedWildfire(
+        _landscape(cfg, mission, where),
+        cfg.ignitions,
+        wind_speed=cfg.wind_speed,
+        wind_direction=np.radians(cfg.wind_direction_deg),
+        model=model,
+        seed=mission.seed if cfg.seed is None else cfg.seed,
+        burning_for_s=cfg.burning_for_s,
+    )
+    plume = Plume(cfg.plume.sigma0, cfg.plume.spread, cfg.plume.updraft)
+    return FireMissionField(fire, cfg, plume=plume, survey_altitude=alt, cluster_gap=cfg.cluster_gap)
 
 
-# --- seismic and the north pole ------------------------------------------------------------------
-
-
-register_field_type("fire", _fire)
+register_field_type(FireCfg, _fire)

@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
-from bmo3d.config import build, check, num
+from bmo3d.config import check, num
 from bmo3d.errors import BmoInputError
-from bmo3d.fields.factory import register_field_type
-from bmo3d.fields.mission_types._common import _r, _renamed
+from bmo3d.fields.factory import FieldCfg, register_field_type
+from bmo3d.fields.mission_types._common import _r
 from bmo3d.fields.seismic import (
     EARTH_RADIUS_KM,
     NorthPoleField,
@@ -21,14 +22,15 @@ from bmo3d.fields.seismic import (
 
 
 @dataclass(frozen=True)
-class SeismicCfg:
-    """``type = "seismic"``: ``mode = "hotspots"`` (vMF kernels of ``width_deg`` at the epicentres of
-    ``events``, name prefixes in ``catalog``, default all of bmo3d's USGS table) or
-    ``"north_pole"`` (the paper's case: fitness is the height on the sphere). ``capture_km``: a
-    hotspot is captured with a satellite that close (great circle on the earth of ``earth_radius_km``)."""
+class SeismicCfg(FieldCfg):
+    """``type = "seismic"``: ``mode = "hotspots"`` (the default: vMF kernels of ``width_deg`` at the
+    epicentres of ``events``, name prefixes in ``catalog``, default all of bmo3d's USGS table) or
+    ``"north_pole"`` (the paper's case: fitness is the height on the sphere), which ``type =
+    "north_pole"`` is too. ``capture_km``: a hotspot is captured with a satellite that close (great
+    circle on the earth of ``earth_radius_km``)."""
 
-    type: str
-    mode: str = "hotspots"
+    type: Literal["seismic", "north_pole"]
+    mode: Literal["hotspots", "north_pole"] | None = None
     events: list[str] | None = None
     catalog: str | None = None
     width_deg: float = num(15.0, gt=0, le=180)
@@ -36,7 +38,9 @@ class SeismicCfg:
     earth_radius_km: float = num(EARTH_RADIUS_KM, gt=0)
 
     def __post_init__(self):
-        check(self.mode in ("hotspots", "north_pole"), "mode", "'hotspots' or 'north_pole'", self.mode)
+        if self.type == "north_pole":
+            check(self.mode in (None, "north_pole"), "mode", "'north_pole' for type 'north_pole'", self.mode)
+        object.__setattr__(self, "mode", self.mode or ("north_pole" if self.type == "north_pole" else "hotspots"))
 
 
 def _sphere_metrics(records, rad: float) -> dict:
@@ -100,38 +104,27 @@ class PoleMissionField(NorthPoleField):
         }
 
 
-def _seismic(table, mission, where, mode=None):
+def _seismic(cfg: SeismicCfg, mission, where: str):
     if mission.arena.shape != "sphere":
-        raise BmoInputError(
-            f"arena.shape: expected 'sphere' for field type {table.get('type')!r}, got {mission.arena.shape!r}"
-        )
-    cfg = build(SeismicCfg, table, where)
-    if mode is not None:
-        if "mode" in table and table["mode"] != mode:
-            raise BmoInputError(f"{where}.mode: expected {mode!r} for type {cfg.type!r}, got {table['mode']!r}")
-        cfg = replace(cfg, mode=mode)
+        raise BmoInputError(f"arena.shape: expected 'sphere' for field type {cfg.type!r}, got {mission.arena.shape!r}")
     radius = mission.arena.radius
     if cfg.mode == "north_pole":
         return PoleMissionField(cfg, radius=radius)
-    try:
-        quakes = load_earthquakes(cfg.catalog)
-        if cfg.events is not None:
-            try:
-                quakes = quakes.select(cfg.events)
-            except BmoInputError as exc:
-                raise BmoInputError(f"{where}.events: {str(exc).removeprefix('earthquakes: ')}") from None
-        return HotspotMissionField(
-            quakes.name,
-            cfg,
-            lat=quakes.latitude,
-            lon=quakes.longitude,
-            magnitudes=quakes.magnitude,
-            radius=radius,
-            width_deg=cfg.width_deg,
-        )
-    except BmoInputError as exc:
-        raise _renamed(exc, where, ("seismic.",)) if not str(exc).startswith(where) else exc from None
+    quakes = load_earthquakes(cfg.catalog)
+    if cfg.events is not None:
+        try:
+            quakes = quakes.select(cfg.events)
+        except BmoInputError as exc:
+            raise BmoInputError(f"{where}.events: {str(exc).removeprefix('earthquakes: ')}") from None
+    return HotspotMissionField(
+        quakes.name,
+        cfg,
+        lat=quakes.latitude,
+        lon=quakes.longitude,
+        magnitudes=quakes.magnitude,
+        radius=radius,
+        width_deg=cfg.width_deg,
+    )
 
 
-register_field_type("seismic", _seismic)
-register_field_type("north_pole", lambda table, mission, where: _seismic(table, mission, where, "north_pole"))
+register_field_type(SeismicCfg, _seismic)

@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
-from bmo3d.config import Range, build, check, check_budget, num
+from bmo3d.config import check, check_budget, num
 from bmo3d.errors import BmoInputError
 from bmo3d.fields._polygons import RotatedBox
-from bmo3d.fields.factory import register_field_type
+from bmo3d.fields.factory import FieldCfg, register_field_type
 from bmo3d.fields.image import ImageField, SeaNormalisation
-from bmo3d.fields.mission_types._common import _dataclass_from, _frame, _need_box, _r, _renamed
+from bmo3d.fields.mission_types._common import _frame, _need_box, _r
 from bmo3d.fields.ships import SceneConfig, SeaScene, make_sea_scene
 from bmo3d.fields.ships_detect import SHIP_NORMALISATION, detect_ships_bmo, detect_ships_cfar, score_detections
 
@@ -31,29 +33,83 @@ class ShipBoxCfg:
         check(len(self.center) == 2, "center", "[x, y]", self.center)
 
 
-@dataclass(frozen=True)
-class ShipsCfg:
-    """``type = "ships"``: a sea image on the arena floor. Either a generated scene (``seed`` and a
-    ``[field.scene]`` table of :class:`~bmo3d.fields.ships.SceneConfig` keys) or ``image``, a file
-    path (relative to the mission file) at ``resolution`` m/pixel with optional ground truth
-    ``truth``. ``[field.normalisation]``: :class:`~bmo3d.fields.image.SeaNormalisation` keys (default
-    the ship search's, with a 60 m basin). Detection: ``outline``, ``min_agents``,
-    ``iou_threshold``; the CFAR baseline runs on the same raw image."""
+_SCENE, _NORM = SceneConfig, SHIP_NORMALISATION  # where the defaults are declared
 
-    type: str
+
+@dataclass(frozen=True)
+class SceneCfg:
+    """The ``[field.scene]`` table: the :class:`~bmo3d.fields.ships.SceneConfig` keys a mission sets
+    (its defaults), each with its range; explicit ``ships`` are not a mission key."""
+
+    size_px: tuple[int, int] = num(_SCENE.size_px, ge=16)
+    resolution: float = num(_SCENE.resolution, gt=0)
+    n_ships: int = num(_SCENE.n_ships, ge=0, le=1000)
+    ship_length: tuple[float, float] = num(_SCENE.ship_length, gt=0)
+    beam_ratio: tuple[float, float] = num(_SCENE.beam_ratio, gt=0, le=1)
+    min_gap: float = num(_SCENE.min_gap, ge=0)
+    close_pairs: int = num(_SCENE.close_pairs, ge=0)
+    margin: float = num(_SCENE.margin, ge=0)
+    sea_level: float = num(_SCENE.sea_level, ge=0, le=1)
+    wave_amplitude: float = num(_SCENE.wave_amplitude, ge=0, le=1)
+    noise: float = num(_SCENE.noise, ge=0, le=1)
+    glint_density: float = num(_SCENE.glint_density, ge=0, le=1)
+    cloud_cover: float = num(_SCENE.cloud_cover, ge=0, le=1)
+    cloud_opacity: float = num(_SCENE.cloud_opacity, ge=0, le=1)
+    cloud_scale: float = num(_SCENE.cloud_scale, gt=0)
+
+    def __post_init__(self):
+        lo, hi = self.ship_length
+        check(lo <= hi, "ship_length", "[min, max] with min <= max", list(self.ship_length))
+        check(
+            2 * self.close_pairs <= self.n_ships,
+            "close_pairs",
+            f"0..n_ships/2 ({self.n_ships} ships)",
+            self.close_pairs,
+        )
+        room = min(self.size_px) * self.resolution
+        check(
+            hi + 2 * self.margin < room, "margin", f"room for the longest ship in the scene's {room:g} m", self.margin
+        )
+
+    def scene_config(self) -> SceneConfig:
+        return SceneConfig(**dataclasses.asdict(self))
+
+
+@dataclass(frozen=True)
+class NormalisationCfg:
+    """The ``[field.normalisation]`` table: :class:`~bmo3d.fields.image.SeaNormalisation` keys
+    (defaults the ship search's, :data:`~bmo3d.fields.ships_detect.SHIP_NORMALISATION`, a 60 m basin)."""
+
+    background_m: float = num(_NORM.background_m, gt=0)
+    smooth_px: float = num(_NORM.smooth_px, ge=0, le=100)
+    plateau_sigmas: float = num(_NORM.plateau_sigmas, gt=0)
+    power: float = num(_NORM.power, gt=0, le=100)
+    basin_m: float = num(_NORM.basin_m, ge=0)
+    basin_level: float = num(_NORM.basin_level, ge=0, le=1)
+    min_area: float = num(_NORM.min_area, ge=0)
+
+
+@dataclass(frozen=True)
+class ShipsCfg(FieldCfg):
+    """``type = "ships"``: a sea image on the arena floor. Either a generated scene (``seed`` and a
+    ``[field.scene]`` table, :class:`SceneCfg`) or ``image``, a file path (relative to the mission
+    file) at ``resolution`` m/pixel with optional ground truth ``truth``. ``[field.normalisation]``:
+    :class:`NormalisationCfg`. Detection: ``outline``, ``min_agents``, ``iou_threshold``; the CFAR
+    baseline runs on the same raw image."""
+
+    type: Literal["ships"]
     seed: int | None = None
-    scene: dict = field(default_factory=dict)
+    scene: SceneCfg | None = None
     image: str | None = None
     resolution: float | None = num(None, gt=0)
     truth: list[ShipBoxCfg] | None = None
-    normalisation: dict = field(default_factory=dict)
-    outline: str = "agents"
+    normalisation: NormalisationCfg = field(default_factory=NormalisationCfg)
+    outline: Literal["agents", "plateau"] = "agents"
     min_agents: int = num(3, ge=1)
     iou_threshold: float = num(0.3, gt=0, le=1)
 
     def __post_init__(self):
-        check(self.outline in ("agents", "plateau"), "outline", "'agents' or 'plateau'", self.outline)
-        check(self.image is None or not self.scene, "scene", "no scene table with an image file", self.scene)
+        check(self.image is None or self.scene is None, "scene", "no scene table with an image file", self.scene)
         check(
             self.image is None or self.resolution is not None,
             "resolution",
@@ -118,32 +174,10 @@ def _box(b: RotatedBox) -> dict:
     }
 
 
-#: Ranges of the ``[field.scene]`` keys (the generator checks the rest: margins, cloud fractions).
-SCENE_RANGES = {
-    "size_px": Range(ge=16),
-    "resolution": Range(gt=0),
-    "n_ships": Range(ge=0, le=1000),
-    "beam_ratio": Range(gt=0, le=1),
-    "min_gap": Range(ge=0),
-    "close_pairs": Range(ge=0),
-    "sea_level": Range(ge=0, le=1),
-    "wave_amplitude": Range(ge=0, le=1),
-    "noise": Range(ge=0, le=1),
-}
-#: Ranges of the ``[field.normalisation]`` keys.
-NORMALISATION_RANGES = {
-    "background_m": Range(gt=0),
-    "smooth_px": Range(ge=0, le=100),
-    "plateau_sigmas": Range(gt=0),
-    "power": Range(gt=0, le=100),
-    "basin_m": Range(ge=0),
-    "basin_level": Range(ge=0, le=1),
-    "min_area": Range(ge=0),
-}
 #: Bytes per pixel the generator and the normaliser hold at once (coordinates, masks, filters).
 SCENE_PIXEL_BYTES = 200
-#: Seconds per pixel to set a scene up and score it (generated and normalised twice: on load and
-#: by the run; the CFAR baseline), measured at 1024 x 1024 on two cores.
+#: Seconds per pixel to set a scene up and score it (the CFAR baseline too), measured at 1024 x 1024
+#: on two cores when the scene was generated and normalised twice (on load and by the run; now once).
 SCENE_PIXEL_S = 5e-6
 
 
@@ -173,58 +207,45 @@ def _check_image_size(path: Path, where: str) -> None:
     check_budget(where, f"a {h} x {w} pixel image", bytes_needed=SCENE_PIXEL_BYTES * h * w)
 
 
-def _ships(table, mission, where):
+def _ships(cfg: ShipsCfg, mission, where: str):
     _need_box(mission, where, "ships")
-    cfg = build(ShipsCfg, table, where)
     lo, hi = _frame(mission)
-    norm = _dataclass_from(
-        SeaNormalisation, cfg.normalisation, f"{where}.normalisation", SHIP_NORMALISATION, NORMALISATION_RANGES
-    )
+    norm = SeaNormalisation(**dataclasses.asdict(cfg.normalisation))
     size = float(max(hi - lo))
     for key in ("background_m", "basin_m"):
         if getattr(norm, key) > size:
             raise BmoInputError(
                 f"{where}.normalisation.{key}: expected at most the arena's {size:g} m, got {getattr(norm, key):g}"
             )
-    try:
-        if cfg.image is None:
-            scfg = _dataclass_from(SceneConfig, cfg.scene, f"{where}.scene", ranges=SCENE_RANGES)
-            _check_scene_size(scfg, f"{where}.scene")
-            try:
-                scene: SeaScene = make_sea_scene(scfg, mission.seed if cfg.seed is None else cfg.seed)
-            except BmoInputError as exc:
-                raise _renamed(exc, f"{where}.scene", ("ships.",)) from None
-            raw, res = scene.image, scene.resolution
-            truth = [replace(b, cx=b.cx + lo[0], cy=b.cy + lo[1]) for b in scene.ships]
-        else:
-            path = Path(cfg.image)
-            if not path.is_absolute() and mission.source and Path(mission.source).exists():
-                path = Path(mission.source).parent / path
-            if not path.exists():
-                raise BmoInputError(f"{where}.image: no such file {str(path)!r}")
-            from bmo3d.fields.image import load_grayscale
+    if cfg.image is None:
+        scfg = (cfg.scene or SceneCfg()).scene_config()
+        _check_scene_size(scfg, f"{where}.scene")
+        scene: SeaScene = make_sea_scene(scfg, mission.seed if cfg.seed is None else cfg.seed)
+        raw, res = scene.image, scene.resolution
+        truth = [replace(b, cx=b.cx + lo[0], cy=b.cy + lo[1]) for b in scene.ships]
+    else:
+        path = Path(cfg.image)
+        if not path.is_absolute() and mission.source and Path(mission.source).exists():
+            path = Path(mission.source).parent / path
+        if not path.exists():
+            raise BmoInputError(f"{where}.image: no such file {str(path)!r}")
+        from bmo3d.fields.image import load_grayscale
 
-            _check_image_size(path, f"{where}.image")
-            raw, res = load_grayscale(path), cfg.resolution
-            truth = (
-                None
-                if cfg.truth is None
-                else [
-                    RotatedBox(b.center[0], b.center[1], b.length, b.width, np.radians(b.heading_deg))
-                    for b in cfg.truth
-                ]
-            )
-        f = ShipMissionField(raw, res, lo, cfg, norm, truth)
-    except BmoInputError as exc:
-        raise _renamed(exc, where, ("image.", "ships.")) from None
-    if np.any(f.bounds[1] > hi + 1e-6):
+        _check_image_size(path, f"{where}.image")
+        assert cfg.resolution is not None  # ShipsCfg requires it with an image
+        raw, res = load_grayscale(path), cfg.resolution
+        truth = (
+            None
+            if cfg.truth is None
+            else [RotatedBox(b.center[0], b.center[1], b.length, b.width, np.radians(b.heading_deg)) for b in cfg.truth]
+        )
+    f = ShipMissionField(raw, res, lo, cfg, norm, truth)
+    top = lo + np.array(raw.shape[1::-1], float) * res  # the image's far corner, as ImageField's bounds
+    if np.any(top > hi + 1e-6):
         raise BmoInputError(
-            f"arena.size: expected at least the image's {(f.bounds[1] - lo).tolist()} m, got {mission.arena.size}"
+            f"arena.size: expected at least the image's {(top - lo).tolist()} m, got {mission.arena.size}"
         )
     return f
 
 
-# --- drift ---------------------------------------------------------------------------------------
-
-
-register_field_type("ships", _ships)
+register_field_type(ShipsCfg, _ships)
