@@ -136,7 +136,7 @@ def test_frames_enu_ned_and_yaw():
     assert np.allclose(frames.ned_to_enu(frames.enu_to_ned(p)), p)
     assert math.isclose(float(frames.yaw_enu_to_ned(0.0)), math.pi / 2)  # facing east
     assert math.isclose(float(frames.yaw_enu_to_ned(math.pi / 2)), 0.0, abs_tol=1e-12)  # facing north
-    assert math.isclose(float(frames.yaw_ned_to_enu(frames.yaw_enu_to_ned(2.0))), 2.0)
+    assert math.isclose(float(frames.yaw_enu_to_ned(2.0)), math.pi / 2 - 2.0)
 
 
 def test_geodetic_round_trip_and_offset():
@@ -149,9 +149,8 @@ def test_geodetic_round_trip_and_offset():
 
 
 def test_type_masks():
-    assert frames.POSITION_ONLY == 3576 and frames.position_mask(True) == 2552
+    assert frames.POSITION_ONLY == 3576
     assert frames.mask_uses_position(3576) and not frames.mask_uses_position(3576 | 1)
-    assert not frames.mask_uses_yaw(3576) and frames.mask_uses_yaw(2552)
 
 
 def test_px4_and_ardupilot_mode_encoding():

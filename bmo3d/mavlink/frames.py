@@ -25,7 +25,6 @@ WGS84 = pymap3d.Ellipsoid.from_name("wgs84")
 IGNORE_X, IGNORE_Y, IGNORE_Z = 1, 2, 4
 IGNORE_VX, IGNORE_VY, IGNORE_VZ = 8, 16, 32
 IGNORE_AX, IGNORE_AY, IGNORE_AZ = 64, 128, 256
-FORCE_SET = 512
 IGNORE_YAW, IGNORE_YAW_RATE = 1024, 2048
 _IGNORE_POSITION = IGNORE_X | IGNORE_Y | IGNORE_Z
 _IGNORE_VELOCITY = IGNORE_VX | IGNORE_VY | IGNORE_VZ
@@ -33,22 +32,11 @@ _IGNORE_ACCEL = IGNORE_AX | IGNORE_AY | IGNORE_AZ
 
 #: Position only, yaw and yaw rate ignored: 3576, what PX4's offboard examples send.
 POSITION_ONLY = _IGNORE_VELOCITY | _IGNORE_ACCEL | IGNORE_YAW | IGNORE_YAW_RATE
-#: Position and yaw: 2552.
-POSITION_YAW = POSITION_ONLY & ~IGNORE_YAW
-
-
-def position_mask(with_yaw: bool = False) -> int:
-    """The type_mask of a position setpoint (with or without yaw)."""
-    return POSITION_YAW if with_yaw else POSITION_ONLY
 
 
 def mask_uses_position(type_mask: int) -> bool:
     """Whether a setpoint with this type_mask carries a full position (x, y and z not ignored)."""
     return not (int(type_mask) & _IGNORE_POSITION)
-
-
-def mask_uses_yaw(type_mask: int) -> bool:
-    return not (int(type_mask) & IGNORE_YAW)
 
 
 def enu_to_ned(p_enu: np.ndarray) -> np.ndarray:
@@ -65,10 +53,6 @@ def ned_to_enu(p_ned: np.ndarray) -> np.ndarray:
 def yaw_enu_to_ned(yaw_enu):
     """ENU yaw (from +x east, counter-clockwise) -> NED yaw (from north, clockwise), wrapped."""
     return wrap_angle(np.pi / 2.0 - np.asarray(yaw_enu, dtype=float))
-
-
-def yaw_ned_to_enu(yaw_ned):
-    return wrap_angle(np.pi / 2.0 - np.asarray(yaw_ned, dtype=float))
 
 
 def ned_to_geodetic(p_ned: np.ndarray, origin) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
