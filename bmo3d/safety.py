@@ -20,13 +20,14 @@ the sampling instants: for robots that move at ``u`` for ``dt``, ``||r(t)||^2 >=
 segment when it holds both ends. ``u = 0`` satisfies every constraint of a safe state, so the QP is
 always feasible there.
 
-It is solved exactly and cheaply: neighbours come from a k-d tree (only pairs that could reach the
-radius within one period); robots whose nominal velocities already satisfy every constraint keep
-them; the rest are split into the connected components of the constraint graph; a component with
-one violated constraint is projected in closed form (exact when the projection satisfies the
-others); the rest are solved exactly by quadprog (Goldfarb-Idnani, dense: ~15 us for a handful of
-robots, where building a sparse OSQP problem costs ~400 us) or, for a large crowd, by OSQP (sparse,
-polished to the exact active set).
+It is solved exactly and cheaply, in compiled kernels (:mod:`bmo3d.safety_kernels`): a screen
+checks every pair and fence face against the nominal velocities, and robots that nothing puts at
+risk keep theirs; otherwise the rows of the pairs that could reach the radius within one period
+are built, the rows the nominal velocities break are solved first and that set grows with every
+row the answer breaks (exact: a relaxation's optimum that is feasible is the optimum), component by
+component of the robots they couple, each by an active-set method on its dual. A degenerate or
+infeasible component (an unsafe state) goes to quadprog (dense Goldfarb-Idnani) or, for a large
+crowd, OSQP (sparse, polished) over every row.
 
 Differential-drive robots (Bflybots) use the near-identity diffeomorphism the Robotarium uses: the
 point ``l`` ahead of the axle is a single integrator whose velocity maps to ``(v, omega)`` exactly
@@ -42,10 +43,9 @@ import numpy as np
 import osqp
 import quadprog
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
+from scipy.spatial import KDTree
 
-_TOL = 1e-9  # constraint slack treated as satisfied (m^2/s or m/s)
+from bmo3d.safety_kernels import fence_consts, kernels
 
 
 @dataclass(frozen=True)
@@ -173,93 +173,10 @@ class _Constraints:
     a_j: np.ndarray  # (M, D)
     b: np.ndarray  # (M,)
 
-    def residual(self, u: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
-        """``lhs - b`` of every row (or of ``rows``): positive where ``u`` violates it."""
-        if rows is None:
-            rows = slice(None)
-        i, j, a_i, a_j = self.i[rows], self.j[rows], self.a_i[rows], self.a_j[rows]
-        lhs = np.einsum("md,md->m", a_i, u[i]) + np.einsum("md,md->m", a_j, u[np.maximum(j, 0)])
-        return lhs - self.b[rows]
-
-
-def _pairs(tree: cKDTree, pos: np.ndarray, reach: float, dims: int):
-    """Pairs (i, j) closer than ``reach``, their difference r = x_i - x_j and ||r||^2; coincident pairs
-    get a tiny difference along a direction fixed by the index (deterministic)."""
-    pairs = tree.query_pairs(reach, output_type="ndarray")
-    i, j = pairs[:, 0], pairs[:, 1]
-    r = pos[i] - pos[j]
-    d2 = np.einsum("ij,ij->i", r, r)
-    small = d2 < 1e-18
-    if small.any():
-        ang = 2.399963 * (i[small] + 1)
-        r[small] = 0.0
-        r[small, 0], r[small, 1] = 1e-6 * np.cos(ang), 1e-6 * np.sin(ang)
-    return i, j, r, d2
-
-
-def _fence_slack(pos: np.ndarray, fence: Fence | None, cfg: BarrierCfg, dims: int):
-    """Single-robot fence rows ``normal . u <= b`` as (normals (N, F, D), b (N, F)); F = 0 without a fence."""
-    n = len(pos)
-    if fence is None:
-        return np.zeros((n, 0, dims)), np.zeros((n, 0))
-    g = cfg.fence_rate
-    eye = np.eye(dims)
-    walls_lo, walls_hi, axes = [], [], []
-    if fence.shape == "box":
-        walls_lo += [fence.lo[0], fence.lo[1]]
-        walls_hi += [fence.hi[0], fence.hi[1]]
-        axes += [0, 1]
-    if dims == 3 and np.isfinite(fence.floor):
-        walls_lo.append(fence.floor), walls_hi.append(np.inf), axes.append(2)
-    if dims == 3 and np.isfinite(fence.ceiling):
-        walls_lo.append(-np.inf), walls_hi.append(fence.ceiling), axes.append(2)
-    ax = np.array(axes, dtype=int)
-    lo, hi = np.array(walls_lo, dtype=float), np.array(walls_hi, dtype=float)
-    keep_lo, keep_hi = np.isfinite(lo), np.isfinite(hi)
-    normals = np.concatenate([-eye[ax[keep_lo]], eye[ax[keep_hi]]]) if len(ax) else np.zeros((0, dims))
-    b = (
-        np.concatenate([pos[:, ax[keep_lo]] - lo[keep_lo], hi[keep_hi] - pos[:, ax[keep_hi]]], axis=1)
-        if len(ax)
-        else np.zeros((n, 0))
-    )
-    nrm = np.broadcast_to(normals[None], (n,) + normals.shape)
-    if fence.shape == "cylinder":
-        q = pos[:, :2] - fence.center
-        rad = np.linalg.norm(q, axis=1)
-        unit = np.zeros((n, dims))
-        unit[:, :2] = q / np.maximum(rad, 1e-12)[:, None]
-        unit[rad < 1e-12, 0] = 1.0
-        # the tangential excursion over one period is at most v_max sqrt(dims) dt: stop short of it
-        excursion = cfg.v_max * np.sqrt(dims) * cfg.dt
-        r_eff = np.sqrt(max(fence.radius**2 - excursion**2, 0.0))
-        nrm = np.concatenate([unit[:, None, :], nrm], axis=1)
-        b = np.concatenate([(r_eff - rad)[:, None], b], axis=1)
-    return nrm, g * b
-
-
-def _constraints(i, j, r, d2, fence_n, fence_b, cfg: BarrierCfg, active, drift) -> _Constraints:
-    """Every constraint row: pairs between controlled robots, pairs with a robot not commanded (its
-    partner alone must keep clear of it as it drifts), and the fence faces of the controlled robots."""
-    a = -2.0 * r
-    b = cfg.gamma * (d2 - cfg.radius**2)
-    ai, aj = active[i], active[j]
-    swap = ~ai & aj  # keep the controlled robot first
-    first, second = np.where(swap, j, i), np.where(swap, i, j)
-    a_first = np.where(swap[:, None], -a, a)
-    keep = ai | aj
-    second = np.where(ai & aj, second, -1)[keep]
-    a_second = np.where((ai & aj)[:, None], -a_first, 0.0)[keep]
-    # a_first . u_f - a_first . u_s <= b: a partner's own drift moves to the right-hand side
-    b = np.where(ai & aj, b, b + np.einsum("md,md->m", a_first, drift[np.where(swap, i, j)]))
-    rob = np.flatnonzero(active)
-    nf = fence_b.shape[1]
-    return _Constraints(
-        np.concatenate([first[keep], np.repeat(rob, nf)]),
-        np.concatenate([second, np.full(len(rob) * nf, -1)]),
-        np.concatenate([a_first[keep], fence_n[rob].reshape(-1, r.shape[1])]),
-        np.concatenate([a_second, np.zeros((len(rob) * nf, r.shape[1]))]),
-        np.concatenate([b[keep], fence_b[rob].ravel()]),
-    )
+    def residual(self, u: np.ndarray) -> np.ndarray:
+        """``lhs - b`` of every row: positive where ``u`` violates it."""
+        lhs = np.einsum("md,md->m", self.a_i, u[self.i]) + np.einsum("md,md->m", self.a_j, u[np.maximum(self.j, 0)])
+        return lhs - self.b
 
 
 #: Components with more velocity components than this go to the sparse solver (OSQP).
@@ -360,198 +277,52 @@ def barrier_filter(
     v_nom = np.ascontiguousarray(v_nom, dtype=float)
     drift = np.zeros((n, dims)) if drift is None else np.ascontiguousarray(drift, dtype=float)
     active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
-    screened = 2 <= n <= SCREEN_MAX
-    if screened:  # the fast path: every pair and every face in one compiled loop
-        bad, min_d, u0, active = _screen()(pos, v_nom, drift, active, *_screen_args(cfg, fence, dims))
+    k = kernels()
+    consts = fence_consts(cfg, fence, dims)
+    tree = None
+    if 2 <= n <= SCREEN_MAX:  # the fast path: every pair and every face in one compiled loop
+        bad, min_d, u0, moving = k.screen(pos, v_nom, drift, active, *consts)
         if not bad:
             return Filtered(u0, np.zeros(n, dtype=bool), float(min_d))
-    active = active & (np.einsum("ij,ij->i", v_nom, v_nom) >= cfg.rest_speed**2)
-    u_nom = u0 = np.where(active[:, None], v_nom, drift)
-    fence_n, fence_b = _fence_slack(pos, fence, cfg, dims)
-    tree = cKDTree(pos) if n >= 2 else None
+    else:
+        moving = active & (np.einsum("ij,ij->i", v_nom, v_nom) >= cfg.rest_speed**2)
+        u0 = np.where(moving[:, None], v_nom, drift)
+        tree = KDTree(pos) if n >= 2 else None
+        min_d = float(tree.query(pos, k=2)[0][:, 1].min()) if tree is not None else np.inf
     # the pairs that can break: closing at most at twice the fastest of the nominal speeds and the box
     speed = max(float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))
-    i, j, r, d2 = (
-        _pairs(tree, pos, cfg.reach(dims, speed), dims)
-        if tree is not None
-        else (np.zeros(0, int), np.zeros(0, int), np.zeros((0, dims)), np.zeros(0))
-    )
-    u = u0
-    if screened or _violated(i, j, r, d2, fence_n, fence_b, u0, cfg, active):  # the screen found a break
-        u = _solve_growing(_constraints(i, j, r, d2, fence_n, fence_b, cfg, active, drift), u_nom, u0, cfg.v_max, n)
-    if not screened:
-        min_d = float(tree.query(pos, k=2)[0][:, 1].min()) if tree is not None else np.inf
+    reach = cfg.reach(dims, speed)
+    if tree is None:
+        pairs = k.close_pairs(pos, moving, reach)
+    else:
+        pairs = tree.query_pairs(reach, output_type="ndarray").astype(np.int64)
+    c = _Constraints(*k.rows(pos, pairs, moving, drift, *consts))
+    u, ok = k.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, u0, float(cfg.v_max))
+    if not ok:  # an unsafe state or a degenerate crowd: the general solvers decide
+        u = _solve_all(c, u0, cfg.v_max)
     return Filtered(u, np.any(u != u0, axis=1), float(min_d))
 
 
 #: Up to this many robots the fast path checks every pair in a compiled loop (cheaper than a tree).
 SCREEN_MAX = 1500
-_SCREEN = None
 
 
-def _screen_args(cfg: BarrierCfg, fence: Fence | None, dims: int) -> tuple:
-    """The constants of the compiled check: radius^2, rates, speed bounds and the fence's faces."""
-    inf = np.inf
-    if fence is None:
-        kind, lo, hi, center, r_eff, floor, ceiling = 0, np.full(2, -inf), np.full(2, inf), np.zeros(2), inf, -inf, inf
-    else:
-        excursion = cfg.v_max * np.sqrt(dims) * cfg.dt
-        kind = 1 if fence.shape == "box" else 2
-        lo, hi = np.asarray(fence.lo, dtype=float), np.asarray(fence.hi, dtype=float)
-        center = np.asarray(fence.center, dtype=float)
-        r_eff = float(np.sqrt(max(fence.radius**2 - excursion**2, 0.0)))
-        floor, ceiling = float(fence.floor), float(fence.ceiling)
-    return (
-        cfg.radius**2,
-        cfg.gamma,
-        cfg.fence_rate,
-        cfg.v_max,
-        cfg.rest_speed**2,
-        kind,
-        lo,
-        hi,
-        center,
-        r_eff,
-        floor,
-        ceiling,
-    )
-
-
-def _screen():
-    """The compiled fast path: ``(any constraint broken, smallest centre distance, u0, moving)`` where
-    ``u0`` is the nominal velocity of the robots that are active and not at rest, and the others'
-    drift. The same
-    rows as :func:`_constraints` builds, checked in one pass. Compiled on first use, cached on disk."""
-    global _SCREEN
-    if _SCREEN is None:
-        import numba
-
-        @numba.njit(cache=True, fastmath=False)
-        def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling):
-            n, d = pos.shape
-            u = drift.copy()
-            moving = np.zeros(n, dtype=np.bool_)
-            bad = False
-            for i in range(n):
-                s2 = 0.0
-                for k in range(d):
-                    s2 += v[i, k] * v[i, k]
-                moving[i] = active[i] and s2 >= rest2
-                if moving[i]:
-                    for k in range(d):
-                        u[i, k] = v[i, k]
-                    if kind == 1:
-                        for k in range(2):
-                            if -u[i, k] - gf * (pos[i, k] - lo[k]) > 1e-9 or u[i, k] - gf * (hi[k] - pos[i, k]) > 1e-9:
-                                bad = True
-                    elif kind == 2:
-                        qx, qy = pos[i, 0] - center[0], pos[i, 1] - center[1]
-                        rad = np.sqrt(qx * qx + qy * qy)
-                        nx, ny = (qx / rad, qy / rad) if rad > 1e-12 else (1.0, 0.0)
-                        if nx * u[i, 0] + ny * u[i, 1] - gf * (r_eff - rad) > 1e-9:
-                            bad = True
-                    if d == 3 and kind > 0:
-                        if floor > -np.inf and -u[i, 2] - gf * (pos[i, 2] - floor) > 1e-9:
-                            bad = True
-                        if ceiling < np.inf and u[i, 2] - gf * (ceiling - pos[i, 2]) > 1e-9:
-                            bad = True
-            best = np.inf
-            for i in range(n):
-                for j in range(i + 1, n):
-                    d2 = 0.0
-                    rdu = 0.0
-                    for k in range(d):
-                        rk = pos[i, k] - pos[j, k]
-                        d2 += rk * rk
-                        rdu += rk * (u[i, k] - u[j, k])
-                    if d2 < best:
-                        best = d2
-                    if not bad and (moving[i] or moving[j]) and -2.0 * rdu - gamma * (d2 - r2) > 1e-9:
-                        bad = True
-            return bad, np.sqrt(best), u, moving
-
-        _SCREEN = screen
-    return _SCREEN
-
-
-def _violated(i, j, r, d2, fence_n, fence_b, u0, cfg: BarrierCfg, active) -> bool:
-    """Whether the nominal velocities ``u0`` break any constraint (the fast path's question)."""
-    pair = -2.0 * np.einsum("ij,ij->i", r, u0[i] - u0[j]) - cfg.gamma * (d2 - cfg.radius**2) > _TOL
-    if (pair & (active[i] | active[j])).any():
-        return True
-    return bool(((np.einsum("nfd,nd->nf", fence_n, u0) - fence_b > _TOL) & active[:, None]).any())
-
-
-def _components(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """(N,) a component label per robot for the edges (i, j): a small union-find for the few edges
-    of a typical step (scipy's graph routines cost ~0.3 ms to set up), scipy's for many."""
-    if len(i) > 64:
-        return connected_components(sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)), directed=False)[1]
-    parent = list(range(n))
-
-    def root(a):
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
-    for a, b in zip(i.tolist(), j.tolist(), strict=True):
-        ra, rb = root(a), root(b)
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    return np.array([root(a) for a in range(n)])
-
-
-def _solve_growing(c: _Constraints, u_nom, u0, v_max: float, n: int) -> np.ndarray:
-    """The QP over every row of ``c``, solved on the violated rows only, growing that set until the
-    answer satisfies every row: a relaxation's optimum that is feasible is the optimum, so this is
-    exact, and each solve couples only the robots that are really at risk."""
+def _solve_all(c: _Constraints, u0: np.ndarray, v_max: float) -> np.ndarray:
+    """Every row at once, by quadprog or OSQP; relaxed to ``h >= 0`` when an unsafe state leaves no
+    solution, and ``u = 0`` (which keeps every safe state safe) for the robots in rows if even that fails."""
     u = u0.copy()
-    working = c.residual(u0) > _TOL
-    solved: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}  # a component's rows -> (robots, velocities)
-    for _ in range(len(c.b) + 1):
-        pair = working & (c.j >= 0)
-        label = _components(n, c.i[pair], c.j[pair])
-        rows_w = np.flatnonzero(working)
-        u = u0.copy()
-        for comp in np.unique(label[c.i[rows_w]]):
-            rows = rows_w[label[c.i[rows_w]] == comp]
-            key = rows.tobytes()
-            if key not in solved:  # components the new rows did not touch keep their answer
-                robots = np.unique(np.concatenate([c.i[rows], c.j[rows][c.j[rows] >= 0]]))
-                solved[key] = robots, _solve_component(robots, c, rows, u_nom, u0, v_max)
-            robots, sol = solved[key]
-            u[robots] = sol
-        new = (c.residual(u) > 1e-6) & ~working
-        if not new.any():
-            return u
-        working |= new
-    return u
-
-
-def _solve_component(robots, c: _Constraints, rows, u_nom, u0, v_max) -> np.ndarray:
-    """Exact safe velocities of ``robots`` under constraint ``rows``: closed form for one row, else a QP."""
-    unclipped = np.array_equal(u_nom[robots], u0[robots])
-    if len(rows) == 1 and unclipped:
-        k = rows[0]
-        trial = u0.copy()
-        excess = c.residual(u0, rows)[0]
-        norm2 = (c.a_i[k] ** 2).sum() + ((c.a_j[k] ** 2).sum() if c.j[k] >= 0 else 0.0)
-        if norm2 > 0:
-            step = excess * (1 + 1e-9) / norm2 + 1e-12
-            trial[c.i[k]] -= step * c.a_i[k]
-            if c.j[k] >= 0:
-                trial[c.j[k]] -= step * c.a_j[k]
-            if np.all(c.residual(trial, rows) <= _TOL) and np.all(np.abs(trial[robots]) <= v_max):
-                return trial[robots]
+    if not len(c.b):
+        return u
+    robots = np.unique(np.concatenate([c.i, c.j[c.j >= 0]]))
+    rows = np.arange(len(c.b))
     for relax in (False, True):
-        sol = _solve_qp(robots, c, rows, u_nom, v_max, relax)
+        sol = _solve_qp(robots, c, rows, u0, v_max, relax)
         if sol is not None:
-            trial = u0.copy()
-            trial[robots] = sol
-            if np.all(c.residual(trial, rows) <= 1e-6):
-                return sol
-    return np.zeros((len(robots), u0.shape[1]))  # u = 0 keeps every safe state safe
+            u[robots] = sol
+            if relax or np.all(c.residual(u) <= 1e-6):
+                return u
+    u[robots] = 0.0
+    return u
 
 
 # --- differential drive: the near-identity diffeomorphism -------------------------------------
@@ -578,5 +349,5 @@ def min_pairwise_distance(p: np.ndarray) -> float:
     p = p[np.isfinite(p).all(axis=1)]
     if len(p) < 2:
         return float("inf")
-    d, _ = cKDTree(p).query(p, k=2)
+    d, _ = KDTree(p).query(p, k=2)
     return float(d[:, 1].min())

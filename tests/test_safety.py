@@ -78,6 +78,37 @@ def test_nothing_changes_when_nothing_is_at_risk(seed, n, dims):
     assert np.array_equal(out.u, v) and not out.changed.any()
 
 
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 20), dims=st.sampled_from([2, 3]))
+def test_the_compiled_solver_finds_the_general_solvers_optimum(seed, n, dims):
+    """The compiled active-set path and quadprog/OSQP over every row agree: the answer is the QP's optimum."""
+    from bmo3d.safety import _Constraints, _solve_all
+    from bmo3d.safety_kernels import fence_consts, kernels
+
+    rng = np.random.default_rng(seed)
+    cfg = BarrierCfg(radius=1.0, gamma=2.0, dt=0.1, v_max=1.5)
+    fence = Fence.box([0, 0], [5, 5], 0.0, 5.0)
+    x = _safe_swarm(rng, n, dims, 1.0, 5.0)
+    # everyone at the middle, a tight crowd, within the speed box (robots not at risk keep theirs as is)
+    v = np.clip((np.full(dims, 2.5) - x) * rng.uniform(0.5, 3.0), -cfg.v_max, cfg.v_max)
+    k, consts = kernels(), fence_consts(cfg, fence, dims)
+    moving = np.ones(len(x), dtype=bool)
+    c = _Constraints(*k.rows(x, k.close_pairs(x, moving, cfg.reach(dims, 10.0)), moving, np.zeros_like(x), *consts))
+    u, ok = k.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, v, cfg.v_max)
+    if ok:  # not ok (degenerate speed bounds): barrier_filter hands the step to the general solvers
+        assert np.allclose(u, _solve_all(c, v, cfg.v_max), atol=1e-5)
+        assert np.all(c.residual(u) <= 1e-6) and np.all(np.abs(u) <= cfg.v_max + 1e-12)
+    out = barrier_filter(x, v, cfg, fence)
+    assert np.all(c.residual(out.u) <= 1e-6)
+
+
+def test_robots_already_too_close_are_moved_apart():
+    cfg = BarrierCfg(radius=1.0, gamma=2.0, dt=0.1, v_max=2.0)
+    x = np.array([[0.0, 0.0], [0.5, 0.0]])
+    u = barrier_filter(x, np.array([[1.0, 0.0], [-1.0, 0.0]]), cfg).u  # they want to close in further
+    assert u[1, 0] - u[0, 0] > 0  # the gap opens instead
+
+
 def test_six_robots_crowding_a_fence_corner_stay_apart_inside_it():
     cfg = BarrierCfg(radius=1.5, gamma=2.0, dt=0.1, v_max=2.0)
     fence = Fence.box([0, 0], [10, 10], 0.0, 10.0)
