@@ -36,7 +36,7 @@ class World:
         self.model = scene.model
         self.data = mujoco.MjData(self.model)
         self.kind = scene.kind
-        self.spec = spec = kind_spec(scene.kind)  # what this kind is: ask it, not the name
+        self.kind_rec = spec = kind_spec(scene.kind)  # what this kind is: ask it, not the name
         self.n = scene.n
         self.dt = float(self.model.opt.timestep)
         self.robot_body_ids = scene.root_body_ids.copy()  # (N,)
@@ -123,10 +123,10 @@ class World:
 
     def takeoff(self, altitude: float | None = None) -> None:
         """Kinds that fly: target straight above the current position at ``altitude`` (``hover_altitude``)."""
-        if not self.spec.flies:
+        if not self.kind_rec.flies:
             raise AttributeError(f"{self.kind}s do not fly; takeoff() is for kinds that do")
         t = self.positions().copy()
-        t[:, 2] = self.spec.hover_altitude if altitude is None else altitude
+        t[:, 2] = self.kind_rec.hover_altitude if altitude is None else altitude
         self.set_targets(t)
 
     def set_turret(self, angles) -> None:
