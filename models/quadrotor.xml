@@ -15,6 +15,8 @@
   One flat collision box (the hull: 0.6 x 0.6 x 0.18 m, props and skids inside it) keeps collision
   detection to one geom per vehicle; hub, arms, rotor disks and skids are visual only
   (two meshes plus a red nose marking the front: geom count is what MuJoCo's kinematics pays per vehicle).
+  No rotor sites either (MuJoCo's kinematics pays per site too, ~8% of a bare step at 1 000 vehicles): the
+  rotor positions are QuadParams.rotor_xy, the centres of the four disks of the "props" mesh.
   The skids' bottom is 0.12 m below the body origin: a quadrotor on the ground has its origin at z = 0.12.
 -->
 <mujoco model="quadrotor">
@@ -42,10 +44,6 @@
       <geom name="frame" class="visual" type="mesh" mesh="frame" rgba="0.15 0.15 0.18 1"/>
       <geom name="props" class="visual" type="mesh" mesh="props" rgba="0.35 0.35 0.4 0.5"/>
       <geom name="nose" class="visual" type="box" pos="0.09 0 0.02" size="0.015 0.02 0.012" rgba="0.9 0.3 0.2 1"/>
-      <site name="rotor0" pos=" 0.174 -0.174 0.06" size="0.01"/>
-      <site name="rotor1" pos="-0.174  0.174 0.06" size="0.01"/>
-      <site name="rotor2" pos=" 0.174  0.174 0.06" size="0.01"/>
-      <site name="rotor3" pos="-0.174 -0.174 0.06" size="0.01"/>
     </body>
   </worldbody>
 </mujoco>

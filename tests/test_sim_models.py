@@ -24,8 +24,10 @@ def test_quadrotor_constants_match_mjcf():
     p = QuadParams()
     assert model.body_mass[1] == pytest.approx(p.mass)
     assert model.body_inertia[1] == pytest.approx(p.inertia)
-    for k, (x, y) in enumerate(p.rotor_xy):
-        assert model.site(f"rotor{k}").pos[:2] == pytest.approx([x, y])
+    # the rotors sit at the centres of the "props" mesh's four disks (32 vertices each, in rotor order)
+    spec = mujoco.MjSpec.from_file(str(model_path("quadrotor")))
+    disks = np.array(spec.mesh("props").uservert).reshape(4, 32, 3)
+    assert disks.mean(axis=1)[:, :2] == pytest.approx(np.asarray(p.rotor_xy), abs=1e-4)
 
 
 def test_scene_of_n_robots_has_prefixed_names_and_markers():
@@ -37,7 +39,7 @@ def test_scene_of_n_robots_has_prefixed_names_and_markers():
     names = [m.body(int(b)).name for b in scene.root_body_ids]
     assert names[0] == "g0/r0/bflybot" and names[-1] == f"g1/r{n - 1}/bflybot"
     assert len(set(names)) == n
-    assert m.nu == 3 * n and m.nsensor == 4 * n
+    assert m.nu == 3 * n and m.nsensor == 3 * n
     assert m.actuator(m.nu - 1).name == f"g1/r{n - 1}/turret"
     assert len(scene.source_mocap_ids) == 2 and m.nmocap == 2
     circle_geoms = [i for i in range(m.ngeom) if m.geom(i).name.startswith("circle")]

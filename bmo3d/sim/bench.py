@@ -114,6 +114,7 @@ def bench_actuation(counts=(100, 500), repeats: int = 3) -> dict:
     """Bare mj_step rate (steps/s) for hovering quadrotors: ``{"site_actuators": {n: x}, "xfrc_applied": ...}``."""
     import mujoco  # noqa: PLC0415
 
+    from bmo3d.sim.quadrotor import QuadParams  # noqa: PLC0415
     from bmo3d.sim.scene import model_path  # noqa: PLC0415
 
     out: dict = {"site_actuators": {}, "xfrc_applied": {}}
@@ -125,6 +126,8 @@ def bench_actuation(counts=(100, 500), repeats: int = 3) -> dict:
             spec.option.timestep = 0.004
             spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[50, 50, 0.1])
             robot = mujoco.MjSpec.from_file(str(model_path("quadrotor")))
+            for k, (x, y) in enumerate(QuadParams().rotor_xy):  # the sites the actuators act at
+                robot.body("quadrotor").add_site(name=f"rotor{k}", pos=[x, y, 0.06], size=[0.01, 0, 0])
             pos = _grid(n, 1.5, 1.88)
             for i in range(n):
                 spec.worldbody.add_frame(pos=pos[i].tolist()).attach_body(robot.body("quadrotor"), f"r{i}/", "")
