@@ -1,7 +1,9 @@
 <!--
   Bflybot (the paper's ground robot): a small differential-drive chassis (Arduino Uno, L293D motor shield,
   two geared DC motors) with two driven wheels at the centre and a rear ball caster; a light-dependent
-  resistor (LDR) on a turret that a stepper turns through 360 degrees; an MPU6050-class IMU for yaw.
+  resistor (LDR) on a turret that a stepper turns through 360 degrees; an MPU6050-class IMU for yaw
+  (its orientation and gyro; no accelerometer: nothing reads it, and it makes MuJoCo compute every
+  body's constraint forces after each step).
   Constants, repeated in bmo3d/sim/bflybot.py (BflybotParams):
     chassis         0.16 x 0.12 x 0.05 m box, 0.5 kg; wheels radius 0.033 m, 0.04 kg each, track 0.14 m
     wheel actuators velocity servos (kv = 0.05 N m s, |torque| <= 0.3 N m, |speed| <= 12 rad/s)
@@ -50,7 +52,6 @@
   <sensor>
     <framequat name="imu_quat" objtype="site" objname="imu"/>
     <gyro name="imu_gyro" site="imu"/>
-    <accelerometer name="imu_accel" site="imu"/>
     <jointpos name="turret_angle" joint="turret"/>
   </sensor>
 </mujoco>
