@@ -93,6 +93,36 @@ def test_grid_placement_stays_inside_a_round_arena():
     assert (r <= 1.15 - 0.15 + 1e-9).all()
 
 
+def test_the_physics_package_does_not_read_missions():
+    import ast
+
+    sim_dir = Path(__file__).resolve().parents[1] / "bmo3d" / "sim"
+    mission_modules = {"bmo3d.mission", "bmo3d.mission_run", "bmo3d.mission_world", "bmo3d.planner"}
+    for path in sim_dir.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                assert node.module not in mission_modules, path.name
+            elif isinstance(node, ast.Import):
+                assert not {a.name for a in node.names} & mission_modules, path.name
+
+
+def test_the_success_test_and_first_detections_are_scored_from_frames():
+    from bmo3d import scoring
+
+    robots = np.array([[0.0, 0.0, 2.0], [5.0, 0.0, 2.0]])  # flying 2 m over the ground sources
+    sources = np.array([[0.0, 0.1], [9.0, 0.0]])
+    d = scoring.horizontal
+    assert scoring.agents_per_peak(robots, sources, 0.5, d).tolist() == [1, 0]
+    assert not scoring.success(robots, sources, 0.5, "all", distance=d)
+    assert scoring.success(robots, sources, 0.5, 1, distance=d)
+    assert not scoring.success(robots, sources, 0.5, 1, all_robots_within=True, distance=d)
+    assert not scoring.success(robots, sources[:0], 0.5, 0, distance=d)  # nothing to find is no success
+    # sources that come and go (fire clusters) count by their index at the time
+    times = [1.0, 2.0, 3.0]
+    frames = [sources[:1] + [3.0, 0.0], sources[:1], np.vstack([sources, [5.0, 0.2]])]
+    assert scoring.first_capture(times, [robots] * 3, frames, 0.5, d) == {0: 2.0, 2: 3.0}
+
+
 def test_overrides_change_the_mission():
     m = load_mission("bflybot_one_lamp", ["bmo.step_size=0.05", "vehicles.count=6", "faults=[]"])
     assert m.bmo.step_size == 0.05 and m.vehicles.count == 6
