@@ -109,7 +109,7 @@ def test_scene_sync_draws_a_batched_node_per_robot_geom_and_follows_the_sim():
         h = scene.robot_nodes[0][1]
         assert h.batched_positions.shape == (7, 3)
         np.testing.assert_allclose(h.batched_positions, sim.world.positions(), atol=1e-6)
-        assert scene.overlay.uv.batched_colors.shape == (7, 3)
+        assert scene.overlay.uv.colors.shape == (7, 2, 3)  # a screen-space marker per robot, coloured by UV
         assert scene.field is not None and scene.field.node is not None  # a 2-D field: the heat map
     finally:
         stop_server(server)

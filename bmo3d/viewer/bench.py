@@ -15,13 +15,16 @@ Two measurements:
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
+from typing import cast
 
 import mujoco
 import numpy as np
 
 from bmo3d.viewer._server import make_server, stop_server
+from bmo3d.viewer.protocol import SimulationView
 from bmo3d.viewer.scene import SceneOptions, SceneSync
 
 CHROMIUM = "/usr/bin/chromium"
@@ -33,6 +36,12 @@ CHROMIUM_ARGS = [
     "--no-first-run",
     "--disable-gpu",
 ]
+
+
+@dataclass
+class _Record:
+    uv: np.ndarray
+    lmates: np.ndarray
 
 
 def _robot_world(kind: str, n: int):
@@ -52,18 +61,20 @@ def frame_cost(n: int, kind: str = "bflybot", frames: int = 40, fps_cap: float =
         from bmo3d.viewer.testing import StandInWorld
 
         world, kind = StandInWorld(n), "stand-in"
-    sim = SimpleNamespace(world=world, field=None, iteration=0, time=0.0)
+    # SceneSync reads only world, field and iteration of a simulation without a field.
+    state = SimpleNamespace(world=world, field=None, iteration=0, time=0.0)
+    sim = cast(SimulationView, state)
     rng = np.random.default_rng(0)
     server = make_server("127.0.0.1", 0)
     try:
         scene = SceneSync(server.scene, sim, SceneOptions(trails=True, arrows=True))
-        record = SimpleNamespace(uv=rng.uniform(0, 100, n), lmates=rng.integers(0, n, n))
+        record = _Record(uv=rng.uniform(0, 100, n), lmates=rng.integers(0, n, n))
         base = world.data.qpos.copy()
         times = []
         for k in range(frames):
             world.data.qpos[:] = base + rng.normal(0, 1e-3, base.shape)  # every pose changes
             mujoco.mj_kinematics(world.model, world.data)
-            sim.iteration = k
+            state.iteration = k
             record.uv = record.uv * 0.99 + 1.0
             t0 = time.perf_counter()
             with server.atomic():
@@ -94,7 +105,7 @@ def sim_speed(n: int = 1000, seconds: float = 6.0, browser: bool = True) -> dict
         time.sleep(seconds)
         return (viewer.sim.iteration - i0) / (time.monotonic() - t0), viewer.rates["push_hz"]
 
-    out = {"agents": n}
+    out: dict[str, float | None] = {"agents": n}
     viewer = LiveViewer(StandInSimulation(count=n, step_size=0.01), port=0).start()
     try:
         out["iterations_per_s_no_browser"], _ = measure(viewer)
@@ -136,8 +147,9 @@ def sim_speed(n: int = 1000, seconds: float = 6.0, browser: bool = True) -> dict
         "iterations_per_s_browser",
         "push_hz_browser",
     ):
-        if out.get(k) is not None:
-            out[k] = round(out[k], 1)
+        v = out.get(k)
+        if v is not None:
+            out[k] = round(v, 1)
     return out
 
 

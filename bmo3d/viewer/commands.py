@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from bmo3d.commands import seed_arg
 from bmo3d.config import number_arg
 from bmo3d.errors import BmoInputError
 
@@ -34,7 +33,9 @@ def register(sub) -> None:
         metavar="KEY=VALUE",
         help="override a mission value, e.g. --set bmo.step_size=0.05 (repeatable)",
     )
-    p.add_argument("--seed", type=seed_arg, default=None, help="random seed (default: the mission's)")
+    p.add_argument(
+        "--seed", type=number_arg(ge=0, integer=True), default=None, help="random seed (default: the mission's)"
+    )
     p.add_argument(
         "--fps", type=number_arg(gt=0, le=1000), default=30.0, help="scene updates per second at most (default 30)"
     )

@@ -102,8 +102,8 @@ def _hfield(model: mujoco.MjModel, hid: int) -> tuple[np.ndarray, np.ndarray]:
     return v.astype(np.float32), f.astype(np.uint32)
 
 
-def geom_mesh(model: mujoco.MjModel, g: int, plane_extent: float = 10.0) -> tuple[np.ndarray, np.ndarray] | None:
-    """Triangle mesh of geom ``g`` in its own frame, or ``None`` for types that are not drawn.
+def geom_mesh(model: mujoco.MjModel, g: int, plane_extent: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+    """Triangle mesh of geom ``g`` in its own frame; ValueError for a type not drawn (see DRAWN_TYPES).
 
     An infinite plane (size 0) is drawn as a square of half-side ``plane_extent``.
     """
@@ -127,7 +127,7 @@ def geom_mesh(model: mujoco.MjModel, g: int, plane_extent: float = 10.0) -> tupl
         return model.mesh_vert[va : va + vn].astype(np.float32), model.mesh_face[fa : fa + fn].astype(np.uint32)
     if t == G.mjGEOM_HFIELD:
         return _hfield(model, int(model.geom_dataid[g]))
-    return None
+    raise ValueError(f"geom {g}: type {t} is not drawn")
 
 
 def geom_rgba(model: mujoco.MjModel, g: int) -> np.ndarray:

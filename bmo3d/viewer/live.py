@@ -15,23 +15,25 @@ simulation a new world (another swarm size), the push thread rebuilds the scene.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import threading
 import time
-
-import numpy as np
+from typing import Any, Generic
 
 from bmo3d.viewer._server import make_server, stop_server
+from bmo3d.viewer.camera import frame_camera
 from bmo3d.viewer.panel import History, Panel, detected_of
+from bmo3d.viewer.protocol import M, PhysicsHook, RecordView, SimulationView
 from bmo3d.viewer.scene import SceneOptions, SceneSync
 
 
-class LiveViewer:
+class LiveViewer(Generic[M]):
     """``LiveViewer(sim, host, port).start()``; ``url``; ``stop()``. Safe to drive from tests."""
 
     def __init__(
         self,
-        sim,
+        sim: SimulationView[M],
         host: str = "127.0.0.1",
         port: int = 8080,
         fps: float = 30.0,
@@ -45,9 +47,9 @@ class LiveViewer:
         self.server = make_server(host, port, label)
         self.options = options or SceneOptions()
         self.scene = SceneSync(self.server.scene, sim, self.options)
-        self._frame_camera()
+        frame_camera(self.server, sim, self.scene.robot_size)
         self.history = History()
-        self.record = None
+        self.record: RecordView | None = None
         self.metrics: dict = {}
         self.playing = True
         self._speed: float | None = None
@@ -62,18 +64,17 @@ class LiveViewer:
         self._stop = threading.Event()
         self.rates = {"iterations_per_s": 0.0, "push_hz": 0.0, "push_ms": 0.0}
         self.error: BaseException | None = None
-        mission = getattr(sim, "mission", None)
         self.panel = Panel(
             self.server.gui,
             self,
-            seed=int(getattr(sim, "seed", 0) or 0) if seed is None else seed,
-            step_size=float(getattr(getattr(mission, "bmo", None), "step_size", 0.0) or 0.0),
-            count=int(getattr(getattr(mission, "vehicles", None), "count", 0) or sim.world.n),
+            seed=int(sim.seed) if seed is None else seed,
+            step_size=float(sim.mission.bmo.step_size),
+            count=int(sim.mission.vehicles.count),
             trails=self.options.trails,
             arrows=self.options.arrows,
             show_field=self.options.field,
         )
-        if hasattr(sim, "on_physics"):  # draw and pace inside long iterations, from the sim thread
+        if isinstance(sim, PhysicsHook):  # draw and pace inside long iterations, from the sim thread
             sim.on_physics = self._on_physics
         self._threads = [
             threading.Thread(target=self._guard(self._sim_loop), name="bmo3d-sim", daemon=True),
@@ -119,9 +120,6 @@ class LiveViewer:
 
         return run
 
-    def _frame_camera(self) -> None:
-        frame_camera(self.server, self.sim, self.scene)
-
     # -- controller (called from GUI callbacks) ----------------------------------------------
     def play(self) -> None:
         self.playing = True
@@ -157,12 +155,12 @@ class LiveViewer:
     _anchor: tuple[float, float] | None = None  # (wall, sim time) when real-time pacing started
 
     def _apply_reset(self) -> None:
+        assert self._pending_reset is not None
         seed, step_size, count = self._pending_reset
         self._pending_reset = None
-        m = getattr(self.sim, "mission", None)
+        m = self.sim.mission
         try:
-            if m is not None:
-                self.sim.mission = with_values(m, step_size, count)
+            self.sim.mission = with_values(m, step_size, count)
             self.sim.reset(seed=seed)
         except ValueError as exc:  # BmoInputError included: say so, and go back to what worked
             for client in self.server.get_clients().values():
@@ -201,7 +199,7 @@ class LiveViewer:
                 window_start, window_iters = now, 0
             self._pace()
 
-    def _on_physics(self, sim) -> None:
+    def _on_physics(self, sim: Any) -> None:
         """Called by the simulation every few physics steps inside an iteration."""
         if self.record is not None and self._frame_due():
             self._push_frame()
@@ -270,42 +268,32 @@ class LiveViewer:
             self._stop.wait(max(0.0, period / 2 - (time.monotonic() - t0)))
 
 
-def with_values(mission, step_size: float | None, count: int | None):
-    """``mission`` with a new step size and swarm size (its parts may be frozen dataclasses)."""
-
-    def put(obj, name, value):
-        if dataclasses.is_dataclass(obj) and obj.__dataclass_params__.frozen:
-            return dataclasses.replace(obj, **{name: value})
-        setattr(obj, name, value)
-        return obj
-
+def with_values(mission: M, step_size: float | None, count: int | None) -> M:
+    """A copy of ``mission`` with a new step size and swarm size; ``mission`` is left as it was."""
     if step_size is not None and float(step_size) > 0:
-        mission = put(mission, "bmo", put(mission.bmo, "step_size", float(step_size)))
+        mission = _put(mission, "bmo", _put(mission.bmo, "step_size", float(step_size)))
     if count is not None and int(count) > 0:
-        mission = put(mission, "vehicles", put(mission.vehicles, "count", int(count)))
+        mission = _put(mission, "vehicles", _put(mission.vehicles, "count", int(count)))
     return mission
 
 
-def frame_camera(server, sim, scene: SceneSync) -> None:
-    """Point the initial camera at the swarm's arena from the south, above."""
-    from bmo3d.viewer.fieldviz import field_domain
-
-    p = sim.world.positions()
-    box = field_domain(sim) if getattr(sim, "field", None) is not None else None
-    offset = np.asarray(getattr(sim, "offset", np.zeros(3)), dtype=float)
-    if box is not None and getattr(sim, "sphere", None) is None:
-        c = np.array([*((box[0][:2] + box[1][:2]) / 2 - offset[:2]), float(p[:, 2].mean())])
-        span = float(np.max(box[1][:2] - box[0][:2]))
-    else:
-        c = p.mean(axis=0)
-        span = float(np.max(p.max(0) - p.min(0))) + 4 * scene.robot_size
-    server.initial_camera.look_at = tuple(float(x) for x in c)
-    server.initial_camera.position = tuple(float(x) for x in c + np.array([0.0, -0.62, 0.5]) * span)
+def _put(obj: Any, name: str, value: Any) -> Any:
+    """A copy of ``obj`` with ``name`` set to ``value`` (``obj`` may be a frozen dataclass)."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return dataclasses.replace(obj, **{name: value})
+    new = copy.copy(obj)
+    setattr(new, name, value)
+    return new
 
 
 def serve_live(
-    sim, host: str = "127.0.0.1", port: int = 8080, block: bool = True, fps: float = 30.0, seed: int | None = None
-) -> LiveViewer:
+    sim: SimulationView[Any],
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    block: bool = True,
+    fps: float = 30.0,
+    seed: int | None = None,
+) -> LiveViewer[Any]:
     """Serve ``sim`` live in the browser; print the URL. ``block=False`` returns the running viewer.
 
     ``host`` defaults to 127.0.0.1 (viser's own default would be every interface); ``port=0`` picks

@@ -9,20 +9,31 @@ Node names (stable, for tests and for anyone reading a recording):
 - ``/robots/geom_{k}``: the k-th visible geom of every robot, one batched mesh with one instance per
   robot (instance i is robot i). So a swarm of 1 000 three-geom robots costs three nodes.
 - ``/world/geom_{g}``: every other visible geom (ground, walls, lamps), by MuJoCo geom id.
-- ``/agents/uv``, ``/agents/lmates``, ``/agents/trails``: see :mod:`bmo3d.viewer.swarmviz`.
-- ``/field/heatmap`` | ``/field/cloud`` | ``/field/globe``, ``/sources/markers``, ``/sources/rings``.
+- ``/agents/uv`` (every robot's marker, a few pixels wide at any zoom), ``/agents/lmates``,
+  ``/agents/trails``, ``/agents/close``: see :mod:`bmo3d.viewer.swarmviz`.
+- ``/field/heatmap`` | ``/field/cloud`` | ``/field/globe`` | ``/field/fire``, ``/sources/markers``,
+  ``/sources/rings``: see :mod:`bmo3d.viewer.fieldviz`.
+
+Lighting is the default lights without the environment map (image-based lighting is most of the
+cost of a frame in a browser without a GPU, which then takes the simulation's CPU), with shadows
+only for small swarms.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 import viser
 
 from bmo3d.viewer import geoms
-from bmo3d.viewer.fieldviz import FieldView
+from bmo3d.viewer.fieldviz import FieldView, field_domain
+from bmo3d.viewer.protocol import RecordView, SimulationView, WorldView, safety_radius
 from bmo3d.viewer.swarmviz import SwarmOverlay
+
+#: Robots cast shadows (and the default lights make them) only up to this swarm size.
+SHADOWS_UP_TO = 200
 
 
 @dataclass
@@ -33,16 +44,16 @@ class SceneOptions:
 
 
 def _rgb(rgba: np.ndarray) -> tuple[int, int, int]:
-    return tuple(int(c) for c in np.clip(np.round(rgba[:3] * 255), 0, 255))
+    r, g, b = (int(c) for c in np.clip(np.round(rgba[:3] * 255), 0, 255))
+    return r, g, b
 
 
 class SceneSync:
     """Scene nodes for one simulation; call :meth:`update` to push the current state."""
 
-    def __init__(self, scene: viser.SceneApi, sim, options: SceneOptions | None = None):
+    def __init__(self, scene: viser.SceneApi, sim: SimulationView, options: SceneOptions | None = None):
         self.scene, self.sim = scene, sim
         self.options = options or SceneOptions()
-        self.handles: list = []
         self.build()
 
     # -- building ----------------------------------------------------------------------------
@@ -50,8 +61,13 @@ class SceneSync:
         world = self.sim.world
         self.model = model = world.model
         self.n = int(world.n)
-        self.static_nodes, self.moving_nodes, self.robot_nodes = [], [], []
+        self.scene.configure_environment_map(None)
+        self.scene.configure_default_lights(True, cast_shadow=self.n <= SHADOWS_UP_TO)
+        self.static_nodes: list[tuple[int, viser.MeshHandle]] = []
+        self.moving_nodes: list[tuple[int, viser.MeshHandle]] = []
+        self.robot_nodes: list[tuple[str, viser.BatchedMeshHandle]] = []
         ground_z = 0.0
+        body_radius = None
         if model is None:  # point agents (no MuJoCo world): one batched sphere per agent
             self.layout, self._all_ids = geoms.GeomLayout(), np.zeros(0, int)
             self.robot_size = 0.01 * self._span()
@@ -71,16 +87,27 @@ class SceneSync:
             self.robot_nodes.append(("/robots/geom_0", h))
         else:
             ground_z = self._build_mujoco(world)
+            body_radius = self._body_radius(world)
         # Overlays stay visible when robots are specks in a big arena (drones over a 600 m fire).
         marker = max(self.robot_size, 0.012 * self._span())
-        self.overlay = SwarmOverlay(self.scene, self.n, marker, self.options.trails, self.options.arrows)
-        self.field = FieldView(self.scene, self.sim, ground_z=ground_z) if getattr(self.sim, "field", None) else None
+        self.overlay = SwarmOverlay(
+            self.scene,
+            self.n,
+            marker,
+            self.options.trails,
+            self.options.arrows,
+            safety_radius=safety_radius(world),
+            body_radius=body_radius,
+        )
+        f = self.sim.field
+        self.field = FieldView(self.scene, self.sim, f, ground_z=ground_z) if f is not None else None
         if self.field is not None:
             self.field.set_visible(self.options.field)
 
-    def _build_mujoco(self, world) -> float:
+    def _build_mujoco(self, world: WorldView) -> float:
         """Nodes for the geoms of a MuJoCo world; returns the height of the floor."""
         model, data = world.model, world.data
+        assert model is not None and data is not None
         self.layout = geoms.layout(model, world.robot_body_ids)
         extent = 2.0 * float(model.stat.extent)
         ground_z = None
@@ -124,7 +151,7 @@ class SceneSync:
                 batched_colors=_rgb(rgba),
                 opacity=float(rgba[3]) if rgba[3] < 1 else None,
                 lod="off",
-                cast_shadow=self.n <= 200,
+                cast_shadow=self.n <= SHADOWS_UP_TO,
                 receive_shadow=False,
             )
             self.robot_nodes.append((name, h))
@@ -132,10 +159,19 @@ class SceneSync:
         self.robot_size = max(size, 1e-3)
         return 0.0 if ground_z is None else ground_z
 
-    def _span(self) -> float:
-        from bmo3d.viewer.fieldviz import field_domain
+    def _body_radius(self, world: WorldView) -> float:
+        """Radius (m) of the sphere about robot 0's root body that holds its drawn geoms."""
+        data = world.data
+        assert data is not None
+        ids = [int(grp.geom_ids[0]) for grp in self.layout.robot_groups if grp.robots[0] == 0]
+        if not ids:
+            return self.robot_size
+        assert world.model is not None
+        reach = np.linalg.norm(data.geom_xpos[ids] - data.xpos[int(world.robot_body_ids[0])], axis=1)
+        return float(np.max(reach + world.model.geom_rbound[ids]))
 
-        box = field_domain(self.sim) if getattr(self.sim, "field", None) is not None else None
+    def _span(self) -> float:
+        box = field_domain(self.sim)
         if box is not None:
             return float(np.max(box[1] - box[0]))
         p = self.sim.world.positions()
@@ -143,23 +179,18 @@ class SceneSync:
 
     def remove(self) -> None:
         """Remove every node this object made (before rebuilding for a new world)."""
-        for _, h in self.robot_nodes + self.static_nodes + self.moving_nodes:
+        handles = [h for _, h in self.robot_nodes] + [h for _, h in self.static_nodes + self.moving_nodes]
+        handles += self.overlay.nodes() + (self.field.nodes() if self.field is not None else [])
+        for h in handles:
             h.remove()
-        for h in (self.overlay.uv, self.overlay.lmates, self.overlay.trails):
-            h.remove()
-        if self.field is not None:
-            for h in (self.field.node, self.field._sources, self.field._rings):
-                if h is not None:
-                    h.remove()
 
     # -- per frame ---------------------------------------------------------------------------
-    def _robot_poses(self, data=None) -> tuple[list[np.ndarray], list[np.ndarray]]:
-        data = self.sim.world.data if data is None else data
+    def _robot_poses(self, data: mujoco.MjData) -> tuple[list[np.ndarray], list[np.ndarray]]:
         pos = data.geom_xpos[self._all_ids].astype(np.float32)  # (K, 3)
         quat = geoms.mat_to_wxyz(data.geom_xmat[self._all_ids]).astype(np.float32)  # (K, 4)
         return np.split(pos, self._splits), np.split(quat, self._splits)
 
-    def update(self, record=None) -> None:
+    def update(self, record: RecordView | None = None) -> None:
         """Push the current state into the scene nodes (call inside ``server.atomic()``).
 
         ``record`` is the last ``IterationRecord`` (UV, l-mates), or None before the first iteration.
@@ -168,16 +199,16 @@ class SceneSync:
         if world.model is not self.model:
             return  # a new world: the driver rebuilds this SceneSync
         data = world.data
-        if self.model is None:
+        if data is None:
             self.robot_nodes[0][1].batched_positions = world.positions().astype(np.float32)
         else:
             pos, quat = self._robot_poses(data)
             for (_, h), p, q in zip(self.robot_nodes, pos, quat, strict=True):
                 h.batched_positions = p
                 h.batched_wxyzs = q
-        for g, h in self.moving_nodes:
-            h.position = data.geom_xpos[g]
-            h.wxyz = geoms.mat_to_wxyz(data.geom_xmat[g])[0]
+            for g, h in self.moving_nodes:
+                h.position = data.geom_xpos[g]
+                h.wxyz = geoms.mat_to_wxyz(data.geom_xmat[g])[0]
         self.overlay.update(world.positions(), record, int(self.sim.iteration))
         if self.field is not None:
             self.field.update()

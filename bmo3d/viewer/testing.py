@@ -10,19 +10,16 @@ without the robot models, at any swarm size.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from types import SimpleNamespace
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
 from bmo3d import bmo
-from bmo3d.fields.base import Field
+from bmo3d.fields.benchmarks import ThreePeaks
 
 
-def peaks_field() -> Field:
-    from bmo3d.fields.benchmarks import ThreePeaks
-
+def peaks_field() -> ThreePeaks:
     return ThreePeaks()
 
 
@@ -49,9 +46,11 @@ def swarm_mjcf(n: int, size: float = 0.05, extent: float = 3.5) -> str:
 
 
 class StandInWorld:
-    """``world.model``, ``world.data``, ``world.kind``, ``world.n``, ``world.time``, ``positions()``."""
+    """``world.model``, ``world.data``, ``world.kind``, ``world.n``, ``world.time``, ``positions()``;
+    robots closer than ``min_separation`` count as close approaches."""
 
     kind = "bflybot"
+    min_separation = 0.12
 
     def __init__(self, n: int):
         self.model = mujoco.MjModel.from_xml_string(swarm_mjcf(n))
@@ -100,6 +99,41 @@ class IterationRecord:
     t: float
 
 
+@dataclass(frozen=True)
+class StandInBMO:
+    step_size: float = 0.1
+    b1: float = 0.3
+    b2: float = 25.0
+    uv0: float = 10.0
+
+
+@dataclass(frozen=True)
+class StandInVehicles:
+    count: int = 20
+    altitude: float = 0.0
+
+
+@dataclass(frozen=True)
+class StandInArena:
+    origin: list[float] = field(default_factory=lambda: [-3.0, -3.0])
+    size: list[float] = field(default_factory=lambda: [6.0, 6.0])
+
+
+@dataclass(frozen=True)
+class StandInSuccess:
+    detection_radius: float = 0.3
+
+
+@dataclass(frozen=True)
+class StandInMission:
+    """The parts of a mission the stand-in and the viewer read, frozen as the real one's are."""
+
+    bmo: StandInBMO
+    vehicles: StandInVehicles
+    arena: StandInArena = field(default_factory=StandInArena)
+    success: StandInSuccess = field(default_factory=StandInSuccess)
+
+
 class StandInSimulation:
     """BMO on the 3-peaks field with ``count`` free-body robots; ``substeps`` mj_steps an iteration."""
 
@@ -111,26 +145,26 @@ class StandInSimulation:
         substeps: int = 10,
         max_iterations: int | None = None,
     ):
-        self.mission = SimpleNamespace(
-            bmo=SimpleNamespace(step_size=step_size, b1=0.3, b2=25.0, uv0=10.0),
-            vehicles=SimpleNamespace(count=count),
-            metrics=SimpleNamespace(detection_radius=0.3),
-        )
+        self.mission = StandInMission(StandInBMO(step_size=step_size), StandInVehicles(count=count))
         self.field = peaks_field()
+        self.offset = np.zeros(3)
+        self.sphere = None
         self.substeps = substeps
         self.max_iterations = max_iterations
-        self.world: StandInWorld | None = None
+        self.seed = seed
+        self.world = StandInWorld(count)
         self.reset(seed)
 
     def reset(self, seed: int | None = None) -> None:
         if seed is not None:
             self.seed = seed
         n = int(self.mission.vehicles.count)
-        if self.world is None or self.world.n != n:
+        if self.world.n != n:
             self.world = StandInWorld(n)
         else:
             mujoco.mj_resetData(self.world.model, self.world.data)
         rng = np.random.default_rng(self.seed)
+        assert self.field.bounds is not None
         lo, hi = self.field.bounds
         self.start_xy = rng.uniform(lo, hi, size=(n, 2))  # (N, 2)
         self.world.place(self.start_xy, rng.uniform(0, 2 * np.pi, n))
@@ -153,7 +187,7 @@ class StandInSimulation:
     def metrics(self) -> dict:
         xy = self.world.positions()[:, :2]
         d = np.linalg.norm(xy[:, None, :] - self.field.peaks(self.time)[None, :, :], axis=-1)  # (N, P)
-        detected = int((d.min(axis=0) < self.mission.metrics.detection_radius).sum())
+        detected = int((d.min(axis=0) < self.mission.success.detection_radius).sum())
         return {"sources_detected": detected, "sources": int(d.shape[1])}
 
     def step_iteration(self) -> IterationRecord:
