@@ -41,6 +41,21 @@ def test_one_kilometre_north_and_east_agree_with_the_ellipsoid_to_a_centimetre()
     assert (lat[0] - lat0 - sphere_dlat) * math.radians(1) * _meridian_radius(lat0) > 1.2
 
 
+@pytest.mark.parametrize("origin", [ORIGIN, (-33.9, 151.2, 0.0), (89.99999, 0.0, 0.0), (0.0, 180.0, 10.0)])
+def test_agrees_with_pymap3d_far_out_and_high_up(origin):
+    pymap3d = pytest.importorskip("pymap3d")
+    rng = np.random.default_rng(1)
+    ned = np.column_stack(
+        [rng.uniform(-1e5, 1e5, (300, 2)), rng.choice([-2e6, -1e4, 0.0, 1e4], 300)]
+    )  # out 100 km, up 2000 km
+    lat, lon, alt = frames.ned_to_geodetic(ned, origin)
+    back = np.stack(pymap3d.geodetic2ned(lat, lon, alt, *origin), axis=-1)
+    assert np.abs(back - ned).max() < 1e-6
+    low = ned[np.abs(ned[:, 2]) <= 1e4]  # pymap3d's inverse is itself centimetres off 2000 km up
+    lat, lon, alt = pymap3d.ned2geodetic(low[:, 0], low[:, 1], low[:, 2], *origin)
+    assert len(low) > 20 and np.abs(frames.geodetic_to_ned(lat, lon, alt, origin) - low).max() < 1e-6
+
+
 def test_geodetic_and_ned_round_trip_exactly():
     rng = np.random.default_rng(0)
     ned = np.column_stack([rng.uniform(-5e3, 5e3, (500, 2)), rng.uniform(-300, 5, 500)])
