@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from bmo3d.conventions import GRAVITY
 from bmo3d.sim._rot import mat_from_quat
 from bmo3d.sim.quadrotor import (
     QuadParams,
@@ -100,7 +101,7 @@ def test_quadrotor_outer_kernel_matches_numpy():
     qvel = np.zeros(6 * n)
     qvel[dof[:, None] + np.arange(3)] = st.vel_w
     f_w, rot_d, on = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty(n, dtype=bool)
-    prm = np.array([p.kp_pos, p.v_max_xy, p.v_max_z, p.kp_vel, 9.81 * np.tan(p.tilt_max), z_rest])
+    prm = np.array([p.kp_pos, p.v_max_xy, p.v_max_z, p.kp_vel, GRAVITY * np.tan(p.tilt_max), z_rest])
     outer_step_kernel(xpos, qvel, body, dof, targets, guard, v_safe, mass, yaw_d, enabled, prm, f_w, rot_d, on)
     np.testing.assert_allclose(f_w, f_ref, rtol=1e-13, atol=1e-12)
     np.testing.assert_allclose(rot_d, rot_ref, rtol=1e-12, atol=1e-12)
