@@ -198,3 +198,76 @@ def test_view_command_is_registered_and_checks_its_flags():
     with pytest.raises(SystemExit) as exc:  # argparse's own refusal: one line, exit status 2
         main(["view", "bflybot_one_lamp", "--port", "70000"])
     assert exc.value.code == 2
+
+
+def test_close_approaches_and_contacts_are_marked():
+    from types import SimpleNamespace
+    from typing import cast
+
+    from bmo3d.sim import build_world
+    from bmo3d.viewer.protocol import SimulationView
+
+    sim = StandInSimulation(count=3, seed=0)
+    sim.world.place(np.array([[0.0, 0.0], [0.05, 0.0], [2.0, 2.0]]), np.zeros(3))  # 0.05 m < 0.12 m apart
+    server = make_server("127.0.0.1", 0)
+    try:
+        scene = SceneSync(server.scene, sim)
+        with server.atomic():
+            scene.update(None)
+        assert scene.overlay.close_pairs.tolist() == [[0, 1]] and scene.overlay.collisions == 0
+        assert scene.overlay.close.visible
+        sim.world.place(np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 2.0]]), np.zeros(3))
+        with server.atomic():
+            scene.update(None)
+        assert len(scene.overlay.close_pairs) == 0 and not scene.overlay.close.visible
+
+        # Two Bflybots placed into each other: MuJoCo's contact marks the pair red.
+        world = build_world("bflybot", 3, np.array([[0, 0, 0], [0.05, 0, 0], [2, 2, 0]], float), safety=False)
+        mujoco.mj_forward(world.model, world.data)
+        still = cast(SimulationView, SimpleNamespace(world=world, field=None, iteration=0))  # no field: no more read
+        touching = SceneSync(server.scene, still)
+        with server.atomic():
+            touching.update(None)
+        assert touching.overlay.close_pairs.tolist() == [[0, 1]] and touching.overlay.collisions == 1
+    finally:
+        stop_server(server)
+
+
+def test_fire_grid_texture_follows_the_spreading_fire():
+    from bmo3d.fields.fire import BURNING, FUEL, NO_FUEL, Landscape, Wildfire
+    from bmo3d.viewer.firegrid import FIRE_RGB, FireGround, fire_image
+
+    fuel = np.ones((20, 30), bool)
+    fuel[:, 15] = False  # a firebreak
+    fire = Wildfire(Landscape(np.zeros((20, 30)), 10.0, fuel=fuel), [[55.0, 105.0]], wind_speed=3.0, seed=1)
+    img = fire_image(fire.state(0.0))
+    k = img.shape[0] // 20
+    assert img.shape == (20 * k, 30 * k, 3) and k > 1  # whole-cell blocks, sharp in the browser
+    assert (img[10 * k, 5 * k] == FIRE_RGB[BURNING]).all()  # the ignition at (55, 105) m: row 10, column 5
+    assert (img[0, 15 * k] == FIRE_RGB[NO_FUEL]).all() and (img[0, 0] == FIRE_RGB[FUEL]).all()
+    server = make_server("127.0.0.1", 0)
+    try:
+        ground = FireGround(server.scene, fire, np.array([150.0, 100.0, 0.0]), 0.01, 0.0, True)
+        assert ground.node.position[:2].tolist() == [0.0, 0.0]  # centred like the MuJoCo world
+        first = ground.node.image.copy()
+        ground.update(30.0)  # within the same CA step: not re-sent
+        assert np.array_equal(ground.node.image, first)
+        ground.update(5 * 60.0)
+        assert (ground.node.image == FIRE_RGB[BURNING]).all(-1).sum() > (first == FIRE_RGB[BURNING]).all(-1).sum()
+    finally:
+        stop_server(server)
+
+
+def test_camera_fits_the_swarm_and_sources():
+    from bmo3d.viewer.camera import fit_camera
+
+    rng = np.random.default_rng(0)
+    for span in (1.8, 600.0, 12_000.0):
+        pts = rng.uniform(0, span, (50, 3)) * [1, 1, 0.1]
+        fov = np.radians(75.0)
+        pos, look, near, far = fit_camera(pts, fov, 0.1)
+        axis = (look - pos) / np.linalg.norm(look - pos)
+        rays = (pts - pos) / np.linalg.norm(pts - pos, axis=1, keepdims=True)
+        assert np.degrees(np.arccos(np.clip(rays @ axis, -1, 1))).max() < 37.5  # every point in view
+        dist = np.linalg.norm(pts - pos, axis=1)
+        assert near < dist.min() and far > dist.max() and pos[2] > look[2]  # from above

@@ -67,7 +67,6 @@ class SceneSync:
         self.moving_nodes: list[tuple[int, viser.MeshHandle]] = []
         self.robot_nodes: list[tuple[str, viser.BatchedMeshHandle]] = []
         ground_z = 0.0
-        body_radius = None
         if model is None:  # point agents (no MuJoCo world): one batched sphere per agent
             self.layout, self._all_ids = geoms.GeomLayout(), np.zeros(0, int)
             self.robot_size = 0.01 * self._span()
@@ -87,7 +86,6 @@ class SceneSync:
             self.robot_nodes.append(("/robots/geom_0", h))
         else:
             ground_z = self._build_mujoco(world)
-            body_radius = self._body_radius(world)
         # Overlays stay visible when robots are specks in a big arena (drones over a 600 m fire).
         marker = max(self.robot_size, 0.012 * self._span())
         self.overlay = SwarmOverlay(
@@ -97,7 +95,6 @@ class SceneSync:
             self.options.trails,
             self.options.arrows,
             safety_radius=safety_radius(world),
-            body_radius=body_radius,
         )
         f = self.sim.field
         self.field = FieldView(self.scene, self.sim, f, ground_z=ground_z) if f is not None else None
@@ -109,6 +106,7 @@ class SceneSync:
         model, data = world.model, world.data
         assert model is not None and data is not None
         self.layout = geoms.layout(model, world.robot_body_ids)
+        self._geom_robot = geoms.robot_of_body(model, world.robot_body_ids)[model.geom_bodyid]  # (ngeom,)
         extent = 2.0 * float(model.stat.extent)
         ground_z = None
         for g in self.layout.static + self.layout.moving:
@@ -159,16 +157,14 @@ class SceneSync:
         self.robot_size = max(size, 1e-3)
         return 0.0 if ground_z is None else ground_z
 
-    def _body_radius(self, world: WorldView) -> float:
-        """Radius (m) of the sphere about robot 0's root body that holds its drawn geoms."""
-        data = world.data
-        assert data is not None
-        ids = [int(grp.geom_ids[0]) for grp in self.layout.robot_groups if grp.robots[0] == 0]
-        if not ids:
-            return self.robot_size
-        assert world.model is not None
-        reach = np.linalg.norm(data.geom_xpos[ids] - data.xpos[int(world.robot_body_ids[0])], axis=1)
-        return float(np.max(reach + world.model.geom_rbound[ids]))
+    def _touching(self, data: mujoco.MjData) -> np.ndarray:
+        """Robot pairs (K, 2) with geoms in contact (MuJoCo's contact list), each pair once."""
+        k = int(data.ncon)
+        if k == 0:
+            return np.zeros((0, 2), int)
+        r = self._geom_robot[data.contact.geom[:k]]  # (k, 2) robot of each geom, -1 if none
+        keep = (r >= 0).all(axis=1) & (r[:, 0] != r[:, 1]) & (data.contact.dist[:k] <= 0)
+        return np.unique(np.sort(r[keep], axis=1), axis=0)
 
     def _span(self) -> float:
         box = field_domain(self.sim)
@@ -199,9 +195,11 @@ class SceneSync:
         if world.model is not self.model:
             return  # a new world: the driver rebuilds this SceneSync
         data = world.data
+        touching = None
         if data is None:
             self.robot_nodes[0][1].batched_positions = world.positions().astype(np.float32)
         else:
+            touching = self._touching(data)
             pos, quat = self._robot_poses(data)
             for (_, h), p, q in zip(self.robot_nodes, pos, quat, strict=True):
                 h.batched_positions = p
@@ -209,7 +207,7 @@ class SceneSync:
             for g, h in self.moving_nodes:
                 h.position = data.geom_xpos[g]
                 h.wxyz = geoms.mat_to_wxyz(data.geom_xmat[g])[0]
-        self.overlay.update(world.positions(), record, int(self.sim.iteration))
+        self.overlay.update(world.positions(), record, int(self.sim.iteration), touching)
         if self.field is not None:
             self.field.update()
 

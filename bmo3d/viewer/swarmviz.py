@@ -9,7 +9,7 @@ Each is one scene node, whatever the swarm size:
   the Bfly and dark at its l-mate; Bflies that are their own l-mate draw nothing.
 - ``/agents/trails``: the last few positions of every robot.
 - ``/agents/close``: a segment from every robot to its nearest neighbour when that one is closer
-  than the kind's safety radius, amber; red when their bodies touch (closer than two body radii).
+  than the kind's safety radius, amber; red between robots in contact (MuJoCo's contacts).
 """
 
 from __future__ import annotations
@@ -40,11 +40,8 @@ _NONE = np.zeros((1, 2, 3), np.float32)  # viser wants at least one segment; the
 
 
 class SwarmOverlay:
-    """The overlay nodes of ``n`` robots of bounding size ``robot_size`` (m).
-
-    ``safety_radius`` (m) marks close approaches (None: not drawn); ``body_radius`` (m) marks
-    collisions.
-    """
+    """The overlay nodes of ``n`` robots of bounding size ``robot_size`` (m); ``safety_radius`` (m)
+    marks close approaches (None: not drawn)."""
 
     def __init__(
         self,
@@ -54,7 +51,6 @@ class SwarmOverlay:
         trails: bool = True,
         arrows: bool = True,
         safety_radius: float | None = None,
-        body_radius: float | None = None,
     ):
         self.scene, self.n, self.size = scene, n, robot_size
         self.lift = np.array([0.0, 0.0, 1.2 * robot_size], dtype=np.float32)
@@ -77,12 +73,11 @@ class SwarmOverlay:
             "/agents/trails", _NONE, (120, 200, 255), thickness=0.08 * robot_size, visible=trails
         )
         self.safety_radius = safety_radius
-        self.body_radius = body_radius if body_radius is not None else robot_size
         self.close = scene.add_line_segments(
             "/agents/close", _NONE, CLOSE_RGB, thickness=CLOSE_PX, thickness_units="screen", visible=False
         )
         self.close_pairs = np.zeros((0, 2), int)  # (K, 2) the pairs drawn now
-        self.collisions = 0  # of those, the pairs whose bodies touch
+        self.collisions = 0  # of those, the pairs in contact
         self._last_iteration = -1
         self._last_trail = 0.0
         self._last_uv: np.ndarray | None = None
@@ -105,8 +100,11 @@ class SwarmOverlay:
         self.arrows_on = on
         self.lmates.visible = on
 
-    def update(self, pos: np.ndarray, record: RecordView | None, iteration: int) -> None:
-        """``pos`` (N, 3) robot positions now (world frame); ``record`` the last iteration's (or None)."""
+    def update(
+        self, pos: np.ndarray, record: RecordView | None, iteration: int, touching: np.ndarray | None = None
+    ) -> None:
+        """``pos`` (N, 3) robot positions now (world frame); ``record`` the last iteration's (or None);
+        ``touching`` (K, 2) the robot pairs in contact."""
         p = pos.astype(np.float32)
         base = p + self.lift
         self.uv.points = np.stack([base, base + self.stroke], axis=1)
@@ -116,7 +114,7 @@ class SwarmOverlay:
             self.uv.colors = np.repeat(c[:, None, :], 2, axis=1)
         if self.arrows_on and record is not None and len(record.lmates) == self.n:
             self.lmates.points, self.lmates.colors = _lmate_segments(p + 0.5 * self.lift, np.asarray(record.lmates))
-        self._update_close(p)
+        self._update_close(p, np.zeros((0, 2), int) if touching is None else touching)
         if iteration != self._last_iteration:  # trails grow once an iteration
             self._last_iteration = iteration
             self.history = np.roll(self.history, -1, axis=0)
@@ -128,34 +126,32 @@ class SwarmOverlay:
                 h = self.history[-self.filled :]  # (K, N, 3)
                 self.trails.points = np.stack([h[:-1], h[1:]], axis=2).reshape(-1, 2, 3)
 
-    def _update_close(self, p: np.ndarray) -> None:
-        if self.safety_radius is None:
+    def _update_close(self, p: np.ndarray, touching: np.ndarray) -> None:
+        near = close_pairs(p, self.safety_radius) if self.safety_radius is not None else np.zeros((0, 2), int)
+        if len(near) == 0 and len(touching) == 0 and len(self.close_pairs) == 0:
             return
-        pairs, touching = close_pairs(p, self.safety_radius, 2 * self.body_radius)
-        if len(pairs) == 0 and len(self.close_pairs) == 0:
-            return
-        self.close_pairs, self.collisions = pairs, int(touching.sum())
+        pairs = np.concatenate([touching, near]).astype(int)
+        pairs, first = np.unique(pairs, axis=0, return_index=True)
+        red = first < len(touching)
+        self.close_pairs, self.collisions = pairs, int(red.sum())
         if len(pairs) == 0:
             self.close.visible = False
             return
         cols = np.empty((len(pairs), 2, 3), np.uint8)
-        cols[:] = np.where(touching[:, None, None], COLLISION_RGB, CLOSE_RGB)
+        cols[:] = np.where(red[:, None, None], COLLISION_RGB, CLOSE_RGB)
         self.close.points = (p[pairs] + 0.5 * self.lift).astype(np.float32)
         self.close.colors = cols
         self.close.visible = True
 
 
-def close_pairs(p: np.ndarray, radius: float, contact: float) -> tuple[np.ndarray, np.ndarray]:
-    """Each point's nearest neighbour when closer than ``radius``, as unique pairs (K, 2) with K < N
-    (a converged swarm would otherwise give N^2 pairs), and (K,) which are closer than ``contact``."""
+def close_pairs(p: np.ndarray, radius: float) -> np.ndarray:
+    """Each point's nearest neighbour when closer than ``radius``, as unique sorted pairs (K, 2),
+    K < N (all pairs of a converged swarm would be N^2 segments)."""
     if len(p) < 2:
-        return np.zeros((0, 2), int), np.zeros(0, bool)
-    d, j = KDTree(p).query(p, k=2)
-    d, j = d[:, 1], j[:, 1]
-    near = np.flatnonzero(d < radius)
-    pairs = np.unique(np.sort(np.column_stack([near, j[near]]), axis=1), axis=0)
-    dist = np.linalg.norm(p[pairs[:, 0]] - p[pairs[:, 1]], axis=1)
-    return pairs, dist < contact
+        return np.zeros((0, 2), int)
+    d, j = (np.asarray(a) for a in KDTree(p).query(p, k=2))
+    near = np.flatnonzero(d[:, 1] < radius)
+    return np.unique(np.sort(np.column_stack([near, j[near, 1]]), axis=1), axis=0)
 
 
 def _lmate_segments(p: np.ndarray, lmates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
