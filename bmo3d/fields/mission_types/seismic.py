@@ -16,9 +16,9 @@ from bmo3d.fields.seismic import (
     NorthPoleField,
     SeismicField,
     capture_errors_km,
-    central_angle,
     load_earthquakes,
 )
+from bmo3d.geometry import central_angle
 
 
 @dataclass(frozen=True)
@@ -93,7 +93,7 @@ class PoleMissionField(NorthPoleField):
 
     def mission_metrics(self, records, positions, alive, detection_radius: float) -> dict:
         """How far the working agents are from the pole (degrees and km)."""
-        deg = np.degrees(central_angle(positions[alive], self.peaks())).ravel()
+        deg = np.degrees(central_angle(positions[alive][:, None], self.peaks()[None])).ravel()
         return {
             "north_pole": {
                 "max_angle_deg": _r(deg.max(), 4),
