@@ -1,6 +1,7 @@
 """The viewer in a real browser: headless Chromium (Debian's ``chromium``) driven by playwright.
 
-Robots are read back from the browser's own scene: ``window.__viserMutable.nodeRefFromName[name]``
+Scenes are checked on screenshots (the fire grid's colours, a marker per drone in a 600 m arena);
+robots are read back from the browser's own scene: ``window.__viserMutable.nodeRefFromName[name]``
 is the three.js object of a scene node, and a batched node ``/robots/geom_k`` holds an
 ``InstancedMesh2`` with one instance per robot (``instancesCount``, ``getPositionAt(i)``).
 """
@@ -78,12 +79,7 @@ def wait_for(predicate, timeout=30.0, every=0.1):
 
 
 def pixel_std(page) -> float:
-    import io
-
-    from PIL import Image
-
-    img = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("L"), dtype=float)
-    return float(img.std())
+    return float(screenshot(page).mean(axis=-1).std())
 
 
 def test_live_viewer(context):
@@ -175,3 +171,46 @@ def test_web_page_plays_a_listed_run(context, tmp_path):
         page.close()
     finally:
         httpd.shutdown()
+
+
+def screenshot(page) -> np.ndarray:
+    import io
+
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"), dtype=int)
+
+
+def pixels_of(img: np.ndarray, rgb, tol: int = 12) -> int:
+    return int((np.abs(img - np.asarray(rgb)).max(axis=-1) <= tol).sum())
+
+
+def test_forest_fire_shows_the_fire_grid_and_every_drone(context):
+    """600 m x 600 m: the fire grid is on the ground, and 20 drones far below a pixel each are seen."""
+    from scipy import ndimage
+
+    from bmo3d.fields.fire import BURNING, FUEL, NO_FUEL
+    from bmo3d.mission import load_mission
+    from bmo3d.mission_run import Simulation
+    from bmo3d.viewer.firegrid import FIRE_RGB
+    from bmo3d.viewer.live import LiveViewer
+
+    sim = Simulation(load_mission("quadrotor_forest_fire"))
+    viewer = LiveViewer(sim, port=0, fps=10)
+    viewer.playing = False  # the scene as it is at launch
+    viewer.start()
+    try:
+        page = context.new_page()
+        page.goto(viewer.url)
+        img = wait_for(lambda: (lambda s: s if pixels_of(s, FIRE_RGB[FUEL]) > 10_000 else None)(screenshot(page)))
+        for state in (FUEL, BURNING, NO_FUEL):  # unburnt forest, the two fires, the road and the river
+            assert pixels_of(img, FIRE_RGB[state]) > 200, state
+        viewer.scene.overlay.uv.visible = False
+        bare = wait_for(lambda: (lambda s: s if not np.array_equal(s, img) else None)(screenshot(page)))
+        blobs = ndimage.label(np.abs(img - bare).max(axis=-1) > 40)[1]
+        assert blobs >= 15, blobs  # one marker per drone (a few may hide behind another or the panel)
+        assert viewer.scene.robot_size < 1.0  # the true-scale drones alone would be under a pixel
+        page.close()
+    finally:
+        viewer.stop()
+    assert viewer.error is None
