@@ -43,6 +43,7 @@ import numpy as np
 import osqp
 import quadprog
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import KDTree
 
 from bmo3d.safety_kernels import fence_consts, kernels
@@ -202,7 +203,7 @@ def _qp_matrix(robots: np.ndarray, c: _Constraints, rows: np.ndarray, dims: int,
 
 
 def _solve_qp(
-    robots: np.ndarray, c: _Constraints, rows: np.ndarray, u_nom: np.ndarray, v_max: float, relax: bool
+    robots: np.ndarray, c: _Constraints, rows: np.ndarray, u_nom: np.ndarray, v_max: float
 ) -> np.ndarray | None:
     """The component's QP, exactly: quadprog (dense Goldfarb-Idnani) when small, OSQP (sparse,
     polished) when large; None when it has no solution (an unsafe state with no way out)."""
@@ -210,8 +211,6 @@ def _solve_qp(
     nv = len(robots) * dims
     m = len(rows)
     b = c.b[rows]
-    if relax:
-        b = np.maximum(b, 0.0)
     b = b - (1e-9 + 1e-7 * np.abs(b))  # solve slightly inside, so the answer satisfies the real bound
     r_idx, c_idx, data = _qp_matrix(robots, c, rows, dims, len(u_nom))
     target = u_nom[robots].ravel()
@@ -308,20 +307,19 @@ SCREEN_MAX = 1500
 
 
 def _solve_all(c: _Constraints, u0: np.ndarray, v_max: float) -> np.ndarray:
-    """Every row at once, by quadprog or OSQP; relaxed to ``h >= 0`` when an unsafe state leaves no
-    solution, and ``u = 0`` (which keeps every safe state safe) for the robots in rows if even that fails."""
+    """Every row at once, component by component of the robots the rows couple, by quadprog or OSQP;
+    a component with no solution (an unsafe state with no way out) stops: ``u = 0`` keeps every safe
+    state safe and brings a robot with lag to rest."""
     u = u0.copy()
-    if not len(c.b):
-        return u
-    robots = np.unique(np.concatenate([c.i, c.j[c.j >= 0]]))
-    rows = np.arange(len(c.b))
-    for relax in (False, True):
-        sol = _solve_qp(robots, c, rows, u0, v_max, relax)
-        if sol is not None:
-            u[robots] = sol
-            if relax or np.all(c.residual(u) <= 1e-6):
-                return u
-    u[robots] = 0.0
+    n = len(u0)
+    pair = c.j >= 0
+    graph = sp.coo_matrix((np.ones(int(pair.sum())), (c.i[pair], c.j[pair])), shape=(n, n))
+    label = connected_components(graph, directed=False)[1]
+    for comp in np.unique(label[c.i]):
+        rows = np.flatnonzero(label[c.i] == comp)
+        robots = np.flatnonzero(label == comp)
+        sol = _solve_qp(robots, c, rows, u0, v_max)
+        u[robots] = 0.0 if sol is None else sol
     return u
 
 
