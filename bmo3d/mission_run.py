@@ -73,6 +73,9 @@ class Simulation:
         self.world = run_world(m, start, self.seed, self._marker_specs(0.0) if self._spec.physics else ())
         self.iteration = 0
         self.records: list[IterationRecord] = []
+        #: per record: its working robots scored against its sources (None without sources)
+        self.scores: list[scoring.FrameScore | None] = []
+        self._distance = scoring.mission_distance(self.sphere)
         self.fitness = np.zeros(n)
         self.lmates = np.arange(n)
         self.alive = np.ones(n, dtype=bool)
@@ -199,6 +202,7 @@ class Simulation:
             self._peaks_now(),
         )
         self.records.append(rec)
+        self.scores.append(None if rec.sources is None else self._score(rec.positions[rec.alive], rec.sources))
         self.wall_s += time.perf_counter() - start
         return rec
 
@@ -245,44 +249,39 @@ class Simulation:
         out["robots_alive"] = int(self.alive.sum())
         return out
 
+    def _score(self, working: np.ndarray, sources: np.ndarray) -> scoring.FrameScore:
+        s = self.mission.success
+        return scoring.score_frame(
+            working, sources, s.detection_radius, s.sources_detected, s.all_robots_within, self._distance
+        )
+
     def _source_metrics(self, working: np.ndarray, sources: np.ndarray) -> dict:
         """The figures of the sources now (``working``: the working robots' positions) and over the
-        iterations so far that had a working robot and a source: first detections, when the success
-        test first held, the tracking error and the robots' distance to the nearest source."""
-        s = self.mission.success
-        distance = scoring.mission_distance(self.sphere)
-        test = (s.detection_radius, s.sources_detected, s.all_robots_within, distance)
-        recs = [r for r in self.records if r.sources is not None and r.alive.any() and len(r.sources)]
-        pos = [r.positions[r.alive] for r in recs]
-        src = [r.sources for r in recs]
-        first = scoring.first_capture([round(r.t, 3) for r in recs], pos, src, s.detection_radius, distance)
-        within = scoring.agents_per_peak(working, sources, s.detection_radius, distance)
+        iterations so far with a source: first detections, when the success test first held, the
+        tracking error and the robots' distance to the nearest source (iterations with a working robot)."""
+        now = self._score(working, sources)
+        scored = [(r, sc) for r, sc in zip(self.records, self.scores, strict=True) if sc is not None]
+        first = scoring.first_capture([round(r.t, 3) for r, _ in scored], [sc.detected for _, sc in scored])
         cfgs = getattr(self.field, "source_cfgs", None)
         out: dict = {
             "sources": [
                 {
                     "name": (cfgs[k].name if cfgs and cfgs[k].name else f"source {k}"),
                     "position": [round(float(v), 4) for v in sources[k]],
-                    "robots_within": int(within[k]),
-                    "detected": bool(within[k] > 0),
+                    "robots_within": int(now.robots_within[k]),
+                    "detected": bool(now.detected[k]),
                     "first_detection_s": first.get(k),
                 }
                 for k in range(len(sources))
             ],
-            "sources_detected": int((within > 0).sum()),
-            "success": scoring.success(working, sources, *test),
+            "sources_detected": int(now.detected.sum()),
+            "success": now.success,
         }
-        out["converged_s"], out["converged_iteration"] = next(
-            (
-                (round(r.t, 3), r.iteration)
-                for r, p in zip(recs, pos, strict=True)
-                if scoring.success(p, r.sources, *test)
-            ),
-            (None, None),
-        )
-        if recs:
-            tracking = [scoring.tracking_error(p, q, distance) for p, q in zip(pos, src, strict=True)]
-            nearest = [scoring.mean_distance_to_nearest_peak(p, q, distance) for p, q in zip(pos, src, strict=True)]
+        held = ((round(r.t, 3), r.iteration) for r, sc in scored if sc.success)
+        out["converged_s"], out["converged_iteration"] = next(held, (None, None))
+        tracking = [sc.tracking_error for _, sc in scored if sc.tracking_error is not None]
+        nearest = [sc.robot_distance for _, sc in scored if sc.robot_distance is not None]
+        if tracking:
             out["tracking_error_m"] = _series_summary(tracking, with_max=True)
             out["robot_distance_m"] = _series_summary(nearest)
         return out

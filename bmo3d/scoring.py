@@ -1,5 +1,6 @@
 """How well a swarm did: sources detected, robots per source, the success test, tracking error, first
-detection, the CEC peak ratio, clusters. The one place that scores a run: the mission loop
+detection (:func:`score_frame` scores one moment, :func:`first_capture` folds moments), the CEC peak
+ratio, clusters. The one place that scores a run: the mission loop
 (``bmo3d run``), the bridge's flight summary and ``bmo3d optimize`` call it.
 
 Pure functions of positions ``(N, D)`` and known peaks (a mission's sources) ``(P, D)``; ``distance``
@@ -11,6 +12,7 @@ on a sphere (:func:`mission_distance` picks a mission's).
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -42,7 +44,7 @@ def distances_to_peaks(positions, peaks, distance=euclidean) -> np.ndarray:
 
 def agents_per_peak(positions, peaks, radius, distance=euclidean) -> np.ndarray:
     """``(P,)`` number of Bflies within ``radius`` of each peak."""
-    return (distances_to_peaks(positions, peaks, distance) <= radius).sum(axis=0)
+    return _within(distances_to_peaks(positions, peaks, distance), radius)
 
 
 def peaks_captured(positions, peaks, radius, distance=euclidean) -> np.ndarray:
@@ -55,41 +57,58 @@ def mean_distance_to_nearest_peak(positions, peaks, distance=euclidean) -> float
     return float(distances_to_peaks(positions, peaks, distance).min(axis=1).mean())
 
 
-def tracking_error(positions, peaks, distance=euclidean) -> float:
-    """Mean over peaks of the distance from the peak to the nearest Bfly (moving sources)."""
-    return float(distances_to_peaks(positions, peaks, distance).min(axis=0).mean())
+@dataclass(frozen=True)
+class FrameScore:
+    """A mission's figures at one moment: ``robots_within`` (P,) the working robots within the
+    detection radius of each source, ``success`` the mission's test, ``tracking_error`` the mean over
+    sources of the distance to the nearest robot and ``robot_distance`` the mean over robots of the
+    distance to the nearest source (both ``None`` without a robot or a source)."""
+
+    robots_within: np.ndarray
+    success: bool
+    tracking_error: float | None
+    robot_distance: float | None
+
+    @property
+    def detected(self) -> np.ndarray:
+        """``(P,)`` bool: a robot within the detection radius of the source."""
+        return self.robots_within > 0
 
 
-def success(
+def score_frame(
     positions, peaks, radius, sources_detected: int | str = "all", all_robots_within: bool = False, distance=euclidean
-) -> bool:
-    """A mission's success test: at least ``sources_detected`` peaks (``"all"``: every one) have a
-    robot within ``radius``; with ``all_robots_within``, every robot is within ``radius`` of one.
-    ``positions`` are the working robots'; nothing to find is not a success."""
-    d = distances_to_peaks(positions, peaks, distance)
-    if d.shape[1] == 0:
-        return False
-    detected = int((d <= radius).any(axis=0).sum()) if len(d) else 0
-    need = d.shape[1] if sources_detected == "all" else int(sources_detected)
-    ok = detected >= need
-    if all_robots_within:
-        ok = ok and len(d) > 0 and bool((d.min(axis=1) <= radius).all())
-    return ok
+) -> FrameScore:
+    """Score the working robots' ``positions`` against the sources ``peaks`` at one moment.
 
-
-def first_capture(times: Iterable[float], positions, peaks, radius, distance=euclidean) -> dict[int, float]:
-    """When each peak was first captured: ``{k: t}``, ``t`` the first of ``times`` at which a Bfly was
-    within ``radius`` of peak ``k``; peaks never captured are left out.
-
-    ``positions`` and ``peaks`` hold one ``(N, D)`` and ``(P, D)`` array per time (``(T, N, D)`` and
-    ``(T, P, D)`` arrays, or lists when the counts change: a peak is its index at that time).
+    The success test: at least ``sources_detected`` sources (``"all"``: every one) have a robot
+    within ``radius``; with ``all_robots_within``, every robot is within ``radius`` of one; nothing
+    to find is not a success.
     """
+    d = distances_to_peaks(positions, peaks, distance)
+    ok = False
+    if d.shape[1] > 0:
+        detected = int((d <= radius).any(axis=0).sum()) if len(d) else 0
+        ok = detected >= (d.shape[1] if sources_detected == "all" else int(sources_detected))
+        if all_robots_within:
+            ok = ok and len(d) > 0 and bool((d.min(axis=1) <= radius).all())
+    if d.size == 0:
+        return FrameScore(_within(d, radius), ok, None, None)
+    return FrameScore(_within(d, radius), ok, float(d.min(axis=0).mean()), float(d.min(axis=1).mean()))
+
+
+def first_capture(times: Iterable[float], detected: Iterable[np.ndarray]) -> dict[int, float]:
+    """When each peak was first captured: ``{k: t}``, ``t`` the first of ``times`` whose ``detected``
+    (``(P,)`` bool at that time; ``(T, P)`` or a list when the count changes, a peak being its index
+    at that time) holds for peak ``k``; peaks never captured are left out."""
     first: dict[int, float] = {}
-    for t, p, q in zip(times, positions, peaks, strict=True):
-        if len(p) and len(q):
-            for k in np.nonzero(peaks_captured(p, q, radius, distance))[0]:
-                first.setdefault(int(k), t)
+    for t, hit in zip(times, detected, strict=True):
+        for k in np.nonzero(hit)[0]:
+            first.setdefault(int(k), t)
     return first
+
+
+def _within(d: np.ndarray, radius) -> np.ndarray:
+    return (d <= radius).sum(axis=0)
 
 
 def clusters(positions, link_radius: float, min_size: int = 1):

@@ -107,20 +107,21 @@ def test_the_physics_package_does_not_read_missions():
 
 
 def test_the_success_test_and_first_detections_are_scored_from_frames():
-    from bmo3d import scoring
+    from bmo3d.scoring import first_capture, horizontal, score_frame
 
     robots = np.array([[0.0, 0.0, 2.0], [5.0, 0.0, 2.0]])  # flying 2 m over the ground sources
     sources = np.array([[0.0, 0.1], [9.0, 0.0]])
-    d = scoring.horizontal
-    assert scoring.agents_per_peak(robots, sources, 0.5, d).tolist() == [1, 0]
-    assert not scoring.success(robots, sources, 0.5, "all", distance=d)
-    assert scoring.success(robots, sources, 0.5, 1, distance=d)
-    assert not scoring.success(robots, sources, 0.5, 1, all_robots_within=True, distance=d)
-    assert not scoring.success(robots, sources[:0], 0.5, 0, distance=d)  # nothing to find is no success
+    now = score_frame(robots, sources, 0.5, distance=horizontal)
+    assert now.robots_within.tolist() == [1, 0] and not now.success
+    assert now.tracking_error == (0.1 + 4.0) / 2 and now.robot_distance == (0.1 + 4.0) / 2
+    assert score_frame(robots, sources, 0.5, 1, distance=horizontal).success
+    assert not score_frame(robots, sources, 0.5, 1, all_robots_within=True, distance=horizontal).success
+    empty = score_frame(robots, sources[:0], 0.5, distance=horizontal)  # nothing to find is no success
+    assert not empty.success and empty.tracking_error is None
     # sources that come and go (fire clusters) count by their index at the time
-    times = [1.0, 2.0, 3.0]
     frames = [sources[:1] + [3.0, 0.0], sources[:1], np.vstack([sources, [5.0, 0.2]])]
-    assert scoring.first_capture(times, [robots] * 3, frames, 0.5, d) == {0: 2.0, 2: 3.0}
+    seen = [score_frame(robots, f, 0.5, distance=horizontal).detected for f in frames]
+    assert first_capture([1.0, 2.0, 3.0], seen) == {0: 2.0, 2: 3.0}
 
 
 def test_overrides_change_the_mission():

@@ -174,9 +174,12 @@ def summary(bridge: Bridge, times, positions, status: str) -> dict:
     if field is not None and peaks is not None and positions:
         # scored as `bmo3d run` scores: the ground distance to each source, vehicles not heard from left out
         heard = [p[np.isfinite(p).all(axis=1)] for p in positions]
-        frames = [np.asarray(field.peaks(t)) for t in times]
-        first = scoring.first_capture([round(t, 3) for t in times], heard, frames, radius, scoring.horizontal)
-        within = scoring.agents_per_peak(heard[-1], np.asarray(peaks), radius, scoring.horizontal)
+        seen = [
+            scoring.score_frame(p, field.peaks(t), radius, distance=scoring.horizontal)
+            for t, p in zip(times, heard, strict=True)
+        ]
+        first = scoring.first_capture([round(t, 3) for t in times], [s.detected for s in seen])
+        within = scoring.score_frame(heard[-1], np.asarray(peaks), radius, distance=scoring.horizontal).robots_within
         for j in range(len(peaks)):
             out["sources"].append(
                 {
