@@ -23,10 +23,10 @@ def test_image_field_geometry_and_bilinear_sampling(tmp_path):
     img = np.zeros((4, 6))
     img[0, 5] = 1.0  # top-right pixel: the north-east corner of the ground
     f = ImageField(img, resolution=2.0, origin=(100.0, 50.0), normalisation=None)
-    assert np.allclose(f.bounds[1], [112.0, 58.0])
-    assert f.value([[111.0, 57.0]])[0] == 1.0  # that pixel's centre
-    assert f.value([[110.0, 57.0]])[0] == pytest.approx(0.5)  # half way to its western neighbour
-    assert f.value([[0.0, 0.0]])[0] == 0.0  # outside
+    assert f.bounds is not None and np.allclose(f.bounds[1], [112.0, 58.0])
+    assert f.value(np.array([[111.0, 57.0]]))[0] == 1.0  # that pixel's centre
+    assert f.value(np.array([[110.0, 57.0]]))[0] == pytest.approx(0.5)  # half way to its western neighbour
+    assert f.value(np.array([[0.0, 0.0]]))[0] == 0.0  # outside
     path = tmp_path / "sea.png"
     Image.fromarray((img * 255).astype(np.uint8)).save(path)
     assert np.array_equal(ImageField(path, 2.0, normalisation=None).raw, img)
