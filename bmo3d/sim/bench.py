@@ -3,13 +3,21 @@
 Quadrotors hover at their start points; waterbots head for a waypoint 1 m away; Bflybots run a 10 cm
 turn-and-drive step. Each figure is the best of ``repeats`` timed chunks (the machine is shared).
 
-Measured 2026-12-15 on the shared 2-core development machine (load average ~3 from other work),
-MuJoCo 4.0.1, dt = 4 ms, one thread (numba kernels for the quadrotor and waterbot controllers, the
-contact filter for quadrotors): quadrotors 10 / 100 / 1000: ~250x / ~70x / ~3.7-5.5x real time (bare
-MuJoCo on the same scenes ~540-830x / ~110x / ~10x); waterbots 100: ~32-36x (bare ~51x); Bflybots 100:
-~5.5-5.8x (bare ~7.9x: MuJoCo's contacts and solver are most of it). Before the kernels (2026-12-13,
-load 4-6): ~35-58x / ~21x / ~3.2x, waterbots ~7.7x, Bflybots ~6.2x. ``bare MuJoCo`` is ``mj_step`` of
-the same scene after the warm-up, its wrench and controls held: the gap to it is the work outside MuJoCo.
+Measured 2026-12-15 on the shared 2-core development machine, MuJoCo 4.0.1, dt = 4 ms, one thread
+(numba kernels for the quadrotor, waterbot and Bflybot controllers, the contact filter for quadrotors),
+timed by CPU time at load average 11-14 (README, Performance): quadrotors 10 / 100 / 1000: ~240-260x /
+~48-58x / ~3.8-4.9x real time (bare MuJoCo ~540-870x / ~80-120x / ~5.5-9.8x); waterbots 100: ~16-32x
+(bare ~46-50x); Bflybots 100: ~3.9-4.9x (bare ~6.3-7.4x). At load ~3 the same bench gave ~250x /
+~70x / ~3.7-5.5x, waterbots ~32-36x, Bflybots ~5.5-5.8x. ``bare MuJoCo`` is ``mj_step`` of the same
+scene after the warm-up, its wrench and controls held: the gap to it is the work outside MuJoCo.
+
+Where a step goes (cProfile): 100 Bflybots, MuJoCo ~75% (its three floor contacts per robot are ~70%
+of that: collision, constraint rows, the solver; Newton, CG and PGS, elliptic cones, no islands,
+Euler with wheel armature all within ~10%), the safety layer ~12%, counting contacts ~2-8%, the
+Bflybot kernels ~2%. A step of 6 or 8 ms would make MuJoCo 1.5-2x cheaper, but robots then touched
+in the lamp missions (1-6 contacts in 4 runs, smallest centre distance 0.17-0.19 m against 0.21 at
+4 ms). 1 000 quadrotors: MuJoCo ~60% (kinematics, velocities and bias forces of free bodies), the
+safety layer's compiled screen ~25-30%, the contact filter ~9%, the controllers ~5%.
 
 ``bench_actuation`` is the measurement behind writing rotor wrenches into ``xfrc_applied``: bare
 ``mj_step`` with four per-rotor site actuators per quadrotor against the summed wrench. Same machine:
