@@ -10,10 +10,11 @@
   relaxation's optimum that is feasible is the optimum, so this is exact); each round splits the
   working rows into the connected components of the robots they couple (union-find) and solves each
   ``min 1/2 ||x - t||^2 s.t. G x <= h`` through its dual, a non-negative quadratic program solved by an
-  active-set method (Lawson-Hanson's, for a quadratic) that ends with the exact active set; per-axis
-  speed bounds join as rows only when the answer breaks them. It reports failure (an infeasible or
-  degenerate component) instead of guessing; :mod:`bmo3d.safety` then solves the whole problem with
-  its general solvers.
+  active-set method (Lawson-Hanson's, for a quadratic, with Goldfarb-Idnani's pure dual step when a
+  new row depends on the active ones) that ends with the exact active set; per-axis speed bounds join
+  as rows only when the answer breaks them. A component with no solution (an unsafe state with no way
+  out) stops: ``u = 0``. A component too large or not settled is reported, and :mod:`bmo3d.safety`
+  solves the whole problem with its general solvers.
 """
 
 from __future__ import annotations
@@ -117,7 +118,8 @@ def cholesky_solve(Q, c):
 
 
 def dual_qp(G, h, t):
-    """min 1/2 ||x - t||^2 s.t. G x <= h through its dual (non-negative QP, active set)."""
+    """min 1/2 ||x - t||^2 s.t. G x <= h through its dual (non-negative QP, active set) ->
+    (x, status): 0 solved, 1 infeasible (the dual is unbounded), 2 not settled (let others solve it)."""
     m = G.shape[0]
     Q = G @ G.T
     c = G @ t - h
@@ -133,13 +135,28 @@ def dual_qp(G, h, t):
             if not passive[k] and w[k] > best:
                 pick, best = k, w[k]
         if pick < 0:
-            return t - G.T @ lam, True
+            return t - G.T @ lam, 0
         passive[pick] = True
         for _inner in range(4 * m + 8):
             idx = np.flatnonzero(passive)
             z, ok = cholesky_solve(Q[idx][:, idx], c[idx])
-            if not ok:
-                return t, False
+            if not ok:  # the new row is a combination of the others: a pure dual step (Goldfarb-Idnani's)
+                others = idx[idx != pick]
+                r, ok = cholesky_solve(Q[others][:, others], Q[others, pick])
+                if not ok:
+                    return t, 2
+                step, block = np.inf, -1
+                for q in range(len(others)):
+                    if r[q] > 1e-12 and lam[others[q]] / r[q] < step:
+                        step, block = lam[others[q]] / r[q], others[q]
+                if block < 0:
+                    return t, 1
+                for q in range(len(others)):
+                    lam[others[q]] = max(lam[others[q]] - step * r[q], 0.0)
+                lam[pick] += step
+                lam[block] = 0.0
+                passive[block] = False
+                continue
             if np.all(z > 0):
                 lam[:] = 0.0
                 lam[idx] = z
@@ -154,12 +171,13 @@ def dual_qp(G, h, t):
                     lam[idx[q]] = 0.0
                     passive[idx[q]] = False
         else:
-            return t, False
-    return t, False
+            return t, 2
+    return t, 2
 
 
 def solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot):
-    """The component's exact QP over its robots' stacked velocities, speed bounds as needed."""
+    """The component's exact QP over its robots' stacked velocities, speed bounds as needed ->
+    (x, status) as :func:`dual_qp`'s."""
     d = ai.shape[1]
     nv = len(robots) * d
     for q in range(len(robots)):
@@ -182,9 +200,9 @@ def solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot):
     used = m
     bound = np.zeros(nv, dtype=np.int64)  # 0 free, +1 / -1 bounded above / below
     for _ in range(nv + 1):
-        x, ok = dual_qp(G[:used], h[:used], t)
-        if not ok:
-            return x, False
+        x, status = dual_qp(G[:used], h[:used], t)
+        if status != 0:
+            return x, status
         grew = False
         for v in range(nv):
             if bound[v] == 0 and abs(x[v]) > v_max * (1 + 1e-12):
@@ -194,8 +212,8 @@ def solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot):
                 used += 1
                 grew = True
         if not grew:
-            return np.minimum(np.maximum(x, -v_max), v_max), True
-    return t, False
+            return np.minimum(np.maximum(x, -v_max), v_max), 0
+    return t, 2
 
 
 def grow_solve(ri, rj, ai, aj, b, u0, v_max):
@@ -236,9 +254,15 @@ def grow_solve(ri, rj, ai, aj, b, u0, v_max):
                 if rj[k] >= 0:
                     members[rj[k]] = True
             robots = np.flatnonzero(members)
-            x, ok = solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot)
-            if not ok:
+            x, status = solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot)
+            if status == 2:
                 return u, False
+            if status == 1:  # an unsafe state with no way out: the component stops (u = 0)
+                for q in range(len(robots)):
+                    for p in range(d):
+                        u[robots[q], p] = 0.0
+                start = stop
+                continue
             for q in range(len(robots)):
                 for p in range(d):
                     u[robots[q], p] = x[q * d + p]
