@@ -272,7 +272,6 @@ def test_a_dry_run_commands_nothing_even_to_a_vehicle_that_comes_back(mission, s
 def test_a_fence_with_no_room_is_refused(tmp_path, fence, needle):
     from bmo3d.errors import BmoInputError
     from bmo3d.mavlink.flight import resolve_fence
-    from bmo3d.mavlink.settings import mavlink_settings
     from bmo3d.mission import load_mission
 
     path = tmp_path / "bad_fence.toml"
@@ -281,7 +280,7 @@ def test_a_fence_with_no_room_is_refused(tmp_path, fence, needle):
     )
     m = load_mission(path)
     with pytest.raises(BmoInputError, match=needle):
-        resolve_fence(m, mavlink_settings(m))
+        resolve_fence(m, m.mavlink)
 
 
 def test_an_endpoint_without_a_host_listens_on_loopback_only():
@@ -368,7 +367,6 @@ def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
     adaptive step, a radio range and message loss on."""
     from bmo3d.mavlink.bridge import Bridge
     from bmo3d.mavlink.flight import resolve_fence
-    from bmo3d.mavlink.settings import mavlink_settings
     from bmo3d.mission import load_mission
     from bmo3d.mission_run import Simulation
 
@@ -395,7 +393,7 @@ def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
     while not sim.done:
         sim.step_iteration()
         goals.append(sim.goals.copy())
-    cfg = mavlink_settings(m)
+    cfg = m.mavlink
     b = Bridge(
         m,
         cfg,

@@ -1,8 +1,9 @@
 """Property-based test of the README's promise: bad input is one line, exit status 2, no traceback.
 
 Every built-in mission is mutated (keys deleted, values of the wrong type, NaN / inf, 0, negative
-and huge numbers, empty and ragged arrays, unknown keys, unicode) and run in-process through the
-CLI's ``main`` with ``--iterations 1 --json``. Each case must end in one of two ways:
+and huge numbers, empty and ragged arrays, unknown keys, unicode, a ``type`` switched to another
+variant of its tagged union, a ``[mavlink]`` key set to an odd value) and run in-process through
+the CLI's ``main`` with ``--iterations 1 --json``. Each case must end in one of two ways:
 
 * exit 0 with one standard (finite) JSON object on stdout, or
 * exit 2 with exactly one line on stderr that names the mission file and the key,
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import io
 import json
 import math
@@ -37,11 +39,22 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from bmo3d.cli import main
+from bmo3d.fields.factory import FieldCfg, MotionCfg, load_field_types
+from bmo3d.mavlink.settings import GeofenceCfg, MavlinkCfg
 from bmo3d.mission import builtin_missions
 
 EXAMPLES = int(os.environ.get("BMO3D_FUZZ_EXAMPLES", "40"))
 VERBOSE = os.environ.get("BMO3D_FUZZ_VERBOSE", "") not in ("", "0")
 MISSIONS = {name: tomllib.loads(path.read_text()) for name, path in builtin_missions().items()}
+load_field_types()
+#: Every tag of the typed tables' unions (field types, motion types) and of the other ``type`` keys.
+TAGS = sorted({*FieldCfg.variants, *MotionCfg.variants, "bflybot", "quadrotor", "point", "stop", "comms"})
+#: Keys of the ``[mavlink]`` table and its geofence, and a typo of each kind.
+MAVLINK_KEYS = sorted(
+    {f.name for f in dataclasses.fields(MavlinkCfg)}
+    | {f"geofence.{f.name}" for f in dataclasses.fields(GeofenceCfg)}
+    | {"carot_s", "geofence.x"}
+)
 OUTCOMES: Counter = Counter()
 FINDINGS: list[str] = []
 
@@ -137,9 +150,28 @@ def mutated_missions(draw):
             break
         path = draw(st.sampled_from(paths))
         parent = _parent(data, path)
-        kind = draw(st.sampled_from(["delete", "replace", "replace", "replace", "unknown", "scale", "unicode"]))
+        kind = draw(
+            st.sampled_from(
+                ["delete", "replace", "replace", "replace", "unknown", "scale", "unicode", "tag", "mavlink"]
+            )
+        )
         old = parent[path[-1]]
-        if kind == "delete":
+        if kind == "tag":  # another variant of the union (or a vehicle, fault kind) in some "type" key
+            typed = [p for p in paths if p[-1] == "type"]
+            if not typed:
+                continue
+            path = draw(st.sampled_from(typed))
+            _parent(data, path)["type"] = draw(st.sampled_from(TAGS))
+        elif kind == "mavlink":
+            key = draw(st.sampled_from(MAVLINK_KEYS))
+            table = data.setdefault("mavlink", {})
+            if key.startswith("geofence.") and isinstance(table, dict):
+                table, key = table.setdefault("geofence", {}), key.split(".", 1)[1]
+            if not isinstance(table, dict):  # an earlier mutation replaced the table
+                continue
+            table[key] = copy.deepcopy(draw(st.sampled_from(ODD_VALUES)))
+            path = ("mavlink", key)
+        elif kind == "delete":
             del parent[path[-1]]
         elif kind == "replace":
             parent[path[-1]] = copy.deepcopy(draw(st.sampled_from(ODD_VALUES)))  # later mutations edit it

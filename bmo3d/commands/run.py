@@ -96,6 +96,8 @@ def run(args) -> int:
     overrides = list(args.overrides)
     if args.iterations is not None:
         overrides.append(f"iterations={args.iterations}")
+    if args.seed is not None:  # the field is built on load: for the run's seed, once
+        overrides.append(f"seed={args.seed}")
     mission = load_mission(args.mission, overrides)
     with naming_the_file(mission):
         return _run(args, mission)

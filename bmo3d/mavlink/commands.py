@@ -94,11 +94,10 @@ def cmd_sim(args) -> int:
     from bmo3d.mavlink.emulator import Emulator, EmulatorConfig, check_ports
     from bmo3d.mavlink.flight import mission_field, mission_world
     from bmo3d.mavlink.profiles import Profile
-    from bmo3d.mavlink.settings import mavlink_settings
     from bmo3d.mavlink.vehicles import param_owner
 
     mission = _mavlink_mission(args)
-    cfg = mavlink_settings(mission)
+    cfg = mission.mavlink
     check_ports(args.base_port, mission.vehicles.count)
     _check_origin(mission, cfg)
     autopilot = args.autopilot or cfg.autopilot
@@ -144,10 +143,9 @@ def cmd_bridge(args) -> int:
     from bmo3d.mavlink.emulator import check_ports
     from bmo3d.mavlink.flight import fly, make_bridge, mission_field
     from bmo3d.mavlink.link import Endpoint
-    from bmo3d.mavlink.settings import mavlink_settings
 
     mission = _mavlink_mission(args)
-    cfg = mavlink_settings(mission)
+    cfg = mission.mavlink
     _check_origin(mission, cfg)
     if args.vehicles is not None:  # given, even empty: never fall back to the default ports silently
         endpoints = parse_endpoints(args.vehicles)

@@ -16,7 +16,7 @@ import numpy as np
 from bmo3d import scoring
 from bmo3d.errors import BmoInputError
 from bmo3d.mavlink.bridge import Bridge, BridgeError, BridgeOptions
-from bmo3d.mavlink.settings import MavlinkCfg, mavlink_settings
+from bmo3d.mavlink.settings import MavlinkCfg
 from bmo3d.mission_world import initial_positions, run_rngs
 from bmo3d.safety import Fence
 from bmo3d.sim.kinds import kind_spec
@@ -80,7 +80,7 @@ def resolve_fence(mission, cfg: MavlinkCfg) -> Fence:
 
 
 def make_bridge(mission, endpoints, options: BridgeOptions, field=None) -> Bridge:
-    cfg = mavlink_settings(mission)
+    cfg = mission.mavlink
     v = mission.vehicles
     alt = cfg.altitude if cfg.altitude is not None else v.altitude
     fence = resolve_fence(mission, cfg)

@@ -89,8 +89,3 @@ class MavlinkCfg:
             from bmo3d.mavlink.vehicles import check_fence_params
 
             check_fence_params(self.vehicle_fence)
-
-
-def mavlink_settings(mission) -> MavlinkCfg:
-    """The mission's ``[mavlink]`` table (or its defaults), typed and checked on load."""
-    return mission.mavlink

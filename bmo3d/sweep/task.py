@@ -70,6 +70,7 @@ def run_once(task: dict) -> dict:
     overrides = [f"{k}={v}" for k, v in params.items()]
     if task.get("iterations") is not None:
         overrides.append(f"iterations={int(task['iterations'])}")
+    overrides.append(f"seed={seed}")  # the field is built on load: for the run's seed, once
     summary = run_mission(load_mission(target, overrides), seed=seed).summary()
     # The sweep.* columns of earlier studies: the runner now measures them itself.
     sweep = {k: summary.get(k) for k in ("converged_s", "converged_iteration", "robot_distance_m")}
