@@ -11,6 +11,7 @@ import os
 import socket
 import time
 import traceback
+from typing import Any
 
 from bmo3d.config import parse_value
 from bmo3d.sweep.grid import OPTIMIZE_KEYS, OPTIMIZE_PREFIX
@@ -60,7 +61,7 @@ def run_once(task: dict) -> dict:
     if target.startswith(OPTIMIZE_PREFIX):
         from bmo3d.optimize import optimize
 
-        kwargs = {k: _typed(k, v) for k, v in params.items()}
+        kwargs: dict[str, Any] = {k: _typed(k, v) for k, v in params.items()}  # checked against OPTIMIZE_KEYS
         if task.get("iterations") is not None:
             kwargs.setdefault("iterations", int(task["iterations"]))
         return optimize(target[len(OPTIMIZE_PREFIX) :], seed=seed, **kwargs).summary
