@@ -200,13 +200,15 @@ def test_view_command_is_registered_and_checks_its_flags():
     assert exc.value.code == 2
 
 
-def test_close_approaches_and_contacts_are_marked():
+def test_close_approaches_and_contacts_are_marked(monkeypatch):
     from types import SimpleNamespace
     from typing import cast
 
     from bmo3d.sim import build_world
+    from bmo3d.viewer import swarmviz
     from bmo3d.viewer.protocol import SimulationView
 
+    monkeypatch.setattr(swarmviz, "CLOSE_PERIOD_S", 0.0)  # search on every frame
     sim = StandInSimulation(count=3, seed=0)
     sim.world.place(np.array([[0.0, 0.0], [0.05, 0.0], [2.0, 2.0]]), np.zeros(3))  # 0.05 m < 0.12 m apart
     server = make_server("127.0.0.1", 0)

@@ -102,22 +102,26 @@ def _hfield(model: mujoco.MjModel, hid: int) -> tuple[np.ndarray, np.ndarray]:
     return v.astype(np.float32), f.astype(np.uint32)
 
 
-def geom_mesh(model: mujoco.MjModel, g: int, plane_extent: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+def geom_mesh(
+    model: mujoco.MjModel, g: int, plane_extent: float = 10.0, segments: int = 16
+) -> tuple[np.ndarray, np.ndarray]:
     """Triangle mesh of geom ``g`` in its own frame; ValueError for a type not drawn (see DRAWN_TYPES).
 
-    An infinite plane (size 0) is drawn as a square of half-side ``plane_extent``.
+    An infinite plane (size 0) is drawn as a square of half-side ``plane_extent``. Round shapes
+    have ``segments`` around their axis (fewer for big swarms: see :func:`segments_for`).
     """
     t, s = int(model.geom_type[g]), model.geom_size[g]
+    lat = max(3, segments * 5 // 8)
     if t == G.mjGEOM_PLANE:
         return _plane(s[0] if s[0] > 0 else plane_extent, s[1] if s[1] > 0 else plane_extent)
     if t == G.mjGEOM_SPHERE:
-        return _uv_sphere(s[0], s[0], s[0])
+        return _uv_sphere(s[0], s[0], s[0], lat, segments)
     if t == G.mjGEOM_ELLIPSOID:
-        return _uv_sphere(s[0], s[1], s[2])
+        return _uv_sphere(s[0], s[1], s[2], lat, segments)
     if t == G.mjGEOM_CAPSULE:
-        return _capsule(s[0], s[1])
+        return _capsule(s[0], s[1], max(2, segments // 2), segments)
     if t == G.mjGEOM_CYLINDER:
-        return _cylinder(s[0], s[1])
+        return _cylinder(s[0], s[1], segments * 3 // 2)
     if t == G.mjGEOM_BOX:
         return _box(s[0], s[1], s[2])
     if t == G.mjGEOM_MESH:
@@ -128,6 +132,12 @@ def geom_mesh(model: mujoco.MjModel, g: int, plane_extent: float = 10.0) -> tupl
     if t == G.mjGEOM_HFIELD:
         return _hfield(model, int(model.geom_dataid[g]))
     raise ValueError(f"geom {g}: type {t} is not drawn")
+
+
+def segments_for(robots: int) -> int:
+    """Segments around round robot geoms: 16 up to 100 robots, then fewer (at least 6), so a big
+    swarm costs a software-rendering browser about as many triangles as 100 robots at full detail."""
+    return int(np.clip(round(16 * np.sqrt(100 / max(robots, 1))), 6, 16))
 
 
 def geom_rgba(model: mujoco.MjModel, g: int) -> np.ndarray:

@@ -6,7 +6,9 @@ Two threads besides viser's own:
   real time), whether or not a browser is connected, and applies Play / Pause / Step / Reset;
 - the **push thread** copies the current state into the scene at most ``fps`` times a second, only
   while at least one browser is connected, as one atomic batch per frame. Every connected browser
-  gets the same broadcast, so several can watch at once.
+  gets the same broadcast, so several can watch at once. Frames are spaced so that drawing takes
+  at most :data:`DRAW_SHARE` of the time (a 1 000-robot frame costs a few ms of the interpreter
+  the simulation shares): big swarms are drawn less often, not the simulation slowed.
 
 The push thread reads ``sim.world.data`` without stopping the simulation: a frame may mix poses of
 two consecutive physics steps, which cannot be seen. Reset runs in the sim thread; when it gives the
@@ -26,6 +28,9 @@ from bmo3d.viewer.camera import frame_camera
 from bmo3d.viewer.panel import History, Panel, detected_of
 from bmo3d.viewer.protocol import M, PhysicsHook, RecordView, SimulationView
 from bmo3d.viewer.scene import SceneOptions, SceneSync
+
+#: The largest share of wall time that drawing frames may take (it holds the interpreter).
+DRAW_SHARE = 0.05
 
 
 class LiveViewer(Generic[M]):
@@ -59,6 +64,7 @@ class LiveViewer(Generic[M]):
         self._drawn_generation = 0
         self._push_lock = threading.Lock()
         self._last_push = 0.0
+        self._push_s = 0.0  # moving average of a frame's drawing, CPU s of the drawing thread
         self._pushes = 0
         self._wake = threading.Event()
         self._stop = threading.Event()
@@ -232,18 +238,21 @@ class LiveViewer(Generic[M]):
                 else:
                     self.scene.overlay.reset()
             if self.push_without_clients or self.server.get_clients():
+                cpu0 = time.thread_time()  # this thread's own work, not time spent waiting for a core
                 with self.server.atomic():
                     self.scene.update(self.record)
                 self.server.flush()
                 self._pushes += 1
                 self.rates["push_ms"] = 1e3 * (time.monotonic() - t0)
+                self._push_s = 0.8 * self._push_s + 0.2 * (time.thread_time() - cpu0)
             self._last_push = t0
             return True
         finally:
             self._push_lock.release()
 
     def _frame_due(self, slack: float = 1.0) -> bool:
-        return time.monotonic() - self._last_push >= slack / self.fps
+        gap = max(1.0 / self.fps, self._push_s / DRAW_SHARE)
+        return time.monotonic() - self._last_push >= slack * gap
 
     def _push_loop(self) -> None:
         period = 1.0 / self.fps

@@ -135,7 +135,7 @@ class SceneSync:
         pos, quat = self._robot_poses(data)
         for grp, p, q in zip(self.layout.robot_groups, pos, quat, strict=True):
             g0 = int(grp.geom_ids[0])
-            v, f = geoms.geom_mesh(model, g0)
+            v, f = geoms.geom_mesh(model, g0, segments=geoms.segments_for(self.n))
             rgba = geoms.geom_rgba(model, g0)
             j = used.get(grp.index, 0)
             used[grp.index] = j + 1

@@ -29,6 +29,10 @@ MAX_TRAIL_SEGMENTS = 8_000
 #: Trails are re-sent at most this often (s of wall time): they are the largest message.
 TRAIL_PERIOD_S = 0.2
 
+#: Close pairs are searched at most this often (s of wall time; ~2 ms for 1 000 robots); the
+#: segments follow the robots every frame.
+CLOSE_PERIOD_S = 0.25
+
 #: On-screen widths (pixels) of the robot markers and of the close-approach segments.
 MARKER_PX = 7.0
 CLOSE_PX = 4.0
@@ -80,6 +84,8 @@ class SwarmOverlay:
         self.collisions = 0  # of those, the pairs in contact
         self._last_iteration = -1
         self._last_trail = 0.0
+        self._last_close = -np.inf
+        self._touching = np.zeros((0, 2), int)
         self._last_uv: np.ndarray | None = None
 
     def nodes(self) -> list:
@@ -127,21 +133,24 @@ class SwarmOverlay:
                 self.trails.points = np.stack([h[:-1], h[1:]], axis=2).reshape(-1, 2, 3)
 
     def _update_close(self, p: np.ndarray, touching: np.ndarray) -> None:
-        near = close_pairs(p, self.safety_radius) if self.safety_radius is not None else np.zeros((0, 2), int)
-        if len(near) == 0 and len(touching) == 0 and len(self.close_pairs) == 0:
-            return
-        pairs = np.concatenate([touching, near]).astype(int)
-        pairs, first = np.unique(pairs, axis=0, return_index=True)
-        red = first < len(touching)
-        self.close_pairs, self.collisions = pairs, int(red.sum())
-        if len(pairs) == 0:
-            self.close.visible = False
-            return
-        cols = np.empty((len(pairs), 2, 3), np.uint8)
-        cols[:] = np.where(red[:, None, None], COLLISION_RGB, CLOSE_RGB)
-        self.close.points = (p[pairs] + 0.5 * self.lift).astype(np.float32)
-        self.close.colors = cols
-        self.close.visible = True
+        now = time.monotonic()
+        if now - self._last_close >= CLOSE_PERIOD_S or not np.array_equal(touching, self._touching):
+            self._last_close, self._touching = now, touching
+            near = close_pairs(p, self.safety_radius) if self.safety_radius is not None else np.zeros((0, 2), int)
+            pairs, first = np.unique(np.concatenate([touching, near]).astype(int), axis=0, return_index=True)
+            red = first < len(touching)
+            if len(pairs) == 0 and len(self.close_pairs) == 0:
+                return
+            self.close_pairs, self.collisions = pairs, int(red.sum())
+            if len(pairs) == 0:
+                self.close.visible = False
+                return
+            cols = np.empty((len(pairs), 2, 3), np.uint8)
+            cols[:] = np.where(red[:, None, None], COLLISION_RGB, CLOSE_RGB)
+            self.close.colors = cols
+            self.close.visible = True
+        if len(self.close_pairs):
+            self.close.points = (p[self.close_pairs] + 0.5 * self.lift).astype(np.float32)
 
 
 def close_pairs(p: np.ndarray, radius: float) -> np.ndarray:
