@@ -14,6 +14,12 @@
 -->
 <mujoco model="bflybot">
   <compiler angle="radian"/>
+  <!-- one constraint solve for the whole swarm, not one per robot: each robot is its own island of
+       three floor contacts, and MuJoCo's per-island set-up cost more than it saved (~10% of a step at
+       100 robots). The scene keeps the flags set here (bmo3d/sim/scene.py). -->
+  <option>
+    <flag island="disable"/>
+  </option>
   <default>
     <default class="visual">
       <geom contype="0" conaffinity="0" group="1" density="0"/>

@@ -95,6 +95,7 @@ def build_scene(
     add_arena(spec, arena, kind)
     source_names = add_sources(spec, list(sources))
     robot = mujoco.MjSpec.from_file(str(model_path(kind)))
+    spec.option.disableflags |= robot.option.disableflags  # the robot MJCF's <flag ...="disable"/>
     for g0 in range(0, n, _GROUP):
         group = mujoco.MjSpec()
         group.copy_during_attach = True
