@@ -93,3 +93,10 @@ def test_arena_memory_grows_with_the_swarm_so_large_scenes_compile():
 
     assert arena_bytes(5000) >= 32 * 5000**2  # MuJoCo's broad phase stack for 5 000 robots
     assert arena_bytes(4) < 32 * 2**20  # small scenes stay small
+
+
+def test_scene_keeps_the_robot_mjcf_disable_flags():
+    # the Bflybot MJCF turns MuJoCo's per-island solve off (one solve for the swarm is cheaper)
+    island = mujoco.mjtDisableBit.mjDSBL_ISLAND
+    assert build_world("bflybot", 2, [[0, 0, 0], [1, 0, 0]]).model.opt.disableflags & island
+    assert not build_world("quadrotor", 2, [[0, 0, 0], [2, 0, 0]]).model.opt.disableflags & island
