@@ -3,21 +3,23 @@
 Quadrotors hover at their start points; waterbots head for a waypoint 1 m away; Bflybots run a 10 cm
 turn-and-drive step. Each figure is the best of ``repeats`` timed chunks (the machine is shared).
 
-Measured 2026-12-15 on the shared 2-core development machine, MuJoCo 4.0.1, dt = 4 ms, one thread
-(numba kernels for the quadrotor, waterbot and Bflybot controllers, the contact filter for quadrotors),
-timed by CPU time at load average 11-14 (README, Performance): quadrotors 10 / 100 / 1000: ~240-260x /
-~48-58x / ~3.8-4.9x real time (bare MuJoCo ~540-870x / ~80-120x / ~5.5-9.8x); waterbots 100: ~16-32x
-(bare ~46-50x); Bflybots 100: ~3.9-4.9x (bare ~6.3-7.4x). At load ~3 the same bench gave ~250x /
-~70x / ~3.7-5.5x, waterbots ~32-36x, Bflybots ~5.5-5.8x. ``bare MuJoCo`` is ``mj_step`` of the same
-scene after the warm-up, its wrench and controls held: the gap to it is the work outside MuJoCo.
+Measured 2026-12-15 on the shared 2-core development machine, MuJoCo 4.0.1, dt = 4 ms, one thread (numba
+kernels for the quadrotor, waterbot and Bflybot controllers, the contact filter for quadrotors), timed
+by CPU time at load average 10-17 (README, Performance): quadrotors 10 / 100 / 1000: ~240-260x / ~48-58x
+/ ~3.8-4.9x real time (bare MuJoCo ~540-870x / ~80-120x / ~5.5-9.8x); waterbots 100: ~16-32x (bare
+~46-50x); Bflybots 100: ~4.2-5.6x (bare ~6.7-8.5x; before this round ~2.8-4.0x, bare ~4.6-5.6x). At load
+~3 the same bench gave ~250x / ~70x / ~3.7-5.5x, waterbots ~32-36x, Bflybots ~5.5-5.8x. ``bare MuJoCo``
+is ``mj_step`` of the same scene after the warm-up, its wrench and controls held: the gap to it is the
+work outside MuJoCo.
 
-Where a step goes (cProfile): 100 Bflybots, MuJoCo ~75% (its three floor contacts per robot are ~70%
-of that: collision, constraint rows, the solver; Newton, CG and PGS, elliptic cones, no islands,
-Euler with wheel armature all within ~10%), the safety layer ~12%, counting contacts ~2-8%, the
-Bflybot kernels ~2%. A step of 6 or 8 ms would make MuJoCo 1.5-2x cheaper, but robots then touched
-in the lamp missions (1-6 contacts in 4 runs, smallest centre distance 0.17-0.19 m against 0.21 at
-4 ms). 1 000 quadrotors: MuJoCo ~60% (kinematics, velocities and bias forces of free bodies), the
-safety layer's compiled screen ~25-30%, the contact filter ~9%, the controllers ~5%.
+Where a step goes (cProfile): 100 Bflybots, MuJoCo ~75% (its three floor contacts per robot are ~70% of
+that: collision, constraint rows, the solver; one solve for the swarm instead of one per robot island
+saved ~10-20%; CG or PGS, elliptic cones, Euler with wheel armature all within ~10%), the safety layer
+~12%, counting contacts ~2-8%, the Bflybot kernels ~2%. A step of 6 or 8 ms would make MuJoCo 1.5-2x
+cheaper, but robots then touched in the lamp missions (8 ms: 10 contacts in 4 runs, smallest centre
+distance 0.18-0.19 m; 6 ms: 1 in 3, 0.17 m; 4 ms: none, 0.21 m). 1 000 quadrotors: MuJoCo ~60%
+(kinematics, velocities and bias forces of free bodies), the safety layer's compiled screen ~25-30%, the
+contact filter ~9%, the controllers ~5%.
 
 ``bench_actuation`` is the measurement behind writing rotor wrenches into ``xfrc_applied``: bare
 ``mj_step`` with four per-rotor site actuators per quadrotor against the summed wrench. Same machine:
