@@ -10,9 +10,12 @@ file embeds the client and the recording and plays straight from disk.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from bmo3d.errors import BmoInputError
 from bmo3d.viewer._server import make_server, stop_server
+from bmo3d.viewer.camera import frame_camera
+from bmo3d.viewer.protocol import SimulationView
 from bmo3d.viewer.scene import SceneOptions, SceneSync
 
 #: Recording trails costs N x trail length segments a frame: they are on only for small swarms.
@@ -20,7 +23,7 @@ TRAILS_UP_TO = 100
 
 
 def record_run(
-    sim,
+    sim: SimulationView[Any],
     iterations: int,
     path_viser: str | Path | None = None,
     path_html: str | Path | None = None,
@@ -34,7 +37,7 @@ def record_run(
     """Run ``iterations`` iterations of ``sim`` and save what the viewer shows.
 
     Args:
-        sim: a Simulation (see :mod:`bmo3d.viewer`); it is stepped from its current state.
+        sim: a simulation (:class:`~bmo3d.viewer.protocol.SimulationView`); it is stepped from its current state.
         iterations: how many iterations to run (fewer if ``sim.done`` comes first).
         path_viser: where to write the ``.viser`` recording, or None.
         path_html: where to write the self-contained ``.html`` replay, or None.
@@ -63,6 +66,7 @@ def record_run(
     server = make_server("127.0.0.1", 0)
     try:
         scene = SceneSync(server.scene, sim, options)
+        frame_camera(server, sim, scene.robot_size)  # camera messages are part of the recording
         record = None
         with server.atomic():
             scene.update(record)
