@@ -37,21 +37,19 @@ import numpy as np
 from scipy.spatial.distance import cdist
 
 from bmo3d import bmo
+from bmo3d.planner import Plan, PlanState, adapt_steps
 
 #: Candidate points drawn for a released Bfly; it takes the one farthest from the marked sources.
 RELEASE_CANDIDATES = 16
 
 
 @dataclass(frozen=True)
-class NichingState:
+class NichingState(PlanState):
     """The variant's state: the planner's ``uv``, ``steps``, ``last_move`` and, per Bfly, ``home``
     (N, D) the best place read since it last became its own l-mate, ``home_fit`` (N,) the reading
     there, ``probe`` (N,) its probe step, ``still`` (N,) iterations in a row as its own l-mate, and
     ``t`` the iteration count."""
 
-    uv: np.ndarray
-    steps: np.ndarray
-    last_move: np.ndarray
     home: np.ndarray
     home_fit: np.ndarray
     probe: np.ndarray
@@ -59,7 +57,7 @@ class NichingState:
     t: int = 0
 
     @classmethod
-    def from_plan_state(cls, state, positions: np.ndarray, fitness: np.ndarray) -> NichingState:
+    def from_plan_state(cls, state: PlanState, positions: np.ndarray, fitness: np.ndarray) -> NichingState:
         if isinstance(state, NichingState):
             return state
         n = positions.shape[0]
@@ -121,8 +119,6 @@ def settled(cfg, st: NichingState) -> np.ndarray:
 def iterate(cfg, space, state, positions, fitness, uv, alive, radio, radio_positions):
     """One niching-BMO iteration; ``uv`` is phase 1's result (the planner computes it). Returns the
     planner's :class:`~bmo3d.planner.Plan` with a :class:`NichingState`."""
-    from bmo3d.planner import Plan, adapt_steps
-
     n, dim = positions.shape
     st = NichingState.from_plan_state(state, positions, fitness)
     raw = fitness
@@ -132,9 +128,15 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio, radio_posit
 
     # Polish, part 1: a Bfly probing around its home stands for its home: it reports the best of its
     # home's reading and the probe's, and its UV takes that reading (phase 1 on it).
+    # It also reports its home as its position: the place that reading was taken, so a Bfly that
+    # chooses it as l-mate steps toward the peak, not toward the prober (robots chasing a prober
+    # push it off its peak).
     probing = (st.still > 0) & alive if cfg.polish else np.zeros(n, dtype=bool)
+    reported = positions
     if probing.any():
-        fitness = np.where(probing, np.maximum(fitness, st.home_fit), fitness)
+        up = probing & (st.home_fit > fitness)
+        fitness = np.where(up, st.home_fit, fitness)
+        reported = np.where(up[:, None], st.home, positions)
         uv = np.where(probing, bmo.update_uv(st.uv, fitness, cfg.b1, cfg.b2), uv)
 
     # What each Bfly heard: (N, N) valid, and the senders' positions, readings, UV and marks.
@@ -144,20 +146,20 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio, radio_posit
     if radio is None:
         heard = np.broadcast_to(alive[None, :], (n, n)).copy()
         np.fill_diagonal(heard, False)
-        rx_pos, rx_fit, rx_mark = positions, fitness, marked
-        d = _pairwise(space, positions, positions)
+        rx_pos, rx_fit, rx_mark = reported, fitness, marked
+        d = _pairwise(space, positions, reported)
         lmates = idx.copy()
         live = np.flatnonzero(alive)
         if len(live) >= 2:  # phases 2-3 within the niche radius (the paper's kernels)
-            lmates[live] = live[bmo.select_lmates(uv[live], fitness[live], positions[live], radius=r)]
-        mates = positions[lmates]
+            lmates[live] = live[bmo.select_lmates(uv[live], fitness[live], reported[live], radius=r)]
+        mates = reported[lmates]
     else:
         rp = positions if radio_positions is None else radio_positions
         beacon = radio.broadcast(alive, rp, "beacon", pos=positions)
         d_beacon = _pairwise(space, positions, beacon["pos"][0])
         near = beacon.valid & (d_beacon <= r)
         norms = bmo.received_share_normalisers(positions, beacon["pos"][0], near)
-        inbox = radio.broadcast(alive, rp, "uv", pos=positions, uv=uv, fit=fitness, norm=norms, mark=marked)
+        inbox = radio.broadcast(alive, rp, "uv", pos=reported, uv=uv, fit=fitness, norm=norms, mark=marked)
         heard = inbox.valid
         rx_pos, rx_fit, rx_mark = inbox["pos"][0], inbox["fit"][0], inbox["mark"][0]
         d = _pairwise(space, positions, rx_pos)
@@ -180,13 +182,13 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio, radio_posit
         home_fit = np.where(fresh | better, raw, home_fit)
         probe = np.where(fresh, st.steps, np.where(better, probe * cfg.probe_grow, probe * cfg.probe_shrink))
         probe = np.clip(probe, cfg.probe_floor, max(cfg.step_size, r / 2))
+    targets = space.toward(positions, mates, st.steps)
+    if cfg.polish:
         probe_to = (
             space.contain(home + probe[:, None] * _unit(rng, n, dim))
             if hasattr(space, "lo") or hasattr(space, "center")
             else space.toward(home, home + _unit(rng, n, dim), probe)
         )
-    targets = space.toward(positions, mates, st.steps)
-    if cfg.polish:
         targets = np.where(own[:, None], probe_to, targets)
 
     # Quota and release: beyond `quota` Bflies in a marked niche, the lowest-read are released.
