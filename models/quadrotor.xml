@@ -21,6 +21,12 @@
 -->
 <mujoco model="quadrotor">
   <compiler angle="radian"/>
+  <!-- a lone free joint has no springs or dampers: MuJoCo's passive-force pass over every dof is
+       skipped, the motion is bit for bit the same (~15-20% of a bare step at 1 000 quadrotors; the
+       scene keeps these flags, bmo3d/sim/scene.py) -->
+  <option>
+    <flag spring="disable" damper="disable"/>
+  </option>
   <default>
     <default class="visual">
       <geom contype="0" conaffinity="0" group="1" density="0"/>

@@ -100,3 +100,21 @@ def test_scene_keeps_the_robot_mjcf_disable_flags():
     island = mujoco.mjtDisableBit.mjDSBL_ISLAND
     assert build_world("bflybot", 2, [[0, 0, 0], [1, 0, 0]]).model.opt.disableflags & island
     assert not build_world("quadrotor", 2, [[0, 0, 0], [2, 0, 0]]).model.opt.disableflags & island
+
+
+@pytest.mark.parametrize("kind", ["quadrotor", "waterbot"])
+def test_free_bodies_without_the_passive_pass_move_bit_for_bit_the_same(kind):
+    def run(keep_flags: bool):
+        pos = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 2.0, 0.0]])
+        w = build_world(kind, 3, pos, seed=7)
+        if not keep_flags:
+            w.model.opt.disableflags = 0
+        w.set_targets(pos + 1.0)
+        w.step(300)
+        return w
+
+    a, b = run(True), run(False)
+    off = mujoco.mjtDisableBit.mjDSBL_SPRING | mujoco.mjtDisableBit.mjDSBL_DAMPER
+    assert a.model.opt.disableflags & off == off  # the MJCF's flags reach the scene
+    assert np.array_equal(a.data.qpos, b.data.qpos) and np.array_equal(a.data.qvel, b.data.qvel)
+    assert not np.allclose(a.positions()[:, :2], [[0, 0], [2, 0], [0, 2]], atol=0.05)  # they moved
