@@ -97,6 +97,38 @@ def test_variant_through_the_radio_path_hears_only_received_messages():
     assert direct.lmates[0] != 0 and direct.lmates[1] == 2 and direct.lmates[2] == 2
 
 
+def test_a_probing_bfly_reports_its_home_so_followers_step_toward_the_peak():
+    # Bfly 0 probes around its home (0.5, 0), read 5.0; it now stands at (0.3, 0) reading 1.0. Bfly 1
+    # at (0, 0) reads 2.0: its l-mate is 0, and it steps toward 0's home, not toward 0 itself (robots
+    # chasing a prober pushed it off its lamp), directly and through a radio.
+    from bmo3d.geometry import Box
+    from bmo3d.sim.comms import Inbox, _table
+
+    class Perfect:  # every message arrives
+        def broadcast(self, alive, positions, kind, **fields):
+            n = len(alive)
+            valid = ~np.eye(n, dtype=bool)
+            return Inbox(valid, {k: _table(np.asarray(v), n) for k, v in fields.items()})
+
+    cfg = BMOConfig(step_size=0.05, variant="niching", niche_radius=1.0, quota=0)
+    box = Box(np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
+    x, f = np.array([[0.3, 0.0], [0.0, 0.0]]), np.array([1.0, 2.0])
+    st = NichingState(
+        np.array([100.0, 10.0]),
+        np.full(2, 0.05),
+        np.zeros((2, 2)),
+        np.array([[0.5, 0.0], [0.0, 0.0]]),
+        np.array([5.0, 2.0]),
+        np.full(2, 0.01),
+        np.array([3, 0]),
+    )
+    for radio in (None, Perfect()):
+        plan = iterate(cfg, box, st, x, f, radio=radio)
+        assert plan.lmates[1] == 0 and np.allclose(plan.mates[1], [0.5, 0.0])
+        assert np.allclose(plan.targets[1], [0.05, 0.0])
+        assert plan.fitness[0] == 5.0
+
+
 def test_a_mission_with_the_variant_loads_and_runs():
     from bmo3d.mission import load_mission, mission_from_dict
     from bmo3d.mission_run import run_mission
@@ -183,7 +215,7 @@ def test_bench_coverage_fields_know_their_peaks():
     for case in cases():
         f = case.make()
         p = f.peaks()
-        assert len(p) > 0
+        assert p is not None and len(p) > 0
         gap = np.min([np.linalg.norm(a - b) for i, a in enumerate(p) for b in p[i + 1 :]]) if len(p) > 1 else np.inf
         assert case.radius < gap / 2, case.name
     h = Himmelblau()
