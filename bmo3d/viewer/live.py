@@ -68,7 +68,7 @@ class LiveViewer(Generic[M]):
         self._pushes = 0
         self._wake = threading.Event()
         self._stop = threading.Event()
-        self.rates = {"iterations_per_s": 0.0, "push_hz": 0.0, "push_ms": 0.0}
+        self.rates = {"iterations_per_s": 0.0, "push_hz": 0.0, "push_ms": 0.0, "close_pairs": 0.0, "contacts": 0.0}
         self.error: BaseException | None = None
         self.panel = Panel(
             self.server.gui,
@@ -244,6 +244,8 @@ class LiveViewer(Generic[M]):
                 self.server.flush()
                 self._pushes += 1
                 self.rates["push_ms"] = 1e3 * (time.monotonic() - t0)
+                self.rates["close_pairs"] = float(len(self.scene.overlay.close_pairs))
+                self.rates["contacts"] = float(self.scene.overlay.collisions)
                 self._push_s = 0.8 * self._push_s + 0.2 * (time.thread_time() - cpu0)
             self._last_push = t0
             return True

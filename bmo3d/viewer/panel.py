@@ -143,6 +143,7 @@ class Panel:
         lines = [
             f"**{'running' if playing else 'paused'}** · iteration **{iteration}** · t = **{sim_time:.2f} s**",
             f"{rates.get('iterations_per_s', 0):.1f} it/s · {rates.get('push_hz', 0):.0f} scene updates/s",
+            f"{rates.get('close_pairs', 0):.0f} close approaches · {rates.get('contacts', 0):.0f} in contact",
         ]
         lines += [f"{k}: {v}" for k, v in metric_lines(metrics)]
         self.status.content = "  \n".join(lines)
