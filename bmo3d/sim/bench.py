@@ -4,13 +4,15 @@ Quadrotors hover at their start points; waterbots head for a waypoint 1 m away; 
 turn-and-drive step. Each figure is the best of ``repeats`` timed chunks (the machine is shared).
 
 Measured 2026-12-15 on the shared 2-core development machine, MuJoCo 4.0.1, dt = 4 ms, one thread (numba
-kernels for the quadrotor, waterbot and Bflybot controllers, the contact filter for quadrotors), timed
-by CPU time at load average 10-17 (README, Performance): quadrotors 10 / 100 / 1000: ~240-260x / ~48-58x
-/ ~3.8-4.9x real time (bare MuJoCo ~540-870x / ~80-120x / ~5.5-9.8x); waterbots 100: ~16-32x (bare
-~46-50x); Bflybots 100: ~4.2-5.6x (bare ~6.7-8.5x; before this round ~2.8-4.0x, bare ~4.6-5.6x). At load
-~3 the same bench gave ~250x / ~70x / ~3.7-5.5x, waterbots ~32-36x, Bflybots ~5.5-5.8x. ``bare MuJoCo``
-is ``mj_step`` of the same scene after the warm-up, its wrench and controls held: the gap to it is the
-work outside MuJoCo.
+kernels for the quadrotor, waterbot and Bflybot controllers, the contact filter for quadrotors; no
+spring/damper pass for the free bodies, one constraint solve for the Bflybot swarm), timed by CPU time
+at load average 10-22 (README, Performance): quadrotors 10 / 100 / 1000: ~160-250x / ~42-65x / ~3.9-4.6x
+real time (bare MuJoCo ~890-950x / ~110-130x / ~5.8-10.4x); waterbots 100: ~29-32x (bare ~45-50x);
+Bflybots 100: ~4.2-5.6x (bare ~6.7-8.5x). Before this round, same conditions: ~120-225x / ~31-53x /
+~3.5-4.4x (bare ~5.1-7.8x at 1000), waterbots ~18-34x, Bflybots ~2.8-4.0x (bare ~4.6-6.7x). At load ~3
+the bench gave ~250x / ~70x / ~3.7-5.5x, waterbots ~32-36x, Bflybots ~5.5-5.8x. ``bare MuJoCo`` is
+``mj_step`` of the same scene after the warm-up, its wrench and controls held: the gap to it is the work
+outside MuJoCo.
 
 Where a step goes (cProfile): 100 Bflybots, MuJoCo ~75% (its three floor contacts per robot are ~70% of
 that: collision, constraint rows, the solver; one solve for the swarm instead of one per robot island
