@@ -30,7 +30,7 @@ How it runs (numba kernels, compiled on first use and cached on disk; float64, n
 * The choice: candidates sorted by UV (only j with ``UV_j > UV_i`` qualify, so i scans a prefix);
   a squared-distance bound skips the candidates that cannot beat the best so far by a wide margin,
   the rest get the exact score.
-* With a radio range and few neighbours: k-d tree (``scipy.spatial.cKDTree``) neighbour lists in
+* With a radio range and few neighbours: k-d tree (``scipy.spatial.KDTree``) neighbour lists in
   CSR form, ``O(N k)`` time and memory; the same bits as the dense kernel.
 """
 
@@ -41,7 +41,7 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from scipy.spatial import cKDTree
+from scipy.spatial import KDTree
 from scipy.spatial.distance import cdist
 
 #: Distances below this count as this (coincident Bflies would otherwise divide by zero).
@@ -418,10 +418,9 @@ def _chunks(n: int, chunk: int | None) -> list[slice]:
 def _inverse_distances(positions: np.ndarray, rows: slice, radius: float | None, out: np.ndarray) -> np.ndarray:
     """``out[r, j] = 1 / d_rj`` for the Bflies in ``rows``; zero on the diagonal and beyond ``radius``."""
     d = _distances(positions[rows], positions, out)
-    if radius is not None:
-        far = d > radius
+    far = None if radius is None else d > radius
     inv = np.divide(1.0, d, out=d)
-    if radius is not None:
+    if far is not None:
         inv[far] = 0.0
     idx = np.arange(rows.stop - rows.start)
     inv[idx, rows.start + idx] = 0.0
@@ -479,7 +478,7 @@ def _neighbour_lists(positions: np.ndarray, radius: float | None):
     n = positions.shape[0]
     if radius is None or NEIGHBOUR_LISTS == "never" or n < 2 or positions.shape[1] == 0:
         return None
-    tree = cKDTree(positions)
+    tree = KDTree(positions, leafsize=16)  # cKDTree's leaf size: the same tree, so the same pair order
     reach = float(radius) * (1.0 + 1e-9) + 1e-300
     if NEIGHBOUR_LISTS == "auto":
         sample = positions[:: max(1, n // 256)]

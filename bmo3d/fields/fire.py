@@ -32,6 +32,7 @@ import numpy as np
 from scipy import ndimage
 
 from bmo3d.errors import BmoInputError
+from bmo3d.fields._components import components
 
 NO_FUEL, FUEL, BURNING, BURNT = 0, 1, 2, 3
 
@@ -225,7 +226,7 @@ class Wildfire:
         burning = self.burning(t)
         reach = int(np.ceil(_number("fire.cluster_gap", gap, 0) / self.cell))
         joined = ndimage.binary_dilation(burning, np.ones((3, 3)), iterations=reach // 2) if reach > 1 else burning
-        labels, n = ndimage.label(joined, structure=np.ones((3, 3)))
+        labels, n = components(joined)
         labels = np.where(burning, labels, 0)
         present = np.unique(labels[labels > 0])  # dilation can merge, never split: relabel 1..n
         lookup = np.zeros(labels.max() + 1, int)

@@ -14,9 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
-from scipy.spatial import cKDTree
+from scipy.spatial import KDTree
 
 from bmo3d.errors import BmoInputError
+from bmo3d.fields._components import components
 from bmo3d.fields._polygons import cluster_agents
 from bmo3d.fields.base import Field
 from bmo3d.fields.fire import BURNING, BURNT, Wildfire, _number
@@ -158,7 +159,7 @@ def time_to_detection(field: FireHeatField, times, positions, radius: float) -> 
     r, c = fire.ignition_cells.T
     for k, t in enumerate(times):  # over time steps; everything inside is vectorised
         state = fire.state(t)
-        scar, _ = ndimage.label((state == BURNING) | (state == BURNT), structure=np.ones((3, 3)))
+        scar, _ = components((state == BURNING) | (state == BURNT))
         labels, n = fire.clusters(t, field.cluster_gap)
         if n == 0:
             continue
@@ -186,5 +187,5 @@ def false_detections(
     if len(rows) == 0:
         return len(groups)
     cells = field.fire.cell_centres(rows, cols) + field.survey_altitude * field._drift  # (M, 2)
-    d = cKDTree(cells).query(centres)[0]
+    d = KDTree(cells).query(centres)[0]
     return int((d > radius).sum())

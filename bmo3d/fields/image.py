@@ -33,6 +33,7 @@ import numpy as np
 from scipy import ndimage
 
 from bmo3d.errors import BmoInputError
+from bmo3d.fields._components import components
 from bmo3d.fields.base import Field
 
 
@@ -84,16 +85,16 @@ def normalise_sea_image(image: np.ndarray, resolution: float, cfg: SeaNormalisat
     if cfg.smooth_px > 0:
         img = ndimage.gaussian_filter(img, cfg.smooth_px, mode="nearest")
     side = max(3, int(round(cfg.background_m / resolution)) | 1)
-    residual = ndimage.white_tophat(img, size=(side, side), mode="nearest")
+    residual = np.asarray(ndimage.white_tophat(img, size=(side, side), mode="nearest"))  # typed as maybe None
     mad = np.median(np.abs(residual - np.median(residual)))
     scale = cfg.plateau_sigmas * max(1.4826 * mad, 1e-6)
     out = np.clip(residual / scale, 0.0, 1.0) ** cfg.power
     if cfg.basin_m > 0:
-        labels, n = ndimage.label(out >= 0.5, structure=np.ones((3, 3)))
+        labels, n = components(out >= 0.5)
         area = np.bincount(labels.ravel(), minlength=n + 1) * resolution**2
         big = (area >= cfg.min_area)[labels] & (labels > 0)
         if big.any():
-            d = ndimage.distance_transform_edt(~big) * resolution
+            d = np.asarray(ndimage.distance_transform_edt(~big)) * resolution  # typed as maybe a tuple
             out = np.maximum(out, cfg.basin_level * np.exp(-d / cfg.basin_m) * (~big))
     return out
 
