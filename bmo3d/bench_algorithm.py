@@ -91,13 +91,13 @@ def loop_ratio(n: int = 200, dim: int = 3, seed: int = 0) -> dict:
     """Plain-loop and vectorised time of the same iteration, side by side; also checks they agree."""
     uv, f, x = _state(n, dim, seed)
     t0 = time.perf_counter()
-    _, m_loop, x_loop = iteration_loop(uv, f, x, 0.3, 25.0, 0.005)
+    _, m_loop, _ = iteration_loop(uv, f, x, 0.3, 25.0, 0.005)
     loop_s = time.perf_counter() - t0
-    vectorised_iteration(uv, f, x)  # warm-up
+    _, m_vec, _ = vectorised_iteration(uv, f, x)  # warm-up; the same l-mates every call
     vec = []
     for _ in range(20):
         t0 = time.perf_counter()
-        _, m_vec, x_vec = vectorised_iteration(uv, f, x)
+        vectorised_iteration(uv, f, x)
         vec.append(time.perf_counter() - t0)
     vec_s = float(np.median(vec))
     return {

@@ -12,10 +12,11 @@ and iteration) and is scored by the CEC niching competition's peak ratio
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import minimize_scalar
+from scipy.optimize import fminbound
 
 from bmo3d import scoring
 from bmo3d.fields.base import Field
@@ -62,16 +63,13 @@ class _OneD(Field):
         i = np.flatnonzero((g[1:-1] > g[:-2]) & (g[1:-1] >= g[2:])) + 1
         h = x[1] - x[0]
         self._peaks = np.array(
-            [
-                minimize_scalar(
-                    lambda v: -self._f(np.array([v]))[0],
-                    bounds=(x[k] - h, x[k] + h),
-                    method="bounded",
-                    options={"xatol": 1e-13},
-                ).x
-                for k in i
-            ]
+            [fminbound(lambda v: -self._f(np.array([v]))[0], x[k] - h, x[k] + h, xtol=1e-13, disp=0) for k in i]
         )[:, None]
+
+    @staticmethod
+    def _f(x: np.ndarray) -> np.ndarray:
+        """The function at the abscissae ``x`` (each subclass defines it)."""
+        raise NotImplementedError
 
     def value(self, points, t=0.0):
         return self._f(self._points(points)[:, 0])
@@ -109,7 +107,7 @@ class Case:
     the peak radius of the peak ratio and the variant's niche radius (``None``: its default)."""
 
     name: str
-    make: object
+    make: Callable[[], Field]
     agents: int
     budget: int
     step_size: float
@@ -133,6 +131,14 @@ def cases() -> list[Case]:
     ]
 
 
+def _known_peaks(field: Field, t: float = 0.0) -> np.ndarray:
+    """The peaks the peak ratio scores against: every function of the table lists them."""
+    peaks = field.peaks(t)
+    if peaks is None:
+        raise ValueError(f"{field.name}: the field lists no peaks to score against")
+    return peaks
+
+
 def run_case(case: Case, algorithm: str, seed: int, field=None, bmo: BMOConfig | None = None) -> dict:
     """One run: ``algorithm`` (``paper``, ``niching`` or ``gso``) on ``case`` with ``seed``; the peak
     ratio at every accuracy, the readings spent and the peaks the field lists."""
@@ -148,7 +154,7 @@ def run_case(case: Case, algorithm: str, seed: int, field=None, bmo: BMOConfig |
             cfg = replace(cfg, niche_radius=case.niche_radius)
         swarm = make_swarm("bmo", field, case.agents, bmo=cfg, seed=seed)
     swarm.run(case.iterations)
-    peaks = field.peaks(swarm.t)
+    peaks = _known_peaks(field, swarm.t)
     fit = field.value(swarm.positions, swarm.t)
     ratio = scoring.peak_ratio(swarm.positions, fit, peaks, field.value(peaks, swarm.t), case.radius)
     return {"peak_ratio": ratio, "evaluations": case.agents * (case.iterations + 1)}
@@ -173,7 +179,7 @@ def bench_coverage(seeds: int = 5, quick: bool = False, algorithms=ALGORITHMS) -
                 {
                     "function": case.name,
                     "algorithm": alg,
-                    "peaks": int(len(field.peaks())),
+                    "peaks": len(_known_peaks(field)),
                     "agents": case.agents,
                     "evaluations": runs[0]["evaluations"],
                     "seeds": seeds,
@@ -213,7 +219,7 @@ def main(argv=None) -> int:
     import argparse
     import json
 
-    p = argparse.ArgumentParser(prog="python -m bmo3d.bench_coverage", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m bmo3d.bench_coverage", description=(__doc__ or "").partition("\n")[0])
     p.add_argument("--quick", action="store_true", help="2 seeds, a tenth of the budget (a smoke test)")
     p.add_argument("--seeds", type=int, default=5, help="seeds per function and algorithm (default 5)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

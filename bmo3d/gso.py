@@ -189,7 +189,7 @@ class GSOSwarm(IterativeSwarm):
         self.ranges = np.full(n, r_d0)  # (N,) decision ranges
         self.iteration = 0
         self.history = History() if record else None
-        if record:
+        if self.history is not None:
             self.history.positions.append(self.positions.copy())
 
     @property

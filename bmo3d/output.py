@@ -38,7 +38,7 @@ def write_run(sim, summary: dict, out: Path) -> list[Path]:
     if recs and recs[0].sources is not None:
         arrays["sources"] = np.array([r.sources for r in recs])
     path = out / "trajectories.npz"
-    np.savez_compressed(path, **arrays)
+    np.savez_compressed(path, allow_pickle=False, **arrays)  # numeric arrays only: no pickles
     written.append(path)
     path = out / "metrics.json"
     path.write_text(json.dumps(summary, indent=2) + "\n")

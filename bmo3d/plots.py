@@ -105,7 +105,7 @@ def _draw_panel(ax, field, traj, t, lo, hi, peaks, circles, resolution, tail=Tru
     ink = "white" if field is not None else "0.35"  # paths show on the contours, or on white paper
     if tail and traj.shape[0] > 1:
         segs = np.transpose(traj, (1, 0, 2))  # (N, T, 2)
-        ax.add_collection(LineCollection(segs, colors=ink, linewidths=0.6, alpha=0.7))
+        ax.add_collection(LineCollection(list(segs), colors=ink, linewidths=0.6, alpha=0.7))
         ax.scatter(traj[0, :, 0], traj[0, :, 1], s=6, c=ink, edgecolors="none", label="start")
     size = 30 if n <= 200 else 10
     ax.scatter(
@@ -194,7 +194,7 @@ def plot_uv_convergence(history, path, *, ylabel: str = "UV", title=None) -> Pat
     it = np.arange(1, uv.shape[0] + 1)
     segs = np.stack([np.broadcast_to(it, uv.T.shape), uv.T], axis=2)  # (N, T, 2)
     colours = colormaps[CMAP](np.linspace(0.0, 1.0, uv.shape[1]))
-    ax.add_collection(LineCollection(segs, colors=colours, linewidths=0.8))
+    ax.add_collection(LineCollection(list(segs), colors=colours, linewidths=0.8))
     ax.set_xlim(it[0], max(it[-1], it[0] + 1))
     lo, hi = float(uv.min()), float(uv.max())
     pad = 0.05 * (hi - lo) if hi > lo else 1.0
@@ -213,7 +213,10 @@ def plot_field_3d(field, path, *, t: float = 0.0, bounds=None, resolution: int =
         raise BmoInputError(f"{field.name}: the field has no bounds; give bounds")
     lo, hi = (np.asarray(b, dtype=float)[:2] for b in bounds)
     gx, gy, z = _field_grid(field, lo, hi, t, resolution)
+    from mpl_toolkits.mplot3d import Axes3D
+
     fig, (ax,) = _figure(height=4.0, projection="3d")
+    assert isinstance(ax, Axes3D)  # add_subplot is typed as returning a 2-D Axes
     ax.plot_surface(gx, gy, z, cmap=CMAP, linewidth=0, antialiased=False, rstride=1, cstride=1)
     ax.set_xlabel("x")
     ax.set_ylabel("y")

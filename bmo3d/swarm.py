@@ -120,7 +120,7 @@ class Swarm(IterativeSwarm):
         self.lmates = np.arange(n)  # (N,)
         self.iteration = 0
         self.history = History() if record else None
-        if record:
+        if self.history is not None:
             self.history.positions.append(self.positions.copy())
 
     @property

@@ -80,7 +80,7 @@ def min_area_rect(points: np.ndarray, pad: float = 0.0) -> RotatedBox:
     grown by ``pad`` on each of its sides. Heading is along the longer side, in [0, pi)."""
     hull = convex_hull(points)
     if len(hull) == 1:
-        return RotatedBox(*hull[0], 2 * pad, 2 * pad, 0.0)
+        return RotatedBox(hull[0, 0], hull[0, 1], 2 * pad, 2 * pad, 0.0)
     if len(hull) == 2:
         d = hull[1] - hull[0]
         c = hull.mean(axis=0)

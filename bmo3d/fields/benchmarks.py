@@ -90,12 +90,15 @@ class Rastrigin(Field):
         return self._peaks.copy()
 
 
+_SCHWEFEL_BOUNDS = (np.array([-50.0, 50.0]), np.array([500.0, 500.0]))
+
+
 class Schwefel(Field):
     """``sum_d x_d sin(sqrt|x_d|)`` maximised on ``[-50, 500] x [50, 500]``: 15 peaks."""
 
     dim = 2
     name = "schwefel"
-    bounds = (np.array([-50.0, 50.0]), np.array([500.0, 500.0]))
+    bounds = _SCHWEFEL_BOUNDS
 
     def __init__(self):
         def d1(x):
@@ -106,7 +109,7 @@ class Schwefel(Field):
             h = 1e-4
             return (d1(x + h) - d1(x - h)) / (2 * h)
 
-        lo, hi = self.bounds
+        lo, hi = _SCHWEFEL_BOUNDS
         self._peaks = _grid_peaks([_axis_maxima(d1, d2, lo[d], hi[d]) for d in range(2)])
 
     def value(self, points, t=0.0):

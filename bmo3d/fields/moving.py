@@ -38,4 +38,4 @@ class MovingField(Field):
 
 def shifting_three_peaks(k: float = 0.002) -> MovingField:
     """The paper's moving 3-peaks: every peak shifts along +x by ``k`` per unit time."""
-    return MovingField(ThreePeaks(), Drift(start=[0.0, 0.0], velocity=[k, 0.0]))
+    return MovingField(ThreePeaks(), Drift(start=np.array([0.0, 0.0]), velocity=np.array([k, 0.0])))

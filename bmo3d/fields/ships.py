@@ -106,8 +106,9 @@ def _place_ships(cfg: SceneConfig, rng: np.random.Generator) -> list[RotatedBox]
     return ships
 
 
-def _box_mask(box: RotatedBox, xy: np.ndarray, res: float) -> np.ndarray:
-    """Anti-aliased coverage (H, W) in [0, 1] of ``box`` over pixels whose centres are ``xy`` (H, W, 2)."""
+def _box_mask(box: RotatedBox, xy: np.ndarray, res: float) -> tuple[np.ndarray, np.ndarray]:
+    """Anti-aliased coverage (H, W) in [0, 1] of ``box`` over pixels whose centres are ``xy`` (H, W, 2),
+    and each pixel's coordinate along the box's heading (H, W)."""
     d = xy - np.array([box.cx, box.cy])
     u = d[..., 0] * np.cos(box.heading) + d[..., 1] * np.sin(box.heading)
     v = -d[..., 0] * np.sin(box.heading) + d[..., 1] * np.cos(box.heading)

@@ -119,7 +119,7 @@ def format_table(result: dict) -> str:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").partition("\n")[0])
     parser.add_argument("--seeds", type=int, default=10, help="seeds 0..SEEDS-1 (10)")
     parser.add_argument("--iterations", type=int, default=500)
     parser.add_argument("--first-seed", type=int, default=0)

@@ -12,6 +12,7 @@ process's history); ``fresh=False`` reuses workers, which is faster for runs of 
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 from collections import deque
@@ -54,9 +55,9 @@ class _Worker:
         self.proc = ctx.Process(target=_worker_main, args=(child, fn), daemon=True)
         self.proc.start()
         child.close()
-        self.task = None
+        self.task: dict | None = None
 
-    def give(self, task) -> None:
+    def give(self, task: dict) -> None:
         self.task = task
         self.conn.send(task)
 
@@ -97,6 +98,7 @@ def run_local(tasks: list[dict], workers: int, fn=execute, fresh: bool = True):
                 if w.conn not in ready and w.proc.sentinel not in ready:
                     continue
                 task = w.task
+                assert task is not None  # busy workers hold a task
                 try:
                     record = w.conn.recv() if w.conn.poll() else None
                 except (EOFError, OSError):
@@ -168,13 +170,13 @@ def run_ray(tasks: list[dict], workers: int, address: str | None = None, fn=exec
     if not ray.is_initialized():
         try:
             if address:
-                ray.init(address=address, runtime_env=runtime_env, log_to_driver=False, logging_level="ERROR")
+                ray.init(address=address, runtime_env=runtime_env, log_to_driver=False, logging_level=logging.ERROR)
             else:
                 _init_local_ray(
                     ray,
                     num_cpus=workers,
                     log_to_driver=False,
-                    logging_level="ERROR",
+                    logging_level=logging.ERROR,
                     object_store_memory=128 * 1024**2,
                     runtime_env=runtime_env,
                 )

@@ -97,7 +97,8 @@ def _plot(rows, grid, metric) -> bytes:
     keys = list(grid)
     fig, axes = plt.subplots(1, max(1, len(keys)), figsize=(4.2 * max(1, len(keys)), 3.1), squeeze=False)
     if not keys:  # seeds only: one bar per seed and the mean
-        ok = [(r["seed"], _num(r.get(metric))) for r in rows if r["status"] == "ok" and _num(r.get(metric)) is not None]
+        read = [(r["seed"], _num(r.get(metric))) for r in rows if r["status"] == "ok"]
+        ok = [(s, v) for s, v in read if v is not None]
         ax = axes[0][0]
         if ok:
             ax.bar([s for s, _ in ok], [v for _, v in ok], color="tab:blue", alpha=0.7)
@@ -170,7 +171,7 @@ def report_data(folder: str | Path, metrics: list[str] | None = None) -> dict:
     if unknown:
         raise BmoInputError(f"--metrics {unknown[0]}: not a column of {folder}; columns: {', '.join(columns)}")
     failed = [{"run_key": r["run_key"], "error": r["error"]} for r in rows if r["status"] != "ok"]
-    codes = sorted({r.get("code") for r in rows if r.get("code")})
+    codes = sorted({code for r in rows if (code := r.get("code"))})
     return {
         "folder": str(folder),
         "spec": info["spec"],
