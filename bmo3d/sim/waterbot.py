@@ -76,8 +76,14 @@ def waterline_z(p: WaterbotParams, mass: float) -> float:
     need = mass / p.rho  # m^3 of displaced water
     if need >= np.pi * p.pipe_radius**2 * lengths.sum():
         raise ValueError(f"a {mass} kg waterbot sinks: the pipes displace too little water")
-    h = brentq(lambda h: segment_area(p.pipe_radius, h) * lengths.sum() - need, 0.0, 2.0 * p.pipe_radius, xtol=1e-14)
-    return p.water_z + p.pipe_radius - h
+    h, _ = brentq(
+        lambda h: segment_area(p.pipe_radius, h) * lengths.sum() - need,
+        0.0,
+        2.0 * p.pipe_radius,
+        xtol=1e-14,
+        full_output=True,
+    )
+    return p.water_z + p.pipe_radius - float(h)
 
 
 def hydro_wrench_w(
