@@ -142,6 +142,25 @@ def test_a_mission_with_the_variant_loads_and_runs():
     assert mission_from_dict is not None
 
 
+@pytest.mark.slow
+def test_red_and_blue_lamps_both_found_with_no_contact():
+    # seeds 2 and 4 lost a lamp before probers reported their homes (seeds 0-4 all find both now)
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(2) as pool:
+        runs = list(pool.map(_red_blue_summary, (2, 4)))
+    for s in runs:
+        assert all(src["detected"] for src in s["sources"]), (s["seed"], [x["robots_within"] for x in s["sources"]])
+        assert s["collisions"] == 0, (s["seed"], s["collisions"])
+
+
+def _red_blue_summary(seed):
+    from bmo3d.mission import load_mission
+    from bmo3d.mission_run import run_mission
+
+    return run_mission(load_mission("bflybot_red_blue"), seed=seed).summary()
+
+
 @pytest.mark.parametrize(
     "kw, key",
     [
