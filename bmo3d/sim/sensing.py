@@ -66,7 +66,7 @@ def line_of_sight(model, data, sensors_w: np.ndarray, targets_w: np.ndarray, exc
         for k in range(p):
             vec = targets_w[k] - sensors_w[i]
             dist = float(np.linalg.norm(vec))
-            hit = mujoco.mj_ray(model, data, sensors_w[i], vec / dist, groups, 0, int(exclude_bodies[i]), geomid)
+            hit = mujoco.mj_ray(model, data, sensors_w[i], vec / dist, groups, False, int(exclude_bodies[i]), geomid)
             out[i, k] = hit < 0 or hit >= dist
     return out
 
