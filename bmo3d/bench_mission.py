@@ -17,8 +17,11 @@ def mission_rate(
     (``cpu_s``: this process's CPU time, which other processes on the machine disturb far less)."""
     from bmo3d.mission import load_mission
     from bmo3d.mission_run import Simulation
+    from bmo3d.sim.world import World
 
     sim = Simulation(load_mission(mission, [f"vehicles.count={n}", f"iterations={iterations}"]), seed=seed)
+    if not isinstance(sim.world, World):
+        raise ValueError(f"{mission}: point agents have no safety layer; bench a mission with physics")
     sim.world.safety = safety
     t_sim, t0, c0 = sim.time, time.perf_counter(), time.process_time()
     while not sim.done:
