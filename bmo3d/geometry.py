@@ -44,6 +44,8 @@ class Box:
 
     def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``n`` points uniformly in the box, ``(n, D)``."""
+        if not (np.isfinite(self.lo).all() and np.isfinite(self.hi).all()):
+            raise BmoInputError(f"bounds: sampling needs finite bounds, got lo={self.lo}, hi={self.hi}")
         return rng.uniform(self.lo, self.hi, size=(n, self.dim))
 
     def contain(self, points: np.ndarray) -> np.ndarray:

@@ -75,8 +75,9 @@ class NichingState(PlanState):
 
 def extent(space) -> float:
     """A length scale of the space: the largest side of a box, a disc's diameter, half a great circle."""
-    if hasattr(space, "lo"):
-        return float(np.max(space.hi - space.lo))
+    if hasattr(space, "lo"):  # the bounded sides (a flying swarm's height is not bounded)
+        span = space.hi - space.lo
+        return float(np.max(span[np.isfinite(span)], initial=0.0))
     if hasattr(space, "center"):
         return 2.0 * float(space.radius)
     return float(np.pi * space.radius)
@@ -86,8 +87,14 @@ def niche_radius(cfg, space) -> float:
     return cfg.niche_radius if cfg.niche_radius is not None else cfg.niche_fraction * extent(space)
 
 
-def _sample(space, rng: np.random.Generator, k: int) -> np.ndarray:
-    """``k`` points uniformly in the space (a disc: uniform in its area)."""
+def _sample(space, rng: np.random.Generator, k: int, positions: np.ndarray) -> np.ndarray:
+    """``k`` points uniformly in the space (a disc: uniform in its area); a box's unbounded axes
+    (the height a swarm flies at) are sampled where the swarm is."""
+    if hasattr(space, "lo"):
+        p = np.asarray(positions, dtype=float)
+        lo = np.where(np.isfinite(space.lo), space.lo, p.min(axis=0))
+        hi = np.where(np.isfinite(space.hi), space.hi, p.max(axis=0))
+        return rng.uniform(lo, hi, size=(k, len(lo)))
     if hasattr(space, "sample"):
         return space.sample(k, rng)
     r = space.radius * np.sqrt(rng.random(k))
@@ -203,7 +210,7 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio, radio_posit
         release = alive & in_niche & ~marked & (better_near.sum(axis=1) >= cfg.quota)
         if release.any():
             k = RELEASE_CANDIDATES
-            cand = _sample(space, rng, n * k).reshape(n, k, -1)  # (N, K, D)
+            cand = _sample(space, rng, n * k, positions).reshape(n, k, -1)  # (N, K, D)
             marks_known = np.where(heard & rx_mark[None, :], True, False)
             far = np.empty((n, k))
             for_rows = np.flatnonzero(release)

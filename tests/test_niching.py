@@ -142,6 +142,25 @@ def test_a_mission_with_the_variant_loads_and_runs():
     assert mission_from_dict is not None
 
 
+def test_flying_swarms_release_bflies_in_a_box_unbounded_in_height():
+    """Quadrotors plan in a box unbounded in z: extra Bflies released from a crowded niche go to
+    unexplored x, y (was a traceback from sampling an infinite box); the mission flies them at its altitude."""
+    from bmo3d.geometry import Box
+    from bmo3d.niching import extent
+
+    space = Box([0.0, 0.0, -np.inf], [100.0, 60.0, np.inf])
+    assert extent(space) == 100.0
+    cfg = BMOConfig(step_size=2.0, variant="niching", niche_radius=20.0, quota=1)
+    rng = np.random.default_rng(0)
+    pos = np.column_stack([rng.normal(10.0, 1.0, (12, 2)), np.full(12, 10.0)])  # all in one niche, z = 10
+    state = PlanState.initial(len(pos), 3, cfg)
+    for _ in range(40):
+        plan = iterate(cfg, space, state, pos, -np.linalg.norm(pos[:, :2] - 10.0, axis=1))  # one peak at (10, 10)
+        state, pos = plan.state, plan.targets
+        assert np.isfinite(pos).all() and np.all((pos[:, :2] >= 0.0) & (pos[:, :2] <= [100.0, 60.0]))
+    assert pos[:, 0].max() > 30.0  # some were released away from the crowded niche
+
+
 @pytest.mark.slow
 def test_red_and_blue_lamps_both_found_with_no_contact():
     # seeds 2 and 4 lost a lamp before probers reported their homes (seeds 0-4 all find both now)
