@@ -286,7 +286,7 @@ def barrier_filter(
     else:
         moving = active & (np.einsum("ij,ij->i", v_nom, v_nom) >= cfg.rest_speed**2)
         u0 = np.where(moving[:, None], v_nom, drift)
-        tree = KDTree(pos) if n >= 2 else None
+        tree = KDTree(pos, leafsize=16) if n >= 2 else None  # cKDTree's leaf size: its pair order
         min_d = float(tree.query(pos, k=2)[0][:, 1].min()) if tree is not None else np.inf
     # the pairs that can break: closing at most at twice the fastest of the nominal speeds and the box
     speed = max(float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))

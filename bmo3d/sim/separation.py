@@ -12,7 +12,7 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
+from scipy.spatial import KDTree
 
 _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
 
@@ -20,7 +20,7 @@ _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
 def _close_pairs(x: np.ndarray, r: float) -> np.ndarray:
     if len(x) < 2:
         return np.zeros((0, 2), dtype=int)
-    return cKDTree(x).query_pairs(r, output_type="ndarray")
+    return KDTree(x, leafsize=16).query_pairs(r, output_type="ndarray")  # cKDTree's leaf size: its pair order
 
 
 def _unit_diff(a: np.ndarray, b: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -187,7 +187,9 @@ class ContactFilter:
     def begin(self, data) -> None:
         """Call at the start of a batch of steps: a state changed from outside since :meth:`end`
         (robots moved or given velocities by hand) refreshes the filter at the next step."""
-        if self._qpos is None or not (np.array_equal(self._qpos, data.qpos) and np.array_equal(self._qvel, data.qvel)):
+        if self._qpos is None or self._qvel is None:
+            self._countdown = 0
+        elif not (np.array_equal(self._qpos, data.qpos) and np.array_equal(self._qvel, data.qvel)):
             self._countdown = 0
 
     def end(self, data) -> None:
