@@ -20,9 +20,9 @@ class SafetySpec:
 
     ``min_separation``: the default safety radius, the smallest centre distance kept (m): about two
     vehicle spans for an X500 (0.75 m) and a waterbot (0.6 m); for Bflybots, twice the 0.106 m disc
-    about the footprint's centre that holds the whole robot (wheels included), plus 8 mm, with the
-    filter at 125 Hz so that the wheel servos' lag stays inside that (at 25 Hz, one run of fifty
-    had a contact).
+    about the footprint's centre that holds the whole robot (wheels included), plus 18 mm for the
+    wheel servos' lag, with the filter at 125 Hz (0.22 m left one contact in thirty lamp-mission
+    runs, the closest 0.19 m; at 25 Hz one run of fifty had a contact).
     ``gamma``: how fast a pair may close in on it (1/s), low enough that the vehicle brakes in time.
     ``every``: physics steps per filter update (the control period over which a command is held).
     """
@@ -125,7 +125,7 @@ KINDS: dict[str, Kind] = {
             driver="bmo3d.sim.bflybot:BflybotDriver",
             dt=0.004,
             integrator="IMPLICITFAST",
-            safety=SafetySpec(0.22, gamma=1.0, every=2),  # 125 Hz: the wheel servos lag
+            safety=SafetySpec(0.23, gamma=1.0, every=2),  # 125 Hz: the wheel servos lag
             planar=True,
             flies=False,
             hover_altitude=None,
