@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _ports import free_udp_base
 
 from bmo3d.mavlink import Emulator, EmulatorConfig, Endpoint, Mode, WorldBackend
 from bmo3d.mavlink.bridge import BridgeOptions
@@ -58,9 +59,8 @@ def mission(tmp_path):
 
 class Sim:
     def __init__(self, mission):
-        _PORT[0] += 10
-        self.port = _PORT[0]
         self.world = mission_world(mission)
+        self.port = free_udp_base(_PORT, self.world.n, 10)
         self.em = Emulator(WorldBackend(self.world), EmulatorConfig(base_port=self.port), field=mission_field(mission))
         self.stop = threading.Event()
         self.th = threading.Thread(target=self.em.run, kwargs={"stop": self.stop, "duration": 120.0}, daemon=True)
@@ -153,7 +153,7 @@ def test_two_processes_sim_and_bridge_fly_the_swarm(tmp_path):
     path = tmp_path / "quad3.toml"
     path.write_text(MISSION)
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
-    port = 19500
+    port = free_udp_base(_PORT, 3, 10)  # the mission's three vehicles
     cmd = [sys.executable, "-m", "bmo3d"]
     sim = subprocess.Popen(
         cmd + ["sim", str(path), "--mavlink", "--base-port", str(port), "--duration", "80"],
