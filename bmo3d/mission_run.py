@@ -97,11 +97,11 @@ class Simulation:
         if peaks is None:
             return []
         cfgs = getattr(self.field, "source_cfgs", None)
-        centres_at = getattr(self.field, "centres", None)  # fixed markers of a field whose peaks come and go
-        centres = centres_at(t) if centres_at is not None else peaks
+        centers_at = getattr(self.field, "centers", None)  # fixed markers of a field whose peaks come and go
+        centers = centers_at(t) if centers_at is not None else peaks
         out = []
         size = 0.04 * float(max(self.mission.arena.size))
-        for k, c in enumerate(np.atleast_2d(centres)):
+        for k, c in enumerate(np.atleast_2d(centers)):
             p = np.zeros(3)
             p[: min(3, len(c))] = c[:3]
             rgba = cfgs[k].rgba if cfgs else (1.0, 0.85, 0.2, 1.0)

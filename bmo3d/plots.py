@@ -121,10 +121,10 @@ def _draw_panel(ax, field, traj, t, lo, hi, peaks, circles, resolution, tail=Tru
     if peaks is not None and np.size(peaks):
         pk = np.asarray(peaks, dtype=float).reshape(-1, np.shape(peaks)[-1])[:, :2]
         ax.scatter(pk[:, 0], pk[:, 1], marker="x", s=50, c="yellow", linewidths=1.5, label="peaks", zorder=4)
-    for centre, radius in circles:
+    for center, radius in circles:
         ax.add_patch(
             Circle(
-                tuple(np.asarray(centre, dtype=float)[:2]),
+                tuple(np.asarray(center, dtype=float)[:2]),
                 float(radius),
                 fill=False,
                 edgecolor="orange",
@@ -193,8 +193,8 @@ def plot_uv_convergence(history, path, *, ylabel: str = "UV", title=None) -> Pat
     fig, (ax,) = _figure(height=3.5)
     it = np.arange(1, uv.shape[0] + 1)
     segs = np.stack([np.broadcast_to(it, uv.T.shape), uv.T], axis=2)  # (N, T, 2)
-    colours = colormaps[CMAP](np.linspace(0.0, 1.0, uv.shape[1]))
-    ax.add_collection(LineCollection(list(segs), colors=colours, linewidths=0.8))
+    colors = colormaps[CMAP](np.linspace(0.0, 1.0, uv.shape[1]))
+    ax.add_collection(LineCollection(list(segs), colors=colors, linewidths=0.8))
     ax.set_xlim(it[0], max(it[-1], it[0] + 1))
     lo, hi = float(uv.min()), float(uv.max())
     pad = 0.05 * (hi - lo) if hi > lo else 1.0

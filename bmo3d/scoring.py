@@ -128,8 +128,8 @@ def clusters(positions, link_radius: float, min_size: int = 1):
     remap = np.full(len(sizes), -1)
     remap[keep] = np.arange(len(keep))
     labels = remap[raw]
-    centres = np.array([x[labels == k].mean(axis=0) for k in range(len(keep))]).reshape(-1, x.shape[1])
-    return labels, centres, sizes[keep]
+    centers = np.array([x[labels == k].mean(axis=0) for k in range(len(keep))]).reshape(-1, x.shape[1])
+    return labels, centers, sizes[keep]
 
 
 #: The accuracies of the CEC niching competition's peak ratio.

@@ -31,7 +31,7 @@ class BlinkingLamps(Field):
     def value(self, points, t=0.0):
         phase = 2 * np.pi * t / self.period_s
         gains = 0.65 + 0.35 * np.array([np.cos(phase), -np.cos(phase)])
-        c = self.lamps.centres(t)
+        c = self.lamps.centers(t)
         p = np.asarray(points, dtype=float)[:, :2]
         h = c[None, :, 2]
         d = np.sqrt(np.sum((p[:, None, :] - c[None, :, :2]) ** 2, axis=2) + h**2)

@@ -20,7 +20,7 @@ def _grid(lo, hi, h):
     return np.column_stack([gx.ravel(), gy.ravel()]), h * h
 
 
-def test_centre_follows_the_current():
+def test_center_follows_the_current():
     f = _field()
     for t in [0.0, 100.0, 600.0]:
         assert np.allclose(f.peaks(t), [[0.3 * t, -0.1 * t], [80 + 0.3 * t, 20 - 0.1 * t]])

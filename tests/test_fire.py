@@ -87,7 +87,7 @@ def test_heat_maximum_lies_over_active_fire():
     v = field.value(pts, t)
     best = pts[np.argmax(v), :2]
     rows, cols = np.nonzero(fire.burning(t))
-    cells = fire.cell_centres(rows, cols)
+    cells = fire.cell_centers(rows, cols)
     assert np.linalg.norm(cells - best, axis=1).min() <= 15.0
     assert v.max() > 1.0 and field.value([[5.0, 5.0, 0.0]], t)[0] < 1e-3
     # Heat falls with height and the plume leans downwind (+y here).

@@ -146,10 +146,10 @@ def _converge(kind: str, safety: bool, n: int = 12, rounds: int = 3) -> tuple[in
     if kind == "quadrotor":
         world.takeoff(3.0)
         world.step(int(3.0 / world.dt))
-    centre = world.positions().mean(axis=0)
+    center = world.positions().mean(axis=0)
     for _ in range(rounds):
         p = world.positions()
-        d = centre - p
+        d = center - p
         d[:, 2] = 0.0
         world.set_targets(p + 0.6 * d)  # most of the way in at once: paths cross and crowd
         world.targets_adjusted = world.targets  # no target spreading: the safety layer alone

@@ -36,8 +36,8 @@ def test_normalisation_flattens_sea_and_clouds_and_keeps_ships():
     sc = make_sea_scene(SceneConfig(cloud_cover=0.4, cloud_opacity=0.6), seed=3)
     norm = normalise_sea_image(sc.image, sc.resolution)
     f = ImageField(sc.image, sc.resolution)
-    centres = np.array([[s.cx, s.cy] for s in sc.ships])
-    assert np.all(f.value(centres) > 0.9)  # ships: plateaus at ~1
+    centers = np.array([[s.cx, s.cy] for s in sc.ships])
+    assert np.all(f.value(centers) > 0.9)  # ships: plateaus at ~1
     ships = np.zeros(sc.image.shape, bool)
     h = sc.image.shape[0]
     rows, cols = np.mgrid[0:h, 0 : sc.image.shape[1]]

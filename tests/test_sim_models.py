@@ -31,7 +31,7 @@ def test_quadrotor_constants_match_mjcf():
 
 
 def test_scene_of_n_robots_has_prefixed_names_and_markers():
-    arena = ArenaSpec.paper(inner_centres=[(-0.5, 0.0), (0.5, 0.0)])
+    arena = ArenaSpec.paper(inner_centers=[(-0.5, 0.0), (0.5, 0.0)])
     n = 40
     pos = np.column_stack([np.arange(n) * 0.5, np.zeros(n), np.zeros(n)])
     scene = build_scene("bflybot", n, pos, np.zeros(n), arena, [SourceMarker((0, 0, 1)), SourceMarker((1, 0, 1))])

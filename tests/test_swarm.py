@@ -119,7 +119,7 @@ def test_too_few_agents_and_dimension_mismatch():
 def test_clusters_find_groups_without_knowing_peaks():
     rng = np.random.default_rng(0)
     pts = np.vstack([rng.normal([0, 0], 0.01, (20, 2)), rng.normal([1, 1], 0.01, (10, 2)), [[5.0, 5.0]]])
-    labels, centres, sizes = scoring.clusters(pts, 0.1, min_size=2)
+    labels, centers, sizes = scoring.clusters(pts, 0.1, min_size=2)
     assert sizes.tolist() == [20, 10]
-    assert centres[0] == pytest.approx([0, 0], abs=0.02)
+    assert centers[0] == pytest.approx([0, 0], abs=0.02)
     assert labels[-1] == -1

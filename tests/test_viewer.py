@@ -62,7 +62,7 @@ def test_every_geom_type_becomes_a_closed_mesh_of_the_right_size(model):
             assert np.isfinite(v).all() and v[:, 0].max() > 0
 
 
-def test_colours_follow_mujoco_material_rule(model):
+def test_colors_follow_mujoco_material_rule(model):
     rgba = [tuple(geoms.geom_rgba(model, g)) for g in range(model.ngeom)]
     assert (1, 0, 0, 1) in rgba and (0, 0, 1, 1) in rgba  # geom rgba, and a material's
 

@@ -42,20 +42,20 @@ class DriftingPatches(Field):
 
     def __init__(
         self,
-        centres,
+        centers,
         masses: ArrayLike = 1.0,
         sigma0: ArrayLike = 5.0,
         current=(0.0, 0.0),
         diffusivity: float = 0.1,
         bounds: tuple | None = None,
     ):
-        c = np.asarray(centres, dtype=float)
+        c = np.asarray(centers, dtype=float)
         if c.ndim == 1:
             c = c[None, :]
         if c.ndim != 2 or c.shape[1] != 2 or len(c) == 0 or not np.all(np.isfinite(c)):
-            raise BmoInputError(f"drift.centres: expected finite (P, 2) positions, got shape {np.shape(centres)}")
+            raise BmoInputError(f"drift.centers: expected finite (P, 2) positions, got shape {np.shape(centers)}")
         p = len(c)
-        self.centres0 = c
+        self.centers0 = c
         self.masses = _array("drift.masses", masses, (p,), positive=True)
         self.sigma0 = _array("drift.sigma0", sigma0, (p,), positive=True)
         self.current = _array("drift.current", current, (2,))
@@ -66,9 +66,9 @@ class DriftingPatches(Field):
         if bounds is not None:
             self.bounds = (np.asarray(bounds[0], float), np.asarray(bounds[1], float))
 
-    def centres(self, t: float = 0.0) -> np.ndarray:
+    def centers(self, t: float = 0.0) -> np.ndarray:
         """Patch centres (P, 2) at time ``t``."""
-        return self.centres0 + float(t) * self.current
+        return self.centers0 + float(t) * self.current
 
     def sigma(self, t: float = 0.0) -> np.ndarray:
         """Standard deviation (P,) per axis at time ``t`` (clamped at 0 variance before t = 0)."""
@@ -81,8 +81,8 @@ class DriftingPatches(Field):
     def value(self, points: np.ndarray, t: float = 0.0) -> np.ndarray:
         x = self._points(points)
         s2 = self.sigma(t) ** 2  # (P,)
-        d2 = np.sum((x[:, None, :] - self.centres(t)[None, :, :]) ** 2, axis=2)  # (N, P)
+        d2 = np.sum((x[:, None, :] - self.centers(t)[None, :, :]) ** 2, axis=2)  # (N, P)
         return np.exp(-0.5 * d2 / s2) @ (self.masses / (2 * np.pi * s2))
 
     def peaks(self, t: float = 0.0) -> np.ndarray:
-        return self.centres(t)
+        return self.centers(t)

@@ -23,7 +23,7 @@ from bmo3d.fields.motion import Circle, Drift, Linear, Static, UpDown
 
 #: Named colours: RGBA for the markers and the relative response of a CdS light-dependent resistor
 #: to a lamp of that colour (CdS peaks near 540 nm: green-yellow light reads highest).
-COLOURS = {
+COLORS = {
     "white": ((1.0, 0.95, 0.8, 1.0), 1.0),
     "yellow": ((1.0, 0.85, 0.2, 1.0), 1.0),
     "green": ((0.2, 0.9, 0.3, 1.0), 0.95),
@@ -50,14 +50,14 @@ class SourceCfg:
     def __post_init__(self):
         check(len(self.position) >= 1, "position", "a list of coordinates", self.position)
         if isinstance(self.color, str):
-            check(self.color in COLOURS, "color", f"one of {', '.join(COLOURS)} or [r, g, b, a]", self.color)
+            check(self.color in COLORS, "color", f"one of {', '.join(COLORS)} or [r, g, b, a]", self.color)
         else:
             check(len(self.color) in (3, 4), "color", "[r, g, b] or [r, g, b, a] in [0, 1]", self.color)
 
     @property
     def rgba(self) -> tuple[float, ...]:
         if isinstance(self.color, str):
-            return COLOURS[self.color][0]
+            return COLORS[self.color][0]
         c = list(self.color)
         return tuple(c + [1.0] * (4 - len(c)))
 
@@ -65,7 +65,7 @@ class SourceCfg:
     def sensor_response(self) -> float:
         if self.response is not None:
             return self.response
-        return COLOURS[self.color][1] if isinstance(self.color, str) else 1.0
+        return COLORS[self.color][1] if isinstance(self.color, str) else 1.0
 
 
 # --- motions: one typed table per ``motion.type`` (unknown keys, wrong types, ranges: one line) ----
@@ -146,8 +146,8 @@ def _motion(src: SourceCfg, where: str):
         if isinstance(cfg, CircleMotionCfg):
             if d < 2:
                 raise BmoInputError("motion.center: a circle needs a position of at least 2 values")
-            centre = full(start[:2] if cfg.center is None else cfg.center, "center")
-            return Circle(centre, cfg.radius, cfg.speed, cfg.phase)
+            center = full(start[:2] if cfg.center is None else cfg.center, "center")
+            return Circle(center, cfg.radius, cfg.speed, cfg.phase)
         if isinstance(cfg, UpDownMotionCfg):
             if cfg.axis >= d:
                 raise BmoInputError(f"motion.axis: expected 0..{d - 1} for a position of {d} values, got {cfg.axis}")
@@ -332,5 +332,5 @@ def validate_field(mission) -> Field:
 
 def source_count(field) -> int | None:
     """How many sources a field has to find (its markers), or ``None`` when it does not know."""
-    centres = field.centres(0.0) if hasattr(field, "centres") else field.peaks(0.0)
-    return None if centres is None else len(np.atleast_2d(centres)) if np.size(centres) else 0
+    centers = field.centers(0.0) if hasattr(field, "centers") else field.peaks(0.0)
+    return None if centers is None else len(np.atleast_2d(centers)) if np.size(centers) else 0

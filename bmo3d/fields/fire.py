@@ -179,7 +179,7 @@ class Wildfire:
         rc = np.floor((np.asarray(xy, float)[:, ::-1] - self.origin[::-1]) / self.cell)
         return rc.astype(int)
 
-    def cell_centres(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    def cell_centers(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """Centres (N, 2) in metres of the cells (rows, cols)."""
         return self.origin + (np.stack([cols, rows], axis=-1) + 0.5) * self.cell
 

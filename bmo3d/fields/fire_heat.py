@@ -182,10 +182,10 @@ def false_detections(
     groups = cluster_agents(positions[:, :2], radius if link is None else link, min_agents)
     if not groups:
         return 0
-    centres = np.array([positions[g, :2].mean(axis=0) for g in groups])  # (G, 2)
+    centers = np.array([positions[g, :2].mean(axis=0) for g in groups])  # (G, 2)
     rows, cols = np.nonzero(field.fire.burning(t))
     if len(rows) == 0:
         return len(groups)
-    cells = field.fire.cell_centres(rows, cols) + field.survey_altitude * field._drift  # (M, 2)
-    d = KDTree(cells).query(centres)[0]
+    cells = field.fire.cell_centers(rows, cols) + field.survey_altitude * field._drift  # (M, 2)
+    d = KDTree(cells).query(centers)[0]
     return int((d > radius).sum())

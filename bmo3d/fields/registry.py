@@ -36,12 +36,12 @@ def _gaussian(dim: int) -> Field:
     from bmo3d.fields.sources import GaussianSources
 
     # Three bumps of different heights inside [-3, 3]^D, well apart, on fixed places for any D.
-    centres = np.zeros((3, dim))
-    centres[0, 0], centres[1, 0], centres[2, 0] = -1.5, 1.5, 0.0
+    centers = np.zeros((3, dim))
+    centers[0, 0], centers[1, 0], centers[2, 0] = -1.5, 1.5, 0.0
     if dim > 1:
-        centres[:, 1] = [-1.0, -1.0, 1.5]
+        centers[:, 1] = [-1.0, -1.0, 1.5]
     bounds = (np.full(dim, -3.0), np.full(dim, 3.0))
-    return GaussianSources(centres, amplitudes=[1.0, 0.8, 0.6], widths=0.5, bounds=bounds)
+    return GaussianSources(centers, amplitudes=[1.0, 0.8, 0.6], widths=0.5, bounds=bounds)
 
 
 def _three_peaks(dim):

@@ -98,7 +98,7 @@ class SeismicField(_SphereField):
         self.width_deg = _radius("seismic.width_deg", width_deg)
         self.kappa = 1.0 / np.radians(self.width_deg) ** 2
         self.lat, self.lon, self.magnitudes, self.weights = lat, lon, mags, w
-        self._centres = latlon_to_xyz(lat, lon)  # (K, 3) unit
+        self._centers = latlon_to_xyz(lat, lon)  # (K, 3) unit
 
     @classmethod
     def from_catalog(cls, catalog: Earthquakes, **kw) -> SeismicField:
@@ -106,11 +106,11 @@ class SeismicField(_SphereField):
         return cls(catalog.latitude, catalog.longitude, catalog.magnitude, **kw)
 
     def value(self, points, t: float = 0.0) -> np.ndarray:
-        cos = np.clip(self._unit(points) @ self._centres.T, -1.0, 1.0)  # (N, K)
+        cos = np.clip(self._unit(points) @ self._centers.T, -1.0, 1.0)  # (N, K)
         return np.exp(self.kappa * (cos - 1.0)) @ self.weights
 
     def peaks(self, t: float = 0.0) -> np.ndarray:
-        return self.radius * self._centres
+        return self.radius * self._centers
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ class _MovingSources(Field):
             raise BmoInputError(f"{name}.intensity: expected numbers > 0, got {self.amplitudes.tolist()}")
         self.name = name
 
-    def centres(self, t: float = 0.0) -> np.ndarray:
+    def centers(self, t: float = 0.0) -> np.ndarray:
         """Source positions at ``t``, ``(P, D_source)``."""
         return np.stack([m.position(t) for m in self.motions])
 
@@ -37,26 +37,26 @@ class GaussianSources(_MovingSources):
     """``f(x) = sum_p a_p exp(-|x - c_p(t)|^2 / (2 s_p^2))`` in D dimensions."""
 
     def __init__(
-        self, centres=None, amplitudes: ArrayLike = 1.0, widths: ArrayLike = 1.0, *, motions=None, bounds=None
+        self, centers=None, amplitudes: ArrayLike = 1.0, widths: ArrayLike = 1.0, *, motions=None, bounds=None
     ):
         if motions is None:
-            motions = [Static(c) for c in np.atleast_2d(np.asarray(centres, dtype=float))]
+            motions = [Static(c) for c in np.atleast_2d(np.asarray(centers, dtype=float))]
         p = len(motions)
         super().__init__(motions, np.broadcast_to(amplitudes, (p,)), "gaussian")
         self.widths = np.broadcast_to(np.asarray(widths, dtype=float), (p,)).copy()
         if np.any(~(self.widths > 0)):
             raise BmoInputError(f"gaussian.width: expected numbers > 0, got {self.widths.tolist()}")
-        self.dim = self.centres(0.0).shape[1]
+        self.dim = self.centers(0.0).shape[1]
         self.bounds = bounds
 
     def value(self, points, t=0.0):
         x = self._points(points)
-        c = self.centres(t)  # (P, D)
+        c = self.centers(t)  # (P, D)
         d2 = np.sum((x[:, None, :] - c[None, :, :]) ** 2, axis=2)  # (N, P)
         return np.exp(-d2 / (2 * self.widths**2)) @ self.amplitudes
 
     def peaks(self, t=0.0):
-        return self.centres(t)
+        return self.centers(t)
 
 
 class Lamps(_MovingSources):
@@ -71,7 +71,7 @@ class Lamps(_MovingSources):
 
     def __init__(self, motions, powers, *, bounds=None, efficiency: float = 1.0 / (4 * np.pi)):
         super().__init__(motions, powers, "lamps")
-        c = self.centres(0.0)
+        c = self.centers(0.0)
         if c.shape[1] != 3:
             raise BmoInputError("lamps.position: expected [x, y, height] for every lamp")
         self.bounds = bounds
@@ -82,7 +82,7 @@ class Lamps(_MovingSources):
         x = x[None, :] if x.ndim == 1 else x
         if x.shape[1] not in (2, 3):
             raise BmoInputError(f"lamps: points must be (N, 2) or (N, 3), got {x.shape}")
-        c = self.centres(t)  # (P, 3)
+        c = self.centers(t)  # (P, 3)
         z = x[:, 2] if x.shape[1] == 3 else np.zeros(len(x))
         h = np.maximum(c[None, :, 2] - z[:, None], 1e-3)  # (N, P)
         r2 = np.sum((x[:, None, :2] - c[None, :, :2]) ** 2, axis=2)
@@ -90,4 +90,4 @@ class Lamps(_MovingSources):
         return (self.efficiency * self.amplitudes[None, :] * h / d**3).sum(axis=1)
 
     def peaks(self, t=0.0):
-        return self.centres(t)[:, :2]
+        return self.centers(t)[:, :2]

@@ -23,7 +23,7 @@ MIN_CIRCLE_RADIUS = 1e-3
 class Circle:
     """A circle drawn on the floor or water: centre (x, y) and radius in metres."""
 
-    centre: tuple[float, float]
+    center: tuple[float, float]
     radius: float
     rgba: tuple[float, float, float, float] = (0.1, 0.1, 0.1, 1.0)
 
@@ -59,16 +59,16 @@ class ArenaSpec:
     @classmethod
     def paper(
         cls,
-        inner_centres=((0.0, 0.0),),
+        inner_centers=((0.0, 0.0),),
         outer_radius: float = 1.15,
         inner_radius: float = 0.25,
-        centre=(0.0, 0.0),
+        center=(0.0, 0.0),
         size: float | None = None,
         surface: Surface = "auto",
     ) -> ArenaSpec:
         """The paper's workspace: an outer circle (115 cm radius) and 25 cm inner circles at the sources."""
-        outer = Circle(tuple(centre), outer_radius, (0.05, 0.05, 0.05, 1.0))
-        inner = tuple(Circle(tuple(c), inner_radius, (0.8, 0.1, 0.1, 1.0)) for c in inner_centres)
+        outer = Circle(tuple(center), outer_radius, (0.05, 0.05, 0.05, 1.0))
+        inner = tuple(Circle(tuple(c), inner_radius, (0.8, 0.1, 0.1, 1.0)) for c in inner_centers)
         return cls(size=size or 2.6 * outer_radius, circles=(outer, *inner), surface=surface)
 
     def surface_for(self, kind: str) -> str:
@@ -114,7 +114,7 @@ def add_arena(spec: mujoco.MjSpec, arena: ArenaSpec, kind: str) -> None:
     wb.add_light(name="sun", pos=[0.0, 0.0, 10.0], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     angles = np.linspace(0.0, 2.0 * np.pi, _SEGMENTS + 1)
     for k, circle in enumerate(arena.circles):
-        cx, cy = circle.centre
+        cx, cy = circle.center
         xs = cx + circle.radius * np.cos(angles)
         ys = cy + circle.radius * np.sin(angles)
         for s in range(_SEGMENTS):

@@ -35,7 +35,7 @@ def ldr_scan(
 
     ``sensors_w`` (N, 3) sensor positions; ``visible`` (N, P) optional line-of-sight mask.
     """
-    c = lamps.centres(t)  # (P, 3)
+    c = lamps.centers(t)  # (P, 3)
     to = c[None, :, :] - sensors_w[:, None, :]  # (N, P, 3)
     d2 = np.maximum(np.sum(to**2, axis=2), 1e-6)
     unit = to / np.sqrt(d2)[:, :, None]
@@ -94,7 +94,7 @@ class Sensors:
             if cfg.occlusion and world is not None and world.model is not None:
                 shift = np.zeros(3) if offset is None else np.asarray(offset, dtype=float)
                 visible = line_of_sight(
-                    world.model, world.data, sensors - shift, self.field.centres(t) - shift, world.robot_body_ids
+                    world.model, world.data, sensors - shift, self.field.centers(t) - shift, world.robot_body_ids
                 )
             value = ldr_scan(self.field, sensors, yaws, t, cfg.scan_steps, cfg.directional_exponent, visible)
         else:

@@ -21,10 +21,10 @@ def fit_camera(points: np.ndarray, fov: float, min_radius: float) -> tuple[np.nd
     field of view ``fov`` (rad); the fitted sphere has at least ``min_radius``."""
     p = np.asarray(points, dtype=float).reshape(-1, 3)
     lo, hi = p.min(axis=0), p.max(axis=0)
-    centre = (lo + hi) / 2
+    center = (lo + hi) / 2
     radius = max(0.5 * float(np.linalg.norm(hi - lo)), float(min_radius))
     distance = 1.1 * radius / np.sin(fov / 2)
-    return centre + distance * VIEW_DIRECTION, centre, distance / 1000.0, 10.0 * (distance + radius)
+    return center + distance * VIEW_DIRECTION, center, distance / 1000.0, 10.0 * (distance + radius)
 
 
 def frame_camera(server: viser.ViserServer, sim: SimulationView, robot_size: float) -> None:

@@ -192,8 +192,8 @@ class FieldView:
             visible=self.visible,
         )
 
-    def _draw_globe(self, t: float, centre: np.ndarray, radius: float) -> None:
-        pts = centre + radius * _fibonacci_sphere(20000)
+    def _draw_globe(self, t: float, center: np.ndarray, radius: float) -> None:
+        pts = center + radius * _fibonacci_sphere(20000)
         cols = colormap(self.field.value(pts, t))
         if isinstance(self.node, viser.PointCloudHandle):
             self.node.colors = cols

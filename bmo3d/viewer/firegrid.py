@@ -38,7 +38,7 @@ class FireGround:
         self.fire = fire
         h, w = fire.shape
         size = np.array([w, h], dtype=float) * fire.cell
-        centre = fire.origin + size / 2 - np.asarray(offset, dtype=float)[:2]
+        center = fire.origin + size / 2 - np.asarray(offset, dtype=float)[:2]
         self.step = fire.step_index(t)
         self.node = scene.add_image(
             "/field/fire",
@@ -46,7 +46,7 @@ class FireGround:
             float(size[0]),
             float(size[1]),
             format="png",
-            position=(float(centre[0]), float(centre[1]), z),
+            position=(float(center[0]), float(center[1]), z),
             cast_shadow=False,
             receive_shadow=False,
             visible=visible,

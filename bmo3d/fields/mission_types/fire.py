@@ -105,7 +105,7 @@ class FireMissionField(FireHeatField):
         super().__init__(fire, **kw)
         self.cfg = cfg
 
-    def centres(self, t: float = 0.0) -> np.ndarray:
+    def centers(self, t: float = 0.0) -> np.ndarray:
         """One marker per ignition (K, 3) on the ground: the ignition points (the runner's markers
         must keep their count, while the burning clusters of :meth:`peaks` come and go)."""
         ign = self.fire.ignitions
