@@ -2,9 +2,9 @@
 
 The public API (each name is imported on first use, so ``import bmo3d`` stays light)::
 
-    from bmo3d import BMOConfig, Swarm, load_mission, run_mission, Simulation
+    from bmo3d import BMOCfg, Swarm, load_mission, run_mission, Simulation
 
-- :class:`BMOConfig`, :class:`Swarm`: the algorithm alone on a field (``bmo3d optimize``).
+- :class:`BMOCfg`, :class:`Swarm`: the algorithm alone on a field (``bmo3d optimize``).
 - :func:`load_mission`, :class:`Mission`, :func:`run_mission`, :class:`Simulation`: missions in MuJoCo
   (``bmo3d run``); :class:`BmoInputError` is what bad input raises (its message names the key).
 - :class:`MissionPlanner`, :func:`iterate`, :func:`barrier_filter`, :class:`BarrierCfg`, :class:`Fence`:
@@ -24,7 +24,7 @@ if TYPE_CHECKING:  # what type checkers see; at run time ``__getattr__`` imports
     from bmo3d.errors import BmoInputError
     from bmo3d.mission import Mission, load_mission
     from bmo3d.mission_run import Simulation, run_mission
-    from bmo3d.planner import BMOConfig, MissionPlanner, iterate
+    from bmo3d.planner import BMOCfg, MissionPlanner, iterate
     from bmo3d.safety import BarrierCfg, Fence, barrier_filter
     from bmo3d.swarm import Swarm
 
@@ -32,7 +32,7 @@ if TYPE_CHECKING:  # what type checkers see; at run time ``__getattr__`` imports
 
 #: public name -> the module that defines it
 _EXPORTS = {
-    "BMOConfig": "bmo3d.planner",
+    "BMOCfg": "bmo3d.planner",
     "MissionPlanner": "bmo3d.planner",
     "iterate": "bmo3d.planner",
     "Swarm": "bmo3d.swarm",
@@ -47,7 +47,7 @@ _EXPORTS = {
 }
 
 __all__ = [
-    "BMOConfig",
+    "BMOCfg",
     "MissionPlanner",
     "iterate",
     "Swarm",

@@ -21,7 +21,7 @@ from scipy.optimize import fminbound
 from bmo3d import scoring
 from bmo3d.fields.base import Field
 from bmo3d.fields.registry import get_field
-from bmo3d.planner import BMOConfig
+from bmo3d.planner import BMOCfg
 
 ALGORITHMS = ("paper", "niching", "gso")
 
@@ -139,13 +139,13 @@ def _known_peaks(field: Field, t: float = 0.0) -> np.ndarray:
     return peaks
 
 
-def run_case(case: Case, algorithm: str, seed: int, field=None, bmo: BMOConfig | None = None) -> dict:
+def run_case(case: Case, algorithm: str, seed: int, field=None, bmo: BMOCfg | None = None) -> dict:
     """One run: ``algorithm`` (``paper``, ``niching`` or ``gso``) on ``case`` with ``seed``; the peak
     ratio at every accuracy, the readings spent and the peaks the field lists."""
     from bmo3d.optimize import make_swarm
 
     field = case.make() if field is None else field
-    base = BMOConfig(step_size=case.step_size) if bmo is None else bmo
+    base = BMOCfg(step_size=case.step_size) if bmo is None else bmo
     if algorithm == "gso":
         swarm = make_swarm("gso", field, case.agents, bmo=base, seed=seed)
     else:

@@ -22,7 +22,7 @@ Ranges. K&G's constants (rho 0.4, gamma 0.6, beta 0.08, n_t 5, s 0.03, l0 5) wer
 ``[-3, 3]^2``, where they used a sensor range ``r_s = 3`` and ``r_d(0) = r_s``. Here ``r_s`` defaults
 to ``range_fraction`` (0.5) of the smallest side of the box (3 on ``[-3, 3]^2``; on a sphere, of its
 diameter) and ``r_d(0)`` to ``r_s``, so the same config carries to other domains; the step ``s``
-does not scale by itself: use :meth:`GSOConfig.for_space` to scale it too (s = 0.005 x side).
+does not scale by itself: use :meth:`GSOCfg.for_space` to scale it too (s = 0.005 x side).
 Distances are Euclidean (chords on a sphere).
 """
 
@@ -41,7 +41,7 @@ from bmo3d.swarm import History, IterativeSwarm
 
 
 @dataclass(frozen=True)
-class GSOConfig:
+class GSOCfg:
     """GSO parameters; defaults are Krishnanand and Ghose's usual constants.
 
     Attributes:
@@ -102,7 +102,7 @@ class GSOConfig:
         return float(r_s), float(r_d0)
 
     @classmethod
-    def for_space(cls, space, **overrides) -> GSOConfig:
+    def for_space(cls, space, **overrides) -> GSOCfg:
         """K&G's constants with the step scaled to ``space``: ``s = 0.005 x`` its extent (0.03 on a side of 6)."""
         return replace(cls(), step_size=0.005 * _extent(space), **overrides)
 
@@ -172,7 +172,7 @@ class GSOSwarm(IterativeSwarm):
         self,
         field: Field,
         n: int,
-        config: GSOConfig | None = None,
+        config: GSOCfg | None = None,
         *,
         space=None,
         seed: int | np.random.Generator | None = 0,
@@ -180,7 +180,7 @@ class GSOSwarm(IterativeSwarm):
         record: bool = False,
         dt: float = 1.0,
     ):
-        self.config = config or GSOConfig()
+        self.config = config or GSOCfg()
         self._place(field, n, space, seed, positions, dt)
         self.r_s, r_d0 = self.config.ranges(self.space)
         self.uv = np.full(n, float(self.config.l0))  # (N,) luciferin

@@ -24,7 +24,7 @@ from bmo3d.config import MAX_DEPTH, build, check, check_budget, check_tree, num,
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.factory import FieldCfg, load_field_types, validate_field
 from bmo3d.mavlink.settings import MavlinkCfg
-from bmo3d.planner import BMOConfig
+from bmo3d.planner import BMOCfg
 
 VehicleType = Literal["bflybot", "waterbot", "quadrotor", "point"]
 
@@ -109,13 +109,13 @@ class ArenaCfg:
 
 
 @dataclass(frozen=True)
-class BMOCfg(BMOConfig):
-    """The ``[bmo]`` table: the planner's :class:`bmo3d.planner.BMOConfig` (declared there, once) plus
+class MissionBMOCfg(BMOCfg):
+    """The ``[bmo]`` table: the planner's :class:`bmo3d.planner.BMOCfg` (declared there, once) plus
     the robots' timing.
 
     ``step_size`` is in metres for robots (default the paper's 10 cm). ``move_timeout_s`` caps the
     physics time one movement may take; ``sense_time_s`` is the time of the LDR's 360-degree scan.
-    Robots share UV over their radio: its range is ``comms.range``, not ``bmo.comm_radius``.
+    Robots share UV over their radio: its range is ``comms.range``, not ``bmo.comm_range``.
     """
 
     step_size: float = 0.10
@@ -125,10 +125,10 @@ class BMOCfg(BMOConfig):
     def __post_init__(self):
         super().__post_init__()
         check(
-            self.comm_radius is None,
-            "comm_radius",
+            self.comm_range is None,
+            "comm_range",
             "no value: a mission's radio range is comms.range",
-            self.comm_radius,
+            self.comm_range,
         )
         check(self.move_timeout_s > 0, "move_timeout_s", "a number > 0", self.move_timeout_s)
         check(self.sense_time_s >= 0, "sense_time_s", "a number >= 0", self.sense_time_s)
@@ -218,7 +218,7 @@ class Mission:
     iterations: int = num(60, ge=1)
     max_time_s: float | None = num(None, gt=0)
     arena: ArenaCfg = dataclasses.field(default_factory=ArenaCfg)  # (``field`` is a key here)
-    bmo: BMOCfg = dataclasses.field(default_factory=BMOCfg)
+    bmo: MissionBMOCfg = dataclasses.field(default_factory=MissionBMOCfg)
     sensing: SensingCfg = dataclasses.field(default_factory=SensingCfg)
     comms: CommsCfg = dataclasses.field(default_factory=CommsCfg)
     faults: list[FaultCfg] = dataclasses.field(default_factory=list)

@@ -1,6 +1,6 @@
 """Niching BMO: the paper's four phases, made to hold every source it finds and look for the rest.
 
-``BMOConfig(variant="niching")`` selects it; :func:`bmo3d.planner.iterate` dispatches here in one
+``BMOCfg(variant="niching")`` selects it; :func:`bmo3d.planner.iterate` dispatches here in one
 place, so ``bmo3d optimize``, mission files (``[bmo] variant = "niching"``), the simulator and the
 bridge all run the same code. The paper's rule (``variant = "paper"``) stays the default.
 
@@ -9,7 +9,7 @@ rule (phase 2), chooses the first better Bfly in received-UV order as its l-mate
 toward it (phase 4). Three ingredients are added (docs/niching.md has the design and the evidence):
 
 1. **Niches**: a Bfly hears, for the l-mate choice, only the Bflies within ``niche_radius`` (the
-   paper's distribution restricted to that radius, as ``comm_radius`` does): sub-swarms form around
+   paper's distribution restricted to that radius, as ``comm_range`` does): sub-swarms form around
    each source and a Bfly on a lower peak is not pulled across the valley to a higher one.
 2. **Polish** (a restart with a shrinking step): a Bfly that is its own l-mate (nobody better in its
    niche) no longer stands still: it probes around the best place it has read, a (1+1) hill-climb on
@@ -25,7 +25,7 @@ Each iteration costs one field reading per Bfly, as the paper's.
 
 The state is :class:`NichingState` (a :class:`~bmo3d.planner.PlanState` with the variant's memory);
 a plain PlanState is taken as the initial one. Randomness (probe directions, release points) comes
-from a generator seeded by ``BMOConfig.niche_seed`` and the iteration count, so a run is
+from a generator seeded by ``BMOCfg.niche_seed`` and the iteration count, so a run is
 deterministic.
 """
 

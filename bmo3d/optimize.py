@@ -11,7 +11,7 @@ from bmo3d import scoring
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.registry import get_entry, get_field
 from bmo3d.geometry import Sphere
-from bmo3d.swarm import BMOConfig, Swarm
+from bmo3d.swarm import BMOCfg, Swarm
 
 if TYPE_CHECKING:
     from bmo3d.gso import GSOSwarm
@@ -25,8 +25,8 @@ class OptimizeResult:
     swarm: Swarm | GSOSwarm
 
 
-#: The BMO parameters ``optimize`` takes as keywords: the fields of the one :class:`BMOConfig`.
-BMO_KEYS = tuple(f.name for f in dataclasses.fields(BMOConfig))
+#: The BMO parameters ``optimize`` takes as keywords: the fields of the one :class:`BMOCfg`.
+BMO_KEYS = tuple(f.name for f in dataclasses.fields(BMOCfg))
 
 
 def make_swarm(
@@ -34,7 +34,7 @@ def make_swarm(
     field,
     agents: int,
     *,
-    bmo: BMOConfig,
+    bmo: BMOCfg,
     seed: int,
     space=None,
     record: bool = False,
@@ -45,10 +45,10 @@ def make_swarm(
         return Swarm(field, agents, bmo, space=space, seed=seed, record=record)
     if algorithm == "gso":
         from bmo3d.geometry import Box
-        from bmo3d.gso import GSOConfig, GSOSwarm
+        from bmo3d.gso import GSOCfg, GSOSwarm
 
         box = space if space is not None else Box(*field.bounds)
-        cfg = GSOConfig.for_space(box) if gso_step is None else GSOConfig(step_size=gso_step)
+        cfg = GSOCfg.for_space(box) if gso_step is None else GSOCfg(step_size=gso_step)
         return GSOSwarm(field, agents, cfg, space=space, seed=seed, record=record)
     raise BmoInputError(f"--algorithm: expected 'bmo' or 'gso', got {algorithm!r}")
 
@@ -64,12 +64,12 @@ def optimize(
     capture_radius: float | None = None,
     record: bool = False,
     progress=None,
-    bmo: BMOConfig | None = None,
+    bmo: BMOCfg | None = None,
     **bmo_params,
 ) -> OptimizeResult:
     """Run ``iterations`` of ``algorithm`` on the field ``field_name`` and measure the peaks captured.
 
-    The BMO parameters are ``bmo`` or keywords named as :class:`BMOConfig`'s fields (``b1=0.5``);
+    The BMO parameters are ``bmo`` or keywords named as :class:`BMOCfg`'s fields (``b1=0.5``);
     ``step_size`` defaults to the field's own. For GSO only ``step_size`` applies.
     """
     entry = get_entry(field_name)
@@ -84,7 +84,7 @@ def optimize(
     given = {k: v for k, v in bmo_params.items() if v is not None}
     gso_step = given.get("step_size")
     if bmo is None:
-        bmo = BMOConfig(**{"step_size": entry.step_size, **given})
+        bmo = BMOCfg(**{"step_size": entry.step_size, **given})
     elif given:
         bmo = dataclasses.replace(bmo, **given)
     radius = entry.capture_radius if capture_radius is None else capture_radius

@@ -9,7 +9,7 @@ robots: the BMO state and the radio that shares UV between them.
 Sharing (phase 2 and 3) is one of:
 
 - global (the paper): every Bfly hears every other;
-- within ``BMOConfig.comm_radius``: a Bfly hears the Bflies within that distance;
+- within ``BMOCfg.comm_range``: a Bfly hears the Bflies within that distance;
 - through a radio (anything with :meth:`bmo3d.sim.comms.Channel.broadcast`): two broadcast rounds,
   positions first (each robot's ``S_j`` needs its neighbours' positions), then UV, fitness and
   ``S_j``; a robot chooses only among the messages that reached it (range, loss, latency).
@@ -29,7 +29,7 @@ VARIANTS = ("paper", "niching")
 
 
 @dataclass(frozen=True)
-class BMOConfig:
+class BMOCfg:
     """BMO parameters, declared once for every caller. Defaults are those the authors' group used on
     the 3-peaks benchmark.
 
@@ -38,7 +38,7 @@ class BMOConfig:
         b2: weight of the current fitness, ``> 1`` (25).
         uv0: every Bfly's initial UV (10).
         step_size: ``Bs``, the step toward the l-mate, in field units (0.005 on ``[-3, 3]^2``).
-        comm_radius: a Bfly hears (and shares UV with) only Bflies within this distance; ``None``
+        comm_range: a Bfly hears (and shares UV with) only Bflies within this distance; ``None``
             is the paper's global communication. Robots use their radio instead (mission ``comms``).
         adaptive_step: shrink a Bfly's step when it is its own l-mate or reverses direction.
         step_shrink, step_grow: factors applied per iteration when adaptive (0.7, 1.5: tuned in
@@ -61,7 +61,7 @@ class BMOConfig:
     b2: float = 25.0
     uv0: float = 10.0
     step_size: float = 0.005
-    comm_radius: float | None = None
+    comm_range: float | None = None
     adaptive_step: bool = False
     step_shrink: float = 0.7
     step_grow: float = 1.5
@@ -88,10 +88,10 @@ class BMOConfig:
         need(finite(self.uv0) and self.uv0 >= 0.0, "uv0", "a finite number >= 0", self.uv0)
         need(finite(self.step_size) and self.step_size > 0, "step_size", "a finite number > 0", self.step_size)
         need(
-            self.comm_radius is None or (finite(self.comm_radius) and self.comm_radius > 0),
-            "comm_radius",
+            self.comm_range is None or (finite(self.comm_range) and self.comm_range > 0),
+            "comm_range",
             "a finite number > 0",
-            self.comm_radius,
+            self.comm_range,
         )
         need(isinstance(self.adaptive_step, bool), "adaptive_step", "true or false", self.adaptive_step)
         need(
@@ -153,7 +153,7 @@ class BMOConfig:
         return self.probe_min if self.probe_min is not None else self.step_size / 100
 
 
-def adapt_steps(steps, own_mate, move_prev, move_now, cfg: BMOConfig) -> np.ndarray:
+def adapt_steps(steps, own_mate, move_prev, move_now, cfg: BMOCfg) -> np.ndarray:
     """Per-Bfly step sizes for the next iteration (pure).
 
     Shrink by ``step_shrink`` when a Bfly is its own l-mate or turned back (its move points against
@@ -175,7 +175,7 @@ class PlanState:
     last_move: np.ndarray
 
     @classmethod
-    def initial(cls, n: int, dim: int, cfg: BMOConfig) -> PlanState:
+    def initial(cls, n: int, dim: int, cfg: BMOCfg) -> PlanState:
         return cls(np.full(n, float(cfg.uv0)), np.full(n, float(cfg.step_size)), np.zeros((n, dim)))
 
 
@@ -193,13 +193,13 @@ class Plan:
     mates: np.ndarray
 
 
-def _choose_direct(cfg: BMOConfig, uv, fitness, positions, alive) -> tuple[np.ndarray, np.ndarray]:
+def _choose_direct(cfg: BMOCfg, uv, fitness, positions, alive) -> tuple[np.ndarray, np.ndarray]:
     """l-mates and their positions with global or in-range sharing among the ``alive`` Bflies."""
     n = len(uv)
     lmates = np.arange(n)
     live = np.flatnonzero(alive)
     if len(live) >= 2:
-        sub = bmo.select_lmates(uv[live], fitness[live], positions[live], radius=cfg.comm_radius)
+        sub = bmo.select_lmates(uv[live], fitness[live], positions[live], radius=cfg.comm_range)
         lmates[live] = live[sub]
     return lmates, positions[lmates]
 
@@ -221,7 +221,7 @@ def _choose_received(radio, uv, fitness, positions, alive, radio_positions) -> t
 
 
 def iterate(
-    cfg: BMOConfig,
+    cfg: BMOCfg,
     space,
     state: PlanState,
     positions: np.ndarray,
@@ -242,7 +242,7 @@ def iterate(
         fitness: (N,) what each Bfly sensed there.
         alive: (N,) bool; a Bfly that is not alive keeps its UV, sends nothing and stays.
         radio: share through this channel (see the module docstring); ``None`` shares globally or
-            within ``cfg.comm_radius``.
+            within ``cfg.comm_range``.
         radio_positions: (N, D') true positions for the radio's range test (default ``positions``).
     """
     positions = np.asarray(positions, dtype=float)
@@ -274,7 +274,7 @@ class MissionPlanner:
     positions and readings they give the same targets.
     """
 
-    def __init__(self, cfg: BMOConfig, space, dim: int, n: int, radio=None):
+    def __init__(self, cfg: BMOCfg, space, dim: int, n: int, radio=None):
         self.cfg, self.space, self.dim, self.radio = cfg, space, dim, radio
         self.state = PlanState.initial(n, dim, cfg)
 

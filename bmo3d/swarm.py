@@ -13,9 +13,9 @@ import numpy as np
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.base import Field
 from bmo3d.geometry import Box
-from bmo3d.planner import BMOConfig, PlanState, adapt_steps, iterate
+from bmo3d.planner import BMOCfg, PlanState, adapt_steps, iterate
 
-__all__ = ["BMOConfig", "Swarm", "History", "IterativeSwarm", "adapt_steps"]
+__all__ = ["BMOCfg", "Swarm", "History", "IterativeSwarm", "adapt_steps"]
 
 
 @dataclass
@@ -105,7 +105,7 @@ class Swarm(IterativeSwarm):
         self,
         field: Field,
         n: int,
-        config: BMOConfig | None = None,
+        config: BMOCfg | None = None,
         *,
         space=None,
         seed: int | np.random.Generator | None = 0,
@@ -113,7 +113,7 @@ class Swarm(IterativeSwarm):
         record: bool = False,
         dt: float = 1.0,
     ):
-        self.config = config or BMOConfig()
+        self.config = config or BMOCfg()
         self._place(field, n, space, seed, positions, dt)
         self.state = PlanState.initial(n, self.space.dim, self.config)
         self.fitness = np.full(n, np.nan)  # (N,) last sensed

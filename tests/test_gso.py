@@ -7,18 +7,18 @@ from bmo3d import gso, scoring
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.benchmarks import ThreePeaks
 from bmo3d.geometry import Box, Sphere
-from bmo3d.gso import GSOConfig, GSOSwarm
+from bmo3d.gso import GSOCfg, GSOSwarm
 from bmo3d.swarm import History
 
 
 def test_defaults_are_krishnanand_ghose_and_ranges_scale_with_the_domain():
-    cfg = GSOConfig()
+    cfg = GSOCfg()
     assert (cfg.rho, cfg.gamma, cfg.beta, cfg.n_t, cfg.step_size, cfg.l0) == (0.4, 0.6, 0.08, 5, 0.03, 5.0)
     assert cfg.ranges(Box([-3, -3], [3, 3])) == (3.0, 3.0)
     assert cfg.ranges(Box([0, 0], [100, 40])) == (20.0, 20.0)
     assert cfg.ranges(Sphere(2.0)) == (2.0, 2.0)
-    assert GSOConfig(sensor_range=1.0, initial_range=0.5).ranges(Box([0], [9])) == (1.0, 0.5)
-    assert GSOConfig.for_space(Box([0, 0], [600, 600])).step_size == pytest.approx(3.0)
+    assert GSOCfg(sensor_range=1.0, initial_range=0.5).ranges(Box([0], [9])) == (1.0, 0.5)
+    assert GSOCfg.for_space(Box([0, 0], [600, 600])).step_size == pytest.approx(3.0)
 
 
 @pytest.mark.parametrize(
@@ -39,14 +39,14 @@ def test_defaults_are_krishnanand_ghose_and_ranges_scale_with_the_domain():
 )
 def test_bad_parameters_name_the_parameter(kw, name):
     with pytest.raises(BmoInputError, match=f"^{name}:"):
-        GSOConfig(**kw)
+        GSOCfg(**kw)
 
 
 def test_bad_swarm_inputs():
     with pytest.raises(BmoInputError, match="^agents:"):
         GSOSwarm(ThreePeaks(), 1)
     with pytest.raises(BmoInputError, match="^initial_range:"):
-        GSOSwarm(ThreePeaks(), 5, GSOConfig(initial_range=4.0))  # r_s is 3 on [-3, 3]^2
+        GSOSwarm(ThreePeaks(), 5, GSOCfg(initial_range=4.0))  # r_s is 3 on [-3, 3]^2
 
 
 def test_neighbours_are_brighter_and_within_range_and_the_draw_follows_the_cdf():
@@ -112,7 +112,7 @@ def test_runs_on_a_sphere():
     from bmo3d.fields.sources import GaussianSources
 
     f = GaussianSources([[0.0, 0.0, 1.0]], widths=0.5)
-    s = GSOSwarm(f, 20, GSOConfig(step_size=0.05), space=Sphere(1.0), seed=0).run(10)
+    s = GSOSwarm(f, 20, GSOCfg(step_size=0.05), space=Sphere(1.0), seed=0).run(10)
     assert np.allclose(np.linalg.norm(s.positions, axis=1), 1.0)
 
 

@@ -12,7 +12,7 @@ from _ports import free_udp_base
 
 from bmo3d.mavlink import (
     Emulator,
-    EmulatorConfig,
+    EmulatorCfg,
     Endpoint,
     KinematicBackend,
     Link,
@@ -123,7 +123,7 @@ def quad_world(n=2):
 
 @pytest.fixture
 def px4():
-    em = Emulator(quad_world(2), EmulatorConfig(autopilot="px4", base_port=_port(2)))
+    em = Emulator(quad_world(2), EmulatorCfg(autopilot="px4", base_port=_port(2)))
     peer = Peer(em)
     yield peer
     peer.close()
@@ -254,7 +254,7 @@ def test_px4_takeoff_command_and_rtl(px4):
 
 
 def test_ardupilot_guided_arm_takeoff_and_requested_streams():
-    em = Emulator(quad_world(1), EmulatorConfig(autopilot="ardupilot", base_port=_port(1)))
+    em = Emulator(quad_world(1), EmulatorCfg(autopilot="ardupilot", base_port=_port(1)))
     peer = Peer(em)
     try:
         peer.pump(1.5, until=lambda: peer.last(0, "HEARTBEAT"))
@@ -306,7 +306,7 @@ def test_foreign_and_malformed_packets_are_ignored(px4):
     [(b"k" * 32, b"k" * 32, True), (None, None, True), (b"k" * 32, None, False), (b"k" * 32, b"x" * 32, False)],
 )
 def test_signing(vehicle_key, peer_key, works):
-    em = Emulator(KinematicBackend("bflybot", [[0, 0, 0]]), EmulatorConfig(base_port=_port(1), signing_key=vehicle_key))
+    em = Emulator(KinematicBackend("bflybot", [[0, 0, 0]]), EmulatorCfg(base_port=_port(1), signing_key=vehicle_key))
     peer = Peer(em, key=peer_key)
     try:
         peer.pump(0.3)
@@ -322,7 +322,7 @@ def test_signing(vehicle_key, peer_key, works):
 
 
 def test_ground_vehicles_types_and_no_takeoff():
-    em = Emulator(KinematicBackend("waterbot", [[0, 0, 0], [1, 0, 0]]), EmulatorConfig(base_port=_port(2)))
+    em = Emulator(KinematicBackend("waterbot", [[0, 0, 0], [1, 0, 0]]), EmulatorCfg(base_port=_port(2)))
     peer = Peer(em)
     try:
         assert peer.pump(1.5, until=lambda: peer.last(1, "HEARTBEAT"))

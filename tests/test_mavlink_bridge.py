@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from _ports import free_udp_base
 
-from bmo3d.mavlink import Emulator, EmulatorConfig, Endpoint, Mode, WorldBackend
-from bmo3d.mavlink.bridge import BridgeOptions
+from bmo3d.mavlink import Emulator, EmulatorCfg, Endpoint, Mode, WorldBackend
+from bmo3d.mavlink.bridge import BridgeCfg
 from bmo3d.mavlink.flight import fly, make_bridge, mission_field, mission_world
 
 MISSION = """
@@ -61,7 +61,7 @@ class Sim:
     def __init__(self, mission):
         self.world = mission_world(mission)
         self.port = free_udp_base(_PORT, self.world.n, 10)
-        self.em = Emulator(WorldBackend(self.world), EmulatorConfig(base_port=self.port), field=mission_field(mission))
+        self.em = Emulator(WorldBackend(self.world), EmulatorCfg(base_port=self.port), field=mission_field(mission))
         self.stop = threading.Event()
         self.th = threading.Thread(target=self.em.run, kwargs={"stop": self.stop, "duration": 120.0}, daemon=True)
         self.th.start()
@@ -83,13 +83,13 @@ def sim(mission):
 
 
 def test_nothing_armed_without_arm_and_dry_run_sends_no_setpoints(mission, sim):
-    b = make_bridge(mission, sim.endpoints(), BridgeOptions(dry_run=True), field=mission_field(mission))
+    b = make_bridge(mission, sim.endpoints(), BridgeCfg(dry_run=True), field=mission_field(mission))
     out = fly(b, 2)
     assert out["status"] == "ok" and out["iterations"] == 2
     assert not sim.em.ap.armed.any() and all(len(t) == 0 for t in sim.em.sp_times)
     assert all(v["setpoints_sent"] == 0 for v in out["vehicles"])
     mission2 = replace(mission, mavlink=replace(mission.mavlink, takeoff_timeout_s=1.0))
-    b = make_bridge(mission2, sim.endpoints(), BridgeOptions(arm=False), field=mission_field(mission))
+    b = make_bridge(mission2, sim.endpoints(), BridgeCfg(arm=False), field=mission_field(mission))
     out = fly(b, 1)
     assert out["status"].startswith("error") and "--arm" in out["status"]
     assert not sim.em.ap.armed.any()
@@ -99,7 +99,7 @@ def test_flight_geofence_link_loss_return_and_tlog(mission, sim, tmp_path):
     from pymavlink import mavutil
 
     b = make_bridge(
-        mission, sim.endpoints(), BridgeOptions(arm=True, log_dir=str(tmp_path / "logs")), field=mission_field(mission)
+        mission, sim.endpoints(), BridgeCfg(arm=True, log_dir=str(tmp_path / "logs")), field=mission_field(mission)
     )
     seen = {"lost": False, "back": False}
 
@@ -139,7 +139,7 @@ def test_planner_error_holds_every_vehicle(mission, sim):
         def peaks(self, t=0.0):
             return None
 
-    b = make_bridge(mission, sim.endpoints(), BridgeOptions(arm=True, dry_run=False), field=Broken())
+    b = make_bridge(mission, sim.endpoints(), BridgeCfg(arm=True, dry_run=False), field=Broken())
     for v in b.vehicles:
         v.fit = float("nan")  # no published readings: the broken model is asked
     sim.em.field = None  # the vehicles publish nothing
@@ -217,7 +217,7 @@ def test_ground_and_water_robots_in_mujoco_follow_the_bridge(tmp_path, kind, aut
     s = Sim(mission)
     try:
         start = s.world.positions().copy()
-        b = make_bridge(mission, s.endpoints(), BridgeOptions(arm=True), field=mission_field(mission))
+        b = make_bridge(mission, s.endpoints(), BridgeCfg(arm=True), field=mission_field(mission))
         out = fly(b, 3)
         assert out["status"] == "ok", out
         moved = np.linalg.norm(s.world.positions()[:, :2] - start[:, :2], axis=1)
@@ -235,7 +235,7 @@ def test_a_dry_run_commands_nothing_even_to_a_vehicle_that_comes_back(mission, s
     b = make_bridge(
         mission,
         sim.endpoints(),
-        BridgeOptions(dry_run=True, log_dir=str(tmp_path / "logs")),
+        BridgeCfg(dry_run=True, log_dir=str(tmp_path / "logs")),
         field=mission_field(mission),
     )
 
@@ -327,7 +327,7 @@ def test_a_crowd_sent_to_one_corner_and_a_swap_keep_apart_inside_the_fence(tmp_p
     mission = load_mission(path, ["vehicles.min_separation=1.5"])
     s = Sim(mission)
     try:
-        b = make_bridge(mission, s.endpoints(), BridgeOptions(arm=True), field=mission_field(mission))
+        b = make_bridge(mission, s.endpoints(), BridgeCfg(arm=True), field=mission_field(mission))
         outside = _watch_setpoints(b, b.fence)
         b.connect()
         b.engage()
@@ -355,7 +355,7 @@ def test_a_vehicle_outside_the_fence_is_refused(mission, tmp_path):
     m = load_mission(path)
     s = Sim(m)
     try:
-        out = fly(make_bridge(m, s.endpoints(), BridgeOptions(arm=True), field=mission_field(m)), 1)
+        out = fly(make_bridge(m, s.endpoints(), BridgeCfg(arm=True), field=mission_field(m)), 1)
         assert out["status"].startswith("error: vehicle 1") and "outside the geofence" in out["status"]
         assert not s.em.ap.armed.any()
     finally:
@@ -398,7 +398,7 @@ def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
         m,
         cfg,
         [Endpoint("udpin", "127.0.0.1", 0) for _ in range(m.vehicles.count)],
-        BridgeOptions(dry_run=True),
+        BridgeCfg(dry_run=True),
         resolve_fence(m, cfg),
     )
     try:
@@ -421,7 +421,7 @@ def test_the_bridge_flies_quadrotor_sources_apart_and_inside_the_fence():
     mission = load_mission("quadrotor_sources", ["bmo.move_timeout_s=4.0"])
     s = Sim(mission)
     try:
-        b = make_bridge(mission, s.endpoints(), BridgeOptions(arm=True), field=mission_field(mission))
+        b = make_bridge(mission, s.endpoints(), BridgeCfg(arm=True), field=mission_field(mission))
         outside = _watch_setpoints(b, b.fence)
         out = fly(b, 3)
         assert out["status"] == "ok", out["status"]

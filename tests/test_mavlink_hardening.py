@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 from bmo3d.config import build
 from bmo3d.errors import BmoInputError
-from bmo3d.mavlink import Emulator, EmulatorConfig, Endpoint, KinematicBackend, Link, Mode, Profile, frames
+from bmo3d.mavlink import Emulator, EmulatorCfg, Endpoint, KinematicBackend, Link, Mode, Profile, frames
 from bmo3d.mavlink._pymavlink import mavlink as M
 from bmo3d.mavlink.settings import MavlinkCfg
 from bmo3d.mavlink.vehicles import BadParam, CommandParams, SwarmAutopilot
@@ -89,7 +89,7 @@ class Gcs:
 
 def _emulator(autopilot="px4", kind="quadrotor", n=1, **kw):
     pos = [[2.0 * i, 0.0, 0.0] for i in range(n)]
-    return Emulator(KinematicBackend(kind, pos), EmulatorConfig(autopilot=autopilot, base_port=_port(n), **kw))
+    return Emulator(KinematicBackend(kind, pos), EmulatorCfg(autopilot=autopilot, base_port=_port(n), **kw))
 
 
 def _sp_local(ned, frame=M.MAV_FRAME_LOCAL_NED, target=1):

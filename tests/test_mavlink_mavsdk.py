@@ -8,7 +8,7 @@ import pytest
 
 mavsdk = pytest.importorskip("mavsdk")
 
-from bmo3d.mavlink import Emulator, EmulatorConfig, WorldBackend  # noqa: E402
+from bmo3d.mavlink import Emulator, EmulatorCfg, WorldBackend  # noqa: E402
 
 
 def _wait(cond, seconds):
@@ -40,7 +40,7 @@ def test_mavsdk_arms_takes_off_and_flies_offboard():
 
     port = 18540
     world = build_world("quadrotor", 1, np.zeros((1, 3)))
-    em = Emulator(WorldBackend(world), EmulatorConfig(autopilot="px4", base_port=port))
+    em = Emulator(WorldBackend(world), EmulatorCfg(autopilot="px4", base_port=port))
     stop = threading.Event()
     th = threading.Thread(target=em.run, kwargs={"stop": stop, "duration": 90.0}, daemon=True)
     th.start()

@@ -14,7 +14,7 @@ from bmo3d.errors import BmoInputError
 from bmo3d.fields.registry import get_field
 from bmo3d.niching import NichingState
 from bmo3d.optimize import optimize
-from bmo3d.planner import BMOConfig, PlanState, iterate
+from bmo3d.planner import BMOCfg, PlanState, iterate
 from bmo3d.reference import iteration_loop
 from bmo3d.swarm import Swarm
 
@@ -22,9 +22,9 @@ from bmo3d.swarm import Swarm
 
 
 def test_default_config_is_the_paper_rule_bit_for_bit():
-    assert BMOConfig().variant == "paper"
+    assert BMOCfg().variant == "paper"
     field = get_field("three-peaks")
-    swarm = Swarm(field, 25, BMOConfig(step_size=0.01), seed=3)
+    swarm = Swarm(field, 25, BMOCfg(step_size=0.01), seed=3)
     x, uv = swarm.positions.copy(), swarm.uv.copy()
     for _ in range(5):
         f = field.value(x)
@@ -39,7 +39,7 @@ def test_default_config_is_the_paper_rule_bit_for_bit():
 
 
 def _run(seed, n=40, iters=60, **kw):
-    s = Swarm(Himmelblau(), n, BMOConfig(step_size=0.01, variant="niching", **kw), seed=seed)
+    s = Swarm(Himmelblau(), n, BMOCfg(step_size=0.01, variant="niching", **kw), seed=seed)
     s.run(iters)
     return s
 
@@ -67,7 +67,7 @@ def test_an_isolated_bfly_climbs_on_its_own_readings():
     # the variant's polish takes both up their own hills.
     field = Himmelblau()
     start = np.array([[2.0, 1.0], [-3.0, -3.0]])
-    s = Swarm(field, 2, BMOConfig(step_size=0.05, variant="niching", quota=0), positions=start)
+    s = Swarm(field, 2, BMOCfg(step_size=0.05, variant="niching", quota=0), positions=start)
     s.run(300)
     assert (
         scoring.peaks_found(
@@ -87,7 +87,7 @@ def test_variant_through_the_radio_path_hears_only_received_messages():
             n = len(alive)
             return Inbox(np.zeros((n, n), dtype=bool), {k: _table(np.asarray(v), n) for k, v in fields.items()})
 
-    cfg = BMOConfig(step_size=0.05, variant="niching", polish=False)
+    cfg = BMOCfg(step_size=0.05, variant="niching", polish=False)
     x = np.array([[0.0, 0.0], [0.01, 0.0], [0.02, 0.0]])
     f = np.array([1.0, 2.0, 3.0])
     box = Box(np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
@@ -110,7 +110,7 @@ def test_a_probing_bfly_reports_its_home_so_followers_step_toward_the_peak():
             valid = ~np.eye(n, dtype=bool)
             return Inbox(valid, {k: _table(np.asarray(v), n) for k, v in fields.items()})
 
-    cfg = BMOConfig(step_size=0.05, variant="niching", niche_radius=1.0, quota=0)
+    cfg = BMOCfg(step_size=0.05, variant="niching", niche_radius=1.0, quota=0)
     box = Box(np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
     x, f = np.array([[0.3, 0.0], [0.0, 0.0]]), np.array([1.0, 2.0])
     st = NichingState(
@@ -150,7 +150,7 @@ def test_flying_swarms_release_bflies_in_a_box_unbounded_in_height():
 
     space = Box([0.0, 0.0, -np.inf], [100.0, 60.0, np.inf])
     assert extent(space) == 100.0
-    cfg = BMOConfig(step_size=2.0, variant="niching", niche_radius=20.0, quota=1)
+    cfg = BMOCfg(step_size=2.0, variant="niching", niche_radius=20.0, quota=1)
     rng = np.random.default_rng(0)
     pos = np.column_stack([rng.normal(10.0, 1.0, (12, 2)), np.full(12, 10.0)])  # all in one niche, z = 10
     state = PlanState.initial(len(pos), 3, cfg)
@@ -197,7 +197,7 @@ def _red_blue_summary(seed):
 )
 def test_bad_variant_parameters_are_one_clear_error(kw, key):
     with pytest.raises(BmoInputError, match=f"^{key}: expected"):
-        BMOConfig(**kw)
+        BMOCfg(**kw)
 
 
 def test_cli_variant_flag_and_bad_values():

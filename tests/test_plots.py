@@ -9,7 +9,7 @@ from bmo3d import plots
 from bmo3d.errors import BmoInputError
 from bmo3d.fields.benchmarks import ThreePeaks
 from bmo3d.fields.moving import shifting_three_peaks
-from bmo3d.swarm import BMOConfig, Swarm
+from bmo3d.swarm import BMOCfg, Swarm
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -28,7 +28,7 @@ def sensible(path, max_w=1600, max_h=800):
 
 @pytest.fixture(scope="module")
 def run():
-    return Swarm(ThreePeaks(), 20, BMOConfig(step_size=0.05), seed=0, record=True).run(60)
+    return Swarm(ThreePeaks(), 20, BMOCfg(step_size=0.05), seed=0, record=True).run(60)
 
 
 def test_emergence_is_a_png_and_not_blank(tmp_path, run):
@@ -58,7 +58,7 @@ def test_uv_convergence_and_surface(tmp_path, run):
 
 def test_moving_snapshots(tmp_path):
     f = shifting_three_peaks(0.01)
-    s = Swarm(f, 15, BMOConfig(step_size=0.05), seed=1, record=True).run(30)
+    s = Swarm(f, 15, BMOCfg(step_size=0.05), seed=1, record=True).run(30)
     path = plots.plot_moving_snapshots(f, s.history, tmp_path / "moving.png", iterations=(0, 15, 30), resolution=30)
     w, h = png_size(path)
     assert w > 2 * h  # a row of snapshots

@@ -7,7 +7,7 @@ from PIL import Image
 from bmo3d.errors import BmoInputError
 from bmo3d.fields._polygons import RotatedBox, box_iou, clip_polygon, convex_hull, min_area_rect, polygon_area
 from bmo3d.fields.image import ImageField, SeaNormalisation, normalise_sea_image
-from bmo3d.fields.ships import SceneConfig, make_sea_scene
+from bmo3d.fields.ships import SeaSceneCfg, make_sea_scene
 from bmo3d.fields.ships_detect import (
     SHIP_NORMALISATION,
     detect_ships_bmo,
@@ -16,7 +16,7 @@ from bmo3d.fields.ships_detect import (
     score_detections,
 )
 
-LIGHT = SceneConfig(cloud_cover=0.1, cloud_opacity=0.3)
+LIGHT = SeaSceneCfg(cloud_cover=0.1, cloud_opacity=0.3)
 
 
 def test_image_field_geometry_and_bilinear_sampling(tmp_path):
@@ -33,7 +33,7 @@ def test_image_field_geometry_and_bilinear_sampling(tmp_path):
 
 
 def test_normalisation_flattens_sea_and_clouds_and_keeps_ships():
-    sc = make_sea_scene(SceneConfig(cloud_cover=0.4, cloud_opacity=0.6), seed=3)
+    sc = make_sea_scene(SeaSceneCfg(cloud_cover=0.4, cloud_opacity=0.6), seed=3)
     norm = normalise_sea_image(sc.image, sc.resolution)
     f = ImageField(sc.image, sc.resolution)
     centers = np.array([[s.cx, s.cy] for s in sc.ships])
@@ -58,11 +58,11 @@ def test_scene_is_seeded_and_bad_config_is_named():
     a, b = make_sea_scene(LIGHT, 7), make_sea_scene(LIGHT, 7)
     assert np.array_equal(a.image, b.image) and a.ships == b.ships
     assert not np.array_equal(a.image, make_sea_scene(LIGHT, 8).image)
-    close = make_sea_scene(SceneConfig(n_ships=4, close_pairs=2), 0)
+    close = make_sea_scene(SeaSceneCfg(n_ships=4, close_pairs=2), 0)
     gaps = [np.hypot(s.cx - t.cx, s.cy - t.cy) for s, t in zip(close.ships[:2], close.ships[2:], strict=True)]
     assert len(close.ships) == 4 and max(gaps) < 40.0
     with pytest.raises(BmoInputError, match="ships.cloud_cover: expected a number in"):
-        make_sea_scene(SceneConfig(cloud_cover=2.0))
+        make_sea_scene(SeaSceneCfg(cloud_cover=2.0))
     with pytest.raises(BmoInputError, match="image.resolution"):
         ImageField(np.zeros((4, 4)), resolution=0)
 
@@ -99,7 +99,7 @@ def test_bmo_finds_well_separated_ships(seed):
 
 
 def test_detectors_on_an_empty_sea_and_random_positions():
-    sc = make_sea_scene(SceneConfig(n_ships=0, cloud_cover=0.2), 1)
+    sc = make_sea_scene(SeaSceneCfg(n_ships=0, cloud_cover=0.2), 1)
     assert detect_ships_cfar(sc.image, sc.resolution) == []
     f = ImageField(sc.image, sc.resolution, normalisation=SHIP_NORMALISATION)
     scattered = np.random.default_rng(0).uniform(0, 512, (300, 2))

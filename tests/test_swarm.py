@@ -8,7 +8,7 @@ from bmo3d.errors import BmoInputError
 from bmo3d.fields import GaussianSources, ThreePeaks
 from bmo3d.fields.seismic import NorthPoleField
 from bmo3d.geometry import Box, Sphere
-from bmo3d.swarm import BMOConfig, Swarm
+from bmo3d.swarm import BMOCfg, Swarm
 
 
 def test_three_peaks_all_captured_in_nine_of_ten_seeds_with_defaults():
@@ -42,7 +42,7 @@ def test_history_shapes():
 def test_box_bounds_keep_bflies_inside(mode):
     f = GaussianSources([[0.9, 0.9]], widths=0.3)  # a peak near the corner pulls Bflies to the wall
     box = Box([0.0, 0.0], [1.0, 1.0], mode=mode)
-    s = Swarm(f, 40, BMOConfig(step_size=0.3), space=box, seed=1).run(50)
+    s = Swarm(f, 40, BMOCfg(step_size=0.3), space=box, seed=1).run(50)
     assert (s.positions >= 0).all() and (s.positions <= 1).all()
 
 
@@ -56,13 +56,13 @@ def test_any_dimension_finds_its_sources(dim):
     c = np.zeros((2, dim))
     c[0, 0], c[1, 0] = -1.5, 1.5
     f = GaussianSources(c, amplitudes=[1.0, 0.9], widths=0.6, bounds=(np.full(dim, -3.0), np.full(dim, 3.0)))
-    s = Swarm(f, 60, BMOConfig(step_size=0.02), seed=0).run(300)
+    s = Swarm(f, 60, BMOCfg(step_size=0.02), seed=0).run(300)
     assert scoring.peaks_captured(s.positions, f.peaks(), 0.3).all()
 
 
 def test_six_dimensions_climb_to_the_source():
     f = GaussianSources(np.full((1, 6), 1.0), widths=1.0, bounds=(np.full(6, -3.0), np.full(6, 3.0)))
-    s = Swarm(f, 50, BMOConfig(step_size=0.02), seed=0)
+    s = Swarm(f, 50, BMOCfg(step_size=0.02), seed=0)
     start = np.median(np.linalg.norm(s.positions - 1.0, axis=1))
     s.run(300)
     # The best Bfly never moves (it is its own l-mate), so the swarm gathers near the best start
@@ -70,8 +70,8 @@ def test_six_dimensions_climb_to_the_source():
     assert np.median(np.linalg.norm(s.positions - 1.0, axis=1)) < 0.4 * start
 
 
-def test_comm_radius_limits_who_a_bfly_follows():
-    s = Swarm(ThreePeaks(), 100, BMOConfig(comm_radius=0.5), seed=0)
+def test_comm_range_limits_who_a_bfly_follows():
+    s = Swarm(ThreePeaks(), 100, BMOCfg(comm_range=0.5), seed=0)
     x0 = s.positions.copy()
     s.step()
     followed = s.lmates != np.arange(100)
@@ -80,7 +80,7 @@ def test_comm_radius_limits_who_a_bfly_follows():
 
 
 def test_sphere_swarm_stays_on_the_sphere_and_climbs_to_the_pole():
-    s = Swarm(NorthPoleField(radius=1.0), 30, BMOConfig(step_size=0.02), space=Sphere(1.0), seed=0).run(300)
+    s = Swarm(NorthPoleField(radius=1.0), 30, BMOCfg(step_size=0.02), space=Sphere(1.0), seed=0).run(300)
     r = np.linalg.norm(s.positions, axis=1)
     assert np.abs(r - 1).max() < 1e-9
     assert np.median(s.positions[:, 2]) > 0.99
@@ -88,8 +88,8 @@ def test_sphere_swarm_stays_on_the_sphere_and_climbs_to_the_pole():
 
 def test_adaptive_step_reaches_closer_than_its_large_start_step():
     f = ThreePeaks()
-    fixed = Swarm(f, 50, BMOConfig(step_size=0.05), seed=2).run(300)
-    adapt = Swarm(f, 50, BMOConfig(step_size=0.05, adaptive_step=True, min_step=0.0025), seed=2).run(300)
+    fixed = Swarm(f, 50, BMOCfg(step_size=0.05), seed=2).run(300)
+    adapt = Swarm(f, 50, BMOCfg(step_size=0.05, adaptive_step=True, min_step=0.0025), seed=2).run(300)
     d_fixed = scoring.mean_distance_to_nearest_peak(fixed.positions, f.peaks())
     d_adapt = scoring.mean_distance_to_nearest_peak(adapt.positions, f.peaks())
     assert d_adapt < 0.5 * d_fixed
@@ -101,12 +101,12 @@ def test_adaptive_step_reaches_closer_than_its_large_start_step():
         ({"b1": 1.5}, "b1"),
         ({"b2": 1.0}, "b2"),
         ({"step_size": 0.0}, "step_size"),
-        ({"comm_radius": -1.0}, "comm_radius"),
+        ({"comm_range": -1.0}, "comm_range"),
     ],
 )
 def test_bad_parameters_name_themselves(kw, key):
     with pytest.raises(BmoInputError, match=key):
-        BMOConfig(**kw)
+        BMOCfg(**kw)
 
 
 def test_too_few_agents_and_dimension_mismatch():

@@ -13,7 +13,7 @@ from bmo3d.fields.fire_heat import FireHeatField, Plume
 from bmo3d.fields.image import ImageField, SeaNormalisation
 from bmo3d.fields.moving import MovingField, shifting_three_peaks
 from bmo3d.fields.seismic import EARTH_RADIUS_KM, NorthPoleField, SeismicField, load_earthquakes
-from bmo3d.fields.ships import RotatedBox, SceneConfig, SeaScene, make_sea_scene
+from bmo3d.fields.ships import RotatedBox, SeaScene, SeaSceneCfg, make_sea_scene
 from bmo3d.fields.ships_detect import evaluate_ship_detection
 from bmo3d.fields.sources import GaussianSources, Lamps
 
@@ -37,7 +37,7 @@ __all__ = [
     "EARTH_RADIUS_KM",
     "ImageField",
     "SeaNormalisation",
-    "SceneConfig",
+    "SeaSceneCfg",
     "make_sea_scene",
     "SeaScene",
     "RotatedBox",

@@ -25,7 +25,7 @@ from bmo3d.fields._polygons import RotatedBox
 
 
 @dataclass(frozen=True)
-class SceneConfig:
+class SeaSceneCfg:
     """What a generated scene contains. Lengths in metres."""
 
     size_px: tuple[int, int] = (256, 256)  # (H, W)
@@ -56,7 +56,7 @@ class SeaScene:
     cloud: np.ndarray  # (H, W) cloud opacity in [0, 1]
 
 
-def _check(cfg: SceneConfig) -> None:
+def _check(cfg: SeaSceneCfg) -> None:
     h, w = cfg.size_px
     if int(h) != h or int(w) != w or h < 16 or w < 16:
         raise BmoInputError(f"ships.size_px: expected two integers >= 16, got {cfg.size_px!r}")
@@ -77,7 +77,7 @@ def _check(cfg: SceneConfig) -> None:
         raise BmoInputError(f"ships.ship_length: expected 0 < min <= max, got {cfg.ship_length!r}")
 
 
-def _place_ships(cfg: SceneConfig, rng: np.random.Generator) -> list[RotatedBox]:
+def _place_ships(cfg: SeaSceneCfg, rng: np.random.Generator) -> list[RotatedBox]:
     """Random ships ``margin`` inside the scene, ``min_gap`` apart, then the close partners."""
     h, w = cfg.size_px
     extent = np.array([w, h]) * cfg.resolution
@@ -117,9 +117,9 @@ def _box_mask(box: RotatedBox, xy: np.ndarray, res: float) -> tuple[np.ndarray, 
     return mu * mv, u
 
 
-def make_sea_scene(cfg: SceneConfig | None = None, seed: int = 0) -> SeaScene:
+def make_sea_scene(cfg: SeaSceneCfg | None = None, seed: int = 0) -> SeaScene:
     """Generate a scene; the same config and seed give the same image, bit for bit."""
-    cfg = cfg or SceneConfig()
+    cfg = cfg or SeaSceneCfg()
     _check(cfg)
     rng = np.random.default_rng(seed)
     h, w = cfg.size_px

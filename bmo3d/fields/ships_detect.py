@@ -23,7 +23,7 @@ from bmo3d.fields._polygons import RotatedBox, match_boxes, min_area_rect
 from bmo3d.fields.image import ImageField, SeaNormalisation
 from bmo3d.fields.ships import SeaScene
 from bmo3d.geometry import Box
-from bmo3d.planner import BMOConfig
+from bmo3d.planner import BMOCfg
 
 #: The normalisation for ship search: the paper's sharpening plus a 60 m capture basin.
 SHIP_NORMALISATION = SeaNormalisation(basin_m=60.0)
@@ -32,11 +32,11 @@ SHIP_NORMALISATION = SeaNormalisation(basin_m=60.0)
 @dataclass(frozen=True)
 class ShipSwarmCfg:
     """A point-swarm BMO run over an image: defaults suit ~2 m/pixel scenes of a few hundred metres.
-    ``bmo`` is the planner's configuration (a step of 1 m per iteration; ``comm_radius`` in m)."""
+    ``bmo`` is the planner's configuration (a step of 1 m per iteration; ``comm_range`` in m)."""
 
-    n_bflies: int = 300
+    count: int = 300
     iterations: int = 300
-    bmo: BMOConfig = BMOConfig(step_size=1.0)
+    bmo: BMOCfg = BMOCfg(step_size=1.0)
 
 
 def run_swarm(field: ImageField, cfg: ShipSwarmCfg | None = None, seed: int = 0) -> np.ndarray:
@@ -44,11 +44,11 @@ def run_swarm(field: ImageField, cfg: ShipSwarmCfg | None = None, seed: int = 0)
     from bmo3d.swarm import Swarm  # bmo3d.swarm imports the fields package
 
     cfg = cfg or ShipSwarmCfg()
-    if int(cfg.n_bflies) != cfg.n_bflies or cfg.n_bflies < 2:
-        raise BmoInputError(f"ships.n_bflies: expected an integer >= 2, got {cfg.n_bflies!r}")
+    if int(cfg.count) != cfg.count or cfg.count < 2:
+        raise BmoInputError(f"ships.count: expected an integer >= 2, got {cfg.count!r}")
     assert field.bounds is not None  # an ImageField always has its image's extent
     lo, hi = field.bounds
-    return Swarm(field, int(cfg.n_bflies), cfg.bmo, space=Box(lo, hi), seed=seed).run(cfg.iterations).positions
+    return Swarm(field, int(cfg.count), cfg.bmo, space=Box(lo, hi), seed=seed).run(cfg.iterations).positions
 
 
 def _components(mask: np.ndarray) -> tuple[np.ndarray, int]:

@@ -10,14 +10,14 @@ Importing this package sets ``MAVLINK20=1`` (unless pymavlink's mavutil is alrea
 
 from bmo3d.mavlink._pymavlink import mavlink
 from bmo3d.mavlink.backend import KinematicBackend, VehicleBackend, WorldBackend
-from bmo3d.mavlink.emulator import DEFAULT_ORIGIN, Emulator, EmulatorConfig
+from bmo3d.mavlink.emulator import DEFAULT_ORIGIN, Emulator, EmulatorCfg
 from bmo3d.mavlink.link import Endpoint, Link, load_signing_key
 from bmo3d.mavlink.profiles import Mode, Profile
 
 __all__ = [
     "DEFAULT_ORIGIN",
     "Emulator",
-    "EmulatorConfig",
+    "EmulatorCfg",
     "Endpoint",
     "KinematicBackend",
     "Link",

@@ -17,10 +17,10 @@ import numpy as np
 def _serve(n: int, port: int, seconds: float) -> None:
     """Child: N kinematic vehicles; prints their setpoint statistics as JSON at the end."""
     from bmo3d.mavlink.backend import KinematicBackend
-    from bmo3d.mavlink.emulator import Emulator, EmulatorConfig
+    from bmo3d.mavlink.emulator import Emulator, EmulatorCfg
 
     pos = np.column_stack([np.arange(n) * 2.0, np.zeros(n), np.zeros(n)])
-    em = Emulator(KinematicBackend("quadrotor", pos, dt=0.01), EmulatorConfig(base_port=port))
+    em = Emulator(KinematicBackend("quadrotor", pos, dt=0.01), EmulatorCfg(base_port=port))
     em.run(duration=seconds)
     print(json.dumps(em.setpoint_stats()), flush=True)
     em.close()
@@ -28,7 +28,7 @@ def _serve(n: int, port: int, seconds: float) -> None:
 
 def bench_mavlink(n: int = 50, rate_hz: float = 20.0, seconds: float = 10.0, base_port: int = 24540) -> dict:
     """Stream position setpoints to ``n`` vehicles at ``rate_hz`` each for ``seconds``; returns the figures."""
-    from bmo3d.mavlink.bridge import Bridge, BridgeOptions
+    from bmo3d.mavlink.bridge import Bridge, BridgeCfg
     from bmo3d.mavlink.link import Endpoint
     from bmo3d.mavlink.settings import MavlinkCfg
     from bmo3d.mission import load_mission
@@ -43,7 +43,7 @@ def bench_mavlink(n: int = 50, rate_hz: float = 20.0, seconds: float = 10.0, bas
     cfg = MavlinkCfg(setpoint_rate_hz=rate_hz)
     fence = Fence.box([-1e3, -1e3], [1e3, 1e3], 0.0, 1e3)
     endpoints = [Endpoint("udpin", "127.0.0.1", base_port + i) for i in range(n)]
-    b = Bridge(mission, cfg, endpoints, BridgeOptions(), fence, altitude=2.0, min_separation=0.5)
+    b = Bridge(mission, cfg, endpoints, BridgeCfg(), fence, altitude=2.0, min_separation=0.5)
     try:
         b.connect(timeout=15.0)
         b.hold_here()

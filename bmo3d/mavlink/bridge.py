@@ -51,7 +51,7 @@ class BridgeError(RuntimeError):
 
 
 @dataclass
-class BridgeOptions:
+class BridgeCfg:
     autopilot: str = "px4"
     arm: bool = False
     dry_run: bool = False
@@ -104,7 +104,7 @@ class Bridge:
         mission,
         settings,
         endpoints: list[Endpoint],
-        options: BridgeOptions,
+        options: BridgeCfg,
         fence: Fence,
         field=None,
         altitude: float | None = None,

@@ -91,7 +91,7 @@ def cmd_sim(args) -> int:
     if not args.mavlink:
         raise BmoInputError("bmo3d sim: pass --mavlink (bmo3d run runs a mission without MAVLink)")
     from bmo3d.mavlink.backend import WorldBackend
-    from bmo3d.mavlink.emulator import Emulator, EmulatorConfig, check_ports
+    from bmo3d.mavlink.emulator import Emulator, EmulatorCfg, check_ports
     from bmo3d.mavlink.flight import mission_field, mission_world
     from bmo3d.mavlink.profiles import Profile
     from bmo3d.mavlink.vehicles import param_owner
@@ -111,7 +111,7 @@ def cmd_sim(args) -> int:
     world = mission_world(mission)
     em = Emulator(
         WorldBackend(world),
-        EmulatorConfig(
+        EmulatorCfg(
             autopilot=autopilot,
             base_port=args.base_port,
             origin=tuple(cfg.origin),
@@ -139,7 +139,7 @@ def cmd_sim(args) -> int:
 
 
 def cmd_bridge(args) -> int:
-    from bmo3d.mavlink.bridge import BridgeOptions, parse_endpoints
+    from bmo3d.mavlink.bridge import BridgeCfg, parse_endpoints
     from bmo3d.mavlink.emulator import check_ports
     from bmo3d.mavlink.flight import fly, make_bridge, mission_field
     from bmo3d.mavlink.link import Endpoint
@@ -153,7 +153,7 @@ def cmd_bridge(args) -> int:
     else:
         check_ports(args.base_port, mission.vehicles.count)
         endpoints = [Endpoint("udpin", "127.0.0.1", args.base_port + i) for i in range(mission.vehicles.count)]
-    opts = BridgeOptions(
+    opts = BridgeCfg(
         autopilot=args.autopilot or cfg.autopilot,
         arm=args.arm,
         dry_run=args.dry_run,

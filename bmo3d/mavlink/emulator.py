@@ -51,7 +51,7 @@ MAX_MSG_ID = 2**24 - 1  # MAVLink 2 message ids are 24-bit
 
 
 @dataclass
-class EmulatorConfig:
+class EmulatorCfg:
     autopilot: str = "px4"
     host: str = "127.0.0.1"
     base_port: int = 14540
@@ -72,9 +72,9 @@ class Emulator:
         field: optional :class:`~bmo3d.fields.Field`; its value at each vehicle is NAMED_VALUE_FLOAT "bmo_fit".
     """
 
-    def __init__(self, backend: VehicleBackend, config: EmulatorConfig | None = None, field=None):
+    def __init__(self, backend: VehicleBackend, config: EmulatorCfg | None = None, field=None):
         self.backend = backend
-        self.cfg = cfg = config or EmulatorConfig()
+        self.cfg = cfg = config or EmulatorCfg()
         self.profile = Profile(cfg.autopilot, backend.kind)
         self.field = field
         n = backend.n

@@ -15,7 +15,7 @@ import numpy as np
 
 from bmo3d import scoring
 from bmo3d.errors import BmoInputError
-from bmo3d.mavlink.bridge import Bridge, BridgeError, BridgeOptions
+from bmo3d.mavlink.bridge import Bridge, BridgeCfg, BridgeError
 from bmo3d.mavlink.settings import MavlinkCfg
 from bmo3d.mission_world import initial_positions, run_rngs
 from bmo3d.safety import Fence
@@ -79,7 +79,7 @@ def resolve_fence(mission, cfg: MavlinkCfg) -> Fence:
     return Fence.box(lo + m, hi - m, g.floor, ceiling)
 
 
-def make_bridge(mission, endpoints, options: BridgeOptions, field=None) -> Bridge:
+def make_bridge(mission, endpoints, options: BridgeCfg, field=None) -> Bridge:
     cfg = mission.mavlink
     v = mission.vehicles
     alt = cfg.altitude if cfg.altitude is not None else v.altitude

@@ -12,7 +12,7 @@ three peaks hold a Bfly within ``capture_radius`` at once (a seed that never get
 
 Run ``python -m bmo3d.studies.adaptive_step [--seeds 10 --first-seed 0 --iterations 500]``: a Markdown table.
 
-The adaptive variant's factors (shrink 0.7, grow 1.5, not the BMOConfig defaults 0.5 and 1.0):
+The adaptive variant's factors (shrink 0.7, grow 1.5, not the BMOCfg defaults 0.5 and 1.0):
 with ``step_grow = 1`` a step lost to one early change of l-mate never comes back, so a Bfly crawls
 the rest of the way to a far peak at the floor step (the ``adaptive, shrink 0.5, no growth`` row); a
 growth of 1.5 per straight step restores the full step in ~7 steps, and a gentler shrink of 0.7
@@ -29,7 +29,7 @@ import numpy as np
 
 from bmo3d import scoring
 from bmo3d.fields.benchmarks import ThreePeaks
-from bmo3d.swarm import BMOConfig, Swarm
+from bmo3d.swarm import BMOCfg, Swarm
 
 
 @dataclass(frozen=True)
@@ -37,25 +37,25 @@ class Variant:
     """One row of the study: a name and the BMO configuration it runs."""
 
     name: str
-    config: BMOConfig
+    config: BMOCfg
 
 
 #: Adaptive settings found by a small grid (floor 0.0025/0.005, shrink 0.5/0.7, grow 1.05-1.5) on seeds 0-9.
-ADAPTIVE = BMOConfig(step_size=0.05, adaptive_step=True, min_step=0.0025, step_shrink=0.7, step_grow=1.5)
+ADAPTIVE = BMOCfg(step_size=0.05, adaptive_step=True, min_step=0.0025, step_shrink=0.7, step_grow=1.5)
 
 VARIANTS = (
-    Variant("fixed 0.005", BMOConfig(step_size=0.005)),
-    Variant("fixed 0.02", BMOConfig(step_size=0.02)),
-    Variant("fixed 0.05", BMOConfig(step_size=0.05)),
+    Variant("fixed 0.005", BMOCfg(step_size=0.005)),
+    Variant("fixed 0.02", BMOCfg(step_size=0.02)),
+    Variant("fixed 0.05", BMOCfg(step_size=0.05)),
     Variant(
         "adaptive, shrink 0.5, no growth",
-        BMOConfig(step_size=0.05, adaptive_step=True, min_step=0.0025, step_shrink=0.5, step_grow=1.0),
+        BMOCfg(step_size=0.05, adaptive_step=True, min_step=0.0025, step_shrink=0.5, step_grow=1.0),
     ),
     Variant("adaptive", ADAPTIVE),
 )
 
 
-def run_seed(config: BMOConfig, seed: int, iterations: int, n: int = 50, capture_radius: float = 0.1) -> dict:
+def run_seed(config: BMOCfg, seed: int, iterations: int, n: int = 50, capture_radius: float = 0.1) -> dict:
     """One run: final distance to the nearest peak, iterations to capture all peaks (None), peaks held."""
     field = ThreePeaks()
     peaks = field.peaks()

@@ -1,6 +1,7 @@
 """Collisions and success of every built-in physical mission over several seeds.
 
-    python -m bmo3d.studies.safety_check --seeds 5 [--workers 2] [--missions a,b] [--json]
+    python -m bmo3d.studies.safety_check --seeds 5 [--first-seed 0] [--workers 2] [--missions a,b]
+        [--set KEY=VALUE ...] [--json]
 
 Prints one row per (mission, seed): robot-robot contacts, the smallest centre distance between two
 working robots, sources detected, success and tracking error; exits 1 if any run had a contact.
@@ -30,19 +31,20 @@ PHYSICAL_MISSIONS = (
 )
 
 
-def run_one(args: tuple[str, int]) -> dict:
+def run_one(args: tuple[str, int, list[str]]) -> dict:
     from bmo3d.mission import load_mission
     from bmo3d.mission_run import run_mission
 
-    name, seed = args
-    s = run_mission(load_mission(name), seed=seed).summary()
+    name, seed, overrides = args
+    mission = load_mission(name, overrides)
+    s = run_mission(mission, seed=seed).summary()
     track = s.get("tracking_error_m") or {}
     return {
         "mission": name,
         "seed": seed,
         "collisions": s["collisions"],
         "min_separation_m": s["min_separation_m"],
-        "min_separation_required": _required(name),
+        "min_separation_required": _required(mission),
         "detected": s.get("sources_detected"),
         "sources": len(s["sources"]),
         "success": s.get("success"),
@@ -52,11 +54,10 @@ def run_one(args: tuple[str, int]) -> dict:
     }
 
 
-def _required(name: str) -> float:
-    from bmo3d.mission import load_mission
+def _required(mission) -> float:
     from bmo3d.sim.world import MIN_SEPARATION
 
-    v = load_mission(name).vehicles
+    v = mission.vehicles
     return v.min_separation if v.min_separation is not None else MIN_SEPARATION[v.type]
 
 
@@ -68,11 +69,14 @@ def _extra(summary: dict) -> dict:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=(__doc__ or "").partition("\n")[0])
     p.add_argument("--seeds", type=int, default=5)
+    p.add_argument("--first-seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--missions", default=",".join(PHYSICAL_MISSIONS))
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a mission key")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
-    jobs = [(m, s) for m in a.missions.split(",") for s in range(a.seeds)]
+    seeds = range(a.first_seed, a.first_seed + a.seeds)
+    jobs = [(m, s, a.set) for m in a.missions.split(",") for s in seeds]
     rows = []
     with ProcessPoolExecutor(a.workers) as pool:
         for r in pool.map(run_one, jobs):  # in order, each as soon as it and those before it are done

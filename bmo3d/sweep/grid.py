@@ -21,13 +21,13 @@ OPTIMIZE_PREFIX = "optimize:"
 
 #: Grid keys of an ``optimize:FIELD`` sweep: the keyword arguments of :func:`bmo3d.optimize.optimize`.
 def _bmo_keys() -> dict[str, type]:
-    """The BMO parameters, as declared by :class:`bmo3d.planner.BMOConfig` (``float | None`` -> float)."""
-    from bmo3d.planner import BMOConfig
+    """The BMO parameters, as declared by :class:`bmo3d.planner.BMOCfg` (``float | None`` -> float)."""
+    from bmo3d.planner import BMOCfg
 
-    hints = typing.get_type_hints(BMOConfig)
+    hints = typing.get_type_hints(BMOCfg)
     return {
         f.name: next(a for a in typing.get_args(hints[f.name]) or (hints[f.name],) if a is not type(None))
-        for f in dataclasses.fields(BMOConfig)
+        for f in dataclasses.fields(BMOCfg)
     }
 
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from bmo3d.viewer._server import make_server, stop_server
 from bmo3d.viewer.protocol import SimulationView
-from bmo3d.viewer.scene import SceneOptions, SceneSync
+from bmo3d.viewer.scene import SceneSync, SceneViewCfg
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = [
@@ -67,7 +67,7 @@ def frame_cost(n: int, kind: str = "bflybot", frames: int = 40, fps_cap: float =
     rng = np.random.default_rng(0)
     server = make_server("127.0.0.1", 0)
     try:
-        scene = SceneSync(server.scene, sim, SceneOptions(trails=True, arrows=True))
+        scene = SceneSync(server.scene, sim, SceneViewCfg(trails=True, arrows=True))
         record = _Record(uv=rng.uniform(0, 100, n), lmates=rng.integers(0, n, n))
         base = world.data.qpos.copy()
         times = []

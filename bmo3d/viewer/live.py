@@ -27,7 +27,7 @@ from bmo3d.viewer._server import make_server, stop_server
 from bmo3d.viewer.camera import frame_camera
 from bmo3d.viewer.panel import History, Panel, detected_of
 from bmo3d.viewer.protocol import M, PhysicsHook, RecordView, SimulationView
-from bmo3d.viewer.scene import SceneOptions, SceneSync
+from bmo3d.viewer.scene import SceneSync, SceneViewCfg
 
 #: The largest share of wall time that drawing frames may take (it holds the interpreter).
 DRAW_SHARE = 0.05
@@ -44,13 +44,13 @@ class LiveViewer(Generic[M]):
         fps: float = 30.0,
         label: str = "bmo3d",
         seed: int | None = None,
-        options: SceneOptions | None = None,
+        options: SceneViewCfg | None = None,
         push_without_clients: bool = False,
     ):
         self.sim, self.fps = sim, float(fps)
         self.push_without_clients = push_without_clients
         self.server = make_server(host, port, label)
-        self.options = options or SceneOptions()
+        self.options = options or SceneViewCfg()
         self.scene = SceneSync(self.server.scene, sim, self.options)
         frame_camera(self.server, sim, self.scene.robot_size)
         self.history = History()

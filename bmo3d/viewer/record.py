@@ -16,7 +16,7 @@ from bmo3d.errors import BmoInputError
 from bmo3d.viewer._server import make_server, stop_server
 from bmo3d.viewer.camera import frame_camera
 from bmo3d.viewer.protocol import SimulationView
-from bmo3d.viewer.scene import SceneOptions, SceneSync
+from bmo3d.viewer.scene import SceneSync, SceneViewCfg
 
 #: Recording trails costs N x trail length segments a frame: they are on only for small swarms.
 TRAILS_UP_TO = 100
@@ -31,7 +31,7 @@ def record_run(
     every: int = 1,
     frame_s: float | None = 0.1,
     speed: float = 1.0,
-    options: SceneOptions | None = None,
+    options: SceneViewCfg | None = None,
     dark_mode: bool = False,
 ) -> dict:
     """Run ``iterations`` iterations of ``sim`` and save what the viewer shows.
@@ -61,7 +61,7 @@ def record_run(
         if not p.parent.exists():
             raise BmoInputError(f"record: the folder of {p} does not exist")
     if options is None:
-        options = SceneOptions(trails=sim.world.n <= TRAILS_UP_TO)
+        options = SceneViewCfg(trails=sim.world.n <= TRAILS_UP_TO)
 
     server = make_server("127.0.0.1", 0)
     try:

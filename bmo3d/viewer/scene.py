@@ -37,7 +37,7 @@ SHADOWS_UP_TO = 200
 
 
 @dataclass
-class SceneOptions:
+class SceneViewCfg:
     trails: bool = True
     arrows: bool = True
     field: bool = True
@@ -51,9 +51,9 @@ def _rgb(rgba: np.ndarray) -> tuple[int, int, int]:
 class SceneSync:
     """Scene nodes for one simulation; call :meth:`update` to push the current state."""
 
-    def __init__(self, scene: viser.SceneApi, sim: SimulationView, options: SceneOptions | None = None):
+    def __init__(self, scene: viser.SceneApi, sim: SimulationView, options: SceneViewCfg | None = None):
         self.scene, self.sim = scene, sim
-        self.options = options or SceneOptions()
+        self.options = options or SceneViewCfg()
         self.build()
 
     # -- building ----------------------------------------------------------------------------

@@ -15,7 +15,7 @@ from bmo3d.fields._polygons import RotatedBox
 from bmo3d.fields.factory import FieldCfg, register_field_type
 from bmo3d.fields.image import ImageField, SeaNormalisation
 from bmo3d.fields.mission_types._common import _frame, _need_box, _r
-from bmo3d.fields.ships import SceneConfig, SeaScene, make_sea_scene
+from bmo3d.fields.ships import SeaScene, SeaSceneCfg, make_sea_scene
 from bmo3d.fields.ships_detect import SHIP_NORMALISATION, detect_ships_bmo, detect_ships_cfar, score_detections
 
 
@@ -33,12 +33,12 @@ class ShipBoxCfg:
         check(len(self.center) == 2, "center", "[x, y]", self.center)
 
 
-_SCENE, _NORM = SceneConfig, SHIP_NORMALISATION  # where the defaults are declared
+_SCENE, _NORM = SeaSceneCfg, SHIP_NORMALISATION  # where the defaults are declared
 
 
 @dataclass(frozen=True)
 class SceneCfg:
-    """The ``[field.scene]`` table: the :class:`~bmo3d.fields.ships.SceneConfig` keys a mission sets
+    """The ``[field.scene]`` table: the :class:`~bmo3d.fields.ships.SeaSceneCfg` keys a mission sets
     (its defaults), each with its range; explicit ``ships`` are not a mission key."""
 
     size_px: tuple[int, int] = num(_SCENE.size_px, ge=16)
@@ -71,8 +71,8 @@ class SceneCfg:
             hi + 2 * self.margin < room, "margin", f"room for the longest ship in the scene's {room:g} m", self.margin
         )
 
-    def scene_config(self) -> SceneConfig:
-        return SceneConfig(**dataclasses.asdict(self))
+    def scene_config(self) -> SeaSceneCfg:
+        return SeaSceneCfg(**dataclasses.asdict(self))
 
 
 @dataclass(frozen=True)
@@ -181,7 +181,7 @@ SCENE_PIXEL_BYTES = 200
 SCENE_PIXEL_S = 5e-6
 
 
-def _check_scene_size(scfg: SceneConfig, where: str) -> None:
+def _check_scene_size(scfg: SeaSceneCfg, where: str) -> None:
     """Refuse a scene that cannot fit (memory per pixel) or whose filters span more than the image."""
     h, w = scfg.size_px
     check_budget(
