@@ -26,10 +26,15 @@ How it runs (numba kernels, compiled on first use and cached on disk; float64, n
 
 * ``S_j``, global or with a dense radius test: tile (J, K), J <= K, of SUM_BLOCK x SUM_BLOCK
   pairs computes each 1/d once (``1/d_jk = 1/d_kj`` bit for bit) and yields the block sums of its
-  rows and of its columns; the tiles are independent, so they run on all cores in one loop.
-* The choice: candidates sorted by UV (only j with ``UV_j > UV_i`` qualify, so i scans a prefix);
-  a squared-distance bound skips the candidates that cannot beat the best so far by a wide margin,
-  the rest get the exact score.
+  rows and of its columns; the tiles are independent, so they run on all cores in one loop. One
+  square root and one division a pair: the divider bounds it, and the kernel runs near that bound
+  (about 1.6 ns a pair on these machines).
+* The choice: a balanced k-d tree with leaves of about :data:`LEAF_SIZE` Bflies, each leaf with
+  its box and its largest w = UV / S, UV and fitness. Row i scans its own leaf, then only the
+  leaves that may hold a better candidate (largest UV and fitness above row i's, and the bound
+  "largest w over box distance" not certainly below the best so far), largest bound first; a
+  squared-distance bound skips the candidates that cannot beat the best by a wide margin, the rest
+  get the exact score. A few dozen candidates a row instead of N / 2, so S_j is most of the work.
 * With a radio range and few neighbours: k-d tree (``scipy.spatial.KDTree``) neighbour lists in
   CSR form, ``O(N k)`` time and memory; the same bits as the dense kernel.
 """
@@ -41,8 +46,6 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from scipy.spatial import KDTree
-from scipy.spatial.distance import cdist
 
 #: Distances below this count as this (coincident Bflies would otherwise divide by zero).
 MIN_DISTANCE = 1e-9
@@ -54,8 +57,11 @@ CHUNK_ELEMENTS = 1 << 21
 #: block, then the block sums one after another (the kernels' tiles; :mod:`bmo3d.reference` too).
 SUM_BLOCK = 256
 
-#: Candidates per block of the choice kernel's vectorised pass (``chunk=``; the same bits for any).
-CANDIDATE_BLOCK = 256
+#: Bflies per leaf of the choice's k-d tree, at most (``chunk=``; the same l-mates for any).
+LEAF_SIZE = 32
+
+#: Rows of the choice handed to a thread at a time.
+ROWS_PER_TASK = 32
 
 #: With a radio range, neighbour lists are used when they hold at most this many entries (about
 #: 24 bytes each) and the mean neighbour count is below N / 8; otherwise the dense kernel.
@@ -100,13 +106,64 @@ def _tile_diagonal(xt, j0, j1, radius, acc):
         acc[j - j0] = total
 
 
-def _tile_offdiagonal(xt, j0, j1, k0, k1, radius, rows, cols, vbuf, d2buf):
+def _tile_offdiagonal(xt, j0, j1, k0, k1, radius, rows, cols, vbuf, d2buf, diagonal):
     """The pairs (j, k), j in [j0, j1), k in [k0, k1): ``rows[j - j0]`` sums the k in order,
     ``cols[k - k0]`` the j in order; each pair computed once.
 
-    Four rows at a time: their 1/d over the tile's columns are computed in vectorised loops into
-    ``vbuf``; the column sums gain row after row; the four row sums run as four independent chains.
+    D = 3 (callers pad a smaller D with zero coordinates, which changes no bit), eight rows at a
+    time: two loops over the columns, four rows each, compute 1/d into ``vbuf`` and add them to the
+    column sums in row order (one vectorised loop keeps the divider busy); then the eight row sums
+    run as eight independent chains. ``diagonal`` (j0 == k0): the row sums only, each pair computed
+    twice but vectorised (far faster than the triangle one term at a time), k == j adding 0.
     """
+    if xt.shape[0] != 3:
+        _tile_offdiagonal_any(xt, j0, j1, k0, k1, radius, rows, cols, vbuf, d2buf)
+        return
+    nk = k1 - k0
+    for q in range(nk):
+        cols[q] = 0.0
+    c0 = xt[0, k0:k1]
+    c1 = xt[1, k0:k1]
+    c2 = xt[2, k0:k1]
+    j = j0
+    while j + 8 <= j1:
+        _four_rows3(xt, j, c0, c1, c2, radius, cols, vbuf[0:4])
+        _four_rows3(xt, j + 4, c0, c1, c2, radius, cols, vbuf[4:8])
+        if diagonal:
+            for r in range(8):
+                vbuf[r, j + r - k0] = 0.0
+        b0, b1, b2, b3, b4, b5, b6, b7 = vbuf[0], vbuf[1], vbuf[2], vbuf[3], vbuf[4], vbuf[5], vbuf[6], vbuf[7]
+        s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = 0.0
+        for q in range(nk):
+            s0 += b0[q]
+            s1 += b1[q]
+            s2 += b2[q]
+            s3 += b3[q]
+            s4 += b4[q]
+            s5 += b5[q]
+            s6 += b6[q]
+            s7 += b7[q]
+        o = j - j0
+        rows[o] = s0
+        rows[o + 1] = s1
+        rows[o + 2] = s2
+        rows[o + 3] = s3
+        rows[o + 4] = s4
+        rows[o + 5] = s5
+        rows[o + 6] = s6
+        rows[o + 7] = s7
+        j += 8
+    for r in range(j, j1):  # the last rows, one at a time
+        total = 0.0
+        for q in range(nk):
+            v = _inverse_distance(xt, r, k0 + q, radius) if r != k0 + q else 0.0
+            cols[q] += v
+            total += v
+        rows[r - j0] = total
+
+
+def _tile_offdiagonal_any(xt, j0, j1, k0, k1, radius, rows, cols, vbuf, d2buf):
+    """:func:`_tile_offdiagonal` for any D: four rows at a time, in vectorised loops over columns."""
     nd = xt.shape[0]
     nk = k1 - k0
     for q in range(nk):
@@ -160,6 +217,36 @@ def _tile_offdiagonal(xt, j0, j1, k0, k1, radius, rows, cols, vbuf, d2buf):
         j += nr
 
 
+def _four_rows3(xt, j, c0, c1, c2, radius, cols, vbuf):
+    """1/d of rows j..j+3 against the columns (c0, c1, c2) into ``vbuf``; ``cols`` gains them in row order."""
+    a00, a01, a02 = xt[0, j], xt[1, j], xt[2, j]
+    a10, a11, a12 = xt[0, j + 1], xt[1, j + 1], xt[2, j + 1]
+    a20, a21, a22 = xt[0, j + 2], xt[1, j + 2], xt[2, j + 2]
+    a30, a31, a32 = xt[0, j + 3], xt[1, j + 3], xt[2, j + 3]
+    v0, v1, v2, v3 = vbuf[0], vbuf[1], vbuf[2], vbuf[3]
+    for q in range(c0.shape[0]):
+        x0 = c0[q]
+        x1 = c1[q]
+        x2 = c2[q]
+        w0 = _inverse3(a00 - x0, a01 - x1, a02 - x2, radius)
+        w1 = _inverse3(a10 - x0, a11 - x1, a12 - x2, radius)
+        w2 = _inverse3(a20 - x0, a21 - x1, a22 - x2, radius)
+        w3 = _inverse3(a30 - x0, a31 - x1, a32 - x2, radius)
+        v0[q] = w0
+        v1[q] = w1
+        v2[q] = w2
+        v3[q] = w3
+        cols[q] = (((cols[q] + w0) + w1) + w2) + w3
+
+
+def _inverse3(t0, t1, t2, radius):
+    """:func:`_inverse_distance` from the three coordinate differences."""
+    d = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+    d = MIN_DISTANCE if d < MIN_DISTANCE else d
+    v = 1.0 / d  # unconditionally: a select, not a branch, so the loop vectorises
+    return v if d <= radius else 0.0
+
+
 def _normalisers_dense(xt, radius, block, tile_rows, tile_cols, partial, s):
     """``s[j] = S_j`` over all pairs (within ``radius``; ``inf`` for global), O(N^2 / block) memory.
 
@@ -174,13 +261,17 @@ def _normalisers_dense(xt, radius, block, tile_rows, tile_cols, partial, s):
         j0 = jb * block
         j1 = min(n, j0 + block)
         rows = np.empty(block)
-        if jb == kb:
+        if jb == kb and xt.shape[0] == 3:
+            _tile_offdiagonal(
+                xt, j0, j1, j0, j1, radius, rows, np.empty(block), np.empty((8, block)), np.empty(block), True
+            )
+        elif jb == kb:
             _tile_diagonal(xt, j0, j1, radius, rows)
         else:
             k0 = kb * block
             k1 = min(n, k0 + block)
             cols = np.empty(block)
-            _tile_offdiagonal(xt, j0, j1, k0, k1, radius, rows, cols, np.empty((4, block)), np.empty(block))
+            _tile_offdiagonal(xt, j0, j1, k0, k1, radius, rows, cols, np.empty((8, block)), np.empty(block), False)
             for q in range(k1 - k0):
                 partial[k0 + q, jb] = cols[q]
         for q in range(j1 - j0):
@@ -192,81 +283,293 @@ def _normalisers_dense(xt, radius, block, tile_rows, tile_cols, partial, s):
         s[j] = total
 
 
-def _choose_dense(xt, f, xs, ws, ws2, fs, ids, count, radius, heard, block, out):
-    """Row i's l-mate among the sorted candidates ``[0, count[i])`` (all with UV above UV_i).
+def _select_nth(perm, lo, hi, nth, xt, dim):
+    """Reorder ``perm[lo:hi]`` so that ``xt[dim, perm[nth]]`` has no larger key before it and no
+    smaller one after it (Hoare's selection, median-of-three pivot)."""
+    while hi - lo > 2:
+        size = hi - lo
+        a = xt[dim, perm[lo]]
+        b = xt[dim, perm[(lo + hi) // 2]]
+        z = xt[dim, perm[hi - 1]]
+        pivot = max(min(a, b), min(max(a, b), z))
+        i = lo
+        j = hi - 1
+        while i <= j:
+            while i < hi and xt[dim, perm[i]] < pivot:
+                i += 1
+            while j >= lo and xt[dim, perm[j]] > pivot:
+                j -= 1
+            if i <= j:
+                t = perm[i]
+                perm[i] = perm[j]
+                perm[j] = t
+                i += 1
+                j -= 1
+        if nth <= j:
+            hi = j + 1
+        elif nth >= i:
+            lo = i
+        if hi - lo == size:  # nth is in place (or NaN keys stopped progress: only the tree's shape suffers)
+            return
+    if hi - lo == 2 and xt[dim, perm[lo + 1]] < xt[dim, perm[lo]]:
+        t = perm[lo]
+        perm[lo] = perm[lo + 1]
+        perm[lo + 1] = t
 
-    ``xs`` (D, N), ``ws`` (UV_j / S_j), ``ws2`` (its square), ``fs``, ``ids`` are in descending-UV
-    order. Per block of candidates, a vectorised pass computes d^2 and flags the ones worth an
-    exact score: f_j > f_i, maybe within ``radius``, and not certainly below the best so far
-    (``w^2 < b^2 d^2 (1 - 1e-10)`` means ``w / d < b`` by far more than the few roundings of the
-    score, so skipping them changes nothing). ``heard`` (N, N) bool, or (1, 1) for "everyone".
+
+def _build_tree(xt, depth, perm, start, end):
+    """A balanced k-d tree over the Bflies, implicit (node t has children 2t+1 and 2t+2): ``perm``
+    is reordered so that node t holds ``perm[start[t]:end[t]]``; each split halves the count
+    across the widest coordinate."""
+    nd, n = xt.shape
+    for p in range(n):
+        perm[p] = p
+    start[0] = 0
+    end[0] = n
+    first = 0
+    for level in range(depth):
+        count = 1 << level
+        for u in range(count):
+            t = first + u
+            s = start[t]
+            e = end[t]
+            m = s + (e - s) // 2
+            widest = 0
+            extent = -1.0
+            for c in range(nd):
+                lo = math.inf
+                hi = -math.inf
+                for p in range(s, e):
+                    v = xt[c, perm[p]]
+                    lo = min(lo, v)
+                    hi = max(hi, v)
+                if hi - lo > extent:
+                    extent = hi - lo
+                    widest = c
+            if nd > 0 and e - s > 1:
+                _select_nth(perm, s, e, m, xt, widest)
+            start[2 * t + 1] = s
+            end[2 * t + 1] = m
+            start[2 * t + 2] = m
+            end[2 * t + 2] = e
+        first += count
+
+
+def _summarise_leaves(xs, ws, us, fs, lstart, lend, lo, hi, top):
+    """Per leaf l: its bounding box ``lo[:, l]``/``hi[:, l]`` and ``top[:, l]``: the largest w, its
+    square, the largest UV and fitness of its Bflies (-inf for an empty leaf)."""
+    nd = xs.shape[0]
+    for t in range(lstart.shape[0]):
+        for c in range(nd):
+            lo[c, t] = math.inf
+            hi[c, t] = -math.inf
+        w = -math.inf
+        u = -math.inf
+        g = -math.inf
+        for p in range(lstart[t], lend[t]):
+            for c in range(nd):
+                lo[c, t] = min(lo[c, t], xs[c, p])
+                hi[c, t] = max(hi[c, t], xs[c, p])
+            w = max(w, ws[p])
+            u = max(u, us[p])
+            g = max(g, fs[p])
+        top[0, t] = w
+        top[1, t] = w * w
+        top[2, t] = u
+        top[3, t] = g
+
+
+def _scan_leaf(xt, i, ui, fi, xs, ws, ws2, us, fs, ids, p0, p1, r2, radius, heard, use_heard, best, mate, bound, dbuf):
+    """The Bflies ``[p0, p1)`` of one leaf as row i's candidates: ``(best, mate, bound)`` updated.
+
+    A vectorised pass computes d^2 and flags the Bflies that qualify (UV and fitness above row
+    i's, maybe within range) and are not certainly below the best so far; they get an exact score.
+    """
+    nd = xt.shape[0]
+    min2 = MIN_DISTANCE * MIN_DISTANCE
+    nq = p1 - p0
+    flagged = 0
+    if nd == 3:
+        a0 = xt[0, i]
+        a1 = xt[1, i]
+        a2 = xt[2, i]
+        for q in range(nq):
+            p = p0 + q
+            t0 = a0 - xs[0, p]
+            t1 = a1 - xs[1, p]
+            t2 = a2 - xs[2, p]
+            dq = t0 * t0 + t1 * t1 + t2 * t2
+            keep = (us[p] > ui) & (fs[p] > fi) & (dq <= r2) & (ws2[p] >= bound * max(dq, min2))
+            dbuf[q] = dq if keep else -1.0
+            flagged += keep
+    else:
+        for q in range(nq):
+            p = p0 + q
+            dq = 0.0
+            for c in range(nd):
+                g = xt[c, i] - xs[c, p]
+                dq += g * g
+            keep = (us[p] > ui) & (fs[p] > fi) & (dq <= r2) & (ws2[p] >= bound * max(dq, min2))
+            dbuf[q] = dq if keep else -1.0
+            flagged += keep
+    if flagged == 0:
+        return best, mate, bound
+    for q in range(nq):
+        dq = dbuf[q]
+        if dq < 0.0:
+            continue
+        p = p0 + q
+        k = ids[p]
+        if use_heard and not heard[i, k]:
+            continue
+        d = max(math.sqrt(dq), MIN_DISTANCE)
+        if d > radius:
+            continue
+        score = (1.0 / d) * ws[p]
+        if mate < 0 or score > best or (score == best and k < mate):
+            best = score
+            mate = k
+            if best > 1e-100 and best < 1e100:
+                bound = best * best * (1.0 - 1e-10)
+    return best, mate, bound
+
+
+def _choose_leaves(xt, uv, f, xs, ws, ws2, us, fs, ids, lstart, lend, lo, hi, top, own, radius, heard, rows, out):
+    """Each Bfly's l-mate, ``rows`` rows per parallel task: its own leaf and its neighbours in the
+    tree first, then the other leaves that may hold a better candidate, largest bound first.
+
+    A candidate or a leaf is skipped only when it certainly cannot win: ``w^2 < b^2 d^2 (1 - 1e-10)``
+    (b the best score so far) means ``w / d < b`` by far more than the few roundings of a score, and
+    a leaf's box distance is never above the d^2 computed to any Bfly inside it (rounding is
+    monotone). Leaves whose largest UV or fitness is not above row i's hold no candidate.
+    ``heard`` (N, N) bool, or (1, 1) for "everyone".
     """
     nd, n = xt.shape
+    nl = lstart.shape[0]
     r2 = radius * radius * (1.0 + 1e-12)  # d^2 above this: certainly d > radius
     min2 = MIN_DISTANCE * MIN_DISTANCE
     use_heard = heard.shape[0] > 1
-    for i in _prange(n):
-        m = count[i]
-        fi = f[i]
-        best = 0.0
-        mate = -1
-        d2b = np.empty(block)
-        keep = np.empty(block, dtype=np.uint8)
-        for p0 in range(0, m, block):
-            p1 = min(m, p0 + block)
-            nq = p1 - p0
+    tw = top[0]
+    tw2 = top[1]
+    tu = top[2]
+    tf = top[3]
+    wide = 0
+    for t in range(nl):
+        wide = max(wide, lend[t] - lstart[t])
+    for task in _prange((n + rows - 1) // rows):
+        d2 = np.empty(nl)
+        ok = np.empty(nl, dtype=np.uint8)
+        cand = np.empty(nl, dtype=np.int64)
+        key = np.empty(nl)
+        dbuf = np.empty(wide)
+        for i in range(task * rows, min(n, (task + 1) * rows)):
+            ui = uv[i]
+            fi = f[i]
+            l0 = own[i]
+            best = 0.0
+            mate = -1
             bound = 0.0
-            if mate >= 0 and best > 1e-100 and best < 1e100:
-                bound = best * best * (1.0 - 1e-10)
-            fb = fs[p0:p1]
-            wb2 = ws2[p0:p1]
-            flagged = 0
-            if nd == 3:  # the common case, fused: one pass, about 1.5 cycles a candidate
+            seeds = 1
+            for s in range(4):  # the own leaf, then its neighbours in the tree until a best is found
+                t = l0 ^ s
+                if s > 0 and (bound > 0.0 or t >= nl):
+                    break
+                seeds = s + 1
+                best, mate, bound = _scan_leaf(
+                    xt,
+                    i,
+                    ui,
+                    fi,
+                    xs,
+                    ws,
+                    ws2,
+                    us,
+                    fs,
+                    ids,
+                    lstart[t],
+                    lend[t],
+                    r2,
+                    radius,
+                    heard,
+                    use_heard,
+                    best,
+                    mate,
+                    bound,
+                    dbuf,
+                )
+            if nd == 3:
                 a0 = xt[0, i]
                 a1 = xt[1, i]
                 a2 = xt[2, i]
-                c0 = xs[0, p0:p1]
-                c1 = xs[1, p0:p1]
-                c2 = xs[2, p0:p1]
-                for q in range(nq):
-                    t0 = a0 - c0[q]
-                    t1 = a1 - c1[q]
-                    t2 = a2 - c2[q]
-                    dq = t0 * t0 + t1 * t1 + t2 * t2
-                    d2b[q] = dq
-                    k = (fb[q] > fi) & (dq <= r2) & (wb2[q] >= bound * (dq if dq > min2 else min2))
-                    keep[q] = k
-                    flagged += k
+                for t in range(nl):
+                    g0 = max(max(lo[0, t] - a0, a0 - hi[0, t]), 0.0)
+                    g1 = max(max(lo[1, t] - a1, a1 - hi[1, t]), 0.0)
+                    g2 = max(max(lo[2, t] - a2, a2 - hi[2, t]), 0.0)
+                    d2[t] = g0 * g0 + g1 * g1 + g2 * g2
             else:
-                for q in range(nq):
-                    d2b[q] = 0.0
+                for t in range(nl):
+                    d2[t] = 0.0
                 for c in range(nd):
                     a = xt[c, i]
-                    col = xs[c, p0:p1]
-                    for q in range(nq):
-                        t = a - col[q]
-                        d2b[q] += t * t
-                for q in range(nq):
-                    dq = d2b[q]
-                    k = (fb[q] > fi) & (dq <= r2) & (wb2[q] >= bound * (dq if dq > min2 else min2))
-                    keep[q] = k
-                    flagged += k
-            if flagged == 0:
-                continue
-            for q in range(nq):
-                if keep[q] == 0:
-                    continue
-                k = ids[p0 + q]
-                if use_heard and not heard[i, k]:
-                    continue
-                d = max(math.sqrt(d2b[q]), MIN_DISTANCE)
-                if d > radius:
-                    continue
-                score = (1.0 / d) * ws[p0 + q]
-                if mate < 0 or score > best or (score == best and k < mate):
-                    best = score
-                    mate = k
-        out[i] = mate if mate >= 0 else i
+                    for t in range(nl):
+                        g = max(max(lo[c, t] - a, a - hi[c, t]), 0.0)
+                        d2[t] += g * g
+            for t in range(nl):
+                dt = max(d2[t], min2)
+                ok[t] = (
+                    (tu[t] > ui)
+                    & (tf[t] > fi)
+                    & (d2[t] <= r2)
+                    & ((bound == 0.0) | ((tw[t] > 0.0) & (tw2[t] >= bound * dt)))
+                )
+            for s in range(seeds):
+                ok[l0 ^ s] = 0
+            m = 0
+            for t in range(nl):
+                cand[m] = t
+                m += ok[t]
+            ordered = bound > 0.0
+            if ordered:  # the largest bound w^2 / d^2 first, so the best is found early
+                for e in range(m):
+                    t = cand[e]
+                    key[t] = tw2[t] / max(d2[t], min2)
+                for e in range(1, m):
+                    v = cand[e]
+                    q = e - 1
+                    while q >= 0 and key[cand[q]] < key[v]:
+                        cand[q + 1] = cand[q]
+                        q -= 1
+                    cand[q + 1] = v
+            for e in range(m):
+                t = cand[e]
+                if bound > 0.0:
+                    if ordered and key[t] < bound * (1.0 - 1e-12):
+                        break  # this leaf and every later one: certainly below
+                    if tw[t] <= 0.0 or tw2[t] < bound * max(d2[t], min2):
+                        continue
+                best, mate, bound = _scan_leaf(
+                    xt,
+                    i,
+                    ui,
+                    fi,
+                    xs,
+                    ws,
+                    ws2,
+                    us,
+                    fs,
+                    ids,
+                    lstart[t],
+                    lend[t],
+                    r2,
+                    radius,
+                    heard,
+                    use_heard,
+                    best,
+                    mate,
+                    bound,
+                    dbuf,
+                )
+            out[i] = mate if mate >= 0 else i
 
 
 def _csr_from_pairs(pairs, n, indptr, indices):
@@ -342,8 +645,25 @@ def _choose_sparse(indptr, indices, inv, uv, f, w, heard, out):
         out[i] = mate if mate >= 0 else i
 
 
-_HELPERS = ("_inverse_distance", "_tile_diagonal", "_tile_offdiagonal")
-_PARALLEL = ("_normalisers_dense", "_choose_dense", "_csr_from_pairs", "_normalisers_sparse", "_choose_sparse")
+_HELPERS = (
+    "_inverse_distance",
+    "_inverse3",
+    "_four_rows3",
+    "_tile_diagonal",
+    "_tile_offdiagonal_any",
+    "_tile_offdiagonal",
+    "_select_nth",
+    "_build_tree",
+    "_summarise_leaves",
+    "_scan_leaf",
+)
+_PARALLEL = (
+    "_normalisers_dense",
+    "_choose_leaves",
+    "_csr_from_pairs",
+    "_normalisers_sparse",
+    "_choose_sparse",
+)
 _COMPILE_LOCK = threading.Lock()
 _COMPILED = False
 _SERIAL = {}  # name -> the same kernel compiled without threads
@@ -356,7 +676,7 @@ SERIAL_BELOW = 1000
 #: work on the machine takes fewer, instead of holding up the others).
 _PARALLEL_CHUNK = {
     "_normalisers_dense": 1,
-    "_choose_dense": 16,
+    "_choose_leaves": 1,
     "_csr_from_pairs": 256,
     "_normalisers_sparse": 256,
     "_choose_sparse": 256,
@@ -406,6 +726,8 @@ def _distances(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> np.ndarray:
     scipy's cdist sums the squared coordinate differences in index order, so a plain loop over
     the same formula gives the same bits (the reference tests rely on it).
     """
+    from scipy.spatial.distance import cdist  # here, not at import: scipy.spatial costs ~40 MB
+
     cdist(a, b, "euclidean", out=out)
     return np.maximum(out, MIN_DISTANCE, out=out)
 
@@ -478,6 +800,8 @@ def _neighbour_lists(positions: np.ndarray, radius: float | None):
     n = positions.shape[0]
     if radius is None or NEIGHBOUR_LISTS == "never" or n < 2 or positions.shape[1] == 0:
         return None
+    from scipy.spatial import KDTree  # here, not at import: the global path needs no scipy
+
     tree = KDTree(positions, leafsize=16)  # cKDTree's leaf size: the same tree, so the same pair order
     reach = float(radius) * (1.0 + 1e-9) + 1e-300
     if NEIGHBOUR_LISTS == "auto":
@@ -500,6 +824,8 @@ def _normalisers(xt: np.ndarray, radius: float, lists):
         nb = -(-n // SUM_BLOCK)
         tile_rows, tile_cols = np.triu_indices(nb)
         partial = np.empty((n, nb))
+        if xt.shape[0] < 3:  # zero coordinates add +0.0 to d^2: the same bits, and the D = 3 kernel
+            xt = np.concatenate([xt, np.zeros((3 - xt.shape[0], n))])
         _run(
             "_normalisers_dense",
             n,
@@ -572,10 +898,10 @@ def select_lmates(
     received UV ``(1 / d_ij) (UV_j / S_j)`` is largest, ties to the lower index. ``radius``: j
     counts for i only if ``d_ij <= radius`` and ``S_j`` sums only over the k within it; then
     neighbour lists make it O(N k). ``heard``: an optional (N, N) bool mask of who received whose
-    message (for small robot swarms). ``chunk``: candidates per block of the choice kernel (the
-    same bits for any).
-    Memory: the N x N / SUM_BLOCK block sums of S_j without neighbour lists (13 MB at N = 20 000),
-    O(N k) with them; never N x N (unless ``heard``).
+    message (for small robot swarms). ``chunk``: Bflies per leaf of the choice's k-d tree, at most
+    (the same l-mates for any).
+    Memory: the N x N / SUM_BLOCK block sums of S_j without neighbour lists (13 MB at N = 20 000)
+    and O(N) for the tree, O(N k) with neighbour lists; never N x N (unless ``heard``).
     """
     positions, xt, r = _prepare(positions, radius)
     n = positions.shape[0]
@@ -594,29 +920,41 @@ def select_lmates(
     w = _received_weights(uv, s)
     lmates = np.empty(n, dtype=np.int64)
     if lists is None:
-        order = np.argsort(-uv, kind="stable")  # descending UV: row i scans the prefix above UV_i
-        count = (n - np.searchsorted(np.sort(uv), uv, side="right")).astype(np.int64)
-        xs = np.ascontiguousarray(xt[:, order])
-        ws = w[order]
-        _run(
-            "_choose_dense",
-            n,
-            xt,
-            fitness,
-            xs,
-            ws,
-            ws * ws,
-            fitness[order],
-            order.astype(np.int64),
-            count,
-            r,
-            heard,
-            int(chunk or CANDIDATE_BLOCK),
-            lmates,
-        )
+        _choose_with_tree(xt, uv, fitness, w, r, heard, int(chunk or LEAF_SIZE), lmates)
     else:
         _run("_choose_sparse", n, lists[0], lists[1], inv, uv, fitness, w, heard, lmates)
     return lmates
+
+
+def _choose_with_tree(xt, uv, fitness, w, radius, heard, leaf, lmates):
+    """The dense choice: a k-d tree with at most ``leaf`` Bflies a leaf, then :func:`_choose_leaves`."""
+    if xt.shape[0] < 3:  # zero coordinates change no d^2 (nor any box distance): the D = 3 kernels
+        xt = np.concatenate([xt, np.zeros((3 - xt.shape[0], xt.shape[1]))])
+    nd, n = xt.shape
+    depth = 0
+    while -(-n // (1 << depth)) > leaf:
+        depth += 1
+    nodes = (2 << depth) - 1
+    perm = np.empty(n, dtype=np.int64)
+    start = np.empty(nodes, dtype=np.int64)
+    end = np.empty(nodes, dtype=np.int64)
+    _build_tree(xt, depth, perm, start, end)  # serial: about 2 ms at N = 10 000
+    first = (1 << depth) - 1
+    lstart = start[first:].copy()
+    lend = end[first:].copy()
+    nl = lstart.shape[0]
+    own = np.empty(n, dtype=np.int64)
+    own[perm] = np.repeat(np.arange(nl), lend - lstart)
+    xs = np.ascontiguousarray(xt[:, perm])
+    ws = w[perm]
+    us = uv[perm]
+    fs = fitness[perm]
+    lo = np.empty((nd, nl))
+    hi = np.empty((nd, nl))
+    top = np.empty((4, nl))
+    _summarise_leaves(xs, ws, us, fs, lstart, lend, lo, hi, top)
+    args = (xt, uv, fitness, xs, ws, ws * ws, us, fs, perm, lstart, lend, lo, hi, top, own, radius, heard)
+    _run("_choose_leaves", n, *args, ROWS_PER_TASK, lmates)
 
 
 def move_toward(positions: np.ndarray, targets: np.ndarray, step_size: float | np.ndarray) -> np.ndarray:

@@ -174,3 +174,34 @@ def test_pruned_choice_equals_every_score_computed(chunk):
         bmo.select_lmates(uq, fq, q, radius=1.0, chunk=chunk),
         lmates_numpy(uq, fq, q, bmo.share_normalisers(q, 1.0), radius=1.0),
     )
+
+
+@pytest.mark.parametrize("dim", [1, 2, 4])
+def test_tree_choice_in_other_dimensions_equals_every_score_computed(dim):
+    # D < 3 runs the D = 3 kernels on zero-padded coordinates, D > 3 the generic loops.
+    rng = np.random.default_rng(dim)
+    x = rng.uniform(-3, 3, (1200, dim))
+    f = np.exp(-np.sum(x**2, axis=1))
+    uv = bmo.update_uv(rng.uniform(0, 10, 1200), f, 0.3, 25.0)
+    with knobs(SUM_BLOCK=60):  # several tiles, eight-row groups and leftover rows
+        assert np.array_equal(bmo.share_normalisers(x[:400]), normalisers_loop(x[:400]))
+    for leaf in (None, 2, 64):
+        got = bmo.select_lmates(uv, f, x, chunk=leaf)
+        assert np.array_equal(got, lmates_numpy(uv, f, x, bmo.share_normalisers(x)))
+    q = np.round(x, 1)  # ties in distance and coincident points
+    assert np.array_equal(bmo.select_lmates(uv, f, q, chunk=4), lmates_numpy(uv, f, q, bmo.share_normalisers(q)))
+
+
+def test_results_do_not_depend_on_the_number_of_threads():
+    import numba
+
+    uv, f, x = _bench_state(3000, seed=5)
+    first = (bmo.select_lmates(uv, f, x), bmo.share_normalisers(x))
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        single = (bmo.select_lmates(uv, f, x), bmo.share_normalisers(x))
+    finally:
+        numba.set_num_threads(before)
+    assert np.array_equal(first[0], single[0])
+    assert np.array_equal(first[1], single[1])
