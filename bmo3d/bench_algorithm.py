@@ -69,8 +69,17 @@ def _rss_child(n: int, dim: int, radius: float | None) -> None:
     """In a fresh process: RSS after imports and one warm-up at N = 2, then peak RSS of one iteration."""
     import resource
 
-    def rss_mb():  # ru_maxrss is in KiB on Linux
-        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    def rss_mb():
+        # VmHWM: this process image's own peak. ru_maxrss would not do: it carries the parent's
+        # RSS across fork and exec (a child of the `bmo3d` command read ~300 MB before any work).
+        try:
+            with open("/proc/self/status") as status:
+                for line in status:
+                    if line.startswith("VmHWM:"):
+                        return int(line.split()[1]) / 1024
+        except OSError:
+            pass
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
 
     vectorised_iteration(*_state(2, dim, 0), radius=radius)
     base = rss_mb()
