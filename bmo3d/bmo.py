@@ -58,7 +58,7 @@ CHUNK_ELEMENTS = 1 << 21
 SUM_BLOCK = 256
 
 #: Bflies per leaf of the choice's k-d tree, at most (``chunk=``; the same l-mates for any).
-LEAF_SIZE = 32
+LEAF_SIZE = 64
 
 #: Rows of the choice handed to a thread at a time.
 ROWS_PER_TASK = 32
@@ -379,42 +379,53 @@ def _summarise_leaves(xs, ws, us, fs, lstart, lend, lo, hi, top):
         top[3, t] = g
 
 
-def _scan_leaf(xt, i, ui, fi, xs, ws, ws2, us, fs, ids, p0, p1, r2, radius, heard, use_heard, best, mate, bound, dbuf):
-    """The Bflies ``[p0, p1)`` of one leaf as row i's candidates: ``(best, mate, bound)`` updated.
+def _gap(lo, hi, a):
+    """How far ``a`` lies outside ``[lo, hi]`` (conditional expressions, not max: they vectorise)."""
+    g = lo - a if lo - a > a - hi else a - hi
+    return g if g > 0.0 else 0.0
 
-    A vectorised pass computes d^2 and flags the Bflies that qualify (UV and fitness above row
-    i's, maybe within range) and are not certainly below the best so far; they get an exact score.
-    """
+
+def _flag_leaf(xt, i, ui, fi, xs, ws2, us, fs, p0, p1, r2, bound, dbuf):
+    """The vectorised pass of :func:`_scan_leaf`: ``dbuf[q]`` = d^2 of Bfly ``p0 + q`` when it
+    qualifies (UV and fitness above row i's, maybe within range) and is not certainly below the
+    best so far, else -1; returns how many are flagged."""
     nd = xt.shape[0]
     min2 = MIN_DISTANCE * MIN_DISTANCE
-    nq = p1 - p0
     flagged = 0
     if nd == 3:
         a0 = xt[0, i]
         a1 = xt[1, i]
         a2 = xt[2, i]
-        for q in range(nq):
+        for q in range(p1 - p0):
             p = p0 + q
             t0 = a0 - xs[0, p]
             t1 = a1 - xs[1, p]
             t2 = a2 - xs[2, p]
             dq = t0 * t0 + t1 * t1 + t2 * t2
-            keep = (us[p] > ui) & (fs[p] > fi) & (dq <= r2) & (ws2[p] >= bound * max(dq, min2))
+            keep = (us[p] > ui) & (fs[p] > fi) & (dq <= r2) & (ws2[p] >= bound * (dq if dq > min2 else min2))
             dbuf[q] = dq if keep else -1.0
             flagged += keep
-    else:
-        for q in range(nq):
-            p = p0 + q
-            dq = 0.0
-            for c in range(nd):
-                g = xt[c, i] - xs[c, p]
-                dq += g * g
-            keep = (us[p] > ui) & (fs[p] > fi) & (dq <= r2) & (ws2[p] >= bound * max(dq, min2))
-            dbuf[q] = dq if keep else -1.0
-            flagged += keep
-    if flagged == 0:
+        return flagged
+    for q in range(p1 - p0):
+        p = p0 + q
+        dq = 0.0
+        for c in range(nd):
+            g = xt[c, i] - xs[c, p]
+            dq += g * g
+        keep = (us[p] > ui) & (fs[p] > fi) & (dq <= r2) & (ws2[p] >= bound * (dq if dq > min2 else min2))
+        dbuf[q] = dq if keep else -1.0
+        flagged += keep
+    return flagged
+
+
+def _scan_leaf(xt, i, ui, fi, xs, ws, ws2, us, fs, ids, p0, p1, r2, radius, heard, use_heard, best, mate, bound, dbuf):
+    """The Bflies ``[p0, p1)`` of one leaf as row i's candidates: ``(best, mate, bound)`` updated.
+
+    :func:`_flag_leaf` flags the few worth it; they get the exact score.
+    """
+    if _flag_leaf(xt, i, ui, fi, xs, ws2, us, fs, p0, p1, r2, bound, dbuf) == 0:
         return best, mate, bound
-    for q in range(nq):
+    for q in range(p1 - p0):
         dq = dbuf[q]
         if dq < 0.0:
             continue
@@ -458,7 +469,8 @@ def _choose_leaves(xt, uv, f, xs, ws, ws2, us, fs, ids, lstart, lend, lo, hi, to
         wide = max(wide, lend[t] - lstart[t])
     for task in _prange((n + rows - 1) // rows):
         d2 = np.empty(nl)
-        ok = np.empty(nl, dtype=np.uint8)
+        ok = np.zeros(-(-nl // 8) * 8, dtype=np.uint8)
+        ok_words = ok.view(np.uint64)  # eight flags at a time: most are 0
         cand = np.empty(nl, dtype=np.int64)
         key = np.empty(nl)
         dbuf = np.empty(wide)
@@ -502,9 +514,9 @@ def _choose_leaves(xt, uv, f, xs, ws, ws2, us, fs, ids, lstart, lend, lo, hi, to
                 a1 = xt[1, i]
                 a2 = xt[2, i]
                 for t in range(nl):
-                    g0 = max(max(lo[0, t] - a0, a0 - hi[0, t]), 0.0)
-                    g1 = max(max(lo[1, t] - a1, a1 - hi[1, t]), 0.0)
-                    g2 = max(max(lo[2, t] - a2, a2 - hi[2, t]), 0.0)
+                    g0 = _gap(lo[0, t], hi[0, t], a0)
+                    g1 = _gap(lo[1, t], hi[1, t], a1)
+                    g2 = _gap(lo[2, t], hi[2, t], a2)
                     d2[t] = g0 * g0 + g1 * g1 + g2 * g2
             else:
                 for t in range(nl):
@@ -512,10 +524,10 @@ def _choose_leaves(xt, uv, f, xs, ws, ws2, us, fs, ids, lstart, lend, lo, hi, to
                 for c in range(nd):
                     a = xt[c, i]
                     for t in range(nl):
-                        g = max(max(lo[c, t] - a, a - hi[c, t]), 0.0)
+                        g = _gap(lo[c, t], hi[c, t], a)
                         d2[t] += g * g
             for t in range(nl):
-                dt = max(d2[t], min2)
+                dt = d2[t] if d2[t] > min2 else min2
                 ok[t] = (
                     (tu[t] > ui)
                     & (tf[t] > fi)
@@ -525,9 +537,11 @@ def _choose_leaves(xt, uv, f, xs, ws, ws2, us, fs, ids, lstart, lend, lo, hi, to
             for s in range(seeds):
                 ok[l0 ^ s] = 0
             m = 0
-            for t in range(nl):
-                cand[m] = t
-                m += ok[t]
+            for e in range(ok_words.shape[0]):
+                if ok_words[e] != 0:
+                    for t in range(8 * e, 8 * e + 8):
+                        cand[m] = t
+                        m += ok[t]
             ordered = bound > 0.0
             if ordered:  # the largest bound w^2 / d^2 first, so the best is found early
                 for e in range(m):
@@ -653,6 +667,8 @@ _HELPERS = (
     "_tile_offdiagonal_any",
     "_tile_offdiagonal",
     "_select_nth",
+    "_gap",
+    "_flag_leaf",
     "_build_tree",
     "_summarise_leaves",
     "_scan_leaf",
@@ -664,6 +680,7 @@ _PARALLEL = (
     "_normalisers_sparse",
     "_choose_sparse",
 )
+_INLINE = ("_flag_leaf", "_scan_leaf")  # inlined in numba's IR: their short loops vectorise better
 _COMPILE_LOCK = threading.Lock()
 _COMPILED = False
 _SERIAL = {}  # name -> the same kernel compiled without threads
@@ -694,7 +711,8 @@ def _compile() -> None:
         g = globals()
         g["_prange"] = numba.prange
         for name in _HELPERS:
-            g[name] = numba.njit(cache=True, fastmath=False)(g[name])
+            inline = "always" if name in _INLINE else "never"
+            g[name] = numba.njit(cache=True, fastmath=False, inline=inline)(g[name])
         for name in _PARALLEL:
             _SERIAL[name] = numba.njit(cache=True, fastmath=False)(g[name])
             g[name] = numba.njit(cache=True, parallel=True, fastmath=False)(g[name])
