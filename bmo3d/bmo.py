@@ -106,7 +106,7 @@ def _tile_diagonal(xt, j0, j1, radius, acc):
         acc[j - j0] = total
 
 
-def _tile_offdiagonal(xt, j0, j1, k0, k1, radius, rows, cols, vbuf, d2buf, diagonal):
+def _tile_offdiagonal(xt, j0, j1, k0, k1, radius, rows, cols, vbuf, cbuf, diagonal):
     """The pairs (j, k), j in [j0, j1), k in [k0, k1): ``rows[j - j0]`` sums the k in order,
     ``cols[k - k0]`` the j in order; each pair computed once.
 
@@ -115,16 +115,23 @@ def _tile_offdiagonal(xt, j0, j1, k0, k1, radius, rows, cols, vbuf, d2buf, diago
     column sums in row order (one vectorised loop keeps the divider busy); then the eight row sums
     run as eight independent chains. ``diagonal`` (j0 == k0): the row sums only, each pair computed
     twice but vectorised (far faster than the triangle one term at a time), k == j adding 0.
+    The columns are copied into ``cbuf`` (3 rows): with ``vbuf`` and ``cols`` rows of one scratch
+    array whose row stride is not a multiple of 4 KiB, no load and store streams alias (4K aliasing
+    made the time of a tile vary threefold with where its buffers happened to be allocated).
     """
     if xt.shape[0] != 3:
-        _tile_offdiagonal_any(xt, j0, j1, k0, k1, radius, rows, cols, vbuf, d2buf)
+        _tile_offdiagonal_any(xt, j0, j1, k0, k1, radius, rows, cols, vbuf, cbuf[0])
         return
     nk = k1 - k0
     for q in range(nk):
         cols[q] = 0.0
-    c0 = xt[0, k0:k1]
-    c1 = xt[1, k0:k1]
-    c2 = xt[2, k0:k1]
+    c0 = cbuf[0, :nk]
+    c1 = cbuf[1, :nk]
+    c2 = cbuf[2, :nk]
+    for q in range(nk):
+        c0[q] = xt[0, k0 + q]
+        c1[q] = xt[1, k0 + q]
+        c2[q] = xt[2, k0 + q]
     j = j0
     while j + 8 <= j1:
         _four_rows3(xt, j, c0, c1, c2, radius, cols, vbuf[0:4])
@@ -261,17 +268,19 @@ def _normalisers_dense(xt, radius, block, tile_rows, tile_cols, partial, s):
         j0 = jb * block
         j1 = min(n, j0 + block)
         rows = np.empty(block)
+        stride = block + 16 if (block + 16) % 256 else block + 24  # not a multiple of 2 KiB: see _tile_offdiagonal
+        scratch = np.empty((12, stride))
+        vbuf = scratch[0:8]
+        cols = scratch[8]
+        cbuf = scratch[9:12]
         if jb == kb and xt.shape[0] == 3:
-            _tile_offdiagonal(
-                xt, j0, j1, j0, j1, radius, rows, np.empty(block), np.empty((8, block)), np.empty(block), True
-            )
+            _tile_offdiagonal(xt, j0, j1, j0, j1, radius, rows, cols, vbuf, cbuf, True)
         elif jb == kb:
             _tile_diagonal(xt, j0, j1, radius, rows)
         else:
             k0 = kb * block
             k1 = min(n, k0 + block)
-            cols = np.empty(block)
-            _tile_offdiagonal(xt, j0, j1, k0, k1, radius, rows, cols, np.empty((8, block)), np.empty(block), False)
+            _tile_offdiagonal(xt, j0, j1, k0, k1, radius, rows, cols, vbuf, cbuf, False)
             for q in range(k1 - k0):
                 partial[k0 + q, jb] = cols[q]
         for q in range(j1 - j0):
@@ -700,6 +709,17 @@ _PARALLEL_CHUNK = {
 }
 
 
+def _renamed(fn, name: str):
+    """``fn`` under another name. numba's disk cache keys a kernel by its name and line, not by
+    ``parallel=``: without this the serial and the threaded twin load each other's machine code
+    (whichever was saved last), so N < SERIAL_BELOW ran threaded, or every N ran on one thread."""
+    import types
+
+    copy = types.FunctionType(fn.__code__, fn.__globals__, name, fn.__defaults__, fn.__closure__)
+    copy.__qualname__ = name
+    return copy
+
+
 def _compile() -> None:
     """Turn the kernels above into numba functions (once; cached on disk by numba)."""
     global _COMPILED
@@ -714,7 +734,7 @@ def _compile() -> None:
             inline = "always" if name in _INLINE else "never"
             g[name] = numba.njit(cache=True, fastmath=False, inline=inline)(g[name])
         for name in _PARALLEL:
-            _SERIAL[name] = numba.njit(cache=True, fastmath=False)(g[name])
+            _SERIAL[name] = numba.njit(cache=True, fastmath=False)(_renamed(g[name], name + "_serial"))
             g[name] = numba.njit(cache=True, parallel=True, fastmath=False)(g[name])
         _COMPILED = True
 

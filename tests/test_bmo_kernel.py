@@ -205,3 +205,11 @@ def test_results_do_not_depend_on_the_number_of_threads():
         numba.set_num_threads(before)
     assert np.array_equal(first[0], single[0])
     assert np.array_equal(first[1], single[1])
+
+
+def test_serial_and_threaded_kernels_have_their_own_disk_cache_entries():
+    # numba's cache keys a kernel by its name and line, not by parallel=: the same name would let
+    # the serial twin load the threaded code (or the reverse), whichever was saved last.
+    bmo._compile()
+    for name, serial in bmo._SERIAL.items():
+        assert serial.py_func.__qualname__ != getattr(bmo, name).py_func.__qualname__
