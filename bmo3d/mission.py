@@ -197,12 +197,18 @@ class FaultCfg:
 @dataclass(frozen=True)
 class SuccessCfg:
     """When a mission succeeded: ``sources_detected`` (``"all"`` or a count) with a robot within
-    ``detection_radius`` (m) at the end; with ``all_robots_within``, every working robot must be
-    within that radius of some source too."""
+    ``detection_radius`` (m) at the end, and ``robots``:
+
+    - ``"any"``: nothing more;
+    - ``"all_within"``: every working robot also ends within that radius of some source;
+    - ``"all_entered"``: every working robot has been within it at some point of the run (the
+      paper's "entering the inner circle indicates the localization or detection of the light
+      source", asked of each robot; robots with bodies kept apart need not all fit in the circle
+      at once)."""
 
     detection_radius: float = num(0.25, gt=0)
     sources_detected: int | Literal["all"] = num("all", ge=1)
-    all_robots_within: bool = False
+    robots: Literal["any", "all_within", "all_entered"] = "any"
 
 
 @dataclass(frozen=True)

@@ -252,7 +252,7 @@ class Simulation:
     def _score(self, working: np.ndarray, sources: np.ndarray) -> scoring.FrameScore:
         s = self.mission.success
         return scoring.score_frame(
-            working, sources, s.detection_radius, s.sources_detected, s.all_robots_within, self._distance
+            working, sources, s.detection_radius, s.sources_detected, s.robots == "all_within", self._distance
         )
 
     def _source_metrics(self, working: np.ndarray, sources: np.ndarray) -> dict:
@@ -262,6 +262,13 @@ class Simulation:
         now = self._score(working, sources)
         scored = [(r, sc) for r, sc in zip(self.records, self.scores, strict=True) if sc is not None]
         first = scoring.first_capture([round(r.t, 3) for r, _ in scored], [sc.detected for _, sc in scored])
+        held = [sc.success for _, sc in scored]
+        success = now.success
+        if self.mission.success.robots == "all_entered" and scored:
+            frames = [(r.positions, r.alive, r.sources) for r, _ in scored if r.sources is not None]
+            seen = scoring.entered(frames, self.mission.success.detection_radius, self._distance)
+            held = [h and bool(e[r.alive].all()) for h, e, (r, _) in zip(held, seen, scored, strict=True)]
+            success = success and bool(seen[-1][self.alive].all())
         cfgs = getattr(self.field, "source_cfgs", None)
         out: dict = {
             "sources": [
@@ -275,10 +282,10 @@ class Simulation:
                 for k in range(len(sources))
             ],
             "sources_detected": int(now.detected.sum()),
-            "success": now.success,
+            "success": success,
         }
-        held = ((round(r.t, 3), r.iteration) for r, sc in scored if sc.success)
-        out["converged_s"], out["converged_iteration"] = next(held, (None, None))
+        when = ((round(r.t, 3), r.iteration) for (r, _), h in zip(scored, held, strict=True) if h)
+        out["converged_s"], out["converged_iteration"] = next(when, (None, None))
         tracking = [sc.tracking_error for _, sc in scored if sc.tracking_error is not None]
         nearest = [sc.robot_distance for _, sc in scored if sc.robot_distance is not None]
         if tracking:

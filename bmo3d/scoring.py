@@ -96,6 +96,18 @@ def score_frame(
     return FrameScore(_within(d, radius), ok, float(d.min(axis=0).mean()), float(d.min(axis=1).mean()))
 
 
+def entered(frames: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]], radius, distance=euclidean) -> np.ndarray:
+    """``(T, N)`` bool: whether each robot has been within ``radius`` of a source, while working, at
+    or before each of the ``frames`` (``(positions (N, D), alive (N,), sources (P, D))``)."""
+    rows, seen = [], None
+    for positions, alive, sources in frames:
+        d = distances_to_peaks(positions, sources, distance)
+        now = alive & (d.min(axis=1) <= radius) if d.shape[1] else np.zeros(len(positions), dtype=bool)
+        seen = now if seen is None else seen | now
+        rows.append(seen)
+    return np.array(rows, dtype=bool)
+
+
 def first_capture(times: Iterable[float], detected: Iterable[np.ndarray]) -> dict[int, float]:
     """When each peak was first captured: ``{k: t}``, ``t`` the first of ``times`` whose ``detected``
     (``(P,)`` bool at that time; ``(T, P)`` or a list when the count changes, a peak being its index

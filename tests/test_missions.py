@@ -113,7 +113,7 @@ def test_the_physics_package_does_not_read_missions():
 
 
 def test_the_success_test_and_first_detections_are_scored_from_frames():
-    from bmo3d.scoring import first_capture, horizontal, score_frame
+    from bmo3d.scoring import entered, first_capture, horizontal, score_frame
 
     robots = np.array([[0.0, 0.0, 2.0], [5.0, 0.0, 2.0]])  # flying 2 m over the ground sources
     sources = np.array([[0.0, 0.1], [9.0, 0.0]])
@@ -128,6 +128,12 @@ def test_the_success_test_and_first_detections_are_scored_from_frames():
     frames = [sources[:1] + [3.0, 0.0], sources[:1], np.vstack([sources, [5.0, 0.2]])]
     seen = [score_frame(robots, f, 0.5, distance=horizontal).detected for f in frames]
     assert first_capture([1.0, 2.0, 3.0], seen) == {0: 2.0, 2: 3.0}
+    # robot by robot: who has been within the radius of a source so far (while working)
+    alive = np.array([True, True])
+    got = entered([(robots, alive, f) for f in frames], 0.5, horizontal)
+    assert got.tolist() == [[False, False], [True, False], [True, True]]
+    dead = entered([(robots, np.array([True, False]), frames[2])], 0.5, horizontal)
+    assert dead.tolist() == [[True, False]]  # a stopped robot's place counts for nothing
 
 
 def test_overrides_change_the_mission():
@@ -204,14 +210,14 @@ def test_a_robot_only_hears_robots_within_range():
 
 @pytest.mark.slow
 def test_single_lamp_bflybots_reach_the_inner_circle_without_touching():
-    # The four bodies keep 22 cm apart (the safety layer), and the inner circle's 25 cm radius holds
-    # four of them only in a square centred on the lamp: the lamp is found in every seed, with two or
-    # three robots inside at the end (12 of 20 over seeds 0-4: python -m bmo3d.studies.safety_check),
-    # and no robot ever touches another. Seeds 0-2 here.
+    # The four bodies keep 23 cm apart (the safety layer), and the inner circle's 25 cm radius holds
+    # four of them only in a square centered on the lamp: every robot enters the circle (the
+    # mission's success, robots = "all_entered"), two to four are inside at the end, and no robot
+    # ever touches another. Seeds 0-2 here; 0-9 in python -m bmo3d.studies.safety_check.
     runs = run_seeds("bflybot_one_lamp", range(3))
     for s in runs:
+        assert s["success"] and s["converged_iteration"] is not None, s
         assert s["sources"][0]["detected"] and s["sources"][0]["robots_within"] >= 2, s
-    assert sum(s["sources"][0]["robots_within"] for s in runs) >= 6, [s["sources"][0]["robots_within"] for s in runs]
     assert_no_contacts("bflybot_one_lamp", runs)
 
 
@@ -389,3 +395,12 @@ def test_mission_files_that_are_not_utf8_or_nested_too_deep_are_one_line(tmp_pat
         load_mission(deep)
     with pytest.raises(BmoInputError, match="--set field.x: nested too deeply"):
         load_mission("bflybot_one_lamp", ["field.x=" + "[" * 5000 + "]" * 5000])
+
+
+def test_all_entered_needs_every_working_robot_to_have_been_inside():
+    m = load_mission("bflybot_one_lamp")
+    assert m.success.robots == "all_entered"
+    s = run_mission(m, seed=0, iterations=2).summary()  # two steps from the quadrants: nobody is there yet
+    assert not s["success"] and s["converged_iteration"] is None
+    with pytest.raises(BmoInputError, match="robots"):
+        load_mission("bflybot_one_lamp", ["success.robots=everyone"])

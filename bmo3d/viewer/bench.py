@@ -94,8 +94,60 @@ def frame_cost(n: int, kind: str = "bflybot", frames: int = 40, fps_cap: float =
         stop_server(server)
 
 
+def _pin_process(cpus: set[int]) -> set[int]:
+    """Pin every thread of this process (numba's workers too) to ``cpus``; returns the old set."""
+    import os
+
+    before = os.sched_getaffinity(0)
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            os.sched_setaffinity(int(tid), cpus)
+        except OSError:  # a thread that ended meanwhile
+            pass
+    return before
+
+
+def _with_browser(url: str, measure, pin_cpu: int | None = None):
+    """``measure()`` while a headless Chromium (pinned to ``pin_cpu`` when given) shows ``url``."""
+    import os
+    import tempfile
+
+    from playwright.sync_api import sync_playwright
+
+    with tempfile.TemporaryDirectory() as tmp, sync_playwright() as p:
+        exe = CHROMIUM
+        if pin_cpu is not None:  # a wrapper, so that every Chromium process inherits the CPU
+            exe = os.path.join(tmp, "chromium-pinned")
+            with open(exe, "w") as f:
+                f.write(f'#!/bin/sh\nexec taskset -c {pin_cpu} {CHROMIUM} "$@"\n')
+            os.chmod(exe, 0o755)
+        ctx = p.chromium.launch_persistent_context(
+            os.path.join(tmp, "profile"),
+            executable_path=exe,
+            args=CHROMIUM_ARGS,
+            headless=True,
+            viewport={"width": 800, "height": 600},
+        )
+        try:
+            page = ctx.new_page()
+            page.goto(url)
+            page.wait_for_function(
+                "() => window.__viserMutable && window.__viserMutable.nodeRefFromName['/robots/geom_0']",
+                timeout=60_000,
+            )
+            return measure()
+        finally:
+            ctx.close()
+
+
 def sim_speed(n: int = 1000, seconds: float = 6.0, browser: bool = True) -> dict:
-    """Iterations/s of the stand-in simulation in a LiveViewer, without and with a browser."""
+    """Iterations/s of the stand-in simulation in a LiveViewer: not drawing, drawing without a
+    browser, with a headless Chromium on the same cores, and (on a machine with two or more CPUs)
+    with the simulation pinned to CPU 0 and Chromium to CPU 1 against the simulation alone on CPU 0:
+    what serving a browser costs the simulation when the browser renders elsewhere, as one with a
+    GPU does. Chromium without a GPU renders WebGL in software, close to a core of its own."""
+    import os
+
     from bmo3d.viewer.live import LiveViewer
     from bmo3d.viewer.testing import StandInSimulation
 
@@ -107,50 +159,35 @@ def sim_speed(n: int = 1000, seconds: float = 6.0, browser: bool = True) -> dict
 
     out: dict[str, float | None] = {"agents": n}
     viewer = LiveViewer(StandInSimulation(count=n, step_size=0.01), port=0).start()
+    can_browse = browser and Path(CHROMIUM).exists()
     try:
         out["iterations_per_s_no_browser"], _ = measure(viewer)
         viewer.push_without_clients = True  # the Python side of drawing, without a browser's CPU
         out["iterations_per_s_pushing"], out["push_hz_pushing"] = measure(viewer)
         viewer.push_without_clients = False
-        if browser and Path(CHROMIUM).exists():
-            import tempfile
-
-            from playwright.sync_api import sync_playwright
-
-            with sync_playwright() as p, tempfile.TemporaryDirectory() as profile:
-                ctx = p.chromium.launch_persistent_context(
-                    profile,
-                    executable_path=CHROMIUM,
-                    args=CHROMIUM_ARGS,
-                    headless=True,
-                    viewport={"width": 800, "height": 600},
-                )
-                page = ctx.new_page()
-                page.goto(viewer.url)
-                page.wait_for_function(
-                    "() => window.__viserMutable && window.__viserMutable.nodeRefFromName['/robots/geom_0']",
-                    timeout=60_000,
-                )
-                out["iterations_per_s_browser"], out["push_hz_browser"] = measure(viewer)
-                ctx.close()
-        else:
-            out["iterations_per_s_browser"] = None
+        out["iterations_per_s_browser"] = out["push_hz_browser"] = None
+        out["iterations_per_s_pinned"] = out["iterations_per_s_pinned_browser"] = None
+        if can_browse:
+            out["iterations_per_s_browser"], out["push_hz_browser"] = _with_browser(viewer.url, lambda: measure(viewer))
+            if len(os.sched_getaffinity(0)) >= 2:
+                before = _pin_process({0})
+                try:
+                    out["iterations_per_s_pinned"], _ = measure(viewer)
+                    out["iterations_per_s_pinned_browser"], out["push_hz_pinned_browser"] = _with_browser(
+                        viewer.url, lambda: measure(viewer), pin_cpu=1
+                    )
+                finally:
+                    _pin_process(before)
     finally:
         viewer.stop()
-    a, b = out["iterations_per_s_no_browser"], out.get("iterations_per_s_browser")
-    out["slowdown_pct"] = None if not b else round(100 * (1 - b / a), 1)
-    out["slowdown_pushing_pct"] = round(100 * (1 - out["iterations_per_s_pushing"] / a), 1)
-    for k in (
-        "iterations_per_s_no_browser",
-        "iterations_per_s_pushing",
-        "push_hz_pushing",
-        "iterations_per_s_browser",
-        "push_hz_browser",
-    ):
-        v = out.get(k)
-        if v is not None:
-            out[k] = round(v, 1)
-    return out
+
+    def slower(a, b):
+        return None if not a or not b else round(100 * (1 - b / a), 1)
+
+    out["slowdown_pct"] = slower(out["iterations_per_s_no_browser"], out["iterations_per_s_browser"])
+    out["slowdown_pushing_pct"] = slower(out["iterations_per_s_no_browser"], out["iterations_per_s_pushing"])
+    out["slowdown_pinned_pct"] = slower(out["iterations_per_s_pinned"], out["iterations_per_s_pinned_browser"])
+    return {k: (round(v, 1) if isinstance(v, float) else v) for k, v in out.items()}
 
 
 def bench_viewer(counts=(100, 1000, 5000), kind: str = "bflybot", sim_agents: int = 1000, browser: bool = True) -> dict:
@@ -185,6 +222,12 @@ def format_table(result: dict) -> str:
         if b
         else "  (no Chromium: browser not measured)",
     ]
+    if s.get("iterations_per_s_pinned_browser"):
+        lines += [
+            f"  simulation alone on CPU 0           {s['iterations_per_s_pinned']}",
+            f"  the same, Chromium on CPU 1         {s['iterations_per_s_pinned_browser']}"
+            f"  ({s['slowdown_pinned_pct']}% slower, {s.get('push_hz_pinned_browser')} updates/s)",
+        ]
     return "\n".join(lines)
 
 
