@@ -9,11 +9,13 @@ origin at the arena's lower-left corner); the MuJoCo world is centred on the are
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from bmo3d import scoring
+from bmo3d.fields.base import Field
 from bmo3d.fields.factory import build_field
 from bmo3d.geometry import Sphere
 from bmo3d.mission import Mission
@@ -48,11 +50,11 @@ class IterationRecord:
 class Simulation:
     """One mission in motion. ``field`` may be given to use a field built in Python."""
 
-    def __init__(self, mission: Mission, seed: int | None = None, field=None):
+    def __init__(self, mission: Mission, seed: int | None = None, field: Field | None = None):
         self.mission = mission
         self._custom_field = field
         #: Called as ``on_physics(sim)`` every MOVE_CHECK_S of physics inside an iteration (viewers).
-        self.on_physics = None
+        self.on_physics: Callable[[Simulation], None] | None = None
         self.reset(seed)
 
     # --- set-up -----------------------------------------------------------------------------
@@ -321,7 +323,11 @@ def _series_summary(values: list[float], with_max: bool = False) -> dict:
 
 
 def run_mission(
-    mission: Mission, seed: int | None = None, iterations: int | None = None, field=None, progress=None
+    mission: Mission,
+    seed: int | None = None,
+    iterations: int | None = None,
+    field: Field | None = None,
+    progress=None,
 ) -> Simulation:
     """Run ``mission`` to its end (or ``iterations``); returns the finished :class:`Simulation`."""
     if iterations is not None:

@@ -43,10 +43,6 @@ def register(sub) -> None:
 
 
 def view(args) -> int:
-    if not 0 <= args.port <= 65535:
-        raise BmoInputError(f"--port: expected 0..65535, got {args.port}")
-    if not args.fps > 0:
-        raise BmoInputError(f"--fps: expected a number > 0, got {args.fps}")
     from bmo3d.mission import load_mission
     from bmo3d.mission_run import Simulation
     from bmo3d.viewer.live import serve_live
