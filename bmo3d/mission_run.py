@@ -9,11 +9,13 @@ origin at the arena's lower-left corner); the MuJoCo world is centred on the are
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from bmo3d import scoring
+from bmo3d.fields.base import Field
 from bmo3d.fields.factory import build_field
 from bmo3d.geometry import Sphere
 from bmo3d.mission import Mission
@@ -48,11 +50,11 @@ class IterationRecord:
 class Simulation:
     """One mission in motion. ``field`` may be given to use a field built in Python."""
 
-    def __init__(self, mission: Mission, seed: int | None = None, field=None):
+    def __init__(self, mission: Mission, seed: int | None = None, field: Field | None = None):
         self.mission = mission
         self._custom_field = field
         #: Called as ``on_physics(sim)`` every MOVE_CHECK_S of physics inside an iteration (viewers).
-        self.on_physics = None
+        self.on_physics: Callable[[Simulation], None] | None = None
         self.reset(seed)
 
     # --- set-up -----------------------------------------------------------------------------
@@ -252,7 +254,7 @@ class Simulation:
     def _score(self, working: np.ndarray, sources: np.ndarray) -> scoring.FrameScore:
         s = self.mission.success
         return scoring.score_frame(
-            working, sources, s.detection_radius, s.sources_detected, s.all_robots_within, self._distance
+            working, sources, s.detection_radius, s.sources_detected, s.robots == "all_within", self._distance
         )
 
     def _source_metrics(self, working: np.ndarray, sources: np.ndarray) -> dict:
@@ -262,6 +264,13 @@ class Simulation:
         now = self._score(working, sources)
         scored = [(r, sc) for r, sc in zip(self.records, self.scores, strict=True) if sc is not None]
         first = scoring.first_capture([round(r.t, 3) for r, _ in scored], [sc.detected for _, sc in scored])
+        held = [sc.success for _, sc in scored]
+        success = now.success
+        if self.mission.success.robots == "all_entered" and scored:
+            frames = [(r.positions, r.alive, r.sources) for r, _ in scored if r.sources is not None]
+            seen = scoring.entered(frames, self.mission.success.detection_radius, self._distance)
+            held = [h and bool(e[r.alive].all()) for h, e, (r, _) in zip(held, seen, scored, strict=True)]
+            success = success and bool(seen[-1][self.alive].all())
         cfgs = getattr(self.field, "source_cfgs", None)
         out: dict = {
             "sources": [
@@ -275,10 +284,10 @@ class Simulation:
                 for k in range(len(sources))
             ],
             "sources_detected": int(now.detected.sum()),
-            "success": now.success,
+            "success": success,
         }
-        held = ((round(r.t, 3), r.iteration) for r, sc in scored if sc.success)
-        out["converged_s"], out["converged_iteration"] = next(held, (None, None))
+        when = ((round(r.t, 3), r.iteration) for (r, _), h in zip(scored, held, strict=True) if h)
+        out["converged_s"], out["converged_iteration"] = next(when, (None, None))
         tracking = [sc.tracking_error for _, sc in scored if sc.tracking_error is not None]
         nearest = [sc.robot_distance for _, sc in scored if sc.robot_distance is not None]
         if tracking:
@@ -314,7 +323,11 @@ def _series_summary(values: list[float], with_max: bool = False) -> dict:
 
 
 def run_mission(
-    mission: Mission, seed: int | None = None, iterations: int | None = None, field=None, progress=None
+    mission: Mission,
+    seed: int | None = None,
+    iterations: int | None = None,
+    field: Field | None = None,
+    progress=None,
 ) -> Simulation:
     """Run ``mission`` to its end (or ``iterations``); returns the finished :class:`Simulation`."""
     if iterations is not None:
