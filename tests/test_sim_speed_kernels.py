@@ -7,7 +7,7 @@ from bmo3d.sim._rot import mat_from_quat
 from bmo3d.sim.quadrotor import (
     QuadParams,
     attitude_loop,
-    body_wrench_w,
+    body_wrench_q,
     inner_step_kernel,
     mix,
     motor_lag,
@@ -50,21 +50,21 @@ def test_quadrotor_inner_kernel_matches_numpy():
     # numpy reference
     f_cmd = mix(alloc_inv, attitude_loop(p, st, f_w, rot_d), p.thrust_max) * on[:, None]
     omega_ref = motor_lag(omega, np.sqrt(f_cmd / p.kf), a_up, a_down)
-    wrench_ref = body_wrench_w(alloc, p.kf * omega_ref**2, st, np.asarray(p.drag_b))
+    wrench_ref = body_wrench_q(alloc, p.kf * omega_ref**2, st, np.asarray(p.drag_b))
     # kernel on MuJoCo-shaped arrays (body 0 is the world, robots in shuffled bodies and dofs)
     body = rng.permutation(n) + 1
-    dof = rng.permutation(n) * 6
+    dof = rng.permutation(n) * 6 + 6  # dofs 0-5 belong to another body
     xmat = np.zeros((n + 1, 9))
     xmat[body] = st.rot_wb.reshape(n, 9)
-    qvel = np.zeros(6 * n)
+    qvel = np.zeros(6 * n + 6)
     qvel[dof[:, None] + np.arange(3)] = st.vel_w
     qvel[dof[:, None] + 3 + np.arange(3)] = st.omega_b
-    xfrc = np.full((n + 1, 6), np.nan)
+    qfrc = np.full(6 * n + 6, np.nan)
     om = omega.copy()
     inner_step_kernel(
         xmat,
         qvel,
-        xfrc,
+        qfrc,
         body.astype(np.int64),
         dof.astype(np.int64),
         f_w,
@@ -74,8 +74,8 @@ def test_quadrotor_inner_kernel_matches_numpy():
         pack_inner_params(p, alloc, alloc_inv, a_up, a_down),
     )
     np.testing.assert_allclose(om, omega_ref, rtol=1e-12, atol=1e-9)
-    np.testing.assert_allclose(xfrc[body], wrench_ref, rtol=1e-10, atol=1e-9)
-    assert np.isnan(xfrc[0]).all()  # rows of other bodies untouched
+    np.testing.assert_allclose(qfrc[dof[:, None] + np.arange(6)], wrench_ref, rtol=1e-10, atol=1e-9)
+    assert np.isnan(qfrc[:6]).all()  # dofs of other bodies untouched
 
 
 def test_quadrotor_outer_kernel_matches_numpy():
@@ -198,3 +198,25 @@ def test_bflybot_kernel_drives_like_numpy_and_is_deterministic():
     start = np.column_stack([0.35 * np.cos(ang), 0.35 * np.sin(ang)])
     moved = np.linalg.norm(a.positions()[:, :2] - start, axis=1)
     assert np.delete(moved, 4).min() > 0.05 and moved[4] < 0.002  # they drove; the disabled one stayed
+
+
+def test_quadrotor_wrench_is_the_free_joints_generalised_force():
+    """The wrench written to qfrc_applied is what MuJoCo makes of it at the centre of mass (mj_applyFT)."""
+    import mujoco
+
+    rng = np.random.default_rng(11)
+    w = build_world("quadrotor", 3, [[0.0, 0.0, 2.0], [3.0, 0.0, 2.0], [6.0, 1.0, 3.0]])
+    st = _random_state(rng, 3)
+    w.data.qpos[w._idx.quat] = st.quat_wb
+    w.data.qvel[w._idx.vel], w.data.qvel[w._idx.omega] = st.vel_w, st.omega_b
+    mujoco.mj_forward(w.model, w.data)
+    st = w._idx.read(w.data)
+    p = QuadParams()
+    q = body_wrench_q(p.allocation(), rng.uniform(0, p.thrust_max, (3, 4)), st, np.asarray(p.drag_b))
+    for i, b in enumerate(w.robot_body_ids):
+        qfrc = np.zeros(w.model.nv)
+        torque_w = st.rot_wb[i] @ q[i, 3:]
+        mujoco.mj_applyFT(w.model, w.data, q[i, :3].copy(), torque_w, w.data.xipos[b].copy(), int(b), qfrc)
+        dof = w.scene.dof_adr[i] + np.arange(6)
+        np.testing.assert_allclose(qfrc[dof], q[i], rtol=1e-12, atol=1e-12)
+        assert not np.delete(qfrc, dof).any()

@@ -1,9 +1,12 @@
 """X quadrotor (PX4 X500 class): cascaded position -> velocity -> attitude (geometric, Lee et al.) ->
 torque controller, motor mixing with saturation, first-order motor lag and linear rotor drag.
 
-The summed rotor wrench is written into ``data.xfrc_applied`` from vectorised numpy (per-rotor site
-actuators make MuJoCo's step cost grow with the square of the swarm). Pure kernels take and return
-arrays with the batch axis first; ``QuadrotorDriver`` is the thin stateful shell.
+The summed rotor wrench is written straight into the free joint's generalised force,
+``data.qfrc_applied`` (force in the world frame, torque in the body frame: the body's inertial frame
+sits at its origin, so this is exactly the wrench at the centre of mass, without the Jacobian products
+MuJoCo spends on ``xfrc_applied``, ~28% of a bare step at 1 000 vehicles; per-rotor site actuators
+make the step cost grow with the square of the swarm). Pure kernels take and return arrays with the
+batch axis first; ``QuadrotorDriver`` is the thin stateful shell.
 """
 
 from __future__ import annotations
@@ -119,15 +122,13 @@ def motor_lag(omega: np.ndarray, omega_cmd: np.ndarray, a_up: float, a_down: flo
     return omega + np.where(omega_cmd > omega, a_up, a_down) * (omega_cmd - omega)
 
 
-def body_wrench_w(alloc: np.ndarray, f_rot: np.ndarray, st: RootState, drag_b: np.ndarray) -> np.ndarray:
-    """(N, 6) [force_w, torque_w] at the centre of mass from rotor thrusts and linear drag."""
+def body_wrench_q(alloc: np.ndarray, f_rot: np.ndarray, st: RootState, drag_b: np.ndarray) -> np.ndarray:
+    """(N, 6) [force_w, torque_b], the free joint's generalised force, from rotor thrusts and linear drag."""
     u = f_rot @ alloc.T  # (N, 4): T, tau_b
     rot = st.rot_wb
-    ft_b = np.empty((len(u), 3, 2))
-    ft_b[:, :, 0] = -drag_b * np.matmul(st.vel_w[:, None, :], rot)[:, 0, :]  # drag on v_b
-    ft_b[:, 2, 0] += u[:, 0]
-    ft_b[:, :, 1] = u[:, 1:]
-    return np.matmul(rot, ft_b).transpose(0, 2, 1).reshape(-1, 6)
+    f_b = -drag_b * np.matmul(st.vel_w[:, None, :], rot)[:, 0, :]  # drag on v_b
+    f_b[:, 2] += u[:, 0]
+    return np.concatenate([np.matmul(rot, f_b[:, :, None])[:, :, 0], u[:, 1:]], axis=1)
 
 
 # packed constants of the compiled inner loop (one float64 array: fewer arguments, cheaper calls)
@@ -136,10 +137,10 @@ _P_FMAX, _P_KF, _P_AUP, _P_ADOWN, _P_LEN = 44, 45, 46, 47, 48
 
 
 @numba.njit(cache=True, fastmath=False)
-def inner_step_kernel(xmat, qvel, xfrc, body, dof, f_w, rot_d, on, omega, prm):  # pragma: no cover
+def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm):  # pragma: no cover
     """One physics step of the inner loop for every vehicle, in place: :func:`attitude_loop`,
-    :func:`mix`, the ``on`` mask, :func:`motor_lag` (updates ``omega``) and :func:`body_wrench_w`
-    written into ``xfrc`` rows ``body``. Same maths as the numpy functions, in the same order."""
+    :func:`mix`, the ``on`` mask, :func:`motor_lag` (updates ``omega``) and :func:`body_wrench_q`
+    written into ``qfrc`` at dofs ``dof``. Same maths as the numpy functions, in the same order."""
     e = np.empty(9)
     u = np.empty(4)
     fr = np.empty(4)
@@ -181,8 +182,8 @@ def inner_step_kernel(xmat, qvel, xfrc, body, dof, f_w, rot_d, on, omega, prm): 
         fb1 = -prm[_P_DRAG + 1] * ((v0 * r[1] + v1 * r[4]) + v2 * r[7])
         fb2 = -prm[_P_DRAG + 2] * ((v0 * r[2] + v1 * r[5]) + v2 * r[8]) + u[0]
         for rr in range(3):
-            xfrc[b, rr] = (r[3 * rr] * fb0 + r[3 * rr + 1] * fb1) + r[3 * rr + 2] * fb2
-            xfrc[b, 3 + rr] = (r[3 * rr] * u[1] + r[3 * rr + 1] * u[2]) + r[3 * rr + 2] * u[3]
+            qfrc[a + rr] = (r[3 * rr] * fb0 + r[3 * rr + 1] * fb1) + r[3 * rr + 2] * fb2
+            qfrc[a + 3 + rr] = u[1 + rr]
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -258,6 +259,8 @@ class QuadrotorDriver:
         self.scene = scene
         self.n = scene.n
         self.mass = scene.model.body_subtreemass[scene.root_body_ids].copy()  # (N,)
+        if np.any(scene.model.body_ipos[scene.root_body_ids] != 0.0):
+            raise ValueError("quadrotor.xml: the inertial frame must sit at the body origin (see qfrc_applied)")
         self.alloc = self.p.allocation()
         self.alloc_inv = np.linalg.inv(self.alloc)
         self.a_up = 1.0 - np.exp(-dt / self.p.tau_up)
@@ -348,7 +351,7 @@ class QuadrotorDriver:
             inner_step_kernel(
                 data.xmat,
                 data.qvel,
-                data.xfrc_applied,
+                data.qfrc_applied,
                 self._body,
                 self._dof,
                 self.f_w,
@@ -365,7 +368,8 @@ class QuadrotorDriver:
         f_cmd = mix(self.alloc_inv, attitude_loop(self.p, st, self.f_w, self.rot_d), self.p.thrust_max)
         f_cmd *= self.on[:, None]
         self.omega = motor_lag(self.omega, np.sqrt(f_cmd / self.p.kf), self.a_up, self.a_down)
-        data.xfrc_applied[self.scene.root_body_ids] = body_wrench_w(self.alloc, self.rotor_thrust(), st, self.drag_b)
+        dof = self._dof[:, None] + np.arange(6)
+        data.qfrc_applied[dof] = body_wrench_q(self.alloc, self.rotor_thrust(), st, self.drag_b)
 
     def rotor_thrust(self) -> np.ndarray:
         """(N, 4) current rotor thrusts, N."""
