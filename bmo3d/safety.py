@@ -21,11 +21,12 @@ segment when it holds both ends. ``u = 0`` satisfies every constraint of a safe 
 always feasible there.
 
 It is solved exactly and cheaply, in compiled kernels (:mod:`bmo3d.safety_kernels`): a screen
-checks every pair and fence face against the nominal velocities, and robots that nothing puts at
-risk keep theirs; otherwise the rows of the pairs that could reach the radius within one period
-are built, the rows the nominal velocities break are solved first and that set grows with every
-row the answer breaks (exact: a relaxation's optimum that is feasible is the optimum), component by
-component of the robots they couple, each by an active-set method on its dual. A degenerate or
+checks every fence face and every pair near enough to break its constraint (a cell list finds them
+in O(N)) against the nominal velocities, and robots that nothing puts at risk keep theirs;
+otherwise the rows of the pairs that could reach the radius within one period are built, the rows
+the nominal velocities break are solved first and that set grows with every row the answer breaks
+(exact: a relaxation's optimum that is feasible is the optimum), component by component of the
+robots they couple, each by an active-set method on its dual. A degenerate or
 infeasible component (an unsafe state) goes to quadprog (dense Goldfarb-Idnani) or, for a large
 crowd, OSQP (sparse, polished) over every row.
 
@@ -278,32 +279,17 @@ def barrier_filter(
     active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
     k = kernels()
     consts = fence_consts(cfg, fence, dims)
-    tree = None
-    if 2 <= n <= SCREEN_MAX:  # the fast path: every pair and every face in one compiled loop
-        bad, min_d, u0, moving = k.screen(pos, v_nom, drift, active, *consts)
-        if not bad:
-            return Filtered(u0, np.zeros(n, dtype=bool), float(min_d))
-    else:
-        moving = active & (np.einsum("ij,ij->i", v_nom, v_nom) >= cfg.rest_speed**2)
-        u0 = np.where(moving[:, None], v_nom, drift)
-        tree = KDTree(pos, leafsize=16) if n >= 2 else None  # cKDTree's leaf size: its pair order
-        min_d = float(tree.query(pos, k=2)[0][:, 1].min()) if tree is not None else np.inf
+    bad, min_d, u0, moving = k.screen(pos, v_nom, drift, active, *consts)  # the fast path
+    if not bad:
+        return Filtered(u0, np.zeros(n, dtype=bool), float(min_d))
     # the pairs that can break: closing at most at twice the fastest of the nominal speeds and the box
     speed = max(float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))
-    reach = cfg.reach(dims, speed)
-    if tree is None:
-        pairs = k.close_pairs(pos, moving, reach)
-    else:
-        pairs = tree.query_pairs(reach, output_type="ndarray").astype(np.int64)
+    pairs = k.close_pairs(pos, moving, cfg.reach(dims, speed))
     c = _Constraints(*k.rows(pos, pairs, moving, drift, *consts))
     u, ok = k.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, u0, float(cfg.v_max))
     if not ok:  # an unsafe state or a degenerate crowd: the general solvers decide
         u = _solve_all(c, u0, cfg.v_max)
     return Filtered(u, np.any(u != u0, axis=1), float(min_d))
-
-
-#: Up to this many robots the fast path checks every pair in a compiled loop (cheaper than a tree).
-SCREEN_MAX = 1500
 
 
 def _solve_all(c: _Constraints, u0: np.ndarray, v_max: float) -> np.ndarray:

@@ -1,7 +1,12 @@
 """The safety layer's compiled kernels (numba, compiled on first use and cached on disk).
 
-- ``screen``: the fast path. Every pair and fence face checked against the nominal velocities in one
-  loop; robots that nothing puts at risk keep their nominal velocity exactly.
+- ``near_pairs``: every pair closer than a distance, from a cell list over x, y (cells at least that
+  wide, so only robots in neighbouring cells are compared): O(N) for a swarm of bounded density, in
+  the same lexicographic order as a loop over all pairs.
+- ``screen``: the fast path. Every fence face and every pair that could break its constraint (the
+  pairs closer than the reach of the fastest velocity) checked against the nominal velocities, and the
+  smallest centre distance (the cell list widened until it holds the nearest pair); robots that
+  nothing puts at risk keep their nominal velocity exactly.
 - ``close_pairs`` and ``rows``: the constraint rows ``a_i . u_i + a_j . u_j <= b`` of the pairs that
   can break within a period (``j = -1`` for a row of one robot: a fence face, or a partner that is not
   commanded and only drifts), written once here for every caller.
@@ -29,11 +34,11 @@ _KERNELS = None
 
 
 _NAMES = ("residual", "root", "cholesky_solve", "dual_qp", "solve_component", "grow_solve", "fence_rows")
-_NAMES += ("screen", "close_pairs", "rows")
+_NAMES += ("grid", "near_pairs", "screen", "close_pairs", "rows")
 
 
 def kernels() -> SimpleNamespace:
-    """The compiled ``screen``, ``close_pairs``, ``rows`` and ``grow_solve`` (module-level functions
+    """The compiled ``near_pairs``, ``screen``, ``close_pairs``, ``rows`` and ``grow_solve`` (module-level functions
     turned into numba functions once, so that numba's disk cache finds them in the next process)."""
     global _KERNELS
     if _KERNELS is None:
@@ -42,7 +47,8 @@ def kernels() -> SimpleNamespace:
         g = globals()
         for name in _NAMES:
             g[name] = numba.njit(cache=True, fastmath=False)(g[name])
-        _KERNELS = SimpleNamespace(**{name: g[name] for name in ("screen", "close_pairs", "rows", "grow_solve")})
+        public = ("near_pairs", "screen", "close_pairs", "rows", "grow_solve")
+        _KERNELS = SimpleNamespace(**{name: g[name] for name in public})
     return _KERNELS
 
 
@@ -318,6 +324,85 @@ def fence_rows(p, gf, kind, lo, hi, center, r_eff, floor, ceiling, out_a, out_b)
     return m
 
 
+def grid(pos, h):
+    """A cell list over x, y with square cells wider than ``h`` (widened so there are at most about
+    4 N + 64): ``(cx, cy)`` (N,) each robot's cell, ``start`` (cells + 1,) and ``order`` (N,) the robots
+    of cell ``c = cx * ny + cy`` as ``order[start[c]:start[c + 1]]``, and ``ny``. A robot with a
+    coordinate that is not finite goes to cell (0, 0) (its distances are not finite either)."""
+    n = pos.shape[0]
+    lo0, lo1, hi0, hi1 = np.inf, np.inf, -np.inf, -np.inf
+    for i in range(n):
+        x, y = pos[i, 0], pos[i, 1]
+        if np.isfinite(x) and np.isfinite(y):
+            lo0, hi0, lo1, hi1 = min(lo0, x), max(hi0, x), min(lo1, y), max(hi1, y)
+    if lo0 > hi0:
+        lo0 = hi0 = lo1 = hi1 = 0.0
+    s0, s1 = hi0 - lo0, hi1 - lo1
+    cap = 4.0 * n + 64.0
+    # the margin keeps robots closer than h in neighbouring cells despite rounding
+    w = max(h * (1.0 + 1e-9), max(s0, s1) / cap, 1e-300)
+    nx = ny = 1
+    if w < np.inf:
+        while (s0 / w + 1.0) * (s1 / w + 1.0) > cap:
+            w *= 2.0
+        nx, ny = int(s0 / w) + 1, int(s1 / w) + 1
+    cx, cy = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+    start = np.zeros(nx * ny + 1, dtype=np.int64)
+    for i in range(n):
+        x, y = pos[i, 0], pos[i, 1]
+        if nx * ny > 1 and np.isfinite(x) and np.isfinite(y):
+            cx[i], cy[i] = min(int((x - lo0) / w), nx - 1), min(int((y - lo1) / w), ny - 1)
+        start[cx[i] * ny + cy[i] + 1] += 1
+    for c in range(nx * ny):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cx[i] * ny + cy[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return cx, cy, start, order, ny
+
+
+def near_pairs(pos, h):
+    """(P, 2) every pair ``i < j`` with centre distance below ``h``, sorted by ``i`` then ``j`` (the
+    order of a loop over all pairs)."""
+    n, d = pos.shape
+    cx, cy, start, order, ny = grid(pos, h)
+    nx = (len(start) - 1) // ny
+    out = np.empty((max(n, 16), 2), dtype=np.int64)
+    m = 0
+    h2 = h * h
+    for i in range(n):
+        first = m
+        for ax in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx)):
+            for ay in range(max(cy[i] - 1, 0), min(cy[i] + 2, ny)):
+                c = ax * ny + ay
+                for q in range(start[c], start[c + 1]):
+                    j = order[q]
+                    if j <= i:
+                        continue
+                    d2 = 0.0
+                    for k in range(d):
+                        rk = pos[i, k] - pos[j, k]
+                        d2 += rk * rk
+                    if d2 < h2:
+                        if m == out.shape[0]:
+                            grown = np.empty((2 * m, 2), dtype=np.int64)
+                            grown[:m] = out
+                            out = grown
+                        out[m, 0], out[m, 1] = i, j
+                        m += 1
+        for a in range(first + 1, m):  # the partners of i in increasing order (insertion sort: few)
+            j = out[a, 1]
+            b = a
+            while b > first and out[b - 1, 1] > j:
+                out[b, 1] = out[b - 1, 1]
+                b -= 1
+            out[b, 1] = j
+    return out[:m]
+
+
 def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling):
     """``(any row broken, smallest centre distance, u0, moving)``: ``u0`` is the nominal velocity
     of the robots that are active and not at rest (``moving``), and the others' drift."""
@@ -326,6 +411,7 @@ def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, cen
     moving = np.zeros(n, dtype=np.bool_)
     bad = False
     fa, fb = np.zeros((6, d)), np.zeros(6)
+    fastest = 0.0
     for i in range(n):
         s2 = 0.0
         for k in range(d):
@@ -341,44 +427,56 @@ def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, cen
                         lhs += fa[f, k] * u[i, k]
                     if lhs - fb[f] > TOL:
                         bad = True
+        s2 = 0.0
+        for k in range(d):
+            s2 += u[i, k] * u[i, k]
+        fastest = max(fastest, np.sqrt(s2))
+    # a pair breaks its row only if gamma (d^2 - R^2) < 2 d |u_i - u_j| <= 4 d fastest: closer than h
+    h = (2.0 * fastest + np.sqrt(4.0 * fastest * fastest + gamma * gamma * r2)) / gamma * (1 + 1e-9) + 1e-9
     best = np.inf
-    for i in range(n):
-        for j in range(i + 1, n):
+    pairs = near_pairs(pos, h)
+    for q in range(len(pairs)):
+        i, j = pairs[q, 0], pairs[q, 1]
+        d2 = 0.0
+        rdu = 0.0
+        for k in range(d):
+            rk = pos[i, k] - pos[j, k]
+            d2 += rk * rk
+            rdu += rk * (u[i, k] - u[j, k])
+        if d2 < best:
+            best = d2
+        if not bad and (moving[i] or moving[j]) and -2.0 * rdu - gamma * (d2 - r2) > TOL:
+            bad = True
+    # no pair closer than h: widen until the nearest pair is in (or every pair is)
+    span2 = 0.0
+    for k in range(d):
+        lo_k, hi_k = np.inf, -np.inf
+        for i in range(n):
+            if np.isfinite(pos[i, k]):
+                lo_k, hi_k = min(lo_k, pos[i, k]), max(hi_k, pos[i, k])
+        if lo_k <= hi_k:
+            span2 += (hi_k - lo_k) ** 2
+    while n >= 2 and not best < h * h and h * h <= 2.0 * span2:
+        h *= 2.0
+        pairs = near_pairs(pos, h)
+        for q in range(len(pairs)):
+            i, j = pairs[q, 0], pairs[q, 1]
             d2 = 0.0
-            rdu = 0.0
             for k in range(d):
                 rk = pos[i, k] - pos[j, k]
                 d2 += rk * rk
-                rdu += rk * (u[i, k] - u[j, k])
             if d2 < best:
                 best = d2
-            if not bad and (moving[i] or moving[j]) and -2.0 * rdu - gamma * (d2 - r2) > TOL:
-                bad = True
     return bad, np.sqrt(best), u, moving
 
 
 def close_pairs(pos, moving, reach):
-    """(P, 2) the pairs closer than ``reach`` with at least one moving robot, every pair checked."""
-    n, d = pos.shape
-    out = np.empty((max(n, 16), 2), dtype=np.int64)
-    m = 0
-    reach2 = reach * reach
-    for i in range(n):
-        for j in range(i + 1, n):
-            if not (moving[i] or moving[j]):
-                continue
-            d2 = 0.0
-            for k in range(d):
-                rk = pos[i, k] - pos[j, k]
-                d2 += rk * rk
-            if d2 < reach2:
-                if m == out.shape[0]:
-                    grown = np.empty((2 * m, 2), dtype=np.int64)
-                    grown[:m] = out
-                    out = grown
-                out[m, 0], out[m, 1] = i, j
-                m += 1
-    return out[:m]
+    """(P, 2) the pairs closer than ``reach`` with at least one moving robot, sorted."""
+    pairs = near_pairs(pos, reach)
+    keep = np.zeros(len(pairs), dtype=np.bool_)
+    for q in range(len(pairs)):
+        keep[q] = moving[pairs[q, 0]] or moving[pairs[q, 1]]
+    return pairs[keep]
 
 
 def rows(pos, pairs, moving, drift, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling):

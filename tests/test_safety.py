@@ -102,6 +102,57 @@ def test_the_compiled_solver_finds_the_general_solvers_optimum(seed, n, dims):
     assert np.all(c.residual(out.u) <= 1e-6)
 
 
+def _swarm(rng, n, dims, layout):
+    """Random swarms for the cell list: spread out, clustered with coincident points, on a line, or two
+    clumps far apart."""
+    if layout == "uniform":
+        return rng.uniform(0, 40, (n, dims))
+    if layout == "clusters":
+        x = rng.choice(rng.uniform(0, 20, (4, dims)), n) + rng.normal(0, 0.3, (n, dims))
+        x[: n // 4] = x[:1]  # coincident points
+        return x
+    if layout == "line":
+        return np.column_stack([rng.uniform(0, 50, n)] + [np.full(n, 1.0)] * (dims - 1))
+    return rng.uniform(0, 5, (n, dims)) + np.where(rng.random((n, 1)) < 0.5, 0.0, 1e6)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(0, 160),
+    dims=st.sampled_from([2, 3]),
+    layout=st.sampled_from(["uniform", "clusters", "line", "far"]),
+    speed=st.sampled_from([0.0, 0.3, 3.0]),
+    gamma=st.floats(0.5, 10.0),
+)
+def test_the_cell_list_finds_the_pairs_of_a_loop_over_all_pairs(seed, n, dims, layout, speed, gamma):
+    """The screen, ``near_pairs`` and ``close_pairs`` against every pair checked, on random swarms."""
+    from bmo3d.safety_kernels import TOL, fence_consts, kernels
+
+    rng = np.random.default_rng(seed)
+    x = _swarm(rng, n, dims, layout)
+    v = rng.normal(0, speed, (n, dims)) * (rng.random((n, 1)) < 0.8)
+    drift = rng.normal(0, 0.2, (n, dims)) * (rng.random((n, 1)) < 0.5)
+    active = rng.random(n) < 0.9
+    cfg = BarrierCfg(radius=float(rng.uniform(0.2, 3.0)), gamma=gamma, dt=0.04, v_max=2.0)
+    k = kernels()
+    bad, min_d, u0, moving = k.screen(x, v, drift, active, *fence_consts(cfg, None, dims))
+    # every pair, as numpy sees them
+    i, j = np.triu_indices(n, 1)
+    moving_ref = active & ((v * v).sum(1) >= cfg.rest_speed**2)
+    u_ref = np.where(moving_ref[:, None], v, drift)
+    r = x[i] - x[j]
+    d2 = (r * r).sum(1)
+    breaks = -2.0 * (r * (u_ref[i] - u_ref[j])).sum(1) - gamma * (d2 - cfg.radius**2) > TOL
+    assert np.array_equal(moving, moving_ref) and np.array_equal(u0, u_ref)
+    assert bad == bool((breaks & (moving_ref[i] | moving_ref[j])).any())
+    assert min_d == (np.sqrt(d2.min()) if n >= 2 else np.inf)
+    pairs = np.column_stack([i, j]).astype(np.int64)
+    for h in (0.0, 0.7, cfg.reach(dims), 30.0):
+        assert np.array_equal(k.near_pairs(x, h), pairs[d2 < h * h])
+        assert np.array_equal(k.close_pairs(x, moving, h), pairs[(d2 < h * h) & (moving[i] | moving[j])])
+
+
 def test_robots_already_too_close_are_moved_apart():
     cfg = BarrierCfg(radius=1.0, gamma=2.0, dt=0.1, v_max=2.0)
     x = np.array([[0.0, 0.0], [0.5, 0.0]])
