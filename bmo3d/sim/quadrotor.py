@@ -141,48 +141,55 @@ def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm): 
     """One physics step of the inner loop for every vehicle, in place: :func:`attitude_loop`,
     :func:`mix`, the ``on`` mask, :func:`motor_lag` (updates ``omega``) and :func:`body_wrench_q`
     written into ``qfrc`` at dofs ``dof``. Same maths as the numpy functions, in the same order."""
-    e = np.empty(9)
+    # constants in locals: the loop writes arrays numba cannot prove apart from prm, so it would reload them
+    ikr0, ikr1, ikr2 = prm[_P_IKR], prm[_P_IKR + 1], prm[_P_IKR + 2]
+    ikw0, ikw1, ikw2 = prm[_P_IKW], prm[_P_IKW + 1], prm[_P_IKW + 2]
+    in0, in1, in2 = prm[_P_I], prm[_P_I + 1], prm[_P_I + 2]
+    dr0, dr1, dr2 = prm[_P_DRAG], prm[_P_DRAG + 1], prm[_P_DRAG + 2]
+    f_max, kf, a_up, a_down = prm[_P_FMAX], prm[_P_KF], prm[_P_AUP], prm[_P_ADOWN]
+    ainv = prm[_P_AINV : _P_AINV + 16].copy()
+    alloc = prm[_P_ALLOC : _P_ALLOC + 16].copy()
     u = np.empty(4)
     fr = np.empty(4)
     for i in range(body.shape[0]):
         b = body[i]
         a = dof[i]
-        r = xmat[b]  # row-major body-to-world matrix
         w0, w1, w2 = qvel[a + 3], qvel[a + 4], qvel[a + 5]
-        # E = Rd^T R (flattened row-major)
-        for rr in range(3):
-            for cc in range(3):
-                e[3 * rr + cc] = (rot_d[i, 0, rr] * r[cc] + rot_d[i, 1, rr] * r[3 + cc]) + rot_d[i, 2, rr] * r[6 + cc]
-        er0 = 0.5 * (e[7] - e[5])
-        er1 = 0.5 * (e[2] - e[6])
-        er2 = 0.5 * (e[3] - e[1])
-        iw0, iw1, iw2 = prm[_P_I] * w0, prm[_P_I + 1] * w1, prm[_P_I + 2] * w2
-        u[0] = (f_w[i, 0] * r[2] + f_w[i, 1] * r[5]) + f_w[i, 2] * r[8]
-        u[1] = (-prm[_P_IKR] * er0 - prm[_P_IKW] * w0) + (w1 * iw2 - w2 * iw1)
-        u[2] = (-prm[_P_IKR + 1] * er1 - prm[_P_IKW + 1] * w1) + (w2 * iw0 - w0 * iw2)
-        u[3] = (-prm[_P_IKR + 2] * er2 - prm[_P_IKW + 2] * w2) + (w0 * iw1 - w1 * iw0)
+        # the entries of E = Rd^T R (row-major, R = xmat[b]) that vee(E - E^T) needs
+        e1 = (rot_d[i, 0, 0] * xmat[b, 1] + rot_d[i, 1, 0] * xmat[b, 4]) + rot_d[i, 2, 0] * xmat[b, 7]
+        e2 = (rot_d[i, 0, 0] * xmat[b, 2] + rot_d[i, 1, 0] * xmat[b, 5]) + rot_d[i, 2, 0] * xmat[b, 8]
+        e3 = (rot_d[i, 0, 1] * xmat[b, 0] + rot_d[i, 1, 1] * xmat[b, 3]) + rot_d[i, 2, 1] * xmat[b, 6]
+        e5 = (rot_d[i, 0, 1] * xmat[b, 2] + rot_d[i, 1, 1] * xmat[b, 5]) + rot_d[i, 2, 1] * xmat[b, 8]
+        e6 = (rot_d[i, 0, 2] * xmat[b, 0] + rot_d[i, 1, 2] * xmat[b, 3]) + rot_d[i, 2, 2] * xmat[b, 6]
+        e7 = (rot_d[i, 0, 2] * xmat[b, 1] + rot_d[i, 1, 2] * xmat[b, 4]) + rot_d[i, 2, 2] * xmat[b, 7]
+        er0 = 0.5 * (e7 - e5)
+        er1 = 0.5 * (e2 - e6)
+        er2 = 0.5 * (e3 - e1)
+        iw0, iw1, iw2 = in0 * w0, in1 * w1, in2 * w2
+        u[0] = (f_w[i, 0] * xmat[b, 2] + f_w[i, 1] * xmat[b, 5]) + f_w[i, 2] * xmat[b, 8]
+        u[1] = (-ikr0 * er0 - ikw0 * w0) + (w1 * iw2 - w2 * iw1)
+        u[2] = (-ikr1 * er1 - ikw1 * w1) + (w2 * iw0 - w0 * iw2)
+        u[3] = (-ikr2 * er2 - ikw2 * w2) + (w0 * iw1 - w1 * iw0)
         onf = 1.0 if on[i] else 0.0
         for k in range(4):
-            f = ((u[0] * prm[_P_AINV + 4 * k] + u[1] * prm[_P_AINV + 4 * k + 1]) + u[2] * prm[_P_AINV + 4 * k + 2]) + u[
-                3
-            ] * prm[_P_AINV + 4 * k + 3]
-            f = min(max(f, 0.0), prm[_P_FMAX]) * onf
-            cmd = np.sqrt(f / prm[_P_KF])
+            f = ((u[0] * ainv[4 * k] + u[1] * ainv[4 * k + 1]) + u[2] * ainv[4 * k + 2]) + u[3] * ainv[4 * k + 3]
+            f = min(max(f, 0.0), f_max) * onf
+            cmd = np.sqrt(f / kf)
             om = omega[i, k]
-            gain = prm[_P_AUP] if cmd > om else prm[_P_ADOWN]
+            gain = a_up if cmd > om else a_down
             om = om + gain * (cmd - om)
             omega[i, k] = om
-            fr[k] = prm[_P_KF] * (om * om)
+            fr[k] = kf * (om * om)
         for k in range(4):
-            u[k] = (
-                (fr[0] * prm[_P_ALLOC + 4 * k] + fr[1] * prm[_P_ALLOC + 4 * k + 1]) + fr[2] * prm[_P_ALLOC + 4 * k + 2]
-            ) + fr[3] * prm[_P_ALLOC + 4 * k + 3]
+            u[k] = ((fr[0] * alloc[4 * k] + fr[1] * alloc[4 * k + 1]) + fr[2] * alloc[4 * k + 2]) + fr[3] * alloc[
+                4 * k + 3
+            ]
         v0, v1, v2 = qvel[a], qvel[a + 1], qvel[a + 2]
-        fb0 = -prm[_P_DRAG] * ((v0 * r[0] + v1 * r[3]) + v2 * r[6])
-        fb1 = -prm[_P_DRAG + 1] * ((v0 * r[1] + v1 * r[4]) + v2 * r[7])
-        fb2 = -prm[_P_DRAG + 2] * ((v0 * r[2] + v1 * r[5]) + v2 * r[8]) + u[0]
+        fb0 = -dr0 * ((v0 * xmat[b, 0] + v1 * xmat[b, 3]) + v2 * xmat[b, 6])
+        fb1 = -dr1 * ((v0 * xmat[b, 1] + v1 * xmat[b, 4]) + v2 * xmat[b, 7])
+        fb2 = -dr2 * ((v0 * xmat[b, 2] + v1 * xmat[b, 5]) + v2 * xmat[b, 8]) + u[0]
         for rr in range(3):
-            qfrc[a + rr] = (r[3 * rr] * fb0 + r[3 * rr + 1] * fb1) + r[3 * rr + 2] * fb2
+            qfrc[a + rr] = (xmat[b, 3 * rr] * fb0 + xmat[b, 3 * rr + 1] * fb1) + xmat[b, 3 * rr + 2] * fb2
             qfrc[a + 3 + rr] = u[1 + rr]
 
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import KDTree
 
+from bmo3d.safety_kernels import kernels
+
 _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
 
 
@@ -153,7 +155,8 @@ class ContactFilter:
         live = pos[:, 2] - self.floor_z <= reach * (1.0 + 1e-9) + 1e-9
         if self.n < 2:
             return live
-        pairs = _close_pairs(pos, 2.0 * float(reach.max()) * (1.0 + 1e-9) + 1e-9)
+        near_pairs = kernels().near_pairs  # a compiled cell list (the safety layer's)
+        pairs = near_pairs(pos, 2.0 * float(reach.max()) * (1.0 + 1e-9) + 1e-9)
         if len(pairs):
             i, j = pairs[:, 0], pairs[:, 1]
             near = np.linalg.norm(pos[i] - pos[j], axis=1) <= (reach[i] + reach[j]) * (1.0 + 1e-9) + 1e-9
@@ -162,7 +165,7 @@ class ContactFilter:
         if live.any() and not live.all():
             kick = 2.0 * float(speed[live].max()) + self.a_max * t
             pushed = np.where(live, reach + kick * t, reach)
-            pairs = _close_pairs(pos, 2.0 * float(pushed.max()) * (1.0 + 1e-9) + 1e-9)
+            pairs = near_pairs(pos, 2.0 * float(pushed.max()) * (1.0 + 1e-9) + 1e-9)
             if len(pairs):
                 i, j = pairs[:, 0], pairs[:, 1]
                 near = (np.linalg.norm(pos[i] - pos[j], axis=1) <= (pushed[i] + pushed[j]) * (1.0 + 1e-9) + 1e-9) & (
