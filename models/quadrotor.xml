@@ -21,11 +21,12 @@
 -->
 <mujoco model="quadrotor">
   <compiler angle="radian"/>
-  <!-- a lone free joint has no springs or dampers: MuJoCo's passive-force pass over every dof is
-       skipped, the motion is bit for bit the same (~15-20% of a bare step at 1 000 quadrotors; the
-       scene keeps these flags, bmo3d/sim/scene.py) -->
+  <!-- a lone free joint has no springs, dampers, friction loss or limits: MuJoCo's passive-force pass
+       over every dof (~15-20% of a bare step at 1 000 quadrotors) and its friction-loss and limit
+       scans (~2-5%) are skipped, the motion is bit for bit the same (the scene keeps these flags,
+       bmo3d/sim/scene.py) -->
   <option>
-    <flag spring="disable" damper="disable"/>
+    <flag spring="disable" damper="disable" frictionloss="disable" limit="disable"/>
   </option>
   <default>
     <default class="visual">
