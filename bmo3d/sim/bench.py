@@ -1,7 +1,7 @@
 """Physics benchmark: simulated seconds per wall-clock second, one thread, robots under their controllers.
 
-Quadrotors hover at their start points; waterbots head for a waypoint 1 m away; Bflybots run a 10 cm
-turn-and-drive step. Each figure is the best of ``repeats`` timed chunks (the machine is shared).
+Quadrotors and waterbots head for a waypoint 1 m away (the position loop's velocity commands through
+the whole controller, as a mission flies them); Bflybots run a 10 cm turn-and-drive step. Each figure is the best of ``repeats`` timed chunks (the machine is shared).
 
 Measured 2026-12-15 on the shared 2-core development machine, MuJoCo 4.0.1, dt = 4 ms, one thread (numba
 kernels for the quadrotor, waterbot and Bflybot controllers, the contact filter for quadrotors; no
@@ -53,7 +53,7 @@ def _world(kind: str, n: int, safety: bool = True):
     pos = _grid(n, spacing, 2.0 if kind == "quadrotor" else 0.0)
     world = build_world(kind, n, pos, safety=safety)
     targets = pos.copy()
-    if kind == "waterbot":
+    if kind in ("waterbot", "quadrotor"):
         targets[:, 0] += 1.0
     elif kind == "bflybot":
         targets[:, 1] += 0.1
