@@ -1,7 +1,8 @@
 """Physics benchmark: simulated seconds per wall-clock second, one thread, robots under their controllers.
 
 Quadrotors and waterbots head for a waypoint 1 m away (the position loop's velocity commands through
-the whole controller, as a mission flies them); Bflybots run a 10 cm turn-and-drive step. Each figure is the best of ``repeats`` timed chunks (the machine is shared).
+the whole controller, as a mission flies them); Bflybots run a 10 cm turn-and-drive step. Each figure
+is the best of ``repeats`` timed chunks (the machine is shared).
 
 Measured 2026-12-15 on the shared 2-core development machine, MuJoCo 4.0.1, dt = 4 ms, one thread (numba
 kernels for the quadrotor, waterbot and Bflybot controllers, the contact filter for quadrotors; no

@@ -279,6 +279,8 @@ class QuadrotorDriver:
         self.f_w = np.zeros((self.n, 3))  # outer-loop force setpoint, world
         self.rot_d = np.tile(np.eye(3), (self.n, 1, 1))
         self.on = np.zeros(self.n, dtype=bool)
+        self._bound = None  # the MjData the kernels last ran on ...
+        self._views: tuple[np.ndarray, ...] = ()  # ... and its xpos, xmat, qvel, qfrc_applied
         self._body = np.asarray(scene.root_body_ids, dtype=np.int64)
         self._dof = np.asarray(scene.dof_adr, dtype=np.int64)
         self._prm = pack_inner_params(self.p, self.alloc, self.alloc_inv, self.a_up, self.a_down)
@@ -324,51 +326,38 @@ class QuadrotorDriver:
 
     def control(self, data, st: RootState, targets_w, enabled, guard, v_safe_w, step: int) -> None:
         """One physics step of control; robots in ``guard`` fly the safety layer's ``v_safe_w``."""
-        fast = self.use_kernel and self.omega.flags.c_contiguous and self.omega.dtype == np.float64
-        if step % self.p.outer_every == 0:
-            if fast:
-                self._prm_outer[5] = self.ground_z + self.p.rest_height + 0.05
-                self.f_w, self.rot_d, self.on = (
-                    np.empty((self.n, 3)),
-                    np.empty((self.n, 3, 3)),
-                    np.empty(self.n, dtype=bool),
-                )
-                outer_step_kernel(
-                    data.xpos,
-                    data.qvel,
-                    self._body,
-                    self._dof,
-                    np.asarray(targets_w, dtype=float),
-                    np.asarray(guard, dtype=bool),
-                    np.asarray(v_safe_w, dtype=float),
-                    self.mass,
-                    np.asarray(self.yaw_d, dtype=float),
-                    np.asarray(enabled, dtype=bool),
-                    self._prm_outer,
-                    self.f_w,
-                    self.rot_d,
-                    self.on,
-                )
-            else:
+        outer = step % self.p.outer_every == 0
+        if not self.use_kernel:
+            if outer:
                 v_cmd = velocity_command(self.p, st, targets_w)
                 v_cmd[guard] = v_safe_w[guard]
                 self.f_w, self.rot_d = outer_loop(self.p, self.mass, st, v_cmd, self.yaw_d)
                 self.on = self.powered(st, targets_w, enabled)
-        if fast and self.f_w.flags.c_contiguous and self.rot_d.flags.c_contiguous:
-            inner_step_kernel(
-                data.xmat,
-                data.qvel,
-                data.qfrc_applied,
+            self.control_inner_numpy(data, st)
+            return
+        if data is not self._bound:  # MjData's arrays fetched once: every attribute read makes a new view
+            self._bound, self._views = data, (data.xpos, data.xmat, data.qvel, data.qfrc_applied)
+        xpos, xmat, qvel, qfrc = self._views
+        if outer:
+            self._prm_outer[5] = self.ground_z + self.p.rest_height + 0.05
+            self.f_w, self.rot_d, self.on = np.empty((self.n, 3)), np.empty((self.n, 3, 3)), np.empty(self.n, bool)
+            outer_step_kernel(
+                xpos,
+                qvel,
                 self._body,
                 self._dof,
+                np.asarray(targets_w, dtype=float),
+                np.asarray(guard, dtype=bool),
+                np.asarray(v_safe_w, dtype=float),
+                self.mass,
+                np.asarray(self.yaw_d, dtype=float),
+                np.asarray(enabled, dtype=bool),
+                self._prm_outer,
                 self.f_w,
                 self.rot_d,
                 self.on,
-                self.omega,
-                self._prm,
             )
-        else:
-            self.control_inner_numpy(data, st)
+        inner_step_kernel(xmat, qvel, qfrc, self._body, self._dof, self.f_w, self.rot_d, self.on, self.omega, self._prm)
 
     def control_inner_numpy(self, data, st: RootState) -> None:
         """The inner loop (attitude, mixing, motor lag, wrench) as numpy: the kernel's reference."""
