@@ -45,7 +45,6 @@ import osqp
 import quadprog
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import KDTree
 
 from bmo3d.safety_kernels import fence_consts, kernels
 
@@ -329,9 +328,10 @@ def point_to_unicycle(u: np.ndarray, yaw: np.ndarray, offset: float) -> tuple[np
 
 def min_pairwise_distance(p: np.ndarray) -> float:
     """The smallest distance between two rows of ``p`` (``inf`` with fewer than two)."""
-    p = np.asarray(p, dtype=float)
+    p = np.ascontiguousarray(p, dtype=float)
     p = p[np.isfinite(p).all(axis=1)]
     if len(p) < 2:
         return float("inf")
-    d, _ = KDTree(p).query(p, k=2)
-    return float(d[:, 1].min())
+    s = np.ptp(p[:, :2], axis=0) if p.shape[1] >= 2 else np.array([np.ptp(p[:, 0]), 0.0])
+    spacing = max(float(np.sqrt(s[0] * s[1] / len(p))), float(s.max()) / len(p))  # first cells: the mean spacing
+    return float(np.sqrt(kernels().nearest(p, spacing)))

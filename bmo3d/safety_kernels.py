@@ -2,7 +2,8 @@
 
 - ``near_pairs``: every pair closer than a distance, from a cell list over x, y (cells at least that
   wide, so only robots in neighbouring cells are compared): O(N) for a swarm of bounded density, in
-  the same lexicographic order as a loop over all pairs.
+  the same lexicographic order as a loop over all pairs; ``nearest``: the smallest centre distance,
+  the cells widened until they hold the nearest pair.
 - ``screen``: the fast path. Every fence face and every pair that could break its constraint (the
   pairs closer than the reach of the fastest velocity) checked against the nominal velocities, and the
   smallest centre distance (the cell list widened until it holds the nearest pair); robots that
@@ -34,11 +35,11 @@ _KERNELS = None
 
 
 _NAMES = ("residual", "root", "cholesky_solve", "dual_qp", "solve_component", "grow_solve", "fence_rows")
-_NAMES += ("grid", "near_pairs", "screen", "close_pairs", "rows")
+_NAMES += ("grid", "near_pairs", "nearest", "screen", "close_pairs", "rows")
 
 
 def kernels() -> SimpleNamespace:
-    """The compiled ``near_pairs``, ``screen``, ``close_pairs``, ``rows`` and ``grow_solve`` (module-level functions
+    """The compiled ``near_pairs``, ``nearest``, ``screen``, ``close_pairs``, ``rows`` and ``grow_solve`` (functions
     turned into numba functions once, so that numba's disk cache finds them in the next process)."""
     global _KERNELS
     if _KERNELS is None:
@@ -47,7 +48,7 @@ def kernels() -> SimpleNamespace:
         g = globals()
         for name in _NAMES:
             g[name] = numba.njit(cache=True, fastmath=False)(g[name])
-        public = ("near_pairs", "screen", "close_pairs", "rows", "grow_solve")
+        public = ("near_pairs", "nearest", "screen", "close_pairs", "rows", "grow_solve")
         _KERNELS = SimpleNamespace(**{name: g[name] for name in public})
     return _KERNELS
 
@@ -325,14 +326,14 @@ def fence_rows(p, gf, kind, lo, hi, center, r_eff, floor, ceiling, out_a, out_b)
 
 
 def grid(pos, h):
-    """A cell list over x, y with square cells wider than ``h`` (widened so there are at most about
+    """A cell list over x, y (x alone in 1-D) with square cells wider than ``h`` (widened so there are at most about
     4 N + 64): ``(cx, cy)`` (N,) each robot's cell, ``start`` (cells + 1,) and ``order`` (N,) the robots
     of cell ``c = cx * ny + cy`` as ``order[start[c]:start[c + 1]]``, and ``ny``. A robot with a
     coordinate that is not finite goes to cell (0, 0) (its distances are not finite either)."""
-    n = pos.shape[0]
+    n, d = pos.shape
     lo0, lo1, hi0, hi1 = np.inf, np.inf, -np.inf, -np.inf
     for i in range(n):
-        x, y = pos[i, 0], pos[i, 1]
+        x, y = pos[i, 0], pos[i, 1] if d > 1 else 0.0
         if np.isfinite(x) and np.isfinite(y):
             lo0, hi0, lo1, hi1 = min(lo0, x), max(hi0, x), min(lo1, y), max(hi1, y)
     if lo0 > hi0:
@@ -349,7 +350,7 @@ def grid(pos, h):
     cx, cy = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
     start = np.zeros(nx * ny + 1, dtype=np.int64)
     for i in range(n):
-        x, y = pos[i, 0], pos[i, 1]
+        x, y = pos[i, 0], pos[i, 1] if d > 1 else 0.0
         if nx * ny > 1 and np.isfinite(x) and np.isfinite(y):
             cx[i], cy[i] = min(int((x - lo0) / w), nx - 1), min(int((y - lo1) / w), ny - 1)
         start[cx[i] * ny + cy[i] + 1] += 1
@@ -403,6 +404,35 @@ def near_pairs(pos, h):
     return out[:m]
 
 
+def nearest(pos, h):
+    """The smallest squared centre distance between two robots (``inf`` with fewer than two): the
+    pairs closer than ``h``, the cells widened until they hold the nearest pair (or every pair)."""
+    n, d = pos.shape
+    span2 = 0.0
+    for k in range(d):
+        lo_k, hi_k = np.inf, -np.inf
+        for i in range(n):
+            if np.isfinite(pos[i, k]):
+                lo_k, hi_k = min(lo_k, pos[i, k]), max(hi_k, pos[i, k])
+        if lo_k <= hi_k:
+            span2 += (hi_k - lo_k) ** 2
+    h = max(h, 1e-9)
+    best = np.inf
+    while n >= 2:
+        pairs = near_pairs(pos, h)
+        for q in range(len(pairs)):
+            i, j = pairs[q, 0], pairs[q, 1]
+            d2 = 0.0
+            for k in range(d):
+                rk = pos[i, k] - pos[j, k]
+                d2 += rk * rk
+            best = min(best, d2)
+        if best < h * h or h * h > 2.0 * span2 or not h < 1e150:
+            break
+        h *= 2.0
+    return best
+
+
 def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling):
     """``(any row broken, smallest centre distance, u0, moving)``: ``u0`` is the nominal velocity
     of the robots that are active and not at rest (``moving``), and the others' drift."""
@@ -447,26 +477,8 @@ def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, cen
             best = d2
         if not bad and (moving[i] or moving[j]) and -2.0 * rdu - gamma * (d2 - r2) > TOL:
             bad = True
-    # no pair closer than h: widen until the nearest pair is in (or every pair is)
-    span2 = 0.0
-    for k in range(d):
-        lo_k, hi_k = np.inf, -np.inf
-        for i in range(n):
-            if np.isfinite(pos[i, k]):
-                lo_k, hi_k = min(lo_k, pos[i, k]), max(hi_k, pos[i, k])
-        if lo_k <= hi_k:
-            span2 += (hi_k - lo_k) ** 2
-    while n >= 2 and not best < h * h and h * h <= 2.0 * span2:
-        h *= 2.0
-        pairs = near_pairs(pos, h)
-        for q in range(len(pairs)):
-            i, j = pairs[q, 0], pairs[q, 1]
-            d2 = 0.0
-            for k in range(d):
-                rk = pos[i, k] - pos[j, k]
-                d2 += rk * rk
-            if d2 < best:
-                best = d2
+    if not best < h * h:  # no pair closer than h: the nearest pair is farther out
+        best = nearest(pos, 2.0 * h)
     return bad, np.sqrt(best), u, moving
 
 

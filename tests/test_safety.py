@@ -126,7 +126,8 @@ def _swarm(rng, n, dims, layout):
     gamma=st.floats(0.5, 10.0),
 )
 def test_the_cell_list_finds_the_pairs_of_a_loop_over_all_pairs(seed, n, dims, layout, speed, gamma):
-    """The screen, ``near_pairs`` and ``close_pairs`` against every pair checked, on random swarms."""
+    """The screen, ``near_pairs``, ``close_pairs`` and the nearest pair against every pair checked, on
+    random swarms."""
     from bmo3d.safety_kernels import TOL, fence_consts, kernels
 
     rng = np.random.default_rng(seed)
@@ -147,6 +148,8 @@ def test_the_cell_list_finds_the_pairs_of_a_loop_over_all_pairs(seed, n, dims, l
     assert np.array_equal(moving, moving_ref) and np.array_equal(u0, u_ref)
     assert bad == bool((breaks & (moving_ref[i] | moving_ref[j])).any())
     assert min_d == (np.sqrt(d2.min()) if n >= 2 else np.inf)
+    assert min_pairwise_distance(x) == min_d
+    assert min_pairwise_distance(x[:, :1]) == (np.abs(x[i, 0] - x[j, 0]).min() if n >= 2 else np.inf)  # 1-D
     pairs = np.column_stack([i, j]).astype(np.int64)
     for h in (0.0, 0.7, cfg.reach(dims), 30.0):
         assert np.array_equal(k.near_pairs(x, h), pairs[d2 < h * h])

@@ -176,6 +176,8 @@ class ContactFilter:
         return live
 
     def apply(self, live: np.ndarray) -> None:
+        if np.array_equal(live, self.live):  # the model already filters so
+            return
         m, on = self.model, live[self.owner]
         m.geom_contype[self.geoms] = np.where(on, self.ct0, 0)
         m.geom_conaffinity[self.geoms] = np.where(on, self.ca0, 0)
