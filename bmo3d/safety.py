@@ -333,5 +333,5 @@ def min_pairwise_distance(p: np.ndarray) -> float:
     if len(p) < 2:
         return float("inf")
     s = np.ptp(p[:, :2], axis=0) if p.shape[1] >= 2 else np.array([np.ptp(p[:, 0]), 0.0])
-    spacing = max(float(np.sqrt(s[0] * s[1] / len(p))), float(s.max()) / len(p))  # first cells: the mean spacing
-    return float(np.sqrt(kernels().nearest(p, spacing)))
+    spacing = max(float(np.sqrt(s[0] * s[1] / len(p))), float(s.max()) / len(p))  # the mean spacing ...
+    return float(np.sqrt(kernels().nearest(p, 1.5 * spacing)))  # ... a little more: a lattice in one pass

@@ -35,7 +35,7 @@ _KERNELS = None
 
 
 _NAMES = ("residual", "root", "cholesky_solve", "dual_qp", "solve_component", "grow_solve", "fence_rows")
-_NAMES += ("grid", "near_pairs", "nearest", "screen", "close_pairs", "rows")
+_NAMES += ("grid", "near_pairs", "scan", "nearest", "screen", "close_pairs", "rows")
 
 
 def kernels() -> SimpleNamespace:
@@ -287,12 +287,12 @@ def grow_solve(ri, rj, ai, aj, b, u0, v_max):
     return u, False
 
 
-def fence_rows(p, gf, kind, lo, hi, center, r_eff, floor, ceiling, out_a, out_b):
-    """The fence faces of one robot at ``p``: rows ``n . u <= gf * slack`` written to ``out``."""
-    d = p.shape[0]
+def fence_rows(pos, i, gf, kind, lo, hi, center, r_eff, floor, ceiling, out_a, out_b):
+    """The fence faces of robot ``i`` at ``pos[i]``: rows ``n . u <= gf * slack`` written to ``out``."""
+    d = pos.shape[1]
     m = 0
     if kind == 2:
-        qx, qy = p[0] - center[0], p[1] - center[1]
+        qx, qy = pos[i, 0] - center[0], pos[i, 1] - center[1]
         rad = np.sqrt(qx * qx + qy * qy)
         nx, ny = (qx / rad, qy / rad) if rad > 1e-12 else (1.0, 0.0)
         out_a[m, :] = 0.0
@@ -304,23 +304,23 @@ def fence_rows(p, gf, kind, lo, hi, center, r_eff, floor, ceiling, out_a, out_b)
             if np.isfinite(lo[k]):
                 out_a[m, :] = 0.0
                 out_a[m, k] = -1.0
-                out_b[m] = gf * (p[k] - lo[k])
+                out_b[m] = gf * (pos[i, k] - lo[k])
                 m += 1
             if np.isfinite(hi[k]):
                 out_a[m, :] = 0.0
                 out_a[m, k] = 1.0
-                out_b[m] = gf * (hi[k] - p[k])
+                out_b[m] = gf * (hi[k] - pos[i, k])
                 m += 1
     if d == 3 and kind > 0:
         if np.isfinite(floor):
             out_a[m, :] = 0.0
             out_a[m, 2] = -1.0
-            out_b[m] = gf * (p[2] - floor)
+            out_b[m] = gf * (pos[i, 2] - floor)
             m += 1
         if np.isfinite(ceiling):
             out_a[m, :] = 0.0
             out_a[m, 2] = 1.0
-            out_b[m] = gf * (ceiling - p[2])
+            out_b[m] = gf * (ceiling - pos[i, 2])
             m += 1
     return m
 
@@ -404,6 +404,42 @@ def near_pairs(pos, h):
     return out[:m]
 
 
+def scan(pos, h, u, moving, r2, gamma):
+    """``(bad, best)`` over the pairs of neighbouring cells of a cell list wider than ``h`` (each pair
+    once, every pair closer than ``h`` among them): whether one with a moving robot breaks its row
+    under the velocities ``u``, and the smallest squared centre distance seen (exact if below h^2)."""
+    n, d = pos.shape
+    cx, cy, start, order, ny = grid(pos, h)
+    nx = (len(start) - 1) // ny
+    ps, pu, pm = np.empty((n, d)), np.empty((n, d)), np.empty(n, dtype=np.bool_)  # in cell order
+    for q in range(n):
+        o = order[q]
+        pm[q] = moving[o]
+        for k in range(d):
+            ps[q, k], pu[q, k] = pos[o, k], u[o, k]
+    bad, best = False, np.inf
+    for ax in range(nx):
+        for ay in range(ny):
+            c = ax * ny + ay
+            for s in range(5):  # the cell itself and four neighbours: each pair of cells once
+                bx, by = ax + (0, 0, 1, 1, 1)[s], ay + (0, 1, -1, 0, 1)[s]
+                if bx >= nx or by < 0 or by >= ny:
+                    continue
+                c2 = bx * ny + by
+                for q in range(start[c], start[c + 1]):
+                    for q2 in range(q + 1 if s == 0 else start[c2], start[c2 + 1]):
+                        d2 = 0.0
+                        rdu = 0.0
+                        for k in range(d):
+                            rk = ps[q, k] - ps[q2, k]
+                            d2 += rk * rk
+                            rdu += rk * (pu[q, k] - pu[q2, k])
+                        best = min(best, d2)
+                        if (pm[q] or pm[q2]) and -2.0 * rdu - gamma * (d2 - r2) > TOL:
+                            bad = True
+    return bad, best
+
+
 def nearest(pos, h):
     """The smallest squared centre distance between two robots (``inf`` with fewer than two): the
     pairs closer than ``h``, the cells widened until they hold the nearest pair (or every pair)."""
@@ -417,16 +453,10 @@ def nearest(pos, h):
         if lo_k <= hi_k:
             span2 += (hi_k - lo_k) ** 2
     h = max(h, 1e-9)
+    still, zero = np.zeros(n, dtype=np.bool_), np.zeros((n, d))
     best = np.inf
     while n >= 2:
-        pairs = near_pairs(pos, h)
-        for q in range(len(pairs)):
-            i, j = pairs[q, 0], pairs[q, 1]
-            d2 = 0.0
-            for k in range(d):
-                rk = pos[i, k] - pos[j, k]
-                d2 += rk * rk
-            best = min(best, d2)
+        best = min(best, scan(pos, h, zero, still, 0.0, 1.0)[1])
         if best < h * h or h * h > 2.0 * span2 or not h < 1e150:
             break
         h *= 2.0
@@ -450,8 +480,8 @@ def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, cen
         if moving[i]:
             for k in range(d):
                 u[i, k] = v[i, k]
-            if not bad:
-                for f in range(fence_rows(pos[i], gf, kind, lo, hi, center, r_eff, floor, ceiling, fa, fb)):
+            if kind > 0 and not bad:  # (the call alone costs ~10x the rest of this loop)
+                for f in range(fence_rows(pos, i, gf, kind, lo, hi, center, r_eff, floor, ceiling, fa, fb)):
                     lhs = 0.0
                     for k in range(d):
                         lhs += fa[f, k] * u[i, k]
@@ -463,20 +493,8 @@ def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, cen
         fastest = max(fastest, np.sqrt(s2))
     # a pair breaks its row only if gamma (d^2 - R^2) < 2 d |u_i - u_j| <= 4 d fastest: closer than h
     h = (2.0 * fastest + np.sqrt(4.0 * fastest * fastest + gamma * gamma * r2)) / gamma * (1 + 1e-9) + 1e-9
-    best = np.inf
-    pairs = near_pairs(pos, h)
-    for q in range(len(pairs)):
-        i, j = pairs[q, 0], pairs[q, 1]
-        d2 = 0.0
-        rdu = 0.0
-        for k in range(d):
-            rk = pos[i, k] - pos[j, k]
-            d2 += rk * rk
-            rdu += rk * (u[i, k] - u[j, k])
-        if d2 < best:
-            best = d2
-        if not bad and (moving[i] or moving[j]) and -2.0 * rdu - gamma * (d2 - r2) > TOL:
-            bad = True
+    pair_bad, best = scan(pos, h, u, moving, r2, gamma)
+    bad = bad or pair_bad
     if not best < h * h:  # no pair closer than h: the nearest pair is farther out
         best = nearest(pos, 2.0 * h)
     return bad, np.sqrt(best), u, moving
@@ -528,7 +546,7 @@ def rows(pos, pairs, moving, drift, r2, gamma, gf, v_max, rest2, kind, lo, hi, c
     fa, fb = np.zeros((6, d)), np.zeros(6)
     for i in range(n):
         if moving[i]:
-            for f in range(fence_rows(pos[i], gf, kind, lo, hi, center, r_eff, floor, ceiling, fa, fb)):
+            for f in range(fence_rows(pos, i, gf, kind, lo, hi, center, r_eff, floor, ceiling, fa, fb)):
                 ri[m], rj[m] = i, -1
                 ai[m, :] = fa[f]
                 b[m] = fb[f]
