@@ -32,6 +32,7 @@ vs 3.3k (the actuator cost grows with the square of N, the wrench cost linearly)
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -62,22 +63,25 @@ def _world(kind: str, n: int, safety: bool = True):
     return world
 
 
-def _timed(world, steps: int, repeats: int, bare: bool) -> float:
-    """Best-of-``repeats`` simulated seconds per wall second of ``steps`` steps: the World's step (robots
-    under their controllers) or, with ``bare``, plain ``mj_step`` of the same scene with the wrench
-    (``xfrc_applied``) and any actuator controls held fixed."""
+def _timed(world, steps: int, repeats: int, bare: bool) -> tuple[float, float]:
+    """Best-of-``repeats`` simulated seconds per wall second and per CPU second of this process
+    (``time.process_time``: what other work on a shared machine disturbs far less) of ``steps`` steps:
+    the World's step (robots under their controllers) or, with ``bare``, plain ``mj_step`` of the same
+    scene with the wrench and any actuator controls held fixed."""
     import mujoco  # noqa: PLC0415
 
-    m, d, best = world.model, world.data, 0.0
+    m, d, best, best_cpu = world.model, world.data, 0.0, 0.0
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         if bare:
             for _ in range(steps):
                 mujoco.mj_step(m, d)
         else:
             world.step(steps)
-        best = max(best, steps * world.dt / (time.perf_counter() - t0))
-    return best
+        sim = steps * world.dt
+        best = max(best, sim / (time.perf_counter() - t0))
+        best_cpu = max(best_cpu, sim / max(time.process_time() - c0, 1e-9))
+    return best, best_cpu
 
 
 def _steps(world, n: int, sim_seconds: float | None) -> int:
@@ -88,16 +92,16 @@ def _steps(world, n: int, sim_seconds: float | None) -> int:
 
 def real_time_factor(
     kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5, safety: bool = True
-) -> float:
-    """Best-of-``repeats`` simulated seconds per wall second for ``n`` robots of ``kind``."""
+) -> tuple[float, float]:
+    """Best-of-``repeats`` simulated seconds per wall second and per CPU second for ``n`` robots of ``kind``."""
     world = _world(kind, n, safety)
     steps = _steps(world, n, sim_seconds)
     world.step(max(1, steps // 5))  # warm-up
     return _timed(world, steps, repeats, bare=False)
 
 
-def bare_mujoco_factor(kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5) -> float:
-    """Best-of-``repeats`` real-time factor of bare ``mj_step`` on the same scene as
+def bare_mujoco_factor(kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5) -> tuple[float, float]:
+    """Best-of-``repeats`` real-time factors (wall, CPU) of bare ``mj_step`` on the same scene as
     :func:`real_time_factor`, its wrench fixed at what the controllers last wrote: the cost inside
     MuJoCo alone (the rest of the World's step is the overhead outside it)."""
     world = _world(kind, n, True)
@@ -108,18 +112,25 @@ def bare_mujoco_factor(kind: str, n: int, sim_seconds: float | None = None, repe
 
 def bench_physics(counts: dict | None = None, sim_seconds: float | None = None, repeats: int = 5) -> dict:
     """``{"real_time_factor": {kind: {str(n): x}}, "without_safety": {...}, "bare_mujoco": {...},
-    "dt": {kind: s}}``: robots under their controllers with the safety layer (the default), without it,
-    and bare ``mj_step`` of the same scene with the wrench fixed (MuJoCo's share of the time)."""
+    "dt": {kind: s}, "load_average": x}``: robots under their controllers with the safety layer (the
+    default), without it, and bare ``mj_step`` of the same scene with the wrench fixed (MuJoCo's share
+    of the time), by the wall clock; the same three by this process's CPU time under ``"cpu"``, and
+    the machine's one-minute load average when the bench ended."""
     counts = DEFAULT_COUNTS if counts is None else counts
-    out: dict = {"real_time_factor": {}, "without_safety": {}, "bare_mujoco": {}, "dt": {}}
+    rows = ("real_time_factor", "without_safety", "bare_mujoco")
+    out: dict = {row: {} for row in rows} | {"cpu": {row: {} for row in rows}, "dt": {}}
     for kind, ns in counts.items():
         ns = (ns,) if isinstance(ns, int) else tuple(ns)
-        out["real_time_factor"][kind] = {str(n): real_time_factor(kind, n, sim_seconds, repeats) for n in ns}
-        out["without_safety"][kind] = {
-            str(n): real_time_factor(kind, n, sim_seconds, repeats, safety=False) for n in ns
-        }
-        out["bare_mujoco"][kind] = {str(n): bare_mujoco_factor(kind, n, sim_seconds, repeats) for n in ns}
+        for row in rows:
+            out[row][kind], out["cpu"][row][kind] = {}, {}
+            for n in ns:
+                if row == "bare_mujoco":
+                    wall, cpu = bare_mujoco_factor(kind, n, sim_seconds, repeats)
+                else:
+                    wall, cpu = real_time_factor(kind, n, sim_seconds, repeats, safety=row == "real_time_factor")
+                out[row][kind][str(n)], out["cpu"][row][kind][str(n)] = wall, cpu
         out["dt"][kind] = _world(kind, 1).dt
+    out["load_average"] = os.getloadavg()[0]
     return out
 
 
@@ -170,14 +181,21 @@ def bench_actuation(counts=(100, 500), repeats: int = 3) -> dict:
 
 
 def format_table(result: dict) -> str:
-    """A plain-text table of a :func:`bench_physics` result."""
-    lines = [f"{'robot':<10} {'N':>6} {'dt (s)':>8} {'x real time':>12} {'without safety':>15} {'bare MuJoCo':>12}"]
+    """A plain-text table of a :func:`bench_physics` result (x real time by the wall clock, by CPU time
+    in brackets)."""
+    cpu = result.get("cpu", {})
+    lines = [f"{'robot':<10} {'N':>6} {'dt (s)':>8} {'x real time':>18} {'without safety':>18} {'bare MuJoCo':>18}"]
     for kind, by_n in result["real_time_factor"].items():
         dt = result.get("dt", {}).get(kind, float("nan"))
-        for n, x in by_n.items():
-            unsafe = result.get("without_safety", {}).get(kind, {}).get(n, float("nan"))
-            bare = result.get("bare_mujoco", {}).get(kind, {}).get(n, float("nan"))
-            lines.append(f"{kind:<10} {n:>6} {dt:>8.4f} {x:>12.1f} {unsafe:>15.1f} {bare:>12.1f}")
+        for n in by_n:
+            cells = [
+                f"{result.get(row, {}).get(kind, {}).get(n, float('nan')):.1f}"
+                f" ({cpu.get(row, {}).get(kind, {}).get(n, float('nan')):.1f})"
+                for row in ("real_time_factor", "without_safety", "bare_mujoco")
+            ]
+            lines.append(f"{kind:<10} {n:>6} {dt:>8.4f} {cells[0]:>18} {cells[1]:>18} {cells[2]:>18}")
+    if "load_average" in result:
+        lines.append(f"load average {result['load_average']:.1f} (the machine is shared: CPU time in brackets)")
     return "\n".join(lines)
 
 
