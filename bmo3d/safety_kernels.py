@@ -1,7 +1,13 @@
 """The safety layer's compiled kernels (numba, compiled on first use and cached on disk).
 
-- ``screen``: the fast path. Every pair and fence face checked against the nominal velocities in one
-  loop; robots that nothing puts at risk keep their nominal velocity exactly.
+- ``near_pairs``: every pair closer than a distance, from a cell list over x, y (cells at least that
+  wide, so only robots in neighbouring cells are compared): O(N) for a swarm of bounded density, in
+  the same lexicographic order as a loop over all pairs; ``nearest``: the smallest centre distance,
+  the cells widened until they hold the nearest pair.
+- ``screen``: the fast path. Every fence face and every pair that could break its constraint (the
+  pairs closer than the reach of the fastest velocity) checked against the nominal velocities, and the
+  smallest centre distance (the cell list widened until it holds the nearest pair); robots that
+  nothing puts at risk keep their nominal velocity exactly.
 - ``close_pairs`` and ``rows``: the constraint rows ``a_i . u_i + a_j . u_j <= b`` of the pairs that
   can break within a period (``j = -1`` for a row of one robot: a fence face, or a partner that is not
   commanded and only drifts), written once here for every caller.
@@ -29,11 +35,11 @@ _KERNELS = None
 
 
 _NAMES = ("residual", "root", "cholesky_solve", "dual_qp", "solve_component", "grow_solve", "fence_rows")
-_NAMES += ("screen", "close_pairs", "rows")
+_NAMES += ("grid", "near_pairs", "scan", "nearest", "screen", "close_pairs", "rows")
 
 
 def kernels() -> SimpleNamespace:
-    """The compiled ``screen``, ``close_pairs``, ``rows`` and ``grow_solve`` (module-level functions
+    """The compiled ``near_pairs``, ``nearest``, ``screen``, ``close_pairs``, ``rows`` and ``grow_solve`` (functions
     turned into numba functions once, so that numba's disk cache finds them in the next process)."""
     global _KERNELS
     if _KERNELS is None:
@@ -42,7 +48,8 @@ def kernels() -> SimpleNamespace:
         g = globals()
         for name in _NAMES:
             g[name] = numba.njit(cache=True, fastmath=False)(g[name])
-        _KERNELS = SimpleNamespace(**{name: g[name] for name in ("screen", "close_pairs", "rows", "grow_solve")})
+        public = ("near_pairs", "nearest", "screen", "close_pairs", "rows", "grow_solve")
+        _KERNELS = SimpleNamespace(**{name: g[name] for name in public})
     return _KERNELS
 
 
@@ -280,12 +287,12 @@ def grow_solve(ri, rj, ai, aj, b, u0, v_max):
     return u, False
 
 
-def fence_rows(p, gf, kind, lo, hi, center, r_eff, floor, ceiling, out_a, out_b):
-    """The fence faces of one robot at ``p``: rows ``n . u <= gf * slack`` written to ``out``."""
-    d = p.shape[0]
+def fence_rows(pos, i, gf, kind, lo, hi, center, r_eff, floor, ceiling, out_a, out_b):
+    """The fence faces of robot ``i`` at ``pos[i]``: rows ``n . u <= gf * slack`` written to ``out``."""
+    d = pos.shape[1]
     m = 0
     if kind == 2:
-        qx, qy = p[0] - center[0], p[1] - center[1]
+        qx, qy = pos[i, 0] - center[0], pos[i, 1] - center[1]
         rad = np.sqrt(qx * qx + qy * qy)
         nx, ny = (qx / rad, qy / rad) if rad > 1e-12 else (1.0, 0.0)
         out_a[m, :] = 0.0
@@ -297,25 +304,163 @@ def fence_rows(p, gf, kind, lo, hi, center, r_eff, floor, ceiling, out_a, out_b)
             if np.isfinite(lo[k]):
                 out_a[m, :] = 0.0
                 out_a[m, k] = -1.0
-                out_b[m] = gf * (p[k] - lo[k])
+                out_b[m] = gf * (pos[i, k] - lo[k])
                 m += 1
             if np.isfinite(hi[k]):
                 out_a[m, :] = 0.0
                 out_a[m, k] = 1.0
-                out_b[m] = gf * (hi[k] - p[k])
+                out_b[m] = gf * (hi[k] - pos[i, k])
                 m += 1
     if d == 3 and kind > 0:
         if np.isfinite(floor):
             out_a[m, :] = 0.0
             out_a[m, 2] = -1.0
-            out_b[m] = gf * (p[2] - floor)
+            out_b[m] = gf * (pos[i, 2] - floor)
             m += 1
         if np.isfinite(ceiling):
             out_a[m, :] = 0.0
             out_a[m, 2] = 1.0
-            out_b[m] = gf * (ceiling - p[2])
+            out_b[m] = gf * (ceiling - pos[i, 2])
             m += 1
     return m
+
+
+def grid(pos, h):
+    """A cell list over x, y (x alone in 1-D) with square cells wider than ``h`` (widened so there are at most about
+    4 N + 64): ``(cx, cy)`` (N,) each robot's cell, ``start`` (cells + 1,) and ``order`` (N,) the robots
+    of cell ``c = cx * ny + cy`` as ``order[start[c]:start[c + 1]]``, and ``ny``. A robot with a
+    coordinate that is not finite goes to cell (0, 0) (its distances are not finite either)."""
+    n, d = pos.shape
+    lo0, lo1, hi0, hi1 = np.inf, np.inf, -np.inf, -np.inf
+    for i in range(n):
+        x, y = pos[i, 0], pos[i, 1] if d > 1 else 0.0
+        if np.isfinite(x) and np.isfinite(y):
+            lo0, hi0, lo1, hi1 = min(lo0, x), max(hi0, x), min(lo1, y), max(hi1, y)
+    if lo0 > hi0:
+        lo0 = hi0 = lo1 = hi1 = 0.0
+    s0, s1 = hi0 - lo0, hi1 - lo1
+    cap = 4.0 * n + 64.0
+    # the margin keeps robots closer than h in neighbouring cells despite rounding
+    w = max(h * (1.0 + 1e-9), max(s0, s1) / cap, 1e-300)
+    nx = ny = 1
+    if w < np.inf:
+        while (s0 / w + 1.0) * (s1 / w + 1.0) > cap:
+            w *= 2.0
+        nx, ny = int(s0 / w) + 1, int(s1 / w) + 1
+    cx, cy = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+    start = np.zeros(nx * ny + 1, dtype=np.int64)
+    for i in range(n):
+        x, y = pos[i, 0], pos[i, 1] if d > 1 else 0.0
+        if nx * ny > 1 and np.isfinite(x) and np.isfinite(y):
+            cx[i], cy[i] = min(int((x - lo0) / w), nx - 1), min(int((y - lo1) / w), ny - 1)
+        start[cx[i] * ny + cy[i] + 1] += 1
+    for c in range(nx * ny):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cx[i] * ny + cy[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return cx, cy, start, order, ny
+
+
+def near_pairs(pos, h):
+    """(P, 2) every pair ``i < j`` with centre distance below ``h``, sorted by ``i`` then ``j`` (the
+    order of a loop over all pairs)."""
+    n, d = pos.shape
+    cx, cy, start, order, ny = grid(pos, h)
+    nx = (len(start) - 1) // ny
+    out = np.empty((max(n, 16), 2), dtype=np.int64)
+    m = 0
+    h2 = h * h
+    for i in range(n):
+        first = m
+        for ax in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx)):
+            for ay in range(max(cy[i] - 1, 0), min(cy[i] + 2, ny)):
+                c = ax * ny + ay
+                for q in range(start[c], start[c + 1]):
+                    j = order[q]
+                    if j <= i:
+                        continue
+                    d2 = 0.0
+                    for k in range(d):
+                        rk = pos[i, k] - pos[j, k]
+                        d2 += rk * rk
+                    if d2 < h2:
+                        if m == out.shape[0]:
+                            grown = np.empty((2 * m, 2), dtype=np.int64)
+                            grown[:m] = out
+                            out = grown
+                        out[m, 0], out[m, 1] = i, j
+                        m += 1
+        for a in range(first + 1, m):  # the partners of i in increasing order (insertion sort: few)
+            j = out[a, 1]
+            b = a
+            while b > first and out[b - 1, 1] > j:
+                out[b, 1] = out[b - 1, 1]
+                b -= 1
+            out[b, 1] = j
+    return out[:m]
+
+
+def scan(pos, h, u, moving, r2, gamma):
+    """``(bad, best)`` over the pairs of neighbouring cells of a cell list wider than ``h`` (each pair
+    once, every pair closer than ``h`` among them): whether one with a moving robot breaks its row
+    under the velocities ``u``, and the smallest squared centre distance seen (exact if below h^2)."""
+    n, d = pos.shape
+    cx, cy, start, order, ny = grid(pos, h)
+    nx = (len(start) - 1) // ny
+    ps, pu, pm = np.empty((n, d)), np.empty((n, d)), np.empty(n, dtype=np.bool_)  # in cell order
+    for q in range(n):
+        o = order[q]
+        pm[q] = moving[o]
+        for k in range(d):
+            ps[q, k], pu[q, k] = pos[o, k], u[o, k]
+    bad, best = False, np.inf
+    for ax in range(nx):
+        for ay in range(ny):
+            c = ax * ny + ay
+            for s in range(5):  # the cell itself and four neighbours: each pair of cells once
+                bx, by = ax + (0, 0, 1, 1, 1)[s], ay + (0, 1, -1, 0, 1)[s]
+                if bx >= nx or by < 0 or by >= ny:
+                    continue
+                c2 = bx * ny + by
+                for q in range(start[c], start[c + 1]):
+                    for q2 in range(q + 1 if s == 0 else start[c2], start[c2 + 1]):
+                        d2 = 0.0
+                        rdu = 0.0
+                        for k in range(d):
+                            rk = ps[q, k] - ps[q2, k]
+                            d2 += rk * rk
+                            rdu += rk * (pu[q, k] - pu[q2, k])
+                        best = min(best, d2)
+                        if (pm[q] or pm[q2]) and -2.0 * rdu - gamma * (d2 - r2) > TOL:
+                            bad = True
+    return bad, best
+
+
+def nearest(pos, h):
+    """The smallest squared centre distance between two robots (``inf`` with fewer than two): the
+    pairs closer than ``h``, the cells widened until they hold the nearest pair (or every pair)."""
+    n, d = pos.shape
+    span2 = 0.0
+    for k in range(d):
+        lo_k, hi_k = np.inf, -np.inf
+        for i in range(n):
+            if np.isfinite(pos[i, k]):
+                lo_k, hi_k = min(lo_k, pos[i, k]), max(hi_k, pos[i, k])
+        if lo_k <= hi_k:
+            span2 += (hi_k - lo_k) ** 2
+    h = max(h, 1e-9)
+    still, zero = np.zeros(n, dtype=np.bool_), np.zeros((n, d))
+    best = np.inf
+    while n >= 2:
+        best = min(best, scan(pos, h, zero, still, 0.0, 1.0)[1])
+        if best < h * h or h * h > 2.0 * span2 or not h < 1e150:
+            break
+        h *= 2.0
+    return best
 
 
 def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling):
@@ -326,6 +471,7 @@ def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, cen
     moving = np.zeros(n, dtype=np.bool_)
     bad = False
     fa, fb = np.zeros((6, d)), np.zeros(6)
+    fastest = 0.0
     for i in range(n):
         s2 = 0.0
         for k in range(d):
@@ -334,51 +480,33 @@ def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, cen
         if moving[i]:
             for k in range(d):
                 u[i, k] = v[i, k]
-            if not bad:
-                for f in range(fence_rows(pos[i], gf, kind, lo, hi, center, r_eff, floor, ceiling, fa, fb)):
+            if kind > 0 and not bad:  # (the call alone costs ~10x the rest of this loop)
+                for f in range(fence_rows(pos, i, gf, kind, lo, hi, center, r_eff, floor, ceiling, fa, fb)):
                     lhs = 0.0
                     for k in range(d):
                         lhs += fa[f, k] * u[i, k]
                     if lhs - fb[f] > TOL:
                         bad = True
-    best = np.inf
-    for i in range(n):
-        for j in range(i + 1, n):
-            d2 = 0.0
-            rdu = 0.0
-            for k in range(d):
-                rk = pos[i, k] - pos[j, k]
-                d2 += rk * rk
-                rdu += rk * (u[i, k] - u[j, k])
-            if d2 < best:
-                best = d2
-            if not bad and (moving[i] or moving[j]) and -2.0 * rdu - gamma * (d2 - r2) > TOL:
-                bad = True
+        s2 = 0.0
+        for k in range(d):
+            s2 += u[i, k] * u[i, k]
+        fastest = max(fastest, np.sqrt(s2))
+    # a pair breaks its row only if gamma (d^2 - R^2) < 2 d |u_i - u_j| <= 4 d fastest: closer than h
+    h = (2.0 * fastest + np.sqrt(4.0 * fastest * fastest + gamma * gamma * r2)) / gamma * (1 + 1e-9) + 1e-9
+    pair_bad, best = scan(pos, h, u, moving, r2, gamma)
+    bad = bad or pair_bad
+    if not best < h * h:  # no pair closer than h: the nearest pair is farther out
+        best = nearest(pos, 2.0 * h)
     return bad, np.sqrt(best), u, moving
 
 
 def close_pairs(pos, moving, reach):
-    """(P, 2) the pairs closer than ``reach`` with at least one moving robot, every pair checked."""
-    n, d = pos.shape
-    out = np.empty((max(n, 16), 2), dtype=np.int64)
-    m = 0
-    reach2 = reach * reach
-    for i in range(n):
-        for j in range(i + 1, n):
-            if not (moving[i] or moving[j]):
-                continue
-            d2 = 0.0
-            for k in range(d):
-                rk = pos[i, k] - pos[j, k]
-                d2 += rk * rk
-            if d2 < reach2:
-                if m == out.shape[0]:
-                    grown = np.empty((2 * m, 2), dtype=np.int64)
-                    grown[:m] = out
-                    out = grown
-                out[m, 0], out[m, 1] = i, j
-                m += 1
-    return out[:m]
+    """(P, 2) the pairs closer than ``reach`` with at least one moving robot, sorted."""
+    pairs = near_pairs(pos, reach)
+    keep = np.zeros(len(pairs), dtype=np.bool_)
+    for q in range(len(pairs)):
+        keep[q] = moving[pairs[q, 0]] or moving[pairs[q, 1]]
+    return pairs[keep]
 
 
 def rows(pos, pairs, moving, drift, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling):
@@ -418,7 +546,7 @@ def rows(pos, pairs, moving, drift, r2, gamma, gf, v_max, rest2, kind, lo, hi, c
     fa, fb = np.zeros((6, d)), np.zeros(6)
     for i in range(n):
         if moving[i]:
-            for f in range(fence_rows(pos[i], gf, kind, lo, hi, center, r_eff, floor, ceiling, fa, fb)):
+            for f in range(fence_rows(pos, i, gf, kind, lo, hi, center, r_eff, floor, ceiling, fa, fb)):
                 ri[m], rj[m] = i, -1
                 ai[m, :] = fa[f]
                 b[m] = fb[f]

@@ -1,27 +1,31 @@
-"""Physics benchmark: simulated seconds per wall-clock second, one thread, robots under their controllers.
+"""Physics benchmark: simulated seconds per wall-clock (and CPU) second, one thread, robots under their controllers.
 
-Quadrotors hover at their start points; waterbots head for a waypoint 1 m away; Bflybots run a 10 cm
-turn-and-drive step. Each figure is the best of ``repeats`` timed chunks (the machine is shared).
+Quadrotors and waterbots head for a waypoint 1 m away (the position loop's velocity commands through
+the whole controller, as a mission flies them); Bflybots run a 10 cm turn-and-drive step. Each figure
+is the best of ``repeats`` timed chunks (the machine is shared).
 
 Measured 2026-12-15 on the shared 2-core development machine, MuJoCo 4.0.1, dt = 4 ms, one thread (numba
 kernels for the quadrotor, waterbot and Bflybot controllers, the contact filter for quadrotors; no
 spring/damper pass for the free bodies, one constraint solve for the Bflybot swarm), timed by CPU time
-at load average 10-22 (README, Performance): quadrotors 10 / 100 / 1000: ~160-250x / ~42-65x / ~3.9-4.6x
-real time (bare MuJoCo ~890-950x / ~110-130x / ~5.8-10.4x); waterbots 100: ~29-32x (bare ~45-50x);
+at load average 10-22 (README, Performance): quadrotors (then hovering) 10 / 100 / 1000: ~160-250x /
+~42-65x / ~3.9-4.6x real time (bare MuJoCo ~890-950x / ~110-130x / ~5.8-10.4x); waterbots 100: ~29-32x (bare ~45-50x);
 Bflybots 100: ~4.2-5.6x (bare ~6.7-8.5x). Before this round, same conditions: ~120-225x / ~31-53x /
 ~3.5-4.4x (bare ~5.1-7.8x at 1000), waterbots ~18-34x, Bflybots ~2.8-4.0x (bare ~4.6-6.7x). At load ~3
 the bench gave ~250x / ~70x / ~3.7-5.5x, waterbots ~32-36x, Bflybots ~5.5-5.8x. ``bare MuJoCo`` is
 ``mj_step`` of the same scene after the warm-up, its wrench and controls held: the gap to it is the work
-outside MuJoCo.
+outside MuJoCo. Later that day, quadrotors flying 1 m (wrench into ``qfrc_applied``, the cell-list screen),
+load 5-9, CPU time: 10 / 100 / 1000: ~257-340x / ~85-93x / ~8.2-9.7x (bare ~990-1030x / ~142-148x /
+~11.4-13.0x); the tree before, same flight: ~197x / ~56x / ~5.0-5.2x (bare ~110x / ~9.1x at 100 / 1000).
 
 Where a step goes (cProfile): 100 Bflybots, MuJoCo ~75% (its three floor contacts per robot are ~70% of
 that: collision, constraint rows, the solver; one solve for the swarm instead of one per robot island
 saved ~10-20%; CG or PGS, elliptic cones, Euler with wheel armature all within ~10%), the safety layer
 ~12%, counting contacts ~2-8%, the Bflybot kernels ~2%. A step of 6 or 8 ms would make MuJoCo 1.5-2x
 cheaper, but robots then touched in the lamp missions (8 ms: 10 contacts in 4 runs, smallest centre
-distance 0.18-0.19 m; 6 ms: 1 in 3, 0.17 m; 4 ms: none, 0.21 m). 1 000 quadrotors: MuJoCo ~60%
-(kinematics, velocities and bias forces of free bodies), the safety layer's compiled screen ~25-30%, the
-contact filter ~9%, the controllers ~5%.
+distance 0.18-0.19 m; 6 ms: 1 in 3, 0.17 m; 4 ms: none, 0.21 m). 1 000 quadrotors: MuJoCo ~68%
+(kinematics, velocities and bias forces of free bodies; ~20% of a bare step is the poses of the three
+visual geoms per vehicle), the compiled inner loop ~8%, the safety layer ~8% (its cell-list screen ~3%;
+~28% as a check of all pairs), the contact filter ~5%, Python ~7%.
 
 ``bench_actuation`` is the measurement behind writing rotor wrenches into ``xfrc_applied``: bare
 ``mj_step`` with four per-rotor site actuators per quadrotor against the summed wrench. Same machine:
@@ -31,6 +35,7 @@ vs 3.3k (the actuator cost grows with the square of N, the wrench cost linearly)
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -53,7 +58,7 @@ def _world(kind: str, n: int, safety: bool = True):
     pos = _grid(n, spacing, 2.0 if kind == "quadrotor" else 0.0)
     world = build_world(kind, n, pos, safety=safety)
     targets = pos.copy()
-    if kind == "waterbot":
+    if kind in ("waterbot", "quadrotor"):
         targets[:, 0] += 1.0
     elif kind == "bflybot":
         targets[:, 1] += 0.1
@@ -61,22 +66,25 @@ def _world(kind: str, n: int, safety: bool = True):
     return world
 
 
-def _timed(world, steps: int, repeats: int, bare: bool) -> float:
-    """Best-of-``repeats`` simulated seconds per wall second of ``steps`` steps: the World's step (robots
-    under their controllers) or, with ``bare``, plain ``mj_step`` of the same scene with the wrench
-    (``xfrc_applied``) and any actuator controls held fixed."""
+def _timed(world, steps: int, repeats: int, bare: bool) -> tuple[float, float]:
+    """Best-of-``repeats`` simulated seconds per wall second and per CPU second of this process
+    (``time.process_time``: what other work on a shared machine disturbs far less) of ``steps`` steps:
+    the World's step (robots under their controllers) or, with ``bare``, plain ``mj_step`` of the same
+    scene with the wrench and any actuator controls held fixed."""
     import mujoco  # noqa: PLC0415
 
-    m, d, best = world.model, world.data, 0.0
+    m, d, best, best_cpu = world.model, world.data, 0.0, 0.0
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         if bare:
             for _ in range(steps):
                 mujoco.mj_step(m, d)
         else:
             world.step(steps)
-        best = max(best, steps * world.dt / (time.perf_counter() - t0))
-    return best
+        sim = steps * world.dt
+        best = max(best, sim / (time.perf_counter() - t0))
+        best_cpu = max(best_cpu, sim / max(time.process_time() - c0, 1e-9))
+    return best, best_cpu
 
 
 def _steps(world, n: int, sim_seconds: float | None) -> int:
@@ -87,16 +95,16 @@ def _steps(world, n: int, sim_seconds: float | None) -> int:
 
 def real_time_factor(
     kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5, safety: bool = True
-) -> float:
-    """Best-of-``repeats`` simulated seconds per wall second for ``n`` robots of ``kind``."""
+) -> tuple[float, float]:
+    """Best-of-``repeats`` simulated seconds per wall second and per CPU second for ``n`` robots of ``kind``."""
     world = _world(kind, n, safety)
     steps = _steps(world, n, sim_seconds)
     world.step(max(1, steps // 5))  # warm-up
     return _timed(world, steps, repeats, bare=False)
 
 
-def bare_mujoco_factor(kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5) -> float:
-    """Best-of-``repeats`` real-time factor of bare ``mj_step`` on the same scene as
+def bare_mujoco_factor(kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5) -> tuple[float, float]:
+    """Best-of-``repeats`` real-time factors (wall, CPU) of bare ``mj_step`` on the same scene as
     :func:`real_time_factor`, its wrench fixed at what the controllers last wrote: the cost inside
     MuJoCo alone (the rest of the World's step is the overhead outside it)."""
     world = _world(kind, n, True)
@@ -107,18 +115,25 @@ def bare_mujoco_factor(kind: str, n: int, sim_seconds: float | None = None, repe
 
 def bench_physics(counts: dict | None = None, sim_seconds: float | None = None, repeats: int = 5) -> dict:
     """``{"real_time_factor": {kind: {str(n): x}}, "without_safety": {...}, "bare_mujoco": {...},
-    "dt": {kind: s}}``: robots under their controllers with the safety layer (the default), without it,
-    and bare ``mj_step`` of the same scene with the wrench fixed (MuJoCo's share of the time)."""
+    "dt": {kind: s}, "load_average": x}``: robots under their controllers with the safety layer (the
+    default), without it, and bare ``mj_step`` of the same scene with the wrench fixed (MuJoCo's share
+    of the time), by the wall clock; the same three by this process's CPU time under ``"cpu"``, and
+    the machine's one-minute load average when the bench ended."""
     counts = DEFAULT_COUNTS if counts is None else counts
-    out: dict = {"real_time_factor": {}, "without_safety": {}, "bare_mujoco": {}, "dt": {}}
+    rows = ("real_time_factor", "without_safety", "bare_mujoco")
+    out: dict = {row: {} for row in rows} | {"cpu": {row: {} for row in rows}, "dt": {}}
     for kind, ns in counts.items():
         ns = (ns,) if isinstance(ns, int) else tuple(ns)
-        out["real_time_factor"][kind] = {str(n): real_time_factor(kind, n, sim_seconds, repeats) for n in ns}
-        out["without_safety"][kind] = {
-            str(n): real_time_factor(kind, n, sim_seconds, repeats, safety=False) for n in ns
-        }
-        out["bare_mujoco"][kind] = {str(n): bare_mujoco_factor(kind, n, sim_seconds, repeats) for n in ns}
+        for row in rows:
+            out[row][kind], out["cpu"][row][kind] = {}, {}
+            for n in ns:
+                if row == "bare_mujoco":
+                    wall, cpu = bare_mujoco_factor(kind, n, sim_seconds, repeats)
+                else:
+                    wall, cpu = real_time_factor(kind, n, sim_seconds, repeats, safety=row == "real_time_factor")
+                out[row][kind][str(n)], out["cpu"][row][kind][str(n)] = wall, cpu
         out["dt"][kind] = _world(kind, 1).dt
+    out["load_average"] = os.getloadavg()[0]
     return out
 
 
@@ -169,14 +184,21 @@ def bench_actuation(counts=(100, 500), repeats: int = 3) -> dict:
 
 
 def format_table(result: dict) -> str:
-    """A plain-text table of a :func:`bench_physics` result."""
-    lines = [f"{'robot':<10} {'N':>6} {'dt (s)':>8} {'x real time':>12} {'without safety':>15} {'bare MuJoCo':>12}"]
+    """A plain-text table of a :func:`bench_physics` result (x real time by the wall clock, by CPU time
+    in brackets)."""
+    cpu = result.get("cpu", {})
+    lines = [f"{'robot':<10} {'N':>6} {'dt (s)':>8} {'x real time':>18} {'without safety':>18} {'bare MuJoCo':>18}"]
     for kind, by_n in result["real_time_factor"].items():
         dt = result.get("dt", {}).get(kind, float("nan"))
-        for n, x in by_n.items():
-            unsafe = result.get("without_safety", {}).get(kind, {}).get(n, float("nan"))
-            bare = result.get("bare_mujoco", {}).get(kind, {}).get(n, float("nan"))
-            lines.append(f"{kind:<10} {n:>6} {dt:>8.4f} {x:>12.1f} {unsafe:>15.1f} {bare:>12.1f}")
+        for n in by_n:
+            cells = [
+                f"{result.get(row, {}).get(kind, {}).get(n, float('nan')):.1f}"
+                f" ({cpu.get(row, {}).get(kind, {}).get(n, float('nan')):.1f})"
+                for row in ("real_time_factor", "without_safety", "bare_mujoco")
+            ]
+            lines.append(f"{kind:<10} {n:>6} {dt:>8.4f} {cells[0]:>18} {cells[1]:>18} {cells[2]:>18}")
+    if "load_average" in result:
+        lines.append(f"load average {result['load_average']:.1f} (the machine is shared: CPU time in brackets)")
     return "\n".join(lines)
 
 

@@ -1,9 +1,12 @@
 """X quadrotor (PX4 X500 class): cascaded position -> velocity -> attitude (geometric, Lee et al.) ->
 torque controller, motor mixing with saturation, first-order motor lag and linear rotor drag.
 
-The summed rotor wrench is written into ``data.xfrc_applied`` from vectorised numpy (per-rotor site
-actuators make MuJoCo's step cost grow with the square of the swarm). Pure kernels take and return
-arrays with the batch axis first; ``QuadrotorDriver`` is the thin stateful shell.
+The summed rotor wrench is written straight into the free joint's generalised force,
+``data.qfrc_applied`` (force in the world frame, torque in the body frame: the body's inertial frame
+sits at its origin, so this is exactly the wrench at the centre of mass, without the Jacobian products
+MuJoCo spends on ``xfrc_applied``, ~28% of a bare step at 1 000 vehicles; per-rotor site actuators
+make the step cost grow with the square of the swarm). Pure kernels take and return arrays with the
+batch axis first; ``QuadrotorDriver`` is the thin stateful shell.
 """
 
 from __future__ import annotations
@@ -119,15 +122,13 @@ def motor_lag(omega: np.ndarray, omega_cmd: np.ndarray, a_up: float, a_down: flo
     return omega + np.where(omega_cmd > omega, a_up, a_down) * (omega_cmd - omega)
 
 
-def body_wrench_w(alloc: np.ndarray, f_rot: np.ndarray, st: RootState, drag_b: np.ndarray) -> np.ndarray:
-    """(N, 6) [force_w, torque_w] at the centre of mass from rotor thrusts and linear drag."""
+def body_wrench_q(alloc: np.ndarray, f_rot: np.ndarray, st: RootState, drag_b: np.ndarray) -> np.ndarray:
+    """(N, 6) [force_w, torque_b], the free joint's generalised force, from rotor thrusts and linear drag."""
     u = f_rot @ alloc.T  # (N, 4): T, tau_b
     rot = st.rot_wb
-    ft_b = np.empty((len(u), 3, 2))
-    ft_b[:, :, 0] = -drag_b * np.matmul(st.vel_w[:, None, :], rot)[:, 0, :]  # drag on v_b
-    ft_b[:, 2, 0] += u[:, 0]
-    ft_b[:, :, 1] = u[:, 1:]
-    return np.matmul(rot, ft_b).transpose(0, 2, 1).reshape(-1, 6)
+    f_b = -drag_b * np.matmul(st.vel_w[:, None, :], rot)[:, 0, :]  # drag on v_b
+    f_b[:, 2] += u[:, 0]
+    return np.concatenate([np.matmul(rot, f_b[:, :, None])[:, :, 0], u[:, 1:]], axis=1)
 
 
 # packed constants of the compiled inner loop (one float64 array: fewer arguments, cheaper calls)
@@ -136,53 +137,60 @@ _P_FMAX, _P_KF, _P_AUP, _P_ADOWN, _P_LEN = 44, 45, 46, 47, 48
 
 
 @numba.njit(cache=True, fastmath=False)
-def inner_step_kernel(xmat, qvel, xfrc, body, dof, f_w, rot_d, on, omega, prm):  # pragma: no cover
+def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm):  # pragma: no cover
     """One physics step of the inner loop for every vehicle, in place: :func:`attitude_loop`,
-    :func:`mix`, the ``on`` mask, :func:`motor_lag` (updates ``omega``) and :func:`body_wrench_w`
-    written into ``xfrc`` rows ``body``. Same maths as the numpy functions, in the same order."""
-    e = np.empty(9)
+    :func:`mix`, the ``on`` mask, :func:`motor_lag` (updates ``omega``) and :func:`body_wrench_q`
+    written into ``qfrc`` at dofs ``dof``. Same maths as the numpy functions, in the same order."""
+    # constants in locals: the loop writes arrays numba cannot prove apart from prm, so it would reload them
+    ikr0, ikr1, ikr2 = prm[_P_IKR], prm[_P_IKR + 1], prm[_P_IKR + 2]
+    ikw0, ikw1, ikw2 = prm[_P_IKW], prm[_P_IKW + 1], prm[_P_IKW + 2]
+    in0, in1, in2 = prm[_P_I], prm[_P_I + 1], prm[_P_I + 2]
+    dr0, dr1, dr2 = prm[_P_DRAG], prm[_P_DRAG + 1], prm[_P_DRAG + 2]
+    f_max, kf, a_up, a_down = prm[_P_FMAX], prm[_P_KF], prm[_P_AUP], prm[_P_ADOWN]
+    ainv = prm[_P_AINV : _P_AINV + 16].copy()
+    alloc = prm[_P_ALLOC : _P_ALLOC + 16].copy()
     u = np.empty(4)
     fr = np.empty(4)
     for i in range(body.shape[0]):
         b = body[i]
         a = dof[i]
-        r = xmat[b]  # row-major body-to-world matrix
         w0, w1, w2 = qvel[a + 3], qvel[a + 4], qvel[a + 5]
-        # E = Rd^T R (flattened row-major)
-        for rr in range(3):
-            for cc in range(3):
-                e[3 * rr + cc] = (rot_d[i, 0, rr] * r[cc] + rot_d[i, 1, rr] * r[3 + cc]) + rot_d[i, 2, rr] * r[6 + cc]
-        er0 = 0.5 * (e[7] - e[5])
-        er1 = 0.5 * (e[2] - e[6])
-        er2 = 0.5 * (e[3] - e[1])
-        iw0, iw1, iw2 = prm[_P_I] * w0, prm[_P_I + 1] * w1, prm[_P_I + 2] * w2
-        u[0] = (f_w[i, 0] * r[2] + f_w[i, 1] * r[5]) + f_w[i, 2] * r[8]
-        u[1] = (-prm[_P_IKR] * er0 - prm[_P_IKW] * w0) + (w1 * iw2 - w2 * iw1)
-        u[2] = (-prm[_P_IKR + 1] * er1 - prm[_P_IKW + 1] * w1) + (w2 * iw0 - w0 * iw2)
-        u[3] = (-prm[_P_IKR + 2] * er2 - prm[_P_IKW + 2] * w2) + (w0 * iw1 - w1 * iw0)
+        # the entries of E = Rd^T R (row-major, R = xmat[b]) that vee(E - E^T) needs
+        e1 = (rot_d[i, 0, 0] * xmat[b, 1] + rot_d[i, 1, 0] * xmat[b, 4]) + rot_d[i, 2, 0] * xmat[b, 7]
+        e2 = (rot_d[i, 0, 0] * xmat[b, 2] + rot_d[i, 1, 0] * xmat[b, 5]) + rot_d[i, 2, 0] * xmat[b, 8]
+        e3 = (rot_d[i, 0, 1] * xmat[b, 0] + rot_d[i, 1, 1] * xmat[b, 3]) + rot_d[i, 2, 1] * xmat[b, 6]
+        e5 = (rot_d[i, 0, 1] * xmat[b, 2] + rot_d[i, 1, 1] * xmat[b, 5]) + rot_d[i, 2, 1] * xmat[b, 8]
+        e6 = (rot_d[i, 0, 2] * xmat[b, 0] + rot_d[i, 1, 2] * xmat[b, 3]) + rot_d[i, 2, 2] * xmat[b, 6]
+        e7 = (rot_d[i, 0, 2] * xmat[b, 1] + rot_d[i, 1, 2] * xmat[b, 4]) + rot_d[i, 2, 2] * xmat[b, 7]
+        er0 = 0.5 * (e7 - e5)
+        er1 = 0.5 * (e2 - e6)
+        er2 = 0.5 * (e3 - e1)
+        iw0, iw1, iw2 = in0 * w0, in1 * w1, in2 * w2
+        u[0] = (f_w[i, 0] * xmat[b, 2] + f_w[i, 1] * xmat[b, 5]) + f_w[i, 2] * xmat[b, 8]
+        u[1] = (-ikr0 * er0 - ikw0 * w0) + (w1 * iw2 - w2 * iw1)
+        u[2] = (-ikr1 * er1 - ikw1 * w1) + (w2 * iw0 - w0 * iw2)
+        u[3] = (-ikr2 * er2 - ikw2 * w2) + (w0 * iw1 - w1 * iw0)
         onf = 1.0 if on[i] else 0.0
         for k in range(4):
-            f = ((u[0] * prm[_P_AINV + 4 * k] + u[1] * prm[_P_AINV + 4 * k + 1]) + u[2] * prm[_P_AINV + 4 * k + 2]) + u[
-                3
-            ] * prm[_P_AINV + 4 * k + 3]
-            f = min(max(f, 0.0), prm[_P_FMAX]) * onf
-            cmd = np.sqrt(f / prm[_P_KF])
+            f = ((u[0] * ainv[4 * k] + u[1] * ainv[4 * k + 1]) + u[2] * ainv[4 * k + 2]) + u[3] * ainv[4 * k + 3]
+            f = min(max(f, 0.0), f_max) * onf
+            cmd = np.sqrt(f / kf)
             om = omega[i, k]
-            gain = prm[_P_AUP] if cmd > om else prm[_P_ADOWN]
+            gain = a_up if cmd > om else a_down
             om = om + gain * (cmd - om)
             omega[i, k] = om
-            fr[k] = prm[_P_KF] * (om * om)
+            fr[k] = kf * (om * om)
         for k in range(4):
-            u[k] = (
-                (fr[0] * prm[_P_ALLOC + 4 * k] + fr[1] * prm[_P_ALLOC + 4 * k + 1]) + fr[2] * prm[_P_ALLOC + 4 * k + 2]
-            ) + fr[3] * prm[_P_ALLOC + 4 * k + 3]
+            u[k] = ((fr[0] * alloc[4 * k] + fr[1] * alloc[4 * k + 1]) + fr[2] * alloc[4 * k + 2]) + fr[3] * alloc[
+                4 * k + 3
+            ]
         v0, v1, v2 = qvel[a], qvel[a + 1], qvel[a + 2]
-        fb0 = -prm[_P_DRAG] * ((v0 * r[0] + v1 * r[3]) + v2 * r[6])
-        fb1 = -prm[_P_DRAG + 1] * ((v0 * r[1] + v1 * r[4]) + v2 * r[7])
-        fb2 = -prm[_P_DRAG + 2] * ((v0 * r[2] + v1 * r[5]) + v2 * r[8]) + u[0]
+        fb0 = -dr0 * ((v0 * xmat[b, 0] + v1 * xmat[b, 3]) + v2 * xmat[b, 6])
+        fb1 = -dr1 * ((v0 * xmat[b, 1] + v1 * xmat[b, 4]) + v2 * xmat[b, 7])
+        fb2 = -dr2 * ((v0 * xmat[b, 2] + v1 * xmat[b, 5]) + v2 * xmat[b, 8]) + u[0]
         for rr in range(3):
-            xfrc[b, rr] = (r[3 * rr] * fb0 + r[3 * rr + 1] * fb1) + r[3 * rr + 2] * fb2
-            xfrc[b, 3 + rr] = (r[3 * rr] * u[1] + r[3 * rr + 1] * u[2]) + r[3 * rr + 2] * u[3]
+            qfrc[a + rr] = (xmat[b, 3 * rr] * fb0 + xmat[b, 3 * rr + 1] * fb1) + xmat[b, 3 * rr + 2] * fb2
+            qfrc[a + 3 + rr] = u[1 + rr]
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -258,6 +266,8 @@ class QuadrotorDriver:
         self.scene = scene
         self.n = scene.n
         self.mass = scene.model.body_subtreemass[scene.root_body_ids].copy()  # (N,)
+        if np.any(scene.model.body_ipos[scene.root_body_ids] != 0.0):
+            raise ValueError("quadrotor.xml: the inertial frame must sit at the body origin (see qfrc_applied)")
         self.alloc = self.p.allocation()
         self.alloc_inv = np.linalg.inv(self.alloc)
         self.a_up = 1.0 - np.exp(-dt / self.p.tau_up)
@@ -269,6 +279,8 @@ class QuadrotorDriver:
         self.f_w = np.zeros((self.n, 3))  # outer-loop force setpoint, world
         self.rot_d = np.tile(np.eye(3), (self.n, 1, 1))
         self.on = np.zeros(self.n, dtype=bool)
+        self._bound = None  # the MjData the kernels last ran on ...
+        self._views: tuple[np.ndarray, ...] = ()  # ... and its xpos, xmat, qvel, qfrc_applied
         self._body = np.asarray(scene.root_body_ids, dtype=np.int64)
         self._dof = np.asarray(scene.dof_adr, dtype=np.int64)
         self._prm = pack_inner_params(self.p, self.alloc, self.alloc_inv, self.a_up, self.a_down)
@@ -314,58 +326,46 @@ class QuadrotorDriver:
 
     def control(self, data, st: RootState, targets_w, enabled, guard, v_safe_w, step: int) -> None:
         """One physics step of control; robots in ``guard`` fly the safety layer's ``v_safe_w``."""
-        fast = self.use_kernel and self.omega.flags.c_contiguous and self.omega.dtype == np.float64
-        if step % self.p.outer_every == 0:
-            if fast:
-                self._prm_outer[5] = self.ground_z + self.p.rest_height + 0.05
-                self.f_w, self.rot_d, self.on = (
-                    np.empty((self.n, 3)),
-                    np.empty((self.n, 3, 3)),
-                    np.empty(self.n, dtype=bool),
-                )
-                outer_step_kernel(
-                    data.xpos,
-                    data.qvel,
-                    self._body,
-                    self._dof,
-                    np.asarray(targets_w, dtype=float),
-                    np.asarray(guard, dtype=bool),
-                    np.asarray(v_safe_w, dtype=float),
-                    self.mass,
-                    np.asarray(self.yaw_d, dtype=float),
-                    np.asarray(enabled, dtype=bool),
-                    self._prm_outer,
-                    self.f_w,
-                    self.rot_d,
-                    self.on,
-                )
-            else:
+        outer = step % self.p.outer_every == 0
+        if not self.use_kernel:
+            if outer:
                 v_cmd = velocity_command(self.p, st, targets_w)
                 v_cmd[guard] = v_safe_w[guard]
                 self.f_w, self.rot_d = outer_loop(self.p, self.mass, st, v_cmd, self.yaw_d)
                 self.on = self.powered(st, targets_w, enabled)
-        if fast and self.f_w.flags.c_contiguous and self.rot_d.flags.c_contiguous:
-            inner_step_kernel(
-                data.xmat,
-                data.qvel,
-                data.xfrc_applied,
+            self.control_inner_numpy(data, st)
+            return
+        if data is not self._bound:  # MjData's arrays fetched once: every attribute read makes a new view
+            self._bound, self._views = data, (data.xpos, data.xmat, data.qvel, data.qfrc_applied)
+        xpos, xmat, qvel, qfrc = self._views
+        if outer:
+            self._prm_outer[5] = self.ground_z + self.p.rest_height + 0.05
+            self.f_w, self.rot_d, self.on = np.empty((self.n, 3)), np.empty((self.n, 3, 3)), np.empty(self.n, bool)
+            outer_step_kernel(
+                xpos,
+                qvel,
                 self._body,
                 self._dof,
+                np.asarray(targets_w, dtype=float),
+                np.asarray(guard, dtype=bool),
+                np.asarray(v_safe_w, dtype=float),
+                self.mass,
+                np.asarray(self.yaw_d, dtype=float),
+                np.asarray(enabled, dtype=bool),
+                self._prm_outer,
                 self.f_w,
                 self.rot_d,
                 self.on,
-                self.omega,
-                self._prm,
             )
-        else:
-            self.control_inner_numpy(data, st)
+        inner_step_kernel(xmat, qvel, qfrc, self._body, self._dof, self.f_w, self.rot_d, self.on, self.omega, self._prm)
 
     def control_inner_numpy(self, data, st: RootState) -> None:
         """The inner loop (attitude, mixing, motor lag, wrench) as numpy: the kernel's reference."""
         f_cmd = mix(self.alloc_inv, attitude_loop(self.p, st, self.f_w, self.rot_d), self.p.thrust_max)
         f_cmd *= self.on[:, None]
         self.omega = motor_lag(self.omega, np.sqrt(f_cmd / self.p.kf), self.a_up, self.a_down)
-        data.xfrc_applied[self.scene.root_body_ids] = body_wrench_w(self.alloc, self.rotor_thrust(), st, self.drag_b)
+        dof = self._dof[:, None] + np.arange(6)
+        data.qfrc_applied[dof] = body_wrench_q(self.alloc, self.rotor_thrust(), st, self.drag_b)
 
     def rotor_thrust(self) -> np.ndarray:
         """(N, 4) current rotor thrusts, N."""
