@@ -1,5 +1,6 @@
 """Bflybot turn-then-drive."""
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -50,3 +51,62 @@ def test_turret_turns_the_ldr():
     pos, view = world.ldr_poses()
     assert view[0] == pytest.approx([0.0, 1.0, 0.0], abs=0.03)
     assert pos[0, 1] == pytest.approx(0.02, abs=0.003)
+
+
+def test_planar_root_is_the_world_pose_and_the_robot_stays_level():
+    pos = np.array([[0.3, -0.2, 0.0], [-0.5, 0.4, 0.0]])
+    yaws = np.array([0.7, -2.0])
+    world = build_world("bflybot", 2, pos, yaws=yaws)
+    assert world.positions() == pytest.approx(np.column_stack([pos[:, :2], [0.033, 0.033]]))
+    assert world.yaws() == pytest.approx(yaws)
+    world.set_targets(pos + [0.1, 0.1, 0.0])
+    _settle(world, 5.0)
+    mujoco.mj_forward(world.model, world.data)
+    body = world.robot_body_ids
+    assert world.positions() == pytest.approx(world.data.xpos[body], abs=1e-12)  # qpos is the world pose
+    rot = world.data.xmat[body].reshape(-1, 3, 3)
+    assert np.arctan2(rot[:, 1, 0], rot[:, 0, 0]) == pytest.approx(wrap_angle(world.yaws()), abs=1e-12)
+    assert rot[:, :, 2] == pytest.approx(np.array([[0.0, 0.0, 1.0]] * 2))  # level: nothing tips it
+    assert world.arrived(0.01).all()
+
+
+def _ground(world):
+    """(the driver, one wheel's grip (N), the robot's mass (kg))."""
+    d = world.driver
+    return d, d.ground.grip, world.model.body_subtreemass[world.robot_body_ids[0]]
+
+
+def test_traction_stays_in_the_friction_cone():
+    # a drive from rest asks more of the wheels than their grip: the robot accelerates at the cone's limit
+    world = build_world("bflybot", 1, [[0.0, 0.0, 0.0]])
+    driver, grip, mass = _ground(world)
+    world.set_targets([[1.0, 0.0, 0.0]])
+    speed = []
+    for _ in range(int(0.3 / world.dt)):
+        world.step()
+        speed.append(world.velocities()[0, 0])
+    accel = np.diff(np.concatenate([[0.0], speed])) / world.dt
+    limit = 2.0 * grip / mass
+    assert accel.max() <= limit * (1 + 1e-9)
+    assert accel.max() > 0.99 * limit  # the cone binds at the start
+    assert speed[-1] == pytest.approx(driver.p.v_max, rel=0.01)
+
+
+@pytest.mark.parametrize("dt", [0.004, 0.008])
+def test_a_sideways_slide_stops_without_ringing(dt):
+    # a robot at rest knocked sideways at 0.5 m/s: friction stops the slide, and the stiff sideways law
+    # (implicit) never reverses it, also at twice the kind's step
+    world = build_world("bflybot", 1, [[0.0, 0.0, 0.0]], dt=dt)
+    _, grip, _ = _ground(world)
+    dof = world.scene.dof_adr[0]
+    world.data.qvel[dof + 1] = 0.5
+    slip, force = [], []
+    for _ in range(int(0.3 / dt)):
+        world.step()
+        yaw, v = world.yaws()[0], world.velocities()[0]
+        slip.append(-np.sin(yaw) * v[0] + np.cos(yaw) * v[1])  # sideways, body frame
+        force.append(np.linalg.norm(world.data.qfrc_applied[dof : dof + 2]))
+    slip = np.array(slip)
+    assert slip.min() >= 0.0 and slip[-1] < 1e-6
+    assert max(force) <= 2.0 * grip * (1 + 1e-9) and force[0] > 0.95 * 2.0 * grip  # sliding: friction
+    assert np.linalg.norm(world.velocities()[0]) < 1e-6

@@ -13,7 +13,10 @@ def test_each_mjcf_loads_alone(kind):
     data = mujoco.MjData(model)
     mujoco.mj_step(model, data)
     assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, kind) == 1
-    assert model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE
+    j = mujoco.mjtJoint
+    # the Bflybot's root is planar (slides x, y, a hinge about z: the floor holds it), the others free
+    root = [j.mjJNT_SLIDE, j.mjJNT_SLIDE, j.mjJNT_HINGE] if kind == "bflybot" else [j.mjJNT_FREE]
+    assert list(model.jnt_type[: len(root)]) == root
     assert np.isfinite(data.qpos).all()
 
 
@@ -39,7 +42,7 @@ def test_scene_of_n_robots_has_prefixed_names_and_markers():
     names = [m.body(int(b)).name for b in scene.root_body_ids]
     assert names[0] == "g0/r0/bflybot" and names[-1] == f"g1/r{n - 1}/bflybot"
     assert len(set(names)) == n
-    assert m.nu == 3 * n and m.nsensor == 3 * n
+    assert m.nu == n and m.nsensor == 3 * n  # the turret servo; the wheels' traction is bmo3d's
     assert m.actuator(m.nu - 1).name == f"g1/r{n - 1}/turret"
     assert len(scene.source_mocap_ids) == 2 and m.nmocap == 2
     circle_geoms = [i for i in range(m.ngeom) if m.geom(i).name.startswith("circle")]
@@ -93,13 +96,6 @@ def test_arena_memory_grows_with_the_swarm_so_large_scenes_compile():
 
     assert arena_bytes(5000) >= 32 * 5000**2  # MuJoCo's broad phase stack for 5 000 robots
     assert arena_bytes(4) < 32 * 2**20  # small scenes stay small
-
-
-def test_scene_keeps_the_robot_mjcf_disable_flags():
-    # the Bflybot MJCF turns MuJoCo's per-island solve off (one solve for the swarm is cheaper)
-    island = mujoco.mjtDisableBit.mjDSBL_ISLAND
-    assert build_world("bflybot", 2, [[0, 0, 0], [1, 0, 0]]).model.opt.disableflags & island
-    assert not build_world("quadrotor", 2, [[0, 0, 0], [2, 0, 0]]).model.opt.disableflags & island
 
 
 @pytest.mark.parametrize("kind", ["quadrotor", "waterbot"])

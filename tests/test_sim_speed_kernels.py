@@ -193,6 +193,9 @@ def test_bflybot_kernel_drives_like_numpy_and_is_deterministic():
     assert np.array_equal(a.data.qpos, b.data.qpos) and np.array_equal(a.data.qvel, b.data.qvel)
     np.testing.assert_allclose(a.data.qpos, ref.data.qpos, atol=1e-9)
     np.testing.assert_allclose(a.data.ctrl, ref.data.ctrl, atol=1e-7)
+    np.testing.assert_allclose(a.driver.wheel_cmd, ref.driver.wheel_cmd, atol=1e-7)
+    np.testing.assert_allclose(a.data.qfrc_applied, ref.data.qfrc_applied, atol=1e-7)
+    assert np.abs(a.data.qfrc_applied).max() > 0.0
     assert np.array_equal(a.driver.mode, ref.driver.mode)
     ang = np.linspace(0, 2 * np.pi, 6, endpoint=False)
     start = np.column_stack([0.35 * np.cos(ang), 0.35 * np.sin(ang)])

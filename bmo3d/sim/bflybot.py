@@ -1,18 +1,28 @@
 """Bflybot: turn in place to the bearing of the waypoint on IMU yaw (the paper's MPU6050), then drive
 the distance (the paper's 10 cm step) on the two wheel velocity servos. One small state machine per
-robot, held as arrays of modes and stepped for the whole swarm at once."""
+robot, held as arrays of modes and stepped for the whole swarm at once.
+
+The wheels' traction is computed here too (models/bflybot.xml says why it is not a MuJoCo contact):
+per wheel, the servo's force on the ground kv / r^2 (r w_cmd - v_fwd) (|torque| <= its limit) and a
+sideways force -c_lat v_lat, both in the friction cone mu N of the wheel's static load, applied as
+generalised forces on the planar root. Both are stiff (kv / r^2 = 46 N s/m on a 0.6 kg robot), so they
+are treated implicitly: the forces are the ones that hold after the step, ``F = K (b - J u)`` with the
+constant ``K = (I + dt C J M^-1 J^T)^-1 C`` of the robot's body-frame mass matrix ``M`` (constant: the
+robot is rigid but for its turret, whose centre of mass is on its axis), then clipped to the limits."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import mujoco
 import numba
 import numpy as np
 
-from bmo3d.conventions import wrap_angle
+from bmo3d.conventions import GRAVITY, wrap_angle
 from bmo3d.safety import point_to_unicycle, unicycle_point, unicycle_to_point
 from bmo3d.sim._rot import yaw_from_quat
+from bmo3d.sim.scene import model_path
 from bmo3d.sim.state import RootState
 
 IDLE, TURN, DRIVE = 0, 1, 2  # modes
@@ -27,7 +37,13 @@ class BflybotParams:
     wheel_radius: float = 0.033  # m
     track: float = 0.14  # m, wheel to wheel
     v_max: float = 0.15  # m/s driving
-    wheel_speed_max: float = 12.0  # rad/s, the wheel servos' ctrlrange (models/bflybot.xml)
+    wheel_speed_max: float = 12.0  # rad/s, the wheel servos' command range
+    kv: float = 0.05  # N m s, wheel velocity servo gain
+    torque_max: float = 0.3  # N m, wheel servo torque limit
+    friction: float = 1.2  # the wheels on the floor
+    # m/s, the sideways slip at which a wheel's full friction force acts: stiff, as a tyre is (implicit,
+    # so any value is stable at dt; a 1.5 rad/s turn's centripetal pull, 0.024 N, slips 0.02 mm/s)
+    slip_speed: float = 0.005
     turn_rate_max: float = 1.5  # rad/s turning in place
     k_turn: float = 4.0  # 1/s, yaw error -> turn rate
     k_drive: float = 3.0  # 1/s, remaining distance -> speed
@@ -79,8 +95,69 @@ def pack_params(p: BflybotParams) -> np.ndarray:
             0.5 * p.track,
             p.wheel_radius,
             p.control_offset,
+            p.wheel_speed_max,
+            p.torque_max / p.wheel_radius,
         ]
     )
+
+
+@dataclass(frozen=True)
+class GroundModel:
+    """The wheels' traction law at one timestep: gains ``K`` (2, 4, 4) for a robot with its motors on
+    ([0]) and coasting ([1]), on the slips (left forward, left sideways, right forward, right sideways),
+    and ``grip`` the friction force limit of one wheel (N)."""
+
+    gain: np.ndarray
+    grip: float
+
+
+@cache
+def _body_mass_matrix(xml: str) -> tuple[np.ndarray, float, float]:
+    """(the (3, 3) mass matrix of a lone robot in its body frame's (v_x, v_y, yaw rate) about the axle
+    centre, its mass, the caster's share of its weight) from the MJCF."""
+    m = mujoco.MjModel.from_xml_path(xml)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)
+    root = mujoco.mj_name2id(m, _OBJ.mjOBJ_BODY, "bflybot")
+    dofs = [m.jnt_dofadr[mujoco.mj_name2id(m, _OBJ.mjOBJ_JOINT, j)] for j in ("root_x", "root_y", "root_yaw")]
+    com_x = d.subtree_com[root, 0] - d.xpos[root, 0]
+    caster_x = m.geom_pos[mujoco.mj_name2id(m, _OBJ.mjOBJ_GEOM, "caster"), 0]
+    return full[np.ix_(dofs, dofs)], float(m.body_subtreemass[root]), float(com_x / caster_x)
+
+
+def ground_model(p: BflybotParams, dt: float, xml: str) -> GroundModel:
+    """The implicit traction gains of the robot in ``xml`` at timestep ``dt`` (s)."""
+    mass_b, mass, caster_share = _body_mass_matrix(xml)
+    h = 0.5 * p.track
+    grip = p.friction * 0.5 * (1.0 - caster_share) * mass * GRAVITY
+    jac = np.array([[1.0, 0.0, -h], [0.0, 1.0, 0.0], [1.0, 0.0, h], [0.0, 1.0, 0.0]])  # slips from (v_x, v_y, w)
+    a = jac @ np.linalg.solve(mass_b, jac.T)
+    c_fwd, c_lat = p.kv / p.wheel_radius**2, grip / p.slip_speed
+    gains = []
+    for c in (np.diag([c_fwd, c_lat, c_fwd, c_lat]), np.diag([0.0, c_lat, 0.0, c_lat])):
+        gains.append(np.linalg.solve(np.eye(4) + dt * c @ a, c))
+    return GroundModel(np.ascontiguousarray(gains), grip)
+
+
+def ground_forces(p: BflybotParams, g: GroundModel, yaw, vel_w, rate, wheel_cmd, enabled) -> np.ndarray:
+    """(N, 3) generalised forces on the planar roots (x, y: N, world; yaw: N m) of the wheels'
+    traction, for yaws (N,), root velocities ``vel_w`` (N, 2), yaw rates (N,), wheel commands (N, 2)
+    rad/s [left, right] and ``enabled`` (N,) (a disabled robot's motors give no torque: it coasts)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    u0, u1 = c * vel_w[:, 0] + s * vel_w[:, 1], -s * vel_w[:, 0] + c * vel_w[:, 1]
+    h, r = 0.5 * p.track, p.wheel_radius
+    cmd = np.clip(wheel_cmd, -p.wheel_speed_max, p.wheel_speed_max)
+    slip = np.stack([r * cmd[:, 0] - (u0 - h * rate), -u1, r * cmd[:, 1] - (u0 + h * rate), -u1], axis=1)
+    gain = np.where(enabled[:, None, None], g.gain[0], g.gain[1])
+    f = np.einsum("nij,nj->ni", gain, slip)
+    f[:, [0, 2]] = np.clip(f[:, [0, 2]], -p.torque_max / r, p.torque_max / r)
+    f = f.reshape(-1, 2, 2)
+    norm = np.linalg.norm(f, axis=2, keepdims=True)
+    f = f * np.minimum(1.0, g.grip / np.maximum(norm, 1e-300))
+    fx, fy, tz = f[:, 0, 0] + f[:, 1, 0], f[:, 0, 1] + f[:, 1, 1], h * (f[:, 1, 0] - f[:, 0, 0])
+    return np.stack([c * fx - s * fy, s * fx + c * fy, tz], axis=1)
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -105,16 +182,45 @@ def _imu_yaw1(sensordata, q):  # pragma: no cover
 
 
 @numba.njit(cache=True, fastmath=False)
+def _grip1(f_fwd, f_lat, grip):  # pragma: no cover
+    """One wheel's force (forward, sideways) scaled into its friction cone of radius ``grip``."""
+    norm = np.sqrt(f_fwd * f_fwd + f_lat * f_lat)
+    if norm > grip:
+        return f_fwd * (grip / norm), f_lat * (grip / norm)
+    return f_fwd, f_lat
+
+
+@numba.njit(cache=True, fastmath=False)
+def _traction1(gain, prm, grip, yaw, vx, vy, rate, cmd_l, cmd_r):  # pragma: no cover
+    """:func:`ground_forces` for one robot, ``gain`` its (4, 4) -> (force x, force y, torque z)."""
+    half, radius, w_max, f_max = prm[8], prm[9], prm[11], prm[12]
+    c, s = np.cos(yaw), np.sin(yaw)
+    u0, u1 = c * vx + s * vy, -s * vx + c * vy
+    cmd_l, cmd_r = min(max(cmd_l, -w_max), w_max), min(max(cmd_r, -w_max), w_max)
+    e0, e1, e2 = radius * cmd_l - (u0 - half * rate), -u1, radius * cmd_r - (u0 + half * rate)
+    f0 = gain[0, 0] * e0 + (gain[0, 1] + gain[0, 3]) * e1 + gain[0, 2] * e2
+    f1 = gain[1, 0] * e0 + (gain[1, 1] + gain[1, 3]) * e1 + gain[1, 2] * e2
+    f2 = gain[2, 0] * e0 + (gain[2, 1] + gain[2, 3]) * e1 + gain[2, 2] * e2
+    f3 = gain[3, 0] * e0 + (gain[3, 1] + gain[3, 3]) * e1 + gain[3, 2] * e2
+    f0, f1 = _grip1(min(max(f0, -f_max), f_max), f1, grip)  # the servo's torque limit, the friction cone
+    f2, f3 = _grip1(min(max(f2, -f_max), f_max), f3, grip)
+    fx, fy = f0 + f2, f1 + f3
+    return c * fx - s * fy, s * fx + c * fy, half * (f2 - f0)
+
+
+@numba.njit(cache=True, fastmath=False)
 def control_kernel(
     sensordata,
     xpos,
+    qpos,
     qvel,
+    qfrc_applied,
     ctrl,
     quat_adr,
     gyro_z,
     body,
-    wheel_dof,
-    act_wheels,
+    root_q,
+    root_d,
     act_turret,
     mode,
     start_xy,
@@ -125,9 +231,13 @@ def control_kernel(
     v_safe_w,
     enabled,
     prm,
+    gain,
+    grip,
+    wheel_cmd,
 ):  # pragma: no cover
     """One physics step of :meth:`BflybotDriver.control` for every robot, in place: ``mode`` advanced,
-    the wheel and turret servos' targets written into ``ctrl``."""
+    the wheel commands written into ``wheel_cmd``, the turret servos' targets into ``ctrl`` and the
+    wheels' traction into ``qfrc_applied``."""
     half, radius, offset = prm[8], prm[9], prm[10]
     for i in range(body.shape[0]):
         yaw = _imu_yaw1(sensordata, quat_adr[i])
@@ -141,13 +251,15 @@ def control_kernel(
             c, s = np.cos(yaw), np.sin(yaw)
             u0, u1 = v_safe_w[i, 0], v_safe_w[i, 1]
             v, w = u0 * c + u1 * s, (-u0 * s + u1 * c) / offset
-        if enabled[i]:
-            ctrl[act_wheels[i, 0]] = (v - w * half) / radius
-            ctrl[act_wheels[i, 1]] = (v + w * half) / radius
-        else:  # the servos track the wheels' own speed: no torque, it coasts
-            ctrl[act_wheels[i, 0]] = qvel[wheel_dof[i, 0]]
-            ctrl[act_wheels[i, 1]] = qvel[wheel_dof[i, 1]]
+        wheel_cmd[i, 0] = (v - w * half) / radius
+        wheel_cmd[i, 1] = (v + w * half) / radius
         ctrl[act_turret[i]] = turret_cmd[i]
+        q, d = root_q[i], root_d[i]
+        fx, fy, tz = _traction1(
+            gain[0 if enabled[i] else 1], prm, grip, qpos[q + 2], qvel[d], qvel[d + 1], qvel[d + 2],
+            wheel_cmd[i, 0], wheel_cmd[i, 1],
+        )  # fmt: skip
+        qfrc_applied[d], qfrc_applied[d + 1], qfrc_applied[d + 2] = fx, fy, tz
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -194,29 +306,21 @@ class BflybotDriver:
         self.quat_idx = sensor("imu_quat")[:, None] + np.arange(4)  # (N, 4) into sensordata
         self.gyro_z_idx = sensor("imu_gyro") + 2  # (N,)
         self.turret_angle_idx = sensor("turret_angle")  # (N,)
-        self.act_wheels = np.stack(
-            [
-                scene.name_ids(_OBJ.mjOBJ_ACTUATOR, "wheel_l"),
-                scene.name_ids(_OBJ.mjOBJ_ACTUATOR, "wheel_r"),
-            ],
-            axis=1,
-        )
         self.act_turret = scene.name_ids(_OBJ.mjOBJ_ACTUATOR, "turret")
         self.ldr_site = scene.name_ids(_OBJ.mjOBJ_SITE, "ldr")
-        jl = scene.name_ids(_OBJ.mjOBJ_JOINT, "wheel_l")
-        jr = scene.name_ids(_OBJ.mjOBJ_JOINT, "wheel_r")
-        self.wheel_dof = np.stack([m.jnt_dofadr[jl], m.jnt_dofadr[jr]], axis=1)  # (N, 2)
+        self.ground = ground_model(self.p, dt, str(model_path("bflybot")))
         self.mode = np.full(n, IDLE)
         self.bearing = np.zeros(n)
         self.dist = np.zeros(n)
         self.start_xy = np.zeros((n, 2))
         self.turret_cmd = np.zeros(n)  # rad, the stepper's target angle (relative to the chassis)
+        self.wheel_cmd = np.zeros((n, 2))  # rad/s, the wheel servos' targets [left, right]
         self._prm = pack_params(self.p)
         self._k_body = np.asarray(scene.root_body_ids, dtype=np.int64)
         self._k_quat = np.asarray(self.quat_idx[:, 0], dtype=np.int64)
         self._k_gyro = np.asarray(self.gyro_z_idx, dtype=np.int64)
-        self._k_wheel_dof = np.ascontiguousarray(self.wheel_dof, dtype=np.int64)
-        self._k_act_wheels = np.ascontiguousarray(self.act_wheels, dtype=np.int64)
+        self._k_root_q = np.asarray(scene.qpos_adr, dtype=np.int64)  # (N,) qpos of x, y, yaw
+        self._k_root_d = np.asarray(scene.dof_adr, dtype=np.int64)  # (N,) their dofs
         self._k_act_turret = np.asarray(self.act_turret, dtype=np.int64)
 
     @staticmethod
@@ -289,9 +393,10 @@ class BflybotDriver:
         # sensordata is from the previous step's mj_step2: the IMU reads one physics step late, like a real one
         if self.use_kernel:
             control_kernel(
-                data.sensordata, data.xpos, data.qvel, data.ctrl, self._k_quat, self._k_gyro, self._k_body,
-                self._k_wheel_dof, self._k_act_wheels, self._k_act_turret, self.mode, self.start_xy, self.bearing,
-                self.dist, self.turret_cmd, guard, v_safe_w, enabled, self._prm,
+                data.sensordata, data.xpos, data.qpos, data.qvel, data.qfrc_applied, data.ctrl, self._k_quat,
+                self._k_gyro, self._k_body, self._k_root_q, self._k_root_d, self._k_act_turret, self.mode,
+                self.start_xy, self.bearing, self.dist, self.turret_cmd, guard, v_safe_w, enabled, self._prm,
+                self.ground.gain, self.ground.grip, self.wheel_cmd,
             )  # fmt: skip
             return
         yaw = self.imu_yaw(data)
@@ -302,11 +407,13 @@ class BflybotDriver:
         if guard.any():
             v_s, w_s = point_to_unicycle(v_safe_w[:, :2], yaw, self.p.control_offset)
             v, w = np.where(guard, v_s, v), np.where(guard, w_s, w)
-        wheels = wheel_speeds(self.p, v, w)
-        # a disabled robot's servos track the wheels' own speed: no torque, it coasts
-        wheels = np.where(enabled[:, None], wheels, data.qvel[self.wheel_dof])
-        data.ctrl[self.act_wheels] = wheels
+        self.wheel_cmd = wheel_speeds(self.p, v, w)
         data.ctrl[self.act_turret] = self.turret_cmd
+        q, d = self._k_root_q, self._k_root_d
+        data.qfrc_applied[d[:, None] + np.arange(3)] = ground_forces(
+            self.p, self.ground, data.qpos[q + 2], data.qvel[d[:, None] + np.arange(2)], data.qvel[d + 2],
+            self.wheel_cmd, enabled,
+        )  # fmt: skip
 
     def arrived(self, st: RootState, targets_w, tol: float) -> np.ndarray:
         near = np.linalg.norm(st.pos_w[:, :2] - targets_w[:, :2], axis=1) < tol

@@ -88,9 +88,9 @@ class Kind:
 
 #: Physics timestep: 4 ms (250 Hz) for all. For quadrotors that is the rate of a typical PX4 attitude
 #: loop and resolves the 12.5 ms motor lag (integrated exactly, not by Euler); waterbots are slow; the
-#: Bflybot's wheel velocity servos are integrated implicitly (implicitfast), so 4 ms is stable for them
-#: too (its behaviour tests also pass at 2 ms). Free bodies driven by xfrc_applied need nothing
-#: implicit (Euler is the cheapest).
+#: Bflybot's wheel traction is computed implicitly by its driver (stable at any step; its tests run it
+#: at 4 and 8 ms) and its one MuJoCo servo, the turret's, has its damping as joint damping, which Euler
+#: integrates implicitly. Euler is the cheapest integrator (implicitfast cost a Bflybot step ~15%).
 KINDS: dict[str, Kind] = {
     k.name: k
     for k in (
@@ -124,7 +124,7 @@ KINDS: dict[str, Kind] = {
             "bflybot",
             driver="bmo3d.sim.bflybot:BflybotDriver",
             dt=0.004,
-            integrator="IMPLICITFAST",
+            integrator="EULER",
             safety=SafetySpec(0.23, gamma=1.0, every=2),  # 125 Hz: the wheel servos lag
             planar=True,
             flies=False,

@@ -1,5 +1,6 @@
 """Scene assembly: one robot MJCF loaded as a spec, N copies attached into frames with name prefixes,
-compiled once, ids resolved once."""
+compiled once, ids resolved once. A robot's root is a free joint ``root`` or, for a robot on the floor's
+plane, the joints ``root_x``, ``root_y`` (slides) and ``root_yaw`` (a hinge about z)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import numpy as np
 from bmo3d.sim._rot import quat_from_yaw
 from bmo3d.sim.arena import ArenaSpec, add_arena, add_sources
 from bmo3d.sim.kinds import PHYSICAL, Kind, kind_spec
+from bmo3d.sim.state import PlanarRootIndex, RootIndex
 
 #: The physical kinds (the records in :mod:`bmo3d.sim.kinds` say what each is).
 KINDS = PHYSICAL
@@ -57,10 +59,20 @@ class Scene:
     kind: str
     n: int
     root_body_ids: np.ndarray  # (N,) int
-    qpos_adr: np.ndarray  # (N,) first qpos index of each root free joint (7 values: pos, quat wxyz)
-    dof_adr: np.ndarray  # (N,) first dof index of each root free joint (6 values: v_w, omega_b)
+    # (N,) first qpos / dof index of each root: a free joint (7 values: pos, quat wxyz; 6: v_w, omega_b)
+    # or, with ``planar``, the joints root_x, root_y, root_yaw (3 values: world x, y, yaw; 3: their rates)
+    qpos_adr: np.ndarray
+    dof_adr: np.ndarray
     geom_robot: np.ndarray  # (ngeom,) robot index owning each geom, -1 for the world
     source_mocap_ids: np.ndarray  # (K,) mocap ids of the source markers
+    planar: bool = False  # the robot MJCF's root is planar (slides x, y and a hinge yaw), not free
+
+    def root_index(self, data: mujoco.MjData) -> RootIndex:
+        """The index of the roots' qpos / qvel (:mod:`bmo3d.sim.state`); a planar root's constant height
+        is read from ``data``'s kinematics (after ``mj_forward``)."""
+        if not self.planar:
+            return RootIndex(self.root_body_ids, self.qpos_adr, self.dof_adr)
+        return PlanarRootIndex(self.root_body_ids, self.qpos_adr, self.dof_adr, data.xpos[self.root_body_ids, 2])
 
     def name_ids(self, objtype: mujoco.mjtObj, local_name: str) -> np.ndarray:
         """(N,) ids of the element ``local_name`` (as named in the robot MJCF) in every robot."""
@@ -85,7 +97,8 @@ def build_scene(
     top: for ground robots a frame at z = 0 stands the robot on the floor); ``yaw`` (N,) turns it.
     """
     frame_pos_w = np.asarray(frame_pos_w, dtype=float).reshape(n, 3)
-    quats = quat_from_yaw(np.asarray(yaw, dtype=float).reshape(n))
+    yaw = np.asarray(yaw, dtype=float).reshape(n)
+    quats = quat_from_yaw(yaw)
     kind_rec = _physical(kind)
     spec = mujoco.MjSpec()
     spec.modelname = f"bmo3d_{kind}_{n}"
@@ -96,12 +109,15 @@ def build_scene(
     source_names = add_sources(spec, list(sources))
     robot = mujoco.MjSpec.from_file(str(model_path(kind)))
     spec.option.disableflags |= robot.option.disableflags  # the robot MJCF's <flag ...="disable"/>
+    planar = robot.joint("root") is None and robot.joint("root_x") is not None
     for g0 in range(0, n, _GROUP):
         group = mujoco.MjSpec()
         group.copy_during_attach = True
         for i in range(g0, min(n, g0 + _GROUP)):
             frame = group.worldbody.add_frame(pos=frame_pos_w[i].tolist(), quat=quats[i].tolist())
             frame.attach_body(robot.body(kind), f"r{i}/", "")
+            if planar:
+                _planar_root_at(group, f"r{i}/", frame_pos_w[i], float(yaw[i]))
         group_frame = spec.worldbody.add_frame()
         spec.attach(group, prefix=f"g{g0 // _GROUP}/", frame=group_frame)
     spec.dedup_assets()  # one copy of each robot mesh, not one per robot
@@ -110,11 +126,16 @@ def build_scene(
     root = np.array(
         [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot_prefix(i) + kind) for i in range(n)], dtype=int
     )
+    root_joint = "root_x" if planar else "root"
     jnt = np.array(
-        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, robot_prefix(i) + "root") for i in range(n)], dtype=int
+        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, robot_prefix(i) + root_joint) for i in range(n)],
+        dtype=int,
     )
     if n and (root.min() < 0 or jnt.min() < 0):
-        raise RuntimeError(f"{kind}.xml must define a body {kind!r} with a free joint 'root'")
+        raise RuntimeError(
+            f"{kind}.xml must define a body {kind!r} with a free joint 'root' "
+            "or the joints 'root_x', 'root_y', 'root_yaw'"
+        )
     body_robot = np.full(model.nbody, -1, dtype=int)
     body_robot[root] = np.arange(n)
     for b in range(model.nbody):  # bodies are few per robot: one pass at build time
@@ -133,4 +154,15 @@ def build_scene(
         dof_adr=model.jnt_dofadr[jnt].astype(int) if n else np.zeros(0, int),
         geom_robot=body_robot[model.geom_bodyid],
         source_mocap_ids=mocap,
+        planar=planar,
     )
+
+
+def _planar_root_at(group: mujoco.MjSpec, prefix: str, pos_w: np.ndarray, yaw: float) -> None:
+    """Make qpos of the planar root just attached into a frame at ``pos_w`` turned by ``yaw`` the world
+    x, y and yaw: the slides' axes turned back to world x and y, each joint's ref its start value."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    for name, axis, ref in (("root_x", np.array([c, -s, 0.0]), pos_w[0]), ("root_y", np.array([s, c, 0.0]), pos_w[1])):
+        joint = group.joint(prefix + name)
+        joint.axis, joint.ref = axis, float(ref)
+    group.joint(prefix + "root_yaw").ref = yaw

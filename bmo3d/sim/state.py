@@ -1,7 +1,9 @@
-"""Root (free-joint) state of every robot, read straight from qpos / qvel with index arrays resolved once.
+"""Root state of every robot, read straight from qpos / qvel with index arrays resolved once.
 
-A free joint's qvel is (linear velocity of the body origin in the WORLD frame, angular velocity in the
-BODY frame). Reading it here avoids a per-robot ``mj_objectVelocity`` call; tests check it against
+Two root layouts: a free joint (:class:`RootIndex`), and a planar root (:class:`PlanarRootIndex`:
+slides along world x and y, a hinge about z, qpos the world x, y and yaw). A free joint's qvel is
+(linear velocity of the body origin in the WORLD frame, angular velocity in the BODY frame). Reading
+it here avoids a per-robot ``mj_objectVelocity`` call; tests check it against
 ``mj_objectVelocity(..., mjOBJ_XBODY, ...)`` (``mjOBJ_BODY`` would be the inertial frame instead).
 ``read`` takes positions and orientations from ``xpos`` / ``xmat``: the World calls it between
 ``mj_step1`` and ``mj_step2``, when they are current (after a full ``mj_step`` they lag qpos by one step).
@@ -13,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bmo3d.sim._rot import mat_from_quat
+from bmo3d.sim._rot import mat_from_quat, quat_from_yaw, yaw_from_quat
 
 
 @dataclass
@@ -35,7 +37,7 @@ class LazyRootState:
 
     __slots__ = ("_data", "_idx", "_pos_w", "_quat_wb", "_rot_wb", "_vel_w", "_omega_b")
 
-    def __init__(self, data, idx: RootIndex):
+    def __init__(self, data, idx: RootIndex | PlanarRootIndex):
         self._data, self._idx = data, idx
         self._pos_w = self._quat_wb = self._rot_wb = self._vel_w = self._omega_b = None
 
@@ -60,13 +62,13 @@ class LazyRootState:
     @property
     def vel_w(self) -> np.ndarray:
         if self._vel_w is None:
-            self._vel_w = self._data.qvel[self._idx.vel]
+            self._vel_w = self._idx.velocities(self._data)
         return self._vel_w
 
     @property
     def omega_b(self) -> np.ndarray:
         if self._omega_b is None:
-            self._omega_b = self._data.qvel[self._idx.omega]
+            self._omega_b = self._idx.omega_b(self._data)
         return self._omega_b
 
 
@@ -82,14 +84,30 @@ class RootIndex:
         self.vel = d + np.arange(3)  # (N, 3)
         self.omega = d + 3 + np.arange(3)  # (N, 3)
 
+    def positions(self, data) -> np.ndarray:
+        """(N, 3) root positions from qpos, world frame."""
+        return data.qpos[self.pos]
+
+    def yaws(self, data) -> np.ndarray:
+        """(N,) yaw of each root body's x axis, from qpos."""
+        return yaw_from_quat(data.qpos[self.quat])
+
+    def velocities(self, data) -> np.ndarray:
+        """(N, 3) world-frame velocities of the root bodies' origins."""
+        return data.qvel[self.vel]
+
+    def omega_b(self, data) -> np.ndarray:
+        """(N, 3) angular velocities, body frame."""
+        return data.qvel[self.omega]
+
     def read(self, data) -> RootState:
         """Current state, valid after ``mj_step1`` (or ``mj_forward``)."""
         return RootState(
             pos_w=data.xpos[self.body],
             quat_wb=data.xquat[self.body],
             rot_wb=data.xmat[self.body].reshape(-1, 3, 3),
-            vel_w=data.qvel[self.vel],
-            omega_b=data.qvel[self.omega],
+            vel_w=self.velocities(data),
+            omega_b=self.omega_b(data),
         )
 
     def read_lazy(self, data) -> LazyRootState:
@@ -106,4 +124,39 @@ class RootIndex:
             rot_wb=mat_from_quat(quat),
             vel_w=data.qvel[self.vel],
             omega_b=data.qvel[self.omega],
+        )
+
+
+class PlanarRootIndex(RootIndex):
+    """Index arrays for N planar roots: qpos (x, y, yaw) in the world frame, qvel their rates, and each
+    root's constant height ``z`` (N,)."""
+
+    def __init__(self, body_ids: np.ndarray, qpos_adr: np.ndarray, dof_adr: np.ndarray, z: np.ndarray):
+        self.body = np.asarray(body_ids, dtype=int)
+        q = np.asarray(qpos_adr, dtype=int)
+        d = np.asarray(dof_adr, dtype=int)
+        self.xy, self.yaw = q[:, None] + np.arange(2), q + 2  # (N, 2), (N,) into qpos
+        self.vel_xy, self.rate = d[:, None] + np.arange(2), d + 2  # (N, 2), (N,) into qvel
+        self.z = np.asarray(z, dtype=float)
+
+    def positions(self, data) -> np.ndarray:
+        return np.column_stack([data.qpos[self.xy], self.z])
+
+    def yaws(self, data) -> np.ndarray:
+        return data.qpos[self.yaw]
+
+    def velocities(self, data) -> np.ndarray:
+        return np.column_stack([data.qvel[self.vel_xy], np.zeros(len(self.z))])
+
+    def omega_b(self, data) -> np.ndarray:
+        return np.column_stack([np.zeros((len(self.z), 2)), data.qvel[self.rate]])
+
+    def read_qpos(self, data) -> RootState:
+        quat = quat_from_yaw(data.qpos[self.yaw])
+        return RootState(
+            pos_w=self.positions(data),
+            quat_wb=quat,
+            rot_wb=mat_from_quat(quat),
+            vel_w=self.velocities(data),
+            omega_b=self.omega_b(data),
         )

@@ -7,12 +7,11 @@ import mujoco
 import numpy as np
 
 from bmo3d.safety import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
-from bmo3d.sim._rot import yaw_from_quat
 from bmo3d.sim.arena import ArenaSpec, SourceMarker
 from bmo3d.sim.kinds import KINDS, PHYSICAL, kind_spec
 from bmo3d.sim.scene import Scene, build_scene
 from bmo3d.sim.separation import contact_pairs, spread_targets
-from bmo3d.sim.state import LazyRootState, RootIndex, RootState
+from bmo3d.sim.state import LazyRootState, RootState
 
 #: The default safety radius of each physical kind (m), from its record in :mod:`bmo3d.sim.kinds`.
 MIN_SEPARATION = {name: KINDS[name].min_separation for name in PHYSICAL}
@@ -44,8 +43,8 @@ class World:
         if safety_spec is None:
             raise ValueError(f"a World holds robots of a physical kind ({', '.join(PHYSICAL)}), not {self.kind!r}")
         self.min_separation = safety_spec.min_separation if min_separation is None else float(min_separation)
-        self._idx = RootIndex(scene.root_body_ids, scene.qpos_adr, scene.dof_adr)
         mujoco.mj_forward(self.model, self.data)
+        self._idx = scene.root_index(self.data)
         self.driver = spec.driver_class()(scene, self.dt)
         self.planar = spec.planar
         st = self.state()
@@ -97,15 +96,15 @@ class World:
 
     def positions(self) -> np.ndarray:
         """(N, 3) true positions of the robots' root bodies, world ENU metres."""
-        return self.data.qpos[self._idx.pos]
+        return self._idx.positions(self.data)
 
     def velocities(self) -> np.ndarray:
         """(N, 3) world-frame velocities of the root bodies."""
-        return self.data.qvel[self._idx.vel]
+        return self._idx.velocities(self.data)
 
     def yaws(self) -> np.ndarray:
         """(N,) yaw of each robot's body x axis about world z, radians."""
-        return yaw_from_quat(self.data.qpos[self._idx.quat])
+        return self._idx.yaws(self.data)
 
     # --- commands ------------------------------------------------------------------------------
     def set_targets(self, targets) -> None:
