@@ -29,10 +29,10 @@ def run_seeds(name, seeds, overrides=(), iterations=None):
 
 
 #: How far below min_separation the controllers' tracking error may take two robots (fraction of it):
-#: the Bflybots' wheel servos lag, and their footprint centres dip up to ~4 cm below the 0.23 m radius
-#: (0.19 m over the lamp missions) while their bodies, which touch below ~0.21 m only when two wheels
+#: the Bflybots' wheel servos lag, and their footprint centres dip up to ~4 mm below the 0.22 m radius
+#: (0.216 m over the lamp missions) while their bodies, which touch below ~0.21 m only when two wheels
 #: face each other, do not touch.
-TRACKING_SLACK = {"bflybot": 0.8, "waterbot": 0.9, "quadrotor": 0.9}
+TRACKING_SLACK = {"bflybot": 0.9, "waterbot": 0.9, "quadrotor": 0.9}
 
 
 def assert_no_contacts(name, runs):
@@ -205,8 +205,8 @@ def test_a_robot_only_hears_robots_within_range():
 @pytest.mark.slow
 def test_single_lamp_bflybots_reach_the_inner_circle_without_touching():
     # The four bodies keep 22 cm apart (the safety layer), and the inner circle's 25 cm radius holds
-    # four of them only in a square centred on the lamp: the lamp is found in every seed, with two or
-    # three robots inside at the end (12 of 20 over seeds 0-4: python -m bmo3d.studies.safety_check),
+    # four of them only in a square centred on the lamp: the lamp is found in every seed, with two to
+    # four robots inside at the end (15 of 20 over seeds 0-4: python -m bmo3d.studies.safety_check),
     # and no robot ever touches another. Seeds 0-2 here.
     runs = run_seeds("bflybot_one_lamp", range(3))
     for s in runs:

@@ -20,9 +20,10 @@ class SafetySpec:
 
     ``min_separation``: the default safety radius, the smallest centre distance kept (m): about two
     vehicle spans for an X500 (0.75 m) and a waterbot (0.6 m); for Bflybots, twice the 0.106 m disc
-    about the footprint's centre that holds the whole robot (wheels included), plus 18 mm for the
-    wheel servos' lag, with the filter at 125 Hz (0.22 m left one contact in thirty lamp-mission
-    runs, the closest 0.19 m; at 25 Hz one run of fifty had a contact).
+    about the footprint's centre that holds the whole robot (wheels included), plus 8 mm for the
+    wheels' lag behind the filter's command at 125 Hz (the closest two came in the thirty lamp-mission
+    runs was 0.216 m; with 0.23 m, 0.225 m. On MuJoCo floor contacts the wheels lagged more: 0.23 m
+    with 18 mm for the lag let them come to 0.19 m, 0.22 m left one contact in thirty runs).
     ``gamma``: how fast a pair may close in on it (1/s), low enough that the vehicle brakes in time.
     ``every``: physics steps per filter update (the control period over which a command is held).
     """
@@ -125,7 +126,7 @@ KINDS: dict[str, Kind] = {
             driver="bmo3d.sim.bflybot:BflybotDriver",
             dt=0.004,
             integrator="EULER",
-            safety=SafetySpec(0.23, gamma=1.0, every=2),  # 125 Hz: the wheel servos lag
+            safety=SafetySpec(0.22, gamma=1.0, every=2),  # 125 Hz: the wheel servos lag
             planar=True,
             flies=False,
             hover_altitude=None,

@@ -60,17 +60,17 @@ class Scene:
     n: int
     root_body_ids: np.ndarray  # (N,) int
     # (N,) first qpos / dof index of each root: a free joint (7 values: pos, quat wxyz; 6: v_w, omega_b)
-    # or, with ``planar``, the joints root_x, root_y, root_yaw (3 values: world x, y, yaw; 3: their rates)
+    # or, with ``planar_root``, the joints root_x, root_y, root_yaw (3 values: world x, y, yaw; 3: their rates)
     qpos_adr: np.ndarray
     dof_adr: np.ndarray
     geom_robot: np.ndarray  # (ngeom,) robot index owning each geom, -1 for the world
     source_mocap_ids: np.ndarray  # (K,) mocap ids of the source markers
-    planar: bool = False  # the robot MJCF's root is planar (slides x, y and a hinge yaw), not free
+    planar_root: bool = False  # the robot MJCF's root is planar (slides x, y and a hinge yaw), not free
 
     def root_index(self, data: mujoco.MjData) -> RootIndex:
         """The index of the roots' qpos / qvel (:mod:`bmo3d.sim.state`); a planar root's constant height
         is read from ``data``'s kinematics (after ``mj_forward``)."""
-        if not self.planar:
+        if not self.planar_root:
             return RootIndex(self.root_body_ids, self.qpos_adr, self.dof_adr)
         return PlanarRootIndex(self.root_body_ids, self.qpos_adr, self.dof_adr, data.xpos[self.root_body_ids, 2])
 
@@ -83,8 +83,9 @@ class Scene:
 
 def arena_bytes(n: int) -> int:
     """MuJoCo's arena for ``n`` robots: its broad phase asks ~32 n^2 bytes of stack, contacts and
-    constraints ~50 kB per Bflybot (three wheel contacts each). MuJoCo's own default grows faster
-    (1.2 MB per robot at 200 Bflybots) and fails to allocate for a few thousand robots."""
+    constraints ~50 kB per robot with three contacts (the size of the Bflybot's floor contacts before
+    its ground model; room for robots touching). MuJoCo's own default grows faster (1.2 MB per robot at
+    200 of those Bflybots) and fails to allocate for a few thousand robots."""
     return 16 * 2**20 + 48 * n * n + 96 * 1024 * n
 
 
@@ -154,7 +155,7 @@ def build_scene(
         dof_adr=model.jnt_dofadr[jnt].astype(int) if n else np.zeros(0, int),
         geom_robot=body_robot[model.geom_bodyid],
         source_mocap_ids=mocap,
-        planar=planar,
+        planar_root=planar,
     )
 
 
