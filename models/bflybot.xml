@@ -9,7 +9,8 @@
     wheel motors    velocity servos (kv = 0.05 N m s, |torque| <= 0.3 N m, |speed| <= 12 rad/s)
     wheel traction  friction 1.2 (the rubber wheel on the floor), each wheel carrying its static share of
                     m g (the caster takes the rest: 29% with the centre of mass 17 mm behind the axle)
-    turret          hinge about z with a position servo (the stepper); LDR site 0.02 m off its axis
+    turret          hinge about z with a position servo (the stepper: kp = 0.05 N m/rad, its kv = 0.004
+                    N m s as joint damping with the bearing's 0.002); LDR site 0.02 m off its axis
     caster          frictionless ball, radius 0.013 m, 0.06 m behind the axle
   The body origin is on the wheel axle, 0.033 m above the floor.
 
@@ -22,8 +23,9 @@
   follows the servo at once), the servo torque drives the contact point's ground speed towards the
   commanded rim speed, sideways slip is resisted, both within the friction cone. The three floor
   contacts per robot this replaces were ~70% of a physics step (collision, constraint rows, solver).
-  Robots still touch each other through MuJoCo's contacts between their geoms (contype 2), never the
-  floor (contype 1).
+  Robots still touch each other through MuJoCo's contacts between their geoms (chassis, wheel
+  cylinders, caster: contype 2), never the floor (contype 1). With nothing stiff left in MuJoCo, Euler
+  integrates the step (the turret's damping implicitly), cheaper than implicitfast.
 -->
 <mujoco model="bflybot">
   <compiler angle="radian"/>

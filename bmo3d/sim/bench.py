@@ -5,21 +5,19 @@ turn-and-drive step. Each figure is the best of ``repeats`` timed chunks (the ma
 
 Measured 2026-12-15 on the shared 2-core development machine, MuJoCo 4.0.1, dt = 4 ms, one thread (numba
 kernels for the quadrotor, waterbot and Bflybot controllers, the contact filter for quadrotors; no
-spring/damper pass for the free bodies, one constraint solve for the Bflybot swarm), timed by CPU time
-at load average 10-22 (README, Performance): quadrotors 10 / 100 / 1000: ~160-250x / ~42-65x / ~3.9-4.6x
-real time (bare MuJoCo ~890-950x / ~110-130x / ~5.8-10.4x); waterbots 100: ~29-32x (bare ~45-50x);
-Bflybots 100: ~4.2-5.6x (bare ~6.7-8.5x). Before this round, same conditions: ~120-225x / ~31-53x /
-~3.5-4.4x (bare ~5.1-7.8x at 1000), waterbots ~18-34x, Bflybots ~2.8-4.0x (bare ~4.6-6.7x). At load ~3
-the bench gave ~250x / ~70x / ~3.7-5.5x, waterbots ~32-36x, Bflybots ~5.5-5.8x. ``bare MuJoCo`` is
-``mj_step`` of the same scene after the warm-up, its wrench and controls held: the gap to it is the work
-outside MuJoCo.
+spring/damper pass for the free bodies), timed by CPU time at load average 10-22 (README, Performance):
+quadrotors 10 / 100 / 1000: ~160-250x / ~42-65x / ~3.9-4.6x real time (bare MuJoCo ~890-950x /
+~110-130x / ~5.8-10.4x); waterbots 100: ~29-32x (bare ~45-50x). Before this round, same conditions:
+~120-225x / ~31-53x / ~3.5-4.4x (bare ~5.1-7.8x at 1000), waterbots ~18-34x. At load ~3 the bench gave
+~250x / ~70x / ~3.7-5.5x, waterbots ~32-36x. Bflybots 100, on their planar root with the wheels'
+traction computed (models/bflybot.xml), at load 5-6 and interleaved with the tree before: ~33-34x by
+CPU time (bare ~56-57x), 11-34x by the wall clock; on MuJoCo floor contacts ~6.6-6.7x (bare ~8.5x).
+``bare MuJoCo`` is ``mj_step`` of the same scene after the warm-up, its wrench and controls held: the gap
+to it is the work outside MuJoCo.
 
-Where a step goes (cProfile): 100 Bflybots, MuJoCo ~75% (its three floor contacts per robot are ~70% of
-that: collision, constraint rows, the solver; one solve for the swarm instead of one per robot island
-saved ~10-20%; CG or PGS, elliptic cones, Euler with wheel armature all within ~10%), the safety layer
-~12%, counting contacts ~2-8%, the Bflybot kernels ~2%. A step of 6 or 8 ms would make MuJoCo 1.5-2x
-cheaper, but robots then touched in the lamp missions (8 ms: 10 contacts in 4 runs, smallest centre
-distance 0.18-0.19 m; 6 ms: 1 in 3, 0.17 m; 4 ms: none, 0.21 m). 1 000 quadrotors: MuJoCo ~60%
+Where a step goes: 100 Bflybots, MuJoCo ~60% (collision and kinematics; the three floor contacts per
+robot were ~70% of a step before the ground model), the safety layer ~25%, the Bflybot kernel with
+the traction ~7%. 1 000 quadrotors: MuJoCo ~60%
 (kinematics, velocities and bias forces of free bodies), the safety layer's compiled screen ~25-30%, the
 contact filter ~9%, the controllers ~5%.
 
