@@ -37,7 +37,7 @@ class LazyRootState:
 
     __slots__ = ("_data", "_idx", "_pos_w", "_quat_wb", "_rot_wb", "_vel_w", "_omega_b")
 
-    def __init__(self, data, idx: RootIndex | PlanarRootIndex):
+    def __init__(self, data, idx: RootIndex):
         self._data, self._idx = data, idx
         self._pos_w = self._quat_wb = self._rot_wb = self._vel_w = self._omega_b = None
 
