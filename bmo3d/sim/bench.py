@@ -10,8 +10,9 @@ quadrotors 10 / 100 / 1000: ~160-250x / ~42-65x / ~3.9-4.6x real time (bare MuJo
 ~110-130x / ~5.8-10.4x); waterbots 100: ~29-32x (bare ~45-50x). Before this round, same conditions:
 ~120-225x / ~31-53x / ~3.5-4.4x (bare ~5.1-7.8x at 1000), waterbots ~18-34x. At load ~3 the bench gave
 ~250x / ~70x / ~3.7-5.5x, waterbots ~32-36x. Bflybots 100, on their planar root with the wheels'
-traction computed (models/bflybot.xml), at load 5-6 and interleaved with the tree before: ~33-34x by
-CPU time (bare ~56-57x), 11-34x by the wall clock; on MuJoCo floor contacts ~6.6-6.7x (bare ~8.5x).
+traction computed (models/bflybot.xml), interleaved with the tree before: ~34-39x by the wall clock at
+load 2.3-2.5 (bare ~59-61x), ~33-35x by CPU time at load 2-6; on MuJoCo floor contacts ~6.0-6.7x (bare
+~8.5-9.1x).
 ``bare MuJoCo`` is ``mj_step`` of the same scene after the warm-up, its wrench and controls held: the gap
 to it is the work outside MuJoCo.
 
