@@ -149,6 +149,60 @@ def test_live_viewer_pause_step_reset_without_a_browser():
     assert v.error is None
 
 
+def test_frames_are_spaced_by_the_cpu_they_cost_the_simulation():
+    import threading
+    import time
+
+    from bmo3d.viewer.live import DRAW_SHARE, MAX_GAP_S, LiveViewer, _Clocks
+
+    v = LiveViewer(StandInSimulation(count=5), port=0, fps=30)
+    try:
+        loop = [t for t in v._io_threads if t.is_alive()]  # viser's event loop, which encodes and sends
+        assert loop and all(t is not threading.current_thread() for t in loop)
+        t0 = _Clocks(wall=0.0, sim_thread=0.0, drawn_in_sim=0.0, drawn=0.0, io=0.0, frames=0)
+        # 1 s: the sim thread ran 0.5 s, 0.1 s of it drawing; 10 frames cost 0.1 s + 0.02 s in viser
+        t1 = _Clocks(wall=1.0, sim_thread=0.5, drawn_in_sim=0.1, drawn=0.1, io=0.02, frames=10)
+        v._clocks = lambda: t1
+        v._budget(t0)
+        assert v.rates["serve_share"] == pytest.approx(0.12 / 0.4)
+        assert v._gap == pytest.approx(0.012 / (DRAW_SHARE * 0.4))  # 0.6 s: serving takes 5% of 0.4 s/s
+        cheap = t1._replace(drawn=0.001, drawn_in_sim=0.001, io=0.0, sim_thread=0.401)
+        v._clocks = lambda: cheap
+        v._budget(t0)
+        assert v._gap == pytest.approx(1 / 30)  # never above the fps cap
+        dear = t1._replace(io=5.0)
+        v._clocks = lambda: dear
+        v._budget(t0)
+        assert v._gap == MAX_GAP_S  # and never below one frame a second
+        v._last_push = time.monotonic() - 0.1
+        assert not v._frame_due()
+        v.playing = False
+        assert v._frame_due()  # paused, nothing to slow down: the fps cap alone
+    finally:
+        v.stop()
+
+
+def test_live_viewer_keeps_serving_within_its_share_of_the_cpu():
+    import time
+
+    from bmo3d.viewer.live import DRAW_SHARE, LiveViewer
+
+    v = LiveViewer(StandInSimulation(count=1000, step_size=0.01), port=0, push_without_clients=True).start()
+    try:
+        deadline = time.monotonic() + 60
+        while v._frames < 10 and time.monotonic() < deadline:  # the first windows set the gap
+            time.sleep(0.1)
+        f0, shares = v._frames, []
+        while len(shares) < 4 and time.monotonic() < deadline:
+            time.sleep(1.05)
+            shares.append(v.rates["serve_share"])
+        assert v._frames > f0  # the view still updates
+        assert np.median(shares) <= 2 * DRAW_SHARE, shares
+    finally:
+        v.stop()
+    assert v.error is None
+
+
 def test_record_run_writes_viser_and_html(tmp_path):
     out = record_run_small(tmp_path)
     assert out["frames"] == 5 and Path(out["viser"]).stat().st_size > 1000

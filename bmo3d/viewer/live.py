@@ -6,9 +6,10 @@ Two threads besides viser's own:
   real time), whether or not a browser is connected, and applies Play / Pause / Step / Reset;
 - the **push thread** copies the current state into the scene at most ``fps`` times a second, only
   while at least one browser is connected, as one atomic batch per frame. Every connected browser
-  gets the same broadcast, so several can watch at once. Frames are spaced so that drawing takes
-  at most :data:`DRAW_SHARE` of the time (a 1 000-robot frame costs a few ms of the interpreter
-  the simulation shares): big swarms are drawn less often, not the simulation slowed.
+  gets the same broadcast, so several can watch at once. Frames are spaced so that serving them
+  costs at most :data:`DRAW_SHARE` of the CPU time the simulation itself gets: building the frame
+  (either thread) plus viser's thread, which encodes and sends it to the browsers. Big swarms, a
+  busy machine or many browsers are drawn less often, not the simulation slowed.
 
 The push thread reads ``sim.world.data`` without stopping the simulation: a frame may mix poses of
 two consecutive physics steps, which cannot be seen. Reset runs in the sim thread; when it gives the
@@ -21,7 +22,7 @@ import copy
 import dataclasses
 import threading
 import time
-from typing import Any, Generic
+from typing import Any, Generic, NamedTuple
 
 from bmo3d.viewer._server import make_server, stop_server
 from bmo3d.viewer.camera import frame_camera
@@ -29,8 +30,12 @@ from bmo3d.viewer.panel import History, Panel, detected_of
 from bmo3d.viewer.protocol import M, PhysicsHook, RecordView, SimulationView
 from bmo3d.viewer.scene import SceneSync, SceneViewCfg
 
-#: The largest share of wall time that drawing frames may take (it holds the interpreter).
+#: Serving frames (building them, and viser encoding and sending them) may take at most this
+#: share of the CPU time the simulation gets; they share the interpreter.
 DRAW_SHARE = 0.05
+
+#: Frames are never further apart than this (s) while the simulation runs.
+MAX_GAP_S = 1.0
 
 
 class LiveViewer(Generic[M]):
@@ -49,7 +54,9 @@ class LiveViewer(Generic[M]):
     ):
         self.sim, self.fps = sim, float(fps)
         self.push_without_clients = push_without_clients
+        before = set(threading.enumerate())
         self.server = make_server(host, port, label)
+        self._io_threads = [t for t in threading.enumerate() if t not in before]  # viser's event loop
         self.options = options or SceneViewCfg()
         self.scene = SceneSync(self.server.scene, sim, self.options)
         frame_camera(self.server, sim, self.scene.robot_size)
@@ -64,11 +71,20 @@ class LiveViewer(Generic[M]):
         self._drawn_generation = 0
         self._push_lock = threading.Lock()
         self._last_push = 0.0
-        self._push_s = 0.0  # moving average of a frame's drawing, CPU s of the drawing thread
-        self._pushes = 0
+        self._gap = 1.0 / self.fps  # s between frames, set by _budget() from the CPU they cost
+        self._draw_cpu = [0.0, 0.0]  # CPU s spent building frames: by the sim thread, by the push thread
+        self._pushes = 0  # frames in the current push_hz window
+        self._frames = 0  # frames since start
         self._wake = threading.Event()
         self._stop = threading.Event()
-        self.rates = {"iterations_per_s": 0.0, "push_hz": 0.0, "push_ms": 0.0, "close_pairs": 0.0, "contacts": 0.0}
+        self.rates = {
+            "iterations_per_s": 0.0,
+            "push_hz": 0.0,
+            "push_ms": 0.0,
+            "serve_share": 0.0,  # CPU of serving frames / CPU of the simulation, last window
+            "close_pairs": 0.0,
+            "contacts": 0.0,
+        }
         self.error: BaseException | None = None
         self.panel = Panel(
             self.server.gui,
@@ -181,6 +197,7 @@ class LiveViewer(Generic[M]):
     def _sim_loop(self) -> None:
         last_metrics = 0.0
         window_start, window_iters = time.monotonic(), 0
+        budget = self._clocks()
         while not self._stop.is_set():
             if self._pending_reset is not None:
                 self._apply_reset()
@@ -202,6 +219,7 @@ class LiveViewer(Generic[M]):
                 self._push_frame()
             if now - window_start > 1.0:
                 self.rates["iterations_per_s"] = window_iters / (now - window_start)
+                budget = self._budget(budget)
                 window_start, window_iters = now, 0
             self._pace()
 
@@ -243,18 +261,42 @@ class LiveViewer(Generic[M]):
                     self.scene.update(self.record)
                 self.server.flush()
                 self._pushes += 1
+                self._frames += 1
                 self.rates["push_ms"] = 1e3 * (time.monotonic() - t0)
                 self.rates["close_pairs"] = float(len(self.scene.overlay.close_pairs))
                 self.rates["contacts"] = float(self.scene.overlay.collisions)
-                self._push_s = 0.8 * self._push_s + 0.2 * (time.thread_time() - cpu0)
+                self._draw_cpu[threading.current_thread() is not self._threads[0]] += time.thread_time() - cpu0
             self._last_push = t0
             return True
         finally:
             self._push_lock.release()
 
     def _frame_due(self, slack: float = 1.0) -> bool:
-        gap = max(1.0 / self.fps, self._push_s / DRAW_SHARE)
+        gap = self._gap if self.playing else 1.0 / self.fps
         return time.monotonic() - self._last_push >= slack * gap
+
+    def _clocks(self) -> _Clocks:
+        """The clocks :meth:`_budget` compares; read in the sim thread."""
+        io = 0.0
+        for t in self._io_threads:
+            if t.ident is not None and t.is_alive():
+                try:
+                    io += time.clock_gettime(time.pthread_getcpuclockid(t.ident))
+                except OSError:  # the thread ended meanwhile
+                    pass
+        return _Clocks(time.monotonic(), time.thread_time(), self._draw_cpu[0], sum(self._draw_cpu), io, self._frames)
+
+    def _budget(self, last: _Clocks) -> _Clocks:
+        """Space frames so that serving them costs DRAW_SHARE of the simulation's CPU (since ``last``)."""
+        now = self._clocks()
+        sim = (now.sim_thread - last.sim_thread) - (now.drawn_in_sim - last.drawn_in_sim)
+        serve = (now.drawn - last.drawn) + (now.io - last.io)
+        frames = now.frames - last.frames
+        if sim > 0 and frames > 0:
+            self.rates["serve_share"] = serve / sim
+            gap = (serve / frames) * (now.wall - last.wall) / (DRAW_SHARE * sim)
+            self._gap = min(MAX_GAP_S, max(1.0 / self.fps, gap))
+        return now
 
     def _push_loop(self) -> None:
         period = 1.0 / self.fps
@@ -277,6 +319,15 @@ class LiveViewer(Generic[M]):
                 self.rates["push_hz"] = self._pushes / (t0 - window_start)
                 self._pushes, window_start = 0, t0
             self._stop.wait(max(0.0, period / 2 - (time.monotonic() - t0)))
+
+
+class _Clocks(NamedTuple):
+    wall: float  # monotonic s
+    sim_thread: float  # CPU s of the sim thread, drawing included
+    drawn_in_sim: float  # CPU s the sim thread spent building frames
+    drawn: float  # CPU s spent building frames, both threads
+    io: float  # CPU s of viser's threads (encoding, sending, GUI messages)
+    frames: int
 
 
 def with_values(mission: M, step_size: float | None, count: int | None) -> M:
