@@ -15,6 +15,7 @@ Two measurements:
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
@@ -107,23 +108,53 @@ def _pin_process(cpus: set[int]) -> set[int]:
     return before
 
 
+def _descendants() -> list[int]:
+    """Process ids of this process's children, grandchildren, ..."""
+    import os
+
+    parent: dict[int, int] = {}
+    for p in os.listdir("/proc"):
+        try:
+            parent[int(p)] = int(open(f"/proc/{p}/stat").read().rsplit(")", 1)[1].split()[1])
+        except (ValueError, OSError, IndexError):  # not a process, or one that ended meanwhile
+            pass
+    found, frontier = [], {os.getpid()}
+    while frontier:
+        frontier = {p for p, pp in parent.items() if pp in frontier}
+        found += frontier
+    return found
+
+
+def _pin_children(cpu: int) -> None:
+    """Move every thread of every child process to ``cpu``. Called once the page has drawn:
+    SwiftShader (Chromium's software WebGL) pins its worker threads one per core of the machine,
+    whatever mask they inherited, so launching Chromium under ``taskset`` is not enough."""
+    import os
+
+    for pid in _descendants():
+        try:
+            tids = os.listdir(f"/proc/{pid}/task")
+        except OSError:  # a process that ended meanwhile
+            continue
+        for tid in tids:
+            try:
+                os.sched_setaffinity(int(tid), {cpu})
+            except OSError:
+                pass
+
+
 def _with_browser(url: str, measure, pin_cpu: int | None = None):
-    """``measure()`` while a headless Chromium (pinned to ``pin_cpu`` when given) shows ``url``."""
+    """``measure()`` while a headless Chromium (pinned to ``pin_cpu`` when given, with playwright's
+    driver) shows ``url``."""
     import os
     import tempfile
 
     from playwright.sync_api import sync_playwright
 
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as p:
-        exe = CHROMIUM
-        if pin_cpu is not None:  # a wrapper, so that every Chromium process inherits the CPU
-            exe = os.path.join(tmp, "chromium-pinned")
-            with open(exe, "w") as f:
-                f.write(f'#!/bin/sh\nexec taskset -c {pin_cpu} {CHROMIUM} "$@"\n')
-            os.chmod(exe, 0o755)
         ctx = p.chromium.launch_persistent_context(
             os.path.join(tmp, "profile"),
-            executable_path=exe,
+            executable_path=CHROMIUM,
             args=CHROMIUM_ARGS,
             headless=True,
             viewport={"width": 800, "height": 600},
@@ -135,59 +166,93 @@ def _with_browser(url: str, measure, pin_cpu: int | None = None):
                 "() => window.__viserMutable && window.__viserMutable.nodeRefFromName['/robots/geom_0']",
                 timeout=60_000,
             )
+            if pin_cpu is not None:
+                _pin_children(pin_cpu)
             return measure()
         finally:
             ctx.close()
 
 
+@contextmanager
+def _busy_cpu(cpu: int):
+    """A process spinning on ``cpu`` for the duration: that CPU as busy as a browser keeps it."""
+    import os
+    import subprocess
+    import sys
+
+    pin = lambda: os.sched_setaffinity(0, {cpu})  # noqa: E731
+    spin = subprocess.Popen([sys.executable, "-c", "while True: pass"], preexec_fn=pin)
+    try:
+        yield
+    finally:
+        spin.kill()
+        spin.wait()
+
+
 def sim_speed(n: int = 1000, seconds: float = 6.0, browser: bool = True) -> dict:
-    """Iterations/s of the stand-in simulation in a LiveViewer: not drawing, drawing without a
-    browser, with a headless Chromium on the same cores, and (on a machine with two or more CPUs)
-    with the simulation pinned to CPU 0 and Chromium to CPU 1 against the simulation alone on CPU 0:
-    what serving a browser costs the simulation when the browser renders elsewhere, as one with a
-    GPU does. Chromium without a GPU renders WebGL in software, close to a core of its own."""
+    """Iterations/s (and CPU ms of this process per iteration) of the stand-in simulation in a
+    LiveViewer: not drawing, drawing without a browser, with a headless Chromium on the same cores,
+    and (on a machine with two or more CPUs) with the simulation pinned to CPU 0 and Chromium to
+    CPU 1: what serving a browser costs the simulation when the browser renders elsewhere, as one
+    with a GPU does. Chromium without a GPU renders WebGL in software, close to a core of its own.
+
+    The pinned baseline (``pinned``) is the simulation alone on CPU 0 while a spinning process keeps
+    CPU 1 as busy as Chromium does, measured before and after the browser: on a shared machine a
+    busy CPU 1 pushes other programs onto CPU 0, which slows the simulation whatever keeps CPU 1
+    busy (a spinner alone on CPU 1, no browser: the pinned simulation ~70% slower at load 8). The
+    baseline with CPU 1 left to the rest of the machine is ``pinned_cpu1_free``."""
     import os
 
     from bmo3d.viewer.live import LiveViewer
     from bmo3d.viewer.testing import StandInSimulation
 
-    def measure(viewer) -> tuple[float, float]:
-        time.sleep(1.0)  # settle
-        i0, t0 = viewer.sim.iteration, time.monotonic()
-        time.sleep(seconds)
-        return (viewer.sim.iteration - i0) / (time.monotonic() - t0), viewer.rates["push_hz"]
+    out: dict[str, float] = {"agents": n}
 
-    out: dict[str, float | None] = {"agents": n}
+    def measure(viewer, key: str) -> None:
+        time.sleep(1.0)  # settle
+        i0, t0, c0 = viewer.sim.iteration, time.monotonic(), time.process_time()
+        time.sleep(seconds)
+        iters = max(1, viewer.sim.iteration - i0)
+        out[f"iterations_per_s_{key}"] = iters / (time.monotonic() - t0)
+        out[f"cpu_ms_per_iteration_{key}"] = 1e3 * (time.process_time() - c0) / iters
+        out[f"push_hz_{key}"] = viewer.rates["push_hz"]
+
     viewer = LiveViewer(StandInSimulation(count=n, step_size=0.01), port=0).start()
     can_browse = browser and Path(CHROMIUM).exists()
     try:
-        out["iterations_per_s_no_browser"], _ = measure(viewer)
+        measure(viewer, "no_browser")
         viewer.push_without_clients = True  # the Python side of drawing, without a browser's CPU
-        out["iterations_per_s_pushing"], out["push_hz_pushing"] = measure(viewer)
+        measure(viewer, "pushing")
         viewer.push_without_clients = False
-        out["iterations_per_s_browser"] = out["push_hz_browser"] = None
-        out["iterations_per_s_pinned"] = out["iterations_per_s_pinned_browser"] = None
         if can_browse:
-            out["iterations_per_s_browser"], out["push_hz_browser"] = _with_browser(viewer.url, lambda: measure(viewer))
+            _with_browser(viewer.url, lambda: measure(viewer, "browser"))
             if len(os.sched_getaffinity(0)) >= 2:
                 before = _pin_process({0})
                 try:
-                    out["iterations_per_s_pinned"], _ = measure(viewer)
-                    out["iterations_per_s_pinned_browser"], out["push_hz_pinned_browser"] = _with_browser(
-                        viewer.url, lambda: measure(viewer), pin_cpu=1
-                    )
+                    measure(viewer, "pinned_cpu1_free")
+                    with _busy_cpu(1):  # the baseline, before and after the browser (averaged)
+                        measure(viewer, "pinned_before")
+                    _with_browser(viewer.url, lambda: measure(viewer, "pinned_browser"), pin_cpu=1)
+                    with _busy_cpu(1):
+                        measure(viewer, "pinned_after")
+                    for q in ("iterations_per_s", "cpu_ms_per_iteration"):
+                        out[f"{q}_pinned"] = (out[f"{q}_pinned_before"] + out[f"{q}_pinned_after"]) / 2
                 finally:
                     _pin_process(before)
     finally:
         viewer.stop()
 
     def slower(a, b):
+        a, b = out.get(f"iterations_per_s_{a}"), out.get(f"iterations_per_s_{b}")
         return None if not a or not b else round(100 * (1 - b / a), 1)
 
-    out["slowdown_pct"] = slower(out["iterations_per_s_no_browser"], out["iterations_per_s_browser"])
-    out["slowdown_pushing_pct"] = slower(out["iterations_per_s_no_browser"], out["iterations_per_s_pushing"])
-    out["slowdown_pinned_pct"] = slower(out["iterations_per_s_pinned"], out["iterations_per_s_pinned_browser"])
-    return {k: (round(v, 1) if isinstance(v, float) else v) for k, v in out.items()}
+    slow = {
+        "slowdown_pct": slower("no_browser", "browser"),
+        "slowdown_pushing_pct": slower("no_browser", "pushing"),
+        "slowdown_pinned_pct": slower("pinned", "pinned_browser"),
+        "slowdown_pinned_cpu1_free_pct": slower("pinned_cpu1_free", "pinned_browser"),
+    }
+    return {k: (round(v, 1) if isinstance(v, float) else v) for k, v in {**out, **slow}.items()}
 
 
 def bench_viewer(counts=(100, 1000, 5000), kind: str = "bflybot", sim_agents: int = 1000, browser: bool = True) -> dict:
@@ -224,10 +289,15 @@ def format_table(result: dict) -> str:
     ]
     if s.get("iterations_per_s_pinned_browser"):
         lines += [
-            f"  simulation alone on CPU 0           {s['iterations_per_s_pinned']}",
+            f"  alone on CPU 0, CPU 1 left free     {s['iterations_per_s_pinned_cpu1_free']}",
+            f"  alone on CPU 0, CPU 1 kept busy     {s['iterations_per_s_pinned']}",
             f"  the same, Chromium on CPU 1         {s['iterations_per_s_pinned_browser']}"
-            f"  ({s['slowdown_pinned_pct']}% slower, {s.get('push_hz_pinned_browser')} updates/s)",
+            f"  ({s['slowdown_pinned_pct']}% slower, {s.get('push_hz_pinned_browser')} updates/s;"
+            f" {s['slowdown_pinned_cpu1_free_pct']}% against CPU 1 free)",
         ]
+    modes = ("no_browser", "pushing", "browser", "pinned", "pinned_browser")
+    cpu = [(k, s.get(f"cpu_ms_per_iteration_{k}")) for k in modes]
+    lines.append("  CPU ms of this process per iteration: " + ", ".join(f"{k} {v}" for k, v in cpu if v is not None))
     return "\n".join(lines)
 
 
