@@ -142,7 +142,8 @@ class Panel:
     ) -> None:
         lines = [
             f"**{'running' if playing else 'paused'}** · iteration **{iteration}** · t = **{sim_time:.2f} s**",
-            f"{rates.get('iterations_per_s', 0):.1f} it/s · {rates.get('push_hz', 0):.0f} scene updates/s",
+            f"{rates.get('iterations_per_s', 0):.1f} it/s · {rates.get('push_hz', 0):.1f} scene updates/s"
+            f" ({rates.get('serve_share', 0):.0%} of the simulation's CPU)",
             f"{rates.get('close_pairs', 0):.0f} close approaches · {rates.get('contacts', 0):.0f} in contact",
         ]
         lines += [f"{k}: {v}" for k, v in metric_lines(metrics)]
