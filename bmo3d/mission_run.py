@@ -72,7 +72,7 @@ class Simulation:
         n = v.count
         self.offset = world_offset(m)  # where the mission frame's origin sits in the centred MuJoCo world
         start = initial_positions(m, rng_place)  # (N, 3) mission frame
-        self.world = run_world(m, start, self.seed, self._marker_specs(0.0) if self._spec.physics else ())
+        self.world = run_world(m, start, self._marker_specs(0.0) if self._spec.physics else ())
         self.iteration = 0
         self.records: list[IterationRecord] = []
         #: per record: its working robots scored against its sources (None without sources)

@@ -78,7 +78,7 @@ def world_offset(mission) -> np.ndarray:
     return offset
 
 
-def run_world(mission, start: np.ndarray, seed: int, markers=()):
+def run_world(mission, start: np.ndarray, markers=()):
     """The world of a run of ``mission`` with its robots at ``start`` (N, 3), mission frame.
 
     Points get a :class:`~bmo3d.sim.point.PointWorld` (on the arena's sphere, if it is one); the
@@ -103,7 +103,6 @@ def run_world(mission, start: np.ndarray, seed: int, markers=()):
         start - offset,
         arena=arena,
         sources=[SourceMarker(tuple(p), rgba, radius) for p, rgba, radius in markers],
-        seed=seed,
         min_separation=mission.vehicles.min_separation,
         fence=arena_fence(mission).shifted(-offset[:2]),
     )

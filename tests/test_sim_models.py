@@ -83,7 +83,7 @@ def test_free_joint_velocity_matches_object_velocity_xbody():
 
 def test_same_inputs_same_run_bit_for_bit():
     def run():
-        w = build_world("quadrotor", 3, [[0, 0, 0], [2, 0, 0], [0, 2, 0]], seed=7)
+        w = build_world("quadrotor", 3, [[0, 0, 0], [2, 0, 0], [0, 2, 0]])
         w.set_targets([[1, 1, 1], [1, 1, 1.5], [0, 2, 2]])
         w.step(300)
         return w.data.qpos.copy()
@@ -102,7 +102,7 @@ def test_arena_memory_grows_with_the_swarm_so_large_scenes_compile():
 def test_free_bodies_without_the_passive_pass_move_bit_for_bit_the_same(kind):
     def run(keep_flags: bool):
         pos = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 2.0, 0.0]])
-        w = build_world(kind, 3, pos, seed=7)
+        w = build_world(kind, 3, pos)
         if not keep_flags:
             w.model.opt.disableflags = 0
         w.set_targets(pos + 1.0)

@@ -28,7 +28,7 @@ def test_twenty_robots_stay_finite(kind):
     rng = np.random.default_rng(0)
     n = 20
     pos = np.column_stack([np.arange(n) % 5, np.arange(n) // 5, np.zeros(n)]) * 1.2 * MIN_SEPARATION[kind]
-    world = build_world(kind, n, pos, seed=0)
+    world = build_world(kind, n, pos)
     targets = pos + rng.uniform(-1, 1, (n, 3)) * np.array([1.0, 1.0, 0.0]) + np.array([0, 0, 1.5])
     world.set_targets(targets)
     world.step(int(2.0 / world.dt))

@@ -49,7 +49,6 @@ def mission_world(mission):
         mission.vehicles.count,
         start_positions(mission),
         arena=spec,
-        seed=mission.seed,
         min_separation=mission.vehicles.min_separation,
         safety=False,
     )

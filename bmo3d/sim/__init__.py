@@ -24,8 +24,8 @@ are attached in groups of 32, which keeps building 1000 robots under a second).
 """
 
 from bmo3d.sim.arena import ArenaSpec, Circle, SourceMarker
-from bmo3d.sim.kinds import Kind, kind_spec
-from bmo3d.sim.scene import DEFAULT_DT, KINDS, build_scene, model_path, robot_prefix
+from bmo3d.sim.kinds import KINDS, PHYSICAL, Kind, kind_spec
+from bmo3d.sim.scene import DEFAULT_DT, build_scene, model_path, robot_prefix
 from bmo3d.sim.world import MIN_SEPARATION, World, build_world
 
 __all__ = [
@@ -36,6 +36,7 @@ __all__ = [
     "kind_spec",
     "DEFAULT_DT",
     "KINDS",
+    "PHYSICAL",
     "build_scene",
     "model_path",
     "robot_prefix",

@@ -185,10 +185,6 @@ class ContactFilter:
         m.body_conaffinity[self.bodies] = np.where(live, self.ba0, 0)
         self.live = live
 
-    def restore(self) -> None:
-        """Every robot tested again (the compiled filtering)."""
-        self.apply(np.ones(self.n, dtype=bool))
-
     def begin(self, data) -> None:
         """Call at the start of a batch of steps: a state changed from outside since :meth:`end`
         (robots moved or given velocities by hand) refreshes the filter at the next step."""

@@ -254,7 +254,6 @@ def build_world(
     initial_positions,
     arena: ArenaSpec | None = None,
     sources=(),
-    seed: int = 0,
     yaws=None,
     dt: float | None = None,
     min_separation: float | None = None,
@@ -265,7 +264,7 @@ def build_world(
 
     Ground and water robots ignore the given z (they stand on the floor / float at their waterline);
     a quadrotor given a z below its resting height stands on the ground, above it starts hovering.
-    ``seed`` is not used (the world draws nothing random); it stays until its callers stop passing it.
+    The world draws nothing random: the same arguments give the same world.
     """
     spec = kind_spec(kind)
     pos = np.asarray(initial_positions, dtype=float).reshape(n, 3)
