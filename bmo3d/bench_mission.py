@@ -11,7 +11,7 @@ import time
 
 
 def mission_rate(
-    n: int = 100, iterations: int = 6, seed: int = 0, safety: bool = True, mission: str = "quadrotor_sources"
+    n: int = 100, iterations: int = 20, seed: int = 0, safety: bool = True, mission: str = "quadrotor_sources"
 ) -> dict:
     """One timed run: ``{"real_time_factor", "sim_s", "wall_s", "cpu_s", "collisions", "min_separation_m"}``
     (``cpu_s``: this process's CPU time, which other processes on the machine disturb far less)."""
@@ -38,7 +38,7 @@ def mission_rate(
     }
 
 
-def bench_mission(n: int = 100, iterations: int = 6, repeat: int = 3) -> dict:
+def bench_mission(n: int = 100, iterations: int = 20, repeat: int = 3) -> dict:
     """The mission row with the safety layer and without it, and what the layer costs: the runs
     alternate, ``repeat`` of each, and each row keeps its fastest (the least disturbed by the machine).
     ``safety_cost`` compares CPU time per simulated second; ``safety_cost_wall`` the x real time."""

@@ -53,10 +53,25 @@ def kernels() -> SimpleNamespace:
     return _KERNELS
 
 
+_LAST_CONSTS: list = [None, None, 0, ()]  # the last (cfg, fence, dims) and its constants
+
+
 def fence_consts(cfg, fence, dims: int) -> tuple:
     """The constants the kernels take after the arrays: radius^2, rates, speed bounds and the
     fence's faces (``kind`` 0 none, 1 box, 2 cylinder; a cylinder's radius shortened by the
-    tangential excursion over one period, ``v_max sqrt(dims) dt``, so its chord stays inside)."""
+    tangential excursion over one period, ``v_max sqrt(dims) dt``, so its chord stays inside).
+
+    ``cfg`` and ``fence`` are frozen, so the last call's answer is kept for the same objects (a
+    world asks every control period with the same two)."""
+    last = _LAST_CONSTS
+    if last[0] is cfg and last[1] is fence and last[2] == dims:
+        return last[3]
+    consts = _fence_consts(cfg, fence, dims)
+    last[:] = [cfg, fence, dims, consts]
+    return consts
+
+
+def _fence_consts(cfg, fence, dims: int) -> tuple:
     inf = np.inf
     if fence is None:
         kind, lo, hi, center, r_eff, floor, ceiling = 0, np.full(2, -inf), np.full(2, inf), np.zeros(2), inf, -inf, inf
