@@ -25,6 +25,7 @@
 
 from __future__ import annotations
 
+import threading
 from types import SimpleNamespace
 
 import numpy as np
@@ -32,6 +33,7 @@ import numpy as np
 TOL = 1e-9  # constraint slack treated as satisfied (m^2/s or m/s)
 MAX_ROWS = 400  # a component with more working rows than this goes to the general solvers
 _KERNELS = None
+_KERNELS_LOCK = threading.Lock()  # a simulator thread and the bridge may ask at once
 
 
 _NAMES = ("residual", "root", "cholesky_solve", "dual_qp", "solve_component", "grow_solve", "fence_rows")
@@ -42,14 +44,15 @@ def kernels() -> SimpleNamespace:
     """The compiled ``near_pairs``, ``nearest``, ``screen``, ``close_pairs``, ``rows`` and ``grow_solve`` (functions
     turned into numba functions once, so that numba's disk cache finds them in the next process)."""
     global _KERNELS
-    if _KERNELS is None:
-        import numba
+    with _KERNELS_LOCK:
+        if _KERNELS is None:
+            import numba
 
-        g = globals()
-        for name in _NAMES:
-            g[name] = numba.njit(cache=True, fastmath=False)(g[name])
-        public = ("near_pairs", "nearest", "screen", "close_pairs", "rows", "grow_solve")
-        _KERNELS = SimpleNamespace(**{name: g[name] for name in public})
+            g = globals()
+            for name in _NAMES:
+                g[name] = numba.njit(cache=True, fastmath=False)(g[name])
+            public = ("near_pairs", "nearest", "screen", "close_pairs", "rows", "grow_solve")
+            _KERNELS = SimpleNamespace(**{name: g[name] for name in public})
     return _KERNELS
 
 

@@ -91,6 +91,22 @@ def make_bridge(mission, endpoints, options: BridgeCfg, field=None) -> Bridge:
     return Bridge(mission, cfg, endpoints, options, fence, field=field, altitude=alt, min_separation=sep)
 
 
+def warm_up(bridge: Bridge) -> None:
+    """Compile (or load from numba's disk cache) the planner's and the safety layer's kernels on
+    throwaway inputs before any link is watched: a cold cache costs seconds, in which the vehicles'
+    heartbeats would go unread and the links look lost. Nothing of the bridge's state is touched."""
+    from bmo3d.planner import mission_planner
+    from bmo3d.safety import barrier_filter
+
+    m = bridge.mission
+    rng = np.random.default_rng(0)
+    pts = initial_positions(m, rng)  # (count, 3), as the bridge's planner sees them
+    mission_planner(m, np.random.default_rng(0), len(pts)).plan(pts, rng.uniform(0.0, 1.0, len(pts)))
+    r = bridge.barrier.radius
+    pair = np.array([[0.0, 0.0, 0.0], [0.9 * r, 0.0, 0.0]])  # too close, closing: the slow path too
+    barrier_filter(pair, np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]), bridge.barrier, None)
+
+
 def fly(bridge: Bridge, iterations: int, progress=None) -> dict:
     """Connect, engage and run ``iterations`` BMO iterations; always ends with the exit policy."""
     m = bridge.mission
@@ -98,6 +114,7 @@ def fly(bridge: Bridge, iterations: int, progress=None) -> dict:
     tol = cfg.arrive_tol if cfg.arrive_tol is not None else max(0.05, 0.3 * m.bmo.step_size)
     frames_t, frames_p = [], []
     status = "ok"
+    warm_up(bridge)
     t0 = time.monotonic()
     try:
         bridge.connect()

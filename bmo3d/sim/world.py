@@ -281,3 +281,21 @@ def build_world(
         dt=dt,
     )
     return World(scene, yaw0, min_separation=min_separation, safety=safety, fence=fence)
+
+
+def warm_up(kind: str) -> None:
+    """Compile (or load from numba's disk cache) the kernels a world of ``kind`` runs, on a throwaway
+    world of two robots crossing each other's path, with and without the safety layer.
+
+    A process that must answer in real time (the MAVLink simulator's heartbeats) calls it first, so
+    its first physics step does not stall for seconds on a cold cache.
+    """
+    if not kind_spec(kind).physics:
+        return
+    sep = kind_spec(kind).min_separation
+    z = kind_spec(kind).hover_altitude or 0.0
+    start = np.array([[0.0, 0.0, z], [1.5 * sep + 0.5, 0.0, z]])
+    for safety in (True, False):
+        w = build_world(kind, 2, start, safety=safety)
+        w.set_targets(start[::-1].copy())
+        w.step(100)
