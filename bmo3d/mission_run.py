@@ -77,6 +77,7 @@ class Simulation:
         self.records: list[IterationRecord] = []
         #: per record: its working robots scored against its sources (None without sources)
         self.scores: list[scoring.FrameScore | None] = []
+        self._entered = np.zeros(v.count, dtype=bool)  # (N,) each robot within a source's radius yet
         self._distance = scoring.mission_distance(self.sphere)
         self.fitness = np.zeros(n)
         self.lmates = np.arange(n)
@@ -204,7 +205,11 @@ class Simulation:
             self._peaks_now(),
         )
         self.records.append(rec)
-        self.scores.append(None if rec.sources is None else self._score(rec.positions[rec.alive], rec.sources))
+        score = None
+        if rec.sources is not None:
+            score = self._score(rec.positions[rec.alive], rec.sources, self._entered[rec.alive])
+            self._entered[rec.alive] = score.entered
+        self.scores.append(score)
         self.wall_s += time.perf_counter() - start
         return rec
 
@@ -251,26 +256,19 @@ class Simulation:
         out["robots_alive"] = int(self.alive.sum())
         return out
 
-    def _score(self, working: np.ndarray, sources: np.ndarray) -> scoring.FrameScore:
+    def _score(self, working: np.ndarray, sources: np.ndarray, entered: np.ndarray) -> scoring.FrameScore:
         s = self.mission.success
         return scoring.score_frame(
-            working, sources, s.detection_radius, s.sources_detected, s.robots == "all_within", self._distance
+            working, sources, s.detection_radius, s.sources_detected, s.robots, self._distance, entered
         )
 
     def _source_metrics(self, working: np.ndarray, sources: np.ndarray) -> dict:
         """The figures of the sources now (``working``: the working robots' positions) and over the
         iterations so far with a source: first detections, when the success test first held, the
         tracking error and the robots' distance to the nearest source (iterations with a working robot)."""
-        now = self._score(working, sources)
+        now = self._score(working, sources, self._entered[self.alive])
         scored = [(r, sc) for r, sc in zip(self.records, self.scores, strict=True) if sc is not None]
         first = scoring.first_capture([round(r.t, 3) for r, _ in scored], [sc.detected for _, sc in scored])
-        held = [sc.success for _, sc in scored]
-        success = now.success
-        if self.mission.success.robots == "all_entered" and scored:
-            frames = [(r.positions, r.alive, r.sources) for r, _ in scored if r.sources is not None]
-            seen = scoring.entered(frames, self.mission.success.detection_radius, self._distance)
-            held = [h and bool(e[r.alive].all()) for h, e, (r, _) in zip(held, seen, scored, strict=True)]
-            success = success and bool(seen[-1][self.alive].all())
         cfgs = getattr(self.field, "source_cfgs", None)
         out: dict = {
             "sources": [
@@ -284,10 +282,10 @@ class Simulation:
                 for k in range(len(sources))
             ],
             "sources_detected": int(now.detected.sum()),
-            "success": success,
+            "success": now.success,
         }
-        when = ((round(r.t, 3), r.iteration) for (r, _), h in zip(scored, held, strict=True) if h)
-        out["converged_s"], out["converged_iteration"] = next(when, (None, None))
+        held = ((round(r.t, 3), r.iteration) for r, sc in scored if sc.success)
+        out["converged_s"], out["converged_iteration"] = next(held, (None, None))
         tracking = [sc.tracking_error for _, sc in scored if sc.tracking_error is not None]
         nearest = [sc.robot_distance for _, sc in scored if sc.robot_distance is not None]
         if tracking:

@@ -62,12 +62,14 @@ class FrameScore:
     """A mission's figures at one moment: ``robots_within`` (P,) the working robots within the
     detection radius of each source, ``success`` the mission's test, ``tracking_error`` the mean over
     sources of the distance to the nearest robot and ``robot_distance`` the mean over robots of the
-    distance to the nearest source (both ``None`` without a robot or a source)."""
+    distance to the nearest source (both ``None`` without a robot or a source), and ``entered`` (N,)
+    whether each working robot has been within the radius of a source by now."""
 
     robots_within: np.ndarray
     success: bool
     tracking_error: float | None
     robot_distance: float | None
+    entered: np.ndarray
 
     @property
     def detected(self) -> np.ndarray:
@@ -76,36 +78,33 @@ class FrameScore:
 
 
 def score_frame(
-    positions, peaks, radius, sources_detected: int | str = "all", all_robots_within: bool = False, distance=euclidean
+    positions,
+    peaks,
+    radius,
+    sources_detected: int | str = "all",
+    robots: str = "any",
+    distance=euclidean,
+    entered=None,
 ) -> FrameScore:
     """Score the working robots' ``positions`` against the sources ``peaks`` at one moment.
 
     The success test: at least ``sources_detected`` sources (``"all"``: every one) have a robot
-    within ``radius``; with ``all_robots_within``, every robot is within ``radius`` of one; nothing
-    to find is not a success.
+    within ``radius``; and, by ``robots``, nothing more (``"any"``), every robot within ``radius`` of
+    one (``"all_within"``) or every robot within it now or in an earlier frame (``"all_entered"``;
+    ``entered`` (N,) says who was before this frame). Nothing to find is not a success.
     """
     d = distances_to_peaks(positions, peaks, distance)
+    inside = d.min(axis=1) <= radius if d.shape[1] else np.zeros(len(d), dtype=bool)
+    seen = inside if entered is None else np.asarray(entered, dtype=bool) | inside
     ok = False
     if d.shape[1] > 0:
         detected = int((d <= radius).any(axis=0).sum()) if len(d) else 0
         ok = detected >= (d.shape[1] if sources_detected == "all" else int(sources_detected))
-        if all_robots_within:
-            ok = ok and len(d) > 0 and bool((d.min(axis=1) <= radius).all())
+        if robots != "any":
+            ok = ok and len(d) > 0 and bool((inside if robots == "all_within" else seen).all())
     if d.size == 0:
-        return FrameScore(_within(d, radius), ok, None, None)
-    return FrameScore(_within(d, radius), ok, float(d.min(axis=0).mean()), float(d.min(axis=1).mean()))
-
-
-def entered(frames: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]], radius, distance=euclidean) -> np.ndarray:
-    """``(T, N)`` bool: whether each robot has been within ``radius`` of a source, while working, at
-    or before each of the ``frames`` (``(positions (N, D), alive (N,), sources (P, D))``)."""
-    rows, seen = [], None
-    for positions, alive, sources in frames:
-        d = distances_to_peaks(positions, sources, distance)
-        now = alive & (d.min(axis=1) <= radius) if d.shape[1] else np.zeros(len(positions), dtype=bool)
-        seen = now if seen is None else seen | now
-        rows.append(seen)
-    return np.array(rows, dtype=bool)
+        return FrameScore(_within(d, radius), ok, None, None, seen)
+    return FrameScore(_within(d, radius), ok, float(d.min(axis=0).mean()), float(d.min(axis=1).mean()), seen)
 
 
 def first_capture(times: Iterable[float], detected: Iterable[np.ndarray]) -> dict[int, float]:

@@ -113,7 +113,7 @@ def test_the_physics_package_does_not_read_missions():
 
 
 def test_the_success_test_and_first_detections_are_scored_from_frames():
-    from bmo3d.scoring import entered, first_capture, horizontal, score_frame
+    from bmo3d.scoring import first_capture, horizontal, score_frame
 
     robots = np.array([[0.0, 0.0, 2.0], [5.0, 0.0, 2.0]])  # flying 2 m over the ground sources
     sources = np.array([[0.0, 0.1], [9.0, 0.0]])
@@ -121,19 +121,21 @@ def test_the_success_test_and_first_detections_are_scored_from_frames():
     assert now.robots_within.tolist() == [1, 0] and not now.success
     assert now.tracking_error == (0.1 + 4.0) / 2 and now.robot_distance == (0.1 + 4.0) / 2
     assert score_frame(robots, sources, 0.5, 1, distance=horizontal).success
-    assert not score_frame(robots, sources, 0.5, 1, all_robots_within=True, distance=horizontal).success
+    assert not score_frame(robots, sources, 0.5, 1, "all_within", horizontal).success
     empty = score_frame(robots, sources[:0], 0.5, distance=horizontal)  # nothing to find is no success
     assert not empty.success and empty.tracking_error is None
     # sources that come and go (fire clusters) count by their index at the time
     frames = [sources[:1] + [3.0, 0.0], sources[:1], np.vstack([sources, [5.0, 0.2]])]
     seen = [score_frame(robots, f, 0.5, distance=horizontal).detected for f in frames]
     assert first_capture([1.0, 2.0, 3.0], seen) == {0: 2.0, 2: 3.0}
-    # robot by robot: who has been within the radius of a source so far (while working)
-    alive = np.array([True, True])
-    got = entered([(robots, alive, f) for f in frames], 0.5, horizontal)
-    assert got.tolist() == [[False, False], [True, False], [True, True]]
-    dead = entered([(robots, np.array([True, False]), frames[2])], 0.5, horizontal)
-    assert dead.tolist() == [[True, False]]  # a stopped robot's place counts for nothing
+    # robot by robot: who has been within the radius of a source so far
+    got, before = [], None
+    for f in frames:
+        before = score_frame(robots, f, 0.5, distance=horizontal, entered=before).entered
+        got.append(before.tolist())
+    assert got == [[False, False], [True, False], [True, True]]
+    assert not score_frame(robots, frames[1], 0.5, 1, "all_entered", horizontal, entered=[False, False]).success
+    assert score_frame(robots, frames[1], 0.5, 1, "all_entered", horizontal, entered=[False, True]).success
 
 
 def test_overrides_change_the_mission():
@@ -404,3 +406,13 @@ def test_all_entered_needs_every_working_robot_to_have_been_inside():
     assert not s["success"] and s["converged_iteration"] is None
     with pytest.raises(BmoInputError, match="robots"):
         load_mission("bflybot_one_lamp", ["success.robots=everyone"])
+
+
+def test_a_stopped_robots_place_counts_for_nothing_in_all_entered():
+    # robot 0 stops in its quadrant at once: the others must all have been inside, robot 0 need not
+    m = load_mission("bflybot_one_lamp", ['faults=[{type = "stop", robot = 0, at_s = 0.0}]'])
+    sim = run_mission(m, seed=0)
+    s = sim.summary()
+    far = np.linalg.norm(sim.records[-1].positions[0, :2] - np.array(s["sources"][0]["position"][:2]))
+    assert far > m.success.detection_radius and s["robots_alive"] == 3
+    assert s["success"], s
