@@ -23,6 +23,13 @@ def run_rngs(seed: int) -> list[np.random.Generator]:
     return np.random.default_rng(seed).spawn(4)
 
 
+def safety_radius(mission) -> float:
+    """The smallest center distance the mission's robots keep (m): ``vehicles.min_separation``, else
+    their kind's (0 for points)."""
+    v = mission.vehicles
+    return float(v.min_separation) if v.min_separation is not None else kind_spec(v.type).min_separation
+
+
 def circle_boundary(arena):
     """(centre (2,), radius) of a round arena (``boundary = "circle"``), or ``None``."""
     if arena.boundary != "circle":
@@ -47,7 +54,7 @@ def initial_positions(mission, rng: np.random.Generator) -> np.ndarray:
         xy = np.asarray([p[:2] for p in v.positions], dtype=float)
         z = np.asarray([p[2] if len(p) == 3 else 0.0 for p in v.positions])
         return np.column_stack([xy, z])
-    sep = v.min_separation if v.min_separation is not None else kind_spec(v.type).min_separation
+    sep = safety_radius(mission)
     within = circle_boundary(a)
     if within is not None:
         within = (within[0], within[1] - v.margin)

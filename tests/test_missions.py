@@ -37,10 +37,10 @@ TRACKING_SLACK = {"bflybot": 0.9, "waterbot": 0.9, "quadrotor": 0.9}
 
 def assert_no_contacts(name, runs):
     """The safety layer: no robot touched another, and none came much closer than min_separation."""
-    from bmo3d.sim.world import MIN_SEPARATION
+    from bmo3d.mission_world import safety_radius
 
-    v = load_mission(name).vehicles
-    required = v.min_separation if v.min_separation is not None else MIN_SEPARATION[v.type]
+    m = load_mission(name)
+    v, required = m.vehicles, safety_radius(m)
     for s in runs:
         assert s["collisions"] == 0, (s["seed"], s["collisions"])
         assert s["min_separation_m"] >= TRACKING_SLACK[v.type] * required, (s["seed"], s["min_separation_m"])

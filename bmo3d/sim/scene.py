@@ -15,7 +15,6 @@ from bmo3d.sim.arena import ArenaSpec, add_arena, add_sources
 from bmo3d.sim.kinds import PHYSICAL, Kind, kind_spec
 from bmo3d.sim.state import PlanarRootIndex, RootIndex
 
-#: The physical kinds (the records in :mod:`bmo3d.sim.kinds` say what each is).
 #: Physics timestep per kind, seconds (see :data:`bmo3d.sim.kinds.KINDS`).
 DEFAULT_DT = {name: kind_spec(name).dt for name in PHYSICAL}
 

@@ -188,9 +188,11 @@ class ContactFilter:
     def begin(self, data) -> None:
         """Call at the start of a batch of steps: a state changed from outside since :meth:`end`
         (robots moved or given velocities by hand) refreshes the filter at the next step."""
-        if self._qpos is None or self._qvel is None:
-            self._countdown = 0
-        elif not (np.array_equal(self._qpos, data.qpos) and np.array_equal(self._qvel, data.qvel)):
+        if (
+            self._qpos is None
+            or self._qvel is None
+            or not (np.array_equal(self._qpos, data.qpos) and np.array_equal(self._qvel, data.qvel))
+        ):
             self._countdown = 0
 
     def end(self, data) -> None:

@@ -34,6 +34,7 @@ PHYSICAL_MISSIONS = (
 def run_one(args: tuple[str, int, list[str]]) -> dict:
     from bmo3d.mission import load_mission
     from bmo3d.mission_run import run_mission
+    from bmo3d.mission_world import safety_radius
 
     name, seed, overrides = args
     mission = load_mission(name, overrides)
@@ -44,7 +45,7 @@ def run_one(args: tuple[str, int, list[str]]) -> dict:
         "seed": seed,
         "collisions": s["collisions"],
         "min_separation_m": s["min_separation_m"],
-        "min_separation_required": _required(mission),
+        "min_separation_required": safety_radius(mission),
         "detected": s.get("sources_detected"),
         "sources": len(s["sources"]),
         "success": s.get("success"),
@@ -52,13 +53,6 @@ def run_one(args: tuple[str, int, list[str]]) -> dict:
         "wall_s": s["wall_s"],
         **_extra(s),
     }
-
-
-def _required(mission) -> float:
-    from bmo3d.sim.world import MIN_SEPARATION
-
-    v = mission.vehicles
-    return v.min_separation if v.min_separation is not None else MIN_SEPARATION[v.type]
 
 
 def _extra(summary: dict) -> dict:

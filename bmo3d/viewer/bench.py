@@ -95,16 +95,27 @@ def frame_cost(n: int, kind: str = "bflybot", frames: int = 40, fps_cap: float =
         stop_server(server)
 
 
-def _pin_process(cpus: set[int]) -> set[int]:
-    """Pin every thread of this process (numba's workers too) to ``cpus``; returns the old set."""
+def _pin_threads(pid: int | str, cpus: set[int]) -> None:
+    """Pin every thread of process ``pid`` (``"self"``: this one, numba's workers too) to ``cpus``."""
     import os
 
-    before = os.sched_getaffinity(0)
-    for tid in os.listdir("/proc/self/task"):
+    try:
+        tids = os.listdir(f"/proc/{pid}/task")
+    except OSError:  # a process that ended meanwhile
+        return
+    for tid in tids:
         try:
             os.sched_setaffinity(int(tid), cpus)
         except OSError:  # a thread that ended meanwhile
             pass
+
+
+def _pin_process(cpus: set[int]) -> set[int]:
+    """Pin every thread of this process to ``cpus``; returns the old set."""
+    import os
+
+    before = os.sched_getaffinity(0)
+    _pin_threads("self", cpus)
     return before
 
 
@@ -129,18 +140,8 @@ def _pin_children(cpu: int) -> None:
     """Move every thread of every child process to ``cpu``. Called once the page has drawn:
     SwiftShader (Chromium's software WebGL) pins its worker threads one per core of the machine,
     whatever mask they inherited, so launching Chromium under ``taskset`` is not enough."""
-    import os
-
     for pid in _descendants():
-        try:
-            tids = os.listdir(f"/proc/{pid}/task")
-        except OSError:  # a process that ended meanwhile
-            continue
-        for tid in tids:
-            try:
-                os.sched_setaffinity(int(tid), {cpu})
-            except OSError:
-                pass
+        _pin_threads(pid, {cpu})
 
 
 def _with_browser(url: str, measure, pin_cpu: int | None = None):
