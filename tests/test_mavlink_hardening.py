@@ -6,6 +6,7 @@ Real pymavlink peers on 127.0.0.1 only; every wait is a bounded loop.
 
 import math
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -624,7 +625,24 @@ type = "gaussian"
 position = [4.5, 4.5]
 width = 3.0
 """
-_ENV = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+# PYTHONFAULTHANDLER: a child that will not stop is made to print where it hangs (SIGABRT below).
+_ENV = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]), PYTHONFAULTHANDLER="1")
+
+
+def _stop(proc, seconds=20.0):
+    """SIGTERM ``proc`` and return its stderr; one that has not exited within ``seconds`` fails the
+    test with the Python stacks of its threads (faulthandler, on SIGABRT)."""
+    proc.terminate()
+    try:
+        return proc.communicate(timeout=seconds)[1]
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGABRT)
+        try:
+            err = proc.communicate(timeout=10)[1]
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            err = proc.communicate()[1]
+        pytest.fail(f"{proc.args[3:5]} did not stop within {seconds} s of SIGTERM; its stacks:\n{err}")
 
 
 def _bmo3d(*args):
@@ -667,8 +685,7 @@ def test_bmo3d_sim_answers_nan_commands_and_keeps_running(tmp_path):
         ack = wait(link, lambda m: m.get_type() == "COMMAND_ACK" and m.command == 400, 3.0)
         assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
     finally:
-        sim.terminate()
-        _, err = sim.communicate(timeout=20)
+        err = _stop(sim)
         for g in gcs:
             g.close()
     assert "Traceback" not in err

@@ -6,6 +6,7 @@ import json
 import signal
 import socket
 import sys
+import threading
 
 from bmo3d.config import number_arg
 from bmo3d.errors import BmoInputError
@@ -81,10 +82,21 @@ def _key(args):
 
 
 def _sigterm_as_interrupt():
+    """SIGTERM stops the bridge as Ctrl-C does (it lands or holds its vehicles on KeyboardInterrupt)."""
+
     def handler(signum, frame):
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, handler)
+
+
+def _stop_on_signals() -> threading.Event:
+    """An event set by SIGTERM or SIGINT: the simulator's loop checks it between turns, so a signal
+    never lands inside a physics step, a numba compile or a lock."""
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda signum, frame: stop.set())
+    return stop
 
 
 def cmd_sim(args) -> int:
@@ -131,11 +143,9 @@ def cmd_sim(args) -> int:
         file=sys.stderr,
         flush=True,
     )
-    _sigterm_as_interrupt()
+    stop = _stop_on_signals()
     try:
-        em.run(duration=args.duration)
-    except KeyboardInterrupt:
-        pass
+        em.run(duration=args.duration, stop=stop)
     finally:
         em.close()
     return 0

@@ -17,7 +17,7 @@ from bmo3d import scoring
 from bmo3d.errors import BmoInputError
 from bmo3d.mavlink.bridge import Bridge, BridgeCfg, BridgeError
 from bmo3d.mavlink.settings import MavlinkCfg
-from bmo3d.mission_world import initial_positions, run_rngs
+from bmo3d.mission_world import initial_positions, run_rngs, safety_radius
 from bmo3d.safety import Fence
 from bmo3d.sim.kinds import kind_spec
 
@@ -85,9 +85,7 @@ def make_bridge(mission, endpoints, options: BridgeCfg, field=None) -> Bridge:
     fence = resolve_fence(mission, cfg)
     if kind_spec(v.type).flies:
         alt = min(max(alt, fence.floor), fence.ceiling)
-    sep = (
-        cfg.min_separation if cfg.min_separation is not None else (v.min_separation or kind_spec(v.type).min_separation)
-    )
+    sep = cfg.min_separation if cfg.min_separation is not None else safety_radius(mission)
     return Bridge(mission, cfg, endpoints, options, fence, field=field, altitude=alt, min_separation=sep)
 
 
