@@ -181,6 +181,21 @@ def screenshot(page) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"), dtype=int)
 
 
+def settled_screenshot(page, ok=lambda img: True, timeout=30.0):
+    """A screenshot that satisfies ``ok`` and equals the one before it: the scene has finished
+    arriving and drawing (a static scene; a frame caught mid-update would count as the picture)."""
+    last = None
+
+    def take():
+        nonlocal last
+        img = screenshot(page)
+        same = last is not None and np.array_equal(img, last)
+        last = img
+        return img if same and ok(img) else None
+
+    return wait_for(take, timeout=timeout, every=0.2)
+
+
 def pixels_of(img: np.ndarray, rgb, tol: int = 12) -> int:
     return int((np.abs(img - np.asarray(rgb)).max(axis=-1) <= tol).sum())
 
@@ -202,11 +217,11 @@ def test_forest_fire_shows_the_fire_grid_and_every_drone(context):
     try:
         page = context.new_page()
         page.goto(viewer.url)
-        img = wait_for(lambda: (lambda s: s if pixels_of(s, FIRE_RGB[FUEL]) > 10_000 else None)(screenshot(page)))
+        img = settled_screenshot(page, lambda s: pixels_of(s, FIRE_RGB[FUEL]) > 10_000)
         for state in (FUEL, BURNING, NO_FUEL):  # unburnt forest, the two fires, the road and the river
             assert pixels_of(img, FIRE_RGB[state]) > 200, state
         viewer.scene.overlay.uv.visible = False
-        bare = wait_for(lambda: (lambda s: s if not np.array_equal(s, img) else None)(screenshot(page)))
+        bare = settled_screenshot(page, lambda s: not np.array_equal(s, img))
         blobs = ndimage.label(np.abs(img - bare).max(axis=-1) > 40)[1]
         assert blobs >= 15, blobs  # one marker per drone (a few may hide behind another or the panel)
         assert viewer.scene.robot_size < 1.0  # the true-scale drones alone would be under a pixel
