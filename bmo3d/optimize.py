@@ -133,10 +133,10 @@ def optimize(
     if algorithm == "bmo":
         summary.update(b1=bmo.b1, b2=bmo.b2)
     if peaks is not None:
-        per = scoring.agents_per_peak(swarm.positions, peaks, radius, distance)
-        summary["peaks_captured"] = int((per > 0).sum())
-        summary["agents_per_peak"] = per.tolist()
-        summary["mean_distance_to_peak"] = scoring.mean_distance_to_nearest_peak(swarm.positions, peaks, distance)
+        score = scoring.score_frame(swarm.positions, peaks, radius, distance=distance)
+        summary["peaks_captured"] = int(score.detected.sum())
+        summary["agents_per_peak"] = score.robots_within.tolist()
+        summary["mean_distance_to_peak"] = score.robot_distance
         if len(peaks):  # CEC's peak ratio: a Bfly within the capture radius, its reading within each accuracy
             here = field.value(swarm.positions, swarm.t)
             summary["peak_ratio"] = scoring.peak_ratio(

@@ -37,9 +37,19 @@ def mission_distance(sphere=None) -> Callable:
     return horizontal if sphere is None else sphere.distance
 
 
+#: Rows of a block in :func:`distances_to_peaks`: its broadcast temporary is (rows, P, D), not (N, P, D).
+_BLOCK = 1 << 16
+
+
 def distances_to_peaks(positions, peaks, distance=euclidean) -> np.ndarray:
-    """``(N, P)`` distances from every Bfly to every peak."""
-    return distance(np.asarray(positions)[:, None, :], np.asarray(peaks)[None, :, :])
+    """``(N, P)`` distances from every Bfly to every peak (a block of rows at a time for large N)."""
+    x, p = np.asarray(positions), np.asarray(peaks)[None, :, :]
+    if len(x) <= _BLOCK:
+        return distance(x[:, None, :], p)
+    out = np.empty((len(x), p.shape[1]))
+    for start in range(0, len(x), _BLOCK):
+        out[start : start + _BLOCK] = distance(x[start : start + _BLOCK, None, :], p)
+    return out
 
 
 def agents_per_peak(positions, peaks, radius, distance=euclidean) -> np.ndarray:
@@ -147,15 +157,20 @@ def clusters(positions, link_radius: float, min_size: int = 1):
 PEAK_RATIO_ACCURACIES = (1e-1, 1e-2, 1e-3, 1e-4)
 
 
+def _best_near(positions, fitness, peaks, radius, distance) -> np.ndarray:
+    """``(P,)`` the highest fitness read by a Bfly within ``radius`` of each peak (-inf: none; NaN
+    readings never count)."""
+    fitness = np.asarray(fitness, dtype=float)
+    near = (distances_to_peaks(positions, peaks, distance) <= radius) & ~np.isnan(fitness)[:, None]  # (N, P)
+    return np.where(near, fitness[:, None], -np.inf).max(axis=0, initial=-np.inf)
+
+
 def peaks_found(positions, fitness, peaks, peak_values, radius, accuracy, distance=euclidean) -> np.ndarray:
     """``(P,)`` bool: some Bfly lies within ``radius`` of the peak with a fitness within ``accuracy``
     of the peak's value (``peak_value - fitness <= accuracy``; a reading above the listed value counts).
     """
-    fitness = np.asarray(fitness, dtype=float)
-    peak_values = np.asarray(peak_values, dtype=float)
-    near = distances_to_peaks(positions, peaks, distance) <= radius  # (N, P)
-    close = (peak_values[None, :] - fitness[:, None]) <= accuracy  # (N, P)
-    return (near & close).any(axis=0)
+    best = _best_near(positions, fitness, peaks, radius, distance)
+    return (np.asarray(peak_values, dtype=float) - best) <= accuracy
 
 
 def peak_ratio(
@@ -171,6 +186,5 @@ def peak_ratio(
     pk = np.asarray(peaks, dtype=float)
     if len(pk) == 0:
         return {str(a): float("nan") for a in accuracies}
-    return {
-        str(a): float(peaks_found(positions, fitness, pk, peak_values, radius, a, distance).mean()) for a in accuracies
-    }
+    gap = np.asarray(peak_values, dtype=float) - _best_near(positions, fitness, pk, radius, distance)
+    return {str(a): float((gap <= a).mean()) for a in accuracies}

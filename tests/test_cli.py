@@ -190,13 +190,11 @@ def test_output_paths_are_checked_before_the_run(tmp_path, capsys):
 
 
 def test_optimize_refuses_what_would_run_for_days_unless_allowed(capsys):
-    err = _one_line(["optimize", "three-peaks", "--agents", "10000000"], capsys)
+    err = _one_line(["optimize", "three-peaks", "--agents", "1000000"], capsys)
     assert "--agents: " in err and "per iteration" in err and "--allow-large" in err
     # allowed, and with no iteration to run, it completes
-    assert (
-        main(["optimize", "three-peaks", "--agents", "10000000", "--iterations", "0", "--allow-large", "--json"]) == 0
-    )
-    assert json.loads(capsys.readouterr().out)["agents"] == 10_000_000
+    assert main(["optimize", "three-peaks", "--agents", "1000000", "--iterations", "0", "--allow-large", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["agents"] == 1_000_000
 
 
 def test_a_closed_pipe_is_not_a_traceback():

@@ -57,9 +57,10 @@ def register(sub) -> None:
 
 #: The largest dimension ``--dim`` takes (the fields' grids and the plots have no use for more).
 MAX_DIM = 1000
-#: Seconds per pair of Bflies and iteration (BMO's selection is O(N^2) in time, chunked in memory),
-#: and bytes per Bfly, dimension and iteration of the recorded history (``--plot``).
-PAIR_S, HISTORY_BYTES = 15e-9, 8.0
+#: Seconds per pair of Bflies and iteration, an upper estimate: BMO's normalisers S_j are O(N^2)
+#: (measured 0.8-1.3 ns a pair on two cores at N = 20 000-50 000, 1.6 ns on one), and bytes per
+#: Bfly, dimension and iteration of the recorded history (``--plot``).
+PAIR_S, HISTORY_BYTES = 3e-9, 8.0
 
 
 def check_optimize_budget(agents: int, iterations: int, dim: int | None, plot: bool) -> None:
