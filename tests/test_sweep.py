@@ -236,3 +236,43 @@ def test_bench_table_format():
         }
     )
     assert "runs/min" in text and "480" in text and "overhead per run (ms)" in text
+
+
+def ppid_and_execute(task: dict) -> dict:
+    """``execute`` plus the worker's parent process and whether the simulator was already imported."""
+    warm = "bmo3d.mission_run" in sys.modules
+    return {**execute(task), "ppid": os.getppid(), "warm": warm}
+
+
+def test_fresh_local_workers_are_new_processes_from_a_warm_server_and_run_as_bmo3d_run():
+    """Each run gets its own process, forked from one server that loaded the simulator (not the
+    sweep's own process), and its summary is, bit for bit, that of ``bmo3d run`` in a new interpreter."""
+    from bmo3d.sweep.engines import run_local
+
+    spec = SweepSpec("bflybot_one_lamp", {}, seeds=3, iterations=2)
+    records = [rec for _, rec in run_local([r.as_task() for r in spec.runs()], 2, fn=ppid_and_execute)]
+    assert all(r["status"] == "ok" and r["warm"] for r in records), records
+    assert len({r["worker"] for r in records}) == 3  # one process per run
+    assert len({r["ppid"] for r in records}) == 1 and records[0]["ppid"] != os.getpid()  # the fork server
+    for r in records:
+        out = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "bmo3d",
+                "run",
+                "bflybot_one_lamp",
+                "--seed",
+                str(r["seed"]),
+                "--set",
+                "iterations=2",
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        )
+        cli = json.loads(out.stdout)
+        same = {k: v for k, v in r["result"].items() if k in cli and k != "wall_s"}
+        assert same == {k: v for k, v in cli.items() if k != "wall_s"}

@@ -1,4 +1,4 @@
-"""Where runs execute: ``local`` (a pool of spawned processes on this machine) or ``ray`` (Ray tasks,
+"""Where runs execute: ``local`` (a pool of worker processes on this machine) or ``ray`` (Ray tasks,
 on a Ray started for the sweep or an existing cluster).
 
 Both are generators of ``(task, record)`` pairs in completion order, calling the same ``fn`` (by default
@@ -77,11 +77,21 @@ class _Worker:
         self.conn.close()
 
 
-def run_local(tasks: list[dict], workers: int, fn=execute, fresh: bool = True):
-    """Run ``tasks`` on ``workers`` spawned processes; yields ``(task, record)`` as runs finish."""
+def _context():
+    """Workers forked from a fork server that has loaded :mod:`bmo3d.sweep.preload` (Python's
+    ``forkserver``); spawned where there is none. Either way a worker is a process no run has used."""
     import multiprocessing as mp
 
-    ctx = mp.get_context("spawn")
+    if "forkserver" not in mp.get_all_start_methods():
+        return mp.get_context("spawn")
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(["bmo3d.sweep.preload"])
+    return ctx
+
+
+def run_local(tasks: list[dict], workers: int, fn=execute, fresh: bool = True):
+    """Run ``tasks`` on ``workers`` worker processes; yields ``(task, record)`` as runs finish."""
+    ctx = _context()
     pending = deque(tasks)
     pool = [_Worker(ctx, fn) for _ in range(max(1, min(workers, len(pending))))] if pending else []
     for w in pool:
