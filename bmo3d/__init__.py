@@ -17,8 +17,9 @@ Subpackages: :mod:`bmo3d.fields` (signal fields), :mod:`bmo3d.sim` (the robots i
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from bmo3d._lazy import lazy_exports
 
 if TYPE_CHECKING:  # what type checkers see; at run time ``__getattr__`` imports each name when asked
     from bmo3d.errors import BmoInputError
@@ -72,11 +73,8 @@ def _version() -> str:
         return "0+unknown"
 
 
+_exported = lazy_exports(__name__, _EXPORTS)
+
+
 def __getattr__(name: str):
-    if name == "__version__":
-        return _version()
-    if name in _EXPORTS:
-        value = getattr(importlib.import_module(_EXPORTS[name]), name)
-        globals()[name] = value  # later lookups skip this function
-        return value
-    raise AttributeError(f"module 'bmo3d' has no attribute {name!r}")
+    return _version() if name == "__version__" else _exported(name)

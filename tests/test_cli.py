@@ -206,3 +206,18 @@ def test_a_closed_pipe_is_not_a_traceback():
         timeout=300,
     )
     assert "Traceback" not in p.stderr, p.stderr
+
+
+def test_the_lazy_packages_export_every_listed_name():
+    """``__all__`` of the packages that import their names on first use: each name resolves, and
+    importing a command module does not load the viewer's server or the MuJoCo backend."""
+    import importlib
+
+    for name in ("bmo3d", "bmo3d.viewer", "bmo3d.mavlink"):
+        mod = importlib.import_module(name)
+        assert all(getattr(mod, n) is not None for n in mod.__all__), name
+        with pytest.raises(AttributeError):
+            mod.no_such_name  # noqa: B018
+    code = "import sys, bmo3d.cli; bmo3d.cli.build_parser(); print('viser' in sys.modules, 'mujoco' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert out.stdout.split() == ["False", "False"], out

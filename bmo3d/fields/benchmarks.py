@@ -15,7 +15,6 @@ Each class knows its peak positions exactly (refined numerically from the analyt
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq, minimize
 
 from bmo3d.fields.base import Field
 
@@ -38,6 +37,8 @@ class ThreePeaks(Field):
     _GUESSES = ((-0.009, 1.581), (-0.460, -0.629), (1.286, -0.005))
 
     def __init__(self):
+        from scipy.optimize import minimize  # here: scipy.optimize is a third of a second to import
+
         def refine(g):
             opts = {"xatol": 1e-10, "fatol": 1e-12}
             return minimize(lambda p: -three_peaks(p[0], p[1]), g, method="Nelder-Mead", options=opts).x
@@ -54,6 +55,8 @@ class ThreePeaks(Field):
 
 def _axis_maxima(derivative, second, lo, hi, n=200_001):
     """Interior zeros of ``derivative`` on [lo, hi] where ``second`` < 0: the 1-D local maxima."""
+    from scipy.optimize import brentq
+
     x = np.linspace(lo, hi, n)
     g = derivative(x)
     roots = [brentq(derivative, x[i], x[i + 1], xtol=1e-14) for i in np.nonzero(np.sign(g[:-1]) != np.sign(g[1:]))[0]]

@@ -8,12 +8,30 @@
 Importing this package sets ``MAVLINK20=1`` (unless pymavlink's mavutil is already loaded).
 """
 
-from bmo3d.mavlink._pymavlink import mavlink
-from bmo3d.mavlink.backend import KinematicBackend, VehicleBackend, WorldBackend
-from bmo3d.mavlink.emulator import DEFAULT_ORIGIN, Emulator, EmulatorCfg
-from bmo3d.mavlink.link import Endpoint, Link, load_signing_key
-from bmo3d.mavlink.profiles import Mode, Profile
+from typing import TYPE_CHECKING
 
+from bmo3d._lazy import lazy_exports
+from bmo3d.mavlink._pymavlink import mavlink  # first: sets MAVLINK20 before pymavlink loads
+
+if TYPE_CHECKING:  # at run time each name is imported on first use (the MuJoCo backend only when asked)
+    from bmo3d.mavlink.backend import KinematicBackend, VehicleBackend, WorldBackend
+    from bmo3d.mavlink.emulator import DEFAULT_ORIGIN, Emulator, EmulatorCfg
+    from bmo3d.mavlink.link import Endpoint, Link, load_signing_key
+    from bmo3d.mavlink.profiles import Mode, Profile
+
+_EXPORTS = {
+    "KinematicBackend": "bmo3d.mavlink.backend",
+    "VehicleBackend": "bmo3d.mavlink.backend",
+    "WorldBackend": "bmo3d.mavlink.backend",
+    "DEFAULT_ORIGIN": "bmo3d.mavlink.emulator",
+    "Emulator": "bmo3d.mavlink.emulator",
+    "EmulatorCfg": "bmo3d.mavlink.emulator",
+    "Endpoint": "bmo3d.mavlink.link",
+    "Link": "bmo3d.mavlink.link",
+    "load_signing_key": "bmo3d.mavlink.link",
+    "Mode": "bmo3d.mavlink.profiles",
+    "Profile": "bmo3d.mavlink.profiles",
+}
 __all__ = [
     "DEFAULT_ORIGIN",
     "Emulator",
@@ -28,3 +46,4 @@ __all__ = [
     "load_signing_key",
     "mavlink",
 ]
+__getattr__ = lazy_exports(__name__, _EXPORTS)

@@ -9,9 +9,23 @@ Public names (the rest is private to the modules):
 - :class:`SimulationView`: all the viewer reads of a simulation (:mod:`bmo3d.viewer.protocol`).
 """
 
-from bmo3d.viewer.live import LiveViewer, serve_live
-from bmo3d.viewer.protocol import SimulationView
-from bmo3d.viewer.record import record_run
-from bmo3d.viewer.web import add_run, prepare_web
+from typing import TYPE_CHECKING
 
-__all__ = ["LiveViewer", "serve_live", "record_run", "prepare_web", "add_run", "SimulationView"]
+from bmo3d._lazy import lazy_exports
+
+if TYPE_CHECKING:  # at run time each name is imported on first use (viser only when asked for)
+    from bmo3d.viewer.live import LiveViewer, serve_live
+    from bmo3d.viewer.protocol import SimulationView
+    from bmo3d.viewer.record import record_run
+    from bmo3d.viewer.web import add_run, prepare_web
+
+_EXPORTS = {
+    "LiveViewer": "bmo3d.viewer.live",
+    "serve_live": "bmo3d.viewer.live",
+    "SimulationView": "bmo3d.viewer.protocol",
+    "record_run": "bmo3d.viewer.record",
+    "add_run": "bmo3d.viewer.web",
+    "prepare_web": "bmo3d.viewer.web",
+}
+__all__ = ["LiveViewer", "serve_live", "SimulationView", "record_run", "add_run", "prepare_web"]
+__getattr__ = lazy_exports(__name__, _EXPORTS)
