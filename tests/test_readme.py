@@ -29,7 +29,7 @@ def test_the_top_level_names_resolve_and_import_bmo3d_stays_light():
         assert name in section, f"{name} is not in the README's Python API section"
     code = "import sys, bmo3d; print(sorted(m for m in sys.modules if m.startswith(('numpy', 'mujoco', 'bmo3d.'))))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]"
+    assert out.strip() == "['bmo3d._lazy']"  # only the lazy-export helper (the standard library alone)
 
 
 def test_readme_starts_with_the_two_commands_and_ci_runs_the_second():
