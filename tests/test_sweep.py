@@ -245,15 +245,17 @@ def ppid_and_execute(task: dict) -> dict:
 
 
 def test_fresh_local_workers_are_new_processes_from_a_warm_server_and_run_as_bmo3d_run():
-    """Each run gets its own process, forked from one server that loaded the simulator (not the
-    sweep's own process), and its summary is, bit for bit, that of ``bmo3d run`` in a new interpreter."""
+    """Each run gets its own process, on Linux forked from one server that loaded the simulator (not
+    the sweep's own process), and its summary is, bit for bit, that of ``bmo3d run`` in a new interpreter."""
     from bmo3d.sweep.engines import run_local
 
     spec = SweepSpec("bflybot_one_lamp", {}, seeds=3, iterations=2)
     records = [rec for _, rec in run_local([r.as_task() for r in spec.runs()], 2, fn=ppid_and_execute)]
-    assert all(r["status"] == "ok" and r["warm"] for r in records), records
+    assert all(r["status"] == "ok" for r in records), records
     assert len({r["worker"] for r in records}) == 3  # one process per run
-    assert len({r["ppid"] for r in records}) == 1 and records[0]["ppid"] != os.getpid()  # the fork server
+    if sys.platform.startswith("linux"):  # elsewhere the workers are spawned, cold
+        assert all(r["warm"] for r in records)
+        assert len({r["ppid"] for r in records}) == 1 and records[0]["ppid"] != os.getpid()  # the fork server
     for r in records:
         out = subprocess.run(
             [

@@ -79,10 +79,13 @@ class _Worker:
 
 def _context():
     """Workers forked from a fork server that has loaded :mod:`bmo3d.sweep.preload` (Python's
-    ``forkserver``); spawned where there is none. Either way a worker is a process no run has used."""
+    ``forkserver``) on Linux; spawned elsewhere (on macOS a fork of a process that has loaded system
+    frameworks is unsafe, which is why Python spawns there). Either way a worker is a process no run
+    has used."""
     import multiprocessing as mp
+    import sys
 
-    if "forkserver" not in mp.get_all_start_methods():
+    if not sys.platform.startswith("linux") or "forkserver" not in mp.get_all_start_methods():
         return mp.get_context("spawn")
     ctx = mp.get_context("forkserver")
     ctx.set_forkserver_preload(["bmo3d.sweep.preload"])
