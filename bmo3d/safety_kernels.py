@@ -44,6 +44,8 @@ def kernels() -> SimpleNamespace:
     """The compiled ``near_pairs``, ``nearest``, ``screen``, ``close_pairs``, ``rows`` and ``grow_solve`` (functions
     turned into numba functions once, so that numba's disk cache finds them in the next process)."""
     global _KERNELS
+    if _KERNELS is not None:  # every control step asks: no lock once compiled
+        return _KERNELS
     with _KERNELS_LOCK:
         if _KERNELS is None:
             import numba

@@ -104,7 +104,8 @@ def score_frame(
     ``entered`` (N,) says who was before this frame). Nothing to find is not a success.
     """
     d = distances_to_peaks(positions, peaks, distance)
-    inside = d.min(axis=1) <= radius if d.shape[1] else np.zeros(len(d), dtype=bool)
+    nearest = d.min(axis=1) if d.shape[1] else np.full(len(d), np.inf)  # (N,) each robot's nearest source
+    inside = nearest <= radius
     seen = inside if entered is None else np.asarray(entered, dtype=bool) | inside
     ok = False
     if d.shape[1] > 0:
@@ -114,7 +115,7 @@ def score_frame(
             ok = ok and len(d) > 0 and bool((inside if robots == "all_within" else seen).all())
     if d.size == 0:
         return FrameScore(_within(d, radius), ok, None, None, seen)
-    return FrameScore(_within(d, radius), ok, float(d.min(axis=0).mean()), float(d.min(axis=1).mean()), seen)
+    return FrameScore(_within(d, radius), ok, float(d.min(axis=0).mean()), float(nearest.mean()), seen)
 
 
 def first_capture(times: Iterable[float], detected: Iterable[np.ndarray]) -> dict[int, float]:

@@ -119,11 +119,11 @@ class RootIndex:
         quat = data.qpos[self.quat]
         quat = quat / np.linalg.norm(quat, axis=1, keepdims=True)
         return RootState(
-            pos_w=data.qpos[self.pos],
+            pos_w=self.positions(data),
             quat_wb=quat,
             rot_wb=mat_from_quat(quat),
-            vel_w=data.qvel[self.vel],
-            omega_b=data.qvel[self.omega],
+            vel_w=self.velocities(data),
+            omega_b=self.omega_b(data),
         )
 
 
