@@ -12,7 +12,7 @@ The public API (each name is imported on first use, so ``import bmo3d`` stays li
 - ``__version__``: the installed package's version.
 
 Subpackages: :mod:`bmo3d.fields` (signal fields), :mod:`bmo3d.sim` (the robots in MuJoCo),
-:mod:`bmo3d.mavlink` (simulated vehicles and the bridge), :mod:`bmo3d.bmo` (the algorithm's phases).
+:mod:`bmo3d.mavlink` (simulated vehicles and the bridge), :mod:`bmo3d.algorithm.bmo` (the algorithm's phases).
 """
 
 from __future__ import annotations
@@ -22,29 +22,29 @@ from typing import TYPE_CHECKING
 from bmo3d._lazy import lazy_exports
 
 if TYPE_CHECKING:  # what type checkers see; at run time ``__getattr__`` imports each name when asked
-    from bmo3d.errors import BmoInputError
-    from bmo3d.mission import Mission, load_mission
-    from bmo3d.mission_run import Simulation, run_mission
-    from bmo3d.planner import BMOCfg, MissionPlanner, iterate
-    from bmo3d.safety import BarrierCfg, Fence, barrier_filter
-    from bmo3d.swarm import Swarm
+    from bmo3d.algorithm.planner import BMOCfg, MissionPlanner, iterate
+    from bmo3d.algorithm.swarm import Swarm
+    from bmo3d.core.errors import BmoInputError
+    from bmo3d.mission.run import Simulation, run_mission
+    from bmo3d.mission.schema import Mission, load_mission
+    from bmo3d.safety.layer import BarrierCfg, Fence, barrier_filter
 
     __version__: str
 
 #: public name -> the module that defines it
 _EXPORTS = {
-    "BMOCfg": "bmo3d.planner",
-    "MissionPlanner": "bmo3d.planner",
-    "iterate": "bmo3d.planner",
-    "Swarm": "bmo3d.swarm",
-    "load_mission": "bmo3d.mission",
-    "Mission": "bmo3d.mission",
-    "run_mission": "bmo3d.mission_run",
-    "Simulation": "bmo3d.mission_run",
-    "barrier_filter": "bmo3d.safety",
-    "BarrierCfg": "bmo3d.safety",
-    "Fence": "bmo3d.safety",
-    "BmoInputError": "bmo3d.errors",
+    "BMOCfg": "bmo3d.algorithm.planner",
+    "MissionPlanner": "bmo3d.algorithm.planner",
+    "iterate": "bmo3d.algorithm.planner",
+    "Swarm": "bmo3d.algorithm.swarm",
+    "load_mission": "bmo3d.mission.schema",
+    "Mission": "bmo3d.mission.schema",
+    "run_mission": "bmo3d.mission.run",
+    "Simulation": "bmo3d.mission.run",
+    "barrier_filter": "bmo3d.safety.layer",
+    "BarrierCfg": "bmo3d.safety.layer",
+    "Fence": "bmo3d.safety.layer",
+    "BmoInputError": "bmo3d.core.errors",
 }
 
 __all__ = [

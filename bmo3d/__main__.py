@@ -1,5 +1,5 @@
 import sys
 
-from bmo3d.cli import main
+from bmo3d.cli.app import main
 
 sys.exit(main())

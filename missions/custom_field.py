@@ -14,8 +14,8 @@ import numpy as np
 
 from bmo3d.fields import Field, Lamps
 from bmo3d.fields.motion import Static
-from bmo3d.mission import mission_from_dict
-from bmo3d.mission_run import run_mission
+from bmo3d.mission.schema import mission_from_dict
+from bmo3d.mission.run import run_mission
 
 
 class BlinkingLamps(Field):

@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bmo3d.errors import BmoInputError
-from bmo3d.mission import load_mission, mission_from_dict
-from bmo3d.mission_run import run_mission
+from bmo3d.core.errors import BmoInputError
+from bmo3d.mission.run import run_mission
+from bmo3d.mission.schema import load_mission, mission_from_dict
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 

@@ -5,8 +5,8 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from bmo3d import bmo
-from bmo3d.reference import iteration_loop, lmates_loop
+from bmo3d.algorithm import bmo
+from bmo3d.algorithm.reference import iteration_loop, lmates_loop
 
 
 def test_update_uv_is_the_paper_equation_and_never_negative():

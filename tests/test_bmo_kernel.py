@@ -11,8 +11,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from bmo3d import bmo
-from bmo3d.reference import lmates_loop
+from bmo3d.algorithm import bmo
+from bmo3d.algorithm.reference import lmates_loop
 
 
 @contextlib.contextmanager
@@ -29,7 +29,7 @@ def knobs(**values):
 
 def normalisers_loop(x, radius=None):
     """S_j as the reference sums it (blocks of SUM_BLOCK, each in index order)."""
-    from bmo3d.reference import _dist
+    from bmo3d.algorithm.reference import _dist
 
     n = len(x)
     out = []

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from bmo3d.cli import main
+from bmo3d.cli.app import main
 
 
 def run_cli(*args):
@@ -109,7 +109,7 @@ def test_mission_file_errors_name_file_and_key(tmp_path):
 
 
 def test_bench_algorithm_small(monkeypatch):
-    from bmo3d.bench_algorithm import bench_algorithm, format_bench
+    from bmo3d.bench.algorithm import bench_algorithm, format_bench
 
     r = bench_algorithm(counts=(100, 500))
     assert [x["agents"] for x in r["iterations"]] == [100, 500]
@@ -218,6 +218,6 @@ def test_the_lazy_packages_export_every_listed_name():
         assert all(getattr(mod, n) is not None for n in mod.__all__), name
         with pytest.raises(AttributeError):
             mod.no_such_name  # noqa: B018
-    code = "import sys, bmo3d.cli; bmo3d.cli.build_parser(); print('viser' in sys.modules, 'mujoco' in sys.modules)"
+    code = "import sys, bmo3d.cli.app; bmo3d.cli.app.build_parser(); print('viser' in sys.modules, 'mujoco' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
     assert out.stdout.split() == ["False", "False"], out

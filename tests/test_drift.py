@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from bmo3d.bmo import move, select_lmates, update_uv
-from bmo3d.errors import BmoInputError
+from bmo3d.algorithm.bmo import move, select_lmates, update_uv
+from bmo3d.core.errors import BmoInputError
 from bmo3d.fields.drift import DriftingPatches
 
 

@@ -15,8 +15,8 @@ import math
 
 import pytest
 
-from bmo3d.cli import main
-from bmo3d.mission import builtin_missions
+from bmo3d.cli.app import main
+from bmo3d.mission.schema import builtin_missions
 
 
 def _no_constants(token):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.fields import GaussianSources, Lamps, MovingField, Rastrigin, Schwefel, ThreePeaks, shifting_three_peaks
 from bmo3d.fields.motion import Circle, Linear, Static, UpDown
 

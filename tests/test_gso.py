@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from bmo3d import gso, scoring
-from bmo3d.errors import BmoInputError
+from bmo3d.algorithm import gso, scoring
+from bmo3d.algorithm.gso import GSOCfg, GSOSwarm
+from bmo3d.algorithm.swarm import History
+from bmo3d.core.errors import BmoInputError
+from bmo3d.core.spaces import Box, Sphere
 from bmo3d.fields.benchmarks import ThreePeaks
-from bmo3d.geometry import Box, Sphere
-from bmo3d.gso import GSOCfg, GSOSwarm
-from bmo3d.swarm import History
 
 
 def test_defaults_are_krishnanand_ghose_and_ranges_scale_with_the_domain():

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from bmo3d.cli import build_parser, main
+from bmo3d.cli.app import build_parser, main
 
 SIM = ["sim", "bflybot_one_lamp", "--mavlink"]
 BRIDGE = ["bridge", "bflybot_one_lamp", "--dry-run"]

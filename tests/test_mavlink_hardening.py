@@ -19,12 +19,12 @@ from _ports import free_udp_base
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from bmo3d.config import build
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
+from bmo3d.core.validate import build
 from bmo3d.mavlink import Emulator, EmulatorCfg, Endpoint, KinematicBackend, Link, Mode, Profile, frames
 from bmo3d.mavlink._pymavlink import mavlink as M
-from bmo3d.mavlink.settings import MavlinkCfg
 from bmo3d.mavlink.vehicles import BadParam, CommandParams, SwarmAutopilot
+from bmo3d.mission.mavlink_cfg import MavlinkCfg
 
 _PORT = [24000 + (os.getpid() % 40) * 100]  # away from the other MAVLink tests' ports
 

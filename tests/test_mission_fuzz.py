@@ -38,15 +38,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from bmo3d.cli import main
-from bmo3d.fields.factory import FieldCfg, MotionCfg, load_field_types
-from bmo3d.mavlink.settings import GeofenceCfg, MavlinkCfg
-from bmo3d.mission import builtin_missions
+from bmo3d.cli.app import main
+from bmo3d.mission.fields import FieldCfg, MotionCfg
+from bmo3d.mission.mavlink_cfg import GeofenceCfg, MavlinkCfg
+from bmo3d.mission.schema import builtin_missions
 
 EXAMPLES = int(os.environ.get("BMO3D_FUZZ_EXAMPLES", "40"))
 VERBOSE = os.environ.get("BMO3D_FUZZ_VERBOSE", "") not in ("", "0")
 MISSIONS = {name: tomllib.loads(path.read_text()) for name, path in builtin_missions().items()}
-load_field_types()
 #: Every tag of the typed tables' unions (field types, motion types) and of the other ``type`` keys.
 TAGS = sorted({*FieldCfg.variants, *MotionCfg.variants, "bflybot", "quadrotor", "point", "stop", "comms"})
 #: Keys of the ``[mavlink]`` table and its geofence, and a typo of each kind.
@@ -253,7 +252,7 @@ def test_mutated_missions_run_or_are_refused_in_one_line(case, tmp_path_factory)
 def _report():
     """A tight budget for the fuzz: what is estimated to take more than 10 s an iteration or 2 GiB
     is refused in one line, and the deadline catches an estimate that is too low."""
-    from bmo3d import config
+    from bmo3d.core import budget as config
 
     saved = config.MAX_ITERATION_S, config.MAX_RUN_S, config.MEMORY_LIMIT
     config.MAX_ITERATION_S, config.MAX_RUN_S, config.MEMORY_LIMIT = 10.0, 60.0, 2.0 * 2**30

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bmo3d.errors import BmoInputError
-from bmo3d.mission import builtin_missions, load_mission, mission_from_dict
-from bmo3d.mission_run import Simulation, run_mission
+from bmo3d.core.errors import BmoInputError
+from bmo3d.mission.run import Simulation, run_mission
+from bmo3d.mission.schema import builtin_missions, load_mission, mission_from_dict
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 
@@ -37,7 +37,7 @@ TRACKING_SLACK = {"bflybot": 0.9, "waterbot": 0.9, "quadrotor": 0.9}
 
 def assert_no_contacts(name, runs):
     """The safety layer: no robot touched another, and none came much closer than min_separation."""
-    from bmo3d.mission_world import safety_radius
+    from bmo3d.mission.world import safety_radius
 
     m = load_mission(name)
     v, required = m.vehicles, safety_radius(m)
@@ -103,7 +103,7 @@ def test_the_physics_package_does_not_read_missions():
     import ast
 
     sim_dir = Path(__file__).resolve().parents[1] / "bmo3d" / "sim"
-    mission_modules = {"bmo3d.mission", "bmo3d.mission_run", "bmo3d.mission_world", "bmo3d.planner"}
+    mission_modules = {"bmo3d.mission.schema", "bmo3d.mission.run", "bmo3d.mission.world", "bmo3d.algorithm.planner"}
     for path in sim_dir.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom):
@@ -113,7 +113,7 @@ def test_the_physics_package_does_not_read_missions():
 
 
 def test_the_success_test_and_first_detections_are_scored_from_frames():
-    from bmo3d.scoring import first_capture, horizontal, score_frame
+    from bmo3d.algorithm.scoring import first_capture, horizontal, score_frame
 
     robots = np.array([[0.0, 0.0, 2.0], [5.0, 0.0, 2.0]])  # flying 2 m over the ground sources
     sources = np.array([[0.0, 0.1], [9.0, 0.0]])
@@ -277,7 +277,7 @@ def test_quadrotors_and_waterbots_find_both_sources(name):
 # --- issue 11: every class of bad mission input is one line naming the file and the key ----------
 def _refused(name, overrides, key, capsys=None, expected=None):
     """``bmo3d run NAME --set ... --iterations 1``, in-process: exit 2, one line, file and key named."""
-    from bmo3d.cli import main
+    from bmo3d.cli.app import main
 
     once = [] if any(o.startswith("iterations=") for o in overrides) else ["--iterations", "1"]
     argv = ["run", name, *once, "--json"] + [a for o in overrides for a in ("--set", o)]
@@ -361,7 +361,7 @@ def test_bad_mission_values_are_one_line_naming_file_and_key(name, overrides, ke
     ],
 )
 def test_runs_that_cannot_fit_this_machine_are_refused_before_allocating(name, overrides, key, need, capsys):
-    from bmo3d.mission import estimate_resources
+    from bmo3d.mission.schema import estimate_resources
 
     line = _refused(name, overrides, key, capsys, expected=need)
     assert "--allow-large" in line
@@ -369,8 +369,8 @@ def test_runs_that_cannot_fit_this_machine_are_refused_before_allocating(name, o
 
 
 def test_allow_large_lets_an_estimate_through(monkeypatch):
-    from bmo3d import config
-    from bmo3d.mission import estimate_resources
+    from bmo3d.core import budget as config
+    from bmo3d.mission.schema import estimate_resources
 
     big = ["vehicles.count=1000000"]
     with pytest.raises(BmoInputError, match="vehicles.count: .* would need about"):

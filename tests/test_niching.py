@@ -1,4 +1,4 @@
-"""The niching variant (bmo3d.niching), the peak ratio and ``bench coverage``."""
+"""The niching variant (bmo3d.algorithm.niching), the peak ratio and ``bench coverage``."""
 
 from __future__ import annotations
 
@@ -8,15 +8,15 @@ import sys
 import numpy as np
 import pytest
 
-from bmo3d import scoring
-from bmo3d.bench_coverage import Himmelblau, bench_coverage, cases, run_case
-from bmo3d.errors import BmoInputError
+from bmo3d.algorithm import scoring
+from bmo3d.algorithm.niching import NichingState
+from bmo3d.algorithm.optimize import optimize
+from bmo3d.algorithm.planner import BMOCfg, PlanState, iterate
+from bmo3d.algorithm.reference import iteration_loop
+from bmo3d.algorithm.swarm import Swarm
+from bmo3d.bench.coverage import Himmelblau, bench_coverage, cases, run_case
+from bmo3d.core.errors import BmoInputError
 from bmo3d.fields.registry import get_field
-from bmo3d.niching import NichingState
-from bmo3d.optimize import optimize
-from bmo3d.planner import BMOCfg, PlanState, iterate
-from bmo3d.reference import iteration_loop
-from bmo3d.swarm import Swarm
 
 # --- the default stays the paper's rule ----------------------------------------------------------
 
@@ -78,7 +78,7 @@ def test_an_isolated_bfly_climbs_on_its_own_readings():
 
 
 def test_variant_through_the_radio_path_hears_only_received_messages():
-    from bmo3d.geometry import Box
+    from bmo3d.core.spaces import Box
 
     class Deaf:  # a radio on which nothing arrives
         def broadcast(self, alive, positions, kind, **fields):
@@ -101,7 +101,7 @@ def test_a_probing_bfly_reports_its_home_so_followers_step_toward_the_peak():
     # Bfly 0 probes around its home (0.5, 0), read 5.0; it now stands at (0.3, 0) reading 1.0. Bfly 1
     # at (0, 0) reads 2.0: its l-mate is 0, and it steps toward 0's home, not toward 0 itself (robots
     # chasing a prober pushed it off its lamp), directly and through a radio.
-    from bmo3d.geometry import Box
+    from bmo3d.core.spaces import Box
     from bmo3d.sim.comms import Inbox, _table
 
     class Perfect:  # every message arrives
@@ -130,8 +130,8 @@ def test_a_probing_bfly_reports_its_home_so_followers_step_toward_the_peak():
 
 
 def test_a_mission_with_the_variant_loads_and_runs():
-    from bmo3d.mission import load_mission, mission_from_dict
-    from bmo3d.mission_run import run_mission
+    from bmo3d.mission.run import run_mission
+    from bmo3d.mission.schema import load_mission, mission_from_dict
 
     m = load_mission("bflybot_one_lamp", ["bmo.variant=niching", "bmo.niche_radius=0.5"])
     assert m.bmo.variant == "niching" and m.bmo.niche_radius == 0.5
@@ -145,8 +145,8 @@ def test_a_mission_with_the_variant_loads_and_runs():
 def test_flying_swarms_release_bflies_in_a_box_unbounded_in_height():
     """Quadrotors plan in a box unbounded in z: extra Bflies released from a crowded niche go to
     unexplored x, y (was a traceback from sampling an infinite box); the mission flies them at its altitude."""
-    from bmo3d.geometry import Box
-    from bmo3d.niching import extent
+    from bmo3d.algorithm.niching import extent
+    from bmo3d.core.spaces import Box
 
     space = Box([0.0, 0.0, -np.inf], [100.0, 60.0, np.inf])
     assert extent(space) == 100.0
@@ -174,8 +174,8 @@ def test_red_and_blue_lamps_both_found_with_no_contact():
 
 
 def _red_blue_summary(seed):
-    from bmo3d.mission import load_mission
-    from bmo3d.mission_run import run_mission
+    from bmo3d.mission.run import run_mission
+    from bmo3d.mission.schema import load_mission
 
     return run_mission(load_mission("bflybot_red_blue"), seed=seed).summary()
 

@@ -5,11 +5,11 @@ import struct
 import numpy as np
 import pytest
 
-from bmo3d import plots
-from bmo3d.errors import BmoInputError
+from bmo3d.algorithm.swarm import BMOCfg, Swarm
+from bmo3d.core.errors import BmoInputError
 from bmo3d.fields.benchmarks import ThreePeaks
 from bmo3d.fields.moving import shifting_three_peaks
-from bmo3d.swarm import BMOCfg, Swarm
+from bmo3d.mission import plots
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -5,7 +5,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bmo3d.safety import BarrierCfg, Fence, barrier_filter, min_pairwise_distance, point_to_unicycle, unicycle_to_point
+from bmo3d.safety.layer import (
+    BarrierCfg,
+    Fence,
+    barrier_filter,
+    min_pairwise_distance,
+    point_to_unicycle,
+    unicycle_to_point,
+)
 from bmo3d.sim import MIN_SEPARATION, build_world
 
 
@@ -82,8 +89,8 @@ def test_nothing_changes_when_nothing_is_at_risk(seed, n, dims):
 @given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 20), dims=st.sampled_from([2, 3]))
 def test_the_compiled_solver_finds_the_general_solvers_optimum(seed, n, dims):
     """The compiled active-set path and quadprog/OSQP over every row agree: the answer is the QP's optimum."""
-    from bmo3d.safety import _Constraints, _solve_all
-    from bmo3d.safety_kernels import fence_consts, kernels
+    from bmo3d.safety.kernels import fence_consts, kernels
+    from bmo3d.safety.layer import _Constraints, _solve_all
 
     rng = np.random.default_rng(seed)
     cfg = BarrierCfg(radius=1.0, gamma=2.0, dt=0.1, v_max=1.5)
@@ -128,7 +135,7 @@ def _swarm(rng, n, dims, layout):
 def test_the_cell_list_finds_the_pairs_of_a_loop_over_all_pairs(seed, n, dims, layout, speed, gamma):
     """The screen, ``near_pairs``, ``close_pairs`` and the nearest pair against every pair checked, on
     random swarms."""
-    from bmo3d.safety_kernels import TOL, fence_consts, kernels
+    from bmo3d.safety.kernels import TOL, fence_consts, kernels
 
     rng = np.random.default_rng(seed)
     x = _swarm(rng, n, dims, layout)

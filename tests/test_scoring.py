@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bmo3d import scoring
+from bmo3d.algorithm import scoring
 
 swarms = st.tuples(st.integers(0, 40), st.integers(0, 6), st.integers(1, 3), st.integers(0, 2**32 - 1))
 

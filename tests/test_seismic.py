@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from bmo3d.bmo import move_on_sphere, select_lmates, update_uv
-from bmo3d.errors import BmoInputError
+from bmo3d.algorithm.bmo import move_on_sphere, select_lmates, update_uv
+from bmo3d.core.errors import BmoInputError
+from bmo3d.core.spaces import Sphere, central_angle
 from bmo3d.fields.seismic import (
     EARTH_RADIUS_KM,
     NorthPoleField,
@@ -13,7 +14,6 @@ from bmo3d.fields.seismic import (
     latlon_to_xyz,
     load_earthquakes,
 )
-from bmo3d.geometry import Sphere, central_angle
 
 R_M = EARTH_RADIUS_KM * 1000.0
 EARTH = Sphere(EARTH_RADIUS_KM)

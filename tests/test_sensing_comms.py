@@ -5,7 +5,7 @@ import pytest
 
 from bmo3d.fields import Lamps
 from bmo3d.fields.motion import Static
-from bmo3d.mission import CommsCfg, SensingCfg
+from bmo3d.mission.schema import CommsCfg, SensingCfg
 from bmo3d.sim.comms import Channel
 from bmo3d.sim.sensing import Sensors, ldr_scan, line_of_sight
 
@@ -72,7 +72,7 @@ def test_channel_loss_range_and_latency():
 
 
 def _point_mission(**extra):
-    from bmo3d.mission import mission_from_dict
+    from bmo3d.mission.schema import mission_from_dict
 
     data = {
         "name": "edge",
@@ -87,7 +87,7 @@ def _point_mission(**extra):
 
 
 def test_latency_delays_both_broadcast_rounds_by_whole_iterations():
-    from bmo3d.mission_run import run_mission
+    from bmo3d.mission.run import run_mission
 
     for latency in (1, 2):
         sim = run_mission(_point_mission(comms={"latency": latency}), seed=0)
@@ -97,7 +97,7 @@ def test_latency_delays_both_broadcast_rounds_by_whole_iterations():
 
 
 def test_channel_faults_hold_between_their_times_and_compound():
-    from bmo3d.mission_run import Simulation
+    from bmo3d.mission.run import Simulation
 
     faults = [{"type": "comms", "at_s": 2.0, "until_s": 4.0, "loss": 1.0}, {"type": "comms", "at_s": 6.0, "loss": 1.0}]
     sim = Simulation(_point_mission(iterations=10, faults=faults), seed=0)
@@ -110,7 +110,7 @@ def test_channel_faults_hold_between_their_times_and_compound():
 
 
 def test_a_swarm_with_no_working_robot_still_reports():
-    from bmo3d.mission_run import run_mission
+    from bmo3d.mission.run import run_mission
 
     faults = [{"type": "stop", "robot": k, "at_s": 1.0} for k in range(3)]
     s = run_mission(_point_mission(faults=faults), seed=0).summary()
@@ -119,8 +119,8 @@ def test_a_swarm_with_no_working_robot_still_reports():
 
 
 def test_occlusion_in_a_mission_uses_the_world_frame():
-    from bmo3d.mission import load_mission
-    from bmo3d.mission_run import Simulation
+    from bmo3d.mission.run import Simulation
+    from bmo3d.mission.schema import load_mission
 
     # Four Bflybots in a row toward a low lamp: each hides the lamp from the one behind it.
     m = load_mission(

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.fields._polygons import RotatedBox, box_iou, clip_polygon, convex_hull, min_area_rect, polygon_area
 from bmo3d.fields.image import ImageField, SeaNormalisation, normalise_sea_image
 from bmo3d.fields.ships import SeaSceneCfg, make_sea_scene
-from bmo3d.fields.ships_detect import (
+from bmo3d.mission.ships_detect import (
     SHIP_NORMALISATION,
     detect_ships_bmo,
     detect_ships_cfar,

@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from bmo3d.conventions import wrap_angle
+from bmo3d.core.conventions import wrap_angle
 from bmo3d.sim import build_world
 
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from bmo3d.conventions import GRAVITY
+from bmo3d.core.conventions import GRAVITY
 from bmo3d.sim._rot import mat_from_quat
 from bmo3d.sim.quadrotor import (
     QuadParams,

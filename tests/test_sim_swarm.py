@@ -38,7 +38,7 @@ def test_twenty_robots_stay_finite(kind):
 
 
 def test_bench_reports_a_factor_per_kind_and_count():
-    from bmo3d.sim.bench import bench_physics, format_table
+    from bmo3d.bench.physics import bench_physics, format_table
 
     result = bench_physics({"quadrotor": (2,), "bflybot": (1,)}, sim_seconds=0.02, repeats=1)
     assert set(result["real_time_factor"]) == {"quadrotor", "bflybot"}

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from bmo3d import scoring
-from bmo3d.errors import BmoInputError
+from bmo3d.algorithm import scoring
+from bmo3d.algorithm.swarm import BMOCfg, Swarm
+from bmo3d.core.errors import BmoInputError
+from bmo3d.core.spaces import Box, Sphere
 from bmo3d.fields import GaussianSources, ThreePeaks
 from bmo3d.fields.seismic import NorthPoleField
-from bmo3d.geometry import Box, Sphere
-from bmo3d.swarm import BMOCfg, Swarm
 
 
 def test_three_peaks_all_captured_in_nine_of_ten_seeds_with_defaults():

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from bmo3d.cli import main
-from bmo3d.errors import BmoInputError
+from bmo3d.cli.app import main
+from bmo3d.core.errors import BmoInputError
 from bmo3d.sweep import SweepSpec, make_report, parse_grid, run_sweep
 from bmo3d.sweep.report import load_rows
 from bmo3d.sweep.task import execute, flatten
@@ -226,7 +226,7 @@ def test_report_of_a_seeds_only_sweep(tmp_path):
 
 
 def test_bench_table_format():
-    from bmo3d.sweep.bench import format_table
+    from bmo3d.bench.sweep import format_table
 
     text = format_table(
         {
@@ -240,7 +240,7 @@ def test_bench_table_format():
 
 def ppid_and_execute(task: dict) -> dict:
     """``execute`` plus the worker's parent process and whether the simulator was already imported."""
-    warm = "bmo3d.mission_run" in sys.modules
+    warm = "bmo3d.mission.run" in sys.modules
     return {**execute(task), "ppid": os.getppid(), "warm": warm}
 
 

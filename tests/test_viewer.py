@@ -217,7 +217,7 @@ def record_run_small(tmp_path):
 
 
 def test_record_run_rejects_bad_input(tmp_path):
-    from bmo3d.errors import BmoInputError
+    from bmo3d.core.errors import BmoInputError
     from bmo3d.viewer.record import record_run
 
     with pytest.raises(BmoInputError):
@@ -227,7 +227,7 @@ def test_record_run_rejects_bad_input(tmp_path):
 
 
 def test_prepare_web_and_add_run(tmp_path):
-    from bmo3d.errors import BmoInputError
+    from bmo3d.core.errors import BmoInputError
     from bmo3d.viewer.web import add_run, prepare_web
 
     client = prepare_web(tmp_path)
@@ -245,7 +245,7 @@ def test_prepare_web_and_add_run(tmp_path):
 
 
 def test_view_command_is_registered_and_checks_its_flags():
-    from bmo3d.cli import build_parser, main
+    from bmo3d.cli.app import build_parser, main
 
     args = build_parser().parse_args(["view", "bflybot_one_lamp", "--port", "0", "--set", "bmo.step_size=0.05"])
     assert args.func.__name__ == "view" and args.host == "127.0.0.1" and args.overrides == ["bmo.step_size=0.05"]

@@ -2,7 +2,8 @@
 
 Benchmarks (3-peaks, Rastrigin, Schwefel), point sources (Gaussians, lamps), moving fields, and the
 paper's applications: a spreading forest fire, the seismic sphere, ships in sea images and
-drifting patches on water.
+drifting patches on water. A field is a function of points and time; swarms run on fields
+(:mod:`bmo3d.algorithm`), never inside them (ship detection is :mod:`bmo3d.mission.ships_detect`).
 """
 
 from bmo3d.fields.base import Field
@@ -14,7 +15,6 @@ from bmo3d.fields.image import ImageField, SeaNormalisation
 from bmo3d.fields.moving import MovingField, shifting_three_peaks
 from bmo3d.fields.seismic import EARTH_RADIUS_KM, NorthPoleField, SeismicField, load_earthquakes
 from bmo3d.fields.ships import RotatedBox, SeaScene, SeaSceneCfg, make_sea_scene
-from bmo3d.fields.ships_detect import evaluate_ship_detection
 from bmo3d.fields.sources import GaussianSources, Lamps
 
 __all__ = [
@@ -41,6 +41,5 @@ __all__ = [
     "make_sea_scene",
     "SeaScene",
     "RotatedBox",
-    "evaluate_ship_detection",
     "DriftingPatches",
 ]

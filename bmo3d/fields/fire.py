@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.fields._components import components
 
 NO_FUEL, FUEL, BURNING, BURNT = 0, 1, 2, 3

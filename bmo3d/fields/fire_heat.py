@@ -16,7 +16,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import KDTree
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.fields._components import components
 from bmo3d.fields._polygons import cluster_agents
 from bmo3d.fields.base import Field

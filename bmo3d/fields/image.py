@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.fields._components import components
 from bmo3d.fields.base import Field
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 
 
 def _vec(v, name) -> np.ndarray:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.fields.base import Field
 
 

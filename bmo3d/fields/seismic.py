@@ -3,7 +3,7 @@
 Points are (N, 3) Cartesian positions; a field looks only at their direction from the centre, so
 agents may sit on the sphere of any radius (the earth's surface, an orbit). Latitude and longitude
 are in degrees (north and east positive); x points to (0N, 0E), z to the north pole. Great-circle
-angles and distances are :func:`bmo3d.geometry.central_angle` and :class:`bmo3d.geometry.Sphere`.
+angles and distances are :func:`bmo3d.core.spaces.central_angle` and :class:`bmo3d.core.spaces.Sphere`.
 
 Hotspots are von Mises-Fisher kernels ``w exp(kappa (cos gamma - 1))`` of the great-circle angle
 gamma to the epicentre, with ``kappa = 1 / width^2`` (width in radians: near the centre this is a
@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
+from bmo3d.core.spaces import central_angle
 from bmo3d.fields.base import Field
-from bmo3d.geometry import central_angle
 
 #: IUGG mean earth radius, km.
 EARTH_RADIUS_KM = 6371.0088

@@ -2,8 +2,8 @@
 
 - :class:`Emulator` runs a :class:`VehicleBackend` (the MuJoCo world) as N MAVLink 2 systems that
   behave like PX4 or ArduPilot where an off-board planner can tell.
-- :class:`Bridge` flies the BMO planner (:mod:`bmo3d.planner`) on vehicles over MAVLink, with the
-  safety layer (:mod:`bmo3d.safety`) between the planner and the wire.
+- :class:`Bridge` flies the BMO planner (:mod:`bmo3d.algorithm.planner`) on vehicles over MAVLink, with the
+  safety layer (:mod:`bmo3d.safety.layer`) between the planner and the wire.
 
 Importing this package sets ``MAVLINK20=1`` (unless pymavlink's mavutil is already loaded).
 """
@@ -15,11 +15,13 @@ from bmo3d.mavlink._pymavlink import mavlink  # first: sets MAVLINK20 before pym
 
 if TYPE_CHECKING:  # at run time each name is imported on first use (the MuJoCo backend only when asked)
     from bmo3d.mavlink.backend import KinematicBackend, VehicleBackend, WorldBackend
+    from bmo3d.mavlink.bridge import Bridge
     from bmo3d.mavlink.emulator import DEFAULT_ORIGIN, Emulator, EmulatorCfg
     from bmo3d.mavlink.link import Endpoint, Link, load_signing_key
     from bmo3d.mavlink.profiles import Mode, Profile
 
 _EXPORTS = {
+    "Bridge": "bmo3d.mavlink.bridge",
     "KinematicBackend": "bmo3d.mavlink.backend",
     "VehicleBackend": "bmo3d.mavlink.backend",
     "WorldBackend": "bmo3d.mavlink.backend",
@@ -33,6 +35,7 @@ _EXPORTS = {
     "Profile": "bmo3d.mavlink.profiles",
 }
 __all__ = [
+    "Bridge",
     "DEFAULT_ORIGIN",
     "Emulator",
     "EmulatorCfg",

@@ -2,10 +2,10 @@
 
 :class:`Bridge` opens one :class:`~bmo3d.mavlink.link.Link` per vehicle, waits for heartbeats,
 aligns every vehicle's local NED frame to the swarm's ENU frame through its GPS_GLOBAL_ORIGIN,
-then loops: read positions and fitness, run one BMO iteration (:class:`bmo3d.planner.MissionPlanner`,
+then loops: read positions and fitness, run one BMO iteration (:class:`bmo3d.algorithm.planner.MissionPlanner`,
 the very planner of ``bmo3d run``, radio model included) to get each vehicle's goal, and fly the
 vehicles there by *carrots*: at ``setpoint_rate_hz`` the nominal velocity toward each goal goes
-through the barrier-certificate filter (:func:`bmo3d.safety.barrier_filter`) and each vehicle is sent
+through the barrier-certificate filter (:func:`bmo3d.safety.layer.barrier_filter`) and each vehicle is sent
 the point ``carrot_s`` ahead along its safe velocity. Straight lines from the vehicles to their
 carrots never come closer than the safety radius and never leave the fence, so a PX4 that flies
 straight at its setpoint keeps clear. Everything waits inside :meth:`Bridge.pump`, so setpoints and
@@ -21,14 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.mavlink import frames
 from bmo3d.mavlink._pymavlink import mavlink as M
 from bmo3d.mavlink.link import Endpoint, Link, setup_signing
 from bmo3d.mavlink.profiles import MAV_TYPES, Mode, Profile
 from bmo3d.mavlink.tlog import TlogWriter
-from bmo3d.planner import mission_planner
-from bmo3d.safety import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
+from bmo3d.mission.world import mission_planner
+from bmo3d.safety.layer import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
 from bmo3d.sim.kinds import MAVLINK_KINDS, kind_spec
 from bmo3d.sim.separation import spread_targets
 
@@ -94,8 +94,8 @@ class Bridge:
     """Fly BMO on the vehicles at ``endpoints`` for ``mission``.
 
     Args:
-        mission: a :class:`bmo3d.mission.Mission` (BMO parameters, success radius, vehicle type).
-        settings: its :class:`~bmo3d.mavlink.settings.MavlinkCfg`; fence: the resolved geofence.
+        mission: a :class:`bmo3d.mission.schema.Mission` (BMO parameters, success radius, vehicle type).
+        settings: its :class:`~bmo3d.mission.mavlink_cfg.MavlinkCfg`; fence: the resolved geofence.
         field: the mission's field (fitness for a dry run, and the sources for the metrics).
     """
 
@@ -132,7 +132,7 @@ class Bridge:
         self.selector = selectors.DefaultSelector()
         for v in self.vehicles:
             self.selector.register(v.link.sock, selectors.EVENT_READ, v)
-        from bmo3d.mission_world import run_rngs
+        from bmo3d.mission.world import run_rngs
 
         seed = mission.seed if options.seed is None else int(options.seed)
         self.planner = mission_planner(mission, run_rngs(seed)[2], n)
@@ -488,7 +488,7 @@ class Bridge:
     def plan(self, positions_w: np.ndarray, fitness: np.ndarray, alive: np.ndarray) -> np.ndarray:
         """One iteration of the mission's planner -> (N, 3) goals, spread to the safety radius.
 
-        The same :class:`~bmo3d.planner.MissionPlanner` as ``bmo3d run``: fed the same positions and
+        The same :class:`~bmo3d.algorithm.planner.MissionPlanner` as ``bmo3d run``: fed the same positions and
         readings, it gives the same goals (radio range, message loss and adaptive steps included).
         """
         x = np.where(np.isfinite(positions_w), positions_w, 0.0)

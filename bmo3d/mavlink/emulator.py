@@ -20,7 +20,7 @@ from dataclasses import field as dc_field
 
 import numpy as np
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.mavlink import frames
 from bmo3d.mavlink._pymavlink import mavlink
 from bmo3d.mavlink.backend import VehicleBackend

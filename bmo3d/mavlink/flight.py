@@ -13,17 +13,17 @@ import time
 
 import numpy as np
 
-from bmo3d import scoring
-from bmo3d.errors import BmoInputError
+from bmo3d.algorithm import scoring
+from bmo3d.core.errors import BmoInputError
 from bmo3d.mavlink.bridge import Bridge, BridgeCfg, BridgeError
-from bmo3d.mavlink.settings import MavlinkCfg
-from bmo3d.mission_world import initial_positions, run_rngs, safety_radius
-from bmo3d.safety import Fence
+from bmo3d.mission.mavlink_cfg import MavlinkCfg
+from bmo3d.mission.world import initial_positions, run_rngs, safety_radius
+from bmo3d.safety.layer import Fence
 from bmo3d.sim.kinds import kind_spec
 
 
 def mission_field(mission):
-    from bmo3d.fields.factory import build_field
+    from bmo3d.mission.fields import build_field
 
     return build_field(mission)
 
@@ -93,8 +93,8 @@ def warm_up(bridge: Bridge) -> None:
     """Compile (or load from numba's disk cache) the planner's and the safety layer's kernels on
     throwaway inputs before any link is watched: a cold cache costs seconds, in which the vehicles'
     heartbeats would go unread and the links look lost. Nothing of the bridge's state is touched."""
-    from bmo3d.planner import mission_planner
-    from bmo3d.safety import barrier_filter
+    from bmo3d.mission.world import mission_planner
+    from bmo3d.safety.layer import barrier_filter
 
     m = bridge.mission
     rng = np.random.default_rng(0)

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from bmo3d.conventions import wrap_angle
+from bmo3d.core.conventions import wrap_angle
 
 #: WGS-84: semi-major axis (m) and flattening, the ellipsoid of every geodetic conversion here.
 WGS84_A = 6378137.0

@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.mavlink._pymavlink import mavlink
 from bmo3d.mavlink.tlog import TlogWriter
 

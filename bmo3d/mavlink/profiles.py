@@ -15,7 +15,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.mavlink._pymavlink import mavlink
 from bmo3d.sim.kinds import KINDS, MAVLINK_KINDS, Kind
 

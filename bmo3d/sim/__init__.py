@@ -13,34 +13,43 @@ are attached in groups of 32, which keeps building 1000 robots under a second).
   the ground powers the motors (``takeoff(alt)`` targets straight up). Disabled: motors off, it falls.
 - Waterbots and Bflybots ignore z: they float at ``waterbot.waterline_z`` / stand on the floor.
 - Targets closer than ``MIN_SEPARATION[kind]`` are spread apart (``world.targets_adjusted``), and the
-  safety layer (:mod:`bmo3d.safety`, barrier certificates) sits between the targets and every
+  safety layer (:mod:`bmo3d.safety.layer`, barrier certificates) sits between the targets and every
   controller: robots never come closer than that separation and stay inside the ``fence``
   (``build_world(..., safety=False)`` flies without it, as an autopilot in offboard mode does).
 - ``count_collisions()`` is the number of robot pairs whose geoms touch after the latest step (MuJoCo
   contacts); ``collision_events`` counts pairs coming into contact, cumulatively.
 - Deterministic: no wall clock, no unseeded randomness; the same inputs give the same run bit for bit.
 - Each vehicle kind is one record (:class:`Kind`, ``kind_spec(name)``). Speed figures:
-  :mod:`bmo3d.sim.bench` (``bmo3d bench physics``).
+  :mod:`bmo3d.bench.physics` (``bmo3d bench physics``).
 """
 
-from bmo3d.sim.arena import ArenaSpec, Circle, SourceMarker
-from bmo3d.sim.kinds import KINDS, PHYSICAL, Kind, kind_spec
-from bmo3d.sim.scene import DEFAULT_DT, build_scene, model_path, robot_prefix
-from bmo3d.sim.world import MIN_SEPARATION, World, build_world
+from typing import TYPE_CHECKING
 
-__all__ = [
-    "ArenaSpec",
-    "Circle",
-    "SourceMarker",
-    "Kind",
-    "kind_spec",
-    "DEFAULT_DT",
-    "KINDS",
-    "PHYSICAL",
-    "build_scene",
-    "model_path",
-    "robot_prefix",
-    "MIN_SEPARATION",
-    "World",
-    "build_world",
-]
+from bmo3d._lazy import lazy_exports
+
+if TYPE_CHECKING:  # what type checkers see; at run time ``__getattr__`` imports each name when asked
+    from bmo3d.sim.arena import ArenaSpec, Circle, SourceMarker
+    from bmo3d.sim.kinds import KINDS, PHYSICAL, Kind, kind_spec
+    from bmo3d.sim.scene import DEFAULT_DT, build_scene, model_path, robot_prefix
+    from bmo3d.sim.world import MIN_SEPARATION, World, build_world
+
+#: public name -> the module that defines it (imported on first use: ``bmo3d.sim.comms`` and
+#: ``bmo3d.sim.kinds`` load without MuJoCo)
+_EXPORTS = {
+    "ArenaSpec": "bmo3d.sim.arena",
+    "Circle": "bmo3d.sim.arena",
+    "SourceMarker": "bmo3d.sim.arena",
+    "KINDS": "bmo3d.sim.kinds",
+    "PHYSICAL": "bmo3d.sim.kinds",
+    "Kind": "bmo3d.sim.kinds",
+    "kind_spec": "bmo3d.sim.kinds",
+    "DEFAULT_DT": "bmo3d.sim.scene",
+    "build_scene": "bmo3d.sim.scene",
+    "model_path": "bmo3d.sim.scene",
+    "robot_prefix": "bmo3d.sim.scene",
+    "MIN_SEPARATION": "bmo3d.sim.world",
+    "World": "bmo3d.sim.world",
+    "build_world": "bmo3d.sim.world",
+}
+__all__ = list(_EXPORTS)
+__getattr__ = lazy_exports(__name__, _EXPORTS)

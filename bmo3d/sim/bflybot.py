@@ -19,8 +19,8 @@ import mujoco
 import numba
 import numpy as np
 
-from bmo3d.conventions import GRAVITY, wrap_angle
-from bmo3d.safety import point_to_unicycle, unicycle_point, unicycle_to_point
+from bmo3d.core.conventions import GRAVITY, wrap_angle
+from bmo3d.safety.layer import point_to_unicycle, unicycle_point, unicycle_to_point
 from bmo3d.sim._rot import yaw_from_quat
 from bmo3d.sim.scene import model_path
 from bmo3d.sim.state import RootState
@@ -284,7 +284,7 @@ def nominal_kernel(
 
 @numba.njit(cache=True, fastmath=False)
 def control_points_kernel(pos_w, quat_wb, offset, out):  # pragma: no cover
-    """:func:`bmo3d.safety.unicycle_point` of each robot's axle centre and yaw into ``out`` (N, 2)."""
+    """:func:`bmo3d.safety.layer.unicycle_point` of each robot's axle centre and yaw into ``out`` (N, 2)."""
     for i in range(pos_w.shape[0]):
         w, x, y, z = quat_wb[i, 0], quat_wb[i, 1], quat_wb[i, 2], quat_wb[i, 3]
         yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))

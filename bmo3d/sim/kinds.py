@@ -16,7 +16,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class SafetySpec:
-    """How the safety layer (:mod:`bmo3d.safety`) guards one kind of robot.
+    """How the safety layer (:mod:`bmo3d.safety.layer`) guards one kind of robot.
 
     ``min_separation``: the default safety radius, the smallest centre distance kept (m): about two
     vehicle spans for an X500 (0.75 m) and a waterbot (0.6 m); for Bflybots, twice the 0.106 m disc

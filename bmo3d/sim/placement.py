@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 
 
 def place(

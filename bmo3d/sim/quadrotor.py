@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from bmo3d.conventions import GRAVITY
+from bmo3d.core.conventions import GRAVITY
 from bmo3d.sim.state import RootState
 
 

@@ -5,7 +5,7 @@
   instead of fighting for it. Closeness is measured in 3-D for quadrotors (``planar=False``) and in the
   plane otherwise; targets are always pushed apart horizontally (spreading quadrotor targets vertically
   sends some into the ground). Keeping robots apart in transit is the safety layer's job
-  (:mod:`bmo3d.safety`).
+  (:mod:`bmo3d.safety.layer`).
 - ``contact_pairs``: collisions, read from MuJoCo contacts whose two geoms belong to different robots.
 """
 
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import KDTree
 
-from bmo3d.safety_kernels import kernels
+from bmo3d.safety.kernels import kernels
 
 _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
 

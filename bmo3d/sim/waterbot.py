@@ -15,7 +15,7 @@ import numba
 import numpy as np
 from scipy.optimize import brentq
 
-from bmo3d.conventions import GRAVITY, wrap_angle
+from bmo3d.core.conventions import GRAVITY, wrap_angle
 from bmo3d.sim._rot import yaw_from_mat
 from bmo3d.sim.state import RootState
 

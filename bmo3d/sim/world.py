@@ -6,7 +6,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from bmo3d.safety import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
+from bmo3d.safety.layer import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
 from bmo3d.sim.arena import ArenaSpec, SourceMarker
 from bmo3d.sim.kinds import KINDS, PHYSICAL, kind_spec
 from bmo3d.sim.scene import Scene, build_scene

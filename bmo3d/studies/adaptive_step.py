@@ -2,7 +2,7 @@
 
 A fixed step trades speed for accuracy: a large ``Bs`` reaches the peaks quickly and then rattles
 around them by about ``Bs``; a small one sits close to its peak but takes hundreds of iterations to
-get there. The adaptive option (:func:`bmo3d.swarm.adapt_steps`) starts large and shrinks a Bfly's
+get there. The adaptive option (:func:`bmo3d.algorithm.swarm.adapt_steps`) starts large and shrinks a Bfly's
 step when it stops (is its own l-mate) or turns back, which is what happens once it circles a peak.
 
 For each variant the study runs ``n`` Bflies from seeds ``seeds`` for ``iterations`` iterations and
@@ -27,9 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bmo3d import scoring
+from bmo3d.algorithm import scoring
+from bmo3d.algorithm.swarm import BMOCfg, Swarm
 from bmo3d.fields.benchmarks import ThreePeaks
-from bmo3d.swarm import BMOCfg, Swarm
 
 
 @dataclass(frozen=True)

@@ -32,9 +32,9 @@ PHYSICAL_MISSIONS = (
 
 
 def run_one(args: tuple[str, int, list[str]]) -> dict:
-    from bmo3d.mission import load_mission
-    from bmo3d.mission_run import run_mission
-    from bmo3d.mission_world import safety_radius
+    from bmo3d.mission.run import run_mission
+    from bmo3d.mission.schema import load_mission
+    from bmo3d.mission.world import safety_radius
 
     name, seed, overrides = args
     mission = load_mission(name, overrides)

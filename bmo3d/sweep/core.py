@@ -7,8 +7,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from bmo3d.errors import BmoInputError
-from bmo3d.progress import Progress
+from bmo3d.core.errors import BmoInputError
+from bmo3d.core.progress import Progress
 from bmo3d.sweep import store
 from bmo3d.sweep.engines import ENGINES, run_engine
 from bmo3d.sweep.grid import SweepSpec

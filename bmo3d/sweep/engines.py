@@ -19,7 +19,7 @@ from collections import deque
 from multiprocessing.connection import wait
 from pathlib import Path
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.sweep.task import died_record, execute
 
 ENGINES = ("local", "ray")

@@ -14,15 +14,15 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 
 OPTIMIZE_PREFIX = "optimize:"
 
 
-#: Grid keys of an ``optimize:FIELD`` sweep: the keyword arguments of :func:`bmo3d.optimize.optimize`.
+#: Grid keys of an ``optimize:FIELD`` sweep: the keyword arguments of :func:`bmo3d.algorithm.optimize.optimize`.
 def _bmo_keys() -> dict[str, type]:
-    """The BMO parameters, as declared by :class:`bmo3d.planner.BMOCfg` (``float | None`` -> float)."""
-    from bmo3d.planner import BMOCfg
+    """The BMO parameters, as declared by :class:`bmo3d.algorithm.planner.BMOCfg` (``float | None`` -> float)."""
+    from bmo3d.algorithm.planner import BMOCfg
 
     hints = typing.get_type_hints(BMOCfg)
     return {
@@ -167,7 +167,7 @@ class SweepSpec:
                         f"--grid {k}: not a parameter of optimize; expected one of {', '.join(OPTIMIZE_KEYS)}"
                     )
             return SweepSpec(self.target, self.grid, self.seeds, self.iterations)
-        from bmo3d.mission import load_mission, resolve_mission_path
+        from bmo3d.mission.schema import load_mission, resolve_mission_path
 
         # A mission file becomes an absolute path; a built-in mission stays a name, which every
         # worker resolves in its own install (a source tree and a wheel hold it in different places).

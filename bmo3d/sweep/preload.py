@@ -9,8 +9,8 @@ per run. Nothing here starts a thread (a fork would not copy it): the threaded B
 
 from __future__ import annotations
 
-import bmo3d.mission_run  # noqa: F401
-import bmo3d.optimize  # noqa: F401
+import bmo3d.algorithm.optimize  # noqa: F401
+import bmo3d.mission.run  # noqa: F401
 from bmo3d.sim.kinds import PHYSICAL
 from bmo3d.sim.world import warm_up
 

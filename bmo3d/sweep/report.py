@@ -15,7 +15,7 @@ import itertools
 import math
 from pathlib import Path
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.sweep import store
 from bmo3d.sweep.task import META_COLUMNS
 
@@ -73,7 +73,7 @@ def _stats(values: list[float]) -> dict:
 def aggregate(rows: list[dict], grid: dict[str, list[str]], metric: str, by: list[str] | None = None) -> list[dict]:
     """Mean and spread of ``metric`` over the successful runs of each grid point (or of each value of the
     parameters ``by``, pooling the others), in grid order: ``[{param: value, ..., n, mean, std, min, max}]``."""
-    from bmo3d.config import parse_value
+    from bmo3d.core.validate import parse_value
 
     keys = list(by if by is not None else grid)
     out = []
@@ -92,7 +92,7 @@ def _plot(rows, grid, metric) -> bytes:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from bmo3d.config import parse_value
+    from bmo3d.core.validate import parse_value
 
     keys = list(grid)
     fig, axes = plt.subplots(1, max(1, len(keys)), figsize=(4.2 * max(1, len(keys)), 3.1), squeeze=False)

@@ -16,7 +16,7 @@ import os
 import socket
 from pathlib import Path
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.sweep.task import META_COLUMNS, record_row
 
 LOCK = ".lock"

@@ -13,7 +13,7 @@ import time
 import traceback
 from typing import Any
 
-from bmo3d.config import parse_value
+from bmo3d.core.validate import parse_value
 from bmo3d.sweep.grid import OPTIMIZE_KEYS, OPTIMIZE_PREFIX
 
 #: Columns of every row before the parameters and the metrics.
@@ -30,7 +30,7 @@ def code_digest() -> str:
         import hashlib
         from pathlib import Path
 
-        from bmo3d.shipped import shipped_dir
+        from bmo3d.core.shipped import shipped_dir
 
         pkg = Path(__file__).resolve().parents[1]
         h = hashlib.sha1()
@@ -59,14 +59,14 @@ def run_once(task: dict) -> dict:
     """The run's summary dict; raises whatever the run raises."""
     target, params, seed = task["target"], task["params"], task["seed"]
     if target.startswith(OPTIMIZE_PREFIX):
-        from bmo3d.optimize import optimize
+        from bmo3d.algorithm.optimize import optimize
 
         kwargs: dict[str, Any] = {k: _typed(k, v) for k, v in params.items()}  # checked against OPTIMIZE_KEYS
         if task.get("iterations") is not None:
             kwargs.setdefault("iterations", int(task["iterations"]))
         return optimize(target[len(OPTIMIZE_PREFIX) :], seed=seed, **kwargs).summary
-    from bmo3d.mission import load_mission
-    from bmo3d.mission_run import run_mission
+    from bmo3d.mission.run import run_mission
+    from bmo3d.mission.schema import load_mission
 
     overrides = [f"{k}={v}" for k, v in params.items()]
     if task.get("iterations") is not None:

@@ -5,7 +5,6 @@ Public names (the rest is private to the modules):
 - :func:`serve_live` / :class:`LiveViewer`: a viser server with the simulation in its own thread.
 - :func:`record_run`: a run saved as a ``.viser`` recording and/or a self-contained ``.html``.
 - :func:`prepare_web`, :func:`add_run`: the static page of recorded runs in ``web/``.
-- :func:`bench_viewer`, :func:`format_bench`: what drawing costs, per frame and for the simulation.
 - :class:`SimulationView`: all the viewer reads of a simulation (:mod:`bmo3d.viewer.protocol`).
 """
 

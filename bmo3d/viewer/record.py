@@ -12,7 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.viewer._server import make_server, stop_server
 from bmo3d.viewer.camera import frame_camera
 from bmo3d.viewer.protocol import SimulationView

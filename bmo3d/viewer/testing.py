@@ -1,10 +1,10 @@
 """A small Simulation-shaped object built from real pieces, for viewer tests and benchmarks.
 
-:class:`StandInSimulation` has the shape of ``bmo3d.mission_run.Simulation`` as the viewer uses it
+:class:`StandInSimulation` has the shape of ``bmo3d.mission.run.Simulation`` as the viewer uses it
 (``world``, ``field``, ``step_iteration()``, ``reset()``, ``sources()``, ``metrics()``, ``mission``)
 but it is not a copy of the runner: its robots are free MuJoCo bodies (a box, a sphere and a thin
 cylinder each) moved by real ``mj_step`` toward the targets that the real BMO phases of
-:mod:`bmo3d.bmo` choose on the 3-peaks field. It lets the viewer be tested and benchmarked
+:mod:`bmo3d.algorithm.bmo` choose on the 3-peaks field. It lets the viewer be tested and benchmarked
 without the robot models, at any swarm size.
 """
 
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from bmo3d import bmo
+from bmo3d.algorithm import bmo
 from bmo3d.fields.benchmarks import ThreePeaks
 
 

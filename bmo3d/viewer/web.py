@@ -23,7 +23,7 @@ from pathlib import Path
 
 import viser
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 
 CLIENT_DIR = "viser"
 MANIFEST = "runs.json"

@@ -1,0 +1,233 @@
+"""Niching BMO: the paper's four phases, made to hold every source it finds and look for the rest.
+
+``BMOCfg(variant="niching")`` selects it; :func:`bmo3d.algorithm.planner.iterate` dispatches here in one
+place, so ``bmo3d optimize``, mission files (``[bmo] variant = "niching"``), the simulator and the
+bridge all run the same code. The paper's rule (``variant = "paper"``) stays the default.
+
+Still BMO at heart: every Bfly updates its UV (phase 1), shares it by the paper's inverse-distance
+rule (phase 2), chooses the first better Bfly in received-UV order as its l-mate (phase 3) and steps
+toward it (phase 4). Three ingredients are added (docs/niching.md has the design and the evidence):
+
+1. **Niches**: a Bfly hears, for the l-mate choice, only the Bflies within ``niche_radius`` (the
+   paper's distribution restricted to that radius, as ``comm_range`` does): sub-swarms form around
+   each source and a Bfly on a lower peak is not pulled across the valley to a higher one.
+2. **Polish** (a restart with a shrinking step): a Bfly that is its own l-mate (nobody better in its
+   niche) no longer stands still: it probes around the best place it has read, a (1+1) hill-climb on
+   its own readings, its probe step growing after a success and shrinking after a failure; so the
+   top Bfly of a niche climbs to the peak and isolated Bflies climb alone.
+3. **Quota and release**: a Bfly that has been its own l-mate for ``settle_iterations`` marks a
+   source. Beyond ``quota`` Bflies in a marked niche, the lowest-read others are released: they
+   jump to a point of the space far from every marked source they know of, with a fresh UV.
+
+What each Bfly uses: its own readings and position, and what it heard (positions, UV, readings and
+the "marked" flag). With a radio (robots), only the messages it received; never the true peaks.
+Each iteration costs one field reading per Bfly, as the paper's.
+
+The state is :class:`NichingState` (a :class:`~bmo3d.algorithm.plan.PlanState` with the variant's memory);
+a plain PlanState is taken as the initial one. Randomness (probe directions, release points) comes
+from a generator seeded by ``BMOCfg.niche_seed`` and the iteration count, so a run is
+deterministic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.distance import cdist
+
+from bmo3d.algorithm import bmo
+from bmo3d.algorithm.plan import Plan, PlanState, adapt_steps
+
+#: Candidate points drawn for a released Bfly; it takes the one farthest from the marked sources.
+RELEASE_CANDIDATES = 16
+
+
+@dataclass(frozen=True)
+class NichingState(PlanState):
+    """The variant's state: the planner's ``uv``, ``steps``, ``last_move`` and, per Bfly, ``home``
+    (N, D) the best place read since it last became its own l-mate, ``home_fit`` (N,) the reading
+    there, ``probe`` (N,) its probe step, ``still`` (N,) iterations in a row as its own l-mate, and
+    ``t`` the iteration count."""
+
+    home: np.ndarray
+    home_fit: np.ndarray
+    probe: np.ndarray
+    still: np.ndarray
+    t: int = 0
+
+    @classmethod
+    def from_plan_state(cls, state: PlanState, positions: np.ndarray, fitness: np.ndarray) -> NichingState:
+        if isinstance(state, NichingState):
+            return state
+        n = positions.shape[0]
+        return cls(
+            state.uv,
+            state.steps,
+            state.last_move,
+            positions.copy(),
+            fitness.copy(),
+            state.steps.copy(),
+            np.zeros(n, dtype=np.int64),
+            0,
+        )
+
+
+def extent(space) -> float:
+    """A length scale of the space: the largest side of a box, a disc's diameter, half a great circle."""
+    if hasattr(space, "lo"):  # the bounded sides (a flying swarm's height is not bounded)
+        span = space.hi - space.lo
+        return float(np.max(span[np.isfinite(span)], initial=0.0))
+    if hasattr(space, "center"):
+        return 2.0 * float(space.radius)
+    return float(np.pi * space.radius)
+
+
+def niche_radius(cfg, space) -> float:
+    return cfg.niche_radius if cfg.niche_radius is not None else cfg.niche_fraction * extent(space)
+
+
+def _sample(space, rng: np.random.Generator, k: int, positions: np.ndarray) -> np.ndarray:
+    """``k`` points uniformly in the space (a disc: uniform in its area); a box's unbounded axes
+    (the height a swarm flies at) are sampled where the swarm is."""
+    if hasattr(space, "lo"):
+        p = np.asarray(positions, dtype=float)
+        lo = np.where(np.isfinite(space.lo), space.lo, p.min(axis=0))
+        hi = np.where(np.isfinite(space.hi), space.hi, p.max(axis=0))
+        return rng.uniform(lo, hi, size=(k, len(lo)))
+    if hasattr(space, "sample"):
+        return space.sample(k, rng)
+    r = space.radius * np.sqrt(rng.random(k))
+    a = 2 * np.pi * rng.random(k)
+    c = np.asarray(space.center, dtype=float)
+    p = np.zeros((k, space.dim))
+    p[:, 0], p[:, 1] = c[0] + r * np.cos(a), c[1] + r * np.sin(a)
+    return p
+
+
+def _pairwise(space, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(len(a), len(b)) distances in the space (great-circle on a sphere)."""
+    if hasattr(space, "lo") or hasattr(space, "center"):
+        return cdist(a, b)
+    return space.distance(a[:, None, :], b[None, :, :])
+
+
+def _unit(rng: np.random.Generator, n: int, dim: int) -> np.ndarray:
+    v = rng.normal(size=(n, dim))
+    return v / np.maximum(np.linalg.norm(v, axis=1), 1e-300)[:, None]
+
+
+def settled(cfg, st: NichingState) -> np.ndarray:
+    """(N,) bool: the Bflies that mark a source (own l-mate long enough, probe shrunk)."""
+    small = st.probe < cfg.step_size / 4 if cfg.polish else True
+    return (st.still >= cfg.settle_iterations) & small
+
+
+def iterate(cfg, space, state, positions, fitness, uv, alive, radio, radio_positions):
+    """One niching-BMO iteration; ``uv`` is phase 1's result (the planner computes it). Returns the
+    planner's :class:`~bmo3d.algorithm.plan.Plan` with a :class:`NichingState`."""
+    n, dim = positions.shape
+    st = NichingState.from_plan_state(state, positions, fitness)
+    raw = fitness
+    r = niche_radius(cfg, space)
+    rng = np.random.default_rng((int(cfg.niche_seed), int(st.t)))
+    idx = np.arange(n)
+
+    # Polish, part 1: a Bfly probing around its home stands for its home: it reports the best of its
+    # home's reading and the probe's, and its UV takes that reading (phase 1 on it).
+    # It also reports its home as its position: the place that reading was taken, so a Bfly that
+    # chooses it as l-mate steps toward the peak, not toward the prober (robots chasing a prober
+    # push it off its peak).
+    probing = (st.still > 0) & alive if cfg.polish else np.zeros(n, dtype=bool)
+    reported = positions
+    if probing.any():
+        up = probing & (st.home_fit > fitness)
+        fitness = np.where(up, st.home_fit, fitness)
+        reported = np.where(up[:, None], st.home, positions)
+        uv = np.where(probing, bmo.update_uv(st.uv, fitness, cfg.b1, cfg.b2), uv)
+
+    # What each Bfly heard: (N, N) valid, and the senders' positions, readings, UV and marks.
+    # A Bfly marks a source when it has been its own l-mate for settle_iterations and its probe has
+    # shrunk below step_size / 4 (its probes fail: it sits on a peak, it is not climbing alone).
+    marked = settled(cfg, st)
+    if radio is None:
+        heard = np.broadcast_to(alive[None, :], (n, n)).copy()
+        np.fill_diagonal(heard, False)
+        rx_pos, rx_fit, rx_mark = reported, fitness, marked
+        d = _pairwise(space, positions, reported)
+        lmates = idx.copy()
+        live = np.flatnonzero(alive)
+        if len(live) >= 2:  # phases 2-3 within the niche radius (the paper's kernels)
+            lmates[live] = live[bmo.select_lmates(uv[live], fitness[live], reported[live], radius=r)]
+        mates = reported[lmates]
+    else:
+        rp = positions if radio_positions is None else radio_positions
+        beacon = radio.broadcast(alive, rp, "beacon", pos=positions)
+        d_beacon = _pairwise(space, positions, beacon["pos"][0])
+        near = beacon.valid & (d_beacon <= r)
+        norms = bmo.received_share_normalisers(positions, beacon["pos"][0], near)
+        inbox = radio.broadcast(alive, rp, "uv", pos=reported, uv=uv, fit=fitness, norm=norms, mark=marked)
+        heard = inbox.valid
+        rx_pos, rx_fit, rx_mark = inbox["pos"][0], inbox["fit"][0], inbox["mark"][0]
+        d = _pairwise(space, positions, rx_pos)
+        lmates = bmo.select_lmates_received(
+            uv, fitness, positions, inbox["uv"][0], rx_fit, rx_pos, inbox["norm"][0], heard & (d <= r)
+        )
+        lmates = np.where(alive, lmates, idx)
+        own = lmates == idx
+        mates = np.where(own[:, None], positions, rx_pos[lmates])
+
+    own = (lmates == idx) & alive
+    still = np.where(own, st.still + 1, 0)
+
+    # Polish: own l-mates hill-climb on their own readings around the best place they have read.
+    home, home_fit, probe = st.home, st.home_fit, st.probe
+    if cfg.polish:
+        better = raw > home_fit
+        fresh = ~probing
+        home = np.where((fresh | better)[:, None], positions, home)
+        home_fit = np.where(fresh | better, raw, home_fit)
+        probe = np.where(fresh, st.steps, np.where(better, probe * cfg.probe_grow, probe * cfg.probe_shrink))
+        probe = np.clip(probe, cfg.probe_floor, max(cfg.step_size, r / 2))
+    targets = space.toward(positions, mates, st.steps)
+    if cfg.polish:
+        probe_to = (
+            space.contain(home + probe[:, None] * _unit(rng, n, dim))
+            if hasattr(space, "lo") or hasattr(space, "center")
+            else space.toward(home, home + _unit(rng, n, dim), probe)
+        )
+        targets = np.where(own[:, None], probe_to, targets)
+
+    # Quota and release: beyond `quota` Bflies in a marked niche, the lowest-read are released.
+    uv_next = uv
+    if cfg.quota > 0:
+        marker_d = np.where(heard & rx_mark[None, :], d, np.inf)  # (N, N) distance to each heard mark
+        nearest = np.argmin(marker_d, axis=1)
+        in_niche = marker_d[idx, nearest] <= r
+        # Bflies i heard near the same marker with a better reading than i's.
+        dm = _pairwise(space, rx_pos[nearest], rx_pos)  # (N, N): from i's marker to every sender
+        better_near = heard & (dm <= r) & (rx_fit[None, :] > fitness[:, None])
+        release = alive & in_niche & ~marked & (better_near.sum(axis=1) >= cfg.quota)
+        if release.any():
+            k = RELEASE_CANDIDATES
+            cand = _sample(space, rng, n * k, positions).reshape(n, k, -1)  # (N, K, D)
+            marks_known = np.where(heard & rx_mark[None, :], True, False)
+            far = np.empty((n, k))
+            for_rows = np.flatnonzero(release)
+            dc = _pairwise(space, cand[for_rows].reshape(-1, cand.shape[2]), rx_pos).reshape(len(for_rows), k, n)
+            dc = np.where(marks_known[for_rows][:, None, :], dc, np.inf)
+            far[for_rows] = dc.min(axis=2)
+            choice = np.argmax(far[for_rows], axis=1)
+            targets = targets.copy()
+            targets[for_rows] = cand[for_rows, choice]
+            uv_next = uv.copy()
+            uv_next[for_rows] = cfg.uv0
+            still = np.where(release, 0, still)
+
+    targets = np.where(alive[:, None], targets, positions)
+    moves = targets - positions
+    steps = st.steps
+    if cfg.adaptive_step:
+        steps = adapt_steps(steps, own, st.last_move, moves, cfg)
+    new = NichingState(uv_next, steps, moves, home, home_fit, probe, still, st.t + 1)
+    return Plan(new, fitness, lmates, targets, moves, mates)

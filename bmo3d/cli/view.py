@@ -1,0 +1,56 @@
+"""``bmo3d view MISSION``: watch a mission live in the browser."""
+
+from __future__ import annotations
+
+from bmo3d.cli.args import number_arg
+from bmo3d.core.errors import BmoInputError
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "view",
+        help="watch a mission live in the browser",
+        description="Serve a mission live in the browser (viser): play, pause, step, "
+        "reset with new parameters, plots of UV and sources detected.",
+    )
+    p.add_argument("mission", metavar="MISSION", help="a mission .toml file or a built-in name")
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="interface to serve on (default 127.0.0.1; 0.0.0.0 shares it on the network)",
+    )
+    p.add_argument(
+        "--port",
+        type=number_arg(ge=0, le=65535, integer=True),
+        default=8080,
+        help="port (default 8080; 0 picks a free one)",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a mission value, e.g. --set bmo.step_size=0.05 (repeatable)",
+    )
+    p.add_argument(
+        "--seed", type=number_arg(ge=0, integer=True), default=None, help="random seed (default: the mission's)"
+    )
+    p.add_argument(
+        "--fps", type=number_arg(gt=0, le=1000), default=30.0, help="scene updates per second at most (default 30)"
+    )
+    p.set_defaults(func=view)
+
+
+def view(args) -> int:
+    from bmo3d.mission.run import Simulation
+    from bmo3d.mission.schema import load_mission
+    from bmo3d.viewer.live import serve_live
+
+    mission = load_mission(args.mission, list(args.overrides))
+    sim = Simulation(mission, seed=args.seed)
+    try:
+        serve_live(sim, host=args.host, port=args.port, block=True, fps=args.fps, seed=sim.seed)
+    except OSError as exc:  # the port is taken, or the host is not ours
+        raise BmoInputError(f"view: cannot serve on {args.host}:{args.port}: {exc.strerror or exc}") from None
+    return 0

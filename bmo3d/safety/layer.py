@@ -1,0 +1,337 @@
+"""The one safety layer: robots never closer than a safety radius, and never outside the fence.
+
+Shared by the simulator (between the planner's targets and each vehicle's controller) and the
+MAVLink bridge (between the planner and the setpoints it streams). It is a *safety barrier
+certificate* filter (Wang, Ames and Egerstedt, "Safety barrier certificates for collisions-free
+multirobot systems", IEEE T-RO 2017; the filter the Robotarium runs on every experiment): each
+control period it changes the robots' nominal velocities ``v_nom`` as little as possible,
+
+    min sum_i ||u_i - v_nom,i||^2
+    s.t. -2 (x_i - x_j) . (u_i - u_j) <= gamma h_ij,  h_ij = ||x_i - x_j||^2 - R^2   (every close pair)
+         fence faces:  n . u_i <= gamma (distance of x_i to the face)                   (every robot)
+         |u_i,k| <= v_max                                                               (every axis)
+
+Why barrier certificates and not ORCA: the QP couples the fence and every pair in one convex
+problem with a single, minimally invasive answer (ORCA solves one linear program per robot and has
+no notion of a shared fence), it leaves the nominal velocity untouched whenever nothing is at risk,
+and with a linear class-K function and ``gamma * dt <= 1`` it holds *along the path*, not only at
+the sampling instants: for robots that move at ``u`` for ``dt``, ``||r(t)||^2 >= R^2 + h (1 - gamma t)
+>= R^2`` for every ``t`` in ``[0, dt]`` (expand ``||r + t du||^2``), and a convex fence holds the
+segment when it holds both ends. ``u = 0`` satisfies every constraint of a safe state, so the QP is
+always feasible there.
+
+It is solved exactly and cheaply, in compiled kernels (:mod:`bmo3d.safety.kernels`): a screen
+checks every fence face and every pair near enough to break its constraint (a cell list finds them
+in O(N)) against the nominal velocities, and robots that nothing puts at risk keep theirs;
+otherwise the rows of the pairs that could reach the radius within one period are built, the rows
+the nominal velocities break are solved first and that set grows with every row the answer breaks
+(exact: a relaxation's optimum that is feasible is the optimum), component by component of the
+robots they couple, each by an active-set method on its dual. A degenerate or
+infeasible component (an unsafe state) goes to quadprog (dense Goldfarb-Idnani) or, for a large
+crowd, OSQP (sparse, polished) over every row.
+
+Differential-drive robots (Bflybots) use the near-identity diffeomorphism the Robotarium uses: the
+point ``l`` ahead of the axle is a single integrator whose velocity maps to ``(v, omega)`` exactly
+(:func:`unicycle_point`, :func:`unicycle_to_point`, :func:`point_to_unicycle`); keep those points
+``R`` apart and the robots' centres stay at least ``R - 2 l`` apart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+import quadprog
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from bmo3d.safety.kernels import fence_consts, kernels
+
+
+@dataclass(frozen=True)
+class Fence:
+    """A geofence in the swarm's ENU frame (metres): a ``box`` [lo, hi] or a ``cylinder`` (centre,
+    radius) in x, y, and a floor and ceiling in z (checked only for robots that fly)."""
+
+    shape: str  # "box" | "cylinder"
+    lo: np.ndarray  # (2,) box min x, y
+    hi: np.ndarray  # (2,) box max x, y
+    center: np.ndarray  # (2,) cylinder centre
+    radius: float  # cylinder radius
+    floor: float = -np.inf  # lowest z
+    ceiling: float = np.inf  # highest z
+
+    @classmethod
+    def box(cls, lo, hi, floor: float = -np.inf, ceiling: float = np.inf) -> Fence:
+        lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+        return cls("box", lo, hi, (lo + hi) / 2, float(np.min(hi - lo)) / 2, floor, ceiling)
+
+    @classmethod
+    def cylinder(cls, center, radius: float, floor: float = -np.inf, ceiling: float = np.inf) -> Fence:
+        c = np.asarray(center, dtype=float)
+        return cls("cylinder", c - radius, c + radius, c, float(radius), floor, ceiling)
+
+    def shifted(self, dxy) -> Fence:
+        """The same fence moved by ``dxy`` (2,) in x, y."""
+        d = np.asarray(dxy, dtype=float)[:2]
+        return Fence(self.shape, self.lo + d, self.hi + d, self.center + d, self.radius, self.floor, self.ceiling)
+
+    def grown(self, by: float) -> Fence:
+        """The same fence ``by`` metres larger on every side (smaller when negative)."""
+        return Fence(
+            self.shape, self.lo - by, self.hi + by, self.center, self.radius + by, self.floor - by, self.ceiling + by
+        )
+
+    def describe(self) -> str:
+        if self.shape == "box":
+            return f"x {self.lo[0]:g}..{self.hi[0]:g}, y {self.lo[1]:g}..{self.hi[1]:g} m"
+        return f"radius {self.radius:g} m about ({self.center[0]:g}, {self.center[1]:g})"
+
+    def contains(self, p: np.ndarray, tol: float = 1e-9, vertical: bool = True) -> np.ndarray:
+        """(N,) whether each point lies inside (z checked only when ``vertical``)."""
+        p = np.asarray(p, dtype=float)
+        if self.shape == "box":
+            ok = np.all((p[:, :2] >= self.lo - tol) & (p[:, :2] <= self.hi + tol), axis=1)
+        else:
+            ok = np.linalg.norm(p[:, :2] - self.center, axis=1) <= self.radius + tol
+        if vertical and p.shape[1] > 2:
+            ok &= (p[:, 2] >= self.floor - tol) & (p[:, 2] <= self.ceiling + tol)
+        return ok
+
+    def clamp(self, p: np.ndarray, vertical: bool = True) -> np.ndarray:
+        """Points moved to the nearest point of the fence."""
+        t = np.array(p, dtype=float)
+        if self.shape == "box":
+            t[:, :2] = np.clip(t[:, :2], self.lo, self.hi)
+        else:
+            d = t[:, :2] - self.center
+            r = np.linalg.norm(d, axis=1)
+            out = r > self.radius
+            t[out, :2] = self.center + d[out] * (self.radius / r[out])[:, None]
+        if vertical and t.shape[1] > 2:
+            t[:, 2] = np.clip(t[:, 2], self.floor, self.ceiling)
+        return t
+
+
+@dataclass(frozen=True)
+class BarrierCfg:
+    """The filter's constants.
+
+    Attributes:
+        radius: the safety radius R, the smallest centre distance kept between two robots (m).
+        gamma: how fast a pair may close in on R, 1/s; ``gamma * dt <= 1`` makes the guarantee hold
+            along the path. Smaller is more cautious (a robot with lag or inertia needs room to brake).
+        dt: the control period over which a filtered velocity is held (s).
+        v_max: bound on every velocity component (m/s).
+        fence_gamma: the same rate for the fence faces (default ``gamma``).
+        rest_speed: a robot whose nominal speed is below this (m/s) is at rest: it holds its place
+            and the moving robots give way (a Bfly settled on a source is not pushed off it).
+    """
+
+    radius: float
+    gamma: float
+    dt: float
+    v_max: float
+    fence_gamma: float | None = None
+    rest_speed: float = 0.01
+
+    def __post_init__(self):
+        if not (self.radius >= 0 and self.gamma > 0 and self.dt > 0 and self.v_max > 0):
+            raise ValueError(f"BarrierCfg: expected radius >= 0 and gamma, dt, v_max > 0, got {self}")
+        if self.gamma * self.dt > 1 + 1e-12 or self.fence_rate * self.dt > 1 + 1e-12:
+            raise ValueError(f"BarrierCfg: gamma * dt must be <= 1 for the guarantee along the path, got {self}")
+
+    @property
+    def fence_rate(self) -> float:
+        return self.gamma if self.fence_gamma is None else self.fence_gamma
+
+    def reach(self, dims: int, speed: float | None = None) -> float:
+        """Centre distance beyond which a pair of robots moving at most at ``speed`` (m/s, default
+        the box's corner, ``v_max sqrt(dims)``) can never violate its constraint."""
+        v = 2.0 * (self.v_max * np.sqrt(dims) if speed is None else speed)  # the largest closing speed
+        g, r = self.gamma, self.radius
+        return float((2 * v + np.sqrt(4 * v * v + g * g * r * r)) / g) * (1 + 1e-9) + 1e-9
+
+
+@dataclass(frozen=True)
+class Filtered:
+    """The filter's answer: safe velocities ``u`` (N, D), which robots it ``changed`` (N,) bool, and
+    the smallest centre distance between two robots it saw (``inf`` with fewer than two)."""
+
+    u: np.ndarray
+    changed: np.ndarray
+    min_distance: float
+
+
+@dataclass
+class _Constraints:
+    """Rows ``a_i . u_i + a_j . u_j <= b``; ``j = -1`` for single-robot rows (fence, fixed partner)."""
+
+    i: np.ndarray
+    j: np.ndarray
+    a_i: np.ndarray  # (M, D)
+    a_j: np.ndarray  # (M, D)
+    b: np.ndarray  # (M,)
+
+    def residual(self, u: np.ndarray) -> np.ndarray:
+        """``lhs - b`` of every row: positive where ``u`` violates it."""
+        lhs = np.einsum("md,md->m", self.a_i, u[self.i]) + np.einsum("md,md->m", self.a_j, u[np.maximum(self.j, 0)])
+        return lhs - self.b
+
+
+#: Components with more velocity components than this go to the sparse solver (OSQP).
+DENSE_MAX_VARS = 90
+
+
+def _qp_matrix(robots: np.ndarray, c: _Constraints, rows: np.ndarray, dims: int, n: int):
+    """The rows of the component's constraints over its stacked velocities: (rows, cols, data) triplets."""
+    slot = np.full(n, -1)
+    slot[robots] = np.arange(len(robots))
+    m = len(rows)
+    ri, rj = c.i[rows], c.j[rows]
+    pair = rj >= 0
+    r_idx = np.concatenate([np.repeat(np.arange(m), dims), np.repeat(np.flatnonzero(pair), dims)])
+    c_idx = np.concatenate(
+        [
+            (slot[ri][:, None] * dims + np.arange(dims)).ravel(),
+            (slot[rj[pair]][:, None] * dims + np.arange(dims)).ravel(),
+        ]
+    )
+    data = np.concatenate([c.a_i[rows].ravel(), c.a_j[rows][pair].ravel()])
+    return r_idx, c_idx, data
+
+
+def _solve_qp(
+    robots: np.ndarray, c: _Constraints, rows: np.ndarray, u_nom: np.ndarray, v_max: float
+) -> np.ndarray | None:
+    """The component's QP, exactly: quadprog (dense Goldfarb-Idnani) when small, OSQP (sparse,
+    polished) when large; None when it has no solution (an unsafe state with no way out)."""
+    dims = u_nom.shape[1]
+    nv = len(robots) * dims
+    m = len(rows)
+    b = c.b[rows]
+    b = b - (1e-9 + 1e-7 * np.abs(b))  # solve slightly inside, so the answer satisfies the real bound
+    r_idx, c_idx, data = _qp_matrix(robots, c, rows, dims, len(u_nom))
+    target = u_nom[robots].ravel()
+    if nv <= DENSE_MAX_VARS:
+        A = np.zeros((m, nv))
+        np.add.at(A, (r_idx, c_idx), data)
+        C = np.concatenate([-A, np.eye(nv), -np.eye(nv)]).T  # quadprog: C^T x >= rhs
+        rhs = np.concatenate([-b, np.full(nv, -v_max), np.full(nv, -v_max)])
+        try:
+            x = quadprog.solve_qp(np.eye(nv), target, C, rhs, 0)[0]
+        except ValueError:  # "constraints are inconsistent, no solution"
+            return None
+    else:
+        A = sp.csc_matrix(
+            (
+                np.concatenate([data, np.ones(nv)]),
+                (np.concatenate([r_idx, m + np.arange(nv)]), np.concatenate([c_idx, np.arange(nv)])),
+            ),
+            shape=(m + nv, nv),
+        )
+        solver = osqp.OSQP()
+        solver.setup(
+            sp.eye(nv, format="csc"),
+            -target,
+            A,
+            np.concatenate([np.full(m, -np.inf), np.full(nv, -v_max)]),
+            np.concatenate([b, np.full(nv, v_max)]),
+            verbose=False,
+            polishing=True,
+            eps_abs=1e-9,
+            eps_rel=1e-9,
+            max_iter=20000,
+            warm_starting=True,
+        )
+        solver.warm_start(x=np.clip(target, -v_max, v_max))
+        res = solver.solve()
+        if res.x is None or res.info.status_val not in (1, 2):
+            return None
+        x = res.x
+    if not np.all(np.isfinite(x)):
+        return None
+    return np.clip(x.reshape(len(robots), dims), -v_max, v_max)
+
+
+def barrier_filter(
+    positions: np.ndarray,
+    v_nom: np.ndarray,
+    cfg: BarrierCfg,
+    fence: Fence | None = None,
+    active: np.ndarray | None = None,
+    drift: np.ndarray | None = None,
+) -> Filtered:
+    """Safe velocities for robots at ``positions`` (N, D) wanting ``v_nom`` (N, D); D is 2 or 3.
+
+    Robots that are not ``active`` (failed, landed, not ours) and robots at rest (nominal speed
+    below ``cfg.rest_speed``) are not commanded: they keep the velocity ``drift`` (N, D) they have
+    on their own (default 0: held still), and the others keep clear of them. The answer is ``v_nom``
+    itself for every moving robot that nothing puts at risk; the robots at risk get the velocities,
+    within ``v_max`` per axis, that change theirs least while every constraint holds.
+    """
+    pos = np.ascontiguousarray(positions, dtype=float)
+    n, dims = pos.shape
+    v_nom = np.ascontiguousarray(v_nom, dtype=float)
+    drift = np.zeros((n, dims)) if drift is None else np.ascontiguousarray(drift, dtype=float)
+    active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+    k = kernels()
+    consts = fence_consts(cfg, fence, dims)
+    bad, min_d, u0, moving = k.screen(pos, v_nom, drift, active, *consts)  # the fast path
+    if not bad:
+        return Filtered(u0, np.zeros(n, dtype=bool), float(min_d))
+    # the pairs that can break: closing at most at twice the fastest of the nominal speeds and the box
+    speed = max(float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))
+    pairs = k.close_pairs(pos, moving, cfg.reach(dims, speed))
+    c = _Constraints(*k.rows(pos, pairs, moving, drift, *consts))
+    u, ok = k.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, u0, float(cfg.v_max))
+    if not ok:  # an unsafe state or a degenerate crowd: the general solvers decide
+        u = _solve_all(c, u0, cfg.v_max)
+    return Filtered(u, np.any(u != u0, axis=1), float(min_d))
+
+
+def _solve_all(c: _Constraints, u0: np.ndarray, v_max: float) -> np.ndarray:
+    """Every row at once, component by component of the robots the rows couple, by quadprog or OSQP;
+    a component with no solution (an unsafe state with no way out) stops: ``u = 0`` keeps every safe
+    state safe and brings a robot with lag to rest."""
+    u = u0.copy()
+    n = len(u0)
+    pair = c.j >= 0
+    graph = sp.coo_matrix((np.ones(int(pair.sum())), (c.i[pair], c.j[pair])), shape=(n, n))
+    label = connected_components(graph, directed=False)[1]
+    for comp in np.unique(label[c.i]):
+        rows = np.flatnonzero(label[c.i] == comp)
+        robots = np.flatnonzero(label == comp)
+        sol = _solve_qp(robots, c, rows, u0, v_max)
+        u[robots] = 0.0 if sol is None else sol
+    return u
+
+
+# --- differential drive: the near-identity diffeomorphism -------------------------------------
+def unicycle_point(pos_xy: np.ndarray, yaw: np.ndarray, offset: float) -> np.ndarray:
+    """(N, 2) the point ``offset`` ahead of each robot's axle centre."""
+    return pos_xy + offset * np.stack([np.cos(yaw), np.sin(yaw)], axis=1)
+
+
+def unicycle_to_point(v: np.ndarray, omega: np.ndarray, yaw: np.ndarray, offset: float) -> np.ndarray:
+    """(N, 2) the velocity of that point for forward speed ``v`` and turn rate ``omega``."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([v * c - offset * omega * s, v * s + offset * omega * c], axis=1)
+
+
+def point_to_unicycle(u: np.ndarray, yaw: np.ndarray, offset: float) -> tuple[np.ndarray, np.ndarray]:
+    """(v (N,), omega (N,)) that move the point at ``u`` (N, 2): the exact inverse of the above."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return u[:, 0] * c + u[:, 1] * s, (-u[:, 0] * s + u[:, 1] * c) / offset
+
+
+def min_pairwise_distance(p: np.ndarray) -> float:
+    """The smallest distance between two rows of ``p`` (``inf`` with fewer than two)."""
+    p = np.ascontiguousarray(p, dtype=float)
+    p = p[np.isfinite(p).all(axis=1)]
+    if len(p) < 2:
+        return float("inf")
+    s = np.ptp(p[:, :2], axis=0) if p.shape[1] >= 2 else np.array([np.ptp(p[:, 0]), 0.0])
+    spacing = max(float(np.sqrt(s[0] * s[1] / len(p))), float(s.max()) / len(p))  # the mean spacing ...
+    return float(np.sqrt(kernels().nearest(p, 1.5 * spacing)))  # ... a little more: a lattice in one pass
