@@ -218,6 +218,9 @@ def test_the_lazy_packages_export_every_listed_name():
         assert all(getattr(mod, n) is not None for n in mod.__all__), name
         with pytest.raises(AttributeError):
             mod.no_such_name  # noqa: B018
-    code = "import sys, bmo3d.cli.app; bmo3d.cli.app.build_parser(); print('viser' in sys.modules, 'mujoco' in sys.modules)"
+    code = (
+        "import sys, bmo3d.cli.app; bmo3d.cli.app.build_parser(); "
+        "print('viser' in sys.modules, 'mujoco' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
     assert out.stdout.split() == ["False", "False"], out

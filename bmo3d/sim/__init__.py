@@ -51,5 +51,20 @@ _EXPORTS = {
     "World": "bmo3d.sim.world",
     "build_world": "bmo3d.sim.world",
 }
-__all__ = list(_EXPORTS)
+__all__ = [
+    "ArenaSpec",
+    "Circle",
+    "SourceMarker",
+    "KINDS",
+    "PHYSICAL",
+    "Kind",
+    "kind_spec",
+    "DEFAULT_DT",
+    "build_scene",
+    "model_path",
+    "robot_prefix",
+    "MIN_SEPARATION",
+    "World",
+    "build_world",
+]
 __getattr__ = lazy_exports(__name__, _EXPORTS)
