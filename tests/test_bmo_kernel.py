@@ -210,6 +210,7 @@ def test_results_do_not_depend_on_the_number_of_threads():
 def test_serial_and_threaded_kernels_have_their_own_disk_cache_entries():
     # numba's cache keys a kernel by its name and line, not by parallel=: the same name would let
     # the serial twin load the threaded code (or the reverse), whichever was saved last.
-    bmo._compile()
-    for name, serial in bmo._SERIAL.items():
-        assert serial.py_func.__qualname__ != getattr(bmo, name).py_func.__qualname__
+    assert len(bmo._TWINS) == 5
+    for threaded, serial in bmo._TWINS.values():
+        assert serial.py_func.__qualname__ != threaded.py_func.__qualname__
+        assert threaded.targetoptions.get("parallel") and not serial.targetoptions.get("parallel")

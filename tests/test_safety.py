@@ -89,7 +89,7 @@ def test_nothing_changes_when_nothing_is_at_risk(seed, n, dims):
 @given(seed=st.integers(0, 2**31 - 1), n=st.integers(2, 20), dims=st.sampled_from([2, 3]))
 def test_the_compiled_solver_finds_the_general_solvers_optimum(seed, n, dims):
     """The compiled active-set path and quadprog/OSQP over every row agree: the answer is the QP's optimum."""
-    from bmo3d.safety.kernels import fence_consts, kernels
+    from bmo3d.safety import constraints, qp
     from bmo3d.safety.layer import _Constraints, _solve_all
 
     rng = np.random.default_rng(seed)
@@ -98,10 +98,11 @@ def test_the_compiled_solver_finds_the_general_solvers_optimum(seed, n, dims):
     x = _safe_swarm(rng, n, dims, 1.0, 5.0)
     # everyone at the middle, a tight crowd, within the speed box (robots not at risk keep theirs as is)
     v = np.clip((np.full(dims, 2.5) - x) * rng.uniform(0.5, 3.0), -cfg.v_max, cfg.v_max)
-    k, consts = kernels(), fence_consts(cfg, fence, dims)
+    consts = constraints.fence_consts(cfg, fence, dims)
     moving = np.ones(len(x), dtype=bool)
-    c = _Constraints(*k.rows(x, k.close_pairs(x, moving, cfg.reach(dims, 10.0)), moving, np.zeros_like(x), *consts))
-    u, ok = k.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, v, cfg.v_max)
+    pairs = constraints.close_pairs(x, moving, cfg.reach(dims, 10.0))
+    c = _Constraints(*constraints.rows(x, pairs, moving, np.zeros_like(x), *consts))
+    u, ok = qp.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, v, cfg.v_max)
     if ok:  # not ok (degenerate speed bounds): barrier_filter hands the step to the general solvers
         assert np.allclose(u, _solve_all(c, v, cfg.v_max), atol=1e-5)
         assert np.all(c.residual(u) <= 1e-6) and np.all(np.abs(u) <= cfg.v_max + 1e-12)
@@ -135,7 +136,9 @@ def _swarm(rng, n, dims, layout):
 def test_the_cell_list_finds_the_pairs_of_a_loop_over_all_pairs(seed, n, dims, layout, speed, gamma):
     """The screen, ``near_pairs``, ``close_pairs`` and the nearest pair against every pair checked, on
     random swarms."""
-    from bmo3d.safety.kernels import TOL, fence_consts, kernels
+    from bmo3d.core import cells
+    from bmo3d.safety import constraints
+    from bmo3d.safety.qp import TOL
 
     rng = np.random.default_rng(seed)
     x = _swarm(rng, n, dims, layout)
@@ -143,8 +146,7 @@ def test_the_cell_list_finds_the_pairs_of_a_loop_over_all_pairs(seed, n, dims, l
     drift = rng.normal(0, 0.2, (n, dims)) * (rng.random((n, 1)) < 0.5)
     active = rng.random(n) < 0.9
     cfg = BarrierCfg(radius=float(rng.uniform(0.2, 3.0)), gamma=gamma, dt=0.04, v_max=2.0)
-    k = kernels()
-    bad, min_d, u0, moving = k.screen(x, v, drift, active, *fence_consts(cfg, None, dims))
+    bad, min_d, u0, moving = constraints.screen(x, v, drift, active, *constraints.fence_consts(cfg, None, dims))
     # every pair, as numpy sees them
     i, j = np.triu_indices(n, 1)
     moving_ref = active & ((v * v).sum(1) >= cfg.rest_speed**2)
@@ -159,8 +161,8 @@ def test_the_cell_list_finds_the_pairs_of_a_loop_over_all_pairs(seed, n, dims, l
     assert min_pairwise_distance(x[:, :1]) == (np.abs(x[i, 0] - x[j, 0]).min() if n >= 2 else np.inf)  # 1-D
     pairs = np.column_stack([i, j]).astype(np.int64)
     for h in (0.0, 0.7, cfg.reach(dims), 30.0):
-        assert np.array_equal(k.near_pairs(x, h), pairs[d2 < h * h])
-        assert np.array_equal(k.close_pairs(x, moving, h), pairs[(d2 < h * h) & (moving[i] | moving[j])])
+        assert np.array_equal(cells.near_pairs(x, h), pairs[d2 < h * h])
+        assert np.array_equal(constraints.close_pairs(x, moving, h), pairs[(d2 < h * h) & (moving[i] | moving[j])])
 
 
 def test_robots_already_too_close_are_moved_apart():

@@ -8,14 +8,14 @@ import socket
 import sys
 import threading
 
-from bmo3d.cli.args import number_arg
+from bmo3d.core.args import add_mission_args, mission_overrides, number_arg
 from bmo3d.core.errors import BmoInputError
 
 
 def _mission(args):
     from bmo3d.mission.schema import load_mission
 
-    return load_mission(args.mission, overrides=args.set)
+    return load_mission(args.mission, overrides=mission_overrides(args))
 
 
 def _mavlink_mission(args):
@@ -195,7 +195,7 @@ def cmd_bridge(args) -> int:
 
 
 def _common(p):
-    p.add_argument("mission", help="mission file or built-in mission name")
+    add_mission_args(p)
     p.add_argument(
         "--autopilot",
         choices=("px4", "ardupilot"),
@@ -209,7 +209,6 @@ def _common(p):
         help="vehicle i uses UDP port P+i (default 14540; P+count-1 at most 65534)",
     )
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key (64 hex chars or a passphrase)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a mission key")
 
 
 def register(subparsers) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from bmo3d.cli.args import number_arg, output_path, seed_arg
+from bmo3d.core.args import number_arg, output_path, seed_arg
 from bmo3d.core.budget import check_budget
 from bmo3d.core.progress import Progress
 from bmo3d.core.table import format_table

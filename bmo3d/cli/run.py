@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from bmo3d.cli.args import number_arg, output_path, seed_arg
+from bmo3d.core.args import add_mission_args, mission_overrides, number_arg, output_path
 
 DEFAULT_MISSION = "bflybot_one_lamp"
 
@@ -17,22 +17,7 @@ def register(sub) -> None:
         description="Run a mission file (or a built-in mission by name; default "
         f"{DEFAULT_MISSION}) and print a summary.",
     )
-    p.add_argument(
-        "mission",
-        nargs="?",
-        default=DEFAULT_MISSION,
-        metavar="MISSION",
-        help=f"a mission .toml file or a built-in name (default {DEFAULT_MISSION})",
-    )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a mission value, e.g. --set bmo.step_size=0.05 (repeatable)",
-    )
-    p.add_argument("--seed", type=seed_arg, default=None, help="random seed (default: the mission's)")
+    add_mission_args(p, mission=DEFAULT_MISSION)
     p.add_argument(
         "--iterations",
         type=number_arg(ge=1, integer=True),
@@ -92,12 +77,8 @@ def run(args) -> int:
     output_path("--record", args.record, ".viser")
     output_path("--html", args.html, ".html")
     output_path("--out", args.out, directory=True)
-    overrides = list(args.overrides)
-    if args.iterations is not None:
-        overrides.append(f"iterations={args.iterations}")
-    if args.seed is not None:  # the field is built on load: for the run's seed, once
-        overrides.append(f"seed={args.seed}")
-    mission = load_mission(args.mission, overrides)
+    iterations = [] if args.iterations is None else [f"iterations={args.iterations}"]
+    mission = load_mission(args.mission, iterations + mission_overrides(args))
     with naming_the_file(mission):
         return _run(args, mission)
 

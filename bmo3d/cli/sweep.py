@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from bmo3d.cli.args import number_arg
+from bmo3d.core.args import number_arg
 from bmo3d.core.errors import BmoInputError
 
 SWEEP_EPILOG = """\

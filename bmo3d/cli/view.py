@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from bmo3d.cli.args import number_arg
+from bmo3d.core.args import add_mission_args, mission_overrides, number_arg
 from bmo3d.core.errors import BmoInputError
 
 
@@ -13,7 +13,7 @@ def register(sub) -> None:
         description="Serve a mission live in the browser (viser): play, pause, step, "
         "reset with new parameters, plots of UV and sources detected.",
     )
-    p.add_argument("mission", metavar="MISSION", help="a mission .toml file or a built-in name")
+    add_mission_args(p)
     p.add_argument(
         "--host",
         default="127.0.0.1",
@@ -26,17 +26,6 @@ def register(sub) -> None:
         help="port (default 8080; 0 picks a free one)",
     )
     p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a mission value, e.g. --set bmo.step_size=0.05 (repeatable)",
-    )
-    p.add_argument(
-        "--seed", type=number_arg(ge=0, integer=True), default=None, help="random seed (default: the mission's)"
-    )
-    p.add_argument(
         "--fps", type=number_arg(gt=0, le=1000), default=30.0, help="scene updates per second at most (default 30)"
     )
     p.set_defaults(func=view)
@@ -47,7 +36,7 @@ def view(args) -> int:
     from bmo3d.mission.schema import load_mission
     from bmo3d.viewer.live import serve_live
 
-    mission = load_mission(args.mission, list(args.overrides))
+    mission = load_mission(args.mission, mission_overrides(args))
     sim = Simulation(mission, seed=args.seed)
     try:
         serve_live(sim, host=args.host, port=args.port, block=True, fps=args.fps, seed=sim.seed)

@@ -20,7 +20,8 @@ the sampling instants: for robots that move at ``u`` for ``dt``, ``||r(t)||^2 >=
 segment when it holds both ends. ``u = 0`` satisfies every constraint of a safe state, so the QP is
 always feasible there.
 
-It is solved exactly and cheaply, in compiled kernels (:mod:`bmo3d.safety.kernels`): a screen
+It is solved exactly and cheaply, in compiled kernels (:mod:`bmo3d.safety.constraints`,
+:mod:`bmo3d.safety.qp`): a screen
 checks every fence face and every pair near enough to break its constraint (a cell list finds them
 in O(N)) against the nominal velocities, and robots that nothing puts at risk keep theirs;
 otherwise the rows of the pairs that could reach the radius within one period are built, the rows
@@ -46,7 +47,7 @@ import quadprog
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from bmo3d.safety.kernels import fence_consts, kernels
+from bmo3d.safety import constraints, qp
 
 
 @dataclass(frozen=True)
@@ -276,16 +277,15 @@ def barrier_filter(
     v_nom = np.ascontiguousarray(v_nom, dtype=float)
     drift = np.zeros((n, dims)) if drift is None else np.ascontiguousarray(drift, dtype=float)
     active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
-    k = kernels()
-    consts = fence_consts(cfg, fence, dims)
-    bad, min_d, u0, moving = k.screen(pos, v_nom, drift, active, *consts)  # the fast path
+    consts = constraints.fence_consts(cfg, fence, dims)
+    bad, min_d, u0, moving = constraints.screen(pos, v_nom, drift, active, *consts)  # the fast path
     if not bad:
         return Filtered(u0, np.zeros(n, dtype=bool), float(min_d))
     # the pairs that can break: closing at most at twice the fastest of the nominal speeds and the box
     speed = max(float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))
-    pairs = k.close_pairs(pos, moving, cfg.reach(dims, speed))
-    c = _Constraints(*k.rows(pos, pairs, moving, drift, *consts))
-    u, ok = k.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, u0, float(cfg.v_max))
+    pairs = constraints.close_pairs(pos, moving, cfg.reach(dims, speed))
+    c = _Constraints(*constraints.rows(pos, pairs, moving, drift, *consts))
+    u, ok = qp.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, u0, float(cfg.v_max))
     if not ok:  # an unsafe state or a degenerate crowd: the general solvers decide
         u = _solve_all(c, u0, cfg.v_max)
     return Filtered(u, np.any(u != u0, axis=1), float(min_d))
@@ -334,4 +334,4 @@ def min_pairwise_distance(p: np.ndarray) -> float:
         return float("inf")
     s = np.ptp(p[:, :2], axis=0) if p.shape[1] >= 2 else np.array([np.ptp(p[:, 0]), 0.0])
     spacing = max(float(np.sqrt(s[0] * s[1] / len(p))), float(s.max()) / len(p))  # the mean spacing ...
-    return float(np.sqrt(kernels().nearest(p, 1.5 * spacing)))  # ... a little more: a lattice in one pass
+    return float(np.sqrt(constraints.nearest(p, 1.5 * spacing)))  # ... a little more: a lattice in one pass

@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from bmo3d.core.conventions import wrap_angle
+from bmo3d.core.jit import kernel
+
+#: :func:`bmo3d.core.conventions.wrap_angle`, compiled for the drivers' kernels (the same arithmetic).
+wrap_angle_kernel = kernel(wrap_angle)
+
 
 def yaw_from_quat(quat_wxyz: np.ndarray) -> np.ndarray:
     """(N, 4) w-first quaternions -> (N,) yaw about world z (ZYX convention)."""

@@ -16,17 +16,16 @@ from dataclasses import dataclass
 from functools import cache
 
 import mujoco
-import numba
 import numpy as np
 
 from bmo3d.core.conventions import GRAVITY, wrap_angle
+from bmo3d.core.jit import kernel
 from bmo3d.safety.layer import point_to_unicycle, unicycle_point, unicycle_to_point
-from bmo3d.sim._rot import yaw_from_quat
+from bmo3d.sim._rot import wrap_angle_kernel, yaw_from_quat
 from bmo3d.sim.scene import model_path
 from bmo3d.sim.state import RootState
 
 IDLE, TURN, DRIVE = 0, 1, 2  # modes
-_wrap_angle_nb = numba.njit(cache=True, fastmath=False)(wrap_angle)
 _OBJ = mujoco.mjtObj  # type: ignore[attr-defined]  # MuJoCo's stubs miss the enum the module has
 
 
@@ -160,10 +159,10 @@ def ground_forces(p: BflybotParams, g: GroundModel, yaw, vel_w, rate, wheel_cmd,
     return np.stack([c * fx - s * fy, s * fx + c * fy, tz], axis=1)
 
 
-@numba.njit(cache=True, fastmath=False)
+@kernel
 def _turn_drive1(prm, mode, yaw, rate, px, py, sx, sy, bearing, dist):  # pragma: no cover
     """:func:`turn_drive_step` for one robot -> (mode, v, w)."""
-    e_yaw = _wrap_angle_nb(bearing - yaw)
+    e_yaw = wrap_angle_kernel(bearing - yaw)
     if mode == TURN and abs(e_yaw) < prm[0] and abs(rate) < prm[1]:
         mode = DRIVE
     remaining = dist - ((px - sx) * np.cos(bearing) + (py - sy) * np.sin(bearing))
@@ -175,13 +174,13 @@ def _turn_drive1(prm, mode, yaw, rate, px, py, sx, sy, bearing, dist):  # pragma
     return mode, v, w
 
 
-@numba.njit(cache=True, fastmath=False)
+@kernel
 def _imu_yaw1(sensordata, q):  # pragma: no cover
     w, x, y, z = sensordata[q], sensordata[q + 1], sensordata[q + 2], sensordata[q + 3]
     return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-@numba.njit(cache=True, fastmath=False)
+@kernel
 def _grip1(f_fwd, f_lat, grip):  # pragma: no cover
     """One wheel's force (forward, sideways) scaled into its friction cone of radius ``grip``."""
     norm = np.sqrt(f_fwd * f_fwd + f_lat * f_lat)
@@ -190,7 +189,7 @@ def _grip1(f_fwd, f_lat, grip):  # pragma: no cover
     return f_fwd, f_lat
 
 
-@numba.njit(cache=True, fastmath=False)
+@kernel
 def _traction1(gain, prm, grip, yaw, vx, vy, rate, cmd_l, cmd_r):  # pragma: no cover
     """:func:`ground_forces` for one robot, ``gain`` its (4, 4) -> (force x, force y, torque z)."""
     half, radius, w_max, f_max = prm[8], prm[9], prm[11], prm[12]
@@ -208,7 +207,7 @@ def _traction1(gain, prm, grip, yaw, vx, vy, rate, cmd_l, cmd_r):  # pragma: no 
     return c * fx - s * fy, s * fx + c * fy, half * (f2 - f0)
 
 
-@numba.njit(cache=True, fastmath=False)
+@kernel
 def control_kernel(
     sensordata,
     xpos,
@@ -262,7 +261,7 @@ def control_kernel(
         qfrc_applied[d], qfrc_applied[d + 1], qfrc_applied[d + 2] = fx, fy, tz
 
 
-@numba.njit(cache=True, fastmath=False)
+@kernel
 def nominal_kernel(
     sensordata, xpos, quat_adr, gyro_z, body, mode, start_xy, bearing, dist, prm, out
 ):  # pragma: no cover
@@ -282,7 +281,7 @@ def nominal_kernel(
         out[i, 2] = 0.0
 
 
-@numba.njit(cache=True, fastmath=False)
+@kernel
 def control_points_kernel(pos_w, quat_wb, offset, out):  # pragma: no cover
     """:func:`bmo3d.safety.layer.unicycle_point` of each robot's axle centre and yaw into ``out`` (N, 2)."""
     for i in range(pos_w.shape[0]):

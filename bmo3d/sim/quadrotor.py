@@ -13,10 +13,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from bmo3d.core.conventions import GRAVITY
+from bmo3d.core.jit import kernel
 from bmo3d.sim.state import RootState
 
 
@@ -136,7 +136,7 @@ _P_IKR, _P_IKW, _P_I, _P_ALLOC, _P_AINV, _P_DRAG = 0, 3, 6, 9, 25, 41
 _P_FMAX, _P_KF, _P_AUP, _P_ADOWN, _P_LEN = 44, 45, 46, 47, 48
 
 
-@numba.njit(cache=True, fastmath=False)
+@kernel
 def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm):  # pragma: no cover
     """One physics step of the inner loop for every vehicle, in place: :func:`attitude_loop`,
     :func:`mix`, the ``on`` mask, :func:`motor_lag` (updates ``omega``) and :func:`body_wrench_q`
@@ -193,7 +193,7 @@ def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm): 
             qfrc[a + 3 + rr] = u[1 + rr]
 
 
-@numba.njit(cache=True, fastmath=False)
+@kernel
 def outer_step_kernel(
     xpos, qvel, body, dof, targets_w, guard, v_safe_w, mass, yaw_d, enabled, prm, f_w, rot_d, on
 ):  # pragma: no cover

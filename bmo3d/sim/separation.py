@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import KDTree
 
-from bmo3d.safety.kernels import kernels
+from bmo3d.core.cells import near_pairs
 
 _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
 
@@ -155,7 +155,6 @@ class ContactFilter:
         live = pos[:, 2] - self.floor_z <= reach * (1.0 + 1e-9) + 1e-9
         if self.n < 2:
             return live
-        near_pairs = kernels().near_pairs  # a compiled cell list (the safety layer's)
         pairs = near_pairs(pos, 2.0 * float(reach.max()) * (1.0 + 1e-9) + 1e-9)
         if len(pairs):
             i, j = pairs[:, 0], pairs[:, 1]

@@ -11,15 +11,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from scipy.optimize import brentq
 
 from bmo3d.core.conventions import GRAVITY, wrap_angle
-from bmo3d.sim._rot import yaw_from_mat
+from bmo3d.core.jit import kernel
+from bmo3d.sim._rot import wrap_angle_kernel, yaw_from_mat
 from bmo3d.sim.state import RootState
-
-_wrap_angle_nb = numba.njit(cache=True, fastmath=False)(wrap_angle)
 
 
 @dataclass(frozen=True)
@@ -134,14 +132,14 @@ def allocate(b_pinv: np.ndarray, wrench_b: np.ndarray, f_max: float) -> np.ndarr
     return f / scale
 
 
-@numba.njit(cache=True, fastmath=False)
+@kernel
 def _segment_area1(r, h):  # pragma: no cover
     h = min(max(h, 0.0), 2.0 * r)
     c = r - h
     return r * r * np.arccos(min(max(c / r, -1.0), 1.0)) - c * np.sqrt(max(2.0 * r * h - h * h, 0.0))
 
 
-@numba.njit(cache=True, fastmath=False)
+@kernel
 def control_kernel(
     xpos,
     xmat,
@@ -239,7 +237,7 @@ def control_kernel(
         g1 = mass[i] * kd * (d1 - v1)
         yaw = np.arctan2(rm[3], rm[0])
         c, s = np.cos(yaw), np.sin(yaw)
-        mz = izz[i] * (wn2 * _wrap_angle_nb(yaw_d[i] - yaw) - zw * w2)
+        mz = izz[i] * (wn2 * wrap_angle_kernel(yaw_d[i] - yaw) - zw * w2)
         u0, u1, u2 = c * g0 + s * g1, -s * g0 + c * g1, mz
         fmax_abs = 0.0
         for k in range(4):

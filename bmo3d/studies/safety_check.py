@@ -16,6 +16,8 @@ import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
+from bmo3d.core.args import add_mission_args
+
 #: The built-in missions whose robots have bodies that can touch.
 PHYSICAL_MISSIONS = (
     "bflybot_one_lamp",
@@ -66,11 +68,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--first-seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--missions", default=",".join(PHYSICAL_MISSIONS))
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a mission key")
+    add_mission_args(p, mission=None, seed=False)
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     seeds = range(a.first_seed, a.first_seed + a.seeds)
-    jobs = [(m, s, a.set) for m in a.missions.split(",") for s in seeds]
+    jobs = [(m, s, a.overrides) for m in a.missions.split(",") for s in seeds]
     rows = []
     with ProcessPoolExecutor(a.workers) as pool:
         for r in pool.map(run_one, jobs):  # in order, each as soon as it and those before it are done

@@ -1,6 +1,6 @@
-"""The arguments the commands share: argparse types (numbers in a range, seeds), output paths checked
-before a run, and :func:`add_mission_args` (``MISSION``, ``--set``, ``--seed``) for every command that
-takes a mission."""
+"""The command-line arguments the commands share: argparse types (numbers in a range, seeds), output
+paths checked before a run, and :func:`add_mission_args` (``MISSION``, ``--set``, ``--seed``), declared
+once for every command that takes a mission (run, view, sim, bridge, the safety study)."""
 
 from __future__ import annotations
 
@@ -61,3 +61,39 @@ def output_path(flag: str, path, ending: str | None = None, directory: bool = Fa
     if not os.access(parent, os.W_OK):
         raise BmoInputError(f"{flag}: the folder {str(parent)!r} is not writable")
     return path
+
+
+def add_mission_args(
+    p: argparse.ArgumentParser, *, mission: str | None = "required", seed: bool = True, help_seed: str | None = None
+) -> None:
+    """Add ``MISSION`` (``mission``: ``"required"``, ``None`` for none, or the default mission's name),
+    ``--set KEY=VALUE`` (repeatable, into ``args.overrides``) and, with ``seed``, ``--seed`` to ``p``.
+    :func:`mission_overrides` turns them into the loader's overrides."""
+    if mission == "required":
+        p.add_argument("mission", metavar="MISSION", help="a mission .toml file or a built-in name")
+    elif mission is not None:
+        p.add_argument(
+            "mission",
+            nargs="?",
+            default=mission,
+            metavar="MISSION",
+            help=f"a mission .toml file or a built-in name (default {mission})",
+        )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a mission value, e.g. --set bmo.step_size=0.05 (repeatable)",
+    )
+    if seed:
+        p.add_argument("--seed", type=seed_arg, default=None, help=help_seed or "random seed (default: the mission's)")
+
+
+def mission_overrides(args: argparse.Namespace) -> list[str]:
+    """The overrides of :func:`add_mission_args`' flags, ``--seed`` last (the field is built for the seed)."""
+    overrides = list(getattr(args, "overrides", []) or [])
+    if getattr(args, "seed", None) is not None:
+        overrides.append(f"seed={args.seed}")
+    return overrides

@@ -1,0 +1,236 @@
+"""The safety layer's exact QP (compiled): :func:`grow_solve`.
+
+It starts from the rows the nominal velocities violate and grows that working set with every row the
+answer still violates (a relaxation's optimum that is feasible is the optimum, so this is exact); each
+round splits the working rows into the connected components of the robots they couple (union-find)
+and solves each ``min 1/2 ||x - t||^2 s.t. G x <= h`` through its dual, a non-negative quadratic program
+solved by an active-set method (Lawson-Hanson's, for a quadratic, with Goldfarb-Idnani's pure dual step
+when a new row depends on the active ones) that ends with the exact active set; per-axis speed bounds
+join as rows only when the answer breaks them. A component with no solution (an unsafe state with no
+way out) stops: ``u = 0``. A component too large or not settled is reported, and
+:mod:`bmo3d.safety.layer` solves the whole problem with its general solvers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bmo3d.core.jit import kernel
+
+TOL = 1e-9  # constraint slack treated as satisfied (m^2/s or m/s)
+MAX_ROWS = 400  # a component with more working rows than this goes to the general solvers
+
+
+@kernel
+def residual(ri, rj, ai, aj, b, u, k):
+    s = -b[k]
+    for q in range(ai.shape[1]):
+        s += ai[k, q] * u[ri[k], q]
+        if rj[k] >= 0:
+            s += aj[k, q] * u[rj[k], q]
+    return s
+
+
+@kernel
+def root(parent, a):
+    while parent[a] != a:
+        parent[a] = parent[parent[a]]
+        a = parent[a]
+    return a
+
+
+@kernel
+def cholesky_solve(Q, c):
+    """Q z = c for a symmetric positive definite Q; ok False when Q is not (dependent rows)."""
+    m = Q.shape[0]
+    L = np.zeros((m, m))
+    for i in range(m):
+        for j in range(i + 1):
+            s = Q[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            if i == j:
+                if s <= 1e-12 * max(1.0, Q[i, i]):
+                    return c, False
+                L[i, i] = np.sqrt(s)
+            else:
+                L[i, j] = s / L[j, j]
+    y = np.empty(m)
+    for i in range(m):
+        s = c[i]
+        for k in range(i):
+            s -= L[i, k] * y[k]
+        y[i] = s / L[i, i]
+    z = np.empty(m)
+    for i in range(m - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, m):
+            s -= L[k, i] * z[k]
+        z[i] = s / L[i, i]
+    return z, True
+
+
+@kernel
+def dual_qp(G, h, t):
+    """min 1/2 ||x - t||^2 s.t. G x <= h through its dual (non-negative QP, active set) ->
+    (x, status): 0 solved, 1 infeasible (the dual is unbounded), 2 not settled (let others solve it)."""
+    m = G.shape[0]
+    Q = G @ G.T
+    c = G @ t - h
+    lam = np.zeros(m)
+    passive = np.zeros(m, dtype=np.bool_)
+    scale = 1.0
+    for k in range(m):
+        scale = max(scale, abs(c[k]))
+    for _outer in range(4 * m + 8):
+        w = c - Q @ lam
+        pick, best = -1, 1e-13 * scale
+        for k in range(m):
+            if not passive[k] and w[k] > best:
+                pick, best = k, w[k]
+        if pick < 0:
+            return t - G.T @ lam, 0
+        passive[pick] = True
+        for _inner in range(4 * m + 8):
+            idx = np.flatnonzero(passive)
+            z, ok = cholesky_solve(Q[idx][:, idx], c[idx])
+            if not ok:  # the new row is a combination of the others: a pure dual step (Goldfarb-Idnani's)
+                others = idx[idx != pick]
+                r, ok = cholesky_solve(Q[others][:, others], Q[others, pick])
+                if not ok:
+                    return t, 2
+                step, block = np.inf, -1
+                for q in range(len(others)):
+                    if r[q] > 1e-12 and lam[others[q]] / r[q] < step:
+                        step, block = lam[others[q]] / r[q], others[q]
+                if block < 0:
+                    return t, 1
+                for q in range(len(others)):
+                    lam[others[q]] = max(lam[others[q]] - step * r[q], 0.0)
+                lam[pick] += step
+                lam[block] = 0.0
+                passive[block] = False
+                continue
+            if np.all(z > 0):
+                lam[:] = 0.0
+                lam[idx] = z
+                break
+            alpha = 1.0
+            for q in range(len(idx)):
+                if z[q] <= 0:
+                    alpha = min(alpha, lam[idx[q]] / (lam[idx[q]] - z[q]))
+            for q in range(len(idx)):
+                lam[idx[q]] += alpha * (z[q] - lam[idx[q]])
+                if lam[idx[q]] <= 1e-15 * scale:
+                    lam[idx[q]] = 0.0
+                    passive[idx[q]] = False
+        else:
+            return t, 2
+    return t, 2
+
+
+@kernel
+def solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot):
+    """The component's exact QP over its robots' stacked velocities, speed bounds as needed ->
+    (x, status) as :func:`dual_qp`'s."""
+    d = ai.shape[1]
+    nv = len(robots) * d
+    for q in range(len(robots)):
+        slot[robots[q]] = q
+    m = len(rows)
+    G = np.zeros((m + nv, nv))
+    h = np.zeros(m + nv)
+    for q in range(m):
+        k = rows[q]
+        for p in range(d):
+            G[q, slot[ri[k]] * d + p] += ai[k, p]
+            if rj[k] >= 0:
+                G[q, slot[rj[k]] * d + p] += aj[k, p]
+        # solve slightly inside, so the answer satisfies the real bound
+        h[q] = b[k] - (1e-9 + 1e-7 * abs(b[k]))
+    t = np.empty(nv)
+    for q in range(len(robots)):
+        for p in range(d):
+            t[q * d + p] = u0[robots[q], p]
+    used = m
+    bound = np.zeros(nv, dtype=np.int64)  # 0 free, +1 / -1 bounded above / below
+    for _ in range(nv + 1):
+        x, status = dual_qp(G[:used], h[:used], t)
+        if status != 0:
+            return x, status
+        grew = False
+        for v in range(nv):
+            if bound[v] == 0 and abs(x[v]) > v_max * (1 + 1e-12):
+                bound[v] = 1 if x[v] > 0 else -1
+                G[used, v] = float(bound[v])
+                h[used] = v_max
+                used += 1
+                grew = True
+        if not grew:
+            return np.minimum(np.maximum(x, -v_max), v_max), 0
+    return t, 2
+
+
+@kernel
+def grow_solve(ri, rj, ai, aj, b, u0, v_max):
+    m, d = ai.shape
+    n = u0.shape[0]
+    working = np.zeros(m, dtype=np.bool_)
+    for k in range(m):
+        working[k] = residual(ri, rj, ai, aj, b, u0, k) > TOL
+    parent = np.empty(n, dtype=np.int64)
+    slot = np.full(n, -1, dtype=np.int64)
+    u = u0.copy()
+    for _round in range(m + 1):
+        for a in range(n):
+            parent[a] = a
+        for k in range(m):
+            if working[k] and rj[k] >= 0:
+                ra, rb = root(parent, ri[k]), root(parent, rj[k])
+                if ra != rb:
+                    parent[max(ra, rb)] = min(ra, rb)
+        label = np.empty(n, dtype=np.int64)
+        for a in range(n):
+            label[a] = root(parent, a)
+        wrows = np.flatnonzero(working)
+        wlab = label[ri[wrows]]
+        order = np.argsort(wlab, kind="mergesort")
+        u = u0.copy()
+        start = 0
+        while start < len(order):
+            stop = start
+            while stop < len(order) and wlab[order[stop]] == wlab[order[start]]:
+                stop += 1
+            rows = wrows[order[start:stop]]
+            if len(rows) > MAX_ROWS:
+                return u, False
+            members = np.zeros(n, dtype=np.bool_)
+            for k in rows:
+                members[ri[k]] = True
+                if rj[k] >= 0:
+                    members[rj[k]] = True
+            robots = np.flatnonzero(members)
+            x, status = solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot)
+            if status == 2:
+                return u, False
+            if status == 1:  # an unsafe state with no way out: the component stops (u = 0)
+                for q in range(len(robots)):
+                    for p in range(d):
+                        u[robots[q], p] = 0.0
+                start = stop
+                continue
+            for q in range(len(robots)):
+                for p in range(d):
+                    u[robots[q], p] = x[q * d + p]
+            for k in rows:
+                if residual(ri, rj, ai, aj, b, u, k) > 1e-6:
+                    return u, False
+            start = stop
+        grew = False
+        for k in range(m):
+            if not working[k] and residual(ri, rj, ai, aj, b, u, k) > 1e-6:
+                working[k] = True
+                grew = True
+        if not grew:
+            return u, True
+    return u, False
