@@ -2,10 +2,11 @@
 
 The public API (each name is imported on first use, so ``import bmo3d`` stays light)::
 
-    from bmo3d import BMOCfg, Swarm, load_mission, run_mission, Simulation
+    from bmo3d import BMOCfg, Swarm, load_mission, run_mission, MissionRun
 
 - :class:`BMOCfg`, :class:`Swarm`: the algorithm alone on a field (``bmo3d optimize``).
-- :func:`load_mission`, :class:`Mission`, :func:`run_mission`, :class:`Simulation`: missions in MuJoCo
+- :func:`load_mission`, :class:`Mission`, :func:`run_mission`, :class:`MissionRun` (formerly
+  ``Simulation``, still importable): missions in MuJoCo
   (``bmo3d run``); :class:`BmoInputError` is what bad input raises (its message names the key).
 - :class:`MissionPlanner`, :func:`iterate`, :func:`barrier_filter`, :class:`BarrierCfg`, :class:`Fence`:
   the one planner and the one safety layer, shared by the simulator and the MAVLink bridge.
@@ -25,8 +26,11 @@ if TYPE_CHECKING:  # what type checkers see; at run time ``__getattr__`` imports
     from bmo3d.algorithm.planner import BMOCfg, MissionPlanner, iterate
     from bmo3d.algorithm.swarm import Swarm
     from bmo3d.core.errors import BmoInputError
-    from bmo3d.mission.run import Simulation, run_mission
-    from bmo3d.mission.schema import Mission, load_mission
+    from bmo3d.mission.run import MissionRun, run_mission
+
+    Simulation = MissionRun
+    from bmo3d.mission.load import load_mission
+    from bmo3d.mission.schema import Mission
     from bmo3d.safety.layer import BarrierCfg, Fence, barrier_filter
 
     __version__: str
@@ -37,10 +41,11 @@ _EXPORTS = {
     "MissionPlanner": "bmo3d.algorithm.planner",
     "iterate": "bmo3d.algorithm.planner",
     "Swarm": "bmo3d.algorithm.swarm",
-    "load_mission": "bmo3d.mission.schema",
+    "load_mission": "bmo3d.mission.load",
     "Mission": "bmo3d.mission.schema",
     "run_mission": "bmo3d.mission.run",
-    "Simulation": "bmo3d.mission.run",
+    "MissionRun": "bmo3d.mission.run",
+    "Simulation": "bmo3d.mission.run",  # the earlier name of MissionRun
     "barrier_filter": "bmo3d.safety.layer",
     "BarrierCfg": "bmo3d.safety.layer",
     "Fence": "bmo3d.safety.layer",
@@ -55,6 +60,7 @@ __all__ = [
     "load_mission",
     "Mission",
     "run_mission",
+    "MissionRun",
     "Simulation",
     "barrier_filter",
     "BarrierCfg",

@@ -16,7 +16,7 @@ import pytest
 
 from bmo3d.core.errors import BmoInputError
 from bmo3d.mission.run import run_mission
-from bmo3d.mission.schema import load_mission, mission_from_dict
+from bmo3d.mission.load import load_mission, mission_from_dict
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 

@@ -16,7 +16,7 @@ import math
 import pytest
 
 from bmo3d.cli.app import main
-from bmo3d.mission.schema import builtin_missions
+from bmo3d.mission.load import builtin_missions
 
 
 def _no_constants(token):

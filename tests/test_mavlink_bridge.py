@@ -50,7 +50,7 @@ _PORT = [19000]
 
 @pytest.fixture
 def mission(tmp_path):
-    from bmo3d.mission.schema import load_mission
+    from bmo3d.mission.load import load_mission
 
     path = tmp_path / "quad3.toml"
     path.write_text(MISSION)
@@ -200,7 +200,7 @@ def test_two_processes_sim_and_bridge_fly_the_swarm(tmp_path):
 
 @pytest.mark.parametrize("kind, autopilot", [("waterbot", "ardupilot"), ("bflybot", "px4")])
 def test_ground_and_water_robots_in_mujoco_follow_the_bridge(tmp_path, kind, autopilot):
-    from bmo3d.mission.schema import load_mission
+    from bmo3d.mission.load import load_mission
 
     text = (
         MISSION.replace('type = "quadrotor"', f'type = "{kind}"')
@@ -272,7 +272,7 @@ def test_a_dry_run_commands_nothing_even_to_a_vehicle_that_comes_back(mission, s
 def test_a_fence_with_no_room_is_refused(tmp_path, fence, needle):
     from bmo3d.core.errors import BmoInputError
     from bmo3d.mavlink.flight import resolve_fence
-    from bmo3d.mission.schema import load_mission
+    from bmo3d.mission.load import load_mission
 
     path = tmp_path / "bad_fence.toml"
     path.write_text(
@@ -320,7 +320,7 @@ def test_a_crowd_sent_to_one_corner_and_a_swap_keep_apart_inside_the_fence(tmp_p
     """Six PX4 quadrotors in MuJoCo (no avoidance of their own) are all sent to one corner of a tight
     fence, then two of them swap places: from their own position reports, no two are ever closer than
     the mission's min_separation, and no setpoint (hold, climb, carrot) leaves the fence."""
-    from bmo3d.mission.schema import load_mission
+    from bmo3d.mission.load import load_mission
 
     path = tmp_path / "crowd.toml"
     path.write_text(CROWD)
@@ -348,7 +348,7 @@ def test_a_crowd_sent_to_one_corner_and_a_swap_keep_apart_inside_the_fence(tmp_p
 
 
 def test_a_vehicle_outside_the_fence_is_refused(mission, tmp_path):
-    from bmo3d.mission.schema import load_mission
+    from bmo3d.mission.load import load_mission
 
     path = tmp_path / "out.toml"
     path.write_text(MISSION.replace("[0.5, 0.5], max = [5.0, 5.0]", "[2.0, 0.5], max = [5.0, 5.0]"))
@@ -367,8 +367,8 @@ def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
     adaptive step, a radio range and message loss on."""
     from bmo3d.mavlink.bridge import Bridge
     from bmo3d.mavlink.flight import resolve_fence
-    from bmo3d.mission.run import Simulation
-    from bmo3d.mission.schema import load_mission
+    from bmo3d.mission.run import MissionRun
+    from bmo3d.mission.load import load_mission
 
     m = load_mission(
         "bflybot_two_lamps",
@@ -381,7 +381,7 @@ def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
             "iterations=4",
         ],
     )
-    sim = Simulation(m)
+    sim = MissionRun(m)
     inputs, goals = [], []
     original = sim.planner.plan
 
@@ -416,7 +416,7 @@ def test_the_bridge_flies_quadrotor_sources_apart_and_inside_the_fence():
     """The built-in mission's twelve PX4 quadrotors, simulated in MuJoCo with no avoidance of their
     own, flown by the bridge: never closer than min_separation (3 m) in their own reports, no
     setpoint outside the fence once armed."""
-    from bmo3d.mission.schema import load_mission
+    from bmo3d.mission.load import load_mission
 
     mission = load_mission("quadrotor_sources", ["bmo.move_timeout_s=4.0"])
     s = Sim(mission)

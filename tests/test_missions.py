@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from bmo3d.core.errors import BmoInputError
-from bmo3d.mission.run import Simulation, run_mission
-from bmo3d.mission.schema import builtin_missions, load_mission, mission_from_dict
+from bmo3d.mission.run import MissionRun, run_mission
+from bmo3d.mission.load import builtin_missions, load_mission, mission_from_dict
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 
@@ -87,14 +87,14 @@ def test_same_mission_and_seed_give_the_same_run_bit_for_bit():
 
 
 def test_quadrant_placement_puts_an_equal_share_in_each_quadrant():
-    sim = Simulation(load_mission("bflybot_two_lamps"), seed=1)
+    sim = MissionRun(load_mission("bflybot_two_lamps"), seed=1)
     p = sim.positions()[:, :2] - 1.15
     quadrant = (p[:, 0] > 0).astype(int) * 2 + (p[:, 1] > 0)
     assert sorted(np.bincount(quadrant, minlength=4)) == [2, 2, 2, 2]
 
 
 def test_grid_placement_stays_inside_a_round_arena():
-    sim = Simulation(load_mission("bflybot_two_lamps", ['vehicles.placement="grid"']), seed=0)
+    sim = MissionRun(load_mission("bflybot_two_lamps", ['vehicles.placement="grid"']), seed=0)
     r = np.linalg.norm(sim.positions()[:, :2] - 1.15, axis=1)
     assert (r <= 1.15 - 0.15 + 1e-9).all()
 
@@ -204,7 +204,7 @@ def test_a_robot_only_hears_robots_within_range():
         "field": {"type": "gaussian", "sources": [{"position": [11.0, 0.0], "width": 4.0}]},
         "bmo": {"step_size": 0.1},
     }
-    sim = Simulation(mission_from_dict(data), seed=0)
+    sim = MissionRun(mission_from_dict(data), seed=0)
     sim.step_iteration()
     lm = sim.lmates
     assert (lm[:3] < 3).all() and (lm[3:] >= 3).all()  # no one follows a robot beyond radio range
@@ -361,7 +361,7 @@ def test_bad_mission_values_are_one_line_naming_file_and_key(name, overrides, ke
     ],
 )
 def test_runs_that_cannot_fit_this_machine_are_refused_before_allocating(name, overrides, key, need, capsys):
-    from bmo3d.mission.schema import estimate_resources
+    from bmo3d.mission.load import estimate_resources
 
     line = _refused(name, overrides, key, capsys, expected=need)
     assert "--allow-large" in line
@@ -370,7 +370,7 @@ def test_runs_that_cannot_fit_this_machine_are_refused_before_allocating(name, o
 
 def test_allow_large_lets_an_estimate_through(monkeypatch):
     from bmo3d.core import budget as config
-    from bmo3d.mission.schema import estimate_resources
+    from bmo3d.mission.load import estimate_resources
 
     big = ["vehicles.count=1000000"]
     with pytest.raises(BmoInputError, match="vehicles.count: .* would need about"):

@@ -72,7 +72,7 @@ def test_channel_loss_range_and_latency():
 
 
 def _point_mission(**extra):
-    from bmo3d.mission.schema import mission_from_dict
+    from bmo3d.mission.load import mission_from_dict
 
     data = {
         "name": "edge",
@@ -97,10 +97,10 @@ def test_latency_delays_both_broadcast_rounds_by_whole_iterations():
 
 
 def test_channel_faults_hold_between_their_times_and_compound():
-    from bmo3d.mission.run import Simulation
+    from bmo3d.mission.run import MissionRun
 
     faults = [{"type": "comms", "at_s": 2.0, "until_s": 4.0, "loss": 1.0}, {"type": "comms", "at_s": 6.0, "loss": 1.0}]
-    sim = Simulation(_point_mission(iterations=10, faults=faults), seed=0)
+    sim = MissionRun(_point_mission(iterations=10, faults=faults), seed=0)
     delivered = []
     for _ in range(9):
         before = sim.channel.delivered
@@ -119,8 +119,8 @@ def test_a_swarm_with_no_working_robot_still_reports():
 
 
 def test_occlusion_in_a_mission_uses_the_world_frame():
-    from bmo3d.mission.run import Simulation
-    from bmo3d.mission.schema import load_mission
+    from bmo3d.mission.run import MissionRun
+    from bmo3d.mission.load import load_mission
 
     # Four Bflybots in a row toward a low lamp: each hides the lamp from the one behind it.
     m = load_mission(
@@ -133,11 +133,11 @@ def test_occlusion_in_a_mission_uses_the_world_frame():
             "sensing.noise=0.0",
         ],
     )
-    sim = Simulation(m, seed=0)
+    sim = MissionRun(m, seed=0)
     shifted = sim.positions()[:, :2] - sim.offset[:2]
     assert np.allclose(sim.world.positions()[:, :2], shifted)
     blocked = sim.sensors.read(sim.positions(), sim.world.yaws(), 0.0, sim.world, sim.offset)
-    clear = Simulation(
+    clear = MissionRun(
         load_mission(
             "bflybot_one_lamp",
             [

@@ -84,10 +84,10 @@ def pixel_std(page) -> float:
 
 def test_live_viewer(context):
     from bmo3d.viewer.live import LiveViewer
-    from bmo3d.viewer.testing import StandInSimulation
+    from bmo3d.viewer.testing import StandInMissionRun
 
     n = 12
-    sim = StandInSimulation(count=n, step_size=0.02, seed=3)
+    sim = StandInMissionRun(count=n, step_size=0.02, seed=3)
     start = sim.world.positions()
     viewer = LiveViewer(sim, port=0, fps=20, seed=3).start()
     try:
@@ -129,10 +129,10 @@ def test_live_viewer(context):
 
 def test_recorded_html_replays_from_disk(context, tmp_path):
     from bmo3d.viewer.record import record_run
-    from bmo3d.viewer.testing import StandInSimulation
+    from bmo3d.viewer.testing import StandInMissionRun
 
     n = 8
-    out = record_run(StandInSimulation(count=n, seed=1), 20, path_html=tmp_path / "run.html")
+    out = record_run(StandInMissionRun(count=n, seed=1), 20, path_html=tmp_path / "run.html")
     assert out["frames"] == 20
     page = context.new_page()
     page.goto((tmp_path / "run.html").as_uri())
@@ -148,13 +148,13 @@ def test_web_page_plays_a_listed_run(context, tmp_path):
     from functools import partial
 
     from bmo3d.viewer.record import record_run
-    from bmo3d.viewer.testing import StandInSimulation
+    from bmo3d.viewer.testing import StandInMissionRun
     from bmo3d.viewer.web import add_run, prepare_web
 
     web = tmp_path / "web"
     shutil.copytree(Path(__file__).resolve().parents[1] / "web", web, ignore=shutil.ignore_patterns("viser"))
     (web / "runs").mkdir(exist_ok=True)
-    record_run(StandInSimulation(count=5, seed=2), 10, path_viser=web / "runs" / "tiny.viser")
+    record_run(StandInMissionRun(count=5, seed=2), 10, path_viser=web / "runs" / "tiny.viser")
     add_run(web, web / "runs" / "tiny.viser", title="tiny", agents=5)
     prepare_web(web)
     handler = partial(http.server.SimpleHTTPRequestHandler, directory=str(web))
@@ -205,12 +205,12 @@ def test_forest_fire_shows_the_fire_grid_and_every_drone(context):
     from scipy import ndimage
 
     from bmo3d.fields.fire import BURNING, FUEL, NO_FUEL
-    from bmo3d.mission.run import Simulation
-    from bmo3d.mission.schema import load_mission
+    from bmo3d.mission.run import MissionRun
+    from bmo3d.mission.load import load_mission
     from bmo3d.viewer.firegrid import FIRE_RGB
     from bmo3d.viewer.live import LiveViewer
 
-    sim = Simulation(load_mission("quadrotor_forest_fire"))
+    sim = MissionRun(load_mission("quadrotor_forest_fire"))
     viewer = LiveViewer(sim, port=0, fps=10)
     viewer.playing = False  # the scene as it is at launch
     viewer.start()

@@ -183,7 +183,7 @@ class GSOSwarm(IterativeSwarm):
         self.config = config or GSOCfg()
         self._place(field, n, space, seed, positions, dt)
         self.r_s, r_d0 = self.config.ranges(self.space)
-        self.uv = np.full(n, float(self.config.l0))  # (N,) luciferin
+        self.luciferin = np.full(n, float(self.config.l0))  # (N,)
         self.fitness = np.full(n, np.nan)  # (N,) last sensed
         self.lmates = np.arange(n)  # (N,) chosen neighbours
         self.ranges = np.full(n, r_d0)  # (N,) decision ranges
@@ -193,20 +193,21 @@ class GSOSwarm(IterativeSwarm):
             self.history.positions.append(self.positions.copy())
 
     @property
-    def luciferin(self) -> np.ndarray:
-        return self.uv
+    def uv(self) -> np.ndarray:
+        """The luciferin, under the name every swarm's interface gives its agents' signal (BMO's UV)."""
+        return self.luciferin
 
     def step(self) -> None:
         """One GSO iteration: sense, update luciferin, choose neighbours, move, update ranges."""
         cfg = self.config
         t = self.t
         self.fitness = self.field.value(self.positions, t)
-        self.uv = update_luciferin(self.uv, self.fitness, cfg.rho, cfg.gamma)
+        self.luciferin = update_luciferin(self.luciferin, self.fitness, cfg.rho, cfg.gamma)
         u = self.rng.random(self.n)
-        self.lmates, counts = select_neighbours(self.uv, self.positions, self.ranges, u)
+        self.lmates, counts = select_neighbours(self.luciferin, self.positions, self.ranges, u)
         new = self.space.step(self.positions, self.lmates, cfg.step_size)
         self.ranges = update_ranges(self.ranges, counts, self.r_s, cfg.beta, cfg.n_t)
         if self.history is not None:
-            self.history.record(t, self.uv, self.fitness, self.lmates, new)
+            self.history.record(t, self.luciferin, self.fitness, self.lmates, new)
         self.positions = new
         self.iteration += 1

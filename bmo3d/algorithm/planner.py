@@ -2,7 +2,7 @@
 
 :func:`iterate` is one BMO iteration as a pure function of arrays; every caller runs it, so the
 swarm of ``bmo3d optimize`` (:class:`bmo3d.algorithm.swarm.Swarm`), the robots of ``bmo3d run``
-(:class:`bmo3d.mission.run.Simulation`), the vehicles of ``bmo3d bridge`` and the ship detector
+(:class:`bmo3d.mission.run.MissionRun`), the vehicles of ``bmo3d bridge`` and the ship detector
 plan with the same code. :class:`MissionPlanner` is its small stateful shell for a mission's
 robots: the BMO state and the radio that shares UV between them.
 

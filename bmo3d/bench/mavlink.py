@@ -30,8 +30,8 @@ def bench_mavlink(n: int = 50, rate_hz: float = 20.0, seconds: float = 10.0, bas
     """Stream position setpoints to ``n`` vehicles at ``rate_hz`` each for ``seconds``; returns the figures."""
     from bmo3d.mavlink.bridge import Bridge, BridgeCfg
     from bmo3d.mavlink.link import Endpoint
+    from bmo3d.mission.load import load_mission
     from bmo3d.mission.mavlink_cfg import MavlinkCfg
-    from bmo3d.mission.schema import load_mission
     from bmo3d.safety.layer import Fence
 
     child = subprocess.Popen(

@@ -15,11 +15,11 @@ def mission_rate(
 ) -> dict:
     """One timed run: ``{"real_time_factor", "sim_s", "wall_s", "cpu_s", "collisions", "min_separation_m"}``
     (``cpu_s``: this process's CPU time, which other processes on the machine disturb far less)."""
-    from bmo3d.mission.run import Simulation
-    from bmo3d.mission.schema import load_mission
+    from bmo3d.mission.load import load_mission
+    from bmo3d.mission.run import MissionRun
     from bmo3d.sim.world import World
 
-    sim = Simulation(load_mission(mission, [f"vehicles.count={n}", f"iterations={iterations}"]), seed=seed)
+    sim = MissionRun(load_mission(mission, [f"vehicles.count={n}", f"iterations={iterations}"]), seed=seed)
     if not isinstance(sim.world, World):
         raise ValueError(f"{mission}: point agents have no safety layer; bench a mission with physics")
     sim.world.safety = safety

@@ -13,7 +13,7 @@ from bmo3d.core.errors import BmoInputError
 
 
 def _mission(args):
-    from bmo3d.mission.schema import load_mission
+    from bmo3d.mission.load import load_mission
 
     return load_mission(args.mission, overrides=mission_overrides(args))
 

@@ -72,7 +72,7 @@ def summary_table(s: dict) -> str:
 
 
 def run(args) -> int:
-    from bmo3d.mission.schema import load_mission, naming_the_file
+    from bmo3d.mission.load import load_mission, naming_the_file
 
     output_path("--record", args.record, ".viser")
     output_path("--html", args.html, ".html")
@@ -86,10 +86,10 @@ def run(args) -> int:
 def _run(args, mission) -> int:
     from bmo3d.core.progress import Progress
     from bmo3d.mission.output import prepare_out_dir, write_run
-    from bmo3d.mission.run import Simulation
+    from bmo3d.mission.run import MissionRun
 
     out = prepare_out_dir(args.out) if args.out else None
-    sim = Simulation(mission, seed=args.seed)
+    sim = MissionRun(mission, seed=args.seed)
     if args.view:
         from bmo3d.viewer import serve_live
 

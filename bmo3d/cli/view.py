@@ -32,12 +32,12 @@ def register(sub) -> None:
 
 
 def view(args) -> int:
-    from bmo3d.mission.run import Simulation
-    from bmo3d.mission.schema import load_mission
+    from bmo3d.mission.load import load_mission
+    from bmo3d.mission.run import MissionRun
     from bmo3d.viewer.live import serve_live
 
     mission = load_mission(args.mission, mission_overrides(args))
-    sim = Simulation(mission, seed=args.seed)
+    sim = MissionRun(mission, seed=args.seed)
     try:
         serve_live(sim, host=args.host, port=args.port, block=True, fps=args.fps, seed=sim.seed)
     except OSError as exc:  # the port is taken, or the host is not ours

@@ -132,10 +132,10 @@ class Bridge:
         self.selector = selectors.DefaultSelector()
         for v in self.vehicles:
             self.selector.register(v.link.sock, selectors.EVENT_READ, v)
-        from bmo3d.mission.world import run_rngs
+        from bmo3d.mission.world import run_streams
 
         seed = mission.seed if options.seed is None else int(options.seed)
-        self.planner = mission_planner(mission, run_rngs(seed)[2], n)
+        self.planner = mission_planner(mission, run_streams(seed).radio, n)
         self.offset_w = np.zeros((n, 3))  # (N, 3) each vehicle's local origin in the swarm frame
         self.goals_w = np.full((n, 3), np.nan)  # (N, 3) where each vehicle is being flown
         self.targets_w = np.full((n, 3), np.nan)  # (N, 3) the carrots streamed (after safety)

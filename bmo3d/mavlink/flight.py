@@ -17,7 +17,7 @@ from bmo3d.algorithm import scoring
 from bmo3d.core.errors import BmoInputError
 from bmo3d.mavlink.bridge import Bridge, BridgeCfg, BridgeError
 from bmo3d.mission.mavlink_cfg import MavlinkCfg
-from bmo3d.mission.world import initial_positions, run_rngs, safety_radius
+from bmo3d.mission.world import initial_positions, run_streams, safety_radius
 from bmo3d.safety.layer import Fence
 from bmo3d.sim.kinds import kind_spec
 
@@ -31,7 +31,7 @@ def mission_field(mission):
 def start_positions(mission) -> np.ndarray:
     """(N, 3) initial ENU positions of the mission's vehicles on the ground (z = 0): the same
     placement as ``bmo3d run`` with the mission's seed."""
-    start = initial_positions(mission, run_rngs(mission.seed)[0])
+    start = initial_positions(mission, run_streams(mission.seed).placement)
     start[:, 2] = 0.0
     return start
 

@@ -1,6 +1,6 @@
 """The mission loop: robots sense, update UV, broadcast, choose l-mates from what they heard, move.
 
-:class:`Simulation` runs one mission iteration by iteration (the viewer and the MAVLink layer drive
+:class:`MissionRun` runs one mission iteration by iteration (the viewer and the MAVLink layer drive
 it the same way); :func:`run_mission` runs it to the end and returns the summary that
 ``bmo3d run --json`` prints. Positions outside this module are in the mission's frame (the paper's:
 origin at the arena's lower-left corner); the MuJoCo world is centred on the arena.
@@ -19,7 +19,7 @@ from bmo3d.core.spaces import Sphere
 from bmo3d.fields.base import Field
 from bmo3d.mission.fields import build_field
 from bmo3d.mission.schema import Mission
-from bmo3d.mission.world import initial_positions, mission_planner, run_rngs, run_world, world_offset
+from bmo3d.mission.world import initial_positions, mission_planner, run_streams, run_world, world_offset
 from bmo3d.sim.comms import Channel
 from bmo3d.sim.kinds import kind_spec
 from bmo3d.sim.localisation import Localisation
@@ -46,14 +46,14 @@ class IterationRecord:
     sources: np.ndarray | None
 
 
-class Simulation:
+class MissionRun:
     """One mission in motion. ``field`` may be given to use a field built in Python."""
 
     def __init__(self, mission: Mission, seed: int | None = None, field: Field | None = None):
         self.mission = mission
         self._custom_field = field
         #: Called as ``on_physics(sim)`` every MOVE_CHECK_S of physics inside an iteration (viewers).
-        self.on_physics: Callable[[Simulation], None] | None = None
+        self.on_physics: Callable[[MissionRun], None] | None = None
         self.reset(seed)
 
     # --- set-up -----------------------------------------------------------------------------
@@ -61,7 +61,7 @@ class Simulation:
         """Start over (with a new seed if given); picks up changes made to ``self.mission``."""
         m = self.mission
         self.seed = m.seed if seed is None else int(seed)
-        rng_place, rng_sense, rng_comms, rng_loc = run_rngs(self.seed)
+        rng_place, rng_sense, rng_comms, rng_loc = run_streams(self.seed)
         # The run's seed also seeds a field that draws its own scenario (fire, sea scene).
         self.field = self._custom_field if self._custom_field is not None else build_field(replace(m, seed=self.seed))
         self.sphere = Sphere(m.arena.radius) if m.arena.shape == "sphere" else None
@@ -325,13 +325,17 @@ def run_mission(
     iterations: int | None = None,
     field: Field | None = None,
     progress=None,
-) -> Simulation:
-    """Run ``mission`` to its end (or ``iterations``); returns the finished :class:`Simulation`."""
+) -> MissionRun:
+    """Run ``mission`` to its end (or ``iterations``); returns the finished :class:`MissionRun`."""
     if iterations is not None:
         mission = replace(mission, iterations=int(iterations))
-    sim = Simulation(mission, seed=seed, field=field)
+    sim = MissionRun(mission, seed=seed, field=field)
     while not sim.done:
         sim.step_iteration()
         if progress is not None:
             progress.update(sim.iteration)
     return sim
+
+
+#: The earlier name of :class:`MissionRun` (``bmo3d.Simulation``), kept for scripts written against it.
+Simulation = MissionRun

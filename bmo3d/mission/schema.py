@@ -1,30 +1,20 @@
-"""Mission files: what an experiment is, as typed dataclasses loaded from TOML.
+"""Mission files: what an experiment is, as typed dataclasses (:class:`Mission` and its tables).
 
 A mission names the vehicles, the arena, the field and its sources, the BMO parameters, sensing,
 communication, faults, the duration, the success criteria, the MAVLink bridge's settings and the
 seed, each a typed config (the ``[field]`` table one of a tagged union on ``type``).
-:func:`load_mission` validates all of it on load, with :func:`bmo3d.core.validate.build`: an unknown key,
-a wrong type or a missing field is one :class:`BmoInputError` naming the file and the key. The
-field is built then, once: the run takes that build (:func:`bmo3d.mission.fields.build_field`).
-``overrides`` are ``key.sub=value`` strings (the CLI's ``--set``), applied before validation;
-values are read as TOML (``0.2``, ``true``, ``[1, 2]``) and otherwise taken as strings.
+:mod:`bmo3d.mission.load` reads and validates a file into these (:func:`~bmo3d.mission.load.load_mission`).
 """
 
 from __future__ import annotations
 
-import contextlib
-import copy
 import dataclasses
-import tomllib
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Literal
 
 from bmo3d.algorithm.planner import BMOCfg
-from bmo3d.core.budget import check_budget
-from bmo3d.core.errors import BmoInputError
-from bmo3d.core.validate import MAX_DEPTH, build, check, check_tree, num, parse_value
-from bmo3d.mission.fields import FieldCfg, validate_field
+from bmo3d.core.validate import check, num
+from bmo3d.mission.fields import FieldCfg
 from bmo3d.mission.mavlink_cfg import MavlinkCfg
 
 VehicleType = Literal["bflybot", "waterbot", "quadrotor", "point"]
@@ -34,8 +24,6 @@ MIN_LENGTH = 1e-3
 #: Bounds of an arena's side and of its origin (m; km on a sphere arena): from a tabletop to a
 #: continent. Beyond them MuJoCo's planes and float32 geometry lose the robots' centimetres.
 MIN_ARENA, MAX_ARENA = 0.05, 1e7
-#: The largest mission file read (bytes).
-MAX_MISSION_BYTES = 16 * 2**20
 #: The most physics time one iteration may take (s): the sensing scan plus the move's time-out.
 MAX_PHYSICS_PER_ITERATION_S = 3600.0
 
@@ -289,168 +277,3 @@ class Mission:
 
 def _fmt(v) -> str:
     return "[" + ", ".join(f"{x:g}" for x in v) + "]"
-
-
-def apply_overrides(data: dict, overrides: list[str]) -> dict:
-    """A copy of ``data`` with every ``key.sub=value`` applied (lists indexed as ``faults.0.at_s``)."""
-    data = copy.deepcopy(data)
-    for item in overrides or []:
-        if "=" not in item:
-            raise BmoInputError(f"--set {item}: expected key.sub=value")
-        key, text = item.split("=", 1)
-        parts = key.strip().split(".")
-        node = data
-        for depth, part in enumerate(parts[:-1]):
-            if isinstance(node, list):
-                if not part.isdigit() or int(part) >= len(node):
-                    raise BmoInputError(f"--set {key}: {'.'.join(parts[: depth + 1])} is not an index of the list")
-                node = node[int(part)]
-            else:
-                node = node.setdefault(part, {})
-            if not isinstance(node, (dict, list)):
-                raise BmoInputError(f"--set {key}: {'.'.join(parts[: depth + 1])} is not a table")
-        last = parts[-1]
-        if isinstance(node, list):
-            if not last.isdigit() or int(last) >= len(node):
-                raise BmoInputError(f"--set {key}: {last} is not an index of the list")
-            node[int(last)] = parse_value(text.strip(), f"--set {key}")
-        else:
-            node[last] = parse_value(text.strip(), f"--set {key}")
-    return data
-
-
-#: Cost model of a run on this kind of machine (2 cores), measured at a few thousand robots:
-#: the radio's (N, N) tables (bytes and seconds per robot pair and iteration), MuJoCo's physics
-#: (seconds per robot and physics step) and what every iteration records per robot (bytes).
-PAIR_BYTES, PAIR_S = 70.0, 300e-9
-ROBOT_STEP_S = 20e-6
-RECORD_BYTES = 100.0
-ITERATION_OVERHEAD_S = 1e-4
-
-
-def estimate_resources(mission: Mission) -> dict:
-    """What a run of ``mission`` would need, as upper estimates: ``bytes``, ``iteration_s`` and
-    ``total_s``, and the mission key that drives each (``bytes_key``, ``time_key``)."""
-    v, b, s = mission.vehicles, mission.bmo, mission.sensing
-    n = v.count
-    physics_s = 0.0 if v.type == "point" else b.sense_time_s + b.move_timeout_s
-    iterations = mission.iterations
-    if mission.max_time_s is not None:  # an iteration lasts at least 1 (points) or the scan and one check
-        per = 1.0 if v.type == "point" else b.sense_time_s + 0.05
-        iterations = min(iterations, int(mission.max_time_s / per) + 1)
-    sources = getattr(mission.field, "sources", None)  # lamps and Gaussians: the sources an LDR scan sees
-    scan = n * s.scan_steps * max(1, len(sources) if isinstance(sources, list) else 1) if s.model == "ldr" else 0
-    mujoco = 0.0 if v.type == "point" else _arena_bytes(n) + 100e3 * n
-    memory = {
-        "vehicles.count": PAIR_BYTES * n * n + mujoco,
-        "sensing.scan_steps": 64.0 * scan,
-        "iterations": RECORD_BYTES * n * iterations,
-    }
-    physics_key = "bmo.sense_time_s" if b.sense_time_s > b.move_timeout_s else "bmo.move_timeout_s"
-    times = {
-        "vehicles.count": ITERATION_OVERHEAD_S + PAIR_S * n * n,
-        "sensing.scan_steps": 10e-9 * scan,
-        physics_key: ROBOT_STEP_S * n * physics_s / 0.004,
-    }
-    iteration_s = sum(times.values())
-    total_s = iteration_s * iterations
-    time_key = max(times, key=lambda k: times[k])
-    if total_s > 10 * iteration_s and iterations > 1000:
-        time_key = "iterations"
-    return {
-        "bytes": sum(memory.values()),
-        "iteration_s": iteration_s,
-        "total_s": total_s,
-        "bytes_key": max(memory, key=lambda k: memory[k]),
-        "time_key": time_key,
-    }
-
-
-def _arena_bytes(n: int) -> float:
-    from bmo3d.sim.scene import arena_bytes
-
-    return float(arena_bytes(n))
-
-
-def check_resources(mission: Mission) -> None:
-    """Refuse a mission that cannot fit this machine (see :func:`bmo3d.core.budget.check_budget`)."""
-    e = estimate_resources(mission)
-    what = f"{mission.vehicles.count} {mission.vehicles.type} robots for {mission.iterations} iterations"
-    check_budget(e["bytes_key"], what, bytes_needed=e["bytes"])
-    check_budget(e["time_key"], what, iteration_s=e["iteration_s"], total_s=e["total_s"])
-
-
-def mission_from_dict(data: dict, where: str = "mission", overrides: list[str] | None = None) -> Mission:
-    """Validate a mission table (as read from TOML) into a :class:`Mission`: every key (the field and
-    ``[mavlink]`` tables too) of the table as given, then with ``overrides`` applied, the resources
-    the run would need, and the field, built once."""
-    data = dict(data)
-    data.setdefault("source", where)
-    check_tree(data, "")  # NaN, inf and absurd magnitudes anywhere, free-form tables included
-    mission = build(Mission, data, "")  # the file whole, before any override can hide a bad value
-    if overrides:
-        data = apply_overrides(data, overrides)
-        check_tree(data, "")
-        mission = build(Mission, data, "")
-    check_resources(mission)
-    validate_field(mission)
-    return mission
-
-
-@contextlib.contextmanager
-def naming_the_file(mission: Mission):
-    """Prefix input errors raised while a loaded mission is set up or run (placement, the field's
-    own checks) with its file, as load errors are: ``missions/x.toml: vehicles.count: ...``."""
-    try:
-        yield
-    except BmoInputError as exc:
-        msg = str(exc)
-        if mission.source and not msg.startswith(f"{mission.source}:"):
-            raise BmoInputError(f"{mission.source}: {msg}") from None
-        raise
-
-
-def builtin_missions() -> dict[str, Path]:
-    """The missions shipped with bmo3d: name -> path."""
-    from bmo3d.core.shipped import shipped_dir
-
-    return {p.stem: p for p in sorted(shipped_dir("missions").glob("*.toml"))}
-
-
-def resolve_mission_path(name: str | Path) -> Path:
-    """A mission file by path, or by the name of a built-in mission (``bflybot_one_lamp``)."""
-    path = Path(name)
-    if path.exists():
-        return path
-    known = builtin_missions()
-    if str(name) in known:
-        return known[str(name)]
-    if path.stem in known and path.parent.name in ("", ".", "missions"):
-        return known[path.stem]
-    raise BmoInputError(f"{name}: no such mission file; built-in missions: {', '.join(sorted(known))}")
-
-
-def load_mission(path: str | Path, overrides: list[str] | None = None) -> Mission:
-    """Load and validate a mission file (or a built-in mission by name); errors name file and key."""
-    path = resolve_mission_path(path)
-    try:
-        if path.stat().st_size > MAX_MISSION_BYTES:
-            raise BmoInputError(
-                f"{path}: expected a mission file of at most {MAX_MISSION_BYTES // 2**20} MiB, "
-                f"got {path.stat().st_size} bytes"
-            )
-        data = tomllib.loads(path.read_bytes().decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise BmoInputError(f"{path}: not UTF-8 text (byte {exc.start}): a mission file is TOML, UTF-8") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise BmoInputError(f"{path}: not valid TOML: {exc}") from None
-    except RecursionError:
-        raise BmoInputError(f"{path}: not valid TOML: nested too deeply (at most {MAX_DEPTH} levels)") from None
-    except OSError as exc:
-        raise BmoInputError(f"{path}: cannot read: {exc.strerror}") from None
-    data.setdefault("name", path.stem)
-    data["source"] = str(path)
-    try:
-        return mission_from_dict(data, str(path), overrides)
-    except BmoInputError as exc:
-        raise BmoInputError(f"{path}: {exc}") from None

@@ -9,6 +9,8 @@ centred on the arena, ``offset`` (:func:`world_offset`) away.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from bmo3d.algorithm.planner import MissionPlanner
@@ -20,9 +22,18 @@ from bmo3d.sim.kinds import kind_spec
 from bmo3d.sim.placement import place
 
 
-def run_rngs(seed: int) -> list[np.random.Generator]:
-    """The independent generators of one run: placement, sensing, radio, localisation."""
-    return np.random.default_rng(seed).spawn(4)
+class RunStreams(NamedTuple):
+    """The independent random streams of one run, each named for what draws from it."""
+
+    placement: np.random.Generator
+    sensing: np.random.Generator
+    radio: np.random.Generator
+    localisation: np.random.Generator
+
+
+def run_streams(seed: int) -> RunStreams:
+    """The run's streams for ``seed`` (numpy's ``spawn``: independent, and the same for the same seed)."""
+    return RunStreams(*np.random.default_rng(seed).spawn(4))
 
 
 def safety_radius(mission) -> float:

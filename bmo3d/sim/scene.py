@@ -13,6 +13,7 @@ import numpy as np
 from bmo3d.sim._rot import quat_from_yaw
 from bmo3d.sim.arena import ArenaSpec, add_arena, add_sources
 from bmo3d.sim.kinds import PHYSICAL, Kind, kind_spec
+from bmo3d.sim.sizing import arena_bytes
 from bmo3d.sim.state import PlanarRootIndex, RootIndex
 
 #: Physics timestep per kind, seconds (see :data:`bmo3d.sim.kinds.KINDS`).
@@ -77,14 +78,6 @@ class Scene:
         return np.array(
             [mujoco.mj_name2id(self.model, objtype, robot_prefix(i) + local_name) for i in range(self.n)], dtype=int
         )
-
-
-def arena_bytes(n: int) -> int:
-    """MuJoCo's arena for ``n`` robots: its broad phase asks ~32 n^2 bytes of stack, contacts and
-    constraints ~50 kB per robot with three contacts (the size of the Bflybot's floor contacts before
-    its ground model; room for robots touching). MuJoCo's own default grows faster (1.2 MB per robot at
-    200 of those Bflybots) and fails to allocate for a few thousand robots."""
-    return 16 * 2**20 + 48 * n * n + 96 * 1024 * n
 
 
 def build_scene(

@@ -34,8 +34,8 @@ PHYSICAL_MISSIONS = (
 
 
 def run_one(args: tuple[str, int, list[str]]) -> dict:
+    from bmo3d.mission.load import load_mission
     from bmo3d.mission.run import run_mission
-    from bmo3d.mission.schema import load_mission
     from bmo3d.mission.world import safety_radius
 
     name, seed, overrides = args

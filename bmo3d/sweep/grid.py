@@ -167,7 +167,7 @@ class SweepSpec:
                         f"--grid {k}: not a parameter of optimize; expected one of {', '.join(OPTIMIZE_KEYS)}"
                     )
             return SweepSpec(self.target, self.grid, self.seeds, self.iterations)
-        from bmo3d.mission.schema import load_mission, resolve_mission_path
+        from bmo3d.mission.load import load_mission, resolve_mission_path
 
         # A mission file becomes an absolute path; a built-in mission stays a name, which every
         # worker resolves in its own install (a source tree and a wheel hold it in different places).

@@ -65,8 +65,8 @@ def run_once(task: dict) -> dict:
         if task.get("iterations") is not None:
             kwargs.setdefault("iterations", int(task["iterations"]))
         return optimize(target[len(OPTIMIZE_PREFIX) :], seed=seed, **kwargs).summary
+    from bmo3d.mission.load import load_mission
     from bmo3d.mission.run import run_mission
-    from bmo3d.mission.schema import load_mission
 
     overrides = [f"{k}={v}" for k, v in params.items()]
     if task.get("iterations") is not None:

@@ -1,6 +1,6 @@
 """What the viewer needs from a simulation: :class:`SimulationView` and the small views it is made of.
 
-The mission loop's ``Simulation`` (:mod:`bmo3d.mission.run`) and the viewer's stand-in
+The mission loop's ``MissionRun`` (:mod:`bmo3d.mission.run`) and the viewer's stand-in
 (:mod:`bmo3d.viewer.testing`) both satisfy it; nothing else of theirs is read. Members are read-only
 properties (a class attribute of a narrower type fits), except ``mission``, which a Reset with new
 values replaces; hence the protocol is generic in the mission's type. Positions are in the MuJoCo

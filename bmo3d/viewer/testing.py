@@ -1,6 +1,6 @@
-"""A small Simulation-shaped object built from real pieces, for viewer tests and benchmarks.
+"""A small MissionRun-shaped object built from real pieces, for viewer tests and benchmarks.
 
-:class:`StandInSimulation` has the shape of ``bmo3d.mission.run.Simulation`` as the viewer uses it
+:class:`StandInMissionRun` has the shape of ``bmo3d.mission.run.MissionRun`` as the viewer uses it
 (``world``, ``field``, ``step_iteration()``, ``reset()``, ``sources()``, ``metrics()``, ``mission``)
 but it is not a copy of the runner: its robots are free MuJoCo bodies (a box, a sphere and a thin
 cylinder each) moved by real ``mj_step`` toward the targets that the real BMO phases of
@@ -134,7 +134,7 @@ class StandInMission:
     success: StandInSuccess = field(default_factory=StandInSuccess)
 
 
-class StandInSimulation:
+class StandInMissionRun:
     """BMO on the 3-peaks field with ``count`` free-body robots; ``substeps`` mj_steps an iteration."""
 
     def __init__(
