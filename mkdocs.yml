@@ -72,6 +72,7 @@ nav:
       - bmo3d.algorithm.planner: reference/algorithm-planner.md
       - bmo3d.algorithm.swarm: reference/algorithm-swarm.md
       - bmo3d.mission.schema: reference/mission-schema.md
+      - bmo3d.mission.load: reference/mission-load.md
       - bmo3d.mission.run: reference/mission-run.md
       - bmo3d.safety.layer: reference/safety-layer.md
       - bmo3d.sim: reference/sim.md
