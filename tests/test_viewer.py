@@ -12,7 +12,7 @@ import pytest
 from bmo3d.viewer import geoms
 from bmo3d.viewer._server import make_server, stop_server
 from bmo3d.viewer.scene import SceneSync
-from bmo3d.viewer.testing import StandInSimulation
+from bmo3d.viewer.testing import StandInMissionRun
 
 ALL_TYPES = """<mujoco>
   <asset><mesh name="tet" vertex="0 0 0  1 0 0  0 1 0  0 0 1"/>
@@ -96,7 +96,7 @@ def test_real_robot_models_load_and_group(tmp_path):
 
 
 def test_scene_sync_draws_a_batched_node_per_robot_geom_and_follows_the_sim():
-    sim = StandInSimulation(count=7, seed=1)
+    sim = StandInMissionRun(count=7, seed=1)
     server = make_server("127.0.0.1", 0)
     try:
         scene = SceneSync(server.scene, sim)
@@ -120,7 +120,7 @@ def test_live_viewer_pause_step_reset_without_a_browser():
 
     from bmo3d.viewer.live import LiveViewer
 
-    sim = StandInSimulation(count=5, seed=2)
+    sim = StandInMissionRun(count=5, seed=2)
     start = sim.world.positions()
     v = LiveViewer(sim, port=0, seed=2).start()
     try:
@@ -155,7 +155,7 @@ def test_frames_are_spaced_by_the_cpu_they_cost_the_simulation():
 
     from bmo3d.viewer.live import DRAW_SHARE, MAX_GAP_S, LiveViewer, _Clocks
 
-    v = LiveViewer(StandInSimulation(count=5), port=0, fps=30)
+    v = LiveViewer(StandInMissionRun(count=5), port=0, fps=30)
     try:
         loop = [t for t in v._io_threads if t.is_alive()]  # viser's event loop, which encodes and sends
         assert loop and all(t is not threading.current_thread() for t in loop)
@@ -187,7 +187,7 @@ def test_live_viewer_keeps_serving_within_its_share_of_the_cpu():
 
     from bmo3d.viewer.live import DRAW_SHARE, LiveViewer
 
-    v = LiveViewer(StandInSimulation(count=1000, step_size=0.01), port=0, push_without_clients=True).start()
+    v = LiveViewer(StandInMissionRun(count=1000, step_size=0.01), port=0, push_without_clients=True).start()
     try:
         deadline = time.monotonic() + 60
         while v._frames < 10 and time.monotonic() < deadline:  # the first windows set the gap
@@ -213,7 +213,7 @@ def test_record_run_writes_viser_and_html(tmp_path):
 def record_run_small(tmp_path):
     from bmo3d.viewer.record import record_run
 
-    return record_run(StandInSimulation(count=4), 5, tmp_path / "r.viser", tmp_path / "r.html")
+    return record_run(StandInMissionRun(count=4), 5, tmp_path / "r.viser", tmp_path / "r.html")
 
 
 def test_record_run_rejects_bad_input(tmp_path):
@@ -221,9 +221,9 @@ def test_record_run_rejects_bad_input(tmp_path):
     from bmo3d.viewer.record import record_run
 
     with pytest.raises(BmoInputError):
-        record_run(StandInSimulation(count=2), 5)
+        record_run(StandInMissionRun(count=2), 5)
     with pytest.raises(BmoInputError):
-        record_run(StandInSimulation(count=2), 5, tmp_path / "missing" / "r.viser")
+        record_run(StandInMissionRun(count=2), 5, tmp_path / "missing" / "r.viser")
 
 
 def test_prepare_web_and_add_run(tmp_path):
@@ -263,7 +263,7 @@ def test_close_approaches_and_contacts_are_marked(monkeypatch):
     from bmo3d.viewer.protocol import SimulationView
 
     monkeypatch.setattr(swarmviz, "CLOSE_PERIOD_S", 0.0)  # search on every frame
-    sim = StandInSimulation(count=3, seed=0)
+    sim = StandInMissionRun(count=3, seed=0)
     sim.world.place(np.array([[0.0, 0.0], [0.05, 0.0], [2.0, 2.0]]), np.zeros(3))  # 0.05 m < 0.12 m apart
     server = make_server("127.0.0.1", 0)
     try:

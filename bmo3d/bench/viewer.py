@@ -205,7 +205,7 @@ def sim_speed(n: int = 1000, seconds: float = 6.0, browser: bool = True) -> dict
     import os
 
     from bmo3d.viewer.live import LiveViewer
-    from bmo3d.viewer.testing import StandInSimulation
+    from bmo3d.viewer.testing import StandInMissionRun
 
     out: dict[str, float] = {"agents": n}
 
@@ -218,7 +218,7 @@ def sim_speed(n: int = 1000, seconds: float = 6.0, browser: bool = True) -> dict
         out[f"cpu_ms_per_iteration_{key}"] = 1e3 * (time.process_time() - c0) / iters
         out[f"push_hz_{key}"] = viewer.rates["push_hz"]
 
-    viewer = LiveViewer(StandInSimulation(count=n, step_size=0.01), port=0).start()
+    viewer = LiveViewer(StandInMissionRun(count=n, step_size=0.01), port=0).start()
     can_browse = browser and Path(CHROMIUM).exists()
     try:
         measure(viewer, "no_browser")
