@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from bmo3d.core.errors import BmoInputError
-from bmo3d.mission.run import run_mission
 from bmo3d.mission.load import load_mission, mission_from_dict
+from bmo3d.mission.run import run_mission
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 

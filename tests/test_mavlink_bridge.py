@@ -367,8 +367,8 @@ def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
     adaptive step, a radio range and message loss on."""
     from bmo3d.mavlink.bridge import Bridge
     from bmo3d.mavlink.flight import resolve_fence
-    from bmo3d.mission.run import MissionRun
     from bmo3d.mission.load import load_mission
+    from bmo3d.mission.run import MissionRun
 
     m = load_mission(
         "bflybot_two_lamps",

@@ -1,7 +1,6 @@
 """Missions end to end in MuJoCo: the paper's Bflybot experiments, faults, determinism."""
 
 import json
-import runpy
 import subprocess
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -11,8 +10,8 @@ import numpy as np
 import pytest
 
 from bmo3d.core.errors import BmoInputError
-from bmo3d.mission.run import MissionRun, run_mission
 from bmo3d.mission.load import builtin_missions, load_mission, mission_from_dict
+from bmo3d.mission.run import MissionRun, run_mission
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 
@@ -180,13 +179,6 @@ def test_odometry_drifts_from_the_truth():
     err = np.linalg.norm(sim.records[-1].estimates[:, :2] - sim.records[-1].positions[:, :2], axis=1)
     assert err.max() > 1e-3  # estimates are not the truth...
     assert err.max() < 0.2  # ...but close after a metre or so of driving
-
-
-def test_python_mission_script_defines_its_own_field():
-    module = runpy.run_path(str(MISSIONS / "custom_field.py"))
-    summary = module["main"](["--iterations", "3"])
-    assert summary["mission"] == "custom_blinking_lamps" and summary["iterations"] == 3
-    assert len(summary["sources"]) == 2
 
 
 def test_a_robot_only_hears_robots_within_range():

@@ -15,6 +15,7 @@ from bmo3d.cli.app import main
 from bmo3d.core.errors import BmoInputError
 from bmo3d.sweep import SweepSpec, make_report, parse_grid, run_sweep
 from bmo3d.sweep.report import load_rows
+from bmo3d.sweep.store import SweepLock
 from bmo3d.sweep.task import execute, flatten
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -150,29 +151,40 @@ def test_resume_after_killing_the_sweep_process(tmp_path):
     proc.wait()
     done = len(list((out / "runs").glob("*.json")))
     assert 2 <= done < 6, "the sweep finished before it could be interrupted"
-    assert (out / ".lock").exists()  # left behind by the killed sweep: stale, taken over
+    # the killed sweep's lock went with its process: nothing stale to take over
     result = run_sweep(
         SweepSpec("bflybot_one_lamp", {"bmo.step_size": ["0.1"]}, 6, 2), out, workers=1, resume=True, progress=False
     )
     assert (result.ran, result.skipped, result.ok) == (6 - done, done, 6)
-    assert not (out / ".lock").exists()
+    assert not (out / ".lock.pid").exists()
 
 
-def test_lock_refuses_a_second_sweep_and_stale_locks_are_taken_over(tmp_path, capsys):
+def test_lock_refuses_a_second_sweep_and_is_free_once_its_holder_dies(tmp_path, capsys):
     out = tmp_path / "s"
     out.mkdir()
-    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    hold = (
+        "import sys, time\n"
+        "from pathlib import Path\n"
+        "from bmo3d.sweep.store import SweepLock\n"
+        "lock = SweepLock(Path(sys.argv[1]))\n"
+        "lock.acquire()\n"
+        "print('held', flush=True)\n"
+        "time.sleep(60)\n"
+    )
+    holder = subprocess.Popen([sys.executable, "-c", hold, str(out)], stdout=subprocess.PIPE, text=True)
     try:
-        (out / ".lock").write_text(f"{holder.pid} {os.uname().nodename}\n")
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
         rc = main(["sweep", "optimize:three-peaks", "--grid", "agents=6", "--seeds", "1", "--out", str(out)])
         err = capsys.readouterr().err
         assert rc == 2 and err.count("\n") == 1
         assert f"another sweep (PID {holder.pid}" in err
+        with pytest.raises(BmoInputError):  # nor can this process take it
+            SweepLock(out).acquire()
     finally:
-        holder.kill()
+        holder.kill()  # no chance to clean up: the kernel releases its lock
         holder.wait()
     result = run_sweep(SweepSpec("optimize:three-peaks", {"agents": ["6"]}, 1, 10), out, progress=False)
-    assert result.ok == 1 and not (out / ".lock").exists()
+    assert result.ok == 1
 
 
 def test_report_has_plots_and_tables(tmp_path):

@@ -205,8 +205,8 @@ def test_forest_fire_shows_the_fire_grid_and_every_drone(context):
     from scipy import ndimage
 
     from bmo3d.fields.fire import BURNING, FUEL, NO_FUEL
-    from bmo3d.mission.run import MissionRun
     from bmo3d.mission.load import load_mission
+    from bmo3d.mission.run import MissionRun
     from bmo3d.viewer.firegrid import FIRE_RGB
     from bmo3d.viewer.live import LiveViewer
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import sys
 
@@ -44,9 +45,12 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Start with `bmo3d run` (the paper's single-lamp mission); `bmo3d COMMAND --help` for each.",
     )
     parser.add_argument("--version", action="version", version=f"bmo3d {bmo3d.__version__}")
+    _add_verbosity(parser, top=True)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
+    for p in sub.choices.values():
+        _add_verbosity(p, top=False)
     for name in LARGE_COMMANDS:
         if name in sub.choices:
             sub.choices[name].add_argument(
@@ -55,6 +59,30 @@ def build_parser() -> argparse.ArgumentParser:
                 help="run even when the estimated memory or time does not fit this machine",
             )
     return parser
+
+
+def _add_verbosity(p: argparse.ArgumentParser, top: bool) -> None:
+    """``-v`` (repeatable) and ``-q``, before or after the command (a command's own default must not
+    reset what was given before it, hence SUPPRESS there)."""
+    keep = {} if top else {"default": argparse.SUPPRESS}
+    p.add_argument("-v", "--verbose", action="count", help="say more on stderr: -v what happens, -vv debugging", **keep)
+    p.add_argument("-q", "--quiet", action="store_true", help="only errors on stderr (no progress bar)", **keep)
+
+
+def configure_logging(verbose: int = 0, quiet: bool = False) -> None:
+    """bmo3d's log on stderr (``bmo3d: message``): warnings by default, info with ``-v``, debug with
+    ``-vv``, errors only with ``-q``. Libraries' own loggers keep their levels."""
+    level = (
+        logging.ERROR if quiet else (logging.WARNING, logging.INFO)[min(verbose, 1)] if verbose < 2 else logging.DEBUG
+    )
+    log = logging.getLogger("bmo3d")
+    log.setLevel(level)
+    if not any(getattr(h, "_bmo3d", False) for h in log.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("bmo3d: %(message)s"))
+        handler._bmo3d = True  # type: ignore[attr-defined]
+        log.addHandler(handler)
+    log.propagate = False
 
 
 def one_line(message: object) -> str:
@@ -68,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    configure_logging(int(getattr(args, "verbose", 0) or 0), bool(getattr(args, "quiet", False)))
     allow = bool(getattr(args, "allow_large", False))
     saved = budget.ALLOW_LARGE, os.environ.get("BMO3D_ALLOW_LARGE")
     budget.ALLOW_LARGE = allow

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import json
+import logging
 import sys
 
 from bmo3d.core.args import add_mission_args, mission_overrides, number_arg, output_path
 
 DEFAULT_MISSION = "bflybot_one_lamp"
+
+log = logging.getLogger(__name__)
 
 
 def register(sub) -> None:
@@ -89,6 +92,10 @@ def _run(args, mission) -> int:
     from bmo3d.mission.run import MissionRun
 
     out = prepare_out_dir(args.out) if args.out else None
+    v = mission.vehicles
+    log.info(
+        "%s: %d %s robots, %d iterations, seed %d", mission.name, v.count, v.type, mission.iterations, mission.seed
+    )
     sim = MissionRun(mission, seed=args.seed)
     if args.view:
         from bmo3d.viewer import serve_live

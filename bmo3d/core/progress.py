@@ -1,7 +1,9 @@
-"""A quiet text progress bar on stderr, shown only when stderr is a terminal."""
+"""A quiet text progress bar on stderr, shown only when stderr is a terminal and bmo3d's log is not
+quieted (``bmo3d -q``)."""
 
 from __future__ import annotations
 
+import logging
 import sys
 import time
 
@@ -13,7 +15,9 @@ class Progress:
         self.total = max(int(total), 1)
         self.label = label
         self.stream = stream or sys.stderr
-        self.enabled = self.stream.isatty() if enabled is None else enabled
+        if enabled is None:
+            enabled = self.stream.isatty() and logging.getLogger("bmo3d").isEnabledFor(logging.WARNING)
+        self.enabled = enabled
         self._last = 0.0
         self._start = time.perf_counter()
 

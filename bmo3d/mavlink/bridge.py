@@ -14,6 +14,7 @@ heartbeats never stop while the bridge waits for an ACK.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from dataclasses import dataclass
@@ -44,6 +45,8 @@ _STREAMS = {
     M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 2.0,
     M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
 }
+
+log = logging.getLogger(__name__)
 
 
 class BridgeError(RuntimeError):
@@ -295,6 +298,7 @@ class Bridge:
 
     def _event(self, v: Vehicle, what: str) -> None:
         self.events.append((time.monotonic() - self.t_start, v.k, what))
+        log.info("vehicle %d: %s", v.k + 1, what)
 
     def _exclude(self, v: Vehicle, why: str) -> None:
         """Stop planning for ``v`` (it keeps its heartbeats, it is told nothing more)."""

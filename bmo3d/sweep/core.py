@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import time
 from dataclasses import dataclass, field
@@ -13,6 +14,8 @@ from bmo3d.sweep import store
 from bmo3d.sweep.engines import ENGINES, run_engine
 from bmo3d.sweep.grid import SweepSpec
 from bmo3d.sweep.task import execute
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -121,6 +124,10 @@ def run_sweep(
                     store.write_record(out, stems[task["key"]], record)
                     records[task["key"]] = record
                     failed_now += record["status"] != "ok"
+                    if record["status"] != "ok":
+                        log.warning("sweep run %s failed: %s", task["key"], record.get("error"))
+                    else:
+                        log.debug("sweep run %s done", task["key"])
                     bar.update(done, f"failed {failed_now}, remaining {len(todo) - done}")
         finally:  # also on Ctrl-C: the table holds what is done, and --resume runs the rest
             tables = store.write_table(out, records.values())

@@ -2,7 +2,8 @@
 
 ::
 
-    DIR/.lock            PID and host of the sweep writing here (stale locks of dead PIDs are taken over)
+    DIR/.lock            the kernel lock of the sweep writing here (released when its process ends)
+    DIR/.lock.pid        its PID and host
     DIR/sweep.json       the spec (target, grid, seeds, iterations) and how it was run
     DIR/runs/<hash>.json one record per run: key, params, seed, status, error, run_wall_s, result
     DIR/results.csv      one row per run, sorted by run_id (also results.parquet when pyarrow is there)
@@ -16,6 +17,8 @@ import os
 import socket
 from pathlib import Path
 
+import filelock
+
 from bmo3d.core.errors import BmoInputError
 from bmo3d.sweep.task import META_COLUMNS, record_row
 
@@ -24,54 +27,41 @@ SPEC = "sweep.json"
 RUNS = "runs"
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:  # a zombie (dead, not yet reaped) holds no lock
-        return Path(f"/proc/{pid}/stat").read_text().split(") ", 1)[1][0] != "Z"
-    except (OSError, IndexError):
-        return True
-
-
 class SweepLock:
-    """``with SweepLock(dir):`` - refuses (BmoInputError) while a live process holds ``dir/.lock``."""
+    """``with SweepLock(dir):`` - refuses (BmoInputError) while another process holds ``dir/.lock``.
+
+    The lock is the kernel's (``filelock``: ``flock`` on ``dir/.lock``), so it is released when its
+    process ends, however it ends: a crashed or killed sweep leaves nothing to take over, and two
+    sweeps cannot both take it. ``dir/.lock.pid`` says who holds it, for the message."""
 
     def __init__(self, folder: Path):
         self.path = Path(folder) / LOCK
-        self.held = False
+        self.owner = Path(folder) / (LOCK + ".pid")
+        self._lock = filelock.FileLock(str(self.path))
+
+    @property
+    def held(self) -> bool:
+        return self._lock.is_locked
 
     def acquire(self) -> None:
-        me = f"{os.getpid()} {socket.gethostname()}\n"
-        for _ in range(3):
+        try:
+            self._lock.acquire(timeout=0)
+        except filelock.Timeout:
             try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                try:
-                    pid_text, _, host = self.path.read_text().strip().partition(" ")
-                    pid = int(pid_text)
-                except (OSError, ValueError):
-                    continue  # vanished or half-written: try again
-                if host == socket.gethostname() and pid != os.getpid() and not _pid_alive(pid):
-                    self.path.unlink(missing_ok=True)  # stale: its sweep is gone
-                    continue
-                raise BmoInputError(
-                    f"--out {self.path.parent}: another sweep (PID {pid} on {host}) is writing "
-                    f"here; wait for it to finish, or remove {self.path} if it is gone"
-                ) from None
-            with os.fdopen(fd, "w") as f:
-                f.write(me)
-            self.held = True
-            return
-        raise BmoInputError(f"--out {self.path.parent}: cannot take the lock {self.path}")
+                who = self.owner.read_text().strip() or "unknown"
+            except OSError:
+                who = "unknown"
+            pid, _, host = who.partition(" ")
+            raise BmoInputError(
+                f"--out {self.path.parent}: another sweep (PID {pid} on {host or 'this machine'}) is writing "
+                f"here; wait for it to finish"
+            ) from None
+        self.owner.write_text(f"{os.getpid()} {socket.gethostname()}\n")
 
     def release(self) -> None:
         if self.held:
-            self.path.unlink(missing_ok=True)
-            self.held = False
+            self.owner.unlink(missing_ok=True)
+            self._lock.release()
 
     def __enter__(self):
         self.acquire()

@@ -1,6 +1,6 @@
 """A mission defined in Python with a field of its own: two lamps that blink out of phase.
 
-Run it with ``python missions/custom_field.py [--iterations T] [--seed K]``. It shows the API the
+Run it with ``python examples/custom_field.py [--iterations T] [--seed K]``. It shows the API the
 CLI uses: build a mission from a table, give the simulation any object that follows the field
 contract (``value(points, t)``, ``peaks(t)``, ``dim``), run it, and read the summary.
 """
@@ -14,7 +14,7 @@ import numpy as np
 
 from bmo3d.fields import Field, Lamps
 from bmo3d.fields.motion import Static
-from bmo3d.mission.schema import mission_from_dict
+from bmo3d.mission.load import mission_from_dict
 from bmo3d.mission.run import run_mission
 
 
@@ -62,12 +62,12 @@ MISSION = {
 }
 
 
-def main(argv=None) -> dict:
+def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=None)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-    mission = mission_from_dict(MISSION, "missions/custom_field.py")
+    mission = mission_from_dict(MISSION, "examples/custom_field.py")
     sim = run_mission(mission, seed=args.seed, iterations=args.iterations, field=BlinkingLamps())
     summary = sim.summary()
     print(json.dumps(summary, indent=2))
