@@ -172,7 +172,7 @@ class GSOSwarm(IterativeSwarm):
         self,
         field: Field,
         n: int,
-        config: GSOCfg | None = None,
+        cfg: GSOCfg | None = None,
         *,
         space=None,
         seed: int | np.random.Generator | None = 0,
@@ -180,10 +180,10 @@ class GSOSwarm(IterativeSwarm):
         record: bool = False,
         dt: float = 1.0,
     ):
-        self.config = config or GSOCfg()
+        self.cfg = cfg or GSOCfg()
         self._place(field, n, space, seed, positions, dt)
-        self.r_s, r_d0 = self.config.ranges(self.space)
-        self.luciferin = np.full(n, float(self.config.l0))  # (N,)
+        self.r_s, r_d0 = self.cfg.ranges(self.space)
+        self.luciferin = np.full(n, float(self.cfg.l0))  # (N,)
         self.fitness = np.full(n, np.nan)  # (N,) last sensed
         self.lmates = np.arange(n)  # (N,) chosen neighbours
         self.ranges = np.full(n, r_d0)  # (N,) decision ranges
@@ -199,7 +199,7 @@ class GSOSwarm(IterativeSwarm):
 
     def step(self) -> None:
         """One GSO iteration: sense, update luciferin, choose neighbours, move, update ranges."""
-        cfg = self.config
+        cfg = self.cfg
         t = self.t
         self.fitness = self.field.value(self.positions, t)
         self.luciferin = update_luciferin(self.luciferin, self.fitness, cfg.rho, cfg.gamma)

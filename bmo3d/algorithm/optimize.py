@@ -108,7 +108,7 @@ def optimize(
             progress.update(s.iteration)
 
     swarm.run(iterations, callback=watch)
-    step = swarm.config.step_size
+    step = swarm.cfg.step_size
     wall = time.perf_counter() - start
     peaks = field.peaks(swarm.t)
     summary = {

@@ -93,7 +93,7 @@ class Swarm(IterativeSwarm):
     Args:
         field: the signal to climb.
         n: number of Bflies (>= 2).
-        config: BMO parameters.
+        cfg: BMO parameters.
         space: where Bflies live; default: a clipping box on ``field.bounds``.
         seed: seed (or Generator) for the initial placement.
         positions: explicit initial positions ``(n, D)`` instead of uniform random ones.
@@ -105,7 +105,7 @@ class Swarm(IterativeSwarm):
         self,
         field: Field,
         n: int,
-        config: BMOCfg | None = None,
+        cfg: BMOCfg | None = None,
         *,
         space=None,
         seed: int | np.random.Generator | None = 0,
@@ -113,9 +113,9 @@ class Swarm(IterativeSwarm):
         record: bool = False,
         dt: float = 1.0,
     ):
-        self.config = config or BMOCfg()
+        self.cfg = cfg or BMOCfg()
         self._place(field, n, space, seed, positions, dt)
-        self.state = PlanState.initial(n, self.space.dim, self.config)
+        self.state = PlanState.initial(n, self.space.dim, self.cfg)
         self.fitness = np.full(n, np.nan)  # (N,) last sensed
         self.lmates = np.arange(n)  # (N,)
         self.iteration = 0
@@ -135,7 +135,7 @@ class Swarm(IterativeSwarm):
     def step(self) -> None:
         """One BMO iteration: sense the field, then the planner's iteration."""
         t = self.t
-        plan = iterate(self.config, self.space, self.state, self.positions, self.field.value(self.positions, t))
+        plan = iterate(self.cfg, self.space, self.state, self.positions, self.field.value(self.positions, t))
         self.state, self.fitness, self.lmates = plan.state, plan.fitness, plan.lmates
         if self.history is not None:
             self.history.record(t, self.uv, self.fitness, self.lmates, plan.targets)

@@ -37,7 +37,7 @@ class Variant:
     """One row of the study: a name and the BMO configuration it runs."""
 
     name: str
-    config: BMOCfg
+    cfg: BMOCfg
 
 
 #: Adaptive settings found by a small grid (floor 0.0025/0.005, shrink 0.5/0.7, grow 1.05-1.5) on seeds 0-9.
@@ -55,11 +55,11 @@ VARIANTS = (
 )
 
 
-def run_seed(config: BMOCfg, seed: int, iterations: int, n: int = 50, capture_radius: float = 0.1) -> dict:
+def run_seed(cfg: BMOCfg, seed: int, iterations: int, n: int = 50, capture_radius: float = 0.1) -> dict:
     """One run: final distance to the nearest peak, iterations to capture all peaks (None), peaks held."""
     field = ThreePeaks()
     peaks = field.peaks()
-    swarm = Swarm(field, n, config, seed=seed)
+    swarm = Swarm(field, n, cfg, seed=seed)
     first = [0 if scoring.peaks_captured(swarm.positions, peaks, capture_radius).all() else None]
 
     def watch(s):
@@ -81,12 +81,12 @@ def adaptive_step_study(
     seeds = [int(s) for s in seeds]
     rows = {}
     for v in variants:
-        runs = [run_seed(v.config, s, iterations, n, capture_radius) for s in seeds]
+        runs = [run_seed(v.cfg, s, iterations, n, capture_radius) for s in seeds]
         cap = [r["capture_iterations"] for r in runs]
         censored = np.array([iterations if c is None else c for c in cap], dtype=float)
         rows[v.name] = {
-            "step_size": v.config.step_size,
-            "adaptive": v.config.adaptive_step,
+            "step_size": v.cfg.step_size,
+            "adaptive": v.cfg.adaptive_step,
             "final_distance": float(np.mean([r["final_distance"] for r in runs])),
             "capture_iterations": float(censored.mean()),
             "captured_all": sum(c is not None for c in cap),

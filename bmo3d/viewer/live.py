@@ -49,7 +49,7 @@ class LiveViewer(Generic[M]):
         fps: float = 30.0,
         label: str = "bmo3d",
         seed: int | None = None,
-        options: SceneViewCfg | None = None,
+        view_cfg: SceneViewCfg | None = None,
         push_without_clients: bool = False,
     ):
         self.sim, self.fps = sim, float(fps)
@@ -57,8 +57,8 @@ class LiveViewer(Generic[M]):
         before = set(threading.enumerate())
         self.server = make_server(host, port, label)
         self._io_threads = [t for t in threading.enumerate() if t not in before]  # viser's event loop
-        self.options = options or SceneViewCfg()
-        self.scene = SceneSync(self.server.scene, sim, self.options)
+        self.view_cfg = view_cfg or SceneViewCfg()
+        self.scene = SceneSync(self.server.scene, sim, self.view_cfg)
         frame_camera(self.server, sim, self.scene.robot_size)
         self.history = History()
         self.record: RecordView | None = None
@@ -92,9 +92,9 @@ class LiveViewer(Generic[M]):
             seed=int(sim.seed) if seed is None else seed,
             step_size=float(sim.mission.bmo.step_size),
             count=int(sim.mission.vehicles.count),
-            trails=self.options.trails,
-            arrows=self.options.arrows,
-            show_field=self.options.field,
+            trails=self.view_cfg.trails,
+            arrows=self.view_cfg.arrows,
+            show_field=self.view_cfg.field,
         )
         if isinstance(sim, PhysicsHook):  # draw and pace inside long iterations, from the sim thread
             sim.on_physics = self._on_physics
@@ -252,7 +252,7 @@ class LiveViewer(Generic[M]):
                 self._drawn_generation = self._generation
                 if self.sim.world.model is not self.scene.model or self.sim.world.n != self.scene.n:
                     self.scene.remove()
-                    self.scene = SceneSync(self.server.scene, self.sim, self.options)
+                    self.scene = SceneSync(self.server.scene, self.sim, self.view_cfg)
                 else:
                     self.scene.overlay.reset()
             if self.push_without_clients or self.server.get_clients():

@@ -31,7 +31,7 @@ def record_run(
     every: int = 1,
     frame_s: float | None = 0.1,
     speed: float = 1.0,
-    options: SceneViewCfg | None = None,
+    view_cfg: SceneViewCfg | None = None,
     dark_mode: bool = False,
 ) -> dict:
     """Run ``iterations`` iterations of ``sim`` and save what the viewer shows.
@@ -44,7 +44,7 @@ def record_run(
         every: record one frame every this many iterations (smaller files for long runs).
         frame_s: how long each frame lasts in the replay (s); None replays in simulated time
             divided by ``speed`` (an iteration of ground robots can last several seconds).
-        options: which overlays to draw; by default trails only for swarms of up to 100.
+        view_cfg: which overlays to draw; by default trails only for swarms of up to 100.
 
     Returns:
         ``{"frames": F, "iterations": I, "viser": path or None, "html": path or None,
@@ -60,12 +60,12 @@ def record_run(
     for p in paths.values():
         if not p.parent.exists():
             raise BmoInputError(f"record: the folder of {p} does not exist")
-    if options is None:
-        options = SceneViewCfg(trails=sim.world.n <= TRAILS_UP_TO)
+    if view_cfg is None:
+        view_cfg = SceneViewCfg(trails=sim.world.n <= TRAILS_UP_TO)
 
     server = make_server("127.0.0.1", 0)
     try:
-        scene = SceneSync(server.scene, sim, options)
+        scene = SceneSync(server.scene, sim, view_cfg)
         frame_camera(server, sim, scene.robot_size)  # camera messages are part of the recording
         record = None
         with server.atomic():

@@ -51,9 +51,9 @@ def _rgb(rgba: np.ndarray) -> tuple[int, int, int]:
 class SceneSync:
     """Scene nodes for one simulation; call :meth:`update` to push the current state."""
 
-    def __init__(self, scene: viser.SceneApi, sim: SimulationView, options: SceneViewCfg | None = None):
+    def __init__(self, scene: viser.SceneApi, sim: SimulationView, view_cfg: SceneViewCfg | None = None):
         self.scene, self.sim = scene, sim
-        self.options = options or SceneViewCfg()
+        self.view_cfg = view_cfg or SceneViewCfg()
         self.build()
 
     # -- building ----------------------------------------------------------------------------
@@ -92,14 +92,14 @@ class SceneSync:
             self.scene,
             self.n,
             marker,
-            self.options.trails,
-            self.options.arrows,
+            self.view_cfg.trails,
+            self.view_cfg.arrows,
             safety_radius=safety_radius(world),
         )
         f = self.sim.field
         self.field = FieldView(self.scene, self.sim, f, ground_z=ground_z) if f is not None else None
         if self.field is not None:
-            self.field.set_visible(self.options.field)
+            self.field.set_visible(self.view_cfg.field)
 
     def _build_mujoco(self, world: WorldView) -> float:
         """Nodes for the geoms of a MuJoCo world; returns the height of the floor."""
@@ -213,14 +213,14 @@ class SceneSync:
 
     # -- toggles -----------------------------------------------------------------------------
     def set_trails(self, on: bool) -> None:
-        self.options.trails = on
+        self.view_cfg.trails = on
         self.overlay.set_trails(on)
 
     def set_arrows(self, on: bool) -> None:
-        self.options.arrows = on
+        self.view_cfg.arrows = on
         self.overlay.set_arrows(on)
 
     def set_field(self, on: bool) -> None:
-        self.options.field = on
+        self.view_cfg.field = on
         if self.field is not None:
             self.field.set_visible(on)
