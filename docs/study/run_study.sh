@@ -1,6 +1,7 @@
 #!/bin/sh
 # The study in docs/study/README.md, made with `bmo3d sweep` and `bmo3d report`.
-# Run from the repository root:  PYTHONPATH=. sh docs/study/run_study.sh   (about 6 min on 2 cores)
+# Run from the repository root:  PYTHONPATH=. sh docs/study/run_study.sh   (about 6 min on a quiet 2-core
+# machine; about 30 min on a shared one at load 5-13)
 # Extra arguments go to every sweep (e.g. --resume after an interruption). S and P pick the folders.
 # Run it on a frozen checkout (git archive HEAD | tar -x -C /tmp/snap): in a shared working tree
 # the simulator may change during the sweeps (the code column of the tables shows it).
@@ -30,7 +31,7 @@ for d in step_size placement two_lamps bflybot_lamps_linear bflybot_lamp_circle 
 done
 # The plots the README shows, as $P/<sweep>--<metric>.png (every plot stays in $T/<sweep>/)
 mkdir -p $P
-for f in step_size/sweep.converged_s step_size/success step_size/sweep.robot_distance_m.mean_second_half \
+for f in step_size/sweep.converged_s step_size/sweep.robot_distance_m.mean_second_half \
          step_size/sources.0.robots_within placement/sweep.converged_s \
          two_lamps/sources.0.robots_within two_lamps/sources.1.robots_within \
          bflybot_lamps_linear/tracking_error_m.mean_second_half bflybot_lamp_circle/tracking_error_m.mean_second_half \
