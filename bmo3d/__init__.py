@@ -45,7 +45,6 @@ _EXPORTS = {
     "Mission": "bmo3d.mission.schema",
     "run_mission": "bmo3d.mission.run",
     "MissionRun": "bmo3d.mission.run",
-    "Simulation": "bmo3d.mission.run",  # the earlier name of MissionRun
     "barrier_filter": "bmo3d.safety.layer",
     "BarrierCfg": "bmo3d.safety.layer",
     "Fence": "bmo3d.safety.layer",
@@ -61,7 +60,6 @@ __all__ = [
     "Mission",
     "run_mission",
     "MissionRun",
-    "Simulation",
     "barrier_filter",
     "BarrierCfg",
     "Fence",
@@ -83,4 +81,8 @@ _exported = lazy_exports(__name__, _EXPORTS)
 
 
 def __getattr__(name: str):
-    return _version() if name == "__version__" else _exported(name)
+    if name == "__version__":
+        return _version()
+    if name == "Simulation":  # MissionRun's earlier name, kept for scripts written against it
+        return _exported("MissionRun")
+    return _exported(name)
