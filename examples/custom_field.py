@@ -25,7 +25,7 @@ class BlinkingLamps(Field):
     name = "blinking-lamps"
 
     def __init__(self, period_s: float = 120.0):
-        self.lamps = Lamps([Static([0.65, 1.15, 0.6]), Static([1.65, 1.15, 0.6])], [14.0, 14.0])
+        self.lamps = Lamps([Static(np.array([0.65, 1.15, 0.6])), Static(np.array([1.65, 1.15, 0.6]))], [14.0, 14.0])
         self.period_s = period_s
 
     def value(self, points, t=0.0):
@@ -63,7 +63,7 @@ MISSION = {
 
 
 def main(argv: list[str] | None = None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--iterations", type=int, default=None)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)

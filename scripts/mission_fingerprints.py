@@ -24,6 +24,7 @@ WALL_CLOCK = ("wall_s",)
 
 
 def without_wall_clock(value):
+    """``value`` with every wall-clock key left out, at any depth."""
     if isinstance(value, dict):
         return {k: without_wall_clock(v) for k, v in value.items() if k not in WALL_CLOCK}
     if isinstance(value, list):
@@ -31,7 +32,7 @@ def without_wall_clock(value):
     return value
 
 
-def fingerprint(name: str, seed: int) -> dict:
+def fingerprint(name: str, seed: int):
     cmd = [sys.executable, "-m", "bmo3d", "run", name, "--seed", str(seed), "--json"]
     out = subprocess.run(cmd, capture_output=True, text=True, check=True)
     return without_wall_clock(json.loads(out.stdout))

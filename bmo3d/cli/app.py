@@ -64,9 +64,11 @@ def build_parser() -> argparse.ArgumentParser:
 def _add_verbosity(p: argparse.ArgumentParser, top: bool) -> None:
     """``-v`` (repeatable) and ``-q``, before or after the command (a command's own default must not
     reset what was given before it, hence SUPPRESS there)."""
-    keep = {} if top else {"default": argparse.SUPPRESS}
-    p.add_argument("-v", "--verbose", action="count", help="say more on stderr: -v what happens, -vv debugging", **keep)
-    p.add_argument("-q", "--quiet", action="store_true", help="only errors on stderr (no progress bar)", **keep)
+    default_v, default_q = (0, False) if top else (argparse.SUPPRESS, argparse.SUPPRESS)
+    p.add_argument(
+        "-v", "--verbose", action="count", default=default_v, help="say more: -v what happens, -vv debugging"
+    )
+    p.add_argument("-q", "--quiet", action="store_true", default=default_q, help="only errors (no progress bar)")
 
 
 def configure_logging(verbose: int = 0, quiet: bool = False) -> None:

@@ -10,17 +10,16 @@ from __future__ import annotations
 
 import contextlib
 import types
+from typing import Any, Literal
 
 import numba
 
-_HOUSE = {"cache": True, "fastmath": False}
 
-
-def kernel(fn=None, *, parallel: bool = False, inline: str = "never"):
+def kernel(fn=None, *, parallel: bool = False, inline: Literal["never", "always"] = "never") -> Any:
     """``numba.njit(cache=True, fastmath=False)`` on ``fn`` (as ``@kernel`` or ``@kernel(inline=...)``)."""
 
-    def wrap(f):
-        return numba.njit(parallel=parallel, inline=inline, **_HOUSE)(f)
+    def wrap(f) -> Any:  # a numba dispatcher, called like f
+        return numba.njit(cache=True, fastmath=False, parallel=parallel, inline=inline)(f)
 
     return wrap if fn is None else wrap(fn)
 
