@@ -25,8 +25,10 @@ from bmo3d.errors import BmoInputError
 from bmo3d.fields.factory import FieldCfg, load_field_types, validate_field
 from bmo3d.mavlink.settings import MavlinkCfg
 from bmo3d.planner import BMOCfg
+from bmo3d.sim.kinds import kind_spec
+from bmo3d.sim.physics_cfg import PhysicsCfg, refused_effect
 
-VehicleType = Literal["bflybot", "waterbot", "quadrotor", "point"]
+VehicleType = Literal["bflybot", "waterbot", "quadrotor", "crazyflie", "point"]
 
 #: The smallest length MuJoCo can draw or collide (m): a drawn circle, an arena radius.
 MIN_LENGTH = 1e-3
@@ -46,7 +48,8 @@ class VehiclesCfg:
     ``placement``: ``quadrants`` (random, an equal share in each quadrant of the arena, as in the
     paper), ``random`` (uniform), ``grid``, or ``explicit`` (``positions``, one [x, y] or [x, y, z]
     per robot). ``altitude`` is the survey height of quadrotors (m); ``margin`` keeps random
-    placements away from the arena edge (m); ``min_separation`` (m) between robots, default by type.
+    placements away from the arena edge (m); ``min_separation`` (m) between robots, default by type;
+    ``payload`` (kg) each robot carries, at most what its kind can lift.
     """
 
     type: VehicleType
@@ -56,9 +59,12 @@ class VehiclesCfg:
     altitude: float = num(10.0, gt=0)
     margin: float = num(0.1, ge=0)
     min_separation: float | None = num(None, ge=0)
+    payload: float = num(0.0, ge=0)
 
     def __post_init__(self):
         check(self.count >= 2, "count", "an integer >= 2", self.count)
+        most = kind_spec(self.type).max_payload
+        check(self.payload <= most, "payload", f"at most {most:g} kg for a {self.type} robot", self.payload)
         if self.placement == "explicit":
             check(
                 self.positions is not None and len(self.positions) == self.count,
@@ -230,6 +236,7 @@ class Mission:
     faults: list[FaultCfg] = dataclasses.field(default_factory=list)
     success: SuccessCfg = dataclasses.field(default_factory=SuccessCfg)
     mavlink: MavlinkCfg = dataclasses.field(default_factory=MavlinkCfg)
+    physics: PhysicsCfg = dataclasses.field(default_factory=PhysicsCfg)
     source: str = ""  # the file it came from
 
     def __post_init__(self):
@@ -256,7 +263,11 @@ class Mission:
                 f"vehicles.margin: expected less than half the arena's side "
                 f"({min(self.arena.size) / 2:g}), got {self.vehicles.margin:g}"
             )
-        if self.vehicles.type == "quadrotor" and self.vehicles.altitude > self.arena.ceiling:
+        kind = kind_spec(self.vehicles.type)
+        refusal = refused_effect(self.physics, kind)
+        if refusal is not None:
+            raise ValueError(refusal)
+        if kind.flies and self.vehicles.altitude > self.arena.ceiling:
             raise ValueError(
                 f"vehicles.altitude: expected at most arena.ceiling ({self.arena.ceiling:g} m), "
                 f"got {self.vehicles.altitude:g}"

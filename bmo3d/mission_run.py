@@ -72,7 +72,7 @@ class Simulation:
         n = v.count
         self.offset = world_offset(m)  # where the mission frame's origin sits in the centred MuJoCo world
         start = initial_positions(m, rng_place)  # (N, 3) mission frame
-        self.world = run_world(m, start, self._marker_specs(0.0) if self._spec.physics else ())
+        self.world = run_world(m, start, self._marker_specs(0.0) if self._spec.physics else (), seed=self.seed)
         self.iteration = 0
         self.records: list[IterationRecord] = []
         #: per record: its working robots scored against its sources (None without sources)
@@ -252,6 +252,9 @@ class Simulation:
         hook = getattr(self.field, "mission_metrics", None)
         if hook is not None:  # application fields add their own figures (fire, ships, seismic)
             out.update(hook(self.records, pos, self.alive, self.mission.success.detection_radius))
+        charge = getattr(self.world, "battery_charge", lambda: None)()
+        if charge is not None:  # only with [physics.battery]: the summaries of other missions stay as they were
+            out["battery_charge"] = {"min": round(float(charge.min()), 4), "mean": round(float(charge.mean()), 4)}
         out["messages"] = {"sent": self.channel.sent, "delivered": self.channel.delivered}
         out["robots_alive"] = int(self.alive.sum())
         return out

@@ -85,12 +85,13 @@ def world_offset(mission) -> np.ndarray:
     return offset
 
 
-def run_world(mission, start: np.ndarray, markers=()):
+def run_world(mission, start: np.ndarray, markers=(), seed: int | None = None):
     """The world of a run of ``mission`` with its robots at ``start`` (N, 3), mission frame.
 
     Points get a :class:`~bmo3d.sim.point.PointWorld` (on the arena's sphere, if it is one); the
     other kinds a MuJoCo world 1.25 times the arena with its circles, the source ``markers``
-    ((world position, rgba, radius) each) and the safety layer inside :func:`arena_fence`.
+    ((world position, rgba, radius) each) and the safety layer inside :func:`arena_fence`, feeling
+    the mission's ``[physics]`` effects (their wind drawn from ``seed``, the mission's by default).
     """
     a = mission.arena
     offset = world_offset(mission)
@@ -112,4 +113,7 @@ def run_world(mission, start: np.ndarray, markers=()):
         sources=[SourceMarker(tuple(p), rgba, radius) for p, rgba, radius in markers],
         min_separation=mission.vehicles.min_separation,
         fence=arena_fence(mission).shifted(-offset[:2]),
+        physics=mission.physics,
+        seed=mission.seed if seed is None else seed,
+        payload=mission.vehicles.payload,
     )

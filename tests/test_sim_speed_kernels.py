@@ -72,6 +72,7 @@ def test_quadrotor_inner_kernel_matches_numpy():
         on,
         om,
         pack_inner_params(p, alloc, alloc_inv, a_up, a_down),
+        np.full(n, p.thrust_max),
     )
     np.testing.assert_allclose(om, omega_ref, rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(qfrc[dof[:, None] + np.arange(6)], wrench_ref, rtol=1e-10, atol=1e-9)
@@ -101,8 +102,10 @@ def test_quadrotor_outer_kernel_matches_numpy():
     qvel = np.zeros(6 * n)
     qvel[dof[:, None] + np.arange(3)] = st.vel_w
     f_w, rot_d, on = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty(n, dtype=bool)
-    prm = np.array([p.kp_pos, p.v_max_xy, p.v_max_z, p.kp_vel, GRAVITY * np.tan(p.tilt_max), z_rest])
-    outer_step_kernel(xpos, qvel, body, dof, targets, guard, v_safe, mass, yaw_d, enabled, prm, f_w, rot_d, on)
+    integral = [0.0, 0.0, 0.02, 0.0]  # ki_pos, i_limit, dt, i_band: none
+    prm = np.array([p.kp_pos, p.v_max_xy, p.v_max_z, p.kp_vel, GRAVITY * np.tan(p.tilt_max), z_rest, *integral])
+    i_err = np.zeros((n, 3))
+    outer_step_kernel(xpos, qvel, body, dof, targets, guard, v_safe, mass, yaw_d, enabled, prm, f_w, rot_d, on, i_err)
     np.testing.assert_allclose(f_w, f_ref, rtol=1e-13, atol=1e-12)
     np.testing.assert_allclose(rot_d, rot_ref, rtol=1e-12, atol=1e-12)
     assert np.array_equal(on, on_ref)

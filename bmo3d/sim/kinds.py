@@ -31,6 +31,36 @@ class SafetySpec:
     min_separation: float
     gamma: float
     every: int
+    vertical_separation: float | None = None  # the downwash ellipsoid's vertical radius (m); None: a sphere
+
+
+@dataclass(frozen=True)
+class BatterySpec:
+    """A kind's flight pack (a LiPo, :mod:`bmo3d.sim.battery`): ``cells`` in series, ``capacity_mah``,
+    ``resistance_ohm`` (internal, whole pack), ``efficiency`` (ideal induced power of the rotors over
+    the electrical power they draw: figure of merit, motors and drivers) and ``avionics_w`` (W)."""
+
+    cells: int
+    capacity_mah: float
+    resistance_ohm: float
+    efficiency: float
+    avionics_w: float
+
+
+@dataclass(frozen=True)
+class AeroSpec:
+    """A rotorcraft kind's aerodynamic constants (:mod:`bmo3d.sim.aero`).
+
+    ``rotor_radius`` (m); ``rotor_z``: the rotor plane above the body origin (m); ``ground_coeff``: the
+    ground effect's coefficient k in T / T_free = 1 + k (R / 4 z)^2; ``downwash``: (C1 N, C2, C3 m) of
+    gym-pybullet-drones' downwash law; ``battery``: its pack.
+    """
+
+    rotor_radius: float
+    rotor_z: float
+    ground_coeff: float
+    downwash: tuple[float, float, float]
+    battery: BatterySpec
 
 
 @dataclass(frozen=True)
@@ -45,7 +75,9 @@ class Kind:
     sends it (m); ``medium``: the surface it lives on when the arena says ``auto``;
     ``mav_type``: its ``MAV_TYPE_*`` name on MAVLink (None: not a MAVLink vehicle);
     ``mavlink_speed``: the speed per axis the bridge asks of it at most (m/s, well inside what
-    each autopilot flies).
+    each autopilot flies); ``max_payload``: what it can carry (kg; 0: nothing); ``aero``: its
+    rotors' aerodynamics (None: no rotors: no ground effect, downwash or battery sag); ``effects``:
+    the ``[physics]`` effects it feels (:mod:`bmo3d.sim.effects`).
     """
 
     name: str
@@ -59,6 +91,9 @@ class Kind:
     medium: Literal["ground", "water"] | None
     mav_type: str | None
     mavlink_speed: float | None
+    max_payload: float = 0.0
+    aero: AeroSpec | None = None
+    effects: tuple[str, ...] = ()
 
     @property
     def physics(self) -> bool:
@@ -87,7 +122,35 @@ class Kind:
         return self.driver_class().frame_z(np.asarray(z, dtype=float))
 
 
-#: Physics timestep: 4 ms (250 Hz) for all. For quadrotors that is the rate of a typical PX4 attitude
+_R_CF, _R_X500 = 0.0231348, 0.127  # prop radius: cf2x.urdf's prop_radius; the X500's 10-inch props
+_W_CF, _W_X500 = 0.027 * 9.81, 2.0 * 9.81  # weights (N)
+#: Crazyflie: ground effect and downwash as gym-pybullet-drones identified them for the cf2x
+#: (``gnd_eff_coeff`` 11.36859; ``dw_coeff_1..3`` 2267.18, 0.16, -0.11, from experiments at the Dynamic
+#: Systems Lab by SiQi Zhou). Battery: the stock 1S 250 mAh LiPo (Bitcraze); efficiency set so that a
+#: hover lasts the ~7 min Bitcraze quotes; resistance assumed (a small LiPo's ~0.1 ohm).
+CRAZYFLIE_AERO = AeroSpec(
+    rotor_radius=_R_CF,
+    rotor_z=0.008,
+    ground_coeff=11.36859,
+    downwash=(2267.18, 0.16, -0.11),
+    battery=BatterySpec(cells=1, capacity_mah=250.0, resistance_ohm=0.1, efficiency=0.14, avionics_w=0.3),
+)
+#: X500: no identified tables are published; ground effect to first order in Cheeseman and Bennett
+#: (1955, T / T_free = 1 / (1 - (R / 4z)^2) ~ 1 + (R / 4z)^2), downwash by the Crazyflie's law scaled by
+#: geometric similarity (the same push per weight at the same offsets in rotor radii: C1 by weight,
+#: C3 by radius). Battery: a 4S 5 000 mAh pack; efficiency set for an assumed ~18 min hover.
+X500_AERO = AeroSpec(
+    rotor_radius=_R_X500,
+    rotor_z=0.06,
+    ground_coeff=1.0,
+    downwash=(2267.18 * _W_X500 / _W_CF, 0.16, -0.11 * _R_X500 / _R_CF),
+    battery=BatterySpec(cells=4, capacity_mah=5000.0, resistance_ohm=0.02, efficiency=0.5, avionics_w=5.0),
+)
+
+_ROTORCRAFT = ("ground_effect", "downwash", "wind", "battery")
+
+#: Physics timestep: 4 ms (250 Hz) for all but the Crazyflie (2 ms: its firmware's 500 Hz attitude
+#: loop). For quadrotors that is the rate of a typical PX4 attitude
 #: loop and resolves the 12.5 ms motor lag (integrated exactly, not by Euler); waterbots are slow; the
 #: Bflybot's wheel traction is computed implicitly by its driver (stable at any step; its tests run it
 #: at 4 and 8 ms) and its one MuJoCo servo, the turret's, has its damping as joint damping, which Euler
@@ -100,13 +163,34 @@ KINDS: dict[str, Kind] = {
             driver="bmo3d.sim.quadrotor:QuadrotorDriver",
             dt=0.004,
             integrator="EULER",
-            safety=SafetySpec(1.5, gamma=2.0, every=10),  # 25 Hz at dt = 4 ms
+            safety=SafetySpec(1.5, gamma=2.0, every=10, vertical_separation=3.0),  # 25 Hz at dt = 4 ms
             planar=False,
             flies=True,
             hover_altitude=2.0,
             medium="ground",
             mav_type="MAV_TYPE_QUADROTOR",
             mavlink_speed=1.5,
+            max_payload=1.5,  # Holybro's figure for the X500 V2
+            aero=X500_AERO,
+            effects=_ROTORCRAFT,
+        ),
+        # Crazyswarm's ellipsoid keeps Crazyflies apart 0.3 m across and 0.6 m above one another (its
+        # downwash); Crazyflies speak CRTP, not MAVLink
+        Kind(
+            "crazyflie",
+            driver="bmo3d.sim.crazyflie:CrazyflieDriver",
+            dt=0.002,
+            integrator="EULER",
+            safety=SafetySpec(0.3, gamma=2.0, every=20, vertical_separation=0.6),  # 25 Hz at dt = 2 ms
+            planar=False,
+            flies=True,
+            hover_altitude=1.0,
+            medium="ground",
+            mav_type=None,
+            mavlink_speed=None,
+            max_payload=0.015,  # Bitcraze: 15 g
+            aero=CRAZYFLIE_AERO,
+            effects=_ROTORCRAFT,
         ),
         Kind(
             "waterbot",
@@ -120,6 +204,7 @@ KINDS: dict[str, Kind] = {
             medium="water",
             mav_type="MAV_TYPE_SURFACE_BOAT",
             mavlink_speed=0.35,
+            effects=("wind", "current"),
         ),
         Kind(
             "bflybot",

@@ -45,13 +45,23 @@ class QuadParams:
     att_zeta: float = 0.8
     yaw_wn: float = 4.0  # rad/s
     outer_every: int = 5  # physics steps per position/velocity update (50 Hz at dt = 4 ms, as in PX4)
+    ki_pos: float = 0.0  # 1/s^3, integral of the position error in the acceleration command (0: none)
+    i_limit: float = 0.0  # m s, bound on each axis of that integral
+    i_band: float = 0.0  # m, the integral grows only on axes whose error is within this (anti-windup)
+    # attitude gains as torques (N m / rad, N m s / rad), as a firmware states them; None: from att_wn, att_zeta
+    k_R: tuple[float, float, float] | None = None
+    k_omega: tuple[float, float, float] | None = None
 
     @property
     def k_r(self) -> np.ndarray:
+        if self.k_R is not None:
+            return np.asarray(self.k_R) / np.asarray(self.inertia)
         return np.array([self.att_wn**2, self.att_wn**2, self.yaw_wn**2])
 
     @property
     def k_w(self) -> np.ndarray:
+        if self.k_omega is not None:
+            return np.asarray(self.k_omega) / np.asarray(self.inertia)
         return 2.0 * self.att_zeta * np.array([self.att_wn, self.att_wn, self.yaw_wn])
 
     @property
@@ -112,8 +122,8 @@ def attitude_loop(p: QuadParams, st: RootState, f_w: np.ndarray, rot_d: np.ndarr
     return u
 
 
-def mix(alloc_inv: np.ndarray, u: np.ndarray, f_max: float) -> np.ndarray:
-    """[T, tau] (N, 4) -> (N, 4) rotor thrusts, clipped to [0, f_max]."""
+def mix(alloc_inv: np.ndarray, u: np.ndarray, f_max) -> np.ndarray:
+    """[T, tau] (N, 4) -> (N, 4) rotor thrusts, clipped to [0, f_max] (a number or (N, 1))."""
     return np.clip(u @ alloc_inv.T, 0.0, f_max)
 
 
@@ -137,16 +147,17 @@ _P_FMAX, _P_KF, _P_AUP, _P_ADOWN, _P_LEN = 44, 45, 46, 47, 48
 
 
 @numba.njit(cache=True, fastmath=False)
-def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm):  # pragma: no cover
+def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm, f_max_n):  # pragma: no cover
     """One physics step of the inner loop for every vehicle, in place: :func:`attitude_loop`,
     :func:`mix`, the ``on`` mask, :func:`motor_lag` (updates ``omega``) and :func:`body_wrench_q`
-    written into ``qfrc`` at dofs ``dof``. Same maths as the numpy functions, in the same order."""
+    written into ``qfrc`` at dofs ``dof``. Same maths as the numpy functions, in the same order.
+    ``f_max_n`` (N,) is each vehicle's top rotor thrust (N; lower as its battery sags)."""
     # constants in locals: the loop writes arrays numba cannot prove apart from prm, so it would reload them
     ikr0, ikr1, ikr2 = prm[_P_IKR], prm[_P_IKR + 1], prm[_P_IKR + 2]
     ikw0, ikw1, ikw2 = prm[_P_IKW], prm[_P_IKW + 1], prm[_P_IKW + 2]
     in0, in1, in2 = prm[_P_I], prm[_P_I + 1], prm[_P_I + 2]
     dr0, dr1, dr2 = prm[_P_DRAG], prm[_P_DRAG + 1], prm[_P_DRAG + 2]
-    f_max, kf, a_up, a_down = prm[_P_FMAX], prm[_P_KF], prm[_P_AUP], prm[_P_ADOWN]
+    kf, a_up, a_down = prm[_P_KF], prm[_P_AUP], prm[_P_ADOWN]
     ainv = prm[_P_AINV : _P_AINV + 16].copy()
     alloc = prm[_P_ALLOC : _P_ALLOC + 16].copy()
     u = np.empty(4)
@@ -171,6 +182,7 @@ def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm): 
         u[2] = (-ikr1 * er1 - ikw1 * w1) + (w2 * iw0 - w0 * iw2)
         u[3] = (-ikr2 * er2 - ikw2 * w2) + (w0 * iw1 - w1 * iw0)
         onf = 1.0 if on[i] else 0.0
+        f_max = f_max_n[i]
         for k in range(4):
             f = ((u[0] * ainv[4 * k] + u[1] * ainv[4 * k + 1]) + u[2] * ainv[4 * k + 2]) + u[3] * ainv[4 * k + 3]
             f = min(max(f, 0.0), f_max) * onf
@@ -195,12 +207,15 @@ def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm): 
 
 @numba.njit(cache=True, fastmath=False)
 def outer_step_kernel(
-    xpos, qvel, body, dof, targets_w, guard, v_safe_w, mass, yaw_d, enabled, prm, f_w, rot_d, on
+    xpos, qvel, body, dof, targets_w, guard, v_safe_w, mass, yaw_d, enabled, prm, f_w, rot_d, on, i_err
 ):  # pragma: no cover
     """The 50 Hz loop for every vehicle, in place: :func:`velocity_command` (or ``v_safe_w`` for robots
     in ``guard``), :func:`outer_loop` into ``f_w`` / ``rot_d`` and :meth:`QuadrotorDriver.powered` into
-    ``on``. ``prm`` = (kp_pos, v_max_xy, v_max_z, kp_vel, g tan(tilt_max), z_rest)."""
+    ``on``. ``prm`` = (kp_pos, v_max_xy, v_max_z, kp_vel, g tan(tilt_max), z_rest, ki_pos, i_limit,
+    dt of this loop, i_band). With ki_pos > 0 the position error's integral ``i_err`` (N, 3) adds ki_pos i_err
+    to the acceleration; it holds while the safety layer flies the robot and restarts on the ground."""
     kp_pos, vxy, vz, kp_vel, a_max, z_rest = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5]
+    ki, i_lim, dt_o, i_band = prm[6], prm[7], prm[8], prm[9]
     for i in range(body.shape[0]):
         b = body[i]
         a = dof[i]
@@ -217,6 +232,17 @@ def outer_step_kernel(
         a0 = kp_vel * (c0 - qvel[a])
         a1 = kp_vel * (c1 - qvel[a + 1])
         a2 = kp_vel * (c2 - qvel[a + 2])
+        if ki != 0.0:  # the firmware's position integral (the X500's loop has none)
+            if not (enabled[i] and (targets_w[i, 2] > z_rest or xpos[b, 2] > z_rest)):
+                i_err[i, 0], i_err[i, 1], i_err[i, 2] = 0.0, 0.0, 0.0
+            elif not guard[i]:
+                for k in range(3):
+                    e = targets_w[i, k] - xpos[b, k]
+                    if abs(e) < i_band:
+                        i_err[i, k] = min(max(i_err[i, k] + dt_o * e, -i_lim), i_lim)
+            a0 += ki * i_err[i, 0]
+            a1 += ki * i_err[i, 1]
+            a2 += ki * i_err[i, 2]
         sc = min(1.0, a_max / max(np.sqrt(a0 * a0 + a1 * a1), 1e-9))
         a0 *= sc
         a1 *= sc
@@ -259,15 +285,16 @@ class QuadrotorDriver:
     """Per-swarm quadrotor state (rotor speeds, yaw setpoints) and the control step."""
 
     kind = "quadrotor"
-    use_kernel = True  # the compiled inner loop; False runs the numpy reference (same maths)
+    params = QuadParams()  # the airframe's constants (a kind with other constants subclasses the driver)
+    use_kernel = True  # the compiled inner loop; False runs the numpy reference (same maths, no integral)
 
     def __init__(self, scene, dt: float, params: QuadParams | None = None):
-        self.p = params or QuadParams()
+        self.p = params or self.params
         self.scene = scene
         self.n = scene.n
         self.mass = scene.model.body_subtreemass[scene.root_body_ids].copy()  # (N,)
         if np.any(scene.model.body_ipos[scene.root_body_ids] != 0.0):
-            raise ValueError("quadrotor.xml: the inertial frame must sit at the body origin (see qfrc_applied)")
+            raise ValueError(f"{self.kind}.xml: the inertial frame must sit at the body origin (see qfrc_applied)")
         self.alloc = self.p.allocation()
         self.alloc_inv = np.linalg.inv(self.alloc)
         self.a_up = 1.0 - np.exp(-dt / self.p.tau_up)
@@ -279,6 +306,8 @@ class QuadrotorDriver:
         self.f_w = np.zeros((self.n, 3))  # outer-loop force setpoint, world
         self.rot_d = np.tile(np.eye(3), (self.n, 1, 1))
         self.on = np.zeros(self.n, dtype=bool)
+        self.i_err = np.zeros((self.n, 3))  # the position loop's integral (kinds whose firmware has one)
+        self.f_max = np.full(self.n, self.p.thrust_max)  # (N,) top rotor thrust now (a battery lowers it)
         self._bound = None  # the MjData the kernels last ran on ...
         self._views: tuple[np.ndarray, ...] = ()  # ... and its xpos, xmat, qvel, qfrc_applied
         self._body = np.asarray(scene.root_body_ids, dtype=np.int64)
@@ -292,6 +321,10 @@ class QuadrotorDriver:
                 self.p.kp_vel,
                 GRAVITY * np.tan(self.p.tilt_max),
                 self.ground_z + self.p.rest_height + 0.05,
+                self.p.ki_pos,
+                self.p.i_limit,
+                self.p.outer_every * dt,
+                self.p.i_band,
             ]
         )
 
@@ -356,16 +389,29 @@ class QuadrotorDriver:
                 self.f_w,
                 self.rot_d,
                 self.on,
+                self.i_err,
             )
-        inner_step_kernel(xmat, qvel, qfrc, self._body, self._dof, self.f_w, self.rot_d, self.on, self.omega, self._prm)
+        inner_step_kernel(
+            xmat, qvel, qfrc, self._body, self._dof, self.f_w, self.rot_d, self.on, self.omega, self._prm, self.f_max
+        )
 
     def control_inner_numpy(self, data, st: RootState) -> None:
         """The inner loop (attitude, mixing, motor lag, wrench) as numpy: the kernel's reference."""
-        f_cmd = mix(self.alloc_inv, attitude_loop(self.p, st, self.f_w, self.rot_d), self.p.thrust_max)
+        f_cmd = mix(self.alloc_inv, attitude_loop(self.p, st, self.f_w, self.rot_d), self.f_max[:, None])
         f_cmd *= self.on[:, None]
         self.omega = motor_lag(self.omega, np.sqrt(f_cmd / self.p.kf), self.a_up, self.a_down)
         dof = self._dof[:, None] + np.arange(6)
         data.qfrc_applied[dof] = body_wrench_q(self.alloc, self.rotor_thrust(), st, self.drag_b)
+
+    def add_force_w(self, data, f_w: np.ndarray) -> None:
+        """Add (N, 3) world-frame forces at the centres of mass (after :meth:`control` wrote the wrench)."""
+        data.qfrc_applied[self._dof[:, None] + np.arange(3)] += f_w
+
+    def wind_force_w(self, st: RootState, wind_w: np.ndarray) -> np.ndarray:
+        """(N, 3) the extra rotor drag of wind ``wind_w`` (N, 3): the linear drag acts on the airspeed."""
+        rot = np.asarray(st.rot_wb)
+        w_b = np.matmul(np.asarray(wind_w)[:, None, :], rot)[:, 0, :]
+        return np.matmul(rot, (self.drag_b * w_b)[:, :, None])[:, :, 0]
 
     def rotor_thrust(self) -> np.ndarray:
         """(N, 4) current rotor thrusts, N."""
@@ -375,10 +421,10 @@ class QuadrotorDriver:
         near = np.linalg.norm(st.pos_w - targets_w, axis=1) < tol
         return near & (np.linalg.norm(st.vel_w, axis=1) < 0.1)
 
-    @staticmethod
-    def frame_z(z: np.ndarray) -> np.ndarray:
-        """Attachment-frame height for a requested root height (the MJCF puts the root 0.12 m up)."""
-        return np.maximum(np.asarray(z, dtype=float) - QuadParams.rest_height, 0.0)
+    @classmethod
+    def frame_z(cls, z: np.ndarray) -> np.ndarray:
+        """Attachment-frame height for a requested root height (the MJCF puts the root ``rest_height`` up)."""
+        return np.maximum(np.asarray(z, dtype=float) - cls.params.rest_height, 0.0)
 
     def on_targets(self, st: RootState, targets_w: np.ndarray) -> None:
         pass

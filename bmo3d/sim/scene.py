@@ -88,12 +88,20 @@ def arena_bytes(n: int) -> int:
 
 
 def build_scene(
-    kind: str, n: int, frame_pos_w: np.ndarray, yaw: np.ndarray, arena: ArenaSpec, sources=(), dt: float | None = None
+    kind: str,
+    n: int,
+    frame_pos_w: np.ndarray,
+    yaw: np.ndarray,
+    arena: ArenaSpec,
+    sources=(),
+    dt: float | None = None,
+    payload: float = 0.0,
 ) -> Scene:
     """Assemble and compile a scene of ``n`` robots of one kind.
 
     ``frame_pos_w`` (N, 3) places each robot's attachment frame (the robot's own MJCF ``pos`` is added on
-    top: for ground robots a frame at z = 0 stands the robot on the floor); ``yaw`` (N,) turns it.
+    top: for ground robots a frame at z = 0 stands the robot on the floor); ``yaw`` (N,) turns it;
+    ``payload`` (kg) adds to each root body's mass (a point mass at its centre of mass).
     """
     frame_pos_w = np.asarray(frame_pos_w, dtype=float).reshape(n, 3)
     yaw = np.asarray(yaw, dtype=float).reshape(n)
@@ -107,6 +115,8 @@ def build_scene(
     add_arena(spec, arena, kind)
     source_names = add_sources(spec, list(sources))
     robot = mujoco.MjSpec.from_file(str(model_path(kind)))
+    if payload:
+        robot.body(kind).mass += float(payload)
     spec.option.disableflags |= robot.option.disableflags  # the robot MJCF's <flag ...="disable"/>
     planar = robot.joint("root") is None and robot.joint("root_x") is not None
     for g0 in range(0, n, _GROUP):

@@ -42,6 +42,10 @@ class WaterbotParams:
     v_max: float = 0.5  # m/s, speed the position loop asks for at most
     yaw_wn: float = 2.0  # rad/s, heading hold
     yaw_zeta: float = 0.9
+    # wind (bmo3d.sim.effects): drag 0.5 rho_air cd A |w - v| (w - v) on the part above water, an
+    # assumed 0.02 m^2 (the frame's freeboard, the electronics box) at a bluff body's cd of 1
+    air_area: float = 0.02  # m^2
+    air_cd: float = 1.0
 
     def slice_points(self) -> tuple[np.ndarray, np.ndarray]:
         """((P, 3) slice centres in the body frame, (P,) slice lengths)."""
@@ -390,6 +394,33 @@ class WaterbotDriver:
         wrench[:, :3] += f_w.sum(axis=1)
         wrench[:, 3:] += np.cross(arm_w, f_w).sum(axis=1)
         data.xfrc_applied[ids] = wrench
+
+    def add_force_w(self, data, f_w: np.ndarray) -> None:
+        """Add (N, 3) world-frame forces at the centres of mass (after :meth:`control` wrote the wrench)."""
+        data.xfrc_applied[self._body, :3] += f_w
+
+    def wind_force_w(self, st: RootState, wind_w: np.ndarray) -> np.ndarray:
+        """(N, 3) the air's drag on the hull above water, horizontal, on the airspeed."""
+        rel = np.asarray(wind_w, dtype=float).copy()
+        rel[:, :2] -= np.asarray(st.vel_w)[:, :2]
+        rel[:, 2] = 0.0
+        k = 0.5 * 1.225 * self.p.air_cd * self.p.air_area
+        return k * np.linalg.norm(rel, axis=1, keepdims=True) * rel
+
+    def current_force_w(self, st: RootState, current_w: np.ndarray) -> np.ndarray:
+        """(N, 3) what a current ``current_w`` (3,) changes in the hull's surge and sway damping: the
+        damping acts on the velocity through the water instead of over the ground."""
+        rot = np.asarray(st.rot_wb)
+        v_b = np.matmul(np.asarray(st.vel_w)[:, None, :], rot)[:, 0, :]
+        c_b = np.matmul(np.broadcast_to(current_w, v_b.shape)[:, None, :], rot)[:, 0, :]
+        lin, quad = np.asarray(self.p.damp_lin), np.asarray(self.p.damp_quad)
+
+        def damping(u):
+            return -(lin * u + quad * np.abs(u) * u)
+
+        d_b = damping(v_b - c_b) - damping(v_b)
+        d_b[:, 2] = 0.0
+        return np.matmul(rot, d_b[:, :, None])[:, :, 0]
 
     def arrived(self, st: RootState, targets_w, tol: float) -> np.ndarray:
         near = np.linalg.norm(st.pos_w[:, :2] - targets_w[:, :2], axis=1) < tol

@@ -9,6 +9,7 @@ import numpy as np
 from bmo3d.safety import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
 from bmo3d.sim.arena import ArenaSpec, SourceMarker
 from bmo3d.sim.kinds import KINDS, PHYSICAL, kind_spec
+from bmo3d.sim.physics_cfg import PhysicsCfg
 from bmo3d.sim.scene import Scene, build_scene
 from bmo3d.sim.separation import contact_pairs, spread_targets
 from bmo3d.sim.state import LazyRootState, RootState
@@ -30,6 +31,8 @@ class World:
         min_separation: float | None = None,
         safety: bool = True,
         fence: Fence | None = None,
+        physics: PhysicsCfg | None = None,
+        seed: int = 0,
     ):
         self.scene = scene
         self.model = scene.model
@@ -49,6 +52,12 @@ class World:
         self.planar = spec.planar
         st = self.state()
         self.driver.reset(st, yaw0)
+        self.physics = physics or PhysicsCfg()
+        self.effects = None  # the aerodynamic effects (bmo3d.sim.effects), when the physics asks for any
+        if self.physics.any:
+            from bmo3d.sim.effects import Effects  # noqa: PLC0415
+
+            self.effects = Effects(self.physics, spec, self.driver, self.n, self.dt, seed)
         self._enabled = np.ones(self.n, dtype=bool)
         self.targets = st.pos_w.copy()  # (N, 3) as asked
         self.targets_adjusted = st.pos_w.copy()  # (N, 3) after separation
@@ -151,6 +160,7 @@ class World:
         """Advance ``n`` physics steps, running the controllers before each one."""
         m, d, idx = self.model, self.data, self._idx
         step1, step2, control, every = mujoco.mj_step1, mujoco.mj_step2, self.driver.control, self._every
+        effects = self.effects
         cf = self.__dict__.get("_contact_filter", False)  # broad-phase filtering, built at the first step
         if cf is False:
             from bmo3d.sim.separation import ContactFilter  # noqa: PLC0415
@@ -175,6 +185,8 @@ class World:
                 self._refilter = False
                 self._guard_step(st)
             control(d, st, self.targets_adjusted, self._enabled, self._guard, self._v_safe, self._steps)
+            if effects is not None:
+                effects.apply(d, st, self._steps)
             step2(m, d)
             self._steps += 1
             if d.ncon or len(self._pairs):
@@ -243,9 +255,14 @@ class World:
         return int(len(self._pairs))
 
     def thrust(self) -> np.ndarray:
-        """(N,) total rotor thrust of each quadrotor, newtons."""
-        self._need("quadrotor")
+        """(N,) total rotor thrust of each drone (a kind that flies), newtons."""
+        if not self.kind_rec.flies:
+            raise AttributeError(f"{self.kind}s have no rotors; thrust() is for kinds that fly")
         return self.driver.rotor_thrust().sum(axis=1)
+
+    def battery_charge(self) -> np.ndarray | None:
+        """(N,) each robot's remaining battery charge (a fraction), or None without ``[physics.battery]``."""
+        return None if self.effects is None else self.effects.charge()
 
 
 def build_world(
@@ -259,12 +276,17 @@ def build_world(
     min_separation: float | None = None,
     safety: bool = True,
     fence: Fence | None = None,
+    physics: PhysicsCfg | None = None,
+    seed: int = 0,
+    payload: float = 0.0,
 ) -> World:
     """Build a world of ``n`` robots of ``kind`` at ``initial_positions`` (N, 3), world ENU metres.
 
     Ground and water robots ignore the given z (they stand on the floor / float at their waterline);
     a quadrotor given a z below its resting height stands on the ground, above it starts hovering.
-    The world draws nothing random: the same arguments give the same world.
+    ``physics`` turns on aerodynamic effects (:mod:`bmo3d.sim.effects`; their wind is drawn from
+    ``seed``); ``payload`` (kg) is carried at each robot's centre of mass. The same arguments give
+    the same world.
     """
     spec = kind_spec(kind)
     pos = np.asarray(initial_positions, dtype=float).reshape(n, 3)
@@ -279,8 +301,9 @@ def build_world(
         arena or ArenaSpec(),
         [s if isinstance(s, SourceMarker) else SourceMarker(**s) for s in sources],
         dt=dt,
+        payload=payload,
     )
-    return World(scene, yaw0, min_separation=min_separation, safety=safety, fence=fence)
+    return World(scene, yaw0, min_separation=min_separation, safety=safety, fence=fence, physics=physics, seed=seed)
 
 
 def warm_up(kind: str) -> None:

@@ -1,0 +1,88 @@
+"""Rotor aerodynamics between a drone, the floor and the other drones: pure, batch-first functions.
+
+- Ground effect: a rotor at height z above the floor gives ``T = T_free (1 + k (R / 4 z)^2)``, the form
+  gym-pybullet-drones identified for the Crazyflie (k = 11.36859; k = 1 is Cheeseman and Bennett's
+  ``1 / (1 - (R / 4z)^2)`` to first order), the gain capped at 4/15 as gym-pybullet-drones clips its
+  height (``GND_EFF_H_CLIP``: the rotor a quarter radius times sqrt(15 k / 4) above the floor).
+- Downwash (gym-pybullet-drones' ``_downwash``): a drone dz > 0 below another, dxy away horizontally,
+  is pushed down by ``C1 (R / 4 dz)^2 exp(-(dxy / beta)^2 / 2)`` newtons, ``beta = C2 dz + C3``. That
+  law's width passes through zero at dz = -C3 / C2 (0.69 m for the Crazyflie); here it is held at
+  least one rotor radius (a jet no narrower than the rotor that blows it). Pairs whose push would be
+  under 1% of the lower drone's weight are skipped (:func:`downwash_reach`).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+#: The largest relative thrust gain near the floor (gym-pybullet-drones' height clip).
+GROUND_GAIN_MAX = 4.0 / 15.0
+#: Downwash below this fraction of the lower drone's weight is left out (it sets the search reach).
+DOWNWASH_FLOOR = 0.01
+
+
+def ground_effect_gain(rotor_height: np.ndarray, radius: float, coeff: float) -> np.ndarray:
+    """(N,) relative thrust gain ``T / T_free - 1`` of rotors ``rotor_height`` (N,) m above the floor."""
+    z = np.maximum(np.asarray(rotor_height, dtype=float), 1e-6)
+    return np.minimum(coeff * (radius / (4.0 * z)) ** 2, GROUND_GAIN_MAX)
+
+
+def downwash_force(dz, dxy, radius: float, coeffs: tuple[float, float, float]) -> np.ndarray:
+    """Downward push (N, >= 0) on a drone ``dz`` below and ``dxy`` beside another (arrays broadcast)."""
+    c1, c2, c3 = coeffs
+    dz = np.asarray(dz, dtype=float)
+    dxy = np.asarray(dxy, dtype=float)
+    above = dz > 0
+    dzs = np.where(above, dz, 1.0)
+    beta = np.maximum(np.abs(c2 * dzs + c3), radius)
+    f = c1 * (radius / (4.0 * dzs)) ** 2 * np.exp(-0.5 * (dxy / beta) ** 2)
+    return np.where(above, f, 0.0)
+
+
+def downwash_reach(radius: float, coeffs: tuple[float, float, float], weight: float) -> tuple[float, float]:
+    """(vertical, horizontal) offsets (m) beyond which the push is under ``DOWNWASH_FLOOR`` of ``weight``."""
+    c1, c2, c3 = coeffs
+    dz_max = radius / 4.0 * np.sqrt(c1 / (DOWNWASH_FLOOR * weight))
+    # exp(-(dxy / beta)^2 / 2) < floor weight / c1 for every dz below dz_max, beta at its widest
+    beta = max(abs(c2 * dz_max + c3), abs(c3), radius)
+    return float(dz_max), float(beta * np.sqrt(2.0 * np.log(max(c1 / (DOWNWASH_FLOOR * weight), 1.0))))
+
+
+@numba.njit(cache=True, fastmath=False)
+def downwash_kernel(pos, active, radius, c1, c2, c3, dz_max, dxy_max, out):  # pragma: no cover
+    """``out`` (N,) = the summed downward push on each drone from the ``active`` drones (rotors
+    turning) above it.
+
+    Drones are visited in order of x; each one's neighbours within ``dxy_max`` in x are scanned (a
+    swarm at one altitude finds no pair and costs a sort)."""
+    n = pos.shape[0]
+    order = np.argsort(pos[:, 0])
+    xs = pos[order, 0]
+    for k in range(n):
+        out[k] = 0.0
+    lo = 0
+    for a in range(n):
+        i = order[a]
+        xi = xs[a]
+        while xs[lo] < xi - dxy_max:
+            lo += 1
+        f = 0.0
+        b = lo
+        while b < n and xs[b] <= xi + dxy_max:
+            j = order[b]
+            b += 1
+            if j == i or not active[j]:
+                continue
+            dz = pos[j, 2] - pos[i, 2]
+            if dz <= 0.0 or dz > dz_max:
+                continue
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            d2 = dx * dx + dy * dy
+            if d2 > dxy_max * dxy_max:
+                continue
+            beta = max(abs(c2 * dz + c3), radius)
+            r = radius / (4.0 * dz)
+            f += c1 * r * r * np.exp(-0.5 * d2 / (beta * beta))
+        out[i] = f

@@ -1,0 +1,102 @@
+"""The aerodynamic effects of one world, chosen once at construction from its :class:`PhysicsCfg`.
+
+:class:`Effects` adds one world-frame force per robot after the controllers have written theirs, every
+physics step; the force is recomputed every ``every`` steps (the kind's position-loop period: 20 ms
+for quadrotors, 10 ms for Crazyflies; the air changes more slowly than that): the ground effect's
+extra thrust along the body's z, the downwash from the drones above, the drag of the wind, a water
+current's pull, and the battery's sag, which lowers each driver's top rotor thrust. Models:
+:mod:`bmo3d.sim.aero`, :mod:`bmo3d.sim.wind`, :mod:`bmo3d.sim.battery`. Each robot's kind says
+which effects it can feel (``Kind.effects``); the mission refuses the others.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bmo3d.conventions import GRAVITY
+from bmo3d.sim.aero import downwash_kernel, downwash_reach, ground_effect_gain
+from bmo3d.sim.battery import Battery, induced_power
+from bmo3d.sim.kinds import Kind
+from bmo3d.sim.physics_cfg import PhysicsCfg, refused_effect
+from bmo3d.sim.wind import WindField
+
+
+def effects_rng(seed: int) -> np.random.Generator:
+    """The wind's generator of a run: the next sibling of the run's four streams (mission_world.run_rngs)."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(4,)))
+
+
+class Effects:
+    """The effects on N robots of one kind; :meth:`apply` after the controllers, before ``mj_step2``."""
+
+    def __init__(self, cfg: PhysicsCfg, kind: Kind, driver, n: int, dt: float, seed: int = 0):
+        refusal = refused_effect(cfg, kind)
+        if refusal is not None:
+            raise ValueError(refusal)
+        self.cfg, self.kind, self.driver, self.n, self.dt = cfg, kind, driver, n, dt
+        self.every = int(getattr(driver.p, "outer_every", 10))
+        self.force_w = np.zeros((n, 3))  # (N, 3) the effects' summed force now
+        self.ground_gain = np.zeros(n)  # (N,) T / T_free - 1
+        self.downwash_n = np.zeros(n)  # (N,) downward push, newtons
+        self.wind_w = np.zeros((n, 3))  # (N, 3) the air's velocity at each robot
+        aero = kind.aero
+        self._aero = aero
+        self.wind = WindField(cfg.wind, effects_rng(seed)) if cfg.wind else None
+        self.current_w = None
+        if cfg.current:
+            a = np.deg2rad(cfg.current.direction_deg)
+            self.current_w = cfg.current.speed * np.array([np.cos(a), np.sin(a), 0.0])
+        self.battery = None
+        if cfg.battery and aero is not None:
+            b, spec = cfg.battery, aero.battery
+            self.battery = Battery(
+                spec,
+                n,
+                cells=spec.cells if b.cells is None else b.cells,
+                capacity_mah=spec.capacity_mah if b.capacity_mah is None else b.capacity_mah,
+                resistance=spec.resistance_ohm if b.resistance_ohm is None else b.resistance_ohm,
+                charge=b.charge,
+            )
+            self._f_nominal = float(driver.p.thrust_max)
+        self._reach = (0.0, 0.0)
+        if cfg.downwash and aero is not None:
+            weight = float(np.min(driver.mass)) * GRAVITY if n else 1.0
+            self._reach = downwash_reach(aero.rotor_radius, aero.downwash, weight)
+
+    def apply(self, data, st, step: int) -> None:
+        """Add the effects' force to every robot (recomputed every ``every`` steps)."""
+        if step % self.every == 0:
+            self._update(data, st)
+        self.driver.add_force_w(data, self.force_w)
+
+    def _update(self, data, st) -> None:
+        f = np.zeros((self.n, 3))
+        aero, drv = self._aero, self.driver
+        pos = np.asarray(st.pos_w)
+        if aero is not None and (self.cfg.ground_effect or self.battery is not None):
+            thrust = drv.rotor_thrust()  # (N, 4)
+            if self.cfg.ground_effect:
+                height = pos[:, 2] + aero.rotor_z - drv.ground_z
+                self.ground_gain = ground_effect_gain(height, aero.rotor_radius, aero.ground_coeff)
+                f += (self.ground_gain * thrust.sum(axis=1))[:, None] * np.asarray(st.rot_wb)[:, :, 2]
+            if self.battery is not None:
+                spec = aero.battery
+                power = induced_power(thrust, aero.rotor_radius) / spec.efficiency + spec.avionics_w
+                self.battery.draw(power, self.every * self.dt)
+                drv.f_max[:] = self._f_nominal * self.battery.thrust_scale()
+        if self.cfg.downwash and aero is not None:
+            c1, c2, c3 = aero.downwash
+            downwash_kernel(
+                pos, np.asarray(drv.on, dtype=bool), aero.rotor_radius, c1, c2, c3, *self._reach, self.downwash_n
+            )
+            f[:, 2] -= self.downwash_n
+        if self.wind is not None:
+            self.wind_w = self.wind.at(pos, float(data.time))
+            f += drv.wind_force_w(st, self.wind_w)
+        if self.current_w is not None:
+            f += drv.current_force_w(st, self.current_w)
+        self.force_w = f
+
+    def charge(self) -> np.ndarray | None:
+        """(N,) each battery's remaining charge (fraction), or None without batteries."""
+        return None if self.battery is None else self.battery.charge

@@ -1,0 +1,118 @@
+"""Wind: a mean wind, Dryden turbulence and discrete gusts, a function of place and time.
+
+Every robot at a point feels the same air: the turbulence is a frozen field carried downwind at the
+mean speed (Taylor's hypothesis; at 0.5 m/s when calm), drawn as a sum of random Fourier modes whose
+wavenumbers along the wind follow the Dryden spectra (MIL-F-8785C, MIL-HDBK-1797): longitudinal
+``Phi_u = sigma^2 (2 L / pi) / (1 + (L W)^2)``, lateral and vertical
+``Phi_v = sigma^2 (L / pi) (1 + 3 (L W)^2) / (1 + (L W)^2)^2``. With K modes of random phase,
+``u = sigma sqrt(2 / K) sum_k cos(W_k s + kt_k . y + phi_k)``, the expected correlation along the
+wind is the Dryden one exactly: ``exp(-r / L)`` (u), ``(1 - r / 2L) exp(-r / L)`` (v, w). The
+longitudinal wavenumbers are Cauchy draws, the others are drawn from the lateral spectrum by
+rejection; the transverse ones (kt) are Cauchy at the same scale. The vertical component's scale is
+half the horizontal one's (near the ground L_w is small, MIL-HDBK-1797).
+
+Gusts: the "1 - cosine" shape of MIL-F-8785C, ``(V / 2) (1 - cos(pi xi / d))`` rising over the ramp
+length d and falling over the next, along the wind, their fronts sweeping downwind at the advection
+speed and crossing the origin at seeded Poisson times.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bmo3d.sim.physics_cfg import WindCfg
+
+#: Advection speed of the turbulence and gusts in calm air (m/s).
+CALM_ADVECTION = 0.5
+
+
+def dryden_correlation(r: np.ndarray, length: float, lateral: bool) -> np.ndarray:
+    """The Dryden correlation coefficient at separation ``r`` (m) along the wind."""
+    x = np.abs(np.asarray(r, dtype=float)) / length
+    return (1.0 - 0.5 * x) * np.exp(-x) if lateral else np.exp(-x)
+
+
+def _lateral_wavenumbers(rng: np.random.Generator, k: int, length: float) -> np.ndarray:
+    """``k`` draws from the Dryden lateral spectrum (rejection from a Cauchy proposal, accepted with
+    probability (1 + 3 x^2) / (3 (1 + x^2)) >= 1/3)."""
+    out = np.empty(0)
+    while len(out) < k:
+        x = rng.standard_cauchy(3 * k)
+        keep = rng.random(3 * k) < (1.0 + 3.0 * x * x) / (3.0 * (1.0 + x * x))
+        out = np.concatenate([out, x[keep]])
+    return out[:k] / length
+
+
+class WindField:
+    """The air's velocity ``at(points (N, 3), t) -> (N, 3)`` (world frame, m/s) for one seeded run."""
+
+    def __init__(self, cfg: WindCfg, rng: np.random.Generator):
+        self.cfg = cfg
+        a = np.deg2rad(cfg.direction_deg)
+        self.along = np.array([np.cos(a), np.sin(a), 0.0])  # (3,) downwind
+        self.across = np.array([-np.sin(a), np.cos(a), 0.0])
+        self.mean_w = cfg.speed * self.along
+        self.advection = max(cfg.speed, CALM_ADVECTION)
+        k, length = cfg.modes, cfg.length_scale
+        scales = (length, length, 0.5 * length)  # u, v, w
+        self._wn = np.stack(  # (3, K) wavenumbers along the wind
+            [
+                rng.standard_cauchy(k) / scales[0],
+                _lateral_wavenumbers(rng, k, scales[1]),
+                _lateral_wavenumbers(rng, k, scales[2]),
+            ]
+        )
+        self._wt = rng.standard_cauchy((3, k, 2)) / np.array(scales)[:, None, None]  # across, up
+        self._phase = rng.uniform(0.0, 2.0 * np.pi, (3, k))
+        self._amp = cfg.turbulence * np.sqrt(2.0 / k)
+        self._gust_rng = rng.spawn(1)[0]
+        self._gusts: list[float] = []  # front crossing times, in order
+        self._gust_until = -np.inf  # gusts are drawn up to this time
+
+    def turbulence(self, points: np.ndarray, t: float) -> np.ndarray:
+        """(N, 3) the turbulent part (components along the wind, across it and up, in the world frame)."""
+        p = np.asarray(points, dtype=float)
+        out = np.zeros((len(p), 3))
+        if self.cfg.turbulence == 0.0:
+            return out
+        s = p @ self.along - self.advection * t  # (N,) frozen-field coordinate along the wind
+        yz = np.stack([p @ self.across, p[:, 2]], axis=1)  # (N, 2)
+        comps = np.empty((len(p), 3))
+        for c in range(3):  # three components, each (N, K) at once
+            arg = s[:, None] * self._wn[c] + yz @ self._wt[c].T + self._phase[c]
+            comps[:, c] = self._amp * np.cos(arg).sum(axis=1)
+        return comps[:, :1] * self.along + comps[:, 1:2] * self.across + comps[:, 2:3] * np.array([0.0, 0.0, 1.0])
+
+    def _draw_gusts(self, until: float) -> None:
+        rate = self.cfg.gusts_per_minute / 60.0
+        if self._gust_until == -np.inf:
+            self._gust_until = 0.0
+        while self._gust_until <= until:
+            self._gust_until += float(self._gust_rng.exponential(1.0 / rate))
+            self._gusts.append(self._gust_until)
+
+    def gust(self, points: np.ndarray, t: float) -> np.ndarray:
+        """(N,) the gusts' speed along the wind at ``points`` (m/s)."""
+        p = np.asarray(points, dtype=float)
+        out = np.zeros(len(p))
+        if self.cfg.gusts_per_minute == 0.0 or self.cfg.gust_speed == 0.0:
+            return out
+        d = self.cfg.gust_length
+        s = p @ self.along
+        # a gust lasts 2 d / c at a point: the robots see the fronts that cross the origin within
+        # (extent + 2 d) / c of now
+        span = 2.0 * d + np.abs(s).max(initial=0.0)
+        self._draw_gusts(t + span / self.advection)
+        for tk in self._gusts:
+            if abs(t - tk) * self.advection > span:
+                continue
+            xi = self.advection * (t - tk) - s
+            inside = (xi >= 0.0) & (xi <= 2.0 * d)
+            out += np.where(inside, 0.5 * self.cfg.gust_speed * (1.0 - np.cos(np.pi * xi / d)), 0.0)
+        return out
+
+    def at(self, points: np.ndarray, t: float) -> np.ndarray:
+        """(N, 3) wind velocity at ``points`` (world frame) at time ``t``."""
+        w = self.turbulence(points, t) + self.mean_w
+        g = self.gust(points, t)
+        return w + g[:, None] * self.along
