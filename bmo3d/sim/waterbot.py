@@ -90,22 +90,39 @@ def waterline_z(p: WaterbotParams, mass: float) -> float:
     return p.water_z + p.pipe_radius - float(h)
 
 
+def _submerged(p: WaterbotParams, st: RootState, pts_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((N, P, 3) slice centres, world; (N, P) their submerged cross-sections)."""
+    pts_w = st.pos_w[:, None, :] + np.einsum("nij,pj->npi", st.rot_wb, pts_b)
+    return pts_w, segment_area(p.pipe_radius, p.pipe_radius + (p.water_z - pts_w[:, :, 2]))
+
+
+def _wet(p: WaterbotParams, area: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """(N, 1) how much of the damping acts: it fades in as the pipes submerge (full at half depth)."""
+    wet = np.clip(area.sum(axis=1) / (np.pi * p.pipe_radius**2 * len(lengths)), 0.0, 1.0)[:, None] * 2.0
+    return np.minimum(wet, 1.0)
+
+
+def level_wet(p: WaterbotParams, mass: float) -> float:
+    """The share of the damping that acts on a level waterbot floating at its waterline."""
+    pts, lengths = p.slice_points()
+    depth = p.pipe_radius + (p.water_z - waterline_z(p, mass))
+    area = segment_area(p.pipe_radius, np.full((1, len(lengths)), depth))
+    return float(_wet(p, area, lengths)[0, 0])
+
+
 def hydro_wrench_w(
     p: WaterbotParams, st: RootState, com_w: np.ndarray, pts_b: np.ndarray, lengths: np.ndarray
 ) -> np.ndarray:
     """(N, 6) buoyancy + damping [force_w, torque_w] about each centre of mass."""
     rot = st.rot_wb
-    pts_w = st.pos_w[:, None, :] + np.einsum("nij,pj->npi", rot, pts_b)  # (N, P, 3)
-    h = p.pipe_radius + (p.water_z - pts_w[:, :, 2])  # submerged height of each slice
-    area = segment_area(p.pipe_radius, h)  # (N, P)
+    pts_w, area = _submerged(p, st, pts_b)
     fz = p.rho * GRAVITY * area * lengths  # (N, P) upward
     arm = pts_w - com_w[:, None, :]
     out = np.zeros((len(rot), 6))
     out[:, 2] = fz.sum(axis=1)
     out[:, 3] = (arm[:, :, 1] * fz).sum(axis=1)  # r x (0, 0, fz)
     out[:, 4] = -(arm[:, :, 0] * fz).sum(axis=1)
-    wet = np.clip(area.sum(axis=1) / (np.pi * p.pipe_radius**2 * len(lengths)), 0.0, 1.0)[:, None] * 2.0
-    wet = np.minimum(wet, 1.0)  # damping fades in as the pipes submerge (full at half depth)
+    wet = _wet(p, area, lengths)
     v_b = np.matmul(st.vel_w[:, None, :], rot)[:, 0, :]
     w_b = st.omega_b
     f_b = -wet * (np.asarray(p.damp_lin) * v_b + np.asarray(p.damp_quad) * np.abs(v_b) * v_b)
@@ -418,7 +435,7 @@ class WaterbotDriver:
         def damping(u):
             return -(lin * u + quad * np.abs(u) * u)
 
-        d_b = damping(v_b - c_b) - damping(v_b)
+        d_b = _wet(self.p, _submerged(self.p, st, self.pts_b)[1], self.lengths) * (damping(v_b - c_b) - damping(v_b))
         d_b[:, 2] = 0.0
         return np.matmul(rot, d_b[:, :, None])[:, :, 0]
 

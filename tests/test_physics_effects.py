@@ -1,0 +1,159 @@
+"""The [physics] effects, each against its own model's curve, in MuJoCo flight (issue 22)."""
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from bmo3d.errors import BmoInputError
+from bmo3d.mission import load_mission
+from bmo3d.sim import build_world
+from bmo3d.sim.aero import downwash_force, ground_effect_gain
+from bmo3d.sim.battery import V_FULL, induced_power, open_circuit_voltage
+from bmo3d.sim.crazyflie import CRAZYFLIE
+from bmo3d.sim.kinds import kind_spec
+from bmo3d.sim.physics_cfg import BatteryCfg, CurrentCfg, PhysicsCfg, WindCfg
+from bmo3d.sim.quadrotor import GRAVITY, QuadParams
+from bmo3d.sim.waterbot import WaterbotParams, level_wet
+from bmo3d.sim.wind import WindField, dryden_correlation
+
+CF = kind_spec("crazyflie").aero
+
+
+@pytest.mark.parametrize("z", [0.08, 0.12, 0.2])
+def test_near_the_floor_a_hovering_crazyflie_needs_the_thrust_the_ground_effect_law_says(z):
+    w = build_world("crazyflie", 1, [[0.0, 0.0, z]], physics=PhysicsCfg(ground_effect=True))
+    w.set_targets([[0.0, 0.0, z]])
+    w.step(int(4.0 / w.dt))
+    gain = ground_effect_gain(w.positions()[0, 2] + CF.rotor_z, CF.rotor_radius, CF.ground_coeff)
+    assert gain > 0.008
+    assert w.thrust()[0] == pytest.approx(CRAZYFLIE.mass * GRAVITY / (1.0 + gain), rel=2e-3)
+
+
+def test_a_crazyflie_held_0_3_m_under_another_is_pushed_down_as_the_downwash_law_says():
+    start = np.array([[0.0, 0.0, 1.3], [0.0, 0.0, 1.0]])
+    worlds = [build_world("crazyflie", 2, start, physics=PhysicsCfg(downwash=on), safety=False) for on in (False, True)]
+    for w in worlds:
+        w.set_targets(start)
+        w.step(5)  # one update of the effects, before the position loop sees a difference
+    push = float(downwash_force(0.3, 0.0, CF.rotor_radius, CF.downwash))
+    assert push == pytest.approx(0.843, abs=1e-3)  # gym-pybullet-drones' law: 3.2 times its weight
+    dv = worlds[1].velocities() - worlds[0].velocities()
+    assert dv[0] == pytest.approx([0, 0, 0], abs=1e-12)  # the upper one feels nothing
+    assert dv[1, 2] == pytest.approx(-push / CRAZYFLIE.mass * 5 * worlds[0].dt, rel=3e-3)  # (rotor drag: 0.1%)
+    # held there by its controller, at full thrust it still falls: the law's balance is 0.48 m below
+    top = 4 * CRAZYFLIE.thrust_max - CRAZYFLIE.mass * GRAVITY
+    balance = brentq(lambda dz: downwash_force(dz, 0.0, CF.rotor_radius, CF.downwash) - top, 0.1, 5.0)
+    assert balance == pytest.approx(0.479, abs=1e-3)
+    lowest = min(worlds[1].positions()[1, 2] for _ in range(60) if worlds[1].step(5) is None)
+    assert lowest < 1.3 - balance
+    worlds[0].step(300)
+    assert worlds[0].positions()[1, 2] == pytest.approx(1.0, abs=0.01)
+
+
+def test_downwash_fades_with_the_horizontal_offset_as_a_gaussian():
+    dz = np.full(4, 1.0)
+    beta = 0.16 * 1.0 - 0.11
+    f = downwash_force(dz, np.array([0.0, beta, 2 * beta, 3 * beta]), CF.rotor_radius, CF.downwash)
+    assert f[1:] / f[0] == pytest.approx(np.exp(-0.5 * np.array([1.0, 4.0, 9.0])))
+    assert downwash_force(-0.3, 0.0, CF.rotor_radius, CF.downwash) == 0.0  # nothing pushes up
+
+
+def test_dryden_turbulence_has_the_dryden_correlation_along_the_wind():
+    cfg = WindCfg(turbulence=1.0, length_scale=10.0, modes=64)
+    r = np.array([0.0, 2.5, 5.0, 10.0, 20.0])
+    pts = np.column_stack([r, np.zeros_like(r), np.full_like(r, 0.0)])
+    u = np.array([WindField(cfg, np.random.default_rng(s)).turbulence(pts, 0.0) for s in range(1500)])  # (S, 5, 3)
+    assert u.var(axis=(0, 1)) == pytest.approx([1.0, 1.0, 1.0], rel=0.1)  # sigma^2 per component
+    corr = (u[:, :1, :] * u).mean(axis=0) / (u[:, :1, :] ** 2).mean(axis=0)  # (5, 3) per component
+    assert corr[:, 0] == pytest.approx(dryden_correlation(r, 10.0, lateral=False), abs=0.08)
+    assert corr[:, 1] == pytest.approx(dryden_correlation(r, 10.0, lateral=True), abs=0.08)
+    assert corr[:, 2] == pytest.approx(dryden_correlation(r, 5.0, lateral=True), abs=0.08)  # L_w = L / 2
+
+
+def test_wind_is_seeded_the_same_for_every_robot_at_a_point_and_gusts_are_one_minus_cosine():
+    cfg = WindCfg(speed=2.0, direction_deg=90.0, turbulence=0.5, gusts_per_minute=6.0, gust_speed=3.0, gust_length=4.0)
+    pts = np.array([[1.0, 2.0, 3.0], [1.0, 2.0, 3.0], [5.0, -1.0, 2.0]])
+    a, b = WindField(cfg, np.random.default_rng(7)), WindField(cfg, np.random.default_rng(7))
+    wa, wb = a.at(pts, 12.3), b.at(pts, 12.3)
+    assert np.array_equal(wa, wb) and np.array_equal(wa[0], wa[1]) and not np.allclose(wa[0], wa[2])
+    calm = WindField(
+        WindCfg(speed=2.0, gusts_per_minute=1.0, gust_speed=3.0, gust_length=4.0), np.random.default_rng(1)
+    )
+    t = np.arange(0.0, 240.0, 0.05)
+    g = np.array([calm.gust(np.zeros((1, 3)), ti)[0] for ti in t])
+    gaps = np.diff(calm._gusts)
+    k = next(k for k in range(1, len(gaps)) if gaps[k - 1] > 4.0 and gaps[k] > 4.0)  # a gust alone
+    tk = calm._gusts[k]
+    assert tk < 230.0
+    xi = 2.0 * (t - tk)  # the front sweeps the origin at the mean speed
+    first = (xi >= 0) & (xi <= 8.0)
+    assert first.sum() > 50
+    assert g[first] == pytest.approx(1.5 * (1 - np.cos(np.pi * xi[first] / 4.0)), abs=1e-9)
+    assert g.max() == pytest.approx(3.0, abs=0.05)
+
+
+def test_a_hovering_quadrotor_in_a_steady_wind_drifts_as_far_as_its_drag_over_its_stiffness():
+    wind = WindCfg(speed=2.0, direction_deg=0.0)
+    w = build_world("quadrotor", 1, [[0.0, 0.0, 3.0]], physics=PhysicsCfg(wind=wind))
+    w.set_targets([[0.0, 0.0, 3.0]])
+    w.step(int(8.0 / w.dt))
+    p = QuadParams()
+    expected = p.drag_b[0] * 2.0 / (p.mass * p.kp_vel * p.kp_pos)  # drag(w) = m Kp e in the steady state
+    assert w.positions()[0, 0] == pytest.approx(expected, rel=0.02)
+    assert w.effects.wind_w[0] == pytest.approx([2.0, 0.0, 0.0])
+
+
+def test_a_drifting_waterbot_takes_the_current_and_the_wind_speeds_the_models_balance():
+    current = CurrentCfg(speed=0.2, direction_deg=90.0)
+    w = build_world("waterbot", 1, [[0.0, 0.0, 0.0]], physics=PhysicsCfg(current=current))
+    w.enabled = [False]
+    w.step(int(15.0 / w.dt))
+    assert w.velocities()[0, :2] == pytest.approx([0.0, 0.2], abs=2e-3)
+    w = build_world("waterbot", 1, [[0.0, 0.0, 0.0]], physics=PhysicsCfg(wind=WindCfg(speed=8.0)))
+    w.enabled = [False]
+    w.step(int(15.0 / w.dt))
+    p = WaterbotParams()
+    k, wet = 0.5 * 1.225 * p.air_cd * p.air_area, level_wet(p, float(w.driver.mass[0]))
+    v = brentq(lambda v: k * (8.0 - v) ** 2 - wet * (p.damp_lin[0] * v + p.damp_quad[0] * v * v), 0.0, 8.0)
+    assert w.velocities()[0, 0] == pytest.approx(v, rel=0.02)
+
+
+def test_a_battery_sags_as_its_model_says_and_a_drained_crazyflie_comes_down():
+    tiny = PhysicsCfg(battery=BatteryCfg(capacity_mah=3.0))
+    w = build_world("crazyflie", 1, [[0.0, 0.0, 1.0]], physics=tiny)
+    w.set_targets([[0.0, 0.0, 1.0]])
+    w.step(int(1.0 / w.dt))
+    bat, spec = w.effects.battery, CF.battery
+    power = induced_power(w.driver.rotor_thrust(), CF.rotor_radius) / spec.efficiency + spec.avionics_w
+    i = bat.current[0]
+    e = open_circuit_voltage(bat.drawn_ah - i * w.effects.every * w.dt / 3600, 0.003)[0]  # at the last update
+    assert bat.voltage[0] == pytest.approx(e - spec.resistance_ohm * i, rel=1e-9)
+    assert i * bat.voltage[0] == pytest.approx(power[0], rel=0.02)  # the current that delivers the power
+    assert w.driver.f_max[0] == pytest.approx(CRAZYFLIE.thrust_max * (bat.voltage[0] / V_FULL) ** 2, rel=1e-12)
+    assert 1.0 - w.battery_charge()[0] == pytest.approx(i * 1.0 / 3600 / 0.003, rel=0.05)
+    w.step(int(8.0 / w.dt))  # 3 mAh last ~5 s of hover: its top thrust falls below its weight
+    assert w.battery_charge()[0] < 0.05
+    assert 4 * w.driver.f_max[0] < CRAZYFLIE.mass * GRAVITY
+    assert w.positions()[0, 2] < 0.5
+
+
+@pytest.mark.parametrize(
+    "override, needle",
+    [
+        ("physics.wind.speed=-1", "physics.wind.speed: expected a number in [0, 60], got -1"),
+        ("physics.battery.cells=0", "physics.battery.cells: expected an integer in [1, 24], got 0"),
+        ("physics.battery.charge=0", "physics.battery.charge: expected a number in (0, 1]"),
+        ("physics.current.speed=0.5", "physics.current: expected only the effects crazyflie robots feel"),
+        ("physics.ground_effect=1", "physics.ground_effect: expected true or false"),
+    ],
+)
+def test_bad_physics_values_are_refused_naming_the_key(override, needle):
+    with pytest.raises(BmoInputError) as exc:
+        load_mission("crazyflie_lights", [override])
+    assert needle in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_effects_off_by_default_and_the_kinds_without_rotors_refuse_them():
+    assert not load_mission("crazyflie_lights").physics.any
+    with pytest.raises(BmoInputError, match="physics.downwash: expected only the effects waterbot robots feel"):
+        load_mission("waterbot_sources", ["physics.downwash=true"])
