@@ -14,13 +14,15 @@ TARGETS = {
     "mavlink": ("bmo3d.mavlink.bench", "bench_mavlink", "format_bench"),
     "sweep": ("bmo3d.sweep.bench", "bench_sweep", "format_table"),
     "coverage": ("bmo3d.bench_coverage", "bench_coverage", "format_table"),
+    "crazyflow": ("bmo3d.sim.bench_crazyflow", "side_by_side", "format_side_by_side"),
 }
 
 
 def register(sub) -> None:
     p = sub.add_parser(
         "bench",
-        help="measure speed: algorithm, physics, mission, viewer, mavlink, sweep; coverage of multimodal functions",
+        help="measure speed: algorithm, physics, mission, viewer, mavlink, sweep; coverage of multimodal functions; "
+        "crazyflow: bmo3d's Crazyflie beside crazyflow's",
     )
     p.add_argument("target", choices=list(TARGETS), help="what to measure")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -30,15 +30,29 @@ vs 3.3k (the actuator cost grows with the square of N, the wrench cost linearly)
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 
 import numpy as np
 
 from bmo3d.conventions import GRAVITY
+from bmo3d.sim.kinds import kind_spec
+from bmo3d.sim.physics_cfg import ALL_EFFECTS, NO_EFFECTS, PhysicsCfg
 from bmo3d.sim.world import MIN_SEPARATION, build_world
 
-DEFAULT_COUNTS = {"quadrotor": (10, 100, 1000), "waterbot": (100,), "bflybot": (100,)}
+DEFAULT_COUNTS = {"quadrotor": (10, 100, 1000), "crazyflie": (49,), "waterbot": (100,), "bflybot": (100,)}
+#: The effects whose cost is measured one at a time (the ones a kind feels).
+EFFECTS = ("ground_effect", "downwash", "wind", "battery", "current")
+
+
+def effects_for(kind: str, only: str | None = None) -> PhysicsCfg | None:
+    """Every effect ``kind`` feels (:data:`ALL_EFFECTS`), or just ``only``; None if it feels none of them."""
+    feels = kind_spec(kind).effects
+    names = [e for e in EFFECTS if e in feels and (only is None or e == only)]
+    if not names:
+        return None
+    return dataclasses.replace(NO_EFFECTS, **{e: getattr(ALL_EFFECTS, e) for e in names})
 
 
 def _grid(n: int, spacing: float, z: float) -> np.ndarray:
@@ -48,14 +62,17 @@ def _grid(n: int, spacing: float, z: float) -> np.ndarray:
     return np.column_stack([xy, np.full(n, z)])
 
 
-def _world(kind: str, n: int, safety: bool = True):
+def _world(kind: str, n: int, safety: bool = True, physics: PhysicsCfg | None = None):
+    spec = kind_spec(kind)
     spacing = 1.5 * MIN_SEPARATION[kind]
-    pos = _grid(n, spacing, 2.0 if kind == "quadrotor" else 0.0)
-    world = build_world(kind, n, pos, safety=safety)
+    pos = _grid(n, spacing, 0.0)
+    if spec.flies:  # every other drone 0.5 m higher: the downwash has pairs to weigh
+        pos[:, 2] = 2.0 + 0.5 * (np.arange(n) % 2)
+    world = build_world(kind, n, pos, safety=safety, physics=physics)
     targets = pos.copy()
-    if kind in ("waterbot", "quadrotor"):
+    if spec.flies or spec.medium == "water":
         targets[:, 0] += 1.0
-    elif kind == "bflybot":
+    else:
         targets[:, 1] += 0.1
     world.set_targets(targets)
     return world
@@ -89,10 +106,16 @@ def _steps(world, n: int, sim_seconds: float | None) -> int:
 
 
 def real_time_factor(
-    kind: str, n: int, sim_seconds: float | None = None, repeats: int = 5, safety: bool = True
+    kind: str,
+    n: int,
+    sim_seconds: float | None = None,
+    repeats: int = 5,
+    safety: bool = True,
+    physics: PhysicsCfg | None = None,
 ) -> tuple[float, float]:
-    """Best-of-``repeats`` simulated seconds per wall second and per CPU second for ``n`` robots of ``kind``."""
-    world = _world(kind, n, safety)
+    """Best-of-``repeats`` simulated seconds per wall second and per CPU second for ``n`` robots of
+    ``kind`` (feeling the effects of ``physics``)."""
+    world = _world(kind, n, safety, physics)
     steps = _steps(world, n, sim_seconds)
     world.step(max(1, steps // 5))  # warm-up
     return _timed(world, steps, repeats, bare=False)
@@ -108,15 +131,26 @@ def bare_mujoco_factor(kind: str, n: int, sim_seconds: float | None = None, repe
     return _timed(world, steps, repeats, bare=True)
 
 
-def bench_physics(counts: dict | None = None, sim_seconds: float | None = None, repeats: int = 5) -> dict:
+def bench_physics(
+    counts: dict | None = None,
+    sim_seconds: float | None = None,
+    repeats: int = 5,
+    effects: bool = True,
+    peer: bool | None = None,
+) -> dict:
     """``{"real_time_factor": {kind: {str(n): x}}, "without_safety": {...}, "bare_mujoco": {...},
+    "all_effects": {...}, "effect": {effect: {kind: {str(n): x}}}, "crazyflow": {str(n): x},
     "dt": {kind: s}, "load_average": x}``: robots under their controllers with the safety layer (the
-    default), without it, and bare ``mj_step`` of the same scene with the wrench fixed (MuJoCo's share
-    of the time), by the wall clock; the same three by this process's CPU time under ``"cpu"``, and
-    the machine's one-minute load average when the bench ended."""
+    default), without it, bare ``mj_step`` of the same scene with the wrench fixed (MuJoCo's share of
+    the time), with every ``[physics]`` effect the kind feels, with each one alone, by the wall
+    clock; the same by this process's CPU time under ``"cpu"``; crazyflow's identified Crazyflie
+    swarm of each quadrotor count (``peer``: when crazyflow is installed;
+    :func:`bmo3d.sim.bench_crazyflow.crazyflow_real_time_factor`); the one-minute load average."""
     counts = DEFAULT_COUNTS if counts is None else counts
-    rows = ("real_time_factor", "without_safety", "bare_mujoco")
+    rows = ("real_time_factor", "without_safety", "bare_mujoco") + (("all_effects",) if effects else ())
     out: dict = {row: {} for row in rows} | {"cpu": {row: {} for row in rows}, "dt": {}}
+    if effects:
+        out["effect"], out["cpu"]["effect"] = {}, {}
     for kind, ns in counts.items():
         ns = (ns,) if isinstance(ns, int) else tuple(ns)
         for row in rows:
@@ -124,10 +158,34 @@ def bench_physics(counts: dict | None = None, sim_seconds: float | None = None, 
             for n in ns:
                 if row == "bare_mujoco":
                     wall, cpu = bare_mujoco_factor(kind, n, sim_seconds, repeats)
+                elif row == "all_effects":
+                    physics = effects_for(kind)
+                    if physics is None:
+                        continue
+                    wall, cpu = real_time_factor(kind, n, sim_seconds, repeats, physics=physics)
                 else:
                     wall, cpu = real_time_factor(kind, n, sim_seconds, repeats, safety=row == "real_time_factor")
                 out[row][kind][str(n)], out["cpu"][row][kind][str(n)] = wall, cpu
+        for effect in EFFECTS if effects else ():
+            physics = effects_for(kind, effect)
+            if physics is None:
+                continue
+            by_kind = out["effect"].setdefault(effect, {}), out["cpu"]["effect"].setdefault(effect, {})
+            by_kind[0][kind], by_kind[1][kind] = {}, {}
+            for n in ns:
+                wall, cpu = real_time_factor(kind, n, sim_seconds, repeats, physics=physics)
+                by_kind[0][kind][str(n)], by_kind[1][kind][str(n)] = wall, cpu
         out["dt"][kind] = _world(kind, 1).dt
+    if peer is None:
+        from bmo3d.sim.bench_crazyflow import crazyflow_available  # noqa: PLC0415
+
+        peer = crazyflow_available()
+    if peer and "quadrotor" in counts:
+        from bmo3d.sim.bench_crazyflow import crazyflow_real_time_factor  # noqa: PLC0415
+
+        ns = counts["quadrotor"]
+        ns = (ns,) if isinstance(ns, int) else tuple(ns)
+        out["crazyflow"] = {str(n): crazyflow_real_time_factor(n, sim_seconds, repeats) for n in ns}
     out["load_average"] = os.getloadavg()[0]
     return out
 
@@ -182,16 +240,37 @@ def format_table(result: dict) -> str:
     """A plain-text table of a :func:`bench_physics` result (x real time by the wall clock, by CPU time
     in brackets)."""
     cpu = result.get("cpu", {})
-    lines = [f"{'robot':<10} {'N':>6} {'dt (s)':>8} {'x real time':>18} {'without safety':>18} {'bare MuJoCo':>18}"]
+    rows = [r for r in ("real_time_factor", "without_safety", "bare_mujoco", "all_effects") if r in result]
+    heads = {"real_time_factor": "x real time", "without_safety": "without safety", "bare_mujoco": "bare MuJoCo"}
+    heads["all_effects"] = "all effects"
+
+    def cell(table: dict, cpu_table: dict, kind: str, n: str) -> str:
+        x = table.get(kind, {}).get(n)
+        return "-" if x is None else f"{x:.1f} ({cpu_table.get(kind, {}).get(n, float('nan')):.1f})"
+
+    lines = [f"{'robot':<10} {'N':>6} {'dt (s)':>8} " + " ".join(f"{heads[r]:>16}" for r in rows)]
     for kind, by_n in result["real_time_factor"].items():
         dt = result.get("dt", {}).get(kind, float("nan"))
         for n in by_n:
-            cells = [
-                f"{result.get(row, {}).get(kind, {}).get(n, float('nan')):.1f}"
-                f" ({cpu.get(row, {}).get(kind, {}).get(n, float('nan')):.1f})"
-                for row in ("real_time_factor", "without_safety", "bare_mujoco")
-            ]
-            lines.append(f"{kind:<10} {n:>6} {dt:>8.4f} {cells[0]:>18} {cells[1]:>18} {cells[2]:>18}")
+            cells = [cell(result[r], cpu.get(r, {}), kind, n) for r in rows]
+            lines.append(f"{kind:<10} {n:>6} {dt:>8.4f} " + " ".join(f"{c:>16}" for c in cells))
+    effect = result.get("effect", {})
+    if effect:
+        names = list(effect)
+        lines.append("")
+        lines.append(f"{'one effect':<10} {'N':>6} {'':>8} " + " ".join(f"{e:>16}" for e in names))
+        for kind, by_n in result["real_time_factor"].items():
+            for n in by_n:
+                cells = [cell(effect[e], cpu.get("effect", {}).get(e, {}), kind, n) for e in names]
+                if any(c != "-" for c in cells):
+                    lines.append(f"{kind:<10} {n:>6} {'':>8} " + " ".join(f"{c:>16}" for c in cells))
+    if "crazyflow" in result:
+        lines.append("")
+        lines.append("crazyflow 0.4 (JAX on the CPU, its identified cf2x_L250 at 500 Hz, state control), same N:")
+        for n, x in result["crazyflow"].items():
+            ours = result.get("all_effects", {}).get("quadrotor", {}).get(n)
+            ratio = "" if ours is None or not x else f"   bmo3d quadrotors, all effects: {ours / x:.1f}x its speed"
+            lines.append(f"{'crazyflow':<10} {n:>6} {0.002:>8.4f} {x:>16.1f}{ratio}")
     if "load_average" in result:
         lines.append(f"load average {result['load_average']:.1f} (the machine is shared: CPU time in brackets)")
     return "\n".join(lines)
