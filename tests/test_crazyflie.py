@@ -50,3 +50,15 @@ def test_a_payload_weighs_on_the_rotors_and_more_than_a_crazyflie_lifts_is_refus
         BmoInputError, match=r"vehicles.payload: expected at most 0.015 kg for a crazyflie robot, got 1"
     ):
         load_mission("crazyflie_lights", ["vehicles.payload=1.0"])
+
+
+def test_the_side_by_side_manoeuvres_fly_bmo3ds_crazyflie_to_its_figures():
+    from bmo3d.sim.bench_crazyflow import _Bmo3d, _manoeuvres, format_side_by_side
+
+    figures = _manoeuvres(_Bmo3d)
+    assert figures["thrust_over_weight"] == pytest.approx(1.0, abs=0.01)
+    for mode in ("jump", "ramp"):
+        step = figures[f"step_{mode}"]
+        assert not step["lost_height"] and step["final_error_m"] < 0.05 and 0.5 < step["rise_time_s"] < 3.0
+    assert figures["circle_rms_error_m"] < 0.5  # positions only, no feed-forward: it lags ~v / kp_pos
+    assert "hover thrust (N)" in format_side_by_side({"bmo3d": figures})

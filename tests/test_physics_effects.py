@@ -35,19 +35,22 @@ def test_a_crazyflie_held_0_3_m_under_another_is_pushed_down_as_the_downwash_law
     for w in worlds:
         w.set_targets(start)
         w.step(5)  # one update of the effects, before the position loop sees a difference
-    push = float(downwash_force(0.3, 0.0, CF.rotor_radius, CF.downwash))
-    assert push == pytest.approx(0.843, abs=1e-3)  # gym-pybullet-drones' law: 3.2 times its weight
+    weight = CRAZYFLIE.mass * GRAVITY
+    law = float(downwash_force(0.3, 0.0, CF.rotor_radius, CF.downwash))
+    assert law == pytest.approx(0.843, abs=1e-3)  # gym-pybullet-drones' law: 3.2 times the weight ...
+    push = float(downwash_force(0.3, 0.0, CF.rotor_radius, CF.downwash, thrust=weight))
+    assert push == pytest.approx(weight)  # ... held to the upper drone's thrust (it starts hovering)
     dv = worlds[1].velocities() - worlds[0].velocities()
     assert dv[0] == pytest.approx([0, 0, 0], abs=1e-12)  # the upper one feels nothing
     assert dv[1, 2] == pytest.approx(-push / CRAZYFLIE.mass * 5 * worlds[0].dt, rel=3e-3)  # (rotor drag: 0.1%)
-    # held there by its controller, at full thrust it still falls: the law's balance is 0.48 m below
-    top = 4 * CRAZYFLIE.thrust_max - CRAZYFLIE.mass * GRAVITY
-    balance = brentq(lambda dz: downwash_force(dz, 0.0, CF.rotor_radius, CF.downwash) - top, 0.1, 5.0)
-    assert balance == pytest.approx(0.479, abs=1e-3)
-    lowest = min(worlds[1].positions()[1, 2] for _ in range(60) if worlds[1].step(5) is None)
-    assert lowest < 1.3 - balance
-    worlds[0].step(300)
-    assert worlds[0].positions()[1, 2] == pytest.approx(1.0, abs=0.01)
+    # it falls: its controller's stiffness (m Kp = 0.24 N/m) is no match for a push its own weight
+    heights = []
+    for _ in range(50):
+        worlds[1].step(10)
+        heights.append(worlds[1].positions()[1, 2])
+    assert min(heights) < 0.7
+    worlds[0].step(500)
+    assert worlds[0].positions()[1, 2] == pytest.approx(1.0, abs=0.01)  # without the downwash it holds
 
 
 def test_downwash_fades_with_the_horizontal_offset_as_a_gaussian():

@@ -7,8 +7,10 @@
 - Downwash (gym-pybullet-drones' ``_downwash``): a drone dz > 0 below another, dxy away horizontally,
   is pushed down by ``C1 (R / 4 dz)^2 exp(-(dxy / beta)^2 / 2)`` newtons, ``beta = C2 dz + C3``. That
   law's width passes through zero at dz = -C3 / C2 (0.69 m for the Crazyflie); here it is held at
-  least one rotor radius (a jet no narrower than the rotor that blows it). Pairs whose push would be
-  under 1% of the lower drone's weight are skipped (:func:`downwash_reach`).
+  least one rotor radius (a jet no narrower than the rotor that blows it), and the push is at most the
+  upper drone's thrust (the momentum its rotors put into the air each second: the law alone grows
+  without bound as dz -> 0, past the Crazyflie's own thrust closer than 0.55 m). Pairs whose push would
+  be under 1% of the lower drone's weight are skipped (:func:`downwash_reach`).
 """
 
 from __future__ import annotations
@@ -28,15 +30,16 @@ def ground_effect_gain(rotor_height: np.ndarray, radius: float, coeff: float) ->
     return np.minimum(coeff * (radius / (4.0 * z)) ** 2, GROUND_GAIN_MAX)
 
 
-def downwash_force(dz, dxy, radius: float, coeffs: tuple[float, float, float]) -> np.ndarray:
-    """Downward push (N, >= 0) on a drone ``dz`` below and ``dxy`` beside another (arrays broadcast)."""
+def downwash_force(dz, dxy, radius: float, coeffs: tuple[float, float, float], thrust=np.inf) -> np.ndarray:
+    """Downward push (N, >= 0) on a drone ``dz`` below and ``dxy`` beside another giving ``thrust``
+    (N; arrays broadcast)."""
     c1, c2, c3 = coeffs
     dz = np.asarray(dz, dtype=float)
     dxy = np.asarray(dxy, dtype=float)
     above = dz > 0
     dzs = np.where(above, dz, 1.0)
     beta = np.maximum(np.abs(c2 * dzs + c3), radius)
-    f = c1 * (radius / (4.0 * dzs)) ** 2 * np.exp(-0.5 * (dxy / beta) ** 2)
+    f = np.minimum(c1 * (radius / (4.0 * dzs)) ** 2, thrust) * np.exp(-0.5 * (dxy / beta) ** 2)
     return np.where(above, f, 0.0)
 
 
@@ -50,9 +53,9 @@ def downwash_reach(radius: float, coeffs: tuple[float, float, float], weight: fl
 
 
 @numba.njit(cache=True, fastmath=False)
-def downwash_kernel(pos, active, radius, c1, c2, c3, dz_max, dxy_max, out):  # pragma: no cover
-    """``out`` (N,) = the summed downward push on each drone from the ``active`` drones (rotors
-    turning) above it.
+def downwash_kernel(pos, thrust, radius, c1, c2, c3, dz_max, dxy_max, out):  # pragma: no cover
+    """``out`` (N,) = the summed downward push on each drone from the drones above it, each giving
+    ``thrust`` (N,) newtons (0: rotors still, nothing blown).
 
     Drones are visited in order of x; each one's neighbours within ``dxy_max`` in x are scanned (a
     swarm at one altitude finds no pair and costs a sort)."""
@@ -72,7 +75,7 @@ def downwash_kernel(pos, active, radius, c1, c2, c3, dz_max, dxy_max, out):  # p
         while b < n and xs[b] <= xi + dxy_max:
             j = order[b]
             b += 1
-            if j == i or not active[j]:
+            if j == i or thrust[j] <= 0.0:
                 continue
             dz = pos[j, 2] - pos[i, 2]
             if dz <= 0.0 or dz > dz_max:
@@ -84,5 +87,5 @@ def downwash_kernel(pos, active, radius, c1, c2, c3, dz_max, dxy_max, out):  # p
                 continue
             beta = max(abs(c2 * dz + c3), radius)
             r = radius / (4.0 * dz)
-            f += c1 * r * r * np.exp(-0.5 * d2 / (beta * beta))
+            f += min(c1 * r * r, thrust[j]) * np.exp(-0.5 * d2 / (beta * beta))
         out[i] = f

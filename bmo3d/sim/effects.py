@@ -86,9 +86,8 @@ class Effects:
                 drv.f_max[:] = self._f_nominal * self.battery.thrust_scale()
         if self.cfg.downwash and aero is not None:
             c1, c2, c3 = aero.downwash
-            downwash_kernel(
-                pos, np.asarray(drv.on, dtype=bool), aero.rotor_radius, c1, c2, c3, *self._reach, self.downwash_n
-            )
+            total = drv.rotor_thrust().sum(axis=1)
+            downwash_kernel(pos, total, aero.rotor_radius, c1, c2, c3, *self._reach, self.downwash_n)
             f[:, 2] -= self.downwash_n
         if self.wind is not None:
             self.wind_w = self.wind.at(pos, float(data.time))
