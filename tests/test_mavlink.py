@@ -331,3 +331,25 @@ def test_ground_vehicles_types_and_no_takeoff():
         assert peer.ack(1, M.MAV_CMD_NAV_TAKEOFF) == M.MAV_RESULT_UNSUPPORTED
     finally:
         peer.close()
+
+
+def test_px4_reports_a_sagging_battery_in_battery_status():
+    from bmo3d.sim import build_world
+    from bmo3d.sim.physics_cfg import BatteryCfg, PhysicsCfg
+
+    pos = np.array([[0.0, 0.0, 2.0], [2.0, 0.0, 2.0]])
+    world = build_world("quadrotor", 2, pos, physics=PhysicsCfg(battery=BatteryCfg(charge=0.6)))
+    world.set_targets(pos)
+    em = Emulator(WorldBackend(world), EmulatorCfg(autopilot="px4", base_port=_port(2)))
+    peer = Peer(em)
+    try:
+        assert peer.pump(5.0, until=lambda: all(peer.last(k, "BATTERY_STATUS") for k in range(2)))
+        b = peer.last(1, "BATTERY_STATUS")
+        bat = world.effects.battery
+        assert b.battery_remaining == pytest.approx(100 * bat.charge[1], abs=1)
+        assert b.voltages[:4] == [pytest.approx(bat.voltage[1] / 4 * 1000, abs=30)] * 4 and b.voltages[4] == 65535
+        assert 0 < b.current_battery  # hovering: it draws current
+    finally:
+        peer.close()
+    # without [physics.battery] nothing is claimed
+    assert WorldBackend(build_world("quadrotor", 2, pos)).battery() is None

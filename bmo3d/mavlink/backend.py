@@ -28,6 +28,7 @@ class VehicleBackend(Protocol):
     def set_targets(self, targets_w: np.ndarray) -> None: ...  # (N, 3) ENU waypoints
     def set_enabled(self, enabled: np.ndarray) -> None: ...  # (N,) bool: powered (armed)
     def step(self, n: int = 1) -> None: ...
+    def battery(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int] | None: ...  # see WorldBackend
 
 
 class WorldBackend:
@@ -60,6 +61,12 @@ class WorldBackend:
 
     def step(self, n: int = 1):
         self.world.step(int(n))
+
+    def battery(self):
+        """((N,) remaining charge 0-1, (N,) volts, (N,) amps, cells), or None without ``[physics.battery]``."""
+        effects = getattr(self.world, "effects", None)
+        b = None if effects is None else effects.battery
+        return None if b is None else (b.charge, b.voltage, b.current, b.cells)
 
 
 class KinematicBackend:
@@ -98,6 +105,9 @@ class KinematicBackend:
 
     def set_enabled(self, enabled):
         self._enabled = np.asarray(enabled, dtype=bool).copy()
+
+    def battery(self):
+        return None  # point masses carry no pack
 
     def step(self, n: int = 1):
         for _ in range(int(n)):

@@ -44,6 +44,7 @@ STREAMS = (
     M.MAVLINK_MSG_ID_HOME_POSITION,
     M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN,
     M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
+    M.MAVLINK_MSG_ID_BATTERY_STATUS,  # sent when the world has batteries ([physics.battery])
 )
 _ONE_SHOT = {M.MAVLINK_MSG_ID_AUTOPILOT_VERSION}
 MAX_RATE_HZ = 100.0
@@ -271,6 +272,7 @@ class Emulator:
             "landed": ap.landed_state(),
             "fit": None,
             "pos_w": pos_w,
+            "battery": self.backend.battery(),
         }
         return snap
 
@@ -354,6 +356,23 @@ class Emulator:
             if self.field is None:
                 return
             m = mav.named_value_float_encode(s["ms"], FIT_NAME, float(self._fitness(self.field, s)[i]))
+        elif msg_id == M.MAVLINK_MSG_ID_BATTERY_STATUS:
+            if s["battery"] is None:
+                return
+            charge, volts, amps, cells = s["battery"]
+            cell_mv = min(int(round(float(volts[i]) / cells * 1000)), 65534)
+            voltages = [cell_mv] * min(cells, 10) + [65535] * (10 - min(cells, 10))  # 65535: no such cell
+            m = mav.battery_status_encode(
+                0,
+                M.MAV_BATTERY_FUNCTION_ALL,
+                M.MAV_BATTERY_TYPE_LIPO,
+                32767,  # temperature unknown
+                voltages,
+                int(round(float(amps[i]) * 100)),  # cA
+                -1,
+                -1,
+                int(round(float(charge[i]) * 100)),  # %
+            )
         elif msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             caps = (
                 M.MAV_PROTOCOL_CAPABILITY_MAVLINK2

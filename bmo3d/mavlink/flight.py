@@ -37,7 +37,8 @@ def start_positions(mission) -> np.ndarray:
 
 
 def mission_world(mission):
-    """The MuJoCo world of the mission's vehicles (quadrotors start on the ground)."""
+    """The MuJoCo world of the mission's vehicles (quadrotors start on the ground), feeling the
+    mission's ``[physics]`` effects (its batteries are reported in BATTERY_STATUS)."""
     from bmo3d.sim import ArenaSpec, build_world
 
     a = mission.arena
@@ -51,6 +52,9 @@ def mission_world(mission):
         arena=spec,
         min_separation=mission.vehicles.min_separation,
         safety=False,
+        physics=mission.physics,
+        seed=mission.seed,
+        payload=mission.vehicles.payload,
     )
 
 

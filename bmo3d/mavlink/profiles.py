@@ -188,6 +188,7 @@ TRAITS: dict[str, dict] = {
             _M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
             _M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 0.5,
             _M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 5.0,
+            _M.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
         },
         firmware_version=(1 << 24) | (15 << 16),  # 1.15
         modes=_Px4Modes,

@@ -174,14 +174,15 @@ KINDS: dict[str, Kind] = {
             aero=X500_AERO,
             effects=_ROTORCRAFT,
         ),
-        # Crazyswarm's ellipsoid keeps Crazyflies apart 0.3 m across and 0.6 m above one another (its
-        # downwash); Crazyflies speak CRTP, not MAVLink
+        # Crazyswarm's keep-out ellipsoid, 0.24 m across and 0.6 m up (Hoenig et al., T-RO 2018: radii
+        # 0.12 and 0.3 per drone), plus a quarter for the lag of the firmware's velocity response (the
+        # closest two came in the lamp mission was 0.25 m); Crazyflies speak CRTP, not MAVLink
         Kind(
             "crazyflie",
             driver="bmo3d.sim.crazyflie:CrazyflieDriver",
             dt=0.002,
             integrator="EULER",
-            safety=SafetySpec(0.3, gamma=2.0, every=20, vertical_separation=0.6),  # 25 Hz at dt = 2 ms
+            safety=SafetySpec(0.3, gamma=1.0, every=20, vertical_separation=0.75),  # 25 Hz at dt = 2 ms
             planar=False,
             flies=True,
             hover_altitude=1.0,
