@@ -26,12 +26,17 @@ class SafetySpec:
     with 18 mm for the lag let them come to 0.19 m, 0.22 m left one contact in thirty runs).
     ``gamma``: how fast a pair may close in on it (1/s), low enough that the vehicle brakes in time.
     ``every``: physics steps per filter update (the control period over which a command is held).
+    ``vertical_separation``: the vertical radius of the ellipsoid kept about each drone when the
+    mission models downwash (``[physics] downwash``; with another ``min_separation`` it scales with
+    it); ``keep_out``: the fraction of the radii no robot ever comes inside (the rest is the margin for
+    its lag behind the filter's command; what the property tests hold it to).
     """
 
     min_separation: float
     gamma: float
     every: int
-    vertical_separation: float | None = None  # the downwash ellipsoid's vertical radius (m); None: a sphere
+    vertical_separation: float | None = None  # m; None: a sphere
+    keep_out: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -182,7 +187,7 @@ KINDS: dict[str, Kind] = {
             driver="bmo3d.sim.crazyflie:CrazyflieDriver",
             dt=0.002,
             integrator="EULER",
-            safety=SafetySpec(0.3, gamma=1.0, every=20, vertical_separation=0.75),  # 25 Hz at dt = 2 ms
+            safety=SafetySpec(0.3, gamma=1.0, every=20, vertical_separation=0.75, keep_out=0.8),  # 25 Hz at dt = 2 ms
             planar=False,
             flies=True,
             hover_altitude=1.0,

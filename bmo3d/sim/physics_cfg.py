@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from bmo3d.config import num
+from bmo3d.sim.kinds import kind_spec
 
 #: The strongest wind or current a mission may ask for (m/s): a storm is 25-30 m/s.
 MAX_WIND = 60.0
@@ -102,3 +103,17 @@ ALL_EFFECTS = PhysicsCfg(
     battery=BatteryCfg(),
     current=CurrentCfg(speed=0.1),
 )
+_ALL_EFFECTS_KEYS = {
+    "ground_effect": ["physics.ground_effect=true"],
+    "downwash": ["physics.downwash=true"],
+    "wind": [f"physics.wind.{k}={getattr(ALL_EFFECTS.wind, k)!r}" for k in ("speed", "turbulence", "length_scale")]
+    + [f"physics.wind.{k}={getattr(ALL_EFFECTS.wind, k)!r}" for k in ("gusts_per_minute", "gust_speed")],
+    "battery": ["physics.battery.charge=1.0"],
+    "current": [f"physics.current.speed={ALL_EFFECTS.current.speed if ALL_EFFECTS.current else 0.0!r}"],
+}
+
+
+def all_effects_overrides(kind_name: str) -> list[str]:
+    """``--set`` strings that turn on :data:`ALL_EFFECTS`' effects robots of ``kind_name`` feel."""
+    feels = kind_spec(kind_name).effects
+    return [o for name, keys in _ALL_EFFECTS_KEYS.items() if name in feels for o in keys]

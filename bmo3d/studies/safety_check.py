@@ -1,10 +1,12 @@
 """Collisions and success of every built-in physical mission over several seeds.
 
     python -m bmo3d.studies.safety_check --seeds 5 [--first-seed 0] [--workers 2] [--missions a,b]
-        [--set KEY=VALUE ...] [--json]
+        [--set KEY=VALUE ...] [--all-effects] [--json]
 
 Prints one row per (mission, seed): robot-robot contacts, the smallest centre distance between two
-working robots, sources detected, success and tracking error; exits 1 if any run had a contact.
+working robots, sources detected, success and tracking error, and the battery's charge at the end when
+it has one; exits 1 if any run had a contact. ``--all-effects`` flies every mission with each
+``[physics]`` effect its robots feel (:data:`bmo3d.sim.physics_cfg.ALL_EFFECTS`: docs/crazyflie.md).
 The test suite asserts it on the runs it makes anyway (tests/test_missions.py, tests/test_app_missions.py);
 this runs every physical mission.
 """
@@ -28,15 +30,20 @@ PHYSICAL_MISSIONS = (
     "waterbot_drift",
     "quadrotor_sources",
     "quadrotor_forest_fire",
+    "crazyflie_lights",
 )
 
 
-def run_one(args: tuple[str, int, list[str]]) -> dict:
+def run_one(args: tuple) -> dict:
     from bmo3d.mission import load_mission
     from bmo3d.mission_run import run_mission
     from bmo3d.mission_world import safety_radius
 
-    name, seed, overrides = args
+    name, seed, overrides = args[:3]
+    if len(args) > 3 and args[3]:  # every effect the mission's robots feel
+        from bmo3d.sim.physics_cfg import all_effects_overrides
+
+        overrides = [*all_effects_overrides(load_mission(name).vehicles.type), *overrides]
     mission = load_mission(name, overrides)
     s = run_mission(mission, seed=seed).summary()
     track = s.get("tracking_error_m") or {}
@@ -51,6 +58,7 @@ def run_one(args: tuple[str, int, list[str]]) -> dict:
         "success": s.get("success"),
         "tracking_mean_second_half": track.get("mean_second_half"),
         "wall_s": s["wall_s"],
+        **({"battery_min": s["battery_charge"]["min"]} if "battery_charge" in s else {}),
         **_extra(s),
     }
 
@@ -67,10 +75,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--missions", default=",".join(PHYSICAL_MISSIONS))
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a mission key")
+    p.add_argument("--all-effects", action="store_true", help="with every [physics] effect the robots feel")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     seeds = range(a.first_seed, a.first_seed + a.seeds)
-    jobs = [(m, s, a.set) for m in a.missions.split(",") for s in seeds]
+    jobs = [(m, s, a.set, a.all_effects) for m in a.missions.split(",") for s in seeds]
     rows = []
     with ProcessPoolExecutor(a.workers) as pool:
         for r in pool.map(run_one, jobs):  # in order, each as soon as it and those before it are done
