@@ -160,3 +160,18 @@ def test_effects_off_by_default_and_the_kinds_without_rotors_refuse_them():
     assert not load_mission("crazyflie_lights").physics.any
     with pytest.raises(BmoInputError, match="physics.downwash: expected only the effects waterbot robots feel"):
         load_mission("waterbot_sources", ["physics.downwash=true"])
+
+
+def test_the_downwash_reach_bounds_every_push_left_out():
+    from bmo3d.sim.aero import DOWNWASH_FLOOR, downwash_reach
+
+    for kind in ("crazyflie", "quadrotor"):
+        aero, p = kind_spec(kind).aero, (CRAZYFLIE if kind == "crazyflie" else QuadParams())
+        weight, top = p.mass * GRAVITY, 4 * p.thrust_max
+        dz_max, dxy_max = downwash_reach(aero.rotor_radius, aero.downwash, weight, top)
+        dz = np.geomspace(1e-4, 3 * dz_max, 400)[:, None]
+        dxy = np.linspace(0.0, 4 * dxy_max, 400)[None, :]
+        f = downwash_force(dz, dxy, aero.rotor_radius, aero.downwash, thrust=top)
+        left_out = (dz > dz_max) | (dxy > dxy_max)
+        assert f[left_out].max() < DOWNWASH_FLOOR * weight
+        assert f[~left_out].max() > DOWNWASH_FLOOR * weight

@@ -73,6 +73,7 @@ def test_quadrotor_inner_kernel_matches_numpy():
         om,
         pack_inner_params(p, alloc, alloc_inv, a_up, a_down),
         np.full(n, p.thrust_max),
+        np.zeros((n, 3)),
     )
     np.testing.assert_allclose(om, omega_ref, rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(qfrc[dof[:, None] + np.arange(6)], wrench_ref, rtol=1e-10, atol=1e-9)

@@ -43,13 +43,21 @@ def downwash_force(dz, dxy, radius: float, coeffs: tuple[float, float, float], t
     return np.where(above, f, 0.0)
 
 
-def downwash_reach(radius: float, coeffs: tuple[float, float, float], weight: float) -> tuple[float, float]:
-    """(vertical, horizontal) offsets (m) beyond which the push is under ``DOWNWASH_FLOOR`` of ``weight``."""
+def downwash_reach(
+    radius: float, coeffs: tuple[float, float, float], weight: float, thrust_max: float
+) -> tuple[float, float]:
+    """(vertical, horizontal) offsets (m) beyond which the push is under ``DOWNWASH_FLOOR`` of ``weight``.
+
+    Vertically, where the law's peak falls under it. Horizontally, the larger of two bounds: where the
+    width is at most max(|C3|, R) (dz below the law's zero width and above, while it is the floor) and
+    the push at most ``thrust_max``; and for wider jets (beta <= C2 dz), the peak over dz of
+    ``A / dz^2 exp(-dxy^2 / (2 C2^2 dz^2))``, ``2 A C2^2 / (e dxy^2)`` with ``A = C1 R^2 / 16``."""
     c1, c2, c3 = coeffs
-    dz_max = radius / 4.0 * np.sqrt(c1 / (DOWNWASH_FLOOR * weight))
-    # exp(-(dxy / beta)^2 / 2) < floor weight / c1 for every dz below dz_max, beta at its widest
-    beta = max(abs(c2 * dz_max + c3), abs(c3), radius)
-    return float(dz_max), float(beta * np.sqrt(2.0 * np.log(max(c1 / (DOWNWASH_FLOOR * weight), 1.0))))
+    floor = DOWNWASH_FLOOR * weight
+    dz_max = radius / 4.0 * np.sqrt(c1 / floor)
+    narrow = max(abs(c3), radius) * np.sqrt(2.0 * np.log(max(thrust_max / floor, 1.0)))
+    wide = np.sqrt(2.0 * c1 * radius**2 / 16.0 * c2**2 / (np.e * floor))
+    return float(dz_max), float(max(narrow, wide))
 
 
 @numba.njit(cache=True, fastmath=False)

@@ -1,8 +1,9 @@
 """The aerodynamic effects of one world, chosen once at construction from its :class:`PhysicsCfg`.
 
-:class:`Effects` adds one world-frame force per robot after the controllers have written theirs, every
-physics step; the force is recomputed every ``every`` steps (the kind's position-loop period: 20 ms
-for quadrotors, 10 ms for Crazyflies; the air changes more slowly than that): the ground effect's
+:class:`Effects` hands each robot's driver one world-frame force, which the driver adds at every physics
+step where it writes its own wrench; the force is recomputed every ``every`` steps (the kind's
+position-loop period: 20 ms for quadrotors, 10 ms for Crazyflies), the wind every
+:data:`WIND_PERIOD_S` (its turbulence and gusts change over seconds): the ground effect's
 extra thrust along the body's z, the downwash from the drones above, the drag of the wind, a water
 current's pull, and the battery's sag, which lowers each driver's top rotor thrust. Models:
 :mod:`bmo3d.sim.aero`, :mod:`bmo3d.sim.wind`, :mod:`bmo3d.sim.battery`. Each robot's kind says
@@ -20,6 +21,9 @@ from bmo3d.sim.kinds import Kind
 from bmo3d.sim.physics_cfg import PhysicsCfg, refused_effect
 from bmo3d.sim.wind import WindField
 
+#: How often the wind at each robot is drawn anew (s).
+WIND_PERIOD_S = 0.1
+
 
 def effects_rng(seed: int) -> np.random.Generator:
     """The wind's generator of a run: the next sibling of the run's four streams (mission_world.run_rngs)."""
@@ -27,7 +31,7 @@ def effects_rng(seed: int) -> np.random.Generator:
 
 
 class Effects:
-    """The effects on N robots of one kind; :meth:`apply` after the controllers, before ``mj_step2``."""
+    """The effects on N robots of one kind; :meth:`apply` before the controllers' step."""
 
     def __init__(self, cfg: PhysicsCfg, kind: Kind, driver, n: int, dt: float, seed: int = 0):
         refusal = refused_effect(cfg, kind)
@@ -35,6 +39,8 @@ class Effects:
             raise ValueError(refusal)
         self.cfg, self.kind, self.driver, self.n, self.dt = cfg, kind, driver, n, dt
         self.every = int(getattr(driver.p, "outer_every", 10))
+        self.wind_every = max(self.every, int(round(WIND_PERIOD_S / dt / self.every)) * self.every)
+        self._wind_f = np.zeros((n, 3))
         self.force_w = np.zeros((n, 3))  # (N, 3) the effects' summed force now
         self.ground_gain = np.zeros(n)  # (N,) T / T_free - 1
         self.downwash_n = np.zeros(n)  # (N,) downward push, newtons
@@ -61,15 +67,15 @@ class Effects:
         self._reach = (0.0, 0.0)
         if cfg.downwash and aero is not None:
             weight = float(np.min(driver.mass)) * GRAVITY if n else 1.0
-            self._reach = downwash_reach(aero.rotor_radius, aero.downwash, weight)
+            self._reach = downwash_reach(aero.rotor_radius, aero.downwash, weight, 4.0 * float(driver.p.thrust_max))
 
     def apply(self, data, st, step: int) -> None:
-        """Add the effects' force to every robot (recomputed every ``every`` steps)."""
+        """Every ``every`` steps: the effects' force on every robot, handed to the driver."""
         if step % self.every == 0:
-            self._update(data, st)
-        self.driver.add_force_w(data, self.force_w)
+            self._update(data, st, step % self.wind_every == 0)
+            self.driver.set_external_force(self.force_w)
 
-    def _update(self, data, st) -> None:
+    def _update(self, data, st, wind_now: bool) -> None:
         f = np.zeros((self.n, 3))
         aero, drv = self._aero, self.driver
         pos = np.asarray(st.pos_w)
@@ -90,8 +96,10 @@ class Effects:
             downwash_kernel(pos, total, aero.rotor_radius, c1, c2, c3, *self._reach, self.downwash_n)
             f[:, 2] -= self.downwash_n
         if self.wind is not None:
-            self.wind_w = self.wind.at(pos, float(data.time))
-            f += drv.wind_force_w(st, self.wind_w)
+            if wind_now:
+                self.wind_w = self.wind.at(pos, float(data.time))
+                self._wind_f = drv.wind_force_w(st, self.wind_w)
+            f += self._wind_f
         if self.current_w is not None:
             f += drv.current_force_w(st, self.current_w)
         self.force_w = f

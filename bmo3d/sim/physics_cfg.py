@@ -42,7 +42,7 @@ class WindCfg:
     direction_deg: float = num(0.0, ge=-360, le=360)
     turbulence: float = num(0.0, ge=0, le=MAX_WIND)
     length_scale: float = num(50.0, gt=0, le=1e5)
-    modes: int = num(64, ge=1, le=4096)
+    modes: int = num(32, ge=1, le=4096)
     gusts_per_minute: float = num(0.0, ge=0, le=600)
     gust_speed: float = num(0.0, ge=0, le=MAX_WIND)
     gust_length: float = num(10.0, gt=0, le=1e5)

@@ -143,21 +143,23 @@ def body_wrench_q(alloc: np.ndarray, f_rot: np.ndarray, st: RootState, drag_b: n
 
 # packed constants of the compiled inner loop (one float64 array: fewer arguments, cheaper calls)
 _P_IKR, _P_IKW, _P_I, _P_ALLOC, _P_AINV, _P_DRAG = 0, 3, 6, 9, 25, 41
-_P_FMAX, _P_KF, _P_AUP, _P_ADOWN, _P_LEN = 44, 45, 46, 47, 48
+_P_FMAX, _P_KF, _P_AUP, _P_ADOWN, _P_EXT, _P_LEN = 44, 45, 46, 47, 48, 49
 
 
 @numba.njit(cache=True, fastmath=False)
-def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm, f_max_n):  # pragma: no cover
+def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm, f_max_n, f_ext):  # pragma: no cover
     """One physics step of the inner loop for every vehicle, in place: :func:`attitude_loop`,
     :func:`mix`, the ``on`` mask, :func:`motor_lag` (updates ``omega``) and :func:`body_wrench_q`
     written into ``qfrc`` at dofs ``dof``. Same maths as the numpy functions, in the same order.
-    ``f_max_n`` (N,) is each vehicle's top rotor thrust (N; lower as its battery sags)."""
+    ``f_max_n`` (N,) is each vehicle's top rotor thrust (N; lower as its battery sags); ``f_ext``
+    (N, 3) world-frame forces added (the aerodynamic effects), when ``prm[_P_EXT]`` is set."""
     # constants in locals: the loop writes arrays numba cannot prove apart from prm, so it would reload them
     ikr0, ikr1, ikr2 = prm[_P_IKR], prm[_P_IKR + 1], prm[_P_IKR + 2]
     ikw0, ikw1, ikw2 = prm[_P_IKW], prm[_P_IKW + 1], prm[_P_IKW + 2]
     in0, in1, in2 = prm[_P_I], prm[_P_I + 1], prm[_P_I + 2]
     dr0, dr1, dr2 = prm[_P_DRAG], prm[_P_DRAG + 1], prm[_P_DRAG + 2]
     kf, a_up, a_down = prm[_P_KF], prm[_P_AUP], prm[_P_ADOWN]
+    ext = prm[_P_EXT] != 0.0
     ainv = prm[_P_AINV : _P_AINV + 16].copy()
     alloc = prm[_P_ALLOC : _P_ALLOC + 16].copy()
     u = np.empty(4)
@@ -203,6 +205,9 @@ def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm, f
         for rr in range(3):
             qfrc[a + rr] = (xmat[b, 3 * rr] * fb0 + xmat[b, 3 * rr + 1] * fb1) + xmat[b, 3 * rr + 2] * fb2
             qfrc[a + 3 + rr] = u[1 + rr]
+        if ext:
+            for rr in range(3):
+                qfrc[a + rr] += f_ext[i, rr]
 
 
 @numba.njit(cache=True, fastmath=False)
@@ -308,6 +313,7 @@ class QuadrotorDriver:
         self.on = np.zeros(self.n, dtype=bool)
         self.i_err = np.zeros((self.n, 3))  # the position loop's integral (kinds whose firmware has one)
         self.f_max = np.full(self.n, self.p.thrust_max)  # (N,) top rotor thrust now (a battery lowers it)
+        self.f_ext = np.zeros((self.n, 3))  # (N, 3) world forces of the aerodynamic effects, added each step
         self._bound = None  # the MjData the kernels last ran on ...
         self._views: tuple[np.ndarray, ...] = ()  # ... and its xpos, xmat, qvel, qfrc_applied
         self._body = np.asarray(scene.root_body_ids, dtype=np.int64)
@@ -392,7 +398,18 @@ class QuadrotorDriver:
                 self.i_err,
             )
         inner_step_kernel(
-            xmat, qvel, qfrc, self._body, self._dof, self.f_w, self.rot_d, self.on, self.omega, self._prm, self.f_max
+            xmat,
+            qvel,
+            qfrc,
+            self._body,
+            self._dof,
+            self.f_w,
+            self.rot_d,
+            self.on,
+            self.omega,
+            self._prm,
+            self.f_max,
+            self.f_ext,
         )
 
     def control_inner_numpy(self, data, st: RootState) -> None:
@@ -402,10 +419,14 @@ class QuadrotorDriver:
         self.omega = motor_lag(self.omega, np.sqrt(f_cmd / self.p.kf), self.a_up, self.a_down)
         dof = self._dof[:, None] + np.arange(6)
         data.qfrc_applied[dof] = body_wrench_q(self.alloc, self.rotor_thrust(), st, self.drag_b)
+        if self._prm[_P_EXT]:
+            data.qfrc_applied[dof[:, :3]] += self.f_ext
 
-    def add_force_w(self, data, f_w: np.ndarray) -> None:
-        """Add (N, 3) world-frame forces at the centres of mass (after :meth:`control` wrote the wrench)."""
-        data.qfrc_applied[self._dof[:, None] + np.arange(3)] += f_w
+    def set_external_force(self, f_w: np.ndarray) -> None:
+        """(N, 3) world-frame forces at the centres of mass, added at every step from now on (the
+        compiled inner loop adds them where it writes the wrench)."""
+        self.f_ext[:] = f_w
+        self._prm[_P_EXT] = 1.0
 
     def wind_force_w(self, st: RootState, wind_w: np.ndarray) -> np.ndarray:
         """(N, 3) the extra rotor drag of wind ``wind_w`` (N, 3): the linear drag acts on the airspeed."""

@@ -319,6 +319,7 @@ class WaterbotDriver:
         self.prop_thrust = np.zeros((scene.n, 4))  # (N, 4) N, for viewers and tests
         self._body = np.asarray(ids, dtype=np.int64)
         self._dof = np.asarray(scene.dof_adr, dtype=np.int64)
+        self.f_ext: np.ndarray | None = None  # (N, 3) world forces of the aerodynamic effects
         p = self.p
         self._prm = np.array(
             [
@@ -395,6 +396,8 @@ class WaterbotDriver:
                 self._prm,
                 self.prop_thrust,
             )
+            if self.f_ext is not None:
+                data.xfrc_applied[self._body, :3] += self.f_ext
             return
         ids = self.scene.root_body_ids
         com_w = data.xipos[ids]
@@ -410,11 +413,13 @@ class WaterbotDriver:
         arm_w = st.pos_w[:, None, :] + np.einsum("nij,kj->nki", rot, self.prop_pos_b) - com_w[:, None, :]
         wrench[:, :3] += f_w.sum(axis=1)
         wrench[:, 3:] += np.cross(arm_w, f_w).sum(axis=1)
+        if self.f_ext is not None:
+            wrench[:, :3] += self.f_ext
         data.xfrc_applied[ids] = wrench
 
-    def add_force_w(self, data, f_w: np.ndarray) -> None:
-        """Add (N, 3) world-frame forces at the centres of mass (after :meth:`control` wrote the wrench)."""
-        data.xfrc_applied[self._body, :3] += f_w
+    def set_external_force(self, f_w: np.ndarray) -> None:
+        """(N, 3) world-frame forces at the centres of mass, added at every step from now on."""
+        self.f_ext = np.array(f_w, dtype=float)
 
     def wind_force_w(self, st: RootState, wind_w: np.ndarray) -> np.ndarray:
         """(N, 3) the air's drag on the hull above water, horizontal, on the airspeed."""

@@ -51,6 +51,7 @@ class WindField:
         a = np.deg2rad(cfg.direction_deg)
         self.along = np.array([np.cos(a), np.sin(a), 0.0])  # (3,) downwind
         self.across = np.array([-np.sin(a), np.cos(a), 0.0])
+        self._up = np.array([0.0, 0.0, 1.0])
         self.mean_w = cfg.speed * self.along
         self.advection = max(cfg.speed, CALM_ADVECTION)
         k, length = cfg.modes, cfg.length_scale
@@ -72,16 +73,15 @@ class WindField:
     def turbulence(self, points: np.ndarray, t: float) -> np.ndarray:
         """(N, 3) the turbulent part (components along the wind, across it and up, in the world frame)."""
         p = np.asarray(points, dtype=float)
-        out = np.zeros((len(p), 3))
         if self.cfg.turbulence == 0.0:
-            return out
+            return np.zeros((len(p), 3))
         s = p @ self.along - self.advection * t  # (N,) frozen-field coordinate along the wind
-        yz = np.stack([p @ self.across, p[:, 2]], axis=1)  # (N, 2)
-        comps = np.empty((len(p), 3))
-        for c in range(3):  # three components, each (N, K) at once
-            arg = s[:, None] * self._wn[c] + yz @ self._wt[c].T + self._phase[c]
-            comps[:, c] = self._amp * np.cos(arg).sum(axis=1)
-        return comps[:, :1] * self.along + comps[:, 1:2] * self.across + comps[:, 2:3] * np.array([0.0, 0.0, 1.0])
+        k = self._wn.shape[1]
+        # the three components' modes side by side: one (N, 3K) argument
+        arg = np.outer(s, self._wn.ravel()) + np.outer(p @ self.across, self._wt[:, :, 0].ravel())
+        arg += np.outer(p[:, 2], self._wt[:, :, 1].ravel()) + self._phase.ravel()
+        comps = self._amp * np.cos(arg).reshape(len(p), 3, k).sum(axis=2)  # (N, 3) along, across, up
+        return np.outer(comps[:, 0], self.along) + np.outer(comps[:, 1], self.across) + self._up * comps[:, 2:3]
 
     def _draw_gusts(self, until: float) -> None:
         rate = self.cfg.gusts_per_minute / 60.0

@@ -184,9 +184,9 @@ class World:
             if self._refilter or self._steps % every == 0:
                 self._refilter = False
                 self._guard_step(st)
-            control(d, st, self.targets_adjusted, self._enabled, self._guard, self._v_safe, self._steps)
-            if effects is not None:
+            if effects is not None:  # the effects' forces, which the controller's step adds to its wrench
                 effects.apply(d, st, self._steps)
+            control(d, st, self.targets_adjusted, self._enabled, self._guard, self._v_safe, self._steps)
             step2(m, d)
             self._steps += 1
             if d.ncon or len(self._pairs):
