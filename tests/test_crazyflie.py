@@ -4,8 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from bmo3d.errors import BmoInputError
-from bmo3d.mission import load_mission
+from bmo3d.core.errors import BmoInputError
+from bmo3d.mission.load import load_mission
 from bmo3d.sim import build_world, model_path
 from bmo3d.sim.crazyflie import CRAZYFLIE
 from bmo3d.sim.kinds import kind_spec
@@ -53,7 +53,7 @@ def test_a_payload_weighs_on_the_rotors_and_more_than_a_crazyflie_lifts_is_refus
 
 
 def test_the_side_by_side_manoeuvres_fly_bmo3ds_crazyflie_to_its_figures():
-    from bmo3d.sim.bench_crazyflow import _Bmo3d, _manoeuvres, format_side_by_side
+    from bmo3d.bench.crazyflow import _Bmo3d, _manoeuvres, format_side_by_side
 
     figures = _manoeuvres(_Bmo3d)
     assert figures["thrust_over_weight"] == pytest.approx(1.0, abs=0.01)

@@ -7,9 +7,9 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-from bmo3d.mission import load_mission
-from bmo3d.mission_run import run_mission
-from bmo3d.mission_world import safety_radius
+from bmo3d.mission.load import load_mission
+from bmo3d.mission.run import run_mission
+from bmo3d.mission.world import safety_radius
 from bmo3d.sim.kinds import kind_spec
 from bmo3d.sim.physics_cfg import all_effects_overrides
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from bmo3d.errors import BmoInputError
-from bmo3d.mission import load_mission
+from bmo3d.core.errors import BmoInputError
+from bmo3d.mission.load import load_mission
 from bmo3d.sim import build_world
 from bmo3d.sim.aero import downwash_force, ground_effect_gain
 from bmo3d.sim.battery import V_FULL, induced_power, open_circuit_voltage

@@ -15,8 +15,9 @@
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from bmo3d.core.jit import kernel
 
 #: The largest relative thrust gain near the floor (gym-pybullet-drones' height clip).
 GROUND_GAIN_MAX = 4.0 / 15.0
@@ -60,7 +61,7 @@ def downwash_reach(
     return float(dz_max), float(max(narrow, wide))
 
 
-@numba.njit(cache=True, fastmath=False)
+@kernel
 def downwash_kernel(pos, thrust, radius, c1, c2, c3, dz_max, dxy_max, out):  # pragma: no cover
     """``out`` (N,) = the summed downward push on each drone from the drones above it, each giving
     ``thrust`` (N,) newtons (0: rotors still, nothing blown).

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bmo3d.conventions import GRAVITY
+from bmo3d.core.conventions import GRAVITY
 from bmo3d.sim.aero import downwash_kernel, downwash_reach, ground_effect_gain
 from bmo3d.sim.battery import Battery, induced_power
 from bmo3d.sim.kinds import Kind

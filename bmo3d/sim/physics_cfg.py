@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from bmo3d.config import num
+from bmo3d.core.validate import num
 from bmo3d.sim.kinds import kind_spec
 
 #: The strongest wind or current a mission may ask for (m/s): a storm is 25-30 m/s.

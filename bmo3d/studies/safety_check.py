@@ -18,6 +18,8 @@ import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
+from bmo3d.core.args import add_mission_args
+
 #: The built-in missions whose robots have bodies that can touch.
 PHYSICAL_MISSIONS = (
     "bflybot_one_lamp",
@@ -35,9 +37,9 @@ PHYSICAL_MISSIONS = (
 
 
 def run_one(args: tuple) -> dict:
-    from bmo3d.mission import load_mission
-    from bmo3d.mission_run import run_mission
-    from bmo3d.mission_world import safety_radius
+    from bmo3d.mission.load import load_mission
+    from bmo3d.mission.run import run_mission
+    from bmo3d.mission.world import safety_radius
 
     name, seed, overrides = args[:3]
     if len(args) > 3 and args[3]:  # every effect the mission's robots feel
@@ -74,12 +76,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--first-seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--missions", default=",".join(PHYSICAL_MISSIONS))
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a mission key")
+    add_mission_args(p, mission=None, seed=False)
     p.add_argument("--all-effects", action="store_true", help="with every [physics] effect the robots feel")
     p.add_argument("--json", action="store_true")
     a = p.parse_args(argv)
     seeds = range(a.first_seed, a.first_seed + a.seeds)
-    jobs = [(m, s, a.set, a.all_effects) for m in a.missions.split(",") for s in seeds]
+    jobs = [(m, s, a.overrides, a.all_effects) for m in a.missions.split(",") for s in seeds]
     rows = []
     with ProcessPoolExecutor(a.workers) as pool:
         for r in pool.map(run_one, jobs):  # in order, each as soon as it and those before it are done
