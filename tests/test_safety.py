@@ -1,5 +1,7 @@
 """The safety layer: barrier certificates keep robots apart along their paths and inside the fence."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -232,3 +234,44 @@ def test_converging_robots_never_touch_with_the_safety_layer(kind):
 def test_without_the_safety_layer_the_same_robots_collide(kind):
     collisions, closest = _converge(kind, safety=False)
     assert collisions > 0 and closest < 0.9 * MIN_SEPARATION[kind]
+
+
+@settings(max_examples=120, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(2, 25),
+    gamma=st.floats(0.5, 10.0),
+    aspect=st.floats(1.0, 4.0),
+    crowd=st.booleans(),
+)
+def test_drones_kept_in_downwash_ellipsoids_never_enter_one_over_a_step_nor_leave_the_fence(
+    seed, n, gamma, aspect, crowd
+):
+    rng = np.random.default_rng(seed)
+    radius, side, dt = 1.0, 8.0, 0.1
+    stretch = np.array([1.0, 1.0, 1.0 / aspect])  # into coordinates where the ellipsoid is a sphere
+    x = _safe_swarm(rng, n, 3, radius, side) / stretch  # apart in the ellipsoid's metric
+    x[:, 2] *= side / max(float(x[:, 2].max()), side)  # and inside the fence, floor to ceiling
+    fence = Fence.box([0, 0], [side, side], 0.0, side)
+    d = x[:, None] - x[None]
+    ell = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2 + (d[..., 2] / aspect) ** 2) + np.eye(len(x)) * 1e9
+    x = x[np.all(ell >= radius, axis=1) | (np.arange(len(x)) == 0)]
+    x = x[fence.contains(x)]
+    if len(x) < 2 or _path_min_distance(x * stretch, np.zeros_like(x), 0.0) < radius:
+        return
+    cfg = BarrierCfg(radius=radius, gamma=gamma, dt=dt, v_max=2.0, vertical_radius=aspect * radius)
+    v = (np.array([side / 2, side / 2, 0.0]) - x) * 3.0 if crowd else rng.normal(0, 3, x.shape)
+    out = barrier_filter(x, v, cfg, fence)
+    u = out.u
+    assert np.all(np.abs(u[out.changed]) <= cfg.v_max + 1e-12)  # no axis asked for more than v_max
+    assert np.array_equal(u[~out.changed], v[~out.changed])
+    assert _path_min_distance(x * stretch, u * stretch, dt) >= radius * (1 - 1e-9)  # outside every ellipsoid
+    assert out.min_distance == pytest.approx(_path_min_distance(x * stretch, np.zeros_like(x), 0.0))
+    for t in np.linspace(0, dt, 11):
+        assert fence.contains(x + t * u, tol=1e-9).all()
+    # a sphere of the same radius lets a drone under another far closer than the ellipsoid does
+    below = np.array([[4.0, 4.0, 4.0], [4.0, 4.0, 4.0 - 1.2 * radius]])
+    sphere = barrier_filter(below, np.zeros((2, 3)), dataclasses.replace(cfg, vertical_radius=None))
+    ellipsoid = barrier_filter(below, np.zeros((2, 3)), cfg)
+    assert sphere.min_distance == pytest.approx(1.2 * radius)
+    assert ellipsoid.min_distance == pytest.approx(1.2 * radius / aspect)

@@ -121,7 +121,8 @@ class Bridge:
         self.altitude = altitude
         self.fence = fence
         self.min_separation = float(min_separation)  # what the vehicles must keep (centre distance, m)
-        self.barrier = barrier or carrot_barrier(settings, min_separation, self.kind)
+        downwash = bool(getattr(getattr(mission, "physics", None), "downwash", False))
+        self.barrier = barrier or carrot_barrier(settings, min_separation, self.kind, downwash)
         self.vehicles: list[Vehicle] = []
         log = Path(options.log_dir) if options.log_dir else None
         for k, ep in enumerate(endpoints):
@@ -195,7 +196,8 @@ class Bridge:
             return
         dims = 3 if self.flies else 2
         if act.sum() >= 2:
-            self.min_distance = min(self.min_distance, min_pairwise_distance(p[act, :dims]))
+            metric = p[act, :dims] * self.barrier.stretch(dims)  # the ellipsoid's, with downwash
+            self.min_distance = min(self.min_distance, min_pairwise_distance(metric))
         goal = np.where(np.isfinite(self.goals_w), self.goals_w, p)
         horizon = self.barrier.dt
         v_nom = (goal - p)[:, :dims] / horizon
@@ -539,16 +541,25 @@ class Bridge:
             v.link.close()
 
 
-def carrot_barrier(settings, min_separation: float, kind: str) -> BarrierCfg:
+def carrot_barrier(settings, min_separation: float, kind: str, downwash: bool = False) -> BarrierCfg:
     """The safety layer's constants for carrots ``carrot_s`` ahead: the safety radius is
-    ``min_separation`` plus room for a vehicle's tracking error over one report period."""
+    ``min_separation`` plus room for a vehicle's tracking error over one report period; with
+    ``downwash`` the kind's ellipsoid (``SafetySpec.vertical_separation``), in the same proportion."""
     spec = kind_spec(kind)
     if spec.safety is None or spec.mavlink_speed is None:
         raise BmoInputError(f"vehicle kind {kind!r}: not a MAVLink vehicle; expected one of {', '.join(MAVLINK_KINDS)}")
     horizon = settings.carrot_s
     v_max = settings.max_speed if settings.max_speed is not None else spec.mavlink_speed
     gamma = min(spec.safety.gamma, 1.0 / horizon)
-    return BarrierCfg(radius=min_separation * (1.0 + settings.separation_margin), gamma=gamma, dt=horizon, v_max=v_max)
+    radius = min_separation * (1.0 + settings.separation_margin)
+    vertical = spec.safety.vertical_separation if downwash else None
+    return BarrierCfg(
+        radius=radius,
+        gamma=gamma,
+        dt=horizon,
+        v_max=v_max,
+        vertical_radius=None if vertical is None else radius * vertical / spec.safety.min_separation,
+    )
 
 
 def _fmt(values) -> str:

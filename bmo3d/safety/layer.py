@@ -31,6 +31,13 @@ robots they couple, each by an active-set method on its dual. A degenerate or
 infeasible component (an unsafe state) goes to quadprog (dense Goldfarb-Idnani) or, for a large
 crowd, OSQP (sparse, polished) over every row.
 
+Drones that model each other's downwash keep out of an *ellipsoid* instead (``vertical_radius`` of
+:class:`BarrierCfg` larger than ``radius``: a drone's wake reaches farther below it than beside it,
+which is why Crazyswarm keeps its Crazyflies in ellipsoids). It is the same filter in coordinates
+where that ellipsoid is the sphere of radius ``radius`` (z scaled by ``radius / vertical_radius``, a
+linear map, so the guarantee along the path carries over); the box bound shrinks by that factor too,
+so no axis is ever asked for more than ``v_max`` in the world.
+
 Differential-drive robots (Bflybots) use the near-identity diffeomorphism the Robotarium uses: the
 point ``l`` ahead of the axle is a single integrator whose velocity maps to ``(v, omega)`` exactly
 (:func:`unicycle_point`, :func:`unicycle_to_point`, :func:`point_to_unicycle`); keep those points
@@ -39,6 +46,7 @@ point ``l`` ahead of the axle is a single integrator whose velocity maps to ``(v
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,6 +80,10 @@ class Fence:
     def cylinder(cls, center, radius: float, floor: float = -np.inf, ceiling: float = np.inf) -> Fence:
         c = np.asarray(center, dtype=float)
         return cls("cylinder", c - radius, c + radius, c, float(radius), floor, ceiling)
+
+    def scaled_z(self, k: float) -> Fence:
+        """The same fence with its floor and ceiling scaled by ``k`` (z stretched, x and y kept)."""
+        return Fence(self.shape, self.lo, self.hi, self.center, self.radius, self.floor * k, self.ceiling * k)
 
     def shifted(self, dxy) -> Fence:
         """The same fence moved by ``dxy`` (2,) in x, y."""
@@ -128,6 +140,9 @@ class BarrierCfg:
         fence_gamma: the same rate for the fence faces (default ``gamma``).
         rest_speed: a robot whose nominal speed is below this (m/s) is at rest: it holds its place
             and the moving robots give way (a Bfly settled on a source is not pushed off it).
+        vertical_radius: in 3-D, the vertical semi-axis of the ellipsoid kept about each robot (m;
+            None: the sphere of ``radius``); the distances the filter reports are then in the
+            ellipsoid's metric (horizontal metres: ``radius`` is its surface).
     """
 
     radius: float
@@ -136,12 +151,22 @@ class BarrierCfg:
     v_max: float
     fence_gamma: float | None = None
     rest_speed: float = 0.01
+    vertical_radius: float | None = None
 
     def __post_init__(self):
         if not (self.radius >= 0 and self.gamma > 0 and self.dt > 0 and self.v_max > 0):
             raise ValueError(f"BarrierCfg: expected radius >= 0 and gamma, dt, v_max > 0, got {self}")
         if self.gamma * self.dt > 1 + 1e-12 or self.fence_rate * self.dt > 1 + 1e-12:
             raise ValueError(f"BarrierCfg: gamma * dt must be <= 1 for the guarantee along the path, got {self}")
+        if self.vertical_radius is not None and not self.vertical_radius > 0:
+            raise ValueError(f"BarrierCfg: expected vertical_radius > 0 or None, got {self}")
+
+    def stretch(self, dims: int) -> np.ndarray:
+        """(dims,) the per-axis scale into the coordinates where the kept region is a sphere."""
+        s = np.ones(dims)
+        if dims == 3 and self.vertical_radius is not None and self.radius > 0:
+            s[2] = self.radius / self.vertical_radius
+        return s
 
     @property
     def fence_rate(self) -> float:
@@ -274,6 +299,8 @@ def barrier_filter(
     """
     pos = np.ascontiguousarray(positions, dtype=float)
     n, dims = pos.shape
+    if dims == 3 and cfg.vertical_radius is not None:
+        return _ellipsoid_filter(pos, v_nom, cfg, fence, active, drift)
     v_nom = np.ascontiguousarray(v_nom, dtype=float)
     drift = np.zeros((n, dims)) if drift is None else np.ascontiguousarray(drift, dtype=float)
     active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
@@ -289,6 +316,22 @@ def barrier_filter(
     if not ok:  # an unsafe state or a degenerate crowd: the general solvers decide
         u = _solve_all(c, u0, cfg.v_max)
     return Filtered(u, np.any(u != u0, axis=1), float(min_d))
+
+
+def _ellipsoid_filter(pos, v_nom, cfg: BarrierCfg, fence: Fence | None, active, drift) -> Filtered:
+    """:func:`barrier_filter` keeping ellipsoids: the sphere's filter in stretched coordinates."""
+    s = cfg.stretch(3)
+    k = float(s[2])
+    inner = dataclasses.replace(cfg, vertical_radius=None, v_max=cfg.v_max * min(1.0, k))
+    v_nom = np.asarray(v_nom, dtype=float)
+    drift = np.zeros_like(v_nom) if drift is None else np.asarray(drift, dtype=float)
+    v_s = v_nom * s
+    out = barrier_filter(pos * s, v_s, inner, None if fence is None else fence.scaled_z(k), active, drift * s)
+    u = out.u / s
+    # a robot the filter left alone keeps exactly what it had (its wish, or its drift): no rounding
+    kept = ~out.changed
+    u[kept] = np.where(np.all(out.u[kept] == v_s[kept], axis=1)[:, None], v_nom[kept], drift[kept])
+    return Filtered(u, out.changed, out.min_distance)
 
 
 def _solve_all(c: _Constraints, u0: np.ndarray, v_max: float) -> np.ndarray:

@@ -67,18 +67,22 @@ class World:
         # may stand that much beyond it while its robot is inside
         offset = abs(getattr(self.driver.p, "control_offset", 0.0))
         self.fence = None if fence is None else fence.grown(2 * offset)
+        # with downwash, the kind's ellipsoid (its aspect kept for another min_separation)
+        vertical = safety_spec.vertical_separation if self.physics.downwash else None
         self.barrier = BarrierCfg(
             radius=self.min_separation,
             gamma=safety_spec.gamma,
             dt=safety_spec.every * self.dt,
             v_max=self.driver.point_speed_limit(),
+            vertical_radius=None if vertical is None else self.min_separation * vertical / safety_spec.min_separation,
         )
         self._guard = np.zeros(self.n, dtype=bool)  # robots flying the safety layer's command
         self._held_s = np.zeros(self.n)  # how long each robot has been held still by the safety layer
         self._refilter = True
         self._pts_prev, self._pts_t = None, 0.0  # control points at the last filter update
         self._v_safe = np.zeros((self.n, 3))
-        self.min_distance = np.inf  # smallest centre distance between two enabled robots seen (m)
+        self.min_distance = np.inf  # smallest centre distance between two enabled robots seen (m; with
+        # downwash, in the ellipsoid's metric: min_separation is its surface)
         self._steps = 0
         self._pairs = np.zeros(0, dtype=np.int64)  # pairs in contact after the latest step
         self._seen = np.zeros(0, dtype=np.int64)  # sorted pair codes ever in contact ...
@@ -125,7 +129,8 @@ class World:
             t[:, 2] = st.pos_w[:, 2]
         self.targets = t
         # targets a little farther apart than the safety radius, so that robots can reach them
-        self.targets_adjusted = spread_targets(t, st.pos_w, self.barrier.radius * 1.1, self.planar)
+        k = self.barrier.stretch(3)  # spread in the safety layer's metric (an ellipsoid's, with downwash)
+        self.targets_adjusted = spread_targets(t * k, st.pos_w * k, self.barrier.radius * 1.1, self.planar) / k
         self.driver.on_targets(st, self.targets_adjusted)
         self._refilter = True  # new targets, new nominal velocities: check them before the first step
 
@@ -200,7 +205,7 @@ class World:
         pts = self.driver.control_points(st)
         if not self.safety:
             if on.sum() >= 2:
-                self.min_distance = min(self.min_distance, min_pairwise_distance(pts[on]))
+                self.min_distance = min(self.min_distance, min_pairwise_distance(self._metric(pts[on])))
             return
         v_nom = self.driver.nominal_velocity(self.data, st, self.targets_adjusted)
         # how each control point is moving on its own (robots not commanded still coast or turn)
@@ -219,7 +224,11 @@ class World:
         if on.all():
             self.min_distance = min(self.min_distance, out.min_distance)
         elif on.sum() >= 2:
-            self.min_distance = min(self.min_distance, min_pairwise_distance(pts[on]))
+            self.min_distance = min(self.min_distance, min_pairwise_distance(self._metric(pts[on])))
+
+    def _metric(self, pts: np.ndarray) -> np.ndarray:
+        """Points in the safety layer's metric (z stretched when it keeps ellipsoids)."""
+        return pts * self.barrier.stretch(pts.shape[1])
 
     # --- observations --------------------------------------------------------------------------
     def arrived(self, tol: float) -> np.ndarray:
