@@ -175,3 +175,18 @@ def test_the_downwash_reach_bounds_every_push_left_out():
         left_out = (dz > dz_max) | (dxy > dxy_max)
         assert f[left_out].max() < DOWNWASH_FLOOR * weight
         assert f[~left_out].max() > DOWNWASH_FLOOR * weight
+
+
+def test_a_bad_physics_value_on_the_command_line_is_one_line_and_exit_2():
+    import subprocess
+    import sys
+
+    p = subprocess.run(
+        [sys.executable, "-m", "bmo3d", "run", "crazyflie_lights", "--set", "physics.wind.speed=-1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr
+    assert "physics.wind.speed: expected a number in [0, 60], got -1" in lines[0]

@@ -57,14 +57,14 @@ def _in_crazyflow_process(fn: str, *args):
 
 
 def _crazyflow_sim(n: int):
+    """crazyflow's ``Sim`` of ``n`` cf2x_L250 under state control (imported by name: an optional package)."""
     import warnings  # noqa: PLC0415
 
-    from crazyflow.drones import Drone  # noqa: PLC0415
-    from crazyflow.sim import Sim  # noqa: PLC0415
-
+    sim_module = importlib.import_module("crazyflow.sim")
+    drones = importlib.import_module("crazyflow.drones")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        sim = Sim(n_worlds=1, n_drones=n, drone=Drone.cf2x_L250, control="state", freq=500)
+        sim = sim_module.Sim(n_worlds=1, n_drones=n, drone=drones.Drone.cf2x_L250, control="state", freq=500)
     sim.reset()
     return sim
 
@@ -132,7 +132,7 @@ def _manoeuvres(make) -> dict:
     drone = make()
     _take_off(drone)
     hover_thrust = np.mean([drone.thrust() for _ in range(_ticks(1.0)) if drone.fly(HOVER) is None])
-    out = {
+    out: dict = {
         "hover_thrust_n": round(float(hover_thrust), 5),
         "thrust_over_weight": round(float(hover_thrust / (drone.mass * GRAVITY)), 4),
         "hover_height_error_m": round(float(abs(drone.position()[2] - HOVER[2])), 4),
@@ -186,7 +186,7 @@ def crazyflow_manoeuvres() -> dict:
 
 def side_by_side() -> dict:
     """``{"bmo3d": {...}, "crazyflow": {...}}``: the figures of :func:`_manoeuvres` for each."""
-    out = {"bmo3d": _manoeuvres(_Bmo3d)}
+    out: dict = {"bmo3d": _manoeuvres(_Bmo3d)}
     if crazyflow_available():
         out["crazyflow"] = _in_crazyflow_process("crazyflow_manoeuvres")
     out["load_average"] = round(os.getloadavg()[0], 2)
