@@ -168,7 +168,9 @@ KINDS: dict[str, Kind] = {
             driver="bmo3d.sim.quadrotor:QuadrotorDriver",
             dt=0.004,
             integrator="EULER",
-            safety=SafetySpec(1.5, gamma=2.0, every=10, vertical_separation=3.0),  # 25 Hz at dt = 4 ms
+            # 25 Hz at 4 ms; with every effect on, the closest two came in quadrotor_sources was 0.998 of
+            # the radii (2.9945 m of 3): keep_out 0.95, as the mission tests' tracking slack allows 0.9
+            safety=SafetySpec(1.5, gamma=2.0, every=10, vertical_separation=3.0, keep_out=0.95),
             planar=False,
             flies=True,
             hover_altitude=2.0,
