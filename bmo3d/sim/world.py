@@ -9,6 +9,7 @@ import numpy as np
 from bmo3d.safety.layer import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
 from bmo3d.sim.arena import ArenaSpec, SourceMarker
 from bmo3d.sim.kinds import KINDS, PHYSICAL, kind_spec
+from bmo3d.sim.physics_cfg import PhysicsCfg
 from bmo3d.sim.scene import Scene, build_scene
 from bmo3d.sim.separation import contact_pairs, spread_targets
 from bmo3d.sim.state import LazyRootState, RootState
@@ -30,6 +31,8 @@ class World:
         min_separation: float | None = None,
         safety: bool = True,
         fence: Fence | None = None,
+        physics: PhysicsCfg | None = None,
+        seed: int = 0,
     ):
         self.scene = scene
         self.model = scene.model
@@ -49,6 +52,12 @@ class World:
         self.planar = spec.planar
         st = self.state()
         self.driver.reset(st, yaw0)
+        self.physics = physics or PhysicsCfg()
+        self.effects = None  # the aerodynamic effects (bmo3d.sim.effects), when the physics asks for any
+        if self.physics.any:
+            from bmo3d.sim.effects import Effects  # noqa: PLC0415
+
+            self.effects = Effects(self.physics, spec, self.driver, self.n, self.dt, seed)
         self._enabled = np.ones(self.n, dtype=bool)
         self.targets = st.pos_w.copy()  # (N, 3) as asked
         self.targets_adjusted = st.pos_w.copy()  # (N, 3) after separation
@@ -58,18 +67,22 @@ class World:
         # may stand that much beyond it while its robot is inside
         offset = abs(getattr(self.driver.p, "control_offset", 0.0))
         self.fence = None if fence is None else fence.grown(2 * offset)
+        # with downwash, the kind's ellipsoid (its aspect kept for another min_separation)
+        vertical = safety_spec.vertical_separation if self.physics.downwash else None
         self.barrier = BarrierCfg(
             radius=self.min_separation,
             gamma=safety_spec.gamma,
             dt=safety_spec.every * self.dt,
             v_max=self.driver.point_speed_limit(),
+            vertical_radius=None if vertical is None else self.min_separation * vertical / safety_spec.min_separation,
         )
         self._guard = np.zeros(self.n, dtype=bool)  # robots flying the safety layer's command
         self._held_s = np.zeros(self.n)  # how long each robot has been held still by the safety layer
         self._refilter = True
         self._pts_prev, self._pts_t = None, 0.0  # control points at the last filter update
         self._v_safe = np.zeros((self.n, 3))
-        self.min_distance = np.inf  # smallest centre distance between two enabled robots seen (m)
+        self.min_distance = np.inf  # smallest centre distance between two enabled robots seen (m; with
+        # downwash, in the ellipsoid's metric: min_separation is its surface)
         self._steps = 0
         self._pairs = np.zeros(0, dtype=np.int64)  # pairs in contact after the latest step
         self._seen = np.zeros(0, dtype=np.int64)  # sorted pair codes ever in contact ...
@@ -116,7 +129,8 @@ class World:
             t[:, 2] = st.pos_w[:, 2]
         self.targets = t
         # targets a little farther apart than the safety radius, so that robots can reach them
-        self.targets_adjusted = spread_targets(t, st.pos_w, self.barrier.radius * 1.1, self.planar)
+        k = self.barrier.stretch(3)  # spread in the safety layer's metric (an ellipsoid's, with downwash)
+        self.targets_adjusted = spread_targets(t * k, st.pos_w * k, self.barrier.radius * 1.1, self.planar) / k
         self.driver.on_targets(st, self.targets_adjusted)
         self._refilter = True  # new targets, new nominal velocities: check them before the first step
 
@@ -151,6 +165,7 @@ class World:
         """Advance ``n`` physics steps, running the controllers before each one."""
         m, d, idx = self.model, self.data, self._idx
         step1, step2, control, every = mujoco.mj_step1, mujoco.mj_step2, self.driver.control, self._every
+        effects = self.effects
         cf = self.__dict__.get("_contact_filter", False)  # broad-phase filtering, built at the first step
         if cf is False:
             from bmo3d.sim.separation import ContactFilter  # noqa: PLC0415
@@ -174,6 +189,8 @@ class World:
             if self._refilter or self._steps % every == 0:
                 self._refilter = False
                 self._guard_step(st)
+            if effects is not None:  # the effects' forces, which the controller's step adds to its wrench
+                effects.apply(d, st, self._steps)
             control(d, st, self.targets_adjusted, self._enabled, self._guard, self._v_safe, self._steps)
             step2(m, d)
             self._steps += 1
@@ -188,7 +205,7 @@ class World:
         pts = self.driver.control_points(st)
         if not self.safety:
             if on.sum() >= 2:
-                self.min_distance = min(self.min_distance, min_pairwise_distance(pts[on]))
+                self.min_distance = min(self.min_distance, min_pairwise_distance(self._metric(pts[on])))
             return
         v_nom = self.driver.nominal_velocity(self.data, st, self.targets_adjusted)
         # how each control point is moving on its own (robots not commanded still coast or turn)
@@ -207,7 +224,11 @@ class World:
         if on.all():
             self.min_distance = min(self.min_distance, out.min_distance)
         elif on.sum() >= 2:
-            self.min_distance = min(self.min_distance, min_pairwise_distance(pts[on]))
+            self.min_distance = min(self.min_distance, min_pairwise_distance(self._metric(pts[on])))
+
+    def _metric(self, pts: np.ndarray) -> np.ndarray:
+        """Points in the safety layer's metric (z stretched when it keeps ellipsoids)."""
+        return pts * self.barrier.stretch(pts.shape[1])
 
     # --- observations --------------------------------------------------------------------------
     def arrived(self, tol: float) -> np.ndarray:
@@ -243,9 +264,14 @@ class World:
         return int(len(self._pairs))
 
     def thrust(self) -> np.ndarray:
-        """(N,) total rotor thrust of each quadrotor, newtons."""
-        self._need("quadrotor")
+        """(N,) total rotor thrust of each drone (a kind that flies), newtons."""
+        if not self.kind_rec.flies:
+            raise AttributeError(f"{self.kind}s have no rotors; thrust() is for kinds that fly")
         return self.driver.rotor_thrust().sum(axis=1)
+
+    def battery_charge(self) -> np.ndarray | None:
+        """(N,) each robot's remaining battery charge (a fraction), or None without ``[physics.battery]``."""
+        return None if self.effects is None else self.effects.charge()
 
 
 def build_world(
@@ -259,12 +285,17 @@ def build_world(
     min_separation: float | None = None,
     safety: bool = True,
     fence: Fence | None = None,
+    physics: PhysicsCfg | None = None,
+    seed: int = 0,
+    payload: float = 0.0,
 ) -> World:
     """Build a world of ``n`` robots of ``kind`` at ``initial_positions`` (N, 3), world ENU metres.
 
     Ground and water robots ignore the given z (they stand on the floor / float at their waterline);
     a quadrotor given a z below its resting height stands on the ground, above it starts hovering.
-    The world draws nothing random: the same arguments give the same world.
+    ``physics`` turns on aerodynamic effects (:mod:`bmo3d.sim.effects`; their wind is drawn from
+    ``seed``); ``payload`` (kg) is carried at each robot's centre of mass. The same arguments give
+    the same world.
     """
     spec = kind_spec(kind)
     pos = np.asarray(initial_positions, dtype=float).reshape(n, 3)
@@ -279,8 +310,9 @@ def build_world(
         arena or ArenaSpec(),
         [s if isinstance(s, SourceMarker) else SourceMarker(**s) for s in sources],
         dt=dt,
+        payload=payload,
     )
-    return World(scene, yaw0, min_separation=min_separation, safety=safety, fence=fence)
+    return World(scene, yaw0, min_separation=min_separation, safety=safety, fence=fence, physics=physics, seed=seed)
 
 
 def warm_up(kind: str) -> None:
