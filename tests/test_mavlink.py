@@ -195,21 +195,28 @@ def test_px4_heartbeat_telemetry_and_requests(px4):
     assert px4.em.rates[0, 4] == pytest.approx(40.0)
     px4.cmd(0, 12345)
     assert px4.ack(0, 12345) == M.MAV_RESULT_UNSUPPORTED
+    for k in range(2):  # PX4 sends GPS_GLOBAL_ORIGIN every 10 s on a GCS link: ask
+        px4.cmd(k, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
     want = ("GLOBAL_POSITION_INT", "GPS_GLOBAL_ORIGIN", "HOME_POSITION", "SYS_STATUS", "EXTENDED_SYS_STATE", "ATTITUDE")
+    want += ("GPS_RAW_INT", "VFR_HUD", "BATTERY_STATUS")  # PX4's default set on a GCS link
     assert px4.pump(4.0, until=lambda: all(px4.last(k, t) for k in range(2) for t in want))
+    gps = px4.last(0, "GPS_RAW_INT")
+    assert gps.fix_type == M.GPS_FIX_TYPE_3D_FIX and gps.satellites_visible >= 6
+    assert 0 < px4.last(0, "BATTERY_STATUS").battery_remaining <= 100
     # vehicle 2 starts 2 m east of vehicle 1: its own origin (and home) sit east of vehicle 1's
     assert px4.last(1, "GPS_GLOBAL_ORIGIN").longitude > px4.last(0, "GPS_GLOBAL_ORIGIN").longitude
     assert px4.last(1, "GLOBAL_POSITION_INT").relative_alt < 100  # on the ground, mm
 
 
-def test_px4_offboard_needs_stream_then_arms_flies_and_drops_to_hold(px4):
+def test_px4_offboard_needs_a_fresh_setpoint_then_arms_flies_and_drops_to_hold(px4):
     px4.pump(0.3)
     px4.cmd(0, M.MAV_CMD_DO_SET_MODE, 1, 6, 0)
+    assert px4.ack(0, M.MAV_CMD_DO_SET_MODE) == M.MAV_RESULT_TEMPORARILY_REJECTED  # no setpoint yet
+    px4.setpoint(0, (1.0, 0.5, -2.0))  # NED: 1 m north, 0.5 m east, 2 m up
+    px4.pump(1.3)  # older than COM_OF_LOSS_T (1 s): stale
+    px4.cmd(0, M.MAV_CMD_DO_SET_MODE, 1, 6, 0)
     assert px4.ack(0, M.MAV_CMD_DO_SET_MODE) == M.MAV_RESULT_TEMPORARILY_REJECTED
-    px4.stream(0, (1.0, 0.5, -2.0), 0.4)  # NED: 1 m north, 0.5 m east, 2 m up
-    px4.cmd(0, M.MAV_CMD_DO_SET_MODE, 1, 6, 0)  # streaming, but not for 1 s yet (PX4's rule)
-    assert px4.ack(0, M.MAV_CMD_DO_SET_MODE) == M.MAV_RESULT_TEMPORARILY_REJECTED
-    px4.stream(0, (1.0, 0.5, -2.0), 0.8)
+    px4.setpoint(0, (1.0, 0.5, -2.0))  # one fresh setpoint is enough (PX4's OffboardChecks)
     px4.cmd(0, M.MAV_CMD_DO_SET_MODE, 1, 6, 0)
     assert px4.ack(0, M.MAV_CMD_DO_SET_MODE) == M.MAV_RESULT_ACCEPTED
     px4.cmd(0, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)

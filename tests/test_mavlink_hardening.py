@@ -487,20 +487,32 @@ def test_a_breach_takes_the_fence_action(autopilot, kind, name, value, expect):
         assert np.allclose(ap.goal_w[0, :2], ap.home_w[0, :2])
 
 
+def _px4_param_set(link, name, value):
+    """PARAM_SET as PX4 wants it: INT32 parameters typed INT32 with the integer's bytes in the float."""
+    from bmo3d.mavlink.params import TYPES, to_wire
+
+    ptype = TYPES["px4"][name]
+    wire = value if math.isnan(value) else to_wire(value, ptype, True)
+    link.send(link.mav.param_set_encode(1, 1, name.encode(), wire, ptype))
+
+
 def test_geofence_set_over_param_set_makes_a_flying_vehicle_return():
     em = _emulator("px4")
     gcs = Gcs(em)
     ap, link = em.ap, gcs.links[0]
     try:
         gcs.pump(0.1)
+        from bmo3d.mavlink.params import from_wire
+
         for name, value in (("GF_MAX_HOR_DIST", -5.0), ("GF_MAX_HOR_DIST", math.nan), ("GF_ACTION", 9.0)):
-            link.send(link.mav.param_set_encode(1, 1, name.encode(), value, M.MAV_PARAM_TYPE_REAL32))
+            _px4_param_set(link, name, value)
             assert gcs.pump(1.0, until=lambda: gcs.last(0, "PARAM_VALUE"))
-            assert gcs.last(0, "PARAM_VALUE").param_value == ap.params[name] != value or math.isnan(value)
+            pv = gcs.last(0, "PARAM_VALUE")
+            assert from_wire(pv.param_value, pv.param_type, True) == ap.params[name] != value or math.isnan(value)
             gcs.got.clear()
         assert ap.fence_limits()[0] == math.inf  # refused: still off
-        end = time.monotonic() + 1.3
-        while time.monotonic() < end:  # stream > 1 s, then offboard, arm
+        end = time.monotonic() + 0.3
+        while time.monotonic() < end:  # a few setpoints, then offboard, arm
             link.send(_sp_local((0.0, 6.0, -3.0)))
             gcs.pump(0.05)
         gcs.cmd(0, M.MAV_CMD_DO_SET_MODE, 1, 6, 0)
@@ -518,7 +530,7 @@ def test_geofence_set_over_param_set_makes_a_flying_vehicle_return():
 
         assert fly(lambda: em.backend.positions()[0, 0] > 5.0, 8.0)  # 6 m east of home
         for name, value in (("GF_ACTION", 3.0), ("GF_MAX_HOR_DIST", 4.0)):  # RTL beyond 4 m
-            link.send(link.mav.param_set_encode(1, 1, name.encode(), value, M.MAV_PARAM_TYPE_REAL32))
+            _px4_param_set(link, name, value)
         rtl = em.profile.custom_mode(Mode.RTL)
         assert fly(lambda: gcs.last(0, "HEARTBEAT") is not None and gcs.last(0, "HEARTBEAT").custom_mode == rtl, 3.0)
         assert ap.params["GF_MAX_HOR_DIST"] == 4.0 and (0, "geofence breached") in ap.events
@@ -556,27 +568,35 @@ def _stream(ap, t0, seconds, hz, ned=(1.0, 0.0, -2.0)):
     return t - 1.0 / hz  # time of the last setpoint
 
 
-def test_px4_refuses_offboard_until_the_stream_lasted_1s_above_2hz():
+def test_px4_takes_offboard_while_the_last_setpoint_is_younger_than_com_of_loss_t():
     ap = _autopilot("px4")
-    assert _set_offboard(ap, 0.0) == M.MAV_RESULT_TEMPORARILY_REJECTED  # no stream
-    last = _stream(ap, 10.0, 0.9, 10.0)
-    assert _set_offboard(ap, last) == M.MAV_RESULT_TEMPORARILY_REJECTED  # 0.9 s: too short
-    last = _stream(ap, last + 0.1, 0.1, 10.0)
-    assert _set_offboard(ap, last) == M.MAV_RESULT_ACCEPTED and ap.mode[0] == Mode.OFFBOARD
+    assert _set_offboard(ap, 0.0) == M.MAV_RESULT_TEMPORARILY_REJECTED  # no setpoint at all
+    ap.setpoint_local(0, _sp_local((1.0, 0.0, -2.0)), 10.0)
+    assert _set_offboard(ap, 10.0) == M.MAV_RESULT_ACCEPTED and ap.mode[0] == Mode.OFFBOARD  # one is enough
 
-    slow = _autopilot("px4")
-    last = _stream(slow, 0.0, 3.0, 1.5)  # 1.5 Hz for 3 s: not a stream
-    assert _set_offboard(slow, last) == M.MAV_RESULT_TEMPORARILY_REJECTED
-
-    broken = _autopilot("px4")
-    last = _stream(broken, 0.0, 1.5, 10.0)
-    assert _set_offboard(broken, last + 0.6) == M.MAV_RESULT_TEMPORARILY_REJECTED  # it stopped
-    last = _stream(broken, last + 0.6, 0.5, 10.0)  # a gap restarts the clock
-    assert _set_offboard(broken, last) == M.MAV_RESULT_TEMPORARILY_REJECTED
+    stale = _autopilot("px4")
+    stale.setpoint_local(0, _sp_local((1.0, 0.0, -2.0)), 0.0)
+    assert _set_offboard(stale, 1.01) == M.MAV_RESULT_TEMPORARILY_REJECTED  # older than COM_OF_LOSS_T = 1 s
+    slow = _autopilot("px4", params={"COM_OF_LOSS_T": 5.0})
+    last = _stream(slow, 0.0, 3.0, 0.5)  # one every 2 s: fresh enough under a 5 s COM_OF_LOSS_T
+    assert _set_offboard(slow, last + 1.9) == M.MAV_RESULT_ACCEPTED
 
     fenced = _autopilot("px4", params={"GF_MAX_VER_DIST": 5.0})
     last = _stream(fenced, 0.0, 2.0, 10.0, ned=(0.0, 0.0, -10.0))  # beyond the fence: not valid
     assert _set_offboard(fenced, last) == M.MAV_RESULT_TEMPORARILY_REJECTED
+
+
+@pytest.mark.parametrize("action,expect", [(0, "HOLD"), (3, "RTL"), (4, "LAND"), (5, "HOLD"), (7, "disarmed")])
+def test_px4_offboard_loss_takes_com_obl_rc_act(action, expect):
+    ap = _autopilot("px4", params={"COM_OBL_RC_ACT": float(action)})
+    ap.setpoint_local(0, _sp_local((0.0, 0.0, -3.0)), 0.0)
+    assert _set_offboard(ap, 0.0) == M.MAV_RESULT_ACCEPTED
+    ap.armed[0] = True
+    ap.update(np.array([[0.0, 0.0, 3.0]]), np.zeros((1, 3)), 0.5)
+    assert ap.mode[0] == Mode.OFFBOARD
+    ap.update(np.array([[0.0, 0.0, 3.0]]), np.zeros((1, 3)), 1.2)  # no setpoint for COM_OF_LOSS_T
+    assert (0, "offboard lost") in ap.events
+    assert (not ap.armed[0]) if expect == "disarmed" else Mode(int(ap.mode[0])).name == expect
 
 
 def test_ardupilot_guided_needs_no_stream():

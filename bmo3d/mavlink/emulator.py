@@ -21,33 +21,33 @@ from dataclasses import field as dc_field
 import numpy as np
 
 from bmo3d.errors import BmoInputError
-from bmo3d.mavlink import frames
+from bmo3d.mavlink import params as typed
 from bmo3d.mavlink._pymavlink import mavlink
 from bmo3d.mavlink.backend import VehicleBackend
 from bmo3d.mavlink.link import Link, setup_signing
-from bmo3d.mavlink.profiles import Mode, Profile
+from bmo3d.mavlink.missions import item_from
+from bmo3d.mavlink.profiles import Profile
+from bmo3d.mavlink.streams import COLUMN, MAX_RATE_HZ, ONE_SHOT, SR_PREFIX, TELEMETRY, StreamRates, group_of_param
+from bmo3d.mavlink.telemetry import encode, snapshot
 from bmo3d.mavlink.vehicles import BadParam, CommandParams, SwarmAutopilot, param_problem
 
 #: The PX4 SITL default location (Zurich), the geodetic position of world (0, 0, 0).
 DEFAULT_ORIGIN = (47.397742, 8.545594, 488.0)
-FIT_NAME = b"bmo_fit"
-
 M = mavlink
-#: Streamed messages, in column order of the rate table (default rates: ``Profile.stream_rates``).
-STREAMS = (
-    M.MAVLINK_MSG_ID_HEARTBEAT,
-    M.MAVLINK_MSG_ID_SYS_STATUS,
-    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
-    M.MAVLINK_MSG_ID_ATTITUDE,
-    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
-    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
-    M.MAVLINK_MSG_ID_HOME_POSITION,
-    M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN,
-    M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
-)
-_ONE_SHOT = {M.MAVLINK_MSG_ID_AUTOPILOT_VERSION}
-MAX_RATE_HZ = 100.0
 MAX_MSG_ID = 2**24 - 1  # MAVLink 2 message ids are 24-bit
+#: Kept for callers of the first version: the streamed messages in column order.
+STREAMS = TELEMETRY
+_MISSION_MSGS = {
+    "MISSION_COUNT",
+    "MISSION_ITEM_INT",
+    "MISSION_ITEM",
+    "MISSION_REQUEST_LIST",
+    "MISSION_REQUEST_INT",
+    "MISSION_REQUEST",
+    "MISSION_CLEAR_ALL",
+    "MISSION_SET_CURRENT",
+    "MISSION_ACK",
+}
 
 
 @dataclass
@@ -79,11 +79,7 @@ class Emulator:
         self.field = field
         n = backend.n
         self.ap = SwarmAutopilot(self.profile, backend.positions(), cfg.origin, cfg.params)
-        self.default_rates = np.array([self.profile.stream_rates.get(m, 0.0) for m in STREAMS])  # (M,) Hz
-        self.rates = np.tile(self.default_rates, (n, 1))  # (N, M) Hz, 0 = off
-        rng = np.random.default_rng(cfg.seed)
-        self._phase = rng.random((n, len(STREAMS)))  # spreads the vehicles' sends over each period
-        self.next_due = np.full((n, len(STREAMS)), math.inf)
+        self.streams = StreamRates(n, dict(self.profile.stream_rates), cfg.seed)
         self.links: list[Link] = []
         self.selector = selectors.DefaultSelector()
         for i in range(n):
@@ -99,14 +95,27 @@ class Emulator:
         self.ignored = np.zeros(n, dtype=int)  # messages for another system
         self.link_down = np.zeros(n, dtype=bool)  # (N,) radio out: nothing sent or heard (tests, faults)
         self.sp_times: list[list[float]] = [[] for _ in range(n)]  # arrival of valid setpoints
+        self.sent = np.zeros((n, len(TELEMETRY)), dtype=np.int64)  # (N, M) telemetry messages sent
         self.closed = False
+
+    @property
+    def rates(self) -> np.ndarray:
+        """(N, M) telemetry rates (Hz, 0 = off), columns in :data:`~bmo3d.mavlink.streams.TELEMETRY` order."""
+        return self.streams.rates
+
+    @property
+    def next_due(self) -> np.ndarray:
+        return self.streams.next_due
+
+    @property
+    def missions(self):
+        return self.ap.missions
 
     # --- the loop ---------------------------------------------------------------------
     def start(self) -> None:
         now = time.monotonic()
         self.t0 = now
-        self.next_due = np.where(self.rates > 0, now + self._phase / np.maximum(self.rates, 1e-9), math.inf)
-        self.next_due[:, 0] = now + 0.05 * self._phase[:, 0]  # first heartbeat right away
+        self.streams.start(now)
 
     def run(self, duration: float | None = None, stop=None) -> None:
         """Serve until ``duration`` seconds pass or ``stop()`` (or ``stop.is_set()``) is true."""
@@ -130,6 +139,7 @@ class Emulator:
                     self._handle(i, msg, time.monotonic())
         now = time.monotonic()
         self._physics(now)
+        self._replies(now)
         self._telemetry(now)
 
     def _elapsed(self, now: float) -> float:
@@ -171,7 +181,7 @@ class Emulator:
             self._command(i, msg, msg.command, p, now)
         elif t == "COMMAND_INT":
             p = (msg.param1, msg.param2, msg.param3, msg.param4, float(msg.x), float(msg.y), msg.z)
-            self._command(i, msg, msg.command, p, now)
+            self._command(i, msg, msg.command, p, now, frame=msg.frame)
         elif t == "SET_POSITION_TARGET_LOCAL_NED":
             if self.ap.setpoint_local(i, msg, now):
                 self.sp_times[i].append(now)
@@ -182,11 +192,24 @@ class Emulator:
             self.links[i].send(self.links[i].mav.timesync_encode(time.time_ns(), msg.ts1))
         elif t in ("PARAM_REQUEST_READ", "PARAM_SET", "PARAM_REQUEST_LIST"):
             self._param(i, msg, t)
+        elif t in _MISSION_MSGS:
+            self._mission(i, msg, now)
+        elif t == "REQUEST_DATA_STREAM":
+            self._data_stream(i, msg, now)
+        elif t == "SET_MODE":  # the old message: as DO_SET_MODE, answered with a COMMAND_ACK of id 11
+            p = (float(msg.base_mode), float(msg.custom_mode), 0.0, 0.0, 0.0, 0.0, 0.0)
+            result = self.ap.command(i, M.MAV_CMD_DO_SET_MODE, CommandParams(p), now)
+            link = self.links[i]
+            link.send(link.mav.command_ack_encode(M.MAVLINK_MSG_ID_SET_MODE, result, 0, 0, *self._src(msg)))
 
-    def _command(self, i: int, msg, cmd: int, p: tuple, now: float) -> None:
+    @staticmethod
+    def _src(msg) -> tuple[int, int]:
+        return msg.get_srcSystem(), msg.get_srcComponent()
+
+    def _command(self, i: int, msg, cmd: int, p: tuple, now: float, frame: int | None = None) -> None:
         link = self.links[i]
         follow_up = None
-        params = CommandParams(p)
+        params = CommandParams(p, frame)
         try:
             if cmd == M.MAV_CMD_SET_MESSAGE_INTERVAL:
                 result = self._set_interval(i, params.integer(1, 0, MAX_MSG_ID), params.number(2), now)
@@ -200,7 +223,7 @@ class Emulator:
                     M.MAV_CMD_GET_HOME_POSITION: M.MAVLINK_MSG_ID_HOME_POSITION,
                 }.get(cmd)
                 want = params.integer(1, 0, MAX_MSG_ID) if want is None else want
-                ok = want in STREAMS or want in _ONE_SHOT
+                ok = want in COLUMN or want in ONE_SHOT
                 result = M.MAV_RESULT_ACCEPTED if ok else M.MAV_RESULT_UNSUPPORTED
                 follow_up = want if ok else None
             else:
@@ -212,164 +235,127 @@ class Emulator:
             return
         link.send(link.mav.command_ack_encode(cmd, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
         if follow_up is not None:
-            self._send(i, follow_up, self._snapshot(now))
+            self._send(i, follow_up, snapshot(self, now))
 
     def _set_interval(self, i: int, msg_id: int, interval_us: float, now: float) -> int:
         """MAV_CMD_SET_MESSAGE_INTERVAL: 0 = the default rate, -1 = off, else microseconds (at most 100 Hz)."""
-        if msg_id not in STREAMS:
+        if msg_id not in COLUMN:
             return M.MAV_RESULT_UNSUPPORTED
-        col = STREAMS.index(msg_id)
         if interval_us == 0:
-            rate = float(self.default_rates[col])
+            rate = self._default_rate(msg_id)
         elif interval_us == -1:
             rate = 0.0
         elif interval_us > 0:
             rate = min(1e6 / interval_us, MAX_RATE_HZ)
         else:
             return M.MAV_RESULT_DENIED
-        self.rates[i, col] = rate
-        self.next_due[i, col] = now if rate > 0 else math.inf
+        self.streams.set(i, (msg_id,), rate, now)
         return M.MAV_RESULT_ACCEPTED
 
+    def _default_rate(self, msg_id: int) -> float:
+        """The rate a message goes back to on interval 0: the autopilot's, or (ArduPilot) its group's SR0_*."""
+        for suffix, ids in (self.profile.data_stream_groups or {}).values():
+            if msg_id in ids:
+                return float(self.ap.params[SR_PREFIX + suffix])
+        return float(self.streams.defaults[COLUMN[msg_id]])
+
+    def _data_stream(self, i: int, msg, now: float) -> None:
+        """ArduPilot's REQUEST_DATA_STREAM: a group (or all, id 0) at a rate, stored in its SR0_* parameter.
+        No answer, as the firmware; PX4 ignores the message."""
+        groups = self.profile.data_stream_groups
+        if groups is None or msg.start_stop not in (0, 1):
+            return
+        sid = int(msg.req_stream_id)
+        chosen = list(groups) if sid == M.MAV_DATA_STREAM_ALL else [sid] if sid in groups else []
+        rate = min(float(msg.req_message_rate), 50.0) if msg.start_stop == 1 else 0.0
+        for g in chosen:
+            suffix, ids = groups[g]
+            self.ap.params[SR_PREFIX + suffix] = rate
+            self.streams.set(i, ids, rate, now)
+
+    def _mission(self, i: int, msg, now: float) -> None:
+        link, ap = self.links[i], self.ap
+        if msg.get_type() in ("MISSION_ITEM_INT", "MISSION_ITEM") and msg.current == 2 and ap.profile.guided_items:
+            item = item_from(msg)
+            result = item if isinstance(item, int) else ap.guided_item(i, item)
+            link.send(link.mav.mission_ack_encode(*self._src(msg), result, 0))
+            return
+        for reply in ap.missions.handle(i, msg, link.mav, now):
+            link.send(reply)
+        if ap.missions.changed:
+            ap.lists_changed()
+
+    def _replies(self, now: float) -> None:
+        """What the autopilots have to say unasked: STATUSTEXT, MISSION_ITEM_REACHED, upload retries."""
+        ap = self.ap
+        for i, severity, text in ap.texts:
+            if not self.link_down[i]:
+                self.links[i].send(self.links[i].mav.statustext_encode(severity, text.encode()[:50]))
+        ap.texts.clear()
+        for i, seq in ap.reached:
+            if not self.link_down[i]:
+                self.links[i].send(self.links[i].mav.mission_item_reached_encode(seq))
+                self._send(i, M.MAVLINK_MSG_ID_MISSION_CURRENT, None)
+        ap.reached.clear()
+        if any(u is not None for u in ap.missions.uploads):
+            for i, m in ap.missions.retries(now, [link.mav for link in self.links]):
+                if not self.link_down[i]:
+                    self.links[i].send(m)
+
     def _param(self, i: int, msg, t: str) -> None:
-        link, params = self.links[i], self.ap.params
+        link, params, ap = self.links[i], self.ap.params, self.cfg.autopilot
         names = list(params)
+        bytewise = self.profile.param_encoding == M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
         if t == "PARAM_REQUEST_LIST":
             chosen = names
         else:
             pid = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode(errors="ignore")
-            if t == "PARAM_REQUEST_READ" and pid not in params and 0 <= msg.param_index < len(names):
+            pid = pid.rstrip("\x00")
+            if t == "PARAM_REQUEST_READ" and msg.param_index >= 0:
+                if msg.param_index >= len(names):
+                    return
                 pid = names[msg.param_index]
             if pid not in params:
+                if bytewise:  # PX4 says so; ArduPilot stays silent
+                    self.ap.texts.append((i, M.MAV_SEVERITY_INFO, f"[pm] unknown param: {pid}"))
                 return
-            if t == "PARAM_SET" and param_problem(self.cfg.autopilot, pid, msg.param_value) is None:
-                params[pid] = float(msg.param_value)  # out of range or NaN: refused, the old value is echoed
+            if t == "PARAM_SET":
+                value, why = typed.decode_set(ap, pid, float(msg.param_value), int(msg.param_type), bytewise)
+                if value is None:
+                    if why:
+                        self.ap.texts.append((i, M.MAV_SEVERITY_INFO, why))
+                    return
+                if param_problem(ap, pid, value) is None:  # out of range: refused, the old value is echoed
+                    params[pid] = value
+                    ids = group_of_param(pid)
+                    if ids is not None:
+                        self.streams.set(i, ids, value, time.monotonic())
             chosen = [pid]
         for name in chosen:
-            link.send(
-                link.mav.param_value_encode(
-                    name.encode(), params[name], M.MAV_PARAM_TYPE_REAL32, len(names), names.index(name)
-                )
-            )
+            ptype = typed.TYPES[ap][name]
+            wire = typed.to_wire(params[name], ptype, bytewise)
+            link.send(link.mav.param_value_encode(name.encode(), wire, ptype, len(names), names.index(name)))
 
     # --- outbound ---------------------------------------------------------------------
-    def _snapshot(self, now: float) -> dict:
-        """Everything telemetry needs, computed once for the whole swarm (vectorised)."""
-        ap = self.ap
-        pos_w, vel_w, yaw_w = self.backend.positions(), self.backend.velocities(), self.backend.yaws()
-        ned = frames.enu_to_ned(pos_w - ap.home_w)  # (N, 3) each vehicle's local frame
-        vel_ned = frames.enu_to_ned(vel_w)
-        lat, lon, alt = frames.ned_to_geodetic(frames.enu_to_ned(pos_w), self.cfg.origin)
-        snap = {
-            "ms": int(self._elapsed(now) * 1000) & 0xFFFFFFFF,
-            "ned": ned,
-            "vel": vel_ned,
-            "yaw": frames.yaw_enu_to_ned(yaw_w),
-            "lat": lat,
-            "lon": lon,
-            "alt": alt,
-            "landed": ap.landed_state(),
-            "fit": None,
-            "pos_w": pos_w,
-        }
-        return snap
-
-    def _fitness(self, field, snap: dict) -> np.ndarray:
-        if snap["fit"] is None:
-            d = getattr(field, "dim", 2)
-            snap["fit"] = np.asarray(field.value(snap["pos_w"][:, :d], self.backend.time), dtype=float)
-        return snap["fit"]
-
     def _telemetry(self, now: float) -> None:
-        due = np.argwhere(self.next_due <= now)
+        due = self.streams.due(now)
         if len(due) == 0:
             return
-        snap = self._snapshot(now)
+        snap = snapshot(self, now)
         for i, col in due:
-            period = 1.0 / self.rates[i, col]
-            nxt = self.next_due[i, col] + period
-            self.next_due[i, col] = nxt if nxt > now else now + period
-            self._send(int(i), STREAMS[col], snap)
+            self._send(int(i), TELEMETRY[col], snap)
 
-    def _send(self, i: int, msg_id: int, s: dict) -> None:
+    def _send(self, i: int, msg_id: int, snap: dict | None) -> None:
         if self.link_down[i]:
             return
-        link, mav, ap, prof = self.links[i], self.links[i].mav, self.ap, self.profile
-        o = ap.origin_geo[i]
-        if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
-            mode = Mode(int(ap.mode[i]))
-            armed = bool(ap.armed[i])
-            state = M.MAV_STATE_ACTIVE if armed else M.MAV_STATE_STANDBY
-            m = mav.heartbeat_encode(
-                prof.mav_type, prof.mav_autopilot, prof.base_mode(armed, mode), prof.custom_mode(mode), state
-            )
-        elif msg_id == M.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
-            p, v = s["ned"][i], s["vel"][i]
-            m = mav.local_position_ned_encode(s["ms"], p[0], p[1], p[2], v[0], v[1], v[2])
-        elif msg_id == M.MAVLINK_MSG_ID_ATTITUDE:
-            m = mav.attitude_encode(s["ms"], 0.0, 0.0, float(s["yaw"][i]), 0.0, 0.0, 0.0)
-        elif msg_id == M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
-            v = s["vel"][i]
-            hdg = int(round(math.degrees(s["yaw"][i]) * 100)) % 36000
-            m = mav.global_position_int_encode(
-                s["ms"],
-                int(round(s["lat"][i] * 1e7)),
-                int(round(s["lon"][i] * 1e7)),
-                int(round(s["alt"][i] * 1000)),
-                int(round(-s["ned"][i][2] * 1000)),
-                int(v[0] * 100),
-                int(v[1] * 100),
-                int(v[2] * 100),
-                hdg,
-            )
-        elif msg_id == M.MAVLINK_MSG_ID_SYS_STATUS:
-            sensors = (
-                M.MAV_SYS_STATUS_SENSOR_3D_GYRO
-                | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-                | M.MAV_SYS_STATUS_SENSOR_GPS
-                | M.MAV_SYS_STATUS_SENSOR_3D_MAG
-                | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-            )
-            m = mav.sys_status_encode(sensors, sensors, sensors, 200, 16200, 500, 100, 0, 0, 0, 0, 0, 0)
-        elif msg_id == M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
-            m = mav.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, int(s["landed"][i]))
-        elif msg_id == M.MAVLINK_MSG_ID_HOME_POSITION:
-            m = mav.home_position_encode(
-                int(round(o[0] * 1e7)),
-                int(round(o[1] * 1e7)),
-                int(round(o[2] * 1000)),
-                0.0,
-                0.0,
-                0.0,
-                [1.0, 0.0, 0.0, 0.0],
-                0.0,
-                0.0,
-                0.0,
-            )
-        elif msg_id == M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN:
-            m = mav.gps_global_origin_encode(
-                int(round(o[0] * 1e7)), int(round(o[1] * 1e7)), int(round(o[2] * 1000)), int(time.time() * 1e6)
-            )
-        elif msg_id == M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT:
-            if self.field is None:
-                return
-            m = mav.named_value_float_encode(s["ms"], FIT_NAME, float(self._fitness(self.field, s)[i]))
-        elif msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-            caps = (
-                M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-                | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-                | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
-                | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-                | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-            )
-            if self.cfg.signing_key is not None:
-                caps |= M.MAV_PROTOCOL_CAPABILITY_MAVLINK2  # signing rides on MAVLink 2
-            m = mav.autopilot_version_encode(
-                caps, prof.firmware_version | 0xFF, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0x0B3D0000 + i + 1
-            )
-        else:
-            return
-        link.send(m)
+        if snap is None:
+            snap = snapshot(self, time.monotonic())
+        m = encode(self, i, msg_id, snap)
+        if m is not None:
+            self.links[i].send(m)
+            col = COLUMN.get(msg_id)
+            if col is not None:
+                self.sent[i, col] += 1
 
     # --- inspection ---------------------------------------------------------------------
     def setpoint_stats(self) -> dict:

@@ -15,7 +15,11 @@ import numpy as np
 from bmo3d.errors import BmoInputError
 from bmo3d.mavlink import frames
 from bmo3d.mavlink._pymavlink import mavlink
+from bmo3d.mavlink.auto import ACCEPT_M, FenceShapes, item_point_w, rally_points_w
+from bmo3d.mavlink.battery import Batteries
+from bmo3d.mavlink.missions import FENCE, MISSION, RALLY, Missions
 from bmo3d.mavlink.profiles import Mode, Profile
+from bmo3d.mavlink.streams import SR_PARAMS
 
 R = mavlink  # MAV_RESULT_* and MAV_CMD_* live on the dialect module
 _ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
@@ -25,10 +29,10 @@ _UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
 _FAILED = mavlink.MAV_RESULT_FAILED
 _FORCE = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 magic that forces a disarm in the air
 
+#: Mission items flown to their position.
+_FLY_TO = (R.MAV_CMD_NAV_WAYPOINT, R.MAV_CMD_NAV_LOITER_TIME, R.MAV_CMD_NAV_LOITER_UNLIM, R.MAV_CMD_NAV_LAND)
 IN_AIR_M = 0.25  # a quadrotor higher than this above its start is flying
 REACHED_M = 0.3
-STREAM_GAP_S = 0.5  # PX4 offboard: setpoints must come faster than 2 Hz...
-STREAM_MIN_S = 1.0  # ...for at least 1 s before OFFBOARD is accepted
 
 #: The parameters the emulator honours: name -> (default, min, max), from each autopilot's parameter
 #: reference. The geofence is off by default, as on a fresh autopilot (PX4: distances 0; ArduPilot:
@@ -56,6 +60,7 @@ PARAMS = {
         "FENCE_RADIUS": (300.0, 30.0, 1e4),
         "FENCE_ALT_MAX": (100.0, 10.0, 1e3),
         "FENCE_ALT_MIN": (-10.0, -100.0, 100.0),
+        **{name: (0.0, 0.0, 50.0) for name in SR_PARAMS},  # stream group rates (Hz), set by REQUEST_DATA_STREAM
     },
 }
 FENCE_PARAMS = (
@@ -114,8 +119,9 @@ class CommandParams:
     lets NaN mean "unset" (then ``default`` must be given).
     """
 
-    def __init__(self, p):
+    def __init__(self, p, frame: int | None = None):
         self.p = tuple(float(v) for v in p)
+        self.frame = frame  # COMMAND_INT's frame (params 5 and 6 are then degrees * 1e7); None: COMMAND_LONG
 
     def number(self, k: int, lo: float = -math.inf, hi: float = math.inf, default: float | None = None) -> float:
         v = self.p[k - 1]
@@ -152,12 +158,18 @@ class SwarmAutopilot:
         self.mode = np.full(self.n, int(profile.boot_mode))
         self.goal_w = self.home_w.copy()  # (N, 3) where each vehicle is trying to be
         self.last_sp = np.full(self.n, -math.inf)  # (N,) wall time of the last valid setpoint
-        self.sp_start = np.full(self.n, math.inf)  # (N,) when the current unbroken setpoint stream began
         self.breached = np.zeros(self.n, dtype=bool)  # (N,) outside the vehicle's own geofence
         self.sp_w = np.full((self.n, 3), np.nan)  # (N, 3) the last setpoint, ENU
         self.rtl_descending = np.zeros(self.n, dtype=bool)
         self.pos_w = self.home_w.copy()  # latest state, refreshed by update()
         self.events: list[tuple[int, str]] = []  # (vehicle, what) for tests and logs
+        self.texts: list[tuple[int, int, str]] = []  # (vehicle, MAV_SEVERITY, text): STATUSTEXT to send
+        self.missions = Missions(self.n, dict(profile.mission_limits), profile.mission_home_at_0)
+        self.fences: list[FenceShapes | None] = [None] * self.n  # each vehicle's uploaded fence
+        self.rally: list[np.ndarray] = [np.zeros((0, 2))] * self.n  # (K, 2) each vehicle's rally points
+        self.reached: list[tuple[int, int]] = []  # (vehicle, seq): MISSION_ITEM_REACHED to send
+        self.item_since = np.full(self.n, math.inf)  # (N,) when the current AUTO item's point was reached
+        self.battery = Batteries(self.n)
 
     # --- geometry helpers -------------------------------------------------------------
     def local_ned(self, i, p_w):
@@ -176,17 +188,42 @@ class SwarmAutopilot:
         return self.profile.fence_limits(self.params)
 
     def inside_fence(self, p_w, i: int | None = None):
-        """Whether points lie inside the vehicles' own geofence: ``p_w`` (N, 3) for all, or (3,) for vehicle ``i``."""
+        """Whether points lie inside the vehicles' own geofence: ``p_w`` (N, 3) for all, or (3,) for vehicle ``i``.
+
+        The parameters' fence around home, and an uploaded fence (mission type 1) where the vehicle
+        enforces it (``Profile.uploaded_fence_on``)."""
         hor, top, bottom = self.fence_limits()
-        d = np.asarray(p_w, dtype=float) - (self.home_w if i is None else self.home_w[i])
+        p = np.asarray(p_w, dtype=float)
+        d = p - (self.home_w if i is None else self.home_w[i])
         ok = np.linalg.norm(d[..., :2], axis=-1) <= hor
         if self.profile.flies:
             ok &= (d[..., 2] <= top) & (d[..., 2] >= bottom)
+        if self.profile.uploaded_fence_on(self.params):
+            if i is not None:
+                f = self.fences[i]
+                return ok & f.contains(p[:2]) if f else ok
+            ok = np.array(ok, copy=True)
+            for k in [k for k, f in enumerate(self.fences) if f]:  # only vehicles with an uploaded fence
+                ok[k] &= bool(self.fences[k].contains(p[k, :2]))
         return ok
 
+    def lists_changed(self) -> None:
+        """Rebuild the fence and rally geometry of the lists stored since the last call."""
+        for i, mtype in self.missions.changed:
+            items = self.missions.stores[i][mtype]
+            if mtype == FENCE:
+                shapes = FenceShapes(items, self.swarm_origin, self.profile.fence_inclusion_any)
+                self.fences[i] = shapes if shapes else None
+            elif mtype == RALLY:
+                self.rally[i] = rally_points_w(items, self.swarm_origin)
+            elif mtype == MISSION and self.mode[i] == Mode.AUTO and not self.missions.has_mission(i):
+                self._set_mode(i, Mode.HOLD)
+        self.missions.changed.clear()
+
     def offboard_ready(self, i: int, now: float) -> bool:
-        """PX4: a setpoint stream faster than 2 Hz has lasted at least 1 s (and is still coming)."""
-        return now - self.last_sp[i] < STREAM_GAP_S and now - self.sp_start[i] >= STREAM_MIN_S
+        """PX4's OffboardChecks: the last valid setpoint is younger than COM_OF_LOSS_T (one is enough)."""
+        loss = self.profile.offboard_loss_param
+        return loss is not None and now - self.last_sp[i] <= self.params[loss]
 
     def landed_state(self) -> np.ndarray:
         """MAV_LANDED_STATE per vehicle."""
@@ -210,7 +247,11 @@ class SwarmAutopilot:
             self.goal_w[i] = (p[0], p[1], self.ground_z[i] - 0.05)
         elif mode == Mode.RTL:
             z = max(p[2], self.ground_z[i] + self.rtl_alt) if self.profile.flies else self.ground_z[i]
-            self.goal_w[i] = (self.home_w[i, 0], self.home_w[i, 1], z)
+            spots = np.vstack([self.home_w[i, :2], self.rally[i]])  # home or the nearest rally point
+            x, y = spots[np.argmin(np.linalg.norm(spots - p[:2], axis=1))]
+            self.goal_w[i] = (x, y, z)
+        elif mode == Mode.AUTO:
+            self._auto_goal(i)
         self.events.append((i, f"mode {mode.name}"))
 
     @property
@@ -244,8 +285,9 @@ class SwarmAutopilot:
             if arm:
                 if self.armed[i]:
                     return _ACCEPTED
-                if mode in (Mode.LAND, Mode.RTL):
-                    return _DENIED
+                if mode not in prof.can_arm_in:
+                    self.texts.append((i, mavlink.MAV_SEVERITY_CRITICAL, prof.arm_refusal_text))
+                    return prof.refused
                 self.armed[i] = True
                 self.goal_w[i] = self.goal_w[i] if mode in (Mode.OFFBOARD, Mode.TAKEOFF) else self.pos_w[i]
                 if mode == Mode.OFFBOARD and not (prof.offboard_needs_stream and np.isfinite(self.sp_w[i]).all()):
@@ -283,14 +325,128 @@ class SwarmAutopilot:
             if want is None:
                 return _DENIED
             if want == Mode.OFFBOARD and prof.offboard_needs_stream and not self.offboard_ready(i, now):
-                return _REJECTED  # PX4: no offboard until setpoints have streamed > 2 Hz for 1 s
+                return _REJECTED  # PX4: no setpoint yet, or the last one older than COM_OF_LOSS_T
             if want == Mode.TAKEOFF:
                 return self._command(i, R.MAV_CMD_NAV_TAKEOFF, CommandParams((0,) * 6 + (math.nan,)), now)
+            if want == Mode.AUTO and not self.missions.has_mission(i):
+                self.texts.append((i, mavlink.MAV_SEVERITY_CRITICAL, "No mission available"))
+                return prof.refused
             if want == mode and want != Mode.HOLD:
                 return _ACCEPTED
             self._set_mode(i, want)
             return _ACCEPTED
+        if cmd == R.MAV_CMD_MISSION_START:
+            if not self.missions.has_mission(i):
+                return prof.refused
+            first = p.integer(1, 0, 2**16, default=0) if math.isfinite(p.p[0]) else 0
+            items = self.missions.mission(i)
+            self.missions.current[i] = first if self.missions.first(i) <= first < len(items) else self.missions.first(i)
+            self._set_mode(i, Mode.AUTO)
+            return _ACCEPTED
+        if cmd == R.MAV_CMD_DO_REPOSITION:
+            return self._reposition(i, p)
+        if cmd == R.MAV_CMD_NAV_LOITER_UNLIM:
+            self._set_mode(i, Mode.HOLD)
+            return _ACCEPTED
         return _UNSUPPORTED
+
+    def _reposition(self, i: int, p: CommandParams) -> int:
+        """MAV_CMD_DO_REPOSITION: PX4 holds (AUTO.LOITER) there, ArduPilot flies there in GUIDED."""
+        prof = self.profile
+        if p.frame is None:
+            lat, lon = p.number(5, -90, 90), p.number(6, -180, 180)
+        else:
+            lat, lon = p.number(5, -9e8, 9e8) / 1e7, p.number(6, -1.8e9, 1.8e9) / 1e7
+        alt = p.number(7, -1e4, 1e5, default=math.nan)
+        relative = p.frame in (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+        amsl = float(self.origin_geo[i, 2])
+        ned = frames.geodetic_to_ned(lat, lon, amsl, self.swarm_origin)
+        target = frames.ned_to_enu(ned)
+        here = self.pos_w[i]
+        if math.isnan(alt):
+            target[2] = here[2]
+        else:
+            target[2] = self.home_w[i, 2] + (alt if relative else alt - amsl)
+        if not prof.flies:
+            target[2] = self.ground_z[i]
+        if not self.inside_fence(target, i):
+            return prof.refused
+        want = prof.reposition_mode
+        change = int(p.number(2, default=0.0)) & mavlink.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE
+        if Mode(int(self.mode[i])) != want and not change and prof.takeoff_in_guided:
+            return _DENIED  # ArduPilot: not in GUIDED and not asked to change mode
+        if prof.takeoff_in_guided and prof.flies and not self.in_air()[i]:
+            return _FAILED  # ArduCopter: take off first
+        self._set_mode(i, want)
+        self.goal_w[i] = target
+        return _ACCEPTED
+
+    def guided_item(self, i: int, item) -> int:
+        """ArduPilot's GUIDED target as a MISSION_ITEM(_INT) with current = 2 (MAVProxy's ``guided``)."""
+        prof = self.profile
+        if not prof.guided_items or self.mode[i] != Mode.OFFBOARD:
+            return mavlink.MAV_MISSION_ERROR
+        if prof.flies and not self.in_air()[i]:
+            return mavlink.MAV_MISSION_ERROR
+        target = self._item_point(i, item)
+        if not prof.flies:
+            target[2] = self.ground_z[i]
+        if not np.isfinite(target).all() or not self.inside_fence(target, i):
+            return mavlink.MAV_MISSION_ERROR
+        self.goal_w[i] = target
+        return mavlink.MAV_MISSION_ACCEPTED
+
+    # --- AUTO ---------------------------------------------------------------------------
+    def _item_point(self, i: int, item) -> np.ndarray:
+        return item_point_w(item, self.home_w[i], self.pos_w[i], self.swarm_origin, float(self.origin_geo[i, 2]))
+
+    def _auto_goal(self, i: int) -> None:
+        """Aim at the current mission item (passing over the ones without a position)."""
+        items = self.missions.mission(i)
+        self.item_since[i] = math.inf
+        while self.missions.current[i] < len(items):
+            it = items[self.missions.current[i]]
+            cmd = it.command
+            if cmd == R.MAV_CMD_NAV_TAKEOFF:
+                p = self.pos_w[i]
+                z = self._item_point(i, it)[2] if self.profile.flies else self.ground_z[i]
+                self.goal_w[i] = (p[0], p[1], max(z, self.ground_z[i] + 1.0))
+                return
+            if cmd == R.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+                self.reached.append((i, self.missions.current[i]))
+                self.missions.current[i] = len(items)
+                self._set_mode(i, Mode.RTL)
+                return
+            if cmd in _FLY_TO:
+                target = self._item_point(i, it)
+                if not self.profile.flies:
+                    target[2] = self.ground_z[i]
+                if cmd == R.MAV_CMD_NAV_LAND:
+                    target[2] = self.ground_z[i] - 0.05
+                    self.rtl_descending[i] = self.profile.flies
+                self.goal_w[i] = target
+                return
+            self.missions.current[i] += 1  # DO_ and CONDITION_ items: nothing to fly
+        self.goal_w[i] = self.pos_w[i]  # the end: hold there
+
+    def _auto_step(self, i: int, now: float) -> None:
+        items = self.missions.mission(i)
+        k = self.missions.current[i]
+        if k >= len(items):
+            return
+        it = items[k]
+        d = self.goal_w[i] - self.pos_w[i]
+        if it.command == R.MAV_CMD_NAV_LAND or np.linalg.norm(d) > ACCEPT_M:
+            return
+        if it.command == R.MAV_CMD_NAV_LOITER_UNLIM:
+            return
+        if not math.isfinite(self.item_since[i]):
+            self.item_since[i] = now
+            self.reached.append((i, k))
+        hold = it.params[0] if it.command in (R.MAV_CMD_NAV_WAYPOINT, R.MAV_CMD_NAV_LOITER_TIME) else 0.0
+        if now - self.item_since[i] >= (hold if math.isfinite(hold) and hold > 0 else 0.0):
+            self.missions.current[i] = k + 1
+            self._auto_goal(i)
 
     # --- setpoints ----------------------------------------------------------------------
     def setpoint_local(self, i: int, msg, now: float) -> bool:
@@ -339,8 +495,6 @@ class SwarmAutopilot:
             return False
         prof = self.profile
         if prof.offboard_needs_stream:  # PX4 listens to the stream in any mode: it is what permits OFFBOARD
-            if now - self.last_sp[i] >= STREAM_GAP_S:
-                self.sp_start[i] = now  # a gap: the stream starts again
             self.sp_w[i] = p_w
             self.last_sp[i] = now
         if prof.takeoff_in_guided and self.mode[i] == Mode.TAKEOFF and self.in_air()[i]:
@@ -380,12 +534,21 @@ class SwarmAutopilot:
         self.pos_w = np.asarray(pos_w, dtype=float)
         mode = self.mode
         loss = self.profile.offboard_loss_param
-        if loss is not None:  # PX4 offboard loss: COM_OF_LOSS_T without setpoints -> HOLD
+        if loss is not None:  # PX4 offboard loss: COM_OF_LOSS_T without setpoints -> COM_OBL_RC_ACT
             lost = (mode == Mode.OFFBOARD) & (now - self.last_sp > self.params[loss])
+            what = self.profile.offboard_loss_action(self.params) if lost.any() else None
             for i in np.flatnonzero(lost):
-                self._set_mode(int(i), Mode.HOLD)
-                self.events.append((int(i), "offboard lost"))
+                i = int(i)
+                self.events.append((i, "offboard lost"))
+                if what == "disarm":
+                    self.armed[i] = False
+                    self._set_mode(i, Mode.HOLD)
+                else:
+                    self._set_mode(i, what if isinstance(what, Mode) and self.profile.supports(what) else Mode.HOLD)
         self._check_fence()
+        self.battery.drain(now, self.armed, self.in_air())
+        for i in np.flatnonzero((mode == Mode.AUTO) & self.armed):  # the few flying a mission
+            self._auto_step(int(i), now)
         d = self.goal_w - self.pos_w
         reached = np.linalg.norm(d, axis=1) < REACHED_M
         flat = np.linalg.norm(d[:, :2], axis=1) < REACHED_M
@@ -411,6 +574,6 @@ class SwarmAutopilot:
         goals = self.goal_w.copy()
         goals[~self.armed] = self.pos_w[~self.armed]  # unpowered: nowhere to go
         if self.profile.flies:
-            idle = self.armed & ~self.in_air() & ~np.isin(mode, (Mode.TAKEOFF, Mode.OFFBOARD))
+            idle = self.armed & ~self.in_air() & ~np.isin(mode, (Mode.TAKEOFF, Mode.OFFBOARD, Mode.AUTO))
             goals[idle] = self.pos_w[idle]
         return goals
