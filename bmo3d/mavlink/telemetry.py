@@ -58,6 +58,8 @@ def snapshot(em, now: float) -> dict:
         "alt": alt,
         "landed": ap.landed_state(),
         "battery": ap.battery.state(ap.armed, ap.in_air()),
+        "fence_on": ap.fence_active(),  # (N,) a geofence is set up: SYS_STATUS's GEOFENCE bit
+        "breached": ap.breached,
         "fit": None,
         "pos_w": pos_w,
     }
@@ -118,10 +120,11 @@ def encode(em, i: int, msg_id: int, s: dict):
         )
     if msg_id == M.MAVLINK_MSG_ID_SYS_STATUS:
         b = s["battery"]
+        fence = M.MAV_SYS_STATUS_GEOFENCE if s["fence_on"][i] else 0
         return mav.sys_status_encode(
-            SENSORS,
-            SENSORS,
-            SENSORS,
+            SENSORS | fence,
+            SENSORS | fence,
+            SENSORS | (0 if s["breached"][i] else fence),
             200,
             int(b["voltage_mv"][i]),
             int(b["current_ca"][i]),

@@ -207,6 +207,14 @@ class SwarmAutopilot:
                 ok[k] &= bool(self.fences[k].contains(p[k, :2]))
         return ok
 
+    def fence_active(self) -> np.ndarray:
+        """(N,) whether each vehicle has a geofence to keep (its parameters' or an enforced upload)."""
+        hor, top, bottom = self.fence_limits()
+        on = np.full(self.n, bool(math.isfinite(hor) or math.isfinite(top) or math.isfinite(bottom)))
+        if self.profile.uploaded_fence_on(self.params):
+            on |= np.array([f is not None for f in self.fences])
+        return on
+
     def lists_changed(self) -> None:
         """Rebuild the fence and rally geometry of the lists stored since the last call."""
         for i, mtype in self.missions.changed:
