@@ -430,3 +430,40 @@ def test_the_bridge_flies_quadrotor_sources_apart_and_inside_the_fence():
         assert (s.world.positions()[:, 2] > 8.0).all()  # at the survey altitude
     finally:
         s.close()
+
+
+def test_the_bridge_says_what_it_waits_for_and_times_out_in_one_line(tmp_path):
+    path = tmp_path / "quad3.toml"
+    path.write_text(MISSION)
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    port = free_udp_base(_PORT, 3, 10)  # nobody sends there
+    out = subprocess.run(
+        [sys.executable, "-m", "bmo3d", "bridge", str(path), "--base-port", str(port), "--dry-run"]
+        + ["--set", "mavlink.connect_timeout_s=2"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=90,
+    )
+    assert out.returncode == 1 and out.stdout == "" and "Traceback" not in out.stderr, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert any(
+        f"waiting for heartbeats: 0/3 vehicles heard, listening on udpin:127.0.0.1:{port}..{port + 2}" in x
+        for x in lines
+    )
+    assert lines[-1].startswith("bmo3d bridge: no heartbeat from 3 of 3 vehicles") and "within 2 s" in lines[-1]
+
+
+def test_a_flight_that_never_started_still_counts_the_missions_sources(mission):
+    from bmo3d.mavlink.flight import summary
+    from bmo3d.mavlink.link import Endpoint as Ep
+
+    port = free_udp_base(_PORT, 3, 10)
+    bridge = make_bridge(
+        mission, [Ep("udpin", "127.0.0.1", port + k) for k in range(3)], BridgeCfg(), mission_field(mission)
+    )
+    try:
+        out = summary(bridge, [], [], "error: refused OFFBOARD")
+    finally:
+        bridge.close()
+    assert len(out["sources"]) == 1 and out["detected"] == 0 and out["sources"][0]["position"][:2] == [4.5, 4.5]

@@ -50,6 +50,24 @@ class BridgeError(RuntimeError):
     """The vehicles did not do what the bridge needed (no heartbeat, refused a mode, ...)."""
 
 
+class ConnectTimeout(BridgeError):
+    """No vehicle (or not every vehicle) answered within the connect timeout: nothing was flown."""
+
+
+#: How often the bridge says what it is still waiting for (s).
+WAIT_REPORT_S = 5.0
+
+
+def _span(endpoints) -> str:
+    """``udpin:127.0.0.1:14540..14542`` for consecutive ports of one host and mode, else a list."""
+    eps = list(endpoints)
+    if len(eps) > 1 and len({(e.mode, e.host) for e in eps}) == 1:
+        ports = [e.port for e in eps]
+        if ports == list(range(ports[0], ports[0] + len(ports))):
+            return f"{eps[0].mode}:{eps[0].host}:{ports[0]}..{ports[-1]}"
+    return ", ".join(str(e) for e in eps)
+
+
 @dataclass
 class BridgeCfg:
     autopilot: str = "px4"
@@ -147,6 +165,7 @@ class Bridge:
         self.events: list[tuple[float, int, str]] = []
         self.t_start = time.monotonic()
         self.min_distance = math.inf  # smallest centre distance between two flying vehicles reported (m)
+        self.say = None  # say(text): where the bridge tells what it waits for (None: nowhere)
 
     # --- the wait loop ------------------------------------------------------------------
     def pump(self, seconds: float = 0.0, until=None) -> bool:
@@ -359,12 +378,40 @@ class Bridge:
         return self.profile.decode(v.custom_mode)
 
     # --- the sequence -------------------------------------------------------------------
+    def _wait_saying(self, seconds: float, until, what) -> bool:
+        """:meth:`pump` until ``until()`` for up to ``seconds``, telling ``say`` every WAIT_REPORT_S
+        what is still awaited (``what(left_s)``, a sentence)."""
+        end = time.monotonic() + seconds
+        while True:
+            left = end - time.monotonic()
+            if self.say is not None:
+                self.say(what(max(0.0, left)))
+            if self.pump(min(WAIT_REPORT_S, max(0.0, left)), until=until):
+                return True
+            if time.monotonic() >= end:
+                return False
+
     def connect(self, timeout: float | None = None) -> None:
-        """Wait for every vehicle's heartbeat, ask for the streams, wait for position and origin."""
+        """Wait for every vehicle's heartbeat, ask for the streams, wait for position and origin.
+
+        Says what it waits for through ``self.say`` (the command line: stderr) and raises
+        :class:`ConnectTimeout` when the vehicles do not all answer within ``timeout``."""
         timeout = self.cfg.connect_timeout_s if timeout is None else timeout
-        if not self.pump(timeout, until=lambda: all(v.sysid is not None for v in self.vehicles)):
-            missing = [str(v.endpoint) for v in self.vehicles if v.sysid is None]
-            raise BridgeError(f"no heartbeat from {', '.join(missing)} within {timeout:.0f} s")
+
+        def waiting(left):
+            seen = sum(v.sysid is not None for v in self.vehicles)
+            missing = [v.endpoint for v in self.vehicles if v.sysid is None]
+            return (
+                f"waiting for heartbeats: {seen}/{len(self.vehicles)} vehicles heard, "
+                f"listening on {_span(missing)} ({left:.0f} s left)"
+            )
+
+        if not self._wait_saying(timeout, lambda: all(v.sysid is not None for v in self.vehicles), waiting):
+            missing = [v.endpoint for v in self.vehicles if v.sysid is None]
+            raise ConnectTimeout(
+                f"no heartbeat from {len(missing)} of {len(self.vehicles)} vehicles ({_span(missing)}) "
+                f"within {timeout:g} s: is the simulator or the vehicle running and sending there?"
+            )
         for v in self.vehicles:
             kind = None if v.mav_type is None else _KIND_OF_TYPE.get(v.mav_type)
             if kind != self.kind:
@@ -388,7 +435,7 @@ class Bridge:
             missing = [
                 str(v.endpoint) for v in self.vehicles if not v.excluded and (v.local_ned is None or v.origin is None)
             ]
-            raise BridgeError(f"no LOCAL_POSITION_NED and GPS_GLOBAL_ORIGIN from {', '.join(missing)}")
+            raise ConnectTimeout(f"no LOCAL_POSITION_NED and GPS_GLOBAL_ORIGIN from {', '.join(missing)}")
         if not self.active():
             raise BridgeError(
                 "no vehicle left to fly: "

@@ -173,15 +173,22 @@ def cmd_bridge(args) -> int:
         log_dir=args.log,
         signing_key=_key(args),
     )
+    from bmo3d.mavlink.bridge import ConnectTimeout
+
     field = mission_field(mission)
     bridge = make_bridge(mission, endpoints, opts, field=field)
+    bridge.say = lambda text: print(f"bmo3d bridge: {text}", file=sys.stderr, flush=True)
     _sigterm_as_interrupt()
 
     def progress(it, b):
         if not args.json:
             print(f"iteration {it + 1}: {len(b.active())} vehicles", file=sys.stderr, flush=True)
 
-    out = fly(bridge, args.iterations or mission.iterations, progress)
+    try:
+        out = fly(bridge, args.iterations or mission.iterations, progress)
+    except ConnectTimeout as exc:
+        print(f"bmo3d bridge: {exc}", file=sys.stderr, flush=True)
+        return 1
     if args.json:
         print(json.dumps(out, indent=2))
     else:

@@ -15,7 +15,7 @@ import numpy as np
 
 from bmo3d import scoring
 from bmo3d.errors import BmoInputError
-from bmo3d.mavlink.bridge import Bridge, BridgeCfg, BridgeError
+from bmo3d.mavlink.bridge import Bridge, BridgeCfg, BridgeError, ConnectTimeout
 from bmo3d.mavlink.settings import MavlinkCfg
 from bmo3d.mission_world import initial_positions, run_rngs, safety_radius
 from bmo3d.safety import Fence
@@ -106,12 +106,17 @@ def warm_up(bridge: Bridge) -> None:
 
 
 def fly(bridge: Bridge, iterations: int, progress=None) -> dict:
-    """Connect, engage and run ``iterations`` BMO iterations; always ends with the exit policy."""
+    """Connect, engage and run ``iterations`` BMO iterations; always ends with the exit policy.
+
+    Raises :class:`~bmo3d.mavlink.bridge.ConnectTimeout` (after closing the links) when the vehicles
+    do not answer: nothing was flown, so there is no summary."""
     m = bridge.mission
     cfg = bridge.cfg
     tol = cfg.arrive_tol if cfg.arrive_tol is not None else max(0.05, 0.3 * m.bmo.step_size)
     frames_t, frames_p = [], []
     status = "ok"
+    if bridge.say is not None:
+        bridge.say("loading the planner's compiled kernels (compiling them the first time)")
     warm_up(bridge)
     t0 = time.monotonic()
     try:
@@ -129,6 +134,8 @@ def fly(bridge: Bridge, iterations: int, progress=None) -> dict:
             frames_p.append(bridge.positions_w())
             if progress:
                 progress(it, bridge)
+    except ConnectTimeout:
+        raise  # nothing flown, nothing to stop (the links close below)
     except KeyboardInterrupt:
         status = "interrupted"
         bridge.stop()
@@ -185,6 +192,16 @@ def summary(bridge: Bridge, times, positions, status: str) -> dict:
         )
     field = bridge.field
     peaks = field.peaks(times[-1] if times else 0.0) if field is not None else None
+    if field is not None and peaks is not None and not positions:  # nothing flown: none found
+        for peak in np.asarray(peaks):
+            out["sources"].append(
+                {
+                    "position": [round(float(x), 3) for x in peak],
+                    "robots_within": 0,
+                    "detected": False,
+                    "first_detection_s": None,
+                }
+            )
     if field is not None and peaks is not None and positions:
         # scored as `bmo3d run` scores: the ground distance to each source, vehicles not heard from left out
         heard = [p[np.isfinite(p).all(axis=1)] for p in positions]
