@@ -251,16 +251,16 @@ class Missions:
         up = self.uploads[i]
         if up is None or up.mission_type != mtype or up.src != src:
             return []  # no upload of this type from this sender: nothing to answer (as both autopilots)
+        expected = len(up.items)
+        if msg.seq != expected:  # the sequence first, then the contents
+            if msg.seq == expected - 1:
+                return []  # a repeat of the last one: the request goes out again on the retry
+            self.uploads[i] = None
+            return [mav.mission_ack_encode(*src, M.MAV_MISSION_INVALID_SEQUENCE, mtype)]
         item = item_from(msg)
         if isinstance(item, int):
             self.uploads[i] = None
             return [mav.mission_ack_encode(*src, item, mtype)]
-        expected = len(up.items)
-        if item.seq != expected:
-            if item.seq == expected - 1:
-                return []  # a repeat of the last one: the request went out again below
-            self.uploads[i] = None
-            return [mav.mission_ack_encode(*src, M.MAV_MISSION_INVALID_SEQUENCE, mtype)]
         home = self.home_at_0 and mtype == MISSION and item.seq == 0  # ArduPilot overwrites it with home
         result = M.MAV_MISSION_ACCEPTED if home else check_item(item, mtype)
         if result != M.MAV_MISSION_ACCEPTED:

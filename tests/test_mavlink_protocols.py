@@ -1,0 +1,210 @@
+"""Hostile and careless messages in the protocols a ground station speaks beyond COMMAND_LONG: the mission
+protocol (missions, fences, rally points), parameters, REQUEST_DATA_STREAM and SET_MODE. Each is answered
+with the MAVLink result the autopilot sends, and the simulated vehicles keep running (hypothesis).
+
+Real pymavlink peers on 127.0.0.1, the point-mass backend (no MuJoCo: these tests are about the protocol).
+"""
+
+import math
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from test_mavlink_hardening import Gcs, _emulator
+
+from bmo3d.mavlink._pymavlink import mavlink as M
+from bmo3d.mavlink.missions import COMMANDS, GLOBAL_FRAMES, check_item
+from bmo3d.mavlink.params import TYPES, to_wire
+from bmo3d.mavlink.streams import COLUMN
+from bmo3d.mavlink.vehicles import PARAMS
+
+_EXAMPLES = int(os.environ.get("BMO3D_FUZZ_EXAMPLES", "300")) // 5  # per test and autopilot; longer: 5000
+_SETTINGS = settings(
+    max_examples=_EXAMPLES,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+_FLOAT = st.one_of(
+    st.sampled_from([math.nan, math.inf, -math.inf, 0.0, -1.0, 1.0, 3.0, 5.0, 47.4, 1e30, -1e30]),
+    st.floats(width=32),
+)
+_INT32 = st.one_of(st.sampled_from([0, 473977420, 85455940, 900_000_001, -(2**31)]), st.integers(-(2**31), 2**31 - 1))
+_MISSION_RESULTS = {
+    getattr(M, name) for name in dir(M) if name.startswith("MAV_MISSION_") and not name.startswith("MAV_MISSION_TYPE")
+}
+
+
+@pytest.fixture(params=["px4", "ardupilot"])
+def gcs(request):
+    g = Gcs(_emulator(request.param))
+    g.pump(0.2, until=lambda: g.last(0, "HEARTBEAT"))
+    yield g
+    # still alive after everything: a heartbeat comes, positions are finite
+    n = g.count(0, "HEARTBEAT")
+    assert g.pump(2.5, until=lambda: g.count(0, "HEARTBEAT") > n)
+    assert np.isfinite(g.em.ap.goal_w).all() and np.isfinite(g.em.backend.positions()).all()
+    g.close()
+
+
+def _reply(gcs, types, seconds=1.0):
+    gcs.got.clear()
+    gcs.pump(seconds, until=lambda: any(m.get_type() in types for _, m in gcs.got))
+    return next((m for _, m in gcs.got if m.get_type() in types), None)
+
+
+def _item(mav, seq, frame, command, p, x, y, z, mtype, as_int=True):
+    if as_int:
+        return mav.mission_item_int_encode(1, 1, seq, frame, command, 0, 1, *p, x, y, z, mtype)
+    return mav.mission_item_encode(1, 1, seq, frame, command, 0, 1, *p, x / 1e7, y / 1e7, z, mtype)
+
+
+def test_mission_counts_and_types_get_the_autopilots_answers(gcs):
+    mav, limits = gcs.links[0].mav, gcs.em.profile.mission_limits
+    for mtype, count, want in (
+        (0, 65535, M.MAV_MISSION_NO_SPACE),  # the most a uint16 count carries (10^9 does not fit the field)
+        (1, limits[1] + 1, M.MAV_MISSION_NO_SPACE),
+        (2, limits[2] + 1, M.MAV_MISSION_NO_SPACE),
+        (7, 1, M.MAV_MISSION_UNSUPPORTED),  # no such mission type
+        (255, 1, M.MAV_MISSION_UNSUPPORTED),  # "all" is for clearing only
+        (0, 0, M.MAV_MISSION_ACCEPTED),  # an empty upload clears
+    ):
+        gcs.send(0, mav.mission_count_encode(1, 1, count, mtype))
+        ack = _reply(gcs, {"MISSION_ACK", "MISSION_REQUEST_INT"})
+        assert ack is not None and ack.get_type() == "MISSION_ACK" and ack.type == want, (mtype, count, ack)
+    gcs.send(0, mav.mission_clear_all_encode(1, 1, 9))
+    assert _reply(gcs, {"MISSION_ACK"}).type == M.MAV_MISSION_UNSUPPORTED
+    gcs.send(0, mav.mission_request_list_encode(1, 1, 3))
+    assert _reply(gcs, {"MISSION_ACK", "MISSION_COUNT"}).type == M.MAV_MISSION_UNSUPPORTED
+    gcs.send(0, mav.mission_request_int_encode(1, 1, 5, 0))  # nothing stored at 5
+    assert _reply(gcs, {"MISSION_ACK", "MISSION_ITEM_INT"}).type == M.MAV_MISSION_INVALID_SEQUENCE
+
+
+@given(
+    mtype=st.sampled_from([0, 1, 2]),
+    frame=st.one_of(st.sampled_from(sorted(GLOBAL_FRAMES) + [M.MAV_FRAME_MISSION]), st.integers(0, 255)),
+    command=st.one_of(st.sampled_from(sorted(set().union(*COMMANDS.values()))), st.integers(0, 65535)),
+    p=st.lists(_FLOAT, min_size=4, max_size=4),
+    xy=st.tuples(_INT32, _INT32),
+    z=_FLOAT,
+    as_int=st.booleans(),
+    seq_error=st.booleans(),
+)
+@_SETTINGS
+def test_hostile_mission_items_are_refused_with_the_mission_result(
+    gcs, mtype, frame, command, p, xy, z, as_int, seq_error
+):
+    from bmo3d.mavlink.missions import Item
+
+    em, mav = gcs.em, gcs.links[0].mav
+    home_at_0 = em.profile.mission_home_at_0 and mtype == 0
+    before = [list(em.missions.stores[0][t]) for t in (0, 1, 2)]
+    gcs.send(0, mav.mission_count_encode(1, 1, 2 if home_at_0 else 1, mtype))
+    req = _reply(gcs, {"MISSION_REQUEST_INT", "MISSION_ACK"})
+    assert req is not None and req.get_type() == "MISSION_REQUEST_INT" and req.seq == 0
+    if home_at_0:  # ArduPilot: item 0 is home, whatever it holds
+        gcs.send(0, _item(mav, 0, 0, 16, (0, 0, 0, 0), 0, 0, 0.0, 0))
+        assert _reply(gcs, {"MISSION_REQUEST_INT", "MISSION_ACK"}).seq == 1
+    seq = (5 if seq_error else 0) + int(home_at_0)
+    gcs.send(0, _item(mav, seq, frame, command, p, xy[0], xy[1], z, mtype, as_int))
+    ack = _reply(gcs, {"MISSION_ACK", "MISSION_REQUEST_INT"})
+    assert ack is not None and ack.get_type() == "MISSION_ACK" and ack.type in _MISSION_RESULTS
+    if seq_error:
+        assert ack.type == M.MAV_MISSION_INVALID_SEQUENCE
+    elif not as_int and abs(float(np.float32(xy[0] / 1e7))) > 90:
+        assert ack.type == M.MAV_MISSION_INVALID_PARAM5_X
+    elif not as_int and abs(float(np.float32(xy[1] / 1e7))) > 180:
+        assert ack.type == M.MAV_MISSION_INVALID_PARAM6_Y
+    else:
+        f32 = [float(np.float32(v)) for v in p]
+        x, y = xy if as_int else (int(round(float(np.float32(v / 1e7)) * 1e7)) for v in xy)
+        item = Item(seq, frame, command, 0, 1, tuple(f32), x, y, float(np.float32(z)), mtype)
+        want = check_item(item, mtype)
+        if mtype == 1 and want == M.MAV_MISSION_ACCEPTED and command in (5001, 5002):
+            want = M.MAV_MISSION_INVALID  # one vertex of a polygon that says it has more
+        assert ack.type == want, (ack.type, want)
+        if command not in COMMANDS[mtype]:
+            assert ack.type == M.MAV_MISSION_UNSUPPORTED
+        elif any(math.isinf(v) for v in f32):
+            assert ack.type in (M.MAV_MISSION_INVALID_PARAM1, M.MAV_MISSION_INVALID_PARAM2) or ack.type in (
+                M.MAV_MISSION_INVALID_PARAM3,
+                M.MAV_MISSION_INVALID_PARAM4,
+                M.MAV_MISSION_UNSUPPORTED_FRAME,
+            )
+    if ack.type != M.MAV_MISSION_ACCEPTED:  # refused: the stored lists are as they were
+        assert [list(em.missions.stores[0][t]) for t in (0, 1, 2)] == before
+    for t in (0, 1, 2):  # whatever is stored passes the checks
+        stored = em.missions.stores[0][t]
+        skip = 1 if em.profile.mission_home_at_0 and t == 0 else 0
+        assert all(check_item(it, t) == M.MAV_MISSION_ACCEPTED for it in stored[skip:]), stored
+
+
+@given(
+    name=st.one_of(st.sampled_from(sorted(set(PARAMS["px4"]) | set(PARAMS["ardupilot"]))), st.text(max_size=16)),
+    value=_FLOAT,
+    ptype=st.integers(0, 12),
+)
+@_SETTINGS
+def test_hostile_param_sets_never_store_what_the_firmware_would_refuse(gcs, name, value, ptype):
+    em, mav = gcs.em, gcs.links[0].mav
+    ap = em.cfg.autopilot
+    before = dict(em.ap.params)
+    gcs.send(0, mav.param_set_encode(1, 1, name.encode("utf-8", "ignore")[:16], value, ptype))
+    gcs.pump(0.05)
+    params = em.ap.params
+    assert set(params) == set(before)
+    for key, v in params.items():
+        _, lo, hi = PARAMS[ap][key]
+        assert math.isfinite(v) and lo <= v <= hi, (key, v)
+    if ap == "px4" and name in TYPES["px4"]:
+        want = M.MAV_PARAM_TYPE_INT32 if TYPES["px4"][name] == M.MAV_PARAM_TYPE_INT32 else M.MAV_PARAM_TYPE_REAL32
+        if ptype != want:  # PX4: "[pm] param types mismatch", nothing set, no PARAM_VALUE
+            assert params[name] == before[name]
+
+
+def test_params_read_back_with_the_firmwares_types(gcs):
+    em, mav = gcs.em, gcs.links[0].mav
+    ap = em.cfg.autopilot
+    gcs.send(0, mav.param_request_list_encode(1, 1))
+    assert gcs.pump(2.0, until=lambda: gcs.count(0, "PARAM_VALUE") >= len(PARAMS[ap]))
+    values = {m.param_id: m for _, m in gcs.got if m.get_type() == "PARAM_VALUE"}
+    bytewise = ap == "px4"
+    for name, m in values.items():
+        assert m.param_type == TYPES[ap][name]
+        assert m.param_value == pytest.approx(to_wire(em.ap.params[name], m.param_type, bytewise), nan_ok=True)
+    for index in (-2, len(PARAMS[ap]), 2**15 - 1):  # nothing there: no answer, as both autopilots
+        gcs.got.clear()
+        gcs.send(0, mav.param_request_read_encode(1, 1, b"", index))
+        gcs.pump(0.2)
+        assert gcs.count(0, "PARAM_VALUE") == 0
+
+
+@given(stream=st.integers(0, 255), rate=st.integers(0, 65535), start=st.integers(0, 255))
+@_SETTINGS
+def test_request_data_stream_of_any_numbers_keeps_the_rates_sane(gcs, stream, rate, start):
+    em, mav = gcs.em, gcs.links[0].mav
+    before = em.rates.copy()
+    gcs.send(0, mav.request_data_stream_encode(1, 1, stream, rate, start))
+    gcs.pump(0.03)
+    assert np.isfinite(em.rates).all() and (em.rates >= 0).all() and (em.rates <= 100).all()
+    groups = em.profile.data_stream_groups
+    known = groups is not None and start in (0, 1) and (stream in groups or stream == M.MAV_DATA_STREAM_ALL)
+    if not known:  # PX4 ignores it; ArduPilot ignores what it does not know
+        assert np.array_equal(em.rates, before)
+        return
+    chosen = list(groups) if stream == M.MAV_DATA_STREAM_ALL else [stream]
+    for g in chosen:
+        for m in groups[g][1]:
+            assert em.rates[0, COLUMN[m]] == (min(rate, 50) if start else 0)
+
+
+@given(base=st.integers(0, 255), custom=st.integers(0, 2**32 - 1))
+@_SETTINGS
+def test_set_mode_of_any_numbers_is_answered(gcs, base, custom):
+    mav = gcs.links[0].mav
+    gcs.send(0, mav.set_mode_encode(1, base, custom))
+    ack = _reply(gcs, {"COMMAND_ACK"}, 0.5)
+    assert ack is not None and ack.command == M.MAVLINK_MSG_ID_SET_MODE
+    assert ack.result in (M.MAV_RESULT_ACCEPTED, M.MAV_RESULT_DENIED, gcs.em.profile.refused)
