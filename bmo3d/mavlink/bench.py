@@ -1,7 +1,9 @@
 """``bench_mavlink``: one bridge process streaming setpoints to N simulated vehicles, measured.
 
-The vehicles run in a child process (point-mass backend, PX4 personality, full telemetry), so the
-CPU figure is the bridge's alone: ``time.process_time`` over the streaming window.
+The vehicles run in a child process (point-mass backend, PX4 personality, its whole default telemetry
+on a GCS link plus what the bridge asks for), so the bridge's CPU figure is its own:
+``time.process_time`` over the streaming window. The child reports its own CPU and the rate of every
+message it sent, so the simulator's side is measured too.
 """
 
 from __future__ import annotations
@@ -13,20 +15,47 @@ import time
 
 import numpy as np
 
+from bmo3d.mavlink._pymavlink import mavlink as M
 
-def _serve(n: int, port: int, seconds: float) -> None:
-    """Child: N kinematic vehicles; prints their setpoint statistics as JSON at the end."""
+
+def _serve(n: int, port: int) -> None:
+    """Child: N kinematic vehicles until its stdin closes; the window it measures opens on a line
+    "start" on stdin. Prints the setpoint statistics, its CPU and its telemetry rates as JSON."""
+    import sys
+    import threading
+
     from bmo3d.mavlink.backend import KinematicBackend
     from bmo3d.mavlink.emulator import Emulator, EmulatorCfg
+    from bmo3d.mavlink.streams import TELEMETRY
 
     pos = np.column_stack([np.arange(n) * 2.0, np.zeros(n), np.zeros(n)])
     em = Emulator(KinematicBackend("quadrotor", pos, dt=0.01), EmulatorCfg(base_port=port))
-    em.run(duration=seconds)
-    print(json.dumps(em.setpoint_stats()), flush=True)
+    stop, window = threading.Event(), {}
+
+    def listen():
+        for line in sys.stdin:
+            if line.strip() == "start":
+                window["t0"], window["c0"] = time.monotonic(), time.process_time()
+                em.sent[:] = 0
+                for times in em.sp_times:
+                    times.clear()
+        window["t1"], window["c1"] = time.monotonic(), time.process_time()
+        stop.set()
+
+    threading.Thread(target=listen, daemon=True).start()
+    em.run(stop=stop)
+    wall = window["t1"] - window.get("t0", window["t1"] - 1e-9)
+    cpu = window["c1"] - window.get("c0", window["c1"])
+    out = em.setpoint_stats()
+    names = {m: M.mavlink_map[m].msgname for m in TELEMETRY}
+    sent = em.sent.sum(axis=0) / (n * wall)  # (M,) mean Hz per vehicle
+    out["telemetry_hz"] = {names[m]: round(float(hz), 2) for m, hz in zip(TELEMETRY, sent, strict=True) if hz > 0}
+    out["sim_cpu_cores"] = cpu / wall
+    print(json.dumps(out), flush=True)
     em.close()
 
 
-def bench_mavlink(n: int = 50, rate_hz: float = 20.0, seconds: float = 10.0, base_port: int = 24540) -> dict:
+def bench_mavlink(n: int = 100, rate_hz: float = 20.0, seconds: float = 10.0, base_port: int = 24540) -> dict:
     """Stream position setpoints to ``n`` vehicles at ``rate_hz`` each for ``seconds``; returns the figures."""
     from bmo3d.mavlink.bridge import Bridge, BridgeCfg
     from bmo3d.mavlink.link import Endpoint
@@ -35,25 +64,32 @@ def bench_mavlink(n: int = 50, rate_hz: float = 20.0, seconds: float = 10.0, bas
     from bmo3d.safety import Fence
 
     child = subprocess.Popen(
-        [sys.executable, "-c", f"from bmo3d.mavlink.bench import _serve; _serve({n}, {base_port}, {seconds + 8.0})"],
+        [sys.executable, "-c", f"from bmo3d.mavlink.bench import _serve; _serve({n}, {base_port})"],
+        stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         text=True,
     )
+    assert child.stdin is not None
     mission = load_mission("quadrotor_sources", [f"vehicles.count={n}", "vehicles.placement=random"])
     cfg = MavlinkCfg(setpoint_rate_hz=rate_hz)
     fence = Fence.box([-1e3, -1e3], [1e3, 1e3], 0.0, 1e3)
     endpoints = [Endpoint("udpin", "127.0.0.1", base_port + i) for i in range(n)]
     b = Bridge(mission, cfg, endpoints, BridgeCfg(), fence, altitude=2.0, min_separation=0.5)
     try:
-        b.connect(timeout=15.0)
+        b.connect(timeout=30.0)
         b.hold_here()
+        b.pump(1.0)  # the streams settle
+        child.stdin.write("start\n")
+        child.stdin.flush()
+        for v in b.vehicles:
+            v.setpoints_sent = 0
         t0, c0 = time.monotonic(), time.process_time()
         b.pump(seconds)
         wall, cpu = time.monotonic() - t0, time.process_time() - c0
         sent = [v.setpoints_sent for v in b.vehicles]
     finally:
         b.close()
-    out, _ = child.communicate(timeout=seconds + 30)
+    out, _ = child.communicate(timeout=60)
     stats = json.loads(out.strip().splitlines()[-1])
     rates = np.asarray(stats["rate_hz"])
     return {
@@ -68,6 +104,9 @@ def bench_mavlink(n: int = 50, rate_hz: float = 20.0, seconds: float = 10.0, bas
         "max_gap_ms": 1e3 * float(np.max(stats["max_gap_s"])),
         "bridge_cpu_cores": cpu / wall,
         "within_10pct": bool(np.all(np.abs(rates - rate_hz) <= 0.1 * rate_hz)),
+        "sim_cpu_cores": float(stats["sim_cpu_cores"]),
+        "telemetry_hz": stats["telemetry_hz"],
+        "telemetry_msgs_per_s": round(float(sum(stats["telemetry_hz"].values())) * n, 1),
     }
 
 
@@ -82,6 +121,8 @@ def format_bench(r: dict) -> str:
         ("jitter", f"{r['jitter_ms_mean']:.2f} ms std of gaps (mean), worst gap {r['max_gap_ms']:.1f} ms"),
         ("bridge CPU", f"{r['bridge_cpu_cores']:.2f} cores"),
         ("every vehicle within 10%", "yes" if r["within_10pct"] else "NO"),
+        ("simulator CPU", f"{r['sim_cpu_cores']:.2f} cores, {r['telemetry_msgs_per_s']:.0f} telemetry messages/s"),
+        ("telemetry per vehicle", ", ".join(f"{k} {v:g}" for k, v in r["telemetry_hz"].items()) + " Hz"),
     ]
     w = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{w}}  {v}" for k, v in rows)
