@@ -208,3 +208,53 @@ def test_set_mode_of_any_numbers_is_answered(gcs, base, custom):
     ack = _reply(gcs, {"COMMAND_ACK"}, 0.5)
     assert ack is not None and ack.command == M.MAVLINK_MSG_ID_SET_MODE
     assert ack.result in (M.MAV_RESULT_ACCEPTED, M.MAV_RESULT_DENIED, gcs.em.profile.refused)
+
+
+def _uploaded(ap, mtype, items):
+    ap.missions.stores[0][mtype] = items
+    ap.missions.changed.append((0, mtype))
+    ap.lists_changed()
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_rtl_goes_to_the_nearest_rally_point_and_an_uploaded_fence_is_kept(autopilot):
+    from test_mavlink_hardening import _autopilot
+
+    from bmo3d.mavlink import frames
+    from bmo3d.mavlink.missions import Item
+    from bmo3d.mavlink.profiles import Mode
+
+    params = {"FENCE_ENABLE": 1.0} if autopilot == "ardupilot" else {}
+    ap = _autopilot(autopilot, params=params)
+
+    def at(e, n, command, p1=0.0):
+        lat, lon, _ = frames.ned_to_geodetic(np.array([[n, e, 0.0]]), ap.swarm_origin)
+        return Item(
+            0,
+            M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            command,
+            0,
+            1,
+            (p1, 0, 0, 0),
+            int(round(lat[0] * 1e7)),
+            int(round(lon[0] * 1e7)),
+            0.0,
+            0,
+        )
+
+    _uploaded(ap, 2, [at(20.0, 0.0, M.MAV_CMD_NAV_RALLY_POINT), at(-30.0, 0.0, M.MAV_CMD_NAV_RALLY_POINT)])
+    square = [
+        at(e, n, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, 4) for e, n in ((-40, -5), (40, -5), (40, 5), (-40, 5))
+    ]
+    _uploaded(ap, 1, square)
+    assert ap.fence_active()[0]
+    ap.armed[0], ap.mode[0] = True, int(Mode.OFFBOARD)
+    ap.pos_w[0] = (15.0, 0.0, 5.0)
+    assert ap.command(0, M.MAV_CMD_NAV_RETURN_TO_LAUNCH, (0,) * 7, 0.0) == M.MAV_RESULT_ACCEPTED
+    assert ap.goal_w[0, :2] == pytest.approx((20.0, 0.0), abs=0.01)  # the rally point, nearer than home
+    ap.mode[0] = int(Mode.OFFBOARD)
+    ap.update(np.array([[15.0, 0.0, 5.0]]), np.zeros((1, 3)), 1.0)
+    ap.update(np.array([[15.0, 6.0, 5.0]]), np.zeros((1, 3)), 1.1)  # north out of the square
+    assert ap.breached[0] and (0, "geofence breached") in ap.events
+    want = "HOLD" if autopilot == "px4" else "RTL"  # GF_ACTION 2 (Hold), FENCE_ACTION 1 (RTL)
+    assert Mode(int(ap.mode[0])).name == want

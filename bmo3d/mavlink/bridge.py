@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -165,7 +166,7 @@ class Bridge:
         self.events: list[tuple[float, int, str]] = []
         self.t_start = time.monotonic()
         self.min_distance = math.inf  # smallest centre distance between two flying vehicles reported (m)
-        self.say = None  # say(text): where the bridge tells what it waits for (None: nowhere)
+        self.say: Callable[[str], None] | None = None  # where the bridge tells what it waits for
 
     # --- the wait loop ------------------------------------------------------------------
     def pump(self, seconds: float = 0.0, until=None) -> bool:

@@ -203,8 +203,9 @@ class SwarmAutopilot:
                 f = self.fences[i]
                 return ok & f.contains(p[:2]) if f else ok
             ok = np.array(ok, copy=True)
-            for k in [k for k, f in enumerate(self.fences) if f]:  # only vehicles with an uploaded fence
-                ok[k] &= bool(self.fences[k].contains(p[k, :2]))
+            for k, f in enumerate(self.fences):
+                if f is not None:  # only vehicles with an uploaded fence
+                    ok[k] &= bool(f.contains(p[k, :2]))
         return ok
 
     def fence_active(self) -> np.ndarray:
