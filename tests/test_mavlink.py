@@ -180,8 +180,8 @@ def test_tlog_replays_with_pymavlink(tmp_path):
 
 # --- simulated vehicles ---------------------------------------------------------------------
 def test_px4_heartbeat_telemetry_and_requests(px4):
-    assert px4.pump(
-        3.0, until=lambda: all(px4.last(k, "HEARTBEAT") and px4.last(k, "LOCAL_POSITION_NED") for k in range(2))
+    assert px4.pump(  # LOCAL_POSITION_NED comes at 1 Hz on PX4's GCS link; the first turn may compile kernels
+        10.0, until=lambda: all(px4.last(k, "HEARTBEAT") and px4.last(k, "LOCAL_POSITION_NED") for k in range(2))
     )
     hb = px4.last(1, "HEARTBEAT")
     assert hb.get_srcSystem() == 2 and hb.get_srcComponent() == 1

@@ -20,7 +20,7 @@ from dataclasses import field as dc_field
 
 import numpy as np
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.mavlink import params as typed
 from bmo3d.mavlink._pymavlink import mavlink
 from bmo3d.mavlink.backend import VehicleBackend
@@ -280,10 +280,11 @@ class Emulator:
             result = item if isinstance(item, int) else ap.guided_item(i, item)
             link.send(link.mav.mission_ack_encode(*self._src(msg), result, 0))
             return
-        for reply in ap.missions.handle(i, msg, link.mav, now):
-            link.send(reply)
-        if ap.missions.changed:
+        replies = ap.missions.handle(i, msg, link.mav, now)
+        if ap.missions.changed:  # in force before the ACK goes out
             ap.lists_changed()
+        for reply in replies:
+            link.send(reply)
 
     def _replies(self, now: float) -> None:
         """What the autopilots have to say unasked: STATUSTEXT, MISSION_ITEM_REACHED, upload retries."""

@@ -1,6 +1,6 @@
 """The parameter protocol of the simulated vehicles: PARAM_REQUEST_LIST / _READ / PARAM_SET, typed.
 
-Each parameter the simulator owns (:data:`bmo3d.mavlink.vehicles.PARAMS`) has the MAV_PARAM_TYPE of
+Each parameter the simulator owns (:data:`bmo3d.mission.autopilot_params.PARAMS`) has the MAV_PARAM_TYPE of
 the firmware. The autopilots put values on the wire differently (``Profile.param_encoding``): PX4
 copies an integer's bytes into the float field (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE) and
 refuses a PARAM_SET whose type is not the parameter's ("[pm] param types mismatch", no PARAM_VALUE);

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from bmo3d.mavlink._pymavlink import mavlink as M
+from bmo3d.mission.autopilot_params import PARAMS
 
 #: Streamed messages, in column order of the rate table (the first nine are the original columns).
 TELEMETRY = (
@@ -59,6 +60,7 @@ ARDUPILOT_GROUPS: dict[int, tuple[str, tuple[int, ...]]] = {
 SR_PREFIX = "SR0_"
 SR_MAX_HZ = 50.0  # the SRn_* parameters' range
 SR_PARAMS = tuple(SR_PREFIX + suffix for suffix, _ in ARDUPILOT_GROUPS.values())
+assert set(SR_PARAMS) <= set(PARAMS["ardupilot"]), "every stream group has its SR0_ parameter"
 
 
 def group_of_param(name: str) -> tuple[int, ...] | None:
