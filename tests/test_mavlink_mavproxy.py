@@ -141,8 +141,19 @@ def test_mavproxy_sees_every_vehicle_as_its_own_system_with_the_map_streams(sim,
         mp.say("set streamrate2 3")
         assert _wait(lambda: np.all(sim.rates[:, 5] == [5.0, 3.0, 3.0]), 5.0), sim.rates[:, 5]
         t0 = time.time()
-        time.sleep(4.0)
+        time.sleep(3.0)
         t1 = time.time()
+        for system in range(1, N + 1):  # each one moving on the map: up 3 m, then down again
+            mp.say(f"vehicle {system}")
+            mp.say("mode GUIDED")
+            mp.say("arm throttle")
+            assert _wait(lambda s=system: sim.ap.armed[s - 1], 5.0), mp.out[-10:]
+            mp.say("takeoff 3")
+        assert _wait(lambda: np.all(sim.backend.positions()[:, 2] > 2.7), 15.0), sim.backend.positions()
+        for system in range(1, N + 1):
+            mp.say(f"vehicle {system}")
+            mp.say("mode LAND")
+        assert _wait(lambda: not sim.ap.armed.any(), 20.0), sim.backend.positions()
     finally:
         out = mp.close()
     got = read_tlog(tlog)
@@ -154,9 +165,12 @@ def test_mavproxy_sees_every_vehicle_as_its_own_system_with_the_map_streams(sim,
         assert rate(got, system, "GPS_RAW_INT", t0, t1) >= 0.5
         gps = got[(system, "GPS_RAW_INT")][-1][1]
         assert gps.fix_type == 3 and gps.satellites_visible >= 6
-    # each vehicle where it stands: 4 m apart eastwards
+    # each vehicle where it stands, 4 m apart eastwards, and each seen to climb 3 m and come down
     lons = [got[(s, "GLOBAL_POSITION_INT")][-1][1].lon for s in range(1, N + 1)]
     assert lons[0] < lons[1] < lons[2]
+    for system in range(1, N + 1):
+        rel = [m.relative_alt for _, m in got[(system, "GLOBAL_POSITION_INT")]]
+        assert max(rel) > 2000 and rel[-1] < 300, (system, max(rel), rel[-1])
     assert sim.ap.params["SR0_POSITION"] in (5.0, 3.0)  # REQUEST_DATA_STREAM lands in the SRn_ parameters
 
 
