@@ -338,3 +338,30 @@ def test_ground_vehicles_types_and_no_takeoff():
         assert peer.ack(1, M.MAV_CMD_NAV_TAKEOFF) == M.MAV_RESULT_UNSUPPORTED
     finally:
         peer.close()
+
+
+def test_a_link_parses_only_the_messages_it_keeps_and_logs_the_rest_whole(tmp_path):
+    import socket
+
+    from bmo3d.mavlink.tlog import TlogWriter
+
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    link = Link(sock, 255, 190, tlog=TlogWriter(tmp_path / "k.tlog"))
+    link.keep = frozenset({M.MAVLINK_MSG_ID_HEARTBEAT})
+    mav = M.MAVLink(None, 1, 1)
+    hb = mav.heartbeat_encode(2, 12, 0, 0, 3).pack(mav)
+    att = mav.attitude_encode(0, 0.1, 0.2, 0.3, 0, 0, 0).pack(mav)
+    try:
+        assert [m.get_type() for m in link._decode(att + hb + att)] == ["HEARTBEAT"]  # several frames, one kept
+        assert link._decode(att) == [] and link.bad_packets == 0
+        assert link._decode(hb[:-2]) == []  # a torn frame gives nothing, as without the filter
+        link.keep = None
+        assert [m.get_type() for m in link._decode(att)] == ["ATTITUDE"]
+    finally:
+        link.close()
+    from pymavlink import mavutil
+
+    conn = mavutil.mavlink_connection(str(tmp_path / "k.tlog"))
+    logged = [m.get_type() for m in iter(lambda: conn.recv_match(), None)]
+    assert logged.count("ATTITUDE") == 4 and logged.count("HEARTBEAT") == 1

@@ -50,6 +50,20 @@ _STREAMS = {
 log = logging.getLogger(__name__)
 
 
+#: The messages the bridge reads; the rest of a vehicle's telemetry (ATTITUDE at 15 Hz on PX4, VFR_HUD...)
+#: is skipped on its header, undecoded, so a hundred vehicles' streams do not eat the setpoint loop.
+_READS = frozenset(
+    {
+        M.MAVLINK_MSG_ID_HEARTBEAT,
+        M.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+        M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN,
+        M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
+        M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
+        M.MAVLINK_MSG_ID_COMMAND_ACK,
+    }
+)
+
+
 class BridgeError(RuntimeError):
     """The vehicles did not do what the bridge needed (no heartbeat, refused a mode, ...)."""
 
@@ -147,6 +161,7 @@ class Bridge:
             tlog = TlogWriter(log / f"vehicle{k + 1}.tlog") if log else None
             link = Link.open(ep, settings.gcs_system_id, M.MAV_COMP_ID_MISSIONPLANNER, tlog=tlog)
             setup_signing(link.mav, options.signing_key, link_id=k)
+            link.keep = _READS
             self.vehicles.append(Vehicle(k, link, ep))
         n = len(self.vehicles)
         import selectors

@@ -124,6 +124,7 @@ class Link:
         self.sent = 0
         self.received = 0
         self.refused_senders = 0  # decodable frames from someone else: not followed
+        self.keep: frozenset[int] | None = None  # parse only these message ids (None: all)
 
     @classmethod
     def open(cls, endpoint: Endpoint, system_id: int, component_id: int, tlog=None) -> Link:
@@ -207,6 +208,10 @@ class Link:
         return out
 
     def _decode(self, data: bytes) -> list:
+        if self.keep is not None:
+            data = self._wanted(data)
+            if not data:
+                return []
         mav = self.mav
         mav.buf = bytearray()
         mav.buf_index = 0
@@ -226,6 +231,29 @@ class Link:
             self.bad_packets += 1
         self.received += len(msgs)
         return msgs
+
+    def _wanted(self, data: bytes) -> bytes:
+        """The frames of ``data`` whose message id is in ``keep`` (read off the headers, nothing decoded; the
+        others go to the .tlog as they came); the datagram as it is when it does not split into whole
+        frames (the parser then counts it bad)."""
+        out, k, n = bytearray(), 0, len(data)
+        while k < n:
+            magic = data[k]
+            if magic == 0xFD and k + 10 <= n:  # MAVLink 2: len, incompat flags, compat, seq, sys, comp, id[3]
+                size = 12 + data[k + 1] + (13 if data[k + 2] & 1 else 0)
+                msg_id = data[k + 7] | data[k + 8] << 8 | data[k + 9] << 16
+            elif magic == 0xFE and k + 6 <= n:  # MAVLink 1: len, seq, sys, comp, id
+                size, msg_id = 8 + data[k + 1], data[k + 5]
+            else:
+                return data
+            if k + size > n:
+                return data
+            if msg_id in self.keep:  # type: ignore[operator]
+                out += data[k : k + size]
+            elif self.tlog is not None:  # skipped, but logged whole as received
+                self.tlog.write(data[k : k + size])
+            k += size
+        return bytes(out)
 
     def close(self) -> None:
         self.sock.close()
