@@ -511,6 +511,7 @@ def test_geofence_set_over_param_set_makes_a_flying_vehicle_return():
             _px4_param_set(link, name, value)
             assert gcs.pump(1.0, until=lambda: gcs.last(0, "PARAM_VALUE"))
             pv = gcs.last(0, "PARAM_VALUE")
+            assert pv is not None
             assert from_wire(pv.param_value, pv.param_type, True) == ap.params[name] != value or math.isnan(value)
             gcs.got.clear()
         assert ap.fence_limits()[0] == math.inf  # refused: still off

@@ -55,6 +55,13 @@ def _reply(gcs, types, seconds=1.0):
     return next((m for _, m in gcs.got if m.get_type() in types), None)
 
 
+def _answer(gcs, types, seconds=1.0):
+    """The first answer of one of ``types``; failing the test when none comes."""
+    m = _reply(gcs, types, seconds)
+    assert m is not None, f"no {types}"
+    return m
+
+
 def _item(mav, seq, frame, command, p, x, y, z, mtype, as_int=True):
     if as_int:
         return mav.mission_item_int_encode(1, 1, seq, frame, command, 0, 1, *p, x, y, z, mtype)
@@ -75,11 +82,11 @@ def test_mission_counts_and_types_get_the_autopilots_answers(gcs):
         ack = _reply(gcs, {"MISSION_ACK", "MISSION_REQUEST_INT"})
         assert ack is not None and ack.get_type() == "MISSION_ACK" and ack.type == want, (mtype, count, ack)
     gcs.send(0, mav.mission_clear_all_encode(1, 1, 9))
-    assert _reply(gcs, {"MISSION_ACK"}).type == M.MAV_MISSION_UNSUPPORTED
+    assert _answer(gcs, {"MISSION_ACK"}).type == M.MAV_MISSION_UNSUPPORTED
     gcs.send(0, mav.mission_request_list_encode(1, 1, 3))
-    assert _reply(gcs, {"MISSION_ACK", "MISSION_COUNT"}).type == M.MAV_MISSION_UNSUPPORTED
+    assert _answer(gcs, {"MISSION_ACK", "MISSION_COUNT"}).type == M.MAV_MISSION_UNSUPPORTED
     gcs.send(0, mav.mission_request_int_encode(1, 1, 5, 0))  # nothing stored at 5
-    assert _reply(gcs, {"MISSION_ACK", "MISSION_ITEM_INT"}).type == M.MAV_MISSION_INVALID_SEQUENCE
+    assert _answer(gcs, {"MISSION_ACK", "MISSION_ITEM_INT"}).type == M.MAV_MISSION_INVALID_SEQUENCE
 
 
 @given(
@@ -106,7 +113,7 @@ def test_hostile_mission_items_are_refused_with_the_mission_result(
     assert req is not None and req.get_type() == "MISSION_REQUEST_INT" and req.seq == 0
     if home_at_0:  # ArduPilot: item 0 is home, whatever it holds
         gcs.send(0, _item(mav, 0, 0, 16, (0, 0, 0, 0), 0, 0, 0.0, 0))
-        assert _reply(gcs, {"MISSION_REQUEST_INT", "MISSION_ACK"}).seq == 1
+        assert _answer(gcs, {"MISSION_REQUEST_INT", "MISSION_ACK"}).seq == 1
     seq = (5 if seq_error else 0) + int(home_at_0)
     gcs.send(0, _item(mav, seq, frame, command, p, xy[0], xy[1], z, mtype, as_int))
     ack = _reply(gcs, {"MISSION_ACK", "MISSION_REQUEST_INT"})
@@ -118,9 +125,9 @@ def test_hostile_mission_items_are_refused_with_the_mission_result(
     elif not as_int and abs(float(np.float32(xy[1] / 1e7))) > 180:
         assert ack.type == M.MAV_MISSION_INVALID_PARAM6_Y
     else:
-        f32 = [float(np.float32(v)) for v in p]
+        f32 = tuple(float(np.float32(v)) for v in p)
         x, y = xy if as_int else (int(round(float(np.float32(v / 1e7)) * 1e7)) for v in xy)
-        item = Item(seq, frame, command, 0, 1, tuple(f32), x, y, float(np.float32(z)), mtype)
+        item = Item(seq, frame, command, 0, 1, (f32[0], f32[1], f32[2], f32[3]), x, y, float(np.float32(z)), mtype)
         want = check_item(item, mtype)
         if mtype == 1 and want == M.MAV_MISSION_ACCEPTED and command in (5001, 5002):
             want = M.MAV_MISSION_INVALID  # one vertex of a polygon that says it has more
@@ -191,7 +198,7 @@ def test_request_data_stream_of_any_numbers_keeps_the_rates_sane(gcs, stream, ra
     assert np.isfinite(em.rates).all() and (em.rates >= 0).all() and (em.rates <= 100).all()
     groups = em.profile.data_stream_groups
     known = groups is not None and start in (0, 1) and (stream in groups or stream == M.MAV_DATA_STREAM_ALL)
-    if not known:  # PX4 ignores it; ArduPilot ignores what it does not know
+    if not known or groups is None:  # PX4 ignores it; ArduPilot ignores what it does not know
         assert np.array_equal(em.rates, before)
         return
     chosen = list(groups) if stream == M.MAV_DATA_STREAM_ALL else [stream]
