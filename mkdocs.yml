@@ -54,6 +54,7 @@ nav:
       - The Python API: python-api.md
       - The viewer and recorded runs: viewer.md
       - Flying real vehicles safely: mavlink.md
+      - Ground stations and the simulated autopilots: ground-stations.md
       - Sweeps and the study: sweeps.md
   - The algorithm:
       - The algorithm: algorithm.md

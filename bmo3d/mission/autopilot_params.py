@@ -30,6 +30,9 @@ PARAMS = {
         "FENCE_RADIUS": (300.0, 30.0, 1e4),
         "FENCE_ALT_MAX": (100.0, 10.0, 1e3),
         "FENCE_ALT_MIN": (-10.0, -100.0, 100.0),
+        # the stream group rates (Hz) of the vehicles' one link, set by REQUEST_DATA_STREAM too
+        **{f"SR0_{g}": (0.0, 0.0, 50.0) for g in ("RAW_SENS", "EXT_STAT", "RC_CHAN", "RAW_CTRL")},
+        **{f"SR0_{g}": (0.0, 0.0, 50.0) for g in ("POSITION", "EXTRA1", "EXTRA2", "EXTRA3")},
     },
 }
 FENCE_PARAMS = (
