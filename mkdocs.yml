@@ -56,6 +56,7 @@ nav:
       - Flying real vehicles safely: mavlink.md
       - Ground stations and the simulated autopilots: ground-stations.md
       - Sweeps and the study: sweeps.md
+      - Crazyflies and aerodynamics: crazyflie.md
   - The algorithm:
       - The algorithm: algorithm.md
       - Adaptive steps: adaptive_step.md
