@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -73,6 +73,14 @@ def setting(prob: Problem, budget_fraction: float = 1.0) -> Setting:
     return Setting(agents, 0.005 * side, max(2 * agents, int(prob.max_fes * budget_fraction)))
 
 
+def niching_cfg(step_size: float) -> BMOCfg:
+    """The niching variant as this suite runs it: peaks outnumber the Bflies here, so settled sources
+    are archived and their Bflies restart (``archive``); probes polish to a ten-thousandth of the step
+    and shrink gently after a failure (0.9: a 1/5-success rule, so a lone climber's probe grows on a
+    long slope instead of stalling on it)."""
+    return BMOCfg(step_size=step_size, variant="niching", archive=True, probe_min=step_size * 1e-4, probe_shrink=0.9)
+
+
 def run_one(index: int, algorithm: str, seed: int, budget_fraction: float = 1.0) -> dict:
     """One run of ``algorithm`` on F``index``: found optima per accuracy and the evaluations spent."""
     from bmo3d.optimize import make_swarm
@@ -84,7 +92,8 @@ def run_one(index: int, algorithm: str, seed: int, budget_fraction: float = 1.0)
     if algorithm == "gso":
         swarm = make_swarm("gso", field, s.agents, bmo=base, seed=seed)
     else:
-        swarm = make_swarm("bmo", field, s.agents, bmo=replace(base, variant=algorithm), seed=seed)
+        cfg = niching_cfg(s.step_size) if algorithm == "niching" else base
+        swarm = make_swarm("bmo", field, s.agents, bmo=cfg, seed=seed)
     swarm.run(s.iterations)
     points = swarm.positions
     archive = getattr(getattr(swarm, "state", None), "archive", None)

@@ -31,12 +31,13 @@ deterministic.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial.distance import cdist
 
 from bmo3d import bmo
+from bmo3d.errors import BmoInputError
 from bmo3d.planner import Plan, PlanState, adapt_steps
 
 #: Candidate points drawn for a released Bfly; it takes the one farthest from the marked sources.
@@ -47,14 +48,16 @@ RELEASE_CANDIDATES = 16
 class NichingState(PlanState):
     """The variant's state: the planner's ``uv``, ``steps``, ``last_move`` and, per Bfly, ``home``
     (N, D) the best place read since it last became its own l-mate, ``home_fit`` (N,) the reading
-    there, ``probe`` (N,) its probe step, ``still`` (N,) iterations in a row as its own l-mate, and
-    ``t`` the iteration count."""
+    there, ``probe`` (N,) its probe step, ``still`` (N,) iterations in a row as its own l-mate,
+    ``t`` the iteration count and ``archive`` (A, D + 1) the settled sources filed so far (place,
+    reading; ``BMOCfg.archive``)."""
 
     home: np.ndarray
     home_fit: np.ndarray
     probe: np.ndarray
     still: np.ndarray
     t: int = 0
+    archive: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     @classmethod
     def from_plan_state(cls, state: PlanState, positions: np.ndarray, fitness: np.ndarray) -> NichingState:
@@ -70,6 +73,7 @@ class NichingState(PlanState):
             state.steps.copy(),
             np.zeros(n, dtype=np.int64),
             0,
+            np.zeros((0, positions.shape[1] + 1)),
         )
 
 
@@ -115,6 +119,22 @@ def _pairwise(space, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _unit(rng: np.random.Generator, n: int, dim: int) -> np.ndarray:
     v = rng.normal(size=(n, dim))
     return v / np.maximum(np.linalg.norm(v, axis=1), 1e-300)[:, None]
+
+
+def file_sources(archive: np.ndarray, places: np.ndarray, readings: np.ndarray, merge: float) -> np.ndarray:
+    """The archive (A, D + 1) with the settled sources ``places`` (K, D) read ``readings`` (K,) filed:
+    one within ``merge`` of a filed source replaces it when it reads better, the others are added."""
+    for k in np.argsort(-readings, kind="stable"):
+        if len(archive):
+            d = np.linalg.norm(archive[:, :-1] - places[k], axis=1)
+            j = int(np.argmin(d))
+            if d[j] <= merge:
+                if readings[k] > archive[j, -1]:
+                    archive = archive.copy()
+                    archive[j] = np.append(places[k], readings[k])
+                continue
+        archive = np.vstack([archive, np.append(places[k], readings[k])])
+    return archive
 
 
 def settled(cfg, st: NichingState) -> np.ndarray:
@@ -224,10 +244,34 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio, radio_posit
             uv_next[for_rows] = cfg.uv0
             still = np.where(release, 0, still)
 
+    archive = st.archive
+    if cfg.archive:
+        if radio is not None:
+            raise BmoInputError("bmo.archive: the archive of settled sources needs direct sharing, not a radio")
+        done = alive & own & (still >= cfg.settle_iterations) & (probe <= cfg.probe_floor * cfg.probe_grow)
+        archive = file_sources(archive, home[done], home_fit[done], r / 4)
+        # Bflies following others toward a filed source they read worse than climb a known peak: they
+        # restart too (a Bfly polishing alone goes on: it may file the source better)
+        d_arch = _pairwise(space, positions, archive[:, :-1]) if len(archive) else np.full((n, 0), np.inf)
+        known = (d_arch <= r / 2) & (raw[:, None] < archive[None, :, -1])
+        restart = done | (alive & ~own & known.any(axis=1))
+        if restart.any():
+            rows = np.flatnonzero(restart)
+            cand = _sample(space, rng, len(rows) * RELEASE_CANDIDATES, positions).reshape(
+                len(rows), RELEASE_CANDIDATES, -1
+            )
+            avoid = np.vstack([archive[:, :-1], rx_pos[np.flatnonzero(rx_mark)]])
+            dc = _pairwise(space, cand.reshape(-1, dim), avoid).reshape(len(rows), RELEASE_CANDIDATES, -1)
+            choice = np.argmax(dc.min(axis=2, initial=np.inf), axis=1)
+            targets = targets.copy()
+            targets[rows] = cand[np.arange(len(rows)), choice]
+            uv_next = np.where(restart, cfg.uv0, uv_next)
+            still = np.where(restart, 0, still)
+
     targets = np.where(alive[:, None], targets, positions)
     moves = targets - positions
     steps = st.steps
     if cfg.adaptive_step:
         steps = adapt_steps(steps, own, st.last_move, moves, cfg)
-    new = NichingState(uv_next, steps, moves, home, home_fit, probe, still, st.t + 1)
+    new = NichingState(uv_next, steps, moves, home, home_fit, probe, still, st.t + 1, archive)
     return Plan(new, fitness, lmates, targets, moves, mates)

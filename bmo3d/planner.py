@@ -55,6 +55,10 @@ class BMOCfg:
         quota: Bflies kept per marked source; the others are released to unexplored space (4; 0: off).
         settle_iterations: iterations as its own l-mate after which a Bfly marks a source (20).
         niche_seed: seed of the variant's probe directions and release points (0).
+        archive: a Bfly whose probe has shrunk to its floor files its home (place and reading) in
+            the archive of settled sources and restarts away from every archived one; Bflies that
+            climb toward an archived source with a worse reading are released too (false: Bflies
+            stay on their sources, as robots should; true where sources outnumber the Bflies).
     """
 
     b1: float = 0.3
@@ -76,6 +80,7 @@ class BMOCfg:
     quota: int = 4
     settle_iterations: int = 20
     niche_seed: int = 0
+    archive: bool = False
 
     def __post_init__(self):
         def need(ok, key, expected, got):
@@ -143,6 +148,7 @@ class BMOCfg:
             self.settle_iterations,
         )
         need(integer(self.niche_seed) and self.niche_seed >= 0, "niche_seed", "an integer >= 0", self.niche_seed)
+        need(isinstance(self.archive, bool), "archive", "true or false", self.archive)
 
     @property
     def step_floor(self) -> float:

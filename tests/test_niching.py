@@ -193,6 +193,7 @@ def _red_blue_summary(seed):
         (dict(probe_grow=0.5), "probe_grow"),
         (dict(probe_min=1.0), "probe_min"),
         (dict(niche_seed=-1), "niche_seed"),
+        (dict(archive=1), "archive"),
     ],
 )
 def test_bad_variant_parameters_are_one_clear_error(kw, key):
@@ -272,3 +273,52 @@ def test_bench_coverage_quick_runs_every_function_and_algorithm():
 
 def cases_by_name():
     return {c.name: c for c in cases()}
+
+
+# --- the archive of settled sources ----------------------------------------------------------------
+
+
+def test_filing_a_source_keeps_the_better_reading_of_one_place_and_adds_new_places():
+    from bmo3d.niching import file_sources
+
+    a = file_sources(np.zeros((0, 3)), np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([1.0, 2.0]), 0.1)
+    assert a.shape == (2, 3)
+    a = file_sources(a, np.array([[0.05, 0.0], [0.0, 0.05], [3.0, 3.0]]), np.array([0.5, 1.5, 0.1]), 0.1)
+    assert a.shape == (3, 3)
+    rows = {tuple(np.round(r, 3)) for r in a}
+    assert rows == {(1.0, 0.0, 2.0), (0.0, 0.05, 1.5), (3.0, 3.0, 0.1)}  # 1.5 replaced 1.0 at the origin; 0.5 did not
+
+
+def test_with_the_archive_eight_bflies_file_more_sources_than_they_are():
+    from bmo3d.studies.niching_scaling import make_field
+
+    field, cell = make_field(16, 2, 1.0, 0)
+    peaks = field.peaks()
+    found = {}
+    for archive in (False, True):
+        cfg = BMOCfg(step_size=0.005, variant="niching", archive=archive, probe_min=5e-7, probe_shrink=0.9)
+        s = Swarm(field, 8, cfg, seed=1)
+        s.run(600)
+        pts, fit = s.positions, field.value(s.positions)
+        if archive:
+            assert isinstance(s.state, NichingState) and s.state.archive.shape[1] == 3
+            pts = np.vstack([pts, s.state.archive[:, :2]])
+            fit = np.concatenate([fit, s.state.archive[:, 2]])
+        found[archive] = scoring.peaks_found(pts, fit, peaks, field.value(peaks), cell / 4, 1e-3).sum()
+    assert found[False] <= 8 and found[True] >= 14  # measured: 7 and 16 of the 16
+
+
+def test_the_archive_is_refused_through_a_radio_in_one_line():
+    from bmo3d.geometry import Box
+    from bmo3d.sim.comms import Inbox, _table
+
+    class Perfect:
+        def broadcast(self, alive, positions, kind, **fields):
+            n = len(alive)
+            return Inbox(~np.eye(n, dtype=bool), {k: _table(np.asarray(v), n) for k, v in fields.items()})
+
+    cfg = BMOCfg(step_size=0.05, variant="niching", archive=True)
+    box = Box(np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
+    x = np.array([[0.0, 0.0], [0.5, 0.0]])
+    with pytest.raises(BmoInputError, match="^bmo.archive: "):
+        iterate(cfg, box, PlanState.initial(2, 2, cfg), x, np.ones(2), radio=Perfect())
