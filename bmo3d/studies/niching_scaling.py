@@ -152,7 +152,9 @@ def plot(rows: list[dict], path: str) -> None:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m bmo3d.studies.niching_scaling", description=__doc__.partition("\n")[0])
+    p = argparse.ArgumentParser(
+        prog="python -m bmo3d.studies.niching_scaling", description=(__doc__ or "").partition("\n")[0]
+    )
     p.add_argument("--seeds", type=int, default=3, help="seeds per case and algorithm (default 3)")
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     p.add_argument("--png", default=None, help="write the figure here")
