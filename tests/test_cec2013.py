@@ -1,4 +1,4 @@
-"""The CEC'2013 niching suite (bmo3d.fields.cec2013) and its bench (bmo3d.bench_cec2013)."""
+"""The CEC'2013 niching suite (bmo3d.fields.cec2013) and its bench (bmo3d.bench.cec2013)."""
 
 from __future__ import annotations
 
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy.spatial.distance import pdist
 
-from bmo3d.bench_cec2013 import PUBLISHED, bench_cec2013, count_global_optima, format_table, setting
-from bmo3d.errors import BmoInputError
+from bmo3d.bench.cec2013 import PUBLISHED, bench_cec2013, count_global_optima, format_table, setting
+from bmo3d.core.errors import BmoInputError
 from bmo3d.fields.cec2013 import ACCURACIES, CEC2013Field, problem, problems
 
 FUNCTIONS = [p.index for p in problems()]

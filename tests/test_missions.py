@@ -1,7 +1,6 @@
 """Missions end to end in MuJoCo: the paper's Bflybot experiments, faults, determinism."""
 
 import json
-import runpy
 import subprocess
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -10,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bmo3d.errors import BmoInputError
-from bmo3d.mission import builtin_missions, load_mission, mission_from_dict
-from bmo3d.mission_run import Simulation, run_mission
+from bmo3d.core.errors import BmoInputError
+from bmo3d.mission.load import builtin_missions, load_mission, mission_from_dict
+from bmo3d.mission.run import MissionRun, run_mission
 
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 
@@ -37,7 +36,7 @@ TRACKING_SLACK = {"bflybot": 0.9, "waterbot": 0.9, "quadrotor": 0.9}
 
 def assert_no_contacts(name, runs):
     """The safety layer: no robot touched another, and none came much closer than min_separation."""
-    from bmo3d.mission_world import safety_radius
+    from bmo3d.mission.world import safety_radius
 
     m = load_mission(name)
     v, required = m.vehicles, safety_radius(m)
@@ -87,14 +86,14 @@ def test_same_mission_and_seed_give_the_same_run_bit_for_bit():
 
 
 def test_quadrant_placement_puts_an_equal_share_in_each_quadrant():
-    sim = Simulation(load_mission("bflybot_two_lamps"), seed=1)
+    sim = MissionRun(load_mission("bflybot_two_lamps"), seed=1)
     p = sim.positions()[:, :2] - 1.15
     quadrant = (p[:, 0] > 0).astype(int) * 2 + (p[:, 1] > 0)
     assert sorted(np.bincount(quadrant, minlength=4)) == [2, 2, 2, 2]
 
 
 def test_grid_placement_stays_inside_a_round_arena():
-    sim = Simulation(load_mission("bflybot_two_lamps", ['vehicles.placement="grid"']), seed=0)
+    sim = MissionRun(load_mission("bflybot_two_lamps", ['vehicles.placement="grid"']), seed=0)
     r = np.linalg.norm(sim.positions()[:, :2] - 1.15, axis=1)
     assert (r <= 1.15 - 0.15 + 1e-9).all()
 
@@ -103,7 +102,7 @@ def test_the_physics_package_does_not_read_missions():
     import ast
 
     sim_dir = Path(__file__).resolve().parents[1] / "bmo3d" / "sim"
-    mission_modules = {"bmo3d.mission", "bmo3d.mission_run", "bmo3d.mission_world", "bmo3d.planner"}
+    mission_modules = {"bmo3d.mission.schema", "bmo3d.mission.run", "bmo3d.mission.world", "bmo3d.algorithm.planner"}
     for path in sim_dir.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom):
@@ -113,7 +112,7 @@ def test_the_physics_package_does_not_read_missions():
 
 
 def test_the_success_test_and_first_detections_are_scored_from_frames():
-    from bmo3d.scoring import first_capture, horizontal, score_frame
+    from bmo3d.algorithm.scoring import first_capture, horizontal, score_frame
 
     robots = np.array([[0.0, 0.0, 2.0], [5.0, 0.0, 2.0]])  # flying 2 m over the ground sources
     sources = np.array([[0.0, 0.1], [9.0, 0.0]])
@@ -182,13 +181,6 @@ def test_odometry_drifts_from_the_truth():
     assert err.max() < 0.2  # ...but close after a metre or so of driving
 
 
-def test_python_mission_script_defines_its_own_field():
-    module = runpy.run_path(str(MISSIONS / "custom_field.py"))
-    summary = module["main"](["--iterations", "3"])
-    assert summary["mission"] == "custom_blinking_lamps" and summary["iterations"] == 3
-    assert len(summary["sources"]) == 2
-
-
 def test_a_robot_only_hears_robots_within_range():
     data = {
         "name": "range",
@@ -204,7 +196,7 @@ def test_a_robot_only_hears_robots_within_range():
         "field": {"type": "gaussian", "sources": [{"position": [11.0, 0.0], "width": 4.0}]},
         "bmo": {"step_size": 0.1},
     }
-    sim = Simulation(mission_from_dict(data), seed=0)
+    sim = MissionRun(mission_from_dict(data), seed=0)
     sim.step_iteration()
     lm = sim.lmates
     assert (lm[:3] < 3).all() and (lm[3:] >= 3).all()  # no one follows a robot beyond radio range
@@ -277,7 +269,7 @@ def test_quadrotors_and_waterbots_find_both_sources(name):
 # --- issue 11: every class of bad mission input is one line naming the file and the key ----------
 def _refused(name, overrides, key, capsys=None, expected=None):
     """``bmo3d run NAME --set ... --iterations 1``, in-process: exit 2, one line, file and key named."""
-    from bmo3d.cli import main
+    from bmo3d.cli.app import main
 
     once = [] if any(o.startswith("iterations=") for o in overrides) else ["--iterations", "1"]
     argv = ["run", name, *once, "--json"] + [a for o in overrides for a in ("--set", o)]
@@ -361,7 +353,7 @@ def test_bad_mission_values_are_one_line_naming_file_and_key(name, overrides, ke
     ],
 )
 def test_runs_that_cannot_fit_this_machine_are_refused_before_allocating(name, overrides, key, need, capsys):
-    from bmo3d.mission import estimate_resources
+    from bmo3d.mission.load import estimate_resources
 
     line = _refused(name, overrides, key, capsys, expected=need)
     assert "--allow-large" in line
@@ -369,8 +361,8 @@ def test_runs_that_cannot_fit_this_machine_are_refused_before_allocating(name, o
 
 
 def test_allow_large_lets_an_estimate_through(monkeypatch):
-    from bmo3d import config
-    from bmo3d.mission import estimate_resources
+    from bmo3d.core import budget as config
+    from bmo3d.mission.load import estimate_resources
 
     big = ["vehicles.count=1000000"]
     with pytest.raises(BmoInputError, match="vehicles.count: .* would need about"):

@@ -20,7 +20,7 @@ from importlib import resources
 
 import numpy as np
 
-from bmo3d.errors import BmoInputError
+from bmo3d.core.errors import BmoInputError
 from bmo3d.fields.base import Field
 
 #: The competition's accuracy levels (``epsilon``): a seed within this of the optimum value counts.

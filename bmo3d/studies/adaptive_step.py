@@ -2,7 +2,7 @@
 
 A fixed step trades speed for accuracy: a large ``Bs`` reaches the peaks quickly and then rattles
 around them by about ``Bs``; a small one sits close to its peak but takes hundreds of iterations to
-get there. The adaptive option (:func:`bmo3d.swarm.adapt_steps`) starts large and shrinks a Bfly's
+get there. The adaptive option (:func:`bmo3d.algorithm.swarm.adapt_steps`) starts large and shrinks a Bfly's
 step when it stops (is its own l-mate) or turns back, which is what happens once it circles a peak.
 
 For each variant the study runs ``n`` Bflies from seeds ``seeds`` for ``iterations`` iterations and
@@ -27,9 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bmo3d import scoring
+from bmo3d.algorithm import scoring
+from bmo3d.algorithm.swarm import BMOCfg, Swarm
 from bmo3d.fields.benchmarks import ThreePeaks
-from bmo3d.swarm import BMOCfg, Swarm
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,7 @@ class Variant:
     """One row of the study: a name and the BMO configuration it runs."""
 
     name: str
-    config: BMOCfg
+    cfg: BMOCfg
 
 
 #: Adaptive settings found by a small grid (floor 0.0025/0.005, shrink 0.5/0.7, grow 1.05-1.5) on seeds 0-9.
@@ -55,11 +55,11 @@ VARIANTS = (
 )
 
 
-def run_seed(config: BMOCfg, seed: int, iterations: int, n: int = 50, capture_radius: float = 0.1) -> dict:
+def run_seed(cfg: BMOCfg, seed: int, iterations: int, n: int = 50, capture_radius: float = 0.1) -> dict:
     """One run: final distance to the nearest peak, iterations to capture all peaks (None), peaks held."""
     field = ThreePeaks()
     peaks = field.peaks()
-    swarm = Swarm(field, n, config, seed=seed)
+    swarm = Swarm(field, n, cfg, seed=seed)
     first = [0 if scoring.peaks_captured(swarm.positions, peaks, capture_radius).all() else None]
 
     def watch(s):
@@ -81,12 +81,12 @@ def adaptive_step_study(
     seeds = [int(s) for s in seeds]
     rows = {}
     for v in variants:
-        runs = [run_seed(v.config, s, iterations, n, capture_radius) for s in seeds]
+        runs = [run_seed(v.cfg, s, iterations, n, capture_radius) for s in seeds]
         cap = [r["capture_iterations"] for r in runs]
         censored = np.array([iterations if c is None else c for c in cap], dtype=float)
         rows[v.name] = {
-            "step_size": v.config.step_size,
-            "adaptive": v.config.adaptive_step,
+            "step_size": v.cfg.step_size,
+            "adaptive": v.cfg.adaptive_step,
             "final_distance": float(np.mean([r["final_distance"] for r in runs])),
             "capture_iterations": float(censored.mean()),
             "captured_all": sum(c is not None for c in cap),

@@ -9,7 +9,7 @@ of readings per source (``READINGS_PER_SOURCE``), with ``4 P`` agents (at most 5
 
 Algorithms: the paper's BMO, the niching variant with its defaults (Bflies stay on their sources, as
 robots do), the variant with its archive (``archive = true``: settled sources are filed and their
-Bflies restart; the setting of the CEC'2013 suite, :func:`bmo3d.bench_cec2013.niching_cfg`) and GSO;
+Bflies restart; the setting of the CEC'2013 suite, :func:`bmo3d.bench.cec2013.niching_cfg`) and GSO;
 BMO's step 0.5 % of the side for all. Score: the peak ratio (:func:`bmo3d.scoring.peak_ratio`, radius
 a quarter cell) at accuracy 1e-3, over the final positions (and the archive, where there is one).
 
@@ -27,9 +27,9 @@ from dataclasses import replace
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from bmo3d import scoring
+from bmo3d.algorithm import scoring
+from bmo3d.algorithm.planner import BMOCfg
 from bmo3d.fields.base import Field
-from bmo3d.planner import BMOCfg
 
 ALGORITHMS = ("paper", "niching", "niching+archive", "gso")
 COUNTS = (4, 16, 64, 256)
@@ -72,7 +72,7 @@ def make_field(count: int, dim: int, spread: float, seed: int) -> tuple[HighestB
 
 def run(count: int, dim: int, spread: float, algorithm: str, seed: int) -> float:
     """Peak ratio at 1e-3 of one run."""
-    from bmo3d.optimize import make_swarm
+    from bmo3d.algorithm.optimize import make_swarm
 
     field, cell = make_field(count, dim, spread, seed)
     agents = min(4 * count, 512)

@@ -8,10 +8,10 @@ cd "$(dirname "$0")/../.."
 out=docs/study/cec2013
 mkdir -p "$out"
 runs=${RUNS:-25}
-python -m bmo3d.bench_cec2013 --runs "$runs" --workers "${WORKERS:-2}" --json > "$out/result.json"
+python -m bmo3d.bench.cec2013 --runs "$runs" --workers "${WORKERS:-2}" --json > "$out/result.json"
 python - "$out/result.json" > "$out/table.txt" <<'PY'
 import json, sys
-from bmo3d.bench_cec2013 import format_table
+from bmo3d.bench.cec2013 import format_table
 print(format_table(json.load(open(sys.argv[1]))))
 PY
 cat "$out/table.txt"
