@@ -6,7 +6,8 @@ bridge all run the same code. The paper's rule (``variant = "paper"``) stays the
 
 Still BMO at heart: every Bfly updates its UV (phase 1), shares it by the paper's inverse-distance
 rule (phase 2), chooses the first better Bfly in received-UV order as its l-mate (phase 3) and steps
-toward it (phase 4). Three ingredients are added (docs/niching.md has the design and the evidence):
+toward it (phase 4). Three ingredients are added, and a fourth for sources that outnumber the Bflies
+(docs/niching.md has the design and the evidence):
 
 1. **Niches**: a Bfly hears, for the l-mate choice, only the Bflies within ``niche_radius`` (the
    paper's distribution restricted to that radius, as ``comm_range`` does): sub-swarms form around
@@ -18,6 +19,9 @@ toward it (phase 4). Three ingredients are added (docs/niching.md has the design
 3. **Quota and release**: a Bfly that has been its own l-mate for ``settle_iterations`` marks a
    source. Beyond ``quota`` Bflies in a marked niche, the lowest-read others are released: they
    jump to a point of the space far from every marked source they know of, with a fresh UV.
+4. **Archive** (``BMOCfg.archive``, off by default): a Bfly whose probe reached its floor files its home
+   in the archive of settled sources and restarts far from every filed one; followers of a filed source
+   that read worse than it restart too. The archive is what a run answers with, besides the positions.
 
 What each Bfly uses: its own readings and position, and what it heard (positions, UV, readings and
 the "marked" flag). With a radio (robots), only the messages it received; never the true peaks.
