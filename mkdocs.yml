@@ -59,6 +59,7 @@ nav:
       - The algorithm: algorithm.md
       - Adaptive steps: adaptive_step.md
       - The niching variant: niching.md
+      - "The CEC'2013 niching benchmark": cec2013.md
       - The study: study/README.md
   - Figures and guarantees:
       - Performance: performance.md
