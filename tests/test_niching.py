@@ -322,3 +322,17 @@ def test_the_archive_is_refused_through_a_radio_in_one_line():
     x = np.array([[0.0, 0.0], [0.5, 0.0]])
     with pytest.raises(BmoInputError, match="^bmo.archive: "):
         iterate(cfg, box, PlanState.initial(2, 2, cfg), x, np.ones(2), radio=Perfect())
+
+
+def test_the_scaling_studys_field_has_every_source_a_peak_of_height_one_and_the_widths_asked():
+    from scipy.spatial.distance import pdist
+
+    from bmo3d.studies.niching_scaling import make_field
+
+    field, cell = make_field(64, 2, 100.0, 0)
+    peaks = field.peaks()
+    assert peaks.shape == (64, 2) and pdist(peaks).min() >= cell / 2
+    assert np.allclose(field.value(peaks), 1.0)
+    assert 30 < field.w.max() / field.w.min() <= 100  # log-uniform over a factor of 100
+    same, _ = make_field(64, 2, 100.0, 0)
+    assert np.array_equal(same.peaks(), peaks)  # the same seed, the same field
