@@ -16,6 +16,7 @@ TARGETS = {
     "mavlink": ("bmo3d.bench.mavlink", "bench_mavlink", "format_bench"),
     "sweep": ("bmo3d.bench.sweep", "bench_sweep", "format_table"),
     "coverage": ("bmo3d.bench.coverage", "bench_coverage", "format_table"),
+    "crazyflow": ("bmo3d.bench.crazyflow", "side_by_side", "format_side_by_side"),
 }
 
 #: ``bench coverage --suite``: suite -> (module, bench function, table formatter, its keyword for ``--runs``)
@@ -28,7 +29,8 @@ SUITES = {
 def register(sub) -> None:
     p = sub.add_parser(
         "bench",
-        help="measure speed: algorithm, physics, mission, viewer, mavlink, sweep; coverage of multimodal functions",
+        help="measure speed: algorithm, physics, mission, viewer, mavlink, sweep; coverage of multimodal functions; "
+        "crazyflow: bmo3d's Crazyflie beside crazyflow's",
     )
     p.add_argument("target", choices=list(TARGETS), help="what to measure")
     p.add_argument("--json", action="store_true", help="print one JSON object")

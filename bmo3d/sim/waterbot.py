@@ -40,6 +40,10 @@ class WaterbotParams:
     v_max: float = 0.5  # m/s, speed the position loop asks for at most
     yaw_wn: float = 2.0  # rad/s, heading hold
     yaw_zeta: float = 0.9
+    # wind (bmo3d.sim.effects): drag 0.5 rho_air cd A |w - v| (w - v) on the part above water, an
+    # assumed 0.02 m^2 (the frame's freeboard, the electronics box) at a bluff body's cd of 1
+    air_area: float = 0.02  # m^2
+    air_cd: float = 1.0
 
     def slice_points(self) -> tuple[np.ndarray, np.ndarray]:
         """((P, 3) slice centres in the body frame, (P,) slice lengths)."""
@@ -84,22 +88,39 @@ def waterline_z(p: WaterbotParams, mass: float) -> float:
     return p.water_z + p.pipe_radius - float(h)
 
 
+def _submerged(p: WaterbotParams, st: RootState, pts_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((N, P, 3) slice centres, world; (N, P) their submerged cross-sections)."""
+    pts_w = st.pos_w[:, None, :] + np.einsum("nij,pj->npi", st.rot_wb, pts_b)
+    return pts_w, segment_area(p.pipe_radius, p.pipe_radius + (p.water_z - pts_w[:, :, 2]))
+
+
+def _wet(p: WaterbotParams, area: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """(N, 1) how much of the damping acts: it fades in as the pipes submerge (full at half depth)."""
+    wet = np.clip(area.sum(axis=1) / (np.pi * p.pipe_radius**2 * len(lengths)), 0.0, 1.0)[:, None] * 2.0
+    return np.minimum(wet, 1.0)
+
+
+def level_wet(p: WaterbotParams, mass: float) -> float:
+    """The share of the damping that acts on a level waterbot floating at its waterline."""
+    pts, lengths = p.slice_points()
+    depth = p.pipe_radius + (p.water_z - waterline_z(p, mass))
+    area = segment_area(p.pipe_radius, np.full((1, len(lengths)), depth))
+    return float(_wet(p, area, lengths)[0, 0])
+
+
 def hydro_wrench_w(
     p: WaterbotParams, st: RootState, com_w: np.ndarray, pts_b: np.ndarray, lengths: np.ndarray
 ) -> np.ndarray:
     """(N, 6) buoyancy + damping [force_w, torque_w] about each centre of mass."""
     rot = st.rot_wb
-    pts_w = st.pos_w[:, None, :] + np.einsum("nij,pj->npi", rot, pts_b)  # (N, P, 3)
-    h = p.pipe_radius + (p.water_z - pts_w[:, :, 2])  # submerged height of each slice
-    area = segment_area(p.pipe_radius, h)  # (N, P)
+    pts_w, area = _submerged(p, st, pts_b)
     fz = p.rho * GRAVITY * area * lengths  # (N, P) upward
     arm = pts_w - com_w[:, None, :]
     out = np.zeros((len(rot), 6))
     out[:, 2] = fz.sum(axis=1)
     out[:, 3] = (arm[:, :, 1] * fz).sum(axis=1)  # r x (0, 0, fz)
     out[:, 4] = -(arm[:, :, 0] * fz).sum(axis=1)
-    wet = np.clip(area.sum(axis=1) / (np.pi * p.pipe_radius**2 * len(lengths)), 0.0, 1.0)[:, None] * 2.0
-    wet = np.minimum(wet, 1.0)  # damping fades in as the pipes submerge (full at half depth)
+    wet = _wet(p, area, lengths)
     v_b = np.matmul(st.vel_w[:, None, :], rot)[:, 0, :]
     w_b = st.omega_b
     f_b = -wet * (np.asarray(p.damp_lin) * v_b + np.asarray(p.damp_quad) * np.abs(v_b) * v_b)
@@ -296,6 +317,7 @@ class WaterbotDriver:
         self.prop_thrust = np.zeros((scene.n, 4))  # (N, 4) N, for viewers and tests
         self._body = np.asarray(ids, dtype=np.int64)
         self._dof = np.asarray(scene.dof_adr, dtype=np.int64)
+        self.f_ext: np.ndarray | None = None  # (N, 3) world forces of the aerodynamic effects
         p = self.p
         self._prm = np.array(
             [
@@ -372,6 +394,8 @@ class WaterbotDriver:
                 self._prm,
                 self.prop_thrust,
             )
+            if self.f_ext is not None:
+                data.xfrc_applied[self._body, :3] += self.f_ext
             return
         ids = self.scene.root_body_ids
         com_w = data.xipos[ids]
@@ -387,7 +411,36 @@ class WaterbotDriver:
         arm_w = st.pos_w[:, None, :] + np.einsum("nij,kj->nki", rot, self.prop_pos_b) - com_w[:, None, :]
         wrench[:, :3] += f_w.sum(axis=1)
         wrench[:, 3:] += np.cross(arm_w, f_w).sum(axis=1)
+        if self.f_ext is not None:
+            wrench[:, :3] += self.f_ext
         data.xfrc_applied[ids] = wrench
+
+    def set_external_force(self, f_w: np.ndarray) -> None:
+        """(N, 3) world-frame forces at the centres of mass, added at every step from now on."""
+        self.f_ext = np.array(f_w, dtype=float)
+
+    def wind_force_w(self, st: RootState, wind_w: np.ndarray) -> np.ndarray:
+        """(N, 3) the air's drag on the hull above water, horizontal, on the airspeed."""
+        rel = np.asarray(wind_w, dtype=float).copy()
+        rel[:, :2] -= np.asarray(st.vel_w)[:, :2]
+        rel[:, 2] = 0.0
+        k = 0.5 * 1.225 * self.p.air_cd * self.p.air_area
+        return k * np.linalg.norm(rel, axis=1, keepdims=True) * rel
+
+    def current_force_w(self, st: RootState, current_w: np.ndarray) -> np.ndarray:
+        """(N, 3) what a current ``current_w`` (3,) changes in the hull's surge and sway damping: the
+        damping acts on the velocity through the water instead of over the ground."""
+        rot = np.asarray(st.rot_wb)
+        v_b = np.matmul(np.asarray(st.vel_w)[:, None, :], rot)[:, 0, :]
+        c_b = np.matmul(np.broadcast_to(current_w, v_b.shape)[:, None, :], rot)[:, 0, :]
+        lin, quad = np.asarray(self.p.damp_lin), np.asarray(self.p.damp_quad)
+
+        def damping(u):
+            return -(lin * u + quad * np.abs(u) * u)
+
+        d_b = _wet(self.p, _submerged(self.p, st, self.pts_b)[1], self.lengths) * (damping(v_b - c_b) - damping(v_b))
+        d_b[:, 2] = 0.0
+        return np.matmul(rot, d_b[:, :, None])[:, :, 0]
 
     def arrived(self, st: RootState, targets_w, tol: float) -> np.ndarray:
         near = np.linalg.norm(st.pos_w[:, :2] - targets_w[:, :2], axis=1) < tol
