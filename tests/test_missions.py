@@ -357,7 +357,12 @@ def test_bad_mission_values_are_one_line_naming_file_and_key(name, overrides, ke
         ),
         ("bflybot_one_lamp", ["iterations=1000000000"], "iterations", "of memory"),
         ("ship_detection", ["field.scene.size_px=[100000, 100000]"], "field.scene.size_px", "TiB of memory"),
-        ("bflybot_one_lamp", ["vehicles.count=20000", "arena.size=[100.0, 100.0]"], "vehicles.count", "GiB of memory"),
+        (  # a lossy radio keeps (N, N) tables (an ideal one, neighbour lists: docs/scale.md)
+            "bflybot_one_lamp",
+            ["vehicles.count=20000", "arena.size=[100.0, 100.0]", "comms.loss=0.1"],
+            "vehicles.count",
+            "GiB of memory",
+        ),
     ],
 )
 def test_runs_that_cannot_fit_this_machine_are_refused_before_allocating(name, overrides, key, need, capsys):

@@ -314,6 +314,27 @@ def select_lmates(
     return lmates
 
 
+def select_lmates_listed(
+    uv: np.ndarray, fitness: np.ndarray, positions: np.ndarray, indptr: np.ndarray, indices: np.ndarray
+) -> np.ndarray:
+    """Phase 3 when Bfly i hears exactly ``indices[indptr[i]:indptr[i + 1]]`` (CSR, sorted; a radio's
+    neighbour lists): ``S_j`` sums over j's list and i chooses among its own, O(N k) time and memory.
+    The same bits as :func:`select_lmates_received` given the same links as its ``valid``."""
+    positions, xt, _ = _prepare(positions, None)
+    n = positions.shape[0]
+    uv = np.ascontiguousarray(uv, dtype=float)
+    fitness = np.ascontiguousarray(fitness, dtype=float)
+    indptr = np.ascontiguousarray(indptr, dtype=np.int64)
+    indices = np.ascontiguousarray(indices, dtype=np.int64)
+    s = np.empty(n)
+    inv = np.empty(indices.shape[0])
+    _run("_normalisers_sparse", n, xt, indptr, indices, math.inf, SUM_BLOCK, inv, s)
+    lmates = np.empty(n, dtype=np.int64)
+    everyone = np.ones((1, 1), dtype=bool)
+    _run("_choose_sparse", n, indptr, indices, inv, uv, fitness, _received_weights(uv, s), everyone, lmates)
+    return lmates
+
+
 def _choose_with_tree(xt, uv, fitness, w, radius, heard, leaf, lmates):
     """The dense choice: a k-d tree with at most ``leaf`` Bflies a leaf, then :func:`_choose_leaves`."""
     if xt.shape[0] < 3:  # zero coordinates change no d^2 (nor any box distance): the D = 3 kernels

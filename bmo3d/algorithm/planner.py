@@ -151,20 +151,31 @@ class BMOCfg:
         return self.probe_min if self.probe_min is not None else self.step_size / 100
 
 
-def _choose_direct(cfg: BMOCfg, uv, fitness, positions, alive) -> tuple[np.ndarray, np.ndarray]:
-    """l-mates and their positions with global or in-range sharing among the ``alive`` Bflies."""
+def _choose_direct(radius: float | None, uv, fitness, positions, alive) -> tuple[np.ndarray, np.ndarray]:
+    """l-mates and their positions with global or in-range (``radius``) sharing among the ``alive`` Bflies."""
     n = len(uv)
     lmates = np.arange(n)
     live = np.flatnonzero(alive)
     if len(live) >= 2:
-        sub = bmo.select_lmates(uv[live], fitness[live], positions[live], radius=cfg.comm_range)
+        sub = bmo.select_lmates(uv[live], fitness[live], positions[live], radius=radius)
         lmates[live] = live[sub]
     return lmates, positions[lmates]
 
 
 def _choose_received(radio, uv, fitness, positions, alive, radio_positions) -> tuple[np.ndarray, np.ndarray]:
-    """l-mates chosen from the messages each robot received, and the mates' positions as received."""
+    """l-mates chosen from the messages each robot received, and the mates' positions as received.
+
+    A radio that can say who hears whom (``links``: nothing lost or late, so every message holds
+    what its sender has now) needs no (N, N) table: the choice runs on its neighbour lists, or on
+    everyone working when it has no range, with the same l-mates."""
     n = len(uv)
+    links = radio.links(alive, radio_positions, rounds=2) if hasattr(radio, "links") else None
+    if links is not None:
+        if links.indptr is None:
+            return _choose_direct(None, uv, fitness, positions, alive)
+        lmates = bmo.select_lmates_listed(uv, fitness, positions, links.indptr, links.indices)
+        lmates = np.where(alive, lmates, np.arange(n))
+        return lmates, positions[lmates]
     beacon = radio.broadcast(alive, radio_positions, "beacon", pos=positions)
     norms = bmo.received_share_normalisers(positions, beacon["pos"][0], beacon.valid)
     inbox = radio.broadcast(alive, radio_positions, "uv", pos=positions, uv=uv, fit=fitness, norm=norms)
@@ -215,7 +226,7 @@ def _iterate_paper(cfg: BMOCfg, space, state: PlanState, positions, fitness, uv,
     """The paper's BMO (``variant = "paper"``): l-mates from the shared UV, one step toward them."""
     n = positions.shape[0]
     if radio is None:
-        lmates, mates = _choose_direct(cfg, uv, fitness, positions, alive)
+        lmates, mates = _choose_direct(cfg.comm_range, uv, fitness, positions, alive)
     else:
         rp = positions if radio_positions is None else radio_positions
         lmates, mates = _choose_received(radio, uv, fitness, positions, alive, rp)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import math
 import tomllib
 from pathlib import Path
 
@@ -19,15 +20,20 @@ from bmo3d.core.errors import BmoInputError
 from bmo3d.core.validate import MAX_DEPTH, build, check_tree, parse_value
 from bmo3d.mission.fields import validate_field
 from bmo3d.mission.schema import Mission
-from bmo3d.sim.sizing import arena_bytes
 
 #: The largest mission file read (bytes).
 MAX_MISSION_BYTES = 16 * 2**20
 
-#: Cost model of a run on this kind of machine (2 cores), measured at a few thousand robots:
-#: the radio's (N, N) tables (bytes and seconds per robot pair and iteration), MuJoCo's physics
-#: (seconds per robot and physics step) and what every iteration records per robot (bytes).
+#: Cost model of a run on this kind of machine (2 cores), measured at a few thousand robots
+#: (docs/scale.md): a lossy or late radio's (N, N) tables (bytes and seconds per robot pair and
+#: iteration); an ideal radio's (nothing lost or late) share of UV among everyone (the planner's
+#: tiles, seconds per pair) or its neighbour lists (bytes and seconds per link); MuJoCo's physics
+#: (seconds per robot and physics step; resident bytes per robot: its broad phase's nbody^2 / 2
+#: ints are address space it never touches); what every iteration records per robot (bytes).
 PAIR_BYTES, PAIR_S = 70.0, 300e-9
+SHARE_PAIR_S = 3e-9
+LINK_BYTES, LINK_S = 40.0, 100e-9
+ROBOT_BYTES = 100e3
 ROBOT_STEP_S = 20e-6
 RECORD_BYTES = 100.0
 ITERATION_OVERHEAD_S = 1e-4
@@ -73,15 +79,16 @@ def estimate_resources(mission: Mission) -> dict:
         iterations = min(iterations, int(mission.max_time_s / per) + 1)
     sources = getattr(mission.field, "sources", None)  # lamps and Gaussians: the sources an LDR scan sees
     scan = n * s.scan_steps * max(1, len(sources) if isinstance(sources, list) else 1) if s.model == "ldr" else 0
-    mujoco = 0.0 if v.type == "point" else _arena_bytes(n) + 100e3 * n
+    mujoco = 0.0 if v.type == "point" else ROBOT_BYTES * n
+    radio_bytes, radio_s = _radio_cost(mission)
     memory = {
-        "vehicles.count": PAIR_BYTES * n * n + mujoco,
+        "vehicles.count": radio_bytes + mujoco,
         "sensing.scan_steps": 64.0 * scan,
         "iterations": RECORD_BYTES * n * iterations,
     }
     physics_key = "bmo.sense_time_s" if b.sense_time_s > b.move_timeout_s else "bmo.move_timeout_s"
     times = {
-        "vehicles.count": ITERATION_OVERHEAD_S + PAIR_S * n * n,
+        "vehicles.count": ITERATION_OVERHEAD_S + radio_s,
         "sensing.scan_steps": 10e-9 * scan,
         physics_key: ROBOT_STEP_S * n * physics_s / 0.004,
     }
@@ -99,8 +106,20 @@ def estimate_resources(mission: Mission) -> dict:
     }
 
 
-def _arena_bytes(n: int) -> float:
-    return float(arena_bytes(n))
+def _radio_cost(mission: Mission) -> tuple[float, float]:
+    """(bytes, seconds an iteration) of the radio and the l-mate choice: (N, N) tables when messages
+    may be lost or late (``comms.loss``, ``comms.latency``, a ``comms`` fault), else the neighbour
+    lists within ``comms.range`` (neighbours by the arena's area; the sphere's surface) or, without a
+    range, the planner's share among everyone (O(N) memory, its time O(N^2) at a few ns a pair)."""
+    c, n = mission.comms, mission.vehicles.count
+    if c.loss > 0 or c.latency > 0 or any(f.type == "comms" for f in mission.faults):
+        return PAIR_BYTES * n * n, PAIR_S * n * n
+    if c.range is None:
+        return LINK_BYTES * n, SHARE_PAIR_S * n * n
+    a = mission.arena
+    area = 4 * math.pi * a.radius**2 if a.shape == "sphere" else float(a.size[0]) * float(a.size[1])
+    links = n * min(n - 1.0, n * math.pi * c.range**2 / max(area, 1e-12) + 1.0)
+    return LINK_BYTES * (links + n), LINK_S * (links + n)
 
 
 def check_resources(mission: Mission) -> None:
