@@ -45,9 +45,16 @@ def _physical(kind: str) -> Kind:
 _GROUP = 32  # robots per intermediate spec: attaching into one big spec costs O(N^2), groups keep it fast
 
 
-def robot_prefix(i: int) -> str:
-    """Name prefix of robot ``i``: its root body is ``robot_prefix(i) + kind``, e.g. ``"g0/r3/bflybot"``."""
-    return f"g{i // _GROUP}/r{i}/"
+def robot_prefix(i: int, n: int = 0) -> str:
+    """Name prefix of robot ``i`` of ``n``: its root body is ``robot_prefix(i, n) + kind``, e.g.
+    ``"g0/r3/bflybot"``; in a scene of more than ``_GROUP^2`` robots the groups are merged (see
+    :func:`_merged`) and the names say where, outermost first (``"m0_1/g40/r1283/bflybot"``)."""
+    prefix = f"g{i // _GROUP}/r{i}/"
+    parts, span, level = -(-n // _GROUP), _GROUP * _GROUP, 0
+    while parts > _GROUP:
+        prefix = f"m{level}_{i // span}/" + prefix
+        parts, span, level = -(-parts // _GROUP), span * _GROUP, level + 1
+    return prefix
 
 
 @dataclass
@@ -76,7 +83,8 @@ class Scene:
     def name_ids(self, objtype: mujoco.mjtObj, local_name: str) -> np.ndarray:
         """(N,) ids of the element ``local_name`` (as named in the robot MJCF) in every robot."""
         return np.array(
-            [mujoco.mj_name2id(self.model, objtype, robot_prefix(i) + local_name) for i in range(self.n)], dtype=int
+            [mujoco.mj_name2id(self.model, objtype, robot_prefix(i, self.n) + local_name) for i in range(self.n)],
+            dtype=int,
         )
 
 
@@ -102,6 +110,7 @@ def build_scene(
     robot = mujoco.MjSpec.from_file(str(model_path(kind)))
     spec.option.disableflags |= robot.option.disableflags  # the robot MJCF's <flag ...="disable"/>
     planar = robot.joint("root") is None and robot.joint("root_x") is not None
+    groups = []
     for g0 in range(0, n, _GROUP):
         group = mujoco.MjSpec()
         group.copy_during_attach = True
@@ -110,17 +119,18 @@ def build_scene(
             frame.attach_body(robot.body(kind), f"r{i}/", "")
             if planar:
                 _planar_root_at(group, f"r{i}/", frame_pos_w[i], float(yaw[i]))
-        group_frame = spec.worldbody.add_frame()
-        spec.attach(group, prefix=f"g{g0 // _GROUP}/", frame=group_frame)
+        groups.append((group, f"g{g0 // _GROUP}/"))
+    for part, prefix in _merged(groups):
+        spec.attach(part, prefix=prefix, frame=spec.worldbody.add_frame())
     spec.dedup_assets()  # one copy of each robot mesh, not one per robot
     spec.memory = arena_bytes(n)
     model = spec.compile()
     root = np.array(
-        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot_prefix(i) + kind) for i in range(n)], dtype=int
+        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot_prefix(i, n) + kind) for i in range(n)], dtype=int
     )
     root_joint = "root_x" if planar else "root"
     jnt = np.array(
-        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, robot_prefix(i) + root_joint) for i in range(n)],
+        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, robot_prefix(i, n) + root_joint) for i in range(n)],
         dtype=int,
     )
     if n and (root.min() < 0 or jnt.min() < 0):
@@ -148,6 +158,24 @@ def build_scene(
         source_mocap_ids=mocap,
         planar_root=planar,
     )
+
+
+def _merged(parts: list[tuple[mujoco.MjSpec, str]]) -> list[tuple[mujoco.MjSpec, str]]:
+    """``parts`` (spec, prefix) in order, merged :data:`_GROUP` at a time into specs of their own
+    until at most :data:`_GROUP` are left: an attach costs about the size of the spec it goes into,
+    so a tree of attaches costs O(N log N) where attaching every group into the scene cost O(N^2 / 32).
+    The robots keep their order; a merged spec's prefix is in :func:`robot_prefix`."""
+    level = 0
+    while len(parts) > _GROUP:
+        merged = []
+        for k in range(0, len(parts), _GROUP):
+            into = mujoco.MjSpec()
+            into.copy_during_attach = True
+            for part, prefix in parts[k : k + _GROUP]:
+                into.attach(part, prefix=prefix, frame=into.worldbody.add_frame())
+            merged.append((into, f"m{level}_{k // _GROUP}/"))
+        parts, level = merged, level + 1
+    return parts
 
 
 def _planar_root_at(group: mujoco.MjSpec, prefix: str, pos_w: np.ndarray, yaw: float) -> None:
