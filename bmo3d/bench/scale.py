@@ -2,12 +2,13 @@
 
 For each kind (Bflybots, waterbots, quadrotors, point agents) and each swarm size N, one process
 (so that its peak RSS is its own) builds the kind's mission at N robots, at the same density at
-every N (the arena's side grows as sqrt(N)), and runs a few iterations of the whole loop: sensing,
-the radio, the planner, the safety layer, MuJoCo under the controllers, scoring and the records. It
-reports the set-up time (the mission built, its world compiled; take-off apart), the wall seconds
-per simulated second of each stage, peak RSS, contacts, and bare MuJoCo (``mj_step`` of the same
-scene) beside it. The exponent of a stage is the slope of log(cost) against log(N), fitted over the
-sizes from 1 000 up (over all sizes when fewer than two are that large).
+every N (the arena's side grows as sqrt(N); on the sphere the radio's range shrinks as 1 / sqrt(N)),
+and runs a few iterations of the whole loop: sensing, the radio, the planner, the safety layer,
+MuJoCo under the controllers, scoring and the records. It reports the set-up time (the mission
+built, its world compiled; take-off apart), the wall seconds per simulated second of each stage,
+peak RSS, contacts, and bare MuJoCo (``mj_step`` of the same scene) beside it. The exponent of a
+stage is the slope of log(cost) against log(N), fitted over the sizes from 1 000 up (over all sizes
+when fewer than two are that large).
 
 Stages are timed by wrapping the calls of one run (:func:`_instrument`), so every figure is of the
 code a user runs; ``other`` is the rest of an iteration (the records, localisation, the loop).
@@ -27,8 +28,11 @@ KINDS = {
     "bflybot": ("bflybot_one_lamp", ["vehicles.placement=random", "arena.boundary=box"], 60.0, 2),
     "waterbot": ("waterbot_sources", ["vehicles.placement=random"], 200.0, 2),
     "quadrotor": ("quadrotor_sources", ["vehicles.placement=random"], 300.0, 2),
-    "point": ("satellites_earthquake", ["comms.range=200.0"], None, 5),
+    "point": ("satellites_earthquake", [], None, 5),
 }
+
+#: Point agents on the sphere: the radio range is set so that each hears about this many (201 km at 100 000).
+POINT_NEIGHBOURS = 25
 
 #: the swarm sizes of each kind
 SIZES = {
@@ -46,7 +50,7 @@ class _Clock:
     """Seconds spent in each stage; wraps a callable so that its calls count for a stage."""
 
     def __init__(self):
-        self.s = dict.fromkeys(STAGES, 0.0)
+        self.s: dict[str, float] = dict.fromkeys(STAGES, 0.0)
 
     def wrap(self, stage: str, fn):
         s, perf = self.s, time.perf_counter
@@ -99,10 +103,12 @@ def mission_at(kind: str, n: int):
 
     name, overrides, side, iterations = KINDS[kind]
     sets = [f"vehicles.count={n}", f"iterations={iterations}", *overrides]
+    base = load_mission(name)
     if side is not None:
-        base = load_mission(name)
         s = max(float(max(base.arena.size)), side * math.sqrt(n / 10000))
         sets.append(f"arena.size=[{s}, {s}]")
+    else:  # on the sphere: a radio range that keeps about POINT_NEIGHBOURS in range at every N
+        sets.append(f"comms.range={2 * base.arena.radius * math.sqrt(POINT_NEIGHBOURS / n)}")
     return load_mission(name, sets)
 
 

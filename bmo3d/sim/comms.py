@@ -107,11 +107,10 @@ def _links_in_range(alive: np.ndarray, positions_w: np.ndarray, radius: float) -
     rows, cols = np.concatenate([i, j]), np.concatenate([j, i])  # both directions of each link
     live = alive[cols]
     delivered = int(np.count_nonzero(live))
-    rows, cols = rows[live], cols[live]
-    order = np.lexsort((cols, rows))
+    codes = np.sort(rows[live].astype(np.int64) * n + cols[live])  # by receiver, then by sender
     indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
-    return Links(indptr, cols[order].astype(np.int64)), delivered
+    np.cumsum(np.bincount(codes // n, minlength=n), out=indptr[1:])
+    return Links(indptr, codes % n), delivered
 
 
 def _table(values: np.ndarray, n: int) -> np.ndarray:

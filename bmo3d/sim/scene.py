@@ -48,12 +48,10 @@ _GROUP = 32  # robots per intermediate spec: attaching into one big spec costs O
 def robot_prefix(i: int, n: int = 0) -> str:
     """Name prefix of robot ``i`` of ``n``: its root body is ``robot_prefix(i, n) + kind``, e.g.
     ``"g0/r3/bflybot"``; in a scene of more than ``_GROUP^2`` robots the groups are merged (see
-    :func:`_merged`) and the names say where, outermost first (``"m0_1/g40/r1283/bflybot"``)."""
+    :class:`_AttachTree`) and the names say where, outermost first (``"m0_1/g40/r1283/bflybot"``)."""
     prefix = f"g{i // _GROUP}/r{i}/"
-    parts, span, level = -(-n // _GROUP), _GROUP * _GROUP, 0
-    while parts > _GROUP:
-        prefix = f"m{level}_{i // span}/" + prefix
-        parts, span, level = -(-parts // _GROUP), span * _GROUP, level + 1
+    for level in range(_merge_levels(n)):
+        prefix = f"m{level}_{i // _GROUP ** (level + 2)}/" + prefix
     return prefix
 
 
@@ -110,7 +108,7 @@ def build_scene(
     robot = mujoco.MjSpec.from_file(str(model_path(kind)))
     spec.option.disableflags |= robot.option.disableflags  # the robot MJCF's <flag ...="disable"/>
     planar = robot.joint("root") is None and robot.joint("root_x") is not None
-    groups = []
+    tree = _AttachTree(spec, n)
     for g0 in range(0, n, _GROUP):
         group = mujoco.MjSpec()
         group.copy_during_attach = True
@@ -119,11 +117,10 @@ def build_scene(
             frame.attach_body(robot.body(kind), f"r{i}/", "")
             if planar:
                 _planar_root_at(group, f"r{i}/", frame_pos_w[i], float(yaw[i]))
-        groups.append((group, f"g{g0 // _GROUP}/"))
-    for part, prefix in _merged(groups):
-        spec.attach(part, prefix=prefix, frame=spec.worldbody.add_frame())
+        tree.push(group, f"g{g0 // _GROUP}/")
+    tree.close()
     spec.dedup_assets()  # one copy of each robot mesh, not one per robot
-    spec.memory = arena_bytes(n)
+    spec.memory = arena_bytes(n, len(spec.bodies))
     model = spec.compile()
     root = np.array(
         [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot_prefix(i, n) + kind) for i in range(n)], dtype=int
@@ -160,22 +157,49 @@ def build_scene(
     )
 
 
-def _merged(parts: list[tuple[mujoco.MjSpec, str]]) -> list[tuple[mujoco.MjSpec, str]]:
-    """``parts`` (spec, prefix) in order, merged :data:`_GROUP` at a time into specs of their own
-    until at most :data:`_GROUP` are left: an attach costs about the size of the spec it goes into,
-    so a tree of attaches costs O(N log N) where attaching every group into the scene cost O(N^2 / 32).
-    The robots keep their order; a merged spec's prefix is in :func:`robot_prefix`."""
-    level = 0
-    while len(parts) > _GROUP:
-        merged = []
-        for k in range(0, len(parts), _GROUP):
-            into = mujoco.MjSpec()
-            into.copy_during_attach = True
-            for part, prefix in parts[k : k + _GROUP]:
-                into.attach(part, prefix=prefix, frame=into.worldbody.add_frame())
-            merged.append((into, f"m{level}_{k // _GROUP}/"))
-        parts, level = merged, level + 1
-    return parts
+def _merge_levels(n: int) -> int:
+    """How many levels of merged specs a scene of ``n`` robots has (0 up to ``_GROUP^2`` robots)."""
+    parts, levels = -(-n // _GROUP), 0
+    while parts > _GROUP:
+        parts, levels = -(-parts // _GROUP), levels + 1
+    return levels
+
+
+class _AttachTree:
+    """The groups of robots attached into ``spec`` through a tree of merged specs, :data:`_GROUP` at a
+    time: an attach costs about the size of the spec it goes into, so the tree costs O(N log N) where
+    attaching every group into the scene cost O(N^2 / 32); each spec is dropped once copied into the
+    next, so at most one partial spec a level is held beside the scene. The robots keep their order; a
+    merged spec's prefix is in :func:`robot_prefix`."""
+
+    def __init__(self, spec: mujoco.MjSpec, n: int):
+        self.spec, self.levels = spec, _merge_levels(n)
+        self.pending: list[list[tuple[mujoco.MjSpec, str]]] = [[] for _ in range(self.levels)]
+        self.merged = [0] * self.levels
+
+    def push(self, part: mujoco.MjSpec, prefix: str, level: int = 0) -> None:
+        if level == self.levels:
+            self.spec.attach(part, prefix=prefix, frame=self.spec.worldbody.add_frame())
+            return
+        self.pending[level].append((part, prefix))
+        if len(self.pending[level]) == _GROUP:
+            self._merge(level)
+
+    def _merge(self, level: int) -> None:
+        into = mujoco.MjSpec()
+        into.copy_during_attach = True
+        parts, self.pending[level] = self.pending[level], []
+        for part, prefix in parts:
+            into.attach(part, prefix=prefix, frame=into.worldbody.add_frame())
+        del parts
+        k, self.merged[level] = self.merged[level], self.merged[level] + 1
+        self.push(into, f"m{level}_{k}/", level + 1)
+
+    def close(self) -> None:
+        """Attach what is left at every level."""
+        for level in range(self.levels):
+            if self.pending[level]:
+                self._merge(level)
 
 
 def _planar_root_at(group: mujoco.MjSpec, prefix: str, pos_w: np.ndarray, yaw: float) -> None:

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 
-def arena_bytes(n: int) -> int:
-    """MuJoCo's arena for ``n`` robots: its broad phase asks ~32 n^2 bytes of stack, contacts and
-    constraints ~50 kB per robot with three contacts (the size of the Bflybot's floor contacts before
-    its ground model; room for robots touching). MuJoCo's own default grows faster (1.2 MB per robot at
-    200 of those Bflybots) and fails to allocate for a few thousand robots."""
-    return 16 * 2**20 + 48 * n * n + 96 * 1024 * n
+def arena_bytes(n: int, nbody: int | None = None) -> int:
+    """MuJoCo's arena for ``n`` robots in a scene of ``nbody`` bodies (world included): its broad phase
+    takes ``nbody (nbody - 1) / 2`` ints of stack a step (it writes only the candidate pairs: address
+    space more than resident memory; docs/scale.md); contacts and constraints ~96 kB per robot (room for three
+    contacts a robot and robots touching). Without ``nbody``, an upper bound for up to six bodies a
+    robot (the mission layer estimates a run before any MuJoCo model exists). MuJoCo's own default
+    grows faster (1.2 MB per robot at 200 Bflybots on floor contacts) and fails to allocate for a few
+    thousand robots."""
+    pairs = 24 * n * n if nbody is None else nbody * (nbody - 1) // 2
+    return 16 * 2**20 + 4 * pairs + 96 * 1024 * n
