@@ -6,8 +6,9 @@
     world.step(k)                       # k physics steps of world.dt (4 ms), controllers before each
 
 Conventions: world ENU, +z up, SI units, quaternions w first, arrays batch-first ``(N, ...)``.
-Robot ``i``'s elements are named ``robot_prefix(i) + name_in_its_MJCF`` (``"g0/r3/quadrotor"``; robots
-are attached in groups of 32, which keeps building 1000 robots under a second).
+Robot ``i`` of ``n``'s elements are named ``robot_prefix(i, n) + name_in_its_MJCF`` (``"g0/r3/quadrotor"``;
+robots are attached in groups of 32, and above 1 024 robots the groups through merged specs named
+``m<level>_<k>/``, which keeps the attaching O(N log N)).
 
 - Quadrotors start on the ground unless given a z above their resting height (0.12 m); a target above
   the ground powers the motors (``takeoff(alt)`` targets straight up). Disabled: motors off, it falls.
