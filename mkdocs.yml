@@ -62,6 +62,7 @@ nav:
       - The study: study/README.md
   - Figures and guarantees:
       - Performance: performance.md
+      - Large swarms: scale.md
       - Reliability: reliability.md
       - Conventions: conventions.md
   - The code:
