@@ -168,38 +168,40 @@ def _merge_levels(n: int) -> int:
 class _AttachTree:
     """The groups of robots attached into ``spec`` through a tree of merged specs, :data:`_GROUP` at a
     time: an attach costs about the size of the spec it goes into, so the tree costs O(N log N) where
-    attaching every group into the scene cost O(N^2 / 32); each spec is dropped once copied into the
-    next, so at most one partial spec a level is held beside the scene. The robots keep their order; a
-    merged spec's prefix is in :func:`robot_prefix`."""
+    attaching every group into the scene cost O(N^2 / 32). A part goes into the open spec of its level
+    at once and is dropped; a full spec goes up a level: beside the scene at most one open spec a level
+    is held. The robots keep their order; a merged spec's prefix is in :func:`robot_prefix`."""
 
     def __init__(self, spec: mujoco.MjSpec, n: int):
         self.spec, self.levels = spec, _merge_levels(n)
-        self.pending: list[list[tuple[mujoco.MjSpec, str]]] = [[] for _ in range(self.levels)]
-        self.merged = [0] * self.levels
+        self.open: list[mujoco.MjSpec | None] = [None] * self.levels
+        self.held = [0] * self.levels  # parts in each open spec
+        self.merged = [0] * self.levels  # specs closed at each level so far
 
     def push(self, part: mujoco.MjSpec, prefix: str, level: int = 0) -> None:
         if level == self.levels:
             self.spec.attach(part, prefix=prefix, frame=self.spec.worldbody.add_frame())
             return
-        self.pending[level].append((part, prefix))
-        if len(self.pending[level]) == _GROUP:
-            self._merge(level)
+        into = self.open[level]
+        if into is None:
+            into = self.open[level] = mujoco.MjSpec()
+            into.copy_during_attach = True
+        into.attach(part, prefix=prefix, frame=into.worldbody.add_frame())
+        self.held[level] += 1
+        if self.held[level] == _GROUP:
+            self._close(level)
 
-    def _merge(self, level: int) -> None:
-        into = mujoco.MjSpec()
-        into.copy_during_attach = True
-        parts, self.pending[level] = self.pending[level], []
-        for part, prefix in parts:
-            into.attach(part, prefix=prefix, frame=into.worldbody.add_frame())
-        del parts
+    def _close(self, level: int) -> None:
+        into, self.open[level], self.held[level] = self.open[level], None, 0
         k, self.merged[level] = self.merged[level], self.merged[level] + 1
+        assert into is not None
         self.push(into, f"m{level}_{k}/", level + 1)
 
     def close(self) -> None:
-        """Attach what is left at every level."""
+        """Attach what is left open at every level."""
         for level in range(self.levels):
-            if self.pending[level]:
-                self._merge(level)
+            if self.open[level] is not None:
+                self._close(level)
 
 
 def _planar_root_at(group: mujoco.MjSpec, prefix: str, pos_w: np.ndarray, yaw: float) -> None:
