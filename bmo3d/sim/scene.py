@@ -45,9 +45,14 @@ def _physical(kind: str) -> Kind:
 _GROUP = 32  # robots per intermediate spec: attaching into one big spec costs O(N^2), groups keep it fast
 
 
-def robot_prefix(i: int) -> str:
-    """Name prefix of robot ``i``: its root body is ``robot_prefix(i) + kind``, e.g. ``"g0/r3/bflybot"``."""
-    return f"g{i // _GROUP}/r{i}/"
+def robot_prefix(i: int, n: int = 0) -> str:
+    """Name prefix of robot ``i`` of ``n``: its root body is ``robot_prefix(i, n) + kind``, e.g.
+    ``"g0/r3/bflybot"``; in a scene of more than ``_GROUP^2`` robots the groups are merged (see
+    :class:`_AttachTree`) and the names say where, outermost first (``"m0_1/g40/r1283/bflybot"``)."""
+    prefix = f"g{i // _GROUP}/r{i}/"
+    for level in range(_merge_levels(n)):
+        prefix = f"m{level}_{i // _GROUP ** (level + 2)}/" + prefix
+    return prefix
 
 
 @dataclass
@@ -76,7 +81,8 @@ class Scene:
     def name_ids(self, objtype: mujoco.mjtObj, local_name: str) -> np.ndarray:
         """(N,) ids of the element ``local_name`` (as named in the robot MJCF) in every robot."""
         return np.array(
-            [mujoco.mj_name2id(self.model, objtype, robot_prefix(i) + local_name) for i in range(self.n)], dtype=int
+            [mujoco.mj_name2id(self.model, objtype, robot_prefix(i, self.n) + local_name) for i in range(self.n)],
+            dtype=int,
         )
 
 
@@ -112,6 +118,7 @@ def build_scene(
         robot.body(kind).mass += float(payload)
     spec.option.disableflags |= robot.option.disableflags  # the robot MJCF's <flag ...="disable"/>
     planar = robot.joint("root") is None and robot.joint("root_x") is not None
+    tree = _AttachTree(spec, n)
     for g0 in range(0, n, _GROUP):
         group = mujoco.MjSpec()
         group.copy_during_attach = True
@@ -120,17 +127,17 @@ def build_scene(
             frame.attach_body(robot.body(kind), f"r{i}/", "")
             if planar:
                 _planar_root_at(group, f"r{i}/", frame_pos_w[i], float(yaw[i]))
-        group_frame = spec.worldbody.add_frame()
-        spec.attach(group, prefix=f"g{g0 // _GROUP}/", frame=group_frame)
+        tree.push(group, f"g{g0 // _GROUP}/")
+    tree.close()
     spec.dedup_assets()  # one copy of each robot mesh, not one per robot
-    spec.memory = arena_bytes(n)
+    spec.memory = arena_bytes(n, len(spec.bodies))
     model = spec.compile()
     root = np.array(
-        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot_prefix(i) + kind) for i in range(n)], dtype=int
+        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, robot_prefix(i, n) + kind) for i in range(n)], dtype=int
     )
     root_joint = "root_x" if planar else "root"
     jnt = np.array(
-        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, robot_prefix(i) + root_joint) for i in range(n)],
+        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, robot_prefix(i, n) + root_joint) for i in range(n)],
         dtype=int,
     )
     if n and (root.min() < 0 or jnt.min() < 0):
@@ -158,6 +165,53 @@ def build_scene(
         source_mocap_ids=mocap,
         planar_root=planar,
     )
+
+
+def _merge_levels(n: int) -> int:
+    """How many levels of merged specs a scene of ``n`` robots has (0 up to ``_GROUP^2`` robots)."""
+    parts, levels = -(-n // _GROUP), 0
+    while parts > _GROUP:
+        parts, levels = -(-parts // _GROUP), levels + 1
+    return levels
+
+
+class _AttachTree:
+    """The groups of robots attached into ``spec`` through a tree of merged specs, :data:`_GROUP` at a
+    time: an attach costs about the size of the spec it goes into, so the tree costs O(N log N) where
+    attaching every group into the scene cost O(N^2 / 32). A part goes into the open spec of its level
+    at once and is dropped; a full spec goes up a level: beside the scene at most one open spec a level
+    is held. The robots keep their order; a merged spec's prefix is in :func:`robot_prefix`."""
+
+    def __init__(self, spec: mujoco.MjSpec, n: int):
+        self.spec, self.levels = spec, _merge_levels(n)
+        self.open: list[mujoco.MjSpec | None] = [None] * self.levels
+        self.held = [0] * self.levels  # parts in each open spec
+        self.merged = [0] * self.levels  # specs closed at each level so far
+
+    def push(self, part: mujoco.MjSpec, prefix: str, level: int = 0) -> None:
+        if level == self.levels:
+            self.spec.attach(part, prefix=prefix, frame=self.spec.worldbody.add_frame())
+            return
+        into = self.open[level]
+        if into is None:
+            into = self.open[level] = mujoco.MjSpec()
+            into.copy_during_attach = True
+        into.attach(part, prefix=prefix, frame=into.worldbody.add_frame())
+        self.held[level] += 1
+        if self.held[level] == _GROUP:
+            self._close(level)
+
+    def _close(self, level: int) -> None:
+        into, self.open[level], self.held[level] = self.open[level], None, 0
+        k, self.merged[level] = self.merged[level], self.merged[level] + 1
+        assert into is not None
+        self.push(into, f"m{level}_{k}/", level + 1)
+
+    def close(self) -> None:
+        """Attach what is left open at every level."""
+        for level in range(self.levels):
+            if self.open[level] is not None:
+                self._close(level)
 
 
 def _planar_root_at(group: mujoco.MjSpec, prefix: str, pos_w: np.ndarray, yaw: float) -> None:
