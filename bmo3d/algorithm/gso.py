@@ -36,7 +36,9 @@ from scipy.spatial.distance import cdist
 from bmo3d.algorithm import bmo
 from bmo3d.algorithm.swarm import History, IterativeSwarm
 from bmo3d.core.errors import BmoInputError
-from bmo3d.core.spaces import Box, Sphere
+from bmo3d.algorithm.plan import Plan, PlanState
+from bmo3d.algorithm.protocol import Radio
+from bmo3d.core.spaces import Box, Disc, Sphere
 from bmo3d.fields.base import Field
 
 
@@ -108,12 +110,12 @@ class GSOCfg:
 
 
 def _extent(space) -> float:
-    """The length the default ranges scale with: the smallest box side, or the sphere's diameter."""
-    if isinstance(space, Sphere):
+    """The length the default ranges scale with: the smallest box side, or the sphere's (disc's) diameter."""
+    if isinstance(space, (Sphere, Disc)):
         return 2.0 * space.radius
     if isinstance(space, Box):
         return float(np.min(space.hi - space.lo))
-    raise BmoInputError(f"space: expected a Box or a Sphere, got {type(space).__name__}")
+    raise BmoInputError(f"space: expected a Box, a Disc or a Sphere, got {type(space).__name__}")
 
 
 def update_luciferin(luciferin: np.ndarray, fitness: np.ndarray, rho: float, gamma: float) -> np.ndarray:
@@ -211,3 +213,81 @@ class GSOSwarm(IterativeSwarm):
             self.history.record(t, self.luciferin, self.fitness, self.lmates, new)
         self.positions = new
         self.iteration += 1
+
+
+def select_neighbours_received(
+    luciferin: np.ndarray, positions: np.ndarray, rx_luc: np.ndarray, rx_pos: np.ndarray, valid, ranges, u
+) -> tuple[np.ndarray, np.ndarray]:
+    """Phases 2-3 from what each glowworm received: ``rx_luc`` (N, N) and ``rx_pos`` (N, N, D) as
+    sent by each j, ``valid`` (N, N) what arrived. ``(chosen (N,), counts (N,))`` as :func:`select_neighbours`."""
+    n = len(luciferin)
+    d = np.linalg.norm(rx_pos - positions[:, None, :], axis=2)
+    gain = rx_luc - luciferin[:, None]
+    near = valid & (d < ranges[:, None]) & (gain > 0.0)
+    counts = near.sum(axis=1)
+    cdf = np.cumsum(np.where(near, gain, 0.0), axis=1)
+    pick = np.count_nonzero(cdf <= (u * cdf[:, -1])[:, None], axis=1)
+    over = pick >= n
+    if over.any():
+        pick[over] = n - 1 - np.argmax(near[over, ::-1], axis=1)
+    return np.where(counts > 0, pick, np.arange(n)), counts
+
+
+@dataclass(frozen=True)
+class GSOPlannerCfg(GSOCfg):
+    """The ``[planner]`` table of ``name = "gso"``: :class:`GSOCfg`, its ``step_size`` defaulting to
+    the host's step (a mission's ``bmo.step_size``) so GSO moves as far per iteration as BMO."""
+
+    step_size: float | None = None  # type: ignore[assignment]
+
+    def __post_init__(self):
+        fields = {k: getattr(self, k) for k in GSOCfg.__dataclass_fields__}
+        GSOCfg(**{**fields, "step_size": 1.0 if self.step_size is None else self.step_size})
+
+
+@dataclass(frozen=True)
+class GSOState(PlanState):
+    """GSO's state: ``uv`` the luciferin, ``steps`` the step ``s``, ``ranges`` (N,) the decision ranges."""
+
+    ranges: np.ndarray
+
+
+class GSOPlanner:
+    """GSO as a :class:`~bmo3d.algorithm.protocol.Planner`: each glowworm broadcasts its estimate and
+    luciferin and chooses among the messages it received (with no radio: among all working ones)."""
+
+    Config = GSOPlannerCfg
+
+    def __init__(self, config: GSOCfg | None, *, space, dim: int, n: int, rng, step_size: float | None = None):
+        config = config or GSOPlannerCfg()
+        s = config.step_size if config.step_size is not None else step_size
+        if s is None:
+            raise BmoInputError("step_size: expected a number > 0 (no host step to default to)")
+        self.config, self.space, self.rng = config, space, rng
+        self.r_s, r_d0 = config.ranges(space)
+        self.state = GSOState(np.full(n, float(config.l0)), np.full(n, float(s)), np.zeros((n, dim)), np.full(n, r_d0))
+
+    def plan(self, estimates, fitness, alive, radio: Radio | None) -> Plan:
+        cfg, st = self.config, self.state
+        x = np.asarray(estimates, dtype=float)
+        n = len(x)
+        idx = np.arange(n)
+        luc = np.where(alive, update_luciferin(st.uv, fitness, cfg.rho, cfg.gamma), st.uv)
+        u = self.rng.random(n)
+        if radio is None:
+            chosen, counts = idx.copy(), np.zeros(n, dtype=np.int64)
+            live = np.flatnonzero(alive)
+            if len(live):
+                sub, c = select_neighbours(luc[live], x[live], st.ranges[live], u[live])
+                chosen[live], counts[live] = live[sub], c
+            mates = x[chosen]
+        else:
+            inbox = radio.broadcast(alive, "glow", pos=x, luc=luc)
+            chosen, counts = select_neighbours_received(luc, x, inbox["luc"], inbox["pos"], inbox.valid, st.ranges, u)
+            chosen = np.where(alive, chosen, idx)
+            mates = np.where((chosen == idx)[:, None], x, inbox["pos"][idx, chosen])
+        targets = self.space.toward(x, mates, st.steps)
+        moves = targets - x
+        ranges = np.where(alive, update_ranges(st.ranges, counts, self.r_s, cfg.beta, cfg.n_t), st.ranges)
+        self.state = GSOState(luc, st.steps, moves, ranges)
+        return Plan(self.state, np.asarray(fitness, dtype=float), chosen, targets, moves, mates)

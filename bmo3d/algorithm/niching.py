@@ -123,8 +123,9 @@ def settled(cfg, st: NichingState) -> np.ndarray:
     return (st.still >= cfg.settle_iterations) & small
 
 
-def iterate(cfg, space, state, positions, fitness, uv, alive, radio, radio_positions):
-    """One niching-BMO iteration; ``uv`` is phase 1's result (the planner computes it). Returns the
+def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
+    """One niching-BMO iteration; ``uv`` is phase 1's result (the planner computes it); ``radio`` a
+    :class:`~bmo3d.algorithm.protocol.Radio` or None (global). Returns the
     planner's :class:`~bmo3d.algorithm.plan.Plan` with a :class:`NichingState`."""
     n, dim = positions.shape
     st = NichingState.from_plan_state(state, positions, fitness)
@@ -161,12 +162,11 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio, radio_posit
             lmates[live] = live[bmo.select_lmates(uv[live], fitness[live], reported[live], radius=r)]
         mates = reported[lmates]
     else:
-        rp = positions if radio_positions is None else radio_positions
-        beacon = radio.broadcast(alive, rp, "beacon", pos=positions)
+        beacon = radio.broadcast(alive, "beacon", pos=positions)
         d_beacon = _pairwise(space, positions, beacon["pos"][0])
         near = beacon.valid & (d_beacon <= r)
         norms = bmo.received_share_normalisers(positions, beacon["pos"][0], near)
-        inbox = radio.broadcast(alive, rp, "uv", pos=reported, uv=uv, fit=fitness, norm=norms, mark=marked)
+        inbox = radio.broadcast(alive, "uv", pos=reported, uv=uv, fit=fitness, norm=norms, mark=marked)
         heard = inbox.valid
         rx_pos, rx_fit, rx_mark = inbox["pos"][0], inbox["fit"][0], inbox["mark"][0]
         d = _pairwise(space, positions, rx_pos)

@@ -1,14 +1,18 @@
-"""Run BMO (or GSO) alone on a named field and measure it: the engine behind ``bmo3d optimize``."""
+"""Run a planner (BMO, GSO, PSO, a plugin's) alone on a named field and measure it: the engine behind
+``bmo3d optimize``."""
 
 from __future__ import annotations
 
 import dataclasses
 import time
+
+import numpy as np
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from bmo3d.algorithm import scoring
-from bmo3d.algorithm.swarm import BMOCfg, Swarm
+from bmo3d.algorithm import registry
+from bmo3d.algorithm.swarm import BMOCfg, History, IterativeSwarm, Swarm
 from bmo3d.core.errors import BmoInputError
 from bmo3d.core.spaces import Sphere
 from bmo3d.fields.registry import get_entry, get_field
@@ -22,7 +26,42 @@ class OptimizeResult:
     """The ``bmo3d optimize --json`` summary and the swarm at the end of the run."""
 
     summary: dict
-    swarm: Swarm | GSOSwarm
+    swarm: Swarm | GSOSwarm | PlannerSwarm
+
+
+class PlannerSwarm(IterativeSwarm):
+    """Any :class:`~bmo3d.algorithm.protocol.Planner` on a field: each step senses the field at the
+    agents' positions and plans with no radio (global sharing); agents go to their targets.
+    ``history.uv`` is the planner's signal (``state.uv``)."""
+
+    def __init__(self, field, n: int, name: str, config=None, *, bmo: BMOCfg, space=None, seed=0, record=False, dt=1.0):
+        """``config``: the planner's own config (None: its defaults); ``bmo``: BMO's parameters, whose
+        ``step_size`` is every planner's host step."""
+        self._place(field, n, space, seed, None, dt)
+        self.algorithm = registry.make_planner(
+            name, config, space=self.space, dim=self.space.dim, n=n, rng=self.rng, step_size=bmo.step_size, bmo=bmo
+        )
+        self.config = getattr(self.algorithm, "config", config)
+        self.fitness = np.full(n, np.nan)
+        self.lmates = np.arange(n)
+        self.iteration = 0
+        self.alive = np.ones(n, dtype=bool)
+        self.history = History() if record else None
+        if self.history is not None:
+            self.history.positions.append(self.positions.copy())
+
+    @property
+    def uv(self) -> np.ndarray:
+        return self.algorithm.state.uv
+
+    def step(self) -> None:
+        t = self.t
+        plan = self.algorithm.plan(self.positions, self.field.value(self.positions, t), self.alive, None)
+        self.fitness, self.lmates = plan.fitness, plan.lmates
+        if self.history is not None:
+            self.history.record(t, self.uv, self.fitness, self.lmates, plan.targets)
+        self.positions = plan.targets
+        self.iteration += 1
 
 
 #: The BMO parameters ``optimize`` takes as keywords: the fields of the one :class:`BMOCfg`.
@@ -40,7 +79,10 @@ def make_swarm(
     record: bool = False,
     gso_step: float | None = None,
 ):
-    """A BMO swarm (parameters ``bmo``) or a GSO swarm (step ``gso_step``, its own default when None)."""
+    """The swarm of the planner ``algorithm`` (:mod:`bmo3d.algorithm.registry`): BMO with parameters
+    ``bmo``, GSO with step ``gso_step`` (K&G's scaled to the space when None), any other planner with
+    its defaults and ``bmo.step_size`` as its step. BMO and GSO keep their own swarms (the same plans
+    as :class:`PlannerSwarm` would make, tested)."""
     if algorithm == "bmo":
         return Swarm(field, agents, bmo, space=space, seed=seed, record=record)
     if algorithm == "gso":
@@ -50,7 +92,11 @@ def make_swarm(
         box = space if space is not None else Box(*field.bounds)
         cfg = GSOCfg.for_space(box) if gso_step is None else GSOCfg(step_size=gso_step)
         return GSOSwarm(field, agents, cfg, space=space, seed=seed, record=record)
-    raise BmoInputError(f"--algorithm: expected 'bmo' or 'gso', got {algorithm!r}")
+    try:
+        registry.planner_class(algorithm)
+    except BmoInputError as exc:
+        raise BmoInputError(f"--algorithm: {str(exc).removeprefix('name: ')}") from None
+    return PlannerSwarm(field, agents, algorithm, bmo=bmo, space=space, seed=seed, record=record)
 
 
 def optimize(
@@ -108,7 +154,7 @@ def optimize(
             progress.update(s.iteration)
 
     swarm.run(iterations, callback=watch)
-    step = swarm.config.step_size
+    step = getattr(swarm.config, "step_size", None)
     wall = time.perf_counter() - start
     peaks = field.peaks(swarm.t)
     summary = {

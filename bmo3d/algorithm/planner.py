@@ -17,12 +17,13 @@ Sharing (phase 2 and 3) is one of:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from bmo3d.algorithm import bmo, niching
 from bmo3d.algorithm.plan import Plan, PlanState, adapt_steps
+from bmo3d.algorithm.protocol import Planner, Radio, bind
 from bmo3d.core.errors import BmoInputError
 
 
@@ -162,12 +163,12 @@ def _choose_direct(cfg: BMOCfg, uv, fitness, positions, alive) -> tuple[np.ndarr
     return lmates, positions[lmates]
 
 
-def _choose_received(radio, uv, fitness, positions, alive, radio_positions) -> tuple[np.ndarray, np.ndarray]:
+def _choose_received(radio: Radio, uv, fitness, positions, alive) -> tuple[np.ndarray, np.ndarray]:
     """l-mates chosen from the messages each robot received, and the mates' positions as received."""
     n = len(uv)
-    beacon = radio.broadcast(alive, radio_positions, "beacon", pos=positions)
+    beacon = radio.broadcast(alive, "beacon", pos=positions)
     norms = bmo.received_share_normalisers(positions, beacon["pos"][0], beacon.valid)
-    inbox = radio.broadcast(alive, radio_positions, "uv", pos=positions, uv=uv, fit=fitness, norm=norms)
+    inbox = radio.broadcast(alive, "uv", pos=positions, uv=uv, fit=fitness, norm=norms)
     rx_pos = inbox["pos"][0]
     lmates = bmo.select_lmates_received(
         uv, fitness, positions, inbox["uv"][0], inbox["fit"][0], rx_pos, inbox["norm"][0], inbox.valid
@@ -199,26 +200,27 @@ def iterate(
         positions: (N, D) where each Bfly believes it is.
         fitness: (N,) what each Bfly sensed there.
         alive: (N,) bool; a Bfly that is not alive keeps its UV, sends nothing and stays.
-        radio: share through this channel (see the module docstring); ``None`` shares globally or
-            within ``cfg.comm_range``.
-        radio_positions: (N, D') true positions for the radio's range test (default ``positions``).
+        radio: share through this channel (see the module docstring), or a
+            :class:`~bmo3d.algorithm.protocol.Radio` already bound to true positions; ``None`` shares
+            globally or within ``cfg.comm_range``.
+        radio_positions: (N, D') true positions for a channel's range test (default ``positions``).
     """
     positions = np.asarray(positions, dtype=float)
     fitness = np.asarray(fitness, dtype=float)
     n = positions.shape[0]
     alive = np.ones(n, dtype=bool) if alive is None else np.asarray(alive, dtype=bool)
     uv = np.where(alive, bmo.update_uv(state.uv, fitness, cfg.b1, cfg.b2), state.uv)
-    return _VARIANTS[cfg.variant](cfg, space, state, positions, fitness, uv, alive, radio, radio_positions)
+    link = bind(radio, positions if radio_positions is None else radio_positions)
+    return _VARIANTS[cfg.variant](cfg, space, state, positions, fitness, uv, alive, link)
 
 
-def _iterate_paper(cfg: BMOCfg, space, state: PlanState, positions, fitness, uv, alive, radio, radio_positions) -> Plan:
+def _iterate_paper(cfg: BMOCfg, space, state: PlanState, positions, fitness, uv, alive, radio: Radio | None) -> Plan:
     """The paper's BMO (``variant = "paper"``): l-mates from the shared UV, one step toward them."""
     n = positions.shape[0]
     if radio is None:
         lmates, mates = _choose_direct(cfg, uv, fitness, positions, alive)
     else:
-        rp = positions if radio_positions is None else radio_positions
-        lmates, mates = _choose_received(radio, uv, fitness, positions, alive, rp)
+        lmates, mates = _choose_received(radio, uv, fitness, positions, alive)
     targets = space.toward(positions, mates, state.steps)
     moves = targets - positions
     steps = state.steps
@@ -227,16 +229,50 @@ def _iterate_paper(cfg: BMOCfg, space, state: PlanState, positions, fitness, uv,
     return Plan(PlanState(uv, steps, moves), fitness, lmates, targets, moves, mates)
 
 
-class MissionPlanner:
-    """The planner of a mission's robots: the BMO state and the radio, one :func:`iterate` per call.
+class BMOPlanner:
+    """The paper's BMO (or the variant ``config.variant`` names) as a
+    :class:`~bmo3d.algorithm.protocol.Planner`: one :func:`iterate` per call. Its parameters are a
+    mission's ``[bmo]`` table."""
 
-    The simulator and the bridge each hold one, built by :func:`mission_planner`; fed the same
-    positions and readings they give the same targets.
+    Config = BMOCfg
+    #: Its parameters are the mission's [bmo] table (its [planner] table names it and holds no more).
+    uses_bmo_table = True
+
+    def __init__(self, config: BMOCfg, *, space, dim: int, n: int, rng=None, step_size: float | None = None):
+        self.config, self.space = config, space
+        self.state = PlanState.initial(n, dim, config)
+
+    def plan(self, estimates, fitness, alive, radio: Radio | None) -> Plan:
+        plan = iterate(self.config, self.space, self.state, estimates, fitness, alive=alive, radio=radio)
+        self.state = plan.state
+        return plan
+
+
+class NichingPlanner(BMOPlanner):
+    """BMO's niching variant (:mod:`bmo3d.algorithm.niching`), whatever ``[bmo] variant`` says."""
+
+    def __init__(self, config: BMOCfg, **kwargs):
+        super().__init__(replace(config, variant="niching"), **kwargs)
+
+
+class MissionPlanner:
+    """The planner of a mission's robots: an algorithm (any :class:`~bmo3d.algorithm.protocol.Planner`;
+    a :class:`BMOCfg` is the paper's BMO) and the radio, one plan per call.
+
+    The simulator and the bridge each hold one, built by
+    :func:`bmo3d.mission.world.mission_planner`; fed the same positions and readings they give the
+    same targets.
     """
 
-    def __init__(self, cfg: BMOCfg, space, dim: int, n: int, radio=None):
-        self.cfg, self.space, self.dim, self.radio = cfg, space, dim, radio
-        self.state = PlanState.initial(n, dim, cfg)
+    def __init__(self, algorithm: BMOCfg | Planner, space, dim: int, n: int, radio=None):
+        if isinstance(algorithm, BMOCfg):
+            algorithm = BMOPlanner(algorithm, space=space, dim=dim, n=n)
+        self.algorithm, self.space, self.dim, self.radio = algorithm, space, dim, radio
+
+    @property
+    def state(self) -> PlanState:
+        """The algorithm's state; ``state.uv`` (N,) is each robot's signal (UV, luciferin, best reading)."""
+        return self.algorithm.state
 
     def plan(
         self,
@@ -247,17 +283,15 @@ class MissionPlanner:
     ) -> Plan:
         """One iteration from the robots' position ``estimates`` (N, >= dim) and readings ``fitness``.
 
-        ``true_positions`` (N, >= 3) decide who is in radio range (radio physics); default: the
-        estimates. Returns the :class:`Plan`; targets and moves are (N, dim).
+        ``true_positions`` (N, >= 3) decide who is in radio range (radio physics, hidden from the
+        algorithm); default: the estimates. Returns the :class:`Plan`; targets and moves are (N, dim).
         """
         d = self.dim
         est = np.asarray(estimates, dtype=float)[:, :d]
+        fitness = np.asarray(fitness, dtype=float)
+        alive = np.ones(len(est), dtype=bool) if alive is None else np.asarray(alive, dtype=bool)
         true = est if true_positions is None else np.asarray(true_positions, dtype=float)
-        plan = iterate(
-            self.cfg, self.space, self.state, est, fitness, alive=alive, radio=self.radio, radio_positions=true
-        )
-        self.state = plan.state
-        return plan
+        return self.algorithm.plan(est, fitness, alive, bind(self.radio, true))
 
     def goals(self, true_positions: np.ndarray, plan: Plan, altitude: float | None = None) -> np.ndarray:
         """(N, 3) where each robot is sent: its planned move taken from where it truly is, kept inside

@@ -33,7 +33,12 @@ def register(sub) -> None:
         help="dimension D (gaussian: any; others fixed)",
     )
     p.add_argument("--seed", type=seed_arg, default=0, help="random seed (default 0)")
-    p.add_argument("--algorithm", choices=["bmo", "gso"], default="bmo")
+    p.add_argument(
+        "--algorithm",
+        default="bmo",
+        metavar="NAME",
+        help="the planner: bmo, niching, gso, pso, an installed plugin's name or package.module:Class (default bmo)",
+    )
     p.add_argument("--adaptive-step", action="store_true", help="shrink steps near peaks (beyond the paper)")
     p.add_argument(
         "--variant",

@@ -107,6 +107,38 @@ class Tagged:
         return sub
 
 
+class Named:
+    """Base of a table whose ``name`` key picks, when it is read, the dataclass its other keys fill
+    (a mission's ``[planner]``: the planner named may come from a plugin). A subclass is a dataclass
+    with ``name`` and ``config`` fields and a classmethod ``resolve(name) -> type | None`` (None:
+    the table takes no other key); :func:`build` fills ``config`` from the rest of the table."""
+
+    name: Any
+    config: Any
+
+    @classmethod
+    def resolve(cls, name: str) -> type | None:
+        raise NotImplementedError
+
+
+def _named(tp, value, where: str):
+    if not isinstance(value, dict):
+        raise BmoInputError(f"{where}: expected a table, got {value!r}")
+    name = value.get("name", tp.__dataclass_fields__["name"].default)
+    if not isinstance(name, str):
+        raise BmoInputError(f"{where}.name: expected a string, got {name!r}")
+    try:
+        cfg = tp.resolve(name)
+    except BmoInputError as exc:
+        raise BmoInputError(f"{where}.{exc}") from None
+    rest = {k: v for k, v in value.items() if k != "name"}
+    if cfg is None:
+        if rest:
+            raise BmoInputError(f"{where}.{sorted(rest)[0]}: unknown key; the planner {name!r} takes only name")
+        return tp(name=name, config=None)
+    return tp(name=name, config=build(cfg, rest, where))
+
+
 def _is_union(tp) -> bool:
     return isinstance(tp, type) and issubclass(tp, Tagged) and Tagged in tp.__bases__
 
@@ -261,6 +293,8 @@ def _convert(tp, value, where: str):
         return dict(value)
     if _is_union(tp):
         return _tagged(tp, value, where)
+    if isinstance(tp, type) and issubclass(tp, Named):
+        return _named(tp, value, where)
     if dataclasses.is_dataclass(tp):
         return build(tp, value, where)
     raise TypeError(f"unsupported config type {tp!r}")

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 from bmo3d.algorithm.planner import BMOCfg
-from bmo3d.core.validate import check, num
+from bmo3d.core.validate import Named, check, num
 from bmo3d.mission.fields import FieldCfg
 from bmo3d.mission.mavlink_cfg import MavlinkCfg
 
@@ -124,6 +124,23 @@ class MissionBMOCfg(BMOCfg):
 
 
 @dataclass(frozen=True)
+class PlannerCfg(Named):
+    """The ``[planner]`` table: ``name`` picks the planner (:mod:`bmo3d.algorithm.registry`: ``"bmo"``,
+    the default, ``"niching"``, ``"gso"``, ``"pso"``, an installed plugin's name or
+    ``"package.module:Class"``); its other keys are that planner's own table (``config``). The BMO
+    planners take theirs from ``[bmo]``."""
+
+    name: str = "bmo"
+    config: Any = None
+
+    @classmethod
+    def resolve(cls, name: str) -> type | None:
+        from bmo3d.algorithm.registry import config_class, planner_class
+
+        return config_class(planner_class(name))
+
+
+@dataclass(frozen=True)
 class SensingCfg:
     """How robots read the field and know where they are.
 
@@ -214,6 +231,7 @@ class Mission:
     max_time_s: float | None = num(None, gt=0)
     arena: ArenaCfg = dataclasses.field(default_factory=ArenaCfg)  # (``field`` is a key here)
     bmo: MissionBMOCfg = dataclasses.field(default_factory=MissionBMOCfg)
+    planner: PlannerCfg = dataclasses.field(default_factory=PlannerCfg)
     sensing: SensingCfg = dataclasses.field(default_factory=SensingCfg)
     comms: CommsCfg = dataclasses.field(default_factory=CommsCfg)
     faults: list[FaultCfg] = dataclasses.field(default_factory=list)

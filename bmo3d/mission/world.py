@@ -14,6 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from bmo3d.algorithm.planner import MissionPlanner
+from bmo3d.algorithm.registry import make_planner
 from bmo3d.core.errors import BmoInputError
 from bmo3d.core.spaces import Box, Disc, Sphere
 from bmo3d.safety.layer import Fence
@@ -150,7 +151,20 @@ def mission_space(mission) -> tuple[Box | Disc | Sphere, int]:
 
 
 def mission_planner(mission, rng_comms: np.random.Generator, n: int | None = None) -> MissionPlanner:
-    """The planner for ``mission``'s robots: its ``[bmo]`` table, its arena and its radio (``[comms]``)."""
+    """The planner for ``mission``'s robots: its ``[planner]`` (BMO's parameters from ``[bmo]``), its
+    arena and its radio (``[comms]``). A planner's own randomness is a stream spawned from the radio's
+    seed (the radio's own draws are untouched)."""
     n = mission.vehicles.count if n is None else int(n)
     space, dim = mission_space(mission)
-    return MissionPlanner(mission.bmo, space, dim, n, Channel(n, mission.comms, rng_comms))
+    p = mission.planner
+    algorithm = make_planner(
+        p.name,
+        p.config,
+        space=space,
+        dim=dim,
+        n=n,
+        rng=rng_comms.spawn(1)[0],
+        step_size=mission.bmo.step_size,
+        bmo=mission.bmo,
+    )
+    return MissionPlanner(algorithm, space, dim, n, Channel(n, mission.comms, rng_comms))
