@@ -67,6 +67,16 @@ def mean_distance_to_nearest_peak(positions, peaks, distance=euclidean) -> float
     return float(distances_to_peaks(positions, peaks, distance).min(axis=1).mean())
 
 
+def robot_rewards(positions, sources, radius: float, scale: float, distance=euclidean) -> np.ndarray:
+    """``(N,)`` each robot's reward for a learning agent: 1 within ``radius`` of a source, else minus
+    its distance to the nearest source over ``scale`` (the arena's size); 0 with no sources."""
+    n = len(positions)
+    if sources is None or len(sources) == 0:
+        return np.zeros(n)
+    d = distances_to_peaks(positions, sources, distance).min(axis=1)
+    return np.where(d <= radius, 1.0, -d / scale)
+
+
 @dataclass(frozen=True)
 class FrameScore:
     """A mission's figures at one moment: ``robots_within`` (P,) the working robots within the

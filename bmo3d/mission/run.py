@@ -91,6 +91,7 @@ class MissionRun:
             m.sensing if self._spec.physics else replace(m.sensing, position="truth"), self.positions(), rng_loc
         )
         self.wall_s = 0.0
+        self._started = time.perf_counter()
         self._update_sources()
 
     def _marker_specs(self, t):
@@ -176,8 +177,16 @@ class MissionRun:
         self.channel.extra_loss = 1.0 - keep
 
     def step_iteration(self) -> IterationRecord:
-        """One BMO iteration of the whole swarm, physics included."""
-        start = time.perf_counter()
+        """One iteration of the whole swarm, physics included: :meth:`sense`, the planner, :meth:`finish`."""
+        true, fitness = self.sense()
+        plan = self.planner.plan(self.loc.estimates, fitness, self.alive, true)
+        return self.finish(true, fitness, plan)
+
+    def sense(self) -> tuple[np.ndarray, np.ndarray]:
+        """An iteration's first half: faults, the sensing scan, every robot's reading where it truly
+        is. ``(true positions (N, 3), readings (N,))``; the planner sees only the readings and
+        ``loc.estimates``."""
+        self._started = time.perf_counter()
         m = self.mission
         w = self.world
         self._apply_faults()
@@ -186,10 +195,16 @@ class MissionRun:
         t = self.time
         self._update_sources()
         true = self.positions()
-        fitness = self.sensors.read(true, w.yaws(), t, w, self.offset)
-        plan = self.planner.plan(self.loc.estimates, fitness, self.alive, true)
+        return true, self.sensors.read(true, w.yaws(), t, w, self.offset)
+
+    def finish(
+        self, true: np.ndarray, fitness: np.ndarray, plan, moving: np.ndarray | None = None, duration_s=None
+    ) -> IterationRecord:
+        """An iteration's second half: the robots fly ``plan`` from where they truly are (``true``,
+        from :meth:`sense`); its record and score. ``moving`` (N,) the robots whose arrival ends the
+        move (default: those not their own l-mate); ``duration_s``: move for exactly that long instead."""
         self.fitness, self.lmates = fitness, plan.lmates
-        self._move(true, plan)
+        self._move(true, plan, moving, duration_s)
         self.loc.update(self.positions())
         self.iteration += 1
         rec = IterationRecord(
@@ -209,7 +224,7 @@ class MissionRun:
             score = self._score(rec.positions[rec.alive], rec.sources, self._entered[rec.alive])
             self._entered[rec.alive] = score.entered
         self.scores.append(score)
-        self.wall_s += time.perf_counter() - start
+        self.wall_s += time.perf_counter() - self._started
         return rec
 
     def _peaks_now(self):
@@ -219,21 +234,23 @@ class MissionRun:
         p = np.asarray(p, dtype=float)
         return np.zeros((0, self.field.dim)) if p.size == 0 else p.reshape(len(p), -1)
 
-    def _move(self, true: np.ndarray, plan) -> None:
-        """Drive every robot by its planned move from where it truly is; wait until they arrive."""
+    def _move(self, true: np.ndarray, plan, moving=None, duration_s=None) -> None:
+        """Drive every robot by its planned move from where it truly is; wait until they arrive (or
+        ``duration_s`` of physics)."""
         m = self.mission
         w = self.world
-        own = plan.lmates == np.arange(len(plan.lmates))
+        if moving is None:
+            moving = plan.lmates != np.arange(len(plan.lmates))
         self.goals = self.planner.goals(true, plan, m.vehicles.altitude if self._spec.flies else None)
         w.set_targets(self.goals - self.offset)
         tol = max(0.01, 0.25 * m.bmo.step_size)
         checks = max(1, int(round(MOVE_CHECK_S / w.dt)))
-        for _ in range(max(1, int(np.ceil(m.bmo.move_timeout_s / MOVE_CHECK_S)))):
+        limit = m.bmo.move_timeout_s if duration_s is None else duration_s
+        for _ in range(max(1, int(np.ceil(limit / MOVE_CHECK_S)))):
             w.step(checks)
             if self.on_physics is not None:
                 self.on_physics(self)
-            moving = self.alive & ~own
-            if w.arrived(tol)[moving].all():
+            if duration_s is None and w.arrived(tol)[self.alive & moving].all():
                 break
 
     # --- metrics ----------------------------------------------------------------------------
