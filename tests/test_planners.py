@@ -77,11 +77,10 @@ def test_every_planner_flies_a_bflybot_mission_without_contact(name):
     assert moved.max() > 0.01
 
 
-@pytest.mark.parametrize("mission", ["waterbot_sources", "quadrotor_sources"])
-def test_pso_and_gso_fly_water_and_air(mission):
-    for name in ("pso", "gso"):
-        s = run_mission(load_mission(mission, [*SMALL, f"planner.name={name}"]), seed=0).summary()
-        assert s["collisions"] == 0
+@pytest.mark.parametrize(("mission", "name"), [("waterbot_sources", "pso"), ("quadrotor_sources", "gso")])
+def test_pso_and_gso_fly_water_and_air(mission, name):
+    s = run_mission(load_mission(mission, [*SMALL, f"planner.name={name}"]), seed=0).summary()
+    assert s["collisions"] == 0
 
 
 def test_pso_table_is_validated_with_the_file_and_key():

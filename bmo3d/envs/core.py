@@ -156,10 +156,10 @@ class SwarmCore:
             d = self.dim if not kind_spec(run.kind).flies else 2
             change = np.linalg.norm((flown - asked)[:, :d], axis=1)
         rewards = self.rewards(rec)
-        self.terminated = ~run.alive
         info = {"clipped": clipped, "safety_change_m": change, "collisions": int(getattr(run.world, "collision_events", 0))}
-        if not self.done:
-            self._begin()
+        if not run.done:
+            self._begin()  # the next iteration's sensing: a robot a fault stops now terminates with this step
+        self.terminated = ~run.alive
         return self.obs, rewards, info
 
     def rewards(self, rec) -> np.ndarray:
