@@ -58,7 +58,7 @@ def test_pso_stays_inside_and_a_stopped_robot_stays():
     p = PSOPlanner(None, space=space, dim=2, n=6, rng=np.random.default_rng(0), step_size=0.3)
     x = space.sample(6, np.random.default_rng(2))
     alive = np.array([True] * 5 + [False])
-    for k in range(20):
+    for _ in range(20):
         plan = p.plan(x, -np.sum((x - 0.9) ** 2, axis=1), alive, None)
         assert np.all(np.linalg.norm(plan.moves, axis=1) <= 0.3 + 1e-12)
         assert np.array_equal(plan.targets[5], x[5])

@@ -34,10 +34,10 @@ import numpy as np
 from scipy.spatial.distance import cdist
 
 from bmo3d.algorithm import bmo
-from bmo3d.algorithm.swarm import History, IterativeSwarm
-from bmo3d.core.errors import BmoInputError
 from bmo3d.algorithm.plan import Plan, PlanState
 from bmo3d.algorithm.protocol import Radio
+from bmo3d.algorithm.swarm import History, IterativeSwarm
+from bmo3d.core.errors import BmoInputError
 from bmo3d.core.spaces import Box, Disc, Sphere
 from bmo3d.fields.base import Field
 

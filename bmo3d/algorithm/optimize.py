@@ -5,13 +5,12 @@ from __future__ import annotations
 
 import dataclasses
 import time
-
-import numpy as np
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from bmo3d.algorithm import scoring
-from bmo3d.algorithm import registry
+import numpy as np
+
+from bmo3d.algorithm import registry, scoring
 from bmo3d.algorithm.swarm import BMOCfg, History, IterativeSwarm, Swarm
 from bmo3d.core.errors import BmoInputError
 from bmo3d.core.spaces import Sphere

@@ -30,6 +30,7 @@ import numpy as np
 
 from bmo3d.algorithm.plan import Plan, PlanState
 from bmo3d.algorithm.protocol import Radio
+from bmo3d.core.errors import BmoInputError
 from bmo3d.core.validate import check, num
 
 
@@ -77,14 +78,15 @@ class PSOPlanner:
     def __init__(self, config: PSOCfg | None, *, space, dim: int, n: int, rng, step_size: float | None = None):
         self.config = config or PSOCfg()
         vmax = self.config.max_step if self.config.max_step is not None else step_size
-        check(vmax is not None, "max_step", "a number > 0 (no host step to default to)", vmax)
+        if vmax is None:
+            raise BmoInputError("max_step: expected a number > 0 (no host step to default to)")
         self.space, self.rng = space, rng
         self.neighbourhood = ring(n, self.config.neighbours)
         self.state = PSOState(
             np.full(n, -np.inf), np.full(n, float(vmax)), np.zeros((n, dim)), np.full((n, dim), np.nan)
         )
 
-    def plan(self, estimates, fitness, alive, radio: Radio | None) -> Plan:
+    def plan(self, estimates: np.ndarray, fitness: np.ndarray, alive: np.ndarray, radio: Radio | None) -> Plan:
         cfg, st = self.config, self.state
         x = np.asarray(estimates, dtype=float)
         n, dim = x.shape
@@ -104,9 +106,9 @@ class PSOPlanner:
         social = cand[idx, j] > best_fit
         lmates = np.where(social, j, idx)
         lbest = np.where(social[:, None], rx_best[idx, j], best)
-        known = np.isfinite(best).all(axis=1)  # a robot with no reading yet has no attraction
-        p = np.where(known[:, None], best, x)
-        lb = np.where(np.isfinite(lbest).all(axis=1)[:, None], lbest, x)
+        # a robot with no reading yet has no attraction
+        p = np.where(np.isfinite(best), best, x)
+        lb = np.where(np.isfinite(lbest), lbest, x)
         r1, r2 = self.rng.random((2, n, dim))
         v = cfg.chi * (st.last_move + cfg.c1 * r1 * (p - x) + cfg.c2 * r2 * (lb - x))
         speed = np.linalg.norm(v, axis=1)

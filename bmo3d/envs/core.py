@@ -37,6 +37,7 @@ from bmo3d.mission.load import load_mission
 from bmo3d.mission.run import MissionRun
 from bmo3d.mission.schema import Mission
 from bmo3d.sim.kinds import kind_spec
+from bmo3d.sim.world import World
 
 
 def as_mission(mission, overrides: list[str] | None = None) -> Mission:
@@ -97,7 +98,7 @@ class SwarmCore:
         if seed is not None:
             self.seed = int(seed)
         self.run = MissionRun(self.mission, seed=self.seed)
-        if not self.safety and hasattr(self.run.world, "safety"):
+        if not self.safety and isinstance(self.run.world, World):
             self.run.world.safety = False
         self.dim = self.run.planner.dim
         self.terminated = ~self.run.alive.copy()
@@ -156,7 +157,11 @@ class SwarmCore:
             d = self.dim if not kind_spec(run.kind).flies else 2
             change = np.linalg.norm((flown - asked)[:, :d], axis=1)
         rewards = self.rewards(rec)
-        info = {"clipped": clipped, "safety_change_m": change, "collisions": int(getattr(run.world, "collision_events", 0))}
+        info = {
+            "clipped": clipped,
+            "safety_change_m": change,
+            "collisions": int(getattr(run.world, "collision_events", 0)),
+        }
         if not run.done:
             self._begin()  # the next iteration's sensing: a robot a fault stops now terminates with this step
         self.terminated = ~run.alive
@@ -169,9 +174,15 @@ class SwarmCore:
             if r.shape != (self.n,):
                 raise ValueError(f"reward: expected ({self.n},) rewards from the reward callable, got {r.shape}")
             return r
-        scale = float(max(self.mission.arena.size)) if self.mission.arena.shape != "sphere" else self.mission.arena.radius
+        scale = (
+            float(max(self.mission.arena.size)) if self.mission.arena.shape != "sphere" else self.mission.arena.radius
+        )
         return scoring.robot_rewards(
-            rec.positions, rec.sources, self.mission.success.detection_radius, scale, scoring.mission_distance(run.sphere)
+            rec.positions,
+            rec.sources,
+            self.mission.success.detection_radius,
+            scale,
+            scoring.mission_distance(run.sphere),
         )
 
     # --- bounds -------------------------------------------------------------------------------

@@ -43,12 +43,12 @@ class SwarmParallelEnv(ParallelEnv):
         b = self.core.action_bound
         self._act_space = spaces.Box(-b, b, shape=(self.core.dim,), dtype=np.float32)
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019 (one space object per agent, as PettingZoo asks)
+    @functools.cache  # noqa: B019 (one space object per agent, as PettingZoo asks)
     def observation_space(self, agent):
         self._check(agent)
         return self._obs_space
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019
+    @functools.cache  # noqa: B019
     def action_space(self, agent):
         self._check(agent)
         return self._act_space
