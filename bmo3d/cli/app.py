@@ -26,10 +26,11 @@ COMMAND_MODULES = [
     "bmo3d.cli.view",
     "bmo3d.cli.mavlink",
     "bmo3d.cli.sweep",
+    "bmo3d.cli.compare",
 ]
 
 #: Commands that run missions or the optimizer: they take ``--allow-large``.
-LARGE_COMMANDS = ("run", "optimize", "view", "sim", "bridge", "sweep")
+LARGE_COMMANDS = ("run", "optimize", "view", "sim", "bridge", "sweep", "compare")
 
 
 class _Parser(argparse.ArgumentParser):
