@@ -22,7 +22,9 @@ def register(sub) -> None:
     p.add_argument("--workers", type=number_arg(ge=1, integer=True), default=2, metavar="W")
     p.add_argument("--engine", choices=["local", "ray"], default="local")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--out", metavar="DIR", help="write DIR/rows.parquet, DIR/summary.json, DIR/table.md, DIR/compare.png")
+    p.add_argument(
+        "--out", metavar="DIR", help="write DIR/rows.parquet, DIR/summary.json, DIR/table.md, DIR/compare.png"
+    )
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=run)
 
