@@ -14,13 +14,14 @@ TARGETS = {
     "mavlink": ("bmo3d.bench.mavlink", "bench_mavlink", "format_bench"),
     "sweep": ("bmo3d.bench.sweep", "bench_sweep", "format_table"),
     "coverage": ("bmo3d.bench.coverage", "bench_coverage", "format_table"),
+    "env": ("bmo3d.bench.env", "bench_env", "format_table"),
 }
 
 
 def register(sub) -> None:
     p = sub.add_parser(
         "bench",
-        help="measure speed: algorithm, physics, mission, viewer, mavlink, sweep; coverage of multimodal functions",
+        help="measure speed: algorithm, physics, mission, viewer, mavlink, sweep, env; coverage of multimodal functions",
     )
     p.add_argument("target", choices=list(TARGETS), help="what to measure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
