@@ -21,7 +21,7 @@ TARGETS = {
 def register(sub) -> None:
     p = sub.add_parser(
         "bench",
-        help="measure speed: algorithm, physics, mission, viewer, mavlink, sweep, env; coverage of multimodal functions",
+        help="measure speed: algorithm, physics, mission, viewer, mavlink, sweep, env; coverage of multimodal fields",
     )
     p.add_argument("target", choices=list(TARGETS), help="what to measure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
