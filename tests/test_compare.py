@@ -54,7 +54,7 @@ def test_the_command_writes_table_figure_and_parquet(tmp_path, capsys):
     assert code == 0
     summary = json.loads(capsys.readouterr().out)
     assert [p["planner"] for p in summary["planners"]] == ["gso"] and summary["planners"][0]["runs"] == 1
-    assert {f.name for f in out.iterdir()} == {"rows.parquet", "summary.json", "table.md", "compare.png"}
+    assert {f.name for f in out.iterdir()} == {"rows.parquet", "rows.jsonl", "summary.json", "table.md", "compare.png"}
 
 
 def test_an_unknown_planner_is_one_line(capsys):

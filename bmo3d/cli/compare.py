@@ -23,7 +23,10 @@ def register(sub) -> None:
     p.add_argument("--engine", choices=["local", "ray"], default="local")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument(
-        "--out", metavar="DIR", help="write DIR/rows.parquet, DIR/summary.json, DIR/table.md, DIR/compare.png"
+        "--out",
+        metavar="DIR",
+        help="write DIR/rows.parquet, DIR/summary.json, DIR/table.md, DIR/compare.png; DIR/rows.jsonl holds "
+        "every finished run, and a second call resumes from it",
     )
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=run)
@@ -38,6 +41,9 @@ def run(args) -> int:
     for name in planners:
         planner_class(name)  # one clear line for an unknown name, before any run
         load_mission(args.mission, [f"planner.name={name}", *args.overrides])
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
     rows = c.compare(
         args.mission,
         planners,
@@ -46,11 +52,10 @@ def run(args) -> int:
         engine=args.engine,
         overrides=args.overrides,
         progress=None if args.json else lambda k, n: print(f"\r{k}/{n} runs", end="", file=sys.stderr),
+        journal=None if out is None else out / "rows.jsonl",
     )
     summary = c.summarise(rows)
-    if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
+    if out is not None:
         c.write_parquet(rows, out / "rows.parquet")
         (out / "summary.json").write_text(json.dumps(summary, indent=1))
         (out / "table.md").write_text(c.table(summary) + "\n")

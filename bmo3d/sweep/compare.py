@@ -2,8 +2,9 @@
 
 Per run (:func:`run_row`): ``success`` (the mission's own success test at the end), the time of the
 first detection of any source and of the last source's first detection (``None``: censored, never
-within the run), the path length of the working robots (mean) over their mean start distance to the
-nearest source, collisions and the minimum separation (m).
+within the run; on the fire mission per ignition, through merges and burn-out), the path length of
+the working robots (mean) over their mean start distance to the nearest source, collisions and the
+minimum separation (m).
 
 Per planner (:func:`summarise`): the success rate with its 95% Wilson score interval; the median and
 interquartile range of the two times, a censored run counted as an infinite time (a quantile past
@@ -14,6 +15,7 @@ engines (:func:`bmo3d.sweep.engines.run_engine`: a process pool, one fresh proce
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -72,7 +74,10 @@ def run_row(task: dict) -> dict:
     if sources is not None and len(sources):
         d0 = scoring.distances_to_peaks(start[alive], sources, dist).min(axis=1)
         ratio = float(path[alive].mean() / max(float(d0.mean()), 1e-9))
-    firsts = [src.get("first_detection_s") for src in s.get("sources", [])]
+    # Per source; on a fire, per ignition (followed through merges and burn-out by its burn scar,
+    # bmo3d.fields.fire_heat.time_to_detection), not per burning cluster, whose index renumbers.
+    per_source = s["fire"]["ignitions"] if "fire" in s else s.get("sources", [])
+    firsts = [_finite(src.get("first_detection_s")) for src in per_source]
     found = [t for t in firsts if t is not None]
     return {
         "mission": m.name,
@@ -88,6 +93,10 @@ def run_row(task: dict) -> dict:
         "min_separation_m": s["min_separation_m"],
         "sim_time_s": s["sim_time_s"],
     }
+
+
+def _finite(x) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
 
 
 def _executed(task: dict) -> dict:
@@ -107,8 +116,12 @@ def compare(
     engine: str = "local",
     overrides: list[str] | None = None,
     progress=None,
+    journal: str | Path | None = None,
 ) -> list[dict]:
-    """Every planner on ``mission`` with seeds ``0..seeds-1``: the rows, in (planner, seed) order."""
+    """Every planner on ``mission`` with seeds ``0..seeds-1``: the rows, in (planner, seed) order.
+
+    ``journal``: a JSON-lines file each finished row is appended to; the runs it already holds are
+    not run again (an interrupted comparison resumes)."""
     tasks = [
         {
             "mission": mission,
@@ -123,7 +136,13 @@ def compare(
         for s in range(seeds)
     ]
     rows: dict[str, dict] = {}
-    for task, rec in run_engine(engine, tasks, workers, fn=_executed):
+    if journal is not None and Path(journal).exists():
+        for line in Path(journal).read_text().splitlines():
+            r = json.loads(line)
+            if "success" in r:
+                rows[f"{r['planner']}-{r['seed']}"] = r
+    todo = [t for t in tasks if t["run_id"] not in rows]
+    for task, rec in run_engine(engine, todo, workers, fn=_executed) if todo else ():
         row = rec.get("row") if isinstance(rec, dict) else None
         rows[task["run_id"]] = row or {
             "mission": mission,
@@ -131,6 +150,9 @@ def compare(
             "seed": task["seed"],
             "error": (rec or {}).get("error", "worker died"),
         }
+        if journal is not None:
+            with open(journal, "a") as f:
+                f.write(json.dumps(rows[task["run_id"]]) + "\n")
         if progress is not None:
             progress(len(rows), len(tasks))
     return [rows[t["run_id"]] for t in tasks]
