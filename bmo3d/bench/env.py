@@ -6,15 +6,18 @@ mission's own planner fed the env's state (so the env's cost is its own bookkeep
 round, the observations, the rewards, the checks). The figure is CPU seconds per simulated second
 (the moves differ in length once the two runs' radio draws part, so per-iteration times are not
 comparable; per simulated second they are), and the env's overhead over the run in percent.
-PyFlyt's multi-agent quadrotor env (``pyflyt``, if installed) at the same robot count and a 10 Hz
-control rate gives agent-steps per second beside it.
+PyFlyt's multi-agent quadrotor env (``pyflyt``, if installed; ``BMO3D_PYFLYT_PYTHON`` names the
+interpreter of its venv) at the same robot count and a 10 Hz control rate gives agent-steps per
+second and x real time beside it, and the ratio of the two real-time factors.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
 import time
-
-import numpy as np
 
 
 def _run_rate(mission: str, n: int, iterations: int, seed: int) -> dict:
@@ -52,25 +55,43 @@ def _env_rate(mission: str, n: int, iterations: int, seed: int) -> dict:
     }
 
 
+_PYFLYT = """
+import json, sys, time
+import numpy as np
+from PyFlyt.pz_envs import MAQuadXHoverEnvV2 as MAQuadXHoverEnv
+n, steps = int(sys.argv[1]), int(sys.argv[2])
+side = int(np.ceil(np.sqrt(n)))
+starts = np.array([[2.0 * (i % side), 2.0 * (i // side), 1.0] for i in range(n)])
+env = MAQuadXHoverEnv(
+    start_pos=starts, start_orn=np.zeros((n, 3)), agent_hz=10, flight_mode=7, flight_dome_size=10.0 + 2.0 * side
+)
+env.reset(seed=0)
+hold = {a: np.array([p[0], p[1], 0.0, p[2]]) for a, p in zip(env.possible_agents, starts)}  # mode 7: x, y, yaw, z
+c0, k = time.process_time(), 0
+for _ in range(steps):
+    if not env.agents:
+        break
+    env.step({a: hold[a] for a in env.agents})
+    k += 1
+cpu = time.process_time() - c0
+env.close()
+print(json.dumps({"agent_steps_per_s": n * k / cpu, "real_time_factor": k / 10.0 / cpu}))
+"""
+
+
 def _pyflyt_rate(n: int, steps: int) -> dict | None:
-    """PyFlyt's MAQuadXHoverEnv with ``n`` drones: agent-steps per CPU second, or None if not installed."""
+    """PyFlyt's MAQuadXHoverEnv with ``n`` drones at 10 Hz holding their start positions (flight mode 7,
+    position setpoints): agent-steps per CPU second
+    and x real time; None without PyFlyt. It runs in ``$BMO3D_PYFLYT_PYTHON`` (PyFlyt wants numpy < 2,
+    so it usually lives in its own venv) or this interpreter."""
+    python = os.environ.get("BMO3D_PYFLYT_PYTHON", sys.executable)
     try:
-        from PyFlyt.pz_envs import MAQuadXHoverEnv  # type: ignore[import-not-found]
-    except ImportError:
+        out = subprocess.run(
+            [python, "-c", _PYFLYT, str(n), str(steps)], capture_output=True, text=True, timeout=1800, check=True
+        )
+    except (OSError, subprocess.SubprocessError):
         return None
-    side = int(np.ceil(np.sqrt(n)))
-    starts = np.array([[i % side, i // side, 1.0] for i in range(n)], dtype=float) * [2.0, 2.0, 1.0]
-    env = MAQuadXHoverEnv(start_pos=starts, start_orn=np.zeros((n, 3)), agent_hz=10)
-    env.reset(seed=0)
-    c0, k = time.process_time(), 0
-    for _ in range(steps):
-        if not env.agents:
-            break
-        env.step({a: env.action_space(a).sample() * 0.0 for a in env.agents})
-        k += 1
-    cpu = time.process_time() - c0
-    env.close()
-    return {"agent_steps_per_s": n * k / cpu, "real_time_factor": k / 10.0 / cpu}
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def bench_env(counts=(10, 100), iterations: int = 6, mission: str = "quadrotor_sources", seed: int = 0) -> dict:

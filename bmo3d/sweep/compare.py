@@ -141,7 +141,8 @@ def compare(
             r = json.loads(line)
             if "success" in r:
                 rows[f"{r['planner']}-{r['seed']}"] = r
-    todo = [t for t in tasks if t["run_id"] not in rows]
+    # seed-major: every planner advances together, so an interrupted comparison stays balanced
+    todo = sorted((t for t in tasks if t["run_id"] not in rows), key=lambda t: t["seed"])
     for task, rec in run_engine(engine, todo, workers, fn=_executed) if todo else ():
         row = rec.get("row") if isinstance(rec, dict) else None
         rows[task["run_id"]] = row or {
