@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 
 import numpy as np
+from gymnasium.spaces import Box
 from gymnasium.vector import SyncVectorEnv
 
 import bmo3d.envs
@@ -49,7 +50,9 @@ def fly_vector(mission: str, overrides=OVERRIDES, copies: int = 2, seed: int = 0
     envs = SyncVectorEnv([lambda: bmo3d.envs.swarm_env(mission, overrides=overrides) for _ in range(copies)])
     rng = np.random.default_rng(seed)
     obs, _ = envs.reset(seed=seed)
-    bound, dim = float(envs.single_action_space.high.flat[0]), envs.single_action_space.shape[1]
+    space = envs.single_action_space
+    assert isinstance(space, Box)
+    bound, dim = float(space.high.flat[0]), space.shape[1]
     totals = np.zeros(copies)
     done = np.zeros(copies, dtype=bool)
     while not done.all():

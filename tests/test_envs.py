@@ -87,15 +87,19 @@ def test_a_custom_reward_replaces_the_scoring_one():
     env = bmo3d.envs.parallel_env("bflybot_two_lamps", overrides=SMALL, reward=lambda run, rec: rec.fitness)
     env.reset(seed=0)
     _, rew, *_ = env.step({a: np.zeros(2) for a in env.agents})
-    assert [rew[a] for a in env.possible_agents] == pytest.approx(env.core.run.records[-1].fitness.tolist())
+    run = env.core.run
+    assert run is not None
+    assert [rew[a] for a in env.possible_agents] == pytest.approx(run.records[-1].fitness.tolist())
 
 
 def test_step_s_holds_each_action_that_long():
     env = bmo3d.envs.swarm_env("quadrotor_sources", overrides=SMALL, step_s=0.5, action="velocity")
     env.reset(seed=0)
-    t0 = env.core.run.time
-    env.step(np.zeros(env.action_space.shape))
-    assert env.core.run.time - t0 == pytest.approx(0.5 + env.core.mission.bmo.sense_time_s, abs=0.06)
+    run = env.core.run
+    assert run is not None
+    t0 = run.time
+    env.step(np.zeros((env.core.n, env.core.dim)))
+    assert run.time - t0 == pytest.approx(0.5 + env.core.mission.bmo.sense_time_s, abs=0.06)
 
 
 @pytest.mark.skipif(os.environ.get("MUJOCO_GL") != "egl", reason="needs MUJOCO_GL=egl (an offscreen GL)")
