@@ -3,12 +3,12 @@
 Each robot steps toward the strongest message it heard when that sender read more than it did,
 else takes a small random step: a one-line swarm search. It runs through the PettingZoo
 ``ParallelEnv`` (one agent per robot) and through ``gymnasium.vector.SyncVectorEnv`` over the
-whole-swarm ``Env``. Run it: ``python examples/scripted_policy.py [MISSION]``.
+whole-swarm ``Env``. Run it: ``python examples/scripted_policy.py [MISSION] [--robots N] [--iterations T]``.
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 
 import numpy as np
 from gymnasium.spaces import Box
@@ -64,7 +64,21 @@ def fly_vector(mission: str, overrides=OVERRIDES, copies: int = 2, seed: int = 0
     return totals
 
 
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("mission", nargs="?", default="bflybot_two_lamps")
+    parser.add_argument("--robots", type=int, default=4)
+    parser.add_argument("--iterations", type=int, default=4)
+    args = parser.parse_args(argv)
+    overrides = [f"vehicles.count={args.robots}", f"iterations={args.iterations}"]
+    out = {
+        "parallel_reward": fly_parallel(args.mission, overrides),
+        "vector_rewards": fly_vector(args.mission, overrides),
+    }
+    print(f"{args.mission}: ParallelEnv total reward {out['parallel_reward']:.3f}")
+    print(f"{args.mission}: SyncVectorEnv totals {out['vector_rewards']}")
+    return out
+
+
 if __name__ == "__main__":
-    name = sys.argv[1] if len(sys.argv) > 1 else "bflybot_two_lamps"
-    print(f"{name}: ParallelEnv total reward {fly_parallel(name):.3f}")
-    print(f"{name}: SyncVectorEnv totals {fly_vector(name)}")
+    main()

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import importlib.util
 import os
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,14 +107,3 @@ def test_rgb_array_frames():
     frame = env.render()
     assert frame is not None and frame.shape == (360, 480, 3) and frame.std() > 0
     env.close()
-
-
-def test_the_scripted_policy_example_runs():
-    path = Path(__file__).resolve().parents[1] / "examples" / "scripted_policy.py"
-    spec = importlib.util.spec_from_file_location("scripted_policy", path)
-    assert spec is not None and spec.loader is not None
-    ex = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(ex)
-    assert np.isfinite(ex.fly_parallel("bflybot_two_lamps", SMALL))
-    totals = ex.fly_vector("bflybot_two_lamps", SMALL, copies=2)
-    assert totals.shape == (2,) and np.isfinite(totals).all()

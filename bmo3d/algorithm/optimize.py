@@ -40,7 +40,7 @@ class PlannerSwarm(IterativeSwarm):
         self.algorithm = registry.make_planner(
             name, config, space=self.space, dim=self.space.dim, n=n, rng=self.rng, step_size=bmo.step_size, bmo=bmo
         )
-        self.config = getattr(self.algorithm, "config", config)
+        self.cfg = getattr(self.algorithm, "cfg", config)
         self.fitness = np.full(n, np.nan)
         self.lmates = np.arange(n)
         self.iteration = 0
@@ -153,7 +153,7 @@ def optimize(
             progress.update(s.iteration)
 
     swarm.run(iterations, callback=watch)
-    step = getattr(swarm.config, "step_size", None)
+    step = getattr(swarm.cfg, "step_size", None)
     wall = time.perf_counter() - start
     peaks = field.peaks(swarm.t)
     summary = {

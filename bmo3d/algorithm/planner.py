@@ -239,11 +239,11 @@ class BMOPlanner:
     uses_bmo_table = True
 
     def __init__(self, config: BMOCfg, *, space, dim: int, n: int, rng=None, step_size: float | None = None):
-        self.config, self.space = config, space
+        self.cfg, self.space = config, space
         self.state = PlanState.initial(n, dim, config)
 
     def plan(self, estimates, fitness, alive, radio: Radio | None) -> Plan:
-        plan = iterate(self.config, self.space, self.state, estimates, fitness, alive=alive, radio=radio)
+        plan = iterate(self.cfg, self.space, self.state, estimates, fitness, alive=alive, radio=radio)
         self.state = plan.state
         return plan
 

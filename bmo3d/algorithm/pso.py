@@ -76,18 +76,18 @@ class PSOPlanner:
     Config = PSOCfg
 
     def __init__(self, config: PSOCfg | None, *, space, dim: int, n: int, rng, step_size: float | None = None):
-        self.config = config or PSOCfg()
-        vmax = self.config.max_step if self.config.max_step is not None else step_size
+        self.cfg = config or PSOCfg()
+        vmax = self.cfg.max_step if self.cfg.max_step is not None else step_size
         if vmax is None:
             raise BmoInputError("max_step: expected a number > 0 (no host step to default to)")
         self.space, self.rng = space, rng
-        self.neighbourhood = ring(n, self.config.neighbours)
+        self.neighbourhood = ring(n, self.cfg.neighbours)
         self.state = PSOState(
             np.full(n, -np.inf), np.full(n, float(vmax)), np.zeros((n, dim)), np.full((n, dim), np.nan)
         )
 
     def plan(self, estimates: np.ndarray, fitness: np.ndarray, alive: np.ndarray, radio: Radio | None) -> Plan:
-        cfg, st = self.config, self.state
+        cfg, st = self.cfg, self.state
         x = np.asarray(estimates, dtype=float)
         n, dim = x.shape
         idx = np.arange(n)
