@@ -77,9 +77,3 @@ def bind(radio: Any, true_positions: np.ndarray) -> Radio | None:
     if radio is None or isinstance(radio, BoundRadio):
         return radio
     return BoundRadio(radio, true_positions)
-
-
-def still_plan(state: PlanState, positions: np.ndarray, fitness: np.ndarray) -> Plan:
-    """Every robot stays where it is (its own l-mate): the plan of a swarm with nothing to do."""
-    n = positions.shape[0]
-    return Plan(state, fitness, np.arange(n), positions.copy(), np.zeros_like(positions), positions.copy())
