@@ -3,6 +3,7 @@
 import runpy
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -12,6 +13,7 @@ SHORT = {
     "custom_field.py": ["--iterations", "3"],
     "swarm_on_a_field.py": ["--iterations", "200"],
     "mission_step_by_step.py": ["--iterations", "2"],
+    "scripted_policy.py": ["--robots", "3", "--iterations", "3"],
 }
 
 
@@ -25,6 +27,8 @@ def test_the_example_runs(name, capsys):
     assert capsys.readouterr().out.strip()
     if name == "custom_field.py":  # a Python field of its own: two blinking lamps
         assert out["mission"] == "custom_blinking_lamps" and out["iterations"] == 3 and len(out["sources"]) == 2
+    elif name == "scripted_policy.py":  # through the ParallelEnv and a SyncVectorEnv of two
+        assert np.isfinite(out["parallel_reward"]) and out["vector_rewards"].shape == (2,)
     elif name == "swarm_on_a_field.py":
         assert len(out["per_peak"]) == 3 and sum(out["per_peak"]) > 0
     else:

@@ -19,6 +19,7 @@ TARGETS = {
     "coverage": ("bmo3d.bench.coverage", "bench_coverage", "format_table"),
     "crazyflow": ("bmo3d.bench.crazyflow", "side_by_side", "format_side_by_side"),
     "scale": ("bmo3d.bench.scale", "bench_scale", "format_table"),
+    "env": ("bmo3d.bench.env", "bench_env", "format_table"),
 }
 
 #: ``bench coverage --suite``: suite -> (module, bench function, table formatter, its keyword for ``--runs``)
@@ -34,8 +35,8 @@ TARGET_OPTIONS = {"suite": "coverage", "runs": "coverage", "sizes": "scale", "ki
 def register(sub) -> None:
     p = sub.add_parser(
         "bench",
-        help="measure speed: algorithm, physics, mission, viewer, mavlink, sweep, scale (swarm size); coverage of "
-        "multimodal functions; crazyflow: bmo3d's Crazyflie beside crazyflow's",
+        help="measure speed: algorithm, physics, mission, viewer, mavlink, sweep, scale (swarm size), env (the RL "
+        "environments); coverage of multimodal functions; crazyflow: bmo3d's Crazyflie beside crazyflow's",
     )
     p.add_argument("target", choices=list(TARGETS), help="what to measure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
