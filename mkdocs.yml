@@ -57,6 +57,9 @@ nav:
       - Ground stations and the simulated autopilots: ground-stations.md
       - Sweeps and the study: sweeps.md
       - Crazyflies and aerodynamics: crazyflie.md
+      - Your own planner: planners.md
+      - Reinforcement learning environments: envs.md
+      - Comparing planners: compare.md
   - The algorithm:
       - The algorithm: algorithm.md
       - Adaptive steps: adaptive_step.md

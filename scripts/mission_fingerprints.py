@@ -49,9 +49,11 @@ def main(argv: list[str] | None = None) -> int:
     for name in builtin_missions():
         result = fingerprint(name, a.seed)
         (a.out / f"{name}.json").write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
-        if a.compare is not None:
-            before = without_wall_clock(json.loads((a.compare / f"{name}.json").read_text()))
-            same = before == result
+        earlier = None if a.compare is None else a.compare / f"{name}.json"
+        if earlier is not None and not earlier.exists():
+            print(f"new {name} (not in {a.compare})", flush=True)
+        elif earlier is not None:
+            same = without_wall_clock(json.loads(earlier.read_text())) == result
             differ += [] if same else [name]
             print(f"{'same' if same else 'DIFFERS'} {name}", flush=True)
         else:
