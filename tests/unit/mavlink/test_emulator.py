@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 import pytest
-from _ports import free_udp_base
+from helpers import free_udp_base
 
 from bmo3d.mavlink import (
     Emulator,

@@ -40,8 +40,8 @@ from hypothesis import strategies as st
 
 from bmo3d.cli.app import main
 from bmo3d.mission.fields import FieldCfg, MotionCfg
-from bmo3d.mission.mavlink_cfg import GeofenceCfg, MavlinkCfg
 from bmo3d.mission.load import builtin_missions
+from bmo3d.mission.mavlink_cfg import GeofenceCfg, MavlinkCfg
 
 EXAMPLES = int(os.environ.get("BMO3D_FUZZ_EXAMPLES", "40"))
 VERBOSE = os.environ.get("BMO3D_FUZZ_VERBOSE", "") not in ("", "0")

@@ -3,11 +3,12 @@
 import re
 import subprocess
 import sys
-from pathlib import Path
+
+from helpers import ROOT
 
 import bmo3d
 
-README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+README = (ROOT / "README.md").read_text()
 
 
 def test_the_python_api_example_runs():
@@ -37,5 +38,5 @@ def test_readme_starts_with_the_two_commands_and_ci_runs_the_second():
     assert found, "no command block in the README"
     first_block = found.group(1).strip().splitlines()
     assert first_block == ["pip install . && bmo3d run", "pip install '.[test]' && pytest"]
-    ci = (Path(__file__).resolve().parents[1] / ".ci" / "run").read_text()
+    ci = (ROOT / ".ci" / "run").read_text()
     assert first_block[1] in ci

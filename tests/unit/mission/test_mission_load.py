@@ -5,16 +5,16 @@ import runpy
 import subprocess
 import sys
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import MISSIONS_DIR, ROOT
 
 from bmo3d.core.errors import BmoInputError
-from bmo3d.mission.run import MissionRun, run_mission
 from bmo3d.mission.load import builtin_missions, load_mission, mission_from_dict
+from bmo3d.mission.run import MissionRun, run_mission
 
-MISSIONS = Path(__file__).resolve().parents[1] / "missions"
+MISSIONS = MISSIONS_DIR
 
 
 def _summary(args):
@@ -102,7 +102,7 @@ def test_grid_placement_stays_inside_a_round_arena():
 def test_the_physics_package_does_not_read_missions():
     import ast
 
-    sim_dir = Path(__file__).resolve().parents[1] / "bmo3d" / "sim"
+    sim_dir = ROOT / "bmo3d" / "sim"
     mission_modules = {"bmo3d.mission.schema", "bmo3d.mission.run", "bmo3d.mission.world", "bmo3d.algorithm.planner"}
     for path in sim_dir.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):

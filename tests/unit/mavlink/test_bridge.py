@@ -8,11 +8,10 @@ import subprocess
 import sys
 import threading
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
-from _ports import free_udp_base
+from helpers import ROOT, free_udp_base
 
 from bmo3d.mavlink import Emulator, EmulatorCfg, Endpoint, Mode, WorldBackend
 from bmo3d.mavlink.bridge import BridgeCfg
@@ -152,7 +151,7 @@ def test_planner_error_holds_every_vehicle(mission, sim):
 def test_two_processes_sim_and_bridge_fly_the_swarm(tmp_path):
     path = tmp_path / "quad3.toml"
     path.write_text(MISSION)
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
     port = free_udp_base(_PORT, 3, 10)  # the mission's three vehicles
     cmd = [sys.executable, "-m", "bmo3d"]
     sim = subprocess.Popen(
@@ -367,8 +366,8 @@ def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
     adaptive step, a radio range and message loss on."""
     from bmo3d.mavlink.bridge import Bridge
     from bmo3d.mavlink.flight import resolve_fence
-    from bmo3d.mission.run import MissionRun
     from bmo3d.mission.load import load_mission
+    from bmo3d.mission.run import MissionRun
 
     m = load_mission(
         "bflybot_two_lamps",

@@ -130,8 +130,8 @@ def test_a_probing_bfly_reports_its_home_so_followers_step_toward_the_peak():
 
 
 def test_a_mission_with_the_variant_loads_and_runs():
-    from bmo3d.mission.run import run_mission
     from bmo3d.mission.load import load_mission, mission_from_dict
+    from bmo3d.mission.run import run_mission
 
     m = load_mission("bflybot_one_lamp", ["bmo.variant=niching", "bmo.niche_radius=0.5"])
     assert m.bmo.variant == "niching" and m.bmo.niche_radius == 0.5
@@ -174,8 +174,8 @@ def test_red_and_blue_lamps_both_found_with_no_contact():
 
 
 def _red_blue_summary(seed):
-    from bmo3d.mission.run import run_mission
     from bmo3d.mission.load import load_mission
+    from bmo3d.mission.run import run_mission
 
     return run_mission(load_mission("bflybot_red_blue"), seed=seed).summary()
 

@@ -7,9 +7,9 @@ import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
+from helpers import ROOT
 
 from bmo3d.cli.app import main
 from bmo3d.core.errors import BmoInputError
@@ -17,7 +17,6 @@ from bmo3d.sweep import SweepSpec, make_report, parse_grid, run_sweep
 from bmo3d.sweep.report import load_rows
 from bmo3d.sweep.task import execute, flatten
 
-ROOT = Path(__file__).resolve().parents[1]
 FAST = SweepSpec("optimize:three-peaks", {"agents": ["6", "12"], "algorithm": ["bmo", "gso"]}, seeds=2, iterations=30)
 
 

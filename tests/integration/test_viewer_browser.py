@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import ROOT
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = [
@@ -152,7 +153,7 @@ def test_web_page_plays_a_listed_run(context, tmp_path):
     from bmo3d.viewer.web import add_run, prepare_web
 
     web = tmp_path / "web"
-    shutil.copytree(Path(__file__).resolve().parents[1] / "web", web, ignore=shutil.ignore_patterns("viser"))
+    shutil.copytree(ROOT / "web", web, ignore=shutil.ignore_patterns("viser"))
     (web / "runs").mkdir(exist_ok=True)
     record_run(StandInMissionRun(count=5, seed=2), 10, path_viser=web / "runs" / "tiny.viser")
     add_run(web, web / "runs" / "tiny.viser", title="tiny", agents=5)
@@ -205,8 +206,8 @@ def test_forest_fire_shows_the_fire_grid_and_every_drone(context):
     from scipy import ndimage
 
     from bmo3d.fields.fire import BURNING, FUEL, NO_FUEL
-    from bmo3d.mission.run import MissionRun
     from bmo3d.mission.load import load_mission
+    from bmo3d.mission.run import MissionRun
     from bmo3d.viewer.firegrid import FIRE_RGB
     from bmo3d.viewer.live import LiveViewer
 

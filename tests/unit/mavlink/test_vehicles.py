@@ -11,11 +11,10 @@ import socket
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
-from _ports import free_udp_base
+from helpers import ROOT, free_udp_base
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -626,7 +625,7 @@ position = [4.5, 4.5]
 width = 3.0
 """
 # PYTHONFAULTHANDLER: a child that will not stop is made to print where it hangs (SIGABRT below).
-_ENV = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]), PYTHONFAULTHANDLER="1")
+_ENV = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONFAULTHANDLER="1")
 
 
 def _stop(proc, seconds=20.0):

@@ -8,8 +8,7 @@ from pathlib import Path
 
 import grimp
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
+from helpers import ROOT
 
 
 def _circles(graph) -> list[list[str]]:

@@ -119,8 +119,8 @@ def test_a_swarm_with_no_working_robot_still_reports():
 
 
 def test_occlusion_in_a_mission_uses_the_world_frame():
-    from bmo3d.mission.run import MissionRun
     from bmo3d.mission.load import load_mission
+    from bmo3d.mission.run import MissionRun
 
     # Four Bflybots in a row toward a low lamp: each hides the lamp from the one behind it.
     m = load_mission(

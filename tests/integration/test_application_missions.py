@@ -9,16 +9,16 @@ import re
 import subprocess
 import sys
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import MISSIONS_DIR
 
 from bmo3d.core.errors import BmoInputError
-from bmo3d.mission.run import run_mission
 from bmo3d.mission.load import load_mission, mission_from_dict
+from bmo3d.mission.run import run_mission
 
-MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+MISSIONS = MISSIONS_DIR
 
 
 def _table(name: str) -> dict:
