@@ -14,7 +14,7 @@ import numpy as np
 
 from bmo3d.fields import Field, Lamps
 from bmo3d.fields.motion import Static
-from bmo3d.mission.schema import mission_from_dict
+from bmo3d.mission.load import mission_from_dict
 from bmo3d.mission.run import run_mission
 
 

@@ -1,92 +1,19 @@
-"""The application missions through the runner: forest fire, satellites on the sphere, ships, drift.
-
-Each field type's parameters are validated with one line naming the key, through
-``mission_from_dict`` and through the CLI (exit 2).
-"""
-
-import copy
-import re
-import subprocess
-import sys
-import tomllib
+"""The application missions run to the end: the north pole and satellites on the sphere, ships, forest fire,
+drift."""
 
 import numpy as np
 import pytest
 from helpers import MISSIONS_DIR
 
-from bmo3d.core.errors import BmoInputError
-from bmo3d.mission.load import load_mission, mission_from_dict
+from bmo3d.mission.load import load_mission
 from bmo3d.mission.run import run_mission
 
 MISSIONS = MISSIONS_DIR
 
 
-def _table(name: str) -> dict:
-    data = tomllib.loads((MISSIONS / f"{name}.toml").read_text())
-    data.setdefault("name", name)
-    return data
-
-
 def _summary(name: str, seed: int, *overrides: str) -> dict:
     m = load_mission(MISSIONS / f"{name}.toml", [f"seed={seed}", *overrides])
     return run_mission(m).summary()
-
-
-# --- validation ------------------------------------------------------------------------------------
-BAD = [
-    ("quadrotor_forest_fire", ("wind_speed",), -3.0, "field.wind_speed: expected a number in [0, 100], got -3.0"),
-    ("quadrotor_forest_fire", ("ignitions",), [[900.0, 10.0]], "field.ignitions"),
-    ("satellites_earthquake", ("width_deg",), -1.0, "field.width_deg: expected a number in (0, 180], got -1.0"),
-    ("satellites_earthquake", ("events",), ["Atlantis"], "field.events"),
-    ("sphere_north_pole", ("mode",), "hotspots", "field.mode"),
-    ("ship_detection", ("scene", "cloud_cover"), 2.0, "field.scene.cloud_cover: expected a number in"),
-    ("ship_detection", ("iou_threshold",), 0.0, "field.iou_threshold"),
-    ("waterbot_drift", ("diffusivity",), -0.1, "field.diffusivity: expected a number >= 0"),
-    ("waterbot_drift", ("patches",), [{"position": [1.0, 2.0], "sigma0": 0.0}], "field.patches[0].sigma0"),
-]
-
-
-@pytest.mark.parametrize("name,key,value,message", BAD, ids=[f"{b[0]}-{'.'.join(b[1])}" for b in BAD])
-def test_bad_field_value_names_the_key(name, key, value, message):
-    data = copy.deepcopy(_table(name))
-    node = data["field"]
-    for k in key[:-1]:
-        node = node[k]
-    node[key[-1]] = value
-    with pytest.raises(BmoInputError, match=re.escape(message)) as exc:
-        mission_from_dict(data, name)
-    assert "\n" not in str(exc.value)
-
-
-def test_every_application_mission_loads():
-    for name in (
-        "quadrotor_forest_fire",
-        "satellites_earthquake",
-        "sphere_north_pole",
-        "ship_detection",
-        "waterbot_drift",
-    ):
-        assert load_mission(MISSIONS / f"{name}.toml").name == name
-    with pytest.raises(BmoInputError, match="field.wind_speed"):
-        load_mission(MISSIONS / "quadrotor_forest_fire.toml", ["field.wind_speed=-3"])
-    with pytest.raises(BmoInputError, match="arena.shape: expected 'sphere'"):
-        load_mission(MISSIONS / "satellites_earthquake.toml", ["arena.shape=box"])
-
-
-def test_cli_bad_value_is_one_line_and_exit_2(tmp_path):
-    text = (MISSIONS / "waterbot_drift.toml").read_text().replace("diffusivity = 0.005", "diffusivity = -1.0")
-    path = tmp_path / "bad_drift.toml"
-    path.write_text(text)
-    r = subprocess.run(
-        [sys.executable, "-m", "bmo3d", "run", str(path)],
-        capture_output=True,
-        text=True,
-        cwd=MISSIONS.parent,
-        timeout=120,
-    )
-    assert r.returncode == 2, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and "field.diffusivity: expected a number >= 0" in lines[0], r.stderr
 
 
 # --- sphere ----------------------------------------------------------------------------------------

@@ -1,22 +1,41 @@
-"""Every built-in mission (``missions/*.toml``) loads, steps a few iterations and reports finite JSON.
+"""Every built-in mission (``missions/*.toml``) loads, builds its world, steps and reports finite JSON.
 
-Each runs in-process through the CLI (``bmo3d run NAME --iterations 2 --json``): two iterations keep
-every mission to a few seconds (the Bflybot missions, the slowest, 2-6 s on two busy cores). Like
-playground's step-every-environment check: a mission that no longer loads, or whose summary holds
-NaN or inf, fails here by name.
+Two iterations keep every mission to a few seconds (the Bflybot missions, the slowest, 2-6 s on two busy
+cores). Like playground's step-every-environment check: a mission that no longer loads, whose world does
+not build, whose state or summary holds NaN or inf, fails here by name. The one place that checks it.
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
 
+import numpy as np
 import pytest
+from helpers import builtin_mission_names
 
-from bmo3d.cli.app import main
-from bmo3d.mission.load import builtin_missions
+from bmo3d.mission.load import builtin_missions, load_mission
+from bmo3d.mission.run import MissionRun
+
+#: The paper's missions and the first of each vehicle kind: they must stay built in.
+REQUIRED = {
+    "bflybot_one_lamp",
+    "bflybot_two_lamps",
+    "bflybot_red_blue",
+    "bflybot_lamps_linear",
+    "bflybot_lamp_circle",
+    "bflybot_lamps_updown",
+    "waterbot_sources",
+    "quadrotor_sources",
+}
+#: The summary key an application field adds (its mission_metrics), by field type.
+APPLICATION_KEY = {
+    "fire": "fire",
+    "seismic": "seismic",
+    "north_pole": "north_pole",
+    "ships": "recall",
+    "drift": "tracking_error_m",
+}
 
 
 def _no_constants(token):
@@ -35,13 +54,25 @@ def _numbers(node, path="summary"):
         yield path, node
 
 
-@pytest.mark.parametrize("name", sorted(builtin_missions()))
-def test_every_builtin_mission_steps_and_reports_finite_json(name):
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(["run", name, "--iterations", "2", "--json"])
-    assert code == 0, err.getvalue()
-    summary = json.loads(out.getvalue(), parse_constant=_no_constants)
-    assert summary["iterations"] == 2 and summary["robots"] >= 2
+@pytest.mark.parametrize("name", builtin_mission_names())
+def test_every_builtin_mission_loads_and_steps(name, mission_names):
+    assert REQUIRED <= set(mission_names)
+    mission = load_mission(builtin_missions()[name], ["iterations=2"])
+    assert mission.name == name and mission.vehicles.count >= 2
+
+    run = MissionRun(mission)  # its world: MuJoCo robots, or points on a plane or a sphere
+    assert np.isfinite(run.positions()).all()
+    while not run.done:
+        run.step_iteration()
+    assert run.iteration == 2 and len(run.records) == 2 and run.time > 0
+    for rec in run.records:
+        for key in ("positions", "estimates", "uv", "fitness"):
+            assert np.isfinite(getattr(rec, key)).all(), (rec.iteration, key)
+
+    # the summary as `bmo3d run NAME --json` prints it: standard JSON, every number finite
+    summary = json.loads(json.dumps(run.summary()), parse_constant=_no_constants)
+    assert summary["iterations"] == 2 and summary["robots"] == mission.vehicles.count
     bad = [(p, v) for p, v in _numbers(summary) if not math.isfinite(v)]
     assert not bad, bad
+    key = APPLICATION_KEY.get(mission.field.type)
+    assert key is None or key in summary, (mission.field.type, sorted(summary))

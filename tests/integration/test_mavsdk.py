@@ -8,7 +8,7 @@ import pytest
 
 mavsdk = pytest.importorskip("mavsdk")
 
-from bmo3d.mavlink import Emulator, EmulatorCfg, WorldBackend  # noqa: E402
+from bmo3d.mavlink import Emulator, EmulatorCfg, Mode, WorldBackend  # noqa: E402
 
 
 def _wait(cond, seconds):
@@ -59,7 +59,8 @@ def test_mavsdk_arms_takes_off_and_flies_offboard():
         off.set_position_ned(PositionNedYaw(3.0, 1.0, -3.0, 0.0))  # 3 m north, 1 m east, 3 m up (streamed)
         assert _wait(lambda: _started(off), 5.0)  # PX4 refuses OFFBOARD until the stream has lasted 1 s
         assert _wait(lambda: np.allclose(world.positions()[0], [1.0, 3.0, 3.0 + 0.12], atol=0.3), 20.0)
-        assert em.profile.decode(em.profile.custom_mode(int(em.ap.mode[0]))).name == "OFFBOARD"
+        mode = em.profile.decode(em.profile.custom_mode(Mode(int(em.ap.mode[0]))))
+        assert mode is not None and mode.name == "OFFBOARD"
         p = tel.position_velocity_ned().position
         assert abs(p.north_m - 3.0) < 0.4 and abs(p.east_m - 1.0) < 0.4
         off.stop()

@@ -97,13 +97,7 @@ def test_live_viewer(context):
         names = [name for name, _ in viewer.scene.robot_nodes]
         assert len(names) == 3  # box, sphere, cylinder: one batched node each, whatever n is
         for name in names:  # a node per robot geom, with one instance per robot
-            got = wait_for(
-                lambda name=name: (
-                    positions(page, name)
-                    if positions(page, name) is not None and len(positions(page, name)) == n
-                    else None
-                )
-            )
+            got = wait_for(lambda name=name: p if (p := positions(page, name)) is not None and len(p) == n else None)
             assert got.shape == (n, 3)
         assert pixel_std(page) > 5.0  # not a blank page
 
@@ -114,6 +108,7 @@ def test_live_viewer(context):
         a = positions(page)
         time.sleep(0.5)  # ~10 frames at 20 Hz
         b = positions(page)
+        assert a is not None and b is not None
         assert np.array_equal(a, b), "robots moved while paused"
         np.testing.assert_allclose(a, sim.world.positions(), atol=1e-4)  # the browser shows the sim
         assert np.abs(a - start).max() > 1e-3  # and they had moved before the pause
@@ -223,7 +218,8 @@ def test_forest_fire_shows_the_fire_grid_and_every_drone(context):
             assert pixels_of(img, FIRE_RGB[state]) > 200, state
         viewer.scene.overlay.uv.visible = False
         bare = settled_screenshot(page, lambda s: not np.array_equal(s, img))
-        blobs = ndimage.label(np.abs(img - bare).max(axis=-1) > 40)[1]
+        # scipy's stubs type label() as int | tuple; with no output array given it returns (labels, count)
+        blobs = ndimage.label(np.abs(img - bare).max(axis=-1) > 40)[1]  # type: ignore[index]
         assert blobs >= 15, blobs  # one marker per drone (a few may hide behind another or the panel)
         assert viewer.scene.robot_size < 1.0  # the true-scale drones alone would be under a pixel
         page.close()

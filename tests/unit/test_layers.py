@@ -99,3 +99,16 @@ def test_the_planner_and_a_loaded_mission_with_its_planner_load_neither_mujoco_n
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
     assert out.stdout.strip() == "[]", out.stderr
+
+
+def test_the_physics_package_does_not_read_missions():
+    import ast
+
+    sim_dir = ROOT / "bmo3d" / "sim"
+    mission_modules = {"bmo3d.mission.schema", "bmo3d.mission.run", "bmo3d.mission.world", "bmo3d.algorithm.planner"}
+    for path in sim_dir.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                assert node.module not in mission_modules, path.name
+            elif isinstance(node, ast.Import):
+                assert not {a.name for a in node.names} & mission_modules, path.name

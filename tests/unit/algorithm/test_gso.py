@@ -14,11 +14,11 @@ from bmo3d.fields.benchmarks import ThreePeaks
 def test_defaults_are_krishnanand_ghose_and_ranges_scale_with_the_domain():
     cfg = GSOCfg()
     assert (cfg.rho, cfg.gamma, cfg.beta, cfg.n_t, cfg.step_size, cfg.l0) == (0.4, 0.6, 0.08, 5, 0.03, 5.0)
-    assert cfg.ranges(Box([-3, -3], [3, 3])) == (3.0, 3.0)
-    assert cfg.ranges(Box([0, 0], [100, 40])) == (20.0, 20.0)
+    assert cfg.ranges(Box(np.array([-3, -3]), np.array([3, 3]))) == (3.0, 3.0)
+    assert cfg.ranges(Box(np.array([0, 0]), np.array([100, 40]))) == (20.0, 20.0)
     assert cfg.ranges(Sphere(2.0)) == (2.0, 2.0)
-    assert GSOCfg(sensor_range=1.0, initial_range=0.5).ranges(Box([0], [9])) == (1.0, 0.5)
-    assert GSOCfg.for_space(Box([0, 0], [600, 600])).step_size == pytest.approx(3.0)
+    assert GSOCfg(sensor_range=1.0, initial_range=0.5).ranges(Box(np.array([0]), np.array([9]))) == (1.0, 0.5)
+    assert GSOCfg.for_space(Box(np.array([0, 0]), np.array([600, 600]))).step_size == pytest.approx(3.0)
 
 
 @pytest.mark.parametrize(
@@ -64,7 +64,7 @@ def test_neighbours_are_brighter_and_within_range_and_the_draw_follows_the_cdf()
 def test_range_update_and_luciferin():
     r = gso.update_ranges(np.array([1.0, 2.9, 0.05]), np.array([0, 0, 9]), 3.0, 0.08, 5)
     assert r == pytest.approx([1.4, 3.0, 0.0])
-    assert gso.update_luciferin([5.0], [2.0], 0.4, 0.6) == pytest.approx([4.2])
+    assert gso.update_luciferin(np.array([5.0]), np.array([2.0]), 0.4, 0.6) == pytest.approx([4.2])
 
 
 def test_chunked_and_small_chunk_neighbourhoods_are_identical():
@@ -88,6 +88,7 @@ def test_same_seed_gives_the_same_run_and_history_has_the_swarm_shapes():
     b = GSOSwarm(ThreePeaks(), 30, seed=4, record=True).run(40)
     c = GSOSwarm(ThreePeaks(), 30, seed=5).run(40)
     np.testing.assert_array_equal(a.positions, b.positions)
+    assert a.history is not None and b.history is not None
     np.testing.assert_array_equal(a.history.arrays()["lmates"], b.history.arrays()["lmates"])
     assert not np.array_equal(a.positions, c.positions)
     h = a.history.arrays()
@@ -101,6 +102,7 @@ def test_same_seed_gives_the_same_run_and_history_has_the_swarm_shapes():
 
 def test_moves_are_one_step_toward_the_chosen_neighbour():
     s = GSOSwarm(ThreePeaks(), 40, seed=1, record=True).run(5)
+    assert s.history is not None
     h = s.history.arrays()
     moved = np.linalg.norm(h["positions"][1:] - h["positions"][:-1], axis=2)  # (T, N)
     stays = h["lmates"] == np.arange(40)

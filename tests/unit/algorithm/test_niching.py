@@ -1,9 +1,7 @@
-"""The niching variant (bmo3d.algorithm.niching), the peak ratio and ``bench coverage``."""
+"""The niching variant (bmo3d.algorithm.niching): the default stays the paper's rule, probing and release, its
+parameters, and the peak ratio it reports through optimize."""
 
 from __future__ import annotations
-
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -14,7 +12,7 @@ from bmo3d.algorithm.optimize import optimize
 from bmo3d.algorithm.planner import BMOCfg, PlanState, iterate
 from bmo3d.algorithm.reference import iteration_loop
 from bmo3d.algorithm.swarm import Swarm
-from bmo3d.bench.coverage import Himmelblau, bench_coverage, cases, run_case
+from bmo3d.bench.coverage import Himmelblau, cases, run_case
 from bmo3d.core.errors import BmoInputError
 from bmo3d.fields.registry import get_field
 
@@ -129,26 +127,13 @@ def test_a_probing_bfly_reports_its_home_so_followers_step_toward_the_peak():
         assert plan.fitness[0] == 5.0
 
 
-def test_a_mission_with_the_variant_loads_and_runs():
-    from bmo3d.mission.load import load_mission, mission_from_dict
-    from bmo3d.mission.run import run_mission
-
-    m = load_mission("bflybot_one_lamp", ["bmo.variant=niching", "bmo.niche_radius=0.5"])
-    assert m.bmo.variant == "niching" and m.bmo.niche_radius == 0.5
-    sim = run_mission(m, seed=0, iterations=2)
-    assert "sources_detected" in sim.summary()
-    with pytest.raises(BmoInputError, match="quota"):
-        load_mission("bflybot_one_lamp", ["bmo.variant=niching", "bmo.quota=-1"])
-    assert mission_from_dict is not None
-
-
 def test_flying_swarms_release_bflies_in_a_box_unbounded_in_height():
     """Quadrotors plan in a box unbounded in z: extra Bflies released from a crowded niche go to
     unexplored x, y (was a traceback from sampling an infinite box); the mission flies them at its altitude."""
     from bmo3d.algorithm.niching import extent
     from bmo3d.core.spaces import Box
 
-    space = Box([0.0, 0.0, -np.inf], [100.0, 60.0, np.inf])
+    space = Box(np.array([0.0, 0.0, -np.inf]), np.array([100.0, 60.0, np.inf]))
     assert extent(space) == 100.0
     cfg = BMOCfg(step_size=2.0, variant="niching", niche_radius=20.0, quota=1)
     rng = np.random.default_rng(0)
@@ -159,25 +144,6 @@ def test_flying_swarms_release_bflies_in_a_box_unbounded_in_height():
         state, pos = plan.state, plan.targets
         assert np.isfinite(pos).all() and np.all((pos[:, :2] >= 0.0) & (pos[:, :2] <= [100.0, 60.0]))
     assert pos[:, 0].max() > 30.0  # some were released away from the crowded niche
-
-
-@pytest.mark.slow
-def test_red_and_blue_lamps_both_found_with_no_contact():
-    # seeds 2 and 4 lost a lamp before probers reported their homes (seeds 0-4 all find both now)
-    from concurrent.futures import ProcessPoolExecutor
-
-    with ProcessPoolExecutor(2) as pool:
-        runs = list(pool.map(_red_blue_summary, (2, 4)))
-    for s in runs:
-        assert all(src["detected"] for src in s["sources"]), (s["seed"], [x["robots_within"] for x in s["sources"]])
-        assert s["collisions"] == 0, (s["seed"], s["collisions"])
-
-
-def _red_blue_summary(seed):
-    from bmo3d.mission.load import load_mission
-    from bmo3d.mission.run import run_mission
-
-    return run_mission(load_mission("bflybot_red_blue"), seed=seed).summary()
 
 
 @pytest.mark.parametrize(
@@ -200,75 +166,9 @@ def test_bad_variant_parameters_are_one_clear_error(kw, key):
         BMOCfg(**kw)
 
 
-def test_cli_variant_flag_and_bad_values():
-    bad = subprocess.run(
-        [sys.executable, "-m", "bmo3d", "optimize", "three-peaks", "--variant", "nich"], capture_output=True, text=True
-    )
-    assert bad.returncode == 2 and "--variant" in bad.stderr and "Traceback" not in bad.stderr
-    neg = subprocess.run(
-        [sys.executable, "-m", "bmo3d", "optimize", "three-peaks", "--niche-radius", "-1"],
-        capture_output=True,
-        text=True,
-    )
-    assert neg.returncode == 2 and "--niche-radius" in neg.stderr and "Traceback" not in neg.stderr
-
-
 def test_optimize_reports_peak_ratio_for_the_variant():
     s = optimize("three-peaks", agents=30, iterations=150, variant="niching", seed=0).summary
     assert s["variant"] == "niching"
     assert set(s["peak_ratio"]) == {"0.1", "0.01", "0.001", "0.0001"}
     assert 0.0 <= s["peak_ratio"]["0.0001"] <= s["peak_ratio"]["0.1"] <= 1.0
     assert optimize("three-peaks", agents=10, iterations=2).summary["variant"] == "paper"
-
-
-# --- the peak ratio ------------------------------------------------------------------------------
-
-
-def test_peak_ratio_on_hand_made_cases():
-    peaks = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
-    values = np.array([1.0, 1.0, 1.0, 0.5])
-    pos = np.array(
-        [
-            [0.0, 0.01],  # at peak 0, within every accuracy
-            [1.02, 0.0],  # at peak 1, 0.05 short
-            [0.0, 1.5],  # out of peak 2's radius, though its reading is perfect
-            [1.0, 1.0],
-        ]
-    )  # at peak 3, its own value (0.5) counts, not the highest
-    fit = np.array([1.0, 0.95, 1.0, 0.5 - 5e-4])
-    r = scoring.peak_ratio(pos, fit, peaks, values, radius=0.1)
-    assert r == {"0.1": 0.75, "0.01": 0.5, "0.001": 0.5, "0.0001": 0.25}
-    assert (
-        scoring.peak_ratio(pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"]
-        != scoring.peak_ratio(pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"]
-    )  # nan: no peaks to find
-    # two Bflies on one peak find one peak
-    assert scoring.peak_ratio(np.zeros((2, 2)), [1.0, 1.0], peaks, values, 0.1, accuracies=(0.1,)) == {"0.1": 0.25}
-
-
-# --- bench coverage --------------------------------------------------------------------------------
-
-
-def test_bench_coverage_fields_know_their_peaks():
-    for case in cases():
-        f = case.make()
-        p = f.peaks()
-        assert p is not None and len(p) > 0
-        gap = np.min([np.linalg.norm(a - b) for i, a in enumerate(p) for b in p[i + 1 :]]) if len(p) > 1 else np.inf
-        assert case.radius < gap / 2, case.name
-    h = Himmelblau()
-    assert np.allclose(h.value(h.peaks()), 200.0, atol=1e-9)
-
-
-def test_bench_coverage_quick_runs_every_function_and_algorithm():
-    r = bench_coverage(quick=True, algorithms=("paper", "niching"))
-    assert {row["function"] for row in r["rows"]} == {c.name for c in cases()}
-    assert set(r["mean"]) == {"paper", "niching"}
-    for row in r["rows"]:
-        assert row["evaluations"] == row["agents"] * (
-            cases_by_name()[row["function"]].budget // 10 // row["agents"] + 1
-        )
-
-
-def cases_by_name():
-    return {c.name: c for c in cases()}

@@ -46,3 +46,51 @@ def test_peak_ratio_is_its_definition(shape, radius):
         assert (np.isnan(want) and np.isnan(got[str(a)])) or got[str(a)] == want
         if p:
             assert (scoring.peaks_found(x, fitness, peaks, values, radius, a) == found).all()
+
+
+def test_the_success_test_and_first_detections_are_scored_from_frames():
+    from bmo3d.algorithm.scoring import first_capture, horizontal, score_frame
+
+    robots = np.array([[0.0, 0.0, 2.0], [5.0, 0.0, 2.0]])  # flying 2 m over the ground sources
+    sources = np.array([[0.0, 0.1], [9.0, 0.0]])
+    now = score_frame(robots, sources, 0.5, distance=horizontal)
+    assert now.robots_within.tolist() == [1, 0] and not now.success
+    assert now.tracking_error == (0.1 + 4.0) / 2 and now.robot_distance == (0.1 + 4.0) / 2
+    assert score_frame(robots, sources, 0.5, 1, distance=horizontal).success
+    assert not score_frame(robots, sources, 0.5, 1, "all_within", horizontal).success
+    empty = score_frame(robots, sources[:0], 0.5, distance=horizontal)  # nothing to find is no success
+    assert not empty.success and empty.tracking_error is None
+    # sources that come and go (fire clusters) count by their index at the time
+    frames = [sources[:1] + [3.0, 0.0], sources[:1], np.vstack([sources, [5.0, 0.2]])]
+    seen = [score_frame(robots, f, 0.5, distance=horizontal).detected for f in frames]
+    assert first_capture([1.0, 2.0, 3.0], seen) == {0: 2.0, 2: 3.0}
+    # robot by robot: who has been within the radius of a source so far
+    got, before = [], None
+    for f in frames:
+        before = score_frame(robots, f, 0.5, distance=horizontal, entered=before).entered
+        got.append(before.tolist())
+    assert got == [[False, False], [True, False], [True, True]]
+    assert not score_frame(robots, frames[1], 0.5, 1, "all_entered", horizontal, entered=[False, False]).success
+    assert score_frame(robots, frames[1], 0.5, 1, "all_entered", horizontal, entered=[False, True]).success
+
+
+def test_peak_ratio_on_hand_made_cases():
+    peaks = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    values = np.array([1.0, 1.0, 1.0, 0.5])
+    pos = np.array(
+        [
+            [0.0, 0.01],  # at peak 0, within every accuracy
+            [1.02, 0.0],  # at peak 1, 0.05 short
+            [0.0, 1.5],  # out of peak 2's radius, though its reading is perfect
+            [1.0, 1.0],
+        ]
+    )  # at peak 3, its own value (0.5) counts, not the highest
+    fit = np.array([1.0, 0.95, 1.0, 0.5 - 5e-4])
+    r = scoring.peak_ratio(pos, fit, peaks, values, radius=0.1)
+    assert r == {"0.1": 0.75, "0.01": 0.5, "0.001": 0.5, "0.0001": 0.25}
+    assert (
+        scoring.peak_ratio(pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"]
+        != scoring.peak_ratio(pos, fit, np.zeros((0, 2)), [], 0.1)["0.1"]
+    )  # nan: no peaks to find
+    # two Bflies on one peak find one peak
+    assert scoring.peak_ratio(np.zeros((2, 2)), [1.0, 1.0], peaks, values, 0.1, accuracies=(0.1,)) == {"0.1": 0.25}

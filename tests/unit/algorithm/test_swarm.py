@@ -25,6 +25,7 @@ def test_same_seed_same_run_bit_for_bit():
     a = Swarm(f, 50, seed=4, record=True).run(100)
     b = Swarm(f, 50, seed=4, record=True).run(100)
     assert np.array_equal(a.positions, b.positions)
+    assert a.history is not None and b.history is not None
     for k, v in a.history.arrays().items():
         assert np.array_equal(v, b.history.arrays()[k]), k
     c = Swarm(f, 50, seed=5).run(100)
@@ -33,6 +34,7 @@ def test_same_seed_same_run_bit_for_bit():
 
 def test_history_shapes():
     s = Swarm(ThreePeaks(), 20, seed=0, record=True).run(7)
+    assert s.history is not None
     h = s.history.arrays()
     assert h["positions"].shape == (8, 20, 2)
     assert h["uv"].shape == h["fitness"].shape == h["lmates"].shape == (7, 20)
@@ -41,13 +43,13 @@ def test_history_shapes():
 @pytest.mark.parametrize("mode", ["clip", "reflect"])
 def test_box_bounds_keep_bflies_inside(mode):
     f = GaussianSources([[0.9, 0.9]], widths=0.3)  # a peak near the corner pulls Bflies to the wall
-    box = Box([0.0, 0.0], [1.0, 1.0], mode=mode)
+    box = Box(np.array([0.0, 0.0]), np.array([1.0, 1.0]), mode=mode)
     s = Swarm(f, 40, BMOCfg(step_size=0.3), space=box, seed=1).run(50)
     assert (s.positions >= 0).all() and (s.positions <= 1).all()
 
 
 def test_reflect_mirrors_the_overshoot():
-    box = Box([0.0], [1.0], mode="reflect")
+    box = Box(np.array([0.0]), np.array([1.0]), mode="reflect")
     assert box.contain(np.array([[1.2], [-0.3], [2.5]])) == pytest.approx(np.array([[0.8], [0.3], [0.5]]))
 
 

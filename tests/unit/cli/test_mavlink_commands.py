@@ -5,9 +5,6 @@ Every case here is refused before a port is bound or a vehicle is waited for, so
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
 
 from bmo3d.cli.app import build_parser, main
@@ -129,14 +126,3 @@ def test_good_flags_still_parse():
     assert args.iterations == 3 and args.base_port == 1024
     args = build_parser().parse_args(BRIDGE)
     assert args.iterations is None and args.base_port == 14540 and args.vehicles is None
-
-
-@pytest.mark.parametrize(
-    "argv",
-    [["sim", "bflybot_one_lamp", "--mavlink", "--duration", "nan"], ["bridge", "satellites_earthquake", "--dry-run"]],
-)
-def test_from_a_shell_one_line_and_exit_2(argv):
-    p = subprocess.run([sys.executable, "-m", "bmo3d", *argv], capture_output=True, text=True, timeout=120)
-    assert p.returncode == 2, p.stderr
-    assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr
-    assert p.stdout == ""

@@ -38,7 +38,7 @@ def test_spread_grows_as_2dt():
         v = one.value(pts, t)
         var_x = (pts[:, 0] ** 2 * v).sum() / v.sum()
         assert var_x == pytest.approx(25.0 + 2 * 0.2 * t, rel=1e-3)
-    assert one.value([[0.0, 0.0]], 2000.0)[0] < one.value([[0.0, 0.0]], 0.0)[0] / 10
+    assert one.value(np.array([[0.0, 0.0]]), 2000.0)[0] < one.value(np.array([[0.0, 0.0]]), 0.0)[0] / 10
 
 
 def test_mass_is_conserved():

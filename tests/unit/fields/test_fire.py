@@ -89,12 +89,12 @@ def test_heat_maximum_lies_over_active_fire():
     rows, cols = np.nonzero(fire.burning(t))
     cells = fire.cell_centers(rows, cols)
     assert np.linalg.norm(cells - best, axis=1).min() <= 15.0
-    assert v.max() > 1.0 and field.value([[5.0, 5.0, 0.0]], t)[0] < 1e-3
+    assert v.max() > 1.0 and field.value(np.array([[5.0, 5.0, 0.0]]), t)[0] < 1e-3
     # Heat falls with height and the plume leans downwind (+y here).
     above = np.column_stack([np.tile(best, (3, 1)), [0.0, 40.0, 80.0]])
     assert np.all(np.diff(field.value(above, t)) < 0)
     lean = 80.0 * 3.0 / field.plume.updraft  # metres downwind at 80 m
-    north, south = field.value([[best[0], best[1] + lean, 80.0], [best[0], best[1] - lean, 80.0]], t)
+    north, south = field.value(np.array([[best[0], best[1] + lean, 80.0], [best[0], best[1] - lean, 80.0]]), t)
     assert north > 2 * south
 
 

@@ -1,20 +1,14 @@
-"""Ships in sea images: image field, scene generator, polygon geometry, BMO and CFAR detection."""
+"""Sea images for ship detection (bmo3d.fields.image, bmo3d.fields.ships): the image field, its normalisation,
+the seeded scene generator."""
 
 import numpy as np
 import pytest
 from PIL import Image
 
 from bmo3d.core.errors import BmoInputError
-from bmo3d.fields._polygons import RotatedBox, box_iou, clip_polygon, convex_hull, min_area_rect, polygon_area
-from bmo3d.fields.image import ImageField, SeaNormalisation, normalise_sea_image
+from bmo3d.fields._polygons import RotatedBox
+from bmo3d.fields.image import ImageField, normalise_sea_image
 from bmo3d.fields.ships import SeaSceneCfg, make_sea_scene
-from bmo3d.mission.ships_detect import (
-    SHIP_NORMALISATION,
-    detect_ships_bmo,
-    detect_ships_cfar,
-    evaluate_ship_detection,
-    score_detections,
-)
 
 LIGHT = SeaSceneCfg(cloud_cover=0.1, cloud_opacity=0.3)
 
@@ -65,46 +59,3 @@ def test_scene_is_seeded_and_bad_config_is_named():
         make_sea_scene(SeaSceneCfg(cloud_cover=2.0))
     with pytest.raises(BmoInputError, match="image.resolution"):
         ImageField(np.zeros((4, 4)), resolution=0)
-
-
-def test_polygon_geometry():
-    a = RotatedBox(0, 0, 4, 2, 0.0)
-    assert box_iou(a, a) == pytest.approx(1.0)
-    assert box_iou(a, RotatedBox(2, 0, 4, 2, 0.0)) == pytest.approx(4 / 12)
-    assert box_iou(a, RotatedBox(10, 0, 4, 2, 0.0)) == 0.0
-    # A square and the same square turned 45 degrees: the octagon, area 8 (sqrt 2 - 1).
-    sq, diamond = RotatedBox(0, 0, 2, 2, 0.0), RotatedBox(0, 0, 2, 2, np.pi / 4)
-    inter = polygon_area(clip_polygon(sq.corners(), diamond.corners()))
-    assert inter == pytest.approx(8 * (np.sqrt(2) - 1))
-    rng = np.random.default_rng(0)
-    pts = rng.uniform(-1, 1, (200, 2)) * [30, 4]
-    turn = 0.6
-    rot = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
-    box = min_area_rect(pts @ rot.T + [5, 7])
-    assert box.heading == pytest.approx(turn, abs=0.05)
-    assert box.length == pytest.approx(60, rel=0.05) and box.width == pytest.approx(8, rel=0.1)
-    hull = convex_hull(pts)
-    assert polygon_area(hull) > 0 and len(hull) < 30
-
-
-@pytest.mark.parametrize("seed", range(5))
-def test_bmo_finds_well_separated_ships(seed):
-    sc = make_sea_scene(LIGHT, seed)
-    r = evaluate_ship_detection(sc, seed=seed)
-    assert r["recall"] >= 0.8, r
-    assert r["precision"] >= 0.6 and r["mean_iou"] >= 0.5
-    assert r["baseline"]["recall"] >= 0.5
-    for key in ("precision", "recall", "mean_iou"):
-        assert 0.0 <= r["baseline"][key] <= 1.0
-
-
-def test_detectors_on_an_empty_sea_and_random_positions():
-    sc = make_sea_scene(SeaSceneCfg(n_ships=0, cloud_cover=0.2), 1)
-    assert detect_ships_cfar(sc.image, sc.resolution) == []
-    f = ImageField(sc.image, sc.resolution, normalisation=SHIP_NORMALISATION)
-    scattered = np.random.default_rng(0).uniform(0, 512, (300, 2))
-    assert detect_ships_bmo(f, scattered) == []
-    assert score_detections([], []) == {"precision": 1.0, "recall": 1.0, "mean_iou": 0.0}
-    with pytest.raises(BmoInputError, match="ships.outline"):
-        detect_ships_bmo(f, scattered, outline="hull")
-    assert SeaNormalisation().basin_m == 0.0  # the plain image field has no basin

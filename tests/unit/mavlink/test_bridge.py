@@ -1,50 +1,15 @@
 """The bridge against simulated vehicles: arming policy, dry run, link loss and return, exit policy, logs,
-and the two-process end-to-end flight."""
+the geofence and separation, and planning exactly as the simulator."""
 
-import json
-import os
-import signal
-import subprocess
-import sys
-import threading
 from dataclasses import replace
 
 import numpy as np
 import pytest
-from helpers import ROOT, free_udp_base
+from mavlink_kit import MISSION, Sim, watch_setpoints
 
-from bmo3d.mavlink import Emulator, EmulatorCfg, Endpoint, Mode, WorldBackend
+from bmo3d.mavlink import Endpoint, Mode
 from bmo3d.mavlink.bridge import BridgeCfg
-from bmo3d.mavlink.flight import fly, make_bridge, mission_field, mission_world
-
-MISSION = """
-name = "quad3"
-iterations = 4
-seed = 1
-[vehicles]
-type = "quadrotor"
-count = 3
-placement = "explicit"
-positions = [[1.0, 1.0], [3.0, 1.0], [1.0, 3.0]]
-altitude = 2.0
-[arena]
-size = [6.0, 6.0]
-[bmo]
-step_size = 0.6
-move_timeout_s = 3.0
-[success]
-detection_radius = 1.5
-[field]
-type = "gaussian"
-[[field.sources]]
-position = [4.5, 4.5]
-width = 3.0
-[mavlink]
-lost_after_s = 1.5
-geofence = { floor = 1.0, ceiling = 3.0, min = [0.5, 0.5], max = [5.0, 5.0] }
-"""
-
-_PORT = [19000]
+from bmo3d.mavlink.flight import fly, make_bridge, mission_field
 
 
 @pytest.fixture
@@ -54,24 +19,6 @@ def mission(tmp_path):
     path = tmp_path / "quad3.toml"
     path.write_text(MISSION)
     return load_mission(path)
-
-
-class Sim:
-    def __init__(self, mission):
-        self.world = mission_world(mission)
-        self.port = free_udp_base(_PORT, self.world.n, 10)
-        self.em = Emulator(WorldBackend(self.world), EmulatorCfg(base_port=self.port), field=mission_field(mission))
-        self.stop = threading.Event()
-        self.th = threading.Thread(target=self.em.run, kwargs={"stop": self.stop, "duration": 120.0}, daemon=True)
-        self.th.start()
-
-    def endpoints(self):
-        return [Endpoint("udpin", "127.0.0.1", self.port + i) for i in range(self.world.n)]
-
-    def close(self):
-        self.stop.set()
-        self.th.join(5.0)
-        self.em.close()
 
 
 @pytest.fixture
@@ -145,56 +92,6 @@ def test_planner_error_holds_every_vehicle(mission, sim):
     with pytest.raises(RuntimeError):
         fly(b, 2)
     assert (sim.em.ap.mode == Mode.HOLD).all()
-
-
-@pytest.mark.slow
-def test_two_processes_sim_and_bridge_fly_the_swarm(tmp_path):
-    path = tmp_path / "quad3.toml"
-    path.write_text(MISSION)
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    port = free_udp_base(_PORT, 3, 10)  # the mission's three vehicles
-    cmd = [sys.executable, "-m", "bmo3d"]
-    sim = subprocess.Popen(
-        cmd + ["sim", str(path), "--mavlink", "--base-port", str(port), "--duration", "80"],
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-    )
-    try:
-        bridge = subprocess.run(
-            cmd
-            + [
-                "bridge",
-                str(path),
-                "--base-port",
-                str(port),
-                "--arm",
-                "--json",
-                "--iterations",
-                "4",
-                "--log",
-                str(tmp_path / "logs"),
-            ],
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=70,
-        )
-        assert bridge.returncode == 0, bridge.stderr[-2000:]
-        out = json.loads(bridge.stdout)
-        assert out["status"] == "ok" and out["iterations"] == 4
-        assert all(v["setpoints_sent"] > 40 and not v["lost"] for v in out["vehicles"])
-        assert all(1.5 < v["final_position"][2] < 3.0 for v in out["vehicles"])
-        assert (
-            len(out["sources"]) == 1 and {"robots_within", "detected", "first_detection_s"} <= out["sources"][0].keys()
-        )
-        assert len(list((tmp_path / "logs").glob("*.tlog"))) == 3
-    finally:
-        sim.send_signal(signal.SIGINT)
-        try:
-            sim.wait(10)
-        except subprocess.TimeoutExpired:
-            sim.kill()
 
 
 @pytest.mark.parametrize("kind, autopilot", [("waterbot", "ardupilot"), ("bflybot", "px4")])
@@ -301,20 +198,6 @@ CROWD = (
 )
 
 
-def _watch_setpoints(bridge, box):
-    """Wrap the bridge's sender: every setpoint it streams is checked against the fence box."""
-    outside = []
-    send = bridge._send_setpoint
-
-    def checked(v, target_w):
-        if v.armed and not box.contains(target_w[None, :], tol=1e-6)[0]:
-            outside.append((v.k, target_w.copy()))
-        send(v, target_w)
-
-    bridge._send_setpoint = checked
-    return outside
-
-
 def test_a_crowd_sent_to_one_corner_and_a_swap_keep_apart_inside_the_fence(tmp_path):
     """Six PX4 quadrotors in MuJoCo (no avoidance of their own) are all sent to one corner of a tight
     fence, then two of them swap places: from their own position reports, no two are ever closer than
@@ -327,7 +210,7 @@ def test_a_crowd_sent_to_one_corner_and_a_swap_keep_apart_inside_the_fence(tmp_p
     s = Sim(mission)
     try:
         b = make_bridge(mission, s.endpoints(), BridgeCfg(arm=True), field=mission_field(mission))
-        outside = _watch_setpoints(b, b.fence)
+        outside = watch_setpoints(b, b.fence)
         b.connect()
         b.engage()
         b.goals_w[:, :2] = [1.0, 1.0]  # everyone to the corner
@@ -361,7 +244,7 @@ def test_a_vehicle_outside_the_fence_is_refused(mission, tmp_path):
         s.close()
 
 
-def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
+def test_the_bridge_plans_exactly_as_the_simulator(tmp_path, monkeypatch):
     """The same state fed to the simulator's planner and to the bridge's gives the same goals, with the
     adaptive step, a radio range and message loss on."""
     from bmo3d.mavlink.bridge import Bridge
@@ -388,9 +271,10 @@ def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
         inputs.append((est.copy(), fitness.copy(), alive.copy(), true.copy()))
         return original(est, fitness, alive, true)
 
-    sim.planner.plan = spy
+    monkeypatch.setattr(sim.planner, "plan", spy)
     while not sim.done:
         sim.step_iteration()
+        assert sim.goals is not None
         goals.append(sim.goals.copy())
     cfg = m.mavlink
     b = Bridge(
@@ -408,24 +292,3 @@ def test_the_bridge_plans_exactly_as_the_simulator(tmp_path):
         b.close()
     assert len(goals) == 4 and sim.channel.delivered < sim.channel.sent  # messages were lost
     assert not np.all(sim.planner.state.steps == m.bmo.step_size)  # the adaptive step acted
-
-
-@pytest.mark.slow
-def test_the_bridge_flies_quadrotor_sources_apart_and_inside_the_fence():
-    """The built-in mission's twelve PX4 quadrotors, simulated in MuJoCo with no avoidance of their
-    own, flown by the bridge: never closer than min_separation (3 m) in their own reports, no
-    setpoint outside the fence once armed."""
-    from bmo3d.mission.load import load_mission
-
-    mission = load_mission("quadrotor_sources", ["bmo.move_timeout_s=4.0"])
-    s = Sim(mission)
-    try:
-        b = make_bridge(mission, s.endpoints(), BridgeCfg(arm=True), field=mission_field(mission))
-        outside = _watch_setpoints(b, b.fence)
-        out = fly(b, 3)
-        assert out["status"] == "ok", out["status"]
-        assert not outside
-        assert out["min_separation_m"] >= 3.0, out["min_separation_m"]
-        assert (s.world.positions()[:, 2] > 8.0).all()  # at the survey altitude
-    finally:
-        s.close()

@@ -1,4 +1,5 @@
-"""MAVLink layer: frames, masks, safety, and the simulated vehicles' modes, arming, loss, signing, logs.
+"""The emulated vehicles (bmo3d.mavlink.emulator): PX4's and ArduPilot's modes, arming, takeoff, RTL, streams,
+foreign and malformed packets, link loss, signing.
 
 Loopback only; every wait is a bounded loop. Vehicles fly the real MuJoCo world where they fly.
 """
@@ -17,12 +18,10 @@ from bmo3d.mavlink import (
     KinematicBackend,
     Link,
     Mode,
-    Profile,
     WorldBackend,
     frames,
 )
 from bmo3d.mavlink._pymavlink import mavlink as M
-from bmo3d.mavlink.tlog import TlogWriter
 
 _PORT = [17000]
 
@@ -129,55 +128,6 @@ def px4():
     peer.close()
 
 
-# --- pure functions -------------------------------------------------------------------------
-def test_frames_enu_ned_and_yaw():
-    p = np.array([[1.0, 2.0, 3.0]])
-    assert np.allclose(frames.enu_to_ned(p), [[2.0, 1.0, -3.0]])
-    assert np.allclose(frames.ned_to_enu(frames.enu_to_ned(p)), p)
-    assert math.isclose(float(frames.yaw_enu_to_ned(0.0)), math.pi / 2)  # facing east
-    assert math.isclose(float(frames.yaw_enu_to_ned(math.pi / 2)), 0.0, abs_tol=1e-12)  # facing north
-    assert math.isclose(float(frames.yaw_enu_to_ned(2.0)), math.pi / 2 - 2.0)
-
-
-def test_geodetic_round_trip_and_offset():
-    o = (47.0, 8.0, 400.0)
-    ned = np.array([[100.0, -50.0, -10.0]])
-    lat, lon, alt = frames.ned_to_geodetic(ned, o)
-    assert lat[0] > 47.0 and lon[0] < 8.0 and math.isclose(alt[0], 410.0, abs_tol=2e-3)  # the tangent plane rises 1 mm
-    assert np.allclose(frames.geodetic_to_ned(lat, lon, alt, o), ned, atol=1e-6)
-    assert np.allclose(frames.origin_offset_enu((lat[0], lon[0], alt[0]), o), [-50.0, 100.0, 10.0], atol=1e-6)
-
-
-def test_type_masks():
-    assert frames.POSITION_ONLY == 3576
-    assert frames.mask_uses_position(3576) and not frames.mask_uses_position(3576 | 1)
-
-
-def test_px4_and_ardupilot_mode_encoding():
-    px = Profile("px4", "quadrotor")
-    assert px.custom_mode(Mode.OFFBOARD) == 6 << 16
-    assert px.decode(6 << 16) == Mode.OFFBOARD and px.decode(px.custom_mode(Mode.HOLD)) == Mode.HOLD
-    assert px.set_mode_params(Mode.OFFBOARD) == (1.0, 6.0, 0.0)
-    assert Profile("ardupilot", "quadrotor").custom_mode(Mode.OFFBOARD) == 4
-    assert Profile("ardupilot", "bflybot").custom_mode(Mode.OFFBOARD) == 15
-    assert Profile("ardupilot", "waterbot").mav_type == M.MAV_TYPE_SURFACE_BOAT
-    assert Profile("px4", "bflybot").mav_type == M.MAV_TYPE_GROUND_ROVER
-
-
-def test_tlog_replays_with_pymavlink(tmp_path):
-    from pymavlink import mavutil
-
-    path = tmp_path / "v.tlog"
-    w = TlogWriter(path)
-    mav = M.MAVLink(None, 1, 1)
-    for i in range(3):
-        w.write(mav.heartbeat_encode(2, 12, 0, 0, 3).pack(mav), t=1000.0 + i)
-    w.close()
-    conn = mavutil.mavlink_connection(str(path))
-    msgs = [conn.recv_match(blocking=False) for _ in range(4)]
-    assert [m.get_type() for m in msgs if m] == ["HEARTBEAT"] * 3
-
-
 # --- simulated vehicles ---------------------------------------------------------------------
 def test_px4_heartbeat_telemetry_and_requests(px4):
     assert px4.pump(
@@ -259,7 +209,7 @@ def test_ardupilot_guided_arm_takeoff_and_requested_streams():
     try:
         peer.pump(1.5, until=lambda: peer.last(0, "HEARTBEAT"))
         hb = peer.last(0, "HEARTBEAT")
-        assert hb.autopilot == M.MAV_AUTOPILOT_ARDUPILOTMEGA
+        assert hb is not None and hb.autopilot == M.MAV_AUTOPILOT_ARDUPILOTMEGA
         peer.pump(1.0)
         assert peer.last(0, "LOCAL_POSITION_NED") is None  # nothing streamed until asked
         peer.cmd(0, M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 1e5)
@@ -277,7 +227,8 @@ def test_ardupilot_guided_arm_takeoff_and_requested_streams():
         peer.cmd(0, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 2.0)
         assert peer.ack(0, M.MAV_CMD_NAV_TAKEOFF) == M.MAV_RESULT_ACCEPTED
         assert peer.pump(8.0, until=lambda: em.backend.positions()[0, 2] > 1.8)
-        assert peer.last(0, "HEARTBEAT").custom_mode == 4
+        hb = peer.last(0, "HEARTBEAT")
+        assert hb is not None and hb.custom_mode == 4
         peer.setpoint(0, (1.0, -1.0, -2.0))  # GUIDED obeys without a stream
         assert peer.pump(6.0, until=lambda: np.allclose(em.backend.positions()[0], [-1.0, 1.0, 2.12], atol=0.3))
     finally:
@@ -316,7 +267,7 @@ def test_signing(vehicle_key, peer_key, works):
         assert (result == M.MAV_RESULT_ACCEPTED) == works
         if works and vehicle_key:
             hb = peer.last(0, "HEARTBEAT")
-            assert hb.get_signed()
+            assert hb is not None and hb.get_signed()
     finally:
         peer.close()
 
@@ -326,7 +277,8 @@ def test_ground_vehicles_types_and_no_takeoff():
     peer = Peer(em)
     try:
         assert peer.pump(1.5, until=lambda: peer.last(1, "HEARTBEAT"))
-        assert peer.last(1, "HEARTBEAT").type == M.MAV_TYPE_SURFACE_BOAT
+        hb = peer.last(1, "HEARTBEAT")
+        assert hb is not None and hb.type == M.MAV_TYPE_SURFACE_BOAT
         peer.cmd(1, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 5)
         assert peer.ack(1, M.MAV_CMD_NAV_TAKEOFF) == M.MAV_RESULT_UNSUPPORTED
     finally:

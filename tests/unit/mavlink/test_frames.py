@@ -1,4 +1,5 @@
-"""Geodesy at the MAVLink boundary: local NED <-> WGS-84 latitude, longitude and height."""
+"""Frames at the MAVLink boundary (bmo3d.mavlink.frames): ENU and NED, type masks, local NED <-> WGS-84
+latitude, longitude and height."""
 
 import math
 from types import SimpleNamespace
@@ -92,3 +93,27 @@ def test_a_global_setpoint_at_a_reported_position_lands_on_it():
     )
     assert ap.setpoint_global(1, msg, 0.0)
     assert np.abs(ap.sp_w[1] - p_w).max() < 1e-6
+
+
+# --- pure functions -------------------------------------------------------------------------
+def test_frames_enu_ned_and_yaw():
+    p = np.array([[1.0, 2.0, 3.0]])
+    assert np.allclose(frames.enu_to_ned(p), [[2.0, 1.0, -3.0]])
+    assert np.allclose(frames.ned_to_enu(frames.enu_to_ned(p)), p)
+    assert math.isclose(float(frames.yaw_enu_to_ned(0.0)), math.pi / 2)  # facing east
+    assert math.isclose(float(frames.yaw_enu_to_ned(math.pi / 2)), 0.0, abs_tol=1e-12)  # facing north
+    assert math.isclose(float(frames.yaw_enu_to_ned(2.0)), math.pi / 2 - 2.0)
+
+
+def test_geodetic_round_trip_and_offset():
+    o = (47.0, 8.0, 400.0)
+    ned = np.array([[100.0, -50.0, -10.0]])
+    lat, lon, alt = frames.ned_to_geodetic(ned, o)
+    assert lat[0] > 47.0 and lon[0] < 8.0 and math.isclose(alt[0], 410.0, abs_tol=2e-3)  # the tangent plane rises 1 mm
+    assert np.allclose(frames.geodetic_to_ned(lat, lon, alt, o), ned, atol=1e-6)
+    assert np.allclose(frames.origin_offset_enu((lat[0], lon[0], alt[0]), o), [-50.0, 100.0, 10.0], atol=1e-6)
+
+
+def test_type_masks():
+    assert frames.POSITION_ONLY == 3576
+    assert frames.mask_uses_position(3576) and not frames.mask_uses_position(3576 | 1)

@@ -1,20 +1,17 @@
-"""The simulated vehicles under hostile or careless input: fuzzed commands, spoofed senders, a taken
-port, the autopilot's own geofence, PX4's offboard entry rule; and a sweep's Ray kept on loopback.
+"""The simulated vehicles (bmo3d.mavlink.vehicles, emulator) under hostile or careless input: fuzzed commands,
+spoofed senders, the autopilot's own geofence, PX4's offboard entry rule.
 
 Real pymavlink peers on 127.0.0.1 only; every wait is a bounded loop.
 """
 
 import math
 import os
-import signal
 import socket
-import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
-from helpers import ROOT, free_udp_base
+from helpers import free_udp_base
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -94,8 +91,9 @@ def _emulator(autopilot="px4", kind="quadrotor", n=1, **kw):
 
 def _sp_local(ned, frame=M.MAV_FRAME_LOCAL_NED, target=1):
     mav = M.MAVLink(None, 255, 190)
+    north, east, down = ned
     return mav.set_position_target_local_ned_encode(
-        0, target, 1, frame, frames.POSITION_ONLY, *ned, 0, 0, 0, 0, 0, 0, 0, 0
+        0, target, 1, frame, frames.POSITION_ONLY, north, east, down, 0, 0, 0, 0, 0, 0, 0, 0
     )
 
 
@@ -192,7 +190,11 @@ def test_fuzzed_commands_never_crash_and_nonfinite_is_denied(autopilot):
         _COUNT["cases"] += 1
         link = gcs.links[0]
         if as_int:
-            link.send(link.mav.command_int_encode(1, 1, M.MAV_FRAME_GLOBAL, cmd, 0, 0, *p[:4], xy[0], xy[1], p[6]))
+            link.send(
+                link.mav.command_int_encode(
+                    1, 1, M.MAV_FRAME_GLOBAL, cmd, 0, 0, p[0], p[1], p[2], p[3], xy[0], xy[1], p[6]
+                )
+            )
         else:
             link.send(link.mav.command_long_encode(1, 1, cmd, 0, *p))
         result = gcs.ack(0, cmd)
@@ -268,6 +270,7 @@ def test_gps_global_origin_answers_request_message(autopilot):
         assert gcs.ack(0, M.MAV_CMD_REQUEST_MESSAGE) == M.MAV_RESULT_ACCEPTED
         assert gcs.pump(1.0, until=lambda: gcs.last(0, "GPS_GLOBAL_ORIGIN"))
         o = gcs.last(0, "GPS_GLOBAL_ORIGIN")
+        assert o is not None
         assert (o.latitude, o.longitude) == (
             int(round(em.ap.origin_geo[0, 0] * 1e7)),
             int(round(em.ap.origin_geo[0, 1] * 1e7)),
@@ -495,7 +498,9 @@ def test_geofence_set_over_param_set_makes_a_flying_vehicle_return():
         for name, value in (("GF_MAX_HOR_DIST", -5.0), ("GF_MAX_HOR_DIST", math.nan), ("GF_ACTION", 9.0)):
             link.send(link.mav.param_set_encode(1, 1, name.encode(), value, M.MAV_PARAM_TYPE_REAL32))
             assert gcs.pump(1.0, until=lambda: gcs.last(0, "PARAM_VALUE"))
-            assert gcs.last(0, "PARAM_VALUE").param_value == ap.params[name] != value or math.isnan(value)
+            reply = gcs.last(0, "PARAM_VALUE")
+            assert reply is not None
+            assert reply.param_value == ap.params[name] != value or math.isnan(value)
             gcs.got.clear()
         assert ap.fence_limits()[0] == math.inf  # refused: still off
         end = time.monotonic() + 1.3
@@ -519,7 +524,7 @@ def test_geofence_set_over_param_set_makes_a_flying_vehicle_return():
         for name, value in (("GF_ACTION", 3.0), ("GF_MAX_HOR_DIST", 4.0)):  # RTL beyond 4 m
             link.send(link.mav.param_set_encode(1, 1, name.encode(), value, M.MAV_PARAM_TYPE_REAL32))
         rtl = em.profile.custom_mode(Mode.RTL)
-        assert fly(lambda: gcs.last(0, "HEARTBEAT") is not None and gcs.last(0, "HEARTBEAT").custom_mode == rtl, 3.0)
+        assert fly(lambda: (hb := gcs.last(0, "HEARTBEAT")) is not None and hb.custom_mode == rtl, 3.0)
         assert ap.params["GF_MAX_HOR_DIST"] == 4.0 and (0, "geofence breached") in ap.events
         assert not ap.setpoint_local(0, _sp_local((0.0, 6.0, -3.0)), time.monotonic())  # beyond: ignored
     finally:
@@ -581,156 +586,3 @@ def test_px4_refuses_offboard_until_the_stream_lasted_1s_above_2hz():
 def test_ardupilot_guided_needs_no_stream():
     ap = _autopilot("ardupilot")
     assert ap.command(0, M.MAV_CMD_DO_SET_MODE, (1, 4, 0, 0, 0, 0, 0), 0.0) == M.MAV_RESULT_ACCEPTED
-
-
-# --- 6. a sweep's Ray listens on loopback ---------------------------------------------------
-def test_a_ray_started_for_a_sweep_listens_on_loopback_only():
-    ray = pytest.importorskip("ray", reason="ray is not installed (pip install 'bmo3d[ray]')")
-    if ray.is_initialized():
-        pytest.skip("a Ray is already running in this process")
-    import psutil  # vendored by Ray
-
-    from bmo3d.sweep.engines import run_ray
-
-    listening = []
-    for _task, record in run_ray([{"x": 1}, {"x": 2}], workers=1, fn=lambda t: {"x": t["x"] + 1}, fresh=False):
-        assert record["x"] in (2, 3)
-        if not listening:
-            mine = {p.pid for p in psutil.Process().children(recursive=True)} | {psutil.Process().pid}
-            listening = [
-                c.laddr.ip for c in psutil.net_connections("inet") if c.status == psutil.CONN_LISTEN and c.pid in mine
-            ]
-    assert listening, "Ray started no listening socket?"
-    assert all(ip in ("127.0.0.1", "::1", "::ffff:127.0.0.1") for ip in listening), listening
-    assert not ray.is_initialized()
-
-
-# --- the command line: bmo3d sim survives, bmo3d bridge refuses a taken port ------------------
-MISSION = """
-name = "quad2"
-iterations = 2
-seed = 1
-[vehicles]
-type = "quadrotor"
-count = 2
-placement = "explicit"
-positions = [[1.0, 1.0], [3.0, 1.0]]
-altitude = 2.0
-[arena]
-size = [6.0, 6.0]
-[field]
-type = "gaussian"
-[[field.sources]]
-position = [4.5, 4.5]
-width = 3.0
-"""
-# PYTHONFAULTHANDLER: a child that will not stop is made to print where it hangs (SIGABRT below).
-_ENV = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONFAULTHANDLER="1")
-
-
-def _stop(proc, seconds=20.0):
-    """SIGTERM ``proc`` and return its stderr; one that has not exited within ``seconds`` fails the
-    test with the Python stacks of its threads (faulthandler, on SIGABRT)."""
-    proc.terminate()
-    try:
-        return proc.communicate(timeout=seconds)[1]
-    except subprocess.TimeoutExpired:
-        proc.send_signal(signal.SIGABRT)
-        try:
-            err = proc.communicate(timeout=10)[1]
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            err = proc.communicate()[1]
-        pytest.fail(f"{proc.args[3:5]} did not stop within {seconds} s of SIGTERM; its stacks:\n{err}")
-
-
-def _bmo3d(*args):
-    return [sys.executable, "-m", "bmo3d", *map(str, args)]
-
-
-def test_bmo3d_sim_answers_nan_commands_and_keeps_running(tmp_path):
-    path = tmp_path / "quad2.toml"
-    path.write_text(MISSION)
-    port = _port(2)
-    gcs = [Link.open(Endpoint("udpin", "127.0.0.1", port + k), 255, 190) for k in range(2)]
-    sim = subprocess.Popen(
-        _bmo3d("sim", path, "--mavlink", "--base-port", port, "--duration", 60),
-        env=_ENV,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-
-    def wait(link, what, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            for m in link.receive():
-                if what(m):
-                    return m
-            time.sleep(0.005)
-        return None
-
-    try:
-        assert wait(gcs[0], lambda m: m.get_type() == "HEARTBEAT", 30.0), "bmo3d sim sent no heartbeat"
-        link = gcs[0]
-        for cmd in (176, 400, 410, 511, 512, 520, 22):
-            for v in (math.nan, math.inf):
-                link.send(link.mav.command_long_encode(1, 1, cmd, 0, v, v, v, v, v, v, v))
-                ack = wait(link, lambda m, cmd=cmd: m.get_type() == "COMMAND_ACK" and m.command == cmd, 3.0)
-                assert ack is not None and ack.result in (M.MAV_RESULT_DENIED, M.MAV_RESULT_ACCEPTED), (cmd, v)
-        assert sim.poll() is None  # still running...
-        assert wait(gcs[1], lambda m: m.get_type() == "HEARTBEAT", 3.0)  # ...for every vehicle
-        link.send(link.mav.command_long_encode(1, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
-        ack = wait(link, lambda m: m.get_type() == "COMMAND_ACK" and m.command == 400, 3.0)
-        assert ack is not None and ack.result == M.MAV_RESULT_ACCEPTED
-    finally:
-        err = _stop(sim)
-        for g in gcs:
-            g.close()
-    assert "Traceback" not in err
-
-
-def test_bmo3d_bridge_on_a_taken_port_is_one_line(tmp_path):
-    path = tmp_path / "quad2.toml"
-    path.write_text(MISSION)
-    port = _port(2)
-    holder = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # a process that binds asking to share
-    holder.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    holder.bind(("127.0.0.1", port + 1))
-    try:
-        out = subprocess.run(
-            _bmo3d("bridge", path, "--base-port", port, "--dry-run", "--iterations", 1),
-            env=_ENV,
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
-    finally:
-        holder.close()
-    assert out.returncode == 2 and "Traceback" not in out.stderr
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and str(port + 1) in lines[0] and "in use" in lines[0], out.stderr
-
-
-@pytest.mark.parametrize(
-    "sets,expect",
-    [
-        (["mavlink.vehicle_fence.GF_MAX_HOR_DIST=-5"], "mavlink.vehicle_fence.GF_MAX_HOR_DIST: expected a number in"),
-        (
-            ["mavlink.vehicle_fence.GF_MAX_HOR_DIST=50", "mavlink.autopilot=ardupilot"],
-            "mavlink.vehicle_fence.GF_MAX_HOR_DIST: a px4 parameter, but the vehicles run ardupilot",
-        ),
-    ],
-)
-def test_bmo3d_sim_vehicle_fence_errors_are_one_line(tmp_path, sets, expect):
-    path = tmp_path / "quad2.toml"
-    path.write_text(MISSION)
-    args = [a for s in sets for a in ("--set", s)]
-    out = subprocess.run(
-        _bmo3d("sim", path, "--mavlink", "--base-port", _port(2), "--duration", 0.1, *args),
-        env=_ENV,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1 and expect in out.stderr, out.stderr

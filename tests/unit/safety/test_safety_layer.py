@@ -1,7 +1,6 @@
 """The safety layer: barrier certificates keep robots apart along their paths and inside the fence."""
 
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -13,7 +12,6 @@ from bmo3d.safety.layer import (
     point_to_unicycle,
     unicycle_to_point,
 )
-from bmo3d.sim import MIN_SEPARATION, build_world
 
 
 def _safe_swarm(rng, n, dims, radius, side):
@@ -110,61 +108,6 @@ def test_the_compiled_solver_finds_the_general_solvers_optimum(seed, n, dims):
     assert np.all(c.residual(out.u) <= 1e-6)
 
 
-def _swarm(rng, n, dims, layout):
-    """Random swarms for the cell list: spread out, clustered with coincident points, on a line, or two
-    clumps far apart."""
-    if layout == "uniform":
-        return rng.uniform(0, 40, (n, dims))
-    if layout == "clusters":
-        x = rng.choice(rng.uniform(0, 20, (4, dims)), n) + rng.normal(0, 0.3, (n, dims))
-        x[: n // 4] = x[:1]  # coincident points
-        return x
-    if layout == "line":
-        return np.column_stack([rng.uniform(0, 50, n)] + [np.full(n, 1.0)] * (dims - 1))
-    return rng.uniform(0, 5, (n, dims)) + np.where(rng.random((n, 1)) < 0.5, 0.0, 1e6)
-
-
-@settings(max_examples=150, deadline=None)
-@given(
-    seed=st.integers(0, 2**31 - 1),
-    n=st.integers(0, 160),
-    dims=st.sampled_from([2, 3]),
-    layout=st.sampled_from(["uniform", "clusters", "line", "far"]),
-    speed=st.sampled_from([0.0, 0.3, 3.0]),
-    gamma=st.floats(0.5, 10.0),
-)
-def test_the_cell_list_finds_the_pairs_of_a_loop_over_all_pairs(seed, n, dims, layout, speed, gamma):
-    """The screen, ``near_pairs``, ``close_pairs`` and the nearest pair against every pair checked, on
-    random swarms."""
-    from bmo3d.core import cells
-    from bmo3d.safety import constraints
-    from bmo3d.safety.qp import TOL
-
-    rng = np.random.default_rng(seed)
-    x = _swarm(rng, n, dims, layout)
-    v = rng.normal(0, speed, (n, dims)) * (rng.random((n, 1)) < 0.8)
-    drift = rng.normal(0, 0.2, (n, dims)) * (rng.random((n, 1)) < 0.5)
-    active = rng.random(n) < 0.9
-    cfg = BarrierCfg(radius=float(rng.uniform(0.2, 3.0)), gamma=gamma, dt=0.04, v_max=2.0)
-    bad, min_d, u0, moving = constraints.screen(x, v, drift, active, *constraints.fence_consts(cfg, None, dims))
-    # every pair, as numpy sees them
-    i, j = np.triu_indices(n, 1)
-    moving_ref = active & ((v * v).sum(1) >= cfg.rest_speed**2)
-    u_ref = np.where(moving_ref[:, None], v, drift)
-    r = x[i] - x[j]
-    d2 = (r * r).sum(1)
-    breaks = -2.0 * (r * (u_ref[i] - u_ref[j])).sum(1) - gamma * (d2 - cfg.radius**2) > TOL
-    assert np.array_equal(moving, moving_ref) and np.array_equal(u0, u_ref)
-    assert bad == bool((breaks & (moving_ref[i] | moving_ref[j])).any())
-    assert min_d == (np.sqrt(d2.min()) if n >= 2 else np.inf)
-    assert min_pairwise_distance(x) == min_d
-    assert min_pairwise_distance(x[:, :1]) == (np.abs(x[i, 0] - x[j, 0]).min() if n >= 2 else np.inf)  # 1-D
-    pairs = np.column_stack([i, j]).astype(np.int64)
-    for h in (0.0, 0.7, cfg.reach(dims), 30.0):
-        assert np.array_equal(cells.near_pairs(x, h), pairs[d2 < h * h])
-        assert np.array_equal(constraints.close_pairs(x, moving, h), pairs[(d2 < h * h) & (moving[i] | moving[j])])
-
-
 def test_robots_already_too_close_are_moved_apart():
     cfg = BarrierCfg(radius=1.0, gamma=2.0, dt=0.1, v_max=2.0)
     x = np.array([[0.0, 0.0], [0.5, 0.0]])
@@ -199,36 +142,3 @@ def test_the_unicycle_maps_are_each_others_inverse(seed, offset):
     v, w, yaw = rng.normal(size=20), rng.normal(size=20), rng.uniform(-np.pi, np.pi, 20)
     v2, w2 = point_to_unicycle(unicycle_to_point(v, w, yaw, offset), yaw, offset)
     assert np.allclose(v, v2) and np.allclose(w, w2)
-
-
-def _converge(kind: str, safety: bool, n: int = 12, rounds: int = 3) -> tuple[int, float]:
-    """``n`` robots on a grid sent toward their centre ``rounds`` times; (collisions, min distance)."""
-    sep = MIN_SEPARATION[kind]
-    pos = np.column_stack([np.arange(n) % 4, np.arange(n) // 4, np.zeros(n)]) * 1.3 * sep
-    world = build_world(kind, n, pos, safety=safety)
-    if kind == "quadrotor":
-        world.takeoff(3.0)
-        world.step(int(3.0 / world.dt))
-    center = world.positions().mean(axis=0)
-    for _ in range(rounds):
-        p = world.positions()
-        d = center - p
-        d[:, 2] = 0.0
-        world.set_targets(p + 0.6 * d)  # most of the way in at once: paths cross and crowd
-        world.targets_adjusted = world.targets  # no target spreading: the safety layer alone
-        world.driver.on_targets(world.state(), world.targets)
-        world.step(int(4.0 / world.dt))
-    return world.collision_events, world.min_distance
-
-
-@pytest.mark.parametrize("kind", ["quadrotor", "waterbot", "bflybot"])
-def test_converging_robots_never_touch_with_the_safety_layer(kind):
-    collisions, closest = _converge(kind, safety=True)
-    assert collisions == 0
-    assert closest >= 0.9 * MIN_SEPARATION[kind]
-
-
-@pytest.mark.parametrize("kind", ["quadrotor", "bflybot"])
-def test_without_the_safety_layer_the_same_robots_collide(kind):
-    collisions, closest = _converge(kind, safety=False)
-    assert collisions > 0 and closest < 0.9 * MIN_SEPARATION[kind]

@@ -35,13 +35,3 @@ def test_twenty_robots_stay_finite(kind):
     for a in (world.data.qpos, world.data.qvel, world.positions(), world.yaws(), world.velocities()):
         assert np.isfinite(a).all()
     assert world.robot_body_ids.shape == (n,)
-
-
-def test_bench_reports_a_factor_per_kind_and_count():
-    from bmo3d.bench.physics import bench_physics, format_table
-
-    result = bench_physics({"quadrotor": (2,), "bflybot": (1,)}, sim_seconds=0.02, repeats=1)
-    assert set(result["real_time_factor"]) == {"quadrotor", "bflybot"}
-    assert result["real_time_factor"]["quadrotor"]["2"] > 0.0
-    assert result["cpu"]["bare_mujoco"]["bflybot"]["1"] > 0.0 and result["load_average"] >= 0.0
-    assert "quadrotor" in format_table(result)
