@@ -37,7 +37,8 @@ def mission_names() -> list[str]:
 
 @pytest.fixture
 def small_mission() -> Callable[..., object]:
-    """A factory of small loaded missions: ``small_mission(vehicle="point", count=4, iterations=2, **tables)``."""
+    """A factory of small loaded missions: ``small_mission(vehicle="point", count=3, iterations=4, **tables)``
+    (helpers.small_mission_table)."""
     from bmo3d.mission.load import mission_from_dict
 
     def make(**kw):

@@ -40,20 +40,17 @@ def builtin_mission_names() -> list[str]:
     return sorted(builtin_missions())
 
 
-def small_mission_table(
-    vehicle: str = "point", count: int = 4, iterations: int = 2, positions: list | None = None, **tables
-) -> dict:
-    """A mission table that runs in well under a second: ``count`` robots of ``vehicle`` in a 6 m square
-    around one Gaussian source; keyword tables (``comms={...}``, ``bmo={...}``) replace or add tables."""
-    if positions is None:
-        positions = [[1.0 + (k % 4), 1.0 + (k // 4)] for k in range(count)]
+def small_mission_table(vehicle: str = "point", count: int = 3, iterations: int = 4, **tables) -> dict:
+    """A mission table that runs in well under a second: ``count`` robots of ``vehicle`` placed at random in
+    a 10 m square around one Gaussian source; keyword tables (``comms={...}``, ``faults=[...]``) replace or
+    add top-level keys."""
     data = {
         "name": "small",
         "iterations": iterations,
-        "seed": 1,
-        "vehicles": {"type": vehicle, "count": count, "placement": "explicit", "positions": positions},
-        "arena": {"size": [6.0, 6.0]},
-        "field": {"type": "gaussian", "sources": [{"position": [4.5, 4.5], "width": 3.0}]},
+        "vehicles": {"type": vehicle, "count": count},
+        "arena": {"size": [10, 10]},
+        "bmo": {"step_size": 0.5},
+        "field": {"type": "gaussian", "sources": [{"position": [5.0, 5.0], "width": 3.0}]},
     }
     data.update(tables)
     return data

@@ -6,6 +6,7 @@ import time
 import numpy as np
 import pytest
 
+pytestmark = [pytest.mark.slow, pytest.mark.mavsdk]
 mavsdk = pytest.importorskip("mavsdk")
 
 from bmo3d.mavlink import Emulator, EmulatorCfg, Mode, WorldBackend  # noqa: E402

@@ -6,6 +6,8 @@ from sweep_kit import FAST, comparable_rows
 
 from bmo3d.sweep import SweepSpec, run_sweep
 
+pytestmark = [pytest.mark.slow, pytest.mark.ray]
+
 
 def test_a_ray_started_for_a_sweep_listens_on_loopback_only():
     ray = pytest.importorskip("ray", reason="ray is not installed (pip install 'bmo3d[ray]')")

@@ -6,36 +6,21 @@ import numpy as np
 import pytest
 
 
-def _point_mission(**extra):
-    from bmo3d.mission.load import mission_from_dict
-
-    data = {
-        "name": "edge",
-        "iterations": 4,
-        "vehicles": {"type": "point", "count": 3},
-        "arena": {"size": [10, 10]},
-        "bmo": {"step_size": 0.5},
-        "field": {"type": "gaussian", "sources": [{"position": [5.0, 5.0], "width": 3.0}]},
-    }
-    data.update(extra)
-    return mission_from_dict(data)
-
-
-def test_latency_delays_both_broadcast_rounds_by_whole_iterations():
+def test_latency_delays_both_broadcast_rounds_by_whole_iterations(small_mission):
     from bmo3d.mission.run import run_mission
 
     for latency in (1, 2):
-        sim = run_mission(_point_mission(comms={"latency": latency}), seed=0)
+        sim = run_mission(small_mission(comms={"latency": latency}), seed=0)
         followed = [int((r.lmates != np.arange(3)).sum()) for r in sim.records]
         assert followed[:latency] == [0] * latency  # nothing has arrived yet
         assert all(f > 0 for f in followed[latency:])
 
 
-def test_channel_faults_hold_between_their_times_and_compound():
+def test_channel_faults_hold_between_their_times_and_compound(small_mission):
     from bmo3d.mission.run import MissionRun
 
     faults = [{"type": "comms", "at_s": 2.0, "until_s": 4.0, "loss": 1.0}, {"type": "comms", "at_s": 6.0, "loss": 1.0}]
-    sim = MissionRun(_point_mission(iterations=10, faults=faults), seed=0)
+    sim = MissionRun(small_mission(iterations=10, faults=faults), seed=0)
     delivered = []
     for _ in range(9):
         before = sim.channel.delivered
@@ -44,11 +29,11 @@ def test_channel_faults_hold_between_their_times_and_compound():
     assert delivered == [12, 12, 0, 0, 12, 12, 0, 0, 0]
 
 
-def test_a_swarm_with_no_working_robot_still_reports():
+def test_a_swarm_with_no_working_robot_still_reports(small_mission):
     from bmo3d.mission.run import run_mission
 
     faults = [{"type": "stop", "robot": k, "at_s": 1.0} for k in range(3)]
-    s = run_mission(_point_mission(faults=faults), seed=0).summary()
+    s = run_mission(small_mission(faults=faults), seed=0).summary()
     assert s["robots_alive"] == 0 and s["success"] is False
     assert s["sources"][0]["robots_within"] == 0
 
