@@ -47,12 +47,12 @@ def test_resume_after_killing_the_sweep_process(tmp_path):
     proc.wait()
     done = len(list((out / "runs").glob("*.json")))
     assert 2 <= done < 6, "the sweep finished before it could be interrupted"
-    assert (out / ".lock").exists()  # left behind by the killed sweep: stale, taken over
+    # the killed sweep's lock went with its process: nothing stale to take over
     result = run_sweep(
         SweepSpec("bflybot_one_lamp", {"bmo.step_size": ["0.1"]}, 6, 2), out, workers=1, resume=True, progress=False
     )
     assert (result.ran, result.skipped, result.ok) == (6 - done, done, 6)
-    assert not (out / ".lock").exists()
+    assert not (out / ".lock.pid").exists()
 
 
 def ppid_and_execute(task: dict) -> dict:

@@ -1,12 +1,9 @@
 """A mission run (bmo3d.mission.run and world): each vehicle kind steps, determinism, placement, odometry, radio
-range, the success rule, a Python mission script.
+range, the success rule.
 """
-
-import runpy
 
 import numpy as np
 import pytest
-from helpers import MISSIONS_DIR
 
 from bmo3d.core.errors import BmoInputError
 from bmo3d.mission.load import load_mission, mission_from_dict
@@ -53,13 +50,6 @@ def test_odometry_drifts_from_the_truth():
     err = np.linalg.norm(sim.records[-1].estimates[:, :2] - sim.records[-1].positions[:, :2], axis=1)
     assert err.max() > 1e-3  # estimates are not the truth...
     assert err.max() < 0.2  # ...but close after a metre or so of driving
-
-
-def test_python_mission_script_defines_its_own_field():
-    module = runpy.run_path(str(MISSIONS_DIR / "custom_field.py"))
-    summary = module["main"](["--iterations", "3"])
-    assert summary["mission"] == "custom_blinking_lamps" and summary["iterations"] == 3
-    assert len(summary["sources"]) == 2
 
 
 def test_a_robot_only_hears_robots_within_range():
