@@ -11,6 +11,7 @@ import pytest
 from helpers import MISSIONS_DIR
 
 
+@pytest.mark.slow
 def test_out_dir_holds_trajectories_metrics_and_plots(tmp_path):
     p = subprocess.run(
         [
@@ -61,6 +62,7 @@ def run_cli(*args):
     return subprocess.run([sys.executable, "-m", "bmo3d", *args], capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.slow
 def test_optimize_json_has_the_contract_keys():
     p = run_cli("optimize", "three-peaks", "--agents", "50", "--iterations", "500", "--seed", "1", "--json")
     assert p.returncode == 0, p.stderr
@@ -112,6 +114,7 @@ def test_bad_input_is_one_line_and_exit_2(args, needle):
     assert "Traceback" not in p.stderr
 
 
+@pytest.mark.slow
 def test_mission_file_errors_name_file_and_key(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "x"\n[vehicles]\ntype = "bflybot"\ncount = 4\n')  # no [field]

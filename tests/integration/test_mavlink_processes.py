@@ -143,6 +143,7 @@ def _bmo3d(*args):
     return [sys.executable, "-m", "bmo3d", *map(str, args)]
 
 
+@pytest.mark.slow
 def test_bmo3d_sim_answers_nan_commands_and_keeps_running(tmp_path):
     path = tmp_path / "quad2.toml"
     path.write_text(QUAD2)

@@ -223,6 +223,7 @@ def check_outcome(path: str, code: int, out: str, err: str, notes) -> str:
     return "refused"
 
 
+@pytest.mark.slow
 @settings(
     max_examples=EXAMPLES,
     deadline=timedelta(seconds=60),

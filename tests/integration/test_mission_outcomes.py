@@ -104,6 +104,7 @@ def test_quadrotors_and_waterbots_find_both_sources(name):
     assert_no_contacts(name, runs)
 
 
+@pytest.mark.slow
 def test_a_stopped_robots_place_counts_for_nothing_in_all_entered():
     # robot 0 stops in its quadrant at once: the others must all have been inside, robot 0 need not
     m = load_mission("bflybot_one_lamp", ['faults=[{type = "stop", robot = 0, at_s = 0.0}]'])

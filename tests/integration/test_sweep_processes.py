@@ -61,6 +61,7 @@ def ppid_and_execute(task: dict) -> dict:
     return {**execute(task), "ppid": os.getppid(), "warm": warm}
 
 
+@pytest.mark.slow
 def test_fresh_local_workers_are_new_processes_from_a_warm_server_and_run_as_bmo3d_run():
     """Each run gets its own process, on Linux forked from one server that loaded the simulator (not
     the sweep's own process), and its summary is, bit for bit, that of ``bmo3d run`` in a new interpreter."""

@@ -63,6 +63,7 @@ def test_select_lmates_matches_the_plain_loop_on_many_random_states(chunk):
         assert np.array_equal(bmo.select_lmates(uv, f, x, chunk=chunk), lmates_loop(uv, f, x)), trial
 
 
+@pytest.mark.slow
 def test_chunked_and_single_pass_agree_on_large_swarm():
     rng = np.random.default_rng(7)
     x = rng.uniform(-3, 3, (3000, 3))
@@ -71,6 +72,7 @@ def test_chunked_and_single_pass_agree_on_large_swarm():
     assert np.array_equal(bmo.select_lmates(uv, f, x), bmo.select_lmates(uv, f, x, chunk=3000))
 
 
+@pytest.mark.slow
 def test_lmates_respect_the_communication_radius():
     rng = np.random.default_rng(1)
     x = rng.uniform(0, 10, (300, 2))

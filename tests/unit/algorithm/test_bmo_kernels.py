@@ -68,6 +68,7 @@ def states(draw):
     return uv, f, x, radius, heard
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     states(),

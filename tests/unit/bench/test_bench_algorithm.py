@@ -1,6 +1,9 @@
 """bmo3d bench algorithm: the iteration timings and the plain-loop comparison, on small swarms."""
 
+import pytest
 
+
+@pytest.mark.slow
 def test_bench_algorithm_small(monkeypatch):
     from bmo3d.bench.algorithm import bench_algorithm, format_bench
 

@@ -198,6 +198,7 @@ CROWD = (
 )
 
 
+@pytest.mark.slow
 def test_a_crowd_sent_to_one_corner_and_a_swap_keep_apart_inside_the_fence(tmp_path):
     """Six PX4 quadrotors in MuJoCo (no avoidance of their own) are all sent to one corner of a tight
     fence, then two of them swap places: from their own position reports, no two are ever closer than

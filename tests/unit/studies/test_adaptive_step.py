@@ -1,8 +1,11 @@
 """The adaptive step gets both the accuracy of small fixed steps and the capture speed of large ones."""
 
+import pytest
+
 from bmo3d.studies.adaptive_step import VARIANTS, adaptive_step_study, format_table
 
 
+@pytest.mark.slow
 def test_adaptive_step_is_accurate_and_fast():
     variants = [v for v in VARIANTS if v.name != "adaptive, shrink 0.5, no growth"]
     result = adaptive_step_study(seeds=range(10), iterations=500, variants=variants)

@@ -49,6 +49,7 @@ def test_ray_missing_is_one_line(monkeypatch, tmp_path):
         run_sweep(FAST, tmp_path / "s", engine="ray")
 
 
+@pytest.mark.slow
 def test_failing_run_is_recorded_and_the_rest_finish(tmp_path, capsys):
     out = tmp_path / "s"
     rc = main(
