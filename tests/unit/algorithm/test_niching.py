@@ -1,0 +1,244 @@
+"""The niching variant (bmo3d.algorithm.niching): the default stays the paper's rule, probing and release, its
+parameters, and the peak ratio it reports through optimize."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bmo3d.algorithm import scoring
+from bmo3d.algorithm.niching import NichingState
+from bmo3d.algorithm.optimize import optimize
+from bmo3d.algorithm.planner import BMOCfg, PlanState, iterate
+from bmo3d.algorithm.reference import iteration_loop
+from bmo3d.algorithm.swarm import Swarm
+from bmo3d.bench.coverage import Himmelblau, cases, run_case
+from bmo3d.core.errors import BmoInputError
+from bmo3d.fields.registry import get_field
+
+# --- the default stays the paper's rule ----------------------------------------------------------
+
+
+def test_default_config_is_the_paper_rule_bit_for_bit():
+    assert BMOCfg().variant == "paper"
+    field = get_field("three-peaks")
+    swarm = Swarm(field, 25, BMOCfg(step_size=0.01), seed=3)
+    x, uv = swarm.positions.copy(), swarm.uv.copy()
+    for _ in range(5):
+        f = field.value(x)
+        uv, _, x = iteration_loop(uv, f, x, 0.3, 25.0, 0.01)
+        swarm.step()
+        assert np.array_equal(swarm.uv, uv)
+        assert np.allclose(swarm.positions, x, rtol=0, atol=1e-15)
+    assert type(swarm.state) is PlanState
+
+
+# --- the variant ---------------------------------------------------------------------------------
+
+
+def _run(seed, n=40, iters=60, **kw):
+    s = Swarm(Himmelblau(), n, BMOCfg(step_size=0.01, variant="niching", **kw), seed=seed)
+    s.run(iters)
+    return s
+
+
+def test_variant_is_deterministic_for_a_seed_and_differs_across_seeds():
+    a, b, c = _run(1), _run(1), _run(2)
+    assert isinstance(a.state, NichingState)
+    assert np.array_equal(a.positions, b.positions) and np.array_equal(a.uv, b.uv)
+    assert not np.array_equal(a.positions, c.positions)
+    d = _run(1, niche_seed=5)
+    assert not np.array_equal(a.positions, d.positions)
+
+
+def test_variant_beats_the_paper_rule_on_himmelblau_at_1e_3():
+    case = [c for c in cases() if c.name == "himmelblau"][0]
+    field = case.make()
+    paper = [run_case(case, "paper", s, field=field)["peak_ratio"]["0.001"] for s in range(3)]
+    nich = [run_case(case, "niching", s, field=field)["peak_ratio"]["0.001"] for s in range(3)]
+    assert np.mean(nich) > np.mean(paper)
+    assert min(nich) == 1.0
+
+
+def test_an_isolated_bfly_climbs_on_its_own_readings():
+    # Two Bflies far apart (beyond the niche radius): the paper's rule leaves the better one still;
+    # the variant's polish takes both up their own hills.
+    field = Himmelblau()
+    start = np.array([[2.0, 1.0], [-3.0, -3.0]])
+    s = Swarm(field, 2, BMOCfg(step_size=0.05, variant="niching", quota=0), positions=start)
+    s.run(300)
+    assert (
+        scoring.peaks_found(
+            s.positions, field.value(s.positions), field.peaks(), field.value(field.peaks()), 0.2, 1e-3
+        ).sum()
+        == 2
+    )
+
+
+def test_variant_through_the_radio_path_hears_only_received_messages():
+    from bmo3d.core.spaces import Box
+
+    class Deaf:  # a radio on which nothing arrives
+        def broadcast(self, alive, positions, kind, **fields):
+            from bmo3d.sim.comms import Inbox, _table
+
+            n = len(alive)
+            return Inbox(np.zeros((n, n), dtype=bool), {k: _table(np.asarray(v), n) for k, v in fields.items()})
+
+    cfg = BMOCfg(step_size=0.05, variant="niching", polish=False)
+    x = np.array([[0.0, 0.0], [0.01, 0.0], [0.02, 0.0]])
+    f = np.array([1.0, 2.0, 3.0])
+    box = Box(np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
+    plan = iterate(cfg, box, PlanState.initial(3, 2, cfg), x, f, radio=Deaf())
+    assert np.array_equal(plan.lmates, [0, 1, 2]) and np.array_equal(plan.targets, x)
+    direct = iterate(cfg, box, PlanState.initial(3, 2, cfg), x, f)
+    assert direct.lmates[0] != 0 and direct.lmates[1] == 2 and direct.lmates[2] == 2
+
+
+def test_a_probing_bfly_reports_its_home_so_followers_step_toward_the_peak():
+    # Bfly 0 probes around its home (0.5, 0), read 5.0; it now stands at (0.3, 0) reading 1.0. Bfly 1
+    # at (0, 0) reads 2.0: its l-mate is 0, and it steps toward 0's home, not toward 0 itself (robots
+    # chasing a prober pushed it off its lamp), directly and through a radio.
+    from bmo3d.core.spaces import Box
+    from bmo3d.sim.comms import Inbox, _table
+
+    class Perfect:  # every message arrives
+        def broadcast(self, alive, positions, kind, **fields):
+            n = len(alive)
+            valid = ~np.eye(n, dtype=bool)
+            return Inbox(valid, {k: _table(np.asarray(v), n) for k, v in fields.items()})
+
+    cfg = BMOCfg(step_size=0.05, variant="niching", niche_radius=1.0, quota=0)
+    box = Box(np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
+    x, f = np.array([[0.3, 0.0], [0.0, 0.0]]), np.array([1.0, 2.0])
+    st = NichingState(
+        np.array([100.0, 10.0]),
+        np.full(2, 0.05),
+        np.zeros((2, 2)),
+        np.array([[0.5, 0.0], [0.0, 0.0]]),
+        np.array([5.0, 2.0]),
+        np.full(2, 0.01),
+        np.array([3, 0]),
+    )
+    for radio in (None, Perfect()):
+        plan = iterate(cfg, box, st, x, f, radio=radio)
+        assert plan.lmates[1] == 0 and np.allclose(plan.mates[1], [0.5, 0.0])
+        assert np.allclose(plan.targets[1], [0.05, 0.0])
+        assert plan.fitness[0] == 5.0
+
+
+def test_flying_swarms_release_bflies_in_a_box_unbounded_in_height():
+    """Quadrotors plan in a box unbounded in z: extra Bflies released from a crowded niche go to
+    unexplored x, y (was a traceback from sampling an infinite box); the mission flies them at its altitude."""
+    from bmo3d.algorithm.niching import extent
+    from bmo3d.core.spaces import Box
+
+    space = Box(np.array([0.0, 0.0, -np.inf]), np.array([100.0, 60.0, np.inf]))
+    assert extent(space) == 100.0
+    cfg = BMOCfg(step_size=2.0, variant="niching", niche_radius=20.0, quota=1)
+    rng = np.random.default_rng(0)
+    pos = np.column_stack([rng.normal(10.0, 1.0, (12, 2)), np.full(12, 10.0)])  # all in one niche, z = 10
+    state = PlanState.initial(len(pos), 3, cfg)
+    for _ in range(40):
+        plan = iterate(cfg, space, state, pos, -np.linalg.norm(pos[:, :2] - 10.0, axis=1))  # one peak at (10, 10)
+        state, pos = plan.state, plan.targets
+        assert np.isfinite(pos).all() and np.all((pos[:, :2] >= 0.0) & (pos[:, :2] <= [100.0, 60.0]))
+    assert pos[:, 0].max() > 30.0  # some were released away from the crowded niche
+
+
+@pytest.mark.parametrize(
+    "kw, key",
+    [
+        (dict(variant="nich"), "variant"),
+        (dict(niche_radius=0.0), "niche_radius"),
+        (dict(niche_fraction=2.0), "niche_fraction"),
+        (dict(quota=1.5), "quota"),
+        (dict(polish=1), "polish"),
+        (dict(settle_iterations=0), "settle_iterations"),
+        (dict(probe_shrink=0.0), "probe_shrink"),
+        (dict(probe_grow=0.5), "probe_grow"),
+        (dict(probe_min=1.0), "probe_min"),
+        (dict(niche_seed=-1), "niche_seed"),
+        (dict(archive=1), "archive"),
+    ],
+)
+def test_bad_variant_parameters_are_one_clear_error(kw, key):
+    with pytest.raises(BmoInputError, match=f"^{key}: expected"):
+        BMOCfg(**kw)
+
+
+def test_optimize_reports_peak_ratio_for_the_variant():
+    s = optimize("three-peaks", agents=30, iterations=150, variant="niching", seed=0).summary
+    assert s["variant"] == "niching"
+    assert set(s["peak_ratio"]) == {"0.1", "0.01", "0.001", "0.0001"}
+    assert 0.0 <= s["peak_ratio"]["0.0001"] <= s["peak_ratio"]["0.1"] <= 1.0
+    assert optimize("three-peaks", agents=10, iterations=2).summary["variant"] == "paper"
+
+
+# --- the peak ratio ------------------------------------------------------------------------------
+
+
+# --- bench coverage --------------------------------------------------------------------------------
+
+
+# --- the archive of settled sources ----------------------------------------------------------------
+
+
+def test_filing_a_source_keeps_the_better_reading_of_one_place_and_adds_new_places():
+    from bmo3d.algorithm.niching import file_sources
+
+    a = file_sources(np.zeros((0, 3)), np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([1.0, 2.0]), 0.1)
+    assert a.shape == (2, 3)
+    a = file_sources(a, np.array([[0.05, 0.0], [0.0, 0.05], [3.0, 3.0]]), np.array([0.5, 1.5, 0.1]), 0.1)
+    assert a.shape == (3, 3)
+    rows = {tuple(np.round(r, 3)) for r in a}
+    assert rows == {(1.0, 0.0, 2.0), (0.0, 0.05, 1.5), (3.0, 3.0, 0.1)}  # 1.5 replaced 1.0 at the origin; 0.5 did not
+
+
+def test_with_the_archive_eight_bflies_file_more_sources_than_they_are():
+    from bmo3d.studies.niching_scaling import make_field
+
+    field, cell = make_field(16, 2, 1.0, 0)
+    peaks = field.peaks()
+    found = {}
+    for archive in (False, True):
+        cfg = BMOCfg(step_size=0.005, variant="niching", archive=archive, probe_min=5e-7, probe_shrink=0.9)
+        s = Swarm(field, 8, cfg, seed=1)
+        s.run(600)
+        pts, fit = s.positions, field.value(s.positions)
+        if archive:
+            assert isinstance(s.state, NichingState) and s.state.archive.shape[1] == 3
+            pts = np.vstack([pts, s.state.archive[:, :2]])
+            fit = np.concatenate([fit, s.state.archive[:, 2]])
+        found[archive] = scoring.peaks_found(pts, fit, peaks, field.value(peaks), cell / 4, 1e-3).sum()
+    assert found[False] <= 8 and found[True] >= 14  # measured: 7 and 16 of the 16
+
+
+def test_the_archive_is_refused_through_a_radio_in_one_line():
+    from bmo3d.core.spaces import Box
+    from bmo3d.sim.comms import Inbox, _table
+
+    class Perfect:
+        def broadcast(self, alive, positions, kind, **fields):
+            n = len(alive)
+            return Inbox(~np.eye(n, dtype=bool), {k: _table(np.asarray(v), n) for k, v in fields.items()})
+
+    cfg = BMOCfg(step_size=0.05, variant="niching", archive=True)
+    box = Box(np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
+    x = np.array([[0.0, 0.0], [0.5, 0.0]])
+    with pytest.raises(BmoInputError, match="^bmo.archive: "):
+        iterate(cfg, box, PlanState.initial(2, 2, cfg), x, np.ones(2), radio=Perfect())
+
+
+def test_the_scaling_studys_field_has_every_source_a_peak_of_height_one_and_the_widths_asked():
+    from scipy.spatial.distance import pdist
+
+    from bmo3d.studies.niching_scaling import make_field
+
+    field, cell = make_field(64, 2, 100.0, 0)
+    peaks = field.peaks()
+    assert peaks.shape == (64, 2) and pdist(peaks).min() >= cell / 2
+    assert np.allclose(field.value(peaks), 1.0)
+    assert 30 < field.w.max() / field.w.min() <= 100  # log-uniform over a factor of 100
+    same, _ = make_field(64, 2, 100.0, 0)
+    assert np.array_equal(same.peaks(), peaks)  # the same seed, the same field
