@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from bmo3d.algorithm.planner import _choose_received
+from bmo3d.algorithm.protocol import bind
 from bmo3d.mission.schema import CommsCfg
 from bmo3d.sim.comms import Channel
 
@@ -38,7 +39,8 @@ def test_links_choose_the_same_lmates_as_the_tables(seed):
     radius = None if seed % 3 == 0 else float(rng.uniform(0.5, 4.0))
     fast = Channel(n, CommsCfg(range=radius), np.random.default_rng(0))
     slow = _TablesOnly(n, CommsCfg(range=radius), np.random.default_rng(0))
-    got, want = _choose_received(fast, uv, fit, est, alive, true), _choose_received(slow, uv, fit, est, alive, true)
+    got = _choose_received(bind(fast, true), uv, fit, est, alive)
+    want = _choose_received(bind(slow, true), uv, fit, est, alive)
     assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
     assert (fast.sent, fast.delivered) == (slow.sent, slow.delivered)
 

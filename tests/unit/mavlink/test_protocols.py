@@ -225,7 +225,7 @@ def _uploaded(ap, mtype, items):
 
 @pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
 def test_rtl_goes_to_the_nearest_rally_point_and_an_uploaded_fence_is_kept(autopilot):
-    from test_mavlink_hardening import _autopilot
+    from test_vehicles import _autopilot
 
     from bmo3d.mavlink import frames
     from bmo3d.mavlink.missions import Item
