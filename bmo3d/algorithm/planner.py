@@ -176,7 +176,8 @@ def _choose_received(radio: Radio, uv, fitness, positions, alive) -> tuple[np.nd
     what its sender has now) needs no (N, N) table: the choice runs on its neighbour lists, or on
     everyone working when it has no range, with the same l-mates."""
     n = len(uv)
-    links = radio.links(alive, rounds=2) if hasattr(radio, "links") else None
+    ask = getattr(radio, "links", None)  # optional: a Radio need not know who hears whom
+    links = ask(alive, rounds=2) if ask is not None else None
     if links is not None:
         if links.indptr is None:
             return _choose_direct(None, uv, fitness, positions, alive)

@@ -39,8 +39,10 @@ def test_links_choose_the_same_lmates_as_the_tables(seed):
     radius = None if seed % 3 == 0 else float(rng.uniform(0.5, 4.0))
     fast = Channel(n, CommsCfg(range=radius), np.random.default_rng(0))
     slow = _TablesOnly(n, CommsCfg(range=radius), np.random.default_rng(0))
-    got = _choose_received(bind(fast, true), uv, fit, est, alive)
-    want = _choose_received(bind(slow, true), uv, fit, est, alive)
+    bound_fast, bound_slow = bind(fast, true), bind(slow, true)
+    assert bound_fast is not None and bound_slow is not None
+    got = _choose_received(bound_fast, uv, fit, est, alive)
+    want = _choose_received(bound_slow, uv, fit, est, alive)
     assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
     assert (fast.sent, fast.delivered) == (slow.sent, slow.delivered)
 

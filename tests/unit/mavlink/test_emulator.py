@@ -1,3 +1,6 @@
+# pyright: reportOptionalMemberAccess=false, reportOptionalSubscript=false
+# (a world's effects, a kind's aero and a peer's last message are Optional in the API; each test's
+# setup makes them present, and a None would fail the test at once)
 """The emulated vehicles (bmo3d.mavlink.emulator): PX4's and ArduPilot's modes, arming, takeoff, RTL, streams,
 foreign and malformed packets, link loss, signing.
 

@@ -1,3 +1,6 @@
+# pyright: reportOptionalMemberAccess=false, reportOptionalSubscript=false
+# (a world's effects, a kind's aero and a peer's last message are Optional in the API; each test's
+# setup makes them present, and a None would fail the test at once)
 """The [physics] effects, each against its own model's curve, in MuJoCo flight (issue 22)."""
 
 import numpy as np
