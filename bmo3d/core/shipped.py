@@ -12,7 +12,7 @@ from pathlib import Path
 
 def shipped_dir(name: str) -> Path:
     """The folder ``name`` (``"models"``, ``"missions"`` or ``"web"``)."""
-    repo = Path(__file__).resolve().parents[1] / name
+    repo = Path(__file__).resolve().parents[2] / name  # bmo3d/core/shipped.py -> the repository
     if repo.is_dir():
         return repo
     return Path(str(importlib.resources.files(f"bmo3d.{name}")))

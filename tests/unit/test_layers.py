@@ -112,3 +112,20 @@ def test_the_physics_package_does_not_read_missions():
                 assert node.module not in mission_modules, path.name
             elif isinstance(node, ast.Import):
                 assert not {a.name for a in node.names} & mission_modules, path.name
+
+
+def test_a_source_tree_finds_its_shipped_folders_at_the_top_of_the_repository(monkeypatch):
+    import importlib.resources
+
+    import bmo3d
+    from bmo3d.core.shipped import shipped_dir
+
+    if Path(bmo3d.__file__).resolve().parents[1] != ROOT:
+        pytest.skip("bmo3d is imported from an installed wheel, not this source tree")
+
+    def no_package(name):  # as in a source tree on PYTHONPATH: there is no bmo3d.missions package
+        raise ModuleNotFoundError(name)
+
+    monkeypatch.setattr(importlib.resources, "files", no_package)
+    for name in ("models", "missions", "web"):
+        assert shipped_dir(name) == ROOT / name
