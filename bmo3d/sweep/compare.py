@@ -232,7 +232,9 @@ def figure(rows: list[dict], summary: list[dict], path: str | Path, title: str =
     for i, p in enumerate(names):
         t = [r["first_detection_s"] for r in rows if r["planner"] == p and "success" in r]
         y = [top if v is None else v for v in t]
-        x = i + np.linspace(-0.25, 0.25, max(1, len(y)))
+        if not y:  # every run of this planner failed: nothing to draw
+            continue
+        x = i + np.linspace(-0.25, 0.25, len(y)) if len(y) > 1 else np.array([float(i)])
         b.scatter(x, y, s=10, c=["#cc3311" if v is None else "#228833" for v in t])
     b.axhline(top, color="0.6", lw=0.8, ls="--")
     b.set_xticks(range(len(names)), names)
