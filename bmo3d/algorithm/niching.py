@@ -46,6 +46,14 @@ from bmo3d.core.errors import BmoInputError
 
 #: Candidate points drawn for a released Bfly; it takes the one farthest from the marked sources.
 RELEASE_CANDIDATES = 16
+#: Adaptive niche radius (``BMOCfg.niche_adapt``): a Bfly that hears nobody within its radius widens
+#: it by RADIUS_GROW (up to its reach, at first the space's extent); one that read lower after a step
+#: toward a better l-mate (a valley between them) narrows its radius and its reach to VALLEY_CUT of
+#: the distance to that l-mate (not below the configured radius x RADIUS_MIN). A Bfly that jumps
+#: (release, restart) starts again from the configured radius.
+RADIUS_GROW = 1.25
+VALLEY_CUT = 0.5
+RADIUS_MIN = 0.125
 
 
 @dataclass(frozen=True)
@@ -53,8 +61,10 @@ class NichingState(PlanState):
     """The variant's state: the planner's ``uv``, ``steps``, ``last_move`` and, per Bfly, ``home``
     (N, D) the best place read since it last became its own l-mate, ``home_fit`` (N,) the reading
     there, ``probe`` (N,) its probe step, ``still`` (N,) iterations in a row as its own l-mate,
-    ``t`` the iteration count and ``archive`` (A, D + 1) the settled sources filed so far (place,
-    reading; ``BMOCfg.archive``)."""
+    ``t`` the iteration count, ``archive`` (A, D + 1) the settled sources filed so far (place,
+    reading; ``BMOCfg.archive``), ``radius`` (N,) each Bfly's niche radius (``BMOCfg.niche_adapt``),
+    ``reach`` (N,) the most it may widen to (cut where it found a valley) and ``mate_d`` (N,) how far
+    the l-mate it stepped toward was (0: none)."""
 
     home: np.ndarray
     home_fit: np.ndarray
@@ -62,6 +72,9 @@ class NichingState(PlanState):
     still: np.ndarray
     t: int = 0
     archive: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    reach: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    mate_d: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def from_plan_state(cls, state: PlanState, positions: np.ndarray, fitness: np.ndarray) -> NichingState:
@@ -141,6 +154,22 @@ def file_sources(archive: np.ndarray, places: np.ndarray, readings: np.ndarray, 
     return archive
 
 
+def adapt_radius(cfg, space, st: NichingState, r0: float, raw: np.ndarray, alive: np.ndarray):
+    """(N,) each Bfly's niche radius and reach for this iteration, from its own readings: one that
+    stepped toward a better l-mate last iteration and now reads lower than before the step has a valley
+    between it and that l-mate: its radius and reach drop to ``VALLEY_CUT`` of that distance (so it
+    stops following across)."""
+    n = len(raw)
+    if st.radius.shape != (n,):
+        return np.full(n, r0), np.full(n, max(extent(space), r0))
+    radius, reach = st.radius, st.reach
+    if cfg.niche_adapt:
+        valley = alive & (st.mate_d > 0) & (raw < st.home_fit)
+        cut = np.maximum(np.minimum(radius, VALLEY_CUT * st.mate_d), RADIUS_MIN * r0)
+        radius, reach = np.where(valley, cut, radius), np.where(valley, np.minimum(reach, cut), reach)
+    return radius, reach
+
+
 def settled(cfg, st: NichingState) -> np.ndarray:
     """(N,) bool: the Bflies that mark a source (own l-mate long enough, probe shrunk)."""
     small = st.probe < cfg.step_size / 4 if cfg.polish else True
@@ -155,6 +184,7 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
     st = NichingState.from_plan_state(state, positions, fitness)
     raw = fitness
     r = niche_radius(cfg, space)
+    radius, reach = adapt_radius(cfg, space, st, r, raw, alive)
     rng = np.random.default_rng((int(cfg.niche_seed), int(st.t)))
     idx = np.arange(n)
 
@@ -182,20 +212,26 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
         d = _pairwise(space, positions, reported)
         lmates = idx.copy()
         live = np.flatnonzero(alive)
-        if len(live) >= 2:  # phases 2-3 within the niche radius (the paper's kernels)
+        if len(live) >= 2 and not cfg.niche_adapt:  # phases 2-3 within the niche radius (the paper's kernels)
             lmates[live] = live[bmo.select_lmates(uv[live], fitness[live], reported[live], radius=r)]
+        elif len(live) >= 2:  # each Bfly hears within its own radius
+            rl = radius[live]
+            hear = _pairwise(space, reported[live], reported[live]) <= rl[:, None]
+            lmates[live] = live[
+                bmo.select_lmates(uv[live], fitness[live], reported[live], radius=float(rl.max()), heard=hear)
+            ]
         mates = reported[lmates]
     else:
         beacon = radio.broadcast(alive, "beacon", pos=positions)
         d_beacon = _pairwise(space, positions, beacon["pos"][0])
-        near = beacon.valid & (d_beacon <= r)
+        near = beacon.valid & (d_beacon <= radius[:, None])
         norms = bmo.received_share_normalisers(positions, beacon["pos"][0], near)
         inbox = radio.broadcast(alive, "uv", pos=reported, uv=uv, fit=fitness, norm=norms, mark=marked)
         heard = inbox.valid
         rx_pos, rx_fit, rx_mark = inbox["pos"][0], inbox["fit"][0], inbox["mark"][0]
         d = _pairwise(space, positions, rx_pos)
         lmates = bmo.select_lmates_received(
-            uv, fitness, positions, inbox["uv"][0], rx_fit, rx_pos, inbox["norm"][0], heard & (d <= r)
+            uv, fitness, positions, inbox["uv"][0], rx_fit, rx_pos, inbox["norm"][0], heard & (d <= radius[:, None])
         )
         lmates = np.where(alive, lmates, idx)
         own = lmates == idx
@@ -224,13 +260,14 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
 
     # Quota and release: beyond `quota` Bflies in a marked niche, the lowest-read are released.
     uv_next = uv
+    jumped = np.zeros(n, dtype=bool)
     if cfg.quota > 0:
         marker_d = np.where(heard & rx_mark[None, :], d, np.inf)  # (N, N) distance to each heard mark
         nearest = np.argmin(marker_d, axis=1)
-        in_niche = marker_d[idx, nearest] <= r
+        in_niche = marker_d[idx, nearest] <= radius
         # Bflies i heard near the same marker with a better reading than i's.
         dm = _pairwise(space, rx_pos[nearest], rx_pos)  # (N, N): from i's marker to every sender
-        better_near = heard & (dm <= r) & (rx_fit[None, :] > fitness[:, None])
+        better_near = heard & (dm <= radius[:, None]) & (rx_fit[None, :] > fitness[:, None])
         release = alive & in_niche & ~marked & (better_near.sum(axis=1) >= cfg.quota)
         if release.any():
             k = RELEASE_CANDIDATES
@@ -247,6 +284,7 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
             uv_next = uv.copy()
             uv_next[for_rows] = cfg.uv0
             still = np.where(release, 0, still)
+            jumped = release
 
     archive = st.archive
     if cfg.archive:
@@ -271,11 +309,23 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
             targets[rows] = cand[np.arange(len(rows)), choice]
             uv_next = np.where(restart, cfg.uv0, uv_next)
             still = np.where(restart, 0, still)
+            jumped = jumped | restart
 
     targets = np.where(alive[:, None], targets, positions)
     moves = targets - positions
     steps = st.steps
     if cfg.adaptive_step:
         steps = adapt_steps(steps, own, st.last_move, moves, cfg)
-    new = NichingState(uv_next, steps, moves, home, home_fit, probe, still, st.t + 1, archive)
+    # Adaptive radius, part 2: a Bfly that heard nobody within its radius widens it for the next
+    # iteration; the distance to the l-mate it steps toward is kept for the valley test.
+    mate_d = np.zeros(n)
+    if cfg.niche_adapt:
+        alone = alive & ~(heard & (d <= radius[:, None])).any(axis=1)
+        radius = np.where(alone, np.minimum(radius * RADIUS_GROW, reach), radius)
+        radius = np.where(jumped, r, radius)
+        reach = np.where(jumped, max(extent(space), r), reach)
+        follow = alive & ~own & ~jumped
+        if follow.any():
+            mate_d[follow] = space.distance(positions[follow], mates[follow])
+    new = NichingState(uv_next, steps, moves, home, home_fit, probe, still, st.t + 1, archive, radius, reach, mate_d)
     return Plan(new, fitness, lmates, targets, moves, mates)

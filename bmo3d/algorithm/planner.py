@@ -48,6 +48,9 @@ class BMOCfg:
         niche_radius: a Bfly chooses its l-mate among the Bflies within this distance; ``None``:
             ``niche_fraction`` of the space's extent (its largest side).
         niche_fraction: see ``niche_radius`` (0.025).
+        niche_adapt: each Bfly adapts its own niche radius from its readings, starting at
+            ``niche_radius``: wider while it hears nobody, narrower when a step toward its l-mate read
+            lower (a valley between them) (true).
         polish: a Bfly that is its own l-mate hill-climbs on its own readings (true).
         probe_grow, probe_shrink: its probe step's factors after a better or a worse reading (1.5, 0.7).
         probe_min: the floor of the probe step (``step_size / 100`` when ``None``).
@@ -72,6 +75,7 @@ class BMOCfg:
     variant: str = "paper"
     niche_radius: float | None = None
     niche_fraction: float = 0.025
+    niche_adapt: bool = True
     polish: bool = True
     probe_grow: float = 1.5
     probe_shrink: float = 0.7
@@ -125,6 +129,7 @@ class BMOCfg:
             "a number in (0, 1]",
             self.niche_fraction,
         )
+        need(isinstance(self.niche_adapt, bool), "niche_adapt", "true or false", self.niche_adapt)
         need(isinstance(self.polish, bool), "polish", "true or false", self.polish)
         need(finite(self.probe_grow) and self.probe_grow >= 1, "probe_grow", "a finite number >= 1", self.probe_grow)
         need(

@@ -96,11 +96,16 @@ def run_one(index: int, algorithm: str, seed: int, budget_fraction: float = 1.0)
         swarm = make_swarm("bmo", field, s.agents, bmo=cfg, seed=seed)
     swarm.run(s.iterations)
     points = swarm.positions
-    archive = getattr(getattr(swarm, "state", None), "archive", None)
+    state = getattr(swarm, "state", None)
+    archive = getattr(state, "archive", None)
     fit = field.value(points)
     if archive is not None and len(archive):
         points = np.vstack([points, archive[:, :-1]])
         fit = np.concatenate([fit, archive[:, -1]])
+    home = getattr(state, "home", None)
+    if home is not None:  # where each Bfly read best since it last became its own l-mate (read, not guessed)
+        points = np.vstack([points, home])
+        fit = np.concatenate([fit, state.home_fit])
     found = {str(a): count_global_optima(points, fit, prob, a) for a in ACCURACIES}
     return {"found": found, "evaluations": s.agents * (s.iterations + 1)}
 
