@@ -63,6 +63,7 @@ class NichingState(PlanState):
     there, ``probe`` (N,) its probe step, ``still`` (N,) iterations in a row as its own l-mate,
     ``t`` the iteration count, ``archive`` (A, D + 1) the settled sources filed so far (place,
     reading; ``BMOCfg.archive``), ``radius`` (N,) each Bfly's niche radius (``BMOCfg.niche_adapt``),
+    ``gain`` (N,) its probes' last gain in reading, shrunk by each failure (``BMOCfg.polish_tol``),
     ``reach`` (N,) the most it may widen to (cut where it found a valley) and ``mate_d`` (N,) how far
     the l-mate it stepped toward was (0: none)."""
 
@@ -72,6 +73,7 @@ class NichingState(PlanState):
     still: np.ndarray
     t: int = 0
     archive: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    gain: np.ndarray = field(default_factory=lambda: np.zeros(0))
     radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
     reach: np.ndarray = field(default_factory=lambda: np.zeros(0))
     mate_d: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -163,7 +165,7 @@ def adapt_radius(cfg, space, st: NichingState, r0: float, raw: np.ndarray, alive
     if st.radius.shape != (n,):
         return np.full(n, r0), np.full(n, max(extent(space), r0))
     radius, reach = st.radius, st.reach
-    if cfg.niche_adapt:
+    if cfg.adapts_niches:
         valley = alive & (st.mate_d > 0) & (raw < st.home_fit)
         cut = np.maximum(np.minimum(radius, VALLEY_CUT * st.mate_d), RADIUS_MIN * r0)
         radius, reach = np.where(valley, cut, radius), np.where(valley, np.minimum(reach, cut), reach)
@@ -212,7 +214,7 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
         d = _pairwise(space, positions, reported)
         lmates = idx.copy()
         live = np.flatnonzero(alive)
-        if len(live) >= 2 and not cfg.niche_adapt:  # phases 2-3 within the niche radius (the paper's kernels)
+        if len(live) >= 2 and not cfg.adapts_niches:  # phases 2-3 within the niche radius (the paper's kernels)
             lmates[live] = live[bmo.select_lmates(uv[live], fitness[live], reported[live], radius=r)]
         elif len(live) >= 2:  # each Bfly hears within its own radius
             rl = radius[live]
@@ -242,9 +244,11 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
 
     # Polish: own l-mates hill-climb on their own readings around the best place they have read.
     home, home_fit, probe = st.home, st.home_fit, st.probe
+    gain = st.gain if st.gain.shape == (n,) else np.full(n, np.inf)
     if cfg.polish:
         better = raw > home_fit
         fresh = ~probing
+        gain = np.where(fresh, np.inf, np.where(better, raw - home_fit, gain * cfg.probe_shrink))
         home = np.where((fresh | better)[:, None], positions, home)
         home_fit = np.where(fresh | better, raw, home_fit)
         probe = np.where(fresh, st.steps, np.where(better, probe * cfg.probe_grow, probe * cfg.probe_shrink))
@@ -290,10 +294,13 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
     if cfg.archive:
         if radio is not None:
             raise BmoInputError("bmo.archive: the archive of settled sources needs direct sharing, not a radio")
-        done = alive & own & (still >= cfg.settle_iterations) & (probe <= cfg.probe_floor * cfg.probe_grow)
+        polished = probe <= cfg.probe_floor * cfg.probe_grow
+        if cfg.polish_tol is not None:  # or its probes no longer gain what the answer needs
+            polished |= gain < cfg.polish_tol
+        done = alive & own & (still >= cfg.settle_iterations) & polished
         archive = file_sources(archive, home[done], home_fit[done], r / 4)
         # Bflies following others toward a filed source they read worse than climb a known peak: they
-        # restart too (a Bfly polishing alone goes on: it may file the source better)
+        # restart too (a Bfly polishing alone goes on: it may file the source better).
         d_arch = _pairwise(space, positions, archive[:, :-1]) if len(archive) else np.full((n, 0), np.inf)
         known = (d_arch <= r / 2) & (raw[:, None] < archive[None, :, -1])
         restart = done | (alive & ~own & known.any(axis=1))
@@ -319,7 +326,7 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
     # Adaptive radius, part 2: a Bfly that heard nobody within its radius widens it for the next
     # iteration; the distance to the l-mate it steps toward is kept for the valley test.
     mate_d = np.zeros(n)
-    if cfg.niche_adapt:
+    if cfg.adapts_niches:
         alone = alive & ~(heard & (d <= radius[:, None])).any(axis=1)
         radius = np.where(alone, np.minimum(radius * RADIUS_GROW, reach), radius)
         radius = np.where(jumped, r, radius)
@@ -327,5 +334,7 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
         follow = alive & ~own & ~jumped
         if follow.any():
             mate_d[follow] = space.distance(positions[follow], mates[follow])
-    new = NichingState(uv_next, steps, moves, home, home_fit, probe, still, st.t + 1, archive, radius, reach, mate_d)
+    new = NichingState(
+        uv_next, steps, moves, home, home_fit, probe, still, st.t + 1, archive, gain, radius, reach, mate_d
+    )
     return Plan(new, fitness, lmates, targets, moves, mates)

@@ -48,9 +48,10 @@ class BMOCfg:
         niche_radius: a Bfly chooses its l-mate among the Bflies within this distance; ``None``:
             ``niche_fraction`` of the space's extent (its largest side).
         niche_fraction: see ``niche_radius`` (0.025).
-        niche_adapt: each Bfly adapts its own niche radius from its readings, starting at
-            ``niche_radius``: wider while it hears nobody, narrower when a step toward its l-mate read
-            lower (a valley between them) (true).
+        niche_adapt: each Bfly adapts its own niche radius from its readings, starting at the niche
+            radius: wider while it hears nobody, narrower when a step toward its l-mate read lower (a
+            valley between them). ``None`` (the default): adapt when ``niche_radius`` is not given (a
+            radius set in a mission is kept as set).
         polish: a Bfly that is its own l-mate hill-climbs on its own readings (true).
         probe_grow, probe_shrink: its probe step's factors after a better or a worse reading (1.5, 0.7).
         probe_min: the floor of the probe step (``step_size / 100`` when ``None``).
@@ -61,6 +62,9 @@ class BMOCfg:
             the archive of settled sources and restarts away from every archived one; Bflies that
             climb toward an archived source with a worse reading are released too (false: Bflies
             stay on their sources, as robots should; true where sources outnumber the Bflies).
+        polish_tol: with the archive, a settled Bfly is also filed when its probe's last gain in
+            reading, shrunk by ``probe_shrink`` after each failure, is below this (``None``: only
+            when its probe reaches its floor). The accuracy a run needs, in reading units.
     """
 
     b1: float = 0.3
@@ -75,7 +79,7 @@ class BMOCfg:
     variant: str = "paper"
     niche_radius: float | None = None
     niche_fraction: float = 0.025
-    niche_adapt: bool = True
+    niche_adapt: bool | None = None
     polish: bool = True
     probe_grow: float = 1.5
     probe_shrink: float = 0.7
@@ -84,6 +88,7 @@ class BMOCfg:
     settle_iterations: int = 20
     niche_seed: int = 0
     archive: bool = False
+    polish_tol: float | None = None
 
     def __post_init__(self):
         def need(ok, key, expected, got):
@@ -129,7 +134,12 @@ class BMOCfg:
             "a number in (0, 1]",
             self.niche_fraction,
         )
-        need(isinstance(self.niche_adapt, bool), "niche_adapt", "true or false", self.niche_adapt)
+        need(
+            self.niche_adapt is None or isinstance(self.niche_adapt, bool),
+            "niche_adapt",
+            "true or false",
+            self.niche_adapt,
+        )
         need(isinstance(self.polish, bool), "polish", "true or false", self.polish)
         need(finite(self.probe_grow) and self.probe_grow >= 1, "probe_grow", "a finite number >= 1", self.probe_grow)
         need(
@@ -153,10 +163,21 @@ class BMOCfg:
         )
         need(integer(self.niche_seed) and self.niche_seed >= 0, "niche_seed", "an integer >= 0", self.niche_seed)
         need(isinstance(self.archive, bool), "archive", "true or false", self.archive)
+        need(
+            self.polish_tol is None or (finite(self.polish_tol) and self.polish_tol > 0),
+            "polish_tol",
+            "a finite number > 0",
+            self.polish_tol,
+        )
 
     @property
     def step_floor(self) -> float:
         return self.min_step if self.min_step is not None else self.step_size / 20
+
+    @property
+    def adapts_niches(self) -> bool:
+        """Whether each Bfly adapts its niche radius (``niche_adapt``, by default when no radius is set)."""
+        return self.niche_radius is None if self.niche_adapt is None else self.niche_adapt
 
     @property
     def probe_floor(self) -> float:

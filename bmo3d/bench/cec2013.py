@@ -77,8 +77,16 @@ def niching_cfg(step_size: float) -> BMOCfg:
     """The niching variant as this suite runs it: peaks outnumber the Bflies here, so settled sources
     are archived and their Bflies restart (``archive``); probes polish to a ten-thousandth of the step
     and shrink gently after a failure (0.9: a 1/5-success rule, so a lone climber's probe grows on a
-    long slope instead of stalling on it)."""
-    return BMOCfg(step_size=step_size, variant="niching", archive=True, probe_min=step_size * 1e-4, probe_shrink=0.9)
+    long slope instead of stalling on it); a settled Bfly is filed once its probes gain less than 1e-8 in
+    reading (a thousandth of the finest accuracy scored), without polishing on to the floor."""
+    return BMOCfg(
+        step_size=step_size,
+        variant="niching",
+        archive=True,
+        probe_min=step_size * 1e-4,
+        probe_shrink=0.9,
+        polish_tol=1e-8,
+    )
 
 
 def run_one(index: int, algorithm: str, seed: int, budget_fraction: float = 1.0) -> dict:
@@ -102,10 +110,10 @@ def run_one(index: int, algorithm: str, seed: int, budget_fraction: float = 1.0)
     if archive is not None and len(archive):
         points = np.vstack([points, archive[:, :-1]])
         fit = np.concatenate([fit, archive[:, -1]])
-    home = getattr(state, "home", None)
-    if home is not None:  # where each Bfly read best since it last became its own l-mate (read, not guessed)
+    home, home_fit = getattr(state, "home", None), getattr(state, "home_fit", None)
+    if home is not None and home_fit is not None:  # where each Bfly read best since it last became its own l-mate (read, not guessed)
         points = np.vstack([points, home])
-        fit = np.concatenate([fit, state.home_fit])
+        fit = np.concatenate([fit, home_fit])
     found = {str(a): count_global_optima(points, fit, prob, a) for a in ACCURACIES}
     return {"found": found, "evaluations": s.agents * (s.iterations + 1)}
 

@@ -160,6 +160,8 @@ def test_flying_swarms_release_bflies_in_a_box_unbounded_in_height():
         (dict(probe_min=1.0), "probe_min"),
         (dict(niche_seed=-1), "niche_seed"),
         (dict(archive=1), "archive"),
+        (dict(niche_adapt=1), "niche_adapt"),
+        (dict(polish_tol=0.0), "polish_tol"),
     ],
 )
 def test_bad_variant_parameters_are_one_clear_error(kw, key):
@@ -242,3 +244,67 @@ def test_the_scaling_studys_field_has_every_source_a_peak_of_height_one_and_the_
     assert 30 < field.w.max() / field.w.min() <= 100  # log-uniform over a factor of 100
     same, _ = make_field(64, 2, 100.0, 0)
     assert np.array_equal(same.peaks(), peaks)  # the same seed, the same field
+
+
+# --- niche radii that adapt per Bfly -------------------------------------------------------------
+
+
+def test_a_lone_bfly_widens_its_radius_until_it_hears_a_better_one_and_follows_it():
+    # Four Bflies on one bump, each beyond the default radius (2.5 % of the side) of every other:
+    # with a fixed radius each climbs alone; adapting, they widen their radii, hear the best one and
+    # step toward it (followers, l-mate not themselves), and their radii grew.
+    from bmo3d.studies.niching_scaling import make_field
+
+    field, _ = make_field(4, 2, 1.0, 0)
+    start = np.array([[0.1, 0.1], [0.9, 0.1], [0.1, 0.9], [0.9, 0.9]])
+    cfg = BMOCfg(step_size=0.005, variant="niching", quota=0)
+    assert cfg.adapts_niches and not BMOCfg(niche_radius=0.5).adapts_niches
+    s = Swarm(field, 4, cfg, seed=0, positions=start, record=True)
+    s.run(30)
+    assert s.history is not None
+    lmates = np.asarray(s.history.lmates)
+    followed = (lmates != np.arange(4)[None, :]).any(axis=0)
+    assert isinstance(s.state, NichingState) and followed.sum() >= 1
+    assert s.state.radius.min() > 0.025  # from 2.5 % of the side, to where they hear each other
+    fixed = Swarm(
+        field,
+        4,
+        BMOCfg(step_size=0.005, variant="niching", quota=0, niche_adapt=False),
+        seed=0,
+        positions=start,
+        record=True,
+    )
+    fixed.run(30)
+    assert fixed.history is not None
+    assert (np.asarray(fixed.history.lmates) == np.arange(4)[None, :]).all()
+
+
+def test_a_bfly_that_reads_lower_stepping_toward_its_l_mate_cuts_its_radius_below_that_distance():
+    # Himmelblau's two peaks 5 apart, the lower Bfly on its own hill: once the radii reach across,
+    # it follows the better one, reads lower in the valley, and cuts its reach below the distance:
+    # both peaks are still held (as with a fixed radius).
+    field = Himmelblau()
+    start = np.array([[3.0, 2.0], [-2.7, 3.0]])
+    s = Swarm(field, 2, BMOCfg(step_size=0.05, variant="niching", quota=0), positions=start)
+    s.run(300)
+    st = s.state
+    assert isinstance(st, NichingState)
+    assert st.reach.min() < np.linalg.norm(start[0] - start[1])
+    found = scoring.peaks_found(
+        s.positions, field.value(s.positions), field.peaks(), field.value(field.peaks()), 0.2, 1e-3
+    )
+    assert found.sum() == 2
+
+
+def test_a_polish_tolerance_files_settled_sources_sooner():
+    from bmo3d.studies.niching_scaling import make_field
+
+    field, _ = make_field(16, 2, 1.0, 0)
+    filed = {}
+    for tol in (None, 1e-6):
+        cfg = BMOCfg(step_size=0.005, variant="niching", archive=True, probe_min=5e-7, probe_shrink=0.9, polish_tol=tol)
+        s = Swarm(field, 8, cfg, seed=1)
+        s.run(300)
+        assert isinstance(s.state, NichingState)
+        filed[tol] = len(s.state.archive)
+    assert filed[1e-6] > filed[None]
