@@ -111,7 +111,7 @@ def run_one(index: int, algorithm: str, seed: int, budget_fraction: float = 1.0)
         points = np.vstack([points, archive[:, :-1]])
         fit = np.concatenate([fit, archive[:, -1]])
     home, home_fit = getattr(state, "home", None), getattr(state, "home_fit", None)
-    if home is not None and home_fit is not None:  # where each Bfly read best since it last became its own l-mate (read, not guessed)
+    if home is not None and home_fit is not None:  # where each Bfly read best since it last became its own l-mate
         points = np.vstack([points, home])
         fit = np.concatenate([fit, home_fit])
     found = {str(a): count_global_optima(points, fit, prob, a) for a in ACCURACIES}
