@@ -22,6 +22,8 @@ toward it (phase 4). Three ingredients are added, and a fourth for sources that 
 4. **Archive** (``BMOCfg.archive``, off by default): a Bfly whose probe reached its floor files its home
    in the archive of settled sources and restarts far from every filed one; followers of a filed source
    that read worse than it restart too. The archive is what a run answers with, besides the positions.
+5. **A niche radius per Bfly** (``BMOCfg.niche_adapt``, by default when no radius is set): widened
+   while the Bfly hears nobody, cut where a step toward its l-mate read lower (a valley between).
 
 What each Bfly uses: its own readings and position, and what it heard (positions, UV, readings and
 the "marked" flag). With a radio (robots), only the messages it received; never the true peaks.

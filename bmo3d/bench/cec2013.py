@@ -4,7 +4,8 @@ Each of the twenty functions (:mod:`bmo3d.fields.cec2013`) gets its competition 
 evaluations, the same for the paper's BMO, the niching variant and GSO (agents x (iterations + 1):
 every algorithm reads the field once per agent and iteration, and once more where the agents end).
 A run's answer is its solution set: the agents' final positions, and for the niching variant also
-its archive of settled sources (places its Bflies read; :mod:`bmo3d.algorithm.niching`). The answer is counted
+its archive of settled sources and each Bfly's home (places its Bflies read, with their readings;
+:mod:`bmo3d.algorithm.niching`). The answer is counted
 as the competition's code counts it (:func:`count_global_optima`): the solutions sorted best first,
 a solution a new *seed* when no better seed lies within ``rho``, and the seeds within ``epsilon`` of
 the optimum value found; peak ratio = found / optima, averaged over runs, success rate = the share of
