@@ -4,7 +4,8 @@ Each of the twenty functions (:mod:`bmo3d.fields.cec2013`) gets its competition 
 evaluations, the same for the paper's BMO, the niching variant and GSO (agents x (iterations + 1):
 every algorithm reads the field once per agent and iteration, and once more where the agents end).
 A run's answer is its solution set: the agents' final positions, and for the niching variant also
-its archive of settled sources (places its Bflies read; :mod:`bmo3d.algorithm.niching`). The answer is counted
+its archive of settled sources and each Bfly's home (places its Bflies read, with their readings;
+:mod:`bmo3d.algorithm.niching`). The answer is counted
 as the competition's code counts it (:func:`count_global_optima`): the solutions sorted best first,
 a solution a new *seed* when no better seed lies within ``rho``, and the seeds within ``epsilon`` of
 the optimum value found; peak ratio = found / optima, averaged over runs, success rate = the share of
@@ -77,8 +78,16 @@ def niching_cfg(step_size: float) -> BMOCfg:
     """The niching variant as this suite runs it: peaks outnumber the Bflies here, so settled sources
     are archived and their Bflies restart (``archive``); probes polish to a ten-thousandth of the step
     and shrink gently after a failure (0.9: a 1/5-success rule, so a lone climber's probe grows on a
-    long slope instead of stalling on it)."""
-    return BMOCfg(step_size=step_size, variant="niching", archive=True, probe_min=step_size * 1e-4, probe_shrink=0.9)
+    long slope instead of stalling on it); a settled Bfly is filed once its probes gain less than 1e-8 in
+    reading (a thousandth of the finest accuracy scored), without polishing on to the floor."""
+    return BMOCfg(
+        step_size=step_size,
+        variant="niching",
+        archive=True,
+        probe_min=step_size * 1e-4,
+        probe_shrink=0.9,
+        polish_tol=1e-8,
+    )
 
 
 def run_one(index: int, algorithm: str, seed: int, budget_fraction: float = 1.0) -> dict:
@@ -96,11 +105,16 @@ def run_one(index: int, algorithm: str, seed: int, budget_fraction: float = 1.0)
         swarm = make_swarm("bmo", field, s.agents, bmo=cfg, seed=seed)
     swarm.run(s.iterations)
     points = swarm.positions
-    archive = getattr(getattr(swarm, "state", None), "archive", None)
+    state = getattr(swarm, "state", None)
+    archive = getattr(state, "archive", None)
     fit = field.value(points)
     if archive is not None and len(archive):
         points = np.vstack([points, archive[:, :-1]])
         fit = np.concatenate([fit, archive[:, -1]])
+    home, home_fit = getattr(state, "home", None), getattr(state, "home_fit", None)
+    if home is not None and home_fit is not None:  # where each Bfly read best since it last became its own l-mate
+        points = np.vstack([points, home])
+        fit = np.concatenate([fit, home_fit])
     found = {str(a): count_global_optima(points, fit, prob, a) for a in ACCURACIES}
     return {"found": found, "evaluations": s.agents * (s.iterations + 1)}
 
