@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bmo3d.core.cells import grid
 from bmo3d.core.jit import kernel
 
 #: The largest relative thrust gain near the floor (gym-pybullet-drones' height clip).
@@ -31,7 +32,9 @@ def ground_effect_gain(rotor_height: np.ndarray, radius: float, coeff: float) ->
     return np.minimum(coeff * (radius / (4.0 * z)) ** 2, GROUND_GAIN_MAX)
 
 
-def downwash_force(dz, dxy, radius: float, coeffs: tuple[float, float, float], thrust=np.inf) -> np.ndarray:
+def downwash_force(
+    dz, dxy, radius: float, coeffs: tuple[float, float, float], thrust: float | np.ndarray = np.inf
+) -> np.ndarray:
     """Downward push (N, >= 0) on a drone ``dz`` below and ``dxy`` beside another giving ``thrust``
     (N; arrays broadcast)."""
     c1, c2, c3 = coeffs
@@ -66,35 +69,62 @@ def downwash_kernel(pos, thrust, radius, c1, c2, c3, dz_max, dxy_max, out):  # p
     """``out`` (N,) = the summed downward push on each drone from the drones above it, each giving
     ``thrust`` (N,) newtons (0: rotors still, nothing blown).
 
-    Drones are visited in order of x; each one's neighbours within ``dxy_max`` in x are scanned (a
-    swarm at one altitude finds no pair and costs a sort)."""
+    The drones within ``dxy_max`` of each one are found through the project's cell list over x, y
+    (:func:`bmo3d.core.cells.grid`, cells at least ``dxy_max`` wide: only the 3 x 3 around a drone's
+    own): O(N) for a swarm of bounded density. Each drone's pushes are summed in the cell list's order."""
     n = pos.shape[0]
-    order = np.argsort(pos[:, 0])
-    xs = pos[order, 0]
     for k in range(n):
         out[k] = 0.0
-    lo = 0
-    for a in range(n):
-        i = order[a]
-        xi = xs[a]
-        while xs[lo] < xi - dxy_max:
-            lo += 1
+    if n < 2:
+        return
+    cx, cy, start, order, ny = grid(pos, dxy_max)
+    nx = (len(start) - 1) // ny
+    r2max = dxy_max * dxy_max
+    for i in range(n):
+        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
         f = 0.0
-        b = lo
-        while b < n and xs[b] <= xi + dxy_max:
-            j = order[b]
-            b += 1
-            if j == i or thrust[j] <= 0.0:
-                continue
-            dz = pos[j, 2] - pos[i, 2]
-            if dz <= 0.0 or dz > dz_max:
-                continue
-            dx = pos[j, 0] - pos[i, 0]
-            dy = pos[j, 1] - pos[i, 1]
-            d2 = dx * dx + dy * dy
-            if d2 > dxy_max * dxy_max:
-                continue
-            beta = max(abs(c2 * dz + c3), radius)
-            r = radius / (4.0 * dz)
-            f += min(c1 * r * r, thrust[j]) * np.exp(-0.5 * d2 / (beta * beta))
+        for ax in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx)):
+            for ay in range(max(cy[i] - 1, 0), min(cy[i] + 2, ny)):
+                c = ax * ny + ay
+                for q in range(start[c], start[c + 1]):
+                    j = order[q]
+                    dz = pos[j, 2] - zi
+                    if dz <= 0.0 or dz > dz_max or thrust[j] <= 0.0:
+                        continue
+                    dx = pos[j, 0] - xi
+                    dy = pos[j, 1] - yi
+                    d2 = dx * dx + dy * dy
+                    if d2 > r2max:
+                        continue
+                    beta = max(abs(c2 * dz + c3), radius)
+                    r = radius / (4.0 * dz)
+                    f += min(c1 * r * r, thrust[j]) * np.exp(-0.5 * d2 / (beta * beta))
         out[i] = f
+
+
+@kernel
+def rotor_kernel(  # pragma: no cover
+    thrust, height, zb, radius, ground_coeff, power_scale, power_add, total, gain, power, force
+):
+    """One pass over N drones' rotor thrusts ``thrust`` (N, 4): ``total`` (N,) their sum; ``gain`` (N,)
+    the ground effect's :func:`ground_effect_gain` at rotor heights ``height`` (N,; ``ground_coeff`` 0:
+    none); ``force`` (N, 3) that gain times the total along the body z axes ``zb`` (N, 3); ``power``
+    (N,) the rotors' ideal induced power times ``power_scale`` plus ``power_add`` (W: the battery's
+    draw, :func:`bmo3d.sim.battery.induced_power` over an efficiency plus the avionics)."""
+    q = radius / 4.0
+    for i in range(thrust.shape[0]):
+        t, p = 0.0, 0.0
+        for k in range(thrust.shape[1]):
+            tk = thrust[i, k]
+            t += tk
+            if tk > 0.0:
+                p += tk * np.sqrt(tk)
+        total[i] = t
+        power[i] = p * power_scale + power_add
+        g = 0.0
+        if ground_coeff != 0.0:
+            r = q / max(height[i], 1e-6)
+            g = min(ground_coeff * r * r, GROUND_GAIN_MAX)
+        gain[i] = g
+        for a in range(3):
+            force[i, a] = g * t * zb[i, a]

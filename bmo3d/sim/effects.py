@@ -15,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 
 from bmo3d.core.conventions import GRAVITY
-from bmo3d.sim.aero import downwash_kernel, downwash_reach, ground_effect_gain
-from bmo3d.sim.battery import Battery, induced_power
+from bmo3d.sim.aero import downwash_kernel, downwash_reach, rotor_kernel
+from bmo3d.sim.battery import RHO_AIR, Battery
 from bmo3d.sim.kinds import Kind
 from bmo3d.sim.physics_cfg import PhysicsCfg, refused_effect
 from bmo3d.sim.wind import WindField
@@ -68,6 +68,16 @@ class Effects:
         if cfg.downwash and aero is not None:
             weight = float(np.min(driver.mass)) * GRAVITY if n else 1.0
             self._reach = downwash_reach(aero.rotor_radius, aero.downwash, weight, 4.0 * float(driver.p.thrust_max))
+        # the rotors' effects, one compiled pass (bmo3d.sim.aero.rotor_kernel) into these buffers
+        self._rotors = aero is not None and (cfg.ground_effect or cfg.downwash or self.battery is not None)
+        self._force = np.zeros((n, 3))  # (N, 3) the summed force being built
+        self._total = np.zeros(n)  # (N,) each drone's rotor thrust, N
+        self._power = np.zeros(n)  # (N,) the battery's draw, W
+        self._power_k = (0.0, 0.0)  # induced power's factor and the avionics' draw
+        if self.battery is not None and aero is not None:
+            spec = aero.battery
+            momentum = np.sqrt(2.0 * RHO_AIR * np.pi * aero.rotor_radius**2)  # induced power = T^1.5 / this
+            self._power_k = (1.0 / (momentum * spec.efficiency), spec.avionics_w)
 
     def apply(self, data, st, step: int) -> None:
         """Every ``every`` steps: the effects' force on every robot, handed to the driver."""
@@ -76,25 +86,25 @@ class Effects:
             self.driver.set_external_force(self.force_w)
 
     def _update(self, data, st, wind_now: bool) -> None:
-        f = np.zeros((self.n, 3))
+        f = self._force
         aero, drv = self._aero, self.driver
         pos = np.asarray(st.pos_w)
-        if aero is not None and (self.cfg.ground_effect or self.battery is not None):
+        if aero is not None and self._rotors:
             thrust = drv.rotor_thrust()  # (N, 4)
-            if self.cfg.ground_effect:
-                height = pos[:, 2] + aero.rotor_z - drv.ground_z
-                self.ground_gain = ground_effect_gain(height, aero.rotor_radius, aero.ground_coeff)
-                f += (self.ground_gain * thrust.sum(axis=1))[:, None] * np.asarray(st.rot_wb)[:, :, 2]
+            height = pos[:, 2] + (aero.rotor_z - drv.ground_z)
+            zb = np.asarray(st.rot_wb)[:, :, 2]
+            coeff = aero.ground_coeff if self.cfg.ground_effect else 0.0
+            t, pw = self._total, self._power
+            rotor_kernel(thrust, height, zb, aero.rotor_radius, coeff, *self._power_k, t, self.ground_gain, pw, f)
             if self.battery is not None:
-                spec = aero.battery
-                power = induced_power(thrust, aero.rotor_radius) / spec.efficiency + spec.avionics_w
-                self.battery.draw(power, self.every * self.dt)
+                self.battery.draw(pw, self.every * self.dt)
                 drv.f_max[:] = self._f_nominal * self.battery.thrust_scale()
-        if self.cfg.downwash and aero is not None:
-            c1, c2, c3 = aero.downwash
-            total = drv.rotor_thrust().sum(axis=1)
-            downwash_kernel(pos, total, aero.rotor_radius, c1, c2, c3, *self._reach, self.downwash_n)
-            f[:, 2] -= self.downwash_n
+            if self.cfg.downwash:
+                c1, c2, c3 = aero.downwash
+                downwash_kernel(pos, t, aero.rotor_radius, c1, c2, c3, *self._reach, self.downwash_n)
+                f[:, 2] -= self.downwash_n
+        else:
+            f[:] = 0.0
         if self.wind is not None:
             if wind_now:
                 self.wind_w = self.wind.at(pos, float(data.time))

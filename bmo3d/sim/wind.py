@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bmo3d.core.jit import kernel
 from bmo3d.sim.physics_cfg import WindCfg
 
 #: Advection speed of the turbulence and gusts in calm air (m/s).
@@ -41,6 +42,32 @@ def _lateral_wavenumbers(rng: np.random.Generator, k: int, length: float) -> np.
         keep = rng.random(3 * k) < (1.0 + 3.0 * x * x) / (3.0 * (1.0 + x * x))
         out = np.concatenate([out, x[keep]])
     return out[:k] / length
+
+
+@kernel
+def turbulence_kernel(p, along, across, shift, wn, wt, phase, amp, out):  # pragma: no cover
+    """``out`` (N, 3): the frozen field's three components at points ``p`` (N, 3), in the world frame.
+
+    Component c (along the wind, across it, up) is ``amp sum_k cos(wn[c, k] s + wt[c, k, 0] a +
+    wt[c, k, 1] z + phase[c, k])`` with ``s = p . along - shift`` and ``a = p . across``."""
+    for i in range(p.shape[0]):
+        s = (p[i, 0] * along[0] + p[i, 1] * along[1] + p[i, 2] * along[2]) - shift
+        a = p[i, 0] * across[0] + p[i, 1] * across[1] + p[i, 2] * across[2]
+        z = p[i, 2]
+        u0, u1, u2 = 0.0, 0.0, 0.0
+        for c in range(3):
+            acc = 0.0
+            for k in range(wn.shape[1]):
+                acc += np.cos(((wn[c, k] * s + wt[c, k, 0] * a) + wt[c, k, 1] * z) + phase[c, k])
+            if c == 0:
+                u0 = amp * acc
+            elif c == 1:
+                u1 = amp * acc
+            else:
+                u2 = amp * acc
+        for d in range(3):
+            out[i, d] = u0 * along[d] + u1 * across[d]
+        out[i, 2] += u2
 
 
 class WindField:
@@ -75,13 +102,10 @@ class WindField:
         p = np.asarray(points, dtype=float)
         if self.cfg.turbulence == 0.0:
             return np.zeros((len(p), 3))
-        s = p @ self.along - self.advection * t  # (N,) frozen-field coordinate along the wind
-        k = self._wn.shape[1]
-        # the three components' modes side by side: one (N, 3K) argument
-        arg = np.outer(s, self._wn.ravel()) + np.outer(p @ self.across, self._wt[:, :, 0].ravel())
-        arg += np.outer(p[:, 2], self._wt[:, :, 1].ravel()) + self._phase.ravel()
-        comps = self._amp * np.cos(arg).reshape(len(p), 3, k).sum(axis=2)  # (N, 3) along, across, up
-        return np.outer(comps[:, 0], self.along) + np.outer(comps[:, 1], self.across) + self._up * comps[:, 2:3]
+        out = np.empty((len(p), 3))
+        shift = self.advection * t
+        turbulence_kernel(p, self.along, self.across, shift, self._wn, self._wt, self._phase, self._amp, out)
+        return out
 
     def _draw_gusts(self, until: float) -> None:
         rate = self.cfg.gusts_per_minute / 60.0

@@ -34,9 +34,16 @@ def test_near_the_floor_a_hovering_crazyflie_needs_the_thrust_the_ground_effect_
 
 def test_a_crazyflie_held_0_3_m_under_another_is_pushed_down_as_the_downwash_law_says():
     start = np.array([[0.0, 0.0, 1.3], [0.0, 0.0, 1.0]])
-    worlds = [build_world("crazyflie", 2, start, physics=PhysicsCfg(downwash=on), safety=False) for on in (False, True)]
+    # held: no safety layer, and a separation small enough that neither world spreads the two targets
+    # (spread_targets would part them sideways, and by more in the downwash world, whose metric is the
+    # ellipsoid's: that, not the physics, was the upper drone's "coupling" to the lower one's push)
+    worlds = [
+        build_world("crazyflie", 2, start, physics=PhysicsCfg(downwash=on), safety=False, min_separation=0.1)
+        for on in (False, True)
+    ]
     for w in worlds:
         w.set_targets(start)
+        assert np.array_equal(w.targets_adjusted, start)
         w.step(5)  # one update of the effects, before the position loop sees a difference
     weight = CRAZYFLIE.mass * GRAVITY
     law = float(downwash_force(0.3, 0.0, CF.rotor_radius, CF.downwash))
@@ -44,9 +51,10 @@ def test_a_crazyflie_held_0_3_m_under_another_is_pushed_down_as_the_downwash_law
     push = float(downwash_force(0.3, 0.0, CF.rotor_radius, CF.downwash, thrust=weight))
     assert push == pytest.approx(weight)  # ... held to the upper drone's thrust (it starts hovering)
     dv = worlds[1].velocities() - worlds[0].velocities()
-    # the upper one feels no downwash; it moves by 0.04% of the lower one's change, equal and opposite
-    # in x, y (a pairwise coupling of the world reacting to the pair closing in, not the downwash law)
-    assert np.abs(dv[0]).max() < 1e-3 * abs(dv[1, 2])
+    # the upper one feels nothing, to the bit (the model pushes only the drone below); the lower one
+    # only falls
+    assert np.array_equal(worlds[1].positions()[0], worlds[0].positions()[0]) and np.all(dv[0] == 0.0)
+    assert np.all(dv[1, :2] == 0.0)
     assert dv[1, 2] == pytest.approx(-push / CRAZYFLIE.mass * 5 * worlds[0].dt, rel=3e-3)  # (rotor drag: 0.1%)
     # it falls: its controller's stiffness (m Kp = 0.24 N/m) is no match for a push its own weight
     heights = []
@@ -56,6 +64,50 @@ def test_a_crazyflie_held_0_3_m_under_another_is_pushed_down_as_the_downwash_law
     assert min(heights) < 0.8  # at least 20 cm down within a second (0.70 m here), where without it holds to 1 cm
     worlds[0].step(500)
     assert worlds[0].positions()[1, 2] == pytest.approx(1.0, abs=0.01)  # without the downwash it holds
+
+
+@pytest.mark.parametrize("kind", ["crazyflie", "quadrotor"])
+def test_the_compiled_downwash_over_a_swarm_is_the_law_summed_over_every_pair_within_its_reach(kind):
+    from bmo3d.sim.aero import downwash_kernel, downwash_reach
+
+    aero, p = kind_spec(kind).aero, (CRAZYFLIE if kind == "crazyflie" else QuadParams())
+    reach = downwash_reach(aero.rotor_radius, aero.downwash, p.mass * GRAVITY, 4 * p.thrust_max)
+    for seed in range(5):
+        rng = np.random.default_rng(seed)
+        n = 300
+        side = 2.0 * reach[1] * np.sqrt(n) / 6.0  # about 6 drones within reach of each, across
+        pos = np.column_stack([rng.uniform(0, side, (n, 2)), rng.uniform(0.0, 1.5 * reach[0], n)])
+        thrust = rng.uniform(0.0, 4 * p.thrust_max, n)
+        thrust[rng.random(n) < 0.1] = 0.0  # rotors still: nothing blown
+        out = np.full(n, np.nan)
+        downwash_kernel(pos, thrust, aero.rotor_radius, *aero.downwash, *reach, out)
+        dz = pos[None, :, 2] - pos[:, None, 2]  # [i, j]: j above i
+        dxy = np.hypot(pos[None, :, 0] - pos[:, None, 0], pos[None, :, 1] - pos[:, None, 1])
+        f = downwash_force(dz, dxy, aero.rotor_radius, aero.downwash, thrust=thrust[None, :])
+        f[(dz > reach[0]) | (dxy > reach[1]) | (thrust[None, :] <= 0.0)] = 0.0
+        assert (f > 0).sum() > n  # pairs to weigh
+        assert out == pytest.approx(f.sum(axis=1), rel=1e-12, abs=1e-300)
+
+
+def test_one_compiled_pass_over_the_rotors_gives_the_ground_effect_and_the_induced_power():
+    from bmo3d.sim.aero import rotor_kernel
+    from bmo3d.sim.battery import RHO_AIR
+
+    rng = np.random.default_rng(0)
+    n = 200
+    thrust = rng.uniform(0.0, CRAZYFLIE.thrust_max, (n, 4))
+    height = rng.uniform(-0.01, 0.5, n)
+    zb = rng.normal(size=(n, 3))
+    total, gain, power, force = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, 3))
+    k = 1.0 / (np.sqrt(2 * RHO_AIR * np.pi * CF.rotor_radius**2) * 0.14)
+    rotor_kernel(thrust, height, zb, CF.rotor_radius, CF.ground_coeff, k, 0.5, total, gain, power, force)
+    want = ground_effect_gain(height, CF.rotor_radius, CF.ground_coeff)
+    assert total == pytest.approx(thrust.sum(axis=1), rel=1e-14)
+    assert gain == pytest.approx(want, rel=1e-14) and gain.max() == pytest.approx(4.0 / 15.0)
+    assert force == pytest.approx((want * thrust.sum(axis=1))[:, None] * zb, rel=1e-14)
+    assert power == pytest.approx(induced_power(thrust, CF.rotor_radius) / 0.14 + 0.5, rel=1e-14)
+    rotor_kernel(thrust, height, zb, CF.rotor_radius, 0.0, k, 0.5, total, gain, power, force)
+    assert not gain.any() and not force.any()  # no ground effect asked for
 
 
 def test_downwash_fades_with_the_horizontal_offset_as_a_gaussian():
