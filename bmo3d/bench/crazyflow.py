@@ -193,15 +193,22 @@ def side_by_side() -> dict:
     return out
 
 
-def crazyflow_real_time_factor(n: int, sim_seconds: float | None = None, repeats: int = 5) -> float:
-    """Best-of-``repeats`` simulated seconds per wall second of crazyflow's swarm of ``n``, each
-    flying to a point 1 m away (the setpoint set once; steps in chunks of its control period, 10 ms),
-    measured in a fresh interpreter."""
-    return float(_in_crazyflow_process("crazyflow_factor_here", n, sim_seconds, repeats))
+def crazyflow_real_time_factor(n: int, sim_seconds: float | None = None, repeats: int = 5) -> tuple[float, float]:
+    """Best-of-``repeats`` simulated seconds per wall second and per CPU second (all of its threads) of
+    crazyflow's swarm of ``n``, each flying to a point 1 m away, measured in a fresh interpreter
+    (:func:`crazyflow_factor_here`)."""
+    wall, cpu = _in_crazyflow_process("crazyflow_factor_here", n, sim_seconds, repeats)
+    return float(wall), float(cpu)
 
 
-def crazyflow_factor_here(n: int, sim_seconds: float | None = None, repeats: int = 5) -> float:
-    """:func:`crazyflow_real_time_factor` in this process (crazyflow imported first)."""
+def crazyflow_factor_here(n: int, sim_seconds: float | None = None, repeats: int = 5) -> list[float]:
+    """``[wall, cpu]`` of :func:`crazyflow_real_time_factor` in this process (crazyflow imported first).
+
+    crazyflow at its fastest on the CPU: its default first-principles model under its compiled
+    pipeline (JAX, XLA's CPU backend, as many threads as XLA takes), the whole timed chunk as one
+    ``Sim.step`` call (one ``jax.lax.scan``, compiled once in a warm-up of the same length: no Python
+    between its steps, as bmo3d's ``World.step`` runs its chunk), its state controller at 100 Hz and
+    its attitude loop and physics at 500 Hz, the rates of bmo3d's Crazyflie."""
     sim = _crazyflow_sim(n)
     cmd = np.zeros((1, n, 16))
     cmd[..., :3] = np.asarray(sim.data.states.pos)
@@ -209,19 +216,19 @@ def crazyflow_factor_here(n: int, sim_seconds: float | None = None, repeats: int
     cmd[..., 2] += 2.0
     cmd[..., 12] = 1.0
     sim.state_control(cmd)
-    chunk = sim.freq // sim.control_freq
-    sim.step(chunk)
-    sim.data.states.pos.block_until_ready()
     seconds = (0.2 if n >= 500 else 0.5) if sim_seconds is None else sim_seconds
-    calls = max(1, int(round(seconds * sim.control_freq)))
-    best = 0.0
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            sim.step(chunk)
+    steps = max(1, int(round(seconds * sim.freq)))
+    for _ in range(2):  # compiles the scan of this length (twice: the first step changes a static flag of its data)
+        sim.step(steps)
         sim.data.states.pos.block_until_ready()
-        best = max(best, calls * chunk / sim.freq / (time.perf_counter() - t0))
-    return best
+    best, best_cpu = 0.0, 0.0
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        sim.step(steps)
+        sim.data.states.pos.block_until_ready()
+        best = max(best, steps / sim.freq / (time.perf_counter() - t0))
+        best_cpu = max(best_cpu, steps / sim.freq / max(time.process_time() - c0, 1e-9))
+    return [best, best_cpu]
 
 
 def format_side_by_side(result: dict) -> str:

@@ -41,7 +41,9 @@ from bmo3d.sim.kinds import kind_spec
 from bmo3d.sim.physics_cfg import ALL_EFFECTS, NO_EFFECTS, PhysicsCfg
 from bmo3d.sim.world import MIN_SEPARATION, build_world
 
-DEFAULT_COUNTS = {"quadrotor": (10, 100, 1000), "crazyflie": (49,), "waterbot": (100,), "bflybot": (100,)}
+DEFAULT_COUNTS = {"quadrotor": (10, 100, 1000), "crazyflie": (49, 100, 1000), "waterbot": (100,), "bflybot": (100,)}
+#: The swarm sizes crazyflow is timed at (beside bmo3d's Crazyflies and X500s of the same count).
+PEER_COUNTS = (100, 1000)
 #: The effects whose cost is measured one at a time (the ones a kind feels).
 EFFECTS = ("ground_effect", "downwash", "wind", "battery", "current")
 
@@ -76,6 +78,10 @@ def _world(kind: str, n: int, safety: bool = True, physics: PhysicsCfg | None = 
         targets[:, 1] += 0.1
     world.set_targets(targets)
     return world
+
+
+def _counts(ns) -> tuple:
+    return (ns,) if isinstance(ns, int) else tuple(ns)
 
 
 def _timed(world, steps: int, repeats: int, bare: bool) -> tuple[float, float]:
@@ -137,6 +143,7 @@ def bench_physics(
     repeats: int = 5,
     effects: bool = True,
     peer: bool | None = None,
+    peer_counts: tuple[int, ...] = PEER_COUNTS,
 ) -> dict:
     """``{"real_time_factor": {kind: {str(n): x}}, "without_safety": {...}, "bare_mujoco": {...},
     "all_effects": {...}, "effect": {effect: {kind: {str(n): x}}}, "crazyflow": {str(n): x},
@@ -144,15 +151,16 @@ def bench_physics(
     default), without it, bare ``mj_step`` of the same scene with the wrench fixed (MuJoCo's share of
     the time), with every ``[physics]`` effect the kind feels, with each one alone, by the wall
     clock; the same by this process's CPU time under ``"cpu"``; crazyflow's identified Crazyflie
-    swarm of each quadrotor count (``peer``: when crazyflow is installed;
-    :func:`bmo3d.bench.crazyflow.crazyflow_real_time_factor`); the one-minute load average."""
+    swarm of each of ``peer_counts`` that a Crazyflie or quadrotor count also has (``peer``: when
+    crazyflow is installed; :func:`bmo3d.bench.crazyflow.crazyflow_real_time_factor`; its CPU time
+    under ``"cpu"`` too); the one-minute load average."""
     counts = DEFAULT_COUNTS if counts is None else counts
     rows = ("real_time_factor", "without_safety", "bare_mujoco") + (("all_effects",) if effects else ())
     out: dict = {row: {} for row in rows} | {"cpu": {row: {} for row in rows}, "dt": {}}
     if effects:
         out["effect"], out["cpu"]["effect"] = {}, {}
     for kind, ns in counts.items():
-        ns = (ns,) if isinstance(ns, int) else tuple(ns)
+        ns = _counts(ns)
         for row in rows:
             out[row][kind], out["cpu"][row][kind] = {}, {}
             for n in ns:
@@ -180,12 +188,13 @@ def bench_physics(
         from bmo3d.bench.crazyflow import crazyflow_available  # noqa: PLC0415
 
         peer = crazyflow_available()
-    if peer and "quadrotor" in counts:
+    if peer:
         from bmo3d.bench.crazyflow import crazyflow_real_time_factor  # noqa: PLC0415
 
-        ns = counts["quadrotor"]
-        ns = (ns,) if isinstance(ns, int) else tuple(ns)
-        out["crazyflow"] = {str(n): crazyflow_real_time_factor(n, sim_seconds, repeats) for n in ns}
+        ns = sorted({int(n) for k in ("crazyflie", "quadrotor") for n in _counts(counts.get(k, ()))} & set(peer_counts))
+        timed = {str(n): crazyflow_real_time_factor(n, sim_seconds, repeats) for n in ns}
+        out["crazyflow"] = {n: x[0] for n, x in timed.items()}
+        out["cpu"]["crazyflow"] = {n: x[1] for n, x in timed.items()}
     out["load_average"] = os.getloadavg()[0]
     return out
 
@@ -266,11 +275,28 @@ def format_table(result: dict) -> str:
                     lines.append(f"{kind:<10} {n:>6} {'':>8} " + " ".join(f"{c:>16}" for c in cells))
     if "crazyflow" in result:
         lines.append("")
-        lines.append("crazyflow 0.4 (JAX on the CPU, its identified cf2x_L250 at 500 Hz, state control), same N:")
+        lines.append(
+            "crazyflow 0.4 (JAX on the CPU: its cf2x_L250, first-principles model, physics and attitude loop at 500 Hz,"
+        )
+        lines.append(
+            "state control at 100 Hz, each timed chunk one scan): the same N, bmo3d with all effects; speed ratios"
+        )
+        lines.append(
+            "by the wall clock (by CPU time), crazyflie: the same 2 ms step and loop rates; X500: its own 4 ms"
+        )
+        lines.append(f"{'':<10} {'N':>6} {'dt (s)':>8} {'x real time':>16} {'crazyflie/it':>16} {'X500/it':>16}")
+        cf_cpu = cpu.get("crazyflow", {})
         for n, x in result["crazyflow"].items():
-            ours = result.get("all_effects", {}).get("quadrotor", {}).get(n)
-            ratio = "" if ours is None or not x else f"   bmo3d quadrotors, all effects: {ours / x:.1f}x its speed"
-            lines.append(f"{'crazyflow':<10} {n:>6} {0.002:>8.4f} {x:>16.1f}{ratio}")
+            ratios = []
+            for kind in ("crazyflie", "quadrotor"):
+                ours, ours_cpu = (result.get("all_effects", {}).get(kind, {}).get(n), cpu.get("all_effects", {}))
+                ours_cpu = ours_cpu.get(kind, {}).get(n)
+                c = cf_cpu.get(n)
+                ok = ours is not None and x and ours_cpu is not None and c
+                ratios.append(f"{ours / x:.2f} ({ours_cpu / c:.2f})" if ok else "-")
+            c = cf_cpu.get(n, float("nan"))
+            head = f"{'crazyflow':<10} {n:>6} {0.002:>8.4f} {f'{x:.1f} ({c:.1f})':>16}"
+            lines.append(head + "".join(f" {r:>16}" for r in ratios))
     if "load_average" in result:
         lines.append(f"load average {result['load_average']:.1f} (the machine is shared: CPU time in brackets)")
     return "\n".join(lines)

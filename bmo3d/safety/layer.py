@@ -47,6 +47,7 @@ point ``l`` ahead of the axle is a single integrator whose velocity maps to ``(v
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -318,11 +319,18 @@ def barrier_filter(
     return Filtered(u, np.any(u != u0, axis=1), float(min_d))
 
 
+@functools.lru_cache(maxsize=64)
+def _sphere_cfg(cfg: BarrierCfg, k: float) -> BarrierCfg:
+    """The sphere's constants in the stretched coordinates (z scaled by ``k``; no axis asked for more
+    than ``v_max``): built once per configuration, not at every control period."""
+    return dataclasses.replace(cfg, vertical_radius=None, v_max=cfg.v_max * min(1.0, k))
+
+
 def _ellipsoid_filter(pos, v_nom, cfg: BarrierCfg, fence: Fence | None, active, drift) -> Filtered:
     """:func:`barrier_filter` keeping ellipsoids: the sphere's filter in stretched coordinates."""
     s = cfg.stretch(3)
     k = float(s[2])
-    inner = dataclasses.replace(cfg, vertical_radius=None, v_max=cfg.v_max * min(1.0, k))
+    inner = _sphere_cfg(cfg, k)
     v_nom = np.asarray(v_nom, dtype=float)
     drift = np.zeros_like(v_nom) if drift is None else np.asarray(drift, dtype=float)
     v_s = v_nom * s

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bmo3d.core.jit import kernel
 from bmo3d.sim.kinds import BatterySpec
 
 RHO_AIR = 1.225  # kg/m^3, sea level
@@ -43,6 +44,33 @@ def induced_power(thrust: np.ndarray, rotor_radius: float) -> np.ndarray:
     return (np.maximum(thrust, 0.0) ** 1.5).sum(axis=1) / np.sqrt(2.0 * RHO_AIR * area)
 
 
+@kernel
+def draw_kernel(
+    drawn, power, dt, cells, capacity, resistance, e0, k, a, b, current, voltage, f_nominal, f_max
+):  # pragma: no cover
+    """:meth:`Battery.draw` for N packs in place: ``drawn`` (Ah), ``current`` (A) and ``voltage`` (V)
+    after delivering ``power`` (N,; W) for ``dt`` s; and, unless ``f_max`` is empty, ``f_max = f_nominal
+    (V / V_full)^2``. The open-circuit voltage is :func:`open_circuit_voltage`'s with :func:`cell_params`'
+    ``(e0, k, a, b)``."""
+    r = cells * resistance
+    v_full = cells * V_FULL
+    q_top = capacity * (1.0 - 1e-9)
+    for i in range(drawn.shape[0]):
+        q = min(drawn[i], q_top)
+        e = cells * max(e0 - k * capacity / (capacity - q) + a * np.exp(-b * q), 0.0)
+        p = max(power[i], 0.0)
+        if r > 0.0:
+            amps = (e - np.sqrt(max(e * e - 4.0 * r * p, 0.0))) / (2.0 * r)
+        else:
+            amps = p / max(e, 1e-9)
+        current[i] = amps
+        v = max(e - r * amps, 0.0)
+        voltage[i] = v
+        drawn[i] = min(drawn[i] + amps * dt / 3600.0, capacity)
+        if f_max.shape[0]:
+            f_max[i] = f_nominal * (v / v_full) ** 2
+
+
 class Battery:
     """N packs of one kind: charge drawn, voltage and current, stepped by :meth:`draw`."""
 
@@ -64,20 +92,29 @@ class Battery:
     def v_full(self) -> float:
         return self.cells * V_FULL
 
-    def draw(self, power_w: np.ndarray, dt: float) -> None:
+    def draw(self, power_w: np.ndarray, dt: float, f_nominal: float = 0.0, f_max: np.ndarray | None = None) -> None:
         """Deliver ``power_w`` (N,) for ``dt`` s: the current from ``P = i (n E - n R i)`` (capped where
-        the pack cannot deliver it), the sagged voltage, the charge drawn."""
-        e = self.cells * open_circuit_voltage(self.drawn_ah, self.capacity_ah)
-        r = self.cells * self.resistance
-        p = np.maximum(np.asarray(power_w, dtype=float), 0.0)
-        if r > 0.0:
-            disc = np.maximum(e * e - 4.0 * r * p, 0.0)
-            i = (e - np.sqrt(disc)) / (2.0 * r)
-        else:
-            i = p / np.maximum(e, 1e-9)
-        self.current = i
-        self.voltage = np.maximum(e - r * i, 0.0)
-        self.drawn_ah = np.minimum(self.drawn_ah + i * dt / 3600.0, self.capacity_ah)
+        the pack cannot deliver it), the sagged voltage, the charge drawn (:func:`draw_kernel`). With
+        ``f_max`` (N,), it is set to ``f_nominal`` times :meth:`thrust_scale` in the same pass."""
+        e0, k, a, b = cell_params(self.capacity_ah)
+        out = np.empty(0) if f_max is None else f_max
+        p = np.ascontiguousarray(power_w, dtype=float)
+        draw_kernel(
+            self.drawn_ah,
+            p,
+            dt,
+            self.cells,
+            self.capacity_ah,
+            self.resistance,
+            e0,
+            k,
+            a,
+            b,
+            self.current,
+            self.voltage,
+            f_nominal,
+            out,
+        )
 
     def thrust_scale(self) -> np.ndarray:
         """(N,) top thrust over the nominal one: (V / V_full)^2."""

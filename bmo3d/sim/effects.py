@@ -97,8 +97,7 @@ class Effects:
             t, pw = self._total, self._power
             rotor_kernel(thrust, height, zb, aero.rotor_radius, coeff, *self._power_k, t, self.ground_gain, pw, f)
             if self.battery is not None:
-                self.battery.draw(pw, self.every * self.dt)
-                drv.f_max[:] = self._f_nominal * self.battery.thrust_scale()
+                self.battery.draw(pw, self.every * self.dt, self._f_nominal, drv.f_max)
             if self.cfg.downwash:
                 c1, c2, c3 = aero.downwash
                 downwash_kernel(pos, t, aero.rotor_radius, c1, c2, c3, *self._reach, self.downwash_n)
