@@ -35,8 +35,9 @@ Drones that model each other's downwash keep out of an *ellipsoid* instead (``ve
 :class:`BarrierCfg` larger than ``radius``: a drone's wake reaches farther below it than beside it,
 which is why Crazyswarm keeps its Crazyflies in ellipsoids). It is the same filter in coordinates
 where that ellipsoid is the sphere of radius ``radius`` (z scaled by ``radius / vertical_radius``, a
-linear map, so the guarantee along the path carries over); the box bound shrinks by that factor too,
-so no axis is ever asked for more than ``v_max`` in the world.
+linear map, so the guarantee along the path carries over); the vertical bound of the box shrinks by
+that factor too (``v_max_z``) and the horizontal ones do not, so no axis is ever asked for more than
+``v_max`` in the world, and a drone the filter corrects keeps its horizontal speed.
 
 Differential-drive robots (Bflybots) use the near-identity diffeomorphism the Robotarium uses: the
 point ``l`` ahead of the axle is a single integrator whose velocity maps to ``(v, omega)`` exactly
@@ -144,6 +145,9 @@ class BarrierCfg:
         vertical_radius: in 3-D, the vertical semi-axis of the ellipsoid kept about each robot (m;
             None: the sphere of ``radius``); the distances the filter reports are then in the
             ellipsoid's metric (horizontal metres: ``radius`` is its surface).
+        v_max_z: in 3-D, the bound on the vertical component instead (m/s; None: ``v_max``). The
+            ellipsoid's filter uses it: in its stretched coordinates the vertical bound is scaled and
+            the horizontal ones are not.
     """
 
     radius: float
@@ -153,6 +157,7 @@ class BarrierCfg:
     fence_gamma: float | None = None
     rest_speed: float = 0.01
     vertical_radius: float | None = None
+    v_max_z: float | None = None
 
     def __post_init__(self):
         if not (self.radius >= 0 and self.gamma > 0 and self.dt > 0 and self.v_max > 0):
@@ -161,6 +166,15 @@ class BarrierCfg:
             raise ValueError(f"BarrierCfg: gamma * dt must be <= 1 for the guarantee along the path, got {self}")
         if self.vertical_radius is not None and not self.vertical_radius > 0:
             raise ValueError(f"BarrierCfg: expected vertical_radius > 0 or None, got {self}")
+        if self.v_max_z is not None and not 0 < self.v_max_z <= self.v_max:
+            raise ValueError(f"BarrierCfg: expected 0 < v_max_z <= v_max or None, got {self}")
+
+    def box(self, dims: int) -> np.ndarray:
+        """(dims,) the bound on each velocity component (m/s): ``v_max``, and ``v_max_z`` on z in 3-D."""
+        b = np.full(dims, float(self.v_max))
+        if dims == 3 and self.v_max_z is not None:
+            b[2] = float(self.v_max_z)
+        return b
 
     def stretch(self, dims: int) -> np.ndarray:
         """(dims,) the per-axis scale into the coordinates where the kept region is a sphere."""
@@ -230,7 +244,7 @@ def _qp_matrix(robots: np.ndarray, c: _Constraints, rows: np.ndarray, dims: int,
 
 
 def _solve_qp(
-    robots: np.ndarray, c: _Constraints, rows: np.ndarray, u_nom: np.ndarray, v_max: float
+    robots: np.ndarray, c: _Constraints, rows: np.ndarray, u_nom: np.ndarray, box: np.ndarray
 ) -> np.ndarray | None:
     """The component's QP, exactly: quadprog (dense Goldfarb-Idnani) when small, OSQP (sparse,
     polished) when large; None when it has no solution (an unsafe state with no way out)."""
@@ -241,11 +255,12 @@ def _solve_qp(
     b = b - (1e-9 + 1e-7 * np.abs(b))  # solve slightly inside, so the answer satisfies the real bound
     r_idx, c_idx, data = _qp_matrix(robots, c, rows, dims, len(u_nom))
     target = u_nom[robots].ravel()
+    v_max = np.tile(box, len(robots))  # (nv,) each variable's bound
     if nv <= DENSE_MAX_VARS:
         A = np.zeros((m, nv))
         np.add.at(A, (r_idx, c_idx), data)
         C = np.concatenate([-A, np.eye(nv), -np.eye(nv)]).T  # quadprog: C^T x >= rhs
-        rhs = np.concatenate([-b, np.full(nv, -v_max), np.full(nv, -v_max)])
+        rhs = np.concatenate([-b, -v_max, -v_max])
         try:
             x = quadprog.solve_qp(np.eye(nv), target, C, rhs, 0)[0]
         except ValueError:  # "constraints are inconsistent, no solution"
@@ -263,8 +278,8 @@ def _solve_qp(
             sp.eye(nv, format="csc"),
             -target,
             A,
-            np.concatenate([np.full(m, -np.inf), np.full(nv, -v_max)]),
-            np.concatenate([b, np.full(nv, v_max)]),
+            np.concatenate([np.full(m, -np.inf), -v_max]),
+            np.concatenate([b, v_max]),
             verbose=False,
             polishing=True,
             eps_abs=1e-9,
@@ -279,7 +294,7 @@ def _solve_qp(
         x = res.x
     if not np.all(np.isfinite(x)):
         return None
-    return np.clip(x.reshape(len(robots), dims), -v_max, v_max)
+    return np.clip(x.reshape(len(robots), dims), -box, box)
 
 
 def barrier_filter(
@@ -313,17 +328,21 @@ def barrier_filter(
     speed = max(float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))
     pairs = constraints.close_pairs(pos, moving, cfg.reach(dims, speed))
     c = _Constraints(*constraints.rows(pos, pairs, moving, drift, *consts))
-    u, ok = qp.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, u0, float(cfg.v_max))
+    box = cfg.box(dims)
+    u, ok = qp.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, u0, box)
     if not ok:  # an unsafe state or a degenerate crowd: the general solvers decide
-        u = _solve_all(c, u0, cfg.v_max)
+        u = _solve_all(c, u0, box)
     return Filtered(u, np.any(u != u0, axis=1), float(min_d))
 
 
 @functools.lru_cache(maxsize=64)
 def _sphere_cfg(cfg: BarrierCfg, k: float) -> BarrierCfg:
-    """The sphere's constants in the stretched coordinates (z scaled by ``k``; no axis asked for more
-    than ``v_max``): built once per configuration, not at every control period."""
-    return dataclasses.replace(cfg, vertical_radius=None, v_max=cfg.v_max * min(1.0, k))
+    """The sphere's constants in the stretched coordinates (z scaled by ``k``): the vertical bound
+    scaled with it and the horizontal ones kept, so no axis is asked for more than its bound in the
+    world; built once per configuration, not at every control period."""
+    vz = cfg.v_max if cfg.v_max_z is None else cfg.v_max_z
+    # a flattened ellipsoid (k > 1) keeps one bound, v_max: its vertical speed is then held to v_max / k
+    return dataclasses.replace(cfg, vertical_radius=None, v_max_z=vz * k if k < 1.0 else None)
 
 
 def _ellipsoid_filter(pos, v_nom, cfg: BarrierCfg, fence: Fence | None, active, drift) -> Filtered:
@@ -342,7 +361,7 @@ def _ellipsoid_filter(pos, v_nom, cfg: BarrierCfg, fence: Fence | None, active, 
     return Filtered(u, out.changed, out.min_distance)
 
 
-def _solve_all(c: _Constraints, u0: np.ndarray, v_max: float) -> np.ndarray:
+def _solve_all(c: _Constraints, u0: np.ndarray, box: np.ndarray) -> np.ndarray:
     """Every row at once, component by component of the robots the rows couple, by quadprog or OSQP;
     a component with no solution (an unsafe state with no way out) stops: ``u = 0`` keeps every safe
     state safe and brings a robot with lag to rest."""
@@ -354,7 +373,7 @@ def _solve_all(c: _Constraints, u0: np.ndarray, v_max: float) -> np.ndarray:
     for comp in np.unique(label[c.i]):
         rows = np.flatnonzero(label[c.i] == comp)
         robots = np.flatnonzero(label == comp)
-        sol = _solve_qp(robots, c, rows, u0, v_max)
+        sol = _solve_qp(robots, c, rows, u0, box)
         u[robots] = 0.0 if sol is None else sol
     return u
 

@@ -130,9 +130,9 @@ def dual_qp(G, h, t):
 
 
 @kernel
-def solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot):
-    """The component's exact QP over its robots' stacked velocities, speed bounds as needed ->
-    (x, status) as :func:`dual_qp`'s."""
+def solve_component(robots, rows, ri, rj, ai, aj, b, u0, box, slot):
+    """The component's exact QP over its robots' stacked velocities, speed bounds (``box`` (D,), one
+    per axis) as needed -> (x, status) as :func:`dual_qp`'s."""
     d = ai.shape[1]
     nv = len(robots) * d
     for q in range(len(robots)):
@@ -160,6 +160,7 @@ def solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot):
             return x, status
         grew = False
         for v in range(nv):
+            v_max = box[v % d]
             if bound[v] == 0 and abs(x[v]) > v_max * (1 + 1e-12):
                 bound[v] = 1 if x[v] > 0 else -1
                 G[used, v] = float(bound[v])
@@ -167,12 +168,14 @@ def solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot):
                 used += 1
                 grew = True
         if not grew:
-            return np.minimum(np.maximum(x, -v_max), v_max), 0
+            for v in range(nv):
+                x[v] = min(max(x[v], -box[v % d]), box[v % d])
+            return x, 0
     return t, 2
 
 
 @kernel
-def grow_solve(ri, rj, ai, aj, b, u0, v_max):
+def grow_solve(ri, rj, ai, aj, b, u0, box):
     m, d = ai.shape
     n = u0.shape[0]
     working = np.zeros(m, dtype=np.bool_)
@@ -210,7 +213,7 @@ def grow_solve(ri, rj, ai, aj, b, u0, v_max):
                 if rj[k] >= 0:
                     members[rj[k]] = True
             robots = np.flatnonzero(members)
-            x, status = solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot)
+            x, status = solve_component(robots, rows, ri, rj, ai, aj, b, u0, box, slot)
             if status == 2:
                 return u, False
             if status == 1:  # an unsafe state with no way out: the component stops (u = 0)

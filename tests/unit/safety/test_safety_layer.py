@@ -103,9 +103,9 @@ def test_the_compiled_solver_finds_the_general_solvers_optimum(seed, n, dims):
     moving = np.ones(len(x), dtype=bool)
     pairs = constraints.close_pairs(x, moving, cfg.reach(dims, 10.0))
     c = _Constraints(*constraints.rows(x, pairs, moving, np.zeros_like(x), *consts))
-    u, ok = qp.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, v, cfg.v_max)
+    u, ok = qp.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, v, cfg.box(dims))
     if ok:  # not ok (degenerate speed bounds): barrier_filter hands the step to the general solvers
-        assert np.allclose(u, _solve_all(c, v, cfg.v_max), atol=1e-5)
+        assert np.allclose(u, _solve_all(c, v, cfg.box(dims)), atol=1e-5)
         assert np.all(c.residual(u) <= 1e-6) and np.all(np.abs(u) <= cfg.v_max + 1e-12)
     out = barrier_filter(x, v, cfg, fence)
     assert np.all(c.residual(out.u) <= 1e-6)
@@ -186,3 +186,20 @@ def test_drones_kept_in_downwash_ellipsoids_never_enter_one_over_a_step_nor_leav
     ellipsoid = barrier_filter(below, np.zeros((2, 3)), cfg)
     assert sphere.min_distance == pytest.approx(1.2 * radius)
     assert ellipsoid.min_distance == pytest.approx(1.2 * radius / aspect)
+
+
+@pytest.mark.parametrize("aspect", [2.0, 2.5])
+def test_the_ellipsoid_bounds_only_the_vertical_speed_more_tightly_than_the_sphere(aspect):
+    """A drone the filter corrects along x keeps its sideways speed: only z is scaled into the sphere's
+    coordinates, so only the vertical bound shrinks there (it stays v_max in the world)."""
+    cfg = BarrierCfg(radius=1.5, gamma=5.0, dt=0.1, v_max=2.0, vertical_radius=aspect * 1.5)
+    pos = np.array([[0.0, 0.0, 10.0], [1.7, 0.0, 10.0]])
+    v = np.array([[2.0, 1.9, 0.0], [0.0, 0.0, 0.0]])
+    sphere = barrier_filter(pos, v, dataclasses.replace(cfg, vertical_radius=None))
+    ellipsoid = barrier_filter(pos, v, cfg)
+    assert sphere.changed[0] and ellipsoid.changed[0]
+    assert ellipsoid.u[0] == pytest.approx(sphere.u[0])  # level with each other: the same answer
+    assert ellipsoid.u[0, 1] == pytest.approx(1.9) and ellipsoid.u[0, 0] < 1.0
+    # climbing at v_max: allowed (the world's bound), never more
+    up = barrier_filter(pos, np.array([[2.0, 0.0, 2.0], [0.0, 0.0, -2.0]]), cfg)
+    assert np.all(np.abs(up.u) <= cfg.v_max + 1e-12)
