@@ -13,7 +13,8 @@ import numpy as np
 
 from bmo3d.mavlink import frames
 from bmo3d.mavlink._pymavlink import mavlink as M
-from bmo3d.mavlink.missions import RELATIVE_FRAMES, Item
+from bmo3d.mavlink.mission_rules import RELATIVE_FRAMES
+from bmo3d.mavlink.missions import Item
 
 #: A waypoint counts as reached within this (m); both autopilots default to about 1-2 m.
 ACCEPT_M = 1.0
@@ -50,13 +51,18 @@ class FenceShapes:
         while k < len(items):
             it = items[k]
             if it.command in (_POLY_IN, _POLY_OUT):
-                n = int(it.params[0])
+                n = int(it.params[0]) if math.isfinite(it.params[0]) else 0
                 run = items[k : k + n]
-                self.polygons.append((it.command == _POLY_IN, np.array([self._xy(r, swarm_origin) for r in run])))
-                k += n
+                whole = n >= 3 and len(run) == n and all(r.command == it.command and r.params[0] == n for r in run)
+                vertices = np.array([self._xy(r, swarm_origin) for r in run]) if whole else np.zeros((0, 2))
+                if whole and np.isfinite(vertices).all():  # PX4 stores broken polygons; its geofence skips them
+                    self.polygons.append((it.command == _POLY_IN, vertices))
+                k += max(n, 1) if whole else 1
                 continue
             if it.command in (_CIRCLE_IN, _CIRCLE_OUT):
-                self.circles.append((it.command == _CIRCLE_IN, self._xy(it, swarm_origin), float(it.params[0])))
+                centre, radius = self._xy(it, swarm_origin), float(it.params[0])
+                if np.isfinite(centre).all() and math.isfinite(radius) and radius > 0:
+                    self.circles.append((it.command == _CIRCLE_IN, centre, radius))
             k += 1
 
     @staticmethod
@@ -98,6 +104,5 @@ def _in_polygon(p: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def rally_points_w(items: list[Item], swarm_origin) -> np.ndarray:
     """(K, 2) the rally points' ground positions, world ENU."""
-    if not items:
-        return np.zeros((0, 2))
-    return np.array([FenceShapes._xy(it, swarm_origin) for it in items])
+    points = np.array([FenceShapes._xy(it, swarm_origin) for it in items]).reshape(-1, 2)
+    return points[np.isfinite(points).all(axis=1)]  # PX4 stores any number; a point that is none is no spot

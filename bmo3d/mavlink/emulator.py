@@ -276,8 +276,9 @@ class Emulator:
     def _mission(self, i: int, msg, now: float) -> None:
         link, ap = self.links[i], self.ap
         if msg.get_type() in ("MISSION_ITEM_INT", "MISSION_ITEM") and msg.current == 2 and ap.profile.guided_items:
-            item = item_from(msg)
-            result = item if isinstance(item, int) else ap.guided_item(i, item)
+            result = ap.profile.mission_rules.convert(msg) if msg.get_type() == "MISSION_ITEM" else 0
+            result = result or ap.profile.mission_rules.check_item(item_from(msg), 0, True, 0x10000)
+            result = result or ap.guided_item(i, item_from(msg))
             link.send(link.mav.mission_ack_encode(*self._src(msg), result, 0))
             return
         replies = ap.missions.handle(i, msg, link.mav, now)

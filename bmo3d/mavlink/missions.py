@@ -3,9 +3,9 @@
 Upload (MISSION_COUNT, then MISSION_REQUEST_INT per item, MISSION_ITEM_INT or MISSION_ITEM back,
 MISSION_ACK), download (MISSION_REQUEST_LIST, MISSION_COUNT, MISSION_REQUEST_INT/MISSION_REQUEST,
 items, MISSION_ACK), MISSION_CLEAR_ALL and MISSION_SET_CURRENT, for mission types 0 (mission),
-1 (fence) and 2 (rally). Every item is checked as it arrives; a bad one ends the upload with the
-MAV_MISSION_RESULT the autopilots send (unsupported frame or command, invalid param 1-7, invalid
-sequence, no space) and the stored list stays as it was. :class:`Item` keeps the wire form.
+1 (fence) and 2 (rally). Every item is checked as it arrives, and every answer given, as the firmware
+does (:mod:`bmo3d.mavlink.mission_rules`, one class per autopilot); a bad item ends the upload with the
+firmware's MAV_MISSION_RESULT. :class:`Item` keeps the wire form.
 """
 
 from __future__ import annotations
@@ -13,70 +13,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from bmo3d.mavlink import mission_rules
 from bmo3d.mavlink._pymavlink import mavlink as M
+from bmo3d.mavlink.mission_rules import FENCE, GLOBAL_FRAMES, MISSION, RALLY, RELATIVE_FRAMES, TYPES, MissionRules
 
-MISSION, FENCE, RALLY, ALL = (
-    M.MAV_MISSION_TYPE_MISSION,
-    M.MAV_MISSION_TYPE_FENCE,
-    M.MAV_MISSION_TYPE_RALLY,
-    M.MAV_MISSION_TYPE_ALL,
-)
-TYPES = (MISSION, FENCE, RALLY)
-GLOBAL_FRAMES = {
-    M.MAV_FRAME_GLOBAL,
-    M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    M.MAV_FRAME_GLOBAL_INT,
-    M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-    M.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-    M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-}
-RELATIVE_FRAMES = GLOBAL_FRAMES - {M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT}
-#: Commands with a position (x lat, y lon, z alt).
-NAV_COMMANDS = {
-    M.MAV_CMD_NAV_WAYPOINT,
-    M.MAV_CMD_NAV_LOITER_UNLIM,
-    M.MAV_CMD_NAV_LOITER_TIME,
-    M.MAV_CMD_NAV_RETURN_TO_LAUNCH,
-    M.MAV_CMD_NAV_LAND,
-    M.MAV_CMD_NAV_TAKEOFF,
-}
-#: Commands the simulated vehicles accept in a mission without a position (they pass over them).
-DO_COMMANDS = {
-    M.MAV_CMD_DO_CHANGE_SPEED,
-    M.MAV_CMD_DO_JUMP,
-    M.MAV_CMD_CONDITION_DELAY,
-    M.MAV_CMD_CONDITION_YAW,
-    M.MAV_CMD_DO_SET_SERVO,
-    M.MAV_CMD_DO_DIGICAM_CONTROL,
-    M.MAV_CMD_DO_SET_CAM_TRIGG_DIST,
-    M.MAV_CMD_DO_MOUNT_CONTROL,
-    M.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW,
-    M.MAV_CMD_IMAGE_START_CAPTURE,
-    M.MAV_CMD_IMAGE_STOP_CAPTURE,
-    M.MAV_CMD_NAV_DELAY,
-}
-FENCE_COMMANDS = {
-    M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-    M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
-    M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
-    M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
-    M.MAV_CMD_NAV_FENCE_RETURN_POINT,
-}
-RALLY_COMMANDS = {M.MAV_CMD_NAV_RALLY_POINT}
-COMMANDS = {MISSION: NAV_COMMANDS | DO_COMMANDS, FENCE: FENCE_COMMANDS, RALLY: RALLY_COMMANDS}
-_PARAM_ERRORS = (
-    M.MAV_MISSION_INVALID_PARAM1,
-    M.MAV_MISSION_INVALID_PARAM2,
-    M.MAV_MISSION_INVALID_PARAM3,
-    M.MAV_MISSION_INVALID_PARAM4,
-)
+ALL = M.MAV_MISSION_TYPE_ALL
+__all__ = ["ALL", "FENCE", "GLOBAL_FRAMES", "MISSION", "RALLY", "RELATIVE_FRAMES", "TYPES", "Item", "Missions"]
 RETRY_S = 0.5  # an item not answered within this is asked for again...
 TIMEOUT_S = 5.0  # ...until the upload is given up
 
 
 @dataclass(frozen=True)
 class Item:
-    """One mission item as on the wire (x, y: degrees * 1e7; z: m)."""
+    """One mission item as on the wire (x, y: degrees * 1e7, NaN where a float item carried none; z: m)."""
 
     seq: int
     frame: int
@@ -84,8 +33,8 @@ class Item:
     current: int
     autocontinue: int
     params: tuple[float, float, float, float]
-    x: int
-    y: int
+    x: float
+    y: float
     z: float
     mission_type: int
 
@@ -98,17 +47,10 @@ class Item:
         return self.y / 1e7
 
 
-def item_from(msg) -> Item | int:
-    """An :class:`Item` from MISSION_ITEM_INT or MISSION_ITEM, or the MAV_MISSION_RESULT that refuses it."""
+def item_from(msg) -> Item:
+    """An :class:`Item` from MISSION_ITEM_INT or MISSION_ITEM (float degrees scaled to degrees * 1e7)."""
     p = (float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4))
-    if msg.get_type() == "MISSION_ITEM":  # float degrees
-        if not math.isfinite(msg.x) or abs(msg.x) > 90:
-            return M.MAV_MISSION_INVALID_PARAM5_X
-        if not math.isfinite(msg.y) or abs(msg.y) > 180:
-            return M.MAV_MISSION_INVALID_PARAM6_Y
-        x, y = int(round(msg.x * 1e7)), int(round(msg.y * 1e7))
-    else:
-        x, y = int(msg.x), int(msg.y)
+    scale = 1e7 if msg.get_type() == "MISSION_ITEM" else 1.0
     return Item(
         int(msg.seq),
         int(msg.frame),
@@ -116,61 +58,16 @@ def item_from(msg) -> Item | int:
         int(msg.current),
         int(msg.autocontinue),
         p,
-        x,
-        y,
+        float(msg.x) * scale,
+        float(msg.y) * scale,
         float(msg.z),
         int(getattr(msg, "mission_type", 0)),
     )
 
 
-def check_item(item: Item, mission_type: int) -> int:
-    """MAV_MISSION_ACCEPTED, or the result that refuses ``item`` in a list of ``mission_type``."""
-    if item.command not in COMMANDS[mission_type]:
-        return M.MAV_MISSION_UNSUPPORTED
-    positioned = item.command in NAV_COMMANDS or mission_type != MISSION
-    if positioned and item.frame not in GLOBAL_FRAMES:
-        return M.MAV_MISSION_UNSUPPORTED_FRAME
-    if not positioned and item.frame not in GLOBAL_FRAMES | {M.MAV_FRAME_MISSION}:
-        return M.MAV_MISSION_UNSUPPORTED_FRAME
-    for k, v in enumerate(item.params):
-        if math.isinf(v):
-            return _PARAM_ERRORS[k]
-    if positioned:
-        zero_ok = item.command in (M.MAV_CMD_NAV_RETURN_TO_LAUNCH, M.MAV_CMD_NAV_TAKEOFF, M.MAV_CMD_NAV_LAND)
-        if abs(item.x) > 900_000_000 or (item.x == 0 and item.y == 0 and not zero_ok and mission_type == MISSION):
-            return M.MAV_MISSION_INVALID_PARAM5_X
-        if abs(item.y) > 1_800_000_000:
-            return M.MAV_MISSION_INVALID_PARAM6_Y
-        if not math.isfinite(item.z) and mission_type != FENCE:
-            return M.MAV_MISSION_INVALID_PARAM7
-    if mission_type == FENCE:
-        polygon = item.command in (
-            M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-            M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
-        )
-        circle = item.command in (M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION)
-        v = item.params[0]
-        if polygon and not (math.isfinite(v) and v >= 3 and v == round(v)):
-            return M.MAV_MISSION_INVALID_PARAM1  # the polygon's vertex count
-        if circle and not (math.isfinite(v) and v > 0):
-            return M.MAV_MISSION_INVALID_PARAM1  # the radius
-    return M.MAV_MISSION_ACCEPTED
-
-
-def check_fence(items: list[Item]) -> int:
-    """A fence list is whole: every polygon has as many vertices in a row as each of them says."""
-    k = 0
-    while k < len(items):
-        it = items[k]
-        if it.command in (M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION, M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION):
-            n = int(it.params[0])
-            run = items[k : k + n]
-            if len(run) < n or any(r.command != it.command or int(r.params[0]) != n for r in run):
-                return M.MAV_MISSION_INVALID
-            k += n
-        else:
-            k += 1
-    return M.MAV_MISSION_ACCEPTED
+def _wire_int(v: float) -> int:
+    """An int32 x or y for MISSION_ITEM_INT (0 where the stored number is none)."""
+    return int(min(max(round(v), -(2**31)), 2**31 - 1)) if math.isfinite(v) else 0
 
 
 @dataclass
@@ -186,14 +83,16 @@ class Upload:
 
 
 class Missions:
-    """The mission, fence and rally lists of ``n`` vehicles, and their transfers."""
+    """The mission, fence and rally lists of ``n`` vehicles, and their transfers, under one firmware's ``rules``."""
 
-    def __init__(self, n: int, limits: dict[int, int], home_at_0: bool):
+    def __init__(self, n: int, limits: dict[int, int], home_at_0: bool, rules: MissionRules | None = None):
         self.stores: list[dict[int, list[Item]]] = [{t: [] for t in TYPES} for _ in range(n)]
         self.uploads: list[Upload | None] = [None] * n
+        self.done: list[tuple[int, tuple[int, int], int] | None] = [None] * n  # (type, sender, count) last upload
         self.current = [0] * n  # the mission item being flown
         self.limits = limits
         self.home_at_0 = home_at_0  # ArduPilot: item 0 is home, the mission starts at 1
+        self.rules = rules or mission_rules.Px4MissionRules
         self.changed: list[tuple[int, int]] = []  # (vehicle, mission type) stored since last read
 
     # --- replies are built here and sent by the caller -------------------------------------
@@ -202,79 +101,119 @@ class Missions:
         t = msg.get_type()
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         mtype = int(getattr(msg, "mission_type", 0))
+        rules = self.rules
+        ack = mav.mission_ack_encode
         if t == "MISSION_COUNT":
             return self._count(i, msg, mav, mtype, src, now)
         if t in ("MISSION_ITEM_INT", "MISSION_ITEM"):
             return self._item(i, msg, mav, mtype, src, now)
-        if t in ("MISSION_REQUEST_LIST",):
+        if t == "MISSION_REQUEST_LIST":
+            if self.uploads[i] is not None and rules.busy_download is not None:
+                return [ack(*src, rules.busy_download, mtype)]
             if mtype not in TYPES:
-                return [mav.mission_ack_encode(*src, M.MAV_MISSION_UNSUPPORTED, mtype)]
+                if rules.unknown_type_answer is not None:
+                    return [ack(*src, rules.unknown_type_answer, mtype)]
+                return [mav.mission_count_encode(*src, 0, mtype)]
             return [mav.mission_count_encode(*src, len(self.stores[i][mtype]), mtype)]
         if t in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            if self.uploads[i] is not None and rules.busy_download is not None:
+                return [ack(*src, rules.busy_download, mtype)]
             if mtype not in TYPES:
-                return [mav.mission_ack_encode(*src, M.MAV_MISSION_UNSUPPORTED, mtype)]
+                answer = rules.download_unknown_type
+                return [] if answer is None else [ack(*src, answer, mtype)]
             items = self.stores[i][mtype]
             if not 0 <= msg.seq < len(items):
-                return [mav.mission_ack_encode(*src, M.MAV_MISSION_INVALID_SEQUENCE, mtype)]
+                count_first, result = rules.download_out_of_range(mtype)
+                count = [mav.mission_count_encode(*src, len(items), mtype)] if count_first else []
+                return [*count, ack(*src, result, mtype)]
             return [self._encode(mav, src, items[msg.seq], as_int=t == "MISSION_REQUEST_INT")]
         if t == "MISSION_CLEAR_ALL":
-            if mtype not in (*TYPES, ALL):
-                return [mav.mission_ack_encode(*src, M.MAV_MISSION_UNSUPPORTED, mtype)]
+            if mtype not in rules.clear_all_types:
+                if mtype in TYPES or rules.unknown_type_answer is not None:
+                    return [ack(*src, M.MAV_MISSION_UNSUPPORTED, mtype)]
+                return [ack(*src, M.MAV_MISSION_ACCEPTED, mtype)]  # PX4: "not handled", acknowledged
+            if self.uploads[i] is not None:
+                return [] if rules.busy_clear is None else [ack(*src, rules.busy_clear, mtype)]
             for k in TYPES if mtype == ALL else (mtype,):
                 self.stores[i][k] = []
                 self.changed.append((i, k))
             self.current[i] = 0
-            return [mav.mission_ack_encode(*src, M.MAV_MISSION_ACCEPTED, mtype)]
+            return [ack(*src, M.MAV_MISSION_ACCEPTED, mtype)]
         if t == "MISSION_SET_CURRENT":
             if 0 <= msg.seq < len(self.stores[i][MISSION]):
                 self.current[i] = int(msg.seq)
             return [self.current_message(i, mav)]
         if t == "MISSION_ACK":
             up = self.uploads[i]
-            if up is not None and up.mission_type == mtype:
+            if up is not None and up.mission_type == mtype and msg.type == M.MAV_MISSION_OPERATION_CANCELLED:
                 self.uploads[i] = None  # the ground station gave up
         return []
 
     def _count(self, i, msg, mav, mtype, src, now) -> list:
-        if mtype not in TYPES:
-            return [mav.mission_ack_encode(*src, M.MAV_MISSION_UNSUPPORTED, mtype)]
+        rules, ack = self.rules, mav.mission_ack_encode
         count = int(msg.count)
-        if count > self.limits[mtype]:
-            return [mav.mission_ack_encode(*src, M.MAV_MISSION_NO_SPACE, mtype)]
-        if count == 0:
-            self._store(i, mtype, [])
-            return [mav.mission_ack_encode(*src, M.MAV_MISSION_ACCEPTED, mtype)]
+        up = self.uploads[i]
+        if up is not None:
+            what = rules.busy_count(up.src == src, len(up.items))
+            if what == "again":
+                return [mav.mission_request_int_encode(*src, 0, up.mission_type)]
+            if what != "restart":
+                result = M.MAV_MISSION_ERROR if what == "error" else M.MAV_MISSION_DENIED
+                return [ack(*src, result, mtype)]
+            self.uploads[i] = None
+        answer = rules.count_answer(mtype, count, self.limits.get(mtype, 0))
+        if answer is not None and answer != M.MAV_MISSION_ACCEPTED:
+            return [ack(*src, answer, mtype)]
+        if mtype in rules.in_place:  # ArduPilot: the list is cut to the new length at once
+            self._store(i, mtype, self.stores[i][mtype][:count])
+        if answer == M.MAV_MISSION_ACCEPTED:  # an empty upload
+            if mtype in TYPES:
+                self._store(i, mtype, [])
+            return [ack(*src, M.MAV_MISSION_ACCEPTED, mtype)]
         self.uploads[i] = Upload(mtype, count, [], src, now, now)
         return [mav.mission_request_int_encode(*src, 0, mtype)]
 
     def _item(self, i, msg, mav, mtype, src, now) -> list:
+        rules, ack = self.rules, mav.mission_ack_encode
+        result = rules.convert(msg) if msg.get_type() == "MISSION_ITEM" else M.MAV_MISSION_ACCEPTED
+        if result != M.MAV_MISSION_ACCEPTED:
+            return [ack(*src, result, mtype)]  # ArduPilot: before anything else; the upload goes on
         up = self.uploads[i]
-        if up is None or up.mission_type != mtype or up.src != src:
-            return []  # no upload of this type from this sender: nothing to answer (as both autopilots)
+        if mtype not in TYPES:
+            return [ack(*src, rules.unknown_type_item, mtype)]
+        if up is None:
+            done = self.done[i]
+            if done is not None and done[:2] == (mtype, src) and msg.seq == done[2] - 1 and rules.ack_repeated_last:
+                return [ack(*src, M.MAV_MISSION_ACCEPTED, mtype)]  # PX4: the last item again, its ACK lost
+            return [ack(*src, rules.no_upload_item, mtype)]
+        if up.mission_type != mtype:
+            return [ack(*src, rules.wrong_type_item, mtype)]
         expected = len(up.items)
-        if msg.seq != expected:  # the sequence first, then the contents
-            if msg.seq == expected - 1:
-                return []  # a repeat of the last one: the request goes out again on the retry
-            self.uploads[i] = None
-            return [mav.mission_ack_encode(*src, M.MAV_MISSION_INVALID_SEQUENCE, mtype)]
+        if rules.other_sender_item is None and up.src != src:
+            return []  # PX4: "partner id mismatch", no answer
+        if msg.seq != expected:  # the sequence first, then the sender, then the contents
+            return [] if rules.wrong_seq_item is None else [ack(*src, rules.wrong_seq_item, mtype)]
+        if up.src != src:
+            return [ack(*src, rules.other_sender_item, mtype)]
         item = item_from(msg)
-        if isinstance(item, int):
-            self.uploads[i] = None
-            return [mav.mission_ack_encode(*src, item, mtype)]
-        home = self.home_at_0 and mtype == MISSION and item.seq == 0  # ArduPilot overwrites it with home
-        result = M.MAV_MISSION_ACCEPTED if home else check_item(item, mtype)
+        result = rules.check_item(item, mtype, msg.get_type() == "MISSION_ITEM_INT", up.count)
         if result != M.MAV_MISSION_ACCEPTED:
             self.uploads[i] = None
-            return [mav.mission_ack_encode(*src, result, mtype)]
+            return [ack(*src, result, mtype)]
         up.items.append(item)
         up.last = up.asked = now
+        if mtype in rules.in_place:
+            stored = self.stores[i][mtype]
+            self._store(i, mtype, stored[:expected] + [item] + stored[expected + 1 :])
         if len(up.items) < up.count:
             return [mav.mission_request_int_encode(*src, len(up.items), mtype)]
         self.uploads[i] = None
-        if mtype == FENCE and check_fence(up.items) != M.MAV_MISSION_ACCEPTED:
-            return [mav.mission_ack_encode(*src, M.MAV_MISSION_INVALID, mtype)]
+        self.done[i] = (mtype, src, up.count)
+        result = rules.check_list(up.items, mtype)
+        if result != M.MAV_MISSION_ACCEPTED:
+            return [ack(*src, result, mtype)]
         self._store(i, mtype, up.items)
-        return [mav.mission_ack_encode(*src, M.MAV_MISSION_ACCEPTED, mtype)]
+        return [ack(*src, M.MAV_MISSION_ACCEPTED, mtype)]
 
     def _store(self, i: int, mtype: int, items: list) -> None:
         self.stores[i][mtype] = list(items)
@@ -298,13 +237,10 @@ class Missions:
 
     def _encode(self, mav, src, it: Item, as_int: bool):
         p = it.params
+        head = (*src, it.seq, it.frame, it.command, it.current, it.autocontinue, *p)
         if as_int:
-            return mav.mission_item_int_encode(
-                *src, it.seq, it.frame, it.command, it.current, it.autocontinue, *p, it.x, it.y, it.z, it.mission_type
-            )
-        return mav.mission_item_encode(
-            *src, it.seq, it.frame, it.command, it.current, it.autocontinue, *p, it.lat, it.lon, it.z, it.mission_type
-        )
+            return mav.mission_item_int_encode(*head, _wire_int(it.x), _wire_int(it.y), it.z, it.mission_type)
+        return mav.mission_item_encode(*head, it.lat, it.lon, it.z, it.mission_type)
 
     # --- what the autopilot reads -----------------------------------------------------------
     def first(self, i: int) -> int:
@@ -316,6 +252,10 @@ class Missions:
 
     def has_mission(self, i: int) -> bool:
         return len(self.mission(i)) > self.first(i) if self.home_at_0 else len(self.mission(i)) > 0
+
+    def infeasible(self, i: int) -> str | None:
+        """Why the firmware's feasibility check rejects vehicle ``i``'s mission (None: it may fly)."""
+        return self.rules.infeasible(self.mission(i))
 
     def current_message(self, i: int, mav):
         total = len(self.mission(i))

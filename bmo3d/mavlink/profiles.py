@@ -17,6 +17,7 @@ from typing import Literal
 
 from bmo3d.core.errors import BmoInputError
 from bmo3d.mavlink._pymavlink import mavlink
+from bmo3d.mavlink.mission_rules import ArduPilotMissionRules, MissionRules, Px4MissionRules
 from bmo3d.mavlink.streams import ARDUPILOT_GROUPS
 from bmo3d.sim.kinds import KINDS, MAVLINK_KINDS, Kind
 
@@ -227,6 +228,7 @@ TRAITS: dict[str, dict] = {
         param_encoding=_M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE,
         mission_limits={0: 2000, 1: 64, 2: 8},  # dataman: waypoints, fence points, safe points
         mission_home_at_0=False,
+        mission_rules=Px4MissionRules,
         fence_inclusion_any=True,  # inside any inclusion polygon or circle (Geofence::isInsidePolygonOrCircle)
         refused=_M.MAV_RESULT_TEMPORARILY_REJECTED,
         arm_refusal_text="Arming denied: not in an armable mode",
@@ -256,6 +258,7 @@ TRAITS: dict[str, dict] = {
         param_encoding=_M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST,
         mission_limits={0: 700, 1: 70, 2: 10},  # SITL storage; FENCE_TOTAL; RALLY_TOTAL
         mission_home_at_0=True,
+        mission_rules=ArduPilotMissionRules,
         fence_inclusion_any=False,  # inside every inclusion fence (AC_PolyFence_loader)
         refused=_M.MAV_RESULT_FAILED,
         arm_refusal_text="Arm: Mode not armable",
@@ -300,6 +303,7 @@ class Profile:
       integers (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE or _C_CAST).
     - ``mission_limits``: the most items per mission type (0 mission, 1 fence, 2 rally), more is
       MAV_MISSION_NO_SPACE; ``mission_home_at_0`` (ArduPilot): item 0 is home, flying starts at 1;
+      ``mission_rules``: what the firmware's mission protocol accepts and answers (:mod:`~bmo3d.mavlink.mission_rules`);
       ``fence_inclusion_any``: inside one inclusion fence is enough (PX4) or all are needed (ArduPilot).
     - ``refused``: the COMMAND_ACK result of a mode change or an arming the vehicle refuses now;
       ``can_arm_in``: the modes it arms in (others: ``refused`` and STATUSTEXT ``arm_refusal_text``).
@@ -335,6 +339,7 @@ class Profile:
     param_encoding: int = field(init=False, repr=False, compare=False)
     mission_limits: Mapping[int, int] = field(init=False, repr=False, compare=False)
     mission_home_at_0: bool = field(init=False, repr=False, compare=False)
+    mission_rules: MissionRules = field(init=False, repr=False, compare=False)
     fence_inclusion_any: bool = field(init=False, repr=False, compare=False)
     refused: int = field(init=False, repr=False, compare=False)
     can_arm_in: frozenset = field(init=False, repr=False, compare=False)

@@ -99,7 +99,7 @@ class SwarmAutopilot:
         self.pos_w = self.home_w.copy()  # latest state, refreshed by update()
         self.events: list[tuple[int, str]] = []  # (vehicle, what) for tests and logs
         self.texts: list[tuple[int, int, str]] = []  # (vehicle, MAV_SEVERITY, text): STATUSTEXT to send
-        self.missions = Missions(self.n, dict(profile.mission_limits), profile.mission_home_at_0)
+        self.missions = Missions(self.n, dict(profile.mission_limits), profile.mission_home_at_0, profile.mission_rules)
         self.fences: list[FenceShapes | None] = [None] * self.n  # each vehicle's uploaded fence
         self.rally: list[np.ndarray] = [np.zeros((0, 2))] * self.n  # (K, 2) each vehicle's rally points
         self.reached: list[tuple[int, int]] = []  # (vehicle, seq): MISSION_ITEM_REACHED to send
@@ -272,15 +272,14 @@ class SwarmAutopilot:
                 return _REJECTED  # PX4: no setpoint yet, or the last one older than COM_OF_LOSS_T
             if want == Mode.TAKEOFF:
                 return self._command(i, R.MAV_CMD_NAV_TAKEOFF, CommandParams((0,) * 6 + (math.nan,)), now)
-            if want == Mode.AUTO and not self.missions.has_mission(i):
-                self.texts.append((i, mavlink.MAV_SEVERITY_CRITICAL, "No mission available"))
+            if want == Mode.AUTO and not self._mission_flyable(i):
                 return prof.refused
             if want == mode and want != Mode.HOLD:
                 return _ACCEPTED
             self._set_mode(i, want)
             return _ACCEPTED
         if cmd == R.MAV_CMD_MISSION_START:
-            if not self.missions.has_mission(i):
+            if not self._mission_flyable(i):
                 return prof.refused
             first = p.integer(1, 0, 2**16, default=0) if math.isfinite(p.p[0]) else 0
             items = self.missions.mission(i)
@@ -293,6 +292,13 @@ class SwarmAutopilot:
             self._set_mode(i, Mode.HOLD)
             return _ACCEPTED
         return _UNSUPPORTED
+
+    def _mission_flyable(self, i: int) -> bool:
+        """A mission is stored and passes the firmware's feasibility check (else STATUSTEXT says why)."""
+        why = "No mission available" if not self.missions.has_mission(i) else self.missions.infeasible(i)
+        if why:
+            self.texts.append((i, mavlink.MAV_SEVERITY_CRITICAL, why))
+        return not why
 
     def _reposition(self, i: int, p: CommandParams) -> int:
         """MAV_CMD_DO_REPOSITION: PX4 holds (AUTO.LOITER) there, ArduPilot flies there in GUIDED."""
