@@ -242,7 +242,7 @@ class Emulator:
         if msg_id not in COLUMN:
             return M.MAV_RESULT_UNSUPPORTED
         if interval_us == 0:
-            rate = self._default_rate(msg_id)
+            rate = self._default_rate(i, msg_id)
         elif interval_us == -1:
             rate = 0.0
         elif interval_us > 0:
@@ -252,11 +252,11 @@ class Emulator:
         self.streams.set(i, (msg_id,), rate, now)
         return M.MAV_RESULT_ACCEPTED
 
-    def _default_rate(self, msg_id: int) -> float:
+    def _default_rate(self, i: int, msg_id: int) -> float:
         """The rate a message goes back to on interval 0: the autopilot's, or (ArduPilot) its group's SR0_*."""
         for suffix, ids in (self.profile.data_stream_groups or {}).values():
             if msg_id in ids:
-                return float(self.ap.params[SR_PREFIX + suffix])
+                return float(self.ap.params[i][SR_PREFIX + suffix])
         return float(self.streams.defaults[COLUMN[msg_id]])
 
     def _data_stream(self, i: int, msg, now: float) -> None:
@@ -270,7 +270,7 @@ class Emulator:
         rate = min(float(msg.req_message_rate), 50.0) if msg.start_stop == 1 else 0.0
         for g in chosen:
             suffix, ids = groups[g]
-            self.ap.params[SR_PREFIX + suffix] = rate
+            self.ap.params[i][SR_PREFIX + suffix] = rate
             self.streams.set(i, ids, rate, now)
 
     def _mission(self, i: int, msg, now: float) -> None:
@@ -305,7 +305,7 @@ class Emulator:
                     self.links[i].send(m)
 
     def _param(self, i: int, msg, t: str) -> None:
-        link, params, ap = self.links[i], self.ap.params, self.cfg.autopilot
+        link, params, ap = self.links[i], self.ap.params[i], self.cfg.autopilot
         names = list(params)
         bytewise = self.profile.param_encoding == M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
         if t == "PARAM_REQUEST_LIST":

@@ -18,6 +18,7 @@ from bmo3d.mavlink._pymavlink import mavlink
 from bmo3d.mavlink.auto import ACCEPT_M, FenceShapes, item_point_w, rally_points_w
 from bmo3d.mavlink.battery import Batteries
 from bmo3d.mavlink.missions import FENCE, MISSION, RALLY, Missions
+from bmo3d.mavlink.param_store import ParamStore
 from bmo3d.mavlink.profiles import Mode, Profile
 from bmo3d.mission.autopilot_params import (  # noqa: F401  (re-exported)
     FENCE_PARAMS,
@@ -88,7 +89,10 @@ class SwarmAutopilot:
             problem = param_problem(profile.autopilot, name, value)
             if problem:
                 raise BmoInputError(f"autopilot parameter {name}: {problem}")
-        self.params = dict(default_params(profile.autopilot), **{k: float(v) for k, v in (params or {}).items()})
+        initial = dict(default_params(profile.autopilot), **{k: float(v) for k, v in (params or {}).items()})
+        self.params = ParamStore(self.n, initial)  # each vehicle's own: ``params[i][name]``
+        self._limits = np.zeros((self.n, 3))  # (N, 3) each vehicle's fence limits, derived from its parameters
+        self._upload_on = np.zeros(self.n, dtype=bool)  # (N,) whether it enforces an uploaded fence
         self.armed = np.zeros(self.n, dtype=bool)
         self.mode = np.full(self.n, int(profile.boot_mode))
         self.goal_w = self.home_w.copy()  # (N, 3) where each vehicle is trying to be
@@ -118,37 +122,46 @@ class SwarmAutopilot:
             return np.zeros(self.n, dtype=bool)
         return self.pos_w[:, 2] - self.ground_z > IN_AIR_M
 
-    def fence_limits(self) -> tuple[float, float, float]:
-        """The vehicles' own geofence around home: (max horizontal m, max height m, min height m); inf = none."""
-        return self.profile.fence_limits(self.params)
+    def _derived(self) -> None:
+        """Refresh what each vehicle's parameters decide (fence limits, uploaded fence on) for changed rows."""
+        for i in self.params.dirty:
+            q = self.params[i]
+            self._limits[i] = self.profile.fence_limits(q)
+            self._upload_on[i] = self.profile.uploaded_fence_on(q)
+        self.params.dirty.clear()
+
+    def fence_limits(self) -> np.ndarray:
+        """(N, 3) each vehicle's own geofence around home: max horizontal m, max height m, min height m; inf = none."""
+        self._derived()
+        return self._limits
 
     def inside_fence(self, p_w, i: int | None = None):
         """Whether points lie inside the vehicles' own geofence: ``p_w`` (N, 3) for all, or (3,) for vehicle ``i``.
 
         The parameters' fence around home, and an uploaded fence (mission type 1) where the vehicle
         enforces it (``Profile.uploaded_fence_on``)."""
-        hor, top, bottom = self.fence_limits()
+        limits = self.fence_limits() if i is None else self.fence_limits()[i]
+        hor, top, bottom = limits[..., 0], limits[..., 1], limits[..., 2]
         p = np.asarray(p_w, dtype=float)
         d = p - (self.home_w if i is None else self.home_w[i])
         ok = np.linalg.norm(d[..., :2], axis=-1) <= hor
         if self.profile.flies:
             ok &= (d[..., 2] <= top) & (d[..., 2] >= bottom)
-        if self.profile.uploaded_fence_on(self.params):
-            if i is not None:
-                f = self.fences[i]
-                return ok & f.contains(p[:2]) if f else ok
+        if i is not None:
+            f = self.fences[i]
+            return ok & f.contains(p[:2]) if f and self._upload_on[i] else ok
+        if self._upload_on.any():
             ok = np.array(ok, copy=True)
             for k, f in enumerate(self.fences):
-                if f is not None:  # only vehicles with an uploaded fence
+                if f is not None and self._upload_on[k]:  # only vehicles with an uploaded fence they enforce
                     ok[k] &= bool(f.contains(p[k, :2]))
         return ok
 
     def fence_active(self) -> np.ndarray:
         """(N,) whether each vehicle has a geofence to keep (its parameters' or an enforced upload)."""
-        hor, top, bottom = self.fence_limits()
-        on = np.full(self.n, bool(math.isfinite(hor) or math.isfinite(top) or math.isfinite(bottom)))
-        if self.profile.uploaded_fence_on(self.params):
-            on |= np.array([f is not None for f in self.fences])
+        on = np.isfinite(self.fence_limits()).any(axis=1)
+        if self._upload_on.any():
+            on |= self._upload_on & np.array([f is not None for f in self.fences])
         return on
 
     def lists_changed(self) -> None:
@@ -167,7 +180,7 @@ class SwarmAutopilot:
     def offboard_ready(self, i: int, now: float) -> bool:
         """PX4's OffboardChecks: the last valid setpoint is younger than COM_OF_LOSS_T (one is enough)."""
         loss = self.profile.offboard_loss_param
-        return loss is not None and now - self.last_sp[i] <= self.params[loss]
+        return loss is not None and now - self.last_sp[i] <= self.params[i][loss]
 
     def landed_state(self) -> np.ndarray:
         """MAV_LANDED_STATE per vehicle."""
@@ -190,7 +203,7 @@ class SwarmAutopilot:
         elif mode == Mode.LAND:
             self.goal_w[i] = (p[0], p[1], self.ground_z[i] - 0.05)
         elif mode == Mode.RTL:
-            z = max(p[2], self.ground_z[i] + self.rtl_alt) if self.profile.flies else self.ground_z[i]
+            z = max(p[2], self.ground_z[i] + self.rtl_alt(i)) if self.profile.flies else self.ground_z[i]
             spots = np.vstack([self.home_w[i, :2], self.rally[i]])  # home or the nearest rally point
             x, y = spots[np.argmin(np.linalg.norm(spots - p[:2], axis=1))]
             self.goal_w[i] = (x, y, z)
@@ -198,9 +211,9 @@ class SwarmAutopilot:
             self._auto_goal(i)
         self.events.append((i, f"mode {mode.name}"))
 
-    @property
-    def rtl_alt(self) -> float:
-        return self.profile.rtl_alt(self.params)
+    def rtl_alt(self, i: int) -> float:
+        """Vehicle ``i``'s RTL height above home (m)."""
+        return self.profile.rtl_alt(self.params[i])
 
     def _takeoff(self, i: int, height: float) -> None:
         p = self.pos_w[i]
@@ -249,7 +262,7 @@ class SwarmAutopilot:
             if prof.takeoff_in_guided and (not self.armed[i] or mode != Mode.OFFBOARD or self.in_air()[i]):
                 return _FAILED  # ArduPilot: armed, in GUIDED, on the ground
             p7 = p.number(7, -1e4, 1e5, default=math.nan)
-            height = max(1.0, prof.takeoff_height(p7, float(self.origin_geo[i, 2]), self.params))
+            height = max(1.0, prof.takeoff_height(p7, float(self.origin_geo[i, 2]), self.params[i]))
             if not self.inside_fence(self.home_w[i] + (0.0, 0.0, height), i):
                 return _DENIED  # both autopilots refuse a takeoff above their fence
             self._takeoff(i, height)
@@ -468,9 +481,9 @@ class SwarmAutopilot:
         self.breached = outside
         if not new.any():
             return
-        what = self.profile.fence_action(self.params, self.profile.flies)
         for i in np.flatnonzero(new):
             i = int(i)
+            what = self.profile.fence_action(self.params[i], self.profile.flies)
             self.events.append((i, "geofence breached"))
             if what == "disarm":
                 self.armed[i] = False
@@ -485,10 +498,10 @@ class SwarmAutopilot:
         mode = self.mode
         loss = self.profile.offboard_loss_param
         if loss is not None:  # PX4 offboard loss: COM_OF_LOSS_T without setpoints -> COM_OBL_RC_ACT
-            lost = (mode == Mode.OFFBOARD) & (now - self.last_sp > self.params[loss])
-            what = self.profile.offboard_loss_action(self.params) if lost.any() else None
+            lost = (mode == Mode.OFFBOARD) & (now - self.last_sp > self.params.column(loss))
             for i in np.flatnonzero(lost):
                 i = int(i)
+                what = self.profile.offboard_loss_action(self.params[i])
                 self.events.append((i, "offboard lost"))
                 if what == "disarm":
                     self.armed[i] = False

@@ -173,7 +173,7 @@ def test_mavproxy_sees_every_vehicle_as_its_own_system_with_the_map_streams(sim,
     for system in range(1, N + 1):
         rel = [m.relative_alt for _, m in got[(system, "GLOBAL_POSITION_INT")]]
         assert max(rel) > 2000 and rel[-1] < 300, (system, max(rel), rel[-1])
-    assert sim.ap.params["SR0_POSITION"] in (5.0, 3.0)  # REQUEST_DATA_STREAM lands in the SRn_ parameters
+    assert sim.ap.params[0]["SR0_POSITION"] in (5.0, 3.0)  # REQUEST_DATA_STREAM lands in the SRn_ parameters
 
 
 def test_mavproxy_flies_guided_takeoff_goto_a_mission_and_rtl(sim, tmp_path):

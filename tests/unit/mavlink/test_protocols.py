@@ -378,10 +378,10 @@ def test_hostile_mission_items_are_answered_and_the_vehicle_keeps_flying(
 def test_hostile_param_sets_never_store_what_the_firmware_would_refuse(gcs, name, value, ptype):
     em, mav = gcs.em, gcs.links[0].mav
     ap = em.cfg.autopilot
-    before = dict(em.ap.params)
+    before = dict(em.ap.params[0])
     gcs.send(0, mav.param_set_encode(1, 1, name.encode("utf-8", "ignore")[:16], value, ptype))
     gcs.pump(0.05)
-    params = em.ap.params
+    params = em.ap.params[0]
     assert set(params) == set(before)
     for key, v in params.items():
         _, lo, hi = PARAMS[ap][key]
@@ -401,7 +401,7 @@ def test_params_read_back_with_the_firmwares_types(gcs):
     bytewise = ap == "px4"
     for name, m in values.items():
         assert m.param_type == TYPES[ap][name]
-        assert m.param_value == pytest.approx(to_wire(em.ap.params[name], m.param_type, bytewise), nan_ok=True)
+        assert m.param_value == pytest.approx(to_wire(em.ap.params[0][name], m.param_type, bytewise), nan_ok=True)
     for index in (-2, len(PARAMS[ap]), 2**15 - 1):  # nothing there: no answer, as both autopilots
         gcs.got.clear()
         gcs.send(0, mav.param_request_read_encode(1, 1, b"", index))

@@ -409,7 +409,7 @@ def test_a_second_bind_on_a_vehicle_port_fails_in_one_line():
 # --- 4. the vehicles' own geofence ----------------------------------------------------------
 def test_geofence_is_off_by_default_and_nonfinite_setpoints_are_refused():
     for ap in (_autopilot("px4"), _autopilot("ardupilot")):
-        assert ap.fence_limits() == (math.inf, math.inf, -math.inf)
+        assert tuple(ap.fence_limits()[0]) == (math.inf, math.inf, -math.inf)
         assert ap.inside_fence(np.array([[1e6, 0.0, 1e6]])).all()
     ap = _autopilot("px4")
     assert ap.setpoint_local(0, _sp_local((0.0, 0.0, -1e6)), 0.0)  # finite and no fence: followed, as PX4
@@ -514,9 +514,9 @@ def test_geofence_set_over_param_set_makes_a_flying_vehicle_return():
             assert gcs.pump(1.0, until=lambda: gcs.last(0, "PARAM_VALUE"))
             pv = gcs.last(0, "PARAM_VALUE")
             assert pv is not None
-            assert from_wire(pv.param_value, pv.param_type, True) == ap.params[name] != value or math.isnan(value)
+            assert from_wire(pv.param_value, pv.param_type, True) == ap.params[0][name] != value or math.isnan(value)
             gcs.got.clear()
-        assert ap.fence_limits()[0] == math.inf  # refused: still off
+        assert ap.fence_limits()[0, 0] == math.inf  # refused: still off
         end = time.monotonic() + 0.3
         while time.monotonic() < end:  # a few setpoints, then offboard, arm
             link.send(_sp_local((0.0, 6.0, -3.0)))
@@ -539,7 +539,7 @@ def test_geofence_set_over_param_set_makes_a_flying_vehicle_return():
             _px4_param_set(link, name, value)
         rtl = em.profile.custom_mode(Mode.RTL)
         assert fly(lambda: (hb := gcs.last(0, "HEARTBEAT")) is not None and hb.custom_mode == rtl, 3.0)
-        assert ap.params["GF_MAX_HOR_DIST"] == 4.0 and (0, "geofence breached") in ap.events
+        assert ap.params[0]["GF_MAX_HOR_DIST"] == 4.0 and (0, "geofence breached") in ap.events
         assert not ap.setpoint_local(0, _sp_local((0.0, 6.0, -3.0)), time.monotonic())  # beyond: ignored
     finally:
         gcs.close()
@@ -608,3 +608,34 @@ def test_px4_offboard_loss_takes_com_obl_rc_act(action, expect):
 def test_ardupilot_guided_needs_no_stream():
     ap = _autopilot("ardupilot")
     assert ap.command(0, M.MAV_CMD_DO_SET_MODE, (1, 4, 0, 0, 0, 0, 0), 0.0) == M.MAV_RESULT_ACCEPTED
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_each_vehicle_has_its_own_parameters(autopilot):
+    """A PARAM_SET to system 3 changes system 3 only: its fence and its answers, not the others'."""
+    from bmo3d.mavlink.params import TYPES, from_wire, to_wire
+
+    em = _emulator(autopilot, n=4)
+    gcs = Gcs(em)
+    try:
+        bytewise = autopilot == "px4"
+        name, value = ("GF_MAX_HOR_DIST", 7.0) if bytewise else ("FENCE_RADIUS", 70.0)
+        ptype = TYPES[autopilot][name]
+        link = gcs.links[2]  # system 3
+        link.send(link.mav.param_set_encode(3, 1, name.encode(), to_wire(value, ptype, bytewise), ptype))
+        assert gcs.pump(1.0, until=lambda: gcs.last(2, "PARAM_VALUE") is not None)
+        assert [em.ap.params[i][name] for i in range(4)] == [em.ap.params[0][name]] * 2 + [value, em.ap.params[3][name]]
+        assert em.ap.params[0][name] != value
+        for k in (0, 2):  # each answers its own value, with the firmware's type
+            gcs.got.clear()
+            gcs.send(k, gcs.links[k].mav.param_request_read_encode(k + 1, 1, name.encode(), -1))
+            assert gcs.pump(1.0, until=lambda k=k: gcs.last(k, "PARAM_VALUE") is not None)
+            pv = gcs.last(k, "PARAM_VALUE")
+            assert pv.param_type == ptype
+            assert from_wire(pv.param_value, ptype, bytewise) == em.ap.params[k][name]
+        if bytewise:  # PX4's horizontal fence: vehicle 3 only
+            limits = em.ap.fence_limits()
+            assert limits[2, 0] == 7.0 and np.isinf(limits[[0, 1, 3], 0]).all()
+            assert list(em.ap.fence_active()) == [False, False, True, False]
+    finally:
+        gcs.close()
