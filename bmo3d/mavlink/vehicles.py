@@ -159,7 +159,7 @@ class SwarmAutopilot:
 
     def fence_active(self) -> np.ndarray:
         """(N,) whether each vehicle has a geofence to keep (its parameters' or an enforced upload)."""
-        on = np.isfinite(self.fence_limits()).any(axis=1)
+        on = np.asarray(np.isfinite(self.fence_limits()).any(axis=1))
         if self._upload_on.any():
             on |= self._upload_on & np.array([f is not None for f in self.fences])
         return on

@@ -631,7 +631,7 @@ def test_each_vehicle_has_its_own_parameters(autopilot):
             gcs.send(k, gcs.links[k].mav.param_request_read_encode(k + 1, 1, name.encode(), -1))
             assert gcs.pump(1.0, until=lambda k=k: gcs.last(k, "PARAM_VALUE") is not None)
             pv = gcs.last(k, "PARAM_VALUE")
-            assert pv.param_type == ptype
+            assert pv is not None and pv.param_type == ptype
             assert from_wire(pv.param_value, ptype, bytewise) == em.ap.params[k][name]
         if bytewise:  # PX4's horizontal fence: vehicle 3 only
             limits = em.ap.fence_limits()
