@@ -124,6 +124,49 @@ class Px4MissionRules:
         "CONDITION_DISTANCE",
         "DO_SET_ACTUATOR",
     )
+    #: FeasibilityChecker::checkMissionItemValidity: the commands a mission may hold (others: "Mission rejected").
+    FEASIBLE = _cmds(
+        "NAV_WAYPOINT",
+        "NAV_LOITER_UNLIM",
+        "NAV_LOITER_TIME",
+        "NAV_RETURN_TO_LAUNCH",
+        "NAV_LAND",
+        "NAV_TAKEOFF",
+        "NAV_LOITER_TO_ALT",
+        "NAV_VTOL_TAKEOFF",
+        "NAV_VTOL_LAND",
+        "NAV_DELAY",
+        "CONDITION_GATE",
+        "DO_WINCH",
+        "DO_GRIPPER",
+        "DO_JUMP",
+        "DO_CHANGE_SPEED",
+        "DO_SET_HOME",
+        "DO_SET_SERVO",
+        "DO_LAND_START",
+        "DO_TRIGGER_CONTROL",
+        "DO_DIGICAM_CONTROL",
+        "IMAGE_START_CAPTURE",
+        "IMAGE_STOP_CAPTURE",
+        "VIDEO_START_CAPTURE",
+        "VIDEO_STOP_CAPTURE",
+        "DO_CONTROL_VIDEO",
+        "DO_MOUNT_CONFIGURE",
+        "DO_MOUNT_CONTROL",
+        "DO_GIMBAL_MANAGER_PITCHYAW",
+        "DO_GIMBAL_MANAGER_CONFIGURE",
+        "DO_SET_ROI",
+        "DO_SET_ROI_LOCATION",
+        "DO_SET_ROI_WPNEXT_OFFSET",
+        "DO_SET_ROI_NONE",
+        "DO_SET_CAM_TRIGG_DIST",
+        "OBLIQUE_SURVEY",
+        "DO_SET_CAM_TRIGG_INTERVAL",
+        "SET_CAMERA_MODE",
+        "SET_CAMERA_ZOOM",
+        "SET_CAMERA_FOCUS",
+        "DO_VTOL_TRANSITION",
+    )
     _INT_FRAMES = frozenset({M.MAV_FRAME_GLOBAL_INT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT})
     _FLOAT_FRAMES = frozenset({M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_RELATIVE_ALT})
     _ROI = _cmds("NAV_ROI", "DO_SET_ROI")
@@ -195,10 +238,16 @@ class Px4MissionRules:
         """The whole upload, once every item came: PX4 stores what it got."""
         return ACCEPTED
 
-    @staticmethod
-    def infeasible(items: list) -> str | None:
+    @classmethod
+    def infeasible(cls, items: list, landed: bool = False) -> str | None:
         """Why PX4's feasibility check rejects the stored mission (None: it flies)."""
         for k, it in enumerate(items):
+            if it.command not in cls.FEASIBLE:
+                return f"Mission rejected: item {k + 1}: unsupported cmd: {it.command}"
+            if it.command == M.MAV_CMD_DO_SET_SERVO and not (0 <= it.params[0] <= 5 and abs(it.params[1]) <= 2000):
+                return f"Mission rejected: item {k + 1}: actuator out of bounds"
+            if k == 0 and it.command == M.MAV_CMD_NAV_LAND and landed:
+                return "Mission rejected: starts with landing"
             if it.frame == M.MAV_FRAME_MISSION or it.command not in FLOWN:
                 continue
             here = it.x == 0 and it.y == 0 and it.command in HERE_AT_ZERO
@@ -425,7 +474,7 @@ class ArduPilotMissionRules:
         return M.MAV_MISSION_ERROR if left else ACCEPTED  # "Incorrect item count"
 
     @staticmethod
-    def infeasible(items: list) -> str | None:
+    def infeasible(items: list, landed: bool = False) -> str | None:
         return None  # every stored item passed its checks on upload
 
 

@@ -253,9 +253,9 @@ class Missions:
     def has_mission(self, i: int) -> bool:
         return len(self.mission(i)) > self.first(i) if self.home_at_0 else len(self.mission(i)) > 0
 
-    def infeasible(self, i: int) -> str | None:
+    def infeasible(self, i: int, landed: bool = False) -> str | None:
         """Why the firmware's feasibility check rejects vehicle ``i``'s mission (None: it may fly)."""
-        return self.rules.infeasible(self.mission(i))
+        return self.rules.infeasible(self.mission(i), landed)
 
     def current_message(self, i: int, mav):
         total = len(self.mission(i))

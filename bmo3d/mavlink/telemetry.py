@@ -42,13 +42,14 @@ def snapshot(em, now: float) -> dict:
     """Everything telemetry needs, computed once for the whole swarm (vectorised)."""
     ap = em.ap
     pos_w, vel_w, yaw_w = em.backend.positions(), em.backend.velocities(), em.backend.yaws()
-    ned = frames.enu_to_ned(pos_w - ap.home_w)  # (N, 3) each vehicle's local frame
+    ned = frames.enu_to_ned(pos_w - ap.origin_w)  # (N, 3) each vehicle's local frame
     vel_ned = frames.enu_to_ned(vel_w)  # (N, 3)
     lat, lon, alt = frames.ned_to_geodetic(frames.enu_to_ned(pos_w), em.cfg.origin)
     yaw = frames.yaw_enu_to_ned(yaw_w)  # (N,)
     return {
         "ms": int(em._elapsed(now) * 1000) & 0xFFFFFFFF,
         "ned": ned,
+        "rel_alt": pos_w[:, 2] - ap.home_w[:, 2],  # (N,) above home
         "vel": vel_ned,
         "speed": np.hypot(vel_ned[:, 0], vel_ned[:, 1]),  # (N,) ground speed m/s
         "yaw": yaw,
@@ -85,7 +86,7 @@ def _e7(deg) -> int:
 def encode(em, i: int, msg_id: int, s: dict):
     """Vehicle ``i``'s message ``msg_id`` from the snapshot ``s`` (None: nothing to send)."""
     mav, ap, prof = em.links[i].mav, em.ap, em.profile
-    o = ap.origin_geo[i]
+    o = ap.home_geo[i] if msg_id == M.MAVLINK_MSG_ID_HOME_POSITION else ap.origin_geo[i]
     if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
         mode = Mode(int(ap.mode[i]))
         armed = bool(ap.armed[i])
@@ -105,7 +106,7 @@ def encode(em, i: int, msg_id: int, s: dict):
             _e7(s["lat"][i]),
             _e7(s["lon"][i]),
             int(round(s["alt"][i] * 1000)),
-            int(round(-s["ned"][i][2] * 1000)),
+            int(round(s["rel_alt"][i] * 1000)),
             int(v[0] * 100),
             int(v[1] * 100),
             int(v[2] * 100),
@@ -167,13 +168,20 @@ def encode(em, i: int, msg_id: int, s: dict):
             float(-s["vel"][i][2]),
         )
     if msg_id == M.MAVLINK_MSG_ID_ALTITUDE:
-        amsl, rel = float(s["alt"][i]), float(-s["ned"][i][2])
+        amsl, rel = float(s["alt"][i]), float(s["rel_alt"][i])
         return mav.altitude_encode(int(time.time() * 1e6), amsl, amsl, rel, rel, math.nan, rel)
     if msg_id == M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
         return mav.extended_sys_state_encode(M.MAV_VTOL_STATE_UNDEFINED, int(s["landed"][i]))
     if msg_id == M.MAVLINK_MSG_ID_HOME_POSITION:
         return mav.home_position_encode(
-            _e7(o[0]), _e7(o[1]), int(round(o[2] * 1000)), 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0
+            _e7(o[0]),
+            _e7(o[1]),
+            int(round(o[2] * 1000)),
+            *map(float, ap.local_ned(i, ap.home_w[i])),
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
         )
     if msg_id == M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN:
         return mav.gps_global_origin_encode(_e7(o[0]), _e7(o[1]), int(round(o[2] * 1000)), int(time.time() * 1e6))

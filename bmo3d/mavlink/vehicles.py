@@ -39,6 +39,7 @@ _FORCE = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 magic that forces a disarm
 
 #: Mission items flown to their position.
 _FLY_TO = (R.MAV_CMD_NAV_WAYPOINT, R.MAV_CMD_NAV_LOITER_TIME, R.MAV_CMD_NAV_LOITER_UNLIM, R.MAV_CMD_NAV_LAND)
+#: Mission items done without flying anywhere are in :meth:`SwarmAutopilot._do_item`.
 IN_AIR_M = 0.25  # a quadrotor higher than this above its start is flying
 REACHED_M = 0.3
 
@@ -80,11 +81,13 @@ class SwarmAutopilot:
     def __init__(self, profile: Profile, start_w: np.ndarray, origin, params: dict | None = None):
         self.profile = profile
         self.n = len(start_w)
-        self.home_w = np.array(start_w, dtype=float)  # (N, 3) ENU: each vehicle's local origin and home
+        self.origin_w = np.array(start_w, dtype=float)  # (N, 3) ENU: each vehicle's local frame origin, fixed
+        self.home_w = self.origin_w.copy()  # (N, 3) ENU: home (RTL, fence, relative altitudes); DO_SET_HOME moves it
         self.ground_z = self.home_w[:, 2].copy()  # (N,)
         self.swarm_origin = tuple(float(v) for v in origin)  # geodetic of world (0, 0, 0)
         lat, lon, alt = frames.ned_to_geodetic(frames.enu_to_ned(self.home_w), self.swarm_origin)
-        self.origin_geo = np.stack([lat, lon, alt], axis=1)  # (N, 3) lat deg, lon deg, alt m AMSL
+        self.origin_geo = np.stack([lat, lon, alt], axis=1)  # (N, 3) lat deg, lon deg, alt m AMSL (GPS_GLOBAL_ORIGIN)
+        self.home_geo = self.origin_geo.copy()  # (N, 3) home's (HOME_POSITION)
         for name, value in (params or {}).items():
             problem = param_problem(profile.autopilot, name, value)
             if problem:
@@ -109,13 +112,17 @@ class SwarmAutopilot:
         self.reached: list[tuple[int, int]] = []  # (vehicle, seq): MISSION_ITEM_REACHED to send
         self.item_since = np.full(self.n, math.inf)  # (N,) when the current AUTO item's point was reached
         self.battery = Batteries(self.n)
+        self.auto_target_w = self.home_w.copy()  # (N, 3) the current AUTO item's point
+        self.auto_speed = np.full(self.n, math.nan)  # (N,) m/s set by DO_CHANGE_SPEED (NaN: the vehicle's own)
+        self.jumps: dict[tuple[int, int], int] = {}  # (vehicle, DO_JUMP item) -> jumps done
+        self._last_update = -math.inf
 
     # --- geometry helpers -------------------------------------------------------------
     def local_ned(self, i, p_w):
-        return frames.enu_to_ned(np.asarray(p_w) - self.home_w[i])
+        return frames.enu_to_ned(np.asarray(p_w) - self.origin_w[i])
 
     def world_from_ned(self, i, p_ned):
-        return frames.ned_to_enu(np.asarray(p_ned, dtype=float)) + self.home_w[i]
+        return frames.ned_to_enu(np.asarray(p_ned, dtype=float)) + self.origin_w[i]
 
     def in_air(self) -> np.ndarray:
         if not self.profile.flies:
@@ -173,8 +180,10 @@ class SwarmAutopilot:
                 self.fences[i] = shapes if shapes else None
             elif mtype == RALLY:
                 self.rally[i] = rally_points_w(items, self.swarm_origin)
-            elif mtype == MISSION and self.mode[i] == Mode.AUTO and not self.missions.has_mission(i):
-                self._set_mode(i, Mode.HOLD)
+            elif mtype == MISSION:
+                self._new_mission(i)
+                if self.mode[i] == Mode.AUTO and not self.missions.has_mission(i):
+                    self._set_mode(i, Mode.HOLD)
         self.missions.changed.clear()
 
     def offboard_ready(self, i: int, now: float) -> bool:
@@ -262,7 +271,7 @@ class SwarmAutopilot:
             if prof.takeoff_in_guided and (not self.armed[i] or mode != Mode.OFFBOARD or self.in_air()[i]):
                 return _FAILED  # ArduPilot: armed, in GUIDED, on the ground
             p7 = p.number(7, -1e4, 1e5, default=math.nan)
-            height = max(1.0, prof.takeoff_height(p7, float(self.origin_geo[i, 2]), self.params[i]))
+            height = max(1.0, prof.takeoff_height(p7, float(self.home_geo[i, 2]), self.params[i]))
             if not self.inside_fence(self.home_w[i] + (0.0, 0.0, height), i):
                 return _DENIED  # both autopilots refuse a takeoff above their fence
             self._takeoff(i, height)
@@ -297,6 +306,7 @@ class SwarmAutopilot:
             first = p.integer(1, 0, 2**16, default=0) if math.isfinite(p.p[0]) else 0
             items = self.missions.mission(i)
             self.missions.current[i] = first if self.missions.first(i) <= first < len(items) else self.missions.first(i)
+            self._new_mission(i)
             self._set_mode(i, Mode.AUTO)
             return _ACCEPTED
         if cmd == R.MAV_CMD_DO_REPOSITION:
@@ -306,9 +316,15 @@ class SwarmAutopilot:
             return _ACCEPTED
         return _UNSUPPORTED
 
+    def _new_mission(self, i: int) -> None:
+        """A mission starts afresh: no jumps done, the vehicle's own speed."""
+        self.jumps = {key: n for key, n in self.jumps.items() if key[0] != i}
+        self.auto_speed[i] = math.nan
+
     def _mission_flyable(self, i: int) -> bool:
         """A mission is stored and passes the firmware's feasibility check (else STATUSTEXT says why)."""
-        why = "No mission available" if not self.missions.has_mission(i) else self.missions.infeasible(i)
+        landed = not self.in_air()[i]
+        why = "No mission available" if not self.missions.has_mission(i) else self.missions.infeasible(i, landed)
         if why:
             self.texts.append((i, mavlink.MAV_SEVERITY_CRITICAL, why))
         return not why
@@ -322,7 +338,7 @@ class SwarmAutopilot:
             lat, lon = p.number(5, -9e8, 9e8) / 1e7, p.number(6, -1.8e9, 1.8e9) / 1e7
         alt = p.number(7, -1e4, 1e5, default=math.nan)
         relative = p.frame in (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
-        amsl = float(self.origin_geo[i, 2])
+        amsl = float(self.home_geo[i, 2])
         ned = frames.geodetic_to_ned(lat, lon, amsl, self.swarm_origin)
         target = frames.ned_to_enu(ned)
         here = self.pos_w[i]
@@ -361,36 +377,73 @@ class SwarmAutopilot:
 
     # --- AUTO ---------------------------------------------------------------------------
     def _item_point(self, i: int, item) -> np.ndarray:
-        return item_point_w(item, self.home_w[i], self.pos_w[i], self.swarm_origin, float(self.origin_geo[i, 2]))
+        return item_point_w(item, self.home_w[i], self.pos_w[i], self.swarm_origin, float(self.home_geo[i, 2]))
+
+    def _aim(self, i: int, target) -> None:
+        """AUTO heads for ``target``: at once, or (after DO_CHANGE_SPEED) behind a goal led there at that speed."""
+        self.auto_target_w[i] = target
+        self.goal_w[i] = target if not math.isfinite(self.auto_speed[i]) else self.pos_w[i]
 
     def _auto_goal(self, i: int) -> None:
-        """Aim at the current mission item (passing over the ones without a position)."""
+        """Aim at the current mission item, doing the items without a position on the way (at most one pass)."""
         items = self.missions.mission(i)
         self.item_since[i] = math.inf
-        while self.missions.current[i] < len(items):
-            it = items[self.missions.current[i]]
+        for _ in range(2 * len(items) + 2):  # a loop of DO_JUMPs with nothing to fly between them ends here
+            k = self.missions.current[i]
+            if k >= len(items):
+                break
+            it = items[k]
             cmd = it.command
             if cmd == R.MAV_CMD_NAV_TAKEOFF:
                 p = self.pos_w[i]
                 z = self._item_point(i, it)[2] if self.profile.flies else self.ground_z[i]
-                self.goal_w[i] = (p[0], p[1], max(z, self.ground_z[i] + 1.0))
+                self._aim(i, (p[0], p[1], max(z, self.ground_z[i] + 1.0)))
                 return
             if cmd == R.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-                self.reached.append((i, self.missions.current[i]))
+                self.reached.append((i, k))
                 self.missions.current[i] = len(items)
                 self._set_mode(i, Mode.RTL)
+                return
+            if cmd == R.MAV_CMD_NAV_DELAY:  # hold here for param 1 seconds (a time of day, -1: not modelled)
+                self._aim(i, self.pos_w[i].copy())
                 return
             if cmd in _FLY_TO:
                 target = self._item_point(i, it)
                 if not self.profile.flies:
                     target[2] = self.ground_z[i]
-                if cmd == R.MAV_CMD_NAV_LAND:
-                    target[2] = self.ground_z[i] - 0.05
-                    self.rtl_descending[i] = self.profile.flies
-                self.goal_w[i] = target
+                if cmd == R.MAV_CMD_NAV_LAND and self.profile.flies:  # over the point first, then down
+                    target[2] = self.pos_w[i, 2]
+                self._aim(i, target)
                 return
-            self.missions.current[i] += 1  # DO_ and CONDITION_ items: nothing to fly
-        self.goal_w[i] = self.pos_w[i]  # the end: hold there
+            self.missions.current[i] = self._do_item(i, k, it)
+        self._aim(i, self.pos_w[i].copy())  # the end: hold there
+
+    def _do_item(self, i: int, k: int, it) -> int:
+        """Do mission item ``k`` (one without a position) of vehicle ``i``; the item to go on with."""
+        p1, p2 = it.params[0], it.params[1]
+        if it.command == R.MAV_CMD_DO_JUMP:  # to item param 1, param 2 times (-1: for ever), then past it
+            done = self.jumps.get((i, k), 0)
+            target, times = int(p1), int(p2)
+            if (times < 0 or done < times) and 0 <= target < len(self.missions.mission(i)):
+                self.jumps[(i, k)] = done + 1
+                self.events.append((i, f"jump {k} -> {target}"))
+                return target
+        elif it.command == R.MAV_CMD_DO_CHANGE_SPEED:  # param 2 m/s; -2: back to the default; -1 (or less): as is
+            if p2 > 0:
+                self.auto_speed[i] = p2
+            elif p2 == -2:
+                self.auto_speed[i] = math.nan
+        elif it.command == R.MAV_CMD_DO_SET_HOME:  # param 1 = 1: here; else the item's location
+            self._set_home(i, self.pos_w[i].copy() if p1 == 1 or it.x == it.y == 0 else self._item_point(i, it))
+        return k + 1  # camera, gimbal, servo, condition items: nothing that flies
+
+    def _set_home(self, i: int, p_w: np.ndarray) -> None:
+        if not np.isfinite(p_w).all():
+            return
+        self.home_w[i] = p_w
+        lat, lon, alt = frames.ned_to_geodetic(frames.enu_to_ned(p_w[None]), self.swarm_origin)
+        self.home_geo[i] = (lat[0], lon[0], alt[0])
+        self.events.append((i, "home set"))
 
     def _auto_step(self, i: int, now: float) -> None:
         items = self.missions.mission(i)
@@ -398,18 +451,36 @@ class SwarmAutopilot:
         if k >= len(items):
             return
         it = items[k]
-        d = self.goal_w[i] - self.pos_w[i]
-        if it.command == R.MAV_CMD_NAV_LAND or np.linalg.norm(d) > ACCEPT_M:
+        d = self.auto_target_w[i] - self.pos_w[i]
+        if it.command == R.MAV_CMD_NAV_LAND:
+            if self.profile.flies and not self.rtl_descending[i] and np.linalg.norm(d[:2]) <= ACCEPT_M:
+                self.reached.append((i, k))
+                self.rtl_descending[i] = True  # touchdown disarms (update)
+                self._aim(i, (*self.auto_target_w[i, :2], self.ground_z[i] - 0.05))
+            return
+        if np.linalg.norm(d) > ACCEPT_M:
             return
         if it.command == R.MAV_CMD_NAV_LOITER_UNLIM:
             return
         if not math.isfinite(self.item_since[i]):
             self.item_since[i] = now
             self.reached.append((i, k))
-        hold = it.params[0] if it.command in (R.MAV_CMD_NAV_WAYPOINT, R.MAV_CMD_NAV_LOITER_TIME) else 0.0
+        timed = (R.MAV_CMD_NAV_WAYPOINT, R.MAV_CMD_NAV_LOITER_TIME, R.MAV_CMD_NAV_DELAY)
+        hold = it.params[0] if it.command in timed else 0.0
         if now - self.item_since[i] >= (hold if math.isfinite(hold) and hold > 0 else 0.0):
             self.missions.current[i] = k + 1
             self._auto_goal(i)
+
+    def _lead(self, now: float) -> None:
+        """Goals of AUTO vehicles with a DO_CHANGE_SPEED move towards their targets at that speed."""
+        dt = min(max(now - self._last_update, 0.0), 0.2)
+        lead = (self.mode == Mode.AUTO) & self.armed & np.isfinite(self.auto_speed)
+        if not lead.any() or dt == 0.0:
+            return
+        d = self.auto_target_w[lead] - self.goal_w[lead]
+        dist = np.linalg.norm(d, axis=1, keepdims=True)
+        step = (self.auto_speed[lead] * dt)[:, None]
+        self.goal_w[lead] += d * np.minimum(1.0, step / np.maximum(dist, 1e-9))
 
     # --- setpoints ----------------------------------------------------------------------
     def setpoint_local(self, i: int, msg, now: float) -> bool:
@@ -441,7 +512,7 @@ class SwarmAutopilot:
             mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
             mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
         ):
-            alt = alt + self.origin_geo[i, 2]
+            alt = alt + self.home_geo[i, 2]
         elif frame not in (mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_FRAME_GLOBAL):
             return False
         # about the swarm origin, as the emulator reports positions: a lat/lon sent back lands where it was read
@@ -512,6 +583,8 @@ class SwarmAutopilot:
         self.battery.drain(now, self.armed, self.in_air())
         for i in np.flatnonzero((mode == Mode.AUTO) & self.armed):  # the few flying a mission
             self._auto_step(int(i), now)
+        self._lead(now)
+        self._last_update = now
         d = self.goal_w - self.pos_w
         reached = np.linalg.norm(d, axis=1) < REACHED_M
         flat = np.linalg.norm(d[:, :2], axis=1) < REACHED_M

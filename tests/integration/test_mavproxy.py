@@ -207,6 +207,7 @@ def test_mavproxy_flies_guided_takeoff_goto_a_mission_and_rtl(sim, tmp_path):
         mp.say("mode AUTO")
         assert _wait(lambda: ap.mode[k] == Mode.AUTO, 5.0)
         assert _wait(lambda: np.linalg.norm(pos()[:2] - wp[1]) < 1.0 and abs(pos()[2] - 8.1) < 0.8, 30.0), pos()
+        assert _wait(lambda: sim.missions.current[k] >= 3, 10.0), pos()  # the last item reached: the mission done
         mp.say("mode RTL")
         assert _wait(lambda: not ap.armed[k], 40.0), pos()
         t_end = time.time()

@@ -110,7 +110,7 @@ def test_mavsdk_action_flies_and_telemetry_follows(sim):
         tel.subscribe_position(lambda p, _u=None: seen["alt"].append(p.relative_altitude_m))
         assert _wait(lambda: tel.health().is_armable, 10.0)
         act.set_takeoff_altitude(3.0)  # PARAM_SET MIS_TAKEOFF_ALT, a REAL32 on PX4
-        assert sim.ap.params[0]["MIS_TAKEOFF_ALT"] == pytest.approx(3.0)
+        assert sim.ap.params[k]["MIS_TAKEOFF_ALT"] == pytest.approx(3.0)
         act.arm()
         act.takeoff()
         assert _wait(lambda: sim.ap.mode[k] == Mode.HOLD and tel.in_air(), 15.0)  # AUTO.TAKEOFF ends in HOLD

@@ -639,3 +639,113 @@ def test_each_vehicle_has_its_own_parameters(autopilot):
             assert list(em.ap.fence_active()) == [False, False, True, False]
     finally:
         gcs.close()
+
+
+# --- 6. the mission items a ground station uploads, flown as the firmware flies them ----------
+def _fly_auto(ap, seconds, speed=4.0, dt=0.05, t0=0.0, until=None):
+    """Point masses that close on the autopilot's goals at up to ``speed`` m/s; returns the path (T, N, 3)."""
+    pos, path, t = ap.pos_w.copy(), [], t0
+    while t < t0 + seconds:
+        goals = ap.update(pos, np.zeros_like(pos), t)
+        step = goals - pos
+        dist = np.linalg.norm(step, axis=1, keepdims=True)
+        pos = pos + step * np.minimum(1.0, speed * dt / np.maximum(dist, 1e-9))
+        path.append(pos.copy())
+        t += dt
+        if until is not None and until():
+            break
+    return np.array(path)
+
+
+def _mission_item(ap, seq, command, p=(0, 0, 0, 0), en=None, z=5.0, frame=None):
+    from bmo3d.mavlink.missions import Item
+
+    x = y = 0.0
+    if en is not None:
+        lat, lon, _ = frames.ned_to_geodetic(np.array([[en[1], en[0], 0.0]]), ap.swarm_origin)
+        x, y = round(lat[0] * 1e7), round(lon[0] * 1e7)
+    if frame is None:
+        frame = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT if en is not None else M.MAV_FRAME_MISSION
+    p1, p2, p3, p4 = (float(v) for v in p)
+    return Item(seq, frame, command, 0, 1, (p1, p2, p3, p4), float(x), float(y), float(z), 0)
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_auto_flies_jumps_speeds_delays_sets_home_and_lands(autopilot):
+    """DO_JUMP (once back), DO_CHANGE_SPEED (2 m/s), NAV_DELAY (1 s), DO_SET_HOME (here), NAV_LAND at the end."""
+    ap = _autopilot(autopilot)
+    rules = ap.profile.mission_rules
+    items = [
+        (M.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0), (0.0, 0.0)),
+        (M.MAV_CMD_NAV_WAYPOINT, (0, 0, 0, 0), (10.0, 0.0)),
+        (M.MAV_CMD_DO_CHANGE_SPEED, (1, 2.0, -1, 0), None),
+        (M.MAV_CMD_NAV_WAYPOINT, (0, 0, 0, 0), (10.0, 10.0)),
+        (M.MAV_CMD_DO_JUMP, (1, 1, 0, 0), None),  # back to the first waypoint, once
+        (M.MAV_CMD_NAV_DELAY, (1.0, -1, -1, -1), None),
+        (M.MAV_CMD_DO_SET_HOME, (1, 0, 0, 0), None),
+        (M.MAV_CMD_NAV_LAND, (0, 0, 0, 0), (0.0, 10.0)),
+    ]
+    home = [_mission_item(ap, 0, M.MAV_CMD_NAV_WAYPOINT, en=(0.0, 0.0), z=0.0)] if ap.profile.mission_home_at_0 else []
+    mission = home + [
+        _mission_item(ap, len(home) + k, cmd, p, en, z=5.0 if en is not None else 0.0)
+        for k, (cmd, p, en) in enumerate(items)
+    ]
+    mission = [
+        m if m.command != M.MAV_CMD_DO_JUMP else m.__class__(**{**m.__dict__, "params": (1 + len(home), 1, 0, 0)})
+        for m in mission
+    ]
+    assert all(rules.check_item(m, 0, True, len(mission)) == M.MAV_MISSION_ACCEPTED for m in mission)
+    _upload_list(ap, 0, mission)
+    ap.armed[0] = True
+    assert ap.command(0, M.MAV_CMD_MISSION_START, (0,) * 7, 0.0) == M.MAV_RESULT_ACCEPTED
+    path = _fly_auto(ap, 80.0, until=lambda: not ap.armed[0])
+    assert not ap.armed[0] and (0, "landed, disarmed") in ap.events  # NAV_LAND at the end: down and disarmed
+    assert path[-1, 0, :2] == pytest.approx((0.0, 10.0), abs=0.5)
+    jumps = [e for _, e in ap.events if e.startswith("jump")]
+    assert len(jumps) == 1  # once, then past it
+    visits = np.sum(np.diff((np.linalg.norm(path[:, 0, :2] - (10.0, 0.0), axis=1) < 1.0).astype(int)) == 1)
+    assert visits == 2  # the first waypoint, and again after the jump
+    speeds = np.linalg.norm(np.diff(path[:, 0, :2], axis=0), axis=1) / 0.05
+    off_wp1 = np.linalg.norm(path[:, 0, :2] - (10.0, 0.0), axis=1)
+    k_wp1 = np.argmax(off_wp1 < 1.0)  # the first waypoint: DO_CHANGE_SPEED comes next
+    k_speed = k_wp1 + np.argmax(off_wp1[k_wp1:] > 3.0)
+    assert np.max(speeds[:k_wp1]) > 3.5  # before it: the vehicle's own 4 m/s
+    assert np.max(speeds[k_speed : k_speed + 40]) <= 2.0 + 0.2  # the 4 m/s vehicle holds the mission's 2 m/s
+    assert ap.home_w[0, :2] == pytest.approx((10.0, 10.0), abs=1.1)  # DO_SET_HOME here, after the delay
+    assert ap.home_geo[0, 0] != ap.origin_geo[0, 0]  # HOME_POSITION moved, GPS_GLOBAL_ORIGIN stays
+    assert (0, "home set") in ap.events
+
+
+def _upload_list(ap, i, items):
+    ap.missions._store(i, 0, items)
+    ap.lists_changed()
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_an_rtl_item_returns_home_and_lands(autopilot):
+    ap = _autopilot(autopilot)
+    home = [_mission_item(ap, 0, M.MAV_CMD_NAV_WAYPOINT, en=(0.0, 0.0), z=0.0)] if ap.profile.mission_home_at_0 else []
+    n = len(home)
+    mission = home + [
+        _mission_item(ap, n, M.MAV_CMD_NAV_TAKEOFF, en=(0.0, 0.0), z=5.0),
+        _mission_item(ap, n + 1, M.MAV_CMD_NAV_WAYPOINT, en=(8.0, 0.0), z=5.0),
+        _mission_item(ap, n + 2, M.MAV_CMD_NAV_RETURN_TO_LAUNCH),
+    ]
+    _upload_list(ap, 0, mission)
+    ap.armed[0] = True
+    assert ap.command(0, M.MAV_CMD_MISSION_START, (0,) * 7, 0.0) == M.MAV_RESULT_ACCEPTED
+    path = _fly_auto(ap, 60.0, until=lambda: not ap.armed[0])
+    assert not ap.armed[0] and path[:, 0, 0].max() > 7.0 and path[-1, 0] == pytest.approx((0.0, 0.0, 0.0), abs=0.5)
+
+
+def test_px4_rejects_a_mission_its_feasibility_check_refuses():
+    ap = _autopilot("px4")
+    for items, why in (
+        ([_mission_item(ap, 0, M.MAV_CMD_CONDITION_DELAY, (3, 0, 0, 0))], "unsupported cmd: 112"),
+        ([_mission_item(ap, 0, M.MAV_CMD_NAV_LAND, en=(1.0, 1.0))], "starts with landing"),
+        ([_mission_item(ap, 0, M.MAV_CMD_NAV_WAYPOINT, z=5.0, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)], "too far"),
+    ):
+        _upload_list(ap, 0, items)
+        ap.texts.clear()
+        assert ap.command(0, M.MAV_CMD_MISSION_START, (0,) * 7, 0.0) == M.MAV_RESULT_TEMPORARILY_REJECTED
+        assert any(why in text for _, _, text in ap.texts), ap.texts
