@@ -9,6 +9,7 @@ message it sent, so the simulator's side is measured too.
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 import time
@@ -53,6 +54,31 @@ def _serve(n: int, port: int) -> None:
     out["sim_cpu_cores"] = cpu / wall
     print(json.dumps(out), flush=True)
     em.close()
+
+
+def setpoint_cost_us(n: int = 100, rounds: int = 20, repeats: int = 5) -> float:
+    """The simulator's CPU per position setpoint it takes (us, best of ``repeats``): the per-message work
+    of SET_POSITION_TARGET_LOCAL_NED on ``n`` PX4 vehicles, without the sockets (a ratio that holds on a
+    loaded machine better than the end-to-end figures)."""
+    from bmo3d.mavlink import frames
+    from bmo3d.mavlink.profiles import Profile
+    from bmo3d.mavlink.vehicles import SwarmAutopilot
+
+    start = np.column_stack([np.arange(n) * 2.0, np.zeros(n), np.zeros(n)])
+    ap = SwarmAutopilot(Profile("px4", "quadrotor"), start, (47.0, 8.0, 400.0))
+    mav = M.MAVLink(None, 255, 190)
+    frame, mask = M.MAV_FRAME_LOCAL_NED, frames.POSITION_ONLY
+    msgs = [
+        mav.set_position_target_local_ned_encode(0, i + 1, 1, frame, mask, 1.0, 2.0, -3.0, *(0,) * 8) for i in range(n)
+    ]
+    best = math.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for k in range(rounds):
+            for i, m in enumerate(msgs):
+                ap.setpoint_local(i, m, 1.0 + k)
+        best = min(best, (time.perf_counter() - t) / (rounds * n))
+    return best * 1e6
 
 
 def bench_mavlink(n: int = 100, rate_hz: float = 20.0, seconds: float = 10.0, base_port: int = 24540) -> dict:
@@ -107,6 +133,7 @@ def bench_mavlink(n: int = 100, rate_hz: float = 20.0, seconds: float = 10.0, ba
         "sim_cpu_cores": float(stats["sim_cpu_cores"]),
         "telemetry_hz": stats["telemetry_hz"],
         "telemetry_msgs_per_s": round(float(sum(stats["telemetry_hz"].values())) * n, 1),
+        "sim_setpoint_us": round(setpoint_cost_us(n), 1),
     }
 
 
@@ -122,6 +149,7 @@ def format_bench(r: dict) -> str:
         ("bridge CPU", f"{r['bridge_cpu_cores']:.2f} cores"),
         ("every vehicle within 10%", "yes" if r["within_10pct"] else "NO"),
         ("simulator CPU", f"{r['sim_cpu_cores']:.2f} cores, {r['telemetry_msgs_per_s']:.0f} telemetry messages/s"),
+        ("simulator per setpoint", f"{r['sim_setpoint_us']:.1f} us of CPU (SET_POSITION_TARGET_LOCAL_NED, no sockets)"),
         ("telemetry per vehicle", ", ".join(f"{k} {v:g}" for k, v in r["telemetry_hz"].items()) + " Hz"),
     ]
     w = max(len(k) for k, _ in rows)

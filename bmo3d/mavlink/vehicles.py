@@ -147,6 +147,8 @@ class SwarmAutopilot:
 
         The parameters' fence around home, and an uploaded fence (mission type 1) where the vehicle
         enforces it (``Profile.uploaded_fence_on``)."""
+        if i is not None and np.shape(p_w) == (3,):
+            return self._inside_one(i, *(float(v) for v in p_w))
         limits = self.fence_limits() if i is None else self.fence_limits()[i]
         hor, top, bottom = limits[..., 0], limits[..., 1], limits[..., 2]
         p = np.asarray(p_w, dtype=float)
@@ -163,6 +165,18 @@ class SwarmAutopilot:
                 if f is not None and self._upload_on[k]:  # only vehicles with an uploaded fence they enforce
                     ok[k] &= bool(f.contains(p[k, :2]))
         return ok
+
+    def _inside_one(self, i: int, x: float, y: float, z: float) -> bool:
+        """Whether one point lies inside vehicle ``i``'s geofence (scalar work: it runs per setpoint)."""
+        hor, top, bottom = self.fence_limits()[i].tolist()
+        hx, hy, hz = self.home_w[i].tolist()
+        ok = math.hypot(x - hx, y - hy) <= hor
+        if self.profile.flies:
+            ok = ok and bottom <= z - hz <= top
+        f = self.fences[i]
+        if ok and f is not None and self._upload_on[i]:
+            ok = bool(f.contains(np.array((x, y))))
+        return bool(ok)
 
     def fence_active(self) -> np.ndarray:
         """(N,) whether each vehicle has a geofence to keep (its parameters' or an enforced upload)."""
@@ -260,7 +274,7 @@ class SwarmAutopilot:
                     self.goal_w[i] = self.pos_w[i]
                 self.events.append((i, "armed"))
                 return _ACCEPTED
-            if self.in_air()[i] and p.number(2, default=0.0) != _FORCE:
+            if self._in_air(i) and p.number(2, default=0.0) != _FORCE:
                 return _DENIED
             self.armed[i] = False
             self.events.append((i, "disarmed"))
@@ -268,7 +282,7 @@ class SwarmAutopilot:
         if cmd == R.MAV_CMD_NAV_TAKEOFF:
             if not prof.flies:
                 return _UNSUPPORTED
-            if prof.takeoff_in_guided and (not self.armed[i] or mode != Mode.OFFBOARD or self.in_air()[i]):
+            if prof.takeoff_in_guided and (not self.armed[i] or mode != Mode.OFFBOARD or self._in_air(i)):
                 return _FAILED  # ArduPilot: armed, in GUIDED, on the ground
             p7 = p.number(7, -1e4, 1e5, default=math.nan)
             height = max(1.0, prof.takeoff_height(p7, float(self.home_geo[i, 2]), self.params[i]))
@@ -323,7 +337,7 @@ class SwarmAutopilot:
 
     def _mission_flyable(self, i: int) -> bool:
         """A mission is stored and passes the firmware's feasibility check (else STATUSTEXT says why)."""
-        landed = not self.in_air()[i]
+        landed = not self._in_air(i)
         why = "No mission available" if not self.missions.has_mission(i) else self.missions.infeasible(i, landed)
         if why:
             self.texts.append((i, mavlink.MAV_SEVERITY_CRITICAL, why))
@@ -354,7 +368,7 @@ class SwarmAutopilot:
         change = int(p.number(2, default=0.0)) & mavlink.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE
         if Mode(int(self.mode[i])) != want and not change and prof.takeoff_in_guided:
             return _DENIED  # ArduPilot: not in GUIDED and not asked to change mode
-        if prof.takeoff_in_guided and prof.flies and not self.in_air()[i]:
+        if prof.takeoff_in_guided and prof.flies and not self._in_air(i):
             return _FAILED  # ArduCopter: take off first
         self._set_mode(i, want)
         self.goal_w[i] = target
@@ -365,7 +379,7 @@ class SwarmAutopilot:
         prof = self.profile
         if not prof.guided_items or self.mode[i] != Mode.OFFBOARD:
             return mavlink.MAV_MISSION_ERROR
-        if prof.flies and not self.in_air()[i]:
+        if prof.flies and not self._in_air(i):
             return mavlink.MAV_MISSION_ERROR
         target = self._item_point(i, item)
         if not prof.flies:
@@ -487,16 +501,16 @@ class SwarmAutopilot:
         """SET_POSITION_TARGET_LOCAL_NED: True when accepted as a position setpoint."""
         if not frames.mask_uses_position(msg.type_mask):
             return False
-        ned = np.array([msg.x, msg.y, msg.z], dtype=float)
-        if not np.isfinite(ned).all():
+        north, east, down = float(msg.x), float(msg.y), float(msg.z)
+        if not (math.isfinite(north) and math.isfinite(east) and math.isfinite(down)):
             return False
         if msg.coordinate_frame == mavlink.MAV_FRAME_LOCAL_NED:
-            p_w = self.world_from_ned(i, ned)
+            ox, oy, oz = self.origin_w[i].tolist()
         elif msg.coordinate_frame == mavlink.MAV_FRAME_LOCAL_OFFSET_NED and self.profile.accepts_offset_ned:
-            p_w = self.pos_w[i] + frames.ned_to_enu(ned)
+            ox, oy, oz = self.pos_w[i].tolist()
         else:
             return False
-        return self._accept_setpoint(i, p_w, now)
+        return self._accept_setpoint(i, (ox + east, oy + north, oz - down), now)  # NED to ENU, one vehicle
 
     def setpoint_global(self, i: int, msg, now: float) -> bool:
         """SET_POSITION_TARGET_GLOBAL_INT (AMSL, relative or terrain altitude)."""
@@ -517,30 +531,38 @@ class SwarmAutopilot:
             return False
         # about the swarm origin, as the emulator reports positions: a lat/lon sent back lands where it was read
         ned = frames.geodetic_to_ned(lat, lon, alt, self.swarm_origin)
-        return self._accept_setpoint(i, frames.ned_to_enu(ned), now)
+        x, y, z = (float(v) for v in frames.ned_to_enu(ned))
+        return self._accept_setpoint(i, (x, y, z), now)
 
-    def _accept_setpoint(self, i: int, p_w: np.ndarray, now: float) -> bool:
+    def _in_air(self, i: int) -> bool:
+        """Vehicle ``i`` flies (one vehicle's :meth:`in_air`, without the swarm's array)."""
+        return self.profile.flies and float(self.pos_w[i, 2]) - float(self.ground_z[i]) > IN_AIR_M
+
+    def _accept_setpoint(self, i: int, p: tuple[float, float, float], now: float) -> bool:
+        """One vehicle's position setpoint ``p`` (world ENU): scalar work only, it runs per message."""
+        x, y, z = p
         if not self.profile.flies:
-            p_w = np.array([p_w[0], p_w[1], self.ground_z[i]])
-        if not np.isfinite(p_w).all():
+            z = float(self.ground_z[i])
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
             return False
-        if not self.inside_fence(p_w, i):  # the autopilot's own fence: a target beyond it is ignored
+        if not self._inside_one(i, x, y, z):  # the autopilot's own fence: a target beyond it is ignored
             self.events.append((i, "setpoint outside the geofence ignored"))
             return False
         prof = self.profile
         if prof.offboard_needs_stream:  # PX4 listens to the stream in any mode: it is what permits OFFBOARD
-            self.sp_w[i] = p_w
+            self.sp_w[i] = (x, y, z)
             self.last_sp[i] = now
-        if prof.takeoff_in_guided and self.mode[i] == Mode.TAKEOFF and self.in_air()[i]:
-            self.mode[i] = int(Mode.OFFBOARD)  # ArduCopter: a GUIDED target ends the takeoff climb
-        if self.mode[i] != Mode.OFFBOARD:
+        mode = self.mode[i]
+        if prof.takeoff_in_guided and mode == Mode.TAKEOFF and self._in_air(i):
+            self.mode[i] = mode = int(Mode.OFFBOARD)  # ArduCopter: a GUIDED target ends the takeoff climb
+        if mode != Mode.OFFBOARD:
             return prof.offboard_needs_stream
         if not prof.offboard_needs_stream:
-            if prof.takeoff_in_guided and prof.flies and not self.in_air()[i]:
+            if prof.takeoff_in_guided and prof.flies and not self._in_air(i):
                 return False  # ArduCopter: take off (command 22) before GUIDED setpoints move it
-            self.sp_w[i] = p_w
+            self.sp_w[i] = (x, y, z)
             self.last_sp[i] = now
-        self.goal_w[i] = p_w
+        self.goal_w[i] = (x, y, z)
         return True
 
     def _check_fence(self) -> None:
