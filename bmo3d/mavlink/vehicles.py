@@ -1,7 +1,9 @@
-"""The autopilot logic of a simulated swarm: arming, modes, commands and setpoints, as arrays.
+"""The autopilot logic of a simulated swarm: its state, modes, geofence and setpoints, as arrays.
 
 :class:`SwarmAutopilot` holds one row per vehicle (armed, mode, goal, last setpoint time...) and
-answers commands the way PX4 or ArduPilot would where it matters to an off-board planner. It knows
+answers the way PX4 or ArduPilot would where it matters to an off-board planner; the commands are
+:mod:`bmo3d.mavlink.commands`, AUTO is :mod:`bmo3d.mavlink.auto_flight`, each vehicle's parameters
+:mod:`bmo3d.mavlink.param_store`. It knows
 nothing of sockets: :mod:`bmo3d.mavlink.emulator` feeds it decoded messages and reads its goals.
 All positions here are world ENU metres; NED appears only in the message handlers' conversions.
 """
@@ -13,10 +15,11 @@ import math
 import numpy as np
 
 from bmo3d.core.errors import BmoInputError
-from bmo3d.mavlink import frames
+from bmo3d.mavlink import auto_flight, commands, frames
 from bmo3d.mavlink._pymavlink import mavlink
-from bmo3d.mavlink.auto import ACCEPT_M, FenceShapes, item_point_w, rally_points_w
+from bmo3d.mavlink.auto import FenceShapes, rally_points_w
 from bmo3d.mavlink.battery import Batteries
+from bmo3d.mavlink.command_params import BadParam, CommandParams  # noqa: F401  (re-exported)
 from bmo3d.mavlink.missions import FENCE, MISSION, RALLY, Missions
 from bmo3d.mavlink.param_store import ParamStore
 from bmo3d.mavlink.profiles import Mode, Profile
@@ -30,49 +33,8 @@ from bmo3d.mission.autopilot_params import (  # noqa: F401  (re-exported)
 )
 
 R = mavlink  # MAV_RESULT_* and MAV_CMD_* live on the dialect module
-_ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
-_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
-_DENIED = mavlink.MAV_RESULT_DENIED
-_UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
-_FAILED = mavlink.MAV_RESULT_FAILED
-_FORCE = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 magic that forces a disarm in the air
-
-#: Mission items flown to their position.
-_FLY_TO = (R.MAV_CMD_NAV_WAYPOINT, R.MAV_CMD_NAV_LOITER_TIME, R.MAV_CMD_NAV_LOITER_UNLIM, R.MAV_CMD_NAV_LAND)
-#: Mission items done without flying anywhere are in :meth:`SwarmAutopilot._do_item`.
 IN_AIR_M = 0.25  # a quadrotor higher than this above its start is flying
 REACHED_M = 0.3
-
-
-class BadParam(ValueError):
-    """A command parameter that is missing, non-finite, out of range or not an integer (-> DENIED)."""
-
-
-class CommandParams:
-    """The seven parameters of one COMMAND_LONG/COMMAND_INT, read only through checks.
-
-    ``number(k)`` and ``integer(k)`` take MAVLink's 1-based index and raise :class:`BadParam` on NaN,
-    inf, a value out of ``[lo, hi]`` or (``integer``) a fraction; NaN gives ``default`` where MAVLink
-    lets NaN mean "unset" (then ``default`` must be given).
-    """
-
-    def __init__(self, p, frame: int | None = None):
-        self.p = tuple(float(v) for v in p)
-        self.frame = frame  # COMMAND_INT's frame (params 5 and 6 are then degrees * 1e7); None: COMMAND_LONG
-
-    def number(self, k: int, lo: float = -math.inf, hi: float = math.inf, default: float | None = None) -> float:
-        v = self.p[k - 1]
-        if math.isnan(v) and default is not None:
-            return default
-        if not (math.isfinite(v) and lo <= v <= hi):
-            raise BadParam(f"param{k} = {v!r}: expected a finite number in [{lo:g}, {hi:g}]")
-        return v
-
-    def integer(self, k: int, lo: int, hi: int, default: int | None = None) -> int:
-        v = self.number(k, lo, hi, default)
-        if v != round(v):
-            raise BadParam(f"param{k} = {v!r}: expected an integer")
-        return int(v)
 
 
 class SwarmAutopilot:
@@ -195,7 +157,7 @@ class SwarmAutopilot:
             elif mtype == RALLY:
                 self.rally[i] = rally_points_w(items, self.swarm_origin)
             elif mtype == MISSION:
-                self._new_mission(i)
+                commands.new_mission(self, i)
                 if self.mode[i] == Mode.AUTO and not self.missions.has_mission(i):
                     self._set_mode(i, Mode.HOLD)
         self.missions.changed.clear()
@@ -231,7 +193,7 @@ class SwarmAutopilot:
             x, y = spots[np.argmin(np.linalg.norm(spots - p[:2], axis=1))]
             self.goal_w[i] = (x, y, z)
         elif mode == Mode.AUTO:
-            self._auto_goal(i)
+            auto_flight.goal(self, i)
         self.events.append((i, f"mode {mode.name}"))
 
     def rtl_alt(self, i: int) -> float:
@@ -244,257 +206,18 @@ class SwarmAutopilot:
         self.goal_w[i] = (p[0], p[1], self.ground_z[i] + max(1.0, height))
         self.events.append((i, f"takeoff {height:.1f}"))
 
-    # --- commands -----------------------------------------------------------------------
+    # --- commands (bmo3d.mavlink.commands) ---------------------------------------------
     def command(self, i: int, cmd: int, p, now: float) -> int:
         """Handle one COMMAND_LONG/COMMAND_INT (params p1..p7) for vehicle i; returns MAV_RESULT.
 
         A parameter the command needs that is NaN, inf, out of range or not an integer is DENIED,
         as PX4 and ArduPilot answer; parameters a command does not use are never read.
         """
-        try:
-            return self._command(i, cmd, p if isinstance(p, CommandParams) else CommandParams(p), now)
-        except BadParam as exc:
-            self.events.append((i, f"command {cmd} denied: {exc}"))
-            return _DENIED
-
-    def _command(self, i: int, cmd: int, p: CommandParams, now: float) -> int:
-        prof = self.profile
-        mode = Mode(int(self.mode[i]))
-        if cmd == R.MAV_CMD_COMPONENT_ARM_DISARM:
-            arm = p.integer(1, 0, 1)
-            if arm:
-                if self.armed[i]:
-                    return _ACCEPTED
-                if mode not in prof.can_arm_in:
-                    self.texts.append((i, mavlink.MAV_SEVERITY_CRITICAL, prof.arm_refusal_text))
-                    return prof.refused
-                self.armed[i] = True
-                self.goal_w[i] = self.goal_w[i] if mode in (Mode.OFFBOARD, Mode.TAKEOFF) else self.pos_w[i]
-                if mode == Mode.OFFBOARD and not (prof.offboard_needs_stream and np.isfinite(self.sp_w[i]).all()):
-                    self.goal_w[i] = self.pos_w[i]
-                self.events.append((i, "armed"))
-                return _ACCEPTED
-            if self._in_air(i) and p.number(2, default=0.0) != _FORCE:
-                return _DENIED
-            self.armed[i] = False
-            self.events.append((i, "disarmed"))
-            return _ACCEPTED
-        if cmd == R.MAV_CMD_NAV_TAKEOFF:
-            if not prof.flies:
-                return _UNSUPPORTED
-            if prof.takeoff_in_guided and (not self.armed[i] or mode != Mode.OFFBOARD or self._in_air(i)):
-                return _FAILED  # ArduPilot: armed, in GUIDED, on the ground
-            p7 = p.number(7, -1e4, 1e5, default=math.nan)
-            height = max(1.0, prof.takeoff_height(p7, float(self.home_geo[i, 2]), self.params[i]))
-            if not self.inside_fence(self.home_w[i] + (0.0, 0.0, height), i):
-                return _DENIED  # both autopilots refuse a takeoff above their fence
-            self._takeoff(i, height)
-            return _ACCEPTED
-        if cmd == R.MAV_CMD_NAV_LAND:
-            if not prof.supports(Mode.LAND):
-                return _UNSUPPORTED
-            self._set_mode(i, Mode.LAND)
-            return _ACCEPTED
-        if cmd == R.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            self._set_mode(i, Mode.RTL)
-            return _ACCEPTED
-        if cmd == R.MAV_CMD_DO_SET_MODE:
-            if not p.integer(1, 0, 255) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-                return _DENIED
-            want = prof.decode_set_mode(p)
-            if want is None:
-                return _DENIED
-            if want == Mode.OFFBOARD and prof.offboard_needs_stream and not self.offboard_ready(i, now):
-                return _REJECTED  # PX4: no setpoint yet, or the last one older than COM_OF_LOSS_T
-            if want == Mode.TAKEOFF:
-                return self._command(i, R.MAV_CMD_NAV_TAKEOFF, CommandParams((0,) * 6 + (math.nan,)), now)
-            if want == Mode.AUTO and not self._mission_flyable(i):
-                return prof.refused
-            if want == mode and want != Mode.HOLD:
-                return _ACCEPTED
-            self._set_mode(i, want)
-            return _ACCEPTED
-        if cmd == R.MAV_CMD_MISSION_START:
-            if not self._mission_flyable(i):
-                return prof.refused
-            first = p.integer(1, 0, 2**16, default=0) if math.isfinite(p.p[0]) else 0
-            items = self.missions.mission(i)
-            self.missions.current[i] = first if self.missions.first(i) <= first < len(items) else self.missions.first(i)
-            self._new_mission(i)
-            self._set_mode(i, Mode.AUTO)
-            return _ACCEPTED
-        if cmd == R.MAV_CMD_DO_REPOSITION:
-            return self._reposition(i, p)
-        if cmd == R.MAV_CMD_NAV_LOITER_UNLIM:
-            self._set_mode(i, Mode.HOLD)
-            return _ACCEPTED
-        return _UNSUPPORTED
-
-    def _new_mission(self, i: int) -> None:
-        """A mission starts afresh: no jumps done, the vehicle's own speed."""
-        self.jumps = {key: n for key, n in self.jumps.items() if key[0] != i}
-        self.auto_speed[i] = math.nan
-
-    def _mission_flyable(self, i: int) -> bool:
-        """A mission is stored and passes the firmware's feasibility check (else STATUSTEXT says why)."""
-        landed = not self._in_air(i)
-        why = "No mission available" if not self.missions.has_mission(i) else self.missions.infeasible(i, landed)
-        if why:
-            self.texts.append((i, mavlink.MAV_SEVERITY_CRITICAL, why))
-        return not why
-
-    def _reposition(self, i: int, p: CommandParams) -> int:
-        """MAV_CMD_DO_REPOSITION: PX4 holds (AUTO.LOITER) there, ArduPilot flies there in GUIDED."""
-        prof = self.profile
-        if p.frame is None:
-            lat, lon = p.number(5, -90, 90), p.number(6, -180, 180)
-        else:
-            lat, lon = p.number(5, -9e8, 9e8) / 1e7, p.number(6, -1.8e9, 1.8e9) / 1e7
-        alt = p.number(7, -1e4, 1e5, default=math.nan)
-        relative = p.frame in (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
-        amsl = float(self.home_geo[i, 2])
-        ned = frames.geodetic_to_ned(lat, lon, amsl, self.swarm_origin)
-        target = frames.ned_to_enu(ned)
-        here = self.pos_w[i]
-        if math.isnan(alt):
-            target[2] = here[2]
-        else:
-            target[2] = self.home_w[i, 2] + (alt if relative else alt - amsl)
-        if not prof.flies:
-            target[2] = self.ground_z[i]
-        if not self.inside_fence(target, i):
-            return prof.refused
-        want = prof.reposition_mode
-        change = int(p.number(2, default=0.0)) & mavlink.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE
-        if Mode(int(self.mode[i])) != want and not change and prof.takeoff_in_guided:
-            return _DENIED  # ArduPilot: not in GUIDED and not asked to change mode
-        if prof.takeoff_in_guided and prof.flies and not self._in_air(i):
-            return _FAILED  # ArduCopter: take off first
-        self._set_mode(i, want)
-        self.goal_w[i] = target
-        return _ACCEPTED
+        return commands.command(self, i, cmd, p, now)
 
     def guided_item(self, i: int, item) -> int:
         """ArduPilot's GUIDED target as a MISSION_ITEM(_INT) with current = 2 (MAVProxy's ``guided``)."""
-        prof = self.profile
-        if not prof.guided_items or self.mode[i] != Mode.OFFBOARD:
-            return mavlink.MAV_MISSION_ERROR
-        if prof.flies and not self._in_air(i):
-            return mavlink.MAV_MISSION_ERROR
-        target = self._item_point(i, item)
-        if not prof.flies:
-            target[2] = self.ground_z[i]
-        if not np.isfinite(target).all() or not self.inside_fence(target, i):
-            return mavlink.MAV_MISSION_ERROR
-        self.goal_w[i] = target
-        return mavlink.MAV_MISSION_ACCEPTED
-
-    # --- AUTO ---------------------------------------------------------------------------
-    def _item_point(self, i: int, item) -> np.ndarray:
-        return item_point_w(item, self.home_w[i], self.pos_w[i], self.swarm_origin, float(self.home_geo[i, 2]))
-
-    def _aim(self, i: int, target) -> None:
-        """AUTO heads for ``target``: at once, or (after DO_CHANGE_SPEED) behind a goal led there at that speed."""
-        self.auto_target_w[i] = target
-        self.goal_w[i] = target if not math.isfinite(self.auto_speed[i]) else self.pos_w[i]
-
-    def _auto_goal(self, i: int) -> None:
-        """Aim at the current mission item, doing the items without a position on the way (at most one pass)."""
-        items = self.missions.mission(i)
-        self.item_since[i] = math.inf
-        for _ in range(2 * len(items) + 2):  # a loop of DO_JUMPs with nothing to fly between them ends here
-            k = self.missions.current[i]
-            if k >= len(items):
-                break
-            it = items[k]
-            cmd = it.command
-            if cmd == R.MAV_CMD_NAV_TAKEOFF:
-                p = self.pos_w[i]
-                z = self._item_point(i, it)[2] if self.profile.flies else self.ground_z[i]
-                self._aim(i, (p[0], p[1], max(z, self.ground_z[i] + 1.0)))
-                return
-            if cmd == R.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-                self.reached.append((i, k))
-                self.missions.current[i] = len(items)
-                self._set_mode(i, Mode.RTL)
-                return
-            if cmd == R.MAV_CMD_NAV_DELAY:  # hold here for param 1 seconds (a time of day, -1: not modelled)
-                self._aim(i, self.pos_w[i].copy())
-                return
-            if cmd in _FLY_TO:
-                target = self._item_point(i, it)
-                if not self.profile.flies:
-                    target[2] = self.ground_z[i]
-                if cmd == R.MAV_CMD_NAV_LAND and self.profile.flies:  # over the point first, then down
-                    target[2] = self.pos_w[i, 2]
-                self._aim(i, target)
-                return
-            self.missions.current[i] = self._do_item(i, k, it)
-        self._aim(i, self.pos_w[i].copy())  # the end: hold there
-
-    def _do_item(self, i: int, k: int, it) -> int:
-        """Do mission item ``k`` (one without a position) of vehicle ``i``; the item to go on with."""
-        p1, p2 = it.params[0], it.params[1]
-        if it.command == R.MAV_CMD_DO_JUMP:  # to item param 1, param 2 times (-1: for ever), then past it
-            done = self.jumps.get((i, k), 0)
-            target, times = int(p1), int(p2)
-            if (times < 0 or done < times) and 0 <= target < len(self.missions.mission(i)):
-                self.jumps[(i, k)] = done + 1
-                self.events.append((i, f"jump {k} -> {target}"))
-                return target
-        elif it.command == R.MAV_CMD_DO_CHANGE_SPEED:  # param 2 m/s; -2: back to the default; -1 (or less): as is
-            if p2 > 0:
-                self.auto_speed[i] = p2
-            elif p2 == -2:
-                self.auto_speed[i] = math.nan
-        elif it.command == R.MAV_CMD_DO_SET_HOME:  # param 1 = 1: here; else the item's location
-            self._set_home(i, self.pos_w[i].copy() if p1 == 1 or it.x == it.y == 0 else self._item_point(i, it))
-        return k + 1  # camera, gimbal, servo, condition items: nothing that flies
-
-    def _set_home(self, i: int, p_w: np.ndarray) -> None:
-        if not np.isfinite(p_w).all():
-            return
-        self.home_w[i] = p_w
-        lat, lon, alt = frames.ned_to_geodetic(frames.enu_to_ned(p_w[None]), self.swarm_origin)
-        self.home_geo[i] = (lat[0], lon[0], alt[0])
-        self.events.append((i, "home set"))
-
-    def _auto_step(self, i: int, now: float) -> None:
-        items = self.missions.mission(i)
-        k = self.missions.current[i]
-        if k >= len(items):
-            return
-        it = items[k]
-        d = self.auto_target_w[i] - self.pos_w[i]
-        if it.command == R.MAV_CMD_NAV_LAND:
-            if self.profile.flies and not self.rtl_descending[i] and np.linalg.norm(d[:2]) <= ACCEPT_M:
-                self.reached.append((i, k))
-                self.rtl_descending[i] = True  # touchdown disarms (update)
-                self._aim(i, (*self.auto_target_w[i, :2], self.ground_z[i] - 0.05))
-            return
-        if np.linalg.norm(d) > ACCEPT_M:
-            return
-        if it.command == R.MAV_CMD_NAV_LOITER_UNLIM:
-            return
-        if not math.isfinite(self.item_since[i]):
-            self.item_since[i] = now
-            self.reached.append((i, k))
-        timed = (R.MAV_CMD_NAV_WAYPOINT, R.MAV_CMD_NAV_LOITER_TIME, R.MAV_CMD_NAV_DELAY)
-        hold = it.params[0] if it.command in timed else 0.0
-        if now - self.item_since[i] >= (hold if math.isfinite(hold) and hold > 0 else 0.0):
-            self.missions.current[i] = k + 1
-            self._auto_goal(i)
-
-    def _lead(self, now: float) -> None:
-        """Goals of AUTO vehicles with a DO_CHANGE_SPEED move towards their targets at that speed."""
-        dt = min(max(now - self._last_update, 0.0), 0.2)
-        lead = (self.mode == Mode.AUTO) & self.armed & np.isfinite(self.auto_speed)
-        if not lead.any() or dt == 0.0:
-            return
-        d = self.auto_target_w[lead] - self.goal_w[lead]
-        dist = np.linalg.norm(d, axis=1, keepdims=True)
-        step = (self.auto_speed[lead] * dt)[:, None]
-        self.goal_w[lead] += d * np.minimum(1.0, step / np.maximum(dist, 1e-9))
+        return commands.guided_item(self, i, item)
 
     # --- setpoints ----------------------------------------------------------------------
     def setpoint_local(self, i: int, msg, now: float) -> bool:
@@ -604,8 +327,8 @@ class SwarmAutopilot:
         self._check_fence()
         self.battery.drain(now, self.armed, self.in_air())
         for i in np.flatnonzero((mode == Mode.AUTO) & self.armed):  # the few flying a mission
-            self._auto_step(int(i), now)
-        self._lead(now)
+            auto_flight.step(self, int(i), now)
+        auto_flight.lead(self, now)
         self._last_update = now
         d = self.goal_w - self.pos_w
         reached = np.linalg.norm(d, axis=1) < REACHED_M
