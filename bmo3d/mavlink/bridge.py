@@ -24,10 +24,18 @@ from pathlib import Path
 import numpy as np
 
 from bmo3d.core.errors import BmoInputError
-from bmo3d.mavlink import frames
+from bmo3d.mavlink import frames, sequence
 from bmo3d.mavlink._pymavlink import mavlink as M
 from bmo3d.mavlink.link import Endpoint, Link, setup_signing
-from bmo3d.mavlink.profiles import MAV_TYPES, Mode, Profile
+from bmo3d.mavlink.profiles import Mode, Profile
+from bmo3d.mavlink.remote import (  # noqa: F401  (re-exported: their home was here)
+    WAIT_REPORT_S,
+    BridgeError,
+    ConnectTimeout,
+    Vehicle,
+    fmt,
+    parse_endpoints,
+)
 from bmo3d.mavlink.tlog import TlogWriter
 from bmo3d.mission.world import mission_planner
 from bmo3d.safety.layer import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
@@ -36,16 +44,6 @@ from bmo3d.sim.separation import spread_targets
 
 #: Positions farther than this from the swarm origin (m) are taken for junk, not for a vehicle.
 ABSURD_M = 1e6
-
-_KIND_OF_TYPE = {v: k for k, v in MAV_TYPES.items()}
-_STREAMS = {
-    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
-    M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 1.0,
-    M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 5.0,
-    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
-    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 2.0,
-    M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
-}
 
 log = logging.getLogger(__name__)
 
@@ -64,28 +62,6 @@ _READS = frozenset(
 )
 
 
-class BridgeError(RuntimeError):
-    """The vehicles did not do what the bridge needed (no heartbeat, refused a mode, ...)."""
-
-
-class ConnectTimeout(BridgeError):
-    """No vehicle (or not every vehicle) answered within the connect timeout: nothing was flown."""
-
-
-#: How often the bridge says what it is still waiting for (s).
-WAIT_REPORT_S = 5.0
-
-
-def _span(endpoints) -> str:
-    """``udpin:127.0.0.1:14540..14542`` for consecutive ports of one host and mode, else a list."""
-    eps = list(endpoints)
-    if len(eps) > 1 and len({(e.mode, e.host) for e in eps}) == 1:
-        ports = [e.port for e in eps]
-        if ports == list(range(ports[0], ports[0] + len(ports))):
-            return f"{eps[0].mode}:{eps[0].host}:{ports[0]}..{ports[-1]}"
-    return ", ".join(str(e) for e in eps)
-
-
 @dataclass
 class BridgeCfg:
     autopilot: str = "px4"
@@ -94,36 +70,6 @@ class BridgeCfg:
     log_dir: str | None = None
     signing_key: bytes | None = None
     seed: int | None = None  # the planner's radio seed (default the mission's)
-
-
-class Vehicle:
-    """What the bridge knows of one vehicle (index ``k`` in the swarm)."""
-
-    def __init__(self, k: int, link: Link, endpoint: Endpoint):
-        self.k, self.link, self.endpoint = k, link, endpoint
-        self.sysid: int | None = None
-        self.mav_type: int | None = None
-        self.last_hb = -math.inf
-        self.custom_mode = 0
-        self.armed = False
-        self.local_ned: np.ndarray | None = None  # (3,) latest LOCAL_POSITION_NED
-        self.origin: tuple[float, float, float] | None = None  # (lat, lon, alt) GPS_GLOBAL_ORIGIN
-        self.fit = math.nan
-        self.fit_time = -math.inf
-        self.landed_state = 0
-        self.acks: dict[int, int] = {}
-        self.lost = False
-        self.retired = False  # came back after being lost: told to hold/return, no longer planned
-        self.excluded: str | None = None  # why the bridge stopped planning for it (junk position, ...)
-        self.setpoints_sent = 0
-        self.setpoints_outside = 0  # setpoints sent outside the fence (only the documented pre-arm ones)
-
-    @property
-    def system(self) -> int:
-        """Its MAVLink system id (known once its first heartbeat came)."""
-        if self.sysid is None:
-            raise BridgeError(f"{self.endpoint}: no heartbeat yet")
-        return self.sysid
 
 
 class Bridge:
@@ -288,7 +234,7 @@ class Bridge:
         if v.sysid is None:
             if t == "HEARTBEAT" and comp == 1 and msg.autopilot != M.MAV_AUTOPILOT_INVALID:
                 v.sysid, v.mav_type = src, msg.type
-                self._event(v, f"heartbeat from system {src} ({_KIND_OF_TYPE.get(msg.type, msg.type)})")
+                self._event(v, f"heartbeat from system {src} ({sequence.KIND_OF_TYPE.get(msg.type, msg.type)})")
             else:
                 return
         if src != v.sysid:
@@ -309,7 +255,7 @@ class Bridge:
         elif t == "LOCAL_POSITION_NED":
             ned = np.array([msg.x, msg.y, msg.z], dtype=float)
             if not (np.isfinite(ned).all() and np.abs(ned).max() < ABSURD_M):
-                self._exclude(v, f"reported an impossible position {_fmt(ned)}")
+                self._exclude(v, f"reported an impossible position {fmt(ned)}")
             else:
                 v.local_ned = ned
         elif t == "GPS_GLOBAL_ORIGIN":
@@ -320,7 +266,7 @@ class Bridge:
                 else np.full(3, np.inf)
             )
             if not (np.isfinite(offset).all() and np.abs(offset).max() < ABSURD_M):
-                self._exclude(v, f"reported a GPS origin {_fmt(origin)} that is not near the swarm's")
+                self._exclude(v, f"reported a GPS origin {fmt(origin)} that is not near the swarm's")
             else:
                 v.origin = origin
                 self.offset_w[v.k] = offset
@@ -399,149 +345,23 @@ class Bridge:
     def mode_of(self, v: Vehicle) -> Mode | None:
         return self.profile.decode(v.custom_mode)
 
-    # --- the sequence -------------------------------------------------------------------
-    def _wait_saying(self, seconds: float, until, what) -> bool:
-        """:meth:`pump` until ``until()`` for up to ``seconds``, telling ``say`` every WAIT_REPORT_S
-        what is still awaited (``what(left_s)``, a sentence)."""
-        end = time.monotonic() + seconds
-        while True:
-            left = end - time.monotonic()
-            if self.say is not None:
-                self.say(what(max(0.0, left)))
-            if self.pump(min(WAIT_REPORT_S, max(0.0, left)), until=until):
-                return True
-            if time.monotonic() >= end:
-                return False
-
+    # --- the sequence (bmo3d.mavlink.sequence) -----------------------------------------
     def connect(self, timeout: float | None = None) -> None:
-        """Wait for every vehicle's heartbeat, ask for the streams, wait for position and origin.
-
-        Says what it waits for through ``self.say`` (the command line: stderr) and raises
-        :class:`ConnectTimeout` when the vehicles do not all answer within ``timeout``."""
-        timeout = self.cfg.connect_timeout_s if timeout is None else timeout
-
-        def waiting(left):
-            seen = sum(v.sysid is not None for v in self.vehicles)
-            missing = [v.endpoint for v in self.vehicles if v.sysid is None]
-            return (
-                f"waiting for heartbeats: {seen}/{len(self.vehicles)} vehicles heard, "
-                f"listening on {_span(missing)} ({left:.0f} s left)"
-            )
-
-        if not self._wait_saying(timeout, lambda: all(v.sysid is not None for v in self.vehicles), waiting):
-            missing = [v.endpoint for v in self.vehicles if v.sysid is None]
-            raise ConnectTimeout(
-                f"no heartbeat from {len(missing)} of {len(self.vehicles)} vehicles ({_span(missing)}) "
-                f"within {timeout:g} s: is the simulator or the vehicle running and sending there?"
-            )
-        for v in self.vehicles:
-            kind = None if v.mav_type is None else _KIND_OF_TYPE.get(v.mav_type)
-            if kind != self.kind:
-                raise BridgeError(
-                    f"{v.endpoint}: system {v.sysid} is a {kind or v.mav_type}, the mission flies {self.kind}"
-                )
-        for msg_id, hz in _STREAMS.items():
-            self.command_all(self.vehicles, M.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz, timeout=1.5)
-
-        # PX4 sends GPS_GLOBAL_ORIGIN when it changes or when asked: ask again until each vehicle answers
-        def ready():
-            return all(v.local_ned is not None and v.origin is not None for v in self.vehicles if not v.excluded)
-
-        end = time.monotonic() + timeout
-        while not ready() and time.monotonic() < end:
-            asking = [v for v in self.vehicles if v.origin is None and not v.excluded]
-            for v in asking:
-                self._send_command(v, M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
-            self.pump(min(1.0, max(0.0, end - time.monotonic())), until=ready)
-        if not ready():
-            missing = [
-                str(v.endpoint) for v in self.vehicles if not v.excluded and (v.local_ned is None or v.origin is None)
-            ]
-            raise ConnectTimeout(f"no LOCAL_POSITION_NED and GPS_GLOBAL_ORIGIN from {', '.join(missing)}")
-        if not self.active():
-            raise BridgeError(
-                "no vehicle left to fly: "
-                + "; ".join(f"vehicle {v.k + 1} {v.excluded}" for v in self.vehicles if v.excluded)
-            )
-        p = self.positions_w()
-        outside = [v for v in self.active() if not self.fence.contains(p[v.k : v.k + 1], vertical=False)[0]]
-        if outside:
-            v = outside[0]
-            raise BridgeError(
-                f"vehicle {v.k + 1} ({v.endpoint}) is at {_fmt(p[v.k, :2])} m, outside the geofence "
-                f"{self.fence.describe()}: move it inside or widen [mavlink.geofence]"
-            )
+        """Wait for every vehicle's heartbeat, ask for the streams, wait for position and origin
+        (raises :class:`ConnectTimeout` when they do not all answer within ``timeout``)."""
+        sequence.connect(self, timeout)
 
     def hold_here(self) -> None:
-        """Fly every vehicle to where it is now (through the safety layer); on the ground, before arming,
-        stream its own position (the pre-arm stream PX4 needs before OFFBOARD)."""
-        p = self.positions_w()
-        self.goals_w = p.copy()
-        self.prearm[:] = False
-        if self.flies:
-            self.prearm[:] = [
-                not v.armed and (not np.isfinite(p[v.k, 2]) or p[v.k, 2] < self.fence.floor) for v in self.vehicles
-            ]
-        self._control()
-        self.streaming = True
-
-    def _enter_offboard(self, vs) -> None:
-        """OFFBOARD (PX4) or GUIDED (ArduPilot), as PX4's documentation asks: after more than 1 s of
-        setpoints at more than 2 Hz, and again while the vehicle answers TEMPORARILY_REJECTED."""
-        self.pump(1.2)  # > 1 s of setpoints at setpoint_rate_hz >= 10 Hz
-        end = time.monotonic() + self.cfg.offboard_timeout_s
-        pending, res = list(vs), {}
-        while pending:
-            res.update(self.set_mode_all(pending, Mode.OFFBOARD))
-            pending = [v for v in pending if res[v.k] != M.MAV_RESULT_ACCEPTED]
-            final = [v for v in pending if res[v.k] not in (M.MAV_RESULT_TEMPORARILY_REJECTED, None)]
-            if final or (pending and time.monotonic() >= end):
-                raise BridgeError(
-                    f"vehicles {[v.k + 1 for v in pending]} refused {self.profile.offboard_name} "
-                    f"(MAV_RESULT {[res[v.k] for v in pending]})"
-                )
-            if pending:
-                self.pump(0.5)
+        """Fly every vehicle to where it is now (on the ground, before arming: the pre-arm stream)."""
+        sequence.hold_here(self)
 
     def engage(self) -> None:
         """Stream first, then the mode, then arm (only with ``--arm``) and climb where it flies."""
-        if self.opt.dry_run:
-            return
-        vs = self.active()
-        self.hold_here()
-        self._enter_offboard(vs)
-        if self.opt.arm:
-            res = self.command_all(vs, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
-            refused = [v.k for v in vs if res[v.k] != M.MAV_RESULT_ACCEPTED]
-            if refused:
-                raise BridgeError(f"vehicles {[k + 1 for k in refused]} refused to arm")
-        elif not self.pump(self.cfg.takeoff_timeout_s, until=lambda: all(v.armed for v in self.active())):
-            raise BridgeError("vehicles not armed: arm them yourself or pass --arm")
-        if self.flies:
-            self._climb(vs)
+        sequence.engage(self)
 
-    def _climb(self, vs) -> None:
-        alt = self.altitude
-        if alt is None:
-            raise BridgeError("no altitude to climb to: the bridge was made without one")
-        if self.profile.takeoff_in_guided:  # ArduCopter climbs on NAV_TAKEOFF, inside GUIDED
-            res = self.command_all(
-                vs, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, float(alt - 0.0), timeout=3.0
-            )
-            if any(res[v.k] != M.MAV_RESULT_ACCEPTED for v in vs):
-                raise BridgeError("takeoff refused")
-        p = self.positions_w()
-        goals = np.where(np.isfinite(p), p, self.goals_w)
-        goals[:, 2] = alt  # otherwise (PX4) the offboard setpoint above the vehicle is the takeoff
-        self.goals_w = goals
-        self.prearm[:] = False  # armed: from now on every setpoint goes through the safety layer
-        climbed = lambda: all(self.positions_w()[v.k, 2] > alt - 0.5 for v in self.active())  # noqa: E731
-        if not self.pump(self.cfg.takeoff_timeout_s, until=climbed):
-            raise BridgeError(f"vehicles did not reach {alt} m")
-        if not self.profile.takeoff_in_guided:  # PX4 may have left OFFBOARD on the way up
-            bad = [v for v in self.active() if self.mode_of(v) != Mode.OFFBOARD]
-            if bad:
-                self.set_mode_all(bad, Mode.OFFBOARD)
+    def stop(self, policy: str | None = None) -> dict:
+        """Hold, land or return every vehicle still answering (the exit policy); stop streaming."""
+        return sequence.stop(self, policy)
 
     def fitness(self, positions_w: np.ndarray, t: float) -> np.ndarray:
         """(N,) fitness: the vehicles' published ``bmo_fit`` (model for a dry run or when unpublished)."""
@@ -585,19 +405,6 @@ class Bridge:
         d = np.linalg.norm((p[act] - self.goals_w[act])[:, :2], axis=1)
         return bool(np.all(d[np.isfinite(d)] < tol))
 
-    def stop(self, policy: str | None = None) -> dict:
-        """Hold, land or return every vehicle still answering (the exit policy); stop streaming."""
-        policy = policy or self.cfg.on_exit
-        self.streaming = False
-        if self.opt.dry_run:
-            return {}
-        mode = {"hold": Mode.HOLD, "land": Mode.LAND, "rtl": Mode.RTL}[policy]
-        vs = [v for v in self.vehicles if v.sysid is not None and not v.lost]
-        res = self.set_mode_all(vs, mode, timeout=3.0)
-        for v in vs:
-            self._event(v, f"{policy}: {'acknowledged' if res[v.k] == M.MAV_RESULT_ACCEPTED else res[v.k]}")
-        return res
-
     def close(self) -> None:
         self.selector.close()
         for v in self.vehicles:
@@ -623,20 +430,3 @@ def carrot_barrier(settings, min_separation: float, kind: str, downwash: bool = 
         v_max=v_max,
         vertical_radius=None if vertical is None else radius * vertical / spec.safety.min_separation,
     )
-
-
-def _fmt(values) -> str:
-    return "(" + ", ".join(f"{float(x):.6g}" for x in values) + ")"
-
-
-def parse_endpoints(text: str) -> list[Endpoint]:
-    items = [s.strip() for s in text.split(",") if s.strip()]
-    if not items:
-        raise BmoInputError("--vehicles: expected ENDPOINT[,ENDPOINT...]")
-    endpoints = [Endpoint.parse(s) for s in items]
-    seen = {}
-    for text_, ep in zip(items, endpoints, strict=True):
-        if str(ep) in seen:
-            raise BmoInputError(f"--vehicles: {text_} is given twice (as {seen[str(ep)]}); one endpoint per vehicle")
-        seen[str(ep)] = text_
-    return endpoints
