@@ -108,8 +108,8 @@ class Missions:
         if t in ("MISSION_ITEM_INT", "MISSION_ITEM"):
             return self._item(i, msg, mav, mtype, src, now)
         if t == "MISSION_REQUEST_LIST":
-            if self.uploads[i] is not None and rules.busy_download is not None:
-                return [ack(*src, rules.busy_download, mtype)]
+            if self.uploads[i] is not None:  # PX4: "Mission download request ignored, already active"
+                return [] if rules.busy_download is None else [ack(*src, rules.busy_download, mtype)]
             if mtype not in TYPES:
                 if rules.unknown_type_answer is not None:
                     return [ack(*src, rules.unknown_type_answer, mtype)]
