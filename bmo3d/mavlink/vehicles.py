@@ -110,7 +110,7 @@ class SwarmAutopilot:
         The parameters' fence around home, and an uploaded fence (mission type 1) where the vehicle
         enforces it (``Profile.uploaded_fence_on``)."""
         if i is not None and np.shape(p_w) == (3,):
-            return self._inside_one(i, *(float(v) for v in p_w))
+            return np.asarray(self._inside_one(i, *(float(v) for v in p_w)))
         limits = self.fence_limits() if i is None else self.fence_limits()[i]
         hor, top, bottom = limits[..., 0], limits[..., 1], limits[..., 2]
         p = np.asarray(p_w, dtype=float)
