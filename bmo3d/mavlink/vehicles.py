@@ -1,7 +1,9 @@
-"""The autopilot logic of a simulated swarm: arming, modes, commands and setpoints, as arrays.
+"""The autopilot logic of a simulated swarm: its state, modes, geofence and setpoints, as arrays.
 
 :class:`SwarmAutopilot` holds one row per vehicle (armed, mode, goal, last setpoint time...) and
-answers commands the way PX4 or ArduPilot would where it matters to an off-board planner. It knows
+answers the way PX4 or ArduPilot would where it matters to an off-board planner; the commands are
+:mod:`bmo3d.mavlink.commands`, AUTO is :mod:`bmo3d.mavlink.auto_flight`, each vehicle's parameters
+:mod:`bmo3d.mavlink.param_store`. It knows
 nothing of sockets: :mod:`bmo3d.mavlink.emulator` feeds it decoded messages and reads its goals.
 All positions here are world ENU metres; NED appears only in the message handlers' conversions.
 """
@@ -13,11 +15,13 @@ import math
 import numpy as np
 
 from bmo3d.core.errors import BmoInputError
-from bmo3d.mavlink import frames
+from bmo3d.mavlink import auto_flight, commands, frames
 from bmo3d.mavlink._pymavlink import mavlink
-from bmo3d.mavlink.auto import ACCEPT_M, FenceShapes, item_point_w, rally_points_w
+from bmo3d.mavlink.auto import FenceShapes, rally_points_w
 from bmo3d.mavlink.battery import Batteries
+from bmo3d.mavlink.command_params import BadParam, CommandParams  # noqa: F401  (re-exported)
 from bmo3d.mavlink.missions import FENCE, MISSION, RALLY, Missions
+from bmo3d.mavlink.param_store import ParamStore
 from bmo3d.mavlink.profiles import Mode, Profile
 from bmo3d.mission.autopilot_params import (  # noqa: F401  (re-exported)
     FENCE_PARAMS,
@@ -29,48 +33,8 @@ from bmo3d.mission.autopilot_params import (  # noqa: F401  (re-exported)
 )
 
 R = mavlink  # MAV_RESULT_* and MAV_CMD_* live on the dialect module
-_ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
-_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
-_DENIED = mavlink.MAV_RESULT_DENIED
-_UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
-_FAILED = mavlink.MAV_RESULT_FAILED
-_FORCE = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 magic that forces a disarm in the air
-
-#: Mission items flown to their position.
-_FLY_TO = (R.MAV_CMD_NAV_WAYPOINT, R.MAV_CMD_NAV_LOITER_TIME, R.MAV_CMD_NAV_LOITER_UNLIM, R.MAV_CMD_NAV_LAND)
 IN_AIR_M = 0.25  # a quadrotor higher than this above its start is flying
 REACHED_M = 0.3
-
-
-class BadParam(ValueError):
-    """A command parameter that is missing, non-finite, out of range or not an integer (-> DENIED)."""
-
-
-class CommandParams:
-    """The seven parameters of one COMMAND_LONG/COMMAND_INT, read only through checks.
-
-    ``number(k)`` and ``integer(k)`` take MAVLink's 1-based index and raise :class:`BadParam` on NaN,
-    inf, a value out of ``[lo, hi]`` or (``integer``) a fraction; NaN gives ``default`` where MAVLink
-    lets NaN mean "unset" (then ``default`` must be given).
-    """
-
-    def __init__(self, p, frame: int | None = None):
-        self.p = tuple(float(v) for v in p)
-        self.frame = frame  # COMMAND_INT's frame (params 5 and 6 are then degrees * 1e7); None: COMMAND_LONG
-
-    def number(self, k: int, lo: float = -math.inf, hi: float = math.inf, default: float | None = None) -> float:
-        v = self.p[k - 1]
-        if math.isnan(v) and default is not None:
-            return default
-        if not (math.isfinite(v) and lo <= v <= hi):
-            raise BadParam(f"param{k} = {v!r}: expected a finite number in [{lo:g}, {hi:g}]")
-        return v
-
-    def integer(self, k: int, lo: int, hi: int, default: int | None = None) -> int:
-        v = self.number(k, lo, hi, default)
-        if v != round(v):
-            raise BadParam(f"param{k} = {v!r}: expected an integer")
-        return int(v)
 
 
 class SwarmAutopilot:
@@ -79,16 +43,21 @@ class SwarmAutopilot:
     def __init__(self, profile: Profile, start_w: np.ndarray, origin, params: dict | None = None):
         self.profile = profile
         self.n = len(start_w)
-        self.home_w = np.array(start_w, dtype=float)  # (N, 3) ENU: each vehicle's local origin and home
+        self.origin_w = np.array(start_w, dtype=float)  # (N, 3) ENU: each vehicle's local frame origin, fixed
+        self.home_w = self.origin_w.copy()  # (N, 3) ENU: home (RTL, fence, relative altitudes); DO_SET_HOME moves it
         self.ground_z = self.home_w[:, 2].copy()  # (N,)
         self.swarm_origin = tuple(float(v) for v in origin)  # geodetic of world (0, 0, 0)
         lat, lon, alt = frames.ned_to_geodetic(frames.enu_to_ned(self.home_w), self.swarm_origin)
-        self.origin_geo = np.stack([lat, lon, alt], axis=1)  # (N, 3) lat deg, lon deg, alt m AMSL
+        self.origin_geo = np.stack([lat, lon, alt], axis=1)  # (N, 3) lat deg, lon deg, alt m AMSL (GPS_GLOBAL_ORIGIN)
+        self.home_geo = self.origin_geo.copy()  # (N, 3) home's (HOME_POSITION)
         for name, value in (params or {}).items():
             problem = param_problem(profile.autopilot, name, value)
             if problem:
                 raise BmoInputError(f"autopilot parameter {name}: {problem}")
-        self.params = dict(default_params(profile.autopilot), **{k: float(v) for k, v in (params or {}).items()})
+        initial = dict(default_params(profile.autopilot), **{k: float(v) for k, v in (params or {}).items()})
+        self.params = ParamStore(self.n, initial)  # each vehicle's own: ``params[i][name]``
+        self._limits = np.zeros((self.n, 3))  # (N, 3) each vehicle's fence limits, derived from its parameters
+        self._upload_on = np.zeros(self.n, dtype=bool)  # (N,) whether it enforces an uploaded fence
         self.armed = np.zeros(self.n, dtype=bool)
         self.mode = np.full(self.n, int(profile.boot_mode))
         self.goal_w = self.home_w.copy()  # (N, 3) where each vehicle is trying to be
@@ -99,56 +68,83 @@ class SwarmAutopilot:
         self.pos_w = self.home_w.copy()  # latest state, refreshed by update()
         self.events: list[tuple[int, str]] = []  # (vehicle, what) for tests and logs
         self.texts: list[tuple[int, int, str]] = []  # (vehicle, MAV_SEVERITY, text): STATUSTEXT to send
-        self.missions = Missions(self.n, dict(profile.mission_limits), profile.mission_home_at_0)
+        self.missions = Missions(self.n, dict(profile.mission_limits), profile.mission_home_at_0, profile.mission_rules)
         self.fences: list[FenceShapes | None] = [None] * self.n  # each vehicle's uploaded fence
         self.rally: list[np.ndarray] = [np.zeros((0, 2))] * self.n  # (K, 2) each vehicle's rally points
         self.reached: list[tuple[int, int]] = []  # (vehicle, seq): MISSION_ITEM_REACHED to send
         self.item_since = np.full(self.n, math.inf)  # (N,) when the current AUTO item's point was reached
         self.battery = Batteries(self.n)
+        self.auto_target_w = self.home_w.copy()  # (N, 3) the current AUTO item's point
+        self.auto_speed = np.full(self.n, math.nan)  # (N,) m/s set by DO_CHANGE_SPEED (NaN: the vehicle's own)
+        self.jumps: dict[tuple[int, int], int] = {}  # (vehicle, DO_JUMP item) -> jumps done
+        self._last_update = -math.inf
 
     # --- geometry helpers -------------------------------------------------------------
     def local_ned(self, i, p_w):
-        return frames.enu_to_ned(np.asarray(p_w) - self.home_w[i])
+        return frames.enu_to_ned(np.asarray(p_w) - self.origin_w[i])
 
     def world_from_ned(self, i, p_ned):
-        return frames.ned_to_enu(np.asarray(p_ned, dtype=float)) + self.home_w[i]
+        return frames.ned_to_enu(np.asarray(p_ned, dtype=float)) + self.origin_w[i]
 
     def in_air(self) -> np.ndarray:
         if not self.profile.flies:
             return np.zeros(self.n, dtype=bool)
         return self.pos_w[:, 2] - self.ground_z > IN_AIR_M
 
-    def fence_limits(self) -> tuple[float, float, float]:
-        """The vehicles' own geofence around home: (max horizontal m, max height m, min height m); inf = none."""
-        return self.profile.fence_limits(self.params)
+    def _derived(self) -> None:
+        """Refresh what each vehicle's parameters decide (fence limits, uploaded fence on) for changed rows."""
+        for i in self.params.dirty:
+            q = self.params[i]
+            self._limits[i] = self.profile.fence_limits(q)
+            self._upload_on[i] = self.profile.uploaded_fence_on(q)
+        self.params.dirty.clear()
+
+    def fence_limits(self) -> np.ndarray:
+        """(N, 3) each vehicle's own geofence around home: max horizontal m, max height m, min height m; inf = none."""
+        self._derived()
+        return self._limits
 
     def inside_fence(self, p_w, i: int | None = None):
         """Whether points lie inside the vehicles' own geofence: ``p_w`` (N, 3) for all, or (3,) for vehicle ``i``.
 
         The parameters' fence around home, and an uploaded fence (mission type 1) where the vehicle
         enforces it (``Profile.uploaded_fence_on``)."""
-        hor, top, bottom = self.fence_limits()
+        if i is not None and np.shape(p_w) == (3,):
+            return np.asarray(self._inside_one(i, *(float(v) for v in p_w)))
+        limits = self.fence_limits() if i is None else self.fence_limits()[i]
+        hor, top, bottom = limits[..., 0], limits[..., 1], limits[..., 2]
         p = np.asarray(p_w, dtype=float)
         d = p - (self.home_w if i is None else self.home_w[i])
         ok = np.linalg.norm(d[..., :2], axis=-1) <= hor
         if self.profile.flies:
             ok &= (d[..., 2] <= top) & (d[..., 2] >= bottom)
-        if self.profile.uploaded_fence_on(self.params):
-            if i is not None:
-                f = self.fences[i]
-                return ok & f.contains(p[:2]) if f else ok
+        if i is not None:
+            f = self.fences[i]
+            return ok & f.contains(p[:2]) if f and self._upload_on[i] else ok
+        if self._upload_on.any():
             ok = np.array(ok, copy=True)
             for k, f in enumerate(self.fences):
-                if f is not None:  # only vehicles with an uploaded fence
+                if f is not None and self._upload_on[k]:  # only vehicles with an uploaded fence they enforce
                     ok[k] &= bool(f.contains(p[k, :2]))
         return ok
 
+    def _inside_one(self, i: int, x: float, y: float, z: float) -> bool:
+        """Whether one point lies inside vehicle ``i``'s geofence (scalar work: it runs per setpoint)."""
+        hor, top, bottom = self.fence_limits()[i].tolist()
+        hx, hy, hz = self.home_w[i].tolist()
+        ok = math.hypot(x - hx, y - hy) <= hor
+        if self.profile.flies:
+            ok = ok and bottom <= z - hz <= top
+        f = self.fences[i]
+        if ok and f is not None and self._upload_on[i]:
+            ok = bool(f.contains(np.array((x, y))))
+        return bool(ok)
+
     def fence_active(self) -> np.ndarray:
         """(N,) whether each vehicle has a geofence to keep (its parameters' or an enforced upload)."""
-        hor, top, bottom = self.fence_limits()
-        on = np.full(self.n, bool(math.isfinite(hor) or math.isfinite(top) or math.isfinite(bottom)))
-        if self.profile.uploaded_fence_on(self.params):
-            on |= np.array([f is not None for f in self.fences])
+        on = np.asarray(np.isfinite(self.fence_limits()).any(axis=1))
+        if self._upload_on.any():
+            on |= self._upload_on & np.array([f is not None for f in self.fences])
         return on
 
     def lists_changed(self) -> None:
@@ -160,14 +156,16 @@ class SwarmAutopilot:
                 self.fences[i] = shapes if shapes else None
             elif mtype == RALLY:
                 self.rally[i] = rally_points_w(items, self.swarm_origin)
-            elif mtype == MISSION and self.mode[i] == Mode.AUTO and not self.missions.has_mission(i):
-                self._set_mode(i, Mode.HOLD)
+            elif mtype == MISSION:
+                commands.new_mission(self, i)
+                if self.mode[i] == Mode.AUTO and not self.missions.has_mission(i):
+                    self._set_mode(i, Mode.HOLD)
         self.missions.changed.clear()
 
     def offboard_ready(self, i: int, now: float) -> bool:
         """PX4's OffboardChecks: the last valid setpoint is younger than COM_OF_LOSS_T (one is enough)."""
         loss = self.profile.offboard_loss_param
-        return loss is not None and now - self.last_sp[i] <= self.params[loss]
+        return loss is not None and now - self.last_sp[i] <= self.params[i][loss]
 
     def landed_state(self) -> np.ndarray:
         """MAV_LANDED_STATE per vehicle."""
@@ -190,17 +188,17 @@ class SwarmAutopilot:
         elif mode == Mode.LAND:
             self.goal_w[i] = (p[0], p[1], self.ground_z[i] - 0.05)
         elif mode == Mode.RTL:
-            z = max(p[2], self.ground_z[i] + self.rtl_alt) if self.profile.flies else self.ground_z[i]
+            z = max(p[2], self.ground_z[i] + self.rtl_alt(i)) if self.profile.flies else self.ground_z[i]
             spots = np.vstack([self.home_w[i, :2], self.rally[i]])  # home or the nearest rally point
             x, y = spots[np.argmin(np.linalg.norm(spots - p[:2], axis=1))]
             self.goal_w[i] = (x, y, z)
         elif mode == Mode.AUTO:
-            self._auto_goal(i)
+            auto_flight.goal(self, i)
         self.events.append((i, f"mode {mode.name}"))
 
-    @property
-    def rtl_alt(self) -> float:
-        return self.profile.rtl_alt(self.params)
+    def rtl_alt(self, i: int) -> float:
+        """Vehicle ``i``'s RTL height above home (m)."""
+        return self.profile.rtl_alt(self.params[i])
 
     def _takeoff(self, i: int, height: float) -> None:
         p = self.pos_w[i]
@@ -208,205 +206,34 @@ class SwarmAutopilot:
         self.goal_w[i] = (p[0], p[1], self.ground_z[i] + max(1.0, height))
         self.events.append((i, f"takeoff {height:.1f}"))
 
-    # --- commands -----------------------------------------------------------------------
+    # --- commands (bmo3d.mavlink.commands) ---------------------------------------------
     def command(self, i: int, cmd: int, p, now: float) -> int:
         """Handle one COMMAND_LONG/COMMAND_INT (params p1..p7) for vehicle i; returns MAV_RESULT.
 
         A parameter the command needs that is NaN, inf, out of range or not an integer is DENIED,
         as PX4 and ArduPilot answer; parameters a command does not use are never read.
         """
-        try:
-            return self._command(i, cmd, p if isinstance(p, CommandParams) else CommandParams(p), now)
-        except BadParam as exc:
-            self.events.append((i, f"command {cmd} denied: {exc}"))
-            return _DENIED
-
-    def _command(self, i: int, cmd: int, p: CommandParams, now: float) -> int:
-        prof = self.profile
-        mode = Mode(int(self.mode[i]))
-        if cmd == R.MAV_CMD_COMPONENT_ARM_DISARM:
-            arm = p.integer(1, 0, 1)
-            if arm:
-                if self.armed[i]:
-                    return _ACCEPTED
-                if mode not in prof.can_arm_in:
-                    self.texts.append((i, mavlink.MAV_SEVERITY_CRITICAL, prof.arm_refusal_text))
-                    return prof.refused
-                self.armed[i] = True
-                self.goal_w[i] = self.goal_w[i] if mode in (Mode.OFFBOARD, Mode.TAKEOFF) else self.pos_w[i]
-                if mode == Mode.OFFBOARD and not (prof.offboard_needs_stream and np.isfinite(self.sp_w[i]).all()):
-                    self.goal_w[i] = self.pos_w[i]
-                self.events.append((i, "armed"))
-                return _ACCEPTED
-            if self.in_air()[i] and p.number(2, default=0.0) != _FORCE:
-                return _DENIED
-            self.armed[i] = False
-            self.events.append((i, "disarmed"))
-            return _ACCEPTED
-        if cmd == R.MAV_CMD_NAV_TAKEOFF:
-            if not prof.flies:
-                return _UNSUPPORTED
-            if prof.takeoff_in_guided and (not self.armed[i] or mode != Mode.OFFBOARD or self.in_air()[i]):
-                return _FAILED  # ArduPilot: armed, in GUIDED, on the ground
-            p7 = p.number(7, -1e4, 1e5, default=math.nan)
-            height = max(1.0, prof.takeoff_height(p7, float(self.origin_geo[i, 2]), self.params))
-            if not self.inside_fence(self.home_w[i] + (0.0, 0.0, height), i):
-                return _DENIED  # both autopilots refuse a takeoff above their fence
-            self._takeoff(i, height)
-            return _ACCEPTED
-        if cmd == R.MAV_CMD_NAV_LAND:
-            if not prof.supports(Mode.LAND):
-                return _UNSUPPORTED
-            self._set_mode(i, Mode.LAND)
-            return _ACCEPTED
-        if cmd == R.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            self._set_mode(i, Mode.RTL)
-            return _ACCEPTED
-        if cmd == R.MAV_CMD_DO_SET_MODE:
-            if not p.integer(1, 0, 255) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-                return _DENIED
-            want = prof.decode_set_mode(p)
-            if want is None:
-                return _DENIED
-            if want == Mode.OFFBOARD and prof.offboard_needs_stream and not self.offboard_ready(i, now):
-                return _REJECTED  # PX4: no setpoint yet, or the last one older than COM_OF_LOSS_T
-            if want == Mode.TAKEOFF:
-                return self._command(i, R.MAV_CMD_NAV_TAKEOFF, CommandParams((0,) * 6 + (math.nan,)), now)
-            if want == Mode.AUTO and not self.missions.has_mission(i):
-                self.texts.append((i, mavlink.MAV_SEVERITY_CRITICAL, "No mission available"))
-                return prof.refused
-            if want == mode and want != Mode.HOLD:
-                return _ACCEPTED
-            self._set_mode(i, want)
-            return _ACCEPTED
-        if cmd == R.MAV_CMD_MISSION_START:
-            if not self.missions.has_mission(i):
-                return prof.refused
-            first = p.integer(1, 0, 2**16, default=0) if math.isfinite(p.p[0]) else 0
-            items = self.missions.mission(i)
-            self.missions.current[i] = first if self.missions.first(i) <= first < len(items) else self.missions.first(i)
-            self._set_mode(i, Mode.AUTO)
-            return _ACCEPTED
-        if cmd == R.MAV_CMD_DO_REPOSITION:
-            return self._reposition(i, p)
-        if cmd == R.MAV_CMD_NAV_LOITER_UNLIM:
-            self._set_mode(i, Mode.HOLD)
-            return _ACCEPTED
-        return _UNSUPPORTED
-
-    def _reposition(self, i: int, p: CommandParams) -> int:
-        """MAV_CMD_DO_REPOSITION: PX4 holds (AUTO.LOITER) there, ArduPilot flies there in GUIDED."""
-        prof = self.profile
-        if p.frame is None:
-            lat, lon = p.number(5, -90, 90), p.number(6, -180, 180)
-        else:
-            lat, lon = p.number(5, -9e8, 9e8) / 1e7, p.number(6, -1.8e9, 1.8e9) / 1e7
-        alt = p.number(7, -1e4, 1e5, default=math.nan)
-        relative = p.frame in (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
-        amsl = float(self.origin_geo[i, 2])
-        ned = frames.geodetic_to_ned(lat, lon, amsl, self.swarm_origin)
-        target = frames.ned_to_enu(ned)
-        here = self.pos_w[i]
-        if math.isnan(alt):
-            target[2] = here[2]
-        else:
-            target[2] = self.home_w[i, 2] + (alt if relative else alt - amsl)
-        if not prof.flies:
-            target[2] = self.ground_z[i]
-        if not self.inside_fence(target, i):
-            return prof.refused
-        want = prof.reposition_mode
-        change = int(p.number(2, default=0.0)) & mavlink.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE
-        if Mode(int(self.mode[i])) != want and not change and prof.takeoff_in_guided:
-            return _DENIED  # ArduPilot: not in GUIDED and not asked to change mode
-        if prof.takeoff_in_guided and prof.flies and not self.in_air()[i]:
-            return _FAILED  # ArduCopter: take off first
-        self._set_mode(i, want)
-        self.goal_w[i] = target
-        return _ACCEPTED
+        return commands.command(self, i, cmd, p, now)
 
     def guided_item(self, i: int, item) -> int:
         """ArduPilot's GUIDED target as a MISSION_ITEM(_INT) with current = 2 (MAVProxy's ``guided``)."""
-        prof = self.profile
-        if not prof.guided_items or self.mode[i] != Mode.OFFBOARD:
-            return mavlink.MAV_MISSION_ERROR
-        if prof.flies and not self.in_air()[i]:
-            return mavlink.MAV_MISSION_ERROR
-        target = self._item_point(i, item)
-        if not prof.flies:
-            target[2] = self.ground_z[i]
-        if not np.isfinite(target).all() or not self.inside_fence(target, i):
-            return mavlink.MAV_MISSION_ERROR
-        self.goal_w[i] = target
-        return mavlink.MAV_MISSION_ACCEPTED
-
-    # --- AUTO ---------------------------------------------------------------------------
-    def _item_point(self, i: int, item) -> np.ndarray:
-        return item_point_w(item, self.home_w[i], self.pos_w[i], self.swarm_origin, float(self.origin_geo[i, 2]))
-
-    def _auto_goal(self, i: int) -> None:
-        """Aim at the current mission item (passing over the ones without a position)."""
-        items = self.missions.mission(i)
-        self.item_since[i] = math.inf
-        while self.missions.current[i] < len(items):
-            it = items[self.missions.current[i]]
-            cmd = it.command
-            if cmd == R.MAV_CMD_NAV_TAKEOFF:
-                p = self.pos_w[i]
-                z = self._item_point(i, it)[2] if self.profile.flies else self.ground_z[i]
-                self.goal_w[i] = (p[0], p[1], max(z, self.ground_z[i] + 1.0))
-                return
-            if cmd == R.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-                self.reached.append((i, self.missions.current[i]))
-                self.missions.current[i] = len(items)
-                self._set_mode(i, Mode.RTL)
-                return
-            if cmd in _FLY_TO:
-                target = self._item_point(i, it)
-                if not self.profile.flies:
-                    target[2] = self.ground_z[i]
-                if cmd == R.MAV_CMD_NAV_LAND:
-                    target[2] = self.ground_z[i] - 0.05
-                    self.rtl_descending[i] = self.profile.flies
-                self.goal_w[i] = target
-                return
-            self.missions.current[i] += 1  # DO_ and CONDITION_ items: nothing to fly
-        self.goal_w[i] = self.pos_w[i]  # the end: hold there
-
-    def _auto_step(self, i: int, now: float) -> None:
-        items = self.missions.mission(i)
-        k = self.missions.current[i]
-        if k >= len(items):
-            return
-        it = items[k]
-        d = self.goal_w[i] - self.pos_w[i]
-        if it.command == R.MAV_CMD_NAV_LAND or np.linalg.norm(d) > ACCEPT_M:
-            return
-        if it.command == R.MAV_CMD_NAV_LOITER_UNLIM:
-            return
-        if not math.isfinite(self.item_since[i]):
-            self.item_since[i] = now
-            self.reached.append((i, k))
-        hold = it.params[0] if it.command in (R.MAV_CMD_NAV_WAYPOINT, R.MAV_CMD_NAV_LOITER_TIME) else 0.0
-        if now - self.item_since[i] >= (hold if math.isfinite(hold) and hold > 0 else 0.0):
-            self.missions.current[i] = k + 1
-            self._auto_goal(i)
+        return commands.guided_item(self, i, item)
 
     # --- setpoints ----------------------------------------------------------------------
     def setpoint_local(self, i: int, msg, now: float) -> bool:
         """SET_POSITION_TARGET_LOCAL_NED: True when accepted as a position setpoint."""
         if not frames.mask_uses_position(msg.type_mask):
             return False
-        ned = np.array([msg.x, msg.y, msg.z], dtype=float)
-        if not np.isfinite(ned).all():
+        north, east, down = float(msg.x), float(msg.y), float(msg.z)
+        if not (math.isfinite(north) and math.isfinite(east) and math.isfinite(down)):
             return False
         if msg.coordinate_frame == mavlink.MAV_FRAME_LOCAL_NED:
-            p_w = self.world_from_ned(i, ned)
+            ox, oy, oz = self.origin_w[i].tolist()
         elif msg.coordinate_frame == mavlink.MAV_FRAME_LOCAL_OFFSET_NED and self.profile.accepts_offset_ned:
-            p_w = self.pos_w[i] + frames.ned_to_enu(ned)
+            ox, oy, oz = self.pos_w[i].tolist()
         else:
             return False
-        return self._accept_setpoint(i, p_w, now)
+        return self._accept_setpoint(i, (ox + east, oy + north, oz - down), now)  # NED to ENU, one vehicle
 
     def setpoint_global(self, i: int, msg, now: float) -> bool:
         """SET_POSITION_TARGET_GLOBAL_INT (AMSL, relative or terrain altitude)."""
@@ -422,35 +249,43 @@ class SwarmAutopilot:
             mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
             mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
         ):
-            alt = alt + self.origin_geo[i, 2]
+            alt = alt + self.home_geo[i, 2]
         elif frame not in (mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_FRAME_GLOBAL):
             return False
         # about the swarm origin, as the emulator reports positions: a lat/lon sent back lands where it was read
         ned = frames.geodetic_to_ned(lat, lon, alt, self.swarm_origin)
-        return self._accept_setpoint(i, frames.ned_to_enu(ned), now)
+        x, y, z = (float(v) for v in frames.ned_to_enu(ned))
+        return self._accept_setpoint(i, (x, y, z), now)
 
-    def _accept_setpoint(self, i: int, p_w: np.ndarray, now: float) -> bool:
+    def _in_air(self, i: int) -> bool:
+        """Vehicle ``i`` flies (one vehicle's :meth:`in_air`, without the swarm's array)."""
+        return self.profile.flies and float(self.pos_w[i, 2]) - float(self.ground_z[i]) > IN_AIR_M
+
+    def _accept_setpoint(self, i: int, p: tuple[float, float, float], now: float) -> bool:
+        """One vehicle's position setpoint ``p`` (world ENU): scalar work only, it runs per message."""
+        x, y, z = p
         if not self.profile.flies:
-            p_w = np.array([p_w[0], p_w[1], self.ground_z[i]])
-        if not np.isfinite(p_w).all():
+            z = float(self.ground_z[i])
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
             return False
-        if not self.inside_fence(p_w, i):  # the autopilot's own fence: a target beyond it is ignored
+        if not self._inside_one(i, x, y, z):  # the autopilot's own fence: a target beyond it is ignored
             self.events.append((i, "setpoint outside the geofence ignored"))
             return False
         prof = self.profile
         if prof.offboard_needs_stream:  # PX4 listens to the stream in any mode: it is what permits OFFBOARD
-            self.sp_w[i] = p_w
+            self.sp_w[i] = (x, y, z)
             self.last_sp[i] = now
-        if prof.takeoff_in_guided and self.mode[i] == Mode.TAKEOFF and self.in_air()[i]:
-            self.mode[i] = int(Mode.OFFBOARD)  # ArduCopter: a GUIDED target ends the takeoff climb
-        if self.mode[i] != Mode.OFFBOARD:
+        mode = self.mode[i]
+        if prof.takeoff_in_guided and mode == Mode.TAKEOFF and self._in_air(i):
+            self.mode[i] = mode = int(Mode.OFFBOARD)  # ArduCopter: a GUIDED target ends the takeoff climb
+        if mode != Mode.OFFBOARD:
             return prof.offboard_needs_stream
         if not prof.offboard_needs_stream:
-            if prof.takeoff_in_guided and prof.flies and not self.in_air()[i]:
+            if prof.takeoff_in_guided and prof.flies and not self._in_air(i):
                 return False  # ArduCopter: take off (command 22) before GUIDED setpoints move it
-            self.sp_w[i] = p_w
+            self.sp_w[i] = (x, y, z)
             self.last_sp[i] = now
-        self.goal_w[i] = p_w
+        self.goal_w[i] = (x, y, z)
         return True
 
     def _check_fence(self) -> None:
@@ -462,9 +297,9 @@ class SwarmAutopilot:
         self.breached = outside
         if not new.any():
             return
-        what = self.profile.fence_action(self.params, self.profile.flies)
         for i in np.flatnonzero(new):
             i = int(i)
+            what = self.profile.fence_action(self.params[i], self.profile.flies)
             self.events.append((i, "geofence breached"))
             if what == "disarm":
                 self.armed[i] = False
@@ -479,10 +314,10 @@ class SwarmAutopilot:
         mode = self.mode
         loss = self.profile.offboard_loss_param
         if loss is not None:  # PX4 offboard loss: COM_OF_LOSS_T without setpoints -> COM_OBL_RC_ACT
-            lost = (mode == Mode.OFFBOARD) & (now - self.last_sp > self.params[loss])
-            what = self.profile.offboard_loss_action(self.params) if lost.any() else None
+            lost = (mode == Mode.OFFBOARD) & (now - self.last_sp > self.params.column(loss))
             for i in np.flatnonzero(lost):
                 i = int(i)
+                what = self.profile.offboard_loss_action(self.params[i])
                 self.events.append((i, "offboard lost"))
                 if what == "disarm":
                     self.armed[i] = False
@@ -492,7 +327,9 @@ class SwarmAutopilot:
         self._check_fence()
         self.battery.drain(now, self.armed, self.in_air())
         for i in np.flatnonzero((mode == Mode.AUTO) & self.armed):  # the few flying a mission
-            self._auto_step(int(i), now)
+            auto_flight.step(self, int(i), now)
+        auto_flight.lead(self, now)
+        self._last_update = now
         d = self.goal_w - self.pos_w
         reached = np.linalg.norm(d, axis=1) < REACHED_M
         flat = np.linalg.norm(d[:, :2], axis=1) < REACHED_M

@@ -409,7 +409,7 @@ def test_a_second_bind_on_a_vehicle_port_fails_in_one_line():
 # --- 4. the vehicles' own geofence ----------------------------------------------------------
 def test_geofence_is_off_by_default_and_nonfinite_setpoints_are_refused():
     for ap in (_autopilot("px4"), _autopilot("ardupilot")):
-        assert ap.fence_limits() == (math.inf, math.inf, -math.inf)
+        assert tuple(ap.fence_limits()[0]) == (math.inf, math.inf, -math.inf)
         assert ap.inside_fence(np.array([[1e6, 0.0, 1e6]])).all()
     ap = _autopilot("px4")
     assert ap.setpoint_local(0, _sp_local((0.0, 0.0, -1e6)), 0.0)  # finite and no fence: followed, as PX4
@@ -514,9 +514,9 @@ def test_geofence_set_over_param_set_makes_a_flying_vehicle_return():
             assert gcs.pump(1.0, until=lambda: gcs.last(0, "PARAM_VALUE"))
             pv = gcs.last(0, "PARAM_VALUE")
             assert pv is not None
-            assert from_wire(pv.param_value, pv.param_type, True) == ap.params[name] != value or math.isnan(value)
+            assert from_wire(pv.param_value, pv.param_type, True) == ap.params[0][name] != value or math.isnan(value)
             gcs.got.clear()
-        assert ap.fence_limits()[0] == math.inf  # refused: still off
+        assert ap.fence_limits()[0, 0] == math.inf  # refused: still off
         end = time.monotonic() + 0.3
         while time.monotonic() < end:  # a few setpoints, then offboard, arm
             link.send(_sp_local((0.0, 6.0, -3.0)))
@@ -539,7 +539,7 @@ def test_geofence_set_over_param_set_makes_a_flying_vehicle_return():
             _px4_param_set(link, name, value)
         rtl = em.profile.custom_mode(Mode.RTL)
         assert fly(lambda: (hb := gcs.last(0, "HEARTBEAT")) is not None and hb.custom_mode == rtl, 3.0)
-        assert ap.params["GF_MAX_HOR_DIST"] == 4.0 and (0, "geofence breached") in ap.events
+        assert ap.params[0]["GF_MAX_HOR_DIST"] == 4.0 and (0, "geofence breached") in ap.events
         assert not ap.setpoint_local(0, _sp_local((0.0, 6.0, -3.0)), time.monotonic())  # beyond: ignored
     finally:
         gcs.close()
@@ -608,3 +608,144 @@ def test_px4_offboard_loss_takes_com_obl_rc_act(action, expect):
 def test_ardupilot_guided_needs_no_stream():
     ap = _autopilot("ardupilot")
     assert ap.command(0, M.MAV_CMD_DO_SET_MODE, (1, 4, 0, 0, 0, 0, 0), 0.0) == M.MAV_RESULT_ACCEPTED
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_each_vehicle_has_its_own_parameters(autopilot):
+    """A PARAM_SET to system 3 changes system 3 only: its fence and its answers, not the others'."""
+    from bmo3d.mavlink.params import TYPES, from_wire, to_wire
+
+    em = _emulator(autopilot, n=4)
+    gcs = Gcs(em)
+    try:
+        bytewise = autopilot == "px4"
+        name, value = ("GF_MAX_HOR_DIST", 7.0) if bytewise else ("FENCE_RADIUS", 70.0)
+        ptype = TYPES[autopilot][name]
+        link = gcs.links[2]  # system 3
+        link.send(link.mav.param_set_encode(3, 1, name.encode(), to_wire(value, ptype, bytewise), ptype))
+        assert gcs.pump(1.0, until=lambda: gcs.last(2, "PARAM_VALUE") is not None)
+        assert [em.ap.params[i][name] for i in range(4)] == [em.ap.params[0][name]] * 2 + [value, em.ap.params[3][name]]
+        assert em.ap.params[0][name] != value
+        for k in (0, 2):  # each answers its own value, with the firmware's type
+            gcs.got.clear()
+            gcs.send(k, gcs.links[k].mav.param_request_read_encode(k + 1, 1, name.encode(), -1))
+            assert gcs.pump(1.0, until=lambda k=k: gcs.last(k, "PARAM_VALUE") is not None)
+            pv = gcs.last(k, "PARAM_VALUE")
+            assert pv is not None and pv.param_type == ptype
+            assert from_wire(pv.param_value, ptype, bytewise) == em.ap.params[k][name]
+        if bytewise:  # PX4's horizontal fence: vehicle 3 only
+            limits = em.ap.fence_limits()
+            assert limits[2, 0] == 7.0 and np.isinf(limits[[0, 1, 3], 0]).all()
+            assert list(em.ap.fence_active()) == [False, False, True, False]
+    finally:
+        gcs.close()
+
+
+# --- 6. the mission items a ground station uploads, flown as the firmware flies them ----------
+def _fly_auto(ap, seconds, speed=4.0, dt=0.05, t0=0.0, until=None):
+    """Point masses that close on the autopilot's goals at up to ``speed`` m/s; returns the path (T, N, 3)."""
+    pos, path, t = ap.pos_w.copy(), [], t0
+    while t < t0 + seconds:
+        goals = ap.update(pos, np.zeros_like(pos), t)
+        step = goals - pos
+        dist = np.linalg.norm(step, axis=1, keepdims=True)
+        pos = pos + step * np.minimum(1.0, speed * dt / np.maximum(dist, 1e-9))
+        path.append(pos.copy())
+        t += dt
+        if until is not None and until():
+            break
+    return np.array(path)
+
+
+def _mission_item(ap, seq, command, p=(0, 0, 0, 0), en=None, z=5.0, frame=None):
+    from bmo3d.mavlink.missions import Item
+
+    x = y = 0.0
+    if en is not None:
+        lat, lon, _ = frames.ned_to_geodetic(np.array([[en[1], en[0], 0.0]]), ap.swarm_origin)
+        x, y = round(lat[0] * 1e7), round(lon[0] * 1e7)
+    if frame is None:
+        frame = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT if en is not None else M.MAV_FRAME_MISSION
+    p1, p2, p3, p4 = (float(v) for v in p)
+    return Item(seq, frame, command, 0, 1, (p1, p2, p3, p4), float(x), float(y), float(z), 0)
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_auto_flies_jumps_speeds_delays_sets_home_and_lands(autopilot):
+    """DO_JUMP (once back), DO_CHANGE_SPEED (2 m/s), NAV_DELAY (1 s), DO_SET_HOME (here), NAV_LAND at the end."""
+    ap = _autopilot(autopilot)
+    rules = ap.profile.mission_rules
+    items = [
+        (M.MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0), (0.0, 0.0)),
+        (M.MAV_CMD_NAV_WAYPOINT, (0, 0, 0, 0), (10.0, 0.0)),
+        (M.MAV_CMD_DO_CHANGE_SPEED, (1, 2.0, -1, 0), None),
+        (M.MAV_CMD_NAV_WAYPOINT, (0, 0, 0, 0), (10.0, 10.0)),
+        (M.MAV_CMD_DO_JUMP, (1, 1, 0, 0), None),  # back to the first waypoint, once
+        (M.MAV_CMD_NAV_DELAY, (1.0, -1, -1, -1), None),
+        (M.MAV_CMD_DO_SET_HOME, (1, 0, 0, 0), None),
+        (M.MAV_CMD_NAV_LAND, (0, 0, 0, 0), (0.0, 10.0)),
+    ]
+    home = [_mission_item(ap, 0, M.MAV_CMD_NAV_WAYPOINT, en=(0.0, 0.0), z=0.0)] if ap.profile.mission_home_at_0 else []
+    mission = home + [
+        _mission_item(ap, len(home) + k, cmd, p, en, z=5.0 if en is not None else 0.0)
+        for k, (cmd, p, en) in enumerate(items)
+    ]
+    mission = [
+        m if m.command != M.MAV_CMD_DO_JUMP else m.__class__(**{**m.__dict__, "params": (1 + len(home), 1, 0, 0)})
+        for m in mission
+    ]
+    assert all(rules.check_item(m, 0, True, len(mission)) == M.MAV_MISSION_ACCEPTED for m in mission)
+    _upload_list(ap, 0, mission)
+    ap.armed[0] = True
+    assert ap.command(0, M.MAV_CMD_MISSION_START, (0,) * 7, 0.0) == M.MAV_RESULT_ACCEPTED
+    path = _fly_auto(ap, 80.0, until=lambda: not ap.armed[0])
+    assert not ap.armed[0] and (0, "landed, disarmed") in ap.events  # NAV_LAND at the end: down and disarmed
+    assert path[-1, 0, :2] == pytest.approx((0.0, 10.0), abs=0.5)
+    jumps = [e for _, e in ap.events if e.startswith("jump")]
+    assert len(jumps) == 1  # once, then past it
+    visits = np.sum(np.diff((np.linalg.norm(path[:, 0, :2] - (10.0, 0.0), axis=1) < 1.0).astype(int)) == 1)
+    assert visits == 2  # the first waypoint, and again after the jump
+    speeds = np.linalg.norm(np.diff(path[:, 0, :2], axis=0), axis=1) / 0.05
+    off_wp1 = np.linalg.norm(path[:, 0, :2] - (10.0, 0.0), axis=1)
+    k_wp1 = np.argmax(off_wp1 < 1.0)  # the first waypoint: DO_CHANGE_SPEED comes next
+    k_speed = k_wp1 + np.argmax(off_wp1[k_wp1:] > 3.0)
+    assert np.max(speeds[:k_wp1]) > 3.5  # before it: the vehicle's own 4 m/s
+    assert np.max(speeds[k_speed : k_speed + 40]) <= 2.0 + 0.2  # the 4 m/s vehicle holds the mission's 2 m/s
+    assert ap.home_w[0, :2] == pytest.approx((10.0, 10.0), abs=1.1)  # DO_SET_HOME here, after the delay
+    assert ap.home_geo[0, 0] != ap.origin_geo[0, 0]  # HOME_POSITION moved, GPS_GLOBAL_ORIGIN stays
+    assert (0, "home set") in ap.events
+
+
+def _upload_list(ap, i, items):
+    ap.missions._store(i, 0, items)
+    ap.lists_changed()
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_an_rtl_item_returns_home_and_lands(autopilot):
+    ap = _autopilot(autopilot)
+    home = [_mission_item(ap, 0, M.MAV_CMD_NAV_WAYPOINT, en=(0.0, 0.0), z=0.0)] if ap.profile.mission_home_at_0 else []
+    n = len(home)
+    mission = home + [
+        _mission_item(ap, n, M.MAV_CMD_NAV_TAKEOFF, en=(0.0, 0.0), z=5.0),
+        _mission_item(ap, n + 1, M.MAV_CMD_NAV_WAYPOINT, en=(8.0, 0.0), z=5.0),
+        _mission_item(ap, n + 2, M.MAV_CMD_NAV_RETURN_TO_LAUNCH),
+    ]
+    _upload_list(ap, 0, mission)
+    ap.armed[0] = True
+    assert ap.command(0, M.MAV_CMD_MISSION_START, (0,) * 7, 0.0) == M.MAV_RESULT_ACCEPTED
+    path = _fly_auto(ap, 60.0, until=lambda: not ap.armed[0])
+    assert not ap.armed[0] and path[:, 0, 0].max() > 7.0 and path[-1, 0] == pytest.approx((0.0, 0.0, 0.0), abs=0.5)
+
+
+def test_px4_rejects_a_mission_its_feasibility_check_refuses():
+    ap = _autopilot("px4")
+    for items, why in (
+        ([_mission_item(ap, 0, M.MAV_CMD_CONDITION_DELAY, (3, 0, 0, 0))], "unsupported cmd: 112"),
+        ([_mission_item(ap, 0, M.MAV_CMD_NAV_LAND, en=(1.0, 1.0))], "starts with landing"),
+        ([_mission_item(ap, 0, M.MAV_CMD_NAV_WAYPOINT, z=5.0, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)], "too far"),
+    ):
+        _upload_list(ap, 0, items)
+        ap.texts.clear()
+        assert ap.command(0, M.MAV_CMD_MISSION_START, (0,) * 7, 0.0) == M.MAV_RESULT_TEMPORARILY_REJECTED
+        assert any(why in text for _, _, text in ap.texts), ap.texts
