@@ -28,7 +28,7 @@ class VehicleBackend(Protocol):
     def set_targets(self, targets_w: np.ndarray) -> None: ...  # (N, 3) ENU waypoints
     def set_enabled(self, enabled: np.ndarray) -> None: ...  # (N,) bool: powered (armed)
     def step(self, n: int = 1) -> None: ...
-    def battery(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int] | None: ...  # see WorldBackend
+    def battery(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, np.ndarray] | None: ...  # see WorldBackend
 
 
 class WorldBackend:
@@ -63,10 +63,11 @@ class WorldBackend:
         self.world.step(int(n))
 
     def battery(self):
-        """((N,) remaining charge 0-1, (N,) volts, (N,) amps, cells), or None without ``[physics.battery]``."""
+        """((N,) remaining charge 0-1, (N,) volts, (N,) amps, cells, (N,) mAh consumed since the start), or
+        None without ``[physics.battery]``."""
         effects = getattr(self.world, "effects", None)
         b = None if effects is None else effects.battery
-        return None if b is None else (b.charge, b.voltage, b.current, b.cells)
+        return None if b is None else (b.charge, b.voltage, b.current, b.cells, b.consumed_mah)
 
 
 class KinematicBackend:

@@ -47,15 +47,17 @@ class Batteries:
         }
 
 
-def from_physics(charge: np.ndarray, volts: np.ndarray, amps: np.ndarray, cells: int) -> dict:
-    """The world's batteries (``[physics.battery]``: (N,) charge 0-1, volts, amps) in :meth:`Batteries.state`'s
-    form; the charge consumed is not known there (-1, as MAVLink says it)."""
+def from_physics(
+    charge: np.ndarray, volts: np.ndarray, amps: np.ndarray, cells: int, consumed_mah: np.ndarray | None = None
+) -> dict:
+    """The world's batteries (``[physics.battery]``: (N,) charge 0-1, volts, amps, mAh drawn since the start) in
+    :meth:`Batteries.state`'s form; without ``consumed_mah`` it is -1, as MAVLink says an unknown one."""
     n_cells = min(int(cells), 10)
     return {
         "cells": n_cells,
         "cell_mv": np.minimum(np.round(np.asarray(volts, float) / cells * 1000), 65534),
         "voltage_mv": np.minimum(np.round(np.asarray(volts, float) * 1000), 65534),
         "current_ca": np.round(np.asarray(amps, float) * 100),
-        "consumed_mah": np.full(len(charge), -1.0),
+        "consumed_mah": np.full(len(charge), -1.0) if consumed_mah is None else np.round(consumed_mah),
         "remaining": np.clip(np.round(100 * np.asarray(charge, float)), 0, 100),
     }

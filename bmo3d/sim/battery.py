@@ -80,6 +80,7 @@ class Battery:
         self.capacity_ah = float(capacity_mah) / 1000.0
         self.resistance = float(resistance)
         self.drawn_ah = np.full(n, (1.0 - float(charge)) * self.capacity_ah)  # (N,)
+        self.drawn_at_start_ah = self.drawn_ah.copy()  # (N,) a pack may start part-charged
         self.current = np.zeros(n)  # (N,) A
         self.voltage = self.cells * open_circuit_voltage(self.drawn_ah, self.capacity_ah)  # (N,) V
 
@@ -87,6 +88,11 @@ class Battery:
     def charge(self) -> np.ndarray:
         """(N,) remaining charge, a fraction of the capacity."""
         return np.clip(1.0 - self.drawn_ah / self.capacity_ah, 0.0, 1.0)
+
+    @property
+    def consumed_mah(self) -> np.ndarray:
+        """(N,) charge drawn since the start, mAh (MAVLink's BATTERY_STATUS ``current_consumed``)."""
+        return (self.drawn_ah - self.drawn_at_start_ah) * 1000.0
 
     @property
     def v_full(self) -> float:

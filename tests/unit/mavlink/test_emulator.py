@@ -317,6 +317,40 @@ def test_px4_reports_a_sagging_battery_in_battery_status():
     assert WorldBackend(build_world("quadrotor", 2, pos)).battery() is None
 
 
+def test_ardupilot_extra3_streams_the_packs_battery_status_with_the_charge_consumed():
+    from bmo3d.sim import build_world
+    from bmo3d.sim.physics_cfg import BatteryCfg, PhysicsCfg
+
+    pos = np.array([[0.0, 0.0, 2.0]])
+    world = build_world("quadrotor", 1, pos, physics=PhysicsCfg(battery=BatteryCfg(charge=0.8)))
+    world.set_targets(pos)
+    em = Emulator(WorldBackend(world), EmulatorCfg(autopilot="ardupilot", base_port=_port(1)))
+    peer = Peer(em)
+    try:
+        assert peer.pump(1.5, until=lambda: peer.last(0, "HEARTBEAT"))
+        assert peer.last(0, "BATTERY_STATUS") is None  # ArduPilot streams nothing until asked
+        link = peer.links[0]
+        link.send(link.mav.request_data_stream_encode(1, 1, M.MAV_DATA_STREAM_EXTRA3, 4, 1))
+        assert peer.pump(3.0, until=lambda: peer.last(0, "BATTERY_STATUS"))
+        peer.cmd(0, M.MAV_CMD_DO_SET_MODE, 1, 4)  # GUIDED, arm, take off: the rotors draw the pack
+        assert peer.ack(0, M.MAV_CMD_DO_SET_MODE) == M.MAV_RESULT_ACCEPTED
+        peer.cmd(0, M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        assert peer.ack(0, M.MAV_CMD_COMPONENT_ARM_DISARM) == M.MAV_RESULT_ACCEPTED
+        peer.cmd(0, M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 2.0)
+        assert peer.ack(0, M.MAV_CMD_NAV_TAKEOFF) == M.MAV_RESULT_ACCEPTED
+        assert peer.pump(8.0, until=lambda: em.backend.positions()[0, 2] > 1.8)
+        peer.got.clear()
+        assert peer.pump(3.0, until=lambda: peer.last(0, "BATTERY_STATUS"))  # a fresh one, in the air
+        b = peer.last(0, "BATTERY_STATUS")
+        bat = world.effects.battery
+        assert b.battery_remaining == pytest.approx(100 * bat.charge[0], abs=1) and b.battery_remaining <= 80
+        # the pack started at 80%: what it drew since then, not what it lacks of full
+        assert 0 < b.current_consumed == pytest.approx(bat.consumed_mah[0], abs=2)
+        assert b.current_consumed < 0.2 * bat.capacity_ah * 1000
+    finally:
+        peer.close()
+
+
 def test_a_link_parses_only_the_messages_it_keeps_and_logs_the_rest_whole(tmp_path):
     import socket
 
