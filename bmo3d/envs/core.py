@@ -110,7 +110,7 @@ class SwarmCore:
         self._true, self._fitness = run.sense()
         est = run.loc.estimates
         inbox = run.channel.broadcast(run.alive, self._true, "env", pos=est, fit=self._fitness)
-        self.obs = observations(est, self._fitness, inbox["pos"], inbox["fit"], inbox.valid, self.k)
+        self.obs = observations(est, self._fitness, inbox["pos"][0], inbox["fit"][0], inbox.valid, self.k)
 
     def _need_run(self) -> MissionRun:
         if self.run is None:
@@ -123,7 +123,7 @@ class SwarmCore:
 
     def check_actions(self, actions) -> tuple[np.ndarray, np.ndarray]:
         """``actions`` (N, dim) as floats within bounds and which robots' were clipped; ValueError if not numbers."""
-        a = np.asarray(actions, dtype=float)
+        a = as_numbers(actions, "actions")
         if a.shape != (self.n, self.dim):
             raise ValueError(f"actions: expected shape ({self.n}, {self.dim}), got {a.shape}")
         if not np.isfinite(a).all():
@@ -198,28 +198,40 @@ class SwarmCore:
         return lo, hi
 
 
-def observations(est, fitness, rx_pos, rx_fit, valid, k: int) -> np.ndarray:
-    """(N, 4 + 5k) float32: own estimate (3), reading, and the k strongest received messages (module docstring)."""
+def as_numbers(value, what: str) -> np.ndarray:
+    """``value`` as a float array; a ``ValueError`` naming ``what`` if it holds anything but numbers."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}: expected numbers, got {type(value).__name__} {value!r:.60}") from None
+
+
+def observations(est, fitness, sent_pos, sent_fit, valid, k: int) -> np.ndarray:
+    """(N, 4 + 5k) float32: own estimate (3), reading, and the k strongest received messages (module docstring).
+
+    ``sent_pos`` (N, d) and ``sent_fit`` (N,) are what each robot sent (row 0 of the inbox's tables:
+    every row of them is the senders' values), ``valid`` (N, N) who received whose. Every receiver
+    ranks the senders the same way, so one sort of the N senders orders every inbox; ties go to the
+    lower sender index. O(N^2) in the (N, N) ``valid`` mask, no (N, N) sort.
+    """
     n = len(est)
     f = np.nan_to_num(np.asarray(fitness, dtype=float), nan=0.0, posinf=0.0, neginf=0.0)
-    own = np.zeros((n, 3))
-    own[:, : est.shape[1]] = est[:, :3]
     out = np.zeros((n, 4 + 5 * k))
-    out[:, :3], out[:, 3] = own, f
-    if k:
-        rf = np.nan_to_num(np.asarray(rx_fit, dtype=float), nan=0.0, posinf=0.0, neginf=0.0)
-        score = np.where(valid, rf, -np.inf)
-        order = np.argsort(-score, axis=1, kind="stable")[:, :k]  # (N, k') strongest first
-        kk = order.shape[1]
-        rows = np.arange(n)[:, None]
-        ok = valid[rows, order]
-        pos = np.zeros((n, kk, 3))
-        rp = np.asarray(rx_pos, dtype=float)
-        pos[:, :, : rp.shape[2]] = rp[rows, order, :3]
-        msg = np.zeros((n, kk, 5))
-        msg[:, :, :3] = pos - own[:, None, :]
-        msg[:, :, 3] = rf[rows, order]
-        msg[:, :, 4] = 1.0
-        msg[~ok] = 0.0
-        out[:, 4 : 4 + 5 * kk] = msg.reshape(n, -1)
+    out[:, : min(3, est.shape[1])] = est[:, :3]
+    out[:, 3] = f
+    if k and n:
+        rf = np.nan_to_num(np.asarray(sent_fit, dtype=float), nan=0.0, posinf=0.0, neginf=0.0)
+        order = np.argsort(-rf, kind="stable")  # the senders, strongest first
+        heard = np.asarray(valid, dtype=bool).T[order]  # (N, N): [r, i] robot i heard the r-th strongest
+        rank = np.cumsum(heard, axis=0, dtype=np.int32)  # down the columns: numpy's fast axis for this
+        cols, rows = np.nonzero(heard & (rank <= k))
+        slot, sender = rank[cols, rows] - 1, order[cols]
+        sp = np.zeros((n, 3))
+        p = np.asarray(sent_pos, dtype=float)
+        sp[:, : min(3, p.shape[1])] = p[:, :3]
+        msg = np.zeros((n, k, 5))
+        msg[rows, slot, :3] = sp[sender] - out[rows, :3]
+        msg[rows, slot, 3] = rf[sender]
+        msg[rows, slot, 4] = 1.0
+        out[:, 4:] = msg.reshape(n, -1)
     return out.astype(np.float32)

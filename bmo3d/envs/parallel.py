@@ -15,7 +15,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from bmo3d.envs.core import SwarmCore
+from bmo3d.envs.core import SwarmCore, as_numbers
 from bmo3d.envs.render import Frames
 
 
@@ -76,7 +76,7 @@ class SwarmParallelEnv(ParallelEnv):
             i = self._check(agent)
             if agent not in self.agents:
                 raise ValueError(f"actions: {agent} has finished (terminated or truncated); it takes no action")
-            v = np.asarray(act, dtype=float).reshape(-1)
+            v = as_numbers(act, f"actions[{agent!r}]").reshape(-1)
             if v.shape != (self.core.dim,):
                 raise ValueError(f"actions[{agent!r}]: expected {self.core.dim} numbers, got shape {np.shape(act)}")
             a[i] = v
