@@ -77,10 +77,29 @@ def test_every_planner_flies_a_bflybot_mission_without_contact(name):
     assert moved.max() > 0.01
 
 
-@pytest.mark.parametrize(("mission", "name"), [("waterbot_sources", "pso"), ("quadrotor_sources", "gso")])
-def test_pso_and_gso_fly_water_and_air(mission, name):
-    s = run_mission(load_mission(mission, [*SMALL, f"planner.name={name}"]), seed=0).summary()
-    assert s["collisions"] == 0
+def _physical_missions() -> list[str]:
+    from bmo3d.mission.load import builtin_missions
+    from bmo3d.sim.kinds import kind_spec
+
+    return [n for n in sorted(builtin_missions()) if kind_spec(load_mission(n).vehicles.type).physics]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["bmo", "niching", "gso", "pso"])
+@pytest.mark.parametrize("mission", _physical_missions())
+def test_every_planner_flies_every_physical_mission_without_contact(mission, name):
+    """The issue's promise: the four built-in planners each fly every built-in mission with MuJoCo
+    physics (its own swarm, two iterations) through the safety layer, with no contact between robots
+    and every robot inside the arena (5 cm: a body's overshoot past a target on the wall)."""
+    m = load_mission(mission, ["iterations=2", f"planner.name={name}"])
+    run = run_mission(m, seed=0)
+    s = run.summary()
+    assert s["iterations"] == 2 and s["collisions"] == 0, s
+    assert s["min_separation_m"] > 0
+    pos = run.records[-1].positions
+    assert np.isfinite(pos).all()
+    inside = pos[:, : run.planner.dim]
+    assert np.abs(run.planner.space.contain(inside) - inside).max() < 0.05  # within 5 cm of the arena
 
 
 def test_pso_table_is_validated_with_the_file_and_key():

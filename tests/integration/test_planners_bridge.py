@@ -44,7 +44,7 @@ def quad3(tmp_path):
     return load_mission(path)
 
 
-@pytest.mark.parametrize("name", ["pso", "gso", "niching"])  # the paper's BMO: tests/unit/mavlink/test_bridge.py
+@pytest.mark.parametrize("name", ["bmo", "niching", "gso", "pso"])  # BMO also in tests/unit/mavlink/test_bridge.py
 def test_a_builtin_planner_flies_the_bridge(quad3, name):
     mission = load_mission(quad3.source, [f"planner.name={name}"])
     out, inside, world = _fly(mission)
