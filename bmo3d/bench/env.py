@@ -1,11 +1,16 @@
 """``bmo3d bench env``: the RL environment's step against the same mission's iteration in ``bmo3d run``.
 
-Both fly ``quadrotor_sources`` with ``n`` robots and the mission's BMO: ``run`` through
-:meth:`MissionRun.step_iteration`, the env (:func:`bmo3d.envs.swarm_env`) with a policy that is the
-mission's own planner fed the env's state (so the env's cost is its own bookkeeping: the extra radio
-round, the observations, the rewards, the checks). The figure is CPU seconds per simulated second
-(the moves differ in length once the two runs' radio draws part, so per-iteration times are not
-comparable; per simulated second they are), and the env's overhead over the run in percent.
+Both fly ``quadrotor_sources`` with ``n`` robots and the mission's BMO: the run as ``bmo3d run``
+iterates (:meth:`MissionRun.sense`, the planner, :meth:`MissionRun.finish`), the env
+(:func:`bmo3d.envs.swarm_env`) with a policy that is the mission's own planner fed the env's state.
+The two fly the same flight bit for bit (``same_flight`` checks the final positions), so their CPU
+times compare like for like: the env's extra is its own bookkeeping (its radio round, the
+observations, the checks, the rewards). Both time from the first sensing done (the env's
+``reset`` senses) to the mission's end. The runs alternate ``repeats`` times (run, env, run, env,
+...) and the overhead is the median of the pairs' ratios; ``own_pct`` is the env's time outside
+:meth:`MissionRun.sense` and :meth:`MissionRun.finish` within its steps, over the time inside
+them (measured in the same process, so load moves it least).
+
 PyFlyt's multi-agent quadrotor env (``pyflyt``, if installed; ``BMO3D_PYFLYT_PYTHON`` names the
 interpreter of its venv) at the same robot count and a 10 Hz control rate gives agent-steps per
 second and x real time beside it, and the ratio of the two real-time factors.
@@ -15,43 +20,71 @@ from __future__ import annotations
 
 import json
 import os
+import statistics
 import subprocess
 import sys
 import time
+
+import numpy as np
+
+
+def _overrides(n: int, iterations: int) -> list[str]:
+    return [f"vehicles.count={n}", f"iterations={iterations}"]
 
 
 def _run_rate(mission: str, n: int, iterations: int, seed: int) -> dict:
     from bmo3d.mission.load import load_mission
     from bmo3d.mission.run import MissionRun
 
-    run = MissionRun(load_mission(mission, [f"vehicles.count={n}", f"iterations={iterations}"]), seed=seed)
+    run = MissionRun(load_mission(mission, _overrides(n, iterations)), seed=seed)
+    true, fitness = run.sense()  # as the env's reset does, untimed in both
     t_sim, c0 = run.time, time.process_time()
-    while not run.done:
-        run.step_iteration()
+    while True:  # MissionRun.step_iteration, its sensing moved to the iteration's end
+        run.finish(true, fitness, run.planner.plan(run.loc.estimates, fitness, run.alive, true))
+        if run.done:
+            break
+        true, fitness = run.sense()
     cpu = time.process_time() - c0
-    return {"cpu_s": round(cpu, 3), "sim_s": round(run.time - t_sim, 2), "cpu_per_sim_s": cpu / (run.time - t_sim)}
+    return {"cpu_s": cpu, "sim_s": run.time - t_sim, "final": run.positions().copy()}
+
+
+def _timed(acc: list, f):
+    def timed(*args, **kwargs):
+        c0 = time.process_time()
+        try:
+            return f(*args, **kwargs)
+        finally:
+            acc[0] += time.process_time() - c0
+
+    return timed
 
 
 def _env_rate(mission: str, n: int, iterations: int, seed: int) -> dict:
     from bmo3d.envs import swarm_env
 
-    env = swarm_env(mission, overrides=[f"vehicles.count={n}", f"iterations={iterations}"], max_offset=1e6)
+    env = swarm_env(mission, overrides=_overrides(n, iterations), max_offset=1e6)
     env.reset(seed=seed)
     core = env.core
     run = core.run
     assert run is not None
-    t_sim, c0, steps = run.time, time.process_time(), 0
+    inside = [0.0]  # CPU s in MissionRun.sense and .finish, called from the env's steps
+    run.sense, run.finish = _timed(inside, run.sense), _timed(inside, run.finish)
+    t_sim, c0, steps, in_steps = run.time, time.process_time(), 0, 0.0
     done = False
     while not done:
         plan = run.planner.plan(run.loc.estimates, core._fitness, run.alive, core._true)  # BMO as the policy
+        s0 = time.process_time()
         _, _, term, trunc, _ = env.step(plan.moves)
+        in_steps += time.process_time() - s0
         done, steps = term or trunc, steps + 1
     cpu = time.process_time() - c0
     return {
-        "cpu_s": round(cpu, 3),
-        "sim_s": round(run.time - t_sim, 2),
-        "cpu_per_sim_s": cpu / (run.time - t_sim),
-        "agent_steps_per_s": n * steps / cpu,
+        "cpu_s": cpu,
+        "sim_s": run.time - t_sim,
+        "final": run.positions().copy(),
+        "steps": steps,
+        "own_s": in_steps - inside[0],
+        "inside_s": inside[0],
     }
 
 
@@ -94,19 +127,31 @@ def _pyflyt_rate(n: int, steps: int) -> dict | None:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def bench_env(counts=(10, 100), iterations: int = 6, mission: str = "quadrotor_sources", seed: int = 0) -> dict:
-    """``{"rows": [{"robots", "run_cpu_per_sim_s", "env_cpu_per_sim_s", "overhead_pct", ...}]}``."""
+def bench_env(
+    counts=(10, 100), iterations: int = 6, mission: str = "quadrotor_sources", seed: int = 0, repeats: int = 3
+) -> dict:
+    """``{"rows": [{"robots", "run_cpu_per_sim_s", "env_cpu_per_sim_s", "overhead_pct", "own_pct", ...}]}``."""
     rows = []
     for n in counts:
-        r = _run_rate(mission, n, iterations, seed)
-        e = _env_rate(mission, n, iterations, seed)
+        _run_rate(mission, n, 1, seed)  # warm: kernels, caches
+        _env_rate(mission, n, 1, seed)
+        pairs = [
+            (_run_rate(mission, n, iterations, seed), _env_rate(mission, n, iterations, seed)) for _ in range(repeats)
+        ]
+        runs, envs = [p[0] for p in pairs], [p[1] for p in pairs]
+        run_cpu = statistics.median(r["cpu_s"] / r["sim_s"] for r in runs)
+        env_cpu = statistics.median(e["cpu_s"] / e["sim_s"] for e in envs)
+        ratio = statistics.median(e["cpu_s"] / r["cpu_s"] for r, e in pairs)
+        own = statistics.median(e["own_s"] / e["inside_s"] for e in envs)
         row = {
             "robots": n,
-            "run_cpu_per_sim_s": round(r["cpu_per_sim_s"], 4),
-            "env_cpu_per_sim_s": round(e["cpu_per_sim_s"], 4),
-            "overhead_pct": round(100.0 * (e["cpu_per_sim_s"] / r["cpu_per_sim_s"] - 1.0), 1),
-            "env_agent_steps_per_s": round(e["agent_steps_per_s"], 1),
-            "env_real_time_factor": round(1.0 / e["cpu_per_sim_s"], 1),
+            "same_flight": all(np.array_equal(r["final"], e["final"]) for r, e in pairs),
+            "run_cpu_per_sim_s": round(run_cpu, 4),
+            "env_cpu_per_sim_s": round(env_cpu, 4),
+            "overhead_pct": round(100.0 * (ratio - 1.0), 1),
+            "own_pct": round(100.0 * own, 1),
+            "env_agent_steps_per_s": round(n * envs[0]["steps"] / statistics.median(e["cpu_s"] for e in envs), 1),
+            "env_real_time_factor": round(1.0 / env_cpu, 1),
         }
         p = _pyflyt_rate(n, 50)
         if p is not None:
@@ -114,11 +159,12 @@ def bench_env(counts=(10, 100), iterations: int = 6, mission: str = "quadrotor_s
             row["pyflyt_real_time_factor"] = round(p["real_time_factor"], 2)
             row["env_over_pyflyt_real_time"] = round(row["env_real_time_factor"] / p["real_time_factor"], 1)
         rows.append(row)
-    return {"mission": mission, "iterations": iterations, "rows": rows}
+    return {"mission": mission, "iterations": iterations, "repeats": repeats, "rows": rows}
 
 
 def format_table(result: dict) -> str:
     keys = list(dict.fromkeys(k for r in result["rows"] for k in r))
-    lines = [f"bmo3d bench env: {result['mission']}, {result['iterations']} iterations (CPU time)", "  ".join(keys)]
+    head = f"bmo3d bench env: {result['mission']}, {result['iterations']} iterations, {result['repeats']} repeats"
+    lines = [head + " (CPU time)", "  ".join(keys)]
     lines += ["  ".join(str(r.get(k, "-")) for k in keys) for r in result["rows"]]
     return "\n".join(lines)

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import functools
+import math
 import os
 from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
 
 pytest.importorskip("pettingzoo")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
@@ -107,3 +111,107 @@ def test_rgb_array_frames():
     frame = env.render()
     assert frame is not None and frame.shape == (360, 480, 3) and frame.std() > 0
     env.close()
+
+
+def _small_swarm(mission: str = "bflybot_two_lamps"):
+    return bmo3d.envs.swarm_env(mission, overrides=SMALL)
+
+
+def _vector_trace(vec, seeds, steps: int) -> list[np.ndarray]:
+    obs, _ = vec.reset(seed=seeds)
+    trace = [obs]
+    rng = np.random.default_rng(3)
+    for _ in range(steps):  # past the 3-iteration end: the vector env's autoreset is compared too
+        obs, rew, term, trunc, _ = vec.step(rng.uniform(-0.1, 0.1, vec.action_space.shape))
+        trace += [obs, rew, term, trunc]
+    vec.close()
+    return trace
+
+
+@pytest.mark.slow
+def test_async_vector_env_gives_what_the_sync_one_gives():
+    from gymnasium.vector import AsyncVectorEnv, SyncVectorEnv
+
+    seeds = [0, 5]
+    fns = [functools.partial(_small_swarm) for _ in seeds]
+    sync = _vector_trace(SyncVectorEnv(fns), seeds, 5)
+    asyn = _vector_trace(AsyncVectorEnv(fns), seeds, 5)
+    assert all(np.array_equal(a, b) for a, b in zip(sync, asyn, strict=True))
+    assert not np.array_equal(sync[0][0], sync[0][1])  # the two seeds are two runs
+    assert any(t.any() for t in sync[4::4])  # the runs reached their end inside the trace
+
+
+_BAD_NUMBER = st.sampled_from([math.nan, math.inf, -math.inf])
+_ACTION = st.one_of(
+    st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=2, max_size=2),  # in or out of the space: clipped
+    st.lists(st.one_of(st.floats(-1.0, 1.0), _BAD_NUMBER), min_size=2, max_size=2),  # maybe NaN or infinite
+    st.lists(st.floats(-1.0, 1.0), min_size=0, max_size=4),  # maybe the wrong length
+    st.sampled_from(["up", None, {"x": 1.0}, [[0.0], [0.0, 1.0]], object()]),  # not numbers at all
+)
+_AGENT = st.one_of(st.sampled_from(["robot_0", "robot_1", "robot_2"]), st.sampled_from(["robot_3", "robot_-1", 0, ""]))
+
+
+def _valid(agent, act) -> bool:
+    if agent not in ("robot_0", "robot_1", "robot_2"):
+        return False
+    try:
+        v = np.asarray(act, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return False
+    return v.shape == (2,) and bool(np.isfinite(v).all())
+
+
+@pytest.fixture(scope="module")
+def fuzzed_env():
+    env = bmo3d.envs.parallel_env("waterbot_sources", overrides=["vehicles.count=3", "iterations=4"])
+    env.reset(seed=0)
+    return env
+
+
+@pytest.mark.slow
+@settings(
+    max_examples=int(os.environ.get("BMO3D_FUZZ_EXAMPLES", "300")) // 6,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(actions=st.dictionaries(_AGENT, _ACTION, max_size=4))
+def test_any_action_is_clipped_flown_or_refused_in_one_error(fuzzed_env, actions):
+    """Bad input never reaches the simulator: an action dict is flown (out-of-space values clipped, as
+    ``info["clipped"]`` says) or refused whole with one ValueError naming it, the run untouched; past
+    the episode's end ``step()`` raises RuntimeError until ``reset()``."""
+    env = fuzzed_env
+    if not env.agents:
+        with pytest.raises(RuntimeError, match=r"call reset\(\)"):
+            env.step(actions)
+        env.reset(seed=0)
+    run = env.core.run
+    before = (run.iteration, run.time, run.positions().copy(), list(env.agents))
+    if not all(_valid(a, v) for a, v in actions.items()):
+        with pytest.raises(ValueError, match=r"^(agent|actions)"):
+            env.step(actions)
+        assert (run.iteration, run.time, list(env.agents)) == (before[0], before[1], before[3])
+        assert np.array_equal(run.positions(), before[2])
+        event("refused")
+        return
+    bound = env.core.action_bound
+    obs, rew, *_, info = env.step(actions)
+    event("flown, some clipped" if any(i["clipped"] for i in info.values()) else "flown")
+    assert run.iteration == before[0] + 1 and np.isfinite(run.positions()).all()
+    assert all(np.isfinite(o).all() for o in obs.values()) and all(np.isfinite(r) for r in rew.values())
+    for a in before[3]:
+        asked = np.asarray(actions.get(a, np.zeros(2)), dtype=float)
+        assert info[a]["clipped"] == bool(np.any(np.abs(asked) > bound))
+    assert info[before[3][0]]["collisions"] == 0
+
+
+def test_the_env_driven_by_bmo_flies_bmo3d_runs_flight_bit_for_bit():
+    """What ``bmo3d bench env`` compares is one flight: the env with the mission's BMO as its policy
+    and ``bmo3d run``'s loop end at the same positions, so the CPU ratio is the env's own cost."""
+    from bmo3d.bench.env import bench_env, format_table
+
+    out = bench_env(counts=(3,), iterations=2, repeats=1)
+    row = out["rows"][0]
+    assert row["same_flight"] is True
+    assert {"overhead_pct", "own_pct", "env_agent_steps_per_s"} <= set(row)
+    assert "overhead_pct" in format_table(out)
