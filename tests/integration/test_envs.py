@@ -215,3 +215,21 @@ def test_the_env_driven_by_bmo_flies_bmo3d_runs_flight_bit_for_bit():
     assert row["same_flight"] is True
     assert {"overhead_pct", "own_pct", "env_agent_steps_per_s"} <= set(row)
     assert "overhead_pct" in format_table(out)
+
+
+def test_observations_hold_the_k_strongest_messages_heard_strongest_first():
+    from bmo3d.envs.core import observations
+
+    est = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 2.0, 1.0], [5.0, 5.0, 1.0]])
+    fit = np.array([0.5, 0.9, np.nan, 0.7])  # robot 2's sensor failed: it reads 0
+    valid = np.array(
+        [[0, 1, 1, 1], [0, 0, 0, 0], [1, 1, 0, 0], [1, 0, 1, 0]], dtype=bool
+    )  # robot 1 heard nobody; robot 3 heard 0 and 2
+    obs = observations(est, fit, est, fit, valid, k=2)
+    assert obs.shape == (4, 4 + 10) and obs.dtype == np.float32
+    assert obs[2, 3] == 0.0 and obs[1, 3] == np.float32(0.9)
+    msgs = obs[:, 4:].reshape(4, 2, 5)
+    assert msgs[0].tolist() == [[1.0, 0.0, 0.0, np.float32(0.9), 1.0], [5.0, 5.0, 0.0, np.float32(0.7), 1.0]]
+    assert not msgs[1].any()  # nothing heard: all zeros, mask 0
+    assert msgs[3].tolist() == [[-5.0, -5.0, 0.0, 0.5, 1.0], [-5.0, -3.0, 0.0, 0.0, 1.0]]
+    assert msgs[2, :, 3].tolist() == [np.float32(0.9), 0.5]
