@@ -362,6 +362,11 @@ class BflybotDriver:
         rim = self.p.wheel_speed_max * self.p.wheel_radius
         return rim / (1.0 + 0.5 * self.p.track / abs(self.p.control_offset)) / np.sqrt(2.0)
 
+    def accel_bound(self) -> float:
+        """m/s^2, twice a bound on a chassis' acceleration without robot contacts (the wheels' traction
+        stays in its friction cones: at most mu g): the contact filter's motion bound."""
+        return 2.0 * self.p.friction * GRAVITY
+
     def nominal_velocity(self, data, st: RootState, targets_w) -> np.ndarray:
         """(N, 3) the control points' velocities under the turn-then-drive state machines (z = 0).
         ``st`` is the World's state between ``mj_step1`` and ``mj_step2`` (positions are ``data.xpos``)."""

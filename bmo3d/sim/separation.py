@@ -89,28 +89,26 @@ class ContactFilter:
     otherwise :attr:`active` is False and :meth:`update` does nothing.
     """
 
-    def __init__(
-        self,
-        model,
-        geom_robot: np.ndarray,
-        body_ids: np.ndarray,
-        qpos_adr: np.ndarray,
-        dof_adr: np.ndarray,
-        a_max: float,
-        horizon: int = 10,
-    ):
+    def __init__(self, model, geom_robot: np.ndarray, index, a_max: float, horizon: int = 10):
         import mujoco  # noqa: PLC0415
 
         self.model = model
+        self.index = index  # the roots' index (bmo3d.sim.state): positions and velocities of the root bodies
+        body_ids = np.asarray(index.body, dtype=int)
         self.n = len(body_ids)
         self.horizon = int(horizon)
         self.a_max = float(a_max)
         geom_robot = np.asarray(geom_robot)
         coll = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
-        world = np.flatnonzero(coll & (geom_robot < 0))
         self.geoms = np.flatnonzero(coll & (geom_robot >= 0))
         self.owner = geom_robot[self.geoms]
-        body_ids = np.asarray(body_ids, dtype=int)
+        # the world's geoms that can touch a robot's (MuJoCo's contype / conaffinity test): a Bflybot's
+        # floor is no contact (its traction is its driver's), a waterbot's water no geom at all
+        ct = int(np.bitwise_or.reduce(model.geom_contype[self.geoms])) if len(self.geoms) else 0
+        ca = int(np.bitwise_or.reduce(model.geom_conaffinity[self.geoms])) if len(self.geoms) else 0
+        world = np.flatnonzero(
+            coll & (geom_robot < 0) & (((model.geom_contype & ca) != 0) | ((model.geom_conaffinity & ct) != 0))
+        )
         planes = all(
             model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE
             and model.geom_bodyid[g] == 0
@@ -135,8 +133,6 @@ class ContactFilter:
         self.bodies = body_ids
         self.ct0, self.ca0 = model.geom_contype[self.geoms].copy(), model.geom_conaffinity[self.geoms].copy()
         self.bt0, self.ba0 = model.body_contype[body_ids].copy(), model.body_conaffinity[body_ids].copy()
-        self.pos_idx = np.asarray(qpos_adr, dtype=int)[:, None] + np.arange(3)
-        self.vel_idx = np.asarray(dof_adr, dtype=int)[:, None] + np.arange(3)
         self.live = np.ones(self.n, dtype=bool)  # robots tested by the broad phase now
         self._countdown = 0
         self._qpos = self._qvel = None
@@ -203,6 +199,6 @@ class ContactFilter:
         if not self.active:
             return
         if self._countdown <= 0:
-            self.apply(self.live_mask(data.qpos[self.pos_idx], data.qvel[self.vel_idx], dt))
+            self.apply(self.live_mask(self.index.positions(data), self.index.velocities(data), dt))
             self._countdown = self.horizon
         self._countdown -= 1

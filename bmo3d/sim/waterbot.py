@@ -361,6 +361,16 @@ class WaterbotDriver:
     def point_speed_limit(self) -> float:
         return self.p.v_max / np.sqrt(2.0)
 
+    def accel_bound(self) -> float:
+        """m/s^2, twice a bound on a hull's acceleration without robot contacts: full thrust, the pipes
+        wholly under water, gravity, and the effects' pushes up to a 30 m/s wind and a 2 m/s current
+        (the damping only ever slows a hull): the contact filter's motion bound."""
+        p, m = self.p, float(self.mass.min()) if len(self.mass) else 1.0
+        volume = 2.0 * np.pi * p.pipe_radius**2 * p.pipe_length
+        wind = 0.5 * 1.225 * p.air_cd * p.air_area * 30.0**2
+        current = max(p.damp_lin[:2]) * 2.0 + max(p.damp_quad[:2]) * 2.0**2
+        return 2.0 * ((4.0 * p.thrust_max + p.rho * GRAVITY * volume + wind + current) / m + GRAVITY)
+
     def nominal_velocity(self, data, st: RootState, targets_w) -> np.ndarray:
         """(N, 3) the velocity each waterbot would sail toward its waypoint (z = 0)."""
         v = np.zeros((len(targets_w), 3))

@@ -171,13 +171,7 @@ class World:
             from bmo3d.sim.separation import ContactFilter  # noqa: PLC0415
 
             bound = getattr(self.driver, "accel_bound", None)
-            cf = (
-                None
-                if bound is None
-                else ContactFilter(
-                    m, self.scene.geom_robot, self.scene.root_body_ids, self.scene.qpos_adr, self.scene.dof_adr, bound()
-                )
-            )
+            cf = None if bound is None else ContactFilter(m, self.scene.geom_robot, idx, bound())
             self._contact_filter = cf = cf if cf is not None and cf.active else None
         if cf is not None:
             cf.begin(d)

@@ -1,6 +1,7 @@
 """The compiled per-step kernels compute the same maths as the numpy reference (issue 13)."""
 
 import numpy as np
+import pytest
 
 from bmo3d.core.conventions import GRAVITY
 from bmo3d.sim._rot import mat_from_quat
@@ -156,6 +157,30 @@ def test_contact_filter_changes_nothing_but_the_work():
     assert a.collision_events == b.collision_events and a.collision_events >= 1
     assert np.array_equal(a.data.qpos, b.data.qpos) and np.array_equal(a.data.qvel, b.data.qvel)
     assert not cf.live.all()  # the far hover was skipped by the broad phase
+
+
+def _collide_on_the_plane(kind: str, filtered: bool):
+    # without the safety layer: robots 0-1 and 2-3 driven into each other, 4-5 far away and idle
+    gap = {"bflybot": 0.5, "waterbot": 1.4}[kind]
+    pos = np.array([[0, 0, 0], [gap, 0, 0], [0, 3, 0], [0, 3 + gap, 0], [20, 20, 0], [-20, -20, 0]], dtype=float)
+    w = build_world(kind, len(pos), pos, yaws=np.array([0.0, np.pi, 0.5 * np.pi, -0.5 * np.pi, 0.0, 0.0]), safety=False)
+    if not filtered:
+        w._contact_filter = None
+    tgt = pos.copy()
+    tgt[0, 0], tgt[1, 0], tgt[2, 1], tgt[3, 1] = gap, 0.0, 3 + gap, 3.0
+    w.set_targets(tgt)
+    w.step(1500)
+    return w
+
+
+@pytest.mark.parametrize("kind", ["bflybot", "waterbot"])
+def test_ground_and_water_robots_filter_the_broad_phase_and_change_nothing_else(kind):
+    a, b = _collide_on_the_plane(kind, True), _collide_on_the_plane(kind, False)
+    cf = a._contact_filter
+    assert cf is not None and cf.active and b._contact_filter is None
+    assert a.collision_events == b.collision_events >= 2  # both pairs touched, filtered or not
+    assert np.array_equal(a.data.qpos, b.data.qpos) and np.array_equal(a.data.qvel, b.data.qvel)
+    assert not cf.live[4:].any()  # the far pair was never in the broad phase
 
 
 def _sail(use_kernel: bool):
