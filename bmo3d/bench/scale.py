@@ -77,7 +77,8 @@ def _instrument(run, clock: _Clock) -> None:
     run._score = clock.wrap("scoring", run._score)
     w = run.world
     if isinstance(w, World):
-        w.driver.control = clock.wrap("controllers", w.driver.control)
+        for drv in getattr(w.driver, "drivers", [w.driver]):  # a sharded world's step calls each shard's own
+            drv.control = clock.wrap("controllers", drv.control)
         w._guard_step = clock.wrap("safety", w._guard_step)
         w.set_targets = clock.wrap("safety", w.set_targets)  # the targets spread apart
         w._update_collisions = clock.wrap("mujoco", w._update_collisions)  # MuJoCo's contact list, read
@@ -113,14 +114,18 @@ def mission_at(kind: str, n: int):
 
 
 def _bare_mujoco(world, steps: int) -> float:
-    """Wall seconds per simulated second of plain ``mj_step`` on a copy of the run's scene."""
+    """Wall seconds per simulated second of plain ``mj_step`` on a copy of the run's scene (every shard's)."""
     import mujoco
 
-    d = mujoco.MjData(world.model)
-    mujoco.mj_copyData(d, world.model, world.data)
+    parts = []
+    for m, data in world.mujoco_parts():
+        d = mujoco.MjData(m)
+        mujoco.mj_copyData(d, m, data)
+        parts.append((m, d))
     t0 = time.perf_counter()
     for _ in range(steps):
-        mujoco.mj_step(world.model, d)
+        for m, d in parts:
+            mujoco.mj_step(m, d)
     return (time.perf_counter() - t0) / (steps * world.dt)
 
 
@@ -193,6 +198,7 @@ def measure_one(kind: str, n: int, seed: int = 0) -> dict:
         "contacts": int(getattr(run.world, "collision_events", 0)),
         "bare_mujoco_s_per_sim_s": _bare_mujoco(run.world, 50) if isinstance(run.world, World) else None,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "shards": len(run.world.mujoco_parts()) if isinstance(run.world, World) else 0,
         "threads": os.cpu_count(),
     }
     return out
@@ -219,7 +225,7 @@ def memory_at(kind: str, n: int, iterations: int = 1, seed: int = 0) -> dict:
     python = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     w = run.world
-    mujoco = int(w.model.nbuffer + w.data.nbuffer) if isinstance(w, World) else 0
+    mujoco = sum(int(m.nbuffer + d.nbuffer) for m, d in w.mujoco_parts()) if isinstance(w, World) else 0
     return {"kind": kind, "robots": n, "python": python, "mujoco": mujoco, "bytes": python + mujoco}
 
 

@@ -20,7 +20,7 @@ from bmo3d.core.errors import BmoInputError
 from bmo3d.core.validate import MAX_DEPTH, build, check_tree, parse_value
 from bmo3d.mission.fields import validate_field
 from bmo3d.mission.schema import Mission
-from bmo3d.sim.sizing import arena_bytes
+from bmo3d.sim.sizing import swarm_arena_bytes
 
 #: The largest mission file read (bytes).
 MAX_MISSION_BYTES = 16 * 2**20
@@ -80,7 +80,7 @@ def estimate_resources(mission: Mission) -> dict:
         iterations = min(iterations, int(mission.max_time_s / per) + 1)
     sources = getattr(mission.field, "sources", None)  # lamps and Gaussians: the sources an LDR scan sees
     scan = n * s.scan_steps * max(1, len(sources) if isinstance(sources, list) else 1) if s.model == "ldr" else 0
-    mujoco = 0.0 if v.type == "point" else ROBOT_BYTES * n + float(arena_bytes(n))
+    mujoco = 0.0 if v.type == "point" else ROBOT_BYTES * n + float(swarm_arena_bytes(n))
     radio_bytes, radio_s = _radio_cost(mission)
     memory = {
         "vehicles.count": radio_bytes + mujoco,

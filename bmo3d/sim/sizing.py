@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+#: Robots per MuJoCo model: a larger swarm is split into shards of at most this many
+#: (:mod:`bmo3d.sim.shards`; ~1 ms of set-up a robot at 512 Bflybots, 1.7 ms at 1 024: MuJoCo's
+#: compiler costs O(bodies x dofs); docs/scale.md).
+SHARD_ROBOTS = 512
+
 
 def arena_bytes(n: int, nbody: int | None = None) -> int:
     """MuJoCo's arena for ``n`` robots in a scene of ``nbody`` bodies (world included): its broad phase
@@ -13,3 +18,10 @@ def arena_bytes(n: int, nbody: int | None = None) -> int:
     thousand robots."""
     pairs = 24 * n * n if nbody is None else nbody * (nbody - 1) // 2
     return 16 * 2**20 + 4 * pairs + 96 * 1024 * n
+
+
+def swarm_arena_bytes(n: int) -> int:
+    """MuJoCo's arenas for a swarm of ``n`` robots: one scene up to :data:`SHARD_ROBOTS`, else one per shard
+    (upper bounds, as :func:`arena_bytes` without ``nbody``)."""
+    full, rest = divmod(n, SHARD_ROBOTS) if n > SHARD_ROBOTS else (0, n)
+    return full * arena_bytes(SHARD_ROBOTS) + (arena_bytes(rest) if rest else 0)

@@ -12,6 +12,7 @@ from bmo3d.sim.kinds import KINDS, PHYSICAL, kind_spec
 from bmo3d.sim.physics_cfg import PhysicsCfg
 from bmo3d.sim.scene import Scene, build_scene
 from bmo3d.sim.separation import contact_pairs, spread_targets
+from bmo3d.sim.sizing import SHARD_ROBOTS
 from bmo3d.sim.state import LazyRootState, RootState
 
 #: The default safety radius of each physical kind (m), from its record in :mod:`bmo3d.sim.kinds`.
@@ -34,21 +35,13 @@ class World:
         physics: PhysicsCfg | None = None,
         seed: int = 0,
     ):
-        self.scene = scene
-        self.model = scene.model
-        self.data = mujoco.MjData(self.model)
         self.kind = scene.kind
         self.kind_rec = spec = kind_spec(scene.kind)  # what this kind is: ask it, not the name
-        self.n = scene.n
-        self.dt = float(self.model.opt.timestep)
-        self.robot_body_ids = scene.root_body_ids.copy()  # (N,)
         safety_spec = spec.safety
         if safety_spec is None:
             raise ValueError(f"a World holds robots of a physical kind ({', '.join(PHYSICAL)}), not {self.kind!r}")
+        self._setup_physics(scene)
         self.min_separation = safety_spec.min_separation if min_separation is None else float(min_separation)
-        mujoco.mj_forward(self.model, self.data)
-        self._idx = scene.root_index(self.data)
-        self.driver = spec.driver_class()(scene, self.dt)
         self.planar = spec.planar
         st = self.state()
         self.driver.reset(st, yaw0)
@@ -88,6 +81,22 @@ class World:
         self._seen = np.zeros(0, dtype=np.int64)  # sorted pair codes ever in contact ...
         self._seen_step = np.zeros(0, dtype=np.int64)  # ... and the step they last were
         self.collision_events = 0  # cumulative count of collisions (see _update_collisions)
+
+    def _setup_physics(self, scene: Scene) -> None:
+        """The MuJoCo side: the model and its data (forward once), the roots' index and the driver."""
+        self.scene = scene
+        self.model = scene.model
+        self.data = mujoco.MjData(self.model)
+        self.n = scene.n
+        self.dt = float(self.model.opt.timestep)
+        self.robot_body_ids = scene.root_body_ids.copy()  # (N,)
+        mujoco.mj_forward(self.model, self.data)
+        self._idx = scene.root_index(self.data)
+        self.driver = self.kind_rec.driver_class()(scene, self.dt)
+
+    def mujoco_parts(self) -> list[tuple[mujoco.MjModel, mujoco.MjData]]:
+        """Every (model, data) this world steps: one here (a sharded world has several)."""
+        return [(self.model, self.data)]
 
     # --- state -------------------------------------------------------------------------------
     @property
@@ -234,7 +243,7 @@ class World:
 
     def _update_collisions(self) -> None:
         """A collision event is a pair coming into contact after more than ``_EVENT_GAP_S`` apart."""
-        pairs = contact_pairs(self.data, self.scene.geom_robot, self.n)
+        pairs = self._contact_codes()
         self._pairs = pairs
         if len(pairs) == 0:
             return
@@ -251,6 +260,10 @@ class World:
             steps = np.concatenate([self._seen_step, np.full(np.count_nonzero(~known), self._steps)])
             order = np.argsort(codes)
             self._seen, self._seen_step = codes[order], steps[order]
+
+    def _contact_codes(self) -> np.ndarray:
+        """Sorted codes ``i * n + j`` of the robot pairs in contact now (MuJoCo's contact list)."""
+        return contact_pairs(self.data, self.scene.geom_robot, self.n)
 
     def count_collisions(self) -> int:
         """Robot pairs in contact after the latest step. ``collision_events`` counts collisions
@@ -282,6 +295,7 @@ def build_world(
     physics: PhysicsCfg | None = None,
     seed: int = 0,
     payload: float = 0.0,
+    shard_robots: int | None = None,
 ) -> World:
     """Build a world of ``n`` robots of ``kind`` at ``initial_positions`` (N, 3), world ENU metres.
 
@@ -289,24 +303,23 @@ def build_world(
     a quadrotor given a z below its resting height stands on the ground, above it starts hovering.
     ``physics`` turns on aerodynamic effects (:mod:`bmo3d.sim.effects`; their wind is drawn from
     ``seed``); ``payload`` (kg) is carried at each robot's centre of mass. The same arguments give
-    the same world.
+    the same world. More than ``shard_robots`` robots (:data:`bmo3d.sim.sizing.SHARD_ROBOTS`) are
+    split into several MuJoCo models (:mod:`bmo3d.sim.shards`).
     """
     spec = kind_spec(kind)
     pos = np.asarray(initial_positions, dtype=float).reshape(n, 3)
     yaw0 = np.zeros(n) if yaws is None else np.asarray(yaws, dtype=float).reshape(n)
     frame = pos.copy()
     frame[:, 2] = spec.frame_z(pos[:, 2])
-    scene = build_scene(
-        kind,
-        n,
-        frame,
-        yaw0,
-        arena or ArenaSpec(),
-        [s if isinstance(s, SourceMarker) else SourceMarker(**s) for s in sources],
-        dt=dt,
-        payload=payload,
-    )
-    return World(scene, yaw0, min_separation=min_separation, safety=safety, fence=fence, physics=physics, seed=seed)
+    markers = [s if isinstance(s, SourceMarker) else SourceMarker(**s) for s in sources]
+    kw = dict(min_separation=min_separation, safety=safety, fence=fence, physics=physics, seed=seed)
+    size = SHARD_ROBOTS if shard_robots is None else int(shard_robots)
+    if n > size:  # several MuJoCo models: MuJoCo's compiler costs O(bodies x dofs)
+        from bmo3d.sim.shards import build_sharded  # noqa: PLC0415
+
+        return build_sharded(kind, frame, yaw0, arena or ArenaSpec(), markers, dt, payload, size, **kw)
+    scene = build_scene(kind, n, frame, yaw0, arena or ArenaSpec(), markers, dt=dt, payload=payload)
+    return World(scene, yaw0, **kw)  # type: ignore[arg-type]
 
 
 def warm_up(kind: str) -> None:

@@ -1,0 +1,61 @@
+"""A swarm split into several MuJoCo models (bmo3d.sim.shards) moves as one model while no robots touch."""
+
+import numpy as np
+import pytest
+
+from bmo3d.sim.shards import ShardedWorld, shard_members
+from bmo3d.sim.world import build_world
+
+
+def _swarm(kind: str, shard_robots: int | None):
+    spacing = {"bflybot": 0.5, "waterbot": 2.0}[kind]
+    rng = np.random.default_rng(1)
+    grid = np.stack(np.meshgrid(np.arange(8), np.arange(5)), -1).reshape(-1, 2) * spacing
+    pos = np.c_[grid + rng.uniform(-0.05, 0.05, grid.shape), np.zeros(len(grid))]
+    w = build_world(kind, len(pos), pos, yaws=rng.uniform(-3, 3, len(pos)), shard_robots=shard_robots)
+    w.set_targets(pos + np.c_[rng.uniform(-0.4, 0.4, (len(pos), 2)) * spacing, np.zeros(len(pos))])
+    w.step(300)
+    w.enabled = np.arange(len(pos)) != 3
+    w.set_targets(pos)
+    w.step(200)
+    return w
+
+
+@pytest.mark.parametrize("kind", ["bflybot", "waterbot"])
+def test_a_sharded_swarm_moves_bit_for_bit_as_one_model(kind):
+    one, split = _swarm(kind, None), _swarm(kind, 8)
+    assert isinstance(split, ShardedWorld) and len(split.scenes) == 5 and not isinstance(one, ShardedWorld)
+    for f in ("positions", "yaws", "velocities"):
+        assert np.array_equal(getattr(one, f)(), getattr(split, f)())
+    assert np.array_equal(one.arrived(0.05), split.arrived(0.05))
+    assert one.min_distance == split.min_distance and split.collision_events == 0
+    with pytest.raises(AttributeError, match="no single model"):
+        _ = split.model
+
+
+def test_robots_in_different_shards_are_kept_apart_and_their_contacts_counted():
+    # two Bflybots head-on: with the safety layer they stop apart; without it they meet, and the meeting
+    # is counted although MuJoCo never sees the two together (each is in its own shard)
+    pos = np.array([[0.0, 0, 0], [0.6, 0, 0], [5.0, 5, 0]])
+    yaw = np.array([0.0, np.pi, 0.0])
+    for safety in (True, False):
+        w = build_world("bflybot", 3, pos, yaws=yaw, safety=safety, shard_robots=1)
+        assert isinstance(w, ShardedWorld)
+        assert len(w.scenes) == 3 and w.shard_of[0] != w.shard_of[1]
+        w.set_targets(pos[[1, 0, 2]])
+        w.step(1000)
+        if safety:
+            assert w.collision_events == 0 and w.min_distance >= 0.9 * w.min_separation
+        else:
+            assert w.collision_events >= 1
+
+
+@pytest.mark.parametrize("n,size", [(10, 3), (1000, 512), (10000, 512), (7, 7)])
+def test_shards_partition_the_swarm_into_compact_patches(n, size):
+    pos = np.random.default_rng(0).uniform(-50, 50, (n, 2))
+    parts = shard_members(pos, size)
+    assert len(parts) == -(-n // size) and max(len(p) for p in parts) <= size
+    assert np.array_equal(np.sort(np.concatenate(parts)), np.arange(n))
+    if len(parts) >= 4:  # a patch is far smaller than the swarm
+        spread = np.mean([np.ptp(pos[p], axis=0).prod() for p in parts])
+        assert spread < 0.5 * np.ptp(pos, axis=0).prod()
