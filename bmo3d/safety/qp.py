@@ -204,12 +204,15 @@ def grow_solve(ri, rj, ai, aj, b, u0, v_max):
             rows = wrows[order[start:stop]]
             if len(rows) > MAX_ROWS:
                 return u, False
-            members = np.zeros(n, dtype=np.bool_)
+            ends = np.empty(2 * len(rows), dtype=np.int64)  # the component's robots, sorted, without an
+            e = 0  # O(n) scan a component (it made the screen O(n x components) in a large swarm)
             for k in rows:
-                members[ri[k]] = True
+                ends[e] = ri[k]
+                e += 1
                 if rj[k] >= 0:
-                    members[rj[k]] = True
-            robots = np.flatnonzero(members)
+                    ends[e] = rj[k]
+                    e += 1
+            robots = np.unique(ends[:e])
             x, status = solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot)
             if status == 2:
                 return u, False

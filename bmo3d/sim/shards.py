@@ -36,6 +36,7 @@ from bmo3d.sim.sizing import SHARD_ROBOTS
 from bmo3d.sim.state import RootState
 
 _STATE_FIELDS = tuple(f.name for f in fields(RootState))
+_NEAR_HORIZON = 20  # physics steps between two listings of the cross-shard pairs that may touch
 
 
 def shard_members(pos_xy: np.ndarray, size: int) -> list[np.ndarray]:
@@ -195,7 +196,12 @@ class ShardedWorld(_world.World):
         for k, m in enumerate(members):
             self.shard_of[m] = k
         self._cross = np.zeros(0, dtype=np.int64)  # cross-shard pairs in contact at the last check
+        self._near = np.zeros((0, 2), dtype=np.int64)  # cross-shard pairs that may touch before ...
+        self._near_until = -1  # ... this step
         self._probe = _Probe(self.kind)
+        # (n_k, G) each shard's robots' collision geoms (the same G a robot), their bounding radii (G,)
+        self._geoms = [_robot_geoms(sc) for sc in scenes]
+        self._rbound = scenes[0].model.geom_rbound[self._geoms[0][0]] if scenes[0].n else np.zeros(0)
         self._filters: list[ContactFilter | None] | None = None
 
     @property
@@ -286,17 +292,40 @@ class ShardedWorld(_world.World):
         return np.unique(np.concatenate(codes))
 
     def _cross_contacts(self) -> np.ndarray:
-        """Codes of the pairs of robots in different shards whose geoms touch now (tested exactly)."""
-        pos = self.positions()
-        pairs = near_pairs(pos, 2.0 * self._probe.reach)
-        if len(pairs) == 0:
+        """Codes of the pairs of robots in different shards whose geoms touch now (tested exactly).
+
+        The pairs that may touch are listed for :data:`_NEAR_HORIZON` steps at once: bounding spheres
+        grown by ``|v|max T + a_max T^2`` (the contact filter's motion bound; each step without one)."""
+        if self._steps >= self._near_until:
+            bound = getattr(self.driver.drivers[0], "accel_bound", None)
+            t = _NEAR_HORIZON * self.dt if bound is not None else 0.0
+            speed = float(np.linalg.norm(self.velocities(), axis=1).max()) if self.n else 0.0
+            grow = speed * t + (bound() * t * t if bound is not None else 0.0)
+            pairs = near_pairs(self.positions(), 2.0 * (self._probe.reach + grow) * (1.0 + 1e-9) + 1e-9)
+            self._near = pairs[self.shard_of[pairs[:, 0]] != self.shard_of[pairs[:, 1]]] if len(pairs) else pairs
+            self._near_until = self._steps + (_NEAR_HORIZON if bound is not None else 1)
+        if len(self._near) == 0:
             return np.zeros(0, dtype=np.int64)
-        pairs = pairs[self.shard_of[pairs[:, 0]] != self.shard_of[pairs[:, 1]]]
-        hit = [p for p in pairs if self._probe.touch(self, int(p[0]), int(p[1]))]
+        gp = np.empty((self.n, len(self._rbound), 3))  # every collision geom's centre, as of mj_step1
+        for k, (d, g) in enumerate(zip(self.datas, self._geoms, strict=True)):
+            gp[self.members[k]] = d.geom_xpos[g]
+        i, j = self._near[:, 0], self._near[:, 1]
+        gap = np.linalg.norm(gp[i][:, :, None] - gp[j][:, None, :], axis=3)
+        spheres = (gap <= (self._rbound[:, None] + self._rbound[None, :]) * (1.0 + 1e-9) + 1e-9).any(axis=(1, 2))
+        hit = [p for p in self._near[spheres] if self._probe.touch(self, int(p[0]), int(p[1]))]
         if not hit:
             return np.zeros(0, dtype=np.int64)
         h = np.sort(np.asarray(hit, dtype=np.int64), axis=1)
         return np.unique(h[:, 0] * self.n + h[:, 1])
+
+
+def _robot_geoms(scene: Scene) -> np.ndarray:
+    """(N, G) the collision geoms of each robot of ``scene``, in the robot MJCF's order."""
+    m = scene.model
+    coll = (m.geom_contype != 0) | (m.geom_conaffinity != 0)
+    g = np.flatnonzero(coll & (scene.geom_robot >= 0))
+    g = g[np.argsort(scene.geom_robot[g], kind="stable")]
+    return g.reshape(scene.n, -1)
 
 
 class _Probe:
