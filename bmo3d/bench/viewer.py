@@ -51,7 +51,7 @@ def _robot_world(kind: str, n: int):
     side = max(2.0, 0.5 * np.sqrt(n))
     g = np.linspace(-side / 2, side / 2, int(np.ceil(np.sqrt(n))))
     xy = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)[:n]
-    return build_world(kind, n, np.column_stack([xy, np.zeros(n)]))
+    return build_world(kind, n, np.column_stack([xy, np.zeros(n)]), shard_robots=n)  # one model: the viewer's
 
 
 def frame_cost(n: int, kind: str = "bflybot", frames: int = 40, fps_cap: float = 30.0) -> dict:

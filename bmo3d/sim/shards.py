@@ -1,9 +1,10 @@
 """Swarms larger than one MuJoCo model compiles well: the robots split into shards, one model each.
 
 MuJoCo's compiler costs O(bodies x dofs) (``mj_setConst`` computes every body's and dof's inverse
-weight with dense rows over all dofs: 0.7 s at 1 000 Bflybots, ~40 s at 10 000), so a world of more
-than :data:`SHARD_ROBOTS` robots is built as several compiled scenes of at most that many, each a
-compact patch of the plane (few neighbours sit in different shards). They are stepped one after
+weight with dense rows over all dofs: 0.7 s at 1 000 free bodies with a child each, 2.8 s at 2 000),
+so a world of more than :data:`~bmo3d.sim.sizing.SHARD_ABOVE` robots is built as several compiled
+scenes of at most :data:`~bmo3d.sim.sizing.SHARD_ROBOTS`, each a compact patch of the plane (few
+neighbours sit in different shards). They are stepped one after
 another, under one safety layer over the whole swarm (its screen and QP see every robot), with each
 shard's own driver and contact filter. While no robots touch, a robot moves bit for bit as in one
 model (its dynamics are its own tree's; a test checks it).
@@ -20,6 +21,7 @@ MAVLink bridge need one); :meth:`World.mujoco_parts` lists the shards'.
 
 from __future__ import annotations
 
+import os
 from dataclasses import fields
 from typing import Any, cast
 
@@ -32,10 +34,13 @@ from bmo3d.sim.arena import ArenaSpec, SourceMarker
 from bmo3d.sim.physics_cfg import PhysicsCfg
 from bmo3d.sim.scene import Scene, build_scene
 from bmo3d.sim.separation import ContactFilter, contact_pairs
-from bmo3d.sim.sizing import SHARD_ROBOTS
+from bmo3d.sim.sizing import SHARD_ABOVE
 from bmo3d.sim.state import RootState
 
 _STATE_FIELDS = tuple(f.name for f in fields(RootState))
+#: Threads that step the shards' MuJoCo halves (``mj_step1``, ``mj_step2``) at once: the machine's
+#: cores, at most 2 (each shard's own numbers: the same bits on any count).
+SHARD_THREADS = min(2, os.cpu_count() or 1)
 _NEAR_HORIZON = 20  # physics steps between two listings of the cross-shard pairs that may touch
 
 
@@ -184,10 +189,11 @@ class ShardedWorld(_world.World):
         fence=None,
         physics: PhysicsCfg | None = None,
         seed: int = 0,
+        threads: int | None = None,
     ):
         if physics is not None and physics.any:
             raise ValueError(
-                f"the [physics] effects are for swarms of at most {SHARD_ROBOTS} robots (one MuJoCo model); "
+                f"the [physics] effects are for swarms of at most {SHARD_ABOVE} robots (one MuJoCo model); "
                 f"this one has {sum(s.n for s in scenes)}"
             )
         self.scenes, self.members = scenes, members
@@ -203,6 +209,8 @@ class ShardedWorld(_world.World):
         self._geoms = [_robot_geoms(sc) for sc in scenes]
         self._rbound = scenes[0].model.geom_rbound[self._geoms[0][0]] if scenes[0].n else np.zeros(0)
         self._filters: list[ContactFilter | None] | None = None
+        self.threads = SHARD_THREADS if threads is None else max(1, int(threads))
+        self._pool = None
 
     @property
     def model(self):  # noqa: D102
@@ -251,13 +259,21 @@ class ShardedWorld(_world.World):
             if cf is not None:
                 cf.begin(d)
         self._share()  # targets or the enabled robots may have changed since the last batch
-        for _ in range(int(n)):
-            states = []
-            for m, d, idx, cf in parts:
+        dt, halves = self.dt, self._halves(parts)
+
+        def first(half):
+            for m, d, _, cf in half:
                 if cf is not None:
-                    cf.before_step(d, self.dt)
+                    cf.before_step(d, dt)
                 step1(m, d)
-                states.append(idx.read_lazy(d))
+
+        def second(half):
+            for m, d, _, _ in half:
+                step2(m, d)
+
+        for _ in range(int(n)):
+            self._both(first, halves)
+            states = [idx.read_lazy(d) for _, d, idx, _ in parts]
             check = self._refilter or self._steps % every == 0
             if check:
                 self._refilter = False
@@ -265,8 +281,7 @@ class ShardedWorld(_world.World):
                 self._share()
             for drv, (_, d, _, _), st, (t, on, g, v) in zip(drivers, parts, states, self._shares, strict=True):
                 drv.control(d, st, t, on, g, v, self._steps)
-            for m, d, _, _ in parts:
-                step2(m, d)
+            self._both(second, halves)
             self._steps += 1
             if check:
                 self._cross = self._cross_contacts()
@@ -275,6 +290,29 @@ class ShardedWorld(_world.World):
         for _, d, _, cf in parts:
             if cf is not None:
                 cf.end(d)
+
+    def _halves(self, parts: list) -> list[list]:
+        """The shards in :data:`SHARD_THREADS` groups of about equal robots (one: all in this thread)."""
+        if self.threads < 2 or len(parts) < 2:
+            return [parts]
+        if self._pool is None:
+            from concurrent.futures import ThreadPoolExecutor  # noqa: PLC0415
+
+            self._pool = ThreadPoolExecutor(self.threads - 1, thread_name_prefix="bmo3d-shard")
+        cut = np.linspace(0, len(parts), self.threads + 1).round().astype(int)
+        return [parts[a:b] for a, b in zip(cut[:-1], cut[1:], strict=True)]
+
+    def _both(self, fn, halves: list[list]) -> None:
+        """``fn(group)`` for every group, the first here and the others on the pool's threads (MuJoCo's
+        step functions release the GIL: the shards step in parallel)."""
+        if len(halves) == 1:
+            fn(halves[0])
+            return
+        assert self._pool is not None
+        futures = [self._pool.submit(fn, h) for h in halves[1:]]
+        fn(halves[0])
+        for f in futures:
+            f.result()
 
     def _share(self) -> None:
         """Each shard's share of the targets, the enabled robots and the safety layer's command."""

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-#: Robots per MuJoCo model: a larger swarm is split into shards of at most this many
-#: (:mod:`bmo3d.sim.shards`; ~1 ms of set-up a robot at 512 Bflybots, 1.7 ms at 1 024: MuJoCo's
-#: compiler costs O(bodies x dofs); docs/scale.md).
+#: A swarm of more robots than this is split into several MuJoCo models (:mod:`bmo3d.sim.shards`); up
+#: to it, one model (what the viewer, the MAVLink bridge and MuJoCo's rays need).
+SHARD_ABOVE = 1024
+#: Robots per shard of a split swarm: ~1 ms of set-up a robot at 512 Bflybots, 1.7 ms at 1 024
+#: (MuJoCo's compiler costs O(bodies x dofs); docs/scale.md).
 SHARD_ROBOTS = 512
 
 
@@ -21,7 +23,7 @@ def arena_bytes(n: int, nbody: int | None = None) -> int:
 
 
 def swarm_arena_bytes(n: int) -> int:
-    """MuJoCo's arenas for a swarm of ``n`` robots: one scene up to :data:`SHARD_ROBOTS`, else one per shard
-    (upper bounds, as :func:`arena_bytes` without ``nbody``)."""
-    full, rest = divmod(n, SHARD_ROBOTS) if n > SHARD_ROBOTS else (0, n)
+    """MuJoCo's arenas for a swarm of ``n`` robots: one scene up to :data:`SHARD_ABOVE`, else one per shard
+    of :data:`SHARD_ROBOTS` (upper bounds, as :func:`arena_bytes` without ``nbody``)."""
+    full, rest = divmod(n, SHARD_ROBOTS) if n > SHARD_ABOVE else (0, n)
     return full * arena_bytes(SHARD_ROBOTS) + (arena_bytes(rest) if rest else 0)

@@ -12,7 +12,7 @@ from bmo3d.sim.kinds import KINDS, PHYSICAL, kind_spec
 from bmo3d.sim.physics_cfg import PhysicsCfg
 from bmo3d.sim.scene import Scene, build_scene
 from bmo3d.sim.separation import contact_pairs, spread_targets
-from bmo3d.sim.sizing import SHARD_ROBOTS
+from bmo3d.sim.sizing import SHARD_ABOVE, SHARD_ROBOTS
 from bmo3d.sim.state import LazyRootState, RootState
 
 #: The default safety radius of each physical kind (m), from its record in :mod:`bmo3d.sim.kinds`.
@@ -303,8 +303,9 @@ def build_world(
     a quadrotor given a z below its resting height stands on the ground, above it starts hovering.
     ``physics`` turns on aerodynamic effects (:mod:`bmo3d.sim.effects`; their wind is drawn from
     ``seed``); ``payload`` (kg) is carried at each robot's centre of mass. The same arguments give
-    the same world. More than ``shard_robots`` robots (:data:`bmo3d.sim.sizing.SHARD_ROBOTS`) are
-    split into several MuJoCo models (:mod:`bmo3d.sim.shards`).
+    the same world. More than :data:`~bmo3d.sim.sizing.SHARD_ABOVE` robots are split into several
+    MuJoCo models of :data:`~bmo3d.sim.sizing.SHARD_ROBOTS` (:mod:`bmo3d.sim.shards`); ``shard_robots``
+    splits more than that many into shards of that many instead.
     """
     spec = kind_spec(kind)
     pos = np.asarray(initial_positions, dtype=float).reshape(n, 3)
@@ -313,8 +314,8 @@ def build_world(
     frame[:, 2] = spec.frame_z(pos[:, 2])
     markers = [s if isinstance(s, SourceMarker) else SourceMarker(**s) for s in sources]
     kw = dict(min_separation=min_separation, safety=safety, fence=fence, physics=physics, seed=seed)
-    size = SHARD_ROBOTS if shard_robots is None else int(shard_robots)
-    if n > size:  # several MuJoCo models: MuJoCo's compiler costs O(bodies x dofs)
+    above, size = (SHARD_ABOVE, SHARD_ROBOTS) if shard_robots is None else (int(shard_robots),) * 2
+    if n > above:  # several MuJoCo models: MuJoCo's compiler costs O(bodies x dofs)
         from bmo3d.sim.shards import build_sharded  # noqa: PLC0415
 
         return build_sharded(kind, frame, yaw0, arena or ArenaSpec(), markers, dt, payload, size, **kw)

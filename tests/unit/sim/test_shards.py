@@ -59,3 +59,16 @@ def test_shards_partition_the_swarm_into_compact_patches(n, size):
     if len(parts) >= 4:  # a patch is far smaller than the swarm
         spread = np.mean([np.ptp(pos[p], axis=0).prod() for p in parts])
         assert spread < 0.5 * np.ptp(pos, axis=0).prod()
+
+
+def test_shards_stepped_on_two_threads_move_bit_for_bit_as_on_one():
+    pos = np.c_[np.random.default_rng(2).uniform(-4, 4, (24, 2)), np.zeros(24)]
+    runs = []
+    for threads in (1, 2):
+        w = build_world("bflybot", 24, pos, shard_robots=5)
+        assert isinstance(w, ShardedWorld)
+        w.threads = threads
+        w.set_targets(pos[::-1].copy())
+        w.step(400)
+        runs.append((w.positions(), w.velocities(), w.collision_events, w.min_distance))
+    assert all(np.array_equal(a, b) for a, b in zip(*runs, strict=True))
