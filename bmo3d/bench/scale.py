@@ -27,7 +27,7 @@ import time
 KINDS = {
     "bflybot": ("bflybot_one_lamp", ["vehicles.placement=random", "arena.boundary=box"], 60.0, 2),
     "waterbot": ("waterbot_sources", ["vehicles.placement=random"], 200.0, 2),
-    "quadrotor": ("quadrotor_sources", ["vehicles.placement=random"], 300.0, 2),
+    "quadrotor": ("quadrotor_sources", ["vehicles.placement=random"], 600.0, 2),
     "point": ("satellites_earthquake", [], None, 5),
 }
 

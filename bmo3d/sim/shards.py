@@ -21,7 +21,6 @@ MAVLink bridge need one); :meth:`World.mujoco_parts` lists the shards'.
 
 from __future__ import annotations
 
-import os
 from dataclasses import fields
 from typing import Any, cast
 
@@ -38,9 +37,12 @@ from bmo3d.sim.sizing import SHARD_ABOVE
 from bmo3d.sim.state import RootState
 
 _STATE_FIELDS = tuple(f.name for f in fields(RootState))
-#: Threads that step the shards' MuJoCo halves (``mj_step1``, ``mj_step2``) at once: the machine's
-#: cores, at most 2 (each shard's own numbers: the same bits on any count).
-SHARD_THREADS = min(2, os.cpu_count() or 1)
+#: Threads that step the shards' MuJoCo halves (``mj_step1``, ``mj_step2``) at once (each shard's own
+#: numbers: the same bits on any count; ``ShardedWorld.threads`` sets one world's). One by default:
+#: on the shared 2-core machine (load ~9) two threads took 0.80 of the time a step for 3 000
+#: Bflybots but waking the second thread cost ~4 ms a step, more than 3 000 waterbots' MuJoCo work
+#: (docs/scale.md); to be measured on a quiet machine.
+SHARD_THREADS = 1
 _NEAR_HORIZON = 20  # physics steps between two listings of the cross-shard pairs that may touch
 
 
