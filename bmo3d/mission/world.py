@@ -114,7 +114,15 @@ def run_world(mission, start: np.ndarray, markers=(), seed: int | None = None):
 
         return PointWorld(start - offset, dt=1.0, sphere_radius=a.radius if a.shape == "sphere" else None)
     from bmo3d.sim import ArenaSpec, Circle, SourceMarker, build_world
+    from bmo3d.sim.sizing import SHARD_ABOVE
 
+    if mission.vehicles.count > SHARD_ABOVE:  # split into MuJoCo shards (bmo3d.sim.shards): no single model
+        for key, on in (("physics", mission.physics.any), ("sensing.occlusion", mission.sensing.occlusion)):
+            if on:
+                raise BmoInputError(
+                    f"{key}: needs one MuJoCo model, at most {SHARD_ABOVE} robots "
+                    f"(vehicles.count = {mission.vehicles.count} is split into shards)"
+                )
     circles = tuple(Circle(tuple(np.asarray(c.center) - offset[:2]), c.radius, tuple(c.rgba)) for c in a.circles)
     arena = ArenaSpec(
         size=float(max(a.size)) * 1.25, circles=circles, surface="auto" if a.surface == "none" else a.surface

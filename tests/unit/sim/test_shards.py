@@ -72,3 +72,13 @@ def test_shards_stepped_on_two_threads_move_bit_for_bit_as_on_one():
         w.step(400)
         runs.append((w.positions(), w.velocities(), w.collision_events, w.min_distance))
     assert all(np.array_equal(a, b) for a, b in zip(*runs, strict=True))
+
+
+def test_a_split_swarm_refuses_what_needs_one_model_in_one_line():
+    from bmo3d.core.errors import BmoInputError
+    from bmo3d.mission.load import load_mission
+    from bmo3d.mission.run import MissionRun
+
+    sets = ["vehicles.count=1100", "arena.size=[30.0, 30.0]", "vehicles.placement=random", "sensing.occlusion=true"]
+    with pytest.raises(BmoInputError, match=r"sensing\.occlusion: needs one MuJoCo model, at most 1024 robots"):
+        MissionRun(load_mission("bflybot_one_lamp", sets), seed=0)
