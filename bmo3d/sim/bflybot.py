@@ -362,9 +362,15 @@ class BflybotDriver:
         rim = self.p.wheel_speed_max * self.p.wheel_radius
         return rim / (1.0 + 0.5 * self.p.track / abs(self.p.control_offset)) / np.sqrt(2.0)
 
+    #: MuJoCo's broad phase is not filtered (:class:`~bmo3d.sim.separation.ContactFilter`): at mission
+    #: densities every robot stayed live while moving (3 000 of them: 1.01 / 0.97 of the unfiltered
+    #: time, Bflybots / waterbots) and the filter's upkeep cost ~10% at 100 (docs/scale.md). The bound
+    #: below still bounds the shards' contact search (:mod:`bmo3d.sim.shards`).
+    contact_filter = False
+
     def accel_bound(self) -> float:
         """m/s^2, twice a bound on a chassis' acceleration without robot contacts (the wheels' traction
-        stays in its friction cones: at most mu g): the contact filter's motion bound."""
+        stays in its friction cones: at most mu g): the contact filter's motion bound (and the shards')."""
         return 2.0 * self.p.friction * GRAVITY
 
     def nominal_velocity(self, data, st: RootState, targets_w) -> np.ndarray:

@@ -243,7 +243,8 @@ class ShardedWorld(_world.World):
 
     def _contact_filters(self) -> list[ContactFilter | None]:
         if self._filters is None:
-            bound = getattr(self.driver.drivers[0], "accel_bound", None)
+            drv = self.driver.drivers[0]
+            bound = getattr(drv, "accel_bound", None) if getattr(drv, "contact_filter", True) else None
             self._filters = []
             for s, idx in zip(self.scenes, self._idx.parts, strict=True):
                 cf = None if bound is None else ContactFilter(s.model, s.geom_robot, idx, bound())

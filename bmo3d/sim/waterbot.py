@@ -361,10 +361,16 @@ class WaterbotDriver:
     def point_speed_limit(self) -> float:
         return self.p.v_max / np.sqrt(2.0)
 
+    #: MuJoCo's broad phase is not filtered (:class:`~bmo3d.sim.separation.ContactFilter`): at mission
+    #: densities every robot stayed live while moving (3 000 of them: 1.01 / 0.97 of the unfiltered
+    #: time, Bflybots / waterbots) and the filter's upkeep cost ~10% at 100 (docs/scale.md). The bound
+    #: below still bounds the shards' contact search (:mod:`bmo3d.sim.shards`).
+    contact_filter = False
+
     def accel_bound(self) -> float:
         """m/s^2, twice a bound on a hull's acceleration without robot contacts: full thrust, the pipes
         wholly under water, gravity, and the effects' pushes up to a 30 m/s wind and a 2 m/s current
-        (the damping only ever slows a hull): the contact filter's motion bound."""
+        (the damping only ever slows a hull): the contact filter's motion bound (and the shards')."""
         p, m = self.p, float(self.mass.min()) if len(self.mass) else 1.0
         volume = 2.0 * np.pi * p.pipe_radius**2 * p.pipe_length
         wind = 0.5 * 1.225 * p.air_cd * p.air_area * 30.0**2

@@ -179,7 +179,7 @@ class World:
         if cf is False:
             from bmo3d.sim.separation import ContactFilter  # noqa: PLC0415
 
-            bound = getattr(self.driver, "accel_bound", None)
+            bound = getattr(self.driver, "accel_bound", None) if getattr(self.driver, "contact_filter", True) else None
             cf = None if bound is None else ContactFilter(m, self.scene.geom_robot, idx, bound())
             self._contact_filter = cf = cf if cf is not None and cf.active else None
         if cf is not None:

@@ -164,8 +164,8 @@ def _collide_on_the_plane(kind: str, filtered: bool):
     gap = {"bflybot": 0.5, "waterbot": 1.4}[kind]
     pos = np.array([[0, 0, 0], [gap, 0, 0], [0, 3, 0], [0, 3 + gap, 0], [20, 20, 0], [-20, -20, 0]], dtype=float)
     w = build_world(kind, len(pos), pos, yaws=np.array([0.0, np.pi, 0.5 * np.pi, -0.5 * np.pi, 0.0, 0.0]), safety=False)
-    if not filtered:
-        w._contact_filter = None
+    assert not w.driver.contact_filter  # off by default for these kinds (it does not pay): asked for here
+    w.driver.contact_filter = filtered
     tgt = pos.copy()
     tgt[0, 0], tgt[1, 0], tgt[2, 1], tgt[3, 1] = gap, 0.0, 3 + gap, 3.0
     w.set_targets(tgt)
