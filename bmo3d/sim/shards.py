@@ -200,9 +200,10 @@ class ShardedWorld(_world.World):
             )
         self.scenes, self.members = scenes, members
         super().__init__(scenes[0], yaw0, min_separation=min_separation, safety=safety, fence=fence, seed=seed)
-        self.shard_of = np.empty(self.n, dtype=np.int64)
+        self.shard_of = np.empty(self.n, dtype=np.int64)  # each robot's shard and its index there
+        self.local = np.empty(self.n, dtype=np.int64)
         for k, m in enumerate(members):
-            self.shard_of[m] = k
+            self.shard_of[m], self.local[m] = k, np.arange(len(m))
         self._cross = np.zeros(0, dtype=np.int64)  # cross-shard pairs in contact at the last check
         self._near = np.zeros((0, 2), dtype=np.int64)  # cross-shard pairs that may touch before ...
         self._near_until = -1  # ... this step
@@ -347,10 +348,14 @@ class ShardedWorld(_world.World):
             self._near_until = self._steps + (_NEAR_HORIZON if bound is not None else 1)
         if len(self._near) == 0:
             return np.zeros(0, dtype=np.int64)
-        gp = np.empty((self.n, len(self._rbound), 3))  # every collision geom's centre, as of mj_step1
+        ids = np.unique(self._near)  # the robots of the listed pairs: their collision geoms' centres
+        gp = np.empty((len(ids), len(self._rbound), 3))  # as of mj_step1
+        owner = self.shard_of[ids]
         for k, (d, g) in enumerate(zip(self.datas, self._geoms, strict=True)):
-            gp[self.members[k]] = d.geom_xpos[g]
-        i, j = self._near[:, 0], self._near[:, 1]
+            sel = np.flatnonzero(owner == k)
+            if len(sel):
+                gp[sel] = d.geom_xpos[g[self.local[ids[sel]]]]
+        i, j = np.searchsorted(ids, self._near[:, 0]), np.searchsorted(ids, self._near[:, 1])
         gap = np.linalg.norm(gp[i][:, :, None] - gp[j][:, None, :], axis=3)
         spheres = (gap <= (self._rbound[:, None] + self._rbound[None, :]) * (1.0 + 1e-9) + 1e-9).any(axis=(1, 2))
         hit = [p for p in self._near[spheres] if self._probe.touch(self, int(p[0]), int(p[1]))]
@@ -389,8 +394,7 @@ class _Probe:
         q = self.data.qpos
         for slot, r in enumerate((i, j)):
             k = int(world.shard_of[r])
-            local = int(np.searchsorted(world.members[k], r))
-            adr = int(world.scenes[k].qpos_adr[local])
+            adr = int(world.scenes[k].qpos_adr[world.local[r]])
             q[slot * self.nq : (slot + 1) * self.nq] = world.datas[k].qpos[adr : adr + self.nq]
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_collision(self.model, self.data)
