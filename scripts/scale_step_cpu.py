@@ -4,6 +4,7 @@ two interleaved comparisons on the same world (docs/scale.md, "With the shards")
     python scripts/scale_step_cpu.py bflybot 10000                 # set-up and step CPU
     python scripts/scale_step_cpu.py bflybot 3000 --compare filter  # the contact filter on / off
     python scripts/scale_step_cpu.py bflybot 3000 --compare threads # the shards on 1 / 2 threads (wall)
+    python scripts/scale_step_cpu.py compile 4000                   # MuJoCo compiling N free bodies
 
 The world is the bench mission's (``bmo3d.bench.scale.mission_at``) after its first plan: every robot
 has just been sent to its goal. A comparison alternates its two settings 4 x 40 steps; the motion is
@@ -43,12 +44,30 @@ def _filters(w, on: bool, saved: list) -> None:
     w._filters = saved if on else [None] * len(saved)
 
 
+def compile_cpu(n: int) -> float:
+    """CPU seconds MuJoCo takes to compile ``n`` free bodies with a box each (no robots, no bmo3d)."""
+    import mujoco
+
+    spec = mujoco.MjSpec()
+    spec.memory = 2**31
+    for i in range(n):
+        body = spec.worldbody.add_body(pos=[i % 100 * 0.5, i // 100 * 0.5, 0.1])
+        body.add_freejoint()
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.05, 0.05, 0.05])
+    t = time.process_time()
+    spec.compile()
+    return time.process_time() - t
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description="CPU time of a large swarm's set-up and steps (docs/scale.md)")
     ap.add_argument("kind")
     ap.add_argument("n", type=int)
     ap.add_argument("--compare", choices=("filter", "threads"))
     a = ap.parse_args()
+    if a.kind == "compile":
+        print(f"compile {a.n} free bodies: {compile_cpu(a.n):.2f} s CPU")
+        return
     warm_up(a.kind)
     w, setup = _moving(a.kind, a.n)
     print(f"{a.kind} {a.n}: {type(w).__name__}, set-up {setup:.2f} s CPU")
