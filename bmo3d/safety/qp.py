@@ -1,14 +1,17 @@
 """The safety layer's exact QP (compiled): :func:`grow_solve`.
 
 It starts from the rows the nominal velocities violate and grows that working set with every row the
-answer still violates (a relaxation's optimum that is feasible is the optimum, so this is exact); each
-round splits the working rows into the connected components of the robots they couple (union-find)
-and solves each ``min 1/2 ||x - t||^2 s.t. G x <= h`` through its dual, a non-negative quadratic program
-solved by an active-set method (Lawson-Hanson's, for a quadratic, with Goldfarb-Idnani's pure dual step
-when a new row depends on the active ones) that ends with the exact active set; per-axis speed bounds
-join as rows only when the answer breaks them. A component with no solution (an unsafe state with no
-way out) stops: ``u = 0``. A component too large or not settled is reported, and
-:mod:`bmo3d.safety.layer` solves the whole problem with its general solvers.
+answer still violates (a relaxation's optimum that is feasible is the optimum, so this is exact). The
+working rows split into the connected components of the robots they couple (a union-find kept across
+rounds); a round solves again only the components that gained rows (the others' answers would be the
+same bits) and checks only the rows of the robots it solved, so a call costs O(rows + robots) however
+many small components a large swarm splits into. A component is solved as ``min 1/2 ||x - t||^2 s.t.
+G x <= h`` through its dual, a non-negative quadratic program solved by an active-set method
+(Lawson-Hanson's, for a quadratic, with Goldfarb-Idnani's pure dual step when a new row depends on the
+active ones) that ends with the exact active set; per-axis speed bounds join as rows only when the
+answer breaks them. A component with no solution (an unsafe state with no way out) stops: ``u = 0``.
+A component too large or not settled is reported, and :mod:`bmo3d.safety.layer` solves the whole
+problem with its general solvers.
 """
 
 from __future__ import annotations
@@ -172,40 +175,105 @@ def solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot):
 
 
 @kernel
+def _rows_of(ri, rj, n):
+    """(start, rows): CSR lists of every robot's rows (ascending)."""
+    m = len(ri)
+    count = np.zeros(n + 1, dtype=np.int64)
+    for k in range(m):
+        count[ri[k] + 1] += 1
+        if rj[k] >= 0:
+            count[rj[k] + 1] += 1
+    for a in range(n):
+        count[a + 1] += count[a]
+    fill = count[:-1].copy()
+    rows = np.empty(count[n], dtype=np.int64)
+    for k in range(m):
+        rows[fill[ri[k]]] = k
+        fill[ri[k]] += 1
+        if rj[k] >= 0:
+            rows[fill[rj[k]]] = k
+            fill[rj[k]] += 1
+    return count, rows
+
+
+@kernel
 def grow_solve(ri, rj, ai, aj, b, u0, v_max):
+    """The exact QP of rows ``ai . u_i + aj . u_j <= b`` near ``u0`` -> ``(u, settled)``; not settled:
+    let the general solvers decide. Linear in the robots and rows: after the first round only the
+    components that gained rows are solved again (the others' answers are the same bits), and only
+    the rows of the robots they moved are checked."""
     m, d = ai.shape
     n = u0.shape[0]
     working = np.zeros(m, dtype=np.bool_)
+    fresh = np.empty(m, dtype=np.int64)  # the rows that joined the working set this round
+    nf = 0
     for k in range(m):
-        working[k] = residual(ri, rj, ai, aj, b, u0, k) > TOL
-    parent = np.empty(n, dtype=np.int64)
+        if residual(ri, rj, ai, aj, b, u0, k) > TOL:
+            working[k] = True
+            fresh[nf] = k
+            nf += 1
+    parent = np.arange(n)
+    head = np.full(n, -1, dtype=np.int64)  # each component's working rows: a linked list at its root
+    tail = np.full(n, -1, dtype=np.int64)
+    after = np.full(m, -1, dtype=np.int64)
+    size = np.zeros(n, dtype=np.int64)
     slot = np.full(n, -1, dtype=np.int64)
+    dirty = np.zeros(n, dtype=np.bool_)
+    roots = np.empty(max(m, 1), dtype=np.int64)
+    moved = np.empty(n, dtype=np.int64)
+    start, by_robot = _rows_of(ri, rj, n)
     u = u0.copy()
+    if nf == 0:
+        return u, True
     for _round in range(m + 1):
-        for a in range(n):
-            parent[a] = a
-        for k in range(m):
-            if working[k] and rj[k] >= 0:
-                ra, rb = root(parent, ri[k]), root(parent, rj[k])
-                if ra != rb:
-                    parent[max(ra, rb)] = min(ra, rb)
-        label = np.empty(n, dtype=np.int64)
-        for a in range(n):
-            label[a] = root(parent, a)
-        wrows = np.flatnonzero(working)
-        wlab = label[ri[wrows]]
-        order = np.argsort(wlab, kind="mergesort")
-        u = u0.copy()
-        start = 0
-        while start < len(order):
-            stop = start
-            while stop < len(order) and wlab[order[stop]] == wlab[order[start]]:
-                stop += 1
-            rows = wrows[order[start:stop]]
-            if len(rows) > MAX_ROWS:
+        nr = 0
+        for f in range(nf):
+            k = fresh[f]
+            ra = root(parent, ri[k])
+            if rj[k] >= 0:
+                rb = root(parent, rj[k])
+                if ra != rb:  # the larger root joins the smaller, its rows appended
+                    lo, hi = min(ra, rb), max(ra, rb)
+                    parent[hi] = lo
+                    if head[hi] >= 0:
+                        if head[lo] >= 0:
+                            after[tail[lo]] = head[hi]
+                        else:
+                            head[lo] = head[hi]
+                        tail[lo] = tail[hi]
+                    size[lo] += size[hi]
+                    ra = lo
+            if head[ra] >= 0:
+                after[tail[ra]] = k
+            else:
+                head[ra] = k
+            tail[ra] = k
+            size[ra] += 1
+            roots[nr] = ri[k]
+            nr += 1
+        nroot = 0
+        for q in range(nr):  # the components that gained rows, each once
+            r = root(parent, roots[q])
+            if not dirty[r]:
+                dirty[r] = True
+                roots[nroot] = r
+                nroot += 1
+        nf = 0
+        nmoved = 0
+        for q in range(nroot):
+            r = roots[q]
+            dirty[r] = False
+            if size[r] > MAX_ROWS:
                 return u, False
-            ends = np.empty(2 * len(rows), dtype=np.int64)  # the component's robots, sorted, without an
-            e = 0  # O(n) scan a component (it made the screen O(n x components) in a large swarm)
+            rows = np.empty(size[r], dtype=np.int64)
+            k, e = head[r], 0
+            while k >= 0:
+                rows[e] = k
+                e += 1
+                k = after[k]
+            rows.sort()  # the component's rows in ascending order, as every round solved them
+            ends = np.empty(2 * len(rows), dtype=np.int64)
+            e = 0
             for k in rows:
                 ends[e] = ri[k]
                 e += 1
@@ -216,24 +284,23 @@ def grow_solve(ri, rj, ai, aj, b, u0, v_max):
             x, status = solve_component(robots, rows, ri, rj, ai, aj, b, u0, v_max, slot)
             if status == 2:
                 return u, False
-            if status == 1:  # an unsafe state with no way out: the component stops (u = 0)
-                for q in range(len(robots)):
-                    for p in range(d):
-                        u[robots[q], p] = 0.0
-                start = stop
-                continue
-            for q in range(len(robots)):
+            for q2 in range(len(robots)):
+                moved[nmoved] = robots[q2]
+                nmoved += 1
                 for p in range(d):
-                    u[robots[q], p] = x[q * d + p]
-            for k in rows:
-                if residual(ri, rj, ai, aj, b, u, k) > 1e-6:
-                    return u, False
-            start = stop
-        grew = False
-        for k in range(m):
-            if not working[k] and residual(ri, rj, ai, aj, b, u, k) > 1e-6:
-                working[k] = True
-                grew = True
-        if not grew:
+                    u[robots[q2], p] = 0.0 if status == 1 else x[q2 * d + p]
+            if status == 0:
+                for k in rows:
+                    if residual(ri, rj, ai, aj, b, u, k) > 1e-6:
+                        return u, False
+        for q in range(nmoved):  # only rows of a robot whose velocity was solved again can break
+            a = moved[q]
+            for e in range(start[a], start[a + 1]):
+                k = by_robot[e]
+                if not working[k] and residual(ri, rj, ai, aj, b, u, k) > 1e-6:
+                    working[k] = True
+                    fresh[nf] = k
+                    nf += 1
+        if nf == 0:
             return u, True
     return u, False
