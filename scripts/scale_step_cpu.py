@@ -5,6 +5,7 @@ two interleaved comparisons on the same world (docs/scale.md, "With the shards")
     python scripts/scale_step_cpu.py bflybot 3000 --compare filter  # the contact filter on / off
     python scripts/scale_step_cpu.py bflybot 3000 --compare threads # the shards on 1 / 2 threads (wall)
     python scripts/scale_step_cpu.py compile 4000                   # MuJoCo compiling N free bodies
+    python scripts/scale_step_cpu.py bflybot 3000 --split           # the safety layer's parts, CPU a step
 
 The world is the bench mission's (``bmo3d.bench.scale.mission_at``) after its first plan: every robot
 has just been sent to its goal. A comparison alternates its two settings 4 x 40 steps; the motion is
@@ -64,18 +65,26 @@ def main() -> None:
     ap.add_argument("kind")
     ap.add_argument("n", type=int)
     ap.add_argument("--compare", choices=("filter", "threads"))
+    ap.add_argument("--split", action="store_true", help="the safety layer's parts' CPU time a step")
     a = ap.parse_args()
     if a.kind == "compile":
         print(f"compile {a.n} free bodies: {compile_cpu(a.n):.2f} s CPU")
         return
     warm_up(a.kind)
+    split = _split_safety() if a.split else None
     w, setup = _moving(a.kind, a.n)
     print(f"{a.kind} {a.n}: {type(w).__name__}, set-up {setup:.2f} s CPU")
     if a.compare is None:
+        if split is not None:
+            split.clear()
+            split["on"] = 1.0
         t = time.process_time()
         w.step(100)
         per = (time.process_time() - t) / 100
         print(f"  step {per * 1e3:.2f} ms CPU ({w.dt / per:.2f}x real time by CPU)")
+        for name, cpu in (split or {}).items():
+            if name != "on":
+                print(f"    {name}: {cpu / 100 * 1e3:.3f} ms CPU a step")
         return
     if not isinstance(w, ShardedWorld):
         raise SystemExit("--compare needs a split swarm (more than 1 024 robots)")
@@ -95,6 +104,33 @@ def main() -> None:
     for side, name in zip(("A", "B"), names, strict=True):
         print(f"  {name}: {[round(x, 2) for x in out[side]]} ms a step, median {np.median(out[side]):.2f}")
     print(f"  ratio {names[1]} / {names[0]}: {np.median(out['B']) / np.median(out['A']):.3f}")
+
+
+def _split_safety() -> dict[str, float]:
+    """The safety layer (``World._guard_step``) and its kernels timed by CPU once ``on`` is set."""
+    from bmo3d.safety import constraints, qp
+    from bmo3d.sim.world import World
+
+    acc: dict[str, float] = {}
+
+    def timed(owner, name: str) -> None:
+        fn = getattr(owner, name)
+
+        def wrapper(*args):
+            if "on" not in acc:
+                return fn(*args)
+            t = time.process_time()
+            out = fn(*args)
+            acc[name] = acc.get(name, 0.0) + time.process_time() - t
+            return out
+
+        setattr(owner, name, wrapper)
+
+    timed(World, "_guard_step")
+    for name in ("screen", "close_pairs", "rows"):
+        timed(constraints, name)
+    timed(qp, "grow_solve")
+    return acc
 
 
 def _forced_filters(w):
