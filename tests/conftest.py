@@ -7,12 +7,19 @@ slow"`` is the quick run), ``browser`` (headless Chromium), ``mavsdk`` (the MAVS
 
 from __future__ import annotations
 
+import ctypes.util
 import os
 from collections.abc import Callable
 from pathlib import Path
 
-import pytest
-from helpers import ROOT, builtin_mission_names, free_udp_base, small_mission_table
+# MuJoCo's offscreen renderer needs a GL: without a display, EGL where the system has it (Debian's libegl1,
+# which the headless Chromium of .ci/run brings). Set before anything imports mujoco; a test that renders
+# skips only where no GL is found.
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY") and ctypes.util.find_library("EGL"):
+    os.environ["MUJOCO_GL"] = "egl"
+
+import pytest  # noqa: E402
+from helpers import ROOT, builtin_mission_names, free_udp_base, small_mission_table  # noqa: E402
 
 INTEGRATION = Path(__file__).resolve().parent / "integration"
 
