@@ -120,7 +120,7 @@ def cmd_sim(args) -> int:
         if owner != autopilot:
             raise BmoInputError(f"mavlink.vehicle_fence.{name}: a {owner} parameter, but the vehicles run {autopilot}")
         params[name] = value
-    from bmo3d.sim.world import warm_up
+    from bmo3d.sim.build import warm_up
 
     warm_up(mission.vehicles.type)  # no first-step compile stalls once heartbeats flow
     world = mission_world(mission)

@@ -32,7 +32,8 @@ if TYPE_CHECKING:  # what type checkers see; at run time ``__getattr__`` imports
     from bmo3d.sim.arena import ArenaSpec, Circle, SourceMarker
     from bmo3d.sim.kinds import KINDS, PHYSICAL, Kind, kind_spec
     from bmo3d.sim.scene import DEFAULT_DT, build_scene, model_path, robot_prefix
-    from bmo3d.sim.world import MIN_SEPARATION, World, build_world
+    from bmo3d.sim.build import build_world
+    from bmo3d.sim.world import MIN_SEPARATION, World
 
 #: public name -> the module that defines it (imported on first use: ``bmo3d.sim.comms`` and
 #: ``bmo3d.sim.kinds`` load without MuJoCo)
@@ -50,7 +51,7 @@ _EXPORTS = {
     "robot_prefix": "bmo3d.sim.scene",
     "MIN_SEPARATION": "bmo3d.sim.world",
     "World": "bmo3d.sim.world",
-    "build_world": "bmo3d.sim.world",
+    "build_world": "bmo3d.sim.build",
 }
 __all__ = [
     "ArenaSpec",

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bmo3d.sim.shards import ShardedWorld, shard_members
-from bmo3d.sim.world import build_world
+from bmo3d.sim.build import build_world
 
 
 def _swarm(kind: str, shard_robots: int | None):

@@ -18,7 +18,7 @@ from bmo3d.sim.quadrotor import (
     velocity_command,
 )
 from bmo3d.sim.state import RootState
-from bmo3d.sim.world import build_world
+from bmo3d.sim.build import build_world
 
 
 def _random_state(rng, n):
