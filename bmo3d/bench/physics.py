@@ -37,9 +37,9 @@ import time
 import numpy as np
 
 from bmo3d.core.conventions import GRAVITY
+from bmo3d.sim.build import build_world
 from bmo3d.sim.kinds import kind_spec
 from bmo3d.sim.physics_cfg import ALL_EFFECTS, NO_EFFECTS, PhysicsCfg
-from bmo3d.sim.build import build_world
 from bmo3d.sim.world import MIN_SEPARATION
 
 DEFAULT_COUNTS = {"quadrotor": (10, 100, 1000), "crazyflie": (49, 100, 1000), "waterbot": (100,), "bflybot": (100,)}

@@ -30,9 +30,9 @@ from bmo3d._lazy import lazy_exports
 
 if TYPE_CHECKING:  # what type checkers see; at run time ``__getattr__`` imports each name when asked
     from bmo3d.sim.arena import ArenaSpec, Circle, SourceMarker
+    from bmo3d.sim.build import build_world
     from bmo3d.sim.kinds import KINDS, PHYSICAL, Kind, kind_spec
     from bmo3d.sim.scene import DEFAULT_DT, build_scene, model_path, robot_prefix
-    from bmo3d.sim.build import build_world
     from bmo3d.sim.world import MIN_SEPARATION, World
 
 #: public name -> the module that defines it (imported on first use: ``bmo3d.sim.comms`` and

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import bmo3d.algorithm.optimize  # noqa: F401
 import bmo3d.mission.run  # noqa: F401
-from bmo3d.sim.kinds import PHYSICAL
 from bmo3d.sim.build import warm_up
+from bmo3d.sim.kinds import PHYSICAL
 
 for _kind in PHYSICAL:
     warm_up(_kind)

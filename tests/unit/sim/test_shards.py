@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from bmo3d.sim.shards import ShardedWorld, shard_members
 from bmo3d.sim.build import build_world
+from bmo3d.sim.shards import ShardedWorld, shard_members
 
 
 def _swarm(kind: str, shard_robots: int | None):

@@ -5,6 +5,7 @@ import pytest
 
 from bmo3d.core.conventions import GRAVITY
 from bmo3d.sim._rot import mat_from_quat
+from bmo3d.sim.build import build_world
 from bmo3d.sim.quadrotor import (
     QuadParams,
     attitude_loop,
@@ -18,7 +19,6 @@ from bmo3d.sim.quadrotor import (
     velocity_command,
 )
 from bmo3d.sim.state import RootState
-from bmo3d.sim.build import build_world
 
 
 def _random_state(rng, n):
