@@ -3,6 +3,8 @@ watch on the setpoints a bridge streams.
 """
 
 import threading
+import time
+from contextlib import contextmanager
 
 from helpers import free_udp_base
 
@@ -40,22 +42,43 @@ geofence = { floor = 1.0, ceiling = 3.0, min = [0.5, 0.5], max = [5.0, 5.0] }
 PORTS = [19000]
 
 
+@contextmanager
+def running(em, duration=120.0):
+    """Run the emulator ``em`` in a thread for the ``with`` block (at most ``duration`` s); stop and close it after."""
+    stop = threading.Event()
+    th = threading.Thread(target=em.run, kwargs={"stop": stop, "duration": duration}, daemon=True)
+    th.start()
+    try:
+        yield em
+    finally:
+        stop.set()
+        th.join(5.0)
+        em.close()
+
+
+def wait_until(cond, seconds, every=0.05):
+    """True as soon as ``cond()`` is, False after ``seconds`` of polling it every ``every`` s."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(every)
+    return False
+
+
 class Sim:
     def __init__(self, mission):
         self.world = mission_world(mission)
         self.port = free_udp_base(PORTS, self.world.n, 10)
         self.em = Emulator(WorldBackend(self.world), EmulatorCfg(base_port=self.port), field=mission_field(mission))
-        self.stop = threading.Event()
-        self.th = threading.Thread(target=self.em.run, kwargs={"stop": self.stop, "duration": 120.0}, daemon=True)
-        self.th.start()
+        self._running = running(self.em)
+        self._running.__enter__()
 
     def endpoints(self):
         return [Endpoint("udpin", "127.0.0.1", self.port + i) for i in range(self.world.n)]
 
     def close(self):
-        self.stop.set()
-        self.th.join(5.0)
-        self.em.close()
+        self._running.__exit__(None, None, None)
 
 
 def watch_setpoints(bridge, box):

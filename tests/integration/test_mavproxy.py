@@ -17,6 +17,7 @@ from collections import defaultdict
 import numpy as np
 import pytest
 from helpers import free_udp_base
+from mavlink_kit import running, wait_until
 
 from bmo3d.mavlink import Emulator, EmulatorCfg, WorldBackend, frames
 from bmo3d.mavlink._pymavlink import mavlink as M
@@ -40,22 +41,8 @@ def sim():
     world = build_world("quadrotor", N, np.array([[4.0 * i, 0.0, 0.0] for i in range(N)]))
     port = free_udp_base(_PORT, N, 10)
     em = Emulator(WorldBackend(world), EmulatorCfg(autopilot="ardupilot", base_port=port, origin=ORIGIN, realtime=3.0))
-    stop = threading.Event()
-    th = threading.Thread(target=em.run, kwargs={"stop": stop, "duration": 300.0}, daemon=True)
-    th.start()
-    yield em
-    stop.set()
-    th.join(5.0)
-    em.close()
-
-
-def _wait(cond, seconds):
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.05)
-    return False
+    with running(em, duration=300.0):
+        yield em
 
 
 class MavProxy:
@@ -141,7 +128,7 @@ def test_mavproxy_sees_every_vehicle_as_its_own_system_with_the_map_streams(sim,
         # (streamrate for its first link, streamrate2 for the others)
         mp.say("set streamrate 5")
         mp.say("set streamrate2 3")
-        assert _wait(lambda: np.all(sim.rates[:, 5] == [5.0, 3.0, 3.0]), 5.0), sim.rates[:, 5]
+        assert wait_until(lambda: np.all(sim.rates[:, 5] == [5.0, 3.0, 3.0]), 5.0), sim.rates[:, 5]
         t0 = time.time()
         time.sleep(3.0)
         t1 = time.time()
@@ -149,13 +136,13 @@ def test_mavproxy_sees_every_vehicle_as_its_own_system_with_the_map_streams(sim,
             mp.say(f"vehicle {system}")
             mp.say("mode GUIDED")
             mp.say("arm throttle")
-            assert _wait(lambda s=system: sim.ap.armed[s - 1], 5.0), mp.out[-10:]
+            assert wait_until(lambda s=system: sim.ap.armed[s - 1], 5.0), mp.out[-10:]
             mp.say("takeoff 3")
-        assert _wait(lambda: np.all(sim.backend.positions()[:, 2] > 2.7), 15.0), sim.backend.positions()
+        assert wait_until(lambda: np.all(sim.backend.positions()[:, 2] > 2.7), 15.0), sim.backend.positions()
         for system in range(1, N + 1):
             mp.say(f"vehicle {system}")
             mp.say("mode LAND")
-        assert _wait(lambda: not sim.ap.armed.any(), 20.0), sim.backend.positions()
+        assert wait_until(lambda: not sim.ap.armed.any(), 20.0), sim.backend.positions()
     finally:
         out = mp.close()
     got = read_tlog(tlog)
@@ -192,24 +179,24 @@ def test_mavproxy_flies_guided_takeoff_goto_a_mission_and_rtl(sim, tmp_path):
         assert mp.expect("Detected vehicle 1:1", 20.0)
         mp.say("set streamrate 5")
         mp.say("mode GUIDED")
-        assert _wait(lambda: ap.mode[k] == Mode.OFFBOARD, 5.0), mp.out
+        assert wait_until(lambda: ap.mode[k] == Mode.OFFBOARD, 5.0), mp.out
         mp.say("arm throttle")
-        assert _wait(lambda: ap.armed[k], 5.0), mp.out
+        assert wait_until(lambda: ap.armed[k], 5.0), mp.out
         mp.say("takeoff 10")
-        assert _wait(lambda: pos()[2] > 9.7, 20.0), pos()
+        assert wait_until(lambda: pos()[2] > 9.7, 20.0), pos()
         t_up = time.time()
         lat, lon = geo(home[0] - 5.0, home[1] + 5.0)
         mp.say(f"guided {lat:.7f} {lon:.7f} 10")
-        assert _wait(lambda: np.linalg.norm(pos()[:2] - (home[0] - 5.0, home[1] + 5.0)) < 0.6, 20.0), pos()
+        assert wait_until(lambda: np.linalg.norm(pos()[:2] - (home[0] - 5.0, home[1] + 5.0)) < 0.6, 20.0), pos()
         mp.say(f"wp load {tmp_path / 'mission.txt'}")
         assert mp.expect("MISSION_ACK: TYPE_MISSION: ACCEPTED", 10.0), mp.out[-10:]
         assert len(sim.missions.mission(k)) == 3
         mp.say("mode AUTO")
-        assert _wait(lambda: ap.mode[k] == Mode.AUTO, 5.0)
-        assert _wait(lambda: np.linalg.norm(pos()[:2] - wp[1]) < 1.0 and abs(pos()[2] - 8.1) < 0.8, 30.0), pos()
-        assert _wait(lambda: sim.missions.current[k] >= 3, 10.0), pos()  # the last item reached: the mission done
+        assert wait_until(lambda: ap.mode[k] == Mode.AUTO, 5.0)
+        assert wait_until(lambda: np.linalg.norm(pos()[:2] - wp[1]) < 1.0 and abs(pos()[2] - 8.1) < 0.8, 30.0), pos()
+        assert wait_until(lambda: sim.missions.current[k] >= 3, 10.0), pos()  # the last item reached: the mission done
         mp.say("mode RTL")
-        assert _wait(lambda: not ap.armed[k], 40.0), pos()
+        assert wait_until(lambda: not ap.armed[k], 40.0), pos()
         t_end = time.time()
     finally:
         out = mp.close()
@@ -241,7 +228,7 @@ def test_pymavlink_helpers_of_ardupilots_examples(sim):
         conn.set_mode("LOITER")  # by name, through pymavlink's ArduCopter table
         ack = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=5)
         assert ack.command == M.MAV_CMD_DO_SET_MODE and ack.result == M.MAV_RESULT_ACCEPTED
-        assert _wait(lambda: sim.ap.mode[k] == Mode.HOLD, 2.0)
+        assert wait_until(lambda: sim.ap.mode[k] == Mode.HOLD, 2.0)
         conn.set_mode("RTL")  # not armable in RTL: ArduPilot's pre-arm answer
         conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=5)
         conn.arducopter_arm()
@@ -252,11 +239,11 @@ def test_pymavlink_helpers_of_ardupilots_examples(sim):
         conn.set_mode("GUIDED")
         conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=5)
         conn.arducopter_arm()
-        assert _wait(lambda: sim.ap.armed[k], 5.0)
+        assert wait_until(lambda: sim.ap.armed[k], 5.0)
         conn.motors_armed_wait()  # returns on the next heartbeat that says armed
         assert conn.motors_armed()
         conn.arducopter_disarm()
-        assert _wait(lambda: not sim.ap.armed[k], 5.0)
+        assert wait_until(lambda: not sim.ap.armed[k], 5.0)
         assert math.isfinite(conn.messages["HEARTBEAT"].custom_mode)
     finally:
         conn.close()

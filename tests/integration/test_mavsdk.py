@@ -4,12 +4,10 @@ One simulator for the module (MuJoCo quadrotors, PX4 personality, twice real tim
 vehicle of its own, so none depends on what another left behind.
 """
 
-import threading
-import time
-
 import numpy as np
 import pytest
 from helpers import free_udp_base
+from mavlink_kit import running, wait_until
 
 pytestmark = [pytest.mark.slow, pytest.mark.mavsdk]
 mavsdk = pytest.importorskip("mavsdk")
@@ -31,22 +29,8 @@ def sim():
         WorldBackend(world),
         EmulatorCfg(autopilot="px4", base_port=free_udp_base(_PORT, N, 10), origin=ORIGIN, realtime=2.0),
     )
-    stop = threading.Event()
-    th = threading.Thread(target=em.run, kwargs={"stop": stop, "duration": 300.0}, daemon=True)
-    th.start()
-    yield em
-    stop.set()
-    th.join(5.0)
-    em.close()
-
-
-def _wait(cond, seconds):
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.05)
-    return False
+    with running(em, duration=300.0):
+        yield em
 
 
 class Drone:
@@ -78,19 +62,19 @@ def test_mavsdk_canonical_offboard_example_starts_at_once(sim):
     d = Drone(sim, k)
     try:
         tel, act, off = Telemetry(d.system), Action(d.system), Offboard(d.system)
-        assert _wait(lambda: tel.health().is_global_position_ok and tel.health().is_home_position_ok, 10.0)
+        assert wait_until(lambda: tel.health().is_global_position_ok and tel.health().is_home_position_ok, 10.0)
         act.arm()
         off.set_position_ned(PositionNedYaw(0.0, 0.0, 0.0, 0.0))  # MAVSDK's example: one setpoint...
         off.start()  # ...then start at once (PX4 accepts: the setpoint is younger than COM_OF_LOSS_T)
         assert sim.ap.mode[k] == Mode.OFFBOARD
         off.set_position_ned(PositionNedYaw(2.0, 1.0, -3.0, 0.0))  # the plugin streams it at 20 Hz
         want = sim.ap.home_w[k] + (1.0, 2.0, 3.0)
-        assert _wait(lambda: np.allclose(sim.backend.positions()[k], want + (0, 0, 0.12), atol=0.35), 15.0)
+        assert wait_until(lambda: np.allclose(sim.backend.positions()[k], want + (0, 0, 0.12), atol=0.35), 15.0)
         ned = lambda: tel.position_velocity_ned().position  # noqa: E731  LOCAL_POSITION_NED, 1 Hz on PX4's GCS link
-        assert _wait(lambda: abs(ned().north_m - 2.0) < 0.5 and abs(ned().east_m - 1.0) < 0.5, 3.0)
+        assert wait_until(lambda: abs(ned().north_m - 2.0) < 0.5 and abs(ned().east_m - 1.0) < 0.5, 3.0)
         off.stop()
         act.land()
-        assert _wait(lambda: not sim.ap.armed[k], 20.0)
+        assert wait_until(lambda: not sim.ap.armed[k], 20.0)
     finally:
         d.close()
 
@@ -108,20 +92,20 @@ def test_mavsdk_action_flies_and_telemetry_follows(sim):
         tel.subscribe_landed_state(lambda s, _u=None: seen["landed"].append(s))
         tel.subscribe_battery(lambda b, _u=None: seen["battery"].append(b.voltage_v))
         tel.subscribe_position(lambda p, _u=None: seen["alt"].append(p.relative_altitude_m))
-        assert _wait(lambda: tel.health().is_armable, 10.0)
+        assert wait_until(lambda: tel.health().is_armable, 10.0)
         act.set_takeoff_altitude(3.0)  # PARAM_SET MIS_TAKEOFF_ALT, a REAL32 on PX4
         assert sim.ap.params[k]["MIS_TAKEOFF_ALT"] == pytest.approx(3.0)
         act.arm()
         act.takeoff()
-        assert _wait(lambda: sim.ap.mode[k] == Mode.HOLD and tel.in_air(), 15.0)  # AUTO.TAKEOFF ends in HOLD
+        assert wait_until(lambda: sim.ap.mode[k] == Mode.HOLD and tel.in_air(), 15.0)  # AUTO.TAKEOFF ends in HOLD
         assert sim.backend.positions()[k, 2] == pytest.approx(3.12, abs=0.3)
         lat, lon = _geo(sim.ap.home_w[k, 0] + 4.0, sim.ap.home_w[k, 1] + 3.0)
         act.goto_location(lat, lon, ORIGIN[2] + 4.0, 0.0)  # DO_REPOSITION, altitude AMSL
         goal = sim.ap.home_w[k] + (4.0, 3.0, 4.0)
-        assert _wait(lambda: np.linalg.norm(sim.backend.positions()[k] - goal - (0, 0, 0.12)) < 0.5, 15.0)
+        assert wait_until(lambda: np.linalg.norm(sim.backend.positions()[k] - goal - (0, 0, 0.12)) < 0.5, 15.0)
         act.land()
-        assert _wait(lambda: not sim.ap.armed[k] and not tel.armed(), 20.0)
-        assert _wait(lambda: tel.landed_state() == LandedState.ON_GROUND, 3.0)
+        assert wait_until(lambda: not sim.ap.armed[k] and not tel.armed(), 20.0)
+        assert wait_until(lambda: tel.landed_state() == LandedState.ON_GROUND, 3.0)
     finally:
         d.close()
     assert {FlightMode.TAKEOFF, FlightMode.HOLD, FlightMode.LAND} <= seen["mode"]
@@ -154,13 +138,13 @@ def test_mavsdk_uploads_a_geofence_and_flies_a_mission(sim):
 
         mis.upload_mission(MissionPlan([item(0, 0, 3.0), item(5, 0, 3.0), item(5, 5, 4.0)]))
         assert len(sim.missions.mission(k)) >= 3
-        assert _wait(lambda: tel.health().is_armable, 10.0)
+        assert wait_until(lambda: tel.health().is_armable, 10.0)
         act.arm()
         mis.start_mission()  # MAVSDK sets PX4's AUTO.MISSION
-        assert _wait(lambda: sim.ap.mode[k] == Mode.AUTO, 5.0)
-        assert _wait(lambda: mis.is_mission_finished(), 40.0), sim.missions.current[k]
+        assert wait_until(lambda: sim.ap.mode[k] == Mode.AUTO, 5.0)
+        assert wait_until(lambda: mis.is_mission_finished(), 40.0), sim.missions.current[k]
         assert np.linalg.norm(sim.backend.positions()[k] - home - (5.0, 5.0, 4.12)) < 1.2
         act.land()
-        assert _wait(lambda: not sim.ap.armed[k], 20.0)
+        assert wait_until(lambda: not sim.ap.armed[k], 20.0)
     finally:
         d.close()
