@@ -3,6 +3,7 @@
 - :func:`near_pairs`: every pair closer than ``h``, from cells at least ``h`` wide (only neighbouring
   cells are compared): O(N) for a swarm of bounded density, in the same lexicographic order as a loop
   over all pairs.
+- :class:`NearPairs`: the same answer for points that move a little between calls (a Verlet list).
 
 Used by the safety layer (:mod:`bmo3d.safety`) and the simulator's separation (:mod:`bmo3d.sim.separation`).
 """
@@ -93,3 +94,61 @@ def near_pairs(pos, h):
                 b -= 1
             out[b, 1] = j
     return out[:m]
+
+
+@kernel
+def within(pos, pairs, h):
+    """The rows of ``pairs`` (P, 2) whose points are closer than ``h``, in their order: the distance
+    summed as :func:`near_pairs` sums it, so the same pairs pass."""
+    d = pos.shape[1]
+    keep = np.zeros(len(pairs), dtype=np.bool_)
+    h2 = h * h
+    for q in range(len(pairs)):
+        i, j = pairs[q, 0], pairs[q, 1]
+        d2 = 0.0
+        for k in range(d):
+            rk = pos[i, k] - pos[j, k]
+            d2 += rk * rk
+        keep[q] = d2 < h2
+    return pairs[keep]
+
+
+@kernel
+def largest_move(pos, ref):
+    """The largest distance of a point from its place in ``ref`` (``inf`` if one is not finite)."""
+    n, d = pos.shape
+    worst = 0.0
+    for i in range(n):
+        s2 = 0.0
+        for k in range(d):
+            rk = pos[i, k] - ref[i, k]
+            s2 += rk * rk
+        if not s2 < np.inf:
+            return np.inf
+        worst = max(worst, s2)
+    return np.sqrt(worst)
+
+
+class NearPairs:
+    """``near_pairs(pos, h)`` for points that move a little between calls, the same pairs in the same
+    order: the pairs within ``h (1 + skin)`` are listed once, and each call keeps those now closer than
+    ``h``, until a point has moved far enough (half the margin, ``2 moved + h`` past the listed reach)
+    that a pair could have come within ``h`` unlisted. A linear pass a call instead of the cell list's
+    search; one instance per swarm (it keeps the last points)."""
+
+    def __init__(self, skin: float = 0.1) -> None:
+        self.skin = float(skin)
+        self._ref: np.ndarray | None = None
+        self._pairs = np.zeros((0, 2), dtype=np.int64)
+        self._h = 0.0
+        self.builds = 0  # how often the list was made anew (tests, benches)
+
+    def __call__(self, pos: np.ndarray, h: float) -> np.ndarray:
+        ref = self._ref
+        if ref is not None and ref.shape == pos.shape and (h + 2.0 * largest_move(pos, ref)) * (1.0 + 1e-9) < self._h:
+            return within(pos, self._pairs, h)
+        self._h = h * (1.0 + self.skin)
+        self._ref = np.array(pos, dtype=float)
+        self._pairs = near_pairs(self._ref, self._h)
+        self.builds += 1
+        return within(pos, self._pairs, h)

@@ -198,10 +198,15 @@ def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, cen
     return bad, np.sqrt(best), u, moving
 
 
+def close_pairs(pos, moving, reach, near=None):
+    """(P, 2) the pairs closer than ``reach`` with at least one moving robot, sorted; ``near`` finds
+    the pairs within a distance (default :func:`~bmo3d.core.cells.near_pairs`; a swarm's
+    :class:`~bmo3d.core.cells.NearPairs` gives the same pairs faster)."""
+    return _with_moving((near_pairs if near is None else near)(pos, reach), moving)
+
+
 @kernel
-def close_pairs(pos, moving, reach):
-    """(P, 2) the pairs closer than ``reach`` with at least one moving robot, sorted."""
-    pairs = near_pairs(pos, reach)
+def _with_moving(pairs, moving):
     keep = np.zeros(len(pairs), dtype=np.bool_)
     for q in range(len(pairs)):
         keep[q] = moving[pairs[q, 0]] or moving[pairs[q, 1]]

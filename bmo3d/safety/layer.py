@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -304,6 +305,7 @@ def barrier_filter(
     fence: Fence | None = None,
     active: np.ndarray | None = None,
     drift: np.ndarray | None = None,
+    near: Callable[[np.ndarray, float], np.ndarray] | None = None,
 ) -> Filtered:
     """Safe velocities for robots at ``positions`` (N, D) wanting ``v_nom`` (N, D); D is 2 or 3.
 
@@ -311,12 +313,14 @@ def barrier_filter(
     below ``cfg.rest_speed``) are not commanded: they keep the velocity ``drift`` (N, D) they have
     on their own (default 0: held still), and the others keep clear of them. The answer is ``v_nom``
     itself for every moving robot that nothing puts at risk; the robots at risk get the velocities,
-    within ``v_max`` per axis, that change theirs least while every constraint holds.
+    within ``v_max`` per axis, that change theirs least while every constraint holds. A caller that
+    filters the same swarm again and again passes its :class:`~bmo3d.core.cells.NearPairs` as
+    ``near`` (the same answer, faster).
     """
     pos = np.ascontiguousarray(positions, dtype=float)
     n, dims = pos.shape
     if dims == 3 and cfg.vertical_radius is not None:
-        return _ellipsoid_filter(pos, v_nom, cfg, fence, active, drift)
+        return _ellipsoid_filter(pos, v_nom, cfg, fence, active, drift, near)
     v_nom = np.ascontiguousarray(v_nom, dtype=float)
     drift = np.zeros((n, dims)) if drift is None else np.ascontiguousarray(drift, dtype=float)
     active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
@@ -326,7 +330,7 @@ def barrier_filter(
         return Filtered(u0, np.zeros(n, dtype=bool), float(min_d))
     # the pairs that can break: closing at most at twice the fastest of the nominal speeds and the box
     speed = max(float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))
-    pairs = constraints.close_pairs(pos, moving, cfg.reach(dims, speed))
+    pairs = constraints.close_pairs(pos, moving, cfg.reach(dims, speed), near)
     c = _Constraints(*constraints.rows(pos, pairs, moving, drift, *consts))
     box = cfg.box(dims)
     u, ok = qp.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, u0, box)
@@ -345,7 +349,7 @@ def _sphere_cfg(cfg: BarrierCfg, k: float) -> BarrierCfg:
     return dataclasses.replace(cfg, vertical_radius=None, v_max_z=vz * k if k < 1.0 else None)
 
 
-def _ellipsoid_filter(pos, v_nom, cfg: BarrierCfg, fence: Fence | None, active, drift) -> Filtered:
+def _ellipsoid_filter(pos, v_nom, cfg: BarrierCfg, fence: Fence | None, active, drift, near=None) -> Filtered:
     """:func:`barrier_filter` keeping ellipsoids: the sphere's filter in stretched coordinates."""
     s = cfg.stretch(3)
     k = float(s[2])
@@ -353,7 +357,7 @@ def _ellipsoid_filter(pos, v_nom, cfg: BarrierCfg, fence: Fence | None, active, 
     v_nom = np.asarray(v_nom, dtype=float)
     drift = np.zeros_like(v_nom) if drift is None else np.asarray(drift, dtype=float)
     v_s = v_nom * s
-    out = barrier_filter(pos * s, v_s, inner, None if fence is None else fence.scaled_z(k), active, drift * s)
+    out = barrier_filter(pos * s, v_s, inner, None if fence is None else fence.scaled_z(k), active, drift * s, near)
     u = out.u / s
     # a robot the filter left alone keeps exactly what it had (its wish, or its drift): no rounding
     kept = ~out.changed

@@ -6,6 +6,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from bmo3d.core.cells import NearPairs
 from bmo3d.safety.layer import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
 from bmo3d.sim.kinds import KINDS, PHYSICAL, kind_spec
 from bmo3d.sim.physics_cfg import PhysicsCfg
@@ -72,6 +73,7 @@ class World:
         self._refilter = True
         self._pts_prev, self._pts_t = None, 0.0  # control points at the last filter update
         self._v_safe = np.zeros((self.n, 3))
+        self._safety_pairs = NearPairs()  # the safety layer's close pairs, listed again only as robots move
         self.min_distance = np.inf  # smallest centre distance between two enabled robots seen (m; with
         # downwash, in the ellipsoid's metric: min_separation is its surface)
         self._steps = 0
@@ -217,7 +219,9 @@ class World:
             else np.zeros_like(pts)
         )
         self._pts_prev, self._pts_t = pts.copy(), t
-        out = barrier_filter(pts, v_nom[:, : pts.shape[1]], self.barrier, self.fence, active=on, drift=drift)
+        out = barrier_filter(
+            pts, v_nom[:, : pts.shape[1]], self.barrier, self.fence, active=on, drift=drift, near=self._safety_pairs
+        )
         self._guard = out.changed
         self._v_safe[:, : pts.shape[1]] = out.u
         held = out.changed & (np.linalg.norm(out.u, axis=1) < self.barrier.rest_speed)

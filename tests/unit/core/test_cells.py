@@ -63,3 +63,32 @@ def test_the_cell_list_finds_the_pairs_of_a_loop_over_all_pairs(seed, n, dims, l
     for h in (0.0, 0.7, cfg.reach(dims), 30.0):
         assert np.array_equal(cells.near_pairs(x, h), pairs[d2 < h * h])
         assert np.array_equal(constraints.close_pairs(x, moving, h), pairs[(d2 < h * h) & (moving[i] | moving[j])])
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(0, 120),
+    dims=st.sampled_from([2, 3]),
+    layout=st.sampled_from(["uniform", "clusters", "line", "far"]),
+    step=st.sampled_from([0.0, 0.01, 0.1, 1.0]),
+    skin=st.sampled_from([0.0, 0.1, 0.5]),
+)
+def test_the_pair_list_gives_what_the_cell_list_gives_as_points_move(seed, n, dims, layout, step, skin):
+    """``NearPairs`` over a sequence of moves (small drifts, a jump, a point that is not finite, a
+    reach that grows and shrinks): at every call exactly ``near_pairs``' pairs, in its order."""
+    from bmo3d.core import cells
+
+    rng = np.random.default_rng(seed)
+    x = _swarm(rng, n, dims, layout)
+    near = cells.NearPairs(skin)
+    for call in range(12):
+        h = float(rng.choice([0.5, 1.0, 1.3, 4.0]))
+        if call == 6 and n:  # one point jumps across the swarm
+            x[rng.integers(n)] = x[rng.integers(n)] + 0.01
+        if call == 9 and n:  # and one is lost
+            x[rng.integers(n)] = np.nan
+        assert np.array_equal(near(x, h), cells.near_pairs(x, h))
+        x = x + rng.normal(0, step, x.shape)
+    if step == 0.0 and skin > 0:
+        assert near.builds < 12  # still points: the list is kept while the reach stays within it
