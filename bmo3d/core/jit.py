@@ -2,8 +2,10 @@
 
 Every kernel is a plain function decorated with :func:`kernel` where it is defined (numba compiles
 it on its first call and keeps the machine code on disk, so later processes load it). No fast-math:
-every operation is the IEEE one in the order written, which the exact kernels need. A parallel
-kernel comes with a single-thread twin (:func:`twins`) for small swarms.
+every operation is the IEEE one in the order written, which the exact kernels need. Every kernel
+releases the GIL while it runs, so a kernel called on one thread runs beside MuJoCo's step or another
+kernel on another (the shards of a large swarm, :mod:`bmo3d.sim.shards`). A parallel kernel comes
+with a single-thread twin (:func:`twins`) for small swarms.
 """
 
 from __future__ import annotations
@@ -16,10 +18,10 @@ import numba
 
 
 def kernel(fn=None, *, parallel: bool = False, inline: Literal["never", "always"] = "never") -> Any:
-    """``numba.njit(cache=True, fastmath=False)`` on ``fn`` (as ``@kernel`` or ``@kernel(inline=...)``)."""
+    """``numba.njit(cache=True, fastmath=False, nogil=True)`` on ``fn`` (as ``@kernel`` or ``@kernel(inline=...)``)."""
 
     def wrap(f) -> Any:  # a numba dispatcher, called like f
-        return numba.njit(cache=True, fastmath=False, parallel=parallel, inline=inline)(f)
+        return numba.njit(cache=True, fastmath=False, nogil=True, parallel=parallel, inline=inline)(f)
 
     return wrap if fn is None else wrap(fn)
 

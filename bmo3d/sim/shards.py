@@ -21,6 +21,7 @@ MAVLink bridge need one); :meth:`World.mujoco_parts` lists the shards'.
 
 from __future__ import annotations
 
+import os
 from dataclasses import fields
 from typing import Any, cast
 
@@ -37,12 +38,12 @@ from bmo3d.sim.sizing import SHARD_ABOVE
 from bmo3d.sim.state import RootState
 
 _STATE_FIELDS = tuple(f.name for f in fields(RootState))
-#: Threads that step the shards' MuJoCo halves (``mj_step1``, ``mj_step2``) at once (each shard's own
-#: numbers: the same bits on any count; ``ShardedWorld.threads`` sets one world's). One by default:
-#: on the shared 2-core machine (load ~9) two threads took 0.80 of the time a step for 3 000
-#: Bflybots but waking the second thread cost ~4 ms a step, more than 3 000 waterbots' MuJoCo work
-#: (docs/scale.md); to be measured on a quiet machine.
-SHARD_THREADS = 1
+#: Threads that step the shards (each shard's ``mj_step1``, then its controllers and ``mj_step2``; MuJoCo
+#: and the kernels release the GIL) at once: the same bits on any count (``ShardedWorld.threads`` sets
+#: one world's). Two where the process may use two cores: on a quiet 2-core machine two threads took
+#: 0.80 / 0.85 of one's wall time a step at 3 000 / 10 000 Bflybots and 0.73 / 0.68 for waterbots
+#: (``python scripts/scale_step_cpu.py KIND N --compare threads``, docs/scale.md).
+SHARD_THREADS = min(2, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 _NEAR_HORIZON = 20  # physics steps between two listings of the cross-shard pairs that may touch
 
 
@@ -271,8 +272,9 @@ class ShardedWorld(_world.World):
                     cf.before_step(d, dt)
                 step1(m, d)
 
-        def second(half):
-            for m, d, _, _ in half:
+        def second(half):  # each shard's controllers, then its step (both free of the GIL)
+            for m, d, drv, st, share in half:
+                drv.control(d, st, *share, self._steps)
                 step2(m, d)
 
         for _ in range(int(n)):
@@ -283,9 +285,11 @@ class ShardedWorld(_world.World):
                 self._refilter = False
                 self._guard_step(cast(RootState, JoinedState(states, self._idx._join)))
                 self._share()
-            for drv, (_, d, _, _), st, (t, on, g, v) in zip(drivers, parts, states, self._shares, strict=True):
-                drv.control(d, st, t, on, g, v, self._steps)
-            self._both(second, halves)
+            jobs = [
+                (m, d, drv, st, sh)
+                for (m, d, _, _), drv, st, sh in zip(parts, drivers, states, self._shares, strict=True)
+            ]
+            self._both(second, self._halves(jobs))
             self._steps += 1
             if check:
                 self._cross = self._cross_contacts()
