@@ -76,9 +76,17 @@ def _instrument(run, clock: _Clock) -> None:
     run.planner.plan = clock.wrap("planner", run.planner.plan)  # includes the radio: taken out below
     run._score = clock.wrap("scoring", run._score)
     w = run.world
-    if isinstance(w, World):
+    if isinstance(w, World) and getattr(w, "threads", 1) > 1 and len(w.mujoco_parts()) > 1:
+        # shards stepped on threads: a timer around each call in a thread would count the waits for
+        # the GIL, so each half of a step (MuJoCo's, and in the second the controllers) counts whole
+        import bmo3d.sim.world as sim_world
+
+        sim_world.mujoco = getattr(sim_world.mujoco, "_m", sim_world.mujoco)
+        w._both = clock.wrap("mujoco", w._both)
+    elif isinstance(w, World):
         for drv in getattr(w.driver, "drivers", [w.driver]):  # a sharded world's step calls each shard's own
             drv.control = clock.wrap("controllers", drv.control)
+    if isinstance(w, World):
         w._guard_step = clock.wrap("safety", w._guard_step)
         w.set_targets = clock.wrap("safety", w.set_targets)  # the targets spread apart
         w._update_collisions = clock.wrap("mujoco", w._update_collisions)  # MuJoCo's contact list, read
