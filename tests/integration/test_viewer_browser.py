@@ -16,15 +16,8 @@ import numpy as np
 import pytest
 from helpers import ROOT
 
-CHROMIUM = "/usr/bin/chromium"
-ARGS = [
-    "--no-sandbox",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-gpu",
-]
+from bmo3d.bench.viewer import CHROMIUM
+from bmo3d.bench.viewer import CHROMIUM_ARGS as ARGS
 
 pytestmark = [
     pytest.mark.slow,

@@ -10,32 +10,30 @@ import pytest
 
 from bmo3d.viewer import geoms
 
-ALL_TYPES = """<mujoco>
+ROBOT = """    <body name="r{k}" pos="{k} 0 1"><freejoint/>
+      <geom type="box" size="0.1 0.2 0.3" rgba="1 0 0 1"/>
+      <geom type="sphere" size="0.1" material="blue"/>
+      <geom type="capsule" size="0.05 0.2"/>
+      <geom type="cylinder" size="0.05 0.1"/>
+      <geom type="ellipsoid" size="0.1 0.2 0.3"/>
+      <geom type="mesh" mesh="tet"/>
+      <geom type="box" size="0.1 0.1 0.1" group="3"/>
+    </body>
+"""
+
+ALL_TYPES = (
+    """<mujoco>
   <asset><mesh name="tet" vertex="0 0 0  1 0 0  0 1 0  0 0 1"/>
          <material name="blue" rgba="0 0 1 1"/></asset>
   <worldbody>
     <geom type="plane" size="0 0 1"/>
-    <body name="r0" pos="0 0 1"><freejoint/>
-      <geom type="box" size="0.1 0.2 0.3" rgba="1 0 0 1"/>
-      <geom type="sphere" size="0.1" material="blue"/>
-      <geom type="capsule" size="0.05 0.2"/>
-      <geom type="cylinder" size="0.05 0.1"/>
-      <geom type="ellipsoid" size="0.1 0.2 0.3"/>
-      <geom type="mesh" mesh="tet"/>
-      <geom type="box" size="0.1 0.1 0.1" group="3"/>
-    </body>
-    <body name="r1" pos="1 0 1"><freejoint/>
-      <geom type="box" size="0.1 0.2 0.3" rgba="1 0 0 1"/>
-      <geom type="sphere" size="0.1" material="blue"/>
-      <geom type="capsule" size="0.05 0.2"/>
-      <geom type="cylinder" size="0.05 0.1"/>
-      <geom type="ellipsoid" size="0.1 0.2 0.3"/>
-      <geom type="mesh" mesh="tet"/>
-      <geom type="box" size="0.1 0.1 0.1" group="3"/>
-    </body>
-    <body name="lamp" mocap="true" pos="0 0 2"><geom type="sphere" size="0.05" contype="0" conaffinity="0"/></body>
+"""
+    + "".join(ROBOT.format(k=k) for k in range(2))
+    + """    <body name="lamp" mocap="true" pos="0 0 2">
+      <geom type="sphere" size="0.05" contype="0" conaffinity="0"/></body>
   </worldbody>
 </mujoco>"""
+)
 
 
 @pytest.fixture(scope="module")
