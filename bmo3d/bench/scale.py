@@ -90,6 +90,8 @@ def _instrument(run, clock: _Clock) -> None:
         w._guard_step = clock.wrap("safety", w._guard_step)
         w.set_targets = clock.wrap("safety", w.set_targets)  # the targets spread apart
         w._update_collisions = clock.wrap("mujoco", w._update_collisions)  # MuJoCo's contact list, read
+        if hasattr(w, "_cross_contacts"):  # shards: the contacts between robots in different shards
+            w._cross_contacts = clock.wrap("mujoco", w._cross_contacts)
     else:
         w.step = clock.wrap("mujoco", w.step)  # the point agents' own integrator
 

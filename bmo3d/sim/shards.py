@@ -350,16 +350,14 @@ class ShardedWorld(_world.World):
             pairs = near_pairs(self.positions(), 2.0 * (self._probe.reach + grow) * (1.0 + 1e-9) + 1e-9)
             self._near = pairs[self.shard_of[pairs[:, 0]] != self.shard_of[pairs[:, 1]]] if len(pairs) else pairs
             self._near_until = self._steps + (_NEAR_HORIZON if bound is not None else 1)
+            self._list_geoms()
         if len(self._near) == 0:
             return np.zeros(0, dtype=np.int64)
-        ids = np.unique(self._near)  # the robots of the listed pairs: their collision geoms' centres
-        gp = np.empty((len(ids), len(self._rbound), 3))  # as of mj_step1
-        owner = self.shard_of[ids]
-        for k, (d, g) in enumerate(zip(self.datas, self._geoms, strict=True)):
-            sel = np.flatnonzero(owner == k)
+        gp = self._near_gp  # the listed robots' collision geoms' centres, as of mj_step1
+        for d, (sel, geoms) in zip(self.datas, self._near_gather, strict=True):
             if len(sel):
-                gp[sel] = d.geom_xpos[g[self.local[ids[sel]]]]
-        i, j = np.searchsorted(ids, self._near[:, 0]), np.searchsorted(ids, self._near[:, 1])
+                gp[sel] = d.geom_xpos[geoms]
+        i, j = self._near_ij
         gap = np.linalg.norm(gp[i][:, :, None] - gp[j][:, None, :], axis=3)
         spheres = (gap <= (self._rbound[:, None] + self._rbound[None, :]) * (1.0 + 1e-9) + 1e-9).any(axis=(1, 2))
         hit = [p for p in self._near[spheres] if self._probe.touch(self, int(p[0]), int(p[1]))]
@@ -367,6 +365,17 @@ class ShardedWorld(_world.World):
             return np.zeros(0, dtype=np.int64)
         h = np.sort(np.asarray(hit, dtype=np.int64), axis=1)
         return np.unique(h[:, 0] * self.n + h[:, 1])
+
+    def _list_geoms(self) -> None:
+        """For the listed pairs: their robots' collision geoms in each shard, and each pair's two rows."""
+        ids = np.unique(self._near)
+        owner = self.shard_of[ids]
+        self._near_gp = np.empty((len(ids), len(self._rbound), 3))
+        self._near_gather = []
+        for k, g in enumerate(self._geoms):
+            sel = np.flatnonzero(owner == k)
+            self._near_gather.append((sel, g[self.local[ids[sel]]]))
+        self._near_ij = (np.searchsorted(ids, self._near[:, 0]), np.searchsorted(ids, self._near[:, 1]))
 
 
 def _robot_geoms(scene: Scene) -> np.ndarray:
