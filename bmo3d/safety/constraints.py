@@ -60,7 +60,7 @@ def _fence_consts(cfg, fence, dims: int) -> tuple:
     )
 
 
-@kernel
+@kernel(inline="always")
 def fence_rows(pos, i, gf, kind, lo, hi, center, r_eff, floor, ceiling, out_a, out_b):
     """The fence faces of robot ``i`` at ``pos[i]``: rows ``n . u <= gf * slack`` written to ``out``."""
     d = pos.shape[1]
@@ -213,14 +213,34 @@ def _with_moving(pairs, moving):
     return pairs[keep]
 
 
+@kernel(inline="always")
+def _l1(a, m):
+    """``|a[m]|_1``."""
+    s = 0.0
+    for k in range(a.shape[1]):
+        s += abs(a[m, k])
+    return s
+
+
+@kernel(inline="always")
+def can_bind(b, most):
+    """Whether a row ``a . u <= b`` whose left side reaches at most ``most`` can ever be broken, as
+    the QP solves it (slightly inside) and checks it (``TOL``)."""
+    return b - (1e-9 + 1e-7 * abs(b)) <= most * (1.0 + 1e-9) + TOL
+
+
 @kernel
-def rows(pos, pairs, moving, drift, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling):
+def rows(pos, pairs, moving, drift, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling, v_cap):
     """Every constraint row ``(i, j, a_i, a_j, b)``: pairs between moving robots, pairs with a robot
-    that only drifts (its partner alone keeps clear of it), and the fence faces of moving robots."""
+    that only drifts (its partner alone keeps clear of it), and the fence faces of moving robots; only
+    rows that velocities no faster than ``v_cap`` on any axis (the speed box's and the nominal
+    velocities' largest component) could break: the others can never enter the QP's working set (the
+    same answer to the bit, and most of a large swarm's rows)."""
     n, d = pos.shape
     cap = len(pairs) + 6 * n
+    # empty, not zeros: only the rows written are touched (a large swarm keeps few of its pairs' rows)
     ri, rj = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
-    ai, aj, b = np.zeros((cap, d)), np.zeros((cap, d)), np.empty(cap)
+    ai, aj, b = np.empty((cap, d)), np.empty((cap, d)), np.empty(cap)
     m = 0
     for q in range(len(pairs)):
         i, j = pairs[q, 0], pairs[q, 1]
@@ -246,14 +266,20 @@ def rows(pos, pairs, moving, drift, r2, gamma, gf, v_max, rest2, kind, lo, hi, c
         else:  # a_i . u_i - a_i . drift_j <= b: the partner's drift moves to the right-hand side
             rj[m] = -1
             for k in range(d):
+                aj[m, k] = 0.0
                 b[m] += ai[m, k] * drift[j, k]
-        m += 1
+        most = v_cap * (_l1(ai, m) + (_l1(aj, m) if moving[j] else 0.0))
+        if can_bind(b[m], most):  # else no velocity within the box reaches it: the slot is reused
+            m += 1
     fa, fb = np.zeros((6, d)), np.zeros(6)
     for i in range(n):
         if moving[i]:
             for f in range(fence_rows(pos, i, gf, kind, lo, hi, center, r_eff, floor, ceiling, fa, fb)):
+                if not can_bind(fb[f], v_cap * _l1(fa, f)):
+                    continue
                 ri[m], rj[m] = i, -1
                 ai[m, :] = fa[f]
+                aj[m, :] = 0.0
                 b[m] = fb[f]
                 m += 1
     return ri[:m], rj[:m], ai[:m], aj[:m], b[:m]

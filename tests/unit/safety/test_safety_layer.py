@@ -102,8 +102,16 @@ def test_the_compiled_solver_finds_the_general_solvers_optimum(seed, n, dims):
     consts = constraints.fence_consts(cfg, fence, dims)
     moving = np.ones(len(x), dtype=bool)
     pairs = constraints.close_pairs(x, moving, cfg.reach(dims, 10.0))
-    c = _Constraints(*constraints.rows(x, pairs, moving, np.zeros_like(x), *consts))
+    # every row (no speed bound keeps them all), and the rows the filter builds (without those no
+    # velocity within the box, or as fast as the nominal, can break): the same answer to the bit
+    c = _Constraints(*constraints.rows(x, pairs, moving, np.zeros_like(x), *consts, np.inf))
+    pruned = _Constraints(
+        *constraints.rows(x, pairs, moving, np.zeros_like(x), *consts, max(cfg.v_max, float(np.abs(v).max())))
+    )
+    assert len(pruned.b) <= len(c.b)
     u, ok = qp.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, v, cfg.box(dims))
+    u_p, ok_p = qp.grow_solve(pruned.i, pruned.j, pruned.a_i, pruned.a_j, pruned.b, v, cfg.box(dims))
+    assert ok_p == ok and np.array_equal(u_p, u)
     if ok:  # not ok (degenerate speed bounds): barrier_filter hands the step to the general solvers
         assert np.allclose(u, _solve_all(c, v, cfg.box(dims)), atol=1e-5)
         assert np.all(c.residual(u) <= 1e-6) and np.all(np.abs(u) <= cfg.v_max + 1e-12)
