@@ -233,9 +233,10 @@ def can_bind(b, most):
 def rows(pos, pairs, moving, drift, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling, v_cap):
     """Every constraint row ``(i, j, a_i, a_j, b)``: pairs between moving robots, pairs with a robot
     that only drifts (its partner alone keeps clear of it), and the fence faces of moving robots; only
-    rows that velocities no faster than ``v_cap`` on any axis (the speed box's and the nominal
-    velocities' largest component) could break: the others can never enter the QP's working set (the
-    same answer to the bit, and most of a large swarm's rows)."""
+    rows that velocities no faster on any axis than ``v_cap`` (N,) (each robot's: the speed box's
+    bound, or its nominal velocity's largest component when that is more) could break: the others
+    can never enter the QP's working set (the same answer to the bit, and most of a large swarm's
+    rows)."""
     n, d = pos.shape
     cap = len(pairs) + 6 * n
     # empty, not zeros: only the rows written are touched (a large swarm keeps few of its pairs' rows)
@@ -268,14 +269,14 @@ def rows(pos, pairs, moving, drift, r2, gamma, gf, v_max, rest2, kind, lo, hi, c
             for k in range(d):
                 aj[m, k] = 0.0
                 b[m] += ai[m, k] * drift[j, k]
-        most = v_cap * (_l1(ai, m) + (_l1(aj, m) if moving[j] else 0.0))
+        most = v_cap[i] * _l1(ai, m) + (v_cap[j] * _l1(aj, m) if moving[j] else 0.0)
         if can_bind(b[m], most):  # else no velocity within the box reaches it: the slot is reused
             m += 1
     fa, fb = np.zeros((6, d)), np.zeros(6)
     for i in range(n):
         if moving[i]:
             for f in range(fence_rows(pos, i, gf, kind, lo, hi, center, r_eff, floor, ceiling, fa, fb)):
-                if not can_bind(fb[f], v_cap * _l1(fa, f)):
+                if not can_bind(fb[f], v_cap[i] * _l1(fa, f)):
                     continue
                 ri[m], rj[m] = i, -1
                 ai[m, :] = fa[f]

@@ -332,7 +332,7 @@ def barrier_filter(
     speed = max(float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))
     pairs = constraints.close_pairs(pos, moving, cfg.reach(dims, speed), near)
     box = cfg.box(dims)
-    v_cap = max(float(box.max()), float(np.abs(u0).max()) if n else 0.0)  # no row faster than this breaks
+    v_cap = np.maximum(box.max(), np.abs(u0).max(axis=1))  # each robot's fastest component within reach
     c = _Constraints(*constraints.rows(pos, pairs, moving, drift, *consts, v_cap))
     u, ok = qp.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, u0, box)
     if not ok:  # an unsafe state or a degenerate crowd: the general solvers decide

@@ -104,9 +104,9 @@ def test_the_compiled_solver_finds_the_general_solvers_optimum(seed, n, dims):
     pairs = constraints.close_pairs(x, moving, cfg.reach(dims, 10.0))
     # every row (no speed bound keeps them all), and the rows the filter builds (without those no
     # velocity within the box, or as fast as the nominal, can break): the same answer to the bit
-    c = _Constraints(*constraints.rows(x, pairs, moving, np.zeros_like(x), *consts, np.inf))
+    c = _Constraints(*constraints.rows(x, pairs, moving, np.zeros_like(x), *consts, np.full(len(x), np.inf)))
     pruned = _Constraints(
-        *constraints.rows(x, pairs, moving, np.zeros_like(x), *consts, max(cfg.v_max, float(np.abs(v).max())))
+        *constraints.rows(x, pairs, moving, np.zeros_like(x), *consts, np.maximum(cfg.v_max, np.abs(v).max(axis=1)))
     )
     assert len(pruned.b) <= len(c.b)
     u, ok = qp.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, v, cfg.box(dims))
