@@ -30,7 +30,9 @@ def disk(at, sides=16):
     k, k1 = np.arange(sides), (np.arange(sides) + 1) % sides
     sides_f = np.r_[np.c_[k, k1, k1 + sides], np.c_[k, k1 + sides, k + sides]]
     fan = np.arange(1, sides - 1)
-    caps = np.r_[np.c_[np.zeros(sides - 2, int), fan + 1, fan], np.c_[np.full(sides - 2, sides), fan + sides, fan + 1 + sides]]
+    bottom = np.c_[np.zeros(sides - 2, int), fan + 1, fan]
+    top = np.c_[np.full(sides - 2, sides), fan + sides, fan + 1 + sides]
+    caps = np.r_[bottom, top]
     return verts, np.r_[sides_f, caps]
 
 

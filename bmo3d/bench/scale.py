@@ -67,6 +67,7 @@ class _Clock:
 
 def _instrument(run, clock: _Clock) -> None:
     """Time the stages of ``run`` (a :class:`~bmo3d.mission.run.MissionRun`) from now on."""
+    from bmo3d.sim.shards import ShardedWorld
     from bmo3d.sim.world import World
 
     run.sensors.read = clock.wrap("sensing", run.sensors.read)
@@ -76,7 +77,7 @@ def _instrument(run, clock: _Clock) -> None:
     run.planner.plan = clock.wrap("planner", run.planner.plan)  # includes the radio: taken out below
     run._score = clock.wrap("scoring", run._score)
     w = run.world
-    if isinstance(w, World) and getattr(w, "threads", 1) > 1 and len(w.mujoco_parts()) > 1:
+    if isinstance(w, ShardedWorld) and w.threads > 1:
         # shards stepped on threads: a timer around each call in a thread would count the waits for
         # the GIL, so each half of a step (MuJoCo's, and in the second the controllers) counts whole
         import bmo3d.sim.world as sim_world
@@ -90,7 +91,7 @@ def _instrument(run, clock: _Clock) -> None:
         w._guard_step = clock.wrap("safety", w._guard_step)
         w.set_targets = clock.wrap("safety", w.set_targets)  # the targets spread apart
         w._update_collisions = clock.wrap("mujoco", w._update_collisions)  # MuJoCo's contact list, read
-        if hasattr(w, "_cross_contacts"):  # shards: the contacts between robots in different shards
+        if isinstance(w, ShardedWorld):  # the contacts between robots in different shards
             w._cross_contacts = clock.wrap("mujoco", w._cross_contacts)
     else:
         w.step = clock.wrap("mujoco", w.step)  # the point agents' own integrator
