@@ -61,16 +61,27 @@ def test_shards_partition_the_swarm_into_compact_patches(n, size):
         assert spread < 0.5 * np.ptp(pos, axis=0).prod()
 
 
-def test_shards_stepped_on_two_threads_move_bit_for_bit_as_on_one():
-    pos = np.c_[np.random.default_rng(2).uniform(-4, 4, (24, 2)), np.zeros(24)]
+@pytest.mark.parametrize("kind", ["bflybot", "waterbot", "quadrotor", "crazyflie"])
+def test_shards_stepped_on_two_threads_move_bit_for_bit_as_on_one(kind):
+    """Each shard's controllers and MuJoCo halves on its own thread: the same bits as one thread."""
+    from bmo3d.sim.world import MIN_SEPARATION
+
+    rng = np.random.default_rng(2)
+    side = 5
+    ij = np.stack(np.meshgrid(np.arange(side), np.arange(side)), -1).reshape(-1, 2)[:24]
+    pos = np.c_[ij * 2.0 * MIN_SEPARATION[kind] + rng.uniform(-0.1, 0.1, (24, 2)), np.zeros(24)]
+    targets = pos[::-1].copy()
+    if kind in ("quadrotor", "crazyflie"):
+        targets[:, 2] = 1.5
     runs = []
     for threads in (1, 2):
-        w = build_world("bflybot", 24, pos, shard_robots=5)
+        w = build_world(kind, 24, pos, shard_robots=5)
         assert isinstance(w, ShardedWorld)
         w.threads = threads
-        w.set_targets(pos[::-1].copy())
+        w.set_targets(targets)
         w.step(400)
         runs.append((w.positions(), w.velocities(), w.collision_events, w.min_distance))
+    assert not np.array_equal(runs[0][0], pos)  # they moved
     assert all(np.array_equal(a, b) for a, b in zip(*runs, strict=True))
 
 
