@@ -141,16 +141,29 @@ def _bare_mujoco(world, steps: int) -> float:
 
 
 def warm_up(kind: str, seed: int = 0) -> None:
-    """Load (or compile) numba's kernels before anything is measured: a run of 8 robots of ``kind``
-    and the planner's threaded kernels (used from :data:`~bmo3d.algorithm.bmo.SERIAL_BELOW` Bflies up)."""
+    """Load (or compile) numba's kernels before anything is measured: a run of 8 robots of ``kind``,
+    the safety layer's whole path (two robots closing in, in 2-D and 3-D: the pairs, the rows and the
+    QP, which 8 robots far apart may never reach) and the planner's threaded kernels (used from
+    :data:`~bmo3d.algorithm.bmo.SERIAL_BELOW` Bflies up)."""
     from dataclasses import replace
 
     import numpy as np
 
     from bmo3d.algorithm import bmo
+    from bmo3d.core.cells import NearPairs
     from bmo3d.mission.run import MissionRun
+    from bmo3d.safety.layer import BarrierCfg, Fence, barrier_filter
 
     MissionRun(replace(mission_at(kind, 8), iterations=1), seed=seed).step_iteration()
+    for dims in (2, 3):
+        closing = np.zeros((2, dims))
+        closing[:, 0] = (1.0, -1.0)
+        fence = Fence.box([-10.0, -10.0], [10.0, 10.0], -10.0, 10.0)
+        for vertical in (None, 2.0):
+            cfg = BarrierCfg(radius=1.0, gamma=2.0, dt=0.04, v_max=1.0, vertical_radius=vertical)
+            near = NearPairs()
+            for _ in range(2):  # 1.6 m apart, closing at 2 m/s; the second call keeps the pair list
+                barrier_filter(-0.8 * closing, closing, cfg, fence, near=near)
     rng = np.random.default_rng(seed)
     n = max(bmo.SERIAL_BELOW, 2)
     x, uv, f = rng.random((n, 3)), rng.random(n), rng.random(n)
