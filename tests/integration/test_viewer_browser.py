@@ -153,7 +153,8 @@ def test_web_page_plays_a_listed_run(context, tmp_path):
     try:
         page = context.new_page()
         page.goto(f"http://127.0.0.1:{httpd.server_address[1]}/index.html")
-        assert page.get_by_text("tiny").first.is_visible()
+        # the list comes from runs.json after the page loads: wait for it (is_visible() does not wait)
+        page.get_by_text("tiny").first.wait_for(state="visible", timeout=30_000)
         frame = wait_for(lambda: page.main_frame.child_frames and page.main_frame.child_frames[0])
         assert "playbackPath=" in page.url  # the page names the run it plays
         got = wait_for(lambda: (lambda p: p if p is not None and len(p) == 5 else None)(positions(frame)))
