@@ -46,8 +46,6 @@ from bmo3d.algorithm import bmo
 from bmo3d.algorithm.plan import Plan, PlanState, adapt_steps
 from bmo3d.core.errors import BmoInputError
 
-#: Candidate points drawn for a released Bfly; it takes the one farthest from the marked sources.
-RELEASE_CANDIDATES = 16
 #: Adaptive niche radius (``BMOCfg.niche_adapt``): a Bfly that hears nobody within its radius widens
 #: it by RADIUS_GROW (up to its reach, at first the space's extent); one that read lower after a step
 #: toward a better l-mate (a valley between them) narrows its radius and its reach to VALLEY_CUT of
@@ -253,8 +251,11 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
         gain = np.where(fresh, np.inf, np.where(better, raw - home_fit, gain * cfg.probe_shrink))
         home = np.where((fresh | better)[:, None], positions, home)
         home_fit = np.where(fresh | better, raw, home_fit)
-        probe = np.where(fresh, st.steps, np.where(better, probe * cfg.probe_grow, probe * cfg.probe_shrink))
-        probe = np.clip(probe, cfg.probe_floor, max(cfg.step_size, r / 2))
+        start = st.steps
+        if cfg.probe_start is not None:  # log-uniform between the step and probe_start: coarse and fine searches
+            start = st.steps * (cfg.probe_start / st.steps) ** rng.random(n)
+        probe = np.where(fresh, start, np.where(better, probe * cfg.probe_grow, probe * cfg.probe_shrink))
+        probe = np.clip(probe, cfg.probe_floor, max(cfg.step_size, r / 2, cfg.probe_start or 0.0))
     targets = space.toward(positions, mates, st.steps)
     if cfg.polish:
         probe_to = (
@@ -276,7 +277,7 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
         better_near = heard & (dm <= radius[:, None]) & (rx_fit[None, :] > fitness[:, None])
         release = alive & in_niche & ~marked & (better_near.sum(axis=1) >= cfg.quota)
         if release.any():
-            k = RELEASE_CANDIDATES
+            k = cfg.restart_candidates
             cand = _sample(space, rng, n * k, positions).reshape(n, k, -1)  # (N, K, D)
             marks_known = np.where(heard & rx_mark[None, :], True, False)
             far = np.empty((n, k))
@@ -308,11 +309,10 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
         restart = done | (alive & ~own & known.any(axis=1))
         if restart.any():
             rows = np.flatnonzero(restart)
-            cand = _sample(space, rng, len(rows) * RELEASE_CANDIDATES, positions).reshape(
-                len(rows), RELEASE_CANDIDATES, -1
-            )
+            k = cfg.restart_candidates
+            cand = _sample(space, rng, len(rows) * k, positions).reshape(len(rows), k, -1)
             avoid = np.vstack([archive[:, :-1], rx_pos[np.flatnonzero(rx_mark)]])
-            dc = _pairwise(space, cand.reshape(-1, dim), avoid).reshape(len(rows), RELEASE_CANDIDATES, -1)
+            dc = _pairwise(space, cand.reshape(-1, dim), avoid).reshape(len(rows), k, -1)
             choice = np.argmax(dc.min(axis=2, initial=np.inf), axis=1)
             targets = targets.copy()
             targets[rows] = cand[np.arange(len(rows)), choice]

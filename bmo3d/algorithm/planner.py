@@ -65,6 +65,11 @@ class BMOCfg:
         polish_tol: with the archive, a settled Bfly is also filed when its probe's last gain in
             reading, shrunk by ``probe_shrink`` after each failure, is below this (``None``: only
             when its probe reaches its floor). The accuracy a run needs, in reading units.
+        probe_start: the probe step a Bfly starts polishing with, and the most its probe may grow to
+            (``None``: its step, growing to ``max(step_size, niche radius / 2)``). A large start
+            searches the coarse shape of the field around a restart before the fine one.
+        restart_candidates: random points drawn for a released or restarting Bfly, which goes to the
+            one farthest from the sources it knows of (16; fewer: restarts closer to uniform).
     """
 
     b1: float = 0.3
@@ -89,6 +94,8 @@ class BMOCfg:
     niche_seed: int = 0
     archive: bool = False
     polish_tol: float | None = None
+    probe_start: float | None = None
+    restart_candidates: int = 16
 
     def __post_init__(self):
         def need(ok, key, expected, got):
@@ -168,6 +175,18 @@ class BMOCfg:
             "polish_tol",
             "a finite number > 0",
             self.polish_tol,
+        )
+        need(
+            self.probe_start is None or (finite(self.probe_start) and self.probe_start > 0),
+            "probe_start",
+            "a finite number > 0",
+            self.probe_start,
+        )
+        need(
+            integer(self.restart_candidates) and self.restart_candidates >= 1,
+            "restart_candidates",
+            "an integer >= 1",
+            self.restart_candidates,
         )
 
     @property

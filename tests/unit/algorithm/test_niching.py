@@ -162,6 +162,10 @@ def test_flying_swarms_release_bflies_in_a_box_unbounded_in_height():
         (dict(archive=1), "archive"),
         (dict(niche_adapt=1), "niche_adapt"),
         (dict(polish_tol=0.0), "polish_tol"),
+        (dict(restart_candidates=0), "restart_candidates"),
+        (dict(probe_start=0.0), "probe_start"),
+        (dict(probe_start=float("inf")), "probe_start"),
+        (dict(restart_candidates=2.0), "restart_candidates"),
     ],
 )
 def test_bad_variant_parameters_are_one_clear_error(kw, key):
@@ -308,3 +312,43 @@ def test_a_polish_tolerance_files_settled_sources_sooner():
         assert isinstance(s.state, NichingState)
         filed[tol] = len(s.state.archive)
     assert filed[1e-6] > filed[None]
+
+
+def test_fewer_restart_candidates_land_restarts_nearer_the_filed_sources():
+    # Twenty settled Bflies, polished (probe at its floor), all restart; the archive fills the left
+    # half of the box: with 64 candidates each restart goes to the far right, with one it lands anywhere.
+    from bmo3d.core.spaces import Box
+
+    box = Box(np.zeros(2), np.ones(2))
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0, 1, (20, 2))
+    filed = np.column_stack([rng.uniform([0, 0], [0.5, 1], (200, 2)), np.ones(200)])
+    mean_x = {}
+    for k in (1, 64):
+        cfg = BMOCfg(step_size=0.01, variant="niching", archive=True, niche_radius=1e-3, restart_candidates=k)
+        n = len(x)
+        st = NichingState.from_plan_state(PlanState.initial(n, 2, cfg), x, np.zeros(n))
+        st = NichingState(
+            st.uv, st.steps, st.last_move, x, np.zeros(n), np.full(n, cfg.probe_floor), np.full(n, 30), 1, filed
+        )
+        plan = iterate(cfg, box, st, x, np.zeros(n))
+        mean_x[k] = plan.targets[:, 0].mean()
+    assert mean_x[64] > 0.85 and mean_x[1] < 0.7  # measured: 0.93 and 0.55
+
+
+def test_a_probe_start_draws_first_probes_between_the_step_and_it():
+    # Twenty lone Bflies start polishing (each its own l-mate): by default the first probe is the step;
+    # with probe_start = 100 steps it is drawn log-uniformly between the two (spread over both ends).
+    from bmo3d.core.spaces import Box
+
+    box = Box(np.zeros(2), np.ones(2))
+    x = np.random.default_rng(0).uniform(0.2, 0.8, (20, 2))
+    probes = {}
+    for start in (None, 1.0):
+        cfg = BMOCfg(step_size=0.01, variant="niching", niche_radius=1e-3, quota=0, probe_start=start)
+        state = iterate(cfg, box, PlanState.initial(20, 2, cfg), x, np.zeros(20)).state
+        assert isinstance(state, NichingState)
+        probes[start] = state.probe
+    assert np.all(probes[None] == 0.01)
+    assert np.all((probes[1.0] >= 0.01) & (probes[1.0] <= 1.0))
+    assert probes[1.0].min() < 0.05 and probes[1.0].max() > 0.2
