@@ -76,17 +76,22 @@ def setting(prob: Problem, budget_fraction: float = 1.0) -> Setting:
 
 def niching_cfg(step_size: float) -> BMOCfg:
     """The niching variant as this suite runs it: peaks outnumber the Bflies here, so settled sources
-    are archived and their Bflies restart (``archive``); probes polish to a ten-thousandth of the step
-    and shrink gently after a failure (0.9: a 1/5-success rule, so a lone climber's probe grows on a
-    long slope instead of stalling on it); a settled Bfly is filed once its probes gain less than 1e-8 in
-    reading (a thousandth of the finest accuracy scored), without polishing on to the floor."""
+    are archived and their Bflies restart (``archive``); probes shrink gently after a failure (0.9: a
+    1/5-success rule, so a lone climber's probe grows on a long slope instead of stalling on it); a
+    settled Bfly is filed once its probes gain less than 1e-8 in reading (a thousandth of the finest
+    accuracy scored). The probe floor is 1e-13 of the step: the composition functions' Weierstrass peaks
+    are not smooth (their reading falls as a power 0.63 of the distance), so 1e-5 needs a home within
+    about 1e-12 of them; smooth peaks are filed by the tolerance long before. A polishing Bfly's first
+    probe is drawn log-uniformly between its step and 40 steps (a fifth of the box's side), so some
+    restarts climb the coarse shape of a rugged field first (docs/cec2013.md has the measurements)."""
     return BMOCfg(
         step_size=step_size,
         variant="niching",
         archive=True,
-        probe_min=step_size * 1e-4,
+        probe_min=step_size * 1e-13,
         probe_shrink=0.9,
         polish_tol=1e-8,
+        probe_start=step_size * 40,
     )
 
 
