@@ -80,11 +80,11 @@ def _instrument(run, clock: _Clock) -> None:
     if isinstance(w, ShardedWorld) and w.threads > 1:
         # shards stepped on threads: a timer around each call in a thread would count the waits for
         # the GIL, so each half of a step (MuJoCo's, and in the second the controllers) counts whole
-        import bmo3d.sim.world as sim_world
-
-        sim_world.mujoco = getattr(sim_world.mujoco, "_m", sim_world.mujoco)
         w._both = clock.wrap("mujoco", w._both)
     elif isinstance(w, World):
+        import bmo3d.sim.world as sim_world
+
+        sim_world.mujoco = _TimedMuJoCo(sim_world.mujoco, clock)  # type: ignore[assignment]
         for drv in getattr(w.driver, "drivers", [w.driver]):  # a sharded world's step calls each shard's own
             drv.control = clock.wrap("controllers", drv.control)
     if isinstance(w, World):
@@ -142,28 +142,19 @@ def _bare_mujoco(world, steps: int) -> float:
 
 def warm_up(kind: str, seed: int = 0) -> None:
     """Load (or compile) numba's kernels before anything is measured: a run of 8 robots of ``kind``,
-    the safety layer's whole path (two robots closing in, in 2-D and 3-D: the pairs, the rows and the
-    QP, which 8 robots far apart may never reach) and the planner's threaded kernels (used from
-    :data:`~bmo3d.algorithm.bmo.SERIAL_BELOW` Bflies up)."""
+    the kind's own warm-up (:func:`bmo3d.sim.build.warm_up`: two robots crossing, so the safety layer's
+    pairs, rows and QP, which 8 robots far apart may never reach) and the planner's threaded kernels
+    (used from :data:`~bmo3d.algorithm.bmo.SERIAL_BELOW` Bflies up)."""
     from dataclasses import replace
 
     import numpy as np
 
     from bmo3d.algorithm import bmo
-    from bmo3d.core.cells import NearPairs
     from bmo3d.mission.run import MissionRun
-    from bmo3d.safety.layer import BarrierCfg, Fence, barrier_filter
+    from bmo3d.sim.build import warm_up as warm_up_kind
 
     MissionRun(replace(mission_at(kind, 8), iterations=1), seed=seed).step_iteration()
-    for dims in (2, 3):
-        closing = np.zeros((2, dims))
-        closing[:, 0] = (1.0, -1.0)
-        fence = Fence.box([-10.0, -10.0], [10.0, 10.0], -10.0, 10.0)
-        for vertical in (None, 2.0):
-            cfg = BarrierCfg(radius=1.0, gamma=2.0, dt=0.04, v_max=1.0, vertical_radius=vertical)
-            near = NearPairs()
-            for _ in range(2):  # 1.6 m apart, closing at 2 m/s; the second call keeps the pair list
-                barrier_filter(-0.8 * closing, closing, cfg, fence, near=near)
+    warm_up_kind(kind)
     rng = np.random.default_rng(seed)
     n = max(bmo.SERIAL_BELOW, 2)
     x, uv, f = rng.random((n, 3)), rng.random(n), rng.random(n)
@@ -177,14 +168,12 @@ def measure_one(kind: str, n: int, seed: int = 0) -> dict:
     """One kind at one N, in this process (``bench_scale`` runs each in its own)."""
     import resource
 
-    import bmo3d.sim.world as sim_world
     from bmo3d.mission.run import MissionRun
     from bmo3d.sim.world import World
 
     mission = mission_at(kind, n)
     warm_up(kind, seed)
     clock = _Clock()
-    sim_world.mujoco = _TimedMuJoCo(sim_world.mujoco, clock)  # type: ignore[assignment]
     takeoff = {"s": 0.0}
     take_off = MissionRun._take_off
 

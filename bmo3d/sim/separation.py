@@ -202,3 +202,12 @@ class ContactFilter:
             self.apply(self.live_mask(self.index.positions(data), self.index.velocities(data), dt))
             self._countdown = self.horizon
         self._countdown -= 1
+
+
+def contact_filter_for(driver, model, geom_robot: np.ndarray, index) -> ContactFilter | None:
+    """The broad-phase filter of a scene whose robots ``driver`` drives, or None where there is none:
+    the driver gives no motion bound, says ``contact_filter = False`` (it does not pay), or the filter
+    has nothing to leave out (:attr:`ContactFilter.active`)."""
+    bound = getattr(driver, "accel_bound", None) if getattr(driver, "contact_filter", True) else None
+    cf = None if bound is None else ContactFilter(model, geom_robot, index, bound())
+    return cf if cf is not None and cf.active else None

@@ -33,7 +33,7 @@ from bmo3d.sim import world as _world
 from bmo3d.sim.arena import ArenaSpec, SourceMarker
 from bmo3d.sim.physics_cfg import PhysicsCfg
 from bmo3d.sim.scene import Scene, build_scene
-from bmo3d.sim.separation import ContactFilter, contact_pairs
+from bmo3d.sim.separation import ContactFilter, contact_filter_for, contact_pairs
 from bmo3d.sim.sizing import SHARD_ABOVE
 from bmo3d.sim.state import RootState
 
@@ -245,12 +245,10 @@ class ShardedWorld(_world.World):
 
     def _contact_filters(self) -> list[ContactFilter | None]:
         if self._filters is None:
-            drv = self.driver.drivers[0]
-            bound = getattr(drv, "accel_bound", None) if getattr(drv, "contact_filter", True) else None
-            self._filters = []
-            for s, idx in zip(self.scenes, self._idx.parts, strict=True):
-                cf = None if bound is None else ContactFilter(s.model, s.geom_robot, idx, bound())
-                self._filters.append(cf if cf is not None and cf.active else None)
+            self._filters = [
+                contact_filter_for(drv, s.model, s.geom_robot, idx)
+                for drv, s, idx in zip(self.driver.drivers, self.scenes, self._idx.parts, strict=True)
+            ]
         return self._filters
 
     def step(self, n: int = 1) -> None:
@@ -264,17 +262,18 @@ class ShardedWorld(_world.World):
             if cf is not None:
                 cf.begin(d)
         self._share()  # targets or the enabled robots may have changed since the last batch
-        dt, halves = self.dt, self._halves(parts)
+        dt, halves = self.dt, self._halves(list(enumerate(parts)))  # (shard index, its part), by thread
+        states: list = []  # this step's lazy states (rebound each step: the closures read the latest)
 
         def first(half):
-            for m, d, _, cf in half:
+            for _, (m, d, _, cf) in half:
                 if cf is not None:
                     cf.before_step(d, dt)
                 step1(m, d)
 
         def second(half):  # each shard's controllers, then its step (both free of the GIL)
-            for m, d, drv, st, share in half:
-                drv.control(d, st, *share, self._steps)
+            for k, (m, d, _, _) in half:
+                drivers[k].control(d, states[k], *self._shares[k], self._steps)
                 step2(m, d)
 
         for _ in range(int(n)):
@@ -285,11 +284,7 @@ class ShardedWorld(_world.World):
                 self._refilter = False
                 self._guard_step(cast(RootState, JoinedState(states, self._idx._join)))
                 self._share()
-            jobs = [
-                (m, d, drv, st, sh)
-                for (m, d, _, _), drv, st, sh in zip(parts, drivers, states, self._shares, strict=True)
-            ]
-            self._both(second, self._halves(jobs))
+            self._both(second, halves)
             self._steps += 1
             if check:
                 self._cross = self._cross_contacts()

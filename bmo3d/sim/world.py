@@ -11,7 +11,7 @@ from bmo3d.safety.layer import BarrierCfg, Fence, barrier_filter, min_pairwise_d
 from bmo3d.sim.kinds import KINDS, PHYSICAL, kind_spec
 from bmo3d.sim.physics_cfg import PhysicsCfg
 from bmo3d.sim.scene import Scene
-from bmo3d.sim.separation import contact_pairs, spread_targets
+from bmo3d.sim.separation import contact_filter_for, contact_pairs, spread_targets
 from bmo3d.sim.state import LazyRootState, RootState
 
 #: The default safety radius of each physical kind (m), from its record in :mod:`bmo3d.sim.kinds`.
@@ -177,11 +177,7 @@ class World:
         effects = self.effects
         cf = self.__dict__.get("_contact_filter", False)  # broad-phase filtering, built at the first step
         if cf is False:
-            from bmo3d.sim.separation import ContactFilter  # noqa: PLC0415
-
-            bound = getattr(self.driver, "accel_bound", None) if getattr(self.driver, "contact_filter", True) else None
-            cf = None if bound is None else ContactFilter(m, self.scene.geom_robot, idx, bound())
-            self._contact_filter = cf = cf if cf is not None and cf.active else None
+            self._contact_filter = cf = contact_filter_for(self.driver, m, self.scene.geom_robot, idx)
         if cf is not None:
             cf.begin(d)
         for _ in range(int(n)):
