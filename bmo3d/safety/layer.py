@@ -341,29 +341,30 @@ def barrier_filter(
 
 
 @functools.lru_cache(maxsize=64)
-def _sphere_cfg(cfg: BarrierCfg, k: float) -> BarrierCfg:
-    """The sphere's constants in the stretched coordinates (z scaled by ``k``): the vertical bound
-    scaled with it and the horizontal ones kept, so no axis is asked for more than its bound in the
-    world; built once per configuration, not at every control period."""
+def _stretched(cfg: BarrierCfg) -> tuple[np.ndarray, BarrierCfg]:
+    """(the stretch (3,), the sphere's constants in the stretched coordinates: z scaled by the
+    stretch's k, the vertical bound scaled with it and the horizontal ones kept, so no axis is asked
+    for more than its bound in the world); built once per configuration, not at every control period."""
+    s = cfg.stretch(3)
+    s.flags.writeable = False
+    k = float(s[2])
     vz = cfg.v_max if cfg.v_max_z is None else cfg.v_max_z
     # a flattened ellipsoid (k > 1) keeps one bound, v_max: its vertical speed is then held to v_max / k
-    return dataclasses.replace(cfg, vertical_radius=None, v_max_z=vz * k if k < 1.0 else None)
+    return s, dataclasses.replace(cfg, vertical_radius=None, v_max_z=vz * k if k < 1.0 else None)
 
 
 def _ellipsoid_filter(pos, v_nom, cfg: BarrierCfg, fence: Fence | None, active, drift, near=None) -> Filtered:
     """:func:`barrier_filter` keeping ellipsoids: the sphere's filter in stretched coordinates."""
-    s = cfg.stretch(3)
-    k = float(s[2])
-    inner = _sphere_cfg(cfg, k)
+    s, inner = _stretched(cfg)
     v_nom = np.asarray(v_nom, dtype=float)
     drift = np.zeros_like(v_nom) if drift is None else np.asarray(drift, dtype=float)
     v_s = v_nom * s
-    out = barrier_filter(pos * s, v_s, inner, None if fence is None else fence.scaled_z(k), active, drift * s, near)
-    u = out.u / s
+    out = barrier_filter(
+        pos * s, v_s, inner, None if fence is None else fence.scaled_z(float(s[2])), active, drift * s, near
+    )
     # a robot the filter left alone keeps exactly what it had (its wish, or its drift): no rounding
-    kept = ~out.changed
-    u[kept] = np.where(np.all(out.u[kept] == v_s[kept], axis=1)[:, None], v_nom[kept], drift[kept])
-    return Filtered(u, out.changed, out.min_distance)
+    kept = np.where(np.all(out.u == v_s, axis=1)[:, None], v_nom, drift)
+    return Filtered(np.where(out.changed[:, None], out.u / s, kept), out.changed, out.min_distance)
 
 
 def _solve_all(c: _Constraints, u0: np.ndarray, box: np.ndarray) -> np.ndarray:

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from bmo3d.core.cells import grid
 from bmo3d.core.jit import kernel
 
 #: The largest relative thrust gain near the floor (gym-pybullet-drones' height clip).
@@ -65,41 +64,25 @@ def downwash_reach(
 
 
 @kernel
-def downwash_kernel(pos, thrust, radius, c1, c2, c3, dz_max, dxy_max, out):  # pragma: no cover
+def downwash_kernel(pos, pairs, thrust, radius, c1, c2, c3, dz_max, out):  # pragma: no cover
     """``out`` (N,) = the summed downward push on each drone from the drones above it, each giving
-    ``thrust`` (N,) newtons (0: rotors still, nothing blown).
-
-    The drones within ``dxy_max`` of each one are found through the project's cell list over x, y
-    (:func:`bmo3d.core.cells.grid`, cells at least ``dxy_max`` wide: only the 3 x 3 around a drone's
-    own): O(N) for a swarm of bounded density. Each drone's pushes are summed in the cell list's order."""
-    n = pos.shape[0]
-    for k in range(n):
+    ``thrust`` (N,) newtons (0: rotors still, nothing blown), over ``pairs`` (P, 2): every pair of
+    drones within the law's horizontal reach of each other (e.g. :class:`bmo3d.core.cells.NearPairs`
+    over x, y: O(N) for a swarm of bounded density). Each drone's pushes are summed in the pairs' order."""
+    for k in range(pos.shape[0]):
         out[k] = 0.0
-    if n < 2:
-        return
-    cx, cy, start, order, ny = grid(pos, dxy_max)
-    nx = (len(start) - 1) // ny
-    r2max = dxy_max * dxy_max
-    for i in range(n):
-        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-        f = 0.0
-        for ax in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx)):
-            for ay in range(max(cy[i] - 1, 0), min(cy[i] + 2, ny)):
-                c = ax * ny + ay
-                for q in range(start[c], start[c + 1]):
-                    j = order[q]
-                    dz = pos[j, 2] - zi
-                    if dz <= 0.0 or dz > dz_max or thrust[j] <= 0.0:
-                        continue
-                    dx = pos[j, 0] - xi
-                    dy = pos[j, 1] - yi
-                    d2 = dx * dx + dy * dy
-                    if d2 > r2max:
-                        continue
-                    beta = max(abs(c2 * dz + c3), radius)
-                    r = radius / (4.0 * dz)
-                    f += min(c1 * r * r, thrust[j]) * np.exp(-0.5 * d2 / (beta * beta))
-        out[i] = f
+    for q in range(pairs.shape[0]):
+        i, j = pairs[q, 0], pairs[q, 1]
+        dz = pos[j, 2] - pos[i, 2]
+        if dz < 0.0:  # i is the one above
+            i, j, dz = j, i, -dz
+        if dz <= 0.0 or dz > dz_max or thrust[j] <= 0.0:
+            continue
+        dx = pos[j, 0] - pos[i, 0]
+        dy = pos[j, 1] - pos[i, 1]
+        beta = max(abs(c2 * dz + c3), radius)
+        r = radius / (4.0 * dz)
+        out[i] += min(c1 * r * r, thrust[j]) * np.exp(-0.5 * (dx * dx + dy * dy) / (beta * beta))
 
 
 @kernel

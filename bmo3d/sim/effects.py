@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bmo3d.core.cells import NearPairs
 from bmo3d.core.conventions import GRAVITY
 from bmo3d.sim.aero import downwash_kernel, downwash_reach, rotor_kernel
 from bmo3d.sim.battery import RHO_AIR, Battery
@@ -65,6 +66,7 @@ class Effects:
             )
             self._f_nominal = float(driver.p.thrust_max)
         self._reach = (0.0, 0.0)
+        self._beside = NearPairs()  # the pairs within the downwash's horizontal reach, listed again as drones move
         if cfg.downwash and aero is not None:
             weight = float(np.min(driver.mass)) * GRAVITY if n else 1.0
             self._reach = downwash_reach(aero.rotor_radius, aero.downwash, weight, 4.0 * float(driver.p.thrust_max))
@@ -100,7 +102,9 @@ class Effects:
                 self.battery.draw(pw, self.every * self.dt, self._f_nominal, drv.f_max)
             if self.cfg.downwash:
                 c1, c2, c3 = aero.downwash
-                downwash_kernel(pos, t, aero.rotor_radius, c1, c2, c3, *self._reach, self.downwash_n)
+                dz_max, dxy_max = self._reach
+                pairs = self._beside(np.ascontiguousarray(pos[:, :2]), dxy_max)
+                downwash_kernel(pos, pairs, t, aero.rotor_radius, c1, c2, c3, dz_max, self.downwash_n)
                 f[:, 2] -= self.downwash_n
         else:
             f[:] = 0.0

@@ -9,7 +9,9 @@ wavenumbers along the wind follow the Dryden spectra (MIL-F-8785C, MIL-HDBK-1797
 wind is the Dryden one exactly: ``exp(-r / L)`` (u), ``(1 - r / 2L) exp(-r / L)`` (v, w). The
 longitudinal wavenumbers are Cauchy draws, the others are drawn from the lateral spectrum by
 rejection; the transverse ones (kt) are Cauchy at the same scale. The vertical component's scale is
-half the horizontal one's (near the ground L_w is small, MIL-HDBK-1797).
+half the horizontal one's (near the ground L_w is small, MIL-HDBK-1797). The cosines are taken in single
+precision of phases reduced in double (each within about 1e-7 of the double one: 1e-7 of sigma sqrt(2 K)
+at most), a tenth of the time.
 
 Gusts: the "1 - cosine" shape of MIL-F-8785C, ``(V / 2) (1 - cos(pi xi / d))`` rising over the ramp
 length d and falling over the next, along the wind, their fronts sweeping downwind at the advection
@@ -45,26 +47,33 @@ def _lateral_wavenumbers(rng: np.random.Generator, k: int, length: float) -> np.
 
 
 @kernel
-def turbulence_kernel(p, along, across, shift, wn, wt, phase, amp, out):  # pragma: no cover
-    """``out`` (N, 3): the frozen field's three components at points ``p`` (N, 3), in the world frame.
+def turbulence_phases(p, along, across, shift, wn, wt, phase, out):  # pragma: no cover
+    """``out`` (N, 3, K) float32: each mode's phase at points ``p`` (N, 3), reduced to [-pi, pi] in double
+    precision (so the single-precision cosine that follows loses nothing to the argument's size).
 
-    Component c (along the wind, across it, up) is ``amp sum_k cos(wn[c, k] s + wt[c, k, 0] a +
-    wt[c, k, 1] z + phase[c, k])`` with ``s = p . along - shift`` and ``a = p . across``."""
+    Component c's mode k (along the wind, across it, up) has the phase ``wn[c, k] s + wt[c, k, 0] a +
+    wt[c, k, 1] z + phase[c, k]`` with ``s = p . along - shift`` and ``a = p . across``."""
+    two_pi, turns = 2.0 * np.pi, 0.5 / np.pi
     for i in range(p.shape[0]):
         s = (p[i, 0] * along[0] + p[i, 1] * along[1] + p[i, 2] * along[2]) - shift
         a = p[i, 0] * across[0] + p[i, 1] * across[1] + p[i, 2] * across[2]
         z = p[i, 2]
-        u0, u1, u2 = 0.0, 0.0, 0.0
         for c in range(3):
-            acc = 0.0
             for k in range(wn.shape[1]):
-                acc += np.cos(((wn[c, k] * s + wt[c, k, 0] * a) + wt[c, k, 1] * z) + phase[c, k])
-            if c == 0:
-                u0 = amp * acc
-            elif c == 1:
-                u1 = amp * acc
-            else:
-                u2 = amp * acc
+                th = ((wn[c, k] * s + wt[c, k, 0] * a) + wt[c, k, 1] * z) + phase[c, k]
+                out[i, c, k] = th - two_pi * np.floor(th * turns + 0.5)
+
+
+@kernel
+def turbulence_sum(cosines, along, across, amp, out):  # pragma: no cover
+    """``out`` (N, 3): ``amp`` times each component's sum of ``cosines`` (N, 3, K), in the world frame."""
+    for i in range(cosines.shape[0]):
+        u0, u1, u2 = 0.0, 0.0, 0.0
+        for k in range(cosines.shape[2]):
+            u0 += cosines[i, 0, k]
+            u1 += cosines[i, 1, k]
+            u2 += cosines[i, 2, k]
+        u0, u1, u2 = amp * u0, amp * u1, amp * u2
         for d in range(3):
             out[i, d] = u0 * along[d] + u1 * across[d]
         out[i, 2] += u2
@@ -93,6 +102,7 @@ class WindField:
         self._wt = rng.standard_cauchy((3, k, 2)) / np.array(scales)[:, None, None]  # across, up
         self._phase = rng.uniform(0.0, 2.0 * np.pi, (3, k))
         self._amp = cfg.turbulence * np.sqrt(2.0 / k)
+        self._cos = np.empty((0, 3, k), dtype=np.float32)  # (N, 3, K) the modes' phases, then cosines
         self._gust_rng = rng.spawn(1)[0]
         self._gusts: list[float] = []  # front crossing times, in order
         self._gust_until = -np.inf  # gusts are drawn up to this time
@@ -103,8 +113,12 @@ class WindField:
         if self.cfg.turbulence == 0.0:
             return np.zeros((len(p), 3))
         out = np.empty((len(p), 3))
-        shift = self.advection * t
-        turbulence_kernel(p, self.along, self.across, shift, self._wn, self._wt, self._phase, self._amp, out)
+        if len(self._cos) != len(p):
+            self._cos = np.empty((len(p), 3, self.cfg.modes), dtype=np.float32)
+        c = self._cos
+        turbulence_phases(p, self.along, self.across, self.advection * t, self._wn, self._wt, self._phase, c)
+        np.cos(c, out=c)  # numpy's vectorised single-precision cosine: a tenth of the double one's time
+        turbulence_sum(c, self.along, self.across, self._amp, out)
         return out
 
     def _draw_gusts(self, until: float) -> None:

@@ -68,6 +68,7 @@ def test_a_crazyflie_held_0_3_m_under_another_is_pushed_down_as_the_downwash_law
 
 @pytest.mark.parametrize("kind", ["crazyflie", "quadrotor"])
 def test_the_compiled_downwash_over_a_swarm_is_the_law_summed_over_every_pair_within_its_reach(kind):
+    from bmo3d.core.cells import near_pairs
     from bmo3d.sim.aero import downwash_kernel, downwash_reach
 
     aero, p = kind_spec(kind).aero, (CRAZYFLIE if kind == "crazyflie" else QuadParams())
@@ -80,7 +81,7 @@ def test_the_compiled_downwash_over_a_swarm_is_the_law_summed_over_every_pair_wi
         thrust = rng.uniform(0.0, 4 * p.thrust_max, n)
         thrust[rng.random(n) < 0.1] = 0.0  # rotors still: nothing blown
         out = np.full(n, np.nan)
-        downwash_kernel(pos, thrust, aero.rotor_radius, *aero.downwash, *reach, out)
+        downwash_kernel(pos, near_pairs(pos[:, :2], reach[1]), thrust, aero.rotor_radius, *aero.downwash, reach[0], out)
         dz = pos[None, :, 2] - pos[:, None, 2]  # [i, j]: j above i
         dxy = np.hypot(pos[None, :, 0] - pos[:, None, 0], pos[None, :, 1] - pos[:, None, 1])
         f = downwash_force(dz, dxy, aero.rotor_radius, aero.downwash, thrust=thrust[None, :])
