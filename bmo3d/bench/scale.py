@@ -12,6 +12,9 @@ when fewer than two are that large).
 
 Stages are timed by wrapping the calls of one run (:func:`_instrument`), so every figure is of the
 code a user runs; ``other`` is the rest of an iteration (the records, localisation, the loop).
+``mujoco`` includes a quadrotor's compiled steps between its position-loop updates (``coast``: MuJoCo's
+step halves with the inner loop between them, which cannot be timed apart; the inner loop is about a
+fifth of them at 1 000).
 """
 
 from __future__ import annotations
@@ -87,6 +90,8 @@ def _instrument(run, clock: _Clock) -> None:
         sim_world.mujoco = _TimedMuJoCo(sim_world.mujoco, clock)  # type: ignore[assignment]
         for drv in getattr(w.driver, "drivers", [w.driver]):  # a sharded world's step calls each shard's own
             drv.control = clock.wrap("controllers", drv.control)
+            if hasattr(drv, "coast"):  # MuJoCo's steps between the position loop's, with the inner loop
+                drv.coast = clock.wrap("mujoco", drv.coast)
     if isinstance(w, World):
         w._guard_step = clock.wrap("safety", w._guard_step)
         w.set_targets = clock.wrap("safety", w.set_targets)  # the targets spread apart

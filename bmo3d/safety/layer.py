@@ -58,6 +58,7 @@ import quadprog
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from bmo3d.core.jit import kernel
 from bmo3d.safety import constraints, qp
 
 
@@ -353,18 +354,41 @@ def _stretched(cfg: BarrierCfg) -> tuple[np.ndarray, BarrierCfg]:
     return s, dataclasses.replace(cfg, vertical_radius=None, v_max_z=vz * k if k < 1.0 else None)
 
 
+@kernel
+def _stretch_kernel(pos, v, drift, k):  # pragma: no cover
+    """(pos, v, drift) with z scaled by ``k``: one pass instead of three array products."""
+    ps, vs, ds = pos.copy(), v.copy(), drift.copy()
+    for i in range(pos.shape[0]):
+        ps[i, 2] = pos[i, 2] * k
+        vs[i, 2] = v[i, 2] * k
+        ds[i, 2] = drift[i, 2] * k
+    return ps, vs, ds
+
+
+@kernel
+def _unstretch_kernel(u_s, v_s, v_nom, drift, changed, k):  # pragma: no cover
+    """The stretched filter's answer ``u_s`` back in the world: a changed robot's ``u_s`` with z over
+    ``k``; a robot left alone keeps exactly what it had (its wish if it flew ``v_s``, else its drift)."""
+    u = np.empty_like(u_s)
+    for i in range(u_s.shape[0]):
+        if changed[i]:
+            u[i, 0], u[i, 1], u[i, 2] = u_s[i, 0], u_s[i, 1], u_s[i, 2] / k
+        elif u_s[i, 0] == v_s[i, 0] and u_s[i, 1] == v_s[i, 1] and u_s[i, 2] == v_s[i, 2]:
+            u[i, 0], u[i, 1], u[i, 2] = v_nom[i, 0], v_nom[i, 1], v_nom[i, 2]
+        else:
+            u[i, 0], u[i, 1], u[i, 2] = drift[i, 0], drift[i, 1], drift[i, 2]
+    return u
+
+
 def _ellipsoid_filter(pos, v_nom, cfg: BarrierCfg, fence: Fence | None, active, drift, near=None) -> Filtered:
     """:func:`barrier_filter` keeping ellipsoids: the sphere's filter in stretched coordinates."""
     s, inner = _stretched(cfg)
-    v_nom = np.asarray(v_nom, dtype=float)
-    drift = np.zeros_like(v_nom) if drift is None else np.asarray(drift, dtype=float)
-    v_s = v_nom * s
-    out = barrier_filter(
-        pos * s, v_s, inner, None if fence is None else fence.scaled_z(float(s[2])), active, drift * s, near
-    )
-    # a robot the filter left alone keeps exactly what it had (its wish, or its drift): no rounding
-    kept = np.where(np.all(out.u == v_s, axis=1)[:, None], v_nom, drift)
-    return Filtered(np.where(out.changed[:, None], out.u / s, kept), out.changed, out.min_distance)
+    k = float(s[2])
+    v_nom = np.ascontiguousarray(v_nom, dtype=float)
+    drift = np.zeros_like(v_nom) if drift is None else np.ascontiguousarray(drift, dtype=float)
+    ps, v_s, d_s = _stretch_kernel(pos, v_nom, drift, k)
+    out = barrier_filter(ps, v_s, inner, None if fence is None else fence.scaled_z(k), active, d_s, near)
+    return Filtered(_unstretch_kernel(out.u, v_s, v_nom, drift, out.changed, k), out.changed, out.min_distance)
 
 
 def _solve_all(c: _Constraints, u0: np.ndarray, box: np.ndarray) -> np.ndarray:

@@ -64,11 +64,12 @@ def downwash_reach(
 
 
 @kernel
-def downwash_kernel(pos, pairs, thrust, radius, c1, c2, c3, dz_max, out):  # pragma: no cover
+def downwash_kernel(pos, pairs, thrust, radius, c1, c2, c3, dz_max, out, force):  # pragma: no cover
     """``out`` (N,) = the summed downward push on each drone from the drones above it, each giving
     ``thrust`` (N,) newtons (0: rotors still, nothing blown), over ``pairs`` (P, 2): every pair of
     drones within the law's horizontal reach of each other (e.g. :class:`bmo3d.core.cells.NearPairs`
-    over x, y: O(N) for a swarm of bounded density). Each drone's pushes are summed in the pairs' order."""
+    over x, y: O(N) for a swarm of bounded density). Each drone's pushes are summed in the pairs' order;
+    the sum is taken off the z of ``force`` (N, 3) where that is not empty."""
     for k in range(pos.shape[0]):
         out[k] = 0.0
     for q in range(pairs.shape[0]):
@@ -83,22 +84,28 @@ def downwash_kernel(pos, pairs, thrust, radius, c1, c2, c3, dz_max, out):  # pra
         beta = max(abs(c2 * dz + c3), radius)
         r = radius / (4.0 * dz)
         out[i] += min(c1 * r * r, thrust[j]) * np.exp(-0.5 * (dx * dx + dy * dy) / (beta * beta))
+    if force.shape[0]:
+        for k in range(pos.shape[0]):
+            force[k, 2] -= out[k]
 
 
 @kernel
 def rotor_kernel(  # pragma: no cover
-    thrust, height, zb, radius, ground_coeff, power_scale, power_add, total, gain, power, force
+    omega, kf, xpos, xmat, body, z_offset, radius, ground_coeff, power_scale, power_add, total, gain, power, force
 ):
-    """One pass over N drones' rotor thrusts ``thrust`` (N, 4): ``total`` (N,) their sum; ``gain`` (N,)
-    the ground effect's :func:`ground_effect_gain` at rotor heights ``height`` (N,; ``ground_coeff`` 0:
-    none); ``force`` (N, 3) that gain times the total along the body z axes ``zb`` (N, 3); ``power``
-    (N,) the rotors' ideal induced power times ``power_scale`` plus ``power_add`` (W: the battery's
-    draw, :func:`bmo3d.sim.battery.induced_power` over an efficiency plus the avionics)."""
+    """One pass over N drones with rotor speeds ``omega`` (N, 4; thrust ``kf omega^2``) whose bodies
+    ``body`` (N,) have their poses in MuJoCo's ``xpos`` / ``xmat``: ``total`` (N,) the summed thrust;
+    ``gain`` (N,) the ground effect's :func:`ground_effect_gain` at the rotors' height (the body's z
+    plus ``z_offset``; ``ground_coeff`` 0: none); ``force`` (N, 3) that gain times the total along the
+    body z axis; ``power`` (N,) the rotors' ideal induced power times ``power_scale`` plus
+    ``power_add`` (W: the battery's draw, :func:`bmo3d.sim.battery.induced_power` over an efficiency
+    plus the avionics)."""
     q = radius / 4.0
-    for i in range(thrust.shape[0]):
+    for i in range(omega.shape[0]):
+        b = body[i]
         t, p = 0.0, 0.0
-        for k in range(thrust.shape[1]):
-            tk = thrust[i, k]
+        for k in range(omega.shape[1]):
+            tk = kf * (omega[i, k] * omega[i, k])
             t += tk
             if tk > 0.0:
                 p += tk * np.sqrt(tk)
@@ -106,8 +113,8 @@ def rotor_kernel(  # pragma: no cover
         power[i] = p * power_scale + power_add
         g = 0.0
         if ground_coeff != 0.0:
-            r = q / max(height[i], 1e-6)
+            r = q / max(xpos[b, 2] + z_offset, 1e-6)
             g = min(ground_coeff * r * r, GROUND_GAIN_MAX)
         gain[i] = g
         for a in range(3):
-            force[i, a] = g * t * zb[i, a]
+            force[i, a] = g * t * xmat[b, 3 * a + 2]

@@ -79,6 +79,7 @@ class Battery:
         self.cells = int(cells)
         self.capacity_ah = float(capacity_mah) / 1000.0
         self.resistance = float(resistance)
+        self._cell = cell_params(self.capacity_ah)  # (E0, K, A, B) of one cell
         self.drawn_ah = np.full(n, (1.0 - float(charge)) * self.capacity_ah)  # (N,)
         self.drawn_at_start_ah = self.drawn_ah.copy()  # (N,) a pack may start part-charged
         self.current = np.zeros(n)  # (N,) A
@@ -102,7 +103,7 @@ class Battery:
         """Deliver ``power_w`` (N,) for ``dt`` s: the current from ``P = i (n E - n R i)`` (capped where
         the pack cannot deliver it), the sagged voltage, the charge drawn (:func:`draw_kernel`). With
         ``f_max`` (N,), it is set to ``f_nominal`` times :meth:`thrust_scale` in the same pass."""
-        e0, k, a, b = cell_params(self.capacity_ah)
+        e0, k, a, b = self._cell
         out = np.empty(0) if f_max is None else f_max
         p = np.ascontiguousarray(power_w, dtype=float)
         draw_kernel(

@@ -72,6 +72,7 @@ class Effects:
             self._reach = downwash_reach(aero.rotor_radius, aero.downwash, weight, 4.0 * float(driver.p.thrust_max))
         # the rotors' effects, one compiled pass (bmo3d.sim.aero.rotor_kernel) into these buffers
         self._rotors = aero is not None and (cfg.ground_effect or cfg.downwash or self.battery is not None)
+        self._body = np.asarray(driver.scene.root_body_ids, dtype=np.int64) if self._rotors else None
         self._force = np.zeros((n, 3))  # (N, 3) the summed force being built
         self._total = np.zeros(n)  # (N,) each drone's rotor thrust, N
         self._power = np.zeros(n)  # (N,) the battery's draw, W
@@ -92,20 +93,32 @@ class Effects:
         aero, drv = self._aero, self.driver
         pos = np.asarray(st.pos_w)
         if aero is not None and self._rotors:
-            thrust = drv.rotor_thrust()  # (N, 4)
-            height = pos[:, 2] + (aero.rotor_z - drv.ground_z)
-            zb = np.asarray(st.rot_wb)[:, :, 2]
+            xpos, xmat = data.xpos, data.xmat
             coeff = aero.ground_coeff if self.cfg.ground_effect else 0.0
             t, pw = self._total, self._power
-            rotor_kernel(thrust, height, zb, aero.rotor_radius, coeff, *self._power_k, t, self.ground_gain, pw, f)
+            z_offset = aero.rotor_z - drv.ground_z
+            rotor_kernel(
+                drv.omega,
+                drv.p.kf,
+                xpos,
+                xmat,
+                drv._body,
+                z_offset,
+                aero.rotor_radius,
+                coeff,
+                *self._power_k,
+                t,
+                self.ground_gain,
+                pw,
+                f,
+            )
             if self.battery is not None:
                 self.battery.draw(pw, self.every * self.dt, self._f_nominal, drv.f_max)
             if self.cfg.downwash:
                 c1, c2, c3 = aero.downwash
                 dz_max, dxy_max = self._reach
                 pairs = self._beside(np.ascontiguousarray(pos[:, :2]), dxy_max)
-                downwash_kernel(pos, pairs, t, aero.rotor_radius, c1, c2, c3, dz_max, self.downwash_n)
-                f[:, 2] -= self.downwash_n
+                downwash_kernel(pos, pairs, t, aero.rotor_radius, c1, c2, c3, dz_max, self.downwash_n, f)
         else:
             f[:] = 0.0
         if self.wind is not None:

@@ -17,6 +17,7 @@ import numpy as np
 
 from bmo3d.core.conventions import GRAVITY
 from bmo3d.core.jit import kernel
+from bmo3d.sim.mjcall import addresses, call_model_data, step_functions
 from bmo3d.sim.state import RootState
 
 
@@ -211,6 +212,33 @@ def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm, f
 
 
 @kernel
+def velocity_kernel(xpos, body, targets_w, prm, out):  # pragma: no cover
+    """:func:`velocity_command` into ``out`` (N, 3) from the bodies' positions in ``xpos``, in the same
+    operations (``prm`` as :func:`outer_step_kernel`'s)."""
+    kp_pos, vxy, vz = prm[0], prm[1], prm[2]
+    for i in range(body.shape[0]):
+        b = body[i]
+        c0 = kp_pos * (targets_w[i, 0] - xpos[b, 0])
+        c1 = kp_pos * (targets_w[i, 1] - xpos[b, 1])
+        c2 = kp_pos * (targets_w[i, 2] - xpos[b, 2])
+        sc = min(1.0, vxy / max(np.sqrt(c0 * c0 + c1 * c1), 1e-9))
+        out[i, 0], out[i, 1], out[i, 2] = c0 * sc, c1 * sc, min(max(c2, -vz), vz)
+
+
+@kernel
+def coast_kernel(
+    step1, step2, model, data, k, xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm, f_max_n, f_ext
+):  # pragma: no cover
+    """``k`` physics steps with the position loop's setpoints held: ``mj_step1``, :func:`inner_step_kernel`
+    and ``mj_step2`` each time, as the World's step makes them between its events (the functions and
+    the structures by address: :mod:`bmo3d.sim.mjcall`)."""
+    for _ in range(k):
+        call_model_data(step1, model, data)
+        inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm, f_max_n, f_ext)
+        call_model_data(step2, model, data)
+
+
+@kernel
 def outer_step_kernel(
     xpos, qvel, body, dof, targets_w, guard, v_safe_w, mass, yaw_d, enabled, prm, f_w, rot_d, on, i_err
 ):  # pragma: no cover
@@ -334,6 +362,11 @@ class QuadrotorDriver:
             ]
         )
 
+    @property
+    def period(self) -> int:
+        """Physics steps between the position loop's updates."""
+        return int(self.p.outer_every)
+
     def reset(self, st: RootState, yaw: np.ndarray) -> None:
         self.yaw_d = np.asarray(yaw, dtype=float).copy()
         airborne = st.pos_w[:, 2] > self.ground_z + self.p.rest_height + 0.05
@@ -360,8 +393,12 @@ class QuadrotorDriver:
         return 2.0 * ((4.0 * self.p.thrust_max + 10.0 * max(self.p.drag_b)) / m + GRAVITY)
 
     def nominal_velocity(self, data, st: RootState, targets_w) -> np.ndarray:
-        """(N, 3) the velocity each vehicle would fly toward its waypoint."""
-        return velocity_command(self.p, st, targets_w)
+        """(N, 3) the velocity each vehicle would fly toward its waypoint (:func:`velocity_command`)."""
+        if not self.use_kernel:
+            return velocity_command(self.p, st, targets_w)
+        out = np.empty((self.n, 3))
+        velocity_kernel(data.xpos, self._body, np.asarray(targets_w, dtype=float), self._prm_outer, out)
+        return out
 
     def control(self, data, st: RootState, targets_w, enabled, guard, v_safe_w, step: int) -> None:
         """One physics step of control; robots in ``guard`` fly the safety layer's ``v_safe_w``."""
@@ -411,6 +448,33 @@ class QuadrotorDriver:
             self.f_max,
             self.f_ext,
         )
+
+    def coast(self, model, data, k: int) -> bool:
+        """``k`` physics steps between the position loop's updates in one compiled call (``mj_step1``,
+        the inner loop, ``mj_step2``: what :meth:`control` and the World's step do there); False, with
+        nothing done, where that call is not available (the numpy reference, no MuJoCo library found)."""
+        fns = step_functions()
+        if not self.use_kernel or fns is None or data is not self._bound:
+            return False
+        xpos, xmat, qvel, qfrc = self._views
+        coast_kernel(
+            *fns,
+            *addresses(model, data),
+            int(k),
+            xmat,
+            qvel,
+            qfrc,
+            self._body,
+            self._dof,
+            self.f_w,
+            self.rot_d,
+            self.on,
+            self.omega,
+            self._prm,
+            self.f_max,
+            self.f_ext,
+        )
+        return True
 
     def control_inner_numpy(self, data, st: RootState) -> None:
         """The inner loop (attitude, mixing, motor lag, wrench) as numpy: the kernel's reference."""

@@ -15,6 +15,7 @@ import numpy as np
 from scipy.spatial import KDTree
 
 from bmo3d.core.cells import near_pairs
+from bmo3d.core.jit import kernel
 
 _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
 
@@ -76,6 +77,56 @@ def contact_pairs(data, geom_robot: np.ndarray, n: int) -> np.ndarray:
     return np.unique(rob[:, 0] * n + rob[:, 1])
 
 
+@kernel
+def _touching(pos, reach, live, also):  # pragma: no cover
+    """Mark ``live`` the robots of every pair whose spheres of radius ``reach`` (N,) meet, of the pairs
+    with a live robot when ``also`` (the live robots before this pass) is given (non-empty)."""
+    h = 0.0
+    for i in range(reach.shape[0]):
+        h = max(h, reach[i])
+    pairs = near_pairs(pos, 2.0 * h * (1.0 + 1e-9) + 1e-9)
+    for q in range(pairs.shape[0]):
+        i, j = pairs[q, 0], pairs[q, 1]
+        if also.shape[0] and not (also[i] or also[j]):
+            continue
+        d0, d1, d2 = pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1], pos[i, 2] - pos[j, 2]
+        if np.sqrt((d0 * d0 + d1 * d1) + d2 * d2) <= (reach[i] + reach[j]) * (1.0 + 1e-9) + 1e-9:
+            live[i] = True
+            live[j] = True
+
+
+@kernel
+def live_kernel(pos, vel, radius, floor_z, t, a_max):  # pragma: no cover
+    """:meth:`ContactFilter.live_mask`: (N,) robots at ``pos`` (N, 3) moving at ``vel`` (N, 3), each
+    ``radius`` (N,) from its body origin to its farthest collision point, that may touch the floor at
+    ``floor_z`` or another robot within ``t`` s at accelerations up to ``a_max``."""
+    n = pos.shape[0]
+    grow = a_max * t * t
+    speed = np.empty(n)
+    reach = np.empty(n)
+    live = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        speed[i] = np.sqrt((vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1]) + vel[i, 2] * vel[i, 2])
+        reach[i] = (radius[i] + speed[i] * t) + grow
+        live[i] = pos[i, 2] - floor_z <= reach[i] * (1.0 + 1e-9) + 1e-9
+    if n < 2:
+        return live
+    _touching(pos, reach, live, np.zeros(0, dtype=np.bool_))
+    n_live, fastest = 0, -np.inf
+    for i in range(n):
+        if live[i]:
+            n_live += 1
+            fastest = max(fastest, speed[i])
+    if 0 < n_live < n:
+        kick = 2.0 * fastest + a_max * t
+        pushed = reach.copy()
+        for i in range(n):
+            if live[i]:
+                pushed[i] = reach[i] + kick * t
+        _touching(pos, pushed, live, live.copy())
+    return live
+
+
 class ContactFilter:
     """Collision filtering for MuJoCo's broad phase: only robots that can touch something are tested.
 
@@ -134,6 +185,7 @@ class ContactFilter:
         self.ct0, self.ca0 = model.geom_contype[self.geoms].copy(), model.geom_conaffinity[self.geoms].copy()
         self.bt0, self.ba0 = model.body_contype[body_ids].copy(), model.body_conaffinity[body_ids].copy()
         self.live = np.ones(self.n, dtype=bool)  # robots tested by the broad phase now
+        self._none_live = self.n == 0
         self._countdown = 0
         self._qpos = self._qvel = None
 
@@ -143,32 +195,10 @@ class ContactFilter:
         First the robots whose grown spheres reach the floor or each other; those may collide and be
         pushed, at most to the sum of their speed and twice the fastest such robot's speed (soft,
         damped contacts do not bounce faster than the bodies met), so their spheres grow by that too
-        and any robot they reach is tested as well."""
-        t = self.horizon * dt
-        speed = np.linalg.norm(vel, axis=1)
-        grow = self.a_max * t * t
-        reach = self.radius + speed * t + grow
-        live = pos[:, 2] - self.floor_z <= reach * (1.0 + 1e-9) + 1e-9
-        if self.n < 2:
-            return live
-        pairs = near_pairs(pos, 2.0 * float(reach.max()) * (1.0 + 1e-9) + 1e-9)
-        if len(pairs):
-            i, j = pairs[:, 0], pairs[:, 1]
-            near = np.linalg.norm(pos[i] - pos[j], axis=1) <= (reach[i] + reach[j]) * (1.0 + 1e-9) + 1e-9
-            live[i[near]] = True
-            live[j[near]] = True
-        if live.any() and not live.all():
-            kick = 2.0 * float(speed[live].max()) + self.a_max * t
-            pushed = np.where(live, reach + kick * t, reach)
-            pairs = near_pairs(pos, 2.0 * float(pushed.max()) * (1.0 + 1e-9) + 1e-9)
-            if len(pairs):
-                i, j = pairs[:, 0], pairs[:, 1]
-                near = (np.linalg.norm(pos[i] - pos[j], axis=1) <= (pushed[i] + pushed[j]) * (1.0 + 1e-9) + 1e-9) & (
-                    live[i] | live[j]
-                )
-                live[i[near]] = True
-                live[j[near]] = True
-        return live
+        and any robot they reach is tested as well (:func:`live_kernel`)."""
+        pos = np.ascontiguousarray(pos, dtype=float)
+        vel = np.ascontiguousarray(vel, dtype=float)
+        return live_kernel(pos, vel, self.radius, self.floor_z, self.horizon * dt, self.a_max)
 
     def apply(self, live: np.ndarray) -> None:
         if np.array_equal(live, self.live):  # the model already filters so
@@ -179,6 +209,7 @@ class ContactFilter:
         m.body_contype[self.bodies] = np.where(live, self.bt0, 0)
         m.body_conaffinity[self.bodies] = np.where(live, self.ba0, 0)
         self.live = live
+        self._none_live = not live.any()
 
     def begin(self, data) -> None:
         """Call at the start of a batch of steps: a state changed from outside since :meth:`end`
@@ -193,6 +224,14 @@ class ContactFilter:
     def end(self, data) -> None:
         if self.active:
             self._qpos, self._qvel = data.qpos.copy(), data.qvel.copy()
+
+    def quiet_steps(self) -> int:
+        """How many coming steps make no contact and need no refresh: none while any robot is tested."""
+        return max(self._countdown, 0) if self.active and self._none_live else 0
+
+    def skip(self, k: int) -> None:
+        """``k`` steps made without :meth:`before_step` (at most :meth:`quiet_steps`)."""
+        self._countdown -= k
 
     def before_step(self, data, dt: float) -> None:
         """Call before each ``mj_step1``: refreshes the filter every ``horizon`` steps."""

@@ -180,7 +180,19 @@ class World:
             self._contact_filter = cf = contact_filter_for(self.driver, m, self.scene.geom_robot, idx)
         if cf is not None:
             cf.begin(d)
-        for _ in range(int(n)):
+        # between events (the controllers' and the safety layer's periods, the effects' updates, the
+        # contact filter's refresh) a driver that can coasts through the steps in one compiled call
+        coast = getattr(self.driver, "coast", None) if cf is not None else None
+        periods = () if coast is None else (every, self.driver.period) + (() if effects is None else (effects.every,))
+        left = int(n)
+        while left > 0:
+            if coast is not None and cf is not None and not self._refilter and not len(self._pairs):
+                k = min(left, cf.quiet_steps(), *((-self._steps) % p for p in periods))
+                if k > 0 and coast(m, d, k):
+                    cf.skip(k)
+                    self._steps += k
+                    left -= k
+                    continue
             if cf is not None:
                 cf.before_step(d, self.dt)
             step1(m, d)  # kinematics of the current state: xpos / xmat are now current
@@ -193,6 +205,7 @@ class World:
             control(d, st, self.targets_adjusted, self._enabled, self._guard, self._v_safe, self._steps)
             step2(m, d)
             self._steps += 1
+            left -= 1
             if d.ncon or len(self._pairs):
                 self._update_collisions()
         if cf is not None:
@@ -220,8 +233,11 @@ class World:
         )
         self._guard = out.changed
         self._v_safe[:, : pts.shape[1]] = out.u
-        held = out.changed & (np.linalg.norm(out.u, axis=1) < self.barrier.rest_speed)
-        self._held_s = np.where(held, self._held_s + self.barrier.dt, 0.0)
+        if out.changed.any():
+            held = out.changed & (np.linalg.norm(out.u, axis=1) < self.barrier.rest_speed)
+            self._held_s = np.where(held, self._held_s + self.barrier.dt, 0.0)
+        elif self._held_s.any():
+            self._held_s = np.zeros(self.n)
         if on.all():
             self.min_distance = min(self.min_distance, out.min_distance)
         elif on.sum() >= 2:

@@ -81,13 +81,16 @@ def test_the_compiled_downwash_over_a_swarm_is_the_law_summed_over_every_pair_wi
         thrust = rng.uniform(0.0, 4 * p.thrust_max, n)
         thrust[rng.random(n) < 0.1] = 0.0  # rotors still: nothing blown
         out = np.full(n, np.nan)
-        downwash_kernel(pos, near_pairs(pos[:, :2], reach[1]), thrust, aero.rotor_radius, *aero.downwash, reach[0], out)
+        force = np.ones((n, 3))
+        pairs = near_pairs(pos[:, :2], reach[1])
+        downwash_kernel(pos, pairs, thrust, aero.rotor_radius, *aero.downwash, reach[0], out, force)
         dz = pos[None, :, 2] - pos[:, None, 2]  # [i, j]: j above i
         dxy = np.hypot(pos[None, :, 0] - pos[:, None, 0], pos[None, :, 1] - pos[:, None, 1])
         f = downwash_force(dz, dxy, aero.rotor_radius, aero.downwash, thrust=thrust[None, :])
         f[(dz > reach[0]) | (dxy > reach[1]) | (thrust[None, :] <= 0.0)] = 0.0
         assert (f > 0).sum() > n  # pairs to weigh
         assert out == pytest.approx(f.sum(axis=1), rel=1e-12, abs=1e-300)
+        assert np.array_equal(force[:, 2], 1.0 - out) and (force[:, :2] == 1.0).all()  # taken off the z
 
 
 def test_one_compiled_pass_over_the_rotors_gives_the_ground_effect_and_the_induced_power():
@@ -96,18 +99,25 @@ def test_one_compiled_pass_over_the_rotors_gives_the_ground_effect_and_the_induc
 
     rng = np.random.default_rng(0)
     n = 200
-    thrust = rng.uniform(0.0, CRAZYFLIE.thrust_max, (n, 4))
+    kf = CRAZYFLIE.kf
+    omega = rng.uniform(0.0, CRAZYFLIE.omega_max, (n, 4))
+    thrust = kf * omega**2
     height = rng.uniform(-0.01, 0.5, n)
     zb = rng.normal(size=(n, 3))
+    body = rng.permutation(n + 3)[:n]  # the drones' bodies among others, in any order
+    xpos, xmat = np.zeros((n + 3, 3)), np.zeros((n + 3, 9))
+    xpos[body, 2] = height - 0.01
+    xmat[body[:, None], [2, 5, 8]] = zb
     total, gain, power, force = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, 3))
     k = 1.0 / (np.sqrt(2 * RHO_AIR * np.pi * CF.rotor_radius**2) * 0.14)
-    rotor_kernel(thrust, height, zb, CF.rotor_radius, CF.ground_coeff, k, 0.5, total, gain, power, force)
+    args = (omega, kf, xpos, xmat, body, 0.01, CF.rotor_radius)
+    rotor_kernel(*args, CF.ground_coeff, k, 0.5, total, gain, power, force)
     want = ground_effect_gain(height, CF.rotor_radius, CF.ground_coeff)
     assert total == pytest.approx(thrust.sum(axis=1), rel=1e-14)
-    assert gain == pytest.approx(want, rel=1e-14) and gain.max() == pytest.approx(4.0 / 15.0)
-    assert force == pytest.approx((want * thrust.sum(axis=1))[:, None] * zb, rel=1e-14)
+    assert gain == pytest.approx(want, rel=1e-12) and gain.max() == pytest.approx(4.0 / 15.0)
+    assert force == pytest.approx((want * thrust.sum(axis=1))[:, None] * zb, rel=1e-12)
     assert power == pytest.approx(induced_power(thrust, CF.rotor_radius) / 0.14 + 0.5, rel=1e-14)
-    rotor_kernel(thrust, height, zb, CF.rotor_radius, 0.0, k, 0.5, total, gain, power, force)
+    rotor_kernel(*args, 0.0, k, 0.5, total, gain, power, force)
     assert not gain.any() and not force.any()  # no ground effect asked for
 
 

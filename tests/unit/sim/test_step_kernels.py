@@ -252,3 +252,87 @@ def test_quadrotor_wrench_is_the_free_joints_generalised_force():
         dof = w.scene.dof_adr[i] + np.arange(6)
         np.testing.assert_allclose(qfrc[dof], q[i], rtol=1e-12, atol=1e-12)
         assert not np.delete(qfrc, dof).any()
+
+
+def test_the_compiled_nominal_velocity_is_the_numpy_one_bit_for_bit():
+    from bmo3d.sim.quadrotor import velocity_kernel
+
+    rng = np.random.default_rng(5)
+    p = QuadParams()
+    for n in (1, 7, 300):
+        st = _random_state(rng, n)
+        targets = st.pos_w + rng.normal(size=(n, 3)) * rng.choice([0.01, 1.0, 30.0], size=(n, 1))
+        targets[: n // 3] = st.pos_w[: n // 3]  # at the waypoint: the speed limit's 1e-9 floor
+        body = rng.permutation(n) + 2
+        xpos = np.zeros((n + 2, 3))
+        xpos[body] = st.pos_w
+        prm = np.array([p.kp_pos, p.v_max_xy, p.v_max_z])
+        out = np.empty((n, 3))
+        velocity_kernel(xpos, body, targets, prm, out)
+        assert np.array_equal(out, velocity_command(p, st, targets))
+
+
+@pytest.mark.parametrize("kind", ["quadrotor", "crazyflie"])
+def test_coasting_between_the_loops_events_changes_nothing_but_the_work(kind):
+    """Between the position loop's, the safety layer's and the effects' updates a drone's steps run in
+    one compiled call (``coast``): the flight is the same bits as stepping each from Python."""
+    from bmo3d.bench.physics import _world, effects_for
+
+    worlds, coasted = [], []
+    for use in (True, False):
+        w = _world(kind, 30, True, effects_for(kind))
+        drive = w.driver.coast
+        steps = [0]
+
+        def counted(m, d, k, drive=drive, use=use, steps=steps):
+            steps[0] += k
+            return use and drive(m, d, k)
+
+        w.driver.coast = counted
+        w.step(400)
+        w.set_targets(w.positions() + np.array([-1.0, 0.5, 0.3]))
+        w.step(400)
+        worlds.append(w)
+        coasted.append(steps[0])
+    a, b = worlds
+    assert coasted[0] > 400  # most steps coasted (the others are the loops' events)
+    assert np.array_equal(a.data.qpos, b.data.qpos) and np.array_equal(a.data.qvel, b.data.qvel)
+    assert np.array_equal(a.driver.omega, b.driver.omega) and a._steps == b._steps == 800
+    assert np.array_equal(a.battery_charge(), b.battery_charge())
+
+
+def test_the_contact_filters_live_set_is_its_definition_over_random_swarms():
+    """``live_kernel``: a robot is tested when its sphere grown by its motion reaches the floor or a
+    neighbour's, or a live robot's pushed sphere reaches it; checked against all pairs in numpy."""
+    from bmo3d.sim.separation import live_kernel
+
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        n = int(rng.integers(1, 40))
+        pos = np.column_stack([rng.uniform(-3, 3, (n, 2)), rng.uniform(0.0, 2.0, n)])
+        vel = rng.normal(0.0, rng.uniform(0.01, 3.0), (n, 3))
+        radius = rng.uniform(0.05, 0.4, n)
+        floor, t, a_max = float(rng.choice([0.0, -np.inf])), 0.04, float(rng.uniform(1.0, 60.0))
+        speed = np.linalg.norm(vel, axis=1)
+        reach = radius + speed * t + a_max * t * t
+        tol = lambda x: x * (1 + 1e-9) + 1e-9  # noqa: E731
+        d = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+        off = ~np.eye(n, dtype=bool)
+        want = (pos[:, 2] - floor <= tol(reach)) | ((d <= tol(reach[:, None] + reach[None])) & off).any(axis=1)
+        if want.any() and not want.all():
+            pushed = np.where(want, reach + (2 * speed[want].max() + a_max * t) * t, reach)
+            meet = (d <= tol(pushed[:, None] + pushed[None])) & off & (want[:, None] | want[None])
+            want = want | meet.any(axis=1)
+        assert np.array_equal(live_kernel(pos, vel, radius, floor, t, a_max), want)
+
+
+def test_the_compiled_steps_call_the_mujoco_library_the_bindings_loaded():
+    import os
+
+    from bmo3d.sim.mjcall import step_functions
+
+    assert step_functions() is not None  # found beside the bindings: drones coast on every platform we ship
+    if os.path.exists("/proc/self/maps"):  # one copy of the library in the process, not a second one
+        with open("/proc/self/maps") as f:
+            mapped = {line.split()[-1] for line in f if "libmujoco" in line}
+        assert len(mapped) == 1
