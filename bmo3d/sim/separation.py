@@ -201,7 +201,7 @@ class ContactFilter:
         return live_kernel(pos, vel, self.radius, self.floor_z, self.horizon * dt, self.a_max)
 
     def apply(self, live: np.ndarray) -> None:
-        if np.array_equal(live, self.live):  # the model already filters so
+        if live.shape == self.live.shape and not np.logical_xor(live, self.live).any():  # the model filters so
             return
         m, on = self.model, live[self.owner]
         m.geom_contype[self.geoms] = np.where(on, self.ct0, 0)
