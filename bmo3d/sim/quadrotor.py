@@ -449,12 +449,16 @@ class QuadrotorDriver:
             self.f_ext,
         )
 
+    def coasts(self, data) -> bool:
+        """Whether :meth:`coast` can step ``data`` (the compiled loop, bound to it by a step of :meth:`control`)."""
+        return self.use_kernel and data is self._bound and step_functions() is not None
+
     def coast(self, model, data, k: int) -> bool:
         """``k`` physics steps between the position loop's updates in one compiled call (``mj_step1``,
         the inner loop, ``mj_step2``: what :meth:`control` and the World's step do there); False, with
         nothing done, where that call is not available (the numpy reference, no MuJoCo library found)."""
         fns = step_functions()
-        if not self.use_kernel or fns is None or data is not self._bound:
+        if not self.coasts(data) or fns is None:
             return False
         xpos, xmat, qvel, qfrc = self._views
         coast_kernel(

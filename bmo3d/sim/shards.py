@@ -276,7 +276,29 @@ class ShardedWorld(_world.World):
                 drivers[k].control(d, states[k], *self._shares[k], self._steps)
                 step2(m, d)
 
-        for _ in range(int(n)):
+        # between events every shard's drones coast on their thread (one hand-over, not two a step)
+        filters = [cf for *_, cf in parts]
+        coast = all(hasattr(drv, "coast") for drv in drivers) and all(cf is not None for cf in filters)
+        periods = (every, drivers[0].period) if coast else ()
+
+        def glide(half, k):
+            for i, (m, d, _, _) in half:
+                drivers[i].coast(m, d, k)
+
+        left = int(n)
+        while left > 0:
+            if coast and not self._refilter and not len(self._pairs):
+                k = min(left, *(cf.quiet_steps() for cf in filters if cf is not None))
+                k = min(k, *((-self._steps) % p for p in periods))
+                if k > 0 and all(drv.coasts(d) for drv, (_, d, _, _) in zip(drivers, parts, strict=True)):
+                    self._both(lambda half, k=k: glide(half, k), halves)
+                    for cf in filters:
+                        if cf is not None:
+                            cf.skip(k)
+                    self._steps += k
+                    left -= k
+                    continue
+            left -= 1
             self._both(first, halves)
             states = [idx.read_lazy(d) for _, d, idx, _ in parts]
             check = self._refilter or self._steps % every == 0

@@ -93,3 +93,33 @@ def test_a_split_swarm_refuses_what_needs_one_model_in_one_line():
     sets = ["vehicles.count=1100", "arena.size=[30.0, 30.0]", "vehicles.placement=random", "sensing.occlusion=true"]
     with pytest.raises(BmoInputError, match=r"sensing\.occlusion: needs one MuJoCo model, at most 1024 robots"):
         MissionRun(load_mission("bflybot_one_lamp", sets), seed=0)
+
+
+@pytest.mark.parametrize("kind", ["quadrotor", "crazyflie"])
+def test_sharded_drones_coast_between_events_bit_for_bit_as_one_model_and_as_stepped(kind):
+    """Between the loops' events each shard's drones coast on their thread (QuadrotorDriver.coast): the
+    same bits as stepping every step from Python, and as one model."""
+    from bmo3d.sim.world import MIN_SEPARATION
+
+    rng = np.random.default_rng(4)
+    ij = np.stack(np.meshgrid(np.arange(5), np.arange(5)), -1).reshape(-1, 2)[:24]
+    pos = np.c_[ij * 2.0 * MIN_SEPARATION[kind] + rng.uniform(-0.1, 0.1, (24, 2)), np.full(24, 2.0)]
+    runs, coasted = [], []
+    for shard_robots, coast in ((5, True), (5, False), (None, True)):
+        w = build_world(kind, 24, pos, shard_robots=shard_robots)
+        drivers = getattr(w.driver, "drivers", [w.driver])
+        steps = [0]
+        for drv in drivers:
+            can = drv.coasts
+            drv.coasts = lambda d, can=can, coast=coast: coast and can(d)
+            glide = drv.coast
+            drv.coast = lambda m, d, k, glide=glide, steps=steps: (steps.__setitem__(0, steps[0] + k), glide(m, d, k))[
+                1
+            ]
+        w.set_targets(pos[::-1] + np.array([0.0, 0.0, 0.5]))
+        w.step(500)
+        runs.append((w.positions(), w.velocities(), w.collision_events, w.min_distance))
+        coasted.append(steps[0] / len(drivers) if shard_robots else steps[0])
+    assert coasted[0] > 250 and coasted[1] == 0 and coasted[2] > 250
+    for other in runs[1:]:
+        assert all(np.array_equal(a, b) for a, b in zip(runs[0], other, strict=True))
