@@ -434,20 +434,15 @@ class QuadrotorDriver:
                 self.on,
                 self.i_err,
             )
-        inner_step_kernel(
-            xmat,
-            qvel,
-            qfrc,
-            self._body,
-            self._dof,
-            self.f_w,
-            self.rot_d,
-            self.on,
-            self.omega,
-            self._prm,
-            self.f_max,
-            self.f_ext,
-        )
+        inner_step_kernel(*self._inner_args())
+
+    def _inner_args(self) -> tuple:
+        """The compiled inner loop's arguments now (the position loop makes new setpoint arrays)."""
+        _, xmat, qvel, qfrc = self._views
+        return (
+            xmat, qvel, qfrc, self._body, self._dof, self.f_w, self.rot_d, self.on, self.omega, self._prm,
+            self.f_max, self.f_ext,
+        )  # fmt: skip
 
     def coasts(self, data) -> bool:
         """Whether :meth:`coast` can step ``data`` (the compiled loop, bound to it by a step of :meth:`control`)."""
@@ -460,24 +455,7 @@ class QuadrotorDriver:
         fns = step_functions()
         if not self.coasts(data) or fns is None:
             return False
-        xpos, xmat, qvel, qfrc = self._views
-        coast_kernel(
-            *fns,
-            *addresses(model, data),
-            int(k),
-            xmat,
-            qvel,
-            qfrc,
-            self._body,
-            self._dof,
-            self.f_w,
-            self.rot_d,
-            self.on,
-            self.omega,
-            self._prm,
-            self.f_max,
-            self.f_ext,
-        )
+        coast_kernel(*fns, *addresses(model, data), int(k), *self._inner_args())
         return True
 
     def control_inner_numpy(self, data, st: RootState) -> None:
