@@ -6,6 +6,10 @@ a kernel that makes those calls itself saves the Python between them (about 14 u
 gets the library's ``mj_step1`` / ``mj_step2`` and the model's and data's addresses as integers
 (:func:`step_functions`, ``MjModel._address``), so numba caches it like any other kernel; the calls are
 the same C functions on the same structures as ``mujoco.mj_step1(m, d)``, so the motion is the same bits.
+
+A MuJoCo warning inside is MuJoCo's own (printed, and counted in ``data.warning``). A fatal error, which
+the bindings turn into a Python exception, cannot cross compiled code; it comes from running out of the
+arena (contacts and constraints), and drivers coast only while no robot can touch anything.
 """
 
 from __future__ import annotations
