@@ -38,15 +38,27 @@ def crazyflow_available() -> bool:
     return importlib.util.find_spec("crazyflow") is not None
 
 
-def _in_crazyflow_process(fn: str, *args):
+#: XLA's flags for one thread on the CPU (its Eigen pool and its intra-op parallelism).
+XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+
+
+def _in_crazyflow_process(fn: str, *args, one_core: bool = False):
     """``fn(*args)`` of this module in a fresh interpreter (JSON in and out): crazyflow needs scipy's
     array API switched on before scipy is first imported (``SCIPY_ARRAY_API=1``), and bmo3d has
-    imported scipy by then; its JAX threads stay out of this process's timings too."""
+    imported scipy by then; its JAX threads stay out of this process's timings too. With ``one_core``
+    the interpreter is held to one CPU (where the system can) and XLA to one thread, as bmo3d runs."""
+    pin = (
+        "import os; hasattr(os, 'sched_setaffinity') and os.sched_setaffinity(0, {min(os.sched_getaffinity(0))}); "
+        if one_core
+        else ""
+    )
     code = (
-        "import json, sys; import crazyflow; from bmo3d.bench import crazyflow as b; "
+        f"{pin}import json, sys; import crazyflow; from bmo3d.bench import crazyflow as b; "
         f"print(json.dumps(getattr(b, {fn!r})(*json.loads(sys.argv[1]))))"
     )
     env = dict(os.environ, SCIPY_ARRAY_API="1")
+    if one_core:
+        env["XLA_FLAGS"] = f"{env.get('XLA_FLAGS', '')} {XLA_ONE_THREAD}".strip()
     p = subprocess.run(
         [sys.executable, "-c", code, json.dumps(list(args))], capture_output=True, text=True, env=env, check=False
     )
@@ -193,11 +205,13 @@ def side_by_side() -> dict:
     return out
 
 
-def crazyflow_real_time_factor(n: int, sim_seconds: float | None = None, repeats: int = 5) -> tuple[float, float]:
+def crazyflow_real_time_factor(
+    n: int, sim_seconds: float | None = None, repeats: int = 5, one_core: bool = False
+) -> tuple[float, float]:
     """Best-of-``repeats`` simulated seconds per wall second and per CPU second (all of its threads) of
     crazyflow's swarm of ``n``, each flying to a point 1 m away, measured in a fresh interpreter
-    (:func:`crazyflow_factor_here`)."""
-    wall, cpu = _in_crazyflow_process("crazyflow_factor_here", n, sim_seconds, repeats)
+    (:func:`crazyflow_factor_here`); with ``one_core``, that interpreter on one CPU and XLA on one thread."""
+    wall, cpu = _in_crazyflow_process("crazyflow_factor_here", n, sim_seconds, repeats, one_core=one_core)
     return float(wall), float(cpu)
 
 

@@ -148,13 +148,15 @@ def bench_physics(
 ) -> dict:
     """``{"real_time_factor": {kind: {str(n): x}}, "without_safety": {...}, "bare_mujoco": {...},
     "all_effects": {...}, "effect": {effect: {kind: {str(n): x}}}, "crazyflow": {str(n): x},
+    "crazyflow_one_core": {str(n): x},
     "dt": {kind: s}, "load_average": x}``: robots under their controllers with the safety layer (the
     default), without it, bare ``mj_step`` of the same scene with the wrench fixed (MuJoCo's share of
     the time), with every ``[physics]`` effect the kind feels, with each one alone, by the wall
     clock; the same by this process's CPU time under ``"cpu"``; crazyflow's identified Crazyflie
     swarm of each of ``peer_counts`` that a Crazyflie or quadrotor count also has (``peer``: when
     crazyflow is installed; :func:`bmo3d.bench.crazyflow.crazyflow_real_time_factor`; its CPU time
-    under ``"cpu"`` too); the one-minute load average."""
+    under ``"cpu"`` too), and the same on one core (its process held to one CPU, XLA to one thread);
+    the one-minute load average."""
     counts = DEFAULT_COUNTS if counts is None else counts
     rows = ("real_time_factor", "without_safety", "bare_mujoco") + (("all_effects",) if effects else ())
     out: dict = {row: {} for row in rows} | {"cpu": {row: {} for row in rows}, "dt": {}}
@@ -193,9 +195,10 @@ def bench_physics(
         from bmo3d.bench.crazyflow import crazyflow_real_time_factor  # noqa: PLC0415
 
         ns = sorted({int(n) for k in ("crazyflie", "quadrotor") for n in _counts(counts.get(k, ()))} & set(peer_counts))
-        timed = {str(n): crazyflow_real_time_factor(n, sim_seconds, repeats) for n in ns}
-        out["crazyflow"] = {n: x[0] for n, x in timed.items()}
-        out["cpu"]["crazyflow"] = {n: x[1] for n, x in timed.items()}
+        for key, one_core in (("crazyflow", False), ("crazyflow_one_core", True)):
+            timed = {str(n): crazyflow_real_time_factor(n, sim_seconds, repeats, one_core=one_core) for n in ns}
+            out[key] = {n: x[0] for n, x in timed.items()}
+            out["cpu"][key] = {n: x[1] for n, x in timed.items()}
     out["load_average"] = os.getloadavg()[0]
     return out
 
@@ -286,18 +289,23 @@ def format_table(result: dict) -> str:
             "by the wall clock (by CPU time), crazyflie: the same 2 ms step and loop rates; X500: its own 4 ms"
         )
         lines.append(f"{'':<10} {'N':>6} {'dt (s)':>8} {'x real time':>16} {'crazyflie/it':>16} {'X500/it':>16}")
-        cf_cpu = cpu.get("crazyflow", {})
-        for n, x in result["crazyflow"].items():
-            ratios = []
-            for kind in ("crazyflie", "quadrotor"):
-                ours, ours_cpu = (result.get("all_effects", {}).get(kind, {}).get(n), cpu.get("all_effects", {}))
-                ours_cpu = ours_cpu.get(kind, {}).get(n)
-                c = cf_cpu.get(n)
-                ok = ours is not None and x and ours_cpu is not None and c
-                ratios.append(f"{ours / x:.2f} ({ours_cpu / c:.2f})" if ok else "-")
-            c = cf_cpu.get(n, float("nan"))
-            head = f"{'crazyflow':<10} {n:>6} {0.002:>8.4f} {f'{x:.1f} ({c:.1f})':>16}"
-            lines.append(head + "".join(f" {r:>16}" for r in ratios))
+        for key, label in (("crazyflow", "crazyflow"), ("crazyflow_one_core", "cf 1 core")):
+            cf_cpu = cpu.get(key, {})
+            for n, x in result.get(key, {}).items():
+                ratios = []
+                for kind in ("crazyflie", "quadrotor"):
+                    ours, ours_cpu = (result.get("all_effects", {}).get(kind, {}).get(n), cpu.get("all_effects", {}))
+                    ours_cpu = ours_cpu.get(kind, {}).get(n)
+                    c = cf_cpu.get(n)
+                    ok = ours is not None and x and ours_cpu is not None and c
+                    ratios.append(f"{ours / x:.2f} ({ours_cpu / c:.2f})" if ok else "-")
+                c = cf_cpu.get(n, float("nan"))
+                head = f"{label:<10} {n:>6} {0.002:>8.4f} {f'{x:.1f} ({c:.1f})':>16}"
+                lines.append(head + "".join(f" {r:>16}" for r in ratios))
+        if "crazyflow_one_core" in result:
+            lines.append(
+                "cf 1 core: crazyflow's process held to one CPU and XLA to one thread (bmo3d steps on one core)"
+            )
     if "load_average" in result:
         lines.append(f"load average {result['load_average']:.1f} (the machine is shared: CPU time in brackets)")
     return "\n".join(lines)

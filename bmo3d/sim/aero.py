@@ -10,7 +10,8 @@
   least one rotor radius (a jet no narrower than the rotor that blows it), and the push is at most the
   upper drone's thrust (the momentum its rotors put into the air each second: the law alone grows
   without bound as dz -> 0, past the Crazyflie's own thrust closer than 0.55 m). Pairs whose push would
-  be under 1% of the lower drone's weight are skipped (:func:`downwash_reach`).
+  be under 1% of the lower drone's weight are skipped (:func:`downwash_reach` bounds the search,
+  :func:`downwash_cutoff` each pair).
 """
 
 from __future__ import annotations
@@ -63,13 +64,21 @@ def downwash_reach(
     return float(dz_max), float(max(narrow, wide))
 
 
+def downwash_cutoff(weight: float, thrust_max: float) -> float:
+    """The Gaussian exponent past which a drone giving at most ``thrust_max`` (N, all its rotors)
+    pushes one of ``weight`` by less than ``DOWNWASH_FLOOR`` of it: ``ln(thrust_max / floor)``."""
+    return float(np.log(max(thrust_max / (DOWNWASH_FLOOR * weight), 1.0)))
+
+
 @kernel
-def downwash_kernel(pos, pairs, thrust, radius, c1, c2, c3, dz_max, out, force):  # pragma: no cover
+def downwash_kernel(pos, pairs, thrust, radius, c1, c2, c3, dz_max, x_max, out, force):  # pragma: no cover
     """``out`` (N,) = the summed downward push on each drone from the drones above it, each giving
     ``thrust`` (N,) newtons (0: rotors still, nothing blown), over ``pairs`` (P, 2): every pair of
     drones within the law's horizontal reach of each other (e.g. :class:`bmo3d.core.cells.NearPairs`
     over x, y: O(N) for a swarm of bounded density). Each drone's pushes are summed in the pairs' order;
-    the sum is taken off the z of ``force`` (N, 3) where that is not empty."""
+    the sum is taken off the z of ``force`` (N, 3) where that is not empty. A pair whose Gaussian's
+    exponent ``dxy^2 / (2 beta^2)`` passes ``x_max`` is left out (:func:`downwash_cutoff`: its push is
+    under the floor whatever the upper drone's thrust)."""
     for k in range(pos.shape[0]):
         out[k] = 0.0
     for q in range(pairs.shape[0]):
@@ -82,8 +91,11 @@ def downwash_kernel(pos, pairs, thrust, radius, c1, c2, c3, dz_max, out, force):
         dx = pos[j, 0] - pos[i, 0]
         dy = pos[j, 1] - pos[i, 1]
         beta = max(abs(c2 * dz + c3), radius)
+        x = 0.5 * (dx * dx + dy * dy) / (beta * beta)
+        if x > x_max:
+            continue
         r = radius / (4.0 * dz)
-        out[i] += min(c1 * r * r, thrust[j]) * np.exp(-0.5 * (dx * dx + dy * dy) / (beta * beta))
+        out[i] += min(c1 * r * r, thrust[j]) * np.exp(-x)
     if force.shape[0]:
         for k in range(pos.shape[0]):
             force[k, 2] -= out[k]

@@ -16,7 +16,7 @@ import numpy as np
 
 from bmo3d.core.cells import NearPairs
 from bmo3d.core.conventions import GRAVITY
-from bmo3d.sim.aero import downwash_kernel, downwash_reach, rotor_kernel
+from bmo3d.sim.aero import downwash_cutoff, downwash_kernel, downwash_reach, rotor_kernel
 from bmo3d.sim.battery import RHO_AIR, Battery
 from bmo3d.sim.kinds import Kind
 from bmo3d.sim.physics_cfg import PhysicsCfg, refused_effect
@@ -65,11 +65,13 @@ class Effects:
                 charge=b.charge,
             )
             self._f_nominal = float(driver.p.thrust_max)
-        self._reach = (0.0, 0.0)
+        self._reach, self._cutoff = (0.0, 0.0), 0.0
         self._beside = NearPairs()  # the pairs within the downwash's horizontal reach, listed again as drones move
         if cfg.downwash and aero is not None:
             weight = float(np.min(driver.mass)) * GRAVITY if n else 1.0
-            self._reach = downwash_reach(aero.rotor_radius, aero.downwash, weight, 4.0 * float(driver.p.thrust_max))
+            top = 4.0 * float(driver.p.thrust_max)
+            self._reach = downwash_reach(aero.rotor_radius, aero.downwash, weight, top)
+            self._cutoff = downwash_cutoff(weight, top)
         # the rotors' effects, one compiled pass (bmo3d.sim.aero.rotor_kernel) into these buffers
         self._rotors = aero is not None and (cfg.ground_effect or cfg.downwash or self.battery is not None)
         self._body = np.asarray(driver.scene.root_body_ids, dtype=np.int64) if self._rotors else None
@@ -118,7 +120,7 @@ class Effects:
                 c1, c2, c3 = aero.downwash
                 dz_max, dxy_max = self._reach
                 pairs = self._beside(np.ascontiguousarray(pos[:, :2]), dxy_max)
-                downwash_kernel(pos, pairs, t, aero.rotor_radius, c1, c2, c3, dz_max, self.downwash_n, f)
+                downwash_kernel(pos, pairs, t, aero.rotor_radius, c1, c2, c3, dz_max, self._cutoff, self.downwash_n, f)
         else:
             f[:] = 0.0
         if self.wind is not None:

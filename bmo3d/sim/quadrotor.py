@@ -226,6 +226,21 @@ def velocity_kernel(xpos, body, targets_w, prm, out):  # pragma: no cover
 
 
 @kernel
+def wind_drag_kernel(rot, wind_w, drag_b, out):  # pragma: no cover
+    """``out`` (N, 3) = ``R (drag_b * (R^T wind))`` for body rotations ``rot`` (N, 3, 3): the linear
+    rotor drag of the air's velocity, in the body frame and back."""
+    for i in range(rot.shape[0]):
+        f0, f1, f2 = 0.0, 0.0, 0.0
+        for k in range(3):
+            wb = (wind_w[i, 0] * rot[i, 0, k] + wind_w[i, 1] * rot[i, 1, k]) + wind_w[i, 2] * rot[i, 2, k]
+            fb = drag_b[k] * wb
+            f0 += rot[i, 0, k] * fb
+            f1 += rot[i, 1, k] * fb
+            f2 += rot[i, 2, k] * fb
+        out[i, 0], out[i, 1], out[i, 2] = f0, f1, f2
+
+
+@kernel
 def coast_kernel(
     step1, step2, model, data, k, xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm, f_max_n, f_ext
 ):  # pragma: no cover
@@ -476,9 +491,10 @@ class QuadrotorDriver:
 
     def wind_force_w(self, st: RootState, wind_w: np.ndarray) -> np.ndarray:
         """(N, 3) the extra rotor drag of wind ``wind_w`` (N, 3): the linear drag acts on the airspeed."""
-        rot = np.asarray(st.rot_wb)
-        w_b = np.matmul(np.asarray(wind_w)[:, None, :], rot)[:, 0, :]
-        return np.matmul(rot, (self.drag_b * w_b)[:, :, None])[:, :, 0]
+        rot = np.ascontiguousarray(st.rot_wb, dtype=float)
+        out = np.empty((len(rot), 3))
+        wind_drag_kernel(rot, np.ascontiguousarray(wind_w, dtype=float), self.drag_b, out)
+        return out
 
     def rotor_thrust(self) -> np.ndarray:
         """(N, 4) current rotor thrusts, N."""

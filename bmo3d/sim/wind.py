@@ -47,12 +47,12 @@ def _lateral_wavenumbers(rng: np.random.Generator, k: int, length: float) -> np.
 
 
 @kernel
-def turbulence_phases(p, along, across, shift, wn, wt, phase, out):  # pragma: no cover
+def turbulence_phases(p, along, across, shift, wn, wa, wz, phase, out):  # pragma: no cover
     """``out`` (N, 3, K) float32: each mode's phase at points ``p`` (N, 3), reduced to [-pi, pi] in double
     precision (so the single-precision cosine that follows loses nothing to the argument's size).
 
-    Component c's mode k (along the wind, across it, up) has the phase ``wn[c, k] s + wt[c, k, 0] a +
-    wt[c, k, 1] z + phase[c, k]`` with ``s = p . along - shift`` and ``a = p . across``."""
+    Component c's mode k (along the wind, across it, up) has the phase ``wn[c, k] s + wa[c, k] a +
+    wz[c, k] z + phase[c, k]`` with ``s = p . along - shift`` and ``a = p . across``."""
     two_pi, turns = 2.0 * np.pi, 0.5 / np.pi
     for i in range(p.shape[0]):
         s = (p[i, 0] * along[0] + p[i, 1] * along[1] + p[i, 2] * along[2]) - shift
@@ -60,7 +60,7 @@ def turbulence_phases(p, along, across, shift, wn, wt, phase, out):  # pragma: n
         z = p[i, 2]
         for c in range(3):
             for k in range(wn.shape[1]):
-                th = ((wn[c, k] * s + wt[c, k, 0] * a) + wt[c, k, 1] * z) + phase[c, k]
+                th = ((wn[c, k] * s + wa[c, k] * a) + wz[c, k] * z) + phase[c, k]
                 out[i, c, k] = th - two_pi * np.floor(th * turns + 0.5)
 
 
@@ -99,7 +99,8 @@ class WindField:
                 _lateral_wavenumbers(rng, k, scales[2]),
             ]
         )
-        self._wt = rng.standard_cauchy((3, k, 2)) / np.array(scales)[:, None, None]  # across, up
+        wt = rng.standard_cauchy((3, k, 2)) / np.array(scales)[:, None, None]  # across, up
+        self._wa, self._wz = np.ascontiguousarray(wt[:, :, 0]), np.ascontiguousarray(wt[:, :, 1])
         self._phase = rng.uniform(0.0, 2.0 * np.pi, (3, k))
         self._amp = cfg.turbulence * np.sqrt(2.0 / k)
         self._cos = np.empty((0, 3, k), dtype=np.float32)  # (N, 3, K) the modes' phases, then cosines
@@ -116,7 +117,7 @@ class WindField:
         if len(self._cos) != len(p):
             self._cos = np.empty((len(p), 3, self.cfg.modes), dtype=np.float32)
         c = self._cos
-        turbulence_phases(p, self.along, self.across, self.advection * t, self._wn, self._wt, self._phase, c)
+        turbulence_phases(p, self.along, self.across, self.advection * t, self._wn, self._wa, self._wz, self._phase, c)
         np.cos(c, out=c)  # numpy's vectorised single-precision cosine: a tenth of the double one's time
         turbulence_sum(c, self.along, self.across, self._amp, out)
         return out

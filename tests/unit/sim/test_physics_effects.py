@@ -67,27 +67,34 @@ def test_a_crazyflie_held_0_3_m_under_another_is_pushed_down_as_the_downwash_law
 
 
 @pytest.mark.parametrize("kind", ["crazyflie", "quadrotor"])
-def test_the_compiled_downwash_over_a_swarm_is_the_law_summed_over_every_pair_within_its_reach(kind):
+def test_the_compiled_downwash_over_a_swarm_is_the_law_summed_over_every_pair_not_under_its_floor(kind):
     from bmo3d.core.cells import near_pairs
-    from bmo3d.sim.aero import downwash_kernel, downwash_reach
+    from bmo3d.sim.aero import DOWNWASH_FLOOR, downwash_cutoff, downwash_kernel, downwash_reach
 
     aero, p = kind_spec(kind).aero, (CRAZYFLIE if kind == "crazyflie" else QuadParams())
-    reach = downwash_reach(aero.rotor_radius, aero.downwash, p.mass * GRAVITY, 4 * p.thrust_max)
+    weight, top = p.mass * GRAVITY, 4 * p.thrust_max
+    reach = downwash_reach(aero.rotor_radius, aero.downwash, weight, top)
+    cutoff = downwash_cutoff(weight, top)
+    c1, c2, c3 = aero.downwash
     for seed in range(5):
         rng = np.random.default_rng(seed)
         n = 300
         side = 2.0 * reach[1] * np.sqrt(n) / 6.0  # about 6 drones within reach of each, across
         pos = np.column_stack([rng.uniform(0, side, (n, 2)), rng.uniform(0.0, 1.5 * reach[0], n)])
-        thrust = rng.uniform(0.0, 4 * p.thrust_max, n)
+        thrust = rng.uniform(0.0, top, n)
         thrust[rng.random(n) < 0.1] = 0.0  # rotors still: nothing blown
         out = np.full(n, np.nan)
         force = np.ones((n, 3))
         pairs = near_pairs(pos[:, :2], reach[1])
-        downwash_kernel(pos, pairs, thrust, aero.rotor_radius, *aero.downwash, reach[0], out, force)
+        downwash_kernel(pos, pairs, thrust, aero.rotor_radius, c1, c2, c3, reach[0], cutoff, out, force)
         dz = pos[None, :, 2] - pos[:, None, 2]  # [i, j]: j above i
         dxy = np.hypot(pos[None, :, 0] - pos[:, None, 0], pos[None, :, 1] - pos[:, None, 1])
         f = downwash_force(dz, dxy, aero.rotor_radius, aero.downwash, thrust=thrust[None, :])
         f[(dz > reach[0]) | (dxy > reach[1]) | (thrust[None, :] <= 0.0)] = 0.0
+        beta = np.maximum(np.abs(c2 * np.where(dz > 0, dz, 1.0) + c3), aero.rotor_radius)
+        left_out = 0.5 * (dxy / beta) ** 2 > cutoff
+        assert (f[left_out] < DOWNWASH_FLOOR * weight).all()  # every pair left out pushes under the floor
+        f[left_out] = 0.0
         assert (f > 0).sum() > n  # pairs to weigh
         assert out == pytest.approx(f.sum(axis=1), rel=1e-12, abs=1e-300)
         assert np.array_equal(force[:, 2], 1.0 - out) and (force[:, :2] == 1.0).all()  # taken off the z

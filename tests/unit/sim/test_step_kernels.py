@@ -336,3 +336,16 @@ def test_the_compiled_steps_call_the_mujoco_library_the_bindings_loaded():
         with open("/proc/self/maps") as f:
             mapped = {line.split()[-1] for line in f if "libmujoco" in line}
         assert len(mapped) == 1
+
+
+def test_the_compiled_wind_drag_is_the_rotated_linear_drag():
+    from bmo3d.sim.quadrotor import wind_drag_kernel
+
+    rng = np.random.default_rng(8)
+    st = _random_state(rng, 50)
+    wind = rng.normal(size=(50, 3)) * 3
+    drag = np.asarray(QuadParams().drag_b)
+    out = np.empty((50, 3))
+    wind_drag_kernel(np.ascontiguousarray(st.rot_wb), wind, drag, out)
+    w_b = np.einsum("nji,nj->ni", st.rot_wb, wind)  # R^T w
+    np.testing.assert_allclose(out, np.einsum("nij,nj->ni", st.rot_wb, drag * w_b), rtol=1e-12, atol=1e-12)
