@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from bmo3d.algorithm import bmo
+from bmo3d.algorithm import bmo, local_search
 from bmo3d.algorithm.plan import Plan, PlanState, adapt_steps
 from bmo3d.core.errors import BmoInputError
 
@@ -65,7 +65,11 @@ class NichingState(PlanState):
     reading; ``BMOCfg.archive``), ``radius`` (N,) each Bfly's niche radius (``BMOCfg.niche_adapt``),
     ``gain`` (N,) its probes' last gain in reading, shrunk by each failure (``BMOCfg.polish_tol``),
     ``reach`` (N,) the most it may widen to (cut where it found a valley) and ``mate_d`` (N,) how far
-    the l-mate it stepped toward was (0: none)."""
+    the l-mate it stepped toward was (0: none); with ``BMOCfg.probe_shape = "cma"``, ``shape`` (N, D, D)
+    each Bfly's probe shape, ``psucc`` (N,) its smoothed probe success rate and ``direction`` (N, D)
+    its last probe's direction, ``path`` (N, D) the evolution path of its successful probes
+    (:mod:`bmo3d.algorithm.local_search`); with ``BMOCfg.probe_jumps``, ``jump`` (N,) the length of
+    its last probe when it was a jump (0: not a jump)."""
 
     home: np.ndarray
     home_fit: np.ndarray
@@ -77,6 +81,11 @@ class NichingState(PlanState):
     radius: np.ndarray = field(default_factory=lambda: np.zeros(0))
     reach: np.ndarray = field(default_factory=lambda: np.zeros(0))
     mate_d: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    shape: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    psucc: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    direction: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    jump: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     @classmethod
     def from_plan_state(cls, state: PlanState, positions: np.ndarray, fitness: np.ndarray) -> NichingState:
@@ -245,23 +254,55 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
     # Polish: own l-mates hill-climb on their own readings around the best place they have read.
     home, home_fit, probe = st.home, st.home_fit, st.probe
     gain = st.gain if st.gain.shape == (n,) else np.full(n, np.inf)
+    cma = cfg.polish and cfg.probe_shape != "isotropic"
+    shape, psucc, direction, path = st.shape, st.psucc, st.direction, st.path
+    jump = np.zeros(n) if cfg.probe_jumps is not None else st.jump
     if cfg.polish:
         better = raw > home_fit
         fresh = ~probing
+        if cma:  # each prober's shape learns from its last probe; a Bfly that starts polishing starts round
+            if shape.shape != (n, dim, dim):
+                shape, psucc = local_search.identity(n, dim), np.zeros(n)
+                direction, path = np.zeros((n, dim)), np.zeros((n, dim))
+            learn = probing & (st.jump == 0) if st.jump.shape == (n,) else probing  # not from a long jump
+            shape, psucc, path = local_search.update(
+                shape, psucc, path, direction, learn, better, active=cfg.probe_shape == "cma-active"
+            )
+            shape = np.where(fresh[:, None, None], np.eye(dim), shape)
+            psucc = np.where(fresh, local_search.P_TARGET, psucc)
+            path = np.where(fresh[:, None], 0.0, path)
         gain = np.where(fresh, np.inf, np.where(better, raw - home_fit, gain * cfg.probe_shrink))
         home = np.where((fresh | better)[:, None], positions, home)
         home_fit = np.where(fresh | better, raw, home_fit)
         start = st.steps
         if cfg.probe_start is not None:  # log-uniform between the step and probe_start: coarse and fine searches
             start = st.steps * (cfg.probe_start / st.steps) ** rng.random(n)
-        probe = np.where(fresh, start, np.where(better, probe * cfg.probe_grow, probe * cfg.probe_shrink))
-        probe = np.clip(probe, cfg.probe_floor, max(cfg.step_size, r / 2, cfg.probe_start or 0.0))
+        cap = max(cfg.step_size, r / 2, cfg.probe_start or 0.0)
+        if cfg.probe_jumps is not None and st.jump.shape == (n,):
+            # A long jump that read better sets the probe to its length; one that failed leaves it as it was.
+            jumped_last = probing & (st.jump > 0)
+            grown = np.where(jumped_last, st.jump, probe * cfg.probe_grow)
+            shrunk = np.where(jumped_last, probe, probe * cfg.probe_shrink)
+            probe = np.where(fresh, start, np.where(better, grown, shrunk))
+        else:
+            probe = np.where(fresh, start, np.where(better, probe * cfg.probe_grow, probe * cfg.probe_shrink))
+        probe = np.clip(probe, cfg.probe_floor, cap)
     targets = space.toward(positions, mates, st.steps)
     if cfg.polish:
+        if cma:
+            direction = local_search.draw(shape, rng)
+            u = direction
+        else:
+            u = _unit(rng, n, dim)
+        length = probe
+        if cfg.probe_jumps is not None:  # some probes jump: a length log-uniform between the probe and its cap
+            long = own & (rng.random(n) < cfg.probe_jumps)
+            jump = np.where(long, probe * (cap / probe) ** rng.random(n), 0.0)
+            length = np.where(long, jump, probe)
         probe_to = (
-            space.contain(home + probe[:, None] * _unit(rng, n, dim))
+            space.contain(home + length[:, None] * u)
             if hasattr(space, "lo") or hasattr(space, "center")
-            else space.toward(home, home + _unit(rng, n, dim), probe)
+            else space.toward(home, home + u, length)
         )
         targets = np.where(own[:, None], probe_to, targets)
 
@@ -337,6 +378,23 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
         if follow.any():
             mate_d[follow] = space.distance(positions[follow], mates[follow])
     new = NichingState(
-        uv_next, steps, moves, home, home_fit, probe, still, st.t + 1, archive, gain, radius, reach, mate_d
+        uv_next,
+        steps,
+        moves,
+        home,
+        home_fit,
+        probe,
+        still,
+        st.t + 1,
+        archive,
+        gain,
+        radius,
+        reach,
+        mate_d,
+        shape,
+        psucc,
+        direction,
+        jump,
+        path,
     )
     return Plan(new, fitness, lmates, targets, moves, mates)

@@ -70,6 +70,13 @@ class BMOCfg:
             searches the coarse shape of the field around a restart before the fine one.
         restart_candidates: random points drawn for a released or restarting Bfly, which goes to the
             one farthest from the sources it knows of (16; fewer: restarts closer to uniform).
+        probe_shape: ``"isotropic"`` (the default: a probe in a random direction) or ``"cma"``: each
+            polishing Bfly adapts its own probe covariance from its successful probes, the
+            (1+1)-CMA-ES rule (:mod:`bmo3d.algorithm.local_search`); ``"cma-active"`` also shrinks
+            the directions of its failed probes.
+        probe_jumps: the share of a polishing Bfly's probes drawn at a length log-uniform between its
+            probe and the most its probe may grow to (``None``: none); a jump that reads better sets
+            the probe to its length. Escapes the local peaks of a rugged peak at every scale.
     """
 
     b1: float = 0.3
@@ -96,6 +103,8 @@ class BMOCfg:
     polish_tol: float | None = None
     probe_start: float | None = None
     restart_candidates: int = 16
+    probe_shape: str = "isotropic"
+    probe_jumps: float | None = None
 
     def __post_init__(self):
         def need(ok, key, expected, got):
@@ -187,6 +196,18 @@ class BMOCfg:
             "restart_candidates",
             "an integer >= 1",
             self.restart_candidates,
+        )
+        need(
+            self.probe_shape in PROBE_SHAPES,
+            "probe_shape",
+            f"one of {', '.join(map(repr, PROBE_SHAPES))}",
+            self.probe_shape,
+        )
+        need(
+            self.probe_jumps is None or (finite(self.probe_jumps) and 0 < self.probe_jumps < 1),
+            "probe_jumps",
+            "a number in (0, 1)",
+            self.probe_jumps,
         )
 
     @property
@@ -370,3 +391,7 @@ class MissionPlanner:
 #: The one table of BMO variants (``bmo.variant``): the paper's rule and the niching variant of
 #: :mod:`bmo3d.algorithm.niching`; each takes the iteration's inputs after phase 1 (UV).
 _VARIANTS = {"paper": _iterate_paper, "niching": niching.iterate}
+
+#: The niching variant's probe shapes (``bmo.probe_shape``): a random direction, or each Bfly's own
+#: covariance from the (1+1)-CMA-ES (:mod:`bmo3d.algorithm.local_search`), optionally active.
+PROBE_SHAPES = ("isotropic", "cma", "cma-active")

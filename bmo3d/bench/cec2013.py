@@ -83,7 +83,11 @@ def niching_cfg(step_size: float) -> BMOCfg:
     are not smooth (their reading falls as a power 0.63 of the distance), so 1e-5 needs a home within
     about 1e-12 of them; smooth peaks are filed by the tolerance long before. A polishing Bfly's first
     probe is drawn log-uniformly between its step and 40 steps (a fifth of the box's side), so some
-    restarts climb the coarse shape of a rugged field first (docs/cec2013.md has the measurements)."""
+    restarts climb the coarse shape of a rugged field first. Each polishing Bfly adapts its own probe
+    covariance from its successful probes (``probe_shape = "cma"``, the (1+1)-CMA-ES update: the
+    rotated, ill-conditioned basins of Vincent 3-D and the compositions), and a fifth of its probes
+    jump to a length log-uniform up to 40 steps (``probe_jumps``: a climber stuck on a local peak of a
+    rugged peak hops to a higher one). docs/cec2013.md has the measurements."""
     return BMOCfg(
         step_size=step_size,
         variant="niching",
@@ -92,6 +96,8 @@ def niching_cfg(step_size: float) -> BMOCfg:
         probe_shrink=0.9,
         polish_tol=1e-8,
         probe_start=step_size * 40,
+        probe_shape="cma",
+        probe_jumps=0.2,
     )
 
 

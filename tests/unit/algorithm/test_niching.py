@@ -166,6 +166,11 @@ def test_flying_swarms_release_bflies_in_a_box_unbounded_in_height():
         (dict(probe_start=0.0), "probe_start"),
         (dict(probe_start=float("inf")), "probe_start"),
         (dict(restart_candidates=2.0), "restart_candidates"),
+        (dict(probe_shape="anisotropic"), "probe_shape"),
+        (dict(probe_shape=None), "probe_shape"),
+        (dict(probe_jumps=0.0), "probe_jumps"),
+        (dict(probe_jumps=1.0), "probe_jumps"),
+        (dict(probe_jumps=float("nan")), "probe_jumps"),
     ],
 )
 def test_bad_variant_parameters_are_one_clear_error(kw, key):
@@ -352,3 +357,92 @@ def test_a_probe_start_draws_first_probes_between_the_step_and_it():
     assert np.all(probes[None] == 0.01)
     assert np.all((probes[1.0] >= 0.01) & (probes[1.0] <= 1.0))
     assert probes[1.0].min() < 0.05 and probes[1.0].max() > 0.2
+
+
+def _climb_rotated_ellipsoid(shape, seed, dim=5, iters=1000):
+    """Median reading of eight lone Bflies (each its own l-mate) after ``iters`` iterations on a rotated
+    ellipsoid of condition 1e4 in ``dim`` dimensions (peak 0 at the origin)."""
+    from bmo3d.core.spaces import Box
+
+    q, _ = np.linalg.qr(np.random.default_rng(42).normal(size=(dim, dim)))
+    h = q @ np.diag(np.logspace(0, 4, dim)) @ q.T
+    box = Box(np.full(dim, -5.0), np.full(dim, 5.0))
+    cfg = BMOCfg(
+        step_size=0.05,
+        variant="niching",
+        niche_radius=1e-6,
+        quota=0,
+        probe_shrink=0.9,
+        probe_min=1e-12,
+        probe_start=2.0,
+        probe_shape=shape,
+        niche_seed=seed,
+    )
+    x = np.random.default_rng(seed).uniform(-4, 4, (8, dim))
+    state = PlanState.initial(8, dim, cfg)
+    for _ in range(iters):
+        plan = iterate(cfg, box, state, x, -np.einsum("ni,ij,nj->n", x, h, x))
+        state, x = plan.state, plan.targets
+    return float(np.median(state.home_fit))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_cma_probe_climbs_a_rotated_ellipsoid_far_faster_than_the_isotropic_probe(seed):
+    # The isotropic (1+1) probe crawls along the ellipsoid's long valley; each Bfly's own covariance
+    # (the (1+1)-CMA-ES update of its successful probes) learns the valley. Measured (seeds 0, 1):
+    # isotropic -16 / -12, cma -3e-9 / -5e-10 after 1000 iterations (-5 / -7 against -3e-25 after 2000).
+    iso, cma = _climb_rotated_ellipsoid("isotropic", seed), _climb_rotated_ellipsoid("cma", seed)
+    assert iso < -5.0 and cma > -1e-6
+
+
+def test_the_cma_probe_keeps_each_shapes_trace_and_is_deterministic():
+    from bmo3d.algorithm import local_search
+
+    rng = np.random.default_rng(0)
+    shape = local_search.identity(6, 3)
+    psucc, path = np.full(6, local_search.P_TARGET), np.zeros((6, 3))
+    for _ in range(50):
+        d = local_search.draw(shape, rng)
+        ok = rng.random(6) < 0.3
+        shape, psucc, path = local_search.update(shape, psucc, path, d, np.ones(6, dtype=bool), ok, active=True)
+    assert np.allclose(np.einsum("nij,nij->n", shape, shape), 3.0)
+    assert np.all(np.linalg.det(shape) != 0)
+    a = _climb_rotated_ellipsoid("cma", 3, dim=3, iters=50)
+    assert a == _climb_rotated_ellipsoid("cma", 3, dim=3, iters=50)
+
+
+def _lone_climbers_on_rastrigin(jumps, seed, n=32, iters=400):
+    """The median distance from the global peak of a 2-D Rastrigin (local peaks a unit apart) of the
+    homes of ``n`` lone Bflies (each its own l-mate), started 1.5-2.5 from it, after ``iters`` iterations."""
+    from bmo3d.core.spaces import Box
+
+    box = Box(np.full(2, -5.0), np.full(2, 5.0))
+    cfg = BMOCfg(
+        step_size=0.05,
+        variant="niching",
+        niche_radius=1e-6,
+        quota=0,
+        probe_shrink=0.9,
+        probe_min=1e-9,
+        probe_start=2.0,
+        probe_jumps=jumps,
+        niche_seed=seed,
+    )
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(0, 2 * np.pi, n)
+    x = rng.uniform(1.5, 2.5, n)[:, None] * np.column_stack([np.cos(a), np.sin(a)])
+    field = lambda p: -np.sum(p**2 - 10 * np.cos(2 * np.pi * p) + 10, axis=1)  # noqa: E731
+    state = PlanState.initial(n, 2, cfg)
+    for _ in range(iters):
+        plan = iterate(cfg, box, state, x, field(x))
+        state, x = plan.state, plan.targets
+    return float(np.median(np.linalg.norm(state.home, axis=1)))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_long_probe_jumps_take_lone_climbers_past_local_peaks(seed):
+    # Without jumps a (1+1) climber stops on the first local peak it polishes (two peaks out: median
+    # distance 1.99); with half its probes jumping (log-uniform up to the cap) it hops to higher peaks.
+    # Measured (seeds 0, 1): 1.99 -> 1.03 and 1.99 -> 1.41 (a fifth of the probes: 1.41 and 1.99, slower).
+    plain, jumping = _lone_climbers_on_rastrigin(None, seed), _lone_climbers_on_rastrigin(0.5, seed)
+    assert jumping < 0.8 * plain

@@ -122,3 +122,14 @@ def test_bench_coverage_cli_takes_the_suite_and_refuses_bad_input():
         [sys.executable, "-m", "bmo3d", "bench", "physics", "--suite", "cec2013"], capture_output=True, text=True
     )
     assert other.returncode == 2 and "--suite" in other.stderr and "Traceback" not in other.stderr
+
+
+def test_the_suite_turns_on_the_cma_probe_and_its_jumps_which_stay_off_by_default():
+    from bmo3d.algorithm.planner import BMOCfg
+    from bmo3d.bench.cec2013 import niching_cfg, run_one
+
+    cfg = niching_cfg(0.05)
+    assert cfg.probe_shape == "cma" and cfg.probe_jumps == 0.2 and cfg.archive
+    assert BMOCfg().probe_shape == "isotropic" and BMOCfg().probe_jumps is None and not BMOCfg().archive
+    # Same seed, same answer (the probes' shapes and jumps come from the variant's seeded generator).
+    assert run_one(9, "niching", 1, 0.02) == run_one(9, "niching", 1, 0.02)
