@@ -5,8 +5,9 @@
 ``home + probe * u`` with ``u`` a random unit direction. After a probe that read better than its home,
 ``A`` takes the rank-one update of the (1+1)-CMA-ES (C. Igel, T. Suttorp and N. Hansen, *A computational
 efficient covariance matrix update and a (1+1)-CMA for evolution strategies*, GECCO 2006): ``C = A A^T``
-becomes ``(1 - c_cov) C + c_cov p p^T`` for the evolution path ``p`` of its successful steps
-``y = A z``, applied as ``A <- a A + b p w^T`` (``w = A^-1 p``) without forming ``C``, while the Bfly's
+becomes ``(1 - c_cov) C + c_cov y y^T`` for its successful step ``y = A z``, applied as
+``A <- a A + b y z^T`` without forming ``C`` (``"cma-path"``: toward ``p p^T`` for the evolution path
+``p`` of its successful steps, with ``w = A^-1 p`` in place of ``z``), while the Bfly's
 smoothed success rate is below ``P_THRESH`` (beyond it the step size, not the shape, is what is
 wrong). The step size stays the variant's own success rule (``probe_grow`` / ``probe_shrink``: 1.5 /
 0.9 is a 1/5 rule), so ``A`` is kept at ``trace(A A^T) = D``: it carries the probe's shape, ``probe``
@@ -70,13 +71,15 @@ def update(
     rows: np.ndarray,
     success: np.ndarray,
     active: bool = False,
+    cumulate: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The shapes, smoothed success rates and evolution paths after the probes of the Bflies ``rows``
     (N,) bool, whose probe displacements were ``steps`` (N, D) in units of their probe (``A z /
     sqrt(D)``) and which read better than their homes where ``success`` (N,) bool. A success moves
-    the path ``p`` toward its step (``p <- (1 - c_c) p + sqrt(c_c (2 - c_c)) y``, ``c_c = 2 / (D + 2)``)
-    and ``C`` toward ``p p^T``: successive steps along a valley add up, so the valley is learned in
-    fewer probes than from each step alone (Igel et al.'s (1+1)-CMA-ES)."""
+    ``C`` toward ``y y^T`` for its step ``y`` (the (1+1)-Cholesky-CMA-ES of Igel et al. 2006); with
+    ``cumulate``, toward ``p p^T`` for the evolution path ``p <- (1 - c_c) p + sqrt(c_c (2 - c_c)) y``,
+    ``c_c = 2 / (D + 2)`` (their (1+1)-CMA-ES): successive steps along a valley add up, so a smooth
+    valley is learned in fewer probes (on the CEC'2013 suite it did worse: docs/cec2013.md)."""
     if not rows.any():
         return shape, psucc, path
     n, dim, _ = shape.shape
@@ -86,14 +89,15 @@ def update(
     cc = c_cov(dim)
     c_c = 2.0 / (dim + 2.0)
     learn = rows & success & (psucc < P_THRESH)
-    path = np.where(
-        learn[:, None],
-        (1 - c_c) * path + np.sqrt(c_c * (2 - c_c)) * y,
-        np.where((rows & success)[:, None], (1 - c_c) * path, path),
-    )
+    if cumulate:
+        path = np.where(
+            learn[:, None],
+            (1 - c_c) * path + np.sqrt(c_c * (2 - c_c)) * y,
+            np.where((rows & success)[:, None], (1 - c_c) * path, path),
+        )
     good = np.flatnonzero(learn)
     bad = np.flatnonzero(rows & ~success) if active else np.zeros(0, dtype=int)
-    for which, rate, vec in ((good, cc, path), (bad, -c_minus(dim), y)):
+    for which, rate, vec in ((good, cc, path if cumulate else y), (bad, -c_minus(dim), y)):
         if not len(which):
             continue
         a_ = shape[which]

@@ -266,7 +266,14 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
                 direction, path = np.zeros((n, dim)), np.zeros((n, dim))
             learn = probing & (st.jump == 0) if st.jump.shape == (n,) else probing  # not from a long jump
             shape, psucc, path = local_search.update(
-                shape, psucc, path, direction, learn, better, active=cfg.probe_shape == "cma-active"
+                shape,
+                psucc,
+                path,
+                direction,
+                learn,
+                better,
+                active=cfg.probe_shape == "cma-active",
+                cumulate=cfg.probe_shape == "cma-path",
             )
             shape = np.where(fresh[:, None, None], np.eye(dim), shape)
             psucc = np.where(fresh, local_search.P_TARGET, psucc)

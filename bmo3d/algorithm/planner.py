@@ -72,8 +72,9 @@ class BMOCfg:
             one farthest from the sources it knows of (16; fewer: restarts closer to uniform).
         probe_shape: ``"isotropic"`` (the default: a probe in a random direction) or ``"cma"``: each
             polishing Bfly adapts its own probe covariance from its successful probes, the
-            (1+1)-CMA-ES rule (:mod:`bmo3d.algorithm.local_search`); ``"cma-active"`` also shrinks
-            the directions of its failed probes.
+            (1+1)-Cholesky-CMA-ES rule (:mod:`bmo3d.algorithm.local_search`); ``"cma-path"`` learns
+            from the evolution path of its successes instead; ``"cma-active"`` also shrinks the
+            directions of its failed probes.
         probe_jumps: the share of a polishing Bfly's probes drawn at a length log-uniform between its
             probe and the most its probe may grow to (``None``: none); a jump that reads better sets
             the probe to its length. Escapes the local peaks of a rugged peak at every scale.
@@ -394,4 +395,4 @@ _VARIANTS = {"paper": _iterate_paper, "niching": niching.iterate}
 
 #: The niching variant's probe shapes (``bmo.probe_shape``): a random direction, or each Bfly's own
 #: covariance from the (1+1)-CMA-ES (:mod:`bmo3d.algorithm.local_search`), optionally active.
-PROBE_SHAPES = ("isotropic", "cma", "cma-active")
+PROBE_SHAPES = ("isotropic", "cma", "cma-path", "cma-active")

@@ -168,6 +168,7 @@ def test_flying_swarms_release_bflies_in_a_box_unbounded_in_height():
         (dict(restart_candidates=2.0), "restart_candidates"),
         (dict(probe_shape="anisotropic"), "probe_shape"),
         (dict(probe_shape=None), "probe_shape"),
+        (dict(probe_shape="CMA"), "probe_shape"),
         (dict(probe_jumps=0.0), "probe_jumps"),
         (dict(probe_jumps=1.0), "probe_jumps"),
         (dict(probe_jumps=float("nan")), "probe_jumps"),
@@ -359,7 +360,7 @@ def test_a_probe_start_draws_first_probes_between_the_step_and_it():
     assert probes[1.0].min() < 0.05 and probes[1.0].max() > 0.2
 
 
-def _climb_rotated_ellipsoid(shape, seed, dim=5, iters=1000):
+def _climb_rotated_ellipsoid(shape, seed, dim=5, iters=2000):
     """Median reading of eight lone Bflies (each its own l-mate) after ``iters`` iterations on a rotated
     ellipsoid of condition 1e4 in ``dim`` dimensions (peak 0 at the origin)."""
     from bmo3d.core.spaces import Box
@@ -389,10 +390,12 @@ def _climb_rotated_ellipsoid(shape, seed, dim=5, iters=1000):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_a_cma_probe_climbs_a_rotated_ellipsoid_far_faster_than_the_isotropic_probe(seed):
     # The isotropic (1+1) probe crawls along the ellipsoid's long valley; each Bfly's own covariance
-    # (the (1+1)-CMA-ES update of its successful probes) learns the valley. Measured (seeds 0, 1):
-    # isotropic -16 / -12, cma -3e-9 / -5e-10 after 1000 iterations (-5 / -7 against -3e-25 after 2000).
+    # (the (1+1)-CMA-ES update of its successful probes) learns the valley, faster with the evolution
+    # path. Measured after 2000 iterations (seeds 0, 1): isotropic -5.3 / -6.8, cma -1e-18 / -6e-22; after 1000,
+    # cma-path -3e-9 / -5e-10 where the isotropic probe is at -16 / -12.
     iso, cma = _climb_rotated_ellipsoid("isotropic", seed), _climb_rotated_ellipsoid("cma", seed)
-    assert iso < -5.0 and cma > -1e-6
+    assert iso < -3.0 and cma > -1e-6
+    assert _climb_rotated_ellipsoid("cma-path", seed, iters=1000) > -1e-6
 
 
 def test_the_cma_probe_keeps_each_shapes_trace_and_is_deterministic():
@@ -407,8 +410,9 @@ def test_the_cma_probe_keeps_each_shapes_trace_and_is_deterministic():
         shape, psucc, path = local_search.update(shape, psucc, path, d, np.ones(6, dtype=bool), ok, active=True)
     assert np.allclose(np.einsum("nij,nij->n", shape, shape), 3.0)
     assert np.all(np.linalg.det(shape) != 0)
-    a = _climb_rotated_ellipsoid("cma", 3, dim=3, iters=50)
-    assert a == _climb_rotated_ellipsoid("cma", 3, dim=3, iters=50)
+    for shape_name in ("cma", "cma-path", "cma-active"):
+        a = _climb_rotated_ellipsoid(shape_name, 3, dim=3, iters=50)
+        assert a == _climb_rotated_ellipsoid(shape_name, 3, dim=3, iters=50)
 
 
 def _lone_climbers_on_rastrigin(jumps, seed, n=32, iters=400):
