@@ -384,6 +384,7 @@ def _climb_rotated_ellipsoid(shape, seed, dim=5, iters=2000):
     for _ in range(iters):
         plan = iterate(cfg, box, state, x, -np.einsum("ni,ij,nj->n", x, h, x))
         state, x = plan.state, plan.targets
+    assert isinstance(state, NichingState)
     return float(np.median(state.home_fit))
 
 
@@ -440,6 +441,7 @@ def _lone_climbers_on_rastrigin(jumps, seed, n=32, iters=400):
     for _ in range(iters):
         plan = iterate(cfg, box, state, x, field(x))
         state, x = plan.state, plan.targets
+    assert isinstance(state, NichingState)
     return float(np.median(np.linalg.norm(state.home, axis=1)))
 
 
