@@ -104,7 +104,7 @@ class Effects:
                 drv.p.kf,
                 xpos,
                 xmat,
-                drv._body,
+                self._body,
                 z_offset,
                 aero.rotor_radius,
                 coeff,

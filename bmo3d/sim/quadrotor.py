@@ -468,7 +468,7 @@ class QuadrotorDriver:
         the inner loop, ``mj_step2``: what :meth:`control` and the World's step do there); False, with
         nothing done, where that call is not available (the numpy reference, no MuJoCo library found)."""
         fns = step_functions()
-        if not self.coasts(data) or fns is None:
+        if fns is None or not self.coasts(data):
             return False
         coast_kernel(*fns, *addresses(model, data), int(k), *self._inner_args())
         return True

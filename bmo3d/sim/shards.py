@@ -277,8 +277,8 @@ class ShardedWorld(_world.World):
                 step2(m, d)
 
         # between events every shard's drones coast on their thread (one hand-over, not two a step)
-        filters = [cf for *_, cf in parts]
-        coast = all(hasattr(drv, "coast") for drv in drivers) and all(cf is not None for cf in filters)
+        filters = [cf for *_, cf in parts if cf is not None]
+        coast = all(hasattr(drv, "coast") for drv in drivers) and len(filters) == len(parts)
         periods = (every, drivers[0].period) if coast else ()
 
         def glide(half, k):
@@ -287,17 +287,12 @@ class ShardedWorld(_world.World):
 
         left = int(n)
         while left > 0:
-            if coast and not self._refilter and not len(self._pairs):
-                k = min(left, *(cf.quiet_steps() for cf in filters if cf is not None))
-                k = min(k, *((-self._steps) % p for p in periods))
-                if k > 0 and all(drv.coasts(d) for drv, (_, d, _, _) in zip(drivers, parts, strict=True)):
-                    self._both(lambda half, k=k: glide(half, k), halves)
-                    for cf in filters:
-                        if cf is not None:
-                            cf.skip(k)
-                    self._steps += k
-                    left -= k
-                    continue
+            k = self._coast_steps(left, filters, periods) if coast else 0
+            if k > 0 and all(drv.coasts(d) for drv, (_, d, _, _) in zip(drivers, parts, strict=True)):
+                self._both(lambda half, k=k: glide(half, k), halves)
+                self._coasted(filters, k)
+                left -= k
+                continue
             left -= 1
             self._both(first, halves)
             states = [idx.read_lazy(d) for _, d, idx, _ in parts]

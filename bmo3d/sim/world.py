@@ -11,7 +11,7 @@ from bmo3d.safety.layer import BarrierCfg, Fence, barrier_filter, min_pairwise_d
 from bmo3d.sim.kinds import KINDS, PHYSICAL, kind_spec
 from bmo3d.sim.physics_cfg import PhysicsCfg
 from bmo3d.sim.scene import Scene
-from bmo3d.sim.separation import contact_filter_for, contact_pairs, spread_targets
+from bmo3d.sim.separation import ContactFilter, contact_filter_for, contact_pairs, spread_targets
 from bmo3d.sim.state import LazyRootState, RootState
 
 #: The default safety radius of each physical kind (m), from its record in :mod:`bmo3d.sim.kinds`.
@@ -183,16 +183,15 @@ class World:
         # between events (the controllers' and the safety layer's periods, the effects' updates, the
         # contact filter's refresh) a driver that can coasts through the steps in one compiled call
         coast = getattr(self.driver, "coast", None) if cf is not None else None
+        filters = [] if cf is None else [cf]
         periods = () if coast is None else (every, self.driver.period) + (() if effects is None else (effects.every,))
         left = int(n)
         while left > 0:
-            if coast is not None and cf is not None and not self._refilter and not len(self._pairs):
-                k = min(left, cf.quiet_steps(), *((-self._steps) % p for p in periods))
-                if k > 0 and coast(m, d, k):
-                    cf.skip(k)
-                    self._steps += k
-                    left -= k
-                    continue
+            k = 0 if coast is None else self._coast_steps(left, filters, periods)
+            if k > 0 and coast is not None and coast(m, d, k):
+                self._coasted(filters, k)
+                left -= k
+                continue
             if cf is not None:
                 cf.before_step(d, self.dt)
             step1(m, d)  # kinematics of the current state: xpos / xmat are now current
@@ -210,6 +209,20 @@ class World:
                 self._update_collisions()
         if cf is not None:
             cf.end(d)
+
+    def _coast_steps(self, left: int, filters: list[ContactFilter], periods: tuple[int, ...]) -> int:
+        """How many of the next ``left`` steps the drivers may coast through (:meth:`step`): none while
+        the safety layer is due, robots touch or a contact filter tests a robot; else up to the next
+        multiple of each of ``periods`` (the loops' events) and each filter's next refresh."""
+        if self._refilter or len(self._pairs):
+            return 0
+        return min(left, *(cf.quiet_steps() for cf in filters), *((-self._steps) % p for p in periods))
+
+    def _coasted(self, filters: list[ContactFilter], k: int) -> None:
+        """``k`` steps made by the drivers' coasting: the filters and the step count move on."""
+        for cf in filters:
+            cf.skip(k)
+        self._steps += k
 
     def _guard_step(self, st: RootState | LazyRootState) -> None:
         """The safety layer: robots whose nominal velocity is at risk fly its safe one for a period."""

@@ -360,13 +360,12 @@ def test_a_probe_start_draws_first_probes_between_the_step_and_it():
     assert probes[1.0].min() < 0.05 and probes[1.0].max() > 0.2
 
 
-def _climb_rotated_ellipsoid(shape, seed, dim=5, iters=2000):
-    """Median reading of eight lone Bflies (each its own l-mate) after ``iters`` iterations on a rotated
-    ellipsoid of condition 1e4 in ``dim`` dimensions (peak 0 at the origin)."""
+def _lone_climbers(x, field, iters, seed, probe_min, **options) -> NichingState:
+    """The state of lone Bflies (each its own l-mate) started at ``x`` (N, D) in the box [-5, 5]^D after
+    ``iters`` iterations on ``field``, with the niching variant's probe ``options``."""
     from bmo3d.core.spaces import Box
 
-    q, _ = np.linalg.qr(np.random.default_rng(42).normal(size=(dim, dim)))
-    h = q @ np.diag(np.logspace(0, 4, dim)) @ q.T
+    n, dim = x.shape
     box = Box(np.full(dim, -5.0), np.full(dim, 5.0))
     cfg = BMOCfg(
         step_size=0.05,
@@ -374,17 +373,26 @@ def _climb_rotated_ellipsoid(shape, seed, dim=5, iters=2000):
         niche_radius=1e-6,
         quota=0,
         probe_shrink=0.9,
-        probe_min=1e-12,
+        probe_min=probe_min,
         probe_start=2.0,
-        probe_shape=shape,
         niche_seed=seed,
+        **options,
     )
-    x = np.random.default_rng(seed).uniform(-4, 4, (8, dim))
-    state = PlanState.initial(8, dim, cfg)
+    state = PlanState.initial(n, dim, cfg)
     for _ in range(iters):
-        plan = iterate(cfg, box, state, x, -np.einsum("ni,ij,nj->n", x, h, x))
+        plan = iterate(cfg, box, state, x, field(x))
         state, x = plan.state, plan.targets
     assert isinstance(state, NichingState)
+    return state
+
+
+def _climb_rotated_ellipsoid(shape, seed, dim=5, iters=2000):
+    """Median reading of eight lone Bflies (each its own l-mate) after ``iters`` iterations on a rotated
+    ellipsoid of condition 1e4 in ``dim`` dimensions (peak 0 at the origin)."""
+    q, _ = np.linalg.qr(np.random.default_rng(42).normal(size=(dim, dim)))
+    h = q @ np.diag(np.logspace(0, 4, dim)) @ q.T
+    x = np.random.default_rng(seed).uniform(-4, 4, (8, dim))
+    state = _lone_climbers(x, lambda p: -np.einsum("ni,ij,nj->n", p, h, p), iters, seed, 1e-12, probe_shape=shape)
     return float(np.median(state.home_fit))
 
 
@@ -419,29 +427,11 @@ def test_the_cma_probe_keeps_each_shapes_trace_and_is_deterministic():
 def _lone_climbers_on_rastrigin(jumps, seed, n=32, iters=400):
     """The median distance from the global peak of a 2-D Rastrigin (local peaks a unit apart) of the
     homes of ``n`` lone Bflies (each its own l-mate), started 1.5-2.5 from it, after ``iters`` iterations."""
-    from bmo3d.core.spaces import Box
-
-    box = Box(np.full(2, -5.0), np.full(2, 5.0))
-    cfg = BMOCfg(
-        step_size=0.05,
-        variant="niching",
-        niche_radius=1e-6,
-        quota=0,
-        probe_shrink=0.9,
-        probe_min=1e-9,
-        probe_start=2.0,
-        probe_jumps=jumps,
-        niche_seed=seed,
-    )
     rng = np.random.default_rng(seed)
     a = rng.uniform(0, 2 * np.pi, n)
     x = rng.uniform(1.5, 2.5, n)[:, None] * np.column_stack([np.cos(a), np.sin(a)])
     field = lambda p: -np.sum(p**2 - 10 * np.cos(2 * np.pi * p) + 10, axis=1)  # noqa: E731
-    state = PlanState.initial(n, 2, cfg)
-    for _ in range(iters):
-        plan = iterate(cfg, box, state, x, field(x))
-        state, x = plan.state, plan.targets
-    assert isinstance(state, NichingState)
+    state = _lone_climbers(x, field, iters, seed, 1e-9, probe_jumps=jumps)
     return float(np.median(np.linalg.norm(state.home, axis=1)))
 
 
