@@ -10,6 +10,7 @@
   One collision box holds the props (0.104 x 0.104 x 0.03 m); the rest is visual only: two meshes (board
   and arms, three rotor disks) and the red front-left disk, as few geoms as the quadrotor's, since MuJoCo's
   kinematics pays per geom (8 -> 4 geoms: ~15% of a bare step at 1 000 Crazyflies).
+  The physics model leaves these visual geoms out too (bmo3d/sim/look.py: the hull is its only geom).
   The bottom of the box is 0.015 m below the body origin: a Crazyflie on the floor has its origin at z = 0.015.
 -->
 <mujoco model="crazyflie">

@@ -14,7 +14,9 @@
   (per-rotor site actuators make each step cost grow with the square of the swarm size).
   One flat collision box (the hull: 0.6 x 0.6 x 0.18 m, props and skids inside it) keeps collision
   detection to one geom per vehicle; hub, arms, rotor disks and skids are visual only
-  (two meshes plus a red nose marking the front: geom count is what MuJoCo's kinematics pays per vehicle).
+  (two meshes plus a red nose marking the front). The physics model leaves the visual geoms out (they
+  touch nothing and weigh nothing, so the motion is the same bits; MuJoCo's kinematics pays per geom):
+  what draws the drones or casts rays at them uses the scene's look, compiled with them (bmo3d/sim/look.py).
   No rotor sites either (MuJoCo's kinematics pays per site too, ~8% of a bare step at 1 000 vehicles): the
   rotor positions are QuadParams.rotor_xy, the centres of the four disks of the "props" mesh.
   The skids' bottom is 0.12 m below the body origin: a quadrotor on the ground has its origin at z = 0.12.

@@ -16,19 +16,19 @@ class Frames:
     def frame(self, run) -> np.ndarray | None:
         """(height, width, 3) uint8 of ``run``'s world now, or None for a world without physics."""
         world = run.world
-        if not hasattr(world, "model"):
+        if getattr(world, "look", None) is None:
             return None
         import mujoco
 
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(world.model, self.height, self.width)
+            self._renderer = mujoco.Renderer(world.look.model, self.height, self.width)
             self._camera = mujoco.MjvCamera()
             a = run.mission.arena
             self._camera.lookat[:] = [0.0, 0.0, 0.0]
             self._camera.distance = 1.6 * float(max(a.size))
             self._camera.elevation = -60.0
             self._camera.azimuth = 90.0
-        self._renderer.update_scene(world.data, camera=self._camera)
+        self._renderer.update_scene(world.look.pose(world.data), camera=self._camera)
         return self._renderer.render().copy()
 
     def close(self) -> None:

@@ -15,6 +15,7 @@ class PointWorld:
     kind = "point"
     model = None
     data = None
+    look = None
 
     def __init__(self, initial_positions: np.ndarray, dt: float = 1.0, sphere_radius: float | None = None):
         self._pos = np.array(initial_positions, dtype=float).reshape(-1, 3)

@@ -4,7 +4,8 @@ plane, the joints ``root_x``, ``root_y`` (slides) and ``root_yaw`` (a hinge abou
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
@@ -13,6 +14,7 @@ import numpy as np
 from bmo3d.sim._rot import quat_from_yaw
 from bmo3d.sim.arena import ArenaSpec, add_arena, add_sources
 from bmo3d.sim.kinds import PHYSICAL, Kind, kind_spec
+from bmo3d.sim.look import Look, strip_shows_only
 from bmo3d.sim.sizing import arena_bytes
 from bmo3d.sim.state import PlanarRootIndex, RootIndex
 
@@ -70,6 +72,11 @@ class Scene:
     geom_robot: np.ndarray  # (ngeom,) robot index owning each geom, -1 for the world
     source_mocap_ids: np.ndarray  # (K,) mocap ids of the source markers
     planar_root: bool = False  # the robot MJCF's root is planar (slides x, y and a hinge yaw), not free
+    look: Look = field(default=None)  # type: ignore[assignment]  # the scene as it looks (sim/look.py)
+
+    def __post_init__(self) -> None:
+        if self.look is None:
+            self.look = Look(self.model)
 
     def root_index(self, data: mujoco.MjData) -> RootIndex:
         """The index of the roots' qpos / qvel (:mod:`bmo3d.sim.state`); a planar root's constant height
@@ -95,15 +102,19 @@ def build_scene(
     sources=(),
     dt: float | None = None,
     payload: float = 0.0,
+    look: bool = False,
 ) -> Scene:
     """Assemble and compile a scene of ``n`` robots of one kind.
 
     ``frame_pos_w`` (N, 3) places each robot's attachment frame (the robot's own MJCF ``pos`` is added on
     top: for ground robots a frame at z = 0 stands the robot on the floor); ``yaw`` (N,) turns it;
-    ``payload`` (kg) adds to each root body's mass (a point mass at its centre of mass).
+    ``payload`` (kg) adds to each root body's mass (a point mass at its centre of mass). The robots'
+    geoms that only show are left out of the model (:mod:`bmo3d.sim.look`) unless ``look`` is set; the
+    scene's ``look`` compiles them when something first draws the scene.
     """
     frame_pos_w = np.asarray(frame_pos_w, dtype=float).reshape(n, 3)
     yaw = np.asarray(yaw, dtype=float).reshape(n)
+    sources = list(sources)
     quats = quat_from_yaw(yaw)
     kind_rec = _physical(kind)
     spec = mujoco.MjSpec()
@@ -112,11 +123,12 @@ def build_scene(
     spec.option.timestep = kind_rec.dt if dt is None else float(dt)
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{kind_rec.integrator}")
     add_arena(spec, arena, kind)
-    source_names = add_sources(spec, list(sources))
+    source_names = add_sources(spec, sources)
     robot = mujoco.MjSpec.from_file(str(model_path(kind)))
     if payload:
         robot.body(kind).mass += float(payload)
     spec.option.disableflags |= robot.option.disableflags  # the robot MJCF's <flag ...="disable"/>
+    stripped = 0 if look else strip_shows_only(robot)
     planar = robot.joint("root") is None and robot.joint("root_x") is not None
     tree = _AttachTree(spec, n)
     for g0 in range(0, n, _GROUP):
@@ -164,7 +176,14 @@ def build_scene(
         geom_robot=body_robot[model.geom_bodyid],
         source_mocap_ids=mocap,
         planar_root=planar,
+        look=Look(model, functools.partial(_look_model, kind, n, frame_pos_w, yaw, arena, sources, dt, payload))
+        if stripped
+        else Look(model),
     )
+
+
+def _look_model(kind, n, frame_pos_w, yaw, arena, sources, dt, payload) -> mujoco.MjModel:
+    return build_scene(kind, n, frame_pos_w, yaw, arena, sources, dt=dt, payload=payload, look=True).model
 
 
 def _merge_levels(n: int) -> int:

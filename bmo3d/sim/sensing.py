@@ -93,8 +93,13 @@ class Sensors:
             visible = None
             if cfg.occlusion and world is not None and world.model is not None:
                 shift = np.zeros(3) if offset is None else np.asarray(offset, dtype=float)
+                look = world.look  # the robots as they look block the light, not only their collision shapes
                 visible = line_of_sight(
-                    world.model, world.data, sensors - shift, self.field.centers(t) - shift, world.robot_body_ids
+                    look.model,
+                    look.pose(world.data),
+                    sensors - shift,
+                    self.field.centers(t) - shift,
+                    world.robot_body_ids,
                 )
             value = ldr_scan(self.field, sensors, yaws, t, cfg.scan_steps, cfg.directional_exponent, visible)
         else:

@@ -223,6 +223,10 @@ class ShardedWorld(_world.World):
             "(bmo3d.sim.shards; World.mujoco_parts lists the shards')"
         )
 
+    @property
+    def look(self):  # noqa: D102
+        return self.model  # no single model to look at either
+
     def _setup_physics(self, scene: Scene) -> None:
         self.scene = scene  # the first shard's: its source markers
         self.n = sum(s.n for s in self.scenes)

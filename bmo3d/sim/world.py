@@ -90,6 +90,7 @@ class World:
         self.n = scene.n
         self.dt = float(self.model.opt.timestep)
         self.robot_body_ids = scene.root_body_ids.copy()  # (N,)
+        self.look = scene.look  # the scene as it looks, for what draws it or casts rays at it
         mujoco.mj_forward(self.model, self.data)
         self._idx = scene.root_index(self.data)
         self.driver = self.kind_rec.driver_class()(scene, self.dt)

@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from bmo3d.fields.base import Field
+from bmo3d.sim.look import Look
 
 
 class WorldView(Protocol):
@@ -27,6 +28,8 @@ class WorldView(Protocol):
     def model(self) -> mujoco.MjModel | None: ...
     @property
     def data(self) -> mujoco.MjData | None: ...
+    @property
+    def look(self) -> Look | None: ...  # the scene as it looks (its geoms that only show too)
     @property
     def robot_body_ids(self) -> np.ndarray: ...  # (N,) root body of each robot
     def positions(self) -> np.ndarray: ...  # (N, 3) world frame

@@ -102,11 +102,15 @@ class SceneSync:
             self.field.set_visible(self.view_cfg.field)
 
     def _build_mujoco(self, world: WorldView) -> float:
-        """Nodes for the geoms of a MuJoCo world; returns the height of the floor."""
-        model, data = world.model, world.data
-        assert model is not None and data is not None
+        """Nodes for the geoms of a MuJoCo world as it looks (``world.look``: the geoms that only show
+        too); returns the height of the floor."""
+        assert world.model is not None and world.data is not None and world.look is not None
+        self._look = world.look
+        self._look_data = self._look.new_data()  # this thread's own: the simulation poses the look's default
+        model, data = self._look.model, self._look.pose(world.data, self._look_data)
         self.layout = geoms.layout(model, world.robot_body_ids)
-        self._geom_robot = geoms.robot_of_body(model, world.robot_body_ids)[model.geom_bodyid]  # (ngeom,)
+        # contacts are the physics model's: its geom ids
+        self._geom_robot = geoms.robot_of_body(world.model, world.robot_body_ids)[world.model.geom_bodyid]
         extent = 2.0 * float(model.stat.extent)
         ground_z = None
         for g in self.layout.static + self.layout.moving:
@@ -200,6 +204,7 @@ class SceneSync:
             self.robot_nodes[0][1].batched_positions = world.positions().astype(np.float32)
         else:
             touching = self._touching(data)
+            data = self._look.pose(data, self._look_data)
             pos, quat = self._robot_poses(data)
             for (_, h), p, q in zip(self.robot_nodes, pos, quat, strict=True):
                 h.batched_positions = p

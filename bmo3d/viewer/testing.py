@@ -17,6 +17,7 @@ import numpy as np
 
 from bmo3d.algorithm import bmo
 from bmo3d.fields.benchmarks import ThreePeaks
+from bmo3d.sim.look import Look
 
 
 def peaks_field() -> ThreePeaks:
@@ -55,6 +56,7 @@ class StandInWorld:
     def __init__(self, n: int):
         self.model = mujoco.MjModel.from_xml_string(swarm_mjcf(n))
         self.data = mujoco.MjData(self.model)
+        self.look = Look(self.model)  # every geom of the stand-in is in its one model
         self.n = n
         self.robot_body_ids = np.array(
             [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, f"robot{i}") for i in range(n)]

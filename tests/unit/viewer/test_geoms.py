@@ -85,5 +85,5 @@ def test_real_robot_models_load_and_group(tmp_path):
 
     for kind in ("bflybot", "waterbot", "quadrotor"):
         w = build_world(kind, 3, np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float))
-        lay = geoms.layout(w.model, w.robot_body_ids)
+        lay = geoms.layout(w.look.model, w.robot_body_ids)  # drawn as it looks: the geoms that only show too
         assert lay.robot_groups and all(len(g.geom_ids) == 3 for g in lay.robot_groups), kind
