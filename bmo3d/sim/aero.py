@@ -103,10 +103,12 @@ def downwash_kernel(pos, pairs, thrust, radius, c1, c2, c3, dz_max, x_max, out, 
 
 @kernel
 def rotor_kernel(  # pragma: no cover
-    omega, kf, xpos, xmat, body, z_offset, radius, ground_coeff, power_scale, power_add, total, gain, power, force
-):
+    omega, kf, xpos, xmat, body, z_offset, radius, ground_coeff, power_scale, power_add, total, gain, power, force,
+    pos, xy,
+):  # fmt: skip
     """One pass over N drones with rotor speeds ``omega`` (N, 4; thrust ``kf omega^2``) whose bodies
-    ``body`` (N,) have their poses in MuJoCo's ``xpos`` / ``xmat``: ``total`` (N,) the summed thrust;
+    ``body`` (N,) have their poses in MuJoCo's ``xpos`` / ``xmat``: ``pos`` (N, 3) and ``xy`` (N, 2)
+    their positions (for the effects that follow); ``total`` (N,) the summed thrust;
     ``gain`` (N,) the ground effect's :func:`ground_effect_gain` at the rotors' height (the body's z
     plus ``z_offset``; ``ground_coeff`` 0: none); ``force`` (N, 3) that gain times the total along the
     body z axis; ``power`` (N,) the rotors' ideal induced power times ``power_scale`` plus
@@ -115,6 +117,8 @@ def rotor_kernel(  # pragma: no cover
     q = radius / 4.0
     for i in range(omega.shape[0]):
         b = body[i]
+        pos[i, 0], pos[i, 1], pos[i, 2] = xpos[b, 0], xpos[b, 1], xpos[b, 2]
+        xy[i, 0], xy[i, 1] = xpos[b, 0], xpos[b, 1]
         t, p = 0.0, 0.0
         for k in range(omega.shape[1]):
             tk = kf * (omega[i, k] * omega[i, k])

@@ -79,6 +79,7 @@ class Effects:
         self._total = np.zeros(n)  # (N,) each drone's rotor thrust, N
         self._power = np.zeros(n)  # (N,) the battery's draw, W
         self._power_k = (0.0, 0.0)  # induced power's factor and the avionics' draw
+        self._pos, self._xy = np.zeros((n, 3)), np.zeros((n, 2))  # (N, 3), (N, 2) the positions, from that pass
         if self.battery is not None and aero is not None:
             spec = aero.battery
             momentum = np.sqrt(2.0 * RHO_AIR * np.pi * aero.rotor_radius**2)  # induced power = T^1.5 / this
@@ -93,7 +94,6 @@ class Effects:
     def _update(self, data, st, wind_now: bool) -> None:
         f = self._force
         aero, drv = self._aero, self.driver
-        pos = np.asarray(st.pos_w)
         if aero is not None and self._rotors:
             xpos, xmat = data.xpos, data.xmat
             coeff = aero.ground_coeff if self.cfg.ground_effect else 0.0
@@ -113,16 +113,20 @@ class Effects:
                 self.ground_gain,
                 pw,
                 f,
+                self._pos,
+                self._xy,
             )
+            pos = self._pos
             if self.battery is not None:
                 self.battery.draw(pw, self.every * self.dt, self._f_nominal, drv.f_max)
             if self.cfg.downwash:
                 c1, c2, c3 = aero.downwash
                 dz_max, dxy_max = self._reach
-                pairs = self._beside(np.ascontiguousarray(pos[:, :2]), dxy_max)
+                pairs = self._beside(self._xy, dxy_max)
                 downwash_kernel(pos, pairs, t, aero.rotor_radius, c1, c2, c3, dz_max, self._cutoff, self.downwash_n, f)
         else:
             f[:] = 0.0
+            pos = np.asarray(st.pos_w)
         if self.wind is not None:
             if wind_now:
                 self.wind_w = self.wind.at(pos, float(data.time))

@@ -431,8 +431,7 @@ class QuadrotorDriver:
         xpos, xmat, qvel, qfrc = self._views
         if outer:
             self._prm_outer[5] = self.ground_z + self.p.rest_height + 0.05
-            self.f_w, self.rot_d, self.on = np.empty((self.n, 3)), np.empty((self.n, 3, 3)), np.empty(self.n, bool)
-            outer_step_kernel(
+            outer_step_kernel(  # writes every vehicle's f_w, rot_d and on
                 xpos,
                 qvel,
                 self._body,
@@ -452,7 +451,7 @@ class QuadrotorDriver:
         inner_step_kernel(*self._inner_args())
 
     def _inner_args(self) -> tuple:
-        """The compiled inner loop's arguments now (the position loop makes new setpoint arrays)."""
+        """The compiled inner loop's arguments now (the numpy reference makes new setpoint arrays)."""
         _, xmat, qvel, qfrc = self._views
         return (
             xmat, qvel, qfrc, self._body, self._dof, self.f_w, self.rot_d, self.on, self.omega, self._prm,

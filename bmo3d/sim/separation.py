@@ -127,6 +127,15 @@ def live_kernel(pos, vel, radius, floor_z, t, a_max):  # pragma: no cover
     return live
 
 
+@kernel
+def _differ(a, b) -> bool:  # pragma: no cover
+    """Whether two masks of one shape differ (a numpy reduction's overhead is most of a small one's cost)."""
+    for i in range(a.shape[0]):
+        if a[i] != b[i]:
+            return True
+    return False
+
+
 class ContactFilter:
     """Collision filtering for MuJoCo's broad phase: only robots that can touch something are tested.
 
@@ -201,7 +210,7 @@ class ContactFilter:
         return live_kernel(pos, vel, self.radius, self.floor_z, self.horizon * dt, self.a_max)
 
     def apply(self, live: np.ndarray) -> None:
-        if live.shape == self.live.shape and not np.logical_xor(live, self.live).any():  # the model filters so
+        if live.shape == self.live.shape and not _differ(live, self.live):  # the model filters so already
             return
         m, on = self.model, live[self.owner]
         m.geom_contype[self.geoms] = np.where(on, self.ct0, 0)

@@ -20,6 +20,8 @@ speed and crossing the origin at seeded Poisson times.
 
 from __future__ import annotations
 
+import bisect
+
 import numpy as np
 
 from bmo3d.core.jit import kernel
@@ -79,6 +81,40 @@ def turbulence_sum(cosines, along, across, amp, out):  # pragma: no cover
         out[i, 2] += u2
 
 
+@kernel
+def along_kernel(p, along, out):  # pragma: no cover
+    """``out`` (N,) = each point's distance along the wind, ``p . along``; returns the largest ``|out|``."""
+    top = 0.0
+    for i in range(p.shape[0]):
+        out[i] = (p[i, 0] * along[0] + p[i, 1] * along[1]) + p[i, 2] * along[2]
+        top = max(top, abs(out[i]))
+    return top
+
+
+@kernel
+def gust_kernel(s, fronts, advection, t, d, speed, span, out):  # pragma: no cover
+    """``out`` (N,) += each front's "1 - cosine" gust at the points ``s`` (N,) metres along the wind;
+    the fronts crossed the origin at times ``fronts``; those more than ``span`` away reach no point."""
+    for k in range(fronts.shape[0]):
+        if abs(t - fronts[k]) * advection > span:
+            continue
+        shift = advection * (t - fronts[k])
+        for i in range(s.shape[0]):
+            xi = shift - s[i]
+            if 0.0 <= xi <= 2.0 * d:
+                out[i] += 0.5 * speed * (1.0 - np.cos(np.pi * xi / d))
+
+
+@kernel
+def wind_sum_kernel(cosines, along, across, amp, mean, gust, out):  # pragma: no cover
+    """``out`` (N, 3): the wind, ``amp`` times each component's sum of ``cosines`` (N, 3, K) in the world
+    frame (:func:`turbulence_sum`), plus the ``mean`` (3,) and the ``gust`` (N,) along the wind."""
+    turbulence_sum(cosines, along, across, amp, out)
+    for i in range(out.shape[0]):
+        for d in range(3):
+            out[i, d] = (out[i, d] + mean[d]) + gust[i] * along[d]
+
+
 class WindField:
     """The air's velocity ``at(points (N, 3), t) -> (N, 3)`` (world frame, m/s) for one seeded run."""
 
@@ -108,18 +144,21 @@ class WindField:
         self._gusts: list[float] = []  # front crossing times, in order
         self._gust_until = -np.inf  # gusts are drawn up to this time
 
-    def turbulence(self, points: np.ndarray, t: float) -> np.ndarray:
-        """(N, 3) the turbulent part (components along the wind, across it and up, in the world frame)."""
-        p = np.asarray(points, dtype=float)
-        if self.cfg.turbulence == 0.0:
-            return np.zeros((len(p), 3))
-        out = np.empty((len(p), 3))
+    def _cosines(self, p: np.ndarray, t: float) -> np.ndarray:
+        """(N, 3, K) float32: the cosine of each mode's phase at points ``p`` (N, 3) (a buffer reused)."""
         if len(self._cos) != len(p):
             self._cos = np.empty((len(p), 3, self.cfg.modes), dtype=np.float32)
         c = self._cos
         turbulence_phases(p, self.along, self.across, self.advection * t, self._wn, self._wa, self._wz, self._phase, c)
         np.cos(c, out=c)  # numpy's vectorised single-precision cosine: a tenth of the double one's time
-        turbulence_sum(c, self.along, self.across, self._amp, out)
+        return c
+
+    def turbulence(self, points: np.ndarray, t: float) -> np.ndarray:
+        """(N, 3) the turbulent part (components along the wind, across it and up, in the world frame)."""
+        p = np.ascontiguousarray(points, dtype=float)
+        out = np.zeros((len(p), 3))
+        if self.cfg.turbulence != 0.0:
+            turbulence_sum(self._cosines(p, t), self.along, self.across, self._amp, out)
         return out
 
     def _draw_gusts(self, until: float) -> None:
@@ -132,26 +171,27 @@ class WindField:
 
     def gust(self, points: np.ndarray, t: float) -> np.ndarray:
         """(N,) the gusts' speed along the wind at ``points`` (m/s)."""
-        p = np.asarray(points, dtype=float)
+        p = np.ascontiguousarray(points, dtype=float)
         out = np.zeros(len(p))
-        if self.cfg.gusts_per_minute == 0.0 or self.cfg.gust_speed == 0.0:
+        if self.cfg.gusts_per_minute == 0.0 or self.cfg.gust_speed == 0.0 or len(p) == 0:
             return out
         d = self.cfg.gust_length
-        s = p @ self.along
+        s = np.empty(len(p))
         # a gust lasts 2 d / c at a point: the robots see the fronts that cross the origin within
         # (extent + 2 d) / c of now
-        span = 2.0 * d + np.abs(s).max(initial=0.0)
+        span = 2.0 * d + along_kernel(p, self.along, s)
         self._draw_gusts(t + span / self.advection)
-        for tk in self._gusts:
-            if abs(t - tk) * self.advection > span:
-                continue
-            xi = self.advection * (t - tk) - s
-            inside = (xi >= 0.0) & (xi <= 2.0 * d)
-            out += np.where(inside, 0.5 * self.cfg.gust_speed * (1.0 - np.cos(np.pi * xi / d)), 0.0)
+        reach = 1.01 * span / self.advection  # the fronts (in order) that can be near now, and a margin
+        lo, hi = bisect.bisect_left(self._gusts, t - reach), bisect.bisect_right(self._gusts, t + reach)
+        gust_kernel(s, np.asarray(self._gusts[lo:hi]), self.advection, t, d, self.cfg.gust_speed, span, out)
         return out
 
     def at(self, points: np.ndarray, t: float) -> np.ndarray:
         """(N, 3) wind velocity at ``points`` (world frame) at time ``t``."""
-        w = self.turbulence(points, t) + self.mean_w
-        g = self.gust(points, t)
-        return w + g[:, None] * self.along
+        p = np.ascontiguousarray(points, dtype=float)
+        g = self.gust(p, t)
+        if self.cfg.turbulence == 0.0:
+            return (np.zeros((len(p), 3)) + self.mean_w) + g[:, None] * self.along
+        out = np.empty((len(p), 3))
+        wind_sum_kernel(self._cosines(p, t), self.along, self.across, self._amp, self.mean_w, g, out)
+        return out

@@ -116,15 +116,17 @@ def test_one_compiled_pass_over_the_rotors_gives_the_ground_effect_and_the_induc
     xpos[body, 2] = height - 0.01
     xmat[body[:, None], [2, 5, 8]] = zb
     total, gain, power, force = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, 3))
+    pos, xy = np.zeros((n, 3)), np.zeros((n, 2))
     k = 1.0 / (np.sqrt(2 * RHO_AIR * np.pi * CF.rotor_radius**2) * 0.14)
     args = (omega, kf, xpos, xmat, body, 0.01, CF.rotor_radius)
-    rotor_kernel(*args, CF.ground_coeff, k, 0.5, total, gain, power, force)
+    rotor_kernel(*args, CF.ground_coeff, k, 0.5, total, gain, power, force, pos, xy)
+    assert np.array_equal(pos, xpos[body]) and np.array_equal(xy, xpos[body, :2])
     want = ground_effect_gain(height, CF.rotor_radius, CF.ground_coeff)
     assert total == pytest.approx(thrust.sum(axis=1), rel=1e-14)
     assert gain == pytest.approx(want, rel=1e-12) and gain.max() == pytest.approx(4.0 / 15.0)
     assert force == pytest.approx((want * thrust.sum(axis=1))[:, None] * zb, rel=1e-12)
     assert power == pytest.approx(induced_power(thrust, CF.rotor_radius) / 0.14 + 0.5, rel=1e-14)
-    rotor_kernel(*args, 0.0, k, 0.5, total, gain, power, force)
+    rotor_kernel(*args, 0.0, k, 0.5, total, gain, power, force, pos, xy)
     assert not gain.any() and not force.any()  # no ground effect asked for
 
 
@@ -265,3 +267,23 @@ def test_a_bad_physics_value_on_the_command_line_is_one_line_and_exit_2():
     lines = p.stderr.strip().splitlines()
     assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr
     assert "physics.wind.speed: expected a number in [0, 60], got -1" in lines[0]
+
+
+def test_the_wind_sums_every_front_near_its_points_over_a_long_mission():
+    """The gusts sum each front that reaches a point, however many have passed before (the fronts
+    looked up by time, not scanned), and the wind is the turbulence, the mean and the gusts."""
+    cfg = WindCfg(speed=3.0, direction_deg=30.0, turbulence=0.4, gusts_per_minute=20.0, gust_speed=2.0, gust_length=5.0)
+    wind = WindField(cfg, np.random.default_rng(11))
+    pts = np.random.default_rng(4).uniform(-60.0, 60.0, (40, 3))
+    s = pts @ wind.along
+    hit = 0
+    for t in np.arange(0.0, 1800.0, 7.7):
+        g = wind.gust(pts, t)
+        hit += int(np.count_nonzero(g > 0))
+        xi = wind.advection * (t - np.asarray(wind._gusts))[:, None] - s[None, :]  # (fronts, points)
+        ref = np.where((xi >= 0) & (xi <= 10.0), 1.0 * (1.0 - np.cos(np.pi * xi / 5.0)), 0.0).sum(axis=0)
+        np.testing.assert_allclose(g, ref, atol=1e-12)
+        np.testing.assert_allclose(
+            wind.at(pts, t), wind.turbulence(pts, t) + wind.mean_w + g[:, None] * wind.along, rtol=0, atol=1e-12
+        )
+    assert len(wind._gusts) > 500 and hit > 100
