@@ -147,6 +147,22 @@ _P_IKR, _P_IKW, _P_I, _P_ALLOC, _P_AINV, _P_DRAG = 0, 3, 6, 9, 25, 41
 _P_FMAX, _P_KF, _P_AUP, _P_ADOWN, _P_EXT, _P_LEN = 44, 45, 46, 47, 48, 49
 
 
+@kernel(inline="always")
+def _rotor_speed(u0, u1, u2, u3, c0, c1, c2, c3, f_max, onf, kf, om, a_up, a_down):  # pragma: no cover
+    """One rotor's next speed: its thrust from the mixer's row ``c``, clipped and masked, the speed that
+    gives it, and the motor lag's step from ``om`` toward that."""
+    f = ((u0 * c0 + u1 * c1) + u2 * c2) + u3 * c3
+    f = min(max(f, 0.0), f_max) * onf
+    cmd = np.sqrt(f / kf)
+    gain = a_up if cmd > om else a_down
+    return om + gain * (cmd - om)
+
+
+@kernel(inline="always")
+def _row4(f0, f1, f2, f3, c0, c1, c2, c3):  # pragma: no cover
+    return ((f0 * c0 + f1 * c1) + f2 * c2) + f3 * c3
+
+
 @kernel
 def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm, f_max_n, f_ext):  # pragma: no cover
     """One physics step of the inner loop for every vehicle, in place: :func:`attitude_loop`,
@@ -154,17 +170,20 @@ def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm, f
     written into ``qfrc`` at dofs ``dof``. Same maths as the numpy functions, in the same order.
     ``f_max_n`` (N,) is each vehicle's top rotor thrust (N; lower as its battery sags); ``f_ext``
     (N, 3) world-frame forces added (the aerodynamic effects), when ``prm[_P_EXT]`` is set."""
-    # constants in locals: the loop writes arrays numba cannot prove apart from prm, so it would reload them
+    # constants in locals: the loop writes arrays numba cannot prove apart from prm, so it would reload
+    # them; the mixer's matrices as scalars too, so the loop keeps everything in registers
     ikr0, ikr1, ikr2 = prm[_P_IKR], prm[_P_IKR + 1], prm[_P_IKR + 2]
     ikw0, ikw1, ikw2 = prm[_P_IKW], prm[_P_IKW + 1], prm[_P_IKW + 2]
     in0, in1, in2 = prm[_P_I], prm[_P_I + 1], prm[_P_I + 2]
     dr0, dr1, dr2 = prm[_P_DRAG], prm[_P_DRAG + 1], prm[_P_DRAG + 2]
     kf, a_up, a_down = prm[_P_KF], prm[_P_AUP], prm[_P_ADOWN]
     ext = prm[_P_EXT] != 0.0
-    ainv = prm[_P_AINV : _P_AINV + 16].copy()
-    alloc = prm[_P_ALLOC : _P_ALLOC + 16].copy()
-    u = np.empty(4)
-    fr = np.empty(4)
+    m = prm[_P_AINV : _P_AINV + 16]
+    m00, m01, m02, m03, m10, m11, m12, m13 = m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7]
+    m20, m21, m22, m23, m30, m31, m32, m33 = m[8], m[9], m[10], m[11], m[12], m[13], m[14], m[15]
+    q = prm[_P_ALLOC : _P_ALLOC + 16]
+    q00, q01, q02, q03, q10, q11, q12, q13 = q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7]
+    q20, q21, q22, q23, q30, q31, q32, q33 = q[8], q[9], q[10], q[11], q[12], q[13], q[14], q[15]
     for i in range(body.shape[0]):
         b = body[i]
         a = dof[i]
@@ -180,35 +199,35 @@ def inner_step_kernel(xmat, qvel, qfrc, body, dof, f_w, rot_d, on, omega, prm, f
         er1 = 0.5 * (e2 - e6)
         er2 = 0.5 * (e3 - e1)
         iw0, iw1, iw2 = in0 * w0, in1 * w1, in2 * w2
-        u[0] = (f_w[i, 0] * xmat[b, 2] + f_w[i, 1] * xmat[b, 5]) + f_w[i, 2] * xmat[b, 8]
-        u[1] = (-ikr0 * er0 - ikw0 * w0) + (w1 * iw2 - w2 * iw1)
-        u[2] = (-ikr1 * er1 - ikw1 * w1) + (w2 * iw0 - w0 * iw2)
-        u[3] = (-ikr2 * er2 - ikw2 * w2) + (w0 * iw1 - w1 * iw0)
+        u0 = (f_w[i, 0] * xmat[b, 2] + f_w[i, 1] * xmat[b, 5]) + f_w[i, 2] * xmat[b, 8]
+        u1 = (-ikr0 * er0 - ikw0 * w0) + (w1 * iw2 - w2 * iw1)
+        u2 = (-ikr1 * er1 - ikw1 * w1) + (w2 * iw0 - w0 * iw2)
+        u3 = (-ikr2 * er2 - ikw2 * w2) + (w0 * iw1 - w1 * iw0)
         onf = 1.0 if on[i] else 0.0
         f_max = f_max_n[i]
-        for k in range(4):
-            f = ((u[0] * ainv[4 * k] + u[1] * ainv[4 * k + 1]) + u[2] * ainv[4 * k + 2]) + u[3] * ainv[4 * k + 3]
-            f = min(max(f, 0.0), f_max) * onf
-            cmd = np.sqrt(f / kf)
-            om = omega[i, k]
-            gain = a_up if cmd > om else a_down
-            om = om + gain * (cmd - om)
-            omega[i, k] = om
-            fr[k] = kf * (om * om)
-        for k in range(4):
-            u[k] = ((fr[0] * alloc[4 * k] + fr[1] * alloc[4 * k + 1]) + fr[2] * alloc[4 * k + 2]) + fr[3] * alloc[
-                4 * k + 3
-            ]
+        o0 = _rotor_speed(u0, u1, u2, u3, m00, m01, m02, m03, f_max, onf, kf, omega[i, 0], a_up, a_down)
+        o1 = _rotor_speed(u0, u1, u2, u3, m10, m11, m12, m13, f_max, onf, kf, omega[i, 1], a_up, a_down)
+        o2 = _rotor_speed(u0, u1, u2, u3, m20, m21, m22, m23, f_max, onf, kf, omega[i, 2], a_up, a_down)
+        o3 = _rotor_speed(u0, u1, u2, u3, m30, m31, m32, m33, f_max, onf, kf, omega[i, 3], a_up, a_down)
+        omega[i, 0], omega[i, 1], omega[i, 2], omega[i, 3] = o0, o1, o2, o3
+        f0, f1, f2, f3 = kf * (o0 * o0), kf * (o1 * o1), kf * (o2 * o2), kf * (o3 * o3)
+        t = _row4(f0, f1, f2, f3, q00, q01, q02, q03)  # [T, tau_b] of the rotors' thrusts
+        t1 = _row4(f0, f1, f2, f3, q10, q11, q12, q13)
+        t2 = _row4(f0, f1, f2, f3, q20, q21, q22, q23)
+        t3 = _row4(f0, f1, f2, f3, q30, q31, q32, q33)
         v0, v1, v2 = qvel[a], qvel[a + 1], qvel[a + 2]
         fb0 = -dr0 * ((v0 * xmat[b, 0] + v1 * xmat[b, 3]) + v2 * xmat[b, 6])
         fb1 = -dr1 * ((v0 * xmat[b, 1] + v1 * xmat[b, 4]) + v2 * xmat[b, 7])
-        fb2 = -dr2 * ((v0 * xmat[b, 2] + v1 * xmat[b, 5]) + v2 * xmat[b, 8]) + u[0]
-        for rr in range(3):
-            qfrc[a + rr] = (xmat[b, 3 * rr] * fb0 + xmat[b, 3 * rr + 1] * fb1) + xmat[b, 3 * rr + 2] * fb2
-            qfrc[a + 3 + rr] = u[1 + rr]
+        fb2 = -dr2 * ((v0 * xmat[b, 2] + v1 * xmat[b, 5]) + v2 * xmat[b, 8]) + t
+        x0 = (xmat[b, 0] * fb0 + xmat[b, 1] * fb1) + xmat[b, 2] * fb2
+        x1 = (xmat[b, 3] * fb0 + xmat[b, 4] * fb1) + xmat[b, 5] * fb2
+        x2 = (xmat[b, 6] * fb0 + xmat[b, 7] * fb1) + xmat[b, 8] * fb2
         if ext:
-            for rr in range(3):
-                qfrc[a + rr] += f_ext[i, rr]
+            x0 += f_ext[i, 0]
+            x1 += f_ext[i, 1]
+            x2 += f_ext[i, 2]
+        qfrc[a], qfrc[a + 1], qfrc[a + 2] = x0, x1, x2
+        qfrc[a + 3], qfrc[a + 4], qfrc[a + 5] = t1, t2, t3
 
 
 @kernel
