@@ -14,10 +14,11 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import KDTree
 
-from bmo3d.core.cells import near_pairs
+from bmo3d.core.cells import NearPairs, near_pairs
 from bmo3d.core.jit import kernel
 
 _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
+_NO_PAIRS = np.zeros((0, 2), dtype=np.int64)
 
 
 def _close_pairs(x: np.ndarray, r: float) -> np.ndarray:
@@ -78,13 +79,9 @@ def contact_pairs(data, geom_robot: np.ndarray, n: int) -> np.ndarray:
 
 
 @kernel
-def _touching(pos, reach, live, also):  # pragma: no cover
-    """Mark ``live`` the robots of every pair whose spheres of radius ``reach`` (N,) meet, of the pairs
-    with a live robot when ``also`` (the live robots before this pass) is given (non-empty)."""
-    h = 0.0
-    for i in range(reach.shape[0]):
-        h = max(h, reach[i])
-    pairs = near_pairs(pos, 2.0 * h * (1.0 + 1e-9) + 1e-9)
+def _touching_pairs(pos, reach, live, also, pairs):  # pragma: no cover
+    """Mark ``live`` the robots of every pair of ``pairs`` whose spheres of radius ``reach`` (N,) meet, of
+    the pairs with a live robot when ``also`` (the live robots before this pass) is given (non-empty)."""
     for q in range(pairs.shape[0]):
         i, j = pairs[q, 0], pairs[q, 1]
         if also.shape[0] and not (also[i] or also[j]):
@@ -96,10 +93,32 @@ def _touching(pos, reach, live, also):  # pragma: no cover
 
 
 @kernel
-def live_kernel(pos, vel, radius, floor_z, t, a_max):  # pragma: no cover
+def _touching(pos, reach, live, also):  # pragma: no cover
+    """:func:`_touching_pairs` over every pair that can meet (those within twice the largest reach)."""
+    h = 0.0
+    for i in range(reach.shape[0]):
+        h = max(h, reach[i])
+    _touching_pairs(pos, reach, live, also, near_pairs(pos, 2.0 * h * (1.0 + 1e-9) + 1e-9))
+
+
+@kernel
+def reach_bound(vel, radius, t, a_max):  # pragma: no cover
+    """A bound on every robot's reach in :func:`live_kernel` (its sphere grown by its motion)."""
+    top = 0.0
+    for i in range(vel.shape[0]):
+        speed = np.sqrt((vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1]) + vel[i, 2] * vel[i, 2])
+        top = max(top, (radius[i] + speed * t) + a_max * t * t)
+    return top * (1.0 + 1e-9)
+
+
+@kernel
+def live_kernel(pos, vel, radius, floor_z, t, a_max, pairs, listed):  # pragma: no cover
     """:meth:`ContactFilter.live_mask`: (N,) robots at ``pos`` (N, 3) moving at ``vel`` (N, 3), each
     ``radius`` (N,) from its body origin to its farthest collision point, that may touch the floor at
-    ``floor_z`` or another robot within ``t`` s at accelerations up to ``a_max``."""
+    ``floor_z`` or another robot within ``t`` s at accelerations up to ``a_max``. With ``listed`` the
+    first pass meets only ``pairs`` (P, 2), which must hold every pair within twice
+    :func:`reach_bound` (a Verlet list's); else it finds the pairs itself. Each robot's answer is an OR
+    over its pairs, so the order of the pairs changes nothing."""
     n = pos.shape[0]
     grow = a_max * t * t
     speed = np.empty(n)
@@ -111,7 +130,10 @@ def live_kernel(pos, vel, radius, floor_z, t, a_max):  # pragma: no cover
         live[i] = pos[i, 2] - floor_z <= reach[i] * (1.0 + 1e-9) + 1e-9
     if n < 2:
         return live
-    _touching(pos, reach, live, np.zeros(0, dtype=np.bool_))
+    if listed:
+        _touching_pairs(pos, reach, live, np.zeros(0, dtype=np.bool_), pairs)
+    else:
+        _touching(pos, reach, live, np.zeros(0, dtype=np.bool_))
     n_live, fastest = 0, -np.inf
     for i in range(n):
         if live[i]:
@@ -197,6 +219,7 @@ class ContactFilter:
         self._none_live = self.n == 0
         self._countdown = 0
         self._qpos = self._qvel = None
+        self._near = NearPairs(skin=1.0)  # the pairs within twice the reach, listed again as robots move
 
     def live_mask(self, pos: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
         """(N,) robots that may touch the floor or another robot within ``horizon`` steps of ``dt``.
@@ -207,7 +230,12 @@ class ContactFilter:
         and any robot they reach is tested as well (:func:`live_kernel`)."""
         pos = np.ascontiguousarray(pos, dtype=float)
         vel = np.ascontiguousarray(vel, dtype=float)
-        return live_kernel(pos, vel, self.radius, self.floor_z, self.horizon * dt, self.a_max)
+        t = self.horizon * dt
+        if len(pos) < 2:
+            return live_kernel(pos, vel, self.radius, self.floor_z, t, self.a_max, _NO_PAIRS, False)
+        h = reach_bound(vel, self.radius, t, self.a_max)
+        pairs = self._near(pos, 2.0 * h * (1.0 + 1e-9) + 1e-9)  # a Verlet list: robots move little between refreshes
+        return live_kernel(pos, vel, self.radius, self.floor_z, t, self.a_max, pairs, True)
 
     def apply(self, live: np.ndarray) -> None:
         if live.shape == self.live.shape and not _differ(live, self.live):  # the model filters so already

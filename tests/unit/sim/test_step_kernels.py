@@ -301,29 +301,45 @@ def test_coasting_between_the_loops_events_changes_nothing_but_the_work(kind):
     assert np.array_equal(a.battery_charge(), b.battery_charge())
 
 
+def _live_by_definition(pos, vel, radius, floor, t, a_max):
+    speed = np.linalg.norm(vel, axis=1)
+    reach = radius + speed * t + a_max * t * t
+    tol = lambda x: x * (1 + 1e-9) + 1e-9  # noqa: E731
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+    off = ~np.eye(len(pos), dtype=bool)
+    want = (pos[:, 2] - floor <= tol(reach)) | ((d <= tol(reach[:, None] + reach[None])) & off).any(axis=1)
+    if want.any() and not want.all():
+        pushed = np.where(want, reach + (2 * speed[want].max() + a_max * t) * t, reach)
+        meet = (d <= tol(pushed[:, None] + pushed[None])) & off & (want[:, None] | want[None])
+        want = want | meet.any(axis=1)
+    return want
+
+
 def test_the_contact_filters_live_set_is_its_definition_over_random_swarms():
     """``live_kernel``: a robot is tested when its sphere grown by its motion reaches the floor or a
-    neighbour's, or a live robot's pushed sphere reaches it; checked against all pairs in numpy."""
-    from bmo3d.sim.separation import live_kernel
+    neighbour's, or a live robot's pushed sphere reaches it; checked against all pairs in numpy, with
+    the kernel finding the pairs itself and with them from a Verlet list made before the robots moved."""
+    from bmo3d.core.cells import NearPairs
+    from bmo3d.sim.separation import live_kernel, reach_bound
 
     rng = np.random.default_rng(11)
+    none = np.zeros((0, 2), dtype=np.int64)
     for _ in range(300):
         n = int(rng.integers(1, 40))
         pos = np.column_stack([rng.uniform(-3, 3, (n, 2)), rng.uniform(0.0, 2.0, n)])
         vel = rng.normal(0.0, rng.uniform(0.01, 3.0), (n, 3))
         radius = rng.uniform(0.05, 0.4, n)
         floor, t, a_max = float(rng.choice([0.0, -np.inf])), 0.04, float(rng.uniform(1.0, 60.0))
-        speed = np.linalg.norm(vel, axis=1)
-        reach = radius + speed * t + a_max * t * t
-        tol = lambda x: x * (1 + 1e-9) + 1e-9  # noqa: E731
-        d = np.linalg.norm(pos[:, None] - pos[None], axis=2)
-        off = ~np.eye(n, dtype=bool)
-        want = (pos[:, 2] - floor <= tol(reach)) | ((d <= tol(reach[:, None] + reach[None])) & off).any(axis=1)
-        if want.any() and not want.all():
-            pushed = np.where(want, reach + (2 * speed[want].max() + a_max * t) * t, reach)
-            meet = (d <= tol(pushed[:, None] + pushed[None])) & off & (want[:, None] | want[None])
-            want = want | meet.any(axis=1)
-        assert np.array_equal(live_kernel(pos, vel, radius, floor, t, a_max), want)
+        want = _live_by_definition(pos, vel, radius, floor, t, a_max)
+        assert np.array_equal(live_kernel(pos, vel, radius, floor, t, a_max, none, False), want)
+        near = NearPairs(skin=1.0)
+        for _step in range(3):  # listed once, then the robots move a little, or far enough to list again
+            h = reach_bound(vel, radius, t, a_max)
+            pairs = near(pos, 2.0 * h * (1.0 + 1e-9) + 1e-9)
+            want = _live_by_definition(pos, vel, radius, floor, t, a_max)
+            assert np.array_equal(live_kernel(pos, vel, radius, floor, t, a_max, pairs, True), want)
+            pos = pos + rng.normal(0.0, rng.choice([0.01, 0.3]), pos.shape)
+            vel = vel * rng.uniform(0.5, 1.5)
 
 
 def test_the_compiled_steps_call_the_mujoco_library_the_bindings_loaded():
