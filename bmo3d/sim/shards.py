@@ -144,6 +144,9 @@ class ShardedIndex:
         parts = [i.read_qpos(d) for i, d in zip(self.parts, data.parts, strict=True)]
         return RootState(*(self._join.join([getattr(p, f) for p in parts]) for f in _STATE_FIELDS))
 
+    def read_qpos_lazy(self, data: ShardData) -> JoinedState:
+        return JoinedState([i.read_qpos_lazy(d) for i, d in zip(self.parts, data.parts, strict=True)], self._join)
+
     def read(self, data: ShardData) -> RootState:
         parts = [i.read(d) for i, d in zip(self.parts, data.parts, strict=True)]
         return RootState(*(self._join.join([getattr(p, f) for p in parts]) for f in _STATE_FIELDS))

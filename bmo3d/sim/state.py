@@ -72,6 +72,47 @@ class LazyRootState:
         return self._omega_b
 
 
+class LazyQposState:
+    """:class:`RootState`'s fields from qpos / qvel (valid at any time, as :meth:`RootIndex.read_qpos`),
+    each read the first time it is used: checking arrivals needs positions and velocities, not the
+    rotations of a thousand quaternions."""
+
+    __slots__ = ("_data", "_idx", "_pos_w", "_vel_w", "_full")
+
+    def __init__(self, data, idx: RootIndex):
+        self._data, self._idx = data, idx
+        self._pos_w = self._vel_w = self._full = None
+
+    @property
+    def pos_w(self) -> np.ndarray:
+        if self._pos_w is None:
+            self._pos_w = self._idx.positions(self._data)
+        return self._pos_w
+
+    @property
+    def vel_w(self) -> np.ndarray:
+        if self._vel_w is None:
+            self._vel_w = self._idx.velocities(self._data)
+        return self._vel_w
+
+    def _all(self) -> RootState:
+        if self._full is None:
+            self._full = self._idx.read_qpos(self._data)
+        return self._full
+
+    @property
+    def quat_wb(self) -> np.ndarray:
+        return self._all().quat_wb
+
+    @property
+    def rot_wb(self) -> np.ndarray:
+        return self._all().rot_wb
+
+    @property
+    def omega_b(self) -> np.ndarray:
+        return self._all().omega_b
+
+
 class RootIndex:
     """Index arrays into qpos / qvel for the N root free joints, and their body ids."""
 
@@ -113,6 +154,10 @@ class RootIndex:
     def read_lazy(self, data) -> LazyRootState:
         """Like :meth:`read`, each field gathered only when first used (read it before ``mj_step2``)."""
         return LazyRootState(data, self)
+
+    def read_qpos_lazy(self, data) -> LazyQposState:
+        """Like :meth:`read_qpos`, each field read only when first used."""
+        return LazyQposState(data, self)
 
     def read_qpos(self, data) -> RootState:
         """Current state straight from qpos (valid at any time; costs a quaternion-to-matrix)."""

@@ -265,7 +265,7 @@ class World:
     def arrived(self, tol: float) -> np.ndarray:
         """(N,) within ``tol`` of the (adjusted) target and nearly at rest (Bflybots: drive finished),
         or held still by the safety layer for :data:`HELD_AS_ARRIVED_S` (it cannot get closer)."""
-        return self.driver.arrived(self.state(), self.targets_adjusted, float(tol)) | (
+        return self.driver.arrived(self._idx.read_qpos_lazy(self.data), self.targets_adjusted, float(tol)) | (
             self._held_s >= HELD_AS_ARRIVED_S
         )
 
