@@ -27,15 +27,6 @@ def _close_pairs(x: np.ndarray, r: float) -> np.ndarray:
     return KDTree(x, leafsize=16).query_pairs(r, output_type="ndarray")  # cKDTree's leaf size: its pair order
 
 
-def _unit_diff(a: np.ndarray, b: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit vectors a - b (rows), using ``fallback`` rows where a == b; and the distances."""
-    d = a - b
-    dist = np.linalg.norm(d, axis=1)
-    small = dist < 1e-9
-    d[small] = fallback[small]
-    return d / np.linalg.norm(d, axis=1, keepdims=True), dist
-
-
 def spread_targets(
     targets_w: np.ndarray, pos_w: np.ndarray, r_min: float, planar: bool, sweeps: int = 60
 ) -> np.ndarray:
@@ -46,23 +37,48 @@ def spread_targets(
     """
     dim = 2 if planar else 3
     t = np.asarray(targets_w, dtype=float).copy()
+    pos = np.ascontiguousarray(pos_w, dtype=float)
     for _ in range(sweeps):
         pairs = _close_pairs(t[:, :dim], r_min * (1.0 - 1e-6))
         if len(pairs) == 0:
             break
-        i, j = pairs[:, 0], pairs[:, 1]
-        ang = _GOLDEN * (i + 1)
-        fb = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        ang = _GOLDEN * (pairs[:, 0] + 1)
+        fb = np.stack([np.cos(ang), np.sin(ang)], axis=1)  # numpy's cosine: the fallbacks' bits
+        _spread_sweep(t, pos, np.ascontiguousarray(pairs, dtype=np.int64), fb, r_min**2, dim == 3)
+    return t
+
+
+@kernel
+def _spread_sweep(t, pos, pairs, fb, r2, in_3d):  # pragma: no cover
+    """One sweep of :func:`spread_targets` over its close ``pairs`` (P, 2), in place on ``t`` (N, 3): each
+    pair pushed apart horizontally along the targets' difference plus the robots' (``fb`` (P, 2) where
+    that vanishes), by half the horizontal distance that restores ``r_min`` (``r2`` = r_min^2); the pushes
+    summed per target in the pairs' order. The operations are numpy's, in numpy's order (the same bits)."""
+    n, p = t.shape[0], pairs.shape[0]
+    sx, sy = np.zeros(n), np.zeros(n)
+    ox, oy = np.zeros(n), np.zeros(n)
+    for q in range(p):
+        i, j = pairs[q, 0], pairs[q, 1]
         # push along targets' difference plus robots' difference: targets keep the robots' order, so
         # fewer paths cross on the way (crossings in a packed swarm are where contacts happen)
-        u, _ = _unit_diff(t[i, :2] - t[j, :2] + pos_w[i, :2] - pos_w[j, :2], np.zeros((len(i), 2)), fb)
-        dz2 = (t[i, 2] - t[j, 2]) ** 2 if dim == 3 else 0.0
-        need = np.sqrt(np.maximum(r_min**2 - dz2, 0.0))  # horizontal distance that restores r_min
-        have = np.linalg.norm(t[i, :2] - t[j, :2], axis=1)
-        push = 0.5 * np.maximum(need - have, 0.0)[:, None] * u * 1.0001
-        for k in range(2):
-            t[:, k] += np.bincount(i, push[:, k], len(t)) - np.bincount(j, push[:, k], len(t))
-    return t
+        d0 = ((t[i, 0] - t[j, 0]) + pos[i, 0]) - pos[j, 0]
+        d1 = ((t[i, 1] - t[j, 1]) + pos[i, 1]) - pos[j, 1]
+        if np.sqrt(d0 * d0 + d1 * d1) < 1e-9:
+            d0, d1 = fb[q, 0], fb[q, 1]
+        nd = np.sqrt(d0 * d0 + d1 * d1)
+        u0, u1 = d0 / nd, d1 / nd
+        dz2 = (t[i, 2] - t[j, 2]) ** 2 if in_3d else 0.0
+        need = np.sqrt(max(r2 - dz2, 0.0))  # horizontal distance that restores r_min
+        e0, e1 = t[i, 0] - t[j, 0], t[i, 1] - t[j, 1]
+        half = 0.5 * max(need - np.sqrt(e0 * e0 + e1 * e1), 0.0)
+        px, py = (half * u0) * 1.0001, (half * u1) * 1.0001
+        sx[i] += px
+        sy[i] += py
+        ox[j] += px
+        oy[j] += py
+    for k in range(n):
+        t[k, 0] += sx[k] - ox[k]
+        t[k, 1] += sy[k] - oy[k]
 
 
 def contact_pairs(data, geom_robot: np.ndarray, n: int) -> np.ndarray:
