@@ -348,6 +348,8 @@ def iterate(cfg, space, state, positions, fitness, uv, alive, radio):
         polished = probe <= cfg.probe_floor * cfg.probe_grow
         if cfg.polish_tol is not None:  # or its probes no longer gain what the answer needs
             polished |= gain < cfg.polish_tol
+        if cfg.polish_gap is not None and len(archive):  # a peak lower than the best filed needs no fine polish
+            polished |= gain < cfg.polish_gap * (archive[:, -1].max() - home_fit)
         done = alive & own & (still >= cfg.settle_iterations) & polished
         archive = file_sources(archive, home[done], home_fit[done], r / 4)
         # Bflies following others toward a filed source they read worse than climb a known peak: they

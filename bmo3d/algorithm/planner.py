@@ -78,6 +78,10 @@ class BMOCfg:
         probe_jumps: the share of a polishing Bfly's probes drawn at a length log-uniform between its
             probe and the most its probe may grow to (``None``: none); a jump that reads better sets
             the probe to its length. Escapes the local peaks of a rugged peak at every scale.
+        polish_gap: with the archive, a settled Bfly is also filed when its probe's last gain in
+            reading is below this share of how far its home reads below the best filed source
+            (``None``: no such rule): a lower peak than one already filed is not polished on to
+            ``polish_tol``, so the budget goes to more restarts (many local peaks, few global ones).
     """
 
     b1: float = 0.3
@@ -106,6 +110,7 @@ class BMOCfg:
     restart_candidates: int = 16
     probe_shape: str = "isotropic"
     probe_jumps: float | None = None
+    polish_gap: float | None = None
 
     def __post_init__(self):
         def need(ok, key, expected, got):
@@ -209,6 +214,12 @@ class BMOCfg:
             "probe_jumps",
             "a number in (0, 1)",
             self.probe_jumps,
+        )
+        need(
+            self.polish_gap is None or (finite(self.polish_gap) and self.polish_gap > 0),
+            "polish_gap",
+            "a finite number > 0",
+            self.polish_gap,
         )
 
     @property

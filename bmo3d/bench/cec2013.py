@@ -87,7 +87,9 @@ def niching_cfg(step_size: float) -> BMOCfg:
     covariance from its successful probes (``probe_shape = "cma"``, the (1+1)-CMA-ES update: the
     rotated, ill-conditioned basins of Vincent 3-D and the compositions), and a fifth of its probes
     jump to a length log-uniform up to 40 steps (``probe_jumps``: a climber stuck on a local peak of a
-    rugged peak hops to a higher one). docs/cec2013.md has the measurements."""
+    rugged peak hops to a higher one). A settled Bfly whose home reads below the best filed source is
+    filed once its probes gain less than a thousandth of that shortfall (``polish_gap``: Shubert 3-D's
+    hundreds of local peaks are not polished to 1e-8). docs/cec2013.md has the measurements."""
     return BMOCfg(
         step_size=step_size,
         variant="niching",
@@ -98,6 +100,7 @@ def niching_cfg(step_size: float) -> BMOCfg:
         probe_start=step_size * 40,
         probe_shape="cma",
         probe_jumps=0.2,
+        polish_gap=1e-3,
     )
 
 

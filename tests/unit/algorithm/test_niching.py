@@ -172,6 +172,9 @@ def test_flying_swarms_release_bflies_in_a_box_unbounded_in_height():
         (dict(probe_jumps=0.0), "probe_jumps"),
         (dict(probe_jumps=1.0), "probe_jumps"),
         (dict(probe_jumps=float("nan")), "probe_jumps"),
+        (dict(polish_gap=0.0), "polish_gap"),
+        (dict(polish_gap=float("inf")), "polish_gap"),
+        (dict(polish_gap="0.001"), "polish_gap"),
     ],
 )
 def test_bad_variant_parameters_are_one_clear_error(kw, key):
@@ -318,6 +321,33 @@ def test_a_polish_tolerance_files_settled_sources_sooner():
         assert isinstance(s.state, NichingState)
         filed[tol] = len(s.state.archive)
     assert filed[1e-6] > filed[None]
+
+
+def test_a_polish_gap_files_lower_peaks_sooner_and_the_best_as_before():
+    # Shubert 2-D: 18 global peaks among some 760 lower ones. With the gap rule a settled Bfly on a
+    # peak reading far below the best filed one is filed once its gains are below a thousandth of
+    # the shortfall, not polished on to 1e-8: more restarts and more peaks filed in the same readings;
+    # the sources filed within 1e-3 of the best read as well as without the rule.
+    from bmo3d.fields.cec2013 import CEC2013Field
+
+    field = CEC2013Field(6)
+    filed, best = {}, {}
+    for gap in (None, 1e-3):
+        cfg = BMOCfg(
+            step_size=0.1,
+            variant="niching",
+            archive=True,
+            probe_min=1e-12,
+            probe_shrink=0.9,
+            polish_tol=1e-8,
+            polish_gap=gap,
+        )
+        s = Swarm(field, 40, cfg, seed=0)
+        s.run(300)
+        assert isinstance(s.state, NichingState)
+        filed[gap], best[gap] = len(s.state.archive), s.state.archive[:, -1].max()
+    assert filed[1e-3] > 1.5 * filed[None]
+    assert best[1e-3] > 186.7309088310239 - 1e-6 and best[None] > 186.7309088310239 - 1e-6
 
 
 def test_fewer_restart_candidates_land_restarts_nearer_the_filed_sources():
