@@ -129,7 +129,8 @@ def test_the_suite_turns_on_the_cma_probe_and_its_jumps_which_stay_off_by_defaul
     from bmo3d.bench.cec2013 import niching_cfg, run_one
 
     cfg = niching_cfg(0.05)
-    assert cfg.probe_shape == "cma" and cfg.probe_jumps == 0.2 and cfg.archive
+    assert cfg.probe_shape == "cma" and cfg.probe_jumps == 0.2 and cfg.archive and cfg.polish_gap == 1e-3
     assert BMOCfg().probe_shape == "isotropic" and BMOCfg().probe_jumps is None and not BMOCfg().archive
+    assert BMOCfg().polish_gap is None
     # Same seed, same answer (the probes' shapes and jumps come from the variant's seeded generator).
     assert run_one(9, "niching", 1, 0.02) == run_one(9, "niching", 1, 0.02)
