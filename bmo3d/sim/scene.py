@@ -5,7 +5,7 @@ plane, the joints ``root_x``, ``root_y`` (slides) and ``root_yaw`` (a hinge abou
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
@@ -71,12 +71,8 @@ class Scene:
     dof_adr: np.ndarray
     geom_robot: np.ndarray  # (ngeom,) robot index owning each geom, -1 for the world
     source_mocap_ids: np.ndarray  # (K,) mocap ids of the source markers
+    look: Look  # the scene as it looks: with the geoms that only show (sim/look.py)
     planar_root: bool = False  # the robot MJCF's root is planar (slides x, y and a hinge yaw), not free
-    look: Look = field(default=None)  # type: ignore[assignment]  # the scene as it looks (sim/look.py)
-
-    def __post_init__(self) -> None:
-        if self.look is None:
-            self.look = Look(self.model)
 
     def root_index(self, data: mujoco.MjData) -> RootIndex:
         """The index of the roots' qpos / qvel (:mod:`bmo3d.sim.state`); a planar root's constant height
@@ -175,10 +171,10 @@ def build_scene(
         dof_adr=model.jnt_dofadr[jnt].astype(int) if n else np.zeros(0, int),
         geom_robot=body_robot[model.geom_bodyid],
         source_mocap_ids=mocap,
-        planar_root=planar,
         look=Look(model, functools.partial(_look_model, kind, n, frame_pos_w, yaw, arena, sources, dt, payload))
         if stripped
         else Look(model),
+        planar_root=planar,
     )
 
 

@@ -18,7 +18,6 @@ from bmo3d.core.cells import NearPairs, near_pairs
 from bmo3d.core.jit import kernel
 
 _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
-_NO_PAIRS = np.zeros((0, 2), dtype=np.int64)
 
 
 def _close_pairs(x: np.ndarray, r: float) -> np.ndarray:
@@ -247,8 +246,6 @@ class ContactFilter:
         pos = np.ascontiguousarray(pos, dtype=float)
         vel = np.ascontiguousarray(vel, dtype=float)
         t = self.horizon * dt
-        if len(pos) < 2:
-            return live_kernel(pos, vel, self.radius, self.floor_z, t, self.a_max, _NO_PAIRS, False)
         h = reach_bound(vel, self.radius, t, self.a_max)
         pairs = self._near(pos, 2.0 * h * (1.0 + 1e-9) + 1e-9)  # a Verlet list: robots move little between refreshes
         return live_kernel(pos, vel, self.radius, self.floor_z, t, self.a_max, pairs, True)

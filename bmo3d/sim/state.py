@@ -72,16 +72,12 @@ class LazyRootState:
         return self._omega_b
 
 
-class LazyQposState:
+class LazyQposState(LazyRootState):
     """:class:`RootState`'s fields from qpos / qvel (valid at any time, as :meth:`RootIndex.read_qpos`),
     each read the first time it is used: checking arrivals needs positions and velocities, not the
-    rotations of a thousand quaternions."""
+    rotations of a thousand quaternions. Velocities are qvel's, as in :class:`LazyRootState`."""
 
-    __slots__ = ("_data", "_idx", "_pos_w", "_vel_w", "_full")
-
-    def __init__(self, data, idx: RootIndex):
-        self._data, self._idx = data, idx
-        self._pos_w = self._vel_w = self._full = None
+    __slots__ = ()
 
     @property
     def pos_w(self) -> np.ndarray:
@@ -89,28 +85,20 @@ class LazyQposState:
             self._pos_w = self._idx.positions(self._data)
         return self._pos_w
 
-    @property
-    def vel_w(self) -> np.ndarray:
-        if self._vel_w is None:
-            self._vel_w = self._idx.velocities(self._data)
-        return self._vel_w
-
-    def _all(self) -> RootState:
-        if self._full is None:
-            self._full = self._idx.read_qpos(self._data)
-        return self._full
+    def _orientation(self) -> None:
+        if self._quat_wb is None:  # the quaternion normalised and its matrix, as read_qpos makes them
+            full = self._idx.read_qpos(self._data)
+            self._quat_wb, self._rot_wb = full.quat_wb, full.rot_wb
 
     @property
     def quat_wb(self) -> np.ndarray:
-        return self._all().quat_wb
+        self._orientation()
+        return self._quat_wb
 
     @property
     def rot_wb(self) -> np.ndarray:
-        return self._all().rot_wb
-
-    @property
-    def omega_b(self) -> np.ndarray:
-        return self._all().omega_b
+        self._orientation()
+        return self._rot_wb
 
 
 class RootIndex:

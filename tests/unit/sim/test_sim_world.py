@@ -35,3 +35,13 @@ def test_twenty_robots_stay_finite(kind):
     for a in (world.data.qpos, world.data.qvel, world.positions(), world.yaws(), world.velocities()):
         assert np.isfinite(a).all()
     assert world.robot_body_ids.shape == (n,)
+
+
+def test_the_lazy_state_from_qpos_reads_what_read_qpos_reads():
+    for kind in ("quadrotor", "bflybot"):
+        w = build_world(kind, 3, np.array([[0.0, 0.0, 2.0], [3.0, 0.0, 2.0], [0.0, 3.0, 2.0]]))
+        w.set_targets(w.positions() + 1.0)
+        w.step(50)
+        full, lazy = w._idx.read_qpos(w.data), w._idx.read_qpos_lazy(w.data)
+        for f in ("pos_w", "vel_w", "rot_wb", "quat_wb", "omega_b"):
+            np.testing.assert_array_equal(getattr(lazy, f), getattr(full, f), err_msg=f"{kind} {f}")
