@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from bmo3d.core.cells import near_pairs
+from bmo3d.core.jit import kernel
 from bmo3d.sim import world as _world
 from bmo3d.sim.arena import ArenaSpec, SourceMarker
 from bmo3d.sim.physics_cfg import PhysicsCfg
@@ -216,6 +217,10 @@ class ShardedWorld(_world.World):
         self._geoms = [_robot_geoms(sc) for sc in scenes]
         self._rbound = scenes[0].model.geom_rbound[self._geoms[0][0]] if scenes[0].n else np.zeros(0)
         self._filters: list[ContactFilter | None] | None = None
+        self._order = np.concatenate(members)  # the robots in shard order, and where each shard's begin
+        self._cuts = np.cumsum([0, *(len(m) for m in members)])
+        self._by_shard: list = [None] * 4  # targets, enabled, guard, v_safe in shard order
+        self._shared_targets = None
         self.threads = SHARD_THREADS if threads is None else max(1, int(threads))
         self._pool = None
 
@@ -268,7 +273,7 @@ class ShardedWorld(_world.World):
         for _, d, _, cf in parts:
             if cf is not None:
                 cf.begin(d)
-        self._share()  # targets or the enabled robots may have changed since the last batch
+        self._share(command=False)  # targets or the enabled robots may have changed since the last batch
         dt, halves = self.dt, self._halves(list(enumerate(parts)))  # (shard index, its part), by thread
         states: list = []  # this step's lazy states (rebound each step: the closures read the latest)
 
@@ -341,11 +346,37 @@ class ShardedWorld(_world.World):
         for f in futures:
             f.result()
 
-    def _share(self) -> None:
-        """Each shard's share of the targets, the enabled robots and the safety layer's command."""
-        self._shares = [
-            (self.targets_adjusted[k], self._enabled[k], self._guard[k], self._v_safe[k]) for k in self.members
-        ]
+    def _guard_inputs(self, st) -> tuple[np.ndarray, np.ndarray | None]:
+        """The safety layer's inputs, each shard's from its own driver, placed in the swarm's order
+        (``st`` is the step's :class:`JoinedState`: each shard's lazy state). On this thread: the
+        drivers' calls are mostly Python, so a second thread only waits for the GIL (measured: 2.05
+        against 1.30 ms at 10 000 Bflybots)."""
+        if not isinstance(st, JoinedState):
+            return super()._guard_inputs(st)
+        pts = v_nom = None
+        for k, (drv, m, state) in enumerate(zip(self.driver.drivers, self.members, st.parts, strict=True)):
+            p = drv.control_points(state)
+            if pts is None:
+                pts = np.empty((self.n, p.shape[1]))
+                v_nom = np.empty((self.n, 3)) if self.safety else None
+            pts[m] = p
+            if v_nom is not None:
+                v_nom[m] = drv.nominal_velocity(self.datas[k], state, self._shares[k][0])
+        assert pts is not None
+        return pts, v_nom
+
+    def _share(self, command: bool = True) -> None:
+        """Each shard's share of the targets, the enabled robots and (``command``, after the safety
+        layer's update) its command: views into copies in shard order, the targets gathered again
+        only when they are new ones (the enabled robots always: they may be written in place)."""
+        order, cuts = self._order, self._cuts
+        if self._shared_targets is not self.targets_adjusted:
+            self._shared_targets = self.targets_adjusted
+            self._by_shard[0] = self.targets_adjusted[order]
+        self._by_shard[1] = self._enabled[order]
+        if command or self._by_shard[2] is None:
+            self._by_shard[2], self._by_shard[3] = self._guard[order], self._v_safe[order]
+        self._shares = [tuple(a[lo:hi] for a in self._by_shard) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
 
     def _contact_codes(self) -> np.ndarray:
         codes = [self._cross]
@@ -375,10 +406,8 @@ class ShardedWorld(_world.World):
         gp = self._near_gp  # the listed robots' collision geoms' centres, as of mj_step1
         for d, (sel, geoms) in zip(self.datas, self._near_gather, strict=True):
             if len(sel):
-                gp[sel] = d.geom_xpos[geoms]
-        i, j = self._near_ij
-        gap = np.linalg.norm(gp[i][:, :, None] - gp[j][:, None, :], axis=3)
-        spheres = (gap <= (self._rbound[:, None] + self._rbound[None, :]) * (1.0 + 1e-9) + 1e-9).any(axis=(1, 2))
+                _gather_geoms(d.geom_xpos, geoms, sel, gp)
+        spheres = _spheres_overlap(gp, *self._near_ij, self._rbound)
         hit = [p for p in self._near[spheres] if self._probe.touch(self, int(p[0]), int(p[1]))]
         if not hit:
             return np.zeros(0, dtype=np.int64)
@@ -395,6 +424,30 @@ class ShardedWorld(_world.World):
             sel = np.flatnonzero(owner == k)
             self._near_gather.append((sel, g[self.local[ids[sel]]]))
         self._near_ij = (np.searchsorted(ids, self._near[:, 0]), np.searchsorted(ids, self._near[:, 1]))
+
+
+@kernel
+def _gather_geoms(geom_xpos, geoms, sel, out):  # pragma: no cover
+    """``out[sel[q], g] = geom_xpos[geoms[q, g]]``: one shard's listed robots' geom centres."""
+    for q in range(len(sel)):
+        for g in range(geoms.shape[1]):
+            for k in range(3):
+                out[sel[q], g, k] = geom_xpos[geoms[q, g], k]
+
+
+@kernel
+def _spheres_overlap(gp, i, j, rbound):  # pragma: no cover
+    """(P,) whether any geom of robot ``i[p]`` and any of ``j[p]`` have overlapping bounding spheres."""
+    out = np.zeros(len(i), dtype=np.bool_)
+    n_g = gp.shape[1]
+    for p in range(len(i)):
+        a, b = i[p], j[p]
+        for ga in range(n_g):
+            for gb in range(n_g):
+                dx, dy, dz = gp[a, ga, 0] - gp[b, gb, 0], gp[a, ga, 1] - gp[b, gb, 1], gp[a, ga, 2] - gp[b, gb, 2]
+                if np.sqrt(dx * dx + dy * dy + dz * dz) <= (rbound[ga] + rbound[gb]) * (1.0 + 1e-9) + 1e-9:
+                    out[p] = True
+    return out
 
 
 def _robot_geoms(scene: Scene) -> np.ndarray:

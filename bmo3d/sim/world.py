@@ -228,12 +228,12 @@ class World:
     def _guard_step(self, st: RootState | LazyRootState) -> None:
         """The safety layer: robots whose nominal velocity is at risk fly its safe one for a period."""
         on = self._enabled
-        pts = self.driver.control_points(st)
+        pts, v_nom = self._guard_inputs(st)
         if not self.safety:
             if on.sum() >= 2:
                 self.min_distance = min(self.min_distance, min_pairwise_distance(self._metric(pts[on])))
             return
-        v_nom = self.driver.nominal_velocity(self.data, st, self.targets_adjusted)
+        assert v_nom is not None
         # how each control point is moving on its own (robots not commanded still coast or turn)
         t = self.time
         drift = (
@@ -256,6 +256,11 @@ class World:
             self.min_distance = min(self.min_distance, out.min_distance)
         elif on.sum() >= 2:
             self.min_distance = min(self.min_distance, min_pairwise_distance(self._metric(pts[on])))
+
+    def _guard_inputs(self, st: RootState | LazyRootState) -> tuple[np.ndarray, np.ndarray | None]:
+        """The safety layer's control points (N, D) and, with the layer on, the nominal velocities (N, 3)."""
+        pts = self.driver.control_points(st)
+        return pts, self.driver.nominal_velocity(self.data, st, self.targets_adjusted) if self.safety else None
 
     def _metric(self, pts: np.ndarray) -> np.ndarray:
         """Points in the safety layer's metric (z stretched when it keeps ellipsoids)."""
