@@ -1,9 +1,10 @@
 """The safety layer's constraints (compiled): the fast screen and the constraint rows.
 
-- :func:`screen`: the fast path. Every fence face and every pair that could break its constraint (the
-  pairs closer than the reach of the fastest velocity) checked against the nominal velocities, and the
-  smallest centre distance (the cell list widened until it holds the nearest pair); robots that
-  nothing puts at risk keep their nominal velocity exactly.
+- :func:`screen_robots` and :func:`screen_pairs`: the fast path. Every fence face and every pair that
+  could break its constraint (the pairs closer than the reach of the fastest velocity, the same pairs
+  the rows are built from) checked against the nominal velocities, and the smallest centre distance
+  (the cell list widened until it holds the nearest pair); robots that nothing puts at risk keep their
+  nominal velocity exactly.
 - :func:`close_pairs` and :func:`rows`: the constraint rows ``a_i . u_i + a_j . u_j <= b`` of the pairs
   that can break within a period (``j = -1`` for a row of one robot: a fence face, or a partner that is
   not commanded and only drifts), written once here for every caller; :func:`fence_consts` the
@@ -161,9 +162,9 @@ def nearest(pos, h):
 
 
 @kernel
-def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling):
-    """``(any row broken, smallest centre distance, u0, moving)``: ``u0`` is the nominal velocity
-    of the robots that are active and not at rest (``moving``), and the others' drift."""
+def screen_robots(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, center, r_eff, floor, ceiling):
+    """The screen's robots: ``(a fence row broken, u0, moving, the fastest |u0|)``; ``u0`` is the nominal
+    velocity of the robots that are active and not at rest (``moving``), and the others' drift."""
     n, d = pos.shape
     u = drift.copy()
     moving = np.zeros(n, dtype=np.bool_)
@@ -189,24 +190,43 @@ def screen(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, hi, cen
         for k in range(d):
             s2 += u[i, k] * u[i, k]
         fastest = max(fastest, np.sqrt(s2))
+    return bad, u, moving, fastest
+
+
+@kernel
+def screen_pairs(pos, pairs, u, moving, fastest, r2, gamma):
+    """The screen's pairs: ``(a pair's row broken, smallest centre distance)`` over ``pairs`` (P, 2),
+    which must hold every pair closer than the reach of the fastest velocity (the rows of pairs farther
+    apart cannot break), and the nearest pair (the list widened until it holds it) for the distance."""
+    d = pos.shape[1]
     # a pair breaks its row only if gamma (d^2 - R^2) < 2 d |u_i - u_j| <= 4 d fastest: closer than h
     h = (2.0 * fastest + np.sqrt(4.0 * fastest * fastest + gamma * gamma * r2)) / gamma * (1 + 1e-9) + 1e-9
-    pair_bad, best = scan(pos, h, u, moving, r2, gamma)
-    bad = bad or pair_bad
+    bad, best = False, np.inf
+    for q in range(len(pairs)):
+        i, j = pairs[q, 0], pairs[q, 1]
+        d2 = 0.0
+        rdu = 0.0
+        for k in range(d):
+            rk = pos[i, k] - pos[j, k]
+            d2 += rk * rk
+            rdu += rk * (u[i, k] - u[j, k])
+        best = min(best, d2)
+        if (moving[i] or moving[j]) and -2.0 * rdu - gamma * (d2 - r2) > TOL:
+            bad = True
     if not best < h * h:  # no pair closer than h: the nearest pair is farther out
         best = nearest(pos, 2.0 * h)
-    return bad, np.sqrt(best), u, moving
+    return bad, np.sqrt(best)
 
 
 def close_pairs(pos, moving, reach, near=None):
     """(P, 2) the pairs closer than ``reach`` with at least one moving robot, sorted; ``near`` finds
     the pairs within a distance (default :func:`~bmo3d.core.cells.near_pairs`; a swarm's
     :class:`~bmo3d.core.cells.NearPairs` gives the same pairs faster)."""
-    return _with_moving((near_pairs if near is None else near)(pos, reach), moving)
+    return with_moving((near_pairs if near is None else near)(pos, reach), moving)
 
 
 @kernel
-def _with_moving(pairs, moving):
+def with_moving(pairs, moving):
     keep = np.zeros(len(pairs), dtype=np.bool_)
     for q in range(len(pairs)):
         keep[q] = moving[pairs[q, 0]] or moving[pairs[q, 1]]

@@ -58,6 +58,7 @@ import quadprog
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from bmo3d.core.cells import near_pairs
 from bmo3d.core.jit import kernel
 from bmo3d.safety import constraints, qp
 
@@ -299,6 +300,21 @@ def _solve_qp(
     return np.clip(x.reshape(len(robots), dims), -box, box)
 
 
+def screen(pos, v_nom, drift, active, cfg: BarrierCfg, consts: tuple, near=None) -> tuple:
+    """The fast path: ``(any row broken, smallest centre distance, u0, moving, pairs)``. ``u0`` is the
+    nominal velocity of the robots that are active and not at rest (``moving``), and the others'
+    drift; every fence face of a moving robot and every pair within the reach of the fastest of
+    ``u0`` and the box (``pairs`` (P, 2), which the rows are built from when one is broken) are
+    checked against it. ``consts`` are :func:`~bmo3d.safety.constraints.fence_consts`'."""
+    n, dims = pos.shape
+    fence_bad, u0, moving, fastest = constraints.screen_robots(pos, v_nom, drift, active, *consts)
+    # the pairs that can break: closing at most at twice the fastest of the nominal speeds and the box
+    speed = max(float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))
+    pairs = (near_pairs if near is None else near)(pos, cfg.reach(dims, speed))
+    pair_bad, min_d = constraints.screen_pairs(pos, pairs, u0, moving, fastest, consts[0], consts[1])
+    return fence_bad or pair_bad, min_d, u0, moving, pairs
+
+
 def barrier_filter(
     positions: np.ndarray,
     v_nom: np.ndarray,
@@ -326,12 +342,10 @@ def barrier_filter(
     drift = np.zeros((n, dims)) if drift is None else np.ascontiguousarray(drift, dtype=float)
     active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
     consts = constraints.fence_consts(cfg, fence, dims)
-    bad, min_d, u0, moving = constraints.screen(pos, v_nom, drift, active, *consts)  # the fast path
-    if not bad:
+    bad, min_d, u0, moving, near_all = screen(pos, v_nom, drift, active, cfg, consts, near)
+    if not bad:  # the fast path
         return Filtered(u0, np.zeros(n, dtype=bool), float(min_d))
-    # the pairs that can break: closing at most at twice the fastest of the nominal speeds and the box
-    speed = max(float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))
-    pairs = constraints.close_pairs(pos, moving, cfg.reach(dims, speed), near)
+    pairs = constraints.with_moving(near_all, moving)
     box = cfg.box(dims)
     v_cap = np.maximum(box.max(), np.abs(u0).max(axis=1))  # each robot's fastest component within reach
     c = _Constraints(*constraints.rows(pos, pairs, moving, drift, *consts, v_cap))

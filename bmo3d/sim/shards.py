@@ -372,10 +372,10 @@ class ShardedWorld(_world.World):
         order, cuts = self._order, self._cuts
         if self._shared_targets is not self.targets_adjusted:
             self._shared_targets = self.targets_adjusted
-            self._by_shard[0] = self.targets_adjusted[order]
+            self._by_shard[0] = np.take(self.targets_adjusted, order, axis=0)
         self._by_shard[1] = self._enabled[order]
         if command or self._by_shard[2] is None:
-            self._by_shard[2], self._by_shard[3] = self._guard[order], self._v_safe[order]
+            self._by_shard[2], self._by_shard[3] = self._guard[order], np.take(self._v_safe, order, axis=0)
         self._shares = [tuple(a[lo:hi] for a in self._by_shard) for lo, hi in zip(cuts[:-1], cuts[1:], strict=True)]
 
     def _contact_codes(self) -> np.ndarray:

@@ -28,7 +28,8 @@ class RootState:
 
 
 class LazyRootState:
-    """The same fields as :class:`RootState`, each gathered from ``data`` the first time it is read.
+    """The same fields as :class:`RootState`, each gathered from ``data`` the first time it is read
+    (``np.take`` along rows: 3-4x faster than indexing the rows with an array).
 
     The World's step hands one to the drivers between ``mj_step1`` and ``mj_step2``: a quadrotor's inner
     loop reads the state in its compiled kernel and most steps need none of these gathers. Read it
@@ -44,19 +45,19 @@ class LazyRootState:
     @property
     def pos_w(self) -> np.ndarray:
         if self._pos_w is None:
-            self._pos_w = self._data.xpos[self._idx.body]
+            self._pos_w = np.take(self._data.xpos, self._idx.body, axis=0)
         return self._pos_w
 
     @property
     def quat_wb(self) -> np.ndarray:
         if self._quat_wb is None:
-            self._quat_wb = self._data.xquat[self._idx.body]
+            self._quat_wb = np.take(self._data.xquat, self._idx.body, axis=0)
         return self._quat_wb
 
     @property
     def rot_wb(self) -> np.ndarray:
         if self._rot_wb is None:
-            self._rot_wb = self._data.xmat[self._idx.body].reshape(-1, 3, 3)
+            self._rot_wb = np.take(self._data.xmat, self._idx.body, axis=0).reshape(-1, 3, 3)
         return self._rot_wb
 
     @property
@@ -132,9 +133,9 @@ class RootIndex:
     def read(self, data) -> RootState:
         """Current state, valid after ``mj_step1`` (or ``mj_forward``)."""
         return RootState(
-            pos_w=data.xpos[self.body],
-            quat_wb=data.xquat[self.body],
-            rot_wb=data.xmat[self.body].reshape(-1, 3, 3),
+            pos_w=np.take(data.xpos, self.body, axis=0),
+            quat_wb=np.take(data.xquat, self.body, axis=0),
+            rot_wb=np.take(data.xmat, self.body, axis=0).reshape(-1, 3, 3),
             vel_w=self.velocities(data),
             omega_b=self.omega_b(data),
         )

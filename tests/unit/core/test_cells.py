@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 from bmo3d.safety.layer import (
     BarrierCfg,
     min_pairwise_distance,
+    screen,
 )
 
 
@@ -46,7 +47,8 @@ def test_the_cell_list_finds_the_pairs_of_a_loop_over_all_pairs(seed, n, dims, l
     drift = rng.normal(0, 0.2, (n, dims)) * (rng.random((n, 1)) < 0.5)
     active = rng.random(n) < 0.9
     cfg = BarrierCfg(radius=float(rng.uniform(0.2, 3.0)), gamma=gamma, dt=0.04, v_max=2.0)
-    bad, min_d, u0, moving = constraints.screen(x, v, drift, active, *constraints.fence_consts(cfg, None, dims))
+    consts = constraints.fence_consts(cfg, None, dims)
+    bad, min_d, u0, moving, listed = screen(x, v, drift, active, cfg, consts)
     # every pair, as numpy sees them
     i, j = np.triu_indices(n, 1)
     moving_ref = active & ((v * v).sum(1) >= cfg.rest_speed**2)
@@ -60,6 +62,8 @@ def test_the_cell_list_finds_the_pairs_of_a_loop_over_all_pairs(seed, n, dims, l
     assert min_pairwise_distance(x) == min_d
     assert min_pairwise_distance(x[:, :1]) == (np.abs(x[i, 0] - x[j, 0]).min() if n >= 2 else np.inf)  # 1-D
     pairs = np.column_stack([i, j]).astype(np.int64)
+    speed = max(float(np.sqrt((u_ref * u_ref).sum(1).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))
+    assert np.array_equal(listed, pairs[d2 < cfg.reach(dims, speed) ** 2])  # the pairs the rows come from
     for h in (0.0, 0.7, cfg.reach(dims), 30.0):
         assert np.array_equal(cells.near_pairs(x, h), pairs[d2 < h * h])
         assert np.array_equal(constraints.close_pairs(x, moving, h), pairs[(d2 < h * h) & (moving[i] | moving[j])])
