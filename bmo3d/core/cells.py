@@ -144,11 +144,16 @@ class NearPairs:
         self.builds = 0  # how often the list was made anew (tests, benches)
 
     def __call__(self, pos: np.ndarray, h: float) -> np.ndarray:
+        return within(pos, self.listed(pos, h), h)
+
+    def listed(self, pos: np.ndarray, h: float) -> np.ndarray:
+        """(P, 2) the listed pairs, listed again first if need be: every pair closer than ``h`` now is
+        among them (``within(pos, listed, h)`` is ``near_pairs(pos, h)``)."""
         ref = self._ref
         if ref is not None and ref.shape == pos.shape and (h + 2.0 * largest_move(pos, ref)) * (1.0 + 1e-9) < self._h:
-            return within(pos, self._pairs, h)
+            return self._pairs
         self._h = h * (1.0 + self.skin)
         self._ref = np.array(pos, dtype=float)
         self._pairs = near_pairs(self._ref, self._h)
         self.builds += 1
-        return within(pos, self._pairs, h)
+        return self._pairs

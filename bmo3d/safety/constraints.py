@@ -194,28 +194,36 @@ def screen_robots(pos, v, drift, active, r2, gamma, gf, v_max, rest2, kind, lo, 
 
 
 @kernel
-def screen_pairs(pos, pairs, u, moving, fastest, r2, gamma):
-    """The screen's pairs: ``(a pair's row broken, smallest centre distance)`` over ``pairs`` (P, 2),
-    which must hold every pair closer than the reach of the fastest velocity (the rows of pairs farther
-    apart cannot break), and the nearest pair (the list widened until it holds it) for the distance."""
+def screen_pairs(pos, listed, reach, u, moving, fastest, r2, gamma):
+    """The screen's pairs: ``(the pairs closer than reach, a pair's row broken, smallest centre
+    distance)``. ``listed`` (P, 2) holds every pair closer than ``reach`` (a
+    :class:`~bmo3d.core.cells.NearPairs`' list: those closer are kept in its order, the distance summed
+    as :func:`~bmo3d.core.cells.within` sums it), ``reach`` at least that of the fastest velocity (the
+    rows of pairs farther apart cannot break); the nearest pair (the cells widened until they hold it)
+    gives the distance."""
     d = pos.shape[1]
     # a pair breaks its row only if gamma (d^2 - R^2) < 2 d |u_i - u_j| <= 4 d fastest: closer than h
     h = (2.0 * fastest + np.sqrt(4.0 * fastest * fastest + gamma * gamma * r2)) / gamma * (1 + 1e-9) + 1e-9
+    keep = np.zeros(len(listed), dtype=np.bool_)
+    reach2 = reach * reach
     bad, best = False, np.inf
-    for q in range(len(pairs)):
-        i, j = pairs[q, 0], pairs[q, 1]
+    for q in range(len(listed)):
+        i, j = listed[q, 0], listed[q, 1]
         d2 = 0.0
         rdu = 0.0
         for k in range(d):
             rk = pos[i, k] - pos[j, k]
             d2 += rk * rk
             rdu += rk * (u[i, k] - u[j, k])
+        if not d2 < reach2:
+            continue
+        keep[q] = True
         best = min(best, d2)
         if (moving[i] or moving[j]) and -2.0 * rdu - gamma * (d2 - r2) > TOL:
             bad = True
     if not best < h * h:  # no pair closer than h: the nearest pair is farther out
         best = nearest(pos, 2.0 * h)
-    return bad, np.sqrt(best)
+    return listed[keep], bad, np.sqrt(best)
 
 
 def close_pairs(pos, moving, reach, near=None):

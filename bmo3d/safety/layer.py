@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,7 +57,7 @@ import quadprog
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from bmo3d.core.cells import near_pairs
+from bmo3d.core.cells import NearPairs, near_pairs
 from bmo3d.core.jit import kernel
 from bmo3d.safety import constraints, qp
 
@@ -310,8 +309,9 @@ def screen(pos, v_nom, drift, active, cfg: BarrierCfg, consts: tuple, near=None)
     fence_bad, u0, moving, fastest = constraints.screen_robots(pos, v_nom, drift, active, *consts)
     # the pairs that can break: closing at most at twice the fastest of the nominal speeds and the box
     speed = max(float(np.sqrt(np.einsum("ij,ij->i", u0, u0).max())) if n else 0.0, cfg.v_max * np.sqrt(dims))
-    pairs = (near_pairs if near is None else near)(pos, cfg.reach(dims, speed))
-    pair_bad, min_d = constraints.screen_pairs(pos, pairs, u0, moving, fastest, consts[0], consts[1])
+    reach = cfg.reach(dims, speed)
+    listed = near_pairs(pos, reach) if near is None else near.listed(pos, reach)
+    pairs, pair_bad, min_d = constraints.screen_pairs(pos, listed, reach, u0, moving, fastest, consts[0], consts[1])
     return fence_bad or pair_bad, min_d, u0, moving, pairs
 
 
@@ -322,7 +322,7 @@ def barrier_filter(
     fence: Fence | None = None,
     active: np.ndarray | None = None,
     drift: np.ndarray | None = None,
-    near: Callable[[np.ndarray, float], np.ndarray] | None = None,
+    near: NearPairs | None = None,
 ) -> Filtered:
     """Safe velocities for robots at ``positions`` (N, D) wanting ``v_nom`` (N, D); D is 2 or 3.
 
@@ -342,17 +342,41 @@ def barrier_filter(
     drift = np.zeros((n, dims)) if drift is None else np.ascontiguousarray(drift, dtype=float)
     active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
     consts = constraints.fence_consts(cfg, fence, dims)
-    bad, min_d, u0, moving, near_all = screen(pos, v_nom, drift, active, cfg, consts, near)
+    bad, min_d, u0, moving, pairs = screen(pos, v_nom, drift, active, cfg, consts, near)
     if not bad:  # the fast path
         return Filtered(u0, np.zeros(n, dtype=bool), float(min_d))
-    pairs = constraints.with_moving(near_all, moving)
     box = cfg.box(dims)
-    v_cap = np.maximum(box.max(), np.abs(u0).max(axis=1))  # each robot's fastest component within reach
-    c = _Constraints(*constraints.rows(pos, pairs, moving, drift, *consts, v_cap))
+    v_cap = _fastest_component(u0, float(box.max()))  # each robot's fastest component within reach
+    c = _Constraints(*constraints.rows(pos, pairs, moving, drift, *consts, v_cap))  # (pairs at rest: no row)
     u, ok = qp.grow_solve(c.i, c.j, c.a_i, c.a_j, c.b, u0, box)
     if not ok:  # an unsafe state or a degenerate crowd: the general solvers decide
         u = _solve_all(c, u0, box)
-    return Filtered(u, np.any(u != u0, axis=1), float(min_d))
+    return Filtered(u, _rows_differ(u, u0), float(min_d))
+
+
+@kernel
+def _fastest_component(u, floor):  # pragma: no cover
+    """(N,) ``max(floor, max_k |u[i, k]|)``, NaN where a component is NaN (as numpy's)."""
+    out = np.empty(u.shape[0])
+    for i in range(u.shape[0]):
+        best = floor
+        for k in range(u.shape[1]):
+            a = abs(u[i, k])
+            if a > best or a != a:
+                best = a
+        out[i] = best
+    return out
+
+
+@kernel
+def _rows_differ(u, u0):  # pragma: no cover
+    """(N,) whether row ``i`` of ``u`` differs from ``u0``'s."""
+    out = np.zeros(u.shape[0], dtype=np.bool_)
+    for i in range(u.shape[0]):
+        for k in range(u.shape[1]):
+            if u[i, k] != u0[i, k]:
+                out[i] = True
+    return out
 
 
 @functools.lru_cache(maxsize=64)

@@ -359,9 +359,9 @@ class ShardedWorld(_world.World):
             if pts is None:
                 pts = np.empty((self.n, p.shape[1]))
                 v_nom = np.empty((self.n, 3)) if self.safety else None
-            pts[m] = p
+            _place(pts, m, p)
             if v_nom is not None:
-                v_nom[m] = drv.nominal_velocity(self.datas[k], state, self._shares[k][0])
+                _place(v_nom, m, drv.nominal_velocity(self.datas[k], state, self._shares[k][0]))
         assert pts is not None
         return pts, v_nom
 
@@ -424,6 +424,14 @@ class ShardedWorld(_world.World):
             sel = np.flatnonzero(owner == k)
             self._near_gather.append((sel, g[self.local[ids[sel]]]))
         self._near_ij = (np.searchsorted(ids, self._near[:, 0]), np.searchsorted(ids, self._near[:, 1]))
+
+
+@kernel
+def _place(out, rows, part):  # pragma: no cover
+    """``out[rows] = part`` for (R, D) ``part`` (a kernel: a few times faster than numpy's row assignment)."""
+    for q in range(len(rows)):
+        for k in range(part.shape[1]):
+            out[rows[q], k] = part[q, k]
 
 
 @kernel

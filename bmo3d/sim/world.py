@@ -7,6 +7,7 @@ import mujoco
 import numpy as np
 
 from bmo3d.core.cells import NearPairs
+from bmo3d.core.jit import kernel
 from bmo3d.safety.layer import BarrierCfg, Fence, barrier_filter, min_pairwise_distance
 from bmo3d.sim.kinds import KINDS, PHYSICAL, kind_spec
 from bmo3d.sim.physics_cfg import PhysicsCfg
@@ -19,6 +20,17 @@ MIN_SEPARATION = {name: KINDS[name].min_separation for name in PHYSICAL}
 #: A robot the safety layer has held still this long (s) is as close to its target as it can get.
 HELD_AS_ARRIVED_S = 1.0
 _EVENT_GAP_S = 0.5  # a pair touching again within this time of its last contact is the same collision
+
+
+@kernel
+def _hold(u, changed, rest_speed, dt, held_s):  # pragma: no cover
+    """``held_s`` (N,) in place: ``dt`` longer for robots the safety layer holds still (``changed`` and
+    slower than ``rest_speed``), 0 for the others."""
+    for i in range(u.shape[0]):
+        s2 = 0.0
+        for k in range(u.shape[1]):
+            s2 += u[i, k] * u[i, k]
+        held_s[i] = held_s[i] + dt if changed[i] and np.sqrt(s2) < rest_speed else 0.0
 
 
 class World:
@@ -247,11 +259,7 @@ class World:
         )
         self._guard = out.changed
         self._v_safe[:, : pts.shape[1]] = out.u
-        if out.changed.any():
-            held = out.changed & (np.linalg.norm(out.u, axis=1) < self.barrier.rest_speed)
-            self._held_s = np.where(held, self._held_s + self.barrier.dt, 0.0)
-        elif self._held_s.any():
-            self._held_s = np.zeros(self.n)
+        _hold(out.u, out.changed, self.barrier.rest_speed, self.barrier.dt, self._held_s)
         if on.all():
             self.min_distance = min(self.min_distance, out.min_distance)
         elif on.sum() >= 2:
