@@ -14,6 +14,7 @@ in ``cec2013_data/`` (README there: source and licence); every ``o_i`` is a glob
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
@@ -21,6 +22,7 @@ from importlib import resources
 import numpy as np
 
 from bmo3d.core.errors import BmoInputError
+from bmo3d.core.jit import kernel
 from bmo3d.fields.base import Field
 
 #: The competition's accuracy levels (``epsilon``): a seed within this of the optimum value counts.
@@ -163,13 +165,55 @@ def _griewank(z):
     return np.sum(z**2, axis=1) / 4000 - np.prod(np.cos(z / root), axis=1) + 1
 
 
-_WA, _WB, _WK = 0.5, 3.0, np.arange(21)
+_WA, _WK = 0.5, np.arange(21)  # Weierstrass' a and k = 0..20 (its b = 3: the triple-angle rule below)
+_WN = len(_WK) - 1  # the triple-angle steps, k = 1..20
+
+
+@kernel
+def _weierstrass_terms(z, out):
+    """``out`` (N, D) = ``sum_k a^k cos(2 pi 3^k (z + 1/2))``, k = 0..20, a = 1/2, by the triple-angle rule.
+
+    ``c_k = cos(2 pi 3^k (z + 1/2))`` gives ``c_{k+1} = 4 c_k^3 - 3 c_k`` (3^k is odd, so ``c_0 =
+    -cos(2 pi z)``); carried as ``s = 1 - |c|`` and the sign of ``c``, the rule reads ``s <- s (2 s -
+    3)^2`` (the same near +1 and -1), or ``s <- 2 u^2 (3 - 2 u)``, ``u = s - 1/2``, with the sign
+    flipped where the first exceeds 1: each ``s`` to its own relative precision, so a reading near the
+    optimum (every ``c_k`` near -1) is as exact as the cosines'. One sine per coordinate instead of 21
+    cosines, most of them of arguments up to 2e10 (libm's slow reduction); against a long-double
+    evaluation of the sum the error is below 1.1e-11 on [-5, 5] (the direct sum's: 2.4e-11), and 0 at
+    z = 0 (docs/cec2013.md, sixth session)."""
+    n, dim = z.shape
+    for i in range(n):
+        for j in range(dim):
+            x = z[i, j]
+            p = abs(x - math.floor(x + 0.5))  # the phase of x in [0, 1/2]
+            if p <= 0.25:  # c_0 = -cos(2 pi p) nearer -1 than +1
+                side, q = -1.0, p
+            else:
+                side, q = 1.0, 0.5 - p
+            r = math.sin(math.pi * q)
+            s = 2.0 * r * r  # 1 - |c_0|
+            total = side * (1.0 - s)
+            a = 1.0
+            for _ in range(_WN):
+                g = s * (2.0 * s - 3.0) ** 2
+                if g > 1.0:
+                    u = s - 0.5
+                    s = 2.0 * u * u * (3.0 - 2.0 * u)
+                    side = -side
+                else:
+                    s = g
+                a *= _WA
+                total += a * (side * (1.0 - s))
+            out[i, j] = total
 
 
 def _weierstrass(z):
-    ak, bk = _WA**_WK, 2 * np.pi * _WB**_WK
-    inner = np.sum(ak * np.cos(bk * (z[..., None] + 0.5)), axis=-1)  # (N, D)
-    return np.sum(inner, axis=1) - z.shape[1] * np.sum(ak * np.cos(bk * 0.5))
+    inner = np.empty(z.shape)
+    _weierstrass_terms(np.ascontiguousarray(z, dtype=float), inner)  # (N, D)
+    return np.sum(inner, axis=1) - z.shape[1] * _WEIERSTRASS_0
+
+
+_WEIERSTRASS_0 = -float(np.sum(_WA**_WK))  # the sum at z = 0 (every cosine -1), exact in binary
 
 
 def _griewank_rosenbrock(z):

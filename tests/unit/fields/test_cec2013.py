@@ -76,6 +76,25 @@ def test_values_match_the_competitions_reference_code_at_fixed_points(fields):
         assert np.allclose(got, values, rtol=1e-10, atol=1e-10), key
 
 
+def test_the_weierstrass_terms_by_the_triple_angle_rule_are_the_reports_sum():
+    """The composition's Weierstrass terms (one sine and the triple-angle rule) against the report's
+    sum of 21 cosines in long double: no further off than the double-precision sum, near the optimum too."""
+    from bmo3d.fields.cec2013 import _weierstrass_terms
+
+    rng = np.random.default_rng(5)
+    k = np.arange(21)
+    for scale in (5.0, 1e-3, 1e-9):
+        z = rng.uniform(-scale, scale, (500, 7))
+        arg = 2 * np.pi * np.longdouble(3) ** k * (z.astype(np.longdouble)[..., None] + 0.5)
+        exact = np.sum(np.longdouble(0.5) ** k * np.cos(arg), axis=-1)
+        got = np.empty(z.shape)
+        _weierstrass_terms(z, got)
+        assert np.max(np.abs(got - exact)) < 2e-11, scale
+    got = np.empty((1, 3))
+    _weierstrass_terms(np.zeros((1, 3)), got)
+    assert np.all(got == -np.sum(0.5**k))  # every cosine -1 at the optimum
+
+
 def test_the_competitions_count_takes_one_seed_per_niche_within_the_accuracy():
     p = problem(2)  # five maxima of 1 at 0.1, 0.3, ...; rho 0.01
     f = CEC2013Field(2)
