@@ -96,3 +96,35 @@ def test_the_pair_list_gives_what_the_cell_list_gives_as_points_move(seed, n, di
         x = x + rng.normal(0, step, x.shape)
     if step == 0.0 and skin > 0:
         assert near.builds < 12  # still points: the list is kept while the reach stays within it
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(0, 120),
+    dims=st.sampled_from([2, 3]),
+    layout=st.sampled_from(["uniform", "clusters", "line", "far"]),
+    step=st.sampled_from([0.0, 0.01, 0.3]),
+)
+def test_the_screen_over_a_pair_list_answers_as_over_the_cell_list(seed, n, dims, layout, step):
+    """The safety layer's screen fed a swarm's ``NearPairs`` (its listed pairs, a superset kept across
+    moves) gives what it gives from a fresh cell list, bit for bit: broken or not, the distance, the
+    nominal velocities, who moves, and the pairs the rows are built from, in their order."""
+    from bmo3d.core import cells
+    from bmo3d.safety import constraints
+
+    rng = np.random.default_rng(seed)
+    x = _swarm(rng, n, dims, layout)
+    cfg = BarrierCfg(radius=float(rng.uniform(0.2, 3.0)), gamma=float(rng.uniform(0.5, 10.0)), dt=0.04, v_max=2.0)
+    consts = constraints.fence_consts(cfg, None, dims)
+    near = cells.NearPairs(float(rng.choice([0.1, 1.0])))
+    for _ in range(6):
+        v = rng.normal(0, 1.0, (n, dims)) * (rng.random((n, 1)) < 0.8)
+        drift = rng.normal(0, 0.2, (n, dims)) * (rng.random((n, 1)) < 0.5)
+        active = rng.random(n) < 0.9
+        listed = screen(x, v, drift, active, cfg, consts, near)
+        fresh = screen(x, v, drift, active, cfg, consts)
+        assert listed[0] == fresh[0] and listed[1] == fresh[1]
+        for a, b in zip(listed[2:], fresh[2:], strict=True):
+            assert np.array_equal(a, b)
+        x = x + rng.normal(0, step, x.shape)
