@@ -127,7 +127,7 @@ def _split_safety() -> dict[str, float]:
         setattr(owner, name, wrapper)
 
     timed(World, "_guard_step")
-    for name in ("screen_robots", "screen_pairs", "with_moving", "rows"):
+    for name in ("screen_robots", "screen_pairs", "rows"):
         timed(constraints, name)
     timed(qp, "grow_solve")
     return acc

@@ -101,20 +101,17 @@ def fence_rows(pos, i, gf, kind, lo, hi, center, r_eff, floor, ceiling, out_a, o
 
 
 @kernel
-def scan(pos, h, u, moving, r2, gamma):
-    """``(bad, best)`` over the pairs of neighbouring cells of a cell list wider than ``h`` (each pair
-    once, every pair closer than ``h`` among them): whether one with a moving robot breaks its row
-    under the velocities ``u``, and the smallest squared centre distance seen (exact if below h^2)."""
+def closest_in_cells(pos, h):
+    """The smallest squared centre distance over the pairs of neighbouring cells of a cell list wider
+    than ``h`` (each pair once, every pair closer than ``h`` among them): exact if below h^2."""
     n, d = pos.shape
     cx, cy, start, order, ny = grid(pos, h)
     nx = (len(start) - 1) // ny
-    ps, pu, pm = np.empty((n, d)), np.empty((n, d)), np.empty(n, dtype=np.bool_)  # in cell order
+    ps = np.empty((n, d))  # in cell order
     for q in range(n):
-        o = order[q]
-        pm[q] = moving[o]
         for k in range(d):
-            ps[q, k], pu[q, k] = pos[o, k], u[o, k]
-    bad, best = False, np.inf
+            ps[q, k] = pos[order[q], k]
+    best = np.inf
     for ax in range(nx):
         for ay in range(ny):
             c = ax * ny + ay
@@ -126,15 +123,11 @@ def scan(pos, h, u, moving, r2, gamma):
                 for q in range(start[c], start[c + 1]):
                     for q2 in range(q + 1 if s == 0 else start[c2], start[c2 + 1]):
                         d2 = 0.0
-                        rdu = 0.0
                         for k in range(d):
                             rk = ps[q, k] - ps[q2, k]
                             d2 += rk * rk
-                            rdu += rk * (pu[q, k] - pu[q2, k])
                         best = min(best, d2)
-                        if (pm[q] or pm[q2]) and -2.0 * rdu - gamma * (d2 - r2) > TOL:
-                            bad = True
-    return bad, best
+    return best
 
 
 @kernel
@@ -151,10 +144,9 @@ def nearest(pos, h):
         if lo_k <= hi_k:
             span2 += (hi_k - lo_k) ** 2
     h = max(h, 1e-9)
-    still, zero = np.zeros(n, dtype=np.bool_), np.zeros((n, d))
     best = np.inf
     while n >= 2:
-        best = min(best, scan(pos, h, zero, still, 0.0, 1.0)[1])
+        best = min(best, closest_in_cells(pos, h))
         if best < h * h or h * h > 2.0 * span2 or not h < 1e150:
             break
         h *= 2.0
@@ -230,11 +222,11 @@ def close_pairs(pos, moving, reach, near=None):
     """(P, 2) the pairs closer than ``reach`` with at least one moving robot, sorted; ``near`` finds
     the pairs within a distance (default :func:`~bmo3d.core.cells.near_pairs`; a swarm's
     :class:`~bmo3d.core.cells.NearPairs` gives the same pairs faster)."""
-    return with_moving((near_pairs if near is None else near)(pos, reach), moving)
+    return _with_moving((near_pairs if near is None else near)(pos, reach), moving)
 
 
 @kernel
-def with_moving(pairs, moving):
+def _with_moving(pairs, moving):
     keep = np.zeros(len(pairs), dtype=np.bool_)
     for q in range(len(pairs)):
         keep[q] = moving[pairs[q, 0]] or moving[pairs[q, 1]]
